@@ -1,0 +1,122 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! `visphere demo`: the main job on built-in data. Bakes the vector map of a built-in
+//! 200-degree equidistant fisheye, checks it against the model, and writes it with a picture
+//! that shows it.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use glam::DVec2;
+use visphere::gpu::Executor;
+use visphere::io::atomic::write_atomically;
+use visphere::io::vector_map::{MapPrecision, write_vector_map};
+use visphere::lens::{FovAxis, Lens, UniversalLens, VectorMapLens};
+use visphere::preview::vector_map_preview;
+
+use super::Exit;
+use super::bake::bake_map;
+
+#[derive(Debug, clap::Args)]
+pub(crate) struct DemoArgs {
+    /// Folder for the outputs (created if missing; the demo's own files in it are replaced).
+    #[arg(long, default_value = "demo-out")]
+    output_dir: PathBuf,
+}
+
+/// The built-in lens: equidistant (k = 0), 200 degrees across a 1024 x 1024 picture.
+const DEMO_LENS_TOML: &str = "\
+# visphere demo lens: a 200-degree equidistant fisheye
+model = \"universal\"
+k = 0.0
+width = 1024
+height = 1024
+fov_deg = 200.0
+fov_axis = \"horizontal\"
+";
+
+pub(crate) fn run(args: &DemoArgs, executor: Executor) -> anyhow::Result<Exit> {
+    let dir = &args.output_dir;
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let lens = Lens::Universal(UniversalLens::from_fov(
+        0.0,
+        200.0,
+        FovAxis::Horizontal,
+        1024,
+        1024,
+    )?);
+    let device = if executor.gpu().is_some() {
+        "gpu"
+    } else {
+        "cpu"
+    };
+    println!("visphere demo: 200-degree equidistant fisheye, 1024x1024, on the {device}");
+
+    let lens_path = dir.join("fisheye-200.toml");
+    write_text(&lens_path, DEMO_LENS_TOML)?;
+    report(&lens_path, "the lens file (usable with --lens)");
+
+    let map = bake_map(&lens, &executor)?;
+    let exr = dir.join("fisheye-200-map.exr");
+    write_vector_map(&exr, &map, MapPrecision::F32, &lens.describe())?;
+    report(
+        &exr,
+        "perspective vector map, RGBA f32 (RGB = direction, A = valid)",
+    );
+    let png = dir.join("fisheye-200-map.png");
+    write_vector_map(&png, &map, MapPrecision::F32, &lens.describe())?;
+    report(&png, "perspective vector map, 16-bit PNG, c = (v + 1)/2");
+
+    let preview = dir.join("fisheye-200-preview.png");
+    let picture = vector_map_preview(&map);
+    write_atomically(&preview, |w| {
+        picture
+            .write_to(w, image::ImageFormat::Png)
+            .map_err(|e| visphere::Error::Format {
+                path: preview.clone(),
+                reason: e.to_string(),
+            })
+    })?;
+    report(
+        &preview,
+        "directions as colours, 10-degree circles, 90-degree circle in white",
+    );
+
+    let worst = worst_map_error_deg(&lens, &VectorMapLens::new(map)?);
+    println!(
+        "check: the baked map read back as a lens agrees with the model to {worst:.2e} degrees"
+    );
+    Ok(Exit::Success)
+}
+
+fn write_text(path: &Path, text: &str) -> anyhow::Result<()> {
+    use std::io::Write;
+    write_atomically(path, |w| {
+        w.write_all(text.as_bytes())
+            .map_err(|e| visphere::Error::Io {
+                path: path.to_path_buf(),
+                source: e,
+            })
+    })?;
+    Ok(())
+}
+
+fn report(path: &Path, what: &str) {
+    println!("  wrote {}: {what}", path.display());
+}
+
+/// Largest angle between the model's and the map's direction over a grid of sub-pixel positions.
+fn worst_map_error_deg(model: &Lens, map: &VectorMapLens) -> f64 {
+    let mut worst: f64 = 0.0;
+    for j in 0..64 {
+        for i in 0..64 {
+            let pixel = DVec2::new(i as f64 * 15.97 + 0.3, j as f64 * 15.97 + 0.7);
+            if let (Some(a), Some(b)) = (
+                model.pixel_to_direction(pixel),
+                map.pixel_to_direction(pixel),
+            ) {
+                worst = worst.max(a.angle_between(b).to_degrees());
+            }
+        }
+    }
+    worst
+}

@@ -1,0 +1,106 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! The library's error type, sorted by whose fault an error is: the caller's input, a file, the
+//! GPU, or a feature this build does not have.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong in visphere's library code.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A lens description has a field with a value the model cannot use.
+    #[error("{source_name}: field `{field}`: {reason}")]
+    InvalidLens {
+        /// Where the lens came from (a file path, or "lens" for values built in code).
+        source_name: String,
+        /// The offending field, as spelled in the lens file.
+        field: &'static str,
+        /// What is wrong with it, naming the value.
+        reason: String,
+    },
+
+    /// A lens or view file could not be parsed at all.
+    #[error("{path}: {reason}")]
+    LensFileSyntax {
+        /// The file.
+        path: PathBuf,
+        /// The parser's message, with line and column.
+        reason: String,
+    },
+
+    /// A file exists but its content is not what visphere can read.
+    #[error("{path}: {reason}")]
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        reason: String,
+    },
+
+    /// Reading or writing a file failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The operating system's error.
+        #[source]
+        source: std::io::Error,
+    },
+
+    /// An output would overwrite an input or an existing file without permission.
+    #[error("{path}: {reason}")]
+    RefusedOverwrite {
+        /// The output that was not written.
+        path: PathBuf,
+        /// Why not.
+        reason: String,
+    },
+
+    /// Geometry given by the caller is degenerate for the requested computation.
+    #[error("{0}")]
+    Degenerate(String),
+
+    /// No GPU adapter could be opened.
+    #[error(
+        "no GPU adapter found ({reason}); install a Vulkan driver (for a software one: \
+         `apt-get install mesa-vulkan-drivers libvulkan1`) or run with `--device cpu`"
+    )]
+    NoAdapter {
+        /// What wgpu said.
+        reason: String,
+    },
+
+    /// The GPU reported an error while running a kernel.
+    #[error("GPU error in {kernel}: {reason}")]
+    Gpu {
+        /// The kernel's name (`visphere.<name>`).
+        kernel: &'static str,
+        /// wgpu's message.
+        reason: String,
+    },
+
+    /// The request is valid but this build or this device cannot serve it.
+    #[error("unsupported: {0}")]
+    Unsupported(String),
+}
+
+/// Shorthand for results of visphere's library functions.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+impl Error {
+    /// An [`Error::Io`] for `path`.
+    pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Error::Io {
+            path: path.into(),
+            source,
+        }
+    }
+
+    /// An [`Error::Format`] for `path`.
+    pub(crate) fn format(path: impl Into<PathBuf>, reason: impl Into<String>) -> Self {
+        Error::Format {
+            path: path.into(),
+            reason: reason.into(),
+        }
+    }
+}

@@ -1,0 +1,196 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Host side of `shaders/bake.wgsl`: the perspective vector map of a universal lens on the GPU.
+//!
+//! The map is computed in bands of whole rows, each at most one storage-buffer binding
+//! (`max_storage_buffer_binding_size`, 128 MiB on lavapipe), so any picture size works. CPU
+//! twin: [`crate::cpu::bake`].
+
+use glam::Vec4;
+use wgpu::util::DeviceExt;
+
+use super::GpuContext;
+use super::uniforms::{BakeParamsGpu, UniversalLensGpu};
+use crate::error::{Error, Result};
+use crate::lens::{UniversalLens, VectorMap};
+
+/// Workgroup edge of `bake.wgsl` (`@workgroup_size(16, 16)`); if changing, also change it there.
+const WORKGROUP_EDGE: u32 = 16;
+/// Bytes per texel: vec4<f32>.
+const TEXEL_BYTES: u64 = 16;
+const LABEL: &str = "visphere.bake";
+
+/// The bake kernel's pipeline.
+pub(crate) struct BakePipeline {
+    pipeline: wgpu::ComputePipeline,
+    layout: wgpu::BindGroupLayout,
+}
+
+impl BakePipeline {
+    pub(crate) fn new(device: &wgpu::Device) -> Result<Self> {
+        let pipeline = GpuContext::build_pipeline(device, "bake")?;
+        let layout = pipeline.get_bind_group_layout(0);
+        Ok(BakePipeline { pipeline, layout })
+    }
+}
+
+/// A bake prepared on the GPU: buffers allocated once, runnable many times (the benchmark
+/// times the kernel alone and the whole round trip).
+pub struct GpuBake<'a> {
+    context: &'a GpuContext,
+    lens: UniversalLens,
+    rows_per_band: u32,
+    params: wgpu::Buffer,
+    band: wgpu::Buffer,
+    staging: wgpu::Buffer,
+    bind_group: wgpu::BindGroup,
+}
+
+impl<'a> GpuBake<'a> {
+    /// Allocates the band buffers for `lens`, bands as tall as the binding limit allows.
+    pub fn new(context: &'a GpuContext, lens: &UniversalLens) -> Result<Self> {
+        Self::with_max_band_rows(context, lens, u32::MAX)
+    }
+
+    /// As [`GpuBake::new`], with bands of at most `max_rows` rows (less memory, more dispatches).
+    pub fn with_max_band_rows(
+        context: &'a GpuContext,
+        lens: &UniversalLens,
+        max_rows: u32,
+    ) -> Result<Self> {
+        let limits = context.device.limits();
+        let row_bytes = u64::from(lens.width) * TEXEL_BYTES;
+        let max_band_bytes =
+            u64::from(limits.max_storage_buffer_binding_size).min(limits.max_buffer_size);
+        if row_bytes > max_band_bytes {
+            return Err(Error::Unsupported(format!(
+                "a {}-pixel-wide map needs {row_bytes} bytes per row, above this GPU's binding limit of {max_band_bytes}",
+                lens.width
+            )));
+        }
+        let rows_per_band = u32::try_from(max_band_bytes / row_bytes)
+            .unwrap_or(u32::MAX)
+            .min(lens.height)
+            .min(max_rows.max(1))
+            .min(limits.max_compute_workgroups_per_dimension * WORKGROUP_EDGE);
+        let band_bytes = row_bytes * u64::from(rows_per_band);
+        let device = &context.device;
+        let params = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("visphere.bake.params"),
+            contents: bytemuck::bytes_of(&BakeParamsGpu::default()),
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        });
+        let band = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("visphere.bake.band"),
+            size: band_bytes,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: false,
+        });
+        let staging = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("visphere.bake.staging"),
+            size: band_bytes,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("visphere.bake.bind_group"),
+            layout: &context.kernels.bake.layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: params.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: band.as_entire_binding(),
+                },
+            ],
+        });
+        Ok(GpuBake {
+            context,
+            lens: *lens,
+            rows_per_band,
+            params,
+            band,
+            staging,
+            bind_group,
+        })
+    }
+
+    /// The bands (first row, row count) covering the picture.
+    fn bands(&self) -> impl Iterator<Item = (u32, u32)> + '_ {
+        (0..self.lens.height)
+            .step_by(self.rows_per_band as usize)
+            .map(|y| (y, self.rows_per_band.min(self.lens.height - y)))
+    }
+
+    /// Encodes the kernel for the band starting at row `y0` with `rows` rows.
+    fn encode_band(&self, y0: u32, rows: u32, read_back: bool) {
+        let params = BakeParamsGpu {
+            lens: UniversalLensGpu::from(&self.lens),
+            origin: [0, y0],
+            size: [self.lens.width, rows],
+        };
+        let queue = &self.context.queue;
+        queue.write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
+        let mut encoder = self
+            .context
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(LABEL) });
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some(LABEL),
+                timestamp_writes: None,
+            });
+            pass.set_pipeline(&self.context.kernels.bake.pipeline);
+            pass.set_bind_group(0, &self.bind_group, &[]);
+            pass.dispatch_workgroups(
+                self.lens.width.div_ceil(WORKGROUP_EDGE),
+                rows.div_ceil(WORKGROUP_EDGE),
+                1,
+            );
+        }
+        if read_back {
+            let bytes = u64::from(self.lens.width) * u64::from(rows) * TEXEL_BYTES;
+            encoder.copy_buffer_to_buffer(&self.band, 0, &self.staging, 0, bytes);
+        }
+        queue.submit([encoder.finish()]);
+    }
+
+    /// Runs the kernel over the whole picture without reading it back (for timing).
+    pub fn run_kernel_only(&self) -> Result<()> {
+        for (y0, rows) in self.bands() {
+            self.encode_band(y0, rows, false);
+            self.context.wait(LABEL)?;
+        }
+        Ok(())
+    }
+
+    /// Runs the kernel and reads the whole map back.
+    pub fn run(&self) -> Result<VectorMap> {
+        let width = self.lens.width as usize;
+        let mut texels = vec![Vec4::ZERO; width * self.lens.height as usize];
+        for (y0, rows) in self.bands() {
+            self.encode_band(y0, rows, true);
+            let bytes = u64::from(self.lens.width) * u64::from(rows) * TEXEL_BYTES;
+            let slice = self.staging.slice(..bytes);
+            slice.map_async(wgpu::MapMode::Read, |_| {});
+            self.context.wait(LABEL)?;
+            {
+                let view = slice.get_mapped_range().map_err(|e| Error::Gpu {
+                    kernel: LABEL,
+                    reason: e.to_string(),
+                })?;
+                let start = y0 as usize * width;
+                let band = &mut texels[start..start + rows as usize * width];
+                bytemuck::cast_slice_mut::<Vec4, u8>(band).copy_from_slice(&view);
+            }
+            self.staging.unmap();
+        }
+        VectorMap::new(self.lens.width, self.lens.height, texels)
+    }
+}
+
+/// The perspective vector map of `lens`, computed on the GPU.
+pub fn bake(context: &GpuContext, lens: &UniversalLens) -> Result<VectorMap> {
+    GpuBake::new(context, lens)?.run()
+}

@@ -1,0 +1,187 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! The headless GPU context and the host side of each WGSL kernel.
+//!
+//! One [`GpuContext`] per process: it opens the adapter (Vulkan; `WGPU_BACKEND` is honoured
+//! among the compiled backends), requests the adapter's own limits and only the features the
+//! kernels use, and builds every pipeline once. Kernel functions take `&GpuContext` and never
+//! open a device of their own.
+
+pub mod bake;
+pub mod shader;
+pub mod uniforms;
+
+use crate::error::{Error, Result};
+
+/// Features the kernels use; none beyond WebGPU's core so far.
+const REQUIRED_FEATURES: wgpu::Features = wgpu::Features::empty();
+
+/// An open GPU: adapter, device, queue and the kernels' pipelines.
+pub struct GpuContext {
+    /// The wgpu instance.
+    pub instance: wgpu::Instance,
+    /// The adapter in use.
+    pub adapter: wgpu::Adapter,
+    /// The device.
+    pub device: wgpu::Device,
+    /// Its queue.
+    pub queue: wgpu::Queue,
+    pub(crate) kernels: Kernels,
+}
+
+/// Every kernel's pipeline, built once per context.
+pub(crate) struct Kernels {
+    pub(crate) bake: bake::BakePipeline,
+}
+
+impl std::fmt::Debug for GpuContext {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("GpuContext")
+            .field("adapter", &self.adapter_summary())
+            .finish()
+    }
+}
+
+impl GpuContext {
+    /// Opens the first suitable adapter, blocking until it is ready.
+    pub fn new() -> Result<GpuContext> {
+        pollster::block_on(Self::new_async())
+    }
+
+    async fn new_async() -> Result<GpuContext> {
+        let instance =
+            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let adapter = instance
+            .request_adapter(&wgpu::RequestAdapterOptions::default())
+            .await
+            .map_err(|e| Error::NoAdapter {
+                reason: e.to_string(),
+            })?;
+        let info = adapter.get_info();
+        if info.backend != wgpu::Backend::Vulkan {
+            return Err(Error::NoAdapter {
+                reason: format!(
+                    "adapter `{}` is on {:?}, visphere needs Vulkan",
+                    info.name, info.backend
+                ),
+            });
+        }
+        let (device, queue) = adapter
+            .request_device(&wgpu::DeviceDescriptor {
+                label: Some("visphere"),
+                required_features: REQUIRED_FEATURES,
+                required_limits: adapter.limits(),
+                ..Default::default()
+            })
+            .await
+            .map_err(|e| Error::NoAdapter {
+                reason: format!("request_device: {e}"),
+            })?;
+        let kernels = Kernels {
+            bake: bake::BakePipeline::new(&device)?,
+        };
+        Ok(GpuContext {
+            instance,
+            adapter,
+            device,
+            queue,
+            kernels,
+        })
+    }
+
+    /// "name (backend, device type, driver)" of the adapter.
+    #[must_use]
+    pub fn adapter_summary(&self) -> String {
+        let info = self.adapter.get_info();
+        format!(
+            "{} ({:?}, {:?}, {} {})",
+            info.name, info.backend, info.device_type, info.driver, info.driver_info
+        )
+    }
+
+    /// Builds a compute pipeline for kernel `name`, with its label `visphere.<name>`, reporting
+    /// shader or pipeline errors instead of panicking.
+    pub(crate) fn build_pipeline(
+        device: &wgpu::Device,
+        name: &str,
+    ) -> Result<wgpu::ComputePipeline> {
+        let kernel = shader::kernel(name)?;
+        let source = shader::compose(kernel)?;
+        let label = kernel.label;
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some(label),
+            source: wgpu::ShaderSource::Wgsl(source.into()),
+        });
+        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(label),
+            layout: None,
+            module: &module,
+            entry_point: Some("main"),
+            compilation_options: Default::default(),
+            cache: None,
+        });
+        match pollster::block_on(scope.pop()) {
+            None => Ok(pipeline),
+            Some(error) => Err(Error::Gpu {
+                kernel: label,
+                reason: error.to_string(),
+            }),
+        }
+    }
+
+    /// Waits for all submitted work, reporting a device loss as an error.
+    pub(crate) fn wait(&self, kernel: &'static str) -> Result<()> {
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map(|_| ())
+            .map_err(|e| Error::Gpu {
+                kernel,
+                reason: e.to_string(),
+            })
+    }
+}
+
+/// Where the computation runs, as the user asked for it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum DeviceChoice {
+    /// The GPU if one opens, else the CPU with a notice.
+    #[default]
+    Auto,
+    /// The GPU, or an error.
+    Gpu,
+    /// The CPU; wgpu is never touched.
+    Cpu,
+}
+
+/// Where the computation runs, resolved.
+#[derive(Debug)]
+pub enum Executor {
+    /// On this GPU.
+    Gpu(Box<GpuContext>),
+    /// On the CPU reference path.
+    Cpu,
+}
+
+impl Executor {
+    /// Resolves `choice`; with `Auto` and no adapter, returns the CPU path and the reason as a
+    /// notice for the user.
+    pub fn open(choice: DeviceChoice) -> Result<(Executor, Option<String>)> {
+        match choice {
+            DeviceChoice::Cpu => Ok((Executor::Cpu, None)),
+            DeviceChoice::Gpu => Ok((Executor::Gpu(Box::new(GpuContext::new()?)), None)),
+            DeviceChoice::Auto => match GpuContext::new() {
+                Ok(context) => Ok((Executor::Gpu(Box::new(context)), None)),
+                Err(error) => Ok((Executor::Cpu, Some(format!("{error}; using the CPU path")))),
+            },
+        }
+    }
+
+    /// The GPU context, if the executor is a GPU.
+    #[must_use]
+    pub fn gpu(&self) -> Option<&GpuContext> {
+        match self {
+            Executor::Gpu(context) => Some(context),
+            Executor::Cpu => None,
+        }
+    }
+}

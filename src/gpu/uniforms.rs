@@ -1,0 +1,61 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Structs shared with WGSL. Each is `#[repr(C)]` Pod with explicit padding and names its WGSL
+//! twin; `tests/layout.rs` round-trips each through the GPU.
+
+use bytemuck::{Pod, Zeroable};
+
+use crate::lens::UniversalLens;
+
+/// A universal lens as the GPU reads it.
+///
+/// This struct must be kept in sync with `UniversalLens` in `shaders/shared/universal_lens.wgsl`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+#[repr(C)]
+pub struct UniversalLensGpu {
+    /// Model parameter.
+    pub k: f32,
+    /// Focal length, pixels.
+    pub focal_px: f32,
+    /// Principal point x.
+    pub cx: f32,
+    /// Principal point y.
+    pub cy: f32,
+    /// Domain bound, radians.
+    pub theta_max: f32,
+    /// 1 when `theta_max` itself is in the domain.
+    pub theta_max_inclusive: u32,
+    /// Picture width.
+    pub width: u32,
+    /// Picture height.
+    pub height: u32,
+}
+
+impl From<&UniversalLens> for UniversalLensGpu {
+    fn from(lens: &UniversalLens) -> Self {
+        let bound = lens.theta_max();
+        UniversalLensGpu {
+            k: lens.k as f32,
+            focal_px: lens.focal_px as f32,
+            cx: lens.cx as f32,
+            cy: lens.cy as f32,
+            theta_max: bound.angle as f32,
+            theta_max_inclusive: u32::from(bound.inclusive),
+            width: lens.width,
+            height: lens.height,
+        }
+    }
+}
+
+/// Parameters of one band of the bake kernel.
+///
+/// This struct must be kept in sync with `BakeParams` in `shaders/bake.wgsl`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+#[repr(C)]
+pub struct BakeParamsGpu {
+    /// The lens.
+    pub lens: UniversalLensGpu,
+    /// First pixel (x, y) of the band.
+    pub origin: [u32; 2],
+    /// Band size (width, height) in pixels.
+    pub size: [u32; 2],
+}

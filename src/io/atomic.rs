@@ -1,0 +1,113 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Atomic output: write a temporary file beside the target, then rename it into place, so a
+//! reader never sees half a file and a failed write leaves nothing behind.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+
+/// Whether an existing output may be replaced.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Overwrite {
+    /// Refuse to replace an existing file.
+    #[default]
+    Refuse,
+    /// Replace an existing file.
+    Allow,
+}
+
+/// Checks that `output` may be written: it is none of `inputs` and, unless allowed, does not
+/// exist yet.
+pub fn check_output(output: &Path, inputs: &[&Path], overwrite: Overwrite) -> Result<()> {
+    let canonical_output = canonical_or_joined(output);
+    for input in inputs {
+        if canonical_or_joined(input) == canonical_output {
+            return Err(Error::RefusedOverwrite {
+                path: output.to_path_buf(),
+                reason: "the output is also an input; inputs are never overwritten".into(),
+            });
+        }
+    }
+    if overwrite == Overwrite::Refuse && output.exists() {
+        return Err(Error::RefusedOverwrite {
+            path: output.to_path_buf(),
+            reason: "already exists (pass --overwrite to replace it)".into(),
+        });
+    }
+    Ok(())
+}
+
+fn canonical_or_joined(path: &Path) -> PathBuf {
+    if let Ok(canonical) = path.canonicalize() {
+        return canonical;
+    }
+    let parent = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    match (parent.canonicalize(), path.file_name()) {
+        (Ok(dir), Some(name)) => dir.join(name),
+        _ => path.to_path_buf(),
+    }
+}
+
+/// Writes `path` atomically: `write` fills a temporary file in the same directory, which is
+/// renamed over `path` only if `write` succeeds.
+pub fn write_atomically<F>(path: &Path, write: F) -> Result<()>
+where
+    F: FnOnce(&mut BufWriter<File>) -> Result<()>,
+{
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .ok_or_else(|| Error::format(path, "an output path needs a file name"))?;
+    let temp = dir.join(format!(
+        ".{}.visphere-{}.tmp",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let result = (|| {
+        let file = File::create(&temp).map_err(|e| Error::io(&temp, e))?;
+        let mut writer = BufWriter::with_capacity(1 << 20, file);
+        write(&mut writer)?;
+        writer.flush().map_err(|e| Error::io(&temp, e))?;
+        drop(writer);
+        std::fs::rename(&temp, path).map_err(|e| Error::io(path, e))
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&temp);
+    }
+    result
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn failed_write_leaves_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("out.bin");
+        let result = write_atomically(&target, |w| {
+            w.write_all(b"partial").unwrap();
+            Err(Error::Degenerate("stop".into()))
+        });
+        assert!(result.is_err());
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
+
+    #[test]
+    fn refuses_existing_and_input_outputs() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("a.png");
+        std::fs::write(&file, b"x").unwrap();
+        assert!(check_output(&file, &[], Overwrite::Refuse).is_err());
+        assert!(check_output(&file, &[], Overwrite::Allow).is_ok());
+        assert!(check_output(&file, &[&file], Overwrite::Allow).is_err());
+    }
+}

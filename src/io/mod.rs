@@ -1,0 +1,5 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Files: atomic output and the vector-map formats.
+
+pub mod atomic;
+pub mod vector_map;

@@ -1,0 +1,168 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Lens files: the TOML a user writes by hand and passes as `--lens FILE`.
+//!
+//! ```toml
+//! model = "universal"      # or "vector-map" with path = "map.exr"
+//! k = 0.0                  # [-1, 1]: 1 rectilinear ... -1 orthographic
+//! width = 2048
+//! height = 2048
+//! fov_deg = 200.0          # with fov_axis = "horizontal" | "vertical" | "diagonal"
+//! # or instead of fov_deg: focal_px = 586.7, and optionally cx = 1023.5, cy = 1023.5
+//! ```
+//!
+//! A `.exr` or `.png` path given where a lens file is expected is read as a vector-map lens.
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use super::Lens;
+use super::universal::{FovAxis, UniversalLens};
+use super::vector_map::VectorMapLens;
+use crate::error::{Error, Result};
+use crate::io::vector_map::read_vector_map;
+
+/// The fields of a lens file, as written; [`LensFile::resolve`] checks them.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LensFile {
+    /// "universal" (default) or "vector-map".
+    pub model: Option<String>,
+    /// Universal model parameter.
+    pub k: Option<f64>,
+    /// Picture width in pixels.
+    pub width: Option<u32>,
+    /// Picture height in pixels.
+    pub height: Option<u32>,
+    /// Field of view in degrees along `fov_axis`.
+    pub fov_deg: Option<f64>,
+    /// Where `fov_deg` is measured.
+    pub fov_axis: Option<FovAxis>,
+    /// Focal length in pixels, instead of `fov_deg`.
+    pub focal_px: Option<f64>,
+    /// Principal point x (with `focal_px`; default (W − 1)/2).
+    pub cx: Option<f64>,
+    /// Principal point y (with `focal_px`; default (H − 1)/2).
+    pub cy: Option<f64>,
+    /// Vector-map file, relative to the lens file.
+    pub path: Option<PathBuf>,
+}
+
+/// The models a lens file may name.
+const KNOWN_MODELS: &str = "\"universal\", \"vector-map\"";
+
+/// Reads a lens: a TOML lens file, or a vector map (`.exr`, `.png`) used directly.
+pub fn load_lens(path: &Path) -> Result<Lens> {
+    if is_vector_map_path(path) {
+        return Ok(Lens::VectorMap(VectorMapLens::new(read_vector_map(path)?)?));
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let file: LensFile = toml::from_str(&text).map_err(|e| Error::LensFileSyntax {
+        path: path.to_path_buf(),
+        reason: e.to_string().trim_end().replace('\n', " | "),
+    })?;
+    file.resolve(path)
+}
+
+fn is_vector_map_path(path: &Path) -> bool {
+    matches!(
+        path.extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref(),
+        Some("exr" | "png")
+    )
+}
+
+impl LensFile {
+    /// Checks the fields and builds the lens; `origin` names the file in errors and anchors a
+    /// relative vector-map path.
+    pub fn resolve(&self, origin: &Path) -> Result<Lens> {
+        let name = origin.display().to_string();
+        let invalid = |field: &'static str, reason: String| Error::InvalidLens {
+            source_name: name.clone(),
+            field,
+            reason,
+        };
+        match self.model.as_deref().unwrap_or("universal") {
+            "universal" => {}
+            "vector-map" => {
+                let relative = self
+                    .path
+                    .as_ref()
+                    .ok_or_else(|| invalid("path", "a vector-map lens needs `path`".into()))?;
+                for (field, present) in [
+                    ("k", self.k.is_some()),
+                    ("fov_deg", self.fov_deg.is_some()),
+                    ("focal_px", self.focal_px.is_some()),
+                ] {
+                    if present {
+                        return Err(invalid(field, "does not apply to a vector-map lens".into()));
+                    }
+                }
+                let map_path = origin.parent().unwrap_or(Path::new(".")).join(relative);
+                let map = read_vector_map(&map_path)?;
+                for (field, wanted, actual) in [
+                    ("width", self.width, map.width),
+                    ("height", self.height, map.height),
+                ] {
+                    if let Some(wanted) = wanted.filter(|w| *w != actual) {
+                        return Err(invalid(
+                            field,
+                            format!("{wanted} does not match the map's {actual}"),
+                        ));
+                    }
+                }
+                return VectorMapLens::new(map).map(Lens::VectorMap);
+            }
+            other => {
+                return Err(invalid(
+                    "model",
+                    format!("unknown model \"{other}\"; known: {KNOWN_MODELS}"),
+                ));
+            }
+        }
+        if self.path.is_some() {
+            return Err(invalid("path", "only a vector-map lens has a path".into()));
+        }
+        let k = self.k.ok_or_else(|| invalid("k", "missing".into()))?;
+        let width = self
+            .width
+            .ok_or_else(|| invalid("width", "missing".into()))?;
+        let height = self
+            .height
+            .ok_or_else(|| invalid("height", "missing".into()))?;
+        let rename = |error: Error| match error {
+            Error::InvalidLens { field, reason, .. } => invalid(field, reason),
+            other => other,
+        };
+        let lens = match (self.fov_deg, self.focal_px) {
+            (Some(_), Some(_)) => {
+                return Err(invalid(
+                    "focal_px",
+                    "give either fov_deg or focal_px, not both".into(),
+                ));
+            }
+            (None, None) => return Err(invalid("fov_deg", "missing (or give focal_px)".into())),
+            (Some(fov), None) => {
+                if self.cx.is_some() || self.cy.is_some() {
+                    return Err(invalid(
+                        "cx",
+                        "a lens given by fov_deg is centred; give focal_px to set cx, cy".into(),
+                    ));
+                }
+                UniversalLens::from_fov(k, fov, self.fov_axis.unwrap_or_default(), width, height)
+            }
+            (None, Some(focal)) => {
+                if self.fov_axis.is_some() {
+                    return Err(invalid("fov_axis", "only applies with fov_deg".into()));
+                }
+                let cx = self.cx.unwrap_or((f64::from(width) - 1.0) / 2.0);
+                let cy = self.cy.unwrap_or((f64::from(height) - 1.0) / 2.0);
+                UniversalLens::new(k, focal, cx, cy, width, height)
+            }
+        }
+        .map_err(rename)?;
+        Ok(Lens::Universal(lens))
+    }
+}

@@ -1,0 +1,86 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Lenses: maps between OpenCV pixel coordinates and unit incidence vectors in the OpenCV camera
+//! frame (x right, y down, z forward).
+
+mod file;
+mod paper;
+mod universal;
+mod vector_map;
+
+pub use file::{LensFile, load_lens};
+pub use paper::paper_rectilinear_incidence;
+pub use universal::{
+    FovAxis, ThetaMax, UniversalLens, focal_from_half_fov, radius_over_focal,
+    theta_of_radius_over_focal,
+};
+pub use vector_map::{VectorMap, VectorMapLens};
+
+use glam::{DVec2, DVec3};
+
+/// Any lens visphere can use: the parametric model or a perspective vector map.
+#[derive(Clone, Debug)]
+pub enum Lens {
+    /// Fober's universal perspective model.
+    Universal(UniversalLens),
+    /// A baked or measured perspective vector map.
+    VectorMap(VectorMapLens),
+}
+
+impl Lens {
+    /// Picture width in pixels.
+    #[must_use]
+    pub fn width(&self) -> u32 {
+        match self {
+            Lens::Universal(lens) => lens.width,
+            Lens::VectorMap(lens) => lens.width(),
+        }
+    }
+
+    /// Picture height in pixels.
+    #[must_use]
+    pub fn height(&self) -> u32 {
+        match self {
+            Lens::Universal(lens) => lens.height,
+            Lens::VectorMap(lens) => lens.height(),
+        }
+    }
+
+    /// Whether a pixel position lies on the picture, [−0.5, W − 0.5] × [−0.5, H − 0.5].
+    #[must_use]
+    pub fn contains_pixel(&self, pixel: DVec2) -> bool {
+        match self {
+            Lens::Universal(lens) => lens.contains_pixel(pixel),
+            Lens::VectorMap(lens) => lens.contains_pixel(pixel),
+        }
+    }
+
+    /// Unit incidence vector of a pixel, or `None` outside the lens's domain.
+    #[must_use]
+    pub fn pixel_to_direction(&self, pixel: DVec2) -> Option<DVec3> {
+        match self {
+            Lens::Universal(lens) => lens.pixel_to_direction(pixel),
+            Lens::VectorMap(lens) => lens.pixel_to_direction(pixel),
+        }
+    }
+
+    /// Pixel of a direction, or `None` outside the lens's domain.
+    #[must_use]
+    pub fn direction_to_pixel(&self, direction: DVec3) -> Option<DVec2> {
+        match self {
+            Lens::Universal(lens) => lens.direction_to_pixel(direction),
+            Lens::VectorMap(lens) => lens.direction_to_pixel(direction),
+        }
+    }
+
+    /// A one-line description for file headers and logs.
+    #[must_use]
+    pub fn describe(&self) -> String {
+        match self {
+            Lens::Universal(l) => format!(
+                "universal k={} focal_px={} cx={} cy={} width={} height={}",
+                l.k, l.focal_px, l.cx, l.cy, l.width, l.height
+            ),
+            Lens::VectorMap(l) => format!("vector-map {}x{}", l.width(), l.height()),
+        }
+    }
+}

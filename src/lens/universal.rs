@@ -1,0 +1,438 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Fober's universal perspective model: one parameter k from orthographic to rectilinear.
+//!
+//! # Model (paper convention, k = +1 rectilinear; universal-model.md §2.1)
+//!
+//! | | k > 0 | k = 0 | k < 0 |
+//! |---|---|---|---|
+//! | forward r(θ) | f·tan(kθ)/k | f·θ | f·sin(\|k\|θ)/\|k\| |
+//! | inverse θ(r) | atan(k·r/f)/k | r/f | asin(\|k\|·r/f)/\|k\| |
+//! | f from FOV, θ(r_Ω) = Ω/2 | k·r_Ω/tan(kΩ/2) | r_Ω/(Ω/2) | \|k\|·r_Ω/sin(\|k\|Ω/2) |
+//!
+//! Named cases: k = 1 rectilinear, 0.5 stereographic, 0 equidistant, −0.5 equisolid,
+//! −1 orthographic.
+//!
+//! # Conventions (universal-model.md §4.1)
+//!
+//! * Camera frame: OpenCV, x right, y down, z forward.
+//! * Pixels: OpenCV, the centre of the top-left pixel is (0, 0); the picture spans
+//!   [−0.5, W − 0.5] × [−0.5, H − 0.5]; the centred principal point is ((W − 1)/2, (H − 1)/2).
+//! * Radii and focal lengths are in pixels, so r/f is the same as in corner-normalised units.
+//! * Incidence vector of a pixel at offset d = p − c from the principal point, r = |d|:
+//!   v = (sin θ · d_x/r, sin θ · d_y/r, cos θ), v = (0, 0, 1) at r = 0.
+//!
+//! This module is mirrored in WGSL by `shaders/shared/universal_lens.wgsl`; if changing one,
+//! also change the other.
+
+use std::f64::consts::{FRAC_PI_2, PI};
+
+use glam::{DVec2, DVec3};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// Where a field of view is measured, centred on the principal point (universal-model.md §4.2).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FovAxis {
+    /// From the left to the right edge: r_Ω = W/2.
+    #[default]
+    Horizontal,
+    /// From the top to the bottom edge: r_Ω = H/2.
+    Vertical,
+    /// From corner to corner: r_Ω = √(W² + H²)/2.
+    Diagonal,
+}
+
+impl FovAxis {
+    /// The radius in pixels, from the centre, at which θ = Ω/2.
+    #[must_use]
+    pub fn reference_radius_px(self, width: u32, height: u32) -> f64 {
+        let (w, h) = (f64::from(width), f64::from(height));
+        match self {
+            FovAxis::Horizontal => w / 2.0,
+            FovAxis::Vertical => h / 2.0,
+            FovAxis::Diagonal => w.hypot(h) / 2.0,
+        }
+    }
+}
+
+/// The largest incidence angle the model maps to a finite radius, for a given k (§3).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ThetaMax {
+    /// The bound, in radians: min(π/(2|k|), π), π at k = 0.
+    pub angle: f64,
+    /// Whether θ = `angle` itself is in the domain (false where r → ∞, k ≥ 0.5).
+    pub inclusive: bool,
+}
+
+impl ThetaMax {
+    /// The domain bound for k.
+    #[must_use]
+    pub fn of(k: f64) -> ThetaMax {
+        if k == 0.0 {
+            return ThetaMax {
+                angle: PI,
+                inclusive: true,
+            };
+        }
+        let pole = FRAC_PI_2 / k.abs();
+        if pole > PI {
+            ThetaMax {
+                angle: PI,
+                inclusive: true,
+            }
+        } else {
+            // k > 0: tan(kθ) has its pole at θ = π/(2k), excluded. k < 0: sin(|k|θ) peaks there
+            // and folds over beyond, so the peak itself is the last valid angle.
+            ThetaMax {
+                angle: pole,
+                inclusive: k < 0.0,
+            }
+        }
+    }
+
+    /// Whether θ (radians, ≥ 0) lies in the domain.
+    #[must_use]
+    pub fn admits(self, theta: f64) -> bool {
+        theta >= 0.0
+            && if self.inclusive {
+                theta <= self.angle
+            } else {
+                theta < self.angle
+            }
+    }
+}
+
+/// r/f for incidence angle θ, or `None` outside the model's domain (forward model, f = 1).
+#[must_use]
+pub fn radius_over_focal(theta: f64, k: f64) -> Option<f64> {
+    if !ThetaMax::of(k).admits(theta) {
+        return None;
+    }
+    Some(if k > 0.0 {
+        (k * theta).tan() / k
+    } else if k < 0.0 {
+        (k.abs() * theta).sin() / k.abs()
+    } else {
+        theta
+    })
+}
+
+/// θ for radius r/f, or `None` where the model has no incidence angle (inverse model, f = 1).
+#[must_use]
+pub fn theta_of_radius_over_focal(r: f64, k: f64) -> Option<f64> {
+    if !(r >= 0.0) {
+        return None;
+    }
+    let theta = if k > 0.0 {
+        (k * r).atan() / k
+    } else if k < 0.0 {
+        let s = k.abs() * r;
+        if s > 1.0 {
+            return None;
+        }
+        s.asin() / k.abs()
+    } else {
+        r
+    };
+    ThetaMax::of(k).admits(theta).then_some(theta)
+}
+
+/// Focal length such that θ(r_Ω) = half_fov, in the unit of r_Ω; `None` where the model cannot
+/// reach that angle (for example 180° rectilinear).
+#[must_use]
+pub fn focal_from_half_fov(half_fov: f64, reference_radius: f64, k: f64) -> Option<f64> {
+    if !(half_fov > 0.0) || !(reference_radius > 0.0) {
+        return None;
+    }
+    radius_over_focal(half_fov, k).map(|r_over_f| reference_radius / r_over_f)
+}
+
+/// A camera described by the universal perspective model.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct UniversalLens {
+    /// Model parameter in [−1, 1]: 1 rectilinear, 0.5 stereographic, 0 equidistant,
+    /// −0.5 equisolid, −1 orthographic.
+    pub k: f64,
+    /// Paraxial focal length in pixels (dr/dθ at θ = 0).
+    pub focal_px: f64,
+    /// Principal point x, OpenCV pixel coordinates.
+    pub cx: f64,
+    /// Principal point y, OpenCV pixel coordinates.
+    pub cy: f64,
+    /// Picture width in pixels.
+    pub width: u32,
+    /// Picture height in pixels.
+    pub height: u32,
+}
+
+impl UniversalLens {
+    /// A lens from its parameters, checked: |k| ≤ 1, focal length and size positive, principal
+    /// point finite.
+    pub fn new(k: f64, focal_px: f64, cx: f64, cy: f64, width: u32, height: u32) -> Result<Self> {
+        let invalid = |field, reason: String| Error::InvalidLens {
+            source_name: "lens".into(),
+            field,
+            reason,
+        };
+        if !(-1.0..=1.0).contains(&k) {
+            return Err(invalid("k", format!("{k} is outside [-1, 1]")));
+        }
+        if !(focal_px.is_finite() && focal_px > 0.0) {
+            return Err(invalid(
+                "focal_px",
+                format!("{focal_px} is not a positive focal length"),
+            ));
+        }
+        if width == 0 {
+            return Err(invalid("width", "must be at least 1 pixel".into()));
+        }
+        if height == 0 {
+            return Err(invalid("height", "must be at least 1 pixel".into()));
+        }
+        if !cx.is_finite() {
+            return Err(invalid("cx", format!("{cx} is not finite")));
+        }
+        if !cy.is_finite() {
+            return Err(invalid("cy", format!("{cy} is not finite")));
+        }
+        Ok(UniversalLens {
+            k,
+            focal_px,
+            cx,
+            cy,
+            width,
+            height,
+        })
+    }
+
+    /// A centred lens whose field of view along `axis` is `fov_deg` degrees (up to 360 where the
+    /// model reaches it).
+    pub fn from_fov(k: f64, fov_deg: f64, axis: FovAxis, width: u32, height: u32) -> Result<Self> {
+        let invalid = |field, reason: String| Error::InvalidLens {
+            source_name: "lens".into(),
+            field,
+            reason,
+        };
+        if !(-1.0..=1.0).contains(&k) {
+            return Err(invalid("k", format!("{k} is outside [-1, 1]")));
+        }
+        if !(fov_deg.is_finite() && fov_deg > 0.0 && fov_deg <= 360.0) {
+            return Err(invalid("fov_deg", format!("{fov_deg} is not in (0, 360]")));
+        }
+        let limit = ThetaMax::of(k);
+        let half = fov_deg.to_radians() / 2.0;
+        let focal_px = focal_from_half_fov(half, axis.reference_radius_px(width, height), k)
+            .ok_or_else(|| {
+                let bound = 2.0 * limit.angle.to_degrees();
+                let relation = if limit.inclusive { "at most" } else { "below" };
+                invalid(
+                    "fov_deg",
+                    format!("{fov_deg} degrees is out of reach for k = {k}: the model needs {relation} {bound:.6} degrees"),
+                )
+            })?;
+        let cx = (f64::from(width) - 1.0) / 2.0;
+        let cy = (f64::from(height) - 1.0) / 2.0;
+        UniversalLens::new(k, focal_px, cx, cy, width, height)
+    }
+
+    /// The domain bound of this lens's k.
+    #[must_use]
+    pub fn theta_max(&self) -> ThetaMax {
+        ThetaMax::of(self.k)
+    }
+
+    /// Image radius in pixels of incidence angle θ, or `None` outside the domain.
+    #[must_use]
+    pub fn radius_of_theta(&self, theta: f64) -> Option<f64> {
+        radius_over_focal(theta, self.k).map(|r| r * self.focal_px)
+    }
+
+    /// Incidence angle of image radius r (pixels), or `None` outside the domain.
+    #[must_use]
+    pub fn theta_of_radius(&self, radius_px: f64) -> Option<f64> {
+        theta_of_radius_over_focal(radius_px / self.focal_px, self.k)
+    }
+
+    /// The field of view in degrees along `axis`, through the principal point, measured to the
+    /// picture's edges; `None` where an edge lies outside the model's domain.
+    #[must_use]
+    pub fn fov_deg(&self, axis: FovAxis) -> Option<f64> {
+        let (w, h) = (f64::from(self.width), f64::from(self.height));
+        let (left, right, top, bottom) = (
+            self.cx + 0.5,
+            w - 0.5 - self.cx,
+            self.cy + 0.5,
+            h - 0.5 - self.cy,
+        );
+        let angle = |r: f64| self.theta_of_radius(r);
+        match axis {
+            FovAxis::Horizontal => Some((angle(left)? + angle(right)?).to_degrees()),
+            FovAxis::Vertical => Some((angle(top)? + angle(bottom)?).to_degrees()),
+            FovAxis::Diagonal => {
+                Some((angle(left.hypot(top))? + angle(right.hypot(bottom))?).to_degrees())
+            }
+        }
+    }
+
+    /// Whether a pixel position lies on the picture, [−0.5, W − 0.5] × [−0.5, H − 0.5].
+    #[must_use]
+    pub fn contains_pixel(&self, pixel: DVec2) -> bool {
+        pixel.x >= -0.5
+            && pixel.y >= -0.5
+            && pixel.x <= f64::from(self.width) - 0.5
+            && pixel.y <= f64::from(self.height) - 0.5
+    }
+
+    /// Unit incidence vector of a pixel, or `None` where the model has no direction for it.
+    ///
+    /// The pixel need not lie on the picture: the model extends past its edges.
+    #[must_use]
+    pub fn pixel_to_direction(&self, pixel: DVec2) -> Option<DVec3> {
+        let offset = pixel - DVec2::new(self.cx, self.cy);
+        let radius = offset.length();
+        if !radius.is_finite() {
+            return None;
+        }
+        let theta = self.theta_of_radius(radius)?;
+        if radius == 0.0 {
+            return Some(DVec3::Z);
+        }
+        let (sin_theta, cos_theta) = theta.sin_cos();
+        let lateral = offset * (sin_theta / radius);
+        Some(DVec3::new(lateral.x, lateral.y, cos_theta))
+    }
+
+    /// Pixel of a direction (any length > 0), or `None` outside the model's domain.
+    ///
+    /// The back pole (−z) has no azimuth; it maps to a pixel only where the model's image of it
+    /// is a single point, which it is not for k ≥ 0 at 360°, so it is `None` unless it is the
+    /// picture's own centre (never).
+    #[must_use]
+    pub fn direction_to_pixel(&self, direction: DVec3) -> Option<DVec2> {
+        let lateral = DVec2::new(direction.x, direction.y);
+        let lateral_len = lateral.length();
+        if !(lateral_len.is_finite() && direction.z.is_finite()) {
+            return None;
+        }
+        if lateral_len == 0.0 {
+            // On the axis: the front pole is the principal point, the back pole has no azimuth.
+            return (direction.z > 0.0).then_some(DVec2::new(self.cx, self.cy));
+        }
+        let theta = lateral_len.atan2(direction.z);
+        let radius = self.radius_of_theta(theta)?;
+        Some(DVec2::new(self.cx, self.cy) + lateral * (radius / lateral_len))
+    }
+
+    /// Pixel of a direction with the 2×3 Jacobian ∂pixel/∂direction (rows x, y), or `None`
+    /// outside the domain or on the optical axis's back pole.
+    ///
+    /// With ρ = |(d_x, d_y)|, θ = atan2(ρ, d_z), u = (d_x, d_y)/ρ and g(θ) = r(θ)/ρ, the pixel is
+    /// c + g·(d_x, d_y), so ∂p/∂d = g·[I | 0] + (d_x, d_y)ᵀ ∇g, with
+    /// ∇g = (r′(θ)∇θ − (r/ρ)∇ρ)/ρ, ∇θ = (d_z·u, −ρ)/|d|², ∇ρ = (u, 0).
+    #[must_use]
+    pub fn direction_to_pixel_with_jacobian(&self, d: DVec3) -> Option<(DVec2, [DVec3; 2])> {
+        let lateral = DVec2::new(d.x, d.y);
+        let rho = lateral.length();
+        let pixel = self.direction_to_pixel(d)?;
+        let norm2 = d.length_squared();
+        if rho < 1e-12 * norm2.sqrt() {
+            // Near the front pole the map is linear: p = c + f·(d_x, d_y)/d_z.
+            let scale = self.focal_px / d.z;
+            let jx = DVec3::new(scale, 0.0, -scale * d.x / d.z);
+            let jy = DVec3::new(0.0, scale, -scale * d.y / d.z);
+            return Some((pixel, [jx, jy]));
+        }
+        let theta = rho.atan2(d.z);
+        let radius = self.radius_of_theta(theta)?;
+        let dr_dtheta = self.radius_derivative(theta);
+        let unit = lateral / rho;
+        let grad_theta = DVec3::new(d.z * unit.x, d.z * unit.y, -rho) / norm2;
+        let grad_rho = DVec3::new(unit.x, unit.y, 0.0);
+        let g = radius / rho;
+        let grad_g = (grad_theta * dr_dtheta - grad_rho * g) / rho;
+        let jx = DVec3::new(g, 0.0, 0.0) + grad_g * d.x;
+        let jy = DVec3::new(0.0, g, 0.0) + grad_g * d.y;
+        Some((pixel, [jx, jy]))
+    }
+
+    /// dr/dθ in pixels per radian: f/cos²(kθ), f, f·cos(|k|θ).
+    #[must_use]
+    pub fn radius_derivative(&self, theta: f64) -> f64 {
+        let k = self.k;
+        self.focal_px
+            * if k > 0.0 {
+                let c = (k * theta).cos();
+                1.0 / (c * c)
+            } else if k < 0.0 {
+                (k.abs() * theta).cos()
+            } else {
+                1.0
+            }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn theta_max_matches_the_domain_table() {
+        let cases = [
+            (1.0, 90.0, false),
+            (0.75, 120.0, false),
+            (0.5, 180.0, false),
+            (0.25, 180.0, true),
+            (0.0, 180.0, true),
+            (-0.25, 180.0, true),
+            (-0.5, 180.0, true),
+            (-0.75, 120.0, true),
+            (-1.0, 90.0, true),
+        ];
+        for (k, deg, inclusive) in cases {
+            let bound = ThetaMax::of(k);
+            assert!((bound.angle.to_degrees() - deg).abs() < 1e-12, "k = {k}");
+            assert_eq!(bound.inclusive, inclusive, "k = {k}");
+        }
+    }
+
+    #[test]
+    fn back_pole_has_no_pixel() {
+        let lens = UniversalLens::from_fov(0.0, 360.0, FovAxis::Horizontal, 100, 100).unwrap();
+        assert_eq!(lens.direction_to_pixel(DVec3::NEG_Z), None);
+        assert_eq!(
+            lens.direction_to_pixel(DVec3::Z),
+            Some(DVec2::new(49.5, 49.5))
+        );
+    }
+
+    #[test]
+    fn jacobian_matches_finite_differences() {
+        for k in [1.0, 0.5, 0.0, -0.5, -1.0] {
+            let lens = UniversalLens::from_fov(k, 170.0, FovAxis::Diagonal, 640, 480).unwrap();
+            for d in [
+                DVec3::new(0.3, -0.2, 0.9),
+                DVec3::new(-0.5, 0.4, 0.2),
+                DVec3::new(0.01, 0.0, 1.0),
+            ] {
+                let (_, jac) = lens.direction_to_pixel_with_jacobian(d).unwrap();
+                for axis in 0..3 {
+                    let mut step = DVec3::ZERO;
+                    step[axis] = 1e-6;
+                    let plus = lens.direction_to_pixel(d + step).unwrap();
+                    let minus = lens.direction_to_pixel(d - step).unwrap();
+                    let numeric = (plus - minus) / 2e-6;
+                    assert!(
+                        (numeric.x - jac[0][axis]).abs() < 1e-4 * (1.0 + numeric.x.abs()),
+                        "k={k} d={d} axis={axis}"
+                    );
+                    assert!(
+                        (numeric.y - jac[1][axis]).abs() < 1e-4 * (1.0 + numeric.y.abs()),
+                        "k={k} d={d} axis={axis}"
+                    );
+                }
+            }
+        }
+    }
+}

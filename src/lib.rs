@@ -1,0 +1,19 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! visphere: camera geometry on the visual sphere.
+//!
+//! * [`lens`]: Fober's universal perspective model and perspective vector maps, mapping OpenCV
+//!   pixels to unit incidence vectors in the OpenCV camera frame (x right, y down, z forward)
+//!   and back.
+//! * [`gpu`]: the headless wgpu context and the host side of each WGSL kernel in `shaders/`.
+//! * [`cpu`]: the CPU twin of each kernel, the reference the GPU is tested against.
+//! * [`io`]: vector maps on disk (EXR, 16-bit PNG) and atomic output.
+//! * [`preview`]: pictures that show a vector map to a person.
+
+pub mod cpu;
+pub mod error;
+pub mod gpu;
+pub mod io;
+pub mod lens;
+pub mod preview;
+
+pub use error::{Error, Result};
