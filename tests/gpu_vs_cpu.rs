@@ -155,3 +155,14 @@ fn bake_in_bands_equals_one_dispatch_and_4k_matches_cpu() {
         .fold(0.0, f64::max);
     assert!(worst_norm < 1e-6, "{worst_norm}");
 }
+
+#[test]
+fn bake_into_a_reused_map_equals_a_fresh_one() {
+    let Some(gpu) = common::gpu() else { return };
+    let small = UniversalLens::from_fov(0.5, 250.0, FovAxis::Diagonal, 97, 61).unwrap();
+    let lens = UniversalLens::from_fov(-0.5, 200.0, FovAxis::Horizontal, 130, 90).unwrap();
+    let mut reused = visphere::gpu::bake::bake(gpu, &small).unwrap();
+    let prepared = GpuBake::with_max_band_rows(gpu, &lens, 17).unwrap();
+    prepared.run_into(&mut reused).unwrap();
+    assert_eq!(reused, prepared.run().unwrap());
+}

@@ -2,6 +2,11 @@
 //! The universal lens model against the numeric tables of universal-model.md §10, round trips
 //! over whole domains, and the pose paper's eq. (1).
 
+#![allow(
+    clippy::approx_constant,
+    reason = "the reference tables are copied as printed"
+)]
+
 mod common;
 
 use std::f64::consts::PI;

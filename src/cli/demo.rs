@@ -94,7 +94,7 @@ fn write_text(path: &Path, text: &str) -> anyhow::Result<()> {
         w.write_all(text.as_bytes())
             .map_err(|e| visphere::Error::Io {
                 path: path.to_path_buf(),
-                source: e,
+                error: e,
             })
     })?;
     Ok(())

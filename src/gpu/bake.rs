@@ -6,6 +6,7 @@
 //! twin: [`crate::cpu::bake`].
 
 use glam::Vec4;
+use rayon::prelude::*;
 use wgpu::util::DeviceExt;
 
 use super::GpuContext;
@@ -41,7 +42,8 @@ pub struct GpuBake<'a> {
     rows_per_band: u32,
     params: wgpu::Buffer,
     band: wgpu::Buffer,
-    staging: wgpu::Buffer,
+    /// Where results are mapped from: a copy of `band`, or `band` itself on unified memory.
+    staging: Option<wgpu::Buffer>,
     bind_group: wgpu::BindGroup,
 }
 
@@ -59,8 +61,9 @@ impl<'a> GpuBake<'a> {
     ) -> Result<Self> {
         let limits = context.device.limits();
         let row_bytes = u64::from(lens.width) * TEXEL_BYTES;
-        let max_band_bytes =
-            u64::from(limits.max_storage_buffer_binding_size).min(limits.max_buffer_size);
+        let max_band_bytes = limits
+            .max_storage_buffer_binding_size
+            .min(limits.max_buffer_size);
         if row_bytes > max_band_bytes {
             return Err(Error::Unsupported(format!(
                 "a {}-pixel-wide map needs {row_bytes} bytes per row, above this GPU's binding limit of {max_band_bytes}",
@@ -79,17 +82,24 @@ impl<'a> GpuBake<'a> {
             contents: bytemuck::bytes_of(&BakeParamsGpu::default()),
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         });
+        let band_usage = if context.unified_memory {
+            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::MAP_READ
+        } else {
+            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC
+        };
         let band = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("visphere.bake.band"),
             size: band_bytes,
-            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+            usage: band_usage,
             mapped_at_creation: false,
         });
-        let staging = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("visphere.bake.staging"),
-            size: band_bytes,
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
+        let staging = (!context.unified_memory).then(|| {
+            device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("visphere.bake.staging"),
+                size: band_bytes,
+                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            })
         });
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("visphere.bake.bind_group"),
@@ -149,9 +159,9 @@ impl<'a> GpuBake<'a> {
                 1,
             );
         }
-        if read_back {
+        if let (true, Some(staging)) = (read_back, &self.staging) {
             let bytes = u64::from(self.lens.width) * u64::from(rows) * TEXEL_BYTES;
-            encoder.copy_buffer_to_buffer(&self.band, 0, &self.staging, 0, bytes);
+            encoder.copy_buffer_to_buffer(&self.band, 0, staging, 0, bytes);
         }
         queue.submit([encoder.finish()]);
     }
@@ -165,14 +175,46 @@ impl<'a> GpuBake<'a> {
         Ok(())
     }
 
-    /// Runs the kernel and reads the whole map back.
+    /// Runs the kernel and reads the whole map back into a new map.
     pub fn run(&self) -> Result<VectorMap> {
+        let mut texels: Vec<Vec4> =
+            Vec::with_capacity(self.lens.width as usize * self.lens.height as usize);
+        self.read_bands(|_, bytes| {
+            texels.par_extend(
+                bytes
+                    .par_chunks_exact(TEXEL_BYTES as usize)
+                    .map(bytemuck::pod_read_unaligned::<Vec4>),
+            );
+        })?;
+        VectorMap::new(self.lens.width, self.lens.height, texels)
+    }
+
+    /// Runs the kernel and reads the whole map into `out`, reusing its memory (for baking many
+    /// maps of one size).
+    pub fn run_into(&self, out: &mut VectorMap) -> Result<()> {
+        let count = self.lens.width as usize * self.lens.height as usize;
+        out.width = self.lens.width;
+        out.height = self.lens.height;
+        out.texels.resize(count, Vec4::ZERO);
         let width = self.lens.width as usize;
-        let mut texels = vec![Vec4::ZERO; width * self.lens.height as usize];
+        let texels = &mut out.texels;
+        self.read_bands(|y0, bytes| {
+            let band = &mut texels[y0 as usize * width..][..bytes.len() / TEXEL_BYTES as usize];
+            band.par_chunks_mut(COPY_CHUNK_TEXELS)
+                .zip(bytes.par_chunks(COPY_CHUNK_TEXELS * TEXEL_BYTES as usize))
+                .for_each(|(dst, src)| {
+                    bytemuck::cast_slice_mut::<Vec4, u8>(dst).copy_from_slice(src)
+                });
+        })
+    }
+
+    /// Runs every band and hands its mapped bytes, with its first row, to `sink`.
+    fn read_bands(&self, mut sink: impl FnMut(u32, &[u8])) -> Result<()> {
+        let readable = self.staging.as_ref().unwrap_or(&self.band);
         for (y0, rows) in self.bands() {
             self.encode_band(y0, rows, true);
             let bytes = u64::from(self.lens.width) * u64::from(rows) * TEXEL_BYTES;
-            let slice = self.staging.slice(..bytes);
+            let slice = readable.slice(..bytes);
             slice.map_async(wgpu::MapMode::Read, |_| {});
             self.context.wait(LABEL)?;
             {
@@ -180,15 +222,17 @@ impl<'a> GpuBake<'a> {
                     kernel: LABEL,
                     reason: e.to_string(),
                 })?;
-                let start = y0 as usize * width;
-                let band = &mut texels[start..start + rows as usize * width];
-                bytemuck::cast_slice_mut::<Vec4, u8>(band).copy_from_slice(&view);
+                sink(y0, &view);
             }
-            self.staging.unmap();
+            readable.unmap();
         }
-        VectorMap::new(self.lens.width, self.lens.height, texels)
+        Ok(())
     }
 }
+
+/// Texels per parallel copy task when reading a band back (copies are bound by memory and page
+/// faults, which spread over cores).
+const COPY_CHUNK_TEXELS: usize = 1 << 16;
 
 /// The perspective vector map of `lens`, computed on the GPU.
 pub fn bake(context: &GpuContext, lens: &UniversalLens) -> Result<VectorMap> {

@@ -12,7 +12,7 @@ pub mod uniforms;
 
 use crate::error::{Error, Result};
 
-/// Features the kernels use; none beyond WebGPU's core so far.
+/// Features the kernels need; none beyond WebGPU's core so far.
 const REQUIRED_FEATURES: wgpu::Features = wgpu::Features::empty();
 
 /// An open GPU: adapter, device, queue and the kernels' pipelines.
@@ -25,6 +25,10 @@ pub struct GpuContext {
     pub device: wgpu::Device,
     /// Its queue.
     pub queue: wgpu::Queue,
+    /// Whether storage buffers can be mapped directly (`MAPPABLE_PRIMARY_BUFFERS`), requested
+    /// only where GPU memory is host memory (CPU and integrated adapters, lavapipe among them):
+    /// results are then read without a staging copy.
+    pub(crate) unified_memory: bool,
     pub(crate) kernels: Kernels,
 }
 
@@ -65,10 +69,21 @@ impl GpuContext {
                 ),
             });
         }
+        let unified_memory = matches!(
+            info.device_type,
+            wgpu::DeviceType::Cpu | wgpu::DeviceType::IntegratedGpu
+        ) && adapter
+            .features()
+            .contains(wgpu::Features::MAPPABLE_PRIMARY_BUFFERS);
+        let optional = if unified_memory {
+            wgpu::Features::MAPPABLE_PRIMARY_BUFFERS
+        } else {
+            wgpu::Features::empty()
+        };
         let (device, queue) = adapter
             .request_device(&wgpu::DeviceDescriptor {
                 label: Some("visphere"),
-                required_features: REQUIRED_FEATURES,
+                required_features: REQUIRED_FEATURES | optional,
                 required_limits: adapter.limits(),
                 ..Default::default()
             })
@@ -84,6 +99,7 @@ impl GpuContext {
             adapter,
             device,
             queue,
+            unified_memory,
             kernels,
         })
     }

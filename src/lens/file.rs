@@ -101,7 +101,7 @@ impl LensFile {
                     }
                 }
                 let map_path = origin.parent().unwrap_or(Path::new(".")).join(relative);
-                let map = read_vector_map(&map_path)?;
+                let map = read_vector_map(&map_path).map_err(|e| invalid("path", e.to_string()))?;
                 for (field, wanted, actual) in [
                     ("width", self.width, map.width),
                     ("height", self.height, map.height),

@@ -122,7 +122,7 @@ pub fn radius_over_focal(theta: f64, k: f64) -> Option<f64> {
 /// θ for radius r/f, or `None` where the model has no incidence angle (inverse model, f = 1).
 #[must_use]
 pub fn theta_of_radius_over_focal(r: f64, k: f64) -> Option<f64> {
-    if !(r >= 0.0) {
+    if r.is_nan() || r < 0.0 {
         return None;
     }
     let theta = if k > 0.0 {
@@ -143,7 +143,8 @@ pub fn theta_of_radius_over_focal(r: f64, k: f64) -> Option<f64> {
 /// reach that angle (for example 180° rectilinear).
 #[must_use]
 pub fn focal_from_half_fov(half_fov: f64, reference_radius: f64, k: f64) -> Option<f64> {
-    if !(half_fov > 0.0) || !(reference_radius > 0.0) {
+    if half_fov.is_nan() || half_fov <= 0.0 || reference_radius.is_nan() || reference_radius <= 0.0
+    {
         return None;
     }
     radius_over_focal(half_fov, k).map(|r_over_f| reference_radius / r_over_f)

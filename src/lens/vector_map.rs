@@ -201,7 +201,7 @@ impl VectorMapLens {
             let (a, b, c) = (jx.dot(jx), jx.dot(jy), jy.dot(jy));
             let (rx, ry) = (jx.dot(residual), jy.dot(residual));
             let det = a * c - b * b;
-            if !(det.abs() > 0.0) {
+            if det == 0.0 || !det.is_finite() {
                 return None;
             }
             let step = DVec2::new(c * rx - b * ry, a * ry - b * rx) / det;

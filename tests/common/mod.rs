@@ -8,7 +8,7 @@ use visphere::gpu::GpuContext;
 
 /// The process's GPU context, or `None` (with a printed notice) where no adapter exists.
 /// With `VISPHERE_REQUIRE_GPU=1` (as in CI) a missing adapter fails the test instead.
-pub fn gpu() -> Option<&'static GpuContext> {
+pub(crate) fn gpu() -> Option<&'static GpuContext> {
     static CONTEXT: OnceLock<Option<GpuContext>> = OnceLock::new();
     let context = CONTEXT.get_or_init(|| match GpuContext::new() {
         Ok(context) => Some(context),
@@ -24,6 +24,6 @@ pub fn gpu() -> Option<&'static GpuContext> {
 }
 
 /// Angle in radians between two directions, accurate at small angles.
-pub fn angle_between(a: glam::DVec3, b: glam::DVec3) -> f64 {
+pub(crate) fn angle_between(a: glam::DVec3, b: glam::DVec3) -> f64 {
     a.cross(b).length().atan2(a.dot(b))
 }

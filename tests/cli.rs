@@ -1,0 +1,330 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! The real `visphere` binary, run in a temporary directory.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use visphere::io::vector_map::read_vector_map;
+use visphere::lens::{Lens, load_lens};
+
+struct Run {
+    output: Output,
+}
+
+impl Run {
+    fn code(&self) -> i32 {
+        self.output.status.code().unwrap_or(-1)
+    }
+    fn stdout(&self) -> String {
+        String::from_utf8_lossy(&self.output.stdout).into_owned()
+    }
+    fn stderr(&self) -> String {
+        String::from_utf8_lossy(&self.output.stderr).into_owned()
+    }
+    #[track_caller]
+    fn success(self) -> Self {
+        assert_eq!(
+            self.code(),
+            0,
+            "stdout:\n{}\nstderr:\n{}",
+            self.stdout(),
+            self.stderr()
+        );
+        self
+    }
+}
+
+fn visphere(dir: &Path, args: &[&str]) -> Run {
+    visphere_with_env(dir, args, &[])
+}
+
+fn visphere_with_env(dir: &Path, args: &[&str], env: &[(&str, &str)]) -> Run {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_visphere"));
+    command
+        .current_dir(dir)
+        .args(args)
+        .env("XDG_RUNTIME_DIR", dir);
+    for (key, value) in env {
+        command.env(key, value);
+    }
+    Run {
+        output: command.output().expect("run visphere"),
+    }
+}
+
+/// Environment that hides every Vulkan driver from the loader.
+const NO_VULKAN: &[(&str, &str)] = &[
+    ("VK_ICD_FILENAMES", "/nonexistent/icd.json"),
+    ("VK_DRIVER_FILES", "/nonexistent/icd.json"),
+];
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+const FISHEYE: &str =
+    "model = \"universal\"\nk = 0.0\nwidth = 320\nheight = 240\nfov_deg = 200.0\n";
+
+#[test]
+fn bake_writes_exr_and_png_that_read_back_as_the_lens() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write(d, "fisheye.toml", FISHEYE);
+    let lens = load_lens(&d.join("fisheye.toml")).unwrap();
+    let Lens::Universal(universal) = lens else {
+        unreachable!()
+    };
+    let expected = visphere::cpu::bake::bake(&lens).unwrap();
+    for (device, output) in [("cpu", "map.exr"), ("auto", "map.png"), ("cpu", "half.exr")] {
+        let mut args = vec![
+            "--device",
+            device,
+            "bake",
+            "--lens",
+            "fisheye.toml",
+            "--output",
+            output,
+        ];
+        if output == "half.exr" {
+            args.push("--half");
+        }
+        let run = visphere(d, &args).success();
+        assert!(run.stdout().contains(output), "{}", run.stdout());
+        let map = read_vector_map(&d.join(output)).unwrap();
+        assert_eq!((map.width, map.height), (universal.width, universal.height));
+        let worst = map
+            .texels
+            .iter()
+            .zip(&expected.texels)
+            .filter(|(a, _)| a.w > 0.5)
+            .map(|(a, b)| common::angle_between(a.truncate().as_dvec3(), b.truncate().as_dvec3()))
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-3, "{output}: {worst}");
+    }
+}
+
+#[test]
+fn bad_lens_files_are_refused_in_one_line_naming_the_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let cases = [
+        (
+            "unknown-model.toml",
+            "model = \"kannala\"\nk = 0.0\nwidth = 10\nheight = 10\nfov_deg = 90.0\n",
+            "model",
+        ),
+        (
+            "k.toml",
+            "k = 1.5\nwidth = 10\nheight = 10\nfov_deg = 90.0\n",
+            "`k`",
+        ),
+        (
+            "rectilinear-180.toml",
+            "k = 1.0\nwidth = 10\nheight = 10\nfov_deg = 180.0\n",
+            "`fov_deg`",
+        ),
+        (
+            "no-width.toml",
+            "k = 0.0\nheight = 10\nfov_deg = 90.0\n",
+            "`width`",
+        ),
+        (
+            "focal.toml",
+            "k = 0.0\nwidth = 10\nheight = 10\nfocal_px = -5.0\n",
+            "`focal_px`",
+        ),
+        (
+            "both.toml",
+            "k = 0.0\nwidth = 10\nheight = 10\nfocal_px = 5.0\nfov_deg = 90.0\n",
+            "either fov_deg or focal_px",
+        ),
+        (
+            "typo.toml",
+            "k = 0.0\nwidht = 10\nheight = 10\nfov_deg = 90.0\n",
+            "widht",
+        ),
+        ("syntax.toml", "k = = 0.0\n", "line 1"),
+        (
+            "vector-map.toml",
+            "model = \"vector-map\"\npath = \"missing.exr\"\n",
+            "missing.exr",
+        ),
+    ];
+    for (name, text, needle) in cases {
+        write(d, name, text);
+        let run = visphere(
+            d,
+            &[
+                "--device", "cpu", "bake", "--lens", name, "--output", "out.exr",
+            ],
+        );
+        assert_eq!(run.code(), 1, "{name}: {}", run.stderr());
+        let stderr = run.stderr();
+        assert_eq!(
+            stderr.trim_end().lines().count(),
+            1,
+            "{name}: not one line:\n{stderr}"
+        );
+        assert!(
+            stderr.contains(name) && stderr.contains(needle),
+            "{name}: {stderr}"
+        );
+        assert!(!d.join("out.exr").exists(), "{name}: output written");
+    }
+}
+
+#[test]
+fn outputs_are_not_overwritten_without_permission_and_inputs_never() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write(d, "fisheye.toml", FISHEYE);
+    write(d, "taken.png", "keep me");
+    let run = visphere(
+        d,
+        &[
+            "--device",
+            "cpu",
+            "bake",
+            "--lens",
+            "fisheye.toml",
+            "--output",
+            "taken.png",
+        ],
+    );
+    assert_eq!(run.code(), 1);
+    assert!(run.stderr().contains("--overwrite"), "{}", run.stderr());
+    assert_eq!(
+        std::fs::read_to_string(d.join("taken.png")).unwrap(),
+        "keep me"
+    );
+    visphere(
+        d,
+        &[
+            "--device",
+            "cpu",
+            "bake",
+            "--lens",
+            "fisheye.toml",
+            "--output",
+            "taken.png",
+            "--overwrite",
+        ],
+    )
+    .success();
+    assert!(read_vector_map(&d.join("taken.png")).is_ok());
+    // A map converted onto itself is refused even with --overwrite.
+    let run = visphere(
+        d,
+        &[
+            "--device",
+            "cpu",
+            "bake",
+            "--lens",
+            "taken.png",
+            "--output",
+            "./taken.png",
+            "--overwrite",
+        ],
+    );
+    assert_eq!(run.code(), 1);
+    assert!(run.stderr().contains("also an input"), "{}", run.stderr());
+    let leftovers: Vec<_> = std::fs::read_dir(d)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty());
+}
+
+#[test]
+fn missing_gpu_fails_with_gpu_and_falls_back_with_auto() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write(d, "fisheye.toml", FISHEYE);
+    let run = visphere_with_env(
+        d,
+        &[
+            "--device",
+            "gpu",
+            "bake",
+            "--lens",
+            "fisheye.toml",
+            "--output",
+            "a.exr",
+        ],
+        NO_VULKAN,
+    );
+    assert_eq!(run.code(), 1);
+    assert!(
+        run.stderr().contains("apt-get install mesa-vulkan-drivers"),
+        "{}",
+        run.stderr()
+    );
+    assert_eq!(
+        run.stderr().trim_end().lines().count(),
+        1,
+        "{}",
+        run.stderr()
+    );
+    let run = visphere_with_env(
+        d,
+        &["bake", "--lens", "fisheye.toml", "--output", "b.exr"],
+        NO_VULKAN,
+    )
+    .success();
+    let notices: Vec<_> = run
+        .stderr()
+        .lines()
+        .filter(|l| l.contains("notice"))
+        .map(str::to_owned)
+        .collect();
+    assert_eq!(notices.len(), 1, "{}", run.stderr());
+    assert!(notices[0].contains("CPU"), "{}", notices[0]);
+    assert!(d.join("b.exr").exists());
+}
+
+#[test]
+fn demo_writes_its_outputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let run = visphere(d, &["demo"]).success();
+    for name in [
+        "fisheye-200.toml",
+        "fisheye-200-map.exr",
+        "fisheye-200-map.png",
+        "fisheye-200-preview.png",
+    ] {
+        assert!(
+            d.join("demo-out").join(name).exists(),
+            "{name} missing; stdout:\n{}",
+            run.stdout()
+        );
+        assert!(run.stdout().contains(name));
+    }
+    // The lens file it writes is a valid lens, and the map it wrote reads back.
+    assert!(load_lens(&d.join("demo-out/fisheye-200.toml")).is_ok());
+    assert_eq!(
+        read_vector_map(&d.join("demo-out/fisheye-200-map.exr"))
+            .unwrap()
+            .width,
+        1024
+    );
+    // Running it again replaces its own outputs.
+    visphere(d, &["demo"]).success();
+}
+
+#[test]
+fn info_names_the_adapter_or_says_there_is_none() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = visphere(dir.path(), &["info"]).success();
+    assert!(run.stdout().contains("adapter:"), "{}", run.stdout());
+    if common::gpu().is_some() {
+        assert!(run.stdout().contains("Vulkan"), "{}", run.stdout());
+    }
+    let run = visphere(dir.path(), &["--device", "cpu", "info"]).success();
+    assert!(run.stdout().contains("cpu"));
+}
