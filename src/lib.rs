@@ -7,6 +7,8 @@
 //! * [`gpu`]: the headless wgpu context and the host side of each WGSL kernel in `shaders/`.
 //! * [`cpu`]: the CPU twin of each kernel, the reference the GPU is tested against.
 //! * [`io`]: vector maps on disk (EXR, 16-bit PNG) and atomic output.
+//! * [`pose`]: marker pose from four corners on the visual sphere (the paper's closed form,
+//!   refined).
 //! * [`preview`]: pictures that show a vector map to a person.
 
 pub mod cpu;
@@ -14,6 +16,7 @@ pub mod error;
 pub mod gpu;
 pub mod io;
 pub mod lens;
+pub mod pose;
 pub mod preview;
 
 pub use error::{Error, Result};

@@ -17,6 +17,9 @@ pub use vector_map::{VectorMap, VectorMapLens};
 
 use glam::{DVec2, DVec3};
 
+/// Relative step of the vector-map lens's numeric projection Jacobian.
+const VECTOR_MAP_JACOBIAN_STEP: f64 = 1e-5;
+
 /// Any lens visphere can use: the parametric model or a perspective vector map.
 #[derive(Clone, Debug)]
 pub enum Lens {
@@ -69,6 +72,33 @@ impl Lens {
         match self {
             Lens::Universal(lens) => lens.direction_to_pixel(direction),
             Lens::VectorMap(lens) => lens.direction_to_pixel(direction),
+        }
+    }
+
+    /// Pixel of a direction with the 2×3 Jacobian ∂pixel/∂direction (rows x, y), or `None`
+    /// outside the domain. Analytic for the universal model; central differences of
+    /// [`Lens::direction_to_pixel`] for a vector map.
+    #[must_use]
+    pub fn direction_to_pixel_with_jacobian(
+        &self,
+        direction: DVec3,
+    ) -> Option<(DVec2, [DVec3; 2])> {
+        match self {
+            Lens::Universal(lens) => lens.direction_to_pixel_with_jacobian(direction),
+            Lens::VectorMap(lens) => {
+                let pixel = lens.direction_to_pixel(direction)?;
+                let step = VECTOR_MAP_JACOBIAN_STEP * direction.length();
+                let mut columns = [DVec2::ZERO; 3];
+                for (axis, column) in columns.iter_mut().enumerate() {
+                    let mut offset = DVec3::ZERO;
+                    offset[axis] = step;
+                    let plus = lens.direction_to_pixel(direction + offset)?;
+                    let minus = lens.direction_to_pixel(direction - offset)?;
+                    *column = (plus - minus) / (2.0 * step);
+                }
+                let row = |r: usize| DVec3::new(columns[0][r], columns[1][r], columns[2][r]);
+                Some((pixel, [row(0), row(1)]))
+            }
         }
     }
 

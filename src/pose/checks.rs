@@ -1,0 +1,99 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Checks on a quad before it is solved: finite, distinct, big enough, inside the lens, not
+//! collinear, convex and front-facing. The geometric tests run on the sphere, so they hold at
+//! any field of view.
+//!
+//! A planar convex quad seen from a point off its plane is a convex spherical quad. With the
+//! corners clockwise in the picture (A top-left, B top-right, C bottom-right, D bottom-left) and
+//! the OpenCV frame (y down), every triple product det(Vᵢ, Vᵢ₊₁, Vᵢ₊₂) is positive for a marker
+//! facing the camera; all negative means the quad is mirrored (its back faces the camera); mixed
+//! signs mean it crosses itself or is not convex.
+
+use glam::{DVec2, DVec3};
+
+use super::PoseError;
+use crate::lens::Lens;
+
+/// Corners closer than this (pixels) are the same corner.
+pub const REPEATED_CORNER_PX: f64 = 1e-6;
+/// A quad with a side shorter than this (pixels) is too small to solve.
+pub const MIN_SIDE_PX: f64 = 2.0;
+/// Three corners are collinear when the sine of the spherical angle at the middle one is below
+/// this.
+pub const COLLINEAR_SINE: f64 = 1e-6;
+
+/// Checks the pixel corners and returns their rays.
+pub fn corner_rays(lens: &Lens, corners: &[DVec2; 4]) -> Result<[DVec3; 4], PoseError> {
+    if corners.iter().any(|c| !c.is_finite()) {
+        return Err(PoseError::NonFinite);
+    }
+    for i in 0..4 {
+        for j in i + 1..4 {
+            let distance = corners[i].distance(corners[j]);
+            if distance < REPEATED_CORNER_PX {
+                return Err(PoseError::RepeatedCorners {
+                    first: i,
+                    second: j,
+                });
+            }
+        }
+    }
+    for i in 0..4 {
+        let side = corners[i].distance(corners[(i + 1) % 4]);
+        if side < MIN_SIDE_PX {
+            return Err(PoseError::TooSmall { side_px: side });
+        }
+    }
+    let mut rays = [DVec3::ZERO; 4];
+    for (i, (ray, corner)) in rays.iter_mut().zip(corners).enumerate() {
+        *ray = lens
+            .pixel_to_direction(*corner)
+            .ok_or(PoseError::OutsideDomain {
+                corner: i,
+                pixel: *corner,
+            })?;
+    }
+    check_shape(&rays)?;
+    Ok(rays)
+}
+
+/// Collinearity, convexity and facing of four rays.
+pub fn check_shape(rays: &[DVec3; 4]) -> Result<(), PoseError> {
+    let mut signs = [0i8; 4];
+    for i in 0..4 {
+        let (p, q, r) = (rays[(i + 3) % 4], rays[i], rays[(i + 1) % 4]);
+        let det = p.dot(q.cross(r));
+        let sine = det.abs() / (q.cross(p).length() * q.cross(r).length());
+        if !(sine >= COLLINEAR_SINE) {
+            return Err(PoseError::Collinear { corner: i });
+        }
+        signs[i] = det.signum() as i8;
+    }
+    match signs.iter().map(|&s| i32::from(s)).sum::<i32>() {
+        4 => Ok(()),
+        -4 => Err(PoseError::BackFacing),
+        _ => Err(PoseError::SelfIntersecting),
+    }
+}
+
+/// Index of the side (0 = AB, 1 = BC, 2 = CD, 3 = DA) whose great circle passes closest to
+/// `point`'s ray, by the triple product (pose paper, appendix A.1: V̂ᵢ × V̂ᵢ₊₁ · P̂ = 0 on the
+/// circle), and the sine of that distance.
+#[must_use]
+pub fn side_through(rays: &[DVec3; 4], point: DVec3) -> (usize, f64) {
+    (0..4)
+        .map(|i| {
+            let normal = rays[i].cross(rays[(i + 1) % 4]).normalize();
+            // Also require the point to lie between the side's ends, not on the far arc.
+            let between = rays[i].cross(point).dot(normal) >= 0.0
+                && point.cross(rays[(i + 1) % 4]).dot(normal) >= 0.0;
+            let distance = if between {
+                normal.dot(point).abs()
+            } else {
+                f64::INFINITY
+            };
+            (i, distance)
+        })
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap_or((0, f64::INFINITY))
+}

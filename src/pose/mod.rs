@@ -1,0 +1,396 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Marker pose on the visual sphere (pose paper §2–3 and appendix).
+//!
+//! # Conventions
+//!
+//! * Corners: A top-left, B top-right, C bottom-right, D bottom-left, clockwise in the picture,
+//!   as ArUco detectors and OpenCV's IPPE_SQUARE order them, in OpenCV pixel coordinates.
+//! * Marker frame (IPPE_SQUARE's): origin at the marker's centre, x right (A → B), y up
+//!   (D → A), z = x × y out of the marker towards the camera. A rectangle of width w (AB) and
+//!   height h (DA) has corners A = (−w/2, h/2, 0), B = (w/2, h/2, 0), C = (w/2, −h/2, 0),
+//!   D = (−w/2, −h/2, 0).
+//! * Pose: camera point = R·marker point + t, so R's columns are the marker's axes in the
+//!   camera frame and t is the marker's centre (OpenCV's rvec/tvec for those object points).
+//!
+//! # Methods
+//!
+//! * [`PoseMethod::ClosedForm`]: the paper as written. P from eq. 2–4, rectification eq. 5 with
+//!   Ĉ as reference, scale eq. 7 from side AB alone, corners eq. 8. The rotation reported is the
+//!   rotation nearest to P (under noise P is not orthogonal); P itself is kept as
+//!   `paper_pose_matrix`.
+//! * [`PoseMethod::Refined`] (default): the closed form made principled under noise — X̂ and Ŷ
+//!   turned into the nearest rotation (polar factor, deviation split evenly), scale fitted to all
+//!   four sides — then Levenberg–Marquardt on the pixel reprojection error through the lens
+//!   ([`refine`]), for it and for its planar flip (the normal reflected about the line of sight
+//!   to the marker's centre), both reported, the better first.
+
+pub mod checks;
+pub mod closed_form;
+pub mod refine;
+
+use glam::{DMat3, DQuat, DVec2, DVec3};
+
+use crate::lens::Lens;
+use closed_form::{VanishingAxes, rectify_to_plane, scale_from_all_sides, scale_from_width};
+
+/// Why a quad has no pose.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum PoseError {
+    /// A corner coordinate is NaN or infinite.
+    #[error("a corner coordinate is not finite")]
+    NonFinite,
+    /// Two corners coincide.
+    #[error("corners {} and {} are the same point", corner_name(*first), corner_name(*second))]
+    RepeatedCorners {
+        /// First corner index.
+        first: usize,
+        /// Second corner index.
+        second: usize,
+    },
+    /// A side is too short to solve.
+    #[error(
+        "the quad is too small to solve: a side is {side_px:.3} px (at least {} px needed)",
+        checks::MIN_SIDE_PX
+    )]
+    TooSmall {
+        /// The short side's length, pixels.
+        side_px: f64,
+    },
+    /// A corner lies outside the lens's domain.
+    #[error("corner {} at ({:.3}, {:.3}) is outside the lens's domain", corner_name(*corner), pixel.x, pixel.y)]
+    OutsideDomain {
+        /// Corner index.
+        corner: usize,
+        /// Its pixel.
+        pixel: DVec2,
+    },
+    /// Three corners lie on one line (one great circle).
+    #[error("three corners are collinear (at corner {})", corner_name(*corner))]
+    Collinear {
+        /// The middle corner of the collinear three.
+        corner: usize,
+    },
+    /// The quad crosses itself or is not convex.
+    #[error("the quad is self-intersecting (a bow-tie) or not convex")]
+    SelfIntersecting,
+    /// The corners run counter-clockwise: the marker's back faces the camera.
+    #[error(
+        "the quad is mirrored: its corners run counter-clockwise, so the marker's back faces the camera"
+    )]
+    BackFacing,
+    /// The marker is seen edge-on: its plane passes through the camera.
+    #[error("the marker is seen edge-on (its plane passes through the camera)")]
+    EdgeOn,
+    /// The marker size is not positive and finite.
+    #[error("the marker size must be positive, got {width} x {height}")]
+    BadMarkerSize {
+        /// Width.
+        width: f64,
+        /// Height.
+        height: f64,
+    },
+    /// A fifth point lies on no side of the quad.
+    #[error("the fifth point lies on no side of the quad (nearest side off by {sine:.2e})")]
+    FifthPointOffSides {
+        /// Sine of its angular distance from the nearest side's great circle.
+        sine: f64,
+    },
+    /// Refinement could not project the pose through the lens.
+    #[error("the pose leaves the lens's domain during refinement")]
+    RefinementFailed,
+}
+
+fn corner_name(index: usize) -> char {
+    ['A', 'B', 'C', 'D'].get(index).copied().unwrap_or('?')
+}
+
+/// Width (side AB) and height (side DA) of a rectangular marker, in any unit; translations come
+/// out in the same unit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MarkerSize {
+    /// Length of AB and DC.
+    pub width: f64,
+    /// Length of DA and CB.
+    pub height: f64,
+}
+
+impl MarkerSize {
+    /// A square marker.
+    #[must_use]
+    pub fn square(side: f64) -> MarkerSize {
+        MarkerSize {
+            width: side,
+            height: side,
+        }
+    }
+
+    /// Parses "0.1" (square) or "0.2x0.1" (width x height).
+    pub fn parse(text: &str) -> Result<MarkerSize, PoseError> {
+        let numbers: Vec<f64> = text
+            .split(['x', 'X'])
+            .map(|p| p.trim().parse().unwrap_or(f64::NAN))
+            .collect();
+        let size = match numbers.as_slice() {
+            [side] => MarkerSize::square(*side),
+            [width, height] => MarkerSize {
+                width: *width,
+                height: *height,
+            },
+            _ => MarkerSize {
+                width: f64::NAN,
+                height: f64::NAN,
+            },
+        };
+        size.validate()?;
+        Ok(size)
+    }
+
+    fn validate(&self) -> Result<(), PoseError> {
+        let ok = |v: f64| v.is_finite() && v > 0.0;
+        if ok(self.width) && ok(self.height) {
+            Ok(())
+        } else {
+            Err(PoseError::BadMarkerSize {
+                width: self.width,
+                height: self.height,
+            })
+        }
+    }
+
+    /// Corners A, B, C, D in the marker frame.
+    #[must_use]
+    pub fn object_points(&self) -> [DVec3; 4] {
+        let (w, h) = (self.width / 2.0, self.height / 2.0);
+        [
+            DVec3::new(-w, h, 0.0),
+            DVec3::new(w, h, 0.0),
+            DVec3::new(w, -h, 0.0),
+            DVec3::new(-w, -h, 0.0),
+        ]
+    }
+}
+
+/// A rigid pose, marker → camera.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pose {
+    /// Rotation; its columns are the marker's x, y, z axes in the camera frame.
+    pub rotation: DMat3,
+    /// The marker's centre in the camera frame.
+    pub translation: DVec3,
+}
+
+impl Pose {
+    /// OpenCV's rvec: the rotation's axis times its angle (Rodrigues).
+    #[must_use]
+    pub fn rvec(&self) -> DVec3 {
+        let (axis, angle) = DQuat::from_mat3(&self.rotation).normalize().to_axis_angle();
+        let angle = if angle > std::f64::consts::PI {
+            angle - std::f64::consts::TAU
+        } else {
+            angle
+        };
+        axis * angle
+    }
+
+    /// The camera's position in the marker frame (origin at the centre): −Rᵀt. The paper's
+    /// eq. 9 is the same with the origin at corner D.
+    #[must_use]
+    pub fn camera_position(&self) -> DVec3 {
+        -(self.rotation.transpose() * self.translation)
+    }
+
+    /// Angle in degrees between this pose's rotation and `other`'s.
+    #[must_use]
+    pub fn rotation_angle_to(&self, other: &Pose) -> f64 {
+        let relative = DQuat::from_mat3(&(self.rotation.transpose() * other.rotation)).normalize();
+        (2.0 * relative.w.abs().min(1.0).acos()).to_degrees()
+    }
+}
+
+/// How to solve.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum PoseMethod {
+    /// The paper's eq. 2–9 as written.
+    ClosedForm,
+    /// Closed form made principled, then LM on pixel reprojection error, both flips.
+    #[default]
+    Refined,
+}
+
+/// One pose solution with its fit.
+#[derive(Clone, Copy, Debug)]
+pub struct PoseSolution {
+    /// The pose.
+    pub pose: Pose,
+    /// Root-mean-square reprojection error over the four corners, pixels (NaN where a corner
+    /// does not project).
+    pub rms_px: f64,
+    /// The corners A, B, C, D in the camera frame.
+    pub corners_camera: [DVec3; 4],
+}
+
+/// A solved quad.
+#[derive(Clone, Copy, Debug)]
+pub struct PoseEstimate {
+    /// The better solution.
+    pub best: PoseSolution,
+    /// The planar flip, refined (refined method only; `None` where it coincides with the best).
+    pub second: Option<PoseSolution>,
+    /// Whether the two fit too alike to tell apart: the second's RMS error is within
+    /// [`AMBIGUITY_RATIO`] × the best's + [`AMBIGUITY_FLOOR_PX`].
+    pub ambiguous: bool,
+    /// Angle between the vanishing directions X̂ and Ŷ, degrees (90 for a perfect rectangle).
+    pub vanishing_angle_deg: f64,
+    /// The paper's pose matrix P (rows X̂, Ŷ, Ẑ), from the closed form.
+    pub paper_pose_matrix: DMat3,
+    /// LM iterations of the best solution (0 for the closed form).
+    pub iterations: usize,
+}
+
+/// See [`PoseEstimate::ambiguous`].
+pub const AMBIGUITY_RATIO: f64 = 1.5;
+/// See [`PoseEstimate::ambiguous`].
+pub const AMBIGUITY_FLOOR_PX: f64 = 0.05;
+/// Flips whose rotations differ by less than this (degrees) are the same solution.
+const SAME_SOLUTION_DEG: f64 = 0.01;
+
+/// Solves one quad.
+pub fn solve(
+    lens: &Lens,
+    corners: &[DVec2; 4],
+    size: MarkerSize,
+    method: PoseMethod,
+) -> Result<PoseEstimate, PoseError> {
+    size.validate()?;
+    let rays = checks::corner_rays(lens, corners)?;
+    let axes = VanishingAxes::from_rays(&rays)?;
+    let paper = axes.paper_pose_matrix();
+    let object = size.object_points();
+    match method {
+        PoseMethod::ClosedForm => {
+            let normal = paper.row(2);
+            let on_plane = rectify_to_plane(&rays, normal)?;
+            let scale = scale_from_width(&on_plane, size.width);
+            let corners_camera = on_plane.map(|p| p * scale);
+            let pose = Pose {
+                rotation: axes.nearest_rotation(),
+                translation: corners_camera.iter().sum::<DVec3>() / 4.0,
+            };
+            Ok(PoseEstimate {
+                best: PoseSolution {
+                    pose,
+                    rms_px: rms_error(lens, &pose, &object, corners),
+                    corners_camera,
+                },
+                second: None,
+                ambiguous: false,
+                vanishing_angle_deg: axes.angle_deg(),
+                paper_pose_matrix: paper,
+                iterations: 0,
+            })
+        }
+        PoseMethod::Refined => {
+            let start = principled_closed_form(&rays, &axes, size)?;
+            let first =
+                refine::refine(lens, &object, corners, start).ok_or(PoseError::RefinementFailed)?;
+            let flipped = flip(&first.pose).and_then(|f| refine::refine(lens, &object, corners, f));
+            let solution = |r: &refine::Refined| PoseSolution {
+                pose: r.pose,
+                rms_px: (r.squared_error / 4.0).sqrt(),
+                corners_camera: object.map(|p| r.pose.rotation * p + r.pose.translation),
+            };
+            let mut best = solution(&first);
+            let mut iterations = first.iterations;
+            let mut second = flipped
+                .filter(|f| f.pose.rotation_angle_to(&first.pose) > SAME_SOLUTION_DEG)
+                .map(|f| (solution(&f), f.iterations));
+            if let Some((s, it)) = second.as_mut() {
+                if s.rms_px < best.rms_px {
+                    std::mem::swap(s, &mut best);
+                    std::mem::swap(it, &mut iterations);
+                }
+            }
+            let second = second.map(|(s, _)| s);
+            let ambiguous = second
+                .is_some_and(|s| s.rms_px <= AMBIGUITY_RATIO * best.rms_px + AMBIGUITY_FLOOR_PX);
+            Ok(PoseEstimate {
+                best,
+                second,
+                ambiguous,
+                vanishing_angle_deg: axes.angle_deg(),
+                paper_pose_matrix: paper,
+                iterations,
+            })
+        }
+    }
+}
+
+/// The closed form made principled: nearest rotation to [X̂ Ŷ], rectification on its normal,
+/// scale from all four sides.
+pub fn principled_closed_form(
+    rays: &[DVec3; 4],
+    axes: &VanishingAxes,
+    size: MarkerSize,
+) -> Result<Pose, PoseError> {
+    let rotation = axes.nearest_rotation();
+    let on_plane = rectify_to_plane(rays, rotation.z_axis)?;
+    let scale = scale_from_all_sides(&on_plane, size.width, size.height);
+    Ok(Pose {
+        rotation,
+        translation: on_plane.iter().sum::<DVec3>() * (scale / 4.0),
+    })
+}
+
+/// The planar flip of `pose`: its normal reflected about the line of sight to the marker's
+/// centre, n′ = 2(n·v)v − n, by the rotation that takes n to n′, about the centre. `None` when
+/// the marker faces the camera squarely (the flip is the pose itself).
+#[must_use]
+pub fn flip(pose: &Pose) -> Option<Pose> {
+    let sight = pose.translation.try_normalize()?;
+    let normal = pose.rotation.z_axis;
+    let reflected = 2.0 * normal.dot(sight) * sight - normal;
+    if normal.cross(reflected).length() < 1e-9 {
+        return None;
+    }
+    let turn = DMat3::from_quat(DQuat::from_rotation_arc(normal, reflected.normalize()));
+    Some(Pose {
+        rotation: turn * pose.rotation,
+        translation: pose.translation,
+    })
+}
+
+fn rms_error(lens: &Lens, pose: &Pose, object: &[DVec3; 4], pixels: &[DVec2; 4]) -> f64 {
+    let mut sum = 0.0;
+    for (p, q) in object.iter().zip(pixels) {
+        match lens.direction_to_pixel(pose.rotation * *p + pose.translation) {
+            Some(pixel) => sum += pixel.distance_squared(*q),
+            None => return f64::NAN,
+        }
+    }
+    (sum / 4.0).sqrt()
+}
+
+/// Reorders corners given in any clockwise order so that side AB is the one through `fifth`, a
+/// fifth point on the marker's top side (appendix A.1, P5P).
+pub fn order_by_fifth_point(
+    lens: &Lens,
+    corners: &[DVec2; 4],
+    fifth: DVec2,
+) -> Result<[DVec2; 4], PoseError> {
+    let rays = checks::corner_rays(lens, corners)?;
+    let point = lens
+        .pixel_to_direction(fifth)
+        .ok_or(PoseError::OutsideDomain {
+            corner: 4,
+            pixel: fifth,
+        })?;
+    let (side, sine) = checks::side_through(&rays, point);
+    if !(sine < FIFTH_POINT_MAX_SINE) {
+        return Err(PoseError::FifthPointOffSides { sine });
+    }
+    Ok(std::array::from_fn(|i| corners[(side + i) % 4]))
+}
+
+/// A fifth point farther than this (sine of the angle) from every side's great circle is on none.
+pub const FIFTH_POINT_MAX_SINE: f64 = 0.01;
