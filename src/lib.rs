@@ -9,9 +9,11 @@
 //! * [`io`]: vector maps on disk (EXR, 16-bit PNG) and atomic output.
 //! * [`pose`]: marker pose from four corners on the visual sphere (the paper's closed form,
 //!   refined).
+//! * [`draw`]: overlays drawn through a lens (marker outlines and axes).
 //! * [`preview`]: pictures that show a vector map to a person.
 
 pub mod cpu;
+pub mod draw;
 pub mod error;
 pub mod gpu;
 pub mod io;

@@ -166,3 +166,98 @@ fn bake_into_a_reused_map_equals_a_fresh_one() {
     prepared.run_into(&mut reused).unwrap();
     assert_eq!(reused, prepared.run().unwrap());
 }
+
+/// GPU (f32) pose against its CPU twin (f64), where both find the same solution. Both minimise
+/// the reprojection error, so the primary check is that the GPU reaches the CPU's minimum within
+/// this (pixels RMS); f32 pixels (6e-5 px at 1000 px) and the flat cost of small, distant
+/// markers leave the pose itself less tightly pinned, within the rotation (degrees) and
+/// translation (share of distance) bounds below. Noise-free markers must be solved to the
+/// rotation bound.
+const POSE_RMS_TOLERANCE_PX: f64 = 2e-3;
+const POSE_ROTATION_TOLERANCE_DEG: f64 = 0.05;
+const POSE_TRANSLATION_TOLERANCE: f64 = 2e-4;
+
+#[test]
+fn pose_batch_matches_cpu() {
+    use glam::DVec2;
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+    use visphere::pose::MarkerSize;
+
+    let Some(gpu) = common::gpu() else { return };
+    let mut rng = rand::rngs::StdRng::seed_from_u64(21);
+    let size = MarkerSize {
+        width: 0.1,
+        height: 0.07,
+    };
+    let noise = Normal::new(0.0, 0.5).unwrap();
+    for (k, fov) in [(1.0, 90.0), (0.5, 200.0), (0.0, 280.0), (-0.5, 250.0)] {
+        let lens = UniversalLens::from_fov(k, fov, FovAxis::Horizontal, 1600, 1600).unwrap();
+        let any = Lens::Universal(lens);
+        let max_theta = (fov / 2.0 - 8.0f64).to_radians();
+        let markers: Vec<_> = (0..300)
+            .map(|_| common::random_marker(&mut rng, &any, size, max_theta))
+            .collect();
+        let mut quads: Vec<[DVec2; 4]> = markers.iter().map(|m| m.corners).collect();
+        // Half of them noisy, and a few bad quads that must fail alike.
+        for quad in quads.iter_mut().skip(150) {
+            for c in quad.iter_mut() {
+                *c += DVec2::new(noise.sample(&mut rng), noise.sample(&mut rng));
+            }
+        }
+        quads.push([quads[0][3], quads[0][2], quads[0][1], quads[0][0]]);
+        quads.push([quads[1][0], quads[1][0], quads[1][2], quads[1][3]]);
+        quads.push([
+            DVec2::new(f64::NAN, 0.0),
+            quads[2][1],
+            quads[2][2],
+            quads[2][3],
+        ]);
+        let cpu = visphere::cpu::pose::pose(&lens, &quads, size);
+        let gpu_results = visphere::gpu::pose::pose(gpu, &lens, &quads, size).unwrap();
+        assert_eq!(cpu.len(), gpu_results.len());
+        let (mut worst_rotation, mut worst_translation, mut worst_rms, mut compared, mut flipped) =
+            (0.0f64, 0.0f64, 0.0f64, 0, 0);
+        for (i, (c, g)) in cpu.iter().zip(&gpu_results).enumerate() {
+            match (c, g) {
+                (Ok(c), Ok(g)) => {
+                    if i < 150 {
+                        // Noise-free: both solve the marker.
+                        let truth = &markers[i].truth;
+                        assert!(
+                            g.best.rotation_angle_to(truth) < POSE_ROTATION_TOLERANCE_DEG,
+                            "k={k} #{i}: GPU off by {} deg",
+                            g.best.rotation_angle_to(truth)
+                        );
+                    }
+                    if c.ambiguous || g.ambiguous || c.best.rotation_angle_to(&g.best) > 1.0 {
+                        // Near-tied flips may swap order between f32 and f64.
+                        flipped += 1;
+                        continue;
+                    }
+                    worst_rotation = worst_rotation.max(c.best.rotation_angle_to(&g.best));
+                    worst_rms = worst_rms.max(g.best_rms_px - c.best_rms_px);
+                    let distance = c.best.translation.length();
+                    worst_translation = worst_translation
+                        .max((c.best.translation - g.best.translation).length() / distance);
+                    compared += 1;
+                }
+                (Err(a), Err(b)) => assert_eq!(a, b, "k={k} #{i}"),
+                _ => panic!("k={k} #{i}: CPU {c:?} vs GPU {g:?}"),
+            }
+        }
+        eprintln!(
+            "pose k={k} fov={fov}: {compared} compared, {flipped} near-tied flips skipped, worst rotation {worst_rotation:.2e} deg, translation {worst_translation:.2e}, RMS excess {worst_rms:.2e} px"
+        );
+        assert!(compared > 220, "k={k}: only {compared} compared");
+        assert!(
+            worst_rms < POSE_RMS_TOLERANCE_PX,
+            "k={k}: GPU minimum {worst_rms} px above the CPU's"
+        );
+        assert!(
+            worst_rotation < POSE_ROTATION_TOLERANCE_DEG
+                && worst_translation < POSE_TRANSLATION_TOLERANCE,
+            "k={k}"
+        );
+    }
+}

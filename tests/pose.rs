@@ -4,70 +4,13 @@
 
 mod common;
 
+use common::random_marker;
 use glam::{DMat3, DVec2, DVec3};
+use rand::SeedableRng;
 use rand::rngs::StdRng;
-use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
 use visphere::lens::{FovAxis, Lens, UniversalLens, VectorMapLens};
 use visphere::pose::{MarkerSize, Pose, PoseError, PoseMethod, flip, order_by_fifth_point, solve};
-
-/// A marker placed in front of the lens, and its corners' pixels.
-struct Marker {
-    truth: Pose,
-    corners: [DVec2; 4],
-}
-
-fn random_unit(rng: &mut StdRng) -> DVec3 {
-    loop {
-        let v = DVec3::new(
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-        );
-        if let Some(u) = v.try_normalize().filter(|_| v.length() <= 1.0) {
-            return u;
-        }
-    }
-}
-
-/// A random visible, front-facing marker: centre direction within `max_theta` of the axis,
-/// 0.3–2 m away, tilted up to 60° from facing the camera, any roll.
-fn random_marker(rng: &mut StdRng, lens: &Lens, size: MarkerSize, max_theta: f64) -> Marker {
-    loop {
-        let theta = rng.random_range(0.0..max_theta);
-        let phi = rng.random_range(0.0..std::f64::consts::TAU);
-        let direction = DVec3::new(
-            theta.sin() * phi.cos(),
-            theta.sin() * phi.sin(),
-            theta.cos(),
-        );
-        let centre = direction * rng.random_range(0.3..2.0);
-        let facing = -direction;
-        let tilt_axis = facing.cross(random_unit(rng)).normalize();
-        let tilt = rng.random_range(0.0..60f64.to_radians());
-        let z = DMat3::from_axis_angle(tilt_axis, tilt) * facing;
-        let x = z.cross(random_unit(rng)).normalize();
-        let y = z.cross(x);
-        let truth = Pose {
-            rotation: DMat3::from_cols(x, y, z),
-            translation: centre,
-        };
-        let object = size.object_points();
-        let projected: Option<Vec<DVec2>> = object
-            .iter()
-            .map(|p| {
-                lens.direction_to_pixel(truth.rotation * *p + truth.translation)
-                    .filter(|q| lens.contains_pixel(*q))
-            })
-            .collect();
-        if let Some(pixels) = projected {
-            return Marker {
-                truth,
-                corners: [pixels[0], pixels[1], pixels[2], pixels[3]],
-            };
-        }
-    }
-}
 
 fn universal(k: f64, fov: f64) -> Lens {
     Lens::Universal(UniversalLens::from_fov(k, fov, FovAxis::Horizontal, 1200, 1200).unwrap())
@@ -244,7 +187,8 @@ fn bad_quads_get_a_clear_error() {
         DVec2::new(505.0, 690.0),
     ];
     assert!(solve(&lens, &good, size, PoseMethod::Refined).is_ok());
-    let cases: [([DVec2; 4], fn(&PoseError) -> bool); 7] = [
+    type Case = ([DVec2; 4], fn(&PoseError) -> bool);
+    let cases: [Case; 7] = [
         (
             [DVec2::new(f64::NAN, 1.0), good[1], good[2], good[3]],
             |e| matches!(e, PoseError::NonFinite),

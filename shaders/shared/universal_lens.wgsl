@@ -74,3 +74,75 @@ fn universal_pixel_to_direction(lens: UniversalLens, pixel: vec2<f32>) -> LensRa
     let lateral = offset * (sin(angle.theta) / radius);
     return LensRay(vec3<f32>(lateral, cos(angle.theta)), true);
 }
+
+// Forward model: image radius (pixels) of incidence angle theta, valid inside the domain.
+struct LensRadius {
+    radius: f32,
+    valid: bool,
+}
+
+fn universal_radius_of_theta(lens: UniversalLens, theta: f32) -> LensRadius {
+    if !universal_admits_theta(lens, theta) {
+        return LensRadius(0.0, false);
+    }
+    var r_over_f = theta;
+    if lens.k > 0.0 {
+        r_over_f = tan(lens.k * theta) / lens.k;
+    } else if lens.k < 0.0 {
+        r_over_f = sin(-lens.k * theta) / -lens.k;
+    }
+    return LensRadius(lens.focal_px * r_over_f, true);
+}
+
+// dr/dtheta in pixels per radian: f / cos^2(k theta), f, f cos(|k| theta).
+fn universal_radius_derivative(lens: UniversalLens, theta: f32) -> f32 {
+    if lens.k > 0.0 {
+        let c = cos(lens.k * theta);
+        return lens.focal_px / (c * c);
+    } else if lens.k < 0.0 {
+        return lens.focal_px * cos(-lens.k * theta);
+    }
+    return lens.focal_px;
+}
+
+// Pixel of a direction with its 2x3 Jacobian d(pixel)/d(direction), rows jx, jy.
+struct LensProjection {
+    pixel: vec2<f32>,
+    jx: vec3<f32>,
+    jy: vec3<f32>,
+    valid: bool,
+}
+
+// With rho = |(dx, dy)|, theta = atan2(rho, dz), u = (dx, dy)/rho, g = r(theta)/rho:
+//   pixel = c + g (dx, dy),  dp/dd = g [I | 0] + (dx, dy)^T grad(g),
+//   grad(g) = (r'(theta) grad(theta) - g grad(rho)) / rho,
+//   grad(theta) = (dz u, -rho) / |d|^2,  grad(rho) = (u, 0).
+// Near the front pole the map is linear: pixel = c + f (dx, dy)/dz.
+fn universal_direction_to_pixel_with_jacobian(lens: UniversalLens, d: vec3<f32>) -> LensProjection {
+    let centre = vec2<f32>(lens.cx, lens.cy);
+    let lateral = d.xy;
+    let rho = length(lateral);
+    let norm2 = dot(d, d);
+    if rho <= 1e-7 * sqrt(norm2) {
+        if d.z <= 0.0 {
+            return LensProjection(vec2<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0), false);
+        }
+        let scale = lens.focal_px / d.z;
+        let jx = vec3<f32>(scale, 0.0, -scale * d.x / d.z);
+        let jy = vec3<f32>(0.0, scale, -scale * d.y / d.z);
+        return LensProjection(centre + lateral * scale, jx, jy, true);
+    }
+    let theta = precise_atan2(rho, d.z);
+    let radius = universal_radius_of_theta(lens, theta);
+    if !radius.valid {
+        return LensProjection(vec2<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0), false);
+    }
+    let u = lateral / rho;
+    let g = radius.radius / rho;
+    let grad_theta = vec3<f32>(d.z * u.x, d.z * u.y, -rho) / norm2;
+    let grad_rho = vec3<f32>(u, 0.0);
+    let grad_g = (grad_theta * universal_radius_derivative(lens, theta) - grad_rho * g) / rho;
+    let jx = vec3<f32>(g, 0.0, 0.0) + grad_g * d.x;
+    let jy = vec3<f32>(0.0, g, 0.0) + grad_g * d.y;
+    return LensProjection(centre + lateral * g, jx, jy, true);
+}

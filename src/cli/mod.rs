@@ -4,6 +4,7 @@
 mod bake;
 mod demo;
 mod info;
+mod pose;
 
 use std::process::ExitCode;
 
@@ -23,6 +24,8 @@ pub(crate) enum Exit {
         reason = "clap exits with 2 on its own; listed so the table is complete"
     )]
     Usage = 2,
+    /// A batch ran to the end but some items failed (listed on stderr and in the output).
+    SomeFailed = 3,
 }
 
 impl From<Exit> for ExitCode {
@@ -68,6 +71,8 @@ enum Command {
     Info,
     /// Write a lens's perspective vector map (EXR or 16-bit PNG).
     Bake(bake::BakeArgs),
+    /// Marker poses from corner files (JSON), through any lens, beyond 180 degrees too.
+    Pose(pose::PoseArgs),
     /// Run the main job on built-in data and write the outputs under demo-out/.
     Demo(demo::DemoArgs),
 }
@@ -79,6 +84,7 @@ pub(crate) fn run() -> anyhow::Result<Exit> {
     match opts.command {
         Command::Info => info::run(device),
         Command::Bake(args) => bake::run(&args, open_executor(device)?),
+        Command::Pose(args) => pose::run(&args, open_executor(device)?),
         Command::Demo(args) => demo::run(&args, open_executor(device)?),
     }
 }

@@ -3,3 +3,4 @@
 //! reference the GPU is tested against, and the path the tool takes where no adapter exists.
 
 pub mod bake;
+pub mod pose;

@@ -7,6 +7,7 @@
 //! open a device of their own.
 
 pub mod bake;
+pub mod pose;
 pub mod shader;
 pub mod uniforms;
 
@@ -35,6 +36,7 @@ pub struct GpuContext {
 /// Every kernel's pipeline, built once per context.
 pub(crate) struct Kernels {
     pub(crate) bake: bake::BakePipeline,
+    pub(crate) pose: pose::PosePipeline,
 }
 
 impl std::fmt::Debug for GpuContext {
@@ -93,6 +95,7 @@ impl GpuContext {
             })?;
         let kernels = Kernels {
             bake: bake::BakePipeline::new(&device)?,
+            pose: pose::PosePipeline::new(&device)?,
         };
         Ok(GpuContext {
             instance,

@@ -59,3 +59,49 @@ pub struct BakeParamsGpu {
     /// Band size (width, height) in pixels.
     pub size: [u32; 2],
 }
+
+/// Parameters of the pose kernel.
+///
+/// This struct must be kept in sync with `PoseParams` in `shaders/pose.wgsl`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+#[repr(C)]
+pub struct PoseParamsGpu {
+    /// The lens.
+    pub lens: UniversalLensGpu,
+    /// Marker width (side AB).
+    pub marker_width: f32,
+    /// Marker height (side DA).
+    pub marker_height: f32,
+    /// Quads in this dispatch.
+    pub quad_count: u32,
+    /// Padding to 16 bytes.
+    pub pad0: u32,
+}
+
+/// One quad's corners for the pose kernel: (ax, ay, bx, by), (cx, cy, dx, dy).
+///
+/// This struct must be kept in sync with `Quad` in `shaders/pose.wgsl`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+#[repr(C)]
+pub struct QuadGpu {
+    /// Corners A and B.
+    pub ab: [f32; 4],
+    /// Corners C and D.
+    pub cd: [f32; 4],
+}
+
+/// One quad's result from the pose kernel.
+///
+/// This struct must be kept in sync with `PoseRecord` in `shaders/pose.wgsl`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+#[repr(C)]
+pub struct PoseRecordGpu {
+    /// Rows of [R | t] of the best solution.
+    pub best: [[f32; 4]; 3],
+    /// Rows of [R | t] of the second solution (zero without one).
+    pub second: [[f32; 4]; 3],
+    /// (best RMS px, second RMS px, vanishing angle degrees, 0).
+    pub fit: [f32; 4],
+    /// (status, iterations, flags: 1 ambiguous | 2 has second, corner index).
+    pub info: [u32; 4],
+}

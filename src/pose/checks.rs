@@ -64,7 +64,7 @@ pub fn check_shape(rays: &[DVec3; 4]) -> Result<(), PoseError> {
         let (p, q, r) = (rays[(i + 3) % 4], rays[i], rays[(i + 1) % 4]);
         let det = p.dot(q.cross(r));
         let sine = det.abs() / (q.cross(p).length() * q.cross(r).length());
-        if !(sine >= COLLINEAR_SINE) {
+        if sine.is_nan() || sine < COLLINEAR_SINE {
             return Err(PoseError::Collinear { corner: i });
         }
         signs[i] = det.signum() as i8;

@@ -24,6 +24,7 @@
 //!   ([`refine`]), for it and for its planar flip (the normal reflected about the line of sight
 //!   to the marker's centre), both reported, the better first.
 
+pub mod batch;
 pub mod checks;
 pub mod closed_form;
 pub mod refine;
@@ -386,7 +387,7 @@ pub fn order_by_fifth_point(
             pixel: fifth,
         })?;
     let (side, sine) = checks::side_through(&rays, point);
-    if !(sine < FIFTH_POINT_MAX_SINE) {
+    if sine.is_nan() || sine >= FIFTH_POINT_MAX_SINE {
         return Err(PoseError::FifthPointOffSides { sine });
     }
     Ok(std::array::from_fn(|i| corners[(side + i) % 4]))

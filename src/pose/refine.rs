@@ -10,6 +10,11 @@
 //! The GPU kernel `shaders/pose.wgsl` runs the same iteration with the same constants; if
 //! changing them, also change it there.
 
+#![expect(
+    clippy::needless_range_loop,
+    reason = "keeps the loops comparable with shaders/pose.wgsl"
+)]
+
 use glam::{DMat3, DQuat, DVec2, DVec3};
 
 use super::Pose;
@@ -19,8 +24,11 @@ use crate::lens::Lens;
 pub const MAX_ITERATIONS: usize = 20;
 /// Starting damping.
 pub const INITIAL_LAMBDA: f64 = 1e-3;
-/// Stop when a kept step lowers the squared error by less than this share.
+/// Stop when a kept step lowers the squared error by less than this share (f64 only: the f32
+/// kernel stops when no step lowers the error).
 pub const RELATIVE_DECREASE_STOP: f64 = 1e-12;
+/// Damping increases (×10 each) tried per iteration before giving up.
+pub const MAX_DAMPING_TRIES: usize = 10;
 
 /// A refined pose and its squared reprojection error (px²) summed over the corners.
 #[derive(Clone, Copy, Debug)]
@@ -33,6 +41,9 @@ pub struct Refined {
     pub iterations: usize,
 }
 
+/// Residuals per corner and their 2×6 Jacobians (rows x, y; columns ω, t).
+type Linearisation = ([DVec2; 4], [[[f64; 6]; 2]; 4]);
+
 /// Reprojection residuals π(R·Pᵢ + t) − pᵢ and their Jacobians, or `None` where a point leaves
 /// the lens's domain.
 fn residuals(
@@ -40,7 +51,7 @@ fn residuals(
     pose: &Pose,
     object: &[DVec3; 4],
     pixels: &[DVec2; 4],
-) -> Option<([DVec2; 4], [[[f64; 6]; 2]; 4])> {
+) -> Option<Linearisation> {
     let mut r = [DVec2::ZERO; 4];
     let mut jac = [[[0.0; 6]; 2]; 4];
     for i in 0..4 {
@@ -91,7 +102,7 @@ pub fn refine(
             }
         }
         let mut improved = false;
-        while lambda < 1e12 {
+        for _ in 0..MAX_DAMPING_TRIES {
             let mut damped = normal;
             for (a, row) in damped.iter_mut().enumerate() {
                 row[a] += lambda * normal[a][a].max(1e-12);
@@ -150,7 +161,7 @@ fn solve6(a: [[f64; 6]; 6], b: [f64; 6]) -> Option<[f64; 6]> {
                 sum -= l[i][k] * l[j][k];
             }
             if i == j {
-                if !(sum > 0.0) {
+                if sum.is_nan() || sum <= 0.0 {
                     return None;
                 }
                 l[i][i] = sum.sqrt();

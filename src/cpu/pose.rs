@@ -1,0 +1,23 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! CPU twin of `shaders/pose.wgsl`: the refined pose of each quad of a batch through a universal
+//! lens, in f64, quads in parallel. It runs the library's solver ([`crate::pose::solve`]), whose
+//! steps and constants the kernel mirrors.
+
+use glam::DVec2;
+use rayon::prelude::*;
+
+use crate::lens::{Lens, UniversalLens};
+use crate::pose::batch::{BatchPose, BatchResult};
+use crate::pose::{MarkerSize, PoseMethod, solve};
+
+/// The refined pose of every quad (corners A, B, C, D in OpenCV pixels), in input order.
+#[must_use]
+pub fn pose(lens: &UniversalLens, quads: &[[DVec2; 4]], size: MarkerSize) -> Vec<BatchResult> {
+    let lens = Lens::Universal(*lens);
+    quads
+        .par_iter()
+        .map(|corners| {
+            solve(&lens, corners, size, PoseMethod::Refined).map(|e| BatchPose::from(&e))
+        })
+        .collect()
+}
