@@ -107,3 +107,135 @@ fn probe() {
     assert_eq!(std::mem::size_of::<BakeParamsGpu>(), 48);
     assert_eq!(words, expected);
 }
+
+/// The pose kernel's three structs in one trip: the probe copies `PoseParams` and two `Quad`s
+/// into a `PoseRecord`, field by field, and the host compares bytes with the record it expects.
+#[test]
+fn pose_structs_round_trip() {
+    use visphere::gpu::uniforms::{PoseParamsGpu, PoseRecordGpu, QuadGpu};
+    let Some(gpu) = common::gpu() else { return };
+    let params = PoseParamsGpu {
+        lens: UniversalLensGpu {
+            k: 0.25,
+            focal_px: 700.5,
+            cx: 959.5,
+            cy: 539.5,
+            theta_max: 3.1,
+            theta_max_inclusive: 1,
+            width: 1920,
+            height: 1080,
+        },
+        marker_width: 0.2,
+        marker_height: 0.1,
+        quad_count: 2,
+        pad0: 77,
+    };
+    let quads = [
+        QuadGpu {
+            ab: [1.0, 2.0, 3.0, 4.0],
+            cd: [5.0, 6.0, 7.0, 8.0],
+        },
+        QuadGpu {
+            ab: [9.0, 10.0, 11.0, 12.0],
+            cd: [13.0, 14.0, 15.0, 16.0],
+        },
+    ];
+    let probe = r#"
+@compute @workgroup_size(1)
+fn probe() {
+    let l = params.lens;
+    var r: PoseRecord;
+    r.best_row0 = vec4<f32>(l.k, l.focal_px, l.cx, l.cy);
+    r.best_row1 = vec4<f32>(l.theta_max, bitcast<f32>(l.theta_max_inclusive), bitcast<f32>(l.width), bitcast<f32>(l.height));
+    r.best_row2 = vec4<f32>(params.marker_width, params.marker_height, bitcast<f32>(params.quad_count), bitcast<f32>(params.pad0));
+    r.second_row0 = quads[0].ab;
+    r.second_row1 = quads[0].cd;
+    r.second_row2 = quads[1].ab;
+    r.fit = quads[1].cd;
+    r.info = vec4<u32>(7u, 8u, 9u, 10u);
+    records[0] = r;
+}
+"#;
+    let source = compose(kernel("pose").unwrap()).unwrap() + probe;
+    let device = &gpu.device;
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("pose layout probe"),
+        source: wgpu::ShaderSource::Wgsl(source.into()),
+    });
+    let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some("pose layout probe"),
+        layout: None,
+        module: &module,
+        entry_point: Some("probe"),
+        compilation_options: Default::default(),
+        cache: None,
+    });
+    let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: None,
+        contents: bytemuck::bytes_of(&params),
+        usage: wgpu::BufferUsages::UNIFORM,
+    });
+    let input = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: None,
+        contents: bytemuck::cast_slice(&quads),
+        usage: wgpu::BufferUsages::STORAGE,
+    });
+    let size = std::mem::size_of::<PoseRecordGpu>() as u64;
+    let out = device.create_buffer(&wgpu::BufferDescriptor {
+        label: None,
+        size,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    });
+    let staging = device.create_buffer(&wgpu::BufferDescriptor {
+        label: None,
+        size,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: None,
+        layout: &pipeline.get_bind_group_layout(0),
+        entries: &[
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: uniform.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: input.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 2,
+                resource: out.as_entire_binding(),
+            },
+        ],
+    });
+    let mut encoder = device.create_command_encoder(&Default::default());
+    {
+        let mut pass = encoder.begin_compute_pass(&Default::default());
+        pass.set_pipeline(&pipeline);
+        pass.set_bind_group(0, &bind_group, &[]);
+        pass.dispatch_workgroups(1, 1, 1);
+    }
+    encoder.copy_buffer_to_buffer(&out, 0, &staging, 0, size);
+    gpu.queue.submit([encoder.finish()]);
+    staging.slice(..).map_async(wgpu::MapMode::Read, |_| {});
+    device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
+    let record: PoseRecordGpu =
+        bytemuck::pod_read_unaligned(&staging.slice(..).get_mapped_range().unwrap());
+    let p: &[f32] = bytemuck::cast_slice(bytemuck::bytes_of(&params));
+    let expected = PoseRecordGpu {
+        best: [
+            [p[0], p[1], p[2], p[3]],
+            [p[4], p[5], p[6], p[7]],
+            [p[8], p[9], p[10], p[11]],
+        ],
+        second: [quads[0].ab, quads[0].cd, quads[1].ab],
+        fit: quads[1].cd,
+        info: [7, 8, 9, 10],
+    };
+    assert_eq!(std::mem::size_of::<PoseParamsGpu>(), 48);
+    assert_eq!(std::mem::size_of::<PoseRecordGpu>(), 128);
+    assert_eq!(bytemuck::bytes_of(&record), bytemuck::bytes_of(&expected));
+}

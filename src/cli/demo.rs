@@ -85,7 +85,95 @@ pub(crate) fn run(args: &DemoArgs, executor: Executor) -> anyhow::Result<Exit> {
     println!(
         "check: the baked map read back as a lens agrees with the model to {worst:.2e} degrees"
     );
+
+    demo_pose(dir, &lens, picture)?;
     Ok(Exit::Success)
+}
+
+/// Markers of the pose demo: (name, degrees off the optical axis, azimuth degrees, distance m,
+/// tilt degrees).
+const DEMO_MARKERS: [(&str, f64, f64, f64, f64); 3] = [
+    ("ahead", 10.0, 30.0, 0.6, 35.0),
+    ("side-60", 60.0, 200.0, 0.8, 20.0),
+    ("behind-95", 95.0, -20.0, 0.7, 10.0),
+];
+/// Side of the demo's square markers, metres.
+const DEMO_MARKER_SIZE: f64 = 0.15;
+
+/// Places square markers in the fisheye's view (one 95 degrees off-axis, behind the camera's
+/// plane), projects their corners with a deterministic 0.3 px jitter, solves them, prints truth
+/// against estimate and draws the result.
+fn demo_pose(dir: &Path, lens: &Lens, picture: image::RgbImage) -> anyhow::Result<()> {
+    use glam::{DMat3, DVec3};
+    use visphere::pose::{MarkerSize, Pose, PoseMethod, solve};
+    let size = MarkerSize::square(DEMO_MARKER_SIZE);
+    let jitter = [(0.3, -0.2), (-0.25, 0.3), (0.2, 0.25), (-0.3, -0.15)];
+    let mut quads = Vec::new();
+    println!(
+        "pose: {}-cm markers solved from corners with 0.3 px of jitter (refined method):",
+        DEMO_MARKER_SIZE * 100.0
+    );
+    let mut overlay = image::DynamicImage::ImageRgb8(picture).into_rgba8();
+    for (name, off_axis, azimuth, distance, tilt) in DEMO_MARKERS {
+        let (theta, phi) = (off_axis.to_radians(), azimuth.to_radians());
+        let sight = DVec3::new(
+            theta.sin() * phi.cos(),
+            theta.sin() * phi.sin(),
+            theta.cos(),
+        );
+        let z = DMat3::from_axis_angle(sight.any_orthonormal_vector(), tilt.to_radians()) * -sight;
+        let x = z.cross(DVec3::Y).normalize();
+        let truth = Pose {
+            rotation: DMat3::from_cols(x, z.cross(x), z),
+            translation: sight * distance,
+        };
+        let corners: Vec<DVec2> = size
+            .object_points()
+            .iter()
+            .zip(jitter)
+            .map(|(p, (jx, jy))| {
+                lens.direction_to_pixel(truth.rotation * *p + truth.translation)
+                    .map(|q| q + DVec2::new(jx, jy))
+                    .ok_or_else(|| anyhow::anyhow!("demo marker {name} is outside the lens"))
+            })
+            .collect::<anyhow::Result<_>>()?;
+        let corners = [corners[0], corners[1], corners[2], corners[3]];
+        let estimate = solve(lens, &corners, size, PoseMethod::Refined)?;
+        let best = estimate.best.pose;
+        println!(
+            "  {name:>10}: {off_axis:>3} deg off-axis at {distance} m: rotation off by {:.2} deg, position off by {:.1} mm, RMS {:.2} px",
+            best.rotation_angle_to(&truth),
+            (best.translation - truth.translation).length() * 1000.0,
+            estimate.best.rms_px
+        );
+        visphere::draw::draw_marker(&mut overlay, lens, &best, size);
+        quads.push(serde_json::json!({"id": name, "corners": corners.map(|c| [c.x, c.y])}));
+    }
+    let corners_path = dir.join("fisheye-200-corners.json");
+    write_text(
+        &corners_path,
+        &(serde_json::to_string_pretty(&serde_json::json!({"quads": quads}))? + "\n"),
+    )?;
+    report(&corners_path, "the markers' corners, for `visphere pose`");
+    let drawn = dir.join("fisheye-200-poses.png");
+    write_atomically(&drawn, |w| {
+        overlay
+            .write_to(w, image::ImageFormat::Png)
+            .map_err(|e| visphere::Error::Format {
+                path: drawn.clone(),
+                reason: e.to_string(),
+            })
+    })?;
+    report(
+        &drawn,
+        "the solved markers' outlines and axes drawn through the lens",
+    );
+    println!(
+        "  try: visphere pose --lens {} --corners {} --marker-size {DEMO_MARKER_SIZE}",
+        dir.join("fisheye-200.toml").display(),
+        corners_path.display()
+    );
+    Ok(())
 }
 
 fn write_text(path: &Path, text: &str) -> anyhow::Result<()> {

@@ -84,7 +84,7 @@ pub(crate) fn run() -> anyhow::Result<Exit> {
     match opts.command {
         Command::Info => info::run(device),
         Command::Bake(args) => bake::run(&args, open_executor(device)?),
-        Command::Pose(args) => pose::run(&args, open_executor(device)?),
+        Command::Pose(args) => pose::run(&args, open_executor(device)?, device),
         Command::Demo(args) => demo::run(&args, open_executor(device)?),
     }
 }

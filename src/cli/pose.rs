@@ -12,11 +12,13 @@ use anyhow::Context;
 use glam::{DMat3, DVec2};
 use serde::Serialize;
 use serde_json::Value;
-use visphere::gpu::Executor;
+use visphere::gpu::{DeviceChoice, Executor};
 use visphere::io::atomic::{Overwrite, check_output, write_atomically};
 use visphere::lens::{Lens, load_lens};
+use visphere::pose::batch::BatchPose;
 use visphere::pose::{
-    MarkerSize, PoseError, PoseEstimate, PoseMethod, PoseSolution, order_by_fifth_point, solve,
+    MarkerSize, Pose, PoseError, PoseEstimate, PoseMethod, PoseSolution, order_by_fifth_point,
+    solve,
 };
 
 use super::Exit;
@@ -101,7 +103,32 @@ struct OutputJson<'a> {
     quads: Vec<QuadJson>,
 }
 
-pub(crate) fn run(args: &PoseArgs, _executor: Executor) -> anyhow::Result<Exit> {
+/// With `--device auto`, batches at least this large go to the GPU kernel; smaller ones stay on
+/// the CPU, where f64 is as fast for them.
+const GPU_BATCH_MIN_QUADS: usize = 4096;
+
+/// A solved quad from either path.
+enum Solved {
+    /// The CPU library solver (f64, all fields).
+    Cpu(PoseEstimate),
+    /// The GPU batch kernel (f32; no paper matrix).
+    Gpu(BatchPose),
+}
+
+impl Solved {
+    fn best(&self) -> Pose {
+        match self {
+            Solved::Cpu(e) => e.best.pose,
+            Solved::Gpu(b) => b.best,
+        }
+    }
+}
+
+pub(crate) fn run(
+    args: &PoseArgs,
+    executor: Executor,
+    device: DeviceChoice,
+) -> anyhow::Result<Exit> {
     let overwrite = if args.overwrite {
         Overwrite::Allow
     } else {
@@ -122,12 +149,33 @@ pub(crate) fn run(args: &PoseArgs, _executor: Executor) -> anyhow::Result<Exit> 
         MethodArg::Refined => PoseMethod::Refined,
         MethodArg::ClosedForm => PoseMethod::ClosedForm,
     };
-    let results: Vec<(String, Result<PoseEstimate, String>)> = {
-        use rayon::prelude::*;
-        quads
-            .par_iter()
-            .map(|quad| (quad.id.clone(), solve_quad(&lens, quad, size, method)))
-            .collect()
+    let gpu = match (executor.gpu(), &lens, method) {
+        (Some(gpu), Lens::Universal(universal), PoseMethod::Refined)
+            if device == DeviceChoice::Gpu || quads.len() >= GPU_BATCH_MIN_QUADS =>
+        {
+            Some((gpu, *universal))
+        }
+        _ if device == DeviceChoice::Gpu => {
+            anyhow::bail!(
+                "the GPU pose kernel needs a universal (parametric) lens and --method refined"
+            )
+        }
+        _ => None,
+    };
+    let results: Vec<(String, Result<Solved, String>)> = match gpu {
+        Some((gpu, universal)) => solve_on_gpu(gpu, &universal, &lens, &quads, size)?,
+        None => {
+            use rayon::prelude::*;
+            quads
+                .par_iter()
+                .map(|quad| {
+                    (
+                        quad.id.clone(),
+                        solve_quad(&lens, quad, size, method).map(Solved::Cpu),
+                    )
+                })
+                .collect()
+        }
     };
     let failed = results.iter().filter(|(_, r)| r.is_err()).count();
     let output = OutputJson {
@@ -137,7 +185,10 @@ pub(crate) fn run(args: &PoseArgs, _executor: Executor) -> anyhow::Result<Exit> 
             PoseMethod::ClosedForm => "closed-form",
         },
         marker_size: [size.width, size.height],
-        quads: results.iter().map(|(id, r)| quad_json(id, r)).collect(),
+        quads: results
+            .iter()
+            .map(|(id, r)| quad_json(id, r, size))
+            .collect(),
     };
     let text = serde_json::to_string_pretty(&output)? + "\n";
     match &args.output {
@@ -168,20 +219,57 @@ pub(crate) fn run(args: &PoseArgs, _executor: Executor) -> anyhow::Result<Exit> 
     Ok(Exit::Success)
 }
 
+/// The quad's corners as A, B, C, D: read, and reordered by the fifth point if it has one.
+fn ordered_corners(lens: &Lens, quad: &InputQuad) -> Result<[DVec2; 4], String> {
+    let corners = quad.corners.clone()?;
+    match quad.fifth {
+        Some(fifth) => {
+            order_by_fifth_point(lens, &corners, fifth).map_err(|e: PoseError| e.to_string())
+        }
+        None => Ok(corners),
+    }
+}
+
 fn solve_quad(
     lens: &Lens,
     quad: &InputQuad,
     size: MarkerSize,
     method: PoseMethod,
 ) -> Result<PoseEstimate, String> {
-    let corners = quad.corners.clone()?;
-    let corners = match quad.fifth {
-        Some(fifth) => {
-            order_by_fifth_point(lens, &corners, fifth).map_err(|e: PoseError| e.to_string())?
-        }
-        None => corners,
-    };
+    let corners = ordered_corners(lens, quad)?;
     solve(lens, &corners, size, method).map_err(|e| e.to_string())
+}
+
+/// Solves every readable quad in one GPU batch; unreadable ones keep their error.
+fn solve_on_gpu(
+    gpu: &visphere::gpu::GpuContext,
+    universal: &visphere::lens::UniversalLens,
+    lens: &Lens,
+    quads: &[InputQuad],
+    size: MarkerSize,
+) -> anyhow::Result<Vec<(String, Result<Solved, String>)>> {
+    let ordered: Vec<Result<[DVec2; 4], String>> =
+        quads.iter().map(|q| ordered_corners(lens, q)).collect();
+    let batch: Vec<[DVec2; 4]> = ordered
+        .iter()
+        .filter_map(|c| c.as_ref().ok().copied())
+        .collect();
+    let mut solved = visphere::gpu::pose::pose(gpu, universal, &batch, size)?.into_iter();
+    Ok(quads
+        .iter()
+        .zip(ordered)
+        .map(|(quad, corners)| {
+            let result = match corners {
+                Ok(_) => match solved.next() {
+                    Some(Ok(pose)) => Ok(Solved::Gpu(pose)),
+                    Some(Err(error)) => Err(error.to_string()),
+                    None => Err("missing from the GPU batch".to_string()),
+                },
+                Err(message) => Err(message),
+            };
+            (quad.id.clone(), result)
+        })
+        .collect())
 }
 
 fn rows(m: DMat3) -> [[f64; 3]; 3] {
@@ -210,9 +298,31 @@ fn solution_json(s: &PoseSolution) -> SolutionJson {
     }
 }
 
-fn quad_json(id: &str, result: &Result<PoseEstimate, String>) -> QuadJson {
+fn batch_solution_json(pose: &Pose, rms_px: f64, size: MarkerSize) -> SolutionJson {
+    solution_json(&PoseSolution {
+        pose: *pose,
+        rms_px,
+        corners_camera: size
+            .object_points()
+            .map(|p| pose.rotation * p + pose.translation),
+    })
+}
+
+fn quad_json(id: &str, result: &Result<Solved, String>, size: MarkerSize) -> QuadJson {
     match result {
-        Ok(e) => QuadJson {
+        Ok(Solved::Gpu(b)) => QuadJson {
+            id: id.to_string(),
+            status: "ok".into(),
+            solution: Some(batch_solution_json(&b.best, b.best_rms_px, size)),
+            pose_matrix: None,
+            vanishing_angle_deg: finite(b.vanishing_angle_deg),
+            iterations: Some(b.iterations),
+            ambiguous: Some(b.ambiguous),
+            second: b
+                .second
+                .map(|(pose, rms)| batch_solution_json(&pose, rms, size)),
+        },
+        Ok(Solved::Cpu(e)) => QuadJson {
             id: id.to_string(),
             status: "ok".into(),
             solution: Some(solution_json(&e.best)),
@@ -307,7 +417,7 @@ fn draw(
     lens: &Lens,
     picture: &Path,
     out: &Path,
-    results: &[(String, Result<PoseEstimate, String>)],
+    results: &[(String, Result<Solved, String>)],
     size: MarkerSize,
 ) -> anyhow::Result<()> {
     let mut image = image::open(picture)
@@ -324,8 +434,8 @@ fn draw(
         );
     }
     for (_, result) in results {
-        if let Ok(estimate) = result {
-            visphere::draw::draw_marker(&mut image, lens, &estimate.best.pose, size);
+        if let Ok(solved) = result {
+            visphere::draw::draw_marker(&mut image, lens, &solved.best(), size);
         }
     }
     write_atomically(out, |w| {
