@@ -16,7 +16,8 @@ struct PoseParams {
     marker_width: f32,
     marker_height: f32,
     quad_count: u32,
-    pad0: u32,
+    // METHOD_REFINED or METHOD_CLOSED_FORM.
+    method: u32,
 }
 
 // One quad's corners A, B, C, D: (ax, ay, bx, by), (cx, cy, dx, dy).
@@ -45,6 +46,10 @@ struct PoseRecord {
 @group(0) @binding(1) var<storage, read> quads: array<Quad>;
 @group(0) @binding(2) var<storage, read_write> records: array<PoseRecord>;
 
+// Methods, as `PoseMethod` in src/pose/mod.rs.
+const METHOD_REFINED: u32 = 0u;
+const METHOD_CLOSED_FORM: u32 = 1u;
+
 // Status codes, as `GpuPoseStatus` in src/gpu/pose.rs.
 const STATUS_OK: u32 = 0u;
 const STATUS_NON_FINITE: u32 = 1u;
@@ -67,6 +72,8 @@ const EDGE_ON_EPSILON: f32 = 1e-7;
 const MAX_ITERATIONS: u32 = 20u;
 const INITIAL_LAMBDA: f32 = 1e-3;
 const MAX_DAMPING_TRIES: u32 = 10u;
+// STEP_STOP, scaled for f32.
+const STEP_STOP: f32 = 1e-6;
 // src/pose/mod.rs
 const AMBIGUITY_RATIO: f32 = 1.5;
 const AMBIGUITY_FLOOR_PX: f32 = 0.05;
@@ -101,6 +108,21 @@ fn rotation_from_vector(w: vec3<f32>) -> mat3x3<f32> {
     return identity + kx * sin(angle) + (kx * kx) * (1.0 - cos(angle));
 }
 
+// The rotation of the unit quaternion normalize(w / 2, 1): the LM rotation increment
+// (src/pose/refine.rs `cayley`).
+fn rotation_from_cayley(w: vec3<f32>) -> mat3x3<f32> {
+    let q = normalize(vec4<f32>(w * 0.5, 1.0));
+    let x = q.x;
+    let y = q.y;
+    let z = q.z;
+    let s = q.w;
+    return mat3x3<f32>(
+        vec3<f32>(1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + s * z), 2.0 * (x * z - s * y)),
+        vec3<f32>(2.0 * (x * y - s * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z + s * x)),
+        vec3<f32>(2.0 * (x * z + s * y), 2.0 * (y * z - s * x), 1.0 - 2.0 * (x * x + y * y)),
+    );
+}
+
 fn orthonormalize(r: mat3x3<f32>) -> mat3x3<f32> {
     let x = normalize(r[0]);
     let y = normalize(r[1] - x * dot(x, r[1]));
@@ -117,83 +139,124 @@ fn rotation_angle_deg(a: mat3x3<f32>, b: mat3x3<f32>) -> f32 {
     return degrees(2.0 * asin(min(frobenius / (2.0 * sqrt(2.0)), 1.0)));
 }
 
-struct Evaluation {
-    residual: array<f32, 8>,
-    jacobian: array<array<f32, 6>, 8>,
+// The 6x6 normal equations J^T J, J^T r in 3x3 blocks (w = rotation, t = translation), summed
+// corner by corner so that no per-residual arrays are needed.
+struct Normal {
+    ww: mat3x3<f32>,
+    wt: mat3x3<f32>,
+    tt: mat3x3<f32>,
+    gw: vec3<f32>,
+    gt: vec3<f32>,
     error: f32,
     valid: bool,
 }
 
-fn evaluate(pose: Pose, pixels: array<vec2<f32>, 4>) -> Evaluation {
-    var e: Evaluation;
-    e.valid = true;
-    e.error = 0.0;
-    var corners = pixels;
-    for (var i = 0u; i < 4u; i++) {
-        let rotated = pose.r * object_point(i);
-        let projection = universal_direction_to_pixel_with_jacobian(params.lens, rotated + pose.t);
-        if !projection.valid {
-            e.valid = false;
-            return e;
-        }
-        let residual = projection.pixel - corners[i];
-        e.residual[2u * i] = residual.x;
-        e.residual[2u * i + 1u] = residual.y;
-        e.error += dot(residual, residual);
-        let wx = cross(rotated, projection.jx);
-        let wy = cross(rotated, projection.jy);
-        e.jacobian[2u * i] = array<f32, 6>(wx.x, wx.y, wx.z, projection.jx.x, projection.jx.y, projection.jx.z);
-        e.jacobian[2u * i + 1u] = array<f32, 6>(wy.x, wy.y, wy.z, projection.jy.x, projection.jy.y, projection.jy.z);
-    }
-    return e;
+// a b^T: column j is a * b[j].
+fn outer(a: vec3<f32>, b: vec3<f32>) -> mat3x3<f32> {
+    return mat3x3<f32>(a * b.x, a * b.y, a * b.z);
 }
 
-struct Step {
-    delta: array<f32, 6>,
+fn accumulate(n: ptr<function, Normal>, pose: Pose, object: vec3<f32>, pixel: vec2<f32>) {
+    let rotated = pose.r * object;
+    let projection = universal_direction_to_pixel_with_jacobian(params.lens, rotated + pose.t);
+    if !projection.valid {
+        (*n).valid = false;
+        return;
+    }
+    let residual = projection.pixel - pixel;
+    (*n).error += dot(residual, residual);
+    // Rows of the 2x6 Jacobian: (wx | jx) and (wy | jy), with w = (R P) x j (src/pose/refine.rs).
+    let wx = cross(rotated, projection.jx);
+    let wy = cross(rotated, projection.jy);
+    (*n).ww += outer(wx, wx) + outer(wy, wy);
+    (*n).wt += outer(wx, projection.jx) + outer(wy, projection.jy);
+    (*n).tt += outer(projection.jx, projection.jx) + outer(projection.jy, projection.jy);
+    (*n).gw += wx * residual.x + wy * residual.y;
+    (*n).gt += projection.jx * residual.x + projection.jy * residual.y;
+}
+
+struct Corners {
+    a: vec2<f32>,
+    b: vec2<f32>,
+    c: vec2<f32>,
+    d: vec2<f32>,
+}
+
+fn evaluate(pose: Pose, corners: Corners) -> Normal {
+    let zero = mat3x3<f32>(vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
+    var n = Normal(zero, zero, zero, vec3<f32>(0.0), vec3<f32>(0.0), 0.0, true);
+    accumulate(&n, pose, object_point(0u), corners.a);
+    accumulate(&n, pose, object_point(1u), corners.b);
+    accumulate(&n, pose, object_point(2u), corners.c);
+    accumulate(&n, pose, object_point(3u), corners.d);
+    return n;
+}
+
+// Sum of squared reprojection errors, negative where a corner does not project.
+fn reprojection_error(pose: Pose, corners: Corners) -> f32 {
+    let pa = universal_direction_to_pixel(params.lens, pose.r * object_point(0u) + pose.t);
+    let pb = universal_direction_to_pixel(params.lens, pose.r * object_point(1u) + pose.t);
+    let pc = universal_direction_to_pixel(params.lens, pose.r * object_point(2u) + pose.t);
+    let pd = universal_direction_to_pixel(params.lens, pose.r * object_point(3u) + pose.t);
+    if !(pa.valid && pb.valid && pc.valid && pd.valid) {
+        return -1.0;
+    }
+    let ea = pa.pixel - corners.a;
+    let eb = pb.pixel - corners.b;
+    let ec = pc.pixel - corners.c;
+    let ed = pd.pixel - corners.d;
+    return dot(ea, ea) + dot(eb, eb) + dot(ec, ec) + dot(ed, ed);
+}
+
+struct Inverse3 {
+    m: mat3x3<f32>,
     valid: bool,
 }
 
-// Cholesky solve of the 6x6 system a x = b.
-fn solve6(a_in: array<array<f32, 6>, 6>, b: array<f32, 6>) -> Step {
-    var a = a_in;
-    var l: array<array<f32, 6>, 6>;
-    var out: Step;
-    out.valid = false;
-    for (var i = 0u; i < 6u; i++) {
-        for (var j = 0u; j <= i; j++) {
-            var sum = a[i][j];
-            for (var k = 0u; k < j; k++) {
-                sum -= l[i][k] * l[j][k];
-            }
-            if i == j {
-                if !(sum > 0.0) {
-                    return out;
-                }
-                l[i][i] = sqrt(sum);
-            } else {
-                l[i][j] = sum / l[j][j];
-            }
-        }
+// Inverse of a symmetric positive-definite 3x3 matrix by its adjugate; invalid unless every
+// leading minor is positive (as Cholesky would require).
+fn inverse_spd3(m: mat3x3<f32>) -> Inverse3 {
+    let c0 = cross(m[1], m[2]);
+    let c1 = cross(m[2], m[0]);
+    let c2 = cross(m[0], m[1]);
+    let det = dot(m[0], c0);
+    let minor2 = m[0].x * m[1].y - m[1].x * m[0].y;
+    if !(m[0].x > 0.0) || !(minor2 > 0.0) || !(det > 0.0) {
+        return Inverse3(m, false);
     }
-    var rhs = b;
-    var y: array<f32, 6>;
-    for (var i = 0u; i < 6u; i++) {
-        var sum = rhs[i];
-        for (var k = 0u; k < i; k++) {
-            sum -= l[i][k] * y[k];
-        }
-        y[i] = sum / l[i][i];
+    return Inverse3(transpose(mat3x3<f32>(c0, c1, c2)) * (1.0 / det), true);
+}
+
+fn damp(m: mat3x3<f32>, lambda: f32) -> mat3x3<f32> {
+    let d = vec3<f32>(max(m[0].x, 1e-12), max(m[1].y, 1e-12), max(m[2].z, 1e-12)) * lambda;
+    return m + mat3x3<f32>(vec3<f32>(d.x, 0.0, 0.0), vec3<f32>(0.0, d.y, 0.0), vec3<f32>(0.0, 0.0, d.z));
+}
+
+struct Step {
+    w: vec3<f32>,
+    t: vec3<f32>,
+    valid: bool,
+}
+
+// Solves (JtJ + lambda diag(JtJ)) delta = -Jt r by the Schur complement on the translation block:
+//   S = Aww - Awt Att^-1 Awt^T,  S dw = -gw + Awt Att^-1 gt,  dt = Att^-1 (-gt - Awt^T dw).
+// The CPU twin solves the same system by a 6x6 Cholesky factorisation.
+fn damped_step(n: Normal, lambda: f32) -> Step {
+    let aww = damp(n.ww, lambda);
+    let att = damp(n.tt, lambda);
+    let att_inv = inverse_spd3(att);
+    if !att_inv.valid {
+        return Step(vec3<f32>(0.0), vec3<f32>(0.0), false);
     }
-    for (var ii = 0u; ii < 6u; ii++) {
-        let i = 5u - ii;
-        var sum = y[i];
-        for (var k = i + 1u; k < 6u; k++) {
-            sum -= l[k][i] * out.delta[k];
-        }
-        out.delta[i] = sum / l[i][i];
+    let k = n.wt * att_inv.m;
+    let schur = aww - k * transpose(n.wt);
+    let schur_inv = inverse_spd3(schur);
+    if !schur_inv.valid {
+        return Step(vec3<f32>(0.0), vec3<f32>(0.0), false);
     }
-    out.valid = true;
-    return out;
+    let dw = schur_inv.m * (-n.gw + k * n.gt);
+    let dt = att_inv.m * (-n.gt - transpose(n.wt) * dw);
+    return Step(dw, dt, true);
 }
 
 struct Refined {
@@ -203,50 +266,34 @@ struct Refined {
     valid: bool,
 }
 
-fn refine(start: Pose, pixels: array<vec2<f32>, 4>) -> Refined {
+fn refine(start: Pose, corners: Corners) -> Refined {
     var pose = start;
-    var e = evaluate(pose, pixels);
+    var n = evaluate(pose, corners);
     var out: Refined;
-    out.valid = e.valid;
+    out.valid = n.valid;
     out.iterations = 0u;
-    if !e.valid {
+    if !n.valid {
         return out;
     }
     var lambda = INITIAL_LAMBDA;
     var iterations = 0u;
-    while iterations < MAX_ITERATIONS && e.error > 0.0 {
+    while iterations < MAX_ITERATIONS && n.error > 0.0 {
         iterations += 1u;
-        var normal: array<array<f32, 6>, 6>;
-        var gradient: array<f32, 6>;
-        for (var r = 0u; r < 8u; r++) {
-            for (var a = 0u; a < 6u; a++) {
-                gradient[a] += e.jacobian[r][a] * e.residual[r];
-                for (var b = 0u; b < 6u; b++) {
-                    normal[a][b] += e.jacobian[r][a] * e.jacobian[r][b];
-                }
-            }
-        }
         var improved = false;
         for (var attempt = 0u; attempt < MAX_DAMPING_TRIES; attempt++) {
-            var damped = normal;
-            var rhs: array<f32, 6>;
-            for (var a = 0u; a < 6u; a++) {
-                damped[a][a] += lambda * max(normal[a][a], 1e-12);
-                rhs[a] = -gradient[a];
-            }
-            let step = solve6(damped, rhs);
+            let step = damped_step(n, lambda);
             if !step.valid {
                 lambda *= 10.0;
                 continue;
             }
-            let omega = vec3<f32>(step.delta[0], step.delta[1], step.delta[2]);
-            let candidate = Pose(rotation_from_vector(omega) * pose.r, pose.t + vec3<f32>(step.delta[3], step.delta[4], step.delta[5]));
-            let trial = evaluate(candidate, pixels);
-            if trial.valid && trial.error < e.error {
+            let candidate = Pose(rotation_from_cayley(step.w) * pose.r, pose.t + step.t);
+            let trial = evaluate(candidate, corners);
+            if trial.valid && trial.error < n.error {
+                let tiny_step = length(step.w) < STEP_STOP && length(step.t) < STEP_STOP * (1.0 + length(pose.t));
                 pose = candidate;
-                e = trial;
+                n = trial;
                 lambda = max(lambda * 0.1, 1e-12);
-                improved = true;
+                improved = !tiny_step;
                 break;
             }
             lambda *= 10.0;
@@ -256,7 +303,7 @@ fn refine(start: Pose, pixels: array<vec2<f32>, 4>) -> Refined {
         }
     }
     out.pose = Pose(orthonormalize(pose.r), pose.t);
-    out.error = e.error;
+    out.error = n.error;
     out.iterations = iterations;
     return out;
 }
@@ -278,6 +325,12 @@ fn flip(pose: Pose) -> Flip {
     }
     let turn = rotation_from_vector(axis / s * precise_atan2(s, dot(normal, reflected)));
     return Flip(Pose(turn * pose.r, pose.t), true);
+}
+
+// (sine of the spherical angle at q between arcs q-p and q-r, det(p, q, r)).
+fn corner_turn(p: vec3<f32>, q: vec3<f32>, r: vec3<f32>) -> vec2<f32> {
+    let det = dot(p, cross(q, r));
+    return vec2<f32>(abs(det) / (length(cross(q, p)) * length(cross(q, r))), det);
 }
 
 fn fail(index: u32, status: u32, corner: u32) {
@@ -302,65 +355,61 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let quad = quads[index];
-    var pixels = array<vec2<f32>, 4>(quad.ab.xy, quad.ab.zw, quad.cd.xy, quad.cd.zw);
+    let corners = Corners(quad.ab.xy, quad.ab.zw, quad.cd.xy, quad.cd.zw);
 
-    // Checks, as src/pose/checks.rs.
-    for (var i = 0u; i < 4u; i++) {
-        if !is_finite(pixels[i].x) || !is_finite(pixels[i].y) {
-            fail(index, STATUS_NON_FINITE, i);
-            return;
-        }
+    // Checks, as src/pose/checks.rs. Written out corner by corner: lavapipe keeps small
+    // dynamically indexed arrays in memory, which made this kernel several times slower.
+    let finite = is_finite(quad.ab.x) && is_finite(quad.ab.y) && is_finite(quad.ab.z) && is_finite(quad.ab.w)
+        && is_finite(quad.cd.x) && is_finite(quad.cd.y) && is_finite(quad.cd.z) && is_finite(quad.cd.w);
+    if !finite {
+        fail(index, STATUS_NON_FINITE, 0u);
+        return;
     }
-    for (var i = 0u; i < 4u; i++) {
-        for (var j = i + 1u; j < 4u; j++) {
-            if distance(pixels[i], pixels[j]) < REPEATED_CORNER_PX {
-                fail(index, STATUS_REPEATED, i);
-                return;
-            }
-        }
+    let ab = distance(corners.a, corners.b);
+    let bc = distance(corners.b, corners.c);
+    let cd = distance(corners.c, corners.d);
+    let da = distance(corners.d, corners.a);
+    let ac = distance(corners.a, corners.c);
+    let bd = distance(corners.b, corners.d);
+    if min(min(min(ab, bc), min(cd, da)), min(ac, bd)) < REPEATED_CORNER_PX {
+        fail(index, STATUS_REPEATED, 0u);
+        return;
     }
-    for (var i = 0u; i < 4u; i++) {
-        if distance(pixels[i], pixels[(i + 1u) % 4u]) < MIN_SIDE_PX {
-            fail(index, STATUS_TOO_SMALL, i);
-            return;
-        }
+    if min(min(ab, bc), min(cd, da)) < MIN_SIDE_PX {
+        fail(index, STATUS_TOO_SMALL, 0u);
+        return;
     }
-    var rays: array<vec3<f32>, 4>;
-    for (var i = 0u; i < 4u; i++) {
-        let ray = universal_pixel_to_direction(params.lens, pixels[i]);
-        if !ray.valid {
-            fail(index, STATUS_OUTSIDE_DOMAIN, i);
-            return;
-        }
-        rays[i] = ray.direction;
+    let ray_a = universal_pixel_to_direction(params.lens, corners.a);
+    let ray_b = universal_pixel_to_direction(params.lens, corners.b);
+    let ray_c = universal_pixel_to_direction(params.lens, corners.c);
+    let ray_d = universal_pixel_to_direction(params.lens, corners.d);
+    if !(ray_a.valid && ray_b.valid && ray_c.valid && ray_d.valid) {
+        fail(index, STATUS_OUTSIDE_DOMAIN, 0u);
+        return;
     }
-    var sign_sum = 0;
-    for (var i = 0u; i < 4u; i++) {
-        let p = rays[(i + 3u) % 4u];
-        let q = rays[i];
-        let r = rays[(i + 1u) % 4u];
-        let det = dot(p, cross(q, r));
-        let sine = abs(det) / (length(cross(q, p)) * length(cross(q, r)));
-        if !(sine >= COLLINEAR_SINE) {
-            fail(index, STATUS_COLLINEAR, i);
-            return;
-        }
-        sign_sum += select(-1, 1, det > 0.0);
+    let a = ray_a.direction;
+    let b = ray_b.direction;
+    let c = ray_c.direction;
+    let d = ray_d.direction;
+    let turn_a = corner_turn(d, a, b);
+    let turn_b = corner_turn(a, b, c);
+    let turn_c = corner_turn(b, c, d);
+    let turn_d = corner_turn(c, d, a);
+    if !(min(min(turn_a.x, turn_b.x), min(turn_c.x, turn_d.x)) >= COLLINEAR_SINE) {
+        fail(index, STATUS_COLLINEAR, 0u);
+        return;
     }
-    if sign_sum == -4 {
+    let sign_sum = sign(turn_a.y) + sign(turn_b.y) + sign(turn_c.y) + sign(turn_d.y);
+    if sign_sum == -4.0 {
         fail(index, STATUS_BACK_FACING, 0u);
         return;
     }
-    if sign_sum != 4 {
+    if sign_sum != 4.0 {
         fail(index, STATUS_SELF_INTERSECTING, 0u);
         return;
     }
 
     // Vanishing directions (eq. 2), oriented from the rays (src/pose/closed_form.rs).
-    let a = rays[0];
-    let b = rays[1];
-    let c = rays[2];
-    let d = rays[3];
     var x = cross(cross(a, b), cross(c, d));
     var y = cross(cross(a, d), cross(c, b));
     let scale = length(cross(a, b)) * length(cross(c, d)) + length(cross(a, d)) * length(cross(c, b));
@@ -377,6 +426,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         y = -y;
     }
     let vanishing_angle = degrees(precise_atan2(length(cross(x, y)), dot(x, y)));
+    var record: PoseRecord;
 
     // Nearest rotation, rectification on its normal (eq. 5), scale from all four sides.
     let plus = normalize(x + y);
@@ -384,30 +434,40 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let rx = (plus + minus) * 0.70710678;
     let ry = (plus - minus) * 0.70710678;
     let rotation = mat3x3<f32>(rx, ry, cross(rx, ry));
-    let normal = rotation[2];
-    var on_plane: array<vec3<f32>, 4>;
+    // The paper as written rectifies on its own Z = X x Y and scales by side AB alone (eq. 5, 7).
+    let closed_form = params.method == METHOD_CLOSED_FORM;
+    let normal = select(rotation[2], normalize(cross(x, y)), closed_form);
     let numerator = dot(c, normal);
-    for (var i = 0u; i < 4u; i++) {
-        let ratio = numerator / dot(rays[i], normal);
-        if !(ratio > 0.0) || !is_finite(ratio) {
-            fail(index, STATUS_EDGE_ON, i);
-            return;
-        }
-        on_plane[i] = rays[i] * ratio;
+    let ratios = numerator / vec4<f32>(dot(a, normal), dot(b, normal), dot(c, normal), dot(d, normal));
+    if !all(ratios > vec4<f32>(0.0)) || !(is_finite(ratios.x) && is_finite(ratios.y) && is_finite(ratios.z) && is_finite(ratios.w)) {
+        fail(index, STATUS_EDGE_ON, 0u);
+        return;
     }
-    var fit_num = 0.0;
-    var fit_den = 0.0;
-    for (var i = 0u; i < 4u; i++) {
-        let side = length(on_plane[(i + 1u) % 4u] - on_plane[i]);
-        let truth = select(params.marker_height, params.marker_width, i % 2u == 0u);
-        fit_num += truth * side;
-        fit_den += side * side;
-    }
-    let centre = (on_plane[0] + on_plane[1] + on_plane[2] + on_plane[3]) * (fit_num / fit_den * 0.25);
+    let pa = a * ratios.x;
+    let pb = b * ratios.y;
+    let pc = c * ratios.z;
+    let pd = d * ratios.w;
+    // Least-squares scale over the sides AB, BC, CD, DA (true lengths w, h, w, h).
+    let sides = vec4<f32>(length(pb - pa), length(pc - pb), length(pd - pc), length(pa - pd));
+    let truth = vec4<f32>(params.marker_width, params.marker_height, params.marker_width, params.marker_height);
+    let side_scale = select(dot(truth, sides) / dot(sides, sides), params.marker_width / sides.x, closed_form);
+    let centre = (pa + pb + pc + pd) * (side_scale * 0.25);
     let start = Pose(rotation, centre);
+    if closed_form {
+        let error = reprojection_error(start, corners);
+        let nan = bitcast<f32>(0x7fc00000u);
+        let rows = write_pose_rows(start);
+        record.best_row0 = rows[0];
+        record.best_row1 = rows[1];
+        record.best_row2 = rows[2];
+        record.fit = vec4<f32>(select(nan, sqrt(error * 0.25), error >= 0.0), 0.0, vanishing_angle, 0.0);
+        record.info = vec4<u32>(STATUS_OK, 0u, 0u, 0u);
+        records[index] = record;
+        return;
+    }
 
     // Refinement of the start and of its flip; the better first.
-    let first = refine(start, pixels);
+    let first = refine(start, corners);
     if !first.valid {
         fail(index, STATUS_REFINEMENT_FAILED, 0u);
         return;
@@ -417,7 +477,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     var has_second = false;
     let flipped = flip(first.pose);
     if flipped.valid {
-        let other = refine(flipped.pose, pixels);
+        let other = refine(flipped.pose, corners);
         if other.valid && rotation_angle_deg(other.pose.r, first.pose.r) > SAME_SOLUTION_DEG {
             has_second = true;
             if other.error < first.error {
@@ -432,7 +492,6 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let second_rms = select(0.0, sqrt(second.error * 0.25), has_second);
     let ambiguous = has_second && second_rms <= AMBIGUITY_RATIO * best_rms + AMBIGUITY_FLOOR_PX;
 
-    var record: PoseRecord;
     let best_rows = write_pose_rows(best.pose);
     record.best_row0 = best_rows[0];
     record.best_row1 = best_rows[1];

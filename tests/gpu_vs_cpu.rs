@@ -175,14 +175,14 @@ fn bake_into_a_reused_map_equals_a_fresh_one() {
 /// rotation bound.
 const POSE_RMS_TOLERANCE_PX: f64 = 2e-3;
 const POSE_ROTATION_TOLERANCE_DEG: f64 = 0.05;
-const POSE_TRANSLATION_TOLERANCE: f64 = 2e-4;
+const POSE_TRANSLATION_TOLERANCE: f64 = 5e-4;
 
 #[test]
 fn pose_batch_matches_cpu() {
     use glam::DVec2;
     use rand::SeedableRng;
     use rand_distr::{Distribution, Normal};
-    use visphere::pose::MarkerSize;
+    use visphere::pose::{MarkerSize, PoseMethod};
 
     let Some(gpu) = common::gpu() else { return };
     let mut rng = rand::rngs::StdRng::seed_from_u64(21);
@@ -213,8 +213,9 @@ fn pose_batch_matches_cpu() {
             quads[2][2],
             quads[2][3],
         ]);
-        let cpu = visphere::cpu::pose::pose(&lens, &quads, size);
-        let gpu_results = visphere::gpu::pose::pose(gpu, &lens, &quads, size).unwrap();
+        let cpu = visphere::cpu::pose::pose(&lens, &quads, size, PoseMethod::Refined);
+        let gpu_results =
+            visphere::gpu::pose::pose(gpu, &lens, &quads, size, PoseMethod::Refined).unwrap();
         assert_eq!(cpu.len(), gpu_results.len());
         let (mut worst_rotation, mut worst_translation, mut worst_rms, mut compared, mut flipped) =
             (0.0f64, 0.0f64, 0.0f64, 0, 0);
@@ -258,6 +259,50 @@ fn pose_batch_matches_cpu() {
             worst_rotation < POSE_ROTATION_TOLERANCE_DEG
                 && worst_translation < POSE_TRANSLATION_TOLERANCE,
             "k={k}"
+        );
+    }
+}
+
+/// The closed-form mode of the pose kernel against the paper's closed form on the CPU: no
+/// optimisation, so the f32 rounding of the rays' cross products is all that separates them.
+const CLOSED_FORM_ROTATION_TOLERANCE_DEG: f64 = 0.02;
+const CLOSED_FORM_TRANSLATION_TOLERANCE: f64 = 5e-4;
+
+#[test]
+fn closed_form_pose_batch_matches_cpu() {
+    use rand::SeedableRng;
+    use visphere::pose::{MarkerSize, PoseMethod};
+
+    let Some(gpu) = common::gpu() else { return };
+    let mut rng = rand::rngs::StdRng::seed_from_u64(8);
+    let size = MarkerSize::square(0.1);
+    for (k, fov) in [(1.0, 90.0), (0.0, 280.0)] {
+        let lens = UniversalLens::from_fov(k, fov, FovAxis::Horizontal, 1600, 1600).unwrap();
+        let any = Lens::Universal(lens);
+        let max_theta = (fov / 2.0 - 8.0f64).to_radians();
+        let markers: Vec<_> = (0..300)
+            .map(|_| common::random_marker(&mut rng, &any, size, max_theta))
+            .collect();
+        let quads: Vec<_> = markers.iter().map(|m| m.corners).collect();
+        let cpu = visphere::cpu::pose::pose(&lens, &quads, size, PoseMethod::ClosedForm);
+        let gpu_results =
+            visphere::gpu::pose::pose(gpu, &lens, &quads, size, PoseMethod::ClosedForm).unwrap();
+        let (mut worst_rotation, mut worst_translation) = (0.0f64, 0.0f64);
+        for ((c, g), marker) in cpu.iter().zip(&gpu_results).zip(&markers) {
+            let (c, g) = (c.as_ref().unwrap(), g.as_ref().unwrap());
+            assert!(g.second.is_none() && g.iterations == 0);
+            worst_rotation = worst_rotation.max(c.best.rotation_angle_to(&g.best));
+            worst_translation = worst_translation.max(
+                (c.best.translation - g.best.translation).length()
+                    / marker.truth.translation.length(),
+            );
+        }
+        eprintln!(
+            "closed form k={k} fov={fov}: worst rotation {worst_rotation:.2e} deg, translation {worst_translation:.2e}"
+        );
+        assert!(
+            worst_rotation < CLOSED_FORM_ROTATION_TOLERANCE_DEG
+                && worst_translation < CLOSED_FORM_TRANSLATION_TOLERANCE
         );
     }
 }

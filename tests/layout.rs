@@ -128,7 +128,7 @@ fn pose_structs_round_trip() {
         marker_width: 0.2,
         marker_height: 0.1,
         quad_count: 2,
-        pad0: 77,
+        method: 77,
     };
     let quads = [
         QuadGpu {
@@ -147,7 +147,7 @@ fn probe() {
     var r: PoseRecord;
     r.best_row0 = vec4<f32>(l.k, l.focal_px, l.cx, l.cy);
     r.best_row1 = vec4<f32>(l.theta_max, bitcast<f32>(l.theta_max_inclusive), bitcast<f32>(l.width), bitcast<f32>(l.height));
-    r.best_row2 = vec4<f32>(params.marker_width, params.marker_height, bitcast<f32>(params.quad_count), bitcast<f32>(params.pad0));
+    r.best_row2 = vec4<f32>(params.marker_width, params.marker_height, bitcast<f32>(params.quad_count), bitcast<f32>(params.method));
     r.second_row0 = quads[0].ab;
     r.second_row1 = quads[0].cd;
     r.second_row2 = quads[1].ab;

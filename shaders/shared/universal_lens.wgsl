@@ -63,6 +63,10 @@ fn universal_theta_of_radius(lens: UniversalLens, radius_px: f32) -> LensAngle {
 
 fn universal_pixel_to_direction(lens: UniversalLens, pixel: vec2<f32>) -> LensRay {
     let offset = pixel - vec2<f32>(lens.cx, lens.cy);
+    if lens.k == 1.0 {
+        // Rectilinear: exactly normalize(d, f), no trigonometry.
+        return LensRay(normalize(vec3<f32>(offset, lens.focal_px)), true);
+    }
     let radius = length(offset);
     let angle = universal_theta_of_radius(lens, radius);
     if !angle.valid {
@@ -105,6 +109,23 @@ fn universal_radius_derivative(lens: UniversalLens, theta: f32) -> f32 {
     return lens.focal_px;
 }
 
+// Pixel of a direction, valid inside the domain (the back pole has no azimuth).
+struct LensPixel {
+    pixel: vec2<f32>,
+    valid: bool,
+}
+
+fn universal_direction_to_pixel(lens: UniversalLens, d: vec3<f32>) -> LensPixel {
+    let centre = vec2<f32>(lens.cx, lens.cy);
+    let rho = length(d.xy);
+    if lens.k == 1.0 || rho == 0.0 {
+        // Rectilinear r = f tan(theta) = f rho / z, and the front pole of any lens.
+        return LensPixel(centre + d.xy * (lens.focal_px / d.z), d.z > 0.0);
+    }
+    let radius = universal_radius_of_theta(lens, precise_atan2(rho, d.z));
+    return LensPixel(centre + d.xy * (radius.radius / rho), radius.valid);
+}
+
 // Pixel of a direction with its 2x3 Jacobian d(pixel)/d(direction), rows jx, jy.
 struct LensProjection {
     pixel: vec2<f32>,
@@ -123,7 +144,8 @@ fn universal_direction_to_pixel_with_jacobian(lens: UniversalLens, d: vec3<f32>)
     let lateral = d.xy;
     let rho = length(lateral);
     let norm2 = dot(d, d);
-    if rho <= 1e-7 * sqrt(norm2) {
+    if lens.k == 1.0 || rho <= 1e-7 * sqrt(norm2) {
+        // Rectilinear everywhere, and any lens near its front pole.
         if d.z <= 0.0 {
             return LensProjection(vec2<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0), false);
         }

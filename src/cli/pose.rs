@@ -149,21 +149,21 @@ pub(crate) fn run(
         MethodArg::Refined => PoseMethod::Refined,
         MethodArg::ClosedForm => PoseMethod::ClosedForm,
     };
-    let gpu = match (executor.gpu(), &lens, method) {
-        (Some(gpu), Lens::Universal(universal), PoseMethod::Refined)
+    let gpu = match (executor.gpu(), &lens) {
+        (Some(gpu), Lens::Universal(universal))
             if device == DeviceChoice::Gpu || quads.len() >= GPU_BATCH_MIN_QUADS =>
         {
             Some((gpu, *universal))
         }
         _ if device == DeviceChoice::Gpu => {
             anyhow::bail!(
-                "the GPU pose kernel needs a universal (parametric) lens and --method refined"
+                "the GPU pose kernel needs a universal (parametric) lens; use --device cpu for a vector map"
             )
         }
         _ => None,
     };
     let results: Vec<(String, Result<Solved, String>)> = match gpu {
-        Some((gpu, universal)) => solve_on_gpu(gpu, &universal, &lens, &quads, size)?,
+        Some((gpu, universal)) => solve_on_gpu(gpu, &universal, &lens, &quads, size, method)?,
         None => {
             use rayon::prelude::*;
             quads
@@ -247,6 +247,7 @@ fn solve_on_gpu(
     lens: &Lens,
     quads: &[InputQuad],
     size: MarkerSize,
+    method: PoseMethod,
 ) -> anyhow::Result<Vec<(String, Result<Solved, String>)>> {
     let ordered: Vec<Result<[DVec2; 4], String>> =
         quads.iter().map(|q| ordered_corners(lens, q)).collect();
@@ -254,7 +255,7 @@ fn solve_on_gpu(
         .iter()
         .filter_map(|c| c.as_ref().ok().copied())
         .collect();
-    let mut solved = visphere::gpu::pose::pose(gpu, universal, &batch, size)?.into_iter();
+    let mut solved = visphere::gpu::pose::pose(gpu, universal, &batch, size, method)?.into_iter();
     Ok(quads
         .iter()
         .zip(ordered)

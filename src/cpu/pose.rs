@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! CPU twin of `shaders/pose.wgsl`: the refined pose of each quad of a batch through a universal
-//! lens, in f64, quads in parallel. It runs the library's solver ([`crate::pose::solve`]), whose
-//! steps and constants the kernel mirrors.
+//! CPU twin of `shaders/pose.wgsl`: the pose of each quad of a batch through a universal lens, by
+//! the refined method or the paper's closed form, in f64, quads in parallel. It runs the
+//! library's solver ([`crate::pose::solve`]), whose steps and constants the kernel mirrors.
 
 use glam::DVec2;
 use rayon::prelude::*;
@@ -10,14 +10,17 @@ use crate::lens::{Lens, UniversalLens};
 use crate::pose::batch::{BatchPose, BatchResult};
 use crate::pose::{MarkerSize, PoseMethod, solve};
 
-/// The refined pose of every quad (corners A, B, C, D in OpenCV pixels), in input order.
+/// The pose of every quad (corners A, B, C, D in OpenCV pixels) by `method`, in input order.
 #[must_use]
-pub fn pose(lens: &UniversalLens, quads: &[[DVec2; 4]], size: MarkerSize) -> Vec<BatchResult> {
+pub fn pose(
+    lens: &UniversalLens,
+    quads: &[[DVec2; 4]],
+    size: MarkerSize,
+    method: PoseMethod,
+) -> Vec<BatchResult> {
     let lens = Lens::Universal(*lens);
     quads
         .par_iter()
-        .map(|corners| {
-            solve(&lens, corners, size, PoseMethod::Refined).map(|e| BatchPose::from(&e))
-        })
+        .map(|corners| solve(&lens, corners, size, method).map(|e| BatchPose::from(&e)))
         .collect()
 }

@@ -13,7 +13,7 @@ use crate::error::{Error, Result};
 use crate::lens::{Lens, UniversalLens};
 use crate::pose::batch::{BatchPose, BatchResult};
 use crate::pose::checks::corner_rays;
-use crate::pose::{MarkerSize, Pose, PoseError};
+use crate::pose::{MarkerSize, Pose, PoseError, PoseMethod};
 
 /// `@workgroup_size(64)` in pose.wgsl; if changing, also change it there.
 const WORKGROUP_SIZE: u32 = 64;
@@ -72,13 +72,14 @@ impl PosePipeline {
     }
 }
 
-/// The refined pose of every quad (corners A, B, C, D in OpenCV pixels), in input order,
+/// The pose of every quad (corners A, B, C, D in OpenCV pixels) by `method`, in input order,
 /// computed on the GPU in f32.
 pub fn pose(
     context: &GpuContext,
     lens: &UniversalLens,
     quads: &[[DVec2; 4]],
     size: MarkerSize,
+    method: PoseMethod,
 ) -> Result<Vec<BatchResult>> {
     let device = &context.device;
     let chunk_quads = CHUNK_QUADS.min(quads.len().max(1));
@@ -149,7 +150,10 @@ pub fn pose(
             marker_width: size.width as f32,
             marker_height: size.height as f32,
             quad_count: count,
-            pad0: 0,
+            method: match method {
+                PoseMethod::Refined => 0,
+                PoseMethod::ClosedForm => 1,
+            },
         };
         context
             .queue

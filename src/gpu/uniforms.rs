@@ -74,8 +74,8 @@ pub struct PoseParamsGpu {
     pub marker_height: f32,
     /// Quads in this dispatch.
     pub quad_count: u32,
-    /// Padding to 16 bytes.
-    pub pad0: u32,
+    /// 0 refined, 1 closed form (`METHOD_*` in pose.wgsl).
+    pub method: u32,
 }
 
 /// One quad's corners for the pose kernel: (ax, ay, bx, by), (cx, cy, dx, dy).

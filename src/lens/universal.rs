@@ -296,6 +296,10 @@ impl UniversalLens {
         if !radius.is_finite() {
             return None;
         }
+        if self.k == 1.0 {
+            // Rectilinear: (sin θ·d/r, cos θ) with tan θ = r/f is exactly normalize(d, f).
+            return Some(DVec3::new(offset.x, offset.y, self.focal_px).normalize());
+        }
         let theta = self.theta_of_radius(radius)?;
         if radius == 0.0 {
             return Some(DVec3::Z);
@@ -316,6 +320,11 @@ impl UniversalLens {
         let lateral_len = lateral.length();
         if !(lateral_len.is_finite() && direction.z.is_finite()) {
             return None;
+        }
+        if self.k == 1.0 {
+            // Rectilinear: r = f·tan θ = f·ρ/z, defined in front of the camera only (θ < 90°).
+            return (direction.z > 0.0)
+                .then(|| DVec2::new(self.cx, self.cy) + lateral * (self.focal_px / direction.z));
         }
         if lateral_len == 0.0 {
             // On the axis: the front pole is the principal point, the back pole has no azimuth.
@@ -338,8 +347,8 @@ impl UniversalLens {
         let rho = lateral.length();
         let pixel = self.direction_to_pixel(d)?;
         let norm2 = d.length_squared();
-        if rho < 1e-12 * norm2.sqrt() {
-            // Near the front pole the map is linear: p = c + f·(d_x, d_y)/d_z.
+        if self.k == 1.0 || rho < 1e-12 * norm2.sqrt() {
+            // Rectilinear everywhere, and any lens near its front pole: p = c + f·(d_x, d_y)/d_z.
             let scale = self.focal_px / d.z;
             let jx = DVec3::new(scale, 0.0, -scale * d.x / d.z);
             let jy = DVec3::new(0.0, scale, -scale * d.y / d.z);

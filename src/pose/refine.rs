@@ -2,8 +2,9 @@
 //! Levenberg–Marquardt on the reprojection error in pixels, through the lens model: the
 //! maximum-likelihood pose for Gaussian pixel noise at any field of view.
 //!
-//! Parameters: a rotation increment ω applied on the left, R ← exp([ω]×)·R, and the translation
-//! t. For object point Pᵢ the camera-frame point is dᵢ = R·Pᵢ + t, its pixel π(dᵢ), and
+//! Parameters: a rotation increment ω applied on the left, R ← Q(ω)·R with Q the rotation of the
+//! unit quaternion ‖(ω/2, 1)‖ (the Cayley map, equal to exp([ω]×) to first order and free of
+//! trigonometry), and the translation t. For object point Pᵢ the camera-frame point is dᵢ = R·Pᵢ + t, its pixel π(dᵢ), and
 //! ∂π/∂(ω, t) = J_π(dᵢ)·[−[R·Pᵢ]× | I]. Each step solves (JᵀJ + λ·diag(JᵀJ))·δ = −Jᵀr; a
 //! step that lowers the squared error is kept and λ shrinks, otherwise λ grows.
 //!
@@ -26,7 +27,11 @@ pub const MAX_ITERATIONS: usize = 20;
 pub const INITIAL_LAMBDA: f64 = 1e-3;
 /// Stop when a kept step lowers the squared error by less than this share (f64 only: the f32
 /// kernel stops when no step lowers the error).
-pub const RELATIVE_DECREASE_STOP: f64 = 1e-12;
+pub const RELATIVE_DECREASE_STOP: f64 = 1e-10;
+/// Stop when a kept step moves the rotation by less than this (radians) and the translation by
+/// less than this share of its length: converged to f64 precision, so further steps would only
+/// fail and cost evaluations.
+pub const STEP_STOP: f64 = 1e-8;
 /// Damping increases (×10 each) tried per iteration before giving up.
 pub const MAX_DAMPING_TRIES: usize = 10;
 
@@ -95,10 +100,15 @@ pub fn refine(
                 let residual = if row == 0 { r[i].x } else { r[i].y };
                 for a in 0..6 {
                     gradient[a] += j[a] * residual;
-                    for b in 0..6 {
+                    for b in a..6 {
                         normal[a][b] += j[a] * j[b];
                     }
                 }
+            }
+        }
+        for a in 0..6 {
+            for b in 0..a {
+                normal[a][b] = normal[b][a];
             }
         }
         let mut improved = false;
@@ -112,10 +122,13 @@ pub fn refine(
                 continue;
             };
             let omega = DVec3::new(step[0], step[1], step[2]);
+            let shift = DVec3::new(step[3], step[4], step[5]);
             let candidate = Pose {
-                rotation: DMat3::from_quat(DQuat::from_scaled_axis(omega)) * pose.rotation,
-                translation: pose.translation + DVec3::new(step[3], step[4], step[5]),
+                rotation: DMat3::from_quat(cayley(omega)) * pose.rotation,
+                translation: pose.translation + shift,
             };
+            let tiny_step = omega.length() < STEP_STOP
+                && shift.length() < STEP_STOP * (1.0 + pose.translation.length());
             match residuals(lens, &candidate, object, pixels) {
                 Some((r2, jac2)) if squared_error(&r2) < error => {
                     let new_error = squared_error(&r2);
@@ -125,7 +138,7 @@ pub fn refine(
                     jac = jac2;
                     error = new_error;
                     lambda = (lambda * 0.1).max(1e-12);
-                    improved = decrease > RELATIVE_DECREASE_STOP;
+                    improved = decrease > RELATIVE_DECREASE_STOP && !tiny_step;
                     break;
                 }
                 _ => lambda *= 10.0,
@@ -143,6 +156,12 @@ pub fn refine(
         squared_error: error,
         iterations,
     })
+}
+
+/// The rotation increment of step ω: the unit quaternion ‖(ω/2, 1)‖.
+fn cayley(omega: DVec3) -> DQuat {
+    let half = omega * 0.5;
+    DQuat::from_xyzw(half.x, half.y, half.z, 1.0).normalize()
 }
 
 /// Removes the rounding drift of repeated rotation products.

@@ -1,0 +1,146 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Marker pose speed: the paper's closed form and the refined solver on one core, per pose, and
+//! batches of 1,000,000 quads on the GPU kernel (end to end: pack, upload, dispatch, read back,
+//! decode) against the closed form on one core. Synthetic 10-cm markers at 0.3-2 m seen by a
+//! 90-degree 1280x720 pinhole camera, 0.5 px of corner noise. Prints one JSON object per line;
+//! `benches/pose_vs_opencv.py` runs it beside OpenCV.
+//!
+//! `cargo bench --bench pose` (add `-- --quick` for 100,000 instead of 1,000,000 GPU quads).
+
+use std::time::Instant;
+
+use glam::{DMat3, DVec2, DVec3};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+use rand_distr::{Distribution, Normal};
+use visphere::lens::{FovAxis, Lens, UniversalLens};
+use visphere::pose::{MarkerSize, Pose, PoseMethod, solve};
+
+fn random_quads(lens: &Lens, size: MarkerSize, count: usize, seed: u64) -> Vec<[DVec2; 4]> {
+    let mut rng = StdRng::seed_from_u64(seed);
+    let noise = Normal::new(0.0, 0.5).unwrap();
+    let mut quads = Vec::with_capacity(count);
+    while quads.len() < count {
+        let pixel = DVec2::new(
+            rng.random_range(100.0..1180.0),
+            rng.random_range(100.0..620.0),
+        );
+        let Some(sight) = lens.pixel_to_direction(pixel) else {
+            continue;
+        };
+        let tilt = rng.random_range(0.0..1.0);
+        let z = DMat3::from_axis_angle(sight.any_orthonormal_vector(), tilt) * -sight;
+        let x = z
+            .cross(DVec3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                0.3,
+            ))
+            .normalize();
+        let pose = Pose {
+            rotation: DMat3::from_cols(x, z.cross(x), z),
+            translation: sight * rng.random_range(0.3..2.0),
+        };
+        let corners: Option<Vec<DVec2>> = size
+            .object_points()
+            .iter()
+            .map(|p| lens.direction_to_pixel(pose.rotation * *p + pose.translation))
+            .collect();
+        if let Some(c) = corners {
+            let mut jitter = || DVec2::new(noise.sample(&mut rng), noise.sample(&mut rng));
+            quads.push([
+                c[0] + jitter(),
+                c[1] + jitter(),
+                c[2] + jitter(),
+                c[3] + jitter(),
+            ]);
+        }
+    }
+    quads
+}
+
+fn report(name: &str, value: f64, unit: &str, count: usize) {
+    println!(
+        "{{\"bench\": \"{name}\", \"value\": {value:.6}, \"unit\": \"{unit}\", \"count\": {count}}}"
+    );
+}
+
+/// Best-of-3 wall time, seconds, of `f`.
+fn best_of_3(mut f: impl FnMut()) -> f64 {
+    (0..3)
+        .map(|_| {
+            let start = Instant::now();
+            f();
+            start.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+fn main() {
+    let quick = std::env::args().any(|a| a == "--quick");
+    let universal =
+        UniversalLens::from_fov(1.0, 90.0, FovAxis::Horizontal, 1280, 720).expect("lens");
+    let lens = Lens::Universal(universal);
+    let size = MarkerSize::square(0.1);
+    let sample = random_quads(&lens, size, 20_000, 1);
+    for (name, method) in [
+        ("closed_form_per_pose", PoseMethod::ClosedForm),
+        ("refined_per_pose", PoseMethod::Refined),
+    ] {
+        let seconds = best_of_3(|| {
+            for quad in &sample {
+                std::hint::black_box(solve(&lens, quad, size, method).ok());
+            }
+        });
+        report(
+            name,
+            seconds / sample.len() as f64 * 1e6,
+            "us",
+            sample.len(),
+        );
+    }
+    let batch = random_quads(&lens, size, if quick { 100_000 } else { 1_000_000 }, 2);
+    let start = Instant::now();
+    for quad in &batch {
+        std::hint::black_box(solve(&lens, quad, size, PoseMethod::ClosedForm).ok());
+    }
+    report(
+        "cpu_closed_form_batch_one_core",
+        start.elapsed().as_secs_f64(),
+        "s",
+        batch.len(),
+    );
+    let start = Instant::now();
+    std::hint::black_box(visphere::cpu::pose::pose(
+        &universal,
+        &batch,
+        size,
+        PoseMethod::Refined,
+    ));
+    report(
+        "cpu_refined_batch_all_cores",
+        start.elapsed().as_secs_f64(),
+        "s",
+        batch.len(),
+    );
+    match visphere::gpu::GpuContext::new() {
+        Ok(gpu) => {
+            eprintln!("adapter: {}", gpu.adapter_summary());
+            for (name, method) in [
+                ("gpu_closed_form_batch_end_to_end", PoseMethod::ClosedForm),
+                ("gpu_refined_batch_end_to_end", PoseMethod::Refined),
+            ] {
+                // Warm-up: lavapipe compiles the kernel at its first dispatch.
+                let _ = visphere::gpu::pose::pose(&gpu, &universal, &batch[..1024], size, method);
+                let seconds = best_of_3(|| {
+                    std::hint::black_box(
+                        visphere::gpu::pose::pose(&gpu, &universal, &batch, size, method)
+                            .expect("gpu pose"),
+                    );
+                });
+                report(name, seconds, "s", batch.len());
+            }
+        }
+        Err(error) => eprintln!("no GPU: {error}"),
+    }
+}

@@ -1,0 +1,286 @@
+#!/usr/bin/env python3
+# SPDX-License-Identifier: MIT OR Apache-2.0
+"""Marker pose accuracy and speed, visphere against OpenCV, side by side in one run.
+
+Accuracy: synthetic 10-cm square markers at 0.3-2 m, tilted up to 60 degrees, any roll, with
+Gaussian corner noise of 0, 0.1, 0.5, 1 and 2 px. The same corners go to
+* visphere (`visphere pose`, refined default and the paper's closed form),
+* OpenCV `solvePnPGeneric(..., SOLVEPNP_IPPE_SQUARE)` on a 90-degree 1280x720 pinhole camera, and,
+  for equidistant fisheye lenses of 180, 200 and 280 degrees (1024x1024), the `cv2.fisheye` route
+  (fisheye.undistortPoints, then IPPE_SQUARE on the normalised points), which cannot handle
+  corners 90 degrees or more off-axis.
+Per case: median rotation error (degrees) and translation error (mm), the flip rate (share of
+markers off by more than 10 degrees) and the 95th percentile of the better of the two solutions.
+
+Speed: `cargo bench --bench pose` (visphere, per pose on one core, and 1,000,000-quad batches)
+beside OpenCV's IPPE_SQUARE calls timed here, one core each (cv2.setNumThreads(1)).
+
+Usage: benches/pose_vs_opencv.py [--quick]   (needs opencv-python-headless and numpy)
+"""
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import cv2
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+BINARY = os.path.join(ROOT, "target", "release", "visphere")
+QUICK = "--quick" in sys.argv
+SIDE = 0.1
+NOISE = [0.0, 0.1, 0.5, 1.0, 2.0]
+N_PINHOLE = 600 if QUICK else 3000
+N_FISHEYE = 300 if QUICK else 1500
+OBJECT = np.array([[-SIDE / 2, SIDE / 2, 0], [SIDE / 2, SIDE / 2, 0], [SIDE / 2, -SIDE / 2, 0], [-SIDE / 2, -SIDE / 2, 0]])
+
+
+def rotation_from_axis_angle(axis, angle):
+    return cv2.Rodrigues(np.asarray(axis, float) * angle)[0]
+
+
+def random_pose(rng, sight):
+    """A marker centred on the unit ray `sight`, 0.3-2 m away, facing the camera within 60 degrees."""
+    facing = -sight
+    helper = rng.normal(size=3)
+    tilt_axis = np.cross(facing, helper)
+    tilt_axis /= np.linalg.norm(tilt_axis)
+    z = rotation_from_axis_angle(tilt_axis, rng.uniform(0, np.radians(60))) @ facing
+    x = np.cross(z, rng.normal(size=3))
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    return np.column_stack([x, y, z]), sight * rng.uniform(0.3, 2.0)
+
+
+class Pinhole:
+    name = "pinhole 90 deg, 1280x720"
+
+    def __init__(self):
+        self.w, self.h, self.f = 1280, 720, 640.0
+        self.c = np.array([(self.w - 1) / 2, (self.h - 1) / 2])
+        self.K = np.array([[self.f, 0, self.c[0]], [0, self.f, self.c[1]], [0, 0, 1.0]])
+        self.toml = "k = 1.0\nwidth = 1280\nheight = 720\nfov_deg = 90.0\n"
+
+    def project(self, points):
+        if np.any(points[:, 2] <= 0):
+            return None
+        return self.c + self.f * points[:, :2] / points[:, 2:3]
+
+    def random_sight(self, rng):
+        pixel = np.array([rng.uniform(60, self.w - 60), rng.uniform(60, self.h - 60)])
+        ray = np.append((pixel - self.c) / self.f, 1.0)
+        return ray / np.linalg.norm(ray)
+
+
+class Equidistant:
+    def __init__(self, fov):
+        self.fov = fov
+        self.name = f"equidistant fisheye {fov} deg, 1024x1024"
+        self.w = self.h = 1024
+        self.f = (self.w / 2) / np.radians(fov / 2)
+        self.c = np.array([(self.w - 1) / 2, (self.h - 1) / 2])
+        self.K = np.array([[self.f, 0, self.c[0]], [0, self.f, self.c[1]], [0, 0, 1.0]])
+        self.toml = f"k = 0.0\nwidth = 1024\nheight = 1024\nfov_deg = {fov}\n"
+
+    def project(self, points):
+        rho = np.linalg.norm(points[:, :2], axis=1)
+        theta = np.arctan2(rho, points[:, 2])
+        if np.any(theta >= np.pi):
+            return None
+        return self.c + (self.f * theta / rho)[:, None] * points[:, :2]
+
+    def random_sight(self, rng):
+        theta = np.arccos(rng.uniform(np.cos(np.radians(self.fov / 2 - 8)), 1.0))
+        phi = rng.uniform(0, 2 * np.pi)
+        return np.array([np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi), np.cos(theta)])
+
+
+def make_markers(camera, n, seed):
+    rng = np.random.default_rng(seed)
+    markers = []
+    while len(markers) < n:
+        R, t = random_pose(rng, camera.random_sight(rng))
+        points = OBJECT @ R.T + t
+        pixels = camera.project(points)
+        if pixels is None or np.any(pixels < 0) or np.any(pixels[:, 0] > camera.w - 1) or np.any(pixels[:, 1] > camera.h - 1):
+            continue
+        markers.append((R, t, pixels, bool(np.any(points[:, 2] <= 0))))
+    return markers
+
+
+def rotation_error_deg(Ra, Rb):
+    cos = (np.trace(Ra.T @ Rb) - 1) / 2
+    return float(np.degrees(np.arccos(np.clip(cos, -1, 1))))
+
+
+def run_visphere(camera, corners, method, tmp):
+    lens = os.path.join(tmp, "lens.toml")
+    with open(lens, "w") as f:
+        f.write(camera.toml)
+    path = os.path.join(tmp, "corners.json")
+    with open(path, "w") as f:
+        json.dump({"quads": [{"id": str(i), "corners": c.tolist()} for i, c in enumerate(corners)]}, f)
+    out = os.path.join(tmp, f"poses-{method}.json")
+    env = dict(os.environ, XDG_RUNTIME_DIR=tmp)
+    subprocess.run([BINARY, "--device", "cpu", "pose", "--lens", lens, "--corners", path, "--marker-size", str(SIDE),
+                    "--method", method, "-o", out, "--overwrite"], env=env, capture_output=True)
+    with open(out) as f:
+        quads = json.load(f)["quads"]
+    results = []
+    for q in quads:
+        if q["status"] != "ok":
+            results.append(None)
+            continue
+        solutions = [(np.array(q["rotation"]), np.array(q["translation"]))]
+        if q.get("second"):
+            solutions.append((np.array(q["second"]["rotation"]), np.array(q["second"]["translation"])))
+        results.append(solutions)
+    return results
+
+
+def run_ippe(K, corners):
+    results = []
+    for c in corners:
+        try:
+            n, rvecs, tvecs, _ = cv2.solvePnPGeneric(OBJECT, c.astype(np.float64), K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE)
+        except cv2.error:
+            results.append(None)
+            continue
+        if n == 0:
+            results.append(None)
+            continue
+        results.append([(cv2.Rodrigues(r)[0], t.ravel()) for r, t in zip(rvecs, tvecs)])
+    return results
+
+
+def run_fisheye_route(camera, corners):
+    results = []
+    for c in corners:
+        try:
+            normalised = cv2.fisheye.undistortPoints(c.reshape(1, 4, 2).astype(np.float64), camera.K, np.zeros(4)).reshape(4, 2)
+        except cv2.error:
+            results.append(None)
+            continue
+        if not np.all(np.isfinite(normalised)) or np.any(np.abs(normalised) > 1e5):
+            results.append(None)
+            continue
+        results.extend(run_ippe(np.eye(3), [normalised]))
+    return results
+
+
+def summarise(markers, results):
+    rot, trans, better = [], [], []
+    failed = 0
+    for (R, t, _, _), solutions in zip(markers, results):
+        if solutions is None:
+            failed += 1
+            rot.append(180.0)
+            trans.append(np.inf)
+            better.append(180.0)
+            continue
+        rot.append(rotation_error_deg(solutions[0][0], R))
+        trans.append(1000 * float(np.linalg.norm(solutions[0][1] - t)))
+        better.append(min(rotation_error_deg(s[0], R) for s in solutions))
+    rot, trans, better = map(np.array, (rot, trans, better))
+    return {
+        "rot": float(np.median(rot)),
+        "trans": float(np.median(trans)),
+        "flip": float(np.mean(rot > 10)) * 100,
+        "p95": float(np.percentile(better, 95)),
+        "failed": failed,
+    }
+
+
+def fmt(s):
+    return f"{s['rot']:.3f} / {s['trans']:.2f} / {s['flip']:.1f} / {s['p95']:.2f}"
+
+
+def accuracy_tables(tmp):
+    rng = np.random.default_rng(2026)
+    cam = Pinhole()
+    markers = make_markers(cam, N_PINHOLE, 1)
+    print(f"### Pinhole: {cam.name}, {N_PINHOLE} markers per noise level\n")
+    print("Each cell: median rotation error (deg) / median translation error (mm) / flips > 10 deg (%) / p95 of the better solution (deg)\n")
+    print("| noise px | visphere refined (default) | OpenCV IPPE_SQUARE | visphere closed form (paper) | refined / IPPE median rot |")
+    print("|---|---|---|---|---|")
+    for sigma in NOISE:
+        corners = [m[2] + rng.normal(0, sigma, (4, 2)) for m in markers]
+        refined = summarise(markers, run_visphere(cam, corners, "refined", tmp))
+        closed = summarise(markers, run_visphere(cam, corners, "closed-form", tmp))
+        ippe = summarise(markers, run_ippe(cam.K, corners))
+        ratio = refined["rot"] / ippe["rot"] if ippe["rot"] > 0 else float("nan")
+        print(f"| {sigma} | {fmt(refined)} | {fmt(ippe)} | {fmt(closed)} | {ratio:.3f} |")
+    for fov in (180, 200, 280):
+        cam = Equidistant(fov)
+        markers = make_markers(cam, N_FISHEYE, fov)
+        beyond = sum(m[3] for m in markers)
+        print(f"\n### Fisheye: {cam.name}, {N_FISHEYE} markers per noise level, {beyond} with corners 90 degrees or more off-axis\n")
+        print("| noise px | visphere refined (default) | cv2.fisheye + IPPE_SQUARE | visphere closed form (paper) | OpenCV failures (of which beyond 90 deg) |")
+        print("|---|---|---|---|---|")
+        for sigma in NOISE:
+            corners = [m[2] + rng.normal(0, sigma, (4, 2)) for m in markers]
+            refined = summarise(markers, run_visphere(cam, corners, "refined", tmp))
+            closed = summarise(markers, run_visphere(cam, corners, "closed-form", tmp))
+            route_results = run_fisheye_route(cam, corners)
+            route = summarise(markers, route_results)
+            off = 0
+            failures_beyond = 0
+            for m, r in zip(markers, route_results):
+                bad = r is None or rotation_error_deg(r[0][0], m[0]) > 10
+                off += bad
+                failures_beyond += bad and m[3]
+            print(f"| {sigma} | {fmt(refined)} | {fmt(route)} | {fmt(closed)} | {off} ({failures_beyond} of {beyond}) |")
+
+
+def speed_table():
+    args = ["cargo", "bench", "--quiet", "--bench", "pose", "--"] + (["--quick"] if QUICK else [])
+    env = dict(os.environ, XDG_RUNTIME_DIR=os.environ.get("XDG_RUNTIME_DIR", tempfile.mkdtemp()))
+    out = subprocess.run(args, cwd=ROOT, env=env, check=True, capture_output=True, text=True)
+    bench = {r["bench"]: r for r in (json.loads(l) for l in out.stdout.splitlines() if l.startswith("{"))}
+    cam = Pinhole()
+    markers = make_markers(cam, 2000, 5)
+    rng = np.random.default_rng(5)
+    corners = [m[2] + rng.normal(0, 0.5, (4, 2)) for m in markers]
+    cv2.setNumThreads(1)
+
+    def per_call_us(fn):
+        start = time.perf_counter()
+        for c in corners:
+            fn(c)
+        return (time.perf_counter() - start) / len(corners) * 1e6
+
+    ippe = per_call_us(lambda c: cv2.solvePnP(OBJECT, c, cam.K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE))
+    ippe_generic = per_call_us(lambda c: cv2.solvePnPGeneric(OBJECT, c, cam.K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE))
+    closed = bench["closed_form_per_pose"]["value"]
+    refined = bench["refined_per_pose"]["value"]
+    print("\n### Speed per pose, one core (pinhole, 0.5 px noise)\n")
+    print("| solver | us per pose | IPPE_SQUARE (solvePnP) / this | IPPE_SQUARE both solutions (solvePnPGeneric) / this |")
+    print("|---|---|---|---|")
+    for name, us in [("visphere closed form (paper)", closed), ("visphere refined, both flips", refined),
+                     ("OpenCV solvePnP IPPE_SQUARE (from Python)", ippe), ("OpenCV solvePnPGeneric IPPE_SQUARE (from Python)", ippe_generic)]:
+        print(f"| {name} | {us:.3f} | {ippe / us:.1f}x | {ippe_generic / us:.1f}x |")
+    n = bench["cpu_closed_form_batch_one_core"]["count"]
+    print(f"\n### Batches of {n:,} quads\n")
+    print("| path | seconds | quads per second |")
+    print("|---|---|---|")
+    for key, name in [("cpu_closed_form_batch_one_core", "CPU closed form, one core"),
+                      ("gpu_closed_form_batch_end_to_end", "GPU closed form, lavapipe, end to end"),
+                      ("cpu_refined_batch_all_cores", "CPU refined, both cores"),
+                      ("gpu_refined_batch_end_to_end", "GPU refined, lavapipe, end to end")]:
+        if key in bench:
+            s = bench[key]["value"]
+            print(f"| {name} | {s:.3f} | {n / s:,.0f} |")
+
+
+def main():
+    subprocess.run(["cargo", "build", "--release", "--quiet"], cwd=ROOT, check=True)
+    print(f"OpenCV {cv2.__version__}\n")
+    with tempfile.TemporaryDirectory() as tmp:
+        accuracy_tables(tmp)
+    speed_table()
+
+
+if __name__ == "__main__":
+    main()
