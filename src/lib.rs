@@ -11,6 +11,7 @@
 //!   refined).
 //! * [`draw`]: overlays drawn through a lens (marker outlines and axes).
 //! * [`preview`]: pictures that show a vector map to a person.
+//! * [`rectify`]: 2-D rectification of a quad and the focal length from a rectangle.
 
 pub mod cpu;
 pub mod draw;
@@ -20,5 +21,7 @@ pub mod io;
 pub mod lens;
 pub mod pose;
 pub mod preview;
+pub mod rectify;
+pub mod sampling;
 
 pub use error::{Error, Result};

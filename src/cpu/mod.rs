@@ -4,3 +4,5 @@
 
 pub mod bake;
 pub mod pose;
+pub mod sampling;
+pub mod warp;

@@ -10,6 +10,7 @@ pub mod bake;
 pub mod pose;
 pub mod shader;
 pub mod uniforms;
+pub mod warp;
 
 use crate::error::{Error, Result};
 
@@ -37,6 +38,7 @@ pub struct GpuContext {
 pub(crate) struct Kernels {
     pub(crate) bake: bake::BakePipeline,
     pub(crate) pose: pose::PosePipeline,
+    pub(crate) warp: warp::WarpPipeline,
 }
 
 impl std::fmt::Debug for GpuContext {
@@ -96,6 +98,7 @@ impl GpuContext {
         let kernels = Kernels {
             bake: bake::BakePipeline::new(&device)?,
             pose: pose::PosePipeline::new(&device)?,
+            warp: warp::WarpPipeline::new(&device)?,
         };
         Ok(GpuContext {
             instance,

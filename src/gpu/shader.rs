@@ -42,10 +42,10 @@ macro_rules! shader_files {
 
 /// Shared modules, `shaders/shared/*.wgsl`.
 pub const SHARED_MODULES: &[ShaderFile] =
-    shader_files!("shared/": "precise_math", "universal_lens");
+    shader_files!("shared/": "precise_math", "sampling", "universal_lens");
 
 /// Compute kernels, `shaders/*.wgsl`; each has a CPU twin of the same name in `src/cpu/`.
-pub const KERNELS: &[ShaderFile] = shader_files!("": "bake", "pose");
+pub const KERNELS: &[ShaderFile] = shader_files!("": "bake", "pose", "warp");
 
 /// The kernel named `name`.
 pub fn kernel(name: &str) -> Result<&'static ShaderFile> {

@@ -105,3 +105,23 @@ pub struct PoseRecordGpu {
     /// (status, iterations, flags: 1 ambiguous | 2 has second, corner index).
     pub info: [u32; 4],
 }
+
+/// Parameters of the warp kernel.
+///
+/// This struct must be kept in sync with `WarpParams` in `shaders/warp.wgsl`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+#[repr(C)]
+pub struct WarpParamsGpu {
+    /// Rows of the homography (output pixel → source pixel), w unused.
+    pub rows: [[f32; 4]; 3],
+    /// Source width, height.
+    pub source_size: [u32; 2],
+    /// Output width, height.
+    pub output_size: [u32; 2],
+    /// Background colour, RGBA in [0, 1].
+    pub background: [f32; 4],
+    /// `FILTER_*` of `shaders/shared/sampling.wgsl`.
+    pub filter: u32,
+    /// Padding.
+    pub pad: [u32; 3],
+}

@@ -1,0 +1,136 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! CPU twin of `shaders/shared/sampling.wgsl`: the same filters, taps and clamps, in f32.
+#![expect(
+    clippy::needless_range_loop,
+    reason = "keeps the loops comparable with the WGSL module"
+)]
+
+use crate::sampling::Filter;
+
+/// A packed RGBA8 picture, one u32 per pixel (R in the low byte), row-major, as the GPU reads it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PackedImage {
+    /// Width.
+    pub width: u32,
+    /// Height.
+    pub height: u32,
+    /// Pixels.
+    pub pixels: Vec<u32>,
+}
+
+impl PackedImage {
+    /// Packs an RGBA8 image.
+    #[must_use]
+    pub fn from_rgba(image: &image::RgbaImage) -> PackedImage {
+        PackedImage {
+            width: image.width(),
+            height: image.height(),
+            pixels: image.pixels().map(|p| u32::from_le_bytes(p.0)).collect(),
+        }
+    }
+
+    /// Unpacks into an RGBA8 image.
+    #[must_use]
+    pub fn to_rgba(&self) -> image::RgbaImage {
+        let bytes: Vec<u8> = self.pixels.iter().flat_map(|p| p.to_le_bytes()).collect();
+        image::RgbaImage::from_raw(self.width, self.height, bytes).unwrap_or_default()
+    }
+}
+
+/// `unpack4x8unorm`.
+fn unpack(p: u32) -> [f32; 4] {
+    p.to_le_bytes().map(|b| f32::from(b) / 255.0)
+}
+
+/// `pack4x8unorm`: clamp, scale, round to nearest.
+#[must_use]
+pub fn pack(c: [f32; 4]) -> u32 {
+    u32::from_le_bytes(c.map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8))
+}
+
+fn texel(image: &PackedImage, x: i32, y: i32) -> [f32; 4] {
+    let cx = x.clamp(0, image.width as i32 - 1) as u32;
+    let cy = y.clamp(0, image.height as i32 - 1) as u32;
+    unpack(image.pixels[(cy * image.width + cx) as usize])
+}
+
+fn add_scaled(sum: &mut [f32; 4], c: [f32; 4], w: f32) {
+    for k in 0..4 {
+        sum[k] += c[k] * w;
+    }
+}
+
+fn catmull_rom_weights(t: f32) -> [f32; 4] {
+    let (t2, t3) = (t * t, t * t * t);
+    [
+        0.5 * (-t3 + 2.0 * t2 - t),
+        0.5 * (3.0 * t3 - 5.0 * t2 + 2.0),
+        0.5 * (-3.0 * t3 + 4.0 * t2 + t),
+        0.5 * (t3 - t2),
+    ]
+}
+
+fn lanczos3_weight(x: f32) -> f32 {
+    let ax = x.abs();
+    if ax < 1e-6 {
+        return 1.0;
+    }
+    if ax >= 3.0 {
+        return 0.0;
+    }
+    let px = std::f32::consts::PI * x;
+    3.0 * px.sin() * (px / 3.0).sin() / (px * px)
+}
+
+/// The picture at pixel position `p` through `filter`, RGBA in [0, 1].
+#[must_use]
+pub fn sample(image: &PackedImage, p: [f32; 2], filter: Filter) -> [f32; 4] {
+    if filter == Filter::Nearest {
+        return texel(
+            image,
+            (p[0] + 0.5).floor() as i32,
+            (p[1] + 0.5).floor() as i32,
+        );
+    }
+    let (bx, by) = (p[0].floor(), p[1].floor());
+    let (fx, fy) = (p[0] - bx, p[1] - by);
+    let (x0, y0) = (bx as i32, by as i32);
+    let mut sum = [0.0f32; 4];
+    match filter {
+        Filter::Bilinear => {
+            let mix = |a: [f32; 4], b: [f32; 4], t: f32| {
+                std::array::from_fn::<f32, 4, _>(|k| a[k] + (b[k] - a[k]) * t)
+            };
+            let top = mix(texel(image, x0, y0), texel(image, x0 + 1, y0), fx);
+            let bottom = mix(texel(image, x0, y0 + 1), texel(image, x0 + 1, y0 + 1), fx);
+            return mix(top, bottom, fy);
+        }
+        Filter::Bicubic => {
+            let (wx, wy) = (catmull_rom_weights(fx), catmull_rom_weights(fy));
+            for j in 0..4 {
+                let mut row = [0.0f32; 4];
+                for i in 0..4 {
+                    add_scaled(
+                        &mut row,
+                        texel(image, x0 - 1 + i as i32, y0 - 1 + j as i32),
+                        wx[i],
+                    );
+                }
+                add_scaled(&mut sum, row, wy[j]);
+            }
+        }
+        Filter::Lanczos3 | Filter::Nearest => {
+            let mut weight_sum = 0.0;
+            for j in -2..=3 {
+                let wy = lanczos3_weight(j as f32 - fy);
+                for i in -2..=3 {
+                    let w = lanczos3_weight(i as f32 - fx) * wy;
+                    add_scaled(&mut sum, texel(image, x0 + i, y0 + j), w);
+                    weight_sum += w;
+                }
+            }
+            sum = sum.map(|v| v / weight_sum);
+        }
+    }
+    sum.map(|v| v.clamp(0.0, 1.0))
+}
