@@ -90,3 +90,43 @@ fn draw_line(picture: &mut RgbaImage, p: DVec2, q: DVec2, colour: Rgba<u8>, thic
         }
     }
 }
+
+/// Renders a flat rectangle of `size` at `pose` through `lens`, one ray per pixel: where the
+/// ray meets the rectangle, `texture(u, v)` gives the colour, with (u, v) in [0, 1]² from corner
+/// A (u right along AB, v down along AD); elsewhere `background`. For tests and the demo:
+/// pictures with an analytic ground truth.
+pub fn render_rectangle<F>(
+    lens: &Lens,
+    pose: &Pose,
+    size: MarkerSize,
+    texture: F,
+    background: Rgba<u8>,
+) -> RgbaImage
+where
+    F: Fn(f64, f64) -> Rgba<u8> + Sync,
+{
+    use rayon::prelude::*;
+    let (width, height) = (lens.width(), lens.height());
+    let normal = pose.rotation.z_axis;
+    let mut picture = RgbaImage::from_pixel(width, height, background);
+    picture
+        .par_chunks_mut(width as usize * 4)
+        .enumerate()
+        .for_each(|(y, row)| {
+            for (x, pixel) in row.chunks_mut(4).enumerate() {
+                let Some(ray) = lens.pixel_to_direction(DVec2::new(x as f64, y as f64)) else {
+                    continue;
+                };
+                let t = pose.translation.dot(normal) / ray.dot(normal);
+                if !(t > 0.0) {
+                    continue;
+                }
+                let local = pose.rotation.transpose() * (ray * t - pose.translation);
+                let (u, v) = (local.x / size.width + 0.5, 0.5 - local.y / size.height);
+                if (0.0..=1.0).contains(&u) && (0.0..=1.0).contains(&v) {
+                    pixel.copy_from_slice(&texture(u, v).0);
+                }
+            }
+        });
+    picture
+}

@@ -299,6 +299,9 @@ fn demo_writes_its_outputs() {
         "fisheye-200-preview.png",
         "fisheye-200-corners.json",
         "fisheye-200-poses.png",
+        "poster-photo.png",
+        "poster-corners.json",
+        "poster-rectified.png",
     ] {
         assert!(
             d.join("demo-out").join(name).exists(),
@@ -597,4 +600,165 @@ fn pose_reads_bare_arrays_writes_files_and_draws() {
     );
     assert_eq!(run.code(), 1);
     assert!(run.stderr().contains("--marker-size"), "{}", run.stderr());
+}
+
+#[test]
+fn rectify_quad_and_focal_work_on_the_demo_poster() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    visphere(d, &["demo"]).success();
+    let photo = "demo-out/poster-photo.png";
+    let corners = "demo-out/poster-corners.json";
+    for device in ["cpu", "auto"] {
+        let out = format!("rect-{device}.png");
+        let run = visphere(
+            d,
+            &[
+                "--device",
+                device,
+                "rectify-quad",
+                photo,
+                "--corners",
+                corners,
+                "-o",
+                &out,
+                "--width",
+                "420",
+            ],
+        )
+        .success();
+        assert!(run.stdout().contains("recovered"), "{}", run.stdout());
+        let image = image::open(d.join(&out)).unwrap();
+        assert_eq!(image.width(), 420);
+        // The recovered aspect (about 1.41) sets the height.
+        assert!(
+            (image.height() as i32 - 297).abs() <= 3,
+            "height {}",
+            image.height()
+        );
+    }
+    // A given aspect, JPEG output, the whole frame kept.
+    visphere(
+        d,
+        &[
+            "rectify-quad",
+            photo,
+            "--corners",
+            corners,
+            "-o",
+            "a.jpg",
+            "--aspect",
+            "4:3",
+            "--height",
+            "300",
+            "--interpolation",
+            "lanczos3",
+            "--keep-frame",
+            "--background",
+            "#336699",
+        ],
+    )
+    .success();
+    let kept = image::open(d.join("a.jpg")).unwrap();
+    assert!(kept.width() > 400 && kept.height() > 300);
+    // focal: JSON with the focal length near the true 1150 px, its field of view, the aspect.
+    let run = visphere(
+        d,
+        &["focal", "--corners", corners, "--image-size", "1600x1200"],
+    )
+    .success();
+    let out: serde_json::Value = serde_json::from_str(&run.stdout()).unwrap();
+    let quad = &out["quads"][0];
+    let f = quad["focal_px"].as_f64().unwrap();
+    assert!((f - 1150.0).abs() < 20.0, "{f}");
+    assert!(quad["fov_deg"]["horizontal"].as_f64().unwrap() > 60.0);
+    assert!((quad["aspect"].as_f64().unwrap() - 1.414).abs() < 0.02);
+    assert!(quad["vanishing_x"].is_array());
+}
+
+#[test]
+fn rectify_quad_refuses_bad_quads_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    image::RgbaImage::from_pixel(400, 300, image::Rgba([100, 100, 100, 255]))
+        .save(d.join("p.png"))
+        .unwrap();
+    let cases = [
+        (
+            "collinear",
+            "[[[10,10],[100,10],[200,10],[10,200]]]",
+            "collinear",
+        ),
+        (
+            "bowtie",
+            "[[[10,10],[300,250],[300,10],[10,250]]]",
+            "self-intersecting",
+        ),
+        (
+            "outside",
+            "[[[-50,10],[300,10],[300,250],[10,250]]]",
+            "outside",
+        ),
+        (
+            "mirrored",
+            "[[[10,250],[300,250],[300,10],[10,10]]]",
+            "counter-clockwise",
+        ),
+        ("square", "[[[50,50],[250,50],[250,250],[50,250]]]", ""),
+        (
+            "trapezoid",
+            "[[[80,50],[220,50],[250,250],[50,250]]]",
+            "parallel",
+        ),
+    ];
+    for (name, quads, needle) in cases {
+        write(d, &format!("{name}.json"), quads);
+        let run = visphere(
+            d,
+            &[
+                "--device",
+                "cpu",
+                "rectify-quad",
+                "p.png",
+                "--corners",
+                &format!("{name}.json"),
+                "-o",
+                &format!("{name}.png"),
+            ],
+        );
+        if name == "square" {
+            // No perspective: the aspect comes straight from the picture.
+            assert_eq!(run.code(), 0, "{}", run.stderr());
+            continue;
+        }
+        assert_eq!(run.code(), 1, "{name}: {}", run.stderr());
+        assert!(run.stderr().contains(needle), "{name}: {}", run.stderr());
+        assert_eq!(
+            run.stderr().trim_end().lines().count(),
+            1,
+            "{name}: {}",
+            run.stderr()
+        );
+        assert!(!d.join(format!("{name}.png")).exists());
+    }
+    // focal reports the undefined case with its reason and a non-zero exit.
+    let run = visphere(
+        d,
+        &[
+            "focal",
+            "--corners",
+            "trapezoid.json",
+            "--image-size",
+            "400x300",
+        ],
+    );
+    assert_eq!(run.code(), 3);
+    let out: serde_json::Value = serde_json::from_str(&run.stdout()).unwrap();
+    assert!(out["quads"][0]["focal_px"].is_null());
+    assert!(
+        out["quads"][0]["focal_undefined"]
+            .as_str()
+            .unwrap()
+            .contains("parallel")
+    );
 }

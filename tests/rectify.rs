@@ -201,26 +201,22 @@ fn texture(u: f64, v: f64) -> [f64; 3] {
 
 /// Renders the textured rectangle through the pinhole camera (one ray per pixel).
 fn render(lens: &UniversalLens, pose: &Pose, size: MarkerSize) -> image::RgbaImage {
-    image::RgbaImage::from_fn(lens.width, lens.height, |x, y| {
-        let ray = lens
-            .pixel_to_direction(DVec2::new(f64::from(x), f64::from(y)))
-            .unwrap();
-        let (normal, origin) = (pose.rotation.z_axis, pose.translation);
-        let t = origin.dot(normal) / ray.dot(normal);
-        let local = pose.rotation.transpose() * (ray * t - origin);
-        let (u, v) = (local.x / size.width + 0.5, 0.5 - local.y / size.height);
-        if t > 0.0 && (0.0..=1.0).contains(&u) && (0.0..=1.0).contains(&v) {
-            let c = texture(u, v);
-            image::Rgba([
-                (c[0] * 255.0).round() as u8,
-                (c[1] * 255.0).round() as u8,
-                (c[2] * 255.0).round() as u8,
-                255,
-            ])
-        } else {
-            image::Rgba([0, 0, 0, 255])
-        }
-    })
+    let colour = |u: f64, v: f64| {
+        let c = texture(u, v);
+        image::Rgba([
+            (c[0] * 255.0).round() as u8,
+            (c[1] * 255.0).round() as u8,
+            (c[2] * 255.0).round() as u8,
+            255,
+        ])
+    };
+    visphere::draw::render_rectangle(
+        &Lens::Universal(*lens),
+        pose,
+        size,
+        colour,
+        image::Rgba([0, 0, 0, 255]),
+    )
 }
 
 fn psnr_against_texture(picture: &PackedImage, border: u32) -> f64 {

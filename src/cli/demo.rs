@@ -87,7 +87,212 @@ pub(crate) fn run(args: &DemoArgs, executor: Executor) -> anyhow::Result<Exit> {
     );
 
     demo_pose(dir, &lens, picture)?;
+    demo_rectify_quad(dir, &executor)?;
     Ok(Exit::Success)
+}
+
+/// 5x7 glyphs of the demo poster's lettering, one string of 7 rows of 5 cells each.
+const GLYPHS: [(char, [&str; 7]); 7] = [
+    (
+        'V',
+        [
+            "#...#", "#...#", "#...#", "#...#", ".#.#.", ".#.#.", "..#..",
+        ],
+    ),
+    (
+        'I',
+        [
+            ".###.", "..#..", "..#..", "..#..", "..#..", "..#..", ".###.",
+        ],
+    ),
+    (
+        'S',
+        [
+            ".####", "#....", "#....", ".###.", "....#", "....#", "####.",
+        ],
+    ),
+    (
+        'P',
+        [
+            "####.", "#...#", "#...#", "####.", "#....", "#....", "#....",
+        ],
+    ),
+    (
+        'H',
+        [
+            "#...#", "#...#", "#...#", "#####", "#...#", "#...#", "#...#",
+        ],
+    ),
+    (
+        'E',
+        [
+            "#####", "#....", "#....", "####.", "#....", "#....", "#####",
+        ],
+    ),
+    (
+        'R',
+        [
+            "####.", "#...#", "#...#", "####.", "#.#..", "#..#.", "#...#",
+        ],
+    ),
+];
+
+/// The demo poster at (u, v) in [0, 1]^2: a checker border, a colour ramp and "VISPHERE".
+fn poster(u: f64, v: f64) -> image::Rgba<u8> {
+    let text = "VISPHERE";
+    // Lettering band: v in [0.35, 0.65], letters 6 cells wide (5 + gap) across u in [0.08, 0.92].
+    let (u0, u1, v0, v1) = (0.08, 0.92, 0.35, 0.65);
+    if (u0..u1).contains(&u) && (v0..v1).contains(&v) {
+        let cell_u = (u - u0) / (u1 - u0) * (text.len() * 6) as f64;
+        let (letter, column) = ((cell_u / 6.0) as usize, (cell_u as usize) % 6);
+        let row = ((v - v0) / (v1 - v0) * 7.0) as usize;
+        let glyph = text
+            .chars()
+            .nth(letter)
+            .and_then(|c| GLYPHS.iter().find(|(g, _)| *g == c));
+        if let Some((_, rows)) = glyph {
+            if column < 5 && rows[row.min(6)].as_bytes()[column] == b'#' {
+                return image::Rgba([20, 20, 40, 255]);
+            }
+        }
+    }
+    let border = u < 0.06 || u > 0.94 || v < 0.08 || v > 0.92;
+    if border {
+        let checker = ((u * 24.0) as i32 + (v * 17.0) as i32) % 2 == 0;
+        return if checker {
+            image::Rgba([30, 30, 30, 255])
+        } else {
+            image::Rgba([240, 240, 240, 255])
+        };
+    }
+    image::Rgba([
+        (200.0 + 55.0 * u) as u8,
+        (150.0 + 80.0 * v) as u8,
+        (230.0 - 100.0 * u) as u8,
+        255,
+    ])
+}
+
+/// Renders a tilted A3 poster through a rectilinear camera, then rectifies it from its corners
+/// alone, printing the focal length and aspect recovered beside the true ones.
+fn demo_rectify_quad(dir: &Path, executor: &Executor) -> anyhow::Result<()> {
+    use glam::{DMat3, DVec3};
+    use visphere::cpu::sampling::PackedImage;
+    use visphere::pose::{MarkerSize, Pose};
+    use visphere::rectify::{estimate_focal, quad_to_rectangle, true_aspect};
+    use visphere::sampling::{Background, Filter};
+
+    let (true_focal, size) = (
+        1150.0,
+        MarkerSize {
+            width: 0.42,
+            height: 0.297,
+        },
+    );
+    let camera = Lens::Universal(UniversalLens::new(
+        1.0, true_focal, 799.5, 599.5, 1600, 1200,
+    )?);
+    let facing = DMat3::from_rotation_y(0.7) * DMat3::from_rotation_x(std::f64::consts::PI - 0.35);
+    let pose = Pose {
+        rotation: DMat3::from_rotation_z(0.12) * facing,
+        translation: DVec3::new(0.03, -0.02, 0.62),
+    };
+    let picture = visphere::draw::render_rectangle(
+        &camera,
+        &pose,
+        size,
+        poster,
+        image::Rgba([70, 90, 70, 255]),
+    );
+    let jitter = [(0.3, -0.2), (-0.25, 0.3), (0.2, 0.25), (-0.3, -0.15)];
+    let corners: Vec<DVec2> = size
+        .object_points()
+        .iter()
+        .zip(jitter)
+        .map(|(p, (jx, jy))| {
+            camera
+                .direction_to_pixel(pose.rotation * *p + pose.translation)
+                .map(|q| q + DVec2::new(jx, jy))
+        })
+        .collect::<Option<_>>()
+        .ok_or_else(|| anyhow::anyhow!("the demo poster is outside the camera"))?;
+    let corners = [corners[0], corners[1], corners[2], corners[3]];
+    let principal = DVec2::new(799.5, 599.5);
+    let focal = estimate_focal(&corners, principal).focal_px?;
+    let aspect =
+        true_aspect(&corners, principal, focal).ok_or_else(|| anyhow::anyhow!("no aspect"))?;
+    println!(
+        "rectify-quad: an A3 poster photographed at an angle, rectified from its corners alone (0.3 px jitter):"
+    );
+    println!("  focal length: true {true_focal:.1} px, estimated {focal:.1} px");
+    println!(
+        "  aspect ratio: true {:.4}, recovered {aspect:.4}",
+        size.width / size.height
+    );
+    let photo_path = dir.join("poster-photo.png");
+    write_atomically(&photo_path, |w| {
+        picture
+            .write_to(w, image::ImageFormat::Png)
+            .map_err(|e| visphere::Error::Format {
+                path: photo_path.clone(),
+                reason: e.to_string(),
+            })
+    })?;
+    report(&photo_path, "the poster as the camera sees it");
+    let corners_path = dir.join("poster-corners.json");
+    let quad =
+        serde_json::json!({"quads": [{"id": "poster", "corners": corners.map(|c| [c.x, c.y])}]});
+    write_text(
+        &corners_path,
+        &(serde_json::to_string_pretty(&quad)? + "\n"),
+    )?;
+    report(
+        &corners_path,
+        "its corners, for `visphere rectify-quad` and `visphere focal`",
+    );
+    let (width, height) = (840u32, (840.0 / aspect).round() as u32);
+    let sampling =
+        quad_to_rectangle(&corners, principal, f64::from(width), f64::from(height)).inverse();
+    let source = PackedImage::from_rgba(&picture);
+    let rectified = match executor.gpu() {
+        Some(gpu) => visphere::gpu::warp::warp(
+            gpu,
+            &source,
+            &sampling,
+            width,
+            height,
+            Filter::Bicubic,
+            Background::default(),
+        )?,
+        None => visphere::cpu::warp::warp(
+            &source,
+            &sampling,
+            width,
+            height,
+            Filter::Bicubic,
+            Background::default(),
+        ),
+    };
+    let rectified_path = dir.join("poster-rectified.png");
+    let rectified_image = rectified.to_rgba();
+    write_atomically(&rectified_path, |w| {
+        rectified_image
+            .write_to(w, image::ImageFormat::Png)
+            .map_err(|e| visphere::Error::Format {
+                path: rectified_path.clone(),
+                reason: e.to_string(),
+            })
+    })?;
+    report(
+        &rectified_path,
+        "the poster rectified to an upright rectangle of the recovered aspect",
+    );
+    println!(
+        "  try: visphere rectify-quad {} --corners {} -o rectified.png",
+        photo_path.display(),
+        corners_path.display()
+    );
+    Ok(())
 }
 
 /// Markers of the pose demo: (name, degrees off the optical axis, azimuth degrees, distance m,

@@ -2,9 +2,12 @@
 //! Command-line parsing and dispatch. Each subcommand lives in its own module.
 
 mod bake;
+mod corners;
 mod demo;
+mod focal;
 mod info;
 mod pose;
+mod rectify_quad;
 
 use std::process::ExitCode;
 
@@ -73,6 +76,10 @@ enum Command {
     Bake(bake::BakeArgs),
     /// Marker poses from corner files (JSON), through any lens, beyond 180 degrees too.
     Pose(pose::PoseArgs),
+    /// Warp a picture so that a quad becomes an upright rectangle, with no lens parameters known.
+    RectifyQuad(rectify_quad::RectifyQuadArgs),
+    /// The focal length, field of view and aspect ratio that a rectangle's corners imply.
+    Focal(focal::FocalArgs),
     /// Run the main job on built-in data and write the outputs under demo-out/.
     Demo(demo::DemoArgs),
 }
@@ -85,6 +92,8 @@ pub(crate) fn run() -> anyhow::Result<Exit> {
         Command::Info => info::run(device),
         Command::Bake(args) => bake::run(&args, open_executor(device)?),
         Command::Pose(args) => pose::run(&args, open_executor(device)?, device),
+        Command::RectifyQuad(args) => rectify_quad::run(&args, open_executor(device)?),
+        Command::Focal(args) => focal::run(&args),
         Command::Demo(args) => demo::run(&args, open_executor(device)?),
     }
 }

@@ -11,7 +11,6 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use glam::{DMat3, DVec2};
 use serde::Serialize;
-use serde_json::Value;
 use visphere::gpu::{DeviceChoice, Executor};
 use visphere::io::atomic::{Overwrite, check_output, write_atomically};
 use visphere::lens::{Lens, load_lens};
@@ -22,6 +21,7 @@ use visphere::pose::{
 };
 
 use super::Exit;
+use super::corners::{InputQuad, read_quads};
 
 #[derive(Debug, clap::Args)]
 pub(crate) struct PoseArgs {
@@ -57,13 +57,6 @@ pub(crate) struct PoseArgs {
 enum MethodArg {
     Refined,
     ClosedForm,
-}
-
-/// One quad as read from the corner file.
-struct InputQuad {
-    id: String,
-    corners: Result<[DVec2; 4], String>,
-    fifth: Option<DVec2>,
 }
 
 #[derive(Serialize)]
@@ -110,7 +103,7 @@ const GPU_BATCH_MIN_QUADS: usize = 4096;
 /// A solved quad from either path.
 enum Solved {
     /// The CPU library solver (f64, all fields).
-    Cpu(PoseEstimate),
+    Cpu(Box<PoseEstimate>),
     /// The GPU batch kernel (f32; no paper matrix).
     Gpu(BatchPose),
 }
@@ -171,7 +164,7 @@ pub(crate) fn run(
                 .map(|quad| {
                     (
                         quad.id.clone(),
-                        solve_quad(&lens, quad, size, method).map(Solved::Cpu),
+                        solve_quad(&lens, quad, size, method).map(|e| Solved::Cpu(Box::new(e))),
                     )
                 })
                 .collect()
@@ -344,74 +337,6 @@ fn quad_json(id: &str, result: &Result<Solved, String>, size: MarkerSize) -> Qua
             second: None,
         },
     }
-}
-
-/// Reads a corner file; a quad that is not four points gets an error of its own.
-fn read_quads(path: &Path) -> anyhow::Result<Vec<InputQuad>> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let value: Value = serde_json::from_str(&text)
-        .with_context(|| format!("{}: not valid JSON", path.display()))?;
-    let entries = match &value {
-        Value::Array(items) => items.clone(),
-        Value::Object(map) => match map.get("quads") {
-            Some(Value::Array(items)) => items.clone(),
-            _ => anyhow::bail!(
-                "{}: expected {{\"quads\": [...]}} or an array of quads",
-                path.display()
-            ),
-        },
-        _ => anyhow::bail!(
-            "{}: expected {{\"quads\": [...]}} or an array of quads",
-            path.display()
-        ),
-    };
-    Ok(entries
-        .iter()
-        .enumerate()
-        .map(|(index, entry)| {
-            let (id, corners, fifth) = match entry {
-                Value::Object(map) => (
-                    match map.get("id") {
-                        Some(Value::String(s)) => s.clone(),
-                        Some(other) => other.to_string(),
-                        None => index.to_string(),
-                    },
-                    map.get("corners").cloned().unwrap_or(Value::Null),
-                    map.get("fifth").cloned(),
-                ),
-                other => (index.to_string(), other.clone(), None),
-            };
-            let fifth = fifth.and_then(|v| point(&v));
-            InputQuad {
-                id,
-                corners: four_points(&corners),
-                fifth,
-            }
-        })
-        .collect())
-}
-
-fn point(value: &Value) -> Option<DVec2> {
-    match value.as_array()?.as_slice() {
-        [x, y] => Some(DVec2::new(x.as_f64()?, y.as_f64()?)),
-        _ => None,
-    }
-}
-
-fn four_points(value: &Value) -> Result<[DVec2; 4], String> {
-    let items = value
-        .as_array()
-        .ok_or("`corners` must be an array of four [x, y] points")?;
-    if items.len() != 4 {
-        return Err(format!("expected 4 corners, got {}", items.len()));
-    }
-    let mut out = [DVec2::ZERO; 4];
-    for (slot, item) in out.iter_mut().zip(items) {
-        // JSON has no NaN; null or a non-number stands for a missing coordinate.
-        *slot = point(item).ok_or("a corner is not an [x, y] pair of numbers")?;
-    }
-    Ok(out)
 }
 
 fn draw(

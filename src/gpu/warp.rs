@@ -41,7 +41,7 @@ pub fn warp(
     background: Background,
 ) -> Result<PackedImage> {
     let device = &context.device;
-    let limit = u64::from(device.limits().max_storage_buffer_binding_size);
+    let limit = device.limits().max_storage_buffer_binding_size;
     let out_bytes = u64::from(width) * u64::from(height) * 4;
     let in_bytes = source.pixels.len() as u64 * 4;
     if out_bytes > limit || in_bytes > limit || width == 0 || height == 0 {

@@ -212,3 +212,50 @@ pub fn apply_homography(h: &DMat3, p: DVec2) -> Option<DVec2> {
     let q = *h * p.extend(1.0);
     (q.z > 0.0).then(|| DVec2::new(q.x, q.y) / q.z)
 }
+
+/// Largest canvas side of a kept frame, in output rectangles: parts of the picture near the
+/// horizon map arbitrarily far away, so the canvas stops this many rectangle sizes out.
+const KEEP_FRAME_REACH: f64 = 3.0;
+/// Largest canvas side of a kept frame, pixels.
+const KEEP_FRAME_MAX_PX: f64 = 16384.0;
+
+/// For `--keep-frame`: the canvas that holds the whole picture warped by `quad_to_output` (a
+/// picture → output homography from [`quad_to_rectangle`] for a `width` x `height` rectangle),
+/// within [`KEEP_FRAME_REACH`] rectangle sizes of it. Returns the homography shifted onto the
+/// canvas and the canvas size.
+#[must_use]
+pub fn keep_frame_canvas(
+    quad_to_output: &DMat3,
+    picture: (u32, u32),
+    width: f64,
+    height: f64,
+) -> (DMat3, u32, u32) {
+    let (pw, ph) = (f64::from(picture.0), f64::from(picture.1));
+    let (mut lo, mut hi) = (
+        DVec2::new(-0.5, -0.5),
+        DVec2::new(width - 0.5, height - 0.5),
+    );
+    const STEPS: usize = 64;
+    for i in 0..=STEPS {
+        let t = i as f64 / STEPS as f64;
+        for p in [
+            DVec2::new(-0.5 + t * pw, -0.5),
+            DVec2::new(-0.5 + t * pw, ph - 0.5),
+            DVec2::new(-0.5, -0.5 + t * ph),
+            DVec2::new(pw - 0.5, -0.5 + t * ph),
+        ] {
+            if let Some(q) = apply_homography(quad_to_output, p) {
+                lo = lo.min(q);
+                hi = hi.max(q);
+            }
+        }
+    }
+    let reach = DVec2::new(width, height) * KEEP_FRAME_REACH;
+    lo = lo.max(DVec2::new(-0.5, -0.5) - reach).floor();
+    hi = hi.min(DVec2::new(width - 0.5, height - 0.5) + reach).ceil();
+    let size = (hi - lo)
+        .min(DVec2::splat(KEEP_FRAME_MAX_PX))
+        .max(DVec2::ONE);
+    let shift = DMat3::from_cols(DVec3::X, DVec3::Y, (-lo - DVec2::splat(0.5)).extend(1.0));
+    (shift * *quad_to_output, size.x as u32, size.y as u32)
+}

@@ -1,0 +1,221 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! `visphere rectify-quad IMAGE --corners CORNERS.json -o OUT`: the picture warped so that the
+//! quad becomes an upright rectangle, with no lens parameters known (pose paper §4), its aspect
+//! ratio given or recovered from the focal length (§5).
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use glam::DVec2;
+use visphere::cpu::sampling::PackedImage;
+use visphere::gpu::Executor;
+use visphere::io::atomic::{Overwrite, check_output, write_atomically};
+use visphere::rectify::{
+    FocalUndefined, affine_aspect, check_quad, estimate_focal, keep_frame_canvas,
+    quad_to_rectangle, true_aspect,
+};
+use visphere::sampling::{Background, Filter};
+
+use super::Exit;
+use super::corners::read_quads;
+
+#[derive(Debug, clap::Args)]
+pub(crate) struct RectifyQuadArgs {
+    /// The picture (PNG or JPEG), rectilinear.
+    image: PathBuf,
+    /// Corner file (JSON, as for `pose`): A top-left, B top-right, C bottom-right, D bottom-left.
+    #[arg(long)]
+    corners: PathBuf,
+    /// Which quad of the corner file (its id, or its index); the first by default.
+    #[arg(long)]
+    quad: Option<String>,
+    /// Output picture (.png keeps alpha, .jpg drops it).
+    #[arg(long, short)]
+    output: PathBuf,
+    /// The rectangle's aspect ratio (width/height): "4:3", "1.414", or "auto" (recovered from
+    /// the focal length the quad implies).
+    #[arg(long, default_value = "auto")]
+    aspect: String,
+    /// Output width in pixels (the height follows from the aspect unless given too).
+    #[arg(long)]
+    width: Option<u32>,
+    /// Output height in pixels.
+    #[arg(long)]
+    height: Option<u32>,
+    /// Keep the whole frame around the rectangle instead of the rectangle alone.
+    #[arg(long)]
+    keep_frame: bool,
+    /// Interpolation: nearest, bilinear, bicubic, lanczos3.
+    #[arg(long, default_value = "bilinear")]
+    interpolation: Filter,
+    /// Colour where the picture has no pixel: transparent, black, white, #rrggbb[aa].
+    #[arg(long, default_value = "transparent")]
+    background: Background,
+    /// Principal point "X,Y" in pixels (default: the picture's centre).
+    #[arg(long)]
+    principal_point: Option<String>,
+    /// Known focal length in pixels, used for --aspect auto instead of the estimate.
+    #[arg(long)]
+    focal_px: Option<f64>,
+    /// Replace the output if it exists.
+    #[arg(long)]
+    overwrite: bool,
+}
+
+/// Parses "X,Y".
+pub(crate) fn parse_point(text: &str) -> anyhow::Result<DVec2> {
+    let parts: Vec<f64> = text
+        .split(',')
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .with_context(|| format!("`{text}` is not X,Y"))?;
+    match parts.as_slice() {
+        [x, y] if x.is_finite() && y.is_finite() => Ok(DVec2::new(*x, *y)),
+        _ => anyhow::bail!("`{text}` is not X,Y"),
+    }
+}
+
+/// Parses "4:3" or "1.414".
+fn parse_aspect(text: &str) -> anyhow::Result<Option<f64>> {
+    if text == "auto" {
+        return Ok(None);
+    }
+    let value = match text.split_once(':') {
+        Some((w, h)) => w.trim().parse::<f64>()? / h.trim().parse::<f64>()?,
+        None => text.trim().parse::<f64>()?,
+    };
+    anyhow::ensure!(
+        value.is_finite() && value > 0.0,
+        "--aspect {text}: not a positive ratio"
+    );
+    Ok(Some(value))
+}
+
+pub(crate) fn run(args: &RectifyQuadArgs, executor: Executor) -> anyhow::Result<Exit> {
+    let overwrite = if args.overwrite {
+        Overwrite::Allow
+    } else {
+        Overwrite::Refuse
+    };
+    check_output(&args.output, &[&args.image, &args.corners], overwrite)?;
+    let given_aspect =
+        parse_aspect(&args.aspect).with_context(|| format!("--aspect {}", args.aspect))?;
+    let quads = read_quads(&args.corners)?;
+    let quad = match &args.quad {
+        None => quads.first(),
+        Some(id) => quads
+            .iter()
+            .enumerate()
+            .find(|(i, q)| &q.id == id || i.to_string() == *id)
+            .map(|(_, q)| q),
+    }
+    .with_context(|| {
+        format!(
+            "{}: no quad {}",
+            args.corners.display(),
+            args.quad.as_deref().unwrap_or("at all")
+        )
+    })?;
+    let corners = quad
+        .corners
+        .clone()
+        .map_err(|e| anyhow::anyhow!("{}: quad {}: {e}", args.corners.display(), quad.id))?;
+    let picture = image::open(&args.image)
+        .with_context(|| format!("reading {}", args.image.display()))?
+        .into_rgba8();
+    let size = (picture.width(), picture.height());
+    check_quad(&corners, Some(size)).map_err(|e| anyhow::anyhow!("quad {}: {e}", quad.id))?;
+    let principal = match &args.principal_point {
+        Some(text) => parse_point(text).context("--principal-point")?,
+        None => DVec2::new(
+            (f64::from(size.0) - 1.0) / 2.0,
+            (f64::from(size.1) - 1.0) / 2.0,
+        ),
+    };
+
+    let estimate = estimate_focal(&corners, principal);
+    let focal = args.focal_px.map(Ok).unwrap_or(estimate.focal_px);
+    let aspect = match given_aspect {
+        Some(a) => a,
+        None => match focal {
+            Ok(f) => true_aspect(&corners, principal, f).context("recovering the aspect ratio")?,
+            Err(FocalUndefined::NoPerspective) => affine_aspect(&corners),
+            Err(reason) => anyhow::bail!(
+                "--aspect auto needs the focal length, but {reason}; give --aspect or --focal-px"
+            ),
+        },
+    };
+    let longest = (corners[1] - corners[0])
+        .length()
+        .max((corners[2] - corners[3]).length());
+    let (width, height) = match (args.width, args.height) {
+        (Some(w), Some(h)) => (w, h),
+        (Some(w), None) => (w, (f64::from(w) / aspect).round().max(1.0) as u32),
+        (None, Some(h)) => ((f64::from(h) * aspect).round().max(1.0) as u32, h),
+        (None, None) => (
+            longest.round().max(1.0) as u32,
+            (longest / aspect).round().max(1.0) as u32,
+        ),
+    };
+    anyhow::ensure!(
+        width > 0 && height > 0,
+        "the output must be at least 1x1 pixel"
+    );
+    let to_output = quad_to_rectangle(&corners, principal, f64::from(width), f64::from(height));
+    let (to_output, out_w, out_h) = if args.keep_frame {
+        keep_frame_canvas(&to_output, size, f64::from(width), f64::from(height))
+    } else {
+        (to_output, width, height)
+    };
+    let sampling = to_output.inverse();
+    let source = PackedImage::from_rgba(&picture);
+    let warped = match executor.gpu() {
+        Some(gpu) => visphere::gpu::warp::warp(
+            gpu,
+            &source,
+            &sampling,
+            out_w,
+            out_h,
+            args.interpolation,
+            args.background,
+        )?,
+        None => visphere::cpu::warp::warp(
+            &source,
+            &sampling,
+            out_w,
+            out_h,
+            args.interpolation,
+            args.background,
+        ),
+    };
+    let image = warped.to_rgba();
+    let format = image::ImageFormat::from_path(&args.output)
+        .with_context(|| format!("{}: unknown picture format", args.output.display()))?;
+    write_atomically(&args.output, |w| {
+        let result = if format == image::ImageFormat::Jpeg {
+            image::DynamicImage::ImageRgba8(image.clone())
+                .into_rgb8()
+                .write_to(w, format)
+        } else {
+            image.write_to(w, format)
+        };
+        result.map_err(|e| visphere::Error::Format {
+            path: args.output.clone(),
+            reason: e.to_string(),
+        })
+    })?;
+    let focal_text = match focal {
+        Ok(f) => format!("{f:.2} px"),
+        Err(reason) => format!("undefined ({reason})"),
+    };
+    println!(
+        "wrote {} ({out_w}x{out_h}): aspect {aspect:.6} ({}), focal {focal_text}",
+        args.output.display(),
+        if given_aspect.is_some() {
+            "given"
+        } else {
+            "recovered"
+        }
+    );
+    Ok(Exit::Success)
+}
