@@ -118,7 +118,7 @@ where
                     continue;
                 };
                 let t = pose.translation.dot(normal) / ray.dot(normal);
-                if !(t > 0.0) {
+                if t.is_nan() || t <= 0.0 {
                     continue;
                 }
                 let local = pose.rotation.transpose() * (ray * t - pose.translation);

@@ -156,7 +156,7 @@ fn poster(u: f64, v: f64) -> image::Rgba<u8> {
             }
         }
     }
-    let border = u < 0.06 || u > 0.94 || v < 0.08 || v > 0.92;
+    let border = !(0.06..=0.94).contains(&u) || !(0.08..=0.92).contains(&v);
     if border {
         let checker = ((u * 24.0) as i32 + (v * 17.0) as i32) % 2 == 0;
         return if checker {
