@@ -101,9 +101,13 @@ struct OutputJson<'a> {
 const GPU_BATCH_MIN_QUADS: usize = 4096;
 
 /// A solved quad from either path.
+#[expect(
+    clippy::large_enum_variant,
+    reason = "one per quad and short-lived; boxing would allocate per quad"
+)]
 enum Solved {
     /// The CPU library solver (f64, all fields).
-    Cpu(Box<PoseEstimate>),
+    Cpu(PoseEstimate),
     /// The GPU batch kernel (f32; no paper matrix).
     Gpu(BatchPose),
 }
@@ -164,7 +168,7 @@ pub(crate) fn run(
                 .map(|quad| {
                     (
                         quad.id.clone(),
-                        solve_quad(&lens, quad, size, method).map(|e| Solved::Cpu(Box::new(e))),
+                        solve_quad(&lens, quad, size, method).map(Solved::Cpu),
                     )
                 })
                 .collect()
