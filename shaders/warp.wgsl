@@ -16,11 +16,10 @@ struct WarpParams {
     source_size: vec2<u32>,
     output_size: vec2<u32>,
     background: vec4<f32>,
-    filter_kind: u32,
-    pad0: u32,
-    pad1: u32,
-    pad2: u32,
 }
+
+// FILTER_* of shaders/shared/sampling.wgsl, fixed per pipeline so each filter compiles alone.
+override filter_kind: u32 = FILTER_BILINEAR;
 
 @group(0) @binding(0) var<uniform> params: WarpParams;
 @group(0) @binding(2) var<storage, read_write> output_pixels: array<u32>;
@@ -37,7 +36,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         let p = q.xy / q.z;
         let limit = vec2<f32>(params.source_size) - vec2<f32>(0.5);
         if all(p >= vec2<f32>(-0.5)) && all(p <= limit) {
-            colour = sample_source(params.source_size, p, params.filter_kind);
+            colour = sample_source(params.source_size, p, filter_kind);
         }
     }
     output_pixels[id.y * params.output_size.x + id.x] = pack4x8unorm(colour);

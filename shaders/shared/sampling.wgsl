@@ -3,10 +3,11 @@
 // Lanczos-3, with clamp-to-edge taps. Positions are OpenCV pixels (texel centres at integers).
 //
 // CPU twin: src/cpu/sampling.rs; if changing a filter here, also change it there.
-// A kernel importing this module binds the source picture, packed RGBA8 row-major (one u32 per
-// pixel, R in the low byte), at group 0, binding 1.
+// A kernel importing this module binds the source picture as an rgba8unorm texture at group 0,
+// binding 1 (read with textureLoad: no sampler, so nothing is quantised; lavapipe fetches
+// textures about three times faster than storage-buffer words).
 
-@group(0) @binding(1) var<storage, read> source_pixels: array<u32>;
+@group(0) @binding(1) var source_texture: texture_2d<f32>;
 
 const FILTER_NEAREST: u32 = 0u;
 const FILTER_BILINEAR: u32 = 1u;
@@ -17,7 +18,7 @@ const PI: f32 = 3.14159265358979;
 fn source_texel(size: vec2<u32>, x: i32, y: i32) -> vec4<f32> {
     let cx = u32(clamp(x, 0, i32(size.x) - 1));
     let cy = u32(clamp(y, 0, i32(size.y) - 1));
-    return unpack4x8unorm(source_pixels[cy * size.x + cx]);
+    return textureLoad(source_texture, vec2<u32>(cx, cy), 0);
 }
 
 // Catmull-Rom weights of the taps at offsets -1, 0, 1, 2 for fraction t.
@@ -70,16 +71,19 @@ fn sample_source(size: vec2<u32>, p: vec2<f32>, kind: u32) -> vec4<f32> {
         }
         return clamp(sum, vec4<f32>(0.0), vec4<f32>(1.0));
     }
-    // Lanczos-3: 6 x 6 taps, weights normalised to sum 1.
+    // Lanczos-3: 6 x 6 taps at offsets -2..3, separable weights normalised to sum 1.
+    let wx_lo = vec3<f32>(lanczos3_weight(-2.0 - f.x), lanczos3_weight(-1.0 - f.x), lanczos3_weight(-f.x));
+    let wx_hi = vec3<f32>(lanczos3_weight(1.0 - f.x), lanczos3_weight(2.0 - f.x), lanczos3_weight(3.0 - f.x));
     var sum = vec4<f32>(0.0);
     var weight_sum = 0.0;
     for (var j = -2; j <= 3; j++) {
         let wy = lanczos3_weight(f32(j) - f.y);
-        for (var i = -2; i <= 3; i++) {
-            let w = lanczos3_weight(f32(i) - f.x) * wy;
-            sum += source_texel(size, x0 + i, y0 + j) * w;
-            weight_sum += w;
-        }
+        let y = y0 + j;
+        let row = source_texel(size, x0 - 2, y) * wx_lo.x + source_texel(size, x0 - 1, y) * wx_lo.y
+            + source_texel(size, x0, y) * wx_lo.z + source_texel(size, x0 + 1, y) * wx_hi.x
+            + source_texel(size, x0 + 2, y) * wx_hi.y + source_texel(size, x0 + 3, y) * wx_hi.z;
+        sum += row * wy;
+        weight_sum += wy * (wx_lo.x + wx_lo.y + wx_lo.z + wx_hi.x + wx_hi.y + wx_hi.z);
     }
     return clamp(sum / weight_sum, vec4<f32>(0.0), vec4<f32>(1.0));
 }

@@ -120,14 +120,18 @@ pub fn sample(image: &PackedImage, p: [f32; 2], filter: Filter) -> [f32; 4] {
             }
         }
         Filter::Lanczos3 | Filter::Nearest => {
+            // Separable weights at offsets -2..3, normalised to sum 1.
+            let wx: [f32; 6] = std::array::from_fn(|i| lanczos3_weight(i as f32 - 2.0 - fx));
+            let wx_sum: f32 = wx.iter().sum();
             let mut weight_sum = 0.0;
             for j in -2..=3 {
                 let wy = lanczos3_weight(j as f32 - fy);
-                for i in -2..=3 {
-                    let w = lanczos3_weight(i as f32 - fx) * wy;
-                    add_scaled(&mut sum, texel(image, x0 + i, y0 + j), w);
-                    weight_sum += w;
+                let mut row = [0.0f32; 4];
+                for i in 0..6 {
+                    add_scaled(&mut row, texel(image, x0 - 2 + i as i32, y0 + j), wx[i]);
                 }
+                add_scaled(&mut sum, row, wy);
+                weight_sum += wy * wx_sum;
             }
             sum = sum.map(|v| v / weight_sum);
         }

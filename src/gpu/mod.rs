@@ -126,6 +126,17 @@ impl GpuContext {
         device: &wgpu::Device,
         name: &str,
     ) -> Result<wgpu::ComputePipeline> {
+        Self::build_pipeline_with(device, name, None, &[])
+    }
+
+    /// As [`GpuContext::build_pipeline`], with an explicit layout and values for the kernel's
+    /// pipeline-overridable constants.
+    pub(crate) fn build_pipeline_with(
+        device: &wgpu::Device,
+        name: &str,
+        layout: Option<&wgpu::PipelineLayout>,
+        constants: &[(&str, f64)],
+    ) -> Result<wgpu::ComputePipeline> {
         let kernel = shader::kernel(name)?;
         let source = shader::compose(kernel)?;
         let label = kernel.label;
@@ -136,10 +147,13 @@ impl GpuContext {
         });
         let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
             label: Some(label),
-            layout: None,
+            layout,
             module: &module,
             entry_point: Some("main"),
-            compilation_options: Default::default(),
+            compilation_options: wgpu::PipelineCompilationOptions {
+                constants,
+                ..Default::default()
+            },
             cache: None,
         });
         match pollster::block_on(scope.pop()) {

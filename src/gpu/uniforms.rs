@@ -120,8 +120,4 @@ pub struct WarpParamsGpu {
     pub output_size: [u32; 2],
     /// Background colour, RGBA in [0, 1].
     pub background: [f32; 4],
-    /// `FILTER_*` of `shaders/shared/sampling.wgsl`.
-    pub filter: u32,
-    /// Padding.
-    pub pad: [u32; 3],
 }
