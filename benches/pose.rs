@@ -14,6 +14,7 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
 use visphere::lens::{FovAxis, Lens, UniversalLens};
+use visphere::pose::batch::BatchPose;
 use visphere::pose::{MarkerSize, Pose, PoseMethod, solve};
 
 fn random_quads(lens: &Lens, size: MarkerSize, count: usize, seed: u64) -> Vec<[DVec2; 4]> {
