@@ -5,26 +5,14 @@
 //!
 //! `cargo bench --bench bake` (add `-- --quick` for fewer repetitions).
 
-use std::time::Instant;
+mod support;
+
+use support::median_ms;
 
 use visphere::gpu::GpuContext;
 use visphere::gpu::bake::GpuBake;
 use visphere::io::vector_map::{MapPrecision, write_vector_map};
 use visphere::lens::{FovAxis, Lens, UniversalLens};
-
-/// Median wall time in milliseconds of `runs` calls of `f`, after one warm-up call.
-fn median_ms(runs: usize, mut f: impl FnMut()) -> f64 {
-    f();
-    let mut times: Vec<f64> = (0..runs)
-        .map(|_| {
-            let start = Instant::now();
-            f();
-            start.elapsed().as_secs_f64() * 1e3
-        })
-        .collect();
-    times.sort_by(f64::total_cmp);
-    times[times.len() / 2]
-}
 
 fn report(name: &str, ms: f64) {
     println!("{{\"bench\": \"{name}\", \"ms\": {ms:.3}, \"width\": 3840, \"height\": 2160}}");

@@ -101,10 +101,13 @@ fn main() {
         );
     }
     let batch = random_quads(&lens, size, if quick { 100_000 } else { 1_000_000 }, 2);
+    // The batch results are collected, as the GPU path returns them.
     let start = Instant::now();
-    for quad in &batch {
-        std::hint::black_box(solve(&lens, quad, size, PoseMethod::ClosedForm).ok());
-    }
+    let results: Vec<_> = batch
+        .iter()
+        .map(|quad| solve(&lens, quad, size, PoseMethod::ClosedForm).map(|e| BatchPose::from(&e)))
+        .collect();
+    std::hint::black_box(results);
     report(
         "cpu_closed_form_batch_one_core",
         start.elapsed().as_secs_f64(),

@@ -5,7 +5,9 @@
 //!
 //! `cargo bench --bench warp` (add `-- --quick` for fewer repetitions).
 
-use std::time::Instant;
+mod support;
+
+use support::median_ms;
 
 use glam::DVec2;
 use visphere::cpu::sampling::PackedImage;
@@ -21,19 +23,6 @@ const QUAD: [[f64; 2]; 4] = [
     [3500.0, 1900.0],
     [450.0, 1700.0],
 ];
-
-fn median_ms(runs: usize, mut f: impl FnMut()) -> f64 {
-    f();
-    let mut times: Vec<f64> = (0..runs)
-        .map(|_| {
-            let start = Instant::now();
-            f();
-            start.elapsed().as_secs_f64() * 1e3
-        })
-        .collect();
-    times.sort_by(f64::total_cmp);
-    times[times.len() / 2]
-}
 
 fn main() {
     let runs = if std::env::args().any(|a| a == "--quick") {

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use glam::DVec2;
 use visphere::gpu::Executor;
-use visphere::io::atomic::write_atomically;
+use visphere::io::atomic::{write_picture, write_text};
 use visphere::io::vector_map::{MapPrecision, write_vector_map};
 use visphere::lens::{FovAxis, Lens, UniversalLens, VectorMapLens};
 use visphere::preview::vector_map_preview;
@@ -68,14 +68,7 @@ pub(crate) fn run(args: &DemoArgs, executor: Executor) -> anyhow::Result<Exit> {
 
     let preview = dir.join("fisheye-200-preview.png");
     let picture = vector_map_preview(&map);
-    write_atomically(&preview, |w| {
-        picture
-            .write_to(w, image::ImageFormat::Png)
-            .map_err(|e| visphere::Error::Format {
-                path: preview.clone(),
-                reason: e.to_string(),
-            })
-    })?;
+    write_picture(&preview, &image::DynamicImage::from(picture.clone()))?;
     report(
         &preview,
         "directions as colours, 10-degree circles, 90-degree circle in white",
@@ -230,14 +223,7 @@ fn demo_rectify_quad(dir: &Path, executor: &Executor) -> anyhow::Result<()> {
         size.width / size.height
     );
     let photo_path = dir.join("poster-photo.png");
-    write_atomically(&photo_path, |w| {
-        picture
-            .write_to(w, image::ImageFormat::Png)
-            .map_err(|e| visphere::Error::Format {
-                path: photo_path.clone(),
-                reason: e.to_string(),
-            })
-    })?;
+    write_picture(&photo_path, &image::DynamicImage::from(picture.clone()))?;
     report(&photo_path, "the poster as the camera sees it");
     let corners_path = dir.join("poster-corners.json");
     let quad =
@@ -275,14 +261,7 @@ fn demo_rectify_quad(dir: &Path, executor: &Executor) -> anyhow::Result<()> {
     };
     let rectified_path = dir.join("poster-rectified.png");
     let rectified_image = rectified.to_rgba();
-    write_atomically(&rectified_path, |w| {
-        rectified_image
-            .write_to(w, image::ImageFormat::Png)
-            .map_err(|e| visphere::Error::Format {
-                path: rectified_path.clone(),
-                reason: e.to_string(),
-            })
-    })?;
+    write_picture(&rectified_path, &image::DynamicImage::from(rectified_image))?;
     report(
         &rectified_path,
         "the poster rectified to an upright rectangle of the recovered aspect",
@@ -361,14 +340,7 @@ fn demo_pose(dir: &Path, lens: &Lens, picture: image::RgbImage) -> anyhow::Resul
     )?;
     report(&corners_path, "the markers' corners, for `visphere pose`");
     let drawn = dir.join("fisheye-200-poses.png");
-    write_atomically(&drawn, |w| {
-        overlay
-            .write_to(w, image::ImageFormat::Png)
-            .map_err(|e| visphere::Error::Format {
-                path: drawn.clone(),
-                reason: e.to_string(),
-            })
-    })?;
+    write_picture(&drawn, &image::DynamicImage::from(overlay))?;
     report(
         &drawn,
         "the solved markers' outlines and axes drawn through the lens",
@@ -378,18 +350,6 @@ fn demo_pose(dir: &Path, lens: &Lens, picture: image::RgbImage) -> anyhow::Resul
         dir.join("fisheye-200.toml").display(),
         corners_path.display()
     );
-    Ok(())
-}
-
-fn write_text(path: &Path, text: &str) -> anyhow::Result<()> {
-    use std::io::Write;
-    write_atomically(path, |w| {
-        w.write_all(text.as_bytes())
-            .map_err(|e| visphere::Error::Io {
-                path: path.to_path_buf(),
-                error: e,
-            })
-    })?;
     Ok(())
 }
 

@@ -12,7 +12,7 @@ use anyhow::Context;
 use glam::{DMat3, DVec2};
 use serde::Serialize;
 use visphere::gpu::{DeviceChoice, Executor};
-use visphere::io::atomic::{Overwrite, check_output, write_atomically};
+use visphere::io::atomic::{Overwrite, check_output, write_picture, write_text};
 use visphere::lens::{Lens, load_lens};
 use visphere::pose::batch::BatchPose;
 use visphere::pose::{
@@ -190,14 +190,7 @@ pub(crate) fn run(
     let text = serde_json::to_string_pretty(&output)? + "\n";
     match &args.output {
         Some(path) => {
-            use std::io::Write;
-            write_atomically(path, |w| {
-                w.write_all(text.as_bytes())
-                    .map_err(|e| visphere::Error::Io {
-                        path: path.clone(),
-                        error: e,
-                    })
-            })?;
+            write_text(path, &text)?;
         }
         None => print!("{text}"),
     }
@@ -368,14 +361,7 @@ fn draw(
             visphere::draw::draw_marker(&mut image, lens, &solved.best(), size);
         }
     }
-    write_atomically(out, |w| {
-        image
-            .write_to(w, image::ImageFormat::Png)
-            .map_err(|e| visphere::Error::Format {
-                path: out.to_path_buf(),
-                reason: e.to_string(),
-            })
-    })?;
+    write_picture(out, &image::DynamicImage::from(image))?;
     eprintln!(
         "visphere: drew {} markers on {}",
         results.iter().filter(|(_, r)| r.is_ok()).count(),

@@ -9,7 +9,7 @@ use anyhow::Context;
 use glam::DVec2;
 use visphere::cpu::sampling::PackedImage;
 use visphere::gpu::Executor;
-use visphere::io::atomic::{Overwrite, check_output, write_atomically};
+use visphere::io::atomic::{Overwrite, check_output, write_picture};
 use visphere::rectify::{
     FocalUndefined, affine_aspect, check_quad, estimate_focal, keep_frame_canvas,
     quad_to_rectangle, true_aspect,
@@ -189,21 +189,7 @@ pub(crate) fn run(args: &RectifyQuadArgs, executor: Executor) -> anyhow::Result<
         ),
     };
     let image = warped.to_rgba();
-    let format = image::ImageFormat::from_path(&args.output)
-        .with_context(|| format!("{}: unknown picture format", args.output.display()))?;
-    write_atomically(&args.output, |w| {
-        let result = if format == image::ImageFormat::Jpeg {
-            image::DynamicImage::ImageRgba8(image.clone())
-                .into_rgb8()
-                .write_to(w, format)
-        } else {
-            image.write_to(w, format)
-        };
-        result.map_err(|e| visphere::Error::Format {
-            path: args.output.clone(),
-            reason: e.to_string(),
-        })
-    })?;
+    write_picture(&args.output, &image::DynamicImage::from(image))?;
     let focal_text = match focal {
         Ok(f) => format!("{f:.2} px"),
         Err(reason) => format!("undefined ({reason})"),

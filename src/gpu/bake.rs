@@ -10,6 +10,7 @@ use rayon::prelude::*;
 use wgpu::util::DeviceExt;
 
 use super::GpuContext;
+use super::readback::ResultBuffer;
 use super::uniforms::{BakeParamsGpu, UniversalLensGpu};
 use crate::error::{Error, Result};
 use crate::lens::{UniversalLens, VectorMap};
@@ -41,9 +42,7 @@ pub struct GpuBake<'a> {
     lens: UniversalLens,
     rows_per_band: u32,
     params: wgpu::Buffer,
-    band: wgpu::Buffer,
-    /// Where results are mapped from: a copy of `band`, or `band` itself on unified memory.
-    staging: Option<wgpu::Buffer>,
+    band: ResultBuffer,
     bind_group: wgpu::BindGroup,
 }
 
@@ -82,25 +81,7 @@ impl<'a> GpuBake<'a> {
             contents: bytemuck::bytes_of(&BakeParamsGpu::default()),
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         });
-        let band_usage = if context.unified_memory {
-            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::MAP_READ
-        } else {
-            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC
-        };
-        let band = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("visphere.bake.band"),
-            size: band_bytes,
-            usage: band_usage,
-            mapped_at_creation: false,
-        });
-        let staging = (!context.unified_memory).then(|| {
-            device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("visphere.bake.staging"),
-                size: band_bytes,
-                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            })
-        });
+        let band = ResultBuffer::new(context, LABEL, band_bytes);
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("visphere.bake.bind_group"),
             layout: &context.kernels.bake.layout,
@@ -111,7 +92,7 @@ impl<'a> GpuBake<'a> {
                 },
                 wgpu::BindGroupEntry {
                     binding: 1,
-                    resource: band.as_entire_binding(),
+                    resource: band.storage().as_entire_binding(),
                 },
             ],
         });
@@ -121,7 +102,6 @@ impl<'a> GpuBake<'a> {
             rows_per_band,
             params,
             band,
-            staging,
             bind_group,
         })
     }
@@ -159,9 +139,11 @@ impl<'a> GpuBake<'a> {
                 1,
             );
         }
-        if let (true, Some(staging)) = (read_back, &self.staging) {
-            let bytes = u64::from(self.lens.width) * u64::from(rows) * TEXEL_BYTES;
-            encoder.copy_buffer_to_buffer(&self.band, 0, staging, 0, bytes);
+        if read_back {
+            self.band.encode_copy(
+                &mut encoder,
+                u64::from(self.lens.width) * u64::from(rows) * TEXEL_BYTES,
+            );
         }
         queue.submit([encoder.finish()]);
     }
@@ -210,21 +192,10 @@ impl<'a> GpuBake<'a> {
 
     /// Runs every band and hands its mapped bytes, with its first row, to `sink`.
     fn read_bands(&self, mut sink: impl FnMut(u32, &[u8])) -> Result<()> {
-        let readable = self.staging.as_ref().unwrap_or(&self.band);
         for (y0, rows) in self.bands() {
             self.encode_band(y0, rows, true);
             let bytes = u64::from(self.lens.width) * u64::from(rows) * TEXEL_BYTES;
-            let slice = readable.slice(..bytes);
-            slice.map_async(wgpu::MapMode::Read, |_| {});
-            self.context.wait(LABEL)?;
-            {
-                let view = slice.get_mapped_range().map_err(|e| Error::Gpu {
-                    kernel: LABEL,
-                    reason: e.to_string(),
-                })?;
-                sink(y0, &view);
-            }
-            readable.unmap();
+            self.band.read(self.context, bytes, |view| sink(y0, view))?;
         }
         Ok(())
     }

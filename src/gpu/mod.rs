@@ -8,6 +8,7 @@
 
 pub mod bake;
 pub mod pose;
+mod readback;
 pub mod shader;
 pub mod uniforms;
 pub mod warp;

@@ -8,8 +8,9 @@ use rayon::prelude::*;
 use wgpu::util::DeviceExt;
 
 use super::GpuContext;
+use super::readback::ResultBuffer;
 use super::uniforms::{PoseParamsGpu, PoseRecordGpu, QuadGpu, UniversalLensGpu};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::lens::{Lens, UniversalLens};
 use crate::pose::batch::{BatchPose, BatchResult};
 use crate::pose::checks::corner_rays;
@@ -96,25 +97,7 @@ pub fn pose(
         usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
         mapped_at_creation: false,
     });
-    let output_usage = if context.unified_memory {
-        wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::MAP_READ
-    } else {
-        wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC
-    };
-    let output = device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("visphere.pose.records"),
-        size: record_bytes,
-        usage: output_usage,
-        mapped_at_creation: false,
-    });
-    let staging = (!context.unified_memory).then(|| {
-        device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("visphere.pose.staging"),
-            size: record_bytes,
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        })
-    });
+    let output = ResultBuffer::new(context, LABEL, record_bytes);
     let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some("visphere.pose.bind_group"),
         layout: &context.kernels.pose.layout,
@@ -129,11 +112,10 @@ pub fn pose(
             },
             wgpu::BindGroupEntry {
                 binding: 2,
-                resource: output.as_entire_binding(),
+                resource: output.storage().as_entire_binding(),
             },
         ],
     });
-    let readable = staging.as_ref().unwrap_or(&output);
     let any_lens = Lens::Universal(*lens);
     let mut results = Vec::with_capacity(quads.len());
     for chunk in quads.chunks(chunk_quads) {
@@ -173,30 +155,19 @@ pub fn pose(
             pass.dispatch_workgroups(count.div_ceil(WORKGROUP_SIZE), 1, 1);
         }
         let bytes = u64::from(count) * std::mem::size_of::<PoseRecordGpu>() as u64;
-        if let Some(staging) = &staging {
-            encoder.copy_buffer_to_buffer(&output, 0, staging, 0, bytes);
-        }
+        output.encode_copy(&mut encoder, bytes);
         context.queue.submit([encoder.finish()]);
-        let slice = readable.slice(..bytes);
-        slice.map_async(wgpu::MapMode::Read, |_| {});
-        context.wait(LABEL)?;
-        {
-            let view = slice.get_mapped_range().map_err(|e| Error::Gpu {
-                kernel: LABEL,
-                reason: e.to_string(),
-            })?;
-            let records: Vec<PoseRecordGpu> = view
-                .par_chunks_exact(std::mem::size_of::<PoseRecordGpu>())
+        let records: Vec<PoseRecordGpu> = output.read(context, bytes, |view| {
+            view.par_chunks_exact(std::mem::size_of::<PoseRecordGpu>())
                 .map(bytemuck::pod_read_unaligned)
-                .collect();
-            results.par_extend(
-                records
-                    .par_iter()
-                    .zip(chunk)
-                    .map(|(record, corners)| decode(record, &any_lens, corners)),
-            );
-        }
-        readable.unmap();
+                .collect()
+        })?;
+        results.par_extend(
+            records
+                .par_iter()
+                .zip(chunk)
+                .map(|(record, corners)| decode(record, &any_lens, corners)),
+        );
     }
     Ok(results)
 }

@@ -5,6 +5,7 @@
 use glam::DMat3;
 
 use super::GpuContext;
+use super::readback::ResultBuffer;
 use super::uniforms::WarpParamsGpu;
 use crate::cpu::sampling::PackedImage;
 use crate::error::{Error, Result};
@@ -86,8 +87,7 @@ pub struct GpuWarper<'a> {
     output_size: (u32, u32),
     uniform: wgpu::Buffer,
     input: wgpu::Texture,
-    output: wgpu::Buffer,
-    staging: Option<wgpu::Buffer>,
+    output: ResultBuffer,
     bind_group: wgpu::BindGroup,
 }
 
@@ -136,25 +136,7 @@ impl<'a> GpuWarper<'a> {
             view_formats: &[],
         });
         let input_view = input.create_view(&wgpu::TextureViewDescriptor::default());
-        let output_usage = if context.unified_memory {
-            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::MAP_READ
-        } else {
-            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC
-        };
-        let output = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("visphere.warp.output"),
-            size: out_bytes,
-            usage: output_usage,
-            mapped_at_creation: false,
-        });
-        let staging = (!context.unified_memory).then(|| {
-            device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("visphere.warp.staging"),
-                size: out_bytes,
-                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            })
-        });
+        let output = ResultBuffer::new(context, LABEL, out_bytes);
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("visphere.warp.bind_group"),
             layout: &context.kernels.warp.layout,
@@ -169,7 +151,7 @@ impl<'a> GpuWarper<'a> {
                 },
                 wgpu::BindGroupEntry {
                     binding: 2,
-                    resource: output.as_entire_binding(),
+                    resource: output.storage().as_entire_binding(),
                 },
             ],
         });
@@ -180,7 +162,6 @@ impl<'a> GpuWarper<'a> {
             uniform,
             input,
             output,
-            staging,
             bind_group,
         })
     }
@@ -248,22 +229,13 @@ impl<'a> GpuWarper<'a> {
             );
         }
         let out_bytes = u64::from(width) * u64::from(height) * 4;
-        if let Some(staging) = &self.staging {
-            encoder.copy_buffer_to_buffer(&self.output, 0, staging, 0, out_bytes);
-        }
+        self.output.encode_copy(&mut encoder, out_bytes);
         queue.submit([encoder.finish()]);
-        let readable = self.staging.as_ref().unwrap_or(&self.output);
-        let slice = readable.slice(..);
-        slice.map_async(wgpu::MapMode::Read, |_| {});
-        self.context.wait(LABEL)?;
-        let pixels = {
-            let view = slice.get_mapped_range().map_err(|e| Error::Gpu {
-                kernel: LABEL,
-                reason: e.to_string(),
-            })?;
-            bytemuck::pod_collect_to_vec::<u8, u32>(&view)
-        };
-        readable.unmap();
+        let pixels = self.output.read(
+            self.context,
+            out_bytes,
+            bytemuck::pod_collect_to_vec::<u8, u32>,
+        )?;
         Ok(PackedImage {
             width,
             height,

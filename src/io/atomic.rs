@@ -85,6 +85,28 @@ where
     result
 }
 
+/// Writes `text` to `path` atomically.
+pub fn write_text(path: &Path, text: &str) -> Result<()> {
+    write_atomically(path, |w| {
+        w.write_all(text.as_bytes()).map_err(|e| Error::io(path, e))
+    })
+}
+
+/// Writes a picture atomically in the format its extension names (PNG, JPEG, ...); JPEG drops
+/// the alpha channel.
+pub fn write_picture(path: &Path, picture: &image::DynamicImage) -> Result<()> {
+    let format = image::ImageFormat::from_path(path)
+        .map_err(|e| Error::format(path, format!("unknown picture format: {e}")))?;
+    write_atomically(path, |w| {
+        let result = if format == image::ImageFormat::Jpeg {
+            image::DynamicImage::ImageRgb8(picture.to_rgb8()).write_to(w, format)
+        } else {
+            picture.write_to(w, format)
+        };
+        result.map_err(|e| Error::format(path, format!("writing the picture: {e}")))
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
