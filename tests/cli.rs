@@ -661,6 +661,25 @@ fn rectify_quad_and_focal_work_on_the_demo_poster() {
     .success();
     let kept = image::open(d.join("a.jpg")).unwrap();
     assert!(kept.width() > 400 && kept.height() > 300);
+    // A physical size and a resolution set the output size.
+    visphere(
+        d,
+        &[
+            "rectify-quad",
+            photo,
+            "--corners",
+            corners,
+            "-o",
+            "a3.png",
+            "--size",
+            "0.42x0.297",
+            "--pixels-per-unit",
+            "1000",
+        ],
+    )
+    .success();
+    let a3 = image::open(d.join("a3.png")).unwrap();
+    assert_eq!((a3.width(), a3.height()), (420, 297));
     // focal: JSON with the focal length near the true 1150 px, its field of view, the aspect.
     let run = visphere(
         d,

@@ -36,6 +36,13 @@ pub(crate) struct RectifyQuadArgs {
     /// the focal length the quad implies).
     #[arg(long, default_value = "auto")]
     aspect: String,
+    /// The rectangle's physical size "WxH" in any unit (e.g. 0.297x0.21 for A4 landscape, in
+    /// metres): sets the aspect, and with --pixels-per-unit the output size.
+    #[arg(long, conflicts_with = "aspect")]
+    size: Option<String>,
+    /// Output pixels per unit of --size (e.g. 2000 px/m).
+    #[arg(long, requires = "size", conflicts_with_all = ["width", "height"])]
+    pixels_per_unit: Option<f64>,
     /// Output width in pixels (the height follows from the aspect unless given too).
     #[arg(long)]
     width: Option<u32>,
@@ -75,6 +82,19 @@ pub(crate) fn parse_point(text: &str) -> anyhow::Result<DVec2> {
     }
 }
 
+/// Parses "WxH" (positive numbers).
+fn parse_size(text: &str) -> anyhow::Result<(f64, f64)> {
+    let (w, h) = text
+        .split_once(['x', 'X'])
+        .with_context(|| format!("`{text}` is not WxH"))?;
+    let (w, h): (f64, f64) = (w.trim().parse()?, h.trim().parse()?);
+    anyhow::ensure!(
+        w.is_finite() && h.is_finite() && w > 0.0 && h > 0.0,
+        "`{text}`: both sides must be positive"
+    );
+    Ok((w, h))
+}
+
 /// Parses "4:3" or "1.414".
 fn parse_aspect(text: &str) -> anyhow::Result<Option<f64>> {
     if text == "auto" {
@@ -98,8 +118,16 @@ pub(crate) fn run(args: &RectifyQuadArgs, executor: Executor) -> anyhow::Result<
         Overwrite::Refuse
     };
     check_output(&args.output, &[&args.image, &args.corners], overwrite)?;
-    let given_aspect =
-        parse_aspect(&args.aspect).with_context(|| format!("--aspect {}", args.aspect))?;
+    let physical = args
+        .size
+        .as_deref()
+        .map(parse_size)
+        .transpose()
+        .context("--size")?;
+    let given_aspect = match physical {
+        Some((w, h)) => Some(w / h),
+        None => parse_aspect(&args.aspect).with_context(|| format!("--aspect {}", args.aspect))?,
+    };
     let quads = read_quads(&args.corners)?;
     let quad = match &args.quad {
         None => quads.first(),
@@ -148,7 +176,16 @@ pub(crate) fn run(args: &RectifyQuadArgs, executor: Executor) -> anyhow::Result<
     let longest = (corners[1] - corners[0])
         .length()
         .max((corners[2] - corners[3]).length());
+    let per_unit = match (args.pixels_per_unit, physical) {
+        (Some(n), Some((w, h))) if n.is_finite() && n > 0.0 => Some((
+            (w * n).round().max(1.0) as u32,
+            (h * n).round().max(1.0) as u32,
+        )),
+        (Some(n), _) => anyhow::bail!("--pixels-per-unit {n}: must be positive"),
+        _ => None,
+    };
     let (width, height) = match (args.width, args.height) {
+        _ if per_unit.is_some() => per_unit.unwrap_or((1, 1)),
         (Some(w), Some(h)) => (w, h),
         (Some(w), None) => (w, (f64::from(w) / aspect).round().max(1.0) as u32),
         (None, Some(h)) => ((f64::from(h) * aspect).round().max(1.0) as u32, h),
