@@ -12,6 +12,7 @@
 //! * [`draw`]: overlays drawn through a lens (marker outlines and axes).
 //! * [`preview`]: pictures that show a vector map to a person.
 //! * [`rectify`]: 2-D rectification of a quad and the focal length from a rectangle.
+//! * [`view`]: output views (any universal lens, equirectangular) for reprojection.
 
 pub mod cpu;
 pub mod draw;
@@ -23,5 +24,6 @@ pub mod pose;
 pub mod preview;
 pub mod rectify;
 pub mod sampling;
+pub mod view;
 
 pub use error::{Error, Result};

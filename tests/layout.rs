@@ -9,9 +9,15 @@ use visphere::gpu::shader::{compose, kernel};
 use visphere::gpu::uniforms::{BakeParamsGpu, UniversalLensGpu};
 use wgpu::util::DeviceExt;
 
-/// Runs `probe` (appended to `kernel_name`'s source; it writes `band[0..n]`) with `uniform` at
-/// binding 0, returning the first `words` u32 words of binding 1.
-fn probe(kernel_name: &str, probe: &str, uniform: &[u8], words: usize) -> Option<Vec<u32>> {
+/// Runs `probe` (appended to `kernel_name`'s source; it writes the kernel's output buffer) with
+/// `uniform` at binding 0, returning the first `words` u32 words of binding `out_binding`.
+fn probe(
+    kernel_name: &str,
+    probe: &str,
+    uniform: &[u8],
+    out_binding: u32,
+    words: usize,
+) -> Option<Vec<u32>> {
     let gpu = common::gpu()?;
     let source = compose(kernel(kernel_name).unwrap()).unwrap() + probe;
     let device = &gpu.device;
@@ -54,7 +60,7 @@ fn probe(kernel_name: &str, probe: &str, uniform: &[u8], words: usize) -> Option
                 resource: params.as_entire_binding(),
             },
             wgpu::BindGroupEntry {
-                binding: 1,
+                binding: out_binding,
                 resource: out.as_entire_binding(),
             },
         ],
@@ -100,7 +106,7 @@ fn probe() {
     band[2] = bitcast<vec4<f32>>(vec4<u32>(params.origin, params.size));
 }
 "#;
-    let Some(words) = probe("bake", probe_source, bytemuck::bytes_of(&params), 12) else {
+    let Some(words) = probe("bake", probe_source, bytemuck::bytes_of(&params), 1, 12) else {
         return;
     };
     let expected: &[u32] = bytemuck::cast_slice(bytemuck::bytes_of(&params));
@@ -238,4 +244,115 @@ fn probe() {
     assert_eq!(std::mem::size_of::<PoseParamsGpu>(), 48);
     assert_eq!(std::mem::size_of::<PoseRecordGpu>(), 128);
     assert_eq!(bytemuck::bytes_of(&record), bytemuck::bytes_of(&expected));
+}
+
+#[test]
+fn warp_and_reproject_params_round_trip() {
+    use visphere::gpu::uniforms::{ReprojectParamsGpu, WarpParamsGpu};
+    let lens = |k: f32, w: u32| UniversalLensGpu {
+        k,
+        focal_px: 500.25,
+        cx: 10.5,
+        cy: 20.5,
+        theta_max: 3.0,
+        theta_max_inclusive: 1,
+        width: w,
+        height: 77,
+    };
+    let warp = WarpParamsGpu {
+        rows: [
+            [1.0, 2.0, 3.0, 0.0],
+            [4.0, 5.0, 6.0, 0.0],
+            [7.0, 8.0, 9.0, 0.0],
+        ],
+        source_size: [640, 480],
+        output_size: [320, 240],
+        background: [0.1, 0.2, 0.3, 0.4],
+    };
+    let warp_probe = r#"
+@compute @workgroup_size(1)
+fn probe() {
+    let p = params;
+    let f = array<f32, 16>(p.row0.x, p.row0.y, p.row0.z, p.row0.w, p.row1.x, p.row1.y, p.row1.z, p.row1.w,
+        p.row2.x, p.row2.y, p.row2.z, p.row2.w, bitcast<f32>(p.source_size.x), bitcast<f32>(p.source_size.y),
+        bitcast<f32>(p.output_size.x), bitcast<f32>(p.output_size.y));
+    for (var i = 0u; i < 16u; i++) {
+        output_pixels[i] = bitcast<u32>(f[i]);
+    }
+    output_pixels[16] = bitcast<u32>(p.background.x);
+    output_pixels[17] = bitcast<u32>(p.background.y);
+    output_pixels[18] = bitcast<u32>(p.background.z);
+    output_pixels[19] = bitcast<u32>(p.background.w);
+}
+"#;
+    let Some(words) = probe("warp", warp_probe, bytemuck::bytes_of(&warp), 2, 20) else {
+        return;
+    };
+    assert_eq!(std::mem::size_of::<WarpParamsGpu>(), 80);
+    assert_eq!(
+        words,
+        bytemuck::cast_slice::<_, u32>(bytemuck::bytes_of(&warp))
+    );
+
+    let reproject = ReprojectParamsGpu {
+        input_lens: lens(0.25, 1000),
+        view_lens: lens(1.0, 2000),
+        rows: [
+            [1.0, 2.0, 3.0, 0.0],
+            [4.0, 5.0, 6.0, 0.0],
+            [7.0, 8.0, 9.0, 0.0],
+        ],
+        output_size: [800, 600],
+        view_kind: 1,
+        pad0: 5,
+        background: [0.5, 0.6, 0.7, 0.8],
+    };
+    let reproject_probe = r#"
+fn lens_words(l: UniversalLens, base: u32) {
+    output_pixels[base] = bitcast<u32>(l.k);
+    output_pixels[base + 1u] = bitcast<u32>(l.focal_px);
+    output_pixels[base + 2u] = bitcast<u32>(l.cx);
+    output_pixels[base + 3u] = bitcast<u32>(l.cy);
+    output_pixels[base + 4u] = bitcast<u32>(l.theta_max);
+    output_pixels[base + 5u] = l.theta_max_inclusive;
+    output_pixels[base + 6u] = l.width;
+    output_pixels[base + 7u] = l.height;
+}
+
+@compute @workgroup_size(1)
+fn probe() {
+    let p = params;
+    lens_words(p.input_lens, 0u);
+    lens_words(p.view_lens, 8u);
+    let rows = array<vec4<f32>, 3>(p.row0, p.row1, p.row2);
+    for (var i = 0u; i < 3u; i++) {
+        output_pixels[16u + 4u * i] = bitcast<u32>(rows[i].x);
+        output_pixels[17u + 4u * i] = bitcast<u32>(rows[i].y);
+        output_pixels[18u + 4u * i] = bitcast<u32>(rows[i].z);
+        output_pixels[19u + 4u * i] = bitcast<u32>(rows[i].w);
+    }
+    output_pixels[28] = p.output_size.x;
+    output_pixels[29] = p.output_size.y;
+    output_pixels[30] = p.view_kind;
+    output_pixels[31] = p.pad0;
+    output_pixels[32] = bitcast<u32>(p.background.x);
+    output_pixels[33] = bitcast<u32>(p.background.y);
+    output_pixels[34] = bitcast<u32>(p.background.z);
+    output_pixels[35] = bitcast<u32>(p.background.w);
+}
+"#;
+    let Some(words) = probe(
+        "reproject",
+        reproject_probe,
+        bytemuck::bytes_of(&reproject),
+        2,
+        36,
+    ) else {
+        return;
+    };
+    assert_eq!(std::mem::size_of::<ReprojectParamsGpu>(), 144);
+    assert_eq!(
+        words,
+        bytemuck::cast_slice::<_, u32>(bytemuck::bytes_of(&reproject))
+    );
 }

@@ -4,5 +4,6 @@
 
 pub mod bake;
 pub mod pose;
+pub mod reproject;
 pub mod sampling;
 pub mod warp;

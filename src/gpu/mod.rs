@@ -9,6 +9,8 @@
 pub mod bake;
 pub mod pose;
 mod readback;
+pub mod reproject;
+mod sampling;
 pub mod shader;
 pub mod uniforms;
 pub mod warp;
@@ -39,7 +41,8 @@ pub struct GpuContext {
 pub(crate) struct Kernels {
     pub(crate) bake: bake::BakePipeline,
     pub(crate) pose: pose::PosePipeline,
-    pub(crate) warp: warp::WarpPipeline,
+    pub(crate) warp: sampling::SamplingPipelines,
+    pub(crate) reproject: sampling::SamplingPipelines,
 }
 
 impl std::fmt::Debug for GpuContext {
@@ -99,7 +102,8 @@ impl GpuContext {
         let kernels = Kernels {
             bake: bake::BakePipeline::new(&device)?,
             pose: pose::PosePipeline::new(&device)?,
-            warp: warp::WarpPipeline::new(&device)?,
+            warp: sampling::SamplingPipelines::new(&device, "warp")?,
+            reproject: sampling::SamplingPipelines::new(&device, "reproject")?,
         };
         Ok(GpuContext {
             instance,

@@ -121,3 +121,25 @@ pub struct WarpParamsGpu {
     /// Background colour, RGBA in [0, 1].
     pub background: [f32; 4],
 }
+
+/// Parameters of the reprojection kernel.
+///
+/// This struct must be kept in sync with `ReprojectParams` in `shaders/reproject.wgsl`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+#[repr(C)]
+pub struct ReprojectParamsGpu {
+    /// The input picture's lens.
+    pub input_lens: UniversalLensGpu,
+    /// The output view's lens (unused for equirectangular views).
+    pub view_lens: UniversalLensGpu,
+    /// Rows of R (input-camera ray = R · view ray), w unused.
+    pub rows: [[f32; 4]; 3],
+    /// Output width, height.
+    pub output_size: [u32; 2],
+    /// 0 universal-model view, 1 equirectangular.
+    pub view_kind: u32,
+    /// Padding.
+    pub pad0: u32,
+    /// Background colour, RGBA in [0, 1].
+    pub background: [f32; 4],
+}

@@ -1,0 +1,67 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+// Full-frame reprojection: every pixel of an output view looks up its ray, turned by the view's
+// orientation, in the input lens, and samples the input picture there. Output views are a
+// universal-model lens (rectilinear included) or equirectangular (longitude across, latitude
+// down). Pixels whose ray falls outside the input lens's domain or picture get the background.
+//
+// CPU twin: src/cpu/reproject.rs. Host side: src/gpu/reproject.rs.
+
+#import universal_lens
+#import sampling
+
+// This struct must be kept in sync with `ReprojectParamsGpu` in src/gpu/uniforms.rs.
+struct ReprojectParams {
+    input_lens: UniversalLens,
+    view_lens: UniversalLens,
+    // Rows of R: input-camera ray = R * view ray; w unused.
+    row0: vec4<f32>,
+    row1: vec4<f32>,
+    row2: vec4<f32>,
+    output_size: vec2<u32>,
+    // VIEW_UNIVERSAL or VIEW_EQUIRECTANGULAR.
+    view_kind: u32,
+    pad0: u32,
+    background: vec4<f32>,
+}
+
+const VIEW_UNIVERSAL: u32 = 0u;
+const VIEW_EQUIRECTANGULAR: u32 = 1u;
+
+@group(0) @binding(0) var<uniform> params: ReprojectParams;
+@group(0) @binding(2) var<storage, read_write> output_pixels: array<u32>;
+
+// FILTER_* of shaders/shared/sampling.wgsl, fixed per pipeline.
+override filter_kind: u32 = FILTER_BILINEAR;
+
+// Equirectangular pixel -> ray (OpenCV frame): longitude lon in [-pi, pi] across the width,
+// latitude lat in [pi/2, -pi/2] down the height; ray = (cos lat sin lon, -sin lat, cos lat cos lon).
+fn equirectangular_ray(pixel: vec2<f32>, size: vec2<u32>) -> vec3<f32> {
+    let lon = ((pixel.x + 0.5) / f32(size.x) * 2.0 - 1.0) * PI;
+    let lat = (0.5 - (pixel.y + 0.5) / f32(size.y)) * PI;
+    return vec3<f32>(cos(lat) * sin(lon), -sin(lat), cos(lat) * cos(lon));
+}
+
+@compute @workgroup_size(16, 16)
+fn main(@builtin(global_invocation_id) id: vec3<u32>) {
+    if id.x >= params.output_size.x || id.y >= params.output_size.y {
+        return;
+    }
+    let pixel = vec2<f32>(id.xy);
+    var colour = params.background;
+    var ray = LensRay(vec3<f32>(0.0), false);
+    if params.view_kind == VIEW_EQUIRECTANGULAR {
+        ray = LensRay(equirectangular_ray(pixel, params.output_size), true);
+    } else {
+        ray = universal_pixel_to_direction(params.view_lens, pixel);
+    }
+    if ray.valid {
+        let d = vec3<f32>(dot(params.row0.xyz, ray.direction), dot(params.row1.xyz, ray.direction), dot(params.row2.xyz, ray.direction));
+        let source = universal_direction_to_pixel(params.input_lens, d);
+        let size = vec2<u32>(params.input_lens.width, params.input_lens.height);
+        let limit = vec2<f32>(size) - vec2<f32>(0.5);
+        if source.valid && all(source.pixel >= vec2<f32>(-0.5)) && all(source.pixel <= limit) {
+            colour = sample_source(size, source.pixel, filter_kind);
+        }
+    }
+    output_pixels[id.y * params.output_size.x + id.x] = pack4x8unorm(colour);
+}

@@ -1,0 +1,242 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Host side shared by the kernels that sample a source picture (`#import sampling`): their
+//! pipelines, one per filter through the `filter_kind` override, on one bind-group layout
+//! (0 uniform parameters, 1 source texture, 2 packed RGBA8 output), and the buffers of a run.
+
+use super::GpuContext;
+use super::readback::ResultBuffer;
+use crate::cpu::sampling::PackedImage;
+use crate::error::{Error, Result};
+use crate::sampling::Filter;
+
+/// `@workgroup_size(16, 16)` of every sampling kernel; if changing, also change it there.
+const WORKGROUP_EDGE: u32 = 16;
+
+/// A sampling kernel's pipelines, indexed by `Filter as usize`.
+pub(crate) struct SamplingPipelines {
+    pipelines: [wgpu::ComputePipeline; 4],
+    layout: wgpu::BindGroupLayout,
+    label: &'static str,
+}
+
+impl SamplingPipelines {
+    /// Builds kernel `name`'s four pipelines.
+    pub(crate) fn new(device: &wgpu::Device, name: &str) -> Result<Self> {
+        let label = super::shader::kernel(name)?.label;
+        let entry = |binding, ty| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty,
+            count: None,
+        };
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some(label),
+            entries: &[
+                entry(
+                    0,
+                    wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                ),
+                entry(
+                    1,
+                    wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                ),
+                entry(
+                    2,
+                    wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Storage { read_only: false },
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                ),
+            ],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some(label),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let build = |filter: Filter| {
+            GpuContext::build_pipeline_with(
+                device,
+                name,
+                Some(&pipeline_layout),
+                &[("filter_kind", f64::from(filter as u32))],
+            )
+        };
+        let pipelines = [
+            build(Filter::Nearest)?,
+            build(Filter::Bilinear)?,
+            build(Filter::Bicubic)?,
+            build(Filter::Lanczos3)?,
+        ];
+        Ok(SamplingPipelines {
+            pipelines,
+            layout,
+            label,
+        })
+    }
+}
+
+/// The buffers of a sampling kernel for one source and output size, allocated once so a batch of
+/// pictures of that size pays for allocation (and first-touch page faults) once.
+pub(crate) struct SamplingRun {
+    source_size: (u32, u32),
+    output_size: (u32, u32),
+    uniform: wgpu::Buffer,
+    input: wgpu::Texture,
+    output: ResultBuffer,
+    bind_group: wgpu::BindGroup,
+}
+
+impl SamplingRun {
+    pub(crate) fn new(
+        context: &GpuContext,
+        pipelines: &SamplingPipelines,
+        uniform_size: u64,
+        source_size: (u32, u32),
+        output_size: (u32, u32),
+    ) -> Result<Self> {
+        let device = &context.device;
+        let limits = device.limits();
+        let out_bytes = u64::from(output_size.0) * u64::from(output_size.1) * 4;
+        let max_side = limits.max_texture_dimension_2d;
+        if out_bytes == 0
+            || out_bytes > limits.max_storage_buffer_binding_size
+            || source_size.0 > max_side
+            || source_size.1 > max_side
+        {
+            return Err(Error::Unsupported(format!(
+                "a {}x{} to {}x{} picture exceeds this GPU's limits ({max_side}-pixel textures, {}-byte buffers)",
+                source_size.0,
+                source_size.1,
+                output_size.0,
+                output_size.1,
+                limits.max_storage_buffer_binding_size
+            )));
+        }
+        let uniform = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(pipelines.label),
+            size: uniform_size,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let input = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some(pipelines.label),
+            size: wgpu::Extent3d {
+                width: source_size.0,
+                height: source_size.1,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba8Unorm,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+            view_formats: &[],
+        });
+        let view = input.create_view(&wgpu::TextureViewDescriptor::default());
+        let output = ResultBuffer::new(context, pipelines.label, out_bytes);
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(pipelines.label),
+            layout: &pipelines.layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: uniform.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(&view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: output.storage().as_entire_binding(),
+                },
+            ],
+        });
+        Ok(SamplingRun {
+            source_size,
+            output_size,
+            uniform,
+            input,
+            output,
+            bind_group,
+        })
+    }
+
+    /// Uploads `source` and `params`, runs the kernel with `filter`, and reads the output back.
+    pub(crate) fn run(
+        &self,
+        context: &GpuContext,
+        pipelines: &SamplingPipelines,
+        params: &[u8],
+        source: &PackedImage,
+        filter: Filter,
+    ) -> Result<PackedImage> {
+        if (source.width, source.height) != self.source_size {
+            return Err(Error::Unsupported(format!(
+                "prepared for {}x{} pictures, not {}x{}",
+                self.source_size.0, self.source_size.1, source.width, source.height
+            )));
+        }
+        let queue = &context.queue;
+        queue.write_buffer(&self.uniform, 0, params);
+        queue.write_texture(
+            wgpu::TexelCopyTextureInfo {
+                texture: &self.input,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            bytemuck::cast_slice(&source.pixels),
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(source.width * 4),
+                rows_per_image: Some(source.height),
+            },
+            wgpu::Extent3d {
+                width: source.width,
+                height: source.height,
+                depth_or_array_layers: 1,
+            },
+        );
+        let (width, height) = self.output_size;
+        let mut encoder = context
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some(pipelines.label),
+            });
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some(pipelines.label),
+                timestamp_writes: None,
+            });
+            pass.set_pipeline(&pipelines.pipelines[filter as usize]);
+            pass.set_bind_group(0, &self.bind_group, &[]);
+            pass.dispatch_workgroups(
+                width.div_ceil(WORKGROUP_EDGE),
+                height.div_ceil(WORKGROUP_EDGE),
+                1,
+            );
+        }
+        let out_bytes = u64::from(width) * u64::from(height) * 4;
+        self.output.encode_copy(&mut encoder, out_bytes);
+        queue.submit([encoder.finish()]);
+        let pixels =
+            self.output
+                .read(context, out_bytes, bytemuck::pod_collect_to_vec::<u8, u32>)?;
+        Ok(PackedImage {
+            width,
+            height,
+            pixels,
+        })
+    }
+}

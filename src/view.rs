@@ -1,0 +1,98 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Output views for reprojection: a projection (any universal-model lens, or equirectangular)
+//! and an orientation relative to the input camera.
+//!
+//! # Frames
+//!
+//! Rays are in the OpenCV frame (x right, y down, z forward). A view's rotation R takes a ray of
+//! the view's own frame to the input camera's: d_input = R·d_view. From yaw, pitch and roll in
+//! degrees, R = R_y(yaw)·R_x(pitch)·R_z(roll): positive yaw looks right (+x), positive pitch
+//! looks up (−y), positive roll turns the view clockwise about its forward axis.
+//!
+//! Equirectangular pixel (x, y) of a W x H view has longitude λ = ((x + 0.5)/W·2 − 1)·π and
+//! latitude φ = (0.5 − (y + 0.5)/H)·π, and ray (cos φ sin λ, −sin φ, cos φ cos λ): the centre of
+//! the picture looks forward, its top up.
+
+use glam::{DMat3, DVec2, DVec3};
+
+use crate::lens::UniversalLens;
+
+/// How a view maps its pixels to rays.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Projection {
+    /// A universal-model lens (k = 1 rectilinear, and every fisheye).
+    Universal(UniversalLens),
+    /// Longitude across, latitude down, the whole sphere.
+    Equirectangular {
+        /// Width in pixels (360° of longitude).
+        width: u32,
+        /// Height in pixels (180° of latitude).
+        height: u32,
+    },
+}
+
+/// An output view: a projection and its orientation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct View {
+    /// The projection.
+    pub projection: Projection,
+    /// Takes view rays to input-camera rays.
+    pub rotation: DMat3,
+}
+
+impl View {
+    /// A view turned by yaw, pitch and roll in degrees (see the module docs).
+    #[must_use]
+    pub fn from_yaw_pitch_roll(
+        projection: Projection,
+        yaw_deg: f64,
+        pitch_deg: f64,
+        roll_deg: f64,
+    ) -> View {
+        let rotation = DMat3::from_rotation_y(yaw_deg.to_radians())
+            * DMat3::from_rotation_x(pitch_deg.to_radians())
+            * DMat3::from_rotation_z(roll_deg.to_radians());
+        View {
+            projection,
+            rotation,
+        }
+    }
+
+    /// Output width in pixels.
+    #[must_use]
+    pub fn width(&self) -> u32 {
+        match self.projection {
+            Projection::Universal(lens) => lens.width,
+            Projection::Equirectangular { width, .. } => width,
+        }
+    }
+
+    /// Output height in pixels.
+    #[must_use]
+    pub fn height(&self) -> u32 {
+        match self.projection {
+            Projection::Universal(lens) => lens.height,
+            Projection::Equirectangular { height, .. } => height,
+        }
+    }
+
+    /// The input-camera ray of output pixel `pixel`, or `None` outside the view's domain.
+    #[must_use]
+    pub fn input_ray(&self, pixel: DVec2) -> Option<DVec3> {
+        let ray = match self.projection {
+            Projection::Universal(lens) => lens.pixel_to_direction(pixel)?,
+            Projection::Equirectangular { width, height } => {
+                equirectangular_ray(pixel, width, height)
+            }
+        };
+        Some(self.rotation * ray)
+    }
+}
+
+/// The ray of equirectangular pixel `pixel` of a `width` x `height` picture (module docs).
+#[must_use]
+pub fn equirectangular_ray(pixel: DVec2, width: u32, height: u32) -> DVec3 {
+    let lon = ((pixel.x + 0.5) / f64::from(width) * 2.0 - 1.0) * std::f64::consts::PI;
+    let lat = (0.5 - (pixel.y + 0.5) / f64::from(height)) * std::f64::consts::PI;
+    DVec3::new(lat.cos() * lon.sin(), -lat.sin(), lat.cos() * lon.cos())
+}

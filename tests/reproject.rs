@@ -1,0 +1,186 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Full-frame reprojection: a rendered fisheye picture reprojected into a rectilinear view
+//! matches rendering that view directly; GPU against CPU; view conventions.
+
+mod common;
+
+use glam::{DMat3, DVec2, DVec3};
+use image::{Rgba, RgbaImage};
+use visphere::cpu::sampling::PackedImage;
+use visphere::lens::{FovAxis, Lens, UniversalLens};
+use visphere::pose::{MarkerSize, Pose};
+use visphere::sampling::{Background, Filter};
+use visphere::view::{Projection, View, equirectangular_ray};
+
+/// A smooth texture, never black (black marks the background).
+fn texture(u: f64, v: f64) -> Rgba<u8> {
+    let tau = std::f64::consts::TAU;
+    let c = |x: f64| (255.0 * (0.5 + 0.3 * x)).round() as u8;
+    Rgba([
+        c((tau * (1.2 * u + 0.3 * v)).sin()),
+        c((tau * (0.4 * u - 0.9 * v)).cos()),
+        c((tau * u * v).sin()),
+        255,
+    ])
+}
+
+const BLACK: Rgba<u8> = Rgba([0, 0, 0, 255]);
+
+/// A 2 x 1.5 m textured wall 1.5 m away, 60 degrees off the fisheye's axis.
+fn scene() -> (Pose, MarkerSize) {
+    let sight = DVec3::new(60f64.to_radians().sin(), 0.0, 60f64.to_radians().cos());
+    let z = -sight;
+    let x = DVec3::Y.cross(z).normalize();
+    (
+        Pose {
+            rotation: DMat3::from_cols(x, z.cross(x), z),
+            translation: sight * 1.5,
+        },
+        MarkerSize {
+            width: 2.0,
+            height: 1.5,
+        },
+    )
+}
+
+/// PSNR over pixels well inside the rectangle in `truth` (all 8 neighbours on it too).
+fn psnr_inside(truth: &RgbaImage, test: &RgbaImage) -> (f64, usize) {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for y in 1..truth.height() - 1 {
+        for x in 1..truth.width() - 1 {
+            let inside = (-1i32..=1).all(|dy| {
+                (-1i32..=1).all(|dx| {
+                    *truth.get_pixel((x as i32 + dx) as u32, (y as i32 + dy) as u32) != BLACK
+                })
+            });
+            if !inside {
+                continue;
+            }
+            let (a, b) = (truth.get_pixel(x, y), test.get_pixel(x, y));
+            for k in 0..3 {
+                let d = f64::from(a[k]) - f64::from(b[k]);
+                sum += d * d;
+            }
+            n += 3;
+        }
+    }
+    (10.0 * (255.0f64 * 255.0 / (sum / n as f64)).log10(), n / 3)
+}
+
+#[test]
+fn fisheye_reprojected_to_rectilinear_matches_a_direct_render() {
+    let fisheye = UniversalLens::from_fov(0.0, 200.0, FovAxis::Horizontal, 1600, 1600).unwrap();
+    let (pose, size) = scene();
+    let picture =
+        visphere::draw::render_rectangle(&Lens::Universal(fisheye), &pose, size, texture, BLACK);
+    let pinhole = UniversalLens::from_fov(1.0, 70.0, FovAxis::Horizontal, 640, 480).unwrap();
+    let view = View::from_yaw_pitch_roll(Projection::Universal(pinhole), 60.0, 0.0, 0.0);
+    // The direct render: the same scene seen by the turned pinhole, i.e. the pose in its frame.
+    let in_view = Pose {
+        rotation: view.rotation.transpose() * pose.rotation,
+        translation: view.rotation.transpose() * pose.translation,
+    };
+    let truth =
+        visphere::draw::render_rectangle(&Lens::Universal(pinhole), &in_view, size, texture, BLACK);
+    let source = PackedImage::from_rgba(&picture);
+    for (filter, goal) in [
+        (Filter::Nearest, 30.0),
+        (Filter::Bilinear, 40.0),
+        (Filter::Bicubic, 40.0),
+        (Filter::Lanczos3, 40.0),
+    ] {
+        let cpu = visphere::cpu::reproject::reproject(
+            &Lens::Universal(fisheye),
+            &source,
+            &view,
+            filter,
+            Background([0.0, 0.0, 0.0, 1.0]),
+        );
+        let (psnr, n) = psnr_inside(&truth, &cpu.to_rgba());
+        eprintln!(
+            "{filter:?}: CPU reprojection against direct render {psnr:.1} dB over {n} pixels"
+        );
+        assert!(n > 100_000 && psnr > goal, "{filter:?}: {psnr} dB");
+        if let Some(gpu) = common::gpu() {
+            let gpu_out = visphere::gpu::reproject::reproject(
+                gpu,
+                &fisheye,
+                &source,
+                &view,
+                filter,
+                Background([0.0, 0.0, 0.0, 1.0]),
+            )
+            .unwrap();
+            let off = gpu_out
+                .pixels
+                .iter()
+                .zip(&cpu.pixels)
+                .filter(|(a, b)| {
+                    a.to_le_bytes()
+                        .iter()
+                        .zip(b.to_le_bytes())
+                        .any(|(x, y)| x.abs_diff(y) > 1)
+                })
+                .count();
+            eprintln!("{filter:?}: GPU vs CPU: {off} pixels differ by more than 1 LSB");
+            // f32 against f64 ray arithmetic moves sample positions by about 1e-4 px; only pixels
+            // on the rectangle's edge or a nearest-neighbour boundary can differ by more.
+            assert!(
+                off * 200 < gpu_out.pixels.len(),
+                "{filter:?}: {off} pixels off"
+            );
+            let (gpu_psnr, _) = psnr_inside(&truth, &gpu_out.to_rgba());
+            assert!(gpu_psnr > goal, "{filter:?}: GPU {gpu_psnr} dB");
+        }
+    }
+}
+
+#[test]
+fn equirectangular_views_cover_the_sphere_and_look_forward_at_their_centre() {
+    let (w, h) = (720, 360);
+    let centre = equirectangular_ray(DVec2::new(359.5, 179.5), w, h);
+    assert!((centre - DVec3::Z).length() < 1e-12);
+    let top = equirectangular_ray(DVec2::new(100.0, -0.5), w, h);
+    assert!((top - DVec3::NEG_Y).length() < 1e-12);
+    let right = equirectangular_ray(DVec2::new(539.5, 179.5), w, h);
+    assert!((right - DVec3::X).length() < 1e-12);
+    // A 280-degree fisheye reprojected to equirectangular keeps the back hemisphere's rim.
+    let fisheye = UniversalLens::from_fov(0.0, 280.0, FovAxis::Horizontal, 400, 400).unwrap();
+    let source =
+        PackedImage::from_rgba(&RgbaImage::from_pixel(400, 400, Rgba([200, 100, 50, 255])));
+    let view = View {
+        projection: Projection::Equirectangular {
+            width: w,
+            height: h,
+        },
+        rotation: DMat3::IDENTITY,
+    };
+    let out = visphere::cpu::reproject::reproject(
+        &Lens::Universal(fisheye),
+        &source,
+        &view,
+        Filter::Bilinear,
+        Background::default(),
+    );
+    let covered = out.pixels.iter().filter(|p| **p != 0).count() as f64 / out.pixels.len() as f64;
+    // The picture's inscribed circle spans 280 degrees: 1 - cos(140)/... of the sphere, about 88 %
+    // of its solid angle, more of an equirectangular picture's area, which oversamples the poles.
+    assert!(covered > 0.8 && covered < 1.0, "covered {covered}");
+}
+
+#[test]
+fn yaw_pitch_roll_follow_the_documented_conventions() {
+    let lens = UniversalLens::from_fov(1.0, 90.0, FovAxis::Horizontal, 101, 101).unwrap();
+    let centre = DVec2::new(50.0, 50.0);
+    let yaw = View::from_yaw_pitch_roll(Projection::Universal(lens), 90.0, 0.0, 0.0);
+    assert!((yaw.input_ray(centre).unwrap() - DVec3::X).length() < 1e-12);
+    let pitch = View::from_yaw_pitch_roll(Projection::Universal(lens), 0.0, 90.0, 0.0);
+    assert!((pitch.input_ray(centre).unwrap() - DVec3::NEG_Y).length() < 1e-12);
+    // Roll 90 turns the view clockwise: its right-hand edge looks down.
+    let roll = View::from_yaw_pitch_roll(Projection::Universal(lens), 0.0, 0.0, 90.0);
+    let right_edge = roll.input_ray(DVec2::new(100.0, 50.0)).unwrap();
+    assert!(
+        right_edge.y > 0.5 && right_edge.x.abs() < 1e-9,
+        "{right_edge}"
+    );
+}
