@@ -1,13 +1,13 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-// Full-frame reprojection: every pixel of an output view looks up its ray, turned by the view's
-// orientation, in the input lens, and samples the input picture there. Output views are a
-// universal-model lens (rectilinear included) or equirectangular (longitude across, latitude
-// down). Pixels whose ray falls outside the input lens's domain or picture get the background.
+// The reprojection map of an input lens and an output view: for every output pixel, its ray,
+// turned by the view's orientation, looked up in the input lens, as a source pixel position, or
+// REPROJECT_INVALID where the ray falls outside the lens's domain or picture. Computed once per
+// batch; `remap.wgsl` then samples each picture through it. Views are a universal-model lens
+// (rectilinear included) or equirectangular (longitude across, latitude down).
 //
 // CPU twin: src/cpu/reproject.rs. Host side: src/gpu/reproject.rs.
 
 #import universal_lens
-#import sampling
 
 // This struct must be kept in sync with `ReprojectParamsGpu` in src/gpu/uniforms.rs.
 struct ReprojectParams {
@@ -21,17 +21,16 @@ struct ReprojectParams {
     // VIEW_UNIVERSAL or VIEW_EQUIRECTANGULAR.
     view_kind: u32,
     pad0: u32,
-    background: vec4<f32>,
 }
 
 const VIEW_UNIVERSAL: u32 = 0u;
 const VIEW_EQUIRECTANGULAR: u32 = 1u;
+const PI: f32 = 3.14159265358979;
+// Map entry of a pixel with no source; `REPROJECT_INVALID` in src/view.rs.
+const REPROJECT_INVALID: f32 = -1.0e30;
 
 @group(0) @binding(0) var<uniform> params: ReprojectParams;
-@group(0) @binding(2) var<storage, read_write> output_pixels: array<u32>;
-
-// FILTER_* of shaders/shared/sampling.wgsl, fixed per pipeline.
-override filter_kind: u32 = FILTER_BILINEAR;
+@group(0) @binding(1) var<storage, read_write> map: array<vec2<f32>>;
 
 // Equirectangular pixel -> ray (OpenCV frame): longitude lon in [-pi, pi] across the width,
 // latitude lat in [pi/2, -pi/2] down the height; ray = (cos lat sin lon, -sin lat, cos lat cos lon).
@@ -47,7 +46,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let pixel = vec2<f32>(id.xy);
-    var colour = params.background;
+    var entry = vec2<f32>(REPROJECT_INVALID);
     var ray = LensRay(vec3<f32>(0.0), false);
     if params.view_kind == VIEW_EQUIRECTANGULAR {
         ray = LensRay(equirectangular_ray(pixel, params.output_size), true);
@@ -57,11 +56,10 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     if ray.valid {
         let d = vec3<f32>(dot(params.row0.xyz, ray.direction), dot(params.row1.xyz, ray.direction), dot(params.row2.xyz, ray.direction));
         let source = universal_direction_to_pixel(params.input_lens, d);
-        let size = vec2<u32>(params.input_lens.width, params.input_lens.height);
-        let limit = vec2<f32>(size) - vec2<f32>(0.5);
+        let limit = vec2<f32>(f32(params.input_lens.width), f32(params.input_lens.height)) - vec2<f32>(0.5);
         if source.valid && all(source.pixel >= vec2<f32>(-0.5)) && all(source.pixel <= limit) {
-            colour = sample_source(size, source.pixel, filter_kind);
+            entry = source.pixel;
         }
     }
-    output_pixels[id.y * params.output_size.x + id.x] = pack4x8unorm(colour);
+    map[id.y * params.output_size.x + id.x] = entry;
 }

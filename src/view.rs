@@ -96,3 +96,31 @@ pub fn equirectangular_ray(pixel: DVec2, width: u32, height: u32) -> DVec3 {
     let lat = (0.5 - (pixel.y + 0.5) / f64::from(height)) * std::f64::consts::PI;
     DVec3::new(lat.cos() * lon.sin(), -lat.sin(), lat.cos() * lon.cos())
 }
+
+/// Map entry of an output pixel with no source (`REPROJECT_INVALID` in the WGSL kernels).
+pub const REPROJECT_INVALID: f32 = -1.0e30;
+
+/// For every pixel of an output view, the source pixel position its ray lands on, or
+/// [`REPROJECT_INVALID`]: the lens-to-view mapping, computed once per batch and exportable for
+/// other tools.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReprojectionMap {
+    /// Output width.
+    pub width: u32,
+    /// Output height.
+    pub height: u32,
+    /// Source width the positions refer to.
+    pub source_width: u32,
+    /// Source height.
+    pub source_height: u32,
+    /// Row-major source positions (OpenCV pixels), one per output pixel.
+    pub coords: Vec<[f32; 2]>,
+}
+
+impl ReprojectionMap {
+    /// Whether entry `i` has a source.
+    #[must_use]
+    pub fn is_valid(&self, i: usize) -> bool {
+        self.coords[i][0] > REPROJECT_INVALID * 0.5
+    }
+}

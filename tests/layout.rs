@@ -247,8 +247,8 @@ fn probe() {
 }
 
 #[test]
-fn warp_and_reproject_params_round_trip() {
-    use visphere::gpu::uniforms::{ReprojectParamsGpu, WarpParamsGpu};
+fn warp_reproject_and_remap_params_round_trip() {
+    use visphere::gpu::uniforms::{RemapParamsGpu, ReprojectParamsGpu, WarpParamsGpu};
     let lens = |k: f32, w: u32| UniversalLensGpu {
         k,
         focal_px: 500.25,
@@ -305,18 +305,26 @@ fn probe() {
         output_size: [800, 600],
         view_kind: 1,
         pad0: 5,
-        background: [0.5, 0.6, 0.7, 0.8],
     };
+    // The reprojection kernel's output is array<vec2<f32>>: two words per entry.
     let reproject_probe = r#"
+fn put(i: u32, word: u32) {
+    if i % 2u == 0u {
+        map[i / 2u].x = bitcast<f32>(word);
+    } else {
+        map[i / 2u].y = bitcast<f32>(word);
+    }
+}
+
 fn lens_words(l: UniversalLens, base: u32) {
-    output_pixels[base] = bitcast<u32>(l.k);
-    output_pixels[base + 1u] = bitcast<u32>(l.focal_px);
-    output_pixels[base + 2u] = bitcast<u32>(l.cx);
-    output_pixels[base + 3u] = bitcast<u32>(l.cy);
-    output_pixels[base + 4u] = bitcast<u32>(l.theta_max);
-    output_pixels[base + 5u] = l.theta_max_inclusive;
-    output_pixels[base + 6u] = l.width;
-    output_pixels[base + 7u] = l.height;
+    put(base, bitcast<u32>(l.k));
+    put(base + 1u, bitcast<u32>(l.focal_px));
+    put(base + 2u, bitcast<u32>(l.cx));
+    put(base + 3u, bitcast<u32>(l.cy));
+    put(base + 4u, bitcast<u32>(l.theta_max));
+    put(base + 5u, l.theta_max_inclusive);
+    put(base + 6u, l.width);
+    put(base + 7u, l.height);
 }
 
 @compute @workgroup_size(1)
@@ -326,33 +334,56 @@ fn probe() {
     lens_words(p.view_lens, 8u);
     let rows = array<vec4<f32>, 3>(p.row0, p.row1, p.row2);
     for (var i = 0u; i < 3u; i++) {
-        output_pixels[16u + 4u * i] = bitcast<u32>(rows[i].x);
-        output_pixels[17u + 4u * i] = bitcast<u32>(rows[i].y);
-        output_pixels[18u + 4u * i] = bitcast<u32>(rows[i].z);
-        output_pixels[19u + 4u * i] = bitcast<u32>(rows[i].w);
+        put(16u + 4u * i, bitcast<u32>(rows[i].x));
+        put(17u + 4u * i, bitcast<u32>(rows[i].y));
+        put(18u + 4u * i, bitcast<u32>(rows[i].z));
+        put(19u + 4u * i, bitcast<u32>(rows[i].w));
     }
-    output_pixels[28] = p.output_size.x;
-    output_pixels[29] = p.output_size.y;
-    output_pixels[30] = p.view_kind;
-    output_pixels[31] = p.pad0;
-    output_pixels[32] = bitcast<u32>(p.background.x);
-    output_pixels[33] = bitcast<u32>(p.background.y);
-    output_pixels[34] = bitcast<u32>(p.background.z);
-    output_pixels[35] = bitcast<u32>(p.background.w);
+    put(28u, p.output_size.x);
+    put(29u, p.output_size.y);
+    put(30u, p.view_kind);
+    put(31u, p.pad0);
 }
 "#;
     let Some(words) = probe(
         "reproject",
         reproject_probe,
         bytemuck::bytes_of(&reproject),
-        2,
-        36,
+        1,
+        32,
     ) else {
         return;
     };
-    assert_eq!(std::mem::size_of::<ReprojectParamsGpu>(), 144);
+    assert_eq!(std::mem::size_of::<ReprojectParamsGpu>(), 128);
     assert_eq!(
         words,
         bytemuck::cast_slice::<_, u32>(bytemuck::bytes_of(&reproject))
+    );
+
+    let remap = RemapParamsGpu {
+        source_size: [11, 12],
+        output_size: [13, 14],
+        background: [0.5, 0.25, 0.125, 1.0],
+    };
+    let remap_probe = r#"
+@compute @workgroup_size(1)
+fn probe() {
+    output_pixels[0] = params.source_size.x;
+    output_pixels[1] = params.source_size.y;
+    output_pixels[2] = params.output_size.x;
+    output_pixels[3] = params.output_size.y;
+    output_pixels[4] = bitcast<u32>(params.background.x);
+    output_pixels[5] = bitcast<u32>(params.background.y);
+    output_pixels[6] = bitcast<u32>(params.background.z);
+    output_pixels[7] = bitcast<u32>(params.background.w);
+}
+"#;
+    let Some(words) = probe("remap", remap_probe, bytemuck::bytes_of(&remap), 2, 8) else {
+        return;
+    };
+    assert_eq!(std::mem::size_of::<RemapParamsGpu>(), 32);
+    assert_eq!(
+        words,
+        bytemuck::cast_slice::<_, u32>(bytemuck::bytes_of(&remap))
     );
 }

@@ -25,6 +25,8 @@ fn texture(u: f64, v: f64) -> Rgba<u8> {
 }
 
 const BLACK: Rgba<u8> = Rgba([0, 0, 0, 255]);
+/// Largest difference between the GPU's (f32) and the CPU's (f64) map entries, pixels.
+const MAP_TOLERANCE_PX: f32 = 2e-3;
 
 /// A 2 x 1.5 m textured wall 1.5 m away, 60 degrees off the fisheye's axis.
 fn scene() -> (Pose, MarkerSize) {
@@ -83,34 +85,41 @@ fn fisheye_reprojected_to_rectilinear_matches_a_direct_render() {
     let truth =
         visphere::draw::render_rectangle(&Lens::Universal(pinhole), &in_view, size, texture, BLACK);
     let source = PackedImage::from_rgba(&picture);
+    let black = Background([0.0, 0.0, 0.0, 1.0]);
+    let cpu_map = visphere::cpu::reproject::reproject_map(&Lens::Universal(fisheye), &view);
+    let gpu_remapper = common::gpu().map(|gpu| {
+        let gpu_map = visphere::gpu::reproject::reproject_map(gpu, &fisheye, &view).unwrap();
+        let (mut worst, mut mismatched) = (0.0f32, 0usize);
+        for i in 0..cpu_map.coords.len() {
+            match (cpu_map.is_valid(i), gpu_map.is_valid(i)) {
+                (true, true) => {
+                    let (a, b) = (cpu_map.coords[i], gpu_map.coords[i]);
+                    worst = worst.max((a[0] - b[0]).abs().max((a[1] - b[1]).abs()));
+                }
+                (false, false) => {}
+                _ => mismatched += 1,
+            }
+        }
+        eprintln!("GPU map vs CPU map: worst {worst:.2e} px, {mismatched} validity mismatches");
+        // f32 rays and refined atan2 against f64; validity may differ only on the picture's edge.
+        assert!(worst < MAP_TOLERANCE_PX, "{worst}");
+        assert!(mismatched * 1000 < cpu_map.coords.len());
+        visphere::gpu::remap::GpuRemapper::new(gpu, &gpu_map, black).unwrap()
+    });
     for (filter, goal) in [
         (Filter::Nearest, 30.0),
         (Filter::Bilinear, 40.0),
         (Filter::Bicubic, 40.0),
         (Filter::Lanczos3, 40.0),
     ] {
-        let cpu = visphere::cpu::reproject::reproject(
-            &Lens::Universal(fisheye),
-            &source,
-            &view,
-            filter,
-            Background([0.0, 0.0, 0.0, 1.0]),
-        );
+        let cpu = visphere::cpu::remap::remap(&source, &cpu_map, filter, black);
         let (psnr, n) = psnr_inside(&truth, &cpu.to_rgba());
         eprintln!(
             "{filter:?}: CPU reprojection against direct render {psnr:.1} dB over {n} pixels"
         );
         assert!(n > 100_000 && psnr > goal, "{filter:?}: {psnr} dB");
-        if let Some(gpu) = common::gpu() {
-            let gpu_out = visphere::gpu::reproject::reproject(
-                gpu,
-                &fisheye,
-                &source,
-                &view,
-                filter,
-                Background([0.0, 0.0, 0.0, 1.0]),
-            )
-            .unwrap();
+        if let Some(remapper) = &gpu_remapper {
+            let gpu_out = remapper.remap(&source, filter).unwrap();
             let off = gpu_out
                 .pixels
                 .iter()
@@ -155,13 +164,8 @@ fn equirectangular_views_cover_the_sphere_and_look_forward_at_their_centre() {
         },
         rotation: DMat3::IDENTITY,
     };
-    let out = visphere::cpu::reproject::reproject(
-        &Lens::Universal(fisheye),
-        &source,
-        &view,
-        Filter::Bilinear,
-        Background::default(),
-    );
+    let map = visphere::cpu::reproject::reproject_map(&Lens::Universal(fisheye), &view);
+    let out = visphere::cpu::remap::remap(&source, &map, Filter::Bilinear, Background::default());
     let covered = out.pixels.iter().filter(|p| **p != 0).count() as f64 / out.pixels.len() as f64;
     // The picture's inscribed circle spans 280 degrees: 1 - cos(140)/... of the sphere, about 88 %
     // of its solid angle, more of an equirectangular picture's area, which oversamples the poles.

@@ -4,6 +4,7 @@
 
 pub mod bake;
 pub mod pose;
+pub mod remap;
 pub mod reproject;
 pub mod sampling;
 pub mod warp;

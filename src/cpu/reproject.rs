@@ -1,48 +1,37 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! CPU twin of `shaders/reproject.wgsl`: every output pixel's ray, turned by the view's
-//! orientation, is looked up in the input lens (f64; any lens, vector maps included) and the
-//! source is sampled there with the shared filters (f32). Rows in parallel.
+//! CPU twin of `shaders/reproject.wgsl`: the reprojection map of any input lens (vector maps
+//! included) and view, in f64, stored as f32. Rows in parallel.
 
 use glam::DVec2;
 use rayon::prelude::*;
 
-use super::sampling::{PackedImage, pack, sample};
 use crate::lens::Lens;
-use crate::sampling::{Background, Filter};
-use crate::view::View;
+use crate::view::{REPROJECT_INVALID, ReprojectionMap, View};
 
-/// Reprojects `source`, taken through `lens`, into `view`.
+/// The map from `view`'s pixels to pixels of pictures taken through `lens`.
 #[must_use]
-pub fn reproject(
-    lens: &Lens,
-    source: &PackedImage,
-    view: &View,
-    filter: Filter,
-    background: Background,
-) -> PackedImage {
+pub fn reproject_map(lens: &Lens, view: &View) -> ReprojectionMap {
     let (width, height) = (view.width(), view.height());
-    let background = pack(background.0);
-    let mut pixels = vec![background; width as usize * height as usize];
-    pixels
+    let mut coords = vec![[REPROJECT_INVALID; 2]; width as usize * height as usize];
+    coords
         .par_chunks_mut(width as usize)
         .enumerate()
         .for_each(|(y, row)| {
-            for (x, out) in row.iter_mut().enumerate() {
-                let Some(ray) = view.input_ray(DVec2::new(x as f64, y as f64)) else {
-                    continue;
-                };
-                let Some(p) = lens
-                    .direction_to_pixel(ray)
-                    .filter(|p| lens.contains_pixel(*p))
-                else {
-                    continue;
-                };
-                *out = pack(sample(source, [p.x as f32, p.y as f32], filter));
+            for (x, entry) in row.iter_mut().enumerate() {
+                let source = view
+                    .input_ray(DVec2::new(x as f64, y as f64))
+                    .and_then(|ray| lens.direction_to_pixel(ray))
+                    .filter(|p| lens.contains_pixel(*p));
+                if let Some(p) = source {
+                    *entry = [p.x as f32, p.y as f32];
+                }
             }
         });
-    PackedImage {
+    ReprojectionMap {
         width,
         height,
-        pixels,
+        source_width: lens.width(),
+        source_height: lens.height(),
+        coords,
     }
 }

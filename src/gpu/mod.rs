@@ -9,6 +9,7 @@
 pub mod bake;
 pub mod pose;
 mod readback;
+pub mod remap;
 pub mod reproject;
 mod sampling;
 pub mod shader;
@@ -42,7 +43,8 @@ pub(crate) struct Kernels {
     pub(crate) bake: bake::BakePipeline,
     pub(crate) pose: pose::PosePipeline,
     pub(crate) warp: sampling::SamplingPipelines,
-    pub(crate) reproject: sampling::SamplingPipelines,
+    pub(crate) remap: sampling::SamplingPipelines,
+    pub(crate) reproject: reproject::ReprojectPipeline,
 }
 
 impl std::fmt::Debug for GpuContext {
@@ -102,8 +104,9 @@ impl GpuContext {
         let kernels = Kernels {
             bake: bake::BakePipeline::new(&device)?,
             pose: pose::PosePipeline::new(&device)?,
-            warp: sampling::SamplingPipelines::new(&device, "warp")?,
-            reproject: sampling::SamplingPipelines::new(&device, "reproject")?,
+            warp: sampling::SamplingPipelines::new(&device, "warp", false)?,
+            remap: sampling::SamplingPipelines::new(&device, "remap", true)?,
+            reproject: reproject::ReprojectPipeline::new(&device)?,
         };
         Ok(GpuContext {
             instance,

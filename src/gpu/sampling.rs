@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! Host side shared by the kernels that sample a source picture (`#import sampling`): their
 //! pipelines, one per filter through the `filter_kind` override, on one bind-group layout
-//! (0 uniform parameters, 1 source texture, 2 packed RGBA8 output), and the buffers of a run.
+//! (0 uniform parameters, 1 source texture, 2 packed RGBA8 output, and for some kernels 3 a
+//! read-only storage buffer such as a coordinate map), and the buffers of a run.
 
 use super::GpuContext;
 use super::readback::ResultBuffer;
@@ -20,8 +21,8 @@ pub(crate) struct SamplingPipelines {
 }
 
 impl SamplingPipelines {
-    /// Builds kernel `name`'s four pipelines.
-    pub(crate) fn new(device: &wgpu::Device, name: &str) -> Result<Self> {
+    /// Builds kernel `name`'s four pipelines; `with_map` adds binding 3.
+    pub(crate) fn new(device: &wgpu::Device, name: &str, with_map: bool) -> Result<Self> {
         let label = super::shader::kernel(name)?.label;
         let entry = |binding, ty| wgpu::BindGroupLayoutEntry {
             binding,
@@ -29,34 +30,36 @@ impl SamplingPipelines {
             ty,
             count: None,
         };
+        let storage = |read_only| wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        };
+        let mut entries = vec![
+            entry(
+                0,
+                wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+            ),
+            entry(
+                1,
+                wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+            ),
+            entry(2, storage(false)),
+        ];
+        if with_map {
+            entries.push(entry(3, storage(true)));
+        }
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some(label),
-            entries: &[
-                entry(
-                    0,
-                    wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Uniform,
-                        has_dynamic_offset: false,
-                        min_binding_size: None,
-                    },
-                ),
-                entry(
-                    1,
-                    wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                        multisampled: false,
-                    },
-                ),
-                entry(
-                    2,
-                    wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Storage { read_only: false },
-                        has_dynamic_offset: false,
-                        min_binding_size: None,
-                    },
-                ),
-            ],
+            entries: &entries,
         });
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some(label),
@@ -103,6 +106,7 @@ impl SamplingRun {
         uniform_size: u64,
         source_size: (u32, u32),
         output_size: (u32, u32),
+        map: Option<&wgpu::Buffer>,
     ) -> Result<Self> {
         let device = &context.device;
         let limits = device.limits();
@@ -144,23 +148,30 @@ impl SamplingRun {
         });
         let view = input.create_view(&wgpu::TextureViewDescriptor::default());
         let output = ResultBuffer::new(context, pipelines.label, out_bytes);
+        let mut entries = vec![
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: uniform.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: wgpu::BindingResource::TextureView(&view),
+            },
+            wgpu::BindGroupEntry {
+                binding: 2,
+                resource: output.storage().as_entire_binding(),
+            },
+        ];
+        if let Some(map) = map {
+            entries.push(wgpu::BindGroupEntry {
+                binding: 3,
+                resource: map.as_entire_binding(),
+            });
+        }
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some(pipelines.label),
             layout: &pipelines.layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: uniform.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::TextureView(&view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: output.storage().as_entire_binding(),
-                },
-            ],
+            entries: &entries,
         });
         Ok(SamplingRun {
             source_size,

@@ -122,7 +122,7 @@ pub struct WarpParamsGpu {
     pub background: [f32; 4],
 }
 
-/// Parameters of the reprojection kernel.
+/// Parameters of the reprojection-map kernel.
 ///
 /// This struct must be kept in sync with `ReprojectParams` in `shaders/reproject.wgsl`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
@@ -140,6 +140,18 @@ pub struct ReprojectParamsGpu {
     pub view_kind: u32,
     /// Padding.
     pub pad0: u32,
+}
+
+/// Parameters of the remap kernel.
+///
+/// This struct must be kept in sync with `RemapParams` in `shaders/remap.wgsl`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+#[repr(C)]
+pub struct RemapParamsGpu {
+    /// Source width, height.
+    pub source_size: [u32; 2],
+    /// Output width, height.
+    pub output_size: [u32; 2],
     /// Background colour, RGBA in [0, 1].
     pub background: [f32; 4],
 }

@@ -32,6 +32,7 @@ impl<'a> GpuWarper<'a> {
             uniform_size,
             source_size,
             output_size,
+            None,
         )?;
         Ok(GpuWarper {
             context,
