@@ -124,3 +124,149 @@ impl ReprojectionMap {
         self.coords[i][0] > REPROJECT_INVALID * 0.5
     }
 }
+
+/// The fields of a view file: a lens file's fields (see [`crate::lens::LensFile`]) or
+/// `projection = "equirectangular"` with a size, plus an orientation.
+///
+/// ```toml
+/// projection = "universal"   # or "equirectangular" (then only width and height)
+/// k = 1.0
+/// width = 1920
+/// height = 1080
+/// fov_deg = 100.0
+/// yaw_deg = 30.0             # look right; pitch_deg looks up, roll_deg turns clockwise
+/// # or instead of yaw/pitch/roll: rotation = [[...], [...], [...]]  (rows; view ray -> input ray)
+/// ```
+#[derive(Clone, Debug, Default, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ViewFile {
+    /// "universal" (default) or "equirectangular".
+    pub projection: Option<String>,
+    /// Universal model parameter.
+    pub k: Option<f64>,
+    /// Width in pixels.
+    pub width: Option<u32>,
+    /// Height in pixels.
+    pub height: Option<u32>,
+    /// Field of view in degrees.
+    pub fov_deg: Option<f64>,
+    /// Where `fov_deg` is measured.
+    pub fov_axis: Option<crate::lens::FovAxis>,
+    /// Focal length in pixels, instead of `fov_deg`.
+    pub focal_px: Option<f64>,
+    /// Principal point x.
+    pub cx: Option<f64>,
+    /// Principal point y.
+    pub cy: Option<f64>,
+    /// Yaw, degrees (positive looks right).
+    pub yaw_deg: Option<f64>,
+    /// Pitch, degrees (positive looks up).
+    pub pitch_deg: Option<f64>,
+    /// Roll, degrees (positive turns the view clockwise).
+    pub roll_deg: Option<f64>,
+    /// Rotation rows (view ray → input-camera ray), instead of yaw, pitch and roll.
+    pub rotation: Option<[[f64; 3]; 3]>,
+}
+
+/// Reads a view file (see [`ViewFile`]).
+pub fn load_view(path: &std::path::Path) -> crate::Result<View> {
+    use crate::error::Error;
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let file: ViewFile = toml::from_str(&text).map_err(|e| Error::LensFileSyntax {
+        path: path.to_path_buf(),
+        reason: e.to_string().trim_end().replace('\n', " | "),
+    })?;
+    let invalid = |field: &'static str, reason: String| Error::InvalidLens {
+        source_name: path.display().to_string(),
+        field,
+        reason,
+    };
+    let projection = match file.projection.as_deref().unwrap_or("universal") {
+        "universal" => {
+            let lens = crate::lens::LensFile {
+                model: None,
+                k: file.k,
+                width: file.width,
+                height: file.height,
+                fov_deg: file.fov_deg,
+                fov_axis: file.fov_axis,
+                focal_px: file.focal_px,
+                cx: file.cx,
+                cy: file.cy,
+                path: None,
+            }
+            .resolve(path)?;
+            match lens {
+                crate::lens::Lens::Universal(l) => Projection::Universal(l),
+                crate::lens::Lens::VectorMap(_) => {
+                    return Err(invalid(
+                        "projection",
+                        "a view needs a parametric lens".into(),
+                    ));
+                }
+            }
+        }
+        "equirectangular" => {
+            for (field, present) in [
+                ("k", file.k.is_some()),
+                ("fov_deg", file.fov_deg.is_some()),
+                ("focal_px", file.focal_px.is_some()),
+            ] {
+                if present {
+                    return Err(invalid(
+                        field,
+                        "does not apply to an equirectangular view".into(),
+                    ));
+                }
+            }
+            let width = file
+                .width
+                .filter(|w| *w > 0)
+                .ok_or_else(|| invalid("width", "missing".into()))?;
+            let height = file
+                .height
+                .filter(|h| *h > 0)
+                .ok_or_else(|| invalid("height", "missing".into()))?;
+            Projection::Equirectangular { width, height }
+        }
+        other => {
+            return Err(invalid(
+                "projection",
+                format!(
+                    "unknown projection \"{other}\"; known: \"universal\", \"equirectangular\""
+                ),
+            ));
+        }
+    };
+    let angles = [file.yaw_deg, file.pitch_deg, file.roll_deg];
+    match (file.rotation, angles.iter().any(Option::is_some)) {
+        (Some(_), true) => Err(invalid(
+            "rotation",
+            "give either rotation or yaw/pitch/roll, not both".into(),
+        )),
+        (Some(rows), false) => {
+            let m = DMat3::from_cols_array_2d(&rows).transpose();
+            let orthogonal = (m.transpose() * m - DMat3::IDENTITY)
+                .to_cols_array()
+                .iter()
+                .all(|v| v.abs() < 1e-6)
+                && m.determinant() > 0.0;
+            if !orthogonal {
+                return Err(invalid(
+                    "rotation",
+                    "is not a rotation matrix (orthonormal, determinant +1)".into(),
+                ));
+            }
+            Ok(View {
+                projection,
+                rotation: m,
+            })
+        }
+        (None, _) => Ok(View::from_yaw_pitch_roll(
+            projection,
+            file.yaw_deg.unwrap_or(0.0),
+            file.pitch_deg.unwrap_or(0.0),
+            file.roll_deg.unwrap_or(0.0),
+        )),
+    }
+}

@@ -781,3 +781,195 @@ fn rectify_quad_refuses_bad_quads_and_writes_nothing() {
             .contains("parallel")
     );
 }
+
+#[test]
+fn rectify_batches_skip_bad_inputs_resume_and_shard() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write(
+        d,
+        "fisheye.toml",
+        "k = 0.0\nwidth = 320\nheight = 240\nfov_deg = 200.0\n",
+    );
+    write(
+        d,
+        "view.toml",
+        "k = 1.0\nwidth = 160\nheight = 120\nfov_deg = 100.0\nyaw_deg = 15.0\n",
+    );
+    write(
+        d,
+        "equirect.toml",
+        "projection = \"equirectangular\"\nwidth = 256\nheight = 128\n",
+    );
+    std::fs::create_dir(d.join("in")).unwrap();
+    for i in 0..5 {
+        image::RgbaImage::from_fn(320, 240, |x, y| {
+            image::Rgba([(x + i * 10) as u8, y as u8, 128, 255])
+        })
+        .save(d.join(format!("in/f{i}.png")))
+        .unwrap();
+    }
+    write(d, "in/corrupt.jpg", "not a jpeg");
+    image::RgbaImage::new(100, 100)
+        .save(d.join("in/small.png"))
+        .unwrap();
+    for device in ["cpu", "auto"] {
+        let out = format!("out-{device}");
+        let run = visphere(
+            d,
+            &[
+                "--device",
+                device,
+                "rectify",
+                "--lens",
+                "fisheye.toml",
+                "--view",
+                "view.toml",
+                "in",
+                "--output-dir",
+                &out,
+            ],
+        );
+        assert_eq!(run.code(), 3, "{}", run.stderr());
+        assert!(
+            run.stderr().contains("5 written, 0 skipped, 2 failed"),
+            "{}",
+            run.stderr()
+        );
+        assert!(
+            run.stderr().contains("corrupt.jpg") && run.stderr().contains("small.png"),
+            "{}",
+            run.stderr()
+        );
+        for i in 0..5 {
+            let picture = image::open(d.join(format!("{out}/f{i}.png"))).unwrap();
+            assert_eq!((picture.width(), picture.height()), (160, 120));
+        }
+        assert!(!d.join(format!("{out}/corrupt.png")).exists());
+    }
+    // GPU and CPU outputs agree within 1 LSB.
+    let a = image::open(d.join("out-cpu/f3.png")).unwrap().into_rgba8();
+    let b = image::open(d.join("out-auto/f3.png")).unwrap().into_rgba8();
+    assert!(
+        a.as_raw()
+            .iter()
+            .zip(b.as_raw())
+            .all(|(x, y)| x.abs_diff(*y) <= 1)
+    );
+    // Existing outputs: refused without --overwrite, kept with --skip-existing.
+    let run = visphere(
+        d,
+        &[
+            "--device",
+            "cpu",
+            "rectify",
+            "--lens",
+            "fisheye.toml",
+            "--view",
+            "view.toml",
+            "in/f*.png",
+            "--output-dir",
+            "out-cpu",
+        ],
+    );
+    assert_eq!(run.code(), 3);
+    assert!(run.stderr().contains("--overwrite"), "{}", run.stderr());
+    let run = visphere(
+        d,
+        &[
+            "--device",
+            "cpu",
+            "rectify",
+            "--lens",
+            "fisheye.toml",
+            "--view",
+            "view.toml",
+            "in/f*.png",
+            "--output-dir",
+            "out-cpu",
+            "--skip-existing",
+        ],
+    )
+    .success();
+    assert!(
+        run.stderr().contains("0 written, 5 skipped, 0 failed"),
+        "{}",
+        run.stderr()
+    );
+    // Shards split the sorted list deterministically: item i goes to shard i mod N.
+    for shard in 0..2 {
+        let run = visphere(
+            d,
+            &[
+                "--device",
+                "cpu",
+                "rectify",
+                "--lens",
+                "fisheye.toml",
+                "--view",
+                "equirect.toml",
+                "in/f*.png",
+                "--output-dir",
+                "sharded",
+                "--shard",
+                &format!("{shard}/2"),
+                "--format",
+                "jpg",
+            ],
+        )
+        .success();
+        let expected = if shard == 0 { 3 } else { 2 };
+        assert!(
+            run.stderr().contains(&format!("{expected} written")),
+            "{}",
+            run.stderr()
+        );
+    }
+    let slurm = visphere_with_env(
+        d,
+        &[
+            "--device",
+            "cpu",
+            "rectify",
+            "--lens",
+            "fisheye.toml",
+            "--view",
+            "equirect.toml",
+            "in/f*.png",
+            "--output-dir",
+            "slurm",
+            "--shard",
+            "slurm",
+        ],
+        &[
+            ("SLURM_ARRAY_TASK_ID", "1"),
+            ("SLURM_ARRAY_TASK_COUNT", "5"),
+        ],
+    )
+    .success();
+    assert!(slurm.stderr().contains("1 written"), "{}", slurm.stderr());
+    assert!(d.join("slurm/f1.png").exists());
+    // Exported maps for other tools.
+    for (output, files) in [
+        ("st.exr", vec!["st.exr"]),
+        ("cv.npy", vec!["cv.npy"]),
+        ("ff.pgm", vec!["ff_x.pgm", "ff_y.pgm"]),
+    ] {
+        visphere(
+            d,
+            &[
+                "bake",
+                "--lens",
+                "fisheye.toml",
+                "--view",
+                "view.toml",
+                "--output",
+                output,
+            ],
+        )
+        .success();
+        for file in files {
+            assert!(d.join(file).exists(), "{file}");
+        }
+    }
+}

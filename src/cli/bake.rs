@@ -16,9 +16,14 @@ pub(crate) struct BakeArgs {
     /// Lens file (TOML), or a vector map (.exr, .png) to convert.
     #[arg(long)]
     lens: PathBuf,
-    /// Output map: .exr (RGBA float) or .png (16-bit RGBA, c = (v + 1)/2).
+    /// Output map: .exr (RGBA float) or .png (16-bit RGBA, c = (v + 1)/2); with --view, the
+    /// lens-to-view remap: .exr (ST map), .npy (OpenCV map_x/map_y) or .pgm (ffmpeg remap:
+    /// NAME_x.pgm and NAME_y.pgm).
     #[arg(long, short)]
     output: PathBuf,
+    /// A view file: write the remap from the lens to this view instead of the vector map.
+    #[arg(long)]
+    view: Option<PathBuf>,
     /// Write the EXR with 16-bit floats instead of 32-bit.
     #[arg(long)]
     half: bool,
@@ -28,12 +33,15 @@ pub(crate) struct BakeArgs {
 }
 
 pub(crate) fn run(args: &BakeArgs, executor: Executor) -> anyhow::Result<Exit> {
-    MapFormat::of_path(&args.output)?;
     let overwrite = if args.overwrite {
         Overwrite::Allow
     } else {
         Overwrite::Refuse
     };
+    if let Some(view) = &args.view {
+        return bake_remap(args, view, &executor, overwrite);
+    }
+    MapFormat::of_path(&args.output)?;
     check_output(&args.output, &[&args.lens], overwrite)?;
     let lens = load_lens(&args.lens)?;
     let map = bake_map(&lens, &executor)?;
@@ -68,4 +76,59 @@ fn device_name(executor: &Executor, lens: &Lens) -> &'static str {
         (Lens::Universal(_), Some(_)) => "gpu",
         _ => "cpu",
     }
+}
+
+/// `bake --view`: the lens-to-view remap in another tool's convention, chosen by extension.
+fn bake_remap(
+    args: &BakeArgs,
+    view_path: &std::path::Path,
+    executor: &Executor,
+    overwrite: Overwrite,
+) -> anyhow::Result<Exit> {
+    use visphere::io::remap_maps::{
+        ffmpeg_map_paths, write_ffmpeg_pgm, write_opencv_npy, write_st_map,
+    };
+    let extension = args
+        .output
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .unwrap_or_default();
+    let outputs = match extension.as_str() {
+        "exr" | "npy" => vec![args.output.clone()],
+        "pgm" => {
+            let (x, y) = ffmpeg_map_paths(&args.output);
+            vec![x, y]
+        }
+        _ => anyhow::bail!(
+            "{}: a remap is written as .exr (ST map), .npy (OpenCV) or .pgm (ffmpeg)",
+            args.output.display()
+        ),
+    };
+    for output in &outputs {
+        check_output(output, &[&args.lens, view_path], overwrite)?;
+    }
+    let lens = load_lens(&args.lens)?;
+    let view = visphere::view::load_view(view_path)?;
+    let map = match (&lens, executor.gpu()) {
+        (Lens::Universal(universal), Some(gpu)) => {
+            visphere::gpu::reproject::reproject_map(gpu, universal, &view)?
+        }
+        _ => visphere::cpu::reproject::reproject_map(&lens, &view),
+    };
+    match extension.as_str() {
+        "exr" => write_st_map(&args.output, &map)?,
+        "npy" => write_opencv_npy(&args.output, &map)?,
+        _ => write_ffmpeg_pgm(&args.output, &map)?,
+    }
+    let valid = (0..map.coords.len()).filter(|i| map.is_valid(*i)).count();
+    for output in &outputs {
+        println!(
+            "wrote {} ({}x{} remap, {valid} pixels with a source)",
+            output.display(),
+            map.width,
+            map.height
+        );
+    }
+    Ok(Exit::Success)
 }

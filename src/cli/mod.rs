@@ -2,11 +2,13 @@
 //! Command-line parsing and dispatch. Each subcommand lives in its own module.
 
 mod bake;
+mod batch;
 mod corners;
 mod demo;
 mod focal;
 mod info;
 mod pose;
+mod rectify;
 mod rectify_quad;
 
 use std::process::ExitCode;
@@ -76,6 +78,8 @@ enum Command {
     Bake(bake::BakeArgs),
     /// Marker poses from corner files (JSON), through any lens, beyond 180 degrees too.
     Pose(pose::PoseArgs),
+    /// Reproject pictures taken through a lens into another view, in batches.
+    Rectify(rectify::RectifyArgs),
     /// Warp a picture so that a quad becomes an upright rectangle, with no lens parameters known.
     RectifyQuad(rectify_quad::RectifyQuadArgs),
     /// The focal length, field of view and aspect ratio that a rectangle's corners imply.
@@ -92,6 +96,7 @@ pub(crate) fn run() -> anyhow::Result<Exit> {
         Command::Info => info::run(device),
         Command::Bake(args) => bake::run(&args, open_executor(device)?),
         Command::Pose(args) => pose::run(&args, open_executor(device)?, device),
+        Command::Rectify(args) => rectify::run(&args, open_executor(device)?),
         Command::RectifyQuad(args) => rectify_quad::run(&args, open_executor(device)?),
         Command::Focal(args) => focal::run(&args),
         Command::Demo(args) => demo::run(&args, open_executor(device)?),

@@ -2,4 +2,5 @@
 //! Files: atomic output and the vector-map formats.
 
 pub mod atomic;
+pub mod remap_maps;
 pub mod vector_map;

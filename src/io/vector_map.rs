@@ -187,7 +187,7 @@ pub fn read_vector_map(path: &Path) -> Result<VectorMap> {
         ));
     }
     let (width, height, texels) = match MapFormat::of_path(path)? {
-        MapFormat::Exr => read_exr(path)?,
+        MapFormat::Exr => read_rgba_exr(path)?,
         MapFormat::Png => read_png(path)?,
     };
     let texels = texels.into_iter().map(clean_texel).collect();
@@ -203,7 +203,8 @@ fn clean_texel(raw: Vec4) -> Vec4 {
     }
 }
 
-fn read_exr(path: &Path) -> Result<(u32, u32, Vec<Vec4>)> {
+/// The raw RGBA texels of an EXR file (first valid layer, largest level), as written.
+pub(crate) fn read_rgba_exr(path: &Path) -> Result<(u32, u32, Vec<Vec4>)> {
     use exr::prelude::*;
     let image = read()
         .no_deep_data()

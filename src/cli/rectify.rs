@@ -1,0 +1,281 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! `visphere rectify --lens IN.toml --view OUT.toml INPUTS... --output-dir DIR`: fisheye (or any
+//! lens's) pictures reprojected into a view, many at a time.
+//!
+//! The lens-to-view map is computed once per batch (on the GPU for a parametric lens); then one
+//! thread decodes, the main thread samples each picture through the map (GPU or CPU), and one
+//! thread encodes and writes, with at most two pictures waiting between stages, so memory stays
+//! bounded whatever the batch size. A bad input is reported and skipped; the summary lists it
+//! and the exit code is 3.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::sync_channel;
+use std::time::Instant;
+
+use anyhow::Context;
+use visphere::cpu::sampling::PackedImage;
+use visphere::gpu::Executor;
+use visphere::io::atomic::write_picture;
+use visphere::lens::{Lens, load_lens};
+use visphere::sampling::{Background, Filter};
+use visphere::view::{ReprojectionMap, load_view};
+
+use super::Exit;
+use super::batch::{Shard, expand_inputs};
+
+#[derive(Debug, clap::Args)]
+pub(crate) struct RectifyArgs {
+    /// The input pictures' lens: lens file (TOML) or vector map.
+    #[arg(long)]
+    lens: PathBuf,
+    /// The output view: a view file (TOML; a lens plus yaw/pitch/roll, or equirectangular).
+    #[arg(long)]
+    view: PathBuf,
+    /// Pictures, folders of pictures, or glob patterns.
+    #[arg(required = true)]
+    inputs: Vec<String>,
+    /// Where the outputs go (created if missing); each keeps its input's stem.
+    #[arg(long)]
+    output_dir: PathBuf,
+    /// Output format: png, jpg or tif.
+    #[arg(long, default_value = "png")]
+    format: String,
+    /// Interpolation: nearest, bilinear, bicubic, lanczos3.
+    #[arg(long, default_value = "bilinear")]
+    interpolation: Filter,
+    /// Colour where a ray has no source: transparent, black, white, #rrggbb[aa].
+    #[arg(long, default_value = "transparent")]
+    background: Background,
+    /// Replace existing outputs.
+    #[arg(long)]
+    overwrite: bool,
+    /// Leave existing outputs alone and count them as done (to resume an interrupted run).
+    #[arg(long, conflicts_with = "overwrite")]
+    skip_existing: bool,
+    /// Process only a slice of the inputs: I/N (0-based), "slurm", or "k8s/N".
+    #[arg(long)]
+    shard: Option<String>,
+}
+
+/// One input's outcome.
+enum Outcome {
+    Written,
+    Skipped,
+    Failed(String),
+}
+
+pub(crate) fn run(args: &RectifyArgs, executor: Executor) -> anyhow::Result<Exit> {
+    let extension = match args.format.as_str() {
+        "png" | "jpg" | "jpeg" | "tif" | "tiff" => args.format.as_str(),
+        other => anyhow::bail!("--format {other}: use png, jpg or tif"),
+    };
+    let lens = load_lens(&args.lens)?;
+    let view = load_view(&args.view)?;
+    let mut inputs = expand_inputs(&args.inputs)?;
+    if let Some(shard) = &args.shard {
+        inputs = Shard::parse(shard)?.take(inputs);
+    }
+    std::fs::create_dir_all(&args.output_dir)
+        .with_context(|| format!("creating {}", args.output_dir.display()))?;
+    let started = Instant::now();
+    let map = match (&lens, executor.gpu()) {
+        (Lens::Universal(universal), Some(gpu)) => {
+            visphere::gpu::reproject::reproject_map(gpu, universal, &view)?
+        }
+        _ => visphere::cpu::reproject::reproject_map(&lens, &view),
+    };
+    eprintln!(
+        "visphere: {} pictures, {}x{} -> {}x{} map in {:.0} ms on the {}",
+        inputs.len(),
+        map.source_width,
+        map.source_height,
+        map.width,
+        map.height,
+        started.elapsed().as_secs_f64() * 1e3,
+        if executor.gpu().is_some() {
+            "gpu"
+        } else {
+            "cpu"
+        }
+    );
+    let remapper = executor
+        .gpu()
+        .map(|gpu| visphere::gpu::remap::GpuRemapper::new(gpu, &map, args.background))
+        .transpose()?;
+
+    // Plan: outputs that exist are skipped or refused before any work.
+    let mut outcomes: Vec<Option<Outcome>> = Vec::with_capacity(inputs.len());
+    let mut jobs = Vec::new();
+    for (index, input) in inputs.iter().enumerate() {
+        let output = output_path(&args.output_dir, input, extension);
+        let outcome = if same_file(input, &output) {
+            Some(Outcome::Failed(
+                "the output would overwrite the input".into(),
+            ))
+        } else if output.exists() && args.skip_existing {
+            Some(Outcome::Skipped)
+        } else if output.exists() && !args.overwrite {
+            Some(Outcome::Failed(format!(
+                "{} exists (pass --overwrite, or --skip-existing to resume)",
+                output.display()
+            )))
+        } else {
+            jobs.push((index, input.clone(), output));
+            None
+        };
+        outcomes.push(outcome);
+    }
+
+    let progress = Progress::new(jobs.len());
+    let results = std::thread::scope(|scope| -> anyhow::Result<Vec<(usize, Outcome)>> {
+        let (decoded_tx, decoded_rx) =
+            sync_channel::<(usize, PathBuf, anyhow::Result<PackedImage>)>(2);
+        let (warped_tx, warped_rx) =
+            sync_channel::<(usize, PathBuf, anyhow::Result<PackedImage>)>(2);
+        let decoder_jobs = &jobs;
+        let progress = &progress;
+        scope.spawn(move || {
+            for (index, input, output) in decoder_jobs {
+                let picture = image::open(input)
+                    .with_context(|| format!("reading {}", input.display()))
+                    .map(|p| PackedImage::from_rgba(&p.into_rgba8()));
+                if decoded_tx.send((*index, output.clone(), picture)).is_err() {
+                    break;
+                }
+            }
+        });
+        let encoder = scope.spawn(move || {
+            let mut done = Vec::new();
+            for (index, output, warped) in warped_rx {
+                let outcome = match warped.and_then(|picture| {
+                    write_picture(&output, &image::DynamicImage::from(picture.to_rgba()))?;
+                    Ok(())
+                }) {
+                    Ok(()) => Outcome::Written,
+                    Err(error) => Outcome::Failed(format!("{error:#}")),
+                };
+                progress.step(&output, &outcome);
+                done.push((index, outcome));
+            }
+            done
+        });
+        for (index, output, picture) in decoded_rx {
+            let warped = picture.and_then(|p| remap_one(&p, &map, remapper.as_ref(), args));
+            if warped_tx.send((index, output, warped)).is_err() {
+                break;
+            }
+        }
+        drop(warped_tx);
+        encoder
+            .join()
+            .map_err(|_| anyhow::anyhow!("the encoder thread panicked"))
+    })?;
+    for (index, outcome) in results {
+        outcomes[index] = Some(outcome);
+    }
+    progress.finish();
+
+    let (mut written, mut skipped, mut failed) = (0, 0, Vec::new());
+    for (input, outcome) in inputs.iter().zip(outcomes) {
+        match outcome {
+            Some(Outcome::Written) => written += 1,
+            Some(Outcome::Skipped) => skipped += 1,
+            Some(Outcome::Failed(reason)) => failed.push(format!("{}: {reason}", input.display())),
+            None => failed.push(format!("{}: not processed", input.display())),
+        }
+    }
+    let seconds = started.elapsed().as_secs_f64();
+    eprintln!(
+        "visphere: {written} written, {skipped} skipped, {} failed in {seconds:.1} s ({:.2} pictures/s)",
+        failed.len(),
+        written as f64 / seconds.max(1e-9)
+    );
+    if failed.is_empty() {
+        return Ok(Exit::Success);
+    }
+    for line in &failed {
+        eprintln!("  failed: {line}");
+    }
+    Ok(Exit::SomeFailed)
+}
+
+fn remap_one(
+    picture: &PackedImage,
+    map: &ReprojectionMap,
+    remapper: Option<&visphere::gpu::remap::GpuRemapper<'_>>,
+    args: &RectifyArgs,
+) -> anyhow::Result<PackedImage> {
+    anyhow::ensure!(
+        (picture.width, picture.height) == (map.source_width, map.source_height),
+        "the picture is {}x{} but the lens is {}x{}",
+        picture.width,
+        picture.height,
+        map.source_width,
+        map.source_height
+    );
+    Ok(match remapper {
+        Some(gpu) => gpu.remap(picture, args.interpolation)?,
+        None => visphere::cpu::remap::remap(picture, map, args.interpolation, args.background),
+    })
+}
+
+fn output_path(dir: &Path, input: &Path, extension: &str) -> PathBuf {
+    let stem = input
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "picture".into());
+    dir.join(format!("{stem}.{extension}"))
+}
+
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    }
+}
+
+/// Progress on stderr: one updating line on a terminal, one log line per picture otherwise.
+struct Progress {
+    total: usize,
+    started: Instant,
+    terminal: bool,
+    done: std::sync::atomic::AtomicUsize,
+}
+
+impl Progress {
+    fn new(total: usize) -> Progress {
+        Progress {
+            total,
+            started: Instant::now(),
+            terminal: std::io::stderr().is_terminal(),
+            done: 0.into(),
+        }
+    }
+
+    fn step(&self, output: &Path, outcome: &Outcome) {
+        let done = self.done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        let elapsed = self.started.elapsed().as_secs_f64();
+        let rate = done as f64 / elapsed.max(1e-9);
+        let eta = (self.total - done) as f64 / rate.max(1e-9);
+        if self.terminal {
+            eprint!(
+                "\r[{done}/{}] {rate:.2} pictures/s, ETA {eta:.0} s   ",
+                self.total
+            );
+        } else {
+            let what = match outcome {
+                Outcome::Written => "wrote".to_string(),
+                Outcome::Skipped => "skipped".to_string(),
+                Outcome::Failed(reason) => format!("failed ({reason})"),
+            };
+            eprintln!("[{done}/{}] {what} {}", self.total, output.display());
+        }
+    }
+
+    fn finish(&self) {
+        if self.terminal && self.total > 0 {
+            eprintln!();
+        }
+    }
+}

@@ -1,0 +1,141 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Reprojection maps in the conventions other tools use.
+//!
+//! | format | file | per output pixel | no source |
+//! |---|---|---|---|
+//! | ST map (Nuke, Gyroflow) | `.exr`, RGBA f32 | R = s = (x + 0.5)/W_src, G = t = 1 − (y + 0.5)/H_src (origin bottom-left), B = 0, A = 1 | R = G = −1, A = 0 |
+//! | OpenCV | `.npy`, float32 H x W x 2 | `[..., 0]` = map_x, `[..., 1]` = map_y in OpenCV pixels, for `cv2.remap(img, m[..., 0], m[..., 1], cv2.INTER_LINEAR)` | −10 (outside any picture: `BORDER_CONSTANT` fills it) |
+//! | ffmpeg `remap` | `NAME_x.pgm`, `NAME_y.pgm`, 16-bit binary PGM | source pixel column and row, rounded (the filter samples the nearest pixel) | 65535 (outside: the filter fills it) |
+//!
+//! (x, y) is the source position in OpenCV pixels (centre of the top-left pixel at (0, 0)).
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+use crate::io::atomic::write_atomically;
+use crate::view::{REPROJECT_INVALID, ReprojectionMap};
+
+/// OpenCV map value for a pixel with no source.
+pub const OPENCV_INVALID: f32 = -10.0;
+/// ffmpeg map value for a pixel with no source.
+pub const FFMPEG_INVALID: u16 = u16::MAX;
+
+/// The two file names of an ffmpeg map written as `path` (`NAME.pgm` → `NAME_x.pgm`, `NAME_y.pgm`).
+#[must_use]
+pub fn ffmpeg_map_paths(path: &Path) -> (PathBuf, PathBuf) {
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "map".into());
+    let dir = path.parent().unwrap_or(Path::new(""));
+    (
+        dir.join(format!("{stem}_x.pgm")),
+        dir.join(format!("{stem}_y.pgm")),
+    )
+}
+
+/// Writes `map` as an ST map EXR.
+pub fn write_st_map(path: &Path, map: &ReprojectionMap) -> Result<()> {
+    use exr::prelude::*;
+    let (w, h) = (map.source_width as f32, map.source_height as f32);
+    let width = map.width as usize;
+    write_atomically(path, |writer| {
+        let pixels = SpecificChannels::rgba(|p: Vec2<usize>| {
+            let i = p.y() * width + p.x();
+            if map.is_valid(i) {
+                let [x, y] = map.coords[i];
+                ((x + 0.5) / w, 1.0 - (y + 0.5) / h, 0.0f32, 1.0f32)
+            } else {
+                (-1.0, -1.0, 0.0, 0.0)
+            }
+        });
+        let mut attributes = LayerAttributes::named("st-map");
+        attributes.software_name = Some(exr::meta::attribute::Text::from(
+            format!("visphere {}", env!("CARGO_PKG_VERSION")).as_str(),
+        ));
+        Image::from_layer(Layer::new(
+            (width, map.height as usize),
+            attributes,
+            Encoding::FAST_LOSSLESS,
+            pixels,
+        ))
+        .write()
+        .to_buffered(writer)
+        .map_err(|e| crate::error::Error::format(path, format!("writing EXR: {e}")))
+    })
+}
+
+/// Writes `map` as a NumPy `.npy` float32 array of shape (H, W, 2) for `cv2.remap`.
+pub fn write_opencv_npy(path: &Path, map: &ReprojectionMap) -> Result<()> {
+    let mut header = format!(
+        "{{'descr': '<f4', 'fortran_order': False, 'shape': ({}, {}, 2), }}",
+        map.height, map.width
+    );
+    // The magic, version, length and header together are a multiple of 64 bytes, newline last.
+    let unpadded = 10 + header.len() + 1;
+    header.push_str(&" ".repeat(unpadded.next_multiple_of(64) - unpadded));
+    header.push('\n');
+    write_atomically(path, |w| {
+        let io = |e| Error::io(path, e);
+        w.write_all(b"\x93NUMPY\x01\x00").map_err(io)?;
+        w.write_all(&(header.len() as u16).to_le_bytes())
+            .map_err(io)?;
+        w.write_all(header.as_bytes()).map_err(io)?;
+        for (i, c) in map.coords.iter().enumerate() {
+            let entry = if map.is_valid(i) {
+                *c
+            } else {
+                [OPENCV_INVALID; 2]
+            };
+            w.write_all(&entry[0].to_le_bytes()).map_err(io)?;
+            w.write_all(&entry[1].to_le_bytes()).map_err(io)?;
+        }
+        Ok(())
+    })
+}
+
+/// Writes `map` as the two 16-bit PGM maps of ffmpeg's `remap` filter (see [`ffmpeg_map_paths`]).
+pub fn write_ffmpeg_pgm(path: &Path, map: &ReprojectionMap) -> Result<()> {
+    let (xs, ys) = ffmpeg_map_paths(path);
+    for (file, axis, limit) in [(&xs, 0usize, map.source_width), (&ys, 1, map.source_height)] {
+        write_atomically(file, |w| {
+            let io = |e| Error::io(file, e);
+            write!(w, "P5\n{} {}\n65535\n", map.width, map.height).map_err(io)?;
+            for (i, c) in map.coords.iter().enumerate() {
+                let value = if map.is_valid(i) {
+                    c[axis].round().clamp(0.0, (limit - 1) as f32) as u16
+                } else {
+                    FFMPEG_INVALID
+                };
+                w.write_all(&value.to_be_bytes()).map_err(io)?;
+            }
+            Ok(())
+        })?;
+    }
+    Ok(())
+}
+
+/// Reads an ST map EXR back into source positions for a `source_width` x `source_height` picture.
+pub fn read_st_map(path: &Path, source_width: u32, source_height: u32) -> Result<ReprojectionMap> {
+    let raw = crate::io::vector_map::read_rgba_exr(path)?;
+    let (w, h) = (source_width as f32, source_height as f32);
+    let coords = raw
+        .2
+        .iter()
+        .map(|t| {
+            if t.w > 0.5 {
+                [t.x * w - 0.5, (1.0 - t.y) * h - 0.5]
+            } else {
+                [REPROJECT_INVALID; 2]
+            }
+        })
+        .collect();
+    Ok(ReprojectionMap {
+        width: raw.0,
+        height: raw.1,
+        source_width,
+        source_height,
+        coords,
+    })
+}
