@@ -302,6 +302,11 @@ fn demo_writes_its_outputs() {
         "poster-photo.png",
         "poster-corners.json",
         "poster-rectified.png",
+        "room-fisheye-200.png",
+        "view-rectilinear.toml",
+        "room-view-rectilinear.png",
+        "view-equirectangular.toml",
+        "room-view-equirectangular.png",
     ] {
         assert!(
             d.join("demo-out").join(name).exists(),

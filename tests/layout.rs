@@ -387,3 +387,63 @@ fn probe() {
         bytemuck::cast_slice::<_, u32>(bytemuck::bytes_of(&remap))
     );
 }
+
+#[test]
+fn scene_params_round_trip() {
+    use visphere::gpu::uniforms::SceneParamsGpu;
+    let params = SceneParamsGpu {
+        view_lens: UniversalLensGpu {
+            k: 0.5,
+            focal_px: 300.0,
+            cx: 1.5,
+            cy: 2.5,
+            theta_max: 3.0,
+            theta_max_inclusive: 0,
+            width: 64,
+            height: 48,
+        },
+        rows: [
+            [1.0, 2.0, 3.0, 0.0],
+            [4.0, 5.0, 6.0, 0.0],
+            [7.0, 8.0, 9.0, 0.0],
+        ],
+        camera: [0.1, 0.2, 0.3, 0.0],
+        output_size: [64, 48],
+        view_kind: 1,
+        pad0: 9,
+    };
+    let probe_source = r#"
+@compute @workgroup_size(1)
+fn probe() {
+    let p = params;
+    let l = p.view_lens;
+    output_pixels[0] = bitcast<u32>(l.k);
+    output_pixels[1] = bitcast<u32>(l.focal_px);
+    output_pixels[2] = bitcast<u32>(l.cx);
+    output_pixels[3] = bitcast<u32>(l.cy);
+    output_pixels[4] = bitcast<u32>(l.theta_max);
+    output_pixels[5] = l.theta_max_inclusive;
+    output_pixels[6] = l.width;
+    output_pixels[7] = l.height;
+    let v = array<vec4<f32>, 4>(p.row0, p.row1, p.row2, p.camera);
+    for (var i = 0u; i < 4u; i++) {
+        output_pixels[8u + 4u * i] = bitcast<u32>(v[i].x);
+        output_pixels[9u + 4u * i] = bitcast<u32>(v[i].y);
+        output_pixels[10u + 4u * i] = bitcast<u32>(v[i].z);
+        output_pixels[11u + 4u * i] = bitcast<u32>(v[i].w);
+    }
+    output_pixels[24] = p.output_size.x;
+    output_pixels[25] = p.output_size.y;
+    output_pixels[26] = p.view_kind;
+    output_pixels[27] = p.pad0;
+}
+"#;
+    let Some(words) = probe("scene", probe_source, bytemuck::bytes_of(&params), 1, 28) else {
+        return;
+    };
+    assert_eq!(std::mem::size_of::<SceneParamsGpu>(), 112);
+    assert_eq!(
+        words,
+        bytemuck::cast_slice::<_, u32>(bytemuck::bytes_of(&params))
+    );
+}

@@ -188,3 +188,54 @@ fn yaw_pitch_roll_follow_the_documented_conventions() {
         "{right_edge}"
     );
 }
+
+/// The scene renderer on the GPU against its CPU twin, and the scene's fisheye picture
+/// reprojected to a rectilinear view against the view rendered directly.
+#[test]
+fn scene_renders_alike_and_reprojects_to_the_direct_render() {
+    let camera = DVec3::new(0.2, -0.1, 0.3);
+    let fisheye = UniversalLens::from_fov(0.0, 200.0, FovAxis::Horizontal, 1024, 1024).unwrap();
+    let fisheye_view = View {
+        projection: Projection::Universal(fisheye),
+        rotation: DMat3::IDENTITY,
+    };
+    let cpu = visphere::cpu::scene::scene(&fisheye_view, camera);
+    if let Some(gpu) = common::gpu() {
+        let gpu_picture = visphere::gpu::scene::scene(gpu, &fisheye_view, camera).unwrap();
+        let off = gpu_picture
+            .pixels
+            .iter()
+            .zip(&cpu.pixels)
+            .filter(|(a, b)| {
+                a.to_le_bytes()
+                    .iter()
+                    .zip(b.to_le_bytes())
+                    .any(|(x, y)| x.abs_diff(y) > 1)
+            })
+            .count();
+        eprintln!(
+            "scene: GPU vs CPU: {off} of {} pixels differ by more than 1 LSB",
+            cpu.pixels.len()
+        );
+        // Only pixels whose ray grazes a wall corner or a marker cell's edge may differ.
+        assert!(off * 1000 < cpu.pixels.len(), "{off}");
+    }
+    let pinhole = UniversalLens::from_fov(1.0, 80.0, FovAxis::Horizontal, 640, 480).unwrap();
+    let view = View::from_yaw_pitch_roll(Projection::Universal(pinhole), 0.0, 0.0, 0.0);
+    let direct = visphere::cpu::scene::scene(&view, camera).to_rgba();
+    let map = visphere::cpu::reproject::reproject_map(&Lens::Universal(fisheye), &view);
+    let reprojected =
+        visphere::cpu::remap::remap(&cpu, &map, Filter::Bilinear, Background::default()).to_rgba();
+    let (mut sum, mut n) = (0.0, 0usize);
+    for (a, b) in direct.pixels().zip(reprojected.pixels()) {
+        for k in 0..3 {
+            let d = f64::from(a[k]) - f64::from(b[k]);
+            sum += d * d;
+            n += 1;
+        }
+    }
+    let psnr = 10.0 * (255.0f64 * 255.0 / (sum / n as f64)).log10();
+    eprintln!("scene: fisheye reprojected to rectilinear against the direct render: {psnr:.1} dB");
+    // The marker's sharp cells and the room's corners limit this below the smooth-texture test.
+    assert!(psnr > 32.0, "{psnr}");
+}

@@ -81,7 +81,116 @@ pub(crate) fn run(args: &DemoArgs, executor: Executor) -> anyhow::Result<Exit> {
 
     demo_pose(dir, &lens, picture)?;
     demo_rectify_quad(dir, &executor)?;
+    demo_reproject(dir, &lens, &executor)?;
     Ok(Exit::Success)
+}
+
+/// The demo's rectilinear view (a view file: a lens plus an orientation).
+const DEMO_VIEW_TOML: &str = "\
+# visphere demo view: rectilinear, 90 degrees across 960 x 720, turned 30 degrees right
+k = 1.0
+width = 960
+height = 720
+fov_deg = 90.0
+yaw_deg = 30.0
+";
+/// The demo's equirectangular view.
+const DEMO_EQUIRECT_TOML: &str = "\
+# visphere demo view: the whole sphere, longitude across, latitude down
+projection = \"equirectangular\"
+width = 1024
+height = 512
+";
+
+/// Renders the test room through the 200-degree fisheye, then reprojects that picture into a
+/// rectilinear and an equirectangular view, checking the first against a direct render.
+fn demo_reproject(dir: &Path, lens: &Lens, executor: &Executor) -> anyhow::Result<()> {
+    use glam::DVec3;
+    use visphere::sampling::{Background, Filter};
+    use visphere::view::{Projection, View, load_view};
+
+    let Lens::Universal(fisheye) = lens else {
+        anyhow::bail!("the demo lens is parametric")
+    };
+    let camera = DVec3::new(0.2, -0.1, 0.3);
+    let fisheye_view = View {
+        projection: Projection::Universal(*fisheye),
+        rotation: glam::DMat3::IDENTITY,
+    };
+    let render = |view: &View| -> anyhow::Result<visphere::cpu::sampling::PackedImage> {
+        Ok(match executor.gpu() {
+            Some(gpu) => visphere::gpu::scene::scene(gpu, view, camera)?,
+            None => visphere::cpu::scene::scene(view, camera),
+        })
+    };
+    println!(
+        "reproject: a room of checkered walls with a marker, seen through the fisheye, reprojected:"
+    );
+    let picture = render(&fisheye_view)?;
+    let fisheye_path = dir.join("room-fisheye-200.png");
+    write_picture(&fisheye_path, &image::DynamicImage::from(picture.to_rgba()))?;
+    report(&fisheye_path, "the room through the 200-degree fisheye");
+    for (name, text, what) in [
+        (
+            "view-rectilinear",
+            DEMO_VIEW_TOML,
+            "rectilinear 90-degree view, turned 30 degrees right",
+        ),
+        (
+            "view-equirectangular",
+            DEMO_EQUIRECT_TOML,
+            "equirectangular view of the whole sphere",
+        ),
+    ] {
+        let view_path = dir.join(format!("{name}.toml"));
+        write_text(&view_path, text)?;
+        let view = load_view(&view_path)?;
+        let map = match executor.gpu() {
+            Some(gpu) => visphere::gpu::reproject::reproject_map(gpu, fisheye, &view)?,
+            None => visphere::cpu::reproject::reproject_map(lens, &view),
+        };
+        let out = match executor.gpu() {
+            Some(gpu) => visphere::gpu::remap::GpuRemapper::new(gpu, &map, Background::default())?
+                .remap(&picture, Filter::Bicubic)?,
+            None => {
+                visphere::cpu::remap::remap(&picture, &map, Filter::Bicubic, Background::default())
+            }
+        };
+        let out_path = dir.join(format!("room-{name}.png"));
+        write_picture(&out_path, &image::DynamicImage::from(out.to_rgba()))?;
+        report(&out_path, what);
+        if matches!(view.projection, Projection::Universal(_)) {
+            let direct = render(&view)?;
+            println!(
+                "  check: reprojected against rendered directly: {:.1} dB PSNR",
+                psnr(&direct, &out)
+            );
+        }
+    }
+    println!(
+        "  try: visphere rectify --lens {} --view {} {} --output-dir rectified",
+        dir.join("fisheye-200.toml").display(),
+        dir.join("view-rectilinear.toml").display(),
+        fisheye_path.display()
+    );
+    Ok(())
+}
+
+/// PSNR in dB over RGB between two pictures of one size, where both have a pixel.
+fn psnr(a: &visphere::cpu::sampling::PackedImage, b: &visphere::cpu::sampling::PackedImage) -> f64 {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for (p, q) in a.pixels.iter().zip(&b.pixels) {
+        let (p, q) = (p.to_le_bytes(), q.to_le_bytes());
+        if p[3] == 0 || q[3] == 0 {
+            continue;
+        }
+        for k in 0..3 {
+            let d = f64::from(p[k]) - f64::from(q[k]);
+            sum += d * d;
+            n += 1;
+        }
+    }
+    10.0 * (255.0f64 * 255.0 / (sum / n.max(1) as f64)).log10()
 }
 
 /// 5x7 glyphs of the demo poster's lettering, one string of 7 rows of 5 cells each.

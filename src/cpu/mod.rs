@@ -7,4 +7,5 @@ pub mod pose;
 pub mod remap;
 pub mod reproject;
 pub mod sampling;
+pub mod scene;
 pub mod warp;

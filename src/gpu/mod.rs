@@ -12,6 +12,7 @@ mod readback;
 pub mod remap;
 pub mod reproject;
 mod sampling;
+pub mod scene;
 pub mod shader;
 pub mod uniforms;
 pub mod warp;
@@ -45,6 +46,7 @@ pub(crate) struct Kernels {
     pub(crate) warp: sampling::SamplingPipelines,
     pub(crate) remap: sampling::SamplingPipelines,
     pub(crate) reproject: reproject::ReprojectPipeline,
+    pub(crate) scene: scene::ScenePipeline,
 }
 
 impl std::fmt::Debug for GpuContext {
@@ -107,6 +109,7 @@ impl GpuContext {
             warp: sampling::SamplingPipelines::new(&device, "warp", false)?,
             remap: sampling::SamplingPipelines::new(&device, "remap", true)?,
             reproject: reproject::ReprojectPipeline::new(&device)?,
+            scene: scene::ScenePipeline::new(&device)?,
         };
         Ok(GpuContext {
             instance,

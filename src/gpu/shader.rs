@@ -45,7 +45,8 @@ pub const SHARED_MODULES: &[ShaderFile] =
     shader_files!("shared/": "precise_math", "sampling", "universal_lens");
 
 /// Compute kernels, `shaders/*.wgsl`; each has a CPU twin of the same name in `src/cpu/`.
-pub const KERNELS: &[ShaderFile] = shader_files!("": "bake", "pose", "remap", "reproject", "warp");
+pub const KERNELS: &[ShaderFile] =
+    shader_files!("": "bake", "pose", "remap", "reproject", "scene", "warp");
 
 /// The kernel named `name`.
 pub fn kernel(name: &str) -> Result<&'static ShaderFile> {

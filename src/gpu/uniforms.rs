@@ -155,3 +155,23 @@ pub struct RemapParamsGpu {
     /// Background colour, RGBA in [0, 1].
     pub background: [f32; 4],
 }
+
+/// Parameters of the scene kernel.
+///
+/// This struct must be kept in sync with `SceneParams` in `shaders/scene.wgsl`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+#[repr(C)]
+pub struct SceneParamsGpu {
+    /// The view's lens (unused for equirectangular views).
+    pub view_lens: UniversalLensGpu,
+    /// Rows of R (room ray = R · view ray), w unused.
+    pub rows: [[f32; 4]; 3],
+    /// Camera position in the room, metres, w unused.
+    pub camera: [f32; 4],
+    /// Output width, height.
+    pub output_size: [u32; 2],
+    /// 0 universal-model view, 1 equirectangular.
+    pub view_kind: u32,
+    /// Padding.
+    pub pad0: u32,
+}

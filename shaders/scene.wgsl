@@ -1,0 +1,105 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+// Renders the test scene through any view: a 4 m cube room around the camera, each wall tinted
+// and covered in a smooth checker (period 0.5 m), with a 0.6 m square marker (black border, a
+// 4 x 4 code of black and white cells) on the front wall (z = +2 m). Ground truth for
+// reprojection tests and the demo: the same scene can be rendered through any lens or view.
+//
+// CPU twin: src/cpu/scene.rs (also its definition of the scene). Host side: src/gpu/scene.rs.
+
+#import universal_lens
+
+// This struct must be kept in sync with `SceneParamsGpu` in src/gpu/uniforms.rs.
+struct SceneParams {
+    view_lens: UniversalLens,
+    // Rows of R: world (room) ray = R * view ray; w unused.
+    row0: vec4<f32>,
+    row1: vec4<f32>,
+    row2: vec4<f32>,
+    // Camera position in the room, metres; w unused.
+    camera: vec4<f32>,
+    output_size: vec2<u32>,
+    // 0 universal-model view, 1 equirectangular.
+    view_kind: u32,
+    pad0: u32,
+}
+
+@group(0) @binding(0) var<uniform> params: SceneParams;
+@group(0) @binding(1) var<storage, read_write> output_pixels: array<u32>;
+
+const PI: f32 = 3.14159265358979;
+const ROOM_HALF: f32 = 2.0;
+const CHECKER_PERIOD: f32 = 0.5;
+const MARKER_HALF: f32 = 0.3;
+// The marker's 4 x 4 code, row-major from the top-left, 1 = white (`MARKER_CODE` in scene.rs).
+const MARKER_CODE: u32 = 0x9A5Cu;
+
+fn wall_tint(face: u32) -> vec3<f32> {
+    switch face {
+        case 0u: { return vec3<f32>(0.95, 0.55, 0.45); }   // +x
+        case 1u: { return vec3<f32>(0.45, 0.85, 0.55); }   // -x
+        case 2u: { return vec3<f32>(0.75, 0.75, 0.75); }   // +y (floor, y down)
+        case 3u: { return vec3<f32>(0.55, 0.65, 0.95); }   // -y (ceiling)
+        case 4u: { return vec3<f32>(0.95, 0.9, 0.6); }     // +z (front)
+        default: { return vec3<f32>(0.8, 0.6, 0.9); }      // -z (back)
+    }
+}
+
+// Colour seen along unit ray d from point o inside the room.
+fn scene_colour(o: vec3<f32>, d: vec3<f32>) -> vec3<f32> {
+    let bounds = select(vec3<f32>(-ROOM_HALF), vec3<f32>(ROOM_HALF), d > vec3<f32>(0.0));
+    let t = (bounds - o) / d;
+    var hit_t = t.x;
+    var axis = 0u;
+    if t.y < hit_t {
+        hit_t = t.y;
+        axis = 1u;
+    }
+    if t.z < hit_t {
+        hit_t = t.z;
+        axis = 2u;
+    }
+    let p = o + d * hit_t;
+    var uv = p.yz;
+    var positive = d.x > 0.0;
+    if axis == 1u {
+        uv = p.xz;
+        positive = d.y > 0.0;
+    } else if axis == 2u {
+        uv = p.xy;
+        positive = d.z > 0.0;
+    }
+    let face = axis * 2u + select(1u, 0u, positive);
+    if face == 4u && abs(uv.x) < MARKER_HALF && abs(uv.y) < MARKER_HALF {
+        // Marker: a one-cell black border around the 4 x 4 code, 6 x 6 cells in all.
+        let cell = vec2<i32>(floor((uv + vec2<f32>(MARKER_HALF)) / (2.0 * MARKER_HALF) * 6.0));
+        if cell.x == 0 || cell.y == 0 || cell.x == 5 || cell.y == 5 {
+            return vec3<f32>(0.05);
+        }
+        let bit = u32((cell.y - 1) * 4 + (cell.x - 1));
+        return select(vec3<f32>(0.05), vec3<f32>(0.95), ((MARKER_CODE >> (15u - bit)) & 1u) == 1u);
+    }
+    let wave = sin(2.0 * PI * uv.x / CHECKER_PERIOD) * sin(2.0 * PI * uv.y / CHECKER_PERIOD);
+    return wall_tint(face) * (0.6 + 0.35 * wave);
+}
+
+@compute @workgroup_size(16, 16)
+fn main(@builtin(global_invocation_id) id: vec3<u32>) {
+    if id.x >= params.output_size.x || id.y >= params.output_size.y {
+        return;
+    }
+    let pixel = vec2<f32>(id.xy);
+    var ray = LensRay(vec3<f32>(0.0), false);
+    if params.view_kind == 1u {
+        let lon = ((pixel.x + 0.5) / f32(params.output_size.x) * 2.0 - 1.0) * PI;
+        let lat = (0.5 - (pixel.y + 0.5) / f32(params.output_size.y)) * PI;
+        ray = LensRay(vec3<f32>(cos(lat) * sin(lon), -sin(lat), cos(lat) * cos(lon)), true);
+    } else {
+        ray = universal_pixel_to_direction(params.view_lens, pixel);
+    }
+    var colour = vec4<f32>(0.0);
+    if ray.valid {
+        let d = normalize(vec3<f32>(dot(params.row0.xyz, ray.direction), dot(params.row1.xyz, ray.direction), dot(params.row2.xyz, ray.direction)));
+        colour = vec4<f32>(scene_colour(params.camera.xyz, d), 1.0);
+    }
+    output_pixels[id.y * params.output_size.x + id.x] = pack4x8unorm(colour);
+}
