@@ -144,6 +144,7 @@ fn demo_reproject(dir: &Path, lens: &Lens, executor: &Executor) -> anyhow::Resul
     ] {
         let view_path = dir.join(format!("{name}.toml"));
         write_text(&view_path, text)?;
+        report(&view_path, "a view file (usable with --view)");
         let view = load_view(&view_path)?;
         let map = match executor.gpu() {
             Some(gpu) => visphere::gpu::reproject::reproject_map(gpu, fisheye, &view)?,
