@@ -1,0 +1,134 @@
+#!/usr/bin/env python3
+# SPDX-License-Identifier: MIT OR Apache-2.0
+"""Reprojection benchmark, side by side in one run, 3840x2160 equidistant 200-degree fisheye to a
+3840x2160 rectilinear 100-degree view:
+
+1. One RGBA8 frame in memory, upload to download: `cargo bench --bench reproject` (visphere's GPU
+   remap with the map uploaded once, and the CPU remap) beside cv2.remap with the same float map
+   (exported by visphere as .npy), cv2.setNumThreads(2), bilinear and Lanczos.
+2. A batch of 50 4K JPEGs end to end (decode, reproject, encode JPEG): `visphere rectify` against
+   an OpenCV loop (imread, remap, imwrite) and ffmpeg's v360 filter, in pictures per second.
+
+Usage: benches/reproject_vs_opencv.py [--quick]   (needs opencv-python-headless, numpy; ffmpeg
+for its row)
+"""
+import json
+import math
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+import cv2
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+BINARY = os.path.join(ROOT, "target", "release", "visphere")
+QUICK = "--quick" in sys.argv
+W, H = 3840, 2160
+FRAMES = 10 if QUICK else 50
+
+
+def median_ms(fn, runs):
+    fn()
+    times = []
+    for _ in range(runs):
+        start = time.perf_counter()
+        fn()
+        times.append((time.perf_counter() - start) * 1e3)
+    return statistics.median(times)
+
+
+def frame(seed=0):
+    x, y = np.meshgrid(np.arange(W), np.arange(H))
+    wave = lambda a, b: (127.5 + 100 * np.sin(2 * np.pi * (a * x + b * y + seed * 37) / 3840)).astype(np.uint8)
+    return np.dstack([wave(9, 4), wave(-5, 11), wave(13, -6), np.full((H, W), 255, np.uint8)])
+
+
+def in_memory(tmp):
+    runs = 3 if QUICK else 7
+    map_path = os.path.join(tmp, "map.npy")
+    args = ["cargo", "bench", "--quiet", "--bench", "reproject", "--"] + (["--quick"] if QUICK else []) + ["--write-map", map_path]
+    out = subprocess.run(args, cwd=ROOT, env=dict(os.environ, XDG_RUNTIME_DIR=tmp), check=True, capture_output=True, text=True)
+    bench = {r["bench"]: r["ms"] for r in (json.loads(l) for l in out.stdout.splitlines() if l.startswith("{"))}
+    m = np.load(map_path)
+    mx, my = np.ascontiguousarray(m[..., 0]), np.ascontiguousarray(m[..., 1])
+    cv2.setNumThreads(2)
+    img = frame()
+    cv = {k: median_ms(lambda: cv2.remap(img, mx, my, f, borderMode=cv2.BORDER_CONSTANT), runs)
+          for k, f in [("bilinear", cv2.INTER_LINEAR), ("lanczos3", cv2.INTER_LANCZOS4)]}
+    print(f"### One 3840x2160 RGBA8 frame in memory (median of {runs}; OpenCV {cv2.__version__}, 2 threads)\n")
+    print("| interpolation | visphere GPU (lavapipe), map uploaded once | visphere CPU | cv2.remap, float maps | cv2.remap / visphere GPU |")
+    print("|---|---|---|---|---|")
+    for k, name in [("bilinear", "INTER_LINEAR"), ("lanczos3", "INTER_LANCZOS4 (8x8)")]:
+        gpu, cpu = bench.get(f"gpu_remap_{k}"), bench.get(f"cpu_remap_{k}")
+        cell = lambda v: f"{v:.1f} ms" if v is not None else "n/a"
+        ratio = f"{cv[k] / gpu:.2f}x" if gpu else "n/a"
+        print(f"| {k} (OpenCV {name}) | {cell(gpu)} | {cell(cpu)} | {cv[k]:.1f} ms | {ratio} |")
+    print(f"\nThe map itself, once per batch: GPU {bench.get('gpu_map', float('nan')):.0f} ms, CPU {bench.get('cpu_map', float('nan')):.0f} ms.")
+    return mx, my
+
+
+def batch(tmp, mx, my):
+    src = os.path.join(tmp, "frames")
+    os.makedirs(src)
+    for i in range(FRAMES):
+        cv2.imwrite(os.path.join(src, f"f{i:03d}.jpg"), frame(i)[..., :3], [cv2.IMWRITE_JPEG_QUALITY, 90])
+    lens = os.path.join(tmp, "lens.toml")
+    view = os.path.join(tmp, "view.toml")
+    with open(lens, "w") as f:
+        f.write(f"k = 0.0\nwidth = {W}\nheight = {H}\nfov_deg = 200.0\n")
+    with open(view, "w") as f:
+        f.write(f"k = 1.0\nwidth = {W}\nheight = {H}\nfov_deg = 100.0\n")
+    env = dict(os.environ, XDG_RUNTIME_DIR=tmp)
+    rows = []
+
+    def timed(name, fn):
+        start = time.perf_counter()
+        fn()
+        rows.append((name, FRAMES / (time.perf_counter() - start)))
+
+    timed("visphere rectify (GPU, lavapipe)", lambda: subprocess.run(
+        [BINARY, "rectify", "--lens", lens, "--view", view, src, "--output-dir", os.path.join(tmp, "v"), "--format", "jpg"],
+        env=env, check=True, capture_output=True))
+    timed("visphere rectify --device cpu", lambda: subprocess.run(
+        [BINARY, "--device", "cpu", "rectify", "--lens", lens, "--view", view, src, "--output-dir", os.path.join(tmp, "c"), "--format", "jpg"],
+        env=env, check=True, capture_output=True))
+
+    def opencv_loop():
+        os.makedirs(os.path.join(tmp, "o"))
+        for name in sorted(os.listdir(src)):
+            img = cv2.imread(os.path.join(src, name))
+            out = cv2.remap(img, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
+            cv2.imwrite(os.path.join(tmp, "o", name), out, [cv2.IMWRITE_JPEG_QUALITY, 90])
+
+    timed("OpenCV loop (imread, remap, imwrite), 2 threads", opencv_loop)
+    if shutil.which("ffmpeg"):
+        v_fov_in = 200.0 * H / W
+        v_fov_out = math.degrees(2 * math.atan(math.tan(math.radians(50)) * H / W))
+        vf = f"v360=input=fisheye:ih_fov=200:iv_fov={v_fov_in:.4f}:output=flat:h_fov=100:v_fov={v_fov_out:.4f}:w={W}:h={H}:interp=linear"
+        os.makedirs(os.path.join(tmp, "f"))
+        timed("ffmpeg v360 (linear), 2 threads", lambda: subprocess.run(
+            ["ffmpeg", "-loglevel", "error", "-threads", "2", "-i", os.path.join(src, "f%03d.jpg"), "-vf", vf, "-q:v", "2",
+             os.path.join(tmp, "f", "f%03d.jpg")], check=True))
+    else:
+        rows.append(("ffmpeg v360", None))
+    print(f"\n### A batch of {FRAMES} 3840x2160 JPEGs, end to end (decode, reproject bilinear, encode JPEG q90)\n")
+    print("| tool | pictures per second |")
+    print("|---|---|")
+    for name, rate in rows:
+        print(f"| {name} | {rate:.2f} |" if rate else f"| {name} | not installed |")
+
+
+def main():
+    subprocess.run(["cargo", "build", "--release", "--quiet"], cwd=ROOT, check=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        mx, my = in_memory(tmp)
+        batch(tmp, mx, my)
+
+
+if __name__ == "__main__":
+    main()
