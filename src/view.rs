@@ -136,6 +136,7 @@ impl ReprojectionMap {
 /// fov_deg = 100.0
 /// yaw_deg = 30.0             # look right; pitch_deg looks up, roll_deg turns clockwise
 /// # or instead of yaw/pitch/roll: rotation = [[...], [...], [...]]  (rows; view ray -> input ray)
+/// # or: face_marker = { poses = "poses.json", id = "m7" }   (a `visphere pose` result)
 /// ```
 #[derive(Clone, Debug, Default, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -166,6 +167,76 @@ pub struct ViewFile {
     pub roll_deg: Option<f64>,
     /// Rotation rows (view ray → input-camera ray), instead of yaw, pitch and roll.
     pub rotation: Option<[[f64; 3]; 3]>,
+    /// Face a marker solved by `visphere pose`: `{ poses = "poses.json", id = "m7" }` (path
+    /// relative to the view file). The view looks at the marker's centre with the marker upright.
+    pub face_marker: Option<FaceMarker>,
+}
+
+/// A marker of a `visphere pose` output to face.
+#[derive(Clone, Debug, Default, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FaceMarker {
+    /// The pose command's JSON output.
+    pub poses: std::path::PathBuf,
+    /// The quad's id in it.
+    pub id: String,
+}
+
+/// The view rotation that looks at a marker at `translation` (input-camera frame) with its x axis
+/// `marker_x` to the right: view z towards the centre, view x the marker's x made perpendicular.
+#[must_use]
+pub fn facing_rotation(translation: DVec3, marker_x: DVec3) -> Option<DMat3> {
+    let z = translation.try_normalize()?;
+    let x = (marker_x - z * marker_x.dot(z))
+        .try_normalize()
+        .unwrap_or_else(|| z.any_orthonormal_vector());
+    Some(DMat3::from_cols(x, z.cross(x), z))
+}
+
+fn face_marker_rotation(view_path: &std::path::Path, face: &FaceMarker) -> crate::Result<DMat3> {
+    use crate::error::Error;
+    let path = view_path
+        .parent()
+        .unwrap_or(std::path::Path::new("."))
+        .join(&face.poses);
+    let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
+    let json: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| Error::format(&path, format!("not JSON: {e}")))?;
+    let quad = json["quads"]
+        .as_array()
+        .and_then(|quads| {
+            quads
+                .iter()
+                .find(|q| q["id"].as_str() == Some(face.id.as_str()))
+        })
+        .ok_or_else(|| Error::format(&path, format!("no quad with id \"{}\"", face.id)))?;
+    if quad["status"].as_str() != Some("ok") {
+        return Err(Error::format(
+            &path,
+            format!("quad \"{}\" has no pose: {}", face.id, quad["status"]),
+        ));
+    }
+    let number = |v: &serde_json::Value| {
+        v.as_f64()
+            .ok_or_else(|| Error::format(&path, "a pose entry is not a number"))
+    };
+    let t = DVec3::new(
+        number(&quad["translation"][0])?,
+        number(&quad["translation"][1])?,
+        number(&quad["translation"][2])?,
+    );
+    // The rotation's first column is the marker's x axis in the camera frame.
+    let x = DVec3::new(
+        number(&quad["rotation"][0][0])?,
+        number(&quad["rotation"][1][0])?,
+        number(&quad["rotation"][2][0])?,
+    );
+    facing_rotation(t, x).ok_or_else(|| {
+        Error::format(
+            &path,
+            format!("quad \"{}\" is at the camera's centre", face.id),
+        )
+    })
 }
 
 /// Reads a view file (see [`ViewFile`]).
@@ -239,6 +310,18 @@ pub fn load_view(path: &std::path::Path) -> crate::Result<View> {
         }
     };
     let angles = [file.yaw_deg, file.pitch_deg, file.roll_deg];
+    if let Some(face) = &file.face_marker {
+        if file.rotation.is_some() || angles.iter().any(Option::is_some) {
+            return Err(invalid(
+                "face_marker",
+                "give one orientation: face_marker, rotation or yaw/pitch/roll".into(),
+            ));
+        }
+        return Ok(View {
+            projection,
+            rotation: face_marker_rotation(path, face)?,
+        });
+    }
     match (file.rotation, angles.iter().any(Option::is_some)) {
         (Some(_), true) => Err(invalid(
             "rotation",

@@ -239,3 +239,36 @@ fn scene_renders_alike_and_reprojects_to_the_direct_render() {
     // The marker's sharp cells and the room's corners limit this below the smooth-texture test.
     assert!(psnr > 32.0, "{psnr}");
 }
+
+#[test]
+fn a_view_can_face_a_marker_from_a_pose_result() {
+    let dir = tempfile::tempdir().unwrap();
+    let marker_x = DVec3::new(0.0, 0.6, 0.8);
+    let t = DVec3::new(1.0, -0.5, 0.4);
+    let poses = serde_json::json!({"quads": [
+        {"id": "other", "status": "the quad is mirrored"},
+        {"id": "m7", "status": "ok", "rotation": [[marker_x.x, 0.0, 0.0], [marker_x.y, 0.0, 0.0], [marker_x.z, 0.0, 0.0]], "translation": [t.x, t.y, t.z]},
+    ]});
+    std::fs::write(dir.path().join("poses.json"), poses.to_string()).unwrap();
+    let view_path = dir.path().join("view.toml");
+    std::fs::write(&view_path, "k = 1.0\nwidth = 101\nheight = 101\nfov_deg = 60.0\nface_marker = { poses = \"poses.json\", id = \"m7\" }\n").unwrap();
+    let view = visphere::view::load_view(&view_path).unwrap();
+    let centre = view.input_ray(DVec2::new(50.0, 50.0)).unwrap();
+    assert!((centre - t.normalize()).length() < 1e-12);
+    let right = view.input_ray(DVec2::new(100.0, 50.0)).unwrap();
+    assert!(
+        (right - centre).dot(marker_x) > 0.0,
+        "the marker's x axis should point right"
+    );
+    // A quad without a pose, or a missing id, is a clear error naming the file.
+    for id in ["other", "nope"] {
+        std::fs::write(&view_path, format!("k = 1.0\nwidth = 101\nheight = 101\nfov_deg = 60.0\nface_marker = {{ poses = \"poses.json\", id = \"{id}\" }}\n")).unwrap();
+        let message = visphere::view::load_view(&view_path)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            message.contains("poses.json") && message.contains(id),
+            "{message}"
+        );
+    }
+}
