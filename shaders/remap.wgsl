@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 // Samples a picture through a coordinate map: output pixel i takes the source at map[i] (source
 // pixel position, from `reproject.wgsl` or any exported map), or the background where the entry
-// is REPROJECT_INVALID (any negative coordinate below -0.5 counts as outside).
+// is REPROJECT_INVALID (any negative coordinate below -0.5 counts as outside). 8-bit, 16-bit and
+// float pictures, by pipeline (`output_words`, `sampling_unit_range`).
 //
 // CPU twin: src/cpu/remap.rs. Host side: src/gpu/remap.rs.
 
@@ -20,6 +21,9 @@ struct RemapParams {
 
 // FILTER_* of shaders/shared/sampling.wgsl, fixed per pipeline.
 override filter_kind: u32 = FILTER_BILINEAR;
+// Output words per pixel, fixed per pipeline: 1 packed RGBA8, 2 RGBA16 unorm (pack2x16unorm of
+// RG then BA), 4 RGBA f32 bits.
+override output_words: u32 = 1u;
 
 @compute @workgroup_size(16, 16)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
@@ -33,5 +37,16 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     if all(p >= vec2<f32>(-0.5)) && all(p <= limit) {
         colour = sample_source(params.source_size, p, filter_kind);
     }
-    output_pixels[index] = pack4x8unorm(colour);
+    let base = index * output_words;
+    if output_words == 1u {
+        output_pixels[base] = pack4x8unorm(colour);
+    } else if output_words == 2u {
+        output_pixels[base] = pack2x16unorm(colour.xy);
+        output_pixels[base + 1u] = pack2x16unorm(colour.zw);
+    } else {
+        output_pixels[base] = bitcast<u32>(colour.x);
+        output_pixels[base + 1u] = bitcast<u32>(colour.y);
+        output_pixels[base + 2u] = bitcast<u32>(colour.z);
+        output_pixels[base + 3u] = bitcast<u32>(colour.w);
+    }
 }

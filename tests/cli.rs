@@ -978,3 +978,76 @@ fn rectify_batches_skip_bad_inputs_resume_and_shard() {
         }
     }
 }
+
+#[test]
+fn rectify_keeps_16_bit_and_float_depth() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write(
+        d,
+        "fisheye.toml",
+        "k = 0.0\nwidth = 160\nheight = 120\nfov_deg = 200.0\n",
+    );
+    write(
+        d,
+        "view.toml",
+        "k = 1.0\nwidth = 80\nheight = 60\nfov_deg = 90.0\n",
+    );
+    let deep = image::ImageBuffer::<image::Rgba<u16>, Vec<u16>>::from_fn(160, 120, |x, y| {
+        image::Rgba([(x * 400) as u16, (y * 500) as u16, 1234, 65535])
+    });
+    deep.save(d.join("deep.png")).unwrap();
+    let hdr = visphere::cpu::sampling::FloatImage {
+        width: 160,
+        height: 120,
+        pixels: (0..160 * 120)
+            .map(|i| [(i % 160) as f32 / 20.0, 0.5, 2.5, 1.0])
+            .collect(),
+        unit_range: false,
+    };
+    visphere::io::picture::write_picture_at_depth(
+        &d.join("hdr.exr"),
+        &visphere::io::picture::Picture::Float(hdr),
+    )
+    .unwrap();
+    for device in ["cpu", "auto"] {
+        let out = format!("out-{device}");
+        visphere(
+            d,
+            &[
+                "--device",
+                device,
+                "rectify",
+                "--lens",
+                "fisheye.toml",
+                "--view",
+                "view.toml",
+                "deep.png",
+                "hdr.exr",
+                "--output-dir",
+                &out,
+            ],
+        )
+        .success();
+        match visphere::io::picture::read_picture(&d.join(format!("{out}/deep.png"))).unwrap() {
+            visphere::io::picture::Picture::Rgba16(f) => {
+                let levels: std::collections::BTreeSet<u32> =
+                    f.pixels.iter().map(|p| p[0].to_bits()).collect();
+                assert!(
+                    levels.len() > 256,
+                    "only {} levels: not 16-bit",
+                    levels.len()
+                );
+            }
+            other => panic!("{device}: deep.png came back {}", other.depth_name()),
+        }
+        match visphere::io::picture::read_picture(&d.join(format!("{out}/hdr.exr"))).unwrap() {
+            visphere::io::picture::Picture::Float(f) => assert!(
+                f.pixels
+                    .iter()
+                    .any(|p| p[0] > 5.0 && (p[2] - 2.5).abs() < 1e-5)
+            ),
+            other => panic!("{device}: hdr.exr came back {}", other.depth_name()),
+        }
+    }
+}

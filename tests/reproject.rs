@@ -272,3 +272,67 @@ fn a_view_can_face_a_marker_from_a_pose_result() {
         );
     }
 }
+
+/// 16-bit and float pictures keep their depth through the GPU remap and its CPU twin; float
+/// values above 1 survive.
+#[test]
+fn sixteen_bit_and_float_pictures_round_trip() {
+    use visphere::cpu::sampling::FloatImage;
+    let fisheye = UniversalLens::from_fov(0.0, 200.0, FovAxis::Horizontal, 320, 240).unwrap();
+    let pinhole = UniversalLens::from_fov(1.0, 90.0, FovAxis::Horizontal, 200, 150).unwrap();
+    let view = View::from_yaw_pitch_roll(Projection::Universal(pinhole), 10.0, 5.0, 0.0);
+    let map = visphere::cpu::reproject::reproject_map(&Lens::Universal(fisheye), &view);
+    let gradient = |scale: f32, unit_range: bool| FloatImage {
+        width: 320,
+        height: 240,
+        pixels: (0..320 * 240)
+            .map(|i| {
+                let (x, y) = ((i % 320) as f32 / 319.0, (i / 320) as f32 / 239.0);
+                [x * scale, y * scale, (x * y) * scale, 1.0]
+            })
+            .collect(),
+        unit_range,
+    };
+    for (source, tolerance) in [
+        (gradient(1.0, true), 1.5 / 65535.0),
+        (gradient(4.0, false), 1e-5),
+    ] {
+        for filter in [Filter::Bilinear, Filter::Lanczos3] {
+            let cpu =
+                visphere::cpu::remap::remap_float(&source, &map, filter, Background::default());
+            // 16-bit output resolves steps far finer than 8 bits: the gradient stays smooth.
+            let distinct: std::collections::BTreeSet<u32> =
+                cpu.pixels.iter().map(|p| p[0].to_bits()).collect();
+            assert!(
+                distinct.len() > 1000,
+                "{filter:?}: {} levels",
+                distinct.len()
+            );
+            if !source.unit_range {
+                assert!(
+                    cpu.pixels.iter().any(|p| p[0] > 2.0),
+                    "float values above 1 must survive"
+                );
+            }
+            if let Some(gpu) = common::gpu() {
+                let remapper =
+                    visphere::gpu::remap::GpuRemapper::new(gpu, &map, Background::default())
+                        .unwrap();
+                let out = remapper.remap_float(&source, filter).unwrap();
+                let worst = out
+                    .pixels
+                    .iter()
+                    .zip(&cpu.pixels)
+                    .flat_map(|(a, b)| {
+                        (0..4).map(move |k| (a[k] - b[k]).abs() / b[k].abs().max(1.0))
+                    })
+                    .fold(0.0f32, f32::max);
+                eprintln!(
+                    "{filter:?} unit_range={}: GPU vs CPU worst {worst:.2e}",
+                    source.unit_range
+                );
+                assert!(worst <= tolerance, "{filter:?}: {worst}");
+            }
+        }
+    }
+}

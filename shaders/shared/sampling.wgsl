@@ -15,6 +15,17 @@ const FILTER_BICUBIC: u32 = 2u;
 const FILTER_LANCZOS3: u32 = 3u;
 const PI: f32 = 3.14159265358979;
 
+// Whether bicubic and Lanczos results are clamped to [0, 1]: true for integer pictures, false
+// for float data (set per pipeline).
+override sampling_unit_range: bool = true;
+
+fn clamp_filtered(c: vec4<f32>) -> vec4<f32> {
+    if sampling_unit_range {
+        return clamp(c, vec4<f32>(0.0), vec4<f32>(1.0));
+    }
+    return c;
+}
+
 fn source_texel(size: vec2<u32>, x: i32, y: i32) -> vec4<f32> {
     let cx = u32(clamp(x, 0, i32(size.x) - 1));
     let cy = u32(clamp(y, 0, i32(size.y) - 1));
@@ -69,7 +80,7 @@ fn sample_source(size: vec2<u32>, p: vec2<f32>, kind: u32) -> vec4<f32> {
                 + source_texel(size, x0 + 1, y0 - 1 + j) * wx.z + source_texel(size, x0 + 2, y0 - 1 + j) * wx.w;
             sum += row * wy[j];
         }
-        return clamp(sum, vec4<f32>(0.0), vec4<f32>(1.0));
+        return clamp_filtered(sum);
     }
     // Lanczos-3: 6 x 6 taps at offsets -2..3, separable weights normalised to sum 1.
     let wx_lo = vec3<f32>(lanczos3_weight(-2.0 - f.x), lanczos3_weight(-1.0 - f.x), lanczos3_weight(-f.x));
@@ -85,5 +96,5 @@ fn sample_source(size: vec2<u32>, p: vec2<f32>, kind: u32) -> vec4<f32> {
         sum += row * wy;
         weight_sum += wy * (wx_lo.x + wx_lo.y + wx_lo.z + wx_hi.x + wx_hi.y + wx_hi.z);
     }
-    return clamp(sum / weight_sum, vec4<f32>(0.0), vec4<f32>(1.0));
+    return clamp_filtered(sum / weight_sum);
 }

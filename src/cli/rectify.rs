@@ -14,9 +14,8 @@ use std::sync::mpsc::sync_channel;
 use std::time::Instant;
 
 use anyhow::Context;
-use visphere::cpu::sampling::PackedImage;
 use visphere::gpu::Executor;
-use visphere::io::atomic::write_picture;
+use visphere::io::picture::{Picture, read_picture, write_picture_at_depth};
 use visphere::lens::{Lens, load_lens};
 use visphere::sampling::{Background, Filter};
 use visphere::view::{ReprojectionMap, load_view};
@@ -38,8 +37,9 @@ pub(crate) struct RectifyArgs {
     /// Where the outputs go (created if missing); each keeps its input's stem.
     #[arg(long)]
     output_dir: PathBuf,
-    /// Output format: png, jpg or tif.
-    #[arg(long, default_value = "png")]
+    /// Output format: auto (EXR for EXR inputs, else PNG, 16-bit for 16-bit inputs), png, jpg,
+    /// tif or exr. Depth is kept where the format can: 16-bit PNG/TIFF, float EXR/TIFF.
+    #[arg(long, default_value = "auto")]
     format: String,
     /// Interpolation: nearest, bilinear, bicubic, lanczos3.
     #[arg(long, default_value = "bilinear")]
@@ -66,9 +66,10 @@ enum Outcome {
 }
 
 pub(crate) fn run(args: &RectifyArgs, executor: Executor) -> anyhow::Result<Exit> {
-    let extension = match args.format.as_str() {
-        "png" | "jpg" | "jpeg" | "tif" | "tiff" => args.format.as_str(),
-        other => anyhow::bail!("--format {other}: use png, jpg or tif"),
+    let format = match args.format.as_str() {
+        "auto" => None,
+        "png" | "jpg" | "jpeg" | "tif" | "tiff" | "exr" => Some(args.format.as_str()),
+        other => anyhow::bail!("--format {other}: use auto, png, jpg, tif or exr"),
     };
     let lens = load_lens(&args.lens)?;
     let view = load_view(&args.view)?;
@@ -108,6 +109,13 @@ pub(crate) fn run(args: &RectifyArgs, executor: Executor) -> anyhow::Result<Exit
     let mut outcomes: Vec<Option<Outcome>> = Vec::with_capacity(inputs.len());
     let mut jobs = Vec::new();
     for (index, input) in inputs.iter().enumerate() {
+        let extension = format.unwrap_or_else(|| {
+            let exr = input
+                .extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
+            if exr { "exr" } else { "png" }
+        });
         let output = output_path(&args.output_dir, input, extension);
         let outcome = if same_file(input, &output) {
             Some(Outcome::Failed(
@@ -129,17 +137,13 @@ pub(crate) fn run(args: &RectifyArgs, executor: Executor) -> anyhow::Result<Exit
 
     let progress = Progress::new(jobs.len());
     let results = std::thread::scope(|scope| -> anyhow::Result<Vec<(usize, Outcome)>> {
-        let (decoded_tx, decoded_rx) =
-            sync_channel::<(usize, PathBuf, anyhow::Result<PackedImage>)>(2);
-        let (warped_tx, warped_rx) =
-            sync_channel::<(usize, PathBuf, anyhow::Result<PackedImage>)>(2);
+        let (decoded_tx, decoded_rx) = sync_channel::<(usize, PathBuf, anyhow::Result<Picture>)>(2);
+        let (warped_tx, warped_rx) = sync_channel::<(usize, PathBuf, anyhow::Result<Picture>)>(2);
         let decoder_jobs = &jobs;
         let progress = &progress;
         scope.spawn(move || {
             for (index, input, output) in decoder_jobs {
-                let picture = image::open(input)
-                    .with_context(|| format!("reading {}", input.display()))
-                    .map(|p| PackedImage::from_rgba(&p.into_rgba8()));
+                let picture = read_picture(input).map_err(anyhow::Error::from);
                 if decoded_tx.send((*index, output.clone(), picture)).is_err() {
                     break;
                 }
@@ -149,7 +153,7 @@ pub(crate) fn run(args: &RectifyArgs, executor: Executor) -> anyhow::Result<Exit
             let mut done = Vec::new();
             for (index, output, warped) in warped_rx {
                 let outcome = match warped.and_then(|picture| {
-                    write_picture(&output, &image::DynamicImage::from(picture.to_rgba()))?;
+                    write_picture_at_depth(&output, &picture)?;
                     Ok(())
                 }) {
                     Ok(()) => Outcome::Written,
@@ -201,23 +205,40 @@ pub(crate) fn run(args: &RectifyArgs, executor: Executor) -> anyhow::Result<Exit
 }
 
 fn remap_one(
-    picture: &PackedImage,
+    picture: &Picture,
     map: &ReprojectionMap,
     remapper: Option<&visphere::gpu::remap::GpuRemapper<'_>>,
     args: &RectifyArgs,
-) -> anyhow::Result<PackedImage> {
+) -> anyhow::Result<Picture> {
+    let (width, height) = picture.size();
     anyhow::ensure!(
-        (picture.width, picture.height) == (map.source_width, map.source_height),
-        "the picture is {}x{} but the lens is {}x{}",
-        picture.width,
-        picture.height,
+        (width, height) == (map.source_width, map.source_height),
+        "the picture is {width}x{height} but the lens is {}x{}",
         map.source_width,
         map.source_height
     );
-    Ok(match remapper {
-        Some(gpu) => gpu.remap(picture, args.interpolation)?,
-        None => visphere::cpu::remap::remap(picture, map, args.interpolation, args.background),
+    let (filter, background) = (args.interpolation, args.background);
+    Ok(match (picture, remapper) {
+        (Picture::Rgba8(p), Some(gpu)) => Picture::Rgba8(gpu.remap(p, filter)?),
+        (Picture::Rgba8(p), None) => {
+            Picture::Rgba8(visphere::cpu::remap::remap(p, map, filter, background))
+        }
+        (Picture::Rgba16(f) | Picture::Float(f), Some(gpu)) => {
+            wrap_like(picture, gpu.remap_float(f, filter)?)
+        }
+        (Picture::Rgba16(f) | Picture::Float(f), None) => wrap_like(
+            picture,
+            visphere::cpu::remap::remap_float(f, map, filter, background),
+        ),
     })
+}
+
+/// `image` at the depth of `like`.
+fn wrap_like(like: &Picture, image: visphere::cpu::sampling::FloatImage) -> Picture {
+    match like {
+        Picture::Float(_) => Picture::Float(image),
+        _ => Picture::Rgba16(image),
+    }
 }
 
 fn output_path(dir: &Path, input: &Path, extension: &str) -> PathBuf {

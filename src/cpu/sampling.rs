@@ -37,6 +37,62 @@ impl PackedImage {
     }
 }
 
+/// A picture of 16-bit or float pixels, as RGBA f32 (16-bit values scaled to [0, 1]); the GPU
+/// reads it from an rgba32float texture.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FloatImage {
+    /// Width.
+    pub width: u32,
+    /// Height.
+    pub height: u32,
+    /// Pixels, row-major.
+    pub pixels: Vec<[f32; 4]>,
+    /// Whether the values are confined to [0, 1] (16-bit pictures) rather than float data.
+    pub unit_range: bool,
+}
+
+/// What the filters read: a picture's pixels as RGBA f32, clamped to the edge.
+pub trait Texels: Sync {
+    /// Width.
+    fn width(&self) -> u32;
+    /// Height.
+    fn height(&self) -> u32;
+    /// The pixel at (x, y), which lie inside the picture.
+    fn at(&self, x: u32, y: u32) -> [f32; 4];
+    /// Whether filtered values are clamped to [0, 1] (integer pictures; float data is not).
+    fn unit_range(&self) -> bool;
+}
+
+impl Texels for PackedImage {
+    fn width(&self) -> u32 {
+        self.width
+    }
+    fn height(&self) -> u32 {
+        self.height
+    }
+    fn at(&self, x: u32, y: u32) -> [f32; 4] {
+        unpack(self.pixels[(y * self.width + x) as usize])
+    }
+    fn unit_range(&self) -> bool {
+        true
+    }
+}
+
+impl Texels for FloatImage {
+    fn width(&self) -> u32 {
+        self.width
+    }
+    fn height(&self) -> u32 {
+        self.height
+    }
+    fn at(&self, x: u32, y: u32) -> [f32; 4] {
+        self.pixels[(y * self.width + x) as usize]
+    }
+    fn unit_range(&self) -> bool {
+        self.unit_range
+    }
+}
+
 /// `unpack4x8unorm`.
 fn unpack(p: u32) -> [f32; 4] {
     p.to_le_bytes().map(|b| f32::from(b) / 255.0)
@@ -48,10 +104,10 @@ pub fn pack(c: [f32; 4]) -> u32 {
     u32::from_le_bytes(c.map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8))
 }
 
-fn texel(image: &PackedImage, x: i32, y: i32) -> [f32; 4] {
-    let cx = x.clamp(0, image.width as i32 - 1) as u32;
-    let cy = y.clamp(0, image.height as i32 - 1) as u32;
-    unpack(image.pixels[(cy * image.width + cx) as usize])
+fn texel<T: Texels + ?Sized>(image: &T, x: i32, y: i32) -> [f32; 4] {
+    let cx = x.clamp(0, image.width() as i32 - 1) as u32;
+    let cy = y.clamp(0, image.height() as i32 - 1) as u32;
+    image.at(cx, cy)
 }
 
 fn add_scaled(sum: &mut [f32; 4], c: [f32; 4], w: f32) {
@@ -84,7 +140,7 @@ fn lanczos3_weight(x: f32) -> f32 {
 
 /// The picture at pixel position `p` through `filter`, RGBA in [0, 1].
 #[must_use]
-pub fn sample(image: &PackedImage, p: [f32; 2], filter: Filter) -> [f32; 4] {
+pub fn sample<T: Texels + ?Sized>(image: &T, p: [f32; 2], filter: Filter) -> [f32; 4] {
     if filter == Filter::Nearest {
         return texel(
             image,
@@ -136,5 +192,10 @@ pub fn sample(image: &PackedImage, p: [f32; 2], filter: Filter) -> [f32; 4] {
             sum = sum.map(|v| v / weight_sum);
         }
     }
-    sum.map(|v| v.clamp(0.0, 1.0))
+    // Bicubic and Lanczos overshoot near edges: clamped to [0, 1] for integer pictures.
+    if image.unit_range() {
+        sum.map(|v| v.clamp(0.0, 1.0))
+    } else {
+        sum
+    }
 }

@@ -106,8 +106,8 @@ impl GpuContext {
         let kernels = Kernels {
             bake: bake::BakePipeline::new(&device)?,
             pose: pose::PosePipeline::new(&device)?,
-            warp: sampling::SamplingPipelines::new(&device, "warp", false)?,
-            remap: sampling::SamplingPipelines::new(&device, "remap", true)?,
+            warp: sampling::SamplingPipelines::new(&device, "warp", false, false)?,
+            remap: sampling::SamplingPipelines::new(&device, "remap", true, true)?,
             reproject: reproject::ReprojectPipeline::new(&device)?,
             scene: scene::ScenePipeline::new(&device)?,
         };

@@ -1,28 +1,98 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! Host side shared by the kernels that sample a source picture (`#import sampling`): their
-//! pipelines, one per filter through the `filter_kind` override, on one bind-group layout
-//! (0 uniform parameters, 1 source texture, 2 packed RGBA8 output, and for some kernels 3 a
-//! read-only storage buffer such as a coordinate map), and the buffers of a run.
+//! pipelines, one per filter (the `filter_kind` override) and, for kernels that write several
+//! depths, per depth (the `output_words` override), on one bind-group layout (0 uniform
+//! parameters, 1 source texture, 2 output words, and for some kernels 3 a read-only storage
+//! buffer such as a coordinate map), and the buffers of a run.
 
 use super::GpuContext;
 use super::readback::ResultBuffer;
-use crate::cpu::sampling::PackedImage;
+use crate::cpu::sampling::{FloatImage, PackedImage};
 use crate::error::{Error, Result};
 use crate::sampling::Filter;
 
 /// `@workgroup_size(16, 16)` of every sampling kernel; if changing, also change it there.
 const WORKGROUP_EDGE: u32 = 16;
 
-/// A sampling kernel's pipelines, indexed by `Filter as usize`.
+/// The pixel depth a sampling kernel reads and writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Depth {
+    /// rgba8unorm texture in, packed RGBA8 out (one word per pixel).
+    Rgba8,
+    /// rgba32float texture in (16-bit values scaled to [0, 1]), RGBA16 unorm out (two words).
+    Rgba16,
+    /// rgba32float texture in and out (four words), unclamped.
+    Rgba32Float,
+}
+
+impl Depth {
+    const ALL: [Depth; 3] = [Depth::Rgba8, Depth::Rgba16, Depth::Rgba32Float];
+
+    /// Output words per pixel (`output_words` in the kernels).
+    fn words(self) -> u32 {
+        match self {
+            Depth::Rgba8 => 1,
+            Depth::Rgba16 => 2,
+            Depth::Rgba32Float => 4,
+        }
+    }
+
+    fn texture_format(self) -> wgpu::TextureFormat {
+        match self {
+            Depth::Rgba8 => wgpu::TextureFormat::Rgba8Unorm,
+            Depth::Rgba16 | Depth::Rgba32Float => wgpu::TextureFormat::Rgba32Float,
+        }
+    }
+}
+
+/// A source picture at any depth, as the GPU uploads it.
+pub(crate) enum Source<'a> {
+    /// 8-bit.
+    Packed(&'a PackedImage),
+    /// 16-bit (`unit_range`) or float.
+    Float(&'a FloatImage),
+}
+
+impl Source<'_> {
+    fn size(&self) -> (u32, u32) {
+        match self {
+            Source::Packed(p) => (p.width, p.height),
+            Source::Float(f) => (f.width, f.height),
+        }
+    }
+
+    pub(crate) fn depth(&self) -> Depth {
+        match self {
+            Source::Packed(_) => Depth::Rgba8,
+            Source::Float(f) if f.unit_range => Depth::Rgba16,
+            Source::Float(_) => Depth::Rgba32Float,
+        }
+    }
+
+    fn bytes(&self) -> &[u8] {
+        match self {
+            Source::Packed(p) => bytemuck::cast_slice(&p.pixels),
+            Source::Float(f) => bytemuck::cast_slice(&f.pixels),
+        }
+    }
+}
+
+/// A sampling kernel's pipelines, indexed by depth and `Filter as usize`.
 pub(crate) struct SamplingPipelines {
-    pipelines: [wgpu::ComputePipeline; 4],
+    pipelines: Vec<[wgpu::ComputePipeline; 4]>,
     layout: wgpu::BindGroupLayout,
     label: &'static str,
 }
 
 impl SamplingPipelines {
-    /// Builds kernel `name`'s four pipelines; `with_map` adds binding 3.
-    pub(crate) fn new(device: &wgpu::Device, name: &str, with_map: bool) -> Result<Self> {
+    /// Builds kernel `name`'s pipelines; `with_map` adds binding 3; `all_depths` builds the
+    /// 16-bit and float variants too (the kernel then declares `output_words`).
+    pub(crate) fn new(
+        device: &wgpu::Device,
+        name: &str,
+        with_map: bool,
+        all_depths: bool,
+    ) -> Result<Self> {
         let label = super::shader::kernel(name)?.label;
         let entry = |binding, ty| wgpu::BindGroupLayoutEntry {
             binding,
@@ -66,33 +136,59 @@ impl SamplingPipelines {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let build = |filter: Filter| {
-            GpuContext::build_pipeline_with(
-                device,
-                name,
-                Some(&pipeline_layout),
-                &[("filter_kind", f64::from(filter as u32))],
-            )
+        let depths: &[Depth] = if all_depths {
+            &Depth::ALL
+        } else {
+            &Depth::ALL[..1]
         };
-        let pipelines = [
-            build(Filter::Nearest)?,
-            build(Filter::Bilinear)?,
-            build(Filter::Bicubic)?,
-            build(Filter::Lanczos3)?,
-        ];
+        let mut pipelines = Vec::new();
+        for depth in depths {
+            let build = |filter: Filter| {
+                let mut constants = vec![("filter_kind", f64::from(filter as u32))];
+                if all_depths {
+                    constants.push(("output_words", f64::from(depth.words())));
+                    constants.push((
+                        "sampling_unit_range",
+                        if *depth == Depth::Rgba32Float {
+                            0.0
+                        } else {
+                            1.0
+                        },
+                    ));
+                }
+                GpuContext::build_pipeline_with(device, name, Some(&pipeline_layout), &constants)
+            };
+            pipelines.push([
+                build(Filter::Nearest)?,
+                build(Filter::Bilinear)?,
+                build(Filter::Bicubic)?,
+                build(Filter::Lanczos3)?,
+            ]);
+        }
         Ok(SamplingPipelines {
             pipelines,
             layout,
             label,
         })
     }
+
+    fn pipeline(&self, depth: Depth, filter: Filter) -> Result<&wgpu::ComputePipeline> {
+        let index = Depth::ALL.iter().position(|d| *d == depth).unwrap_or(0);
+        self.pipelines
+            .get(index)
+            .map(|p| &p[filter as usize])
+            .ok_or_else(|| {
+                Error::Unsupported(format!("{} samples 8-bit pictures only", self.label))
+            })
+    }
 }
 
-/// The buffers of a sampling kernel for one source and output size, allocated once so a batch of
-/// pictures of that size pays for allocation (and first-touch page faults) once.
+/// The buffers of a sampling kernel for one source size, depth and output size, allocated once
+/// so a batch of pictures pays for allocation (and first-touch page faults) once.
 pub(crate) struct SamplingRun {
     source_size: (u32, u32),
     output_size: (u32, u32),
+    depth: Depth,
     uniform: wgpu::Buffer,
     input: wgpu::Texture,
     output: ResultBuffer,
@@ -106,11 +202,13 @@ impl SamplingRun {
         uniform_size: u64,
         source_size: (u32, u32),
         output_size: (u32, u32),
+        depth: Depth,
         map: Option<&wgpu::Buffer>,
     ) -> Result<Self> {
         let device = &context.device;
         let limits = device.limits();
-        let out_bytes = u64::from(output_size.0) * u64::from(output_size.1) * 4;
+        let out_bytes =
+            u64::from(output_size.0) * u64::from(output_size.1) * 4 * u64::from(depth.words());
         let max_side = limits.max_texture_dimension_2d;
         if out_bytes == 0
             || out_bytes > limits.max_storage_buffer_binding_size
@@ -118,7 +216,7 @@ impl SamplingRun {
             || source_size.1 > max_side
         {
             return Err(Error::Unsupported(format!(
-                "a {}x{} to {}x{} picture exceeds this GPU's limits ({max_side}-pixel textures, {}-byte buffers)",
+                "a {}x{} to {}x{} picture at this depth exceeds this GPU's limits ({max_side}-pixel textures, {}-byte buffers)",
                 source_size.0,
                 source_size.1,
                 output_size.0,
@@ -142,7 +240,7 @@ impl SamplingRun {
             mip_level_count: 1,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::Rgba8Unorm,
+            format: depth.texture_format(),
             usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
             view_formats: &[],
         });
@@ -176,6 +274,7 @@ impl SamplingRun {
         Ok(SamplingRun {
             source_size,
             output_size,
+            depth,
             uniform,
             input,
             output,
@@ -183,23 +282,34 @@ impl SamplingRun {
         })
     }
 
-    /// Uploads `source` and `params`, runs the kernel with `filter`, and reads the output back.
+    /// Uploads `source` and `params`, runs the kernel with `filter`, and returns the output words.
     pub(crate) fn run(
         &self,
         context: &GpuContext,
         pipelines: &SamplingPipelines,
         params: &[u8],
-        source: &PackedImage,
+        source: Source<'_>,
         filter: Filter,
-    ) -> Result<PackedImage> {
-        if (source.width, source.height) != self.source_size {
+    ) -> Result<Vec<u32>> {
+        if source.size() != self.source_size || source.depth() != self.depth {
             return Err(Error::Unsupported(format!(
-                "prepared for {}x{} pictures, not {}x{}",
-                self.source_size.0, self.source_size.1, source.width, source.height
+                "prepared for {}x{} {:?} pictures, not {}x{} {:?}",
+                self.source_size.0,
+                self.source_size.1,
+                self.depth,
+                source.size().0,
+                source.size().1,
+                source.depth()
             )));
         }
+        let pipeline = pipelines.pipeline(self.depth, filter)?;
         let queue = &context.queue;
         queue.write_buffer(&self.uniform, 0, params);
+        let texel_bytes = match self.depth {
+            Depth::Rgba8 => 4,
+            Depth::Rgba16 | Depth::Rgba32Float => 16,
+        };
+        let (sw, sh) = self.source_size;
         queue.write_texture(
             wgpu::TexelCopyTextureInfo {
                 texture: &self.input,
@@ -207,15 +317,15 @@ impl SamplingRun {
                 origin: wgpu::Origin3d::ZERO,
                 aspect: wgpu::TextureAspect::All,
             },
-            bytemuck::cast_slice(&source.pixels),
+            source.bytes(),
             wgpu::TexelCopyBufferLayout {
                 offset: 0,
-                bytes_per_row: Some(source.width * 4),
-                rows_per_image: Some(source.height),
+                bytes_per_row: Some(sw * texel_bytes),
+                rows_per_image: Some(sh),
             },
             wgpu::Extent3d {
-                width: source.width,
-                height: source.height,
+                width: sw,
+                height: sh,
                 depth_or_array_layers: 1,
             },
         );
@@ -230,7 +340,7 @@ impl SamplingRun {
                 label: Some(pipelines.label),
                 timestamp_writes: None,
             });
-            pass.set_pipeline(&pipelines.pipelines[filter as usize]);
+            pass.set_pipeline(pipeline);
             pass.set_bind_group(0, &self.bind_group, &[]);
             pass.dispatch_workgroups(
                 width.div_ceil(WORKGROUP_EDGE),
@@ -238,16 +348,15 @@ impl SamplingRun {
                 1,
             );
         }
-        let out_bytes = u64::from(width) * u64::from(height) * 4;
+        let out_bytes = u64::from(width) * u64::from(height) * 4 * u64::from(self.depth.words());
         self.output.encode_copy(&mut encoder, out_bytes);
         queue.submit([encoder.finish()]);
-        let pixels =
-            self.output
-                .read(context, out_bytes, bytemuck::pod_collect_to_vec::<u8, u32>)?;
-        Ok(PackedImage {
-            width,
-            height,
-            pixels,
-        })
+        self.output
+            .read(context, out_bytes, bytemuck::pod_collect_to_vec::<u8, u32>)
+    }
+
+    /// The output size.
+    pub(crate) fn output_size(&self) -> (u32, u32) {
+        self.output_size
     }
 }

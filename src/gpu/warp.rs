@@ -5,7 +5,7 @@
 use glam::DMat3;
 
 use super::GpuContext;
-use super::sampling::SamplingRun;
+use super::sampling::{Depth, SamplingRun, Source};
 use super::uniforms::WarpParamsGpu;
 use crate::cpu::sampling::PackedImage;
 use crate::error::Result;
@@ -32,6 +32,7 @@ impl<'a> GpuWarper<'a> {
             uniform_size,
             source_size,
             output_size,
+            Depth::Rgba8,
             None,
         )?;
         Ok(GpuWarper {
@@ -59,13 +60,19 @@ impl<'a> GpuWarper<'a> {
             output_size: [self.output_size.0, self.output_size.1],
             background: background.0,
         };
-        self.run.run(
+        let pixels = self.run.run(
             self.context,
             &self.context.kernels.warp,
             bytemuck::bytes_of(&params),
-            source,
+            Source::Packed(source),
             filter,
-        )
+        )?;
+        let (width, height) = self.run.output_size();
+        Ok(PackedImage {
+            width,
+            height,
+            pixels,
+        })
     }
 }
 

@@ -2,5 +2,6 @@
 //! Files: atomic output and the vector-map formats.
 
 pub mod atomic;
+pub mod picture;
 pub mod remap_maps;
 pub mod vector_map;

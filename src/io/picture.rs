@@ -1,0 +1,158 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Pictures at their own depth: 8-bit (JPEG, PNG, TIFF), 16-bit (PNG, TIFF) and float (EXR,
+//! float TIFF), read and written without losing precision. Colour channels pass through as they
+//! are (no colour management); missing alpha reads as opaque.
+
+use std::path::Path;
+
+use crate::cpu::sampling::{FloatImage, PackedImage};
+use crate::error::{Error, Result};
+use crate::io::atomic::{write_atomically, write_picture};
+
+/// A picture at its depth.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Picture {
+    /// 8 bits per channel.
+    Rgba8(PackedImage),
+    /// 16 bits per channel, as [0, 1] floats (`unit_range`).
+    Rgba16(FloatImage),
+    /// Float channels.
+    Float(FloatImage),
+}
+
+impl Picture {
+    /// Width and height.
+    #[must_use]
+    pub fn size(&self) -> (u32, u32) {
+        match self {
+            Picture::Rgba8(p) => (p.width, p.height),
+            Picture::Rgba16(f) | Picture::Float(f) => (f.width, f.height),
+        }
+    }
+
+    /// "8-bit", "16-bit" or "float".
+    #[must_use]
+    pub fn depth_name(&self) -> &'static str {
+        match self {
+            Picture::Rgba8(_) => "8-bit",
+            Picture::Rgba16(_) => "16-bit",
+            Picture::Float(_) => "float",
+        }
+    }
+}
+
+/// Reads a picture at its own depth (`.exr` through the EXR reader, the rest through `image`).
+pub fn read_picture(path: &Path) -> Result<Picture> {
+    let is_exr = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
+    if is_exr {
+        let (width, height, texels) = crate::io::vector_map::read_rgba_exr(path)?;
+        let pixels = texels.iter().map(|t| t.to_array()).collect();
+        return Ok(Picture::Float(FloatImage {
+            width,
+            height,
+            pixels,
+            unit_range: false,
+        }));
+    }
+    let image =
+        image::open(path).map_err(|e| Error::format(path, format!("reading the picture: {e}")))?;
+    use image::DynamicImage as D;
+    Ok(match image {
+        D::ImageLuma16(_) | D::ImageLumaA16(_) | D::ImageRgb16(_) | D::ImageRgba16(_) => {
+            let rgba = image.to_rgba16();
+            let (width, height) = rgba.dimensions();
+            let pixels = rgba
+                .pixels()
+                .map(|p| p.0.map(|v| f32::from(v) / 65535.0))
+                .collect();
+            Picture::Rgba16(FloatImage {
+                width,
+                height,
+                pixels,
+                unit_range: true,
+            })
+        }
+        D::ImageRgb32F(_) | D::ImageRgba32F(_) => {
+            let rgba = image.to_rgba32f();
+            let (width, height) = rgba.dimensions();
+            Picture::Float(FloatImage {
+                width,
+                height,
+                pixels: rgba.pixels().map(|p| p.0).collect(),
+                unit_range: false,
+            })
+        }
+        other => Picture::Rgba8(PackedImage::from_rgba(&other.into_rgba8())),
+    })
+}
+
+/// Writes a picture in the format its extension names, keeping its depth where the format can:
+/// 16-bit to PNG or TIFF, float to EXR or TIFF; JPEG is always 8-bit, PNG at most 16-bit.
+pub fn write_picture_at_depth(path: &Path, picture: &Picture) -> Result<()> {
+    let extension = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .unwrap_or_default();
+    let to16 = |f: &FloatImage| {
+        let data: Vec<u16> = f
+            .pixels
+            .iter()
+            .flat_map(|p| p.map(|v| (v.clamp(0.0, 1.0) * 65535.0).round() as u16))
+            .collect();
+        image::DynamicImage::ImageRgba16(
+            image::ImageBuffer::from_raw(f.width, f.height, data).unwrap_or_default(),
+        )
+    };
+    match (picture, extension.as_str()) {
+        (Picture::Rgba8(p), "exr") => {
+            let f = FloatImage {
+                width: p.width,
+                height: p.height,
+                pixels: p
+                    .pixels
+                    .iter()
+                    .map(|v| v.to_le_bytes().map(|b| f32::from(b) / 255.0))
+                    .collect(),
+                unit_range: true,
+            };
+            write_exr(path, &f)
+        }
+        (Picture::Rgba16(f) | Picture::Float(f), "exr") => write_exr(path, f),
+        (Picture::Rgba8(p), _) => write_picture(path, &image::DynamicImage::from(p.to_rgba())),
+        (Picture::Rgba16(f), "jpg" | "jpeg") | (Picture::Float(f), "jpg" | "jpeg") => {
+            write_picture(path, &image::DynamicImage::ImageRgba8(to16(f).to_rgba8()))
+        }
+        (Picture::Float(f), "tif" | "tiff") => {
+            let data: Vec<f32> = f.pixels.iter().flatten().copied().collect();
+            let image = image::DynamicImage::ImageRgba32F(
+                image::ImageBuffer::from_raw(f.width, f.height, data).unwrap_or_default(),
+            );
+            write_picture(path, &image)
+        }
+        (Picture::Rgba16(f) | Picture::Float(f), _) => write_picture(path, &to16(f)),
+    }
+}
+
+fn write_exr(path: &Path, f: &FloatImage) -> Result<()> {
+    use exr::prelude::*;
+    let width = f.width as usize;
+    write_atomically(path, |w| {
+        let channels = SpecificChannels::rgba(|p: Vec2<usize>| {
+            let c = f.pixels[p.y() * width + p.x()];
+            (c[0], c[1], c[2], c[3])
+        });
+        Image::from_layer(Layer::new(
+            (width, f.height as usize),
+            LayerAttributes::named("rgba"),
+            Encoding::FAST_LOSSLESS,
+            channels,
+        ))
+        .write()
+        .to_buffered(w)
+        .map_err(|e| crate::error::Error::format(path, format!("writing EXR: {e}")))
+    })
+}
