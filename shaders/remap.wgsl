@@ -13,6 +13,11 @@ struct RemapParams {
     source_size: vec2<u32>,
     output_size: vec2<u32>,
     background: vec4<f32>,
+    // N for N x N supersampling (1: one sample per pixel); then three pads.
+    supersample: u32,
+    pad0: u32,
+    pad1: u32,
+    pad2: u32,
 }
 
 @group(0) @binding(0) var<uniform> params: RemapParams;
@@ -25,6 +30,45 @@ override filter_kind: u32 = FILTER_BILINEAR;
 // RG then BA), 4 RGBA f32 bits.
 override output_words: u32 = 1u;
 
+fn inside(p: vec2<f32>) -> bool {
+    return all(p >= vec2<f32>(-0.5)) && all(p <= vec2<f32>(params.source_size) - vec2<f32>(0.5));
+}
+
+// The average of N x N samples spread over the output pixel, placed through the map's local
+// derivative: sub-pixel offset o lands at p + o.x * dx + o.y * dy, with dx and dy the map's
+// forward differences (backward at the last row and column). Where a neighbour has no source,
+// or N = 1, the single sample at p.
+fn supersampled(index: u32, pixel: vec2<u32>, p: vec2<f32>) -> vec4<f32> {
+    let n = params.supersample;
+    let w = params.output_size.x;
+    if n <= 1u {
+        return sample_source(params.source_size, p, filter_kind);
+    }
+    var dx = vec2<f32>(0.0);
+    if pixel.x + 1u < w {
+        dx = map[index + 1u] - p;
+    } else if pixel.x > 0u {
+        dx = p - map[index - 1u];
+    }
+    var dy = vec2<f32>(0.0);
+    if pixel.y + 1u < params.output_size.y {
+        dy = map[index + w] - p;
+    } else if pixel.y > 0u {
+        dy = p - map[index - w];
+    }
+    if !inside(p + dx) || !inside(p + dy) || !inside(p - dx) || !inside(p - dy) {
+        return sample_source(params.source_size, p, filter_kind);
+    }
+    var sum = vec4<f32>(0.0);
+    for (var j = 0u; j < n; j++) {
+        for (var i = 0u; i < n; i++) {
+            let o = (vec2<f32>(f32(i), f32(j)) + vec2<f32>(0.5)) / f32(n) - vec2<f32>(0.5);
+            sum += sample_source(params.source_size, p + dx * o.x + dy * o.y, filter_kind);
+        }
+    }
+    return sum / f32(n * n);
+}
+
 @compute @workgroup_size(16, 16)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     if id.x >= params.output_size.x || id.y >= params.output_size.y {
@@ -35,7 +79,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let limit = vec2<f32>(params.source_size) - vec2<f32>(0.5);
     var colour = params.background;
     if all(p >= vec2<f32>(-0.5)) && all(p <= limit) {
-        colour = sample_source(params.source_size, p, filter_kind);
+        colour = supersampled(index, id.xy, p);
     }
     let base = index * output_words;
     if output_words == 1u {

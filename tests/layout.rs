@@ -364,6 +364,8 @@ fn probe() {
         source_size: [11, 12],
         output_size: [13, 14],
         background: [0.5, 0.25, 0.125, 1.0],
+        supersample: 3,
+        pad: [7, 8, 9],
     };
     let remap_probe = r#"
 @compute @workgroup_size(1)
@@ -376,12 +378,16 @@ fn probe() {
     output_pixels[5] = bitcast<u32>(params.background.y);
     output_pixels[6] = bitcast<u32>(params.background.z);
     output_pixels[7] = bitcast<u32>(params.background.w);
+    output_pixels[8] = params.supersample;
+    output_pixels[9] = params.pad0;
+    output_pixels[10] = params.pad1;
+    output_pixels[11] = params.pad2;
 }
 "#;
-    let Some(words) = probe("remap", remap_probe, bytemuck::bytes_of(&remap), 2, 8) else {
+    let Some(words) = probe("remap", remap_probe, bytemuck::bytes_of(&remap), 2, 12) else {
         return;
     };
-    assert_eq!(std::mem::size_of::<RemapParamsGpu>(), 32);
+    assert_eq!(std::mem::size_of::<RemapParamsGpu>(), 48);
     assert_eq!(
         words,
         bytemuck::cast_slice::<_, u32>(bytemuck::bytes_of(&remap))

@@ -336,3 +336,62 @@ fn sixteen_bit_and_float_pictures_round_trip() {
         }
     }
 }
+
+/// Where the view squeezes many source pixels into one, supersampling averages them instead of
+/// aliasing: a one-pixel checkerboard comes out close to its mean grey.
+#[test]
+fn supersampling_suppresses_aliasing() {
+    let fisheye = UniversalLens::from_fov(0.0, 200.0, FovAxis::Horizontal, 800, 800).unwrap();
+    let pinhole = UniversalLens::from_fov(1.0, 120.0, FovAxis::Horizontal, 100, 100).unwrap();
+    let view = View::from_yaw_pitch_roll(Projection::Universal(pinhole), 0.0, 0.0, 0.0);
+    let map = visphere::cpu::reproject::reproject_map(&Lens::Universal(fisheye), &view);
+    let checker = PackedImage::from_rgba(&RgbaImage::from_fn(800, 800, |x, y| {
+        if (x + y) % 2 == 0 {
+            Rgba([255, 255, 255, 255])
+        } else {
+            Rgba([0, 0, 0, 255])
+        }
+    }));
+    let spread = |p: &PackedImage| {
+        let values: Vec<f64> = p
+            .pixels
+            .iter()
+            .map(|v| f64::from(v.to_le_bytes()[0]))
+            .collect();
+        let mean = values.iter().sum::<f64>() / values.len() as f64;
+        (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / values.len() as f64).sqrt()
+    };
+    let plain = visphere::cpu::remap::remap(&checker, &map, Filter::Nearest, Background::default());
+    let smooth = visphere::cpu::remap::remap_supersampled(
+        &checker,
+        &map,
+        Filter::Nearest,
+        Background::default(),
+        4,
+    );
+    eprintln!(
+        "checker spread: {:.1} plain, {:.1} with 4x4 supersampling",
+        spread(&plain),
+        spread(&smooth)
+    );
+    assert!(spread(&smooth) < 0.4 * spread(&plain));
+    if let Some(gpu) = common::gpu() {
+        let remapper = visphere::gpu::remap::GpuRemapper::new(gpu, &map, Background::default())
+            .unwrap()
+            .with_supersample(4);
+        let out = remapper.remap(&checker, Filter::Nearest).unwrap();
+        let off = out
+            .pixels
+            .iter()
+            .zip(&smooth.pixels)
+            .filter(|(a, b)| {
+                a.to_le_bytes()
+                    .iter()
+                    .zip(b.to_le_bytes())
+                    .any(|(x, y)| x.abs_diff(y) > 1)
+            })
+            .count();
+        // Nearest taps on a one-pixel checker flip at f32 rounding: allow a few.
+        assert!(off * 20 < out.pixels.len(), "{off} pixels differ");
+    }
+}

@@ -44,6 +44,10 @@ pub(crate) struct RectifyArgs {
     /// Interpolation: nearest, bilinear, bicubic, lanczos3.
     #[arg(long, default_value = "bilinear")]
     interpolation: Filter,
+    /// Samples per pixel, N x N, placed through the map's local derivative: against aliasing
+    /// where the view squeezes many input pixels into one.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=8))]
+    supersample: u32,
     /// Colour where a ray has no source: transparent, black, white, #rrggbb[aa].
     #[arg(long, default_value = "transparent")]
     background: Background,
@@ -102,7 +106,10 @@ pub(crate) fn run(args: &RectifyArgs, executor: Executor) -> anyhow::Result<Exit
     );
     let remapper = executor
         .gpu()
-        .map(|gpu| visphere::gpu::remap::GpuRemapper::new(gpu, &map, args.background))
+        .map(|gpu| {
+            visphere::gpu::remap::GpuRemapper::new(gpu, &map, args.background)
+                .map(|r| r.with_supersample(args.supersample))
+        })
         .transpose()?;
 
     // Plan: outputs that exist are skipped or refused before any work.
@@ -217,18 +224,18 @@ fn remap_one(
         map.source_width,
         map.source_height
     );
-    let (filter, background) = (args.interpolation, args.background);
+    let (filter, background, n) = (args.interpolation, args.background, args.supersample);
     Ok(match (picture, remapper) {
         (Picture::Rgba8(p), Some(gpu)) => Picture::Rgba8(gpu.remap(p, filter)?),
-        (Picture::Rgba8(p), None) => {
-            Picture::Rgba8(visphere::cpu::remap::remap(p, map, filter, background))
-        }
+        (Picture::Rgba8(p), None) => Picture::Rgba8(visphere::cpu::remap::remap_supersampled(
+            p, map, filter, background, n,
+        )),
         (Picture::Rgba16(f) | Picture::Float(f), Some(gpu)) => {
             wrap_like(picture, gpu.remap_float(f, filter)?)
         }
         (Picture::Rgba16(f) | Picture::Float(f), None) => wrap_like(
             picture,
-            visphere::cpu::remap::remap_float(f, map, filter, background),
+            visphere::cpu::remap::remap_float_supersampled(f, map, filter, background, n),
         ),
     })
 }

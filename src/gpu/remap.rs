@@ -49,6 +49,8 @@ impl<'a> GpuRemapper<'a> {
             source_size: [map.source_width, map.source_height],
             output_size: [map.width, map.height],
             background: background.0,
+            supersample: 1,
+            pad: [0; 3],
         };
         let sizes = (
             (map.source_width, map.source_height),
@@ -61,6 +63,13 @@ impl<'a> GpuRemapper<'a> {
             params,
             runs: RefCell::new(Vec::new()),
         })
+    }
+
+    /// Takes `n` x `n` samples a pixel (see `supersampled` in remap.wgsl); 1 by default.
+    #[must_use]
+    pub fn with_supersample(mut self, n: u32) -> Self {
+        self.params.supersample = n.max(1);
+        self
     }
 
     fn run(&self, source: Source<'_>, filter: Filter) -> Result<Vec<u32>> {

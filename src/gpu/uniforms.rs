@@ -154,6 +154,10 @@ pub struct RemapParamsGpu {
     pub output_size: [u32; 2],
     /// Background colour, RGBA in [0, 1].
     pub background: [f32; 4],
+    /// N for N x N supersampling (1: none).
+    pub supersample: u32,
+    /// Padding.
+    pub pad: [u32; 3],
 }
 
 /// Parameters of the scene kernel.
