@@ -7,6 +7,7 @@
 //! open a device of their own.
 
 pub mod bake;
+mod grid;
 pub mod pose;
 mod readback;
 pub mod remap;
@@ -45,8 +46,8 @@ pub(crate) struct Kernels {
     pub(crate) pose: pose::PosePipeline,
     pub(crate) warp: sampling::SamplingPipelines,
     pub(crate) remap: sampling::SamplingPipelines,
-    pub(crate) reproject: reproject::ReprojectPipeline,
-    pub(crate) scene: scene::ScenePipeline,
+    pub(crate) reproject: grid::GridKernel,
+    pub(crate) scene: grid::GridKernel,
 }
 
 impl std::fmt::Debug for GpuContext {
@@ -108,8 +109,8 @@ impl GpuContext {
             pose: pose::PosePipeline::new(&device)?,
             warp: sampling::SamplingPipelines::new(&device, "warp", false, false)?,
             remap: sampling::SamplingPipelines::new(&device, "remap", true, true)?,
-            reproject: reproject::ReprojectPipeline::new(&device)?,
-            scene: scene::ScenePipeline::new(&device)?,
+            reproject: grid::GridKernel::new(&device, "reproject")?,
+            scene: grid::GridKernel::new(&device, "scene")?,
         };
         Ok(GpuContext {
             instance,

@@ -1,0 +1,89 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Host side shared by the kernels that take a uniform at binding 0, write one output buffer at
+//! binding 1, and run one invocation per output pixel in 16 x 16 workgroups
+//! (`reproject.wgsl`, `scene.wgsl`).
+
+use wgpu::util::DeviceExt;
+
+use super::GpuContext;
+use super::readback::ResultBuffer;
+use crate::error::{Error, Result};
+
+/// `@workgroup_size(16, 16)` of these kernels; if changing, also change it there.
+const WORKGROUP_EDGE: u32 = 16;
+
+/// A per-pixel kernel's pipeline.
+pub(crate) struct GridKernel {
+    pipeline: wgpu::ComputePipeline,
+    layout: wgpu::BindGroupLayout,
+    label: &'static str,
+}
+
+impl GridKernel {
+    pub(crate) fn new(device: &wgpu::Device, name: &str) -> Result<Self> {
+        let label = super::shader::kernel(name)?.label;
+        let pipeline = GpuContext::build_pipeline(device, name)?;
+        let layout = pipeline.get_bind_group_layout(0);
+        Ok(GridKernel {
+            pipeline,
+            layout,
+            label,
+        })
+    }
+
+    /// Runs the kernel over `size` pixels with `params`, returning its `out_bytes` of output.
+    pub(crate) fn run(
+        &self,
+        context: &GpuContext,
+        params: &[u8],
+        size: (u32, u32),
+        out_bytes: u64,
+    ) -> Result<Vec<u8>> {
+        let device = &context.device;
+        if out_bytes == 0 || out_bytes > device.limits().max_storage_buffer_binding_size {
+            return Err(Error::Unsupported(format!(
+                "{}: a {}x{} output of {out_bytes} bytes exceeds this GPU's buffer binding",
+                self.label, size.0, size.1
+            )));
+        }
+        let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(self.label),
+            contents: params,
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let output = ResultBuffer::new(context, self.label, out_bytes);
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(self.label),
+            layout: &self.layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: uniform.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: output.storage().as_entire_binding(),
+                },
+            ],
+        });
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some(self.label),
+        });
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some(self.label),
+                timestamp_writes: None,
+            });
+            pass.set_pipeline(&self.pipeline);
+            pass.set_bind_group(0, &bind_group, &[]);
+            pass.dispatch_workgroups(
+                size.0.div_ceil(WORKGROUP_EDGE),
+                size.1.div_ceil(WORKGROUP_EDGE),
+                1,
+            );
+        }
+        output.encode_copy(&mut encoder, out_bytes);
+        context.queue.submit([encoder.finish()]);
+        output.read(context, out_bytes, <[u8]>::to_vec)
+    }
+}
