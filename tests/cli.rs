@@ -1051,3 +1051,62 @@ fn rectify_keeps_16_bit_and_float_depth() {
         }
     }
 }
+
+/// A picture wider than the GPU's largest texture (16384 px on lavapipe) is still reprojected:
+/// on the CPU path, with the same result a smaller picture would get.
+#[test]
+fn rectify_handles_pictures_beyond_the_gpu_texture_limit() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write(
+        d,
+        "wide.toml",
+        "k = 0.0\nwidth = 17000\nheight = 8\nfov_deg = 300.0\n",
+    );
+    // An odd height puts a row of pixel centres on the equator, inside the thin picture.
+    write(
+        d,
+        "view.toml",
+        "projection = \"equirectangular\"\nwidth = 64\nheight = 33\n",
+    );
+    image::RgbaImage::from_fn(17000, 8, |x, _| {
+        image::Rgba([(x % 256) as u8, 100, 50, 255])
+    })
+    .save(d.join("wide.png"))
+    .unwrap();
+    let run = visphere(
+        d,
+        &[
+            "rectify",
+            "--lens",
+            "wide.toml",
+            "--view",
+            "view.toml",
+            "wide.png",
+            "--output-dir",
+            "out",
+        ],
+    )
+    .success();
+    assert!(run.stderr().contains("1 written"), "{}", run.stderr());
+    let gpu_out = image::open(d.join("out/wide.png")).unwrap().into_rgba8();
+    visphere(
+        d,
+        &[
+            "--device",
+            "cpu",
+            "rectify",
+            "--lens",
+            "wide.toml",
+            "--view",
+            "view.toml",
+            "wide.png",
+            "--output-dir",
+            "cpu",
+        ],
+    )
+    .success();
+    let cpu_out = image::open(d.join("cpu/wide.png")).unwrap().into_rgba8();
+    assert_eq!(gpu_out, cpu_out);
+    assert!(gpu_out.pixels().any(|p| p[3] == 255), "nothing was sampled");
+}

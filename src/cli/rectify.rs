@@ -104,13 +104,19 @@ pub(crate) fn run(args: &RectifyArgs, executor: Executor) -> anyhow::Result<Exit
             "cpu"
         }
     );
-    let remapper = executor
+    // A map beyond the GPU's buffer limits runs on the CPU path instead, with a notice.
+    let remapper = match executor
         .gpu()
-        .map(|gpu| {
-            visphere::gpu::remap::GpuRemapper::new(gpu, &map, args.background)
-                .map(|r| r.with_supersample(args.supersample))
-        })
-        .transpose()?;
+        .map(|gpu| visphere::gpu::remap::GpuRemapper::new(gpu, &map, args.background))
+    {
+        Some(Ok(remapper)) => Some(remapper.with_supersample(args.supersample)),
+        Some(Err(visphere::Error::Unsupported(reason))) => {
+            eprintln!("visphere: notice: {reason}; sampling on the CPU path");
+            None
+        }
+        Some(Err(error)) => return Err(error.into()),
+        None => None,
+    };
 
     // Plan: outputs that exist are skipped or refused before any work.
     let mut outcomes: Vec<Option<Outcome>> = Vec::with_capacity(inputs.len());
@@ -225,15 +231,26 @@ fn remap_one(
         map.source_height
     );
     let (filter, background, n) = (args.interpolation, args.background, args.supersample);
-    Ok(match (picture, remapper) {
-        (Picture::Rgba8(p), Some(gpu)) => Picture::Rgba8(gpu.remap(p, filter)?),
-        (Picture::Rgba8(p), None) => Picture::Rgba8(visphere::cpu::remap::remap_supersampled(
+    // Pictures beyond the GPU's texture or buffer limits (16384 px a side on lavapipe) are
+    // sampled on the CPU path, which has no such limit.
+    let gpu_result = match (picture, remapper) {
+        (Picture::Rgba8(p), Some(gpu)) => Some(gpu.remap(p, filter).map(Picture::Rgba8)),
+        (Picture::Rgba16(f) | Picture::Float(f), Some(gpu)) => Some(
+            gpu.remap_float(f, filter)
+                .map(|image| wrap_like(picture, image)),
+        ),
+        _ => None,
+    };
+    match gpu_result {
+        Some(Ok(done)) => return Ok(done),
+        Some(Err(visphere::Error::Unsupported(_))) | None => {}
+        Some(Err(error)) => return Err(error.into()),
+    }
+    Ok(match picture {
+        Picture::Rgba8(p) => Picture::Rgba8(visphere::cpu::remap::remap_supersampled(
             p, map, filter, background, n,
         )),
-        (Picture::Rgba16(f) | Picture::Float(f), Some(gpu)) => {
-            wrap_like(picture, gpu.remap_float(f, filter)?)
-        }
-        (Picture::Rgba16(f) | Picture::Float(f), None) => wrap_like(
+        Picture::Rgba16(f) | Picture::Float(f) => wrap_like(
             picture,
             visphere::cpu::remap::remap_float_supersampled(f, map, filter, background, n),
         ),
