@@ -20,6 +20,9 @@ const WORKGROUP_EDGE: u32 = 16;
 /// Bytes per texel: vec4<f32>.
 const TEXEL_BYTES: u64 = 16;
 const LABEL: &str = "visphere.bake";
+/// Largest band by default: big enough that dispatch overhead is negligible, small enough that
+/// allocating and first touching the band buffer (page faults on CPU adapters) stays cheap.
+const DEFAULT_BAND_BYTES: u64 = 16 << 20;
 
 /// The bake kernel's pipeline.
 pub(crate) struct BakePipeline {
@@ -47,9 +50,10 @@ pub struct GpuBake<'a> {
 }
 
 impl<'a> GpuBake<'a> {
-    /// Allocates the band buffers for `lens`, bands as tall as the binding limit allows.
+    /// Allocates the band buffers for `lens`, bands of about 16 MiB.
     pub fn new(context: &'a GpuContext, lens: &UniversalLens) -> Result<Self> {
-        Self::with_max_band_rows(context, lens, u32::MAX)
+        let rows = (DEFAULT_BAND_BYTES / (u64::from(lens.width) * TEXEL_BYTES)).max(1);
+        Self::with_max_band_rows(context, lens, u32::try_from(rows).unwrap_or(u32::MAX))
     }
 
     /// As [`GpuBake::new`], with bands of at most `max_rows` rows (less memory, more dispatches).
