@@ -4,7 +4,8 @@
 // is REPROJECT_INVALID (any negative coordinate below -0.5 counts as outside). 8-bit, 16-bit and
 // float pictures, by pipeline (`output_words`, `sampling_unit_range`).
 //
-// CPU twin: src/cpu/remap.rs. Host side: src/gpu/remap.rs.
+// CPU twin: src/cpu/remap.rs (untiled: tiling changes where texels are read from, not what is
+// computed). Host side: src/gpu/remap.rs.
 
 #import sampling
 
@@ -13,11 +14,21 @@ struct RemapParams {
     source_size: vec2<u32>,
     output_size: vec2<u32>,
     background: vec4<f32>,
-    // N for N x N supersampling (1: one sample per pixel); then three pads.
+    // The part of the source the texture holds (origin and size, pixels): the whole source, or
+    // one tile of a source beyond the GPU's texture limit.
+    tile_origin: vec2<u32>,
+    tile_size: vec2<u32>,
+    // Source positions this dispatch writes, [core_min, core_max): each tile writes the output
+    // pixels whose source lies in its core; its texture reaches a margin beyond the core so
+    // every filter tap is in it, which keeps tiles seamless.
+    core_min: vec2<f32>,
+    core_max: vec2<f32>,
+    // N for N x N supersampling (1: one sample per pixel).
     supersample: u32,
+    // 1 for the dispatch that also writes the background (the first tile).
+    write_background: u32,
     pad0: u32,
     pad1: u32,
-    pad2: u32,
 }
 
 @group(0) @binding(0) var<uniform> params: RemapParams;
@@ -29,6 +40,11 @@ override filter_kind: u32 = FILTER_BILINEAR;
 // Output words per pixel, fixed per pipeline: 1 packed RGBA8, 2 RGBA16 unorm (pack2x16unorm of
 // RG then BA), 4 RGBA f32 bits.
 override output_words: u32 = 1u;
+
+// The source at full-picture position q, read from the tile the texture holds.
+fn tile_sample(q: vec2<f32>) -> vec4<f32> {
+    return sample_source(params.tile_size, q - vec2<f32>(params.tile_origin), filter_kind);
+}
 
 fn inside(p: vec2<f32>) -> bool {
     return all(p >= vec2<f32>(-0.5)) && all(p <= vec2<f32>(params.source_size) - vec2<f32>(0.5));
@@ -42,7 +58,7 @@ fn supersampled(index: u32, pixel: vec2<u32>, p: vec2<f32>) -> vec4<f32> {
     let n = params.supersample;
     let w = params.output_size.x;
     if n <= 1u {
-        return sample_source(params.source_size, p, filter_kind);
+        return tile_sample(p);
     }
     var dx = vec2<f32>(0.0);
     if pixel.x + 1u < w {
@@ -57,13 +73,13 @@ fn supersampled(index: u32, pixel: vec2<u32>, p: vec2<f32>) -> vec4<f32> {
         dy = p - map[index - w];
     }
     if !inside(p + dx) || !inside(p + dy) || !inside(p - dx) || !inside(p - dy) {
-        return sample_source(params.source_size, p, filter_kind);
+        return tile_sample(p);
     }
     var sum = vec4<f32>(0.0);
     for (var j = 0u; j < n; j++) {
         for (var i = 0u; i < n; i++) {
             let o = (vec2<f32>(f32(i), f32(j)) + vec2<f32>(0.5)) / f32(n) - vec2<f32>(0.5);
-            sum += sample_source(params.source_size, p + dx * o.x + dy * o.y, filter_kind);
+            sum += tile_sample(p + dx * o.x + dy * o.y);
         }
     }
     return sum / f32(n * n);
@@ -79,7 +95,12 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let limit = vec2<f32>(params.source_size) - vec2<f32>(0.5);
     var colour = params.background;
     if all(p >= vec2<f32>(-0.5)) && all(p <= limit) {
+        if any(p < params.core_min) || any(p >= params.core_max) {
+            return;
+        }
         colour = supersampled(index, id.xy, p);
+    } else if params.write_background == 0u {
+        return;
     }
     let base = index * output_words;
     if output_words == 1u {

@@ -364,8 +364,13 @@ fn probe() {
         source_size: [11, 12],
         output_size: [13, 14],
         background: [0.5, 0.25, 0.125, 1.0],
+        tile_origin: [21, 22],
+        tile_size: [23, 24],
+        core_min: [-1.0, 2.5],
+        core_max: [3.5, 4.5],
         supersample: 3,
-        pad: [7, 8, 9],
+        write_background: 1,
+        pad: [7, 8],
     };
     let remap_probe = r#"
 @compute @workgroup_size(1)
@@ -378,16 +383,24 @@ fn probe() {
     output_pixels[5] = bitcast<u32>(params.background.y);
     output_pixels[6] = bitcast<u32>(params.background.z);
     output_pixels[7] = bitcast<u32>(params.background.w);
-    output_pixels[8] = params.supersample;
-    output_pixels[9] = params.pad0;
-    output_pixels[10] = params.pad1;
-    output_pixels[11] = params.pad2;
+    output_pixels[8] = params.tile_origin.x;
+    output_pixels[9] = params.tile_origin.y;
+    output_pixels[10] = params.tile_size.x;
+    output_pixels[11] = params.tile_size.y;
+    output_pixels[12] = bitcast<u32>(params.core_min.x);
+    output_pixels[13] = bitcast<u32>(params.core_min.y);
+    output_pixels[14] = bitcast<u32>(params.core_max.x);
+    output_pixels[15] = bitcast<u32>(params.core_max.y);
+    output_pixels[16] = params.supersample;
+    output_pixels[17] = params.write_background;
+    output_pixels[18] = params.pad0;
+    output_pixels[19] = params.pad1;
 }
 "#;
-    let Some(words) = probe("remap", remap_probe, bytemuck::bytes_of(&remap), 2, 12) else {
+    let Some(words) = probe("remap", remap_probe, bytemuck::bytes_of(&remap), 2, 20) else {
         return;
     };
-    assert_eq!(std::mem::size_of::<RemapParamsGpu>(), 48);
+    assert_eq!(std::mem::size_of::<RemapParamsGpu>(), 80);
     assert_eq!(
         words,
         bytemuck::cast_slice::<_, u32>(bytemuck::bytes_of(&remap))

@@ -395,3 +395,58 @@ fn supersampling_suppresses_aliasing() {
         assert!(off * 20 < out.pixels.len(), "{off} pixels differ");
     }
 }
+
+/// A source processed in tiles (forced small here) gives the untiled result: no seams, for every
+/// filter and with supersampling.
+#[test]
+fn tiled_sources_join_without_seams() {
+    let Some(gpu) = common::gpu() else { return };
+    let fisheye = UniversalLens::from_fov(0.0, 200.0, FovAxis::Horizontal, 300, 200).unwrap();
+    let pinhole = UniversalLens::from_fov(1.0, 110.0, FovAxis::Horizontal, 240, 160).unwrap();
+    let view = View::from_yaw_pitch_roll(Projection::Universal(pinhole), 10.0, -5.0, 3.0);
+    let map = visphere::cpu::reproject::reproject_map(&Lens::Universal(fisheye), &view);
+    let picture = PackedImage::from_rgba(&RgbaImage::from_fn(300, 200, |x, y| {
+        Rgba([
+            (x * 255 / 299) as u8,
+            (y * 255 / 199) as u8,
+            ((x * 7 + y * 13) % 256) as u8,
+            255,
+        ])
+    }));
+    for (filter, supersample) in [
+        (Filter::Nearest, 1),
+        (Filter::Bilinear, 1),
+        (Filter::Lanczos3, 1),
+        (Filter::Bicubic, 2),
+    ] {
+        let cpu = visphere::cpu::remap::remap_supersampled(
+            &picture,
+            &map,
+            filter,
+            Background::default(),
+            supersample,
+        );
+        let tiled = visphere::gpu::remap::GpuRemapper::new(gpu, &map, Background::default())
+            .unwrap()
+            .with_supersample(supersample)
+            .with_max_tile(64, &map)
+            .remap(&picture, filter)
+            .unwrap();
+        let off = tiled
+            .pixels
+            .iter()
+            .zip(&cpu.pixels)
+            .filter(|(a, b)| {
+                a.to_le_bytes()
+                    .iter()
+                    .zip(b.to_le_bytes())
+                    .any(|(x, y)| x.abs_diff(y) > 1)
+            })
+            .count();
+        eprintln!("{filter:?} x{supersample}: tiled GPU vs CPU: {off} pixels beyond 1 LSB");
+        assert!(
+            off * 1000 <= tiled.pixels.len(),
+            "{filter:?}: {off} pixels differ: a seam"
+        );
+    }
+}

@@ -206,8 +206,8 @@ pub(crate) fn run(args: &RectifyQuadArgs, executor: Executor) -> anyhow::Result<
     };
     let sampling = to_output.inverse();
     let source = PackedImage::from_rgba(&picture);
-    let warped = match executor.gpu() {
-        Some(gpu) => visphere::gpu::warp::warp(
+    let on_gpu = executor.gpu().map(|gpu| {
+        visphere::gpu::warp::warp(
             gpu,
             &source,
             &sampling,
@@ -215,7 +215,23 @@ pub(crate) fn run(args: &RectifyQuadArgs, executor: Executor) -> anyhow::Result<
             out_h,
             args.interpolation,
             args.background,
-        )?,
+        )
+    });
+    let warped = match on_gpu {
+        Some(Ok(warped)) => warped,
+        Some(Err(visphere::Error::Unsupported(reason))) => {
+            // Beyond the GPU's texture or buffer limits: the CPU path has none.
+            eprintln!("visphere: notice: {reason}; warping on the CPU path");
+            visphere::cpu::warp::warp(
+                &source,
+                &sampling,
+                out_w,
+                out_h,
+                args.interpolation,
+                args.background,
+            )
+        }
+        Some(Err(error)) => return Err(error.into()),
         None => visphere::cpu::warp::warp(
             &source,
             &sampling,

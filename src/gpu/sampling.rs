@@ -183,6 +183,14 @@ impl SamplingPipelines {
     }
 }
 
+/// One tile of a tiled run: its kernel parameters, and the region of the source (origin, size in
+/// pixels) its texture holds.
+pub(crate) struct Tile {
+    pub(crate) params: Vec<u8>,
+    pub(crate) origin: (u32, u32),
+    pub(crate) size: (u32, u32),
+}
+
 /// The buffers of a sampling kernel for one source size, depth and output size, allocated once
 /// so a batch of pictures pays for allocation (and first-touch page faults) once.
 pub(crate) struct SamplingRun {
@@ -205,6 +213,34 @@ impl SamplingRun {
         depth: Depth,
         map: Option<&wgpu::Buffer>,
     ) -> Result<Self> {
+        Self::with_texture_size(
+            context,
+            pipelines,
+            uniform_size,
+            source_size,
+            source_size,
+            output_size,
+            depth,
+            map,
+        )
+    }
+
+    /// As [`SamplingRun::new`], with a source texture of `texture_size` (at most the source's)
+    /// that holds one tile of the source at a time (see [`SamplingRun::run_tiles`]).
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "every field of the run, set once"
+    )]
+    pub(crate) fn with_texture_size(
+        context: &GpuContext,
+        pipelines: &SamplingPipelines,
+        uniform_size: u64,
+        source_size: (u32, u32),
+        texture_size: (u32, u32),
+        output_size: (u32, u32),
+        depth: Depth,
+        map: Option<&wgpu::Buffer>,
+    ) -> Result<Self> {
         let device = &context.device;
         let limits = device.limits();
         let out_bytes =
@@ -212,8 +248,8 @@ impl SamplingRun {
         let max_side = limits.max_texture_dimension_2d;
         if out_bytes == 0
             || out_bytes > limits.max_storage_buffer_binding_size
-            || source_size.0 > max_side
-            || source_size.1 > max_side
+            || texture_size.0 > max_side
+            || texture_size.1 > max_side
         {
             return Err(Error::Unsupported(format!(
                 "a {}x{} to {}x{} picture at this depth exceeds this GPU's limits ({max_side}-pixel textures, {}-byte buffers)",
@@ -233,8 +269,8 @@ impl SamplingRun {
         let input = device.create_texture(&wgpu::TextureDescriptor {
             label: Some(pipelines.label),
             size: wgpu::Extent3d {
-                width: source_size.0,
-                height: source_size.1,
+                width: texture_size.0,
+                height: texture_size.1,
                 depth_or_array_layers: 1,
             },
             mip_level_count: 1,
@@ -291,6 +327,25 @@ impl SamplingRun {
         source: Source<'_>,
         filter: Filter,
     ) -> Result<Vec<u32>> {
+        let tile = Tile {
+            params: params.to_vec(),
+            origin: (0, 0),
+            size: self.source_size,
+        };
+        self.run_tiles(context, pipelines, &[tile], source, filter)
+    }
+
+    /// Runs the kernel once per tile of the source: each tile's region is uploaded into the
+    /// texture (from its origin) with that tile's parameters, and all tiles write into one
+    /// output, read back at the end.
+    pub(crate) fn run_tiles(
+        &self,
+        context: &GpuContext,
+        pipelines: &SamplingPipelines,
+        tiles: &[Tile],
+        source: Source<'_>,
+        filter: Filter,
+    ) -> Result<Vec<u32>> {
         if source.size() != self.source_size || source.depth() != self.depth {
             return Err(Error::Unsupported(format!(
                 "prepared for {}x{} {:?} pictures, not {}x{} {:?}",
@@ -304,53 +359,60 @@ impl SamplingRun {
         }
         let pipeline = pipelines.pipeline(self.depth, filter)?;
         let queue = &context.queue;
-        queue.write_buffer(&self.uniform, 0, params);
         let texel_bytes = match self.depth {
             Depth::Rgba8 => 4,
             Depth::Rgba16 | Depth::Rgba32Float => 16,
         };
-        let (sw, sh) = self.source_size;
-        queue.write_texture(
-            wgpu::TexelCopyTextureInfo {
-                texture: &self.input,
-                mip_level: 0,
-                origin: wgpu::Origin3d::ZERO,
-                aspect: wgpu::TextureAspect::All,
-            },
-            source.bytes(),
-            wgpu::TexelCopyBufferLayout {
-                offset: 0,
-                bytes_per_row: Some(sw * texel_bytes),
-                rows_per_image: Some(sh),
-            },
-            wgpu::Extent3d {
-                width: sw,
-                height: sh,
-                depth_or_array_layers: 1,
-            },
-        );
         let (width, height) = self.output_size;
-        let mut encoder = context
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some(pipelines.label),
-            });
-        {
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                label: Some(pipelines.label),
-                timestamp_writes: None,
-            });
-            pass.set_pipeline(pipeline);
-            pass.set_bind_group(0, &self.bind_group, &[]);
-            pass.dispatch_workgroups(
-                width.div_ceil(WORKGROUP_EDGE),
-                height.div_ceil(WORKGROUP_EDGE),
-                1,
-            );
-        }
         let out_bytes = u64::from(width) * u64::from(height) * 4 * u64::from(self.depth.words());
-        self.output.encode_copy(&mut encoder, out_bytes);
-        queue.submit([encoder.finish()]);
+        for (index, tile) in tiles.iter().enumerate() {
+            queue.write_buffer(&self.uniform, 0, &tile.params);
+            let offset = (u64::from(tile.origin.1) * u64::from(self.source_size.0)
+                + u64::from(tile.origin.0))
+                * u64::from(texel_bytes);
+            queue.write_texture(
+                wgpu::TexelCopyTextureInfo {
+                    texture: &self.input,
+                    mip_level: 0,
+                    origin: wgpu::Origin3d::ZERO,
+                    aspect: wgpu::TextureAspect::All,
+                },
+                source.bytes(),
+                wgpu::TexelCopyBufferLayout {
+                    offset,
+                    bytes_per_row: Some(self.source_size.0 * texel_bytes),
+                    rows_per_image: Some(tile.size.1),
+                },
+                wgpu::Extent3d {
+                    width: tile.size.0,
+                    height: tile.size.1,
+                    depth_or_array_layers: 1,
+                },
+            );
+            let mut encoder =
+                context
+                    .device
+                    .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                        label: Some(pipelines.label),
+                    });
+            {
+                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some(pipelines.label),
+                    timestamp_writes: None,
+                });
+                pass.set_pipeline(pipeline);
+                pass.set_bind_group(0, &self.bind_group, &[]);
+                pass.dispatch_workgroups(
+                    width.div_ceil(WORKGROUP_EDGE),
+                    height.div_ceil(WORKGROUP_EDGE),
+                    1,
+                );
+            }
+            if index + 1 == tiles.len() {
+                self.output.encode_copy(&mut encoder, out_bytes);
+            }
+            queue.submit([encoder.finish()]);
+        }
         self.output
             .read(context, out_bytes, bytemuck::pod_collect_to_vec::<u8, u32>)
     }

@@ -154,10 +154,20 @@ pub struct RemapParamsGpu {
     pub output_size: [u32; 2],
     /// Background colour, RGBA in [0, 1].
     pub background: [f32; 4],
+    /// Origin of the source region the texture holds, pixels.
+    pub tile_origin: [u32; 2],
+    /// Size of that region.
+    pub tile_size: [u32; 2],
+    /// Source positions this dispatch writes, from...
+    pub core_min: [f32; 2],
+    /// ... to (exclusive).
+    pub core_max: [f32; 2],
     /// N for N x N supersampling (1: none).
     pub supersample: u32,
+    /// 1 for the dispatch that also writes the background.
+    pub write_background: u32,
     /// Padding.
-    pub pad: [u32; 3],
+    pub pad: [u32; 2],
 }
 
 /// Parameters of the scene kernel.
