@@ -97,7 +97,9 @@ struct OutputJson<'a> {
 }
 
 /// With `--device auto`, batches at least this large go to the GPU kernel; smaller ones stay on
-/// the CPU, where f64 is as fast for them.
+/// the CPU, where f64 is as fast for them. On a software adapter (lavapipe) only the closed form
+/// goes to the GPU: there the refined kernel is slower than the CPU solver on all cores (3.8 s
+/// against 1.9 s for 10^6 quads, `benches/pose.rs`).
 const GPU_BATCH_MIN_QUADS: usize = 4096;
 
 /// A solved quad from either path.
@@ -148,7 +150,9 @@ pub(crate) fn run(
     };
     let gpu = match (executor.gpu(), &lens) {
         (Some(gpu), Lens::Universal(universal))
-            if device == DeviceChoice::Gpu || quads.len() >= GPU_BATCH_MIN_QUADS =>
+            if device == DeviceChoice::Gpu
+                || (quads.len() >= GPU_BATCH_MIN_QUADS
+                    && (!gpu.is_software() || method == PoseMethod::ClosedForm)) =>
         {
             Some((gpu, *universal))
         }

@@ -122,6 +122,13 @@ impl GpuContext {
         })
     }
 
+    /// Whether the adapter runs on the CPU (lavapipe, llvmpipe): kernels then compete with the
+    /// host for the same cores.
+    #[must_use]
+    pub fn is_software(&self) -> bool {
+        self.adapter.get_info().device_type == wgpu::DeviceType::Cpu
+    }
+
     /// "name (backend, device type, driver)" of the adapter.
     #[must_use]
     pub fn adapter_summary(&self) -> String {
