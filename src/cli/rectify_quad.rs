@@ -206,6 +206,16 @@ pub(crate) fn run(args: &RectifyQuadArgs, executor: Executor) -> anyhow::Result<
     };
     let sampling = to_output.inverse();
     let source = PackedImage::from_rgba(&picture);
+    let on_cpu = || {
+        visphere::cpu::warp::warp(
+            &source,
+            &sampling,
+            out_w,
+            out_h,
+            args.interpolation,
+            args.background,
+        )
+    };
     let on_gpu = executor.gpu().map(|gpu| {
         visphere::gpu::warp::warp(
             gpu,
@@ -222,24 +232,10 @@ pub(crate) fn run(args: &RectifyQuadArgs, executor: Executor) -> anyhow::Result<
         Some(Err(visphere::Error::Unsupported(reason))) => {
             // Beyond the GPU's texture or buffer limits: the CPU path has none.
             eprintln!("visphere: notice: {reason}; warping on the CPU path");
-            visphere::cpu::warp::warp(
-                &source,
-                &sampling,
-                out_w,
-                out_h,
-                args.interpolation,
-                args.background,
-            )
+            on_cpu()
         }
         Some(Err(error)) => return Err(error.into()),
-        None => visphere::cpu::warp::warp(
-            &source,
-            &sampling,
-            out_w,
-            out_h,
-            args.interpolation,
-            args.background,
-        ),
+        None => on_cpu(),
     };
     let image = warped.to_rgba();
     write_picture(&args.output, &image::DynamicImage::from(image))?;

@@ -168,18 +168,29 @@ pub struct UniversalLens {
     pub height: u32,
 }
 
+/// An [`Error::InvalidLens`] for a lens built in code.
+fn invalid(field: &'static str, reason: String) -> Error {
+    Error::InvalidLens {
+        source_name: "lens".into(),
+        field,
+        reason,
+    }
+}
+
+/// k must lie in [−1, 1] (universal-model.md §2.3: |k| > 1 is undefined).
+fn check_k(k: f64) -> Result<()> {
+    if (-1.0..=1.0).contains(&k) {
+        Ok(())
+    } else {
+        Err(invalid("k", format!("{k} is outside [-1, 1]")))
+    }
+}
+
 impl UniversalLens {
     /// A lens from its parameters, checked: |k| ≤ 1, focal length and size positive, principal
     /// point finite.
     pub fn new(k: f64, focal_px: f64, cx: f64, cy: f64, width: u32, height: u32) -> Result<Self> {
-        let invalid = |field, reason: String| Error::InvalidLens {
-            source_name: "lens".into(),
-            field,
-            reason,
-        };
-        if !(-1.0..=1.0).contains(&k) {
-            return Err(invalid("k", format!("{k} is outside [-1, 1]")));
-        }
+        check_k(k)?;
         if !(focal_px.is_finite() && focal_px > 0.0) {
             return Err(invalid(
                 "focal_px",
@@ -211,14 +222,7 @@ impl UniversalLens {
     /// A centred lens whose field of view along `axis` is `fov_deg` degrees (up to 360 where the
     /// model reaches it).
     pub fn from_fov(k: f64, fov_deg: f64, axis: FovAxis, width: u32, height: u32) -> Result<Self> {
-        let invalid = |field, reason: String| Error::InvalidLens {
-            source_name: "lens".into(),
-            field,
-            reason,
-        };
-        if !(-1.0..=1.0).contains(&k) {
-            return Err(invalid("k", format!("{k} is outside [-1, 1]")));
-        }
+        check_k(k)?;
         if !(fov_deg.is_finite() && fov_deg > 0.0 && fov_deg <= 360.0) {
             return Err(invalid("fov_deg", format!("{fov_deg} is not in (0, 360]")));
         }

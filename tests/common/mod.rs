@@ -2,6 +2,8 @@
 //! Shared test helpers: the process's one GPU context, and its skip/require policy.
 #![allow(dead_code, reason = "each test binary uses a different subset")]
 
+pub(crate) mod cli;
+
 use std::sync::OnceLock;
 
 use glam::{DMat3, DVec2, DVec3};

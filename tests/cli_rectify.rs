@@ -1,0 +1,510 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! The real `visphere rectify`, `rectify-quad` and `focal` commands, run in a temporary directory.
+
+mod common;
+
+use common::cli::{visphere, visphere_with_env, write};
+
+#[test]
+fn rectify_quad_and_focal_work_on_the_demo_poster() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    visphere(d, &["demo"]).success();
+    let photo = "demo-out/poster-photo.png";
+    let corners = "demo-out/poster-corners.json";
+    for device in ["cpu", "auto"] {
+        let out = format!("rect-{device}.png");
+        let run = visphere(
+            d,
+            &[
+                "--device",
+                device,
+                "rectify-quad",
+                photo,
+                "--corners",
+                corners,
+                "-o",
+                &out,
+                "--width",
+                "420",
+            ],
+        )
+        .success();
+        assert!(run.stdout().contains("recovered"), "{}", run.stdout());
+        let image = image::open(d.join(&out)).unwrap();
+        assert_eq!(image.width(), 420);
+        // The recovered aspect (about 1.41) sets the height.
+        assert!(
+            (image.height() as i32 - 297).abs() <= 3,
+            "height {}",
+            image.height()
+        );
+    }
+    // A given aspect, JPEG output, the whole frame kept.
+    visphere(
+        d,
+        &[
+            "rectify-quad",
+            photo,
+            "--corners",
+            corners,
+            "-o",
+            "a.jpg",
+            "--aspect",
+            "4:3",
+            "--height",
+            "300",
+            "--interpolation",
+            "lanczos3",
+            "--keep-frame",
+            "--background",
+            "#336699",
+        ],
+    )
+    .success();
+    let kept = image::open(d.join("a.jpg")).unwrap();
+    assert!(kept.width() > 400 && kept.height() > 300);
+    // A physical size and a resolution set the output size.
+    visphere(
+        d,
+        &[
+            "rectify-quad",
+            photo,
+            "--corners",
+            corners,
+            "-o",
+            "a3.png",
+            "--size",
+            "0.42x0.297",
+            "--pixels-per-unit",
+            "1000",
+        ],
+    )
+    .success();
+    let a3 = image::open(d.join("a3.png")).unwrap();
+    assert_eq!((a3.width(), a3.height()), (420, 297));
+    // focal: JSON with the focal length near the true 1150 px, its field of view, the aspect.
+    let run = visphere(
+        d,
+        &["focal", "--corners", corners, "--image-size", "1600x1200"],
+    )
+    .success();
+    let out: serde_json::Value = serde_json::from_str(&run.stdout()).unwrap();
+    let quad = &out["quads"][0];
+    let f = quad["focal_px"].as_f64().unwrap();
+    assert!((f - 1150.0).abs() < 20.0, "{f}");
+    assert!(quad["fov_deg"]["horizontal"].as_f64().unwrap() > 60.0);
+    assert!((quad["aspect"].as_f64().unwrap() - 1.414).abs() < 0.02);
+    assert!(quad["vanishing_x"].is_array());
+}
+
+#[test]
+fn rectify_quad_refuses_bad_quads_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    image::RgbaImage::from_pixel(400, 300, image::Rgba([100, 100, 100, 255]))
+        .save(d.join("p.png"))
+        .unwrap();
+    let cases = [
+        (
+            "collinear",
+            "[[[10,10],[100,10],[200,10],[10,200]]]",
+            "collinear",
+        ),
+        (
+            "bowtie",
+            "[[[10,10],[300,250],[300,10],[10,250]]]",
+            "self-intersecting",
+        ),
+        (
+            "outside",
+            "[[[-50,10],[300,10],[300,250],[10,250]]]",
+            "outside",
+        ),
+        (
+            "mirrored",
+            "[[[10,250],[300,250],[300,10],[10,10]]]",
+            "counter-clockwise",
+        ),
+        ("square", "[[[50,50],[250,50],[250,250],[50,250]]]", ""),
+        (
+            "trapezoid",
+            "[[[80,50],[220,50],[250,250],[50,250]]]",
+            "parallel",
+        ),
+    ];
+    for (name, quads, needle) in cases {
+        write(d, &format!("{name}.json"), quads);
+        let run = visphere(
+            d,
+            &[
+                "--device",
+                "cpu",
+                "rectify-quad",
+                "p.png",
+                "--corners",
+                &format!("{name}.json"),
+                "-o",
+                &format!("{name}.png"),
+            ],
+        );
+        if name == "square" {
+            // No perspective: the aspect comes straight from the picture.
+            assert_eq!(run.code(), 0, "{}", run.stderr());
+            continue;
+        }
+        assert_eq!(run.code(), 1, "{name}: {}", run.stderr());
+        assert!(run.stderr().contains(needle), "{name}: {}", run.stderr());
+        assert_eq!(
+            run.stderr().trim_end().lines().count(),
+            1,
+            "{name}: {}",
+            run.stderr()
+        );
+        assert!(!d.join(format!("{name}.png")).exists());
+    }
+    // focal reports the undefined case with its reason and a non-zero exit.
+    let run = visphere(
+        d,
+        &[
+            "focal",
+            "--corners",
+            "trapezoid.json",
+            "--image-size",
+            "400x300",
+        ],
+    );
+    assert_eq!(run.code(), 3);
+    let out: serde_json::Value = serde_json::from_str(&run.stdout()).unwrap();
+    assert!(out["quads"][0]["focal_px"].is_null());
+    assert!(
+        out["quads"][0]["focal_undefined"]
+            .as_str()
+            .unwrap()
+            .contains("parallel")
+    );
+}
+
+#[test]
+fn rectify_batches_skip_bad_inputs_resume_and_shard() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write(
+        d,
+        "fisheye.toml",
+        "k = 0.0\nwidth = 320\nheight = 240\nfov_deg = 200.0\n",
+    );
+    write(
+        d,
+        "view.toml",
+        "k = 1.0\nwidth = 160\nheight = 120\nfov_deg = 100.0\nyaw_deg = 15.0\n",
+    );
+    write(
+        d,
+        "equirect.toml",
+        "projection = \"equirectangular\"\nwidth = 256\nheight = 128\n",
+    );
+    std::fs::create_dir(d.join("in")).unwrap();
+    for i in 0..5 {
+        image::RgbaImage::from_fn(320, 240, |x, y| {
+            image::Rgba([(x + i * 10) as u8, y as u8, 128, 255])
+        })
+        .save(d.join(format!("in/f{i}.png")))
+        .unwrap();
+    }
+    write(d, "in/corrupt.jpg", "not a jpeg");
+    image::RgbaImage::new(100, 100)
+        .save(d.join("in/small.png"))
+        .unwrap();
+    for device in ["cpu", "auto"] {
+        let out = format!("out-{device}");
+        let run = visphere(
+            d,
+            &[
+                "--device",
+                device,
+                "rectify",
+                "--lens",
+                "fisheye.toml",
+                "--view",
+                "view.toml",
+                "in",
+                "--output-dir",
+                &out,
+            ],
+        );
+        assert_eq!(run.code(), 3, "{}", run.stderr());
+        assert!(
+            run.stderr().contains("5 written, 0 skipped, 2 failed"),
+            "{}",
+            run.stderr()
+        );
+        assert!(
+            run.stderr().contains("corrupt.jpg") && run.stderr().contains("small.png"),
+            "{}",
+            run.stderr()
+        );
+        for i in 0..5 {
+            let picture = image::open(d.join(format!("{out}/f{i}.png"))).unwrap();
+            assert_eq!((picture.width(), picture.height()), (160, 120));
+        }
+        assert!(!d.join(format!("{out}/corrupt.png")).exists());
+    }
+    // GPU and CPU outputs agree within 1 LSB.
+    let a = image::open(d.join("out-cpu/f3.png")).unwrap().into_rgba8();
+    let b = image::open(d.join("out-auto/f3.png")).unwrap().into_rgba8();
+    assert!(
+        a.as_raw()
+            .iter()
+            .zip(b.as_raw())
+            .all(|(x, y)| x.abs_diff(*y) <= 1)
+    );
+    // Existing outputs: refused without --overwrite, kept with --skip-existing.
+    let run = visphere(
+        d,
+        &[
+            "--device",
+            "cpu",
+            "rectify",
+            "--lens",
+            "fisheye.toml",
+            "--view",
+            "view.toml",
+            "in/f*.png",
+            "--output-dir",
+            "out-cpu",
+        ],
+    );
+    assert_eq!(run.code(), 3);
+    assert!(run.stderr().contains("--overwrite"), "{}", run.stderr());
+    let run = visphere(
+        d,
+        &[
+            "--device",
+            "cpu",
+            "rectify",
+            "--lens",
+            "fisheye.toml",
+            "--view",
+            "view.toml",
+            "in/f*.png",
+            "--output-dir",
+            "out-cpu",
+            "--skip-existing",
+        ],
+    )
+    .success();
+    assert!(
+        run.stderr().contains("0 written, 5 skipped, 0 failed"),
+        "{}",
+        run.stderr()
+    );
+    // Shards split the sorted list deterministically: item i goes to shard i mod N.
+    for shard in 0..2 {
+        let run = visphere(
+            d,
+            &[
+                "--device",
+                "cpu",
+                "rectify",
+                "--lens",
+                "fisheye.toml",
+                "--view",
+                "equirect.toml",
+                "in/f*.png",
+                "--output-dir",
+                "sharded",
+                "--shard",
+                &format!("{shard}/2"),
+                "--format",
+                "jpg",
+            ],
+        )
+        .success();
+        let expected = if shard == 0 { 3 } else { 2 };
+        assert!(
+            run.stderr().contains(&format!("{expected} written")),
+            "{}",
+            run.stderr()
+        );
+    }
+    let slurm = visphere_with_env(
+        d,
+        &[
+            "--device",
+            "cpu",
+            "rectify",
+            "--lens",
+            "fisheye.toml",
+            "--view",
+            "equirect.toml",
+            "in/f*.png",
+            "--output-dir",
+            "slurm",
+            "--shard",
+            "slurm",
+        ],
+        &[
+            ("SLURM_ARRAY_TASK_ID", "1"),
+            ("SLURM_ARRAY_TASK_COUNT", "5"),
+        ],
+    )
+    .success();
+    assert!(slurm.stderr().contains("1 written"), "{}", slurm.stderr());
+    assert!(d.join("slurm/f1.png").exists());
+    // Exported maps for other tools.
+    for (output, files) in [
+        ("st.exr", vec!["st.exr"]),
+        ("cv.npy", vec!["cv.npy"]),
+        ("ff.pgm", vec!["ff_x.pgm", "ff_y.pgm"]),
+    ] {
+        visphere(
+            d,
+            &[
+                "bake",
+                "--lens",
+                "fisheye.toml",
+                "--view",
+                "view.toml",
+                "--output",
+                output,
+            ],
+        )
+        .success();
+        for file in files {
+            assert!(d.join(file).exists(), "{file}");
+        }
+    }
+}
+
+#[test]
+fn rectify_keeps_16_bit_and_float_depth() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write(
+        d,
+        "fisheye.toml",
+        "k = 0.0\nwidth = 160\nheight = 120\nfov_deg = 200.0\n",
+    );
+    write(
+        d,
+        "view.toml",
+        "k = 1.0\nwidth = 80\nheight = 60\nfov_deg = 90.0\n",
+    );
+    let deep = image::ImageBuffer::<image::Rgba<u16>, Vec<u16>>::from_fn(160, 120, |x, y| {
+        image::Rgba([(x * 400) as u16, (y * 500) as u16, 1234, 65535])
+    });
+    deep.save(d.join("deep.png")).unwrap();
+    let hdr = visphere::cpu::sampling::FloatImage {
+        width: 160,
+        height: 120,
+        pixels: (0..160 * 120)
+            .map(|i| [(i % 160) as f32 / 20.0, 0.5, 2.5, 1.0])
+            .collect(),
+        unit_range: false,
+    };
+    visphere::io::picture::write_picture_at_depth(
+        &d.join("hdr.exr"),
+        &visphere::io::picture::Picture::Float(hdr),
+    )
+    .unwrap();
+    for device in ["cpu", "auto"] {
+        let out = format!("out-{device}");
+        visphere(
+            d,
+            &[
+                "--device",
+                device,
+                "rectify",
+                "--lens",
+                "fisheye.toml",
+                "--view",
+                "view.toml",
+                "deep.png",
+                "hdr.exr",
+                "--output-dir",
+                &out,
+            ],
+        )
+        .success();
+        match visphere::io::picture::read_picture(&d.join(format!("{out}/deep.png"))).unwrap() {
+            visphere::io::picture::Picture::Rgba16(f) => {
+                let levels: std::collections::BTreeSet<u32> =
+                    f.pixels.iter().map(|p| p[0].to_bits()).collect();
+                assert!(
+                    levels.len() > 256,
+                    "only {} levels: not 16-bit",
+                    levels.len()
+                );
+            }
+            other => panic!("{device}: deep.png came back {}", other.depth_name()),
+        }
+        match visphere::io::picture::read_picture(&d.join(format!("{out}/hdr.exr"))).unwrap() {
+            visphere::io::picture::Picture::Float(f) => assert!(
+                f.pixels
+                    .iter()
+                    .any(|p| p[0] > 5.0 && (p[2] - 2.5).abs() < 1e-5)
+            ),
+            other => panic!("{device}: hdr.exr came back {}", other.depth_name()),
+        }
+    }
+}
+
+/// A picture wider than the GPU's largest texture (16384 px on lavapipe) is still reprojected,
+/// in tiles on the GPU, with the same result as the CPU path.
+#[test]
+fn rectify_handles_pictures_beyond_the_gpu_texture_limit() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write(
+        d,
+        "wide.toml",
+        "k = 0.0\nwidth = 17000\nheight = 8\nfov_deg = 300.0\n",
+    );
+    // An odd height puts a row of pixel centres on the equator, inside the thin picture.
+    write(
+        d,
+        "view.toml",
+        "projection = \"equirectangular\"\nwidth = 64\nheight = 33\n",
+    );
+    image::RgbaImage::from_fn(17000, 8, |x, _| {
+        image::Rgba([(x % 256) as u8, 100, 50, 255])
+    })
+    .save(d.join("wide.png"))
+    .unwrap();
+    let run = visphere(
+        d,
+        &[
+            "rectify",
+            "--lens",
+            "wide.toml",
+            "--view",
+            "view.toml",
+            "wide.png",
+            "--output-dir",
+            "out",
+        ],
+    )
+    .success();
+    assert!(run.stderr().contains("1 written"), "{}", run.stderr());
+    let gpu_out = image::open(d.join("out/wide.png")).unwrap().into_rgba8();
+    visphere(
+        d,
+        &[
+            "--device",
+            "cpu",
+            "rectify",
+            "--lens",
+            "wide.toml",
+            "--view",
+            "view.toml",
+            "wide.png",
+            "--output-dir",
+            "cpu",
+        ],
+    )
+    .success();
+    let cpu_out = image::open(d.join("cpu/wide.png")).unwrap().into_rgba8();
+    assert_eq!(gpu_out, cpu_out);
+    assert!(gpu_out.pixels().any(|p| p[3] == 255), "nothing was sampled");
+}

@@ -1,0 +1,63 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Running the real `visphere` binary in a temporary directory, for the CLI test files.
+#![allow(dead_code, reason = "each test binary uses a different subset")]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+pub(crate) struct Run {
+    pub(crate) output: Output,
+}
+
+impl Run {
+    pub(crate) fn code(&self) -> i32 {
+        self.output.status.code().unwrap_or(-1)
+    }
+    pub(crate) fn stdout(&self) -> String {
+        String::from_utf8_lossy(&self.output.stdout).into_owned()
+    }
+    pub(crate) fn stderr(&self) -> String {
+        String::from_utf8_lossy(&self.output.stderr).into_owned()
+    }
+    #[track_caller]
+    pub(crate) fn success(self) -> Self {
+        assert_eq!(
+            self.code(),
+            0,
+            "stdout:\n{}\nstderr:\n{}",
+            self.stdout(),
+            self.stderr()
+        );
+        self
+    }
+}
+
+pub(crate) fn visphere(dir: &Path, args: &[&str]) -> Run {
+    visphere_with_env(dir, args, &[])
+}
+
+pub(crate) fn visphere_with_env(dir: &Path, args: &[&str], env: &[(&str, &str)]) -> Run {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_visphere"));
+    command
+        .current_dir(dir)
+        .args(args)
+        .env("XDG_RUNTIME_DIR", dir);
+    for (key, value) in env {
+        command.env(key, value);
+    }
+    Run {
+        output: command.output().expect("run visphere"),
+    }
+}
+
+/// Environment that hides every Vulkan driver from the loader.
+pub(crate) const NO_VULKAN: &[(&str, &str)] = &[
+    ("VK_ICD_FILENAMES", "/nonexistent/icd.json"),
+    ("VK_DRIVER_FILES", "/nonexistent/icd.json"),
+];
+
+pub(crate) fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
