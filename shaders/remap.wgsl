@@ -37,6 +37,9 @@ struct RemapParams {
 
 // FILTER_* of shaders/shared/sampling.wgsl, fixed per pipeline.
 override filter_kind: u32 = FILTER_BILINEAR;
+// Whether the N x N supersampling loop is compiled in, fixed per pipeline: without it the
+// kernel takes one sample a pixel and is about twice as fast on lavapipe.
+override supersampling: bool = false;
 // Output words per pixel, fixed per pipeline: 1 packed RGBA8, 2 RGBA16 unorm (pack2x16unorm of
 // RG then BA), 4 RGBA f32 bits.
 override output_words: u32 = 1u;
@@ -53,27 +56,32 @@ fn inside(p: vec2<f32>) -> bool {
 // The average of N x N samples spread over the output pixel, placed through the map's local
 // derivative: sub-pixel offset o lands at p + o.x * dx + o.y * dy, with dx and dy the map's
 // forward differences (backward at the last row and column). Where a neighbour has no source,
-// or N = 1, the single sample at p.
+// or N = 1, the single sample at p. One call site of the filter keeps the kernel small (each
+// inlined Lanczos costs lavapipe dearly).
 fn supersampled(index: u32, pixel: vec2<u32>, p: vec2<f32>) -> vec4<f32> {
-    let n = params.supersample;
+    var n = params.supersample;
     let w = params.output_size.x;
-    if n <= 1u {
-        return tile_sample(p);
-    }
     var dx = vec2<f32>(0.0);
-    if pixel.x + 1u < w {
-        dx = map[index + 1u] - p;
-    } else if pixel.x > 0u {
-        dx = p - map[index - 1u];
-    }
     var dy = vec2<f32>(0.0);
-    if pixel.y + 1u < params.output_size.y {
-        dy = map[index + w] - p;
-    } else if pixel.y > 0u {
-        dy = p - map[index - w];
+    if n > 1u {
+        if pixel.x + 1u < w {
+            dx = map[index + 1u] - p;
+        } else if pixel.x > 0u {
+            dx = p - map[index - 1u];
+        }
+        if pixel.y + 1u < params.output_size.y {
+            dy = map[index + w] - p;
+        } else if pixel.y > 0u {
+            dy = p - map[index - w];
+        }
+        if !inside(p + dx) || !inside(p + dy) || !inside(p - dx) || !inside(p - dy) {
+            n = 1u;
+        }
     }
-    if !inside(p + dx) || !inside(p + dy) || !inside(p - dx) || !inside(p - dy) {
-        return tile_sample(p);
+    if n <= 1u {
+        n = 1u;
+        dx = vec2<f32>(0.0);
+        dy = vec2<f32>(0.0);
     }
     var sum = vec4<f32>(0.0);
     for (var j = 0u; j < n; j++) {
@@ -98,7 +106,11 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         if any(p < params.core_min) || any(p >= params.core_max) {
             return;
         }
-        colour = supersampled(index, id.xy, p);
+        if supersampling {
+            colour = supersampled(index, id.xy, p);
+        } else {
+            colour = tile_sample(p);
+        }
     } else if params.write_background == 0u {
         return;
     }

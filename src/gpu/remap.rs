@@ -225,6 +225,7 @@ impl<'a> GpuRemapper<'a> {
             &tiles,
             source,
             filter,
+            self.params.supersample > 1,
         )
     }
 

@@ -77,21 +77,39 @@ impl Source<'_> {
     }
 }
 
-/// A sampling kernel's pipelines, indexed by depth and `Filter as usize`.
+/// The variants a sampling kernel's remap-style features select (`all_variants` kernels).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Variant {
+    pub(crate) depth: Depth,
+    pub(crate) filter: Filter,
+    /// Whether the `supersampling` override is on (the N x N loop is compiled in).
+    pub(crate) supersampling: bool,
+}
+
+/// A sampling kernel's pipelines, built on first use: one per filter and, for kernels that
+/// declare the `output_words` and `supersampling` overrides, per depth and supersampling.
+/// Building lazily keeps context creation cheap, and a variant that is never used never costs
+/// a shader compilation.
 pub(crate) struct SamplingPipelines {
-    pipelines: Vec<[wgpu::ComputePipeline; 4]>,
+    device: wgpu::Device,
+    name: &'static str,
+    pipeline_layout: wgpu::PipelineLayout,
     layout: wgpu::BindGroupLayout,
     label: &'static str,
+    all_variants: bool,
+    /// Indexed by [`SamplingPipelines::slot`].
+    built: Vec<std::sync::OnceLock<wgpu::ComputePipeline>>,
 }
 
 impl SamplingPipelines {
-    /// Builds kernel `name`'s pipelines; `with_map` adds binding 3; `all_depths` builds the
-    /// 16-bit and float variants too (the kernel then declares `output_words`).
+    /// Prepares kernel `name`'s pipelines; `with_map` adds binding 3; `all_variants` also
+    /// builds the 16-bit, float and supersampling variants (the kernel then declares the
+    /// `output_words`, `sampling_unit_range` and `supersampling` overrides).
     pub(crate) fn new(
         device: &wgpu::Device,
-        name: &str,
+        name: &'static str,
         with_map: bool,
-        all_depths: bool,
+        all_variants: bool,
     ) -> Result<Self> {
         let label = super::shader::kernel(name)?.label;
         let entry = |binding, ty| wgpu::BindGroupLayoutEntry {
@@ -136,50 +154,74 @@ impl SamplingPipelines {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let depths: &[Depth] = if all_depths {
-            &Depth::ALL
+        let slots = if all_variants {
+            Depth::ALL.len() * 4 * 2
         } else {
-            &Depth::ALL[..1]
+            4
         };
-        let mut pipelines = Vec::new();
-        for depth in depths {
-            let build = |filter: Filter| {
-                let mut constants = vec![("filter_kind", f64::from(filter as u32))];
-                if all_depths {
-                    constants.push(("output_words", f64::from(depth.words())));
-                    constants.push((
-                        "sampling_unit_range",
-                        if *depth == Depth::Rgba32Float {
-                            0.0
-                        } else {
-                            1.0
-                        },
-                    ));
-                }
-                GpuContext::build_pipeline_with(device, name, Some(&pipeline_layout), &constants)
-            };
-            pipelines.push([
-                build(Filter::Nearest)?,
-                build(Filter::Bilinear)?,
-                build(Filter::Bicubic)?,
-                build(Filter::Lanczos3)?,
-            ]);
-        }
-        Ok(SamplingPipelines {
-            pipelines,
+        let built = (0..slots).map(|_| std::sync::OnceLock::new()).collect();
+        let pipelines = SamplingPipelines {
+            device: device.clone(),
+            name,
+            pipeline_layout,
             layout,
             label,
-        })
+            all_variants,
+            built,
+        };
+        // Build the common variant now, so a shader error shows at context creation.
+        pipelines.pipeline(Variant {
+            depth: Depth::Rgba8,
+            filter: Filter::Bilinear,
+            supersampling: false,
+        })?;
+        Ok(pipelines)
     }
 
-    fn pipeline(&self, depth: Depth, filter: Filter) -> Result<&wgpu::ComputePipeline> {
-        let index = Depth::ALL.iter().position(|d| *d == depth).unwrap_or(0);
-        self.pipelines
-            .get(index)
-            .map(|p| &p[filter as usize])
-            .ok_or_else(|| {
-                Error::Unsupported(format!("{} samples 8-bit pictures only", self.label))
-            })
+    fn slot(&self, v: Variant) -> usize {
+        let filter = v.filter as usize;
+        if !self.all_variants {
+            return filter;
+        }
+        let depth = Depth::ALL.iter().position(|d| *d == v.depth).unwrap_or(0);
+        (depth * 2 + usize::from(v.supersampling)) * 4 + filter
+    }
+
+    /// The pipeline of variant `v`, built now if it has not been.
+    pub(crate) fn pipeline(&self, v: Variant) -> Result<&wgpu::ComputePipeline> {
+        if !self.all_variants && (v.depth != Depth::Rgba8 || v.supersampling) {
+            return Err(Error::Unsupported(format!(
+                "{} samples 8-bit pictures, one sample a pixel",
+                self.label
+            )));
+        }
+        let slot = self.slot(v);
+        if let Some(pipeline) = self.built[slot].get() {
+            return Ok(pipeline);
+        }
+        let mut constants = vec![("filter_kind", f64::from(v.filter as u32))];
+        if self.all_variants {
+            constants.push(("output_words", f64::from(v.depth.words())));
+            constants.push((
+                "sampling_unit_range",
+                if v.depth == Depth::Rgba32Float {
+                    0.0
+                } else {
+                    1.0
+                },
+            ));
+            constants.push(("supersampling", if v.supersampling { 1.0 } else { 0.0 }));
+        }
+        let pipeline = GpuContext::build_pipeline_with(
+            &self.device,
+            self.name,
+            Some(&self.pipeline_layout),
+            &constants,
+        )?;
+        let _ = self.built[slot].set(pipeline);
+        self.built[slot]
+            .get()
+            .ok_or_else(|| Error::Unsupported("pipeline cache".into()))
     }
 }
 
@@ -332,7 +374,7 @@ impl SamplingRun {
             origin: (0, 0),
             size: self.source_size,
         };
-        self.run_tiles(context, pipelines, &[tile], source, filter)
+        self.run_tiles(context, pipelines, &[tile], source, filter, false)
     }
 
     /// Runs the kernel once per tile of the source: each tile's region is uploaded into the
@@ -345,6 +387,7 @@ impl SamplingRun {
         tiles: &[Tile],
         source: Source<'_>,
         filter: Filter,
+        supersampling: bool,
     ) -> Result<Vec<u32>> {
         if source.size() != self.source_size || source.depth() != self.depth {
             return Err(Error::Unsupported(format!(
@@ -357,7 +400,11 @@ impl SamplingRun {
                 source.depth()
             )));
         }
-        let pipeline = pipelines.pipeline(self.depth, filter)?;
+        let pipeline = pipelines.pipeline(Variant {
+            depth: self.depth,
+            filter,
+            supersampling,
+        })?;
         let queue = &context.queue;
         let texel_bytes = match self.depth {
             Depth::Rgba8 => 4,
