@@ -18,6 +18,18 @@ fn probe(
     out_binding: u32,
     words: usize,
 ) -> Option<Vec<u32>> {
+    probe_with_inputs(kernel_name, probe, uniform, &[], out_binding, words)
+}
+
+/// As [`probe`], with read-only storage buffers `inputs` (binding, bytes) bound too.
+fn probe_with_inputs(
+    kernel_name: &str,
+    probe: &str,
+    uniform: &[u8],
+    inputs: &[(u32, &[u8])],
+    out_binding: u32,
+    words: usize,
+) -> Option<Vec<u32>> {
     let gpu = common::gpu()?;
     let source = compose(kernel(kernel_name).unwrap()).unwrap() + probe;
     let device = &gpu.device;
@@ -51,19 +63,39 @@ fn probe(
         usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
         mapped_at_creation: false,
     });
+    let input_buffers: Vec<(u32, wgpu::Buffer)> = inputs
+        .iter()
+        .map(|(binding, bytes)| {
+            let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: None,
+                contents: bytes,
+                usage: wgpu::BufferUsages::STORAGE,
+            });
+            (*binding, buffer)
+        })
+        .collect();
+    let mut entries = vec![
+        wgpu::BindGroupEntry {
+            binding: 0,
+            resource: params.as_entire_binding(),
+        },
+        wgpu::BindGroupEntry {
+            binding: out_binding,
+            resource: out.as_entire_binding(),
+        },
+    ];
+    entries.extend(
+        input_buffers
+            .iter()
+            .map(|(binding, buffer)| wgpu::BindGroupEntry {
+                binding: *binding,
+                resource: buffer.as_entire_binding(),
+            }),
+    );
     let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: None,
         layout: &pipeline.get_bind_group_layout(0),
-        entries: &[
-            wgpu::BindGroupEntry {
-                binding: 0,
-                resource: params.as_entire_binding(),
-            },
-            wgpu::BindGroupEntry {
-                binding: out_binding,
-                resource: out.as_entire_binding(),
-            },
-        ],
+        entries: &entries,
     });
     let mut encoder = device.create_command_encoder(&Default::default());
     {
@@ -119,7 +151,6 @@ fn probe() {
 #[test]
 fn pose_structs_round_trip() {
     use visphere::gpu::uniforms::{PoseParamsGpu, PoseRecordGpu, QuadGpu};
-    let Some(gpu) = common::gpu() else { return };
     let params = PoseParamsGpu {
         lens: UniversalLensGpu {
             k: 0.25,
@@ -162,74 +193,17 @@ fn probe() {
     records[0] = r;
 }
 "#;
-    let source = compose(kernel("pose").unwrap()).unwrap() + probe;
-    let device = &gpu.device;
-    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-        label: Some("pose layout probe"),
-        source: wgpu::ShaderSource::Wgsl(source.into()),
-    });
-    let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-        label: Some("pose layout probe"),
-        layout: None,
-        module: &module,
-        entry_point: Some("probe"),
-        compilation_options: Default::default(),
-        cache: None,
-    });
-    let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: None,
-        contents: bytemuck::bytes_of(&params),
-        usage: wgpu::BufferUsages::UNIFORM,
-    });
-    let input = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: None,
-        contents: bytemuck::cast_slice(&quads),
-        usage: wgpu::BufferUsages::STORAGE,
-    });
-    let size = std::mem::size_of::<PoseRecordGpu>() as u64;
-    let out = device.create_buffer(&wgpu::BufferDescriptor {
-        label: None,
-        size,
-        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-        mapped_at_creation: false,
-    });
-    let staging = device.create_buffer(&wgpu::BufferDescriptor {
-        label: None,
-        size,
-        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    });
-    let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: None,
-        layout: &pipeline.get_bind_group_layout(0),
-        entries: &[
-            wgpu::BindGroupEntry {
-                binding: 0,
-                resource: uniform.as_entire_binding(),
-            },
-            wgpu::BindGroupEntry {
-                binding: 1,
-                resource: input.as_entire_binding(),
-            },
-            wgpu::BindGroupEntry {
-                binding: 2,
-                resource: out.as_entire_binding(),
-            },
-        ],
-    });
-    let mut encoder = device.create_command_encoder(&Default::default());
-    {
-        let mut pass = encoder.begin_compute_pass(&Default::default());
-        pass.set_pipeline(&pipeline);
-        pass.set_bind_group(0, &bind_group, &[]);
-        pass.dispatch_workgroups(1, 1, 1);
-    }
-    encoder.copy_buffer_to_buffer(&out, 0, &staging, 0, size);
-    gpu.queue.submit([encoder.finish()]);
-    staging.slice(..).map_async(wgpu::MapMode::Read, |_| {});
-    device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
-    let record: PoseRecordGpu =
-        bytemuck::pod_read_unaligned(&staging.slice(..).get_mapped_range().unwrap());
+    let Some(words) = probe_with_inputs(
+        "pose",
+        probe,
+        bytemuck::bytes_of(&params),
+        &[(1, bytemuck::cast_slice(&quads))],
+        2,
+        std::mem::size_of::<PoseRecordGpu>() / 4,
+    ) else {
+        return;
+    };
+    let record: PoseRecordGpu = bytemuck::pod_read_unaligned(bytemuck::cast_slice(&words));
     let p: &[f32] = bytemuck::cast_slice(bytemuck::bytes_of(&params));
     let expected = PoseRecordGpu {
         best: [

@@ -120,17 +120,7 @@ fn fisheye_reprojected_to_rectilinear_matches_a_direct_render() {
         assert!(n > 100_000 && psnr > goal, "{filter:?}: {psnr} dB");
         if let Some(remapper) = &gpu_remapper {
             let gpu_out = remapper.remap(&source, filter).unwrap();
-            let off = gpu_out
-                .pixels
-                .iter()
-                .zip(&cpu.pixels)
-                .filter(|(a, b)| {
-                    a.to_le_bytes()
-                        .iter()
-                        .zip(b.to_le_bytes())
-                        .any(|(x, y)| x.abs_diff(y) > 1)
-                })
-                .count();
+            let off = common::pixels_beyond_1lsb(&gpu_out.pixels, &cpu.pixels);
             eprintln!("{filter:?}: GPU vs CPU: {off} pixels differ by more than 1 LSB");
             // f32 against f64 ray arithmetic moves sample positions by about 1e-4 px; only pixels
             // on the rectangle's edge or a nearest-neighbour boundary can differ by more.
@@ -202,17 +192,7 @@ fn scene_renders_alike_and_reprojects_to_the_direct_render() {
     let cpu = visphere::cpu::scene::scene(&fisheye_view, camera);
     if let Some(gpu) = common::gpu() {
         let gpu_picture = visphere::gpu::scene::scene(gpu, &fisheye_view, camera).unwrap();
-        let off = gpu_picture
-            .pixels
-            .iter()
-            .zip(&cpu.pixels)
-            .filter(|(a, b)| {
-                a.to_le_bytes()
-                    .iter()
-                    .zip(b.to_le_bytes())
-                    .any(|(x, y)| x.abs_diff(y) > 1)
-            })
-            .count();
+        let off = common::pixels_beyond_1lsb(&gpu_picture.pixels, &cpu.pixels);
         eprintln!(
             "scene: GPU vs CPU: {off} of {} pixels differ by more than 1 LSB",
             cpu.pixels.len()
@@ -380,17 +360,7 @@ fn supersampling_suppresses_aliasing() {
             .unwrap()
             .with_supersample(4);
         let out = remapper.remap(&checker, Filter::Nearest).unwrap();
-        let off = out
-            .pixels
-            .iter()
-            .zip(&smooth.pixels)
-            .filter(|(a, b)| {
-                a.to_le_bytes()
-                    .iter()
-                    .zip(b.to_le_bytes())
-                    .any(|(x, y)| x.abs_diff(y) > 1)
-            })
-            .count();
+        let off = common::pixels_beyond_1lsb(&out.pixels, &smooth.pixels);
         // Nearest taps on a one-pixel checker flip at f32 rounding: allow a few.
         assert!(off * 20 < out.pixels.len(), "{off} pixels differ");
     }
@@ -432,17 +402,7 @@ fn tiled_sources_join_without_seams() {
             .with_max_tile(64, &map)
             .remap(&picture, filter)
             .unwrap();
-        let off = tiled
-            .pixels
-            .iter()
-            .zip(&cpu.pixels)
-            .filter(|(a, b)| {
-                a.to_le_bytes()
-                    .iter()
-                    .zip(b.to_le_bytes())
-                    .any(|(x, y)| x.abs_diff(y) > 1)
-            })
-            .count();
+        let off = common::pixels_beyond_1lsb(&tiled.pixels, &cpu.pixels);
         eprintln!("{filter:?} x{supersample}: tiled GPU vs CPU: {off} pixels beyond 1 LSB");
         assert!(
             off * 1000 <= tiled.pixels.len(),

@@ -97,3 +97,16 @@ pub(crate) fn random_marker(
         }
     }
 }
+
+/// Pixels of two packed RGBA8 pictures differing by more than 1 LSB in any channel.
+pub(crate) fn pixels_beyond_1lsb(a: &[u32], b: &[u32]) -> usize {
+    a.iter()
+        .zip(b)
+        .filter(|(x, y)| {
+            x.to_le_bytes()
+                .iter()
+                .zip(y.to_le_bytes())
+                .any(|(p, q)| p.abs_diff(q) > 1)
+        })
+        .count()
+}
