@@ -3,8 +3,9 @@
 //!
 //! One [`GpuContext`] per process: it opens the adapter (Vulkan; `WGPU_BACKEND` is honoured
 //! among the compiled backends), requests the adapter's own limits and only the features the
-//! kernels use, and builds every pipeline once. Kernel functions take `&GpuContext` and never
-//! open a device of their own.
+//! kernels use, and builds every pipeline once (each sampling kernel's filter, depth and
+//! supersampling variants on first use). Kernel functions take `&GpuContext` and never open a
+//! device of their own.
 
 pub mod bake;
 mod grid;
