@@ -125,9 +125,13 @@ pub(crate) fn run(args: &FocalArgs) -> anyhow::Result<Exit> {
             principal_point: principal.to_array(),
         });
     }
+    #[derive(Serialize)]
+    struct Output {
+        quads: Vec<FocalJson>,
+    }
     println!(
         "{}",
-        serde_json::to_string_pretty(&serde_json::json!({ "quads": entries }))?
+        serde_json::to_string_pretty(&Output { quads: entries })?
     );
     if failures.is_empty() {
         return Ok(Exit::Success);
