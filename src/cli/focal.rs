@@ -48,6 +48,11 @@ struct FocalJson {
     principal_point: [f64; 2],
 }
 
+#[derive(Serialize)]
+struct Output {
+    quads: Vec<FocalJson>,
+}
+
 fn parse_size(text: &str) -> anyhow::Result<(u32, u32)> {
     let (w, h) = text
         .split_once(['x', 'X'])
@@ -124,10 +129,6 @@ pub(crate) fn run(args: &FocalArgs) -> anyhow::Result<Exit> {
             vanishing_y: estimate.vanishing_y.map(|v| v.to_array()),
             principal_point: principal.to_array(),
         });
-    }
-    #[derive(Serialize)]
-    struct Output {
-        quads: Vec<FocalJson>,
     }
     println!(
         "{}",
