@@ -84,12 +84,22 @@ pub(crate) fn run(args: &RectifyArgs, executor: Executor) -> anyhow::Result<Exit
     std::fs::create_dir_all(&args.output_dir)
         .with_context(|| format!("creating {}", args.output_dir.display()))?;
     let started = Instant::now();
-    let map = match (&lens, executor.gpu()) {
+    // A map beyond the GPU's buffer limit (about 4K x 4K entries on lavapipe) is computed on the
+    // CPU, as it is for vector-map lenses.
+    let gpu_map = match (&lens, executor.gpu()) {
         (Lens::Universal(universal), Some(gpu)) => {
-            visphere::gpu::reproject::reproject_map(gpu, universal, &view)?
+            match visphere::gpu::reproject::reproject_map(gpu, universal, &view) {
+                Ok(map) => Some(map),
+                Err(visphere::Error::Unsupported(reason)) => {
+                    eprintln!("visphere: notice: {reason}; computing the map on the CPU");
+                    None
+                }
+                Err(error) => return Err(error.into()),
+            }
         }
-        _ => visphere::cpu::reproject::reproject_map(&lens, &view),
+        _ => None,
     };
+    let map = gpu_map.unwrap_or_else(|| visphere::cpu::reproject::reproject_map(&lens, &view));
     eprintln!(
         "visphere: {} pictures, {}x{} -> {}x{} map in {:.0} ms on the {}",
         inputs.len(),
