@@ -99,6 +99,7 @@ pub(crate) fn run(args: &RectifyArgs, executor: Executor) -> anyhow::Result<Exit
         }
         _ => None,
     };
+    let map_device = if gpu_map.is_some() { "gpu" } else { "cpu" };
     let map = gpu_map.unwrap_or_else(|| visphere::cpu::reproject::reproject_map(&lens, &view));
     eprintln!(
         "visphere: {} pictures, {}x{} -> {}x{} map in {:.0} ms on the {}",
@@ -108,11 +109,7 @@ pub(crate) fn run(args: &RectifyArgs, executor: Executor) -> anyhow::Result<Exit
         map.width,
         map.height,
         started.elapsed().as_secs_f64() * 1e3,
-        if executor.gpu().is_some() {
-            "gpu"
-        } else {
-            "cpu"
-        }
+        map_device
     );
     // A map beyond the GPU's buffer limits runs on the CPU path instead, with a notice.
     let remapper = match executor
