@@ -8,6 +8,7 @@
    (exported by visphere as .npy), cv2.setNumThreads(2), bilinear and Lanczos.
 2. A batch of 50 4K JPEGs end to end (decode, reproject, encode JPEG): `visphere rectify` against
    an OpenCV loop (imread, remap, imwrite) and ffmpeg's v360 filter, in pictures per second.
+3. The JPEG codecs alone on one frame: `cargo bench --bench codec` beside cv2.imread/imwrite.
 
 Usage: benches/reproject_vs_opencv.py [--quick]   (needs opencv-python-headless, numpy; ffmpeg
 for its row)
@@ -123,11 +124,31 @@ def batch(tmp, mx, my):
         print(f"| {name} | {rate:.2f} |" if rate else f"| {name} | not installed |")
 
 
+def codecs(tmp):
+    runs = 3 if QUICK else 7
+    path = os.path.join(tmp, "codec.jpg")
+    cv2.imwrite(path, frame()[..., :3], [cv2.IMWRITE_JPEG_QUALITY, 90])
+    args = ["cargo", "bench", "--quiet", "--bench", "codec", "--"] + (["--quick"] if QUICK else []) + ["--input", path]
+    out = subprocess.run(args, cwd=ROOT, check=True, capture_output=True, text=True)
+    bench = {r["bench"]: r["ms"] for r in (json.loads(l) for l in out.stdout.splitlines() if l.startswith("{"))}
+    img = cv2.imread(path)
+    out_path = os.path.join(tmp, "codec-out.jpg")
+    decode = median_ms(lambda: cv2.imread(path), runs)
+    encode = median_ms(lambda: cv2.imwrite(out_path, img, [cv2.IMWRITE_JPEG_QUALITY, 90]), runs)
+    print(f"\n### JPEG codecs, one 3840x2160 frame, quality 90 (median of {runs})\n")
+    print("| step | visphere | OpenCV (libjpeg-turbo) | OpenCV / visphere |")
+    print("|---|---|---|---|")
+    print(f"| decode | {bench['decode_jpeg']:.1f} ms | {decode:.1f} ms | {decode / bench['decode_jpeg']:.2f}x |")
+    print(f"| encode (`jpeg-encoder`) | {bench['encode_jpeg_visphere']:.1f} ms | {encode:.1f} ms | {encode / bench['encode_jpeg_visphere']:.2f}x |")
+    print(f"| encode (`image` crate, not used) | {bench['encode_jpeg_image_crate']:.1f} ms | | |")
+
+
 def main():
     subprocess.run(["cargo", "build", "--release", "--quiet"], cwd=ROOT, check=True)
     with tempfile.TemporaryDirectory() as tmp:
         mx, my = in_memory(tmp)
         batch(tmp, mx, my)
+        codecs(tmp)
 
 
 if __name__ == "__main__":

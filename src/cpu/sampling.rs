@@ -32,8 +32,19 @@ impl PackedImage {
     /// Unpacks into an RGBA8 image.
     #[must_use]
     pub fn to_rgba(&self) -> image::RgbaImage {
-        let bytes: Vec<u8> = self.pixels.iter().flat_map(|p| p.to_le_bytes()).collect();
+        let bytes = self.rgba_bytes().into_owned();
         image::RgbaImage::from_raw(self.width, self.height, bytes).unwrap_or_default()
+    }
+
+    /// The pixels as interleaved R, G, B, A bytes: borrowed on little-endian machines, where
+    /// the packing is already that byte order, copied elsewhere.
+    #[must_use]
+    pub fn rgba_bytes(&self) -> std::borrow::Cow<'_, [u8]> {
+        if cfg!(target_endian = "little") {
+            std::borrow::Cow::Borrowed(bytemuck::cast_slice(&self.pixels))
+        } else {
+            std::borrow::Cow::Owned(self.pixels.iter().flat_map(|p| p.to_le_bytes()).collect())
+        }
     }
 }
 

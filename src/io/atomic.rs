@@ -92,18 +92,36 @@ pub fn write_text(path: &Path, text: &str) -> Result<()> {
     })
 }
 
+/// Quality of every JPEG visphere writes, on libjpeg's 1-100 scale (chroma subsampled 4:2:0).
+pub const JPEG_QUALITY: u8 = 90;
+
 /// Writes a picture atomically in the format its extension names (PNG, JPEG, ...); JPEG drops
-/// the alpha channel.
+/// the alpha channel and goes through [`write_jpeg_rgba8`].
 pub fn write_picture(path: &Path, picture: &image::DynamicImage) -> Result<()> {
     let format = image::ImageFormat::from_path(path)
         .map_err(|e| Error::format(path, format!("unknown picture format: {e}")))?;
+    if format == image::ImageFormat::Jpeg {
+        let rgba = picture.to_rgba8();
+        return write_jpeg_rgba8(path, rgba.width(), rgba.height(), rgba.as_raw());
+    }
     write_atomically(path, |w| {
-        let result = if format == image::ImageFormat::Jpeg {
-            image::DynamicImage::ImageRgb8(picture.to_rgb8()).write_to(w, format)
-        } else {
-            picture.write_to(w, format)
-        };
-        result.map_err(|e| Error::format(path, format!("writing the picture: {e}")))
+        picture
+            .write_to(w, format)
+            .map_err(|e| Error::format(path, format!("writing the picture: {e}")))
+    })
+}
+
+/// Writes interleaved RGBA8 rows (`width * height * 4` bytes, alpha dropped) atomically as a
+/// baseline JPEG at [`JPEG_QUALITY`], through the `jpeg-encoder` crate (its AVX2 path where the
+/// CPU has one), which is several times faster than the `image` crate's encoder.
+pub fn write_jpeg_rgba8(path: &Path, width: u32, height: u32, rgba: &[u8]) -> Result<()> {
+    let too_large = || Error::format(path, format!("{width}x{height} is beyond JPEG's 65535 px"));
+    let width = u16::try_from(width).map_err(|_| too_large())?;
+    let height = u16::try_from(height).map_err(|_| too_large())?;
+    write_atomically(path, |w| {
+        jpeg_encoder::Encoder::new(w, JPEG_QUALITY)
+            .encode(rgba, width, height, jpeg_encoder::ColorType::Rgba)
+            .map_err(|e| Error::format(path, format!("writing the JPEG: {e}")))
     })
 }
 
@@ -120,6 +138,44 @@ mod tests {
             Err(Error::Degenerate("stop".into()))
         });
         assert!(result.is_err());
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
+
+    #[test]
+    fn jpeg_round_trip_is_faithful_and_drops_alpha() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("ramp.jpg");
+        let (width, height) = (96u32, 64u32);
+        let rgba: Vec<u8> = (0..width * height)
+            .flat_map(|i| {
+                let (x, y) = (i % width, i / width);
+                [(x * 2) as u8, (y * 3) as u8, 128, (i % 7) as u8]
+            })
+            .collect();
+        write_jpeg_rgba8(&target, width, height, &rgba).unwrap();
+        let read = image::open(&target).unwrap();
+        assert_eq!(read.color(), image::ColorType::Rgb8, "JPEG keeps no alpha");
+        let read = read.to_rgb8();
+        assert_eq!(read.dimensions(), (width, height));
+        let squared: f64 = read
+            .pixels()
+            .zip(rgba.chunks_exact(4))
+            .flat_map(|(p, q)| (0..3).map(move |c| f64::from(p.0[c]) - f64::from(q[c])))
+            .map(|d| d * d)
+            .sum();
+        let psnr = 10.0 * (255.0f64.powi(2) * f64::from(width * height * 3) / squared).log10();
+        assert!(
+            psnr > 40.0,
+            "quality {JPEG_QUALITY} gave {psnr:.1} dB on a smooth ramp"
+        );
+    }
+
+    #[test]
+    fn jpeg_beyond_its_size_limit_is_refused_and_leaves_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("wide.jpg");
+        let error = write_jpeg_rgba8(&target, 70_000, 1, &[0; 280_000]).unwrap_err();
+        assert!(error.to_string().contains("65535"), "{error}");
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
     }
 

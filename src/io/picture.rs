@@ -7,7 +7,7 @@ use std::path::Path;
 
 use crate::cpu::sampling::{FloatImage, PackedImage};
 use crate::error::{Error, Result};
-use crate::io::atomic::{write_atomically, write_picture};
+use crate::io::atomic::{write_atomically, write_jpeg_rgba8, write_picture};
 
 /// A picture at its depth.
 #[derive(Clone, Debug, PartialEq)]
@@ -122,6 +122,9 @@ pub fn write_picture_at_depth(path: &Path, picture: &Picture) -> Result<()> {
             write_exr(path, &f)
         }
         (Picture::Rgba16(f) | Picture::Float(f), "exr") => write_exr(path, f),
+        (Picture::Rgba8(p), "jpg" | "jpeg") => {
+            write_jpeg_rgba8(path, p.width, p.height, &p.rgba_bytes())
+        }
         (Picture::Rgba8(p), _) => write_picture(path, &image::DynamicImage::from(p.to_rgba())),
         (Picture::Rgba16(f), "jpg" | "jpeg") | (Picture::Float(f), "jpg" | "jpeg") => {
             write_picture(path, &image::DynamicImage::ImageRgba8(to16(f).to_rgba8()))

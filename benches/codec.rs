@@ -1,0 +1,84 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! JPEG codecs on one 3840x2160 frame, the batch's per-picture cost outside the GPU: visphere's
+//! reader (the `image` crate's decoder), its writer (`jpeg-encoder`, quality 90) and the `image`
+//! crate's own encoder at the same quality for comparison. Prints one JSON object per line;
+//! `benches/reproject_vs_opencv.py` runs it beside cv2.imread and cv2.imwrite on the same file.
+//!
+//! `cargo bench --bench codec [-- --quick] [-- --input FRAME.jpg]` (a built-in frame otherwise).
+
+mod support;
+
+use std::path::PathBuf;
+
+use support::median_ms;
+
+use visphere::cpu::sampling::PackedImage;
+use visphere::io::atomic::JPEG_QUALITY;
+use visphere::io::picture::{Picture, read_picture, write_picture_at_depth};
+
+const W: u32 = 3840;
+const H: u32 = 2160;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let runs = if args.iter().any(|a| a == "--quick") {
+        3
+    } else {
+        7
+    };
+    let dir = tempfile::tempdir().expect("a temporary directory");
+    let input = match args.iter().position(|a| a == "--input") {
+        Some(i) => PathBuf::from(&args[i + 1]),
+        None => {
+            let path = dir.path().join("frame.jpg");
+            write_picture_at_depth(&path, &Picture::Rgba8(wave_frame())).expect("the frame");
+            path
+        }
+    };
+    let decoded = read_picture(&input).expect("the input frame");
+    let Picture::Rgba8(frame) = &decoded else {
+        panic!("{} is not an 8-bit picture", input.display());
+    };
+    let (width, height) = (frame.width, frame.height);
+    let report = |bench: &str, ms: f64| {
+        println!(r#"{{"bench": "{bench}", "width": {width}, "height": {height}, "ms": {ms:.2}}}"#);
+    };
+
+    report(
+        "decode_jpeg",
+        median_ms(runs, || {
+            std::hint::black_box(read_picture(&input).expect("decode"));
+        }),
+    );
+    let output = dir.path().join("out.jpg");
+    report(
+        "encode_jpeg_visphere",
+        median_ms(runs, || {
+            let _ = std::fs::remove_file(&output);
+            write_picture_at_depth(&output, &decoded).expect("encode");
+        }),
+    );
+    let rgb = image::DynamicImage::from(frame.to_rgba()).to_rgb8();
+    report(
+        "encode_jpeg_image_crate",
+        median_ms(runs, || {
+            let mut bytes = Vec::new();
+            image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, JPEG_QUALITY)
+                .encode_image(&rgb)
+                .expect("encode");
+            std::fs::write(&output, bytes).expect("write");
+        }),
+    );
+}
+
+/// A smooth colour pattern, the same formula as the Python driver's frames.
+fn wave_frame() -> PackedImage {
+    let picture = image::RgbaImage::from_fn(W, H, |x, y| {
+        let wave = |a: f64, b: f64| {
+            let phase = std::f64::consts::TAU * (a * f64::from(x) + b * f64::from(y)) / 3840.0;
+            (127.5 + 100.0 * phase.sin()) as u8
+        };
+        image::Rgba([wave(9.0, 4.0), wave(-5.0, 11.0), wave(13.0, -6.0), 255])
+    });
+    PackedImage::from_rgba(&picture)
+}
