@@ -85,6 +85,14 @@ pub fn read_picture(path: &Path) -> Result<Picture> {
                 unit_range: false,
             })
         }
+        D::ImageRgb8(rgb) => Picture::Rgba8(PackedImage {
+            width: rgb.width(),
+            height: rgb.height(),
+            pixels: rgb
+                .pixels()
+                .map(|p| u32::from_le_bytes([p.0[0], p.0[1], p.0[2], u8::MAX]))
+                .collect(),
+        }),
         other => Picture::Rgba8(PackedImage::from_rgba(&other.into_rgba8())),
     })
 }
@@ -158,4 +166,27 @@ fn write_exr(path: &Path, f: &FloatImage) -> Result<()> {
         .to_buffered(w)
         .map_err(|e| crate::error::Error::format(path, format!("writing EXR: {e}")))
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rgb_pictures_read_as_opaque_rgba8_in_channel_order() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("rgb.png");
+        let rgb =
+            image::RgbImage::from_fn(5, 3, |x, y| image::Rgb([x as u8 * 40, y as u8 * 90, 7]));
+        image::DynamicImage::ImageRgb8(rgb.clone())
+            .save(&path)
+            .unwrap();
+        let Picture::Rgba8(read) = read_picture(&path).unwrap() else {
+            panic!("an 8-bit RGB picture reads as Rgba8");
+        };
+        assert_eq!((read.width, read.height), (5, 3));
+        for (packed, p) in read.pixels.iter().zip(rgb.pixels()) {
+            assert_eq!(packed.to_le_bytes(), [p.0[0], p.0[1], p.0[2], 255]);
+        }
+    }
 }
