@@ -19,11 +19,7 @@ fn report(name: &str, ms: f64) {
 }
 
 fn main() {
-    let runs = if std::env::args().any(|a| a == "--quick") {
-        3
-    } else {
-        7
-    };
+    let runs = support::runs();
     let lens = UniversalLens::from_fov(0.0, 200.0, FovAxis::Horizontal, 3840, 2160).expect("lens");
     let any_lens = Lens::Universal(lens);
     match GpuContext::new() {

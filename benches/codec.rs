@@ -21,14 +21,10 @@ const H: u32 = 2160;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let runs = if args.iter().any(|a| a == "--quick") {
-        3
-    } else {
-        7
-    };
+    let runs = support::runs();
     let dir = tempfile::tempdir().expect("a temporary directory");
     let input = match args.iter().position(|a| a == "--input") {
-        Some(i) => PathBuf::from(&args[i + 1]),
+        Some(i) => PathBuf::from(args.get(i + 1).expect("--input needs a JPEG path")),
         None => {
             let path = dir.path().join("frame.jpg");
             write_picture_at_depth(&path, &Picture::Rgba8(wave_frame())).expect("the frame");

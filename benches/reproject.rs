@@ -15,11 +15,7 @@ use visphere::view::{Projection, View};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let runs = if args.iter().any(|a| a == "--quick") {
-        3
-    } else {
-        7
-    };
+    let runs = support::runs();
     let fisheye =
         UniversalLens::from_fov(0.0, 200.0, FovAxis::Horizontal, 3840, 2160).expect("lens");
     let pinhole =

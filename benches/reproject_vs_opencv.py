@@ -43,6 +43,13 @@ def median_ms(fn, runs):
     return statistics.median(times)
 
 
+def cargo_bench(name, tmp, *args):
+    """Runs `cargo bench --bench NAME -- ARGS` and returns its JSON lines as {bench: ms}."""
+    command = ["cargo", "bench", "--quiet", "--bench", name, "--"] + (["--quick"] if QUICK else []) + list(args)
+    out = subprocess.run(command, cwd=ROOT, env=dict(os.environ, XDG_RUNTIME_DIR=tmp), check=True, capture_output=True, text=True)
+    return {r["bench"]: r["ms"] for r in (json.loads(l) for l in out.stdout.splitlines() if l.startswith("{"))}
+
+
 def frame(seed=0):
     x, y = np.meshgrid(np.arange(W), np.arange(H))
     wave = lambda a, b: (127.5 + 100 * np.sin(2 * np.pi * (a * x + b * y + seed * 37) / 3840)).astype(np.uint8)
@@ -52,9 +59,7 @@ def frame(seed=0):
 def in_memory(tmp):
     runs = 3 if QUICK else 7
     map_path = os.path.join(tmp, "map.npy")
-    args = ["cargo", "bench", "--quiet", "--bench", "reproject", "--"] + (["--quick"] if QUICK else []) + ["--write-map", map_path]
-    out = subprocess.run(args, cwd=ROOT, env=dict(os.environ, XDG_RUNTIME_DIR=tmp), check=True, capture_output=True, text=True)
-    bench = {r["bench"]: r["ms"] for r in (json.loads(l) for l in out.stdout.splitlines() if l.startswith("{"))}
+    bench = cargo_bench("reproject", tmp, "--write-map", map_path)
     m = np.load(map_path)
     mx, my = np.ascontiguousarray(m[..., 0]), np.ascontiguousarray(m[..., 1])
     cv2.setNumThreads(2)
@@ -128,9 +133,7 @@ def codecs(tmp):
     runs = 3 if QUICK else 7
     path = os.path.join(tmp, "codec.jpg")
     cv2.imwrite(path, frame()[..., :3], [cv2.IMWRITE_JPEG_QUALITY, 90])
-    args = ["cargo", "bench", "--quiet", "--bench", "codec", "--"] + (["--quick"] if QUICK else []) + ["--input", path]
-    out = subprocess.run(args, cwd=ROOT, check=True, capture_output=True, text=True)
-    bench = {r["bench"]: r["ms"] for r in (json.loads(l) for l in out.stdout.splitlines() if l.startswith("{"))}
+    bench = cargo_bench("codec", tmp, "--input", path)
     img = cv2.imread(path)
     out_path = os.path.join(tmp, "codec-out.jpg")
     decode = median_ms(lambda: cv2.imread(path), runs)

@@ -25,11 +25,7 @@ const QUAD: [[f64; 2]; 4] = [
 ];
 
 fn main() {
-    let runs = if std::env::args().any(|a| a == "--quick") {
-        3
-    } else {
-        7
-    };
+    let runs = support::runs();
     let picture = image::RgbaImage::from_fn(W, H, |x, y| {
         let (u, v) = (f64::from(x) / f64::from(W), f64::from(y) / f64::from(H));
         let wave = |a: f64, b: f64| {

@@ -3,6 +3,15 @@
 
 use std::time::Instant;
 
+/// Repetitions per measurement: 3 with `--quick` on the command line, 7 otherwise.
+pub(crate) fn runs() -> usize {
+    if std::env::args().any(|a| a == "--quick") {
+        3
+    } else {
+        7
+    }
+}
+
 /// Median wall time in milliseconds of `runs` calls of `f`, after one warm-up call.
 pub(crate) fn median_ms(runs: usize, mut f: impl FnMut()) -> f64 {
     f();
