@@ -97,12 +97,13 @@ def batch(tmp, mx, my):
         fn()
         rows.append((name, FRAMES / (time.perf_counter() - start)))
 
-    timed("visphere rectify (GPU, lavapipe)", lambda: subprocess.run(
-        [BINARY, "rectify", "--lens", lens, "--view", view, src, "--output-dir", os.path.join(tmp, "v"), "--format", "jpg"],
-        env=env, check=True, capture_output=True))
-    timed("visphere rectify --device cpu", lambda: subprocess.run(
-        [BINARY, "--device", "cpu", "rectify", "--lens", lens, "--view", view, src, "--output-dir", os.path.join(tmp, "c"), "--format", "jpg"],
-        env=env, check=True, capture_output=True))
+    def visphere(device, out):
+        subprocess.run([BINARY, "--device", device, "rectify", "--lens", lens, "--view", view, src,
+                        "--output-dir", os.path.join(tmp, out), "--format", "jpg"], env=env, check=True, capture_output=True)
+
+    timed("visphere rectify (default `--device auto`: CPU sampling beside a software adapter)", lambda: visphere("auto", "a"))
+    timed("visphere rectify --device gpu (lavapipe samples)", lambda: visphere("gpu", "g"))
+    timed("visphere rectify --device cpu", lambda: visphere("cpu", "c"))
 
     def opencv_loop():
         os.makedirs(os.path.join(tmp, "o"))
@@ -142,7 +143,7 @@ def codecs(tmp):
     print("| step | visphere | OpenCV (libjpeg-turbo) | OpenCV / visphere |")
     print("|---|---|---|---|")
     print(f"| decode | {bench['decode_jpeg']:.1f} ms | {decode:.1f} ms | {decode / bench['decode_jpeg']:.2f}x |")
-    print(f"| encode (`jpeg-encoder`) | {bench['encode_jpeg_visphere']:.1f} ms | {encode:.1f} ms | {encode / bench['encode_jpeg_visphere']:.2f}x |")
+    print(f"| encode (libjpeg-turbo's code through `mozjpeg`, 4:2:0) | {bench['encode_jpeg_visphere']:.1f} ms | {encode:.1f} ms | {encode / bench['encode_jpeg_visphere']:.2f}x |")
     print(f"| encode (`image` crate, not used) | {bench['encode_jpeg_image_crate']:.1f} ms | | |")
 
 

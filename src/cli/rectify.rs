@@ -14,7 +14,7 @@ use std::sync::mpsc::sync_channel;
 use std::time::Instant;
 
 use anyhow::Context;
-use visphere::gpu::Executor;
+use visphere::gpu::{DeviceChoice, Executor};
 use visphere::io::picture::{Picture, read_picture, write_picture_at_depth};
 use visphere::lens::{Lens, load_lens};
 use visphere::sampling::{Background, Filter};
@@ -69,7 +69,11 @@ enum Outcome {
     Failed(String),
 }
 
-pub(crate) fn run(args: &RectifyArgs, executor: Executor) -> anyhow::Result<Exit> {
+pub(crate) fn run(
+    args: &RectifyArgs,
+    executor: Executor,
+    device: DeviceChoice,
+) -> anyhow::Result<Exit> {
     let format = match args.format.as_str() {
         "auto" => None,
         "png" | "jpg" | "jpeg" | "tif" | "tiff" | "exr" => Some(args.format.as_str()),
@@ -84,10 +88,24 @@ pub(crate) fn run(args: &RectifyArgs, executor: Executor) -> anyhow::Result<Exit
     std::fs::create_dir_all(&args.output_dir)
         .with_context(|| format!("creating {}", args.output_dir.display()))?;
     let started = Instant::now();
+    // A software adapter (lavapipe) is the same CPU running a compiled shader: for 8-bit
+    // pictures with one nearest or bilinear sample a pixel the CPU path's vector code is several
+    // times faster there (`benches/reproject_vs_opencv.py`), so `--device auto` takes it, and
+    // computes the map on the CPU as well (also faster there). The adapter stays for the rest.
+    let cpu_for_rgba8 = device == DeviceChoice::Auto
+        && executor.gpu().is_some_and(|gpu| gpu.is_software())
+        && matches!(args.interpolation, Filter::Nearest | Filter::Bilinear)
+        && args.supersample <= 1;
+    if cpu_for_rgba8 {
+        eprintln!(
+            "visphere: notice: the adapter is a software one; the map and 8-bit pictures are computed on the CPU path, which is faster there (--device gpu to use the adapter)"
+        );
+    }
+
     // A map beyond the GPU's buffer limit (about 4K x 4K entries on lavapipe) is computed on the
     // CPU, as it is for vector-map lenses.
     let gpu_map = match (&lens, executor.gpu()) {
-        (Lens::Universal(universal), Some(gpu)) => {
+        (Lens::Universal(universal), Some(gpu)) if !cpu_for_rgba8 => {
             match visphere::gpu::reproject::reproject_map(gpu, universal, &view) {
                 Ok(map) => Some(map),
                 Err(visphere::Error::Unsupported(reason)) => {
@@ -111,18 +129,23 @@ pub(crate) fn run(args: &RectifyArgs, executor: Executor) -> anyhow::Result<Exit
         started.elapsed().as_secs_f64() * 1e3,
         map_device
     );
-    // A map beyond the GPU's buffer limits runs on the CPU path instead, with a notice.
-    let remapper = match executor
-        .gpu()
-        .map(|gpu| visphere::gpu::remap::GpuRemapper::new(gpu, &map, args.background))
-    {
-        Some(Ok(remapper)) => Some(remapper.with_supersample(args.supersample)),
-        Some(Err(visphere::Error::Unsupported(reason))) => {
-            eprintln!("visphere: notice: {reason}; sampling on the CPU path");
-            None
-        }
-        Some(Err(error)) => return Err(error.into()),
-        None => None,
+    // The GPU remapper holds the map on the device; it is made for the first picture that needs
+    // it. A map beyond the GPU's buffer limits runs on the CPU path instead, with a notice.
+    let remapper_cell = std::cell::OnceCell::new();
+    let remapper = || {
+        remapper_cell
+            .get_or_init(|| {
+                let gpu = executor.gpu()?;
+                match visphere::gpu::remap::GpuRemapper::new(gpu, &map, args.background) {
+                    Ok(remapper) => Some(Ok(remapper.with_supersample(args.supersample))),
+                    Err(visphere::Error::Unsupported(reason)) => {
+                        eprintln!("visphere: notice: {reason}; sampling on the CPU path");
+                        None
+                    }
+                    Err(error) => Some(Err(error.to_string())),
+                }
+            })
+            .as_ref()
     };
 
     // Plan: outputs that exist are skipped or refused before any work.
@@ -185,7 +208,14 @@ pub(crate) fn run(args: &RectifyArgs, executor: Executor) -> anyhow::Result<Exit
             done
         });
         for (index, output, picture) in decoded_rx {
-            let warped = picture.and_then(|p| remap_one(&p, &map, remapper.as_ref(), args));
+            let warped = picture.and_then(|p| {
+                let gpu = !(cpu_for_rgba8 && matches!(p, Picture::Rgba8(_)));
+                match gpu.then(remapper).flatten() {
+                    Some(Err(error)) => Err(anyhow::anyhow!("the GPU remapper: {error}")),
+                    Some(Ok(remapper)) => remap_one(&p, &map, Some(remapper), args),
+                    None => remap_one(&p, &map, None, args),
+                }
+            });
             if warped_tx.send((index, output, warped)).is_err() {
                 break;
             }

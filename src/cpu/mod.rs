@@ -5,6 +5,7 @@
 pub mod bake;
 pub mod pose;
 pub mod remap;
+mod remap_rgba8;
 pub mod reproject;
 pub mod sampling;
 pub mod scene;

@@ -3,7 +3,8 @@
 //! the shared filters (N x N samples placed through the map's local derivative when
 //! supersampling), or takes the background; 8-bit pictures come out packed RGBA8, 16-bit ones
 //! quantised to 16 bits as the kernel's pack2x16unorm does, float ones as they are. Rows in
-//! parallel.
+//! parallel. 8-bit pictures with one nearest or bilinear sample a pixel take the fast path of
+//! `remap_rgba8.rs` (within 1 LSB of the code here, tested there).
 
 use rayon::prelude::*;
 
@@ -11,7 +12,7 @@ use super::sampling::{FloatImage, PackedImage, Texels, pack, sample};
 use crate::sampling::{Background, Filter};
 use crate::view::ReprojectionMap;
 
-fn remap_with<T: Texels, O: Copy + Send>(
+pub(super) fn remap_with<T: Texels, O: Copy + Send>(
     source: &T,
     map: &ReprojectionMap,
     filter: Filter,
@@ -117,7 +118,12 @@ pub fn remap_supersampled(
     background: Background,
     supersample: u32,
 ) -> PackedImage {
-    let pixels = remap_with(source, map, filter, supersample, pack(background.0), pack);
+    let background = pack(background.0);
+    let fast = (supersample <= 1)
+        .then(|| super::remap_rgba8::remap_rgba8(source, map, filter, background))
+        .flatten();
+    let pixels =
+        fast.unwrap_or_else(|| remap_with(source, map, filter, supersample, background, pack));
     PackedImage {
         width: map.width,
         height: map.height,
