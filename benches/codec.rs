@@ -1,9 +1,9 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! JPEG codecs on one 3840x2160 frame, the batch's per-picture cost outside the GPU: visphere's
-//! reader (the `image` crate's decoder), its writer (libjpeg-turbo's code through `mozjpeg`, quality
-//! 90, 4:2:0) and the `image`
-//! crate's own encoder at the same quality for comparison. Prints one JSON object per line;
-//! `benches/reproject_vs_opencv.py` runs it beside cv2.imread and cv2.imwrite on the same file.
+//! reader (the `image` crate's decoder), its writer (libjpeg-turbo's code through `mozjpeg`,
+//! quality 90, 4:2:0) and the `image` crate's own encoder at the same quality for comparison.
+//! Prints one JSON object per line; `benches/reproject_vs_opencv.py` runs it beside cv2.imread
+//! and cv2.imwrite on the same file.
 //!
 //! `cargo bench --bench codec [-- --quick] [-- --input FRAME.jpg]` (a built-in frame otherwise).
 
