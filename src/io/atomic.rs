@@ -92,8 +92,7 @@ pub fn write_text(path: &Path, text: &str) -> Result<()> {
     })
 }
 
-/// Quality of every JPEG visphere writes, on libjpeg's 1-100 scale (chroma subsampled 4:2:0).
-pub const JPEG_QUALITY: u8 = 90;
+pub use crate::io::jpeg::JPEG_QUALITY;
 
 /// Writes a picture atomically in the format its extension names (PNG, JPEG, ...); JPEG drops
 /// the alpha channel and goes through [`write_jpeg_rgba8`].
@@ -112,46 +111,11 @@ pub fn write_picture(path: &Path, picture: &image::DynamicImage) -> Result<()> {
 }
 
 /// Writes interleaved RGBA8 rows (`width * height * 4` bytes, alpha dropped) atomically as a
-/// baseline JPEG at [`JPEG_QUALITY`], chroma 4:2:0 (libjpeg's and OpenCV's default), through
-/// libjpeg-turbo's code as the `mozjpeg` crate builds it with its speed-first settings (no
-/// trellis quantisation, no progressive scans): the SIMD path where `nasm` was present at build
-/// time, about 15 ms for a 4K frame here, 75 ms without it; the `image` crate's encoder takes
-/// 175 ms.
+/// baseline JPEG at [`JPEG_QUALITY`], chroma 4:2:0, through libjpeg-turbo's code
+/// ([`crate::io::jpeg`]). The file is encoded in memory first, so only I/O can fail mid-write.
 pub fn write_jpeg_rgba8(path: &Path, width: u32, height: u32, rgba: &[u8]) -> Result<()> {
-    if width > 65_535 || height > 65_535 {
-        return Err(Error::format(
-            path,
-            format!("{width}x{height} is beyond JPEG's 65535 px"),
-        ));
-    }
-    let expected = width as usize * height as usize * 4;
-    if rgba.len() != expected || expected == 0 {
-        return Err(Error::format(
-            path,
-            format!(
-                "{width}x{height} RGBA needs {expected} bytes, got {}",
-                rgba.len()
-            ),
-        ));
-    }
-    // libjpeg reports its errors by unwinding; with the size and length checked above none is
-    // expected, and any is caught here. Encoding into memory first keeps I/O errors out of it
-    // (they go through `write_atomically` as usual).
-    let encoded = std::panic::catch_unwind(|| {
-        let mut encoder = mozjpeg::Compress::new(mozjpeg::ColorSpace::JCS_EXT_RGBA);
-        encoder.set_size(width as usize, height as usize);
-        encoder.set_fastest_defaults();
-        encoder.set_quality(f32::from(JPEG_QUALITY));
-        encoder.set_chroma_sampling_pixel_sizes((2, 2), (2, 2));
-        let mut started = encoder.start_compress(Vec::with_capacity(expected / 16))?;
-        started.write_scanlines(rgba)?;
-        started.finish()
-    });
-    let bytes = match encoded {
-        Ok(Ok(bytes)) => bytes,
-        Ok(Err(e)) => return Err(Error::format(path, format!("encoding the JPEG: {e}"))),
-        Err(_) => return Err(Error::format(path, "encoding the JPEG: libjpeg failed")),
-    };
+    let bytes =
+        crate::io::jpeg::encode_rgba8(width, height, rgba).map_err(|e| Error::format(path, e))?;
     write_atomically(path, |w| {
         w.write_all(&bytes).map_err(|e| Error::io(path, e))
     })

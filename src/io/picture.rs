@@ -41,7 +41,8 @@ impl Picture {
     }
 }
 
-/// Reads a picture at its own depth (`.exr` through the EXR reader, the rest through `image`).
+/// Reads a picture at its own depth (`.exr` through the EXR reader, JPEG through libjpeg-turbo
+/// where [`crate::io::jpeg::decode_rgba8`] applies, the rest through `image`).
 pub fn read_picture(path: &Path) -> Result<Picture> {
     let is_exr = path
         .extension()
@@ -56,6 +57,16 @@ pub fn read_picture(path: &Path) -> Result<Picture> {
             pixels,
             unit_range: false,
         }));
+    }
+    let is_jpeg = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("jpg") || e.eq_ignore_ascii_case("jpeg"));
+    if is_jpeg {
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        if let Some(packed) = crate::io::jpeg::decode_rgba8(&bytes) {
+            return Ok(Picture::Rgba8(packed));
+        }
     }
     let image =
         image::open(path).map_err(|e| Error::format(path, format!("reading the picture: {e}")))?;

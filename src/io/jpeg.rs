@@ -1,0 +1,168 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! JPEG through libjpeg-turbo's code, as the `mozjpeg` crate builds it (its SIMD where `nasm`
+//! was present at build time): baseline encoding of RGBA8 rows and decoding straight into packed
+//! RGBA8, the batch's per-picture cost outside the sampling. About 17 ms each way for a 4K
+//! frame here, as fast as OpenCV's libjpeg-turbo (`benches/codec.rs`).
+//!
+//! libjpeg reports errors by unwinding (the crate's error manager resumes an unwind without the
+//! panic hook, and keeps libjpeg's warnings silent); both functions catch it and return `None`
+//! or an error, so a bad file never takes the process down.
+
+use std::panic::{AssertUnwindSafe, catch_unwind};
+
+use crate::cpu::sampling::PackedImage;
+
+/// Quality of every JPEG visphere writes, on libjpeg's 1-100 scale (chroma subsampled 4:2:0).
+pub const JPEG_QUALITY: u8 = 90;
+
+/// Interleaved RGBA8 rows (`width * height * 4` bytes; alpha dropped) as a baseline JPEG at
+/// [`JPEG_QUALITY`], chroma 4:2:0 (libjpeg's and OpenCV's default), with the speed-first
+/// settings (no trellis quantisation, no progressive scans). Errors name what is wrong with the
+/// input; the caller adds the path.
+pub(crate) fn encode_rgba8(width: u32, height: u32, rgba: &[u8]) -> Result<Vec<u8>, String> {
+    if width > 65_535 || height > 65_535 {
+        return Err(format!("{width}x{height} is beyond JPEG's 65535 px"));
+    }
+    let expected = width as usize * height as usize * 4;
+    if rgba.len() != expected || expected == 0 {
+        return Err(format!(
+            "{width}x{height} RGBA needs {expected} bytes, got {}",
+            rgba.len()
+        ));
+    }
+    // With the size and length checked, no libjpeg error is expected; any is caught.
+    let encoded = catch_unwind(|| {
+        let mut encoder = mozjpeg::Compress::new(mozjpeg::ColorSpace::JCS_EXT_RGBA);
+        encoder.set_size(width as usize, height as usize);
+        encoder.set_fastest_defaults();
+        encoder.set_quality(f32::from(JPEG_QUALITY));
+        encoder.set_chroma_sampling_pixel_sizes((2, 2), (2, 2));
+        let mut started = encoder.start_compress(Vec::with_capacity(expected / 16))?;
+        started.write_scanlines(rgba)?;
+        started.finish()
+    });
+    match encoded {
+        Ok(Ok(bytes)) => Ok(bytes),
+        Ok(Err(e)) => Err(format!("encoding the JPEG: {e}")),
+        Err(_) => Err("encoding the JPEG: libjpeg failed".into()),
+    }
+}
+
+/// A complete JPEG file's bytes decoded to packed RGBA8 (alpha 255), or `None` where this path
+/// does not apply or fails: not starting with SOI and ending with EOI (a truncated file, which
+/// libjpeg would pad with grey and only warn about, or one with data after its image), a colour
+/// space other than YCbCr or greyscale (CMYK), or any libjpeg error. The caller then reads the
+/// file through the `image` crate, which reports what is wrong with it.
+pub(crate) fn decode_rgba8(bytes: &[u8]) -> Option<PackedImage> {
+    let complete = bytes.starts_with(&[0xFF, 0xD8]) && bytes.ends_with(&[0xFF, 0xD9]);
+    if !complete {
+        return None;
+    }
+    // The closure owns nothing that an unwind could leave half-changed: `pixels` is dropped
+    // with it.
+    let decoded = catch_unwind(AssertUnwindSafe(|| -> Option<PackedImage> {
+        let decoder = mozjpeg::Decompress::new_mem(bytes).ok()?;
+        use mozjpeg::ColorSpace as C;
+        if !matches!(decoder.color_space(), C::JCS_YCbCr | C::JCS_GRAYSCALE) {
+            return None;
+        }
+        let mut started = decoder.rgba().ok()?;
+        let (width, height) = (started.width(), started.height());
+        let mut pixels = vec![0u32; width.checked_mul(height)?];
+        let read = started
+            .read_scanlines_into::<u8>(bytemuck::cast_slice_mut(&mut pixels))
+            .ok()?
+            .len();
+        if read != pixels.len() * 4 {
+            return None;
+        }
+        started.finish().ok()?;
+        Some(PackedImage {
+            width: u32::try_from(width).ok()?,
+            height: u32::try_from(height).ok()?,
+            pixels,
+        })
+    }));
+    decoded.ok().flatten()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ramp(width: u32, height: u32) -> Vec<u8> {
+        (0..width * height)
+            .flat_map(|i| {
+                let (x, y) = (i % width, i / width);
+                [(x * 2) as u8, (y * 3) as u8, 128, (i % 7) as u8]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn decodes_what_it_encodes_faithfully_and_opaque() {
+        let (width, height) = (96u32, 64u32);
+        let rgba = ramp(width, height);
+        let bytes = encode_rgba8(width, height, &rgba).unwrap();
+        let decoded = decode_rgba8(&bytes).expect("a complete YCbCr JPEG");
+        assert_eq!((decoded.width, decoded.height), (width, height));
+        // The same file through the `image` crate (zune-jpeg): the two decoders agree closely
+        // (their chroma upsampling differs by rounding).
+        let reference = image::load_from_memory(&bytes).unwrap().to_rgb8();
+        let mut worst = 0;
+        for (packed, p) in decoded.pixels.iter().zip(reference.pixels()) {
+            let b = packed.to_le_bytes();
+            assert_eq!(b[3], 255, "JPEG keeps no alpha");
+            for (&x, &y) in b.iter().zip(&p.0) {
+                worst = worst.max(x.abs_diff(y));
+            }
+        }
+        assert!(worst <= 3, "decoders differ by {worst}");
+    }
+
+    #[test]
+    fn greyscale_reads_as_grey_rgba() {
+        let grey = image::GrayImage::from_fn(40, 24, |x, y| image::Luma([(x * 5 + y) as u8]));
+        let mut bytes = Vec::new();
+        image::DynamicImage::ImageLuma8(grey)
+            .write_to(
+                &mut std::io::Cursor::new(&mut bytes),
+                image::ImageFormat::Jpeg,
+            )
+            .unwrap();
+        let decoded = decode_rgba8(&bytes).expect("a greyscale JPEG");
+        assert!(decoded.pixels.iter().all(|p| {
+            let [r, g, b, a] = p.to_le_bytes();
+            r == g && g == b && a == 255
+        }));
+    }
+
+    #[test]
+    fn truncated_or_foreign_bytes_take_the_fallback() {
+        let bytes = encode_rgba8(32, 32, &ramp(32, 32)).unwrap();
+        assert!(
+            decode_rgba8(&bytes[..bytes.len() / 2]).is_none(),
+            "truncated"
+        );
+        assert!(decode_rgba8(b"not a jpeg").is_none());
+        // Valid framing around garbage: libjpeg's error is caught.
+        let mut garbage = vec![0xFF, 0xD8];
+        garbage.extend(std::iter::repeat_n(0x55, 100));
+        garbage.extend([0xFF, 0xD9]);
+        assert!(decode_rgba8(&garbage).is_none());
+    }
+
+    #[test]
+    fn refuses_sizes_and_lengths_it_cannot_encode() {
+        assert!(
+            encode_rgba8(70_000, 1, &[0; 280_000])
+                .unwrap_err()
+                .contains("65535")
+        );
+        assert!(
+            encode_rgba8(4, 4, &[0; 60])
+                .unwrap_err()
+                .contains("64 bytes")
+        );
+    }
+}
