@@ -62,7 +62,9 @@ fn read_npy(path: &std::path::Path) -> (usize, usize, Vec<f32>) {
     let header_len = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
     let header = std::str::from_utf8(&bytes[10..10 + header_len]).unwrap();
     assert!(
-        header.contains("'descr': '<f4'") && header.ends_with('\n') && (10 + header_len) % 64 == 0
+        header.contains("'descr': '<f4'")
+            && header.ends_with('\n')
+            && (10 + header_len).is_multiple_of(64)
     );
     let shape = header
         .split("'shape': (")

@@ -253,10 +253,11 @@ fn poster(u: f64, v: f64) -> image::Rgba<u8> {
             .chars()
             .nth(letter)
             .and_then(|c| GLYPHS.iter().find(|(g, _)| *g == c));
-        if let Some((_, rows)) = glyph {
-            if column < 5 && rows[row.min(6)].as_bytes()[column] == b'#' {
-                return image::Rgba([20, 20, 40, 255]);
-            }
+        if let Some((_, rows)) = glyph
+            && column < 5
+            && rows[row.min(6)].as_bytes()[column] == b'#'
+        {
+            return image::Rgba([20, 20, 40, 255]);
         }
     }
     let border = !(0.06..=0.94).contains(&u) || !(0.08..=0.92).contains(&v);

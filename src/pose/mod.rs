@@ -306,11 +306,11 @@ pub fn solve(
             let mut second = flipped
                 .filter(|f| f.pose.rotation_angle_to(&first.pose) > SAME_SOLUTION_DEG)
                 .map(|f| (solution(&f), f.iterations));
-            if let Some((s, it)) = second.as_mut() {
-                if s.rms_px < best.rms_px {
-                    std::mem::swap(s, &mut best);
-                    std::mem::swap(it, &mut iterations);
-                }
+            if let Some((s, it)) = second.as_mut()
+                && s.rms_px < best.rms_px
+            {
+                std::mem::swap(s, &mut best);
+                std::mem::swap(it, &mut iterations);
             }
             let second = second.map(|(s, _)| s);
             let ambiguous = second

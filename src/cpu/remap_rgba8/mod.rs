@@ -1,0 +1,271 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! The CPU remap's fast path for packed RGBA8 pictures with one nearest or bilinear sample a
+//! pixel: the batch job's common case, where the generic twin in `remap.rs` (f32 texels through
+//! a trait, libm floor and round) spends most of its time outside the arithmetic.
+//!
+//! Same sampling as `shaders/shared/sampling.wgsl` and [`super::sampling::sample`], in f32 with
+//! no coordinate quantisation: a map entry p = (x, y) outside [-0.5, w - 0.5] x [-0.5, h - 0.5]
+//! (or NaN) takes the background; nearest takes the texel at floor(p + 0.5); bilinear blends
+//! the four texels around floor(p), clamped to the edge, with f = p - floor(p):
+//!
+//! ```text
+//! top = t00 + (t10 - t00) fx,   bottom = t01 + (t11 - t01) fx,   v = top + (bottom - top) fy
+//! ```
+//!
+//! per channel in 0..255 units, stored as floor(v + 0.5). The twin works in unorm units
+//! (v / 255) and rounds the same way, so the two agree within 1 LSB (rounding of the last bit
+//! at exact halves); nearest is identical. On x86-64 the widest extension the CPU has (detected
+//! at run time) takes sixteen pixels at a time (AVX-512F, `avx512.rs`) or eight (AVX2 and FMA,
+//! `avx2.rs`) with gathered texels; the scalar code below is the same arithmetic, operation for
+//! operation (each lerp one fused multiply-add), so every path gives identical bytes.
+
+use rayon::prelude::*;
+
+#[cfg(target_arch = "x86_64")]
+mod avx2;
+#[cfg(target_arch = "x86_64")]
+mod avx512;
+
+use super::sampling::PackedImage;
+use crate::sampling::Filter;
+use crate::view::ReprojectionMap;
+
+/// Rows per parallel task: large enough to amortise scheduling, small enough to balance.
+const ROWS_PER_TASK: usize = 16;
+
+/// The source and the shape of the work, as both paths read them.
+#[derive(Clone, Copy)]
+struct Source<'a> {
+    texels: &'a [u32],
+    width: usize,
+    height: usize,
+}
+
+/// `source` sampled through `map` by `filter` (nearest or bilinear; anything else is `None`),
+/// pixels outside the source set to the packed `background`.
+pub(super) fn remap_rgba8(
+    source: &PackedImage,
+    map: &ReprojectionMap,
+    filter: Filter,
+    background: u32,
+) -> Option<Vec<u32>> {
+    if !matches!(filter, Filter::Nearest | Filter::Bilinear) || source.pixels.is_empty() {
+        return None;
+    }
+    let source = Source {
+        texels: &source.pixels,
+        width: source.width as usize,
+        height: source.height as usize,
+    };
+    let width = map.width as usize;
+    // Every pixel is written below; zeroed memory comes from the allocator without a pass.
+    let mut pixels = vec![0u32; map.coords.len()];
+    if width == 0 {
+        return Some(pixels);
+    }
+    let path = Path::available(source)[0];
+    pixels
+        .par_chunks_mut(width * ROWS_PER_TASK)
+        .zip(map.coords.par_chunks(width * ROWS_PER_TASK))
+        .for_each(|(out, coords)| remap_span(path, source, coords, out, filter, background));
+    Some(pixels)
+}
+
+/// The code that runs the spans: the widest vector extension the CPU has, else scalar code.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Path {
+    /// Sixteen pixels at a time (`avx512.rs`).
+    #[cfg(target_arch = "x86_64")]
+    Avx512,
+    /// Eight pixels at a time (`avx2.rs`).
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+    /// One pixel at a time, on any CPU.
+    Scalar,
+}
+
+impl Path {
+    /// Every path this CPU can run for `source`, widest first (the last is `Scalar`).
+    fn available(source: Source<'_>) -> Vec<Path> {
+        let mut paths = Vec::new();
+        #[cfg(target_arch = "x86_64")]
+        {
+            if avx512::usable(source) {
+                paths.push(Path::Avx512);
+            }
+            if avx2::usable(source) {
+                paths.push(Path::Avx2);
+            }
+        }
+        paths.push(Path::Scalar);
+        paths
+    }
+}
+
+/// One contiguous span of output pixels and their map entries, through `path` (one of
+/// [`Path::available`]), the vector code's remainder through the scalar code.
+fn remap_span(
+    path: Path,
+    source: Source<'_>,
+    coords: &[[f32; 2]],
+    out: &mut [u32],
+    filter: Filter,
+    bg: u32,
+) {
+    let done = match path {
+        // SAFETY: `Path::available` checked AVX-512F and that the texel count fits the
+        // gathers' i32 indices.
+        #[cfg(target_arch = "x86_64")]
+        Path::Avx512 => unsafe { avx512::remap_span(source, coords, out, filter, bg) },
+        // SAFETY: as above, for AVX2 and FMA.
+        #[cfg(target_arch = "x86_64")]
+        Path::Avx2 => unsafe { avx2::remap_span(source, coords, out, filter, bg) },
+        Path::Scalar => 0,
+    };
+    scalar_span(source, &coords[done..], &mut out[done..], filter, bg);
+}
+
+fn scalar_span(source: Source<'_>, coords: &[[f32; 2]], out: &mut [u32], filter: Filter, bg: u32) {
+    let (max_x, max_y) = (source.width as f32 - 0.5, source.height as f32 - 0.5);
+    for (o, &[x, y]) in out.iter_mut().zip(coords) {
+        let inside = x >= -0.5 && y >= -0.5 && x <= max_x && y <= max_y;
+        *o = if !inside {
+            bg
+        } else if filter == Filter::Nearest {
+            let (nx, ny) = ((x + 0.5).floor(), (y + 0.5).floor());
+            source.texels[clamped_index(source, nx as i32, ny as i32)]
+        } else {
+            bilinear(source, x, y)
+        };
+    }
+}
+
+fn clamped_index(source: Source<'_>, x: i32, y: i32) -> usize {
+    let cx = x.clamp(0, source.width as i32 - 1) as usize;
+    let cy = y.clamp(0, source.height as i32 - 1) as usize;
+    cy * source.width + cx
+}
+
+fn bilinear(source: Source<'_>, x: f32, y: f32) -> u32 {
+    let (bx, by) = (x.floor(), y.floor());
+    let (fx, fy) = (x - bx, y - by);
+    let (x0, y0) = (bx as i32, by as i32);
+    let t00 = source.texels[clamped_index(source, x0, y0)];
+    let t10 = source.texels[clamped_index(source, x0 + 1, y0)];
+    let t01 = source.texels[clamped_index(source, x0, y0 + 1)];
+    let t11 = source.texels[clamped_index(source, x0 + 1, y0 + 1)];
+    let mut packed = 0u32;
+    for shift in [0, 8, 16, 24] {
+        let channel = |t: u32| ((t >> shift) & 0xff) as f32;
+        let (a, b, c, d) = (channel(t00), channel(t10), channel(t01), channel(t11));
+        let top = (b - a).mul_add(fx, a);
+        let bottom = (d - c).mul_add(fx, c);
+        let v = (bottom - top).mul_add(fy, top);
+        packed |= (((v + 0.5) as i32 as u32) & 0xff) << shift;
+    }
+    packed
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cpu::remap::remap_with;
+    use crate::cpu::sampling::pack;
+    use crate::view::REPROJECT_INVALID;
+    use rand::{Rng, SeedableRng};
+
+    /// A 37 x 23 picture of random texels and a map of 61 x 29 entries: random positions over
+    /// and past the picture, exact texel centres and halves, the domain's edges, invalid
+    /// entries and NaN.
+    fn case(seed: u64) -> (PackedImage, ReprojectionMap) {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+        let (w, h) = (37u32, 23u32);
+        let source = PackedImage {
+            width: w,
+            height: h,
+            pixels: (0..w * h).map(|_| rng.random()).collect(),
+        };
+        let special = [
+            -0.5,
+            -0.500_001,
+            0.0,
+            0.5,
+            w as f32 - 0.5,
+            h as f32 - 0.5,
+            w as f32 - 1.0,
+            12.5,
+            REPROJECT_INVALID,
+            f32::NAN,
+            1.0e9,
+        ];
+        let coords = (0..61 * 29)
+            .map(|i| {
+                let mut c = |extent: u32| match i % 5 {
+                    0 => special[rng.random_range(0..special.len())],
+                    1 => rng.random_range(0..extent) as f32 + 0.5,
+                    _ => rng.random_range(-3.0..extent as f32 + 3.0),
+                };
+                [c(w), c(h)]
+            })
+            .collect();
+        let map = ReprojectionMap {
+            width: 61,
+            height: 29,
+            source_width: w,
+            source_height: h,
+            coords,
+        };
+        (source, map)
+    }
+
+    #[test]
+    fn every_vector_path_gives_the_scalar_paths_pixels() {
+        for filter in [Filter::Nearest, Filter::Bilinear] {
+            let (source, map) = case(7);
+            let src = Source {
+                texels: &source.pixels,
+                width: 37,
+                height: 23,
+            };
+            let mut scalar = vec![0; map.coords.len()];
+            scalar_span(src, &map.coords, &mut scalar, filter, 0x1234_5678);
+            for path in Path::available(src) {
+                let mut fast = vec![0; map.coords.len()];
+                remap_span(path, src, &map.coords, &mut fast, filter, 0x1234_5678);
+                assert_eq!(scalar, fast, "{filter:?} through {path:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn agrees_with_the_generic_twin_within_one_lsb() {
+        for seed in 0..4 {
+            for filter in [Filter::Nearest, Filter::Bilinear] {
+                let (source, map) = case(seed);
+                let background = 0x8040_20ff;
+                let fast = remap_rgba8(&source, &map, filter, background).expect("fast path");
+                let twin = remap_with(&source, &map, filter, 1, background, pack);
+                let mut differing = 0;
+                for (i, (a, b)) in fast.iter().zip(&twin).enumerate() {
+                    let worst = a
+                        .to_le_bytes()
+                        .iter()
+                        .zip(b.to_le_bytes())
+                        .map(|(&x, y)| x.abs_diff(y))
+                        .max()
+                        .unwrap_or(0);
+                    assert!(worst <= 1, "{filter:?} pixel {i}: {a:08x} vs {b:08x}");
+                    differing += usize::from(worst > 0);
+                }
+                if filter == Filter::Nearest {
+                    assert_eq!(differing, 0, "nearest copies texels");
+                }
+                // Halves rounded apart by the last bit are rare.
+                assert!(
+                    differing * 50 < fast.len(),
+                    "{filter:?}: {differing} differ"
+                );
+            }
+        }
+    }
+}
