@@ -67,13 +67,13 @@ def in_memory(tmp):
     cv = {k: median_ms(lambda: cv2.remap(img, mx, my, f, borderMode=cv2.BORDER_CONSTANT), runs)
           for k, f in [("bilinear", cv2.INTER_LINEAR), ("lanczos3", cv2.INTER_LANCZOS4)]}
     print(f"### One 3840x2160 RGBA8 frame in memory (median of {runs}; OpenCV {cv2.__version__}, 2 threads)\n")
-    print("| interpolation | visphere GPU (lavapipe), map uploaded once | visphere CPU | cv2.remap, float maps | cv2.remap / visphere GPU |")
-    print("|---|---|---|---|---|")
+    print("| interpolation | visphere GPU (lavapipe), map uploaded once | visphere CPU | cv2.remap, float maps | cv2.remap / visphere GPU | cv2.remap / visphere CPU |")
+    print("|---|---|---|---|---|---|")
     for k, name in [("bilinear", "INTER_LINEAR"), ("lanczos3", "INTER_LANCZOS4 (8x8)")]:
         gpu, cpu = bench.get(f"gpu_remap_{k}"), bench.get(f"cpu_remap_{k}")
         cell = lambda v: f"{v:.1f} ms" if v is not None else "n/a"
-        ratio = f"{cv[k] / gpu:.2f}x" if gpu else "n/a"
-        print(f"| {k} (OpenCV {name}) | {cell(gpu)} | {cell(cpu)} | {cv[k]:.1f} ms | {ratio} |")
+        ratio = lambda v: f"{cv[k] / v:.2f}x" if v else "n/a"
+        print(f"| {k} (OpenCV {name}) | {cell(gpu)} | {cell(cpu)} | {cv[k]:.1f} ms | {ratio(gpu)} | {ratio(cpu)} |")
     print(f"\nThe map itself, once per batch: GPU {bench.get('gpu_map', float('nan')):.0f} ms, CPU {bench.get('cpu_map', float('nan')):.0f} ms.")
     return mx, my
 

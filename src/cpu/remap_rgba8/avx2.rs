@@ -9,7 +9,7 @@ use std::arch::x86_64::{
     _mm256_and_si256, _mm256_blendv_epi8, _mm256_castpd_ps, _mm256_castps_pd, _mm256_castps_si256,
     _mm256_cmp_ps, _mm256_cvtepi32_ps, _mm256_cvttps_epi32, _mm256_floor_ps, _mm256_fmadd_ps,
     _mm256_i32gather_epi32, _mm256_loadu_ps, _mm256_max_epi32, _mm256_min_epi32,
-    _mm256_movemask_ps, _mm256_mullo_epi32, _mm256_or_si256, _mm256_permute4x64_pd,
+    _mm256_movemask_ps, _mm256_mul_ps, _mm256_mullo_epi32, _mm256_or_si256, _mm256_permute4x64_pd,
     _mm256_set1_epi32, _mm256_set1_ps, _mm256_setzero_si256, _mm256_shuffle_ps, _mm256_slli_epi32,
     _mm256_srli_epi32, _mm256_storeu_si256, _mm256_sub_ps,
 };
@@ -114,22 +114,28 @@ pub(super) unsafe fn remap_span(
 }
 
 /// The bilinear blend of four gathered texels (t00, t10, t01, t11), channel by channel in
-/// 0..255 units, rounded as floor(v + 0.5) and packed.
+/// 0..255 units with the weights and fused multiply-adds of `mod.rs`'s scalar code, rounded as
+/// floor(v + 0.5) and packed.
 #[target_feature(enable = "avx2,fma")]
 fn blend(taps: [__m256i; 4], fx: __m256, fy: __m256) -> __m256i {
     let byte = _mm256_set1_epi32(0xff);
     let half = _mm256_set1_ps(0.5);
-    let lerp = |a: __m256, b: __m256, t: __m256| _mm256_fmadd_ps(_mm256_sub_ps(b, a), t, a);
+    // As `weights` in mod.rs.
+    let w11 = _mm256_mul_ps(fx, fy);
+    let w01 = _mm256_sub_ps(fy, w11);
+    let w10 = _mm256_sub_ps(fx, w11);
+    let w00 = _mm256_sub_ps(_mm256_sub_ps(_mm256_set1_ps(1.0), fx), w01);
     let mut packed = _mm256_setzero_si256();
     macro_rules! channel {
         ($shift:literal) => {{
             let c = |t: __m256i| {
                 _mm256_cvtepi32_ps(_mm256_and_si256(_mm256_srli_epi32::<$shift>(t), byte))
             };
-            let top = lerp(c(taps[0]), c(taps[1]), fx);
-            let bottom = lerp(c(taps[2]), c(taps[3]), fx);
-            let v = _mm256_cvttps_epi32(_mm256_add_ps(lerp(top, bottom, fy), half));
-            let v = _mm256_and_si256(v, byte);
+            let v = _mm256_mul_ps(c(taps[0]), w00);
+            let v = _mm256_fmadd_ps(c(taps[1]), w10, v);
+            let v = _mm256_fmadd_ps(c(taps[2]), w01, v);
+            let v = _mm256_fmadd_ps(c(taps[3]), w11, v);
+            let v = _mm256_cvttps_epi32(_mm256_add_ps(v, half));
             packed = _mm256_or_si256(packed, _mm256_slli_epi32::<$shift>(v));
         }};
     }

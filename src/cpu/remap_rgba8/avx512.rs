@@ -8,7 +8,7 @@ use std::arch::x86_64::{
     __m512, __m512i, _CMP_GE_OQ, _CMP_LE_OQ, _MM_HINT_T0, _mm_prefetch, _mm512_add_epi32,
     _mm512_add_ps, _mm512_and_si512, _mm512_cmp_ps_mask, _mm512_cvtepi32_ps, _mm512_cvttps_epi32,
     _mm512_fmadd_ps, _mm512_i32gather_epi32, _mm512_loadu_ps, _mm512_mask_blend_epi32,
-    _mm512_max_epi32, _mm512_min_epi32, _mm512_mullo_epi32, _mm512_or_si512,
+    _mm512_max_epi32, _mm512_min_epi32, _mm512_mul_ps, _mm512_mullo_epi32, _mm512_or_si512,
     _mm512_permutex2var_ps, _mm512_roundscale_ps, _mm512_set1_epi32, _mm512_set1_ps,
     _mm512_setr_epi32, _mm512_setzero_si512, _mm512_slli_epi32, _mm512_srli_epi32,
     _mm512_storeu_si512, _mm512_sub_ps,
@@ -112,17 +112,22 @@ pub(super) unsafe fn remap_span(
 fn blend(taps: [__m512i; 4], fx: __m512, fy: __m512) -> __m512i {
     let byte = _mm512_set1_epi32(0xff);
     let half = _mm512_set1_ps(0.5);
-    let lerp = |a: __m512, b: __m512, t: __m512| _mm512_fmadd_ps(_mm512_sub_ps(b, a), t, a);
+    // As `weights` in mod.rs.
+    let w11 = _mm512_mul_ps(fx, fy);
+    let w01 = _mm512_sub_ps(fy, w11);
+    let w10 = _mm512_sub_ps(fx, w11);
+    let w00 = _mm512_sub_ps(_mm512_sub_ps(_mm512_set1_ps(1.0), fx), w01);
     let mut packed = _mm512_setzero_si512();
     macro_rules! channel {
         ($shift:literal) => {{
             let c = |t: __m512i| {
                 _mm512_cvtepi32_ps(_mm512_and_si512(_mm512_srli_epi32::<$shift>(t), byte))
             };
-            let top = lerp(c(taps[0]), c(taps[1]), fx);
-            let bottom = lerp(c(taps[2]), c(taps[3]), fx);
-            let v = _mm512_cvttps_epi32(_mm512_add_ps(lerp(top, bottom, fy), half));
-            let v = _mm512_and_si512(v, byte);
+            let v = _mm512_mul_ps(c(taps[0]), w00);
+            let v = _mm512_fmadd_ps(c(taps[1]), w10, v);
+            let v = _mm512_fmadd_ps(c(taps[2]), w01, v);
+            let v = _mm512_fmadd_ps(c(taps[3]), w11, v);
+            let v = _mm512_cvttps_epi32(_mm512_add_ps(v, half));
             packed = _mm512_or_si512(packed, _mm512_slli_epi32::<$shift>(v));
         }};
     }

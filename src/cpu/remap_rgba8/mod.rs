@@ -9,15 +9,16 @@
 //! the four texels around floor(p), clamped to the edge, with f = p - floor(p):
 //!
 //! ```text
-//! top = t00 + (t10 - t00) fx,   bottom = t01 + (t11 - t01) fx,   v = top + (bottom - top) fy
+//! v = t00 (1 - fx)(1 - fy) + t10 fx (1 - fy) + t01 (1 - fx) fy + t11 fx fy
 //! ```
 //!
-//! per channel in 0..255 units, stored as floor(v + 0.5). The twin works in unorm units
+//! per channel in 0..255 units (weights as [`weights`] computes them, the sum as a chain of
+//! fused multiply-adds), stored as floor(v + 0.5). The twin works in unorm units
 //! (v / 255) and rounds the same way, so the two agree within 1 LSB (rounding of the last bit
 //! at exact halves); nearest is identical. On x86-64 the widest extension the CPU has (detected
 //! at run time) takes sixteen pixels at a time (AVX-512F, `avx512.rs`) or eight (AVX2 and FMA,
 //! `avx2.rs`) with gathered texels; the scalar code below is the same arithmetic, operation for
-//! operation (each lerp one fused multiply-add), so every path gives identical bytes.
+//! operation, so every path gives identical bytes.
 
 use rayon::prelude::*;
 
@@ -154,16 +155,27 @@ fn bilinear(source: Source<'_>, x: f32, y: f32) -> u32 {
     let t10 = source.texels[clamped_index(source, x0 + 1, y0)];
     let t01 = source.texels[clamped_index(source, x0, y0 + 1)];
     let t11 = source.texels[clamped_index(source, x0 + 1, y0 + 1)];
+    let w = weights(fx, fy);
     let mut packed = 0u32;
     for shift in [0, 8, 16, 24] {
         let channel = |t: u32| ((t >> shift) & 0xff) as f32;
-        let (a, b, c, d) = (channel(t00), channel(t10), channel(t01), channel(t11));
-        let top = (b - a).mul_add(fx, a);
-        let bottom = (d - c).mul_add(fx, c);
-        let v = (bottom - top).mul_add(fy, top);
-        packed |= (((v + 0.5) as i32 as u32) & 0xff) << shift;
+        let v = channel(t11).mul_add(
+            w[3],
+            channel(t01).mul_add(w[2], channel(t10).mul_add(w[1], channel(t00) * w[0])),
+        );
+        packed |= ((v + 0.5) as i32 as u32) << shift;
     }
     packed
+}
+
+/// The bilinear weights of t00, t10, t01, t11 for fractions (fx, fy), as every path computes
+/// them: w11 = fx fy, w10 = fx - w11, w01 = fy - w11, w00 = (1 - fx) - w01. All are >= 0 and
+/// sum to 1 within rounding, so a blend of bytes stays within [0, 255] to a few ulps and
+/// floor(v + 0.5) needs no clamp.
+fn weights(fx: f32, fy: f32) -> [f32; 4] {
+    let w11 = fx * fy;
+    let w01 = fy - w11;
+    [(1.0 - fx) - w01, fx - w11, w01, w11]
 }
 
 #[cfg(test)]
