@@ -92,18 +92,18 @@ def batch(tmp, mx, my):
     env = dict(os.environ, XDG_RUNTIME_DIR=tmp)
     rows = []
 
-    def timed(name, fn):
+    def timed(name, fn, out=None):
         start = time.perf_counter()
         fn()
-        rows.append((name, FRAMES / (time.perf_counter() - start)))
+        rows.append((name, FRAMES / (time.perf_counter() - start), out))
 
     def visphere(device, out):
         subprocess.run([BINARY, "--device", device, "rectify", "--lens", lens, "--view", view, src,
                         "--output-dir", os.path.join(tmp, out), "--format", "jpg"], env=env, check=True, capture_output=True)
 
-    timed("visphere rectify (default `--device auto`: CPU sampling beside a software adapter)", lambda: visphere("auto", "a"))
-    timed("visphere rectify --device gpu (lavapipe samples)", lambda: visphere("gpu", "g"))
-    timed("visphere rectify --device cpu", lambda: visphere("cpu", "c"))
+    timed("visphere rectify (default `--device auto`: CPU sampling beside a software adapter)", lambda: visphere("auto", "a"), "a")
+    timed("visphere rectify --device gpu (lavapipe samples)", lambda: visphere("gpu", "g"), "g")
+    timed("visphere rectify --device cpu", lambda: visphere("cpu", "c"), "c")
 
     def opencv_loop():
         os.makedirs(os.path.join(tmp, "o"))
@@ -112,7 +112,7 @@ def batch(tmp, mx, my):
             out = cv2.remap(img, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
             cv2.imwrite(os.path.join(tmp, "o", name), out, [cv2.IMWRITE_JPEG_QUALITY, 90])
 
-    timed("OpenCV loop (imread, remap, imwrite), 2 threads", opencv_loop)
+    timed("OpenCV loop (imread, remap, imwrite), 2 threads", opencv_loop, "o")
     if shutil.which("ffmpeg"):
         v_fov_in = 200.0 * H / W
         v_fov_out = math.degrees(2 * math.atan(math.tan(math.radians(50)) * H / W))
@@ -120,14 +120,22 @@ def batch(tmp, mx, my):
         os.makedirs(os.path.join(tmp, "f"))
         timed("ffmpeg v360 (linear), 2 threads", lambda: subprocess.run(
             ["ffmpeg", "-loglevel", "error", "-threads", "2", "-i", os.path.join(src, "f%03d.jpg"), "-vf", vf, "-q:v", "2",
-             os.path.join(tmp, "f", "f%03d.jpg")], check=True))
+             "-start_number", "0", os.path.join(tmp, "f", "f%03d.jpg")], check=True), "f")
     else:
-        rows.append(("ffmpeg v360", None))
+        rows.append(("ffmpeg v360", None, None))
     print(f"\n### A batch of {FRAMES} 3840x2160 JPEGs, end to end (decode, reproject bilinear, encode JPEG q90)\n")
-    print("| tool | pictures per second |")
-    print("|---|---|")
-    for name, rate in rows:
-        print(f"| {name} | {rate:.2f} |" if rate else f"| {name} | not installed |")
+    # Each tool's last frame against the OpenCV loop's: the figures are only worth comparing if
+    # every tool did the same job (JPEG noise aside).
+    reference = cv2.imread(os.path.join(tmp, "o", f"f{FRAMES - 1:03d}.jpg")).astype(np.int16)
+
+    def agreement(out):
+        got = cv2.imread(os.path.join(tmp, out, f"f{FRAMES - 1:03d}.jpg"))
+        return "" if got is None else f"{np.abs(got.astype(np.int16) - reference).mean():.3f}"
+
+    print("| tool | pictures per second | mean abs. difference from the OpenCV loop's output, last frame (8-bit) |")
+    print("|---|---|---|")
+    for name, rate, out in rows:
+        print(f"| {name} | {rate:.2f} | {agreement(out)} |" if rate else f"| {name} | not installed | |")
 
 
 def codecs(tmp):

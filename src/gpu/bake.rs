@@ -42,6 +42,7 @@ impl BakePipeline {
 /// times the kernel alone and the whole round trip).
 pub struct GpuBake<'a> {
     context: &'a GpuContext,
+    pipeline: &'a wgpu::ComputePipeline,
     lens: UniversalLens,
     rows_per_band: u32,
     params: wgpu::Buffer,
@@ -88,7 +89,7 @@ impl<'a> GpuBake<'a> {
         let band = ResultBuffer::new(context, LABEL, band_bytes);
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("visphere.bake.bind_group"),
-            layout: &context.kernels.bake.layout,
+            layout: &context.bake_kernel()?.layout,
             entries: &[
                 wgpu::BindGroupEntry {
                     binding: 0,
@@ -102,6 +103,7 @@ impl<'a> GpuBake<'a> {
         });
         Ok(GpuBake {
             context,
+            pipeline: &context.bake_kernel()?.pipeline,
             lens: *lens,
             rows_per_band,
             params,
@@ -135,7 +137,7 @@ impl<'a> GpuBake<'a> {
                 label: Some(LABEL),
                 timestamp_writes: None,
             });
-            pass.set_pipeline(&self.context.kernels.bake.pipeline);
+            pass.set_pipeline(self.pipeline);
             pass.set_bind_group(0, &self.bind_group, &[]);
             pass.dispatch_workgroups(
                 self.lens.width.div_ceil(WORKGROUP_EDGE),

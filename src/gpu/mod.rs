@@ -3,8 +3,10 @@
 //!
 //! One [`GpuContext`] per process: it opens the adapter (Vulkan; `WGPU_BACKEND` is honoured
 //! among the compiled backends), requests the adapter's own limits and only the features the
-//! kernels use, and builds every pipeline once (each sampling kernel's filter, depth and
-//! supersampling variants on first use). Kernel functions take `&GpuContext` and never open a
+//! kernels use, and builds each kernel's pipeline once, on its first use (each sampling
+//! kernel's filter, depth and supersampling variants likewise): a command pays only for the
+//! kernels it runs, which on lavapipe, where building a pipeline compiles it, saves 0.1-0.3 s
+//! of start-up. Kernel functions take `&GpuContext` and never open a
 //! device of their own.
 
 pub mod bake;
@@ -18,6 +20,8 @@ pub mod scene;
 pub mod shader;
 pub mod uniforms;
 pub mod warp;
+
+use std::sync::OnceLock;
 
 use crate::error::{Error, Result};
 
@@ -41,14 +45,26 @@ pub struct GpuContext {
     pub(crate) kernels: Kernels,
 }
 
-/// Every kernel's pipeline, built once per context.
+/// Every kernel's pipeline, built once per context on first use (see the accessors on
+/// [`GpuContext`]).
+#[derive(Default)]
 pub(crate) struct Kernels {
-    pub(crate) bake: bake::BakePipeline,
-    pub(crate) pose: pose::PosePipeline,
-    pub(crate) warp: sampling::SamplingPipelines,
-    pub(crate) remap: sampling::SamplingPipelines,
-    pub(crate) reproject: grid::GridKernel,
-    pub(crate) scene: grid::GridKernel,
+    bake: OnceLock<bake::BakePipeline>,
+    pose: OnceLock<pose::PosePipeline>,
+    warp: OnceLock<sampling::SamplingPipelines>,
+    remap: OnceLock<sampling::SamplingPipelines>,
+    reproject: OnceLock<grid::GridKernel>,
+    scene: OnceLock<grid::GridKernel>,
+}
+
+/// The value in `cell`, built by `build` on first use. Two threads asking at once may both
+/// build it; one result is kept.
+fn built<T>(cell: &OnceLock<T>, build: impl FnOnce() -> Result<T>) -> Result<&T> {
+    if let Some(value) = cell.get() {
+        return Ok(value);
+    }
+    let value = build()?;
+    Ok(cell.get_or_init(|| value))
 }
 
 impl std::fmt::Debug for GpuContext {
@@ -60,6 +76,44 @@ impl std::fmt::Debug for GpuContext {
 }
 
 impl GpuContext {
+    /// The `bake` kernel's pipeline.
+    pub(crate) fn bake_kernel(&self) -> Result<&bake::BakePipeline> {
+        built(&self.kernels.bake, || bake::BakePipeline::new(&self.device))
+    }
+
+    /// The `pose` kernel's pipeline.
+    pub(crate) fn pose_kernel(&self) -> Result<&pose::PosePipeline> {
+        built(&self.kernels.pose, || pose::PosePipeline::new(&self.device))
+    }
+
+    /// The `warp` kernel's pipelines (variants built on their first use).
+    pub(crate) fn warp_kernel(&self) -> Result<&sampling::SamplingPipelines> {
+        built(&self.kernels.warp, || {
+            sampling::SamplingPipelines::new(&self.device, "warp", false, false)
+        })
+    }
+
+    /// The `remap` kernel's pipelines (variants built on their first use).
+    pub(crate) fn remap_kernel(&self) -> Result<&sampling::SamplingPipelines> {
+        built(&self.kernels.remap, || {
+            sampling::SamplingPipelines::new(&self.device, "remap", true, true)
+        })
+    }
+
+    /// The `reproject` kernel's pipeline.
+    pub(crate) fn reproject_kernel(&self) -> Result<&grid::GridKernel> {
+        built(&self.kernels.reproject, || {
+            grid::GridKernel::new(&self.device, "reproject")
+        })
+    }
+
+    /// The `scene` kernel's pipeline.
+    pub(crate) fn scene_kernel(&self) -> Result<&grid::GridKernel> {
+        built(&self.kernels.scene, || {
+            grid::GridKernel::new(&self.device, "scene")
+        })
+    }
+
     /// Opens the first suitable adapter, blocking until it is ready.
     pub fn new() -> Result<GpuContext> {
         pollster::block_on(Self::new_async())
@@ -105,14 +159,7 @@ impl GpuContext {
             .map_err(|e| Error::NoAdapter {
                 reason: format!("request_device: {e}"),
             })?;
-        let kernels = Kernels {
-            bake: bake::BakePipeline::new(&device)?,
-            pose: pose::PosePipeline::new(&device)?,
-            warp: sampling::SamplingPipelines::new(&device, "warp", false, false)?,
-            remap: sampling::SamplingPipelines::new(&device, "remap", true, true)?,
-            reproject: grid::GridKernel::new(&device, "reproject")?,
-            scene: grid::GridKernel::new(&device, "scene")?,
-        };
+        let kernels = Kernels::default();
         Ok(GpuContext {
             instance,
             adapter,

@@ -100,7 +100,7 @@ pub fn pose(
     let output = ResultBuffer::new(context, LABEL, record_bytes);
     let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some("visphere.pose.bind_group"),
-        layout: &context.kernels.pose.layout,
+        layout: &context.pose_kernel()?.layout,
         entries: &[
             wgpu::BindGroupEntry {
                 binding: 0,
@@ -150,7 +150,7 @@ pub fn pose(
                 label: Some(LABEL),
                 timestamp_writes: None,
             });
-            pass.set_pipeline(&context.kernels.pose.pipeline);
+            pass.set_pipeline(&context.pose_kernel()?.pipeline);
             pass.set_bind_group(0, &bind_group, &[]);
             pass.dispatch_workgroups(count.div_ceil(WORKGROUP_SIZE), 1, 1);
         }

@@ -204,7 +204,7 @@ impl<'a> GpuRemapper<'a> {
             );
             let run = SamplingRun::with_texture_size(
                 self.context,
-                &self.context.kernels.remap,
+                self.context.remap_kernel()?,
                 uniform_size,
                 self.sizes.0,
                 texture,
@@ -221,7 +221,7 @@ impl<'a> GpuRemapper<'a> {
             .ok_or_else(|| Error::Unsupported("no run".into()))?;
         run.run_tiles(
             self.context,
-            &self.context.kernels.remap,
+            self.context.remap_kernel()?,
             &tiles,
             source,
             filter,

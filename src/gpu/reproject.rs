@@ -41,7 +41,7 @@ pub fn reproject_map(
         pad0: 0,
     };
     let bytes = u64::from(width) * u64::from(height) * 8;
-    let out = context.kernels.reproject.run(
+    let out = context.reproject_kernel()?.run(
         context,
         bytemuck::bytes_of(&params),
         (width, height),

@@ -24,11 +24,12 @@ pub fn scene(context: &GpuContext, view: &View, camera: DVec3) -> Result<PackedI
         pad0: 0,
     };
     let bytes = u64::from(width) * u64::from(height) * 4;
-    let out =
-        context
-            .kernels
-            .scene
-            .run(context, bytemuck::bytes_of(&params), (width, height), bytes)?;
+    let out = context.scene_kernel()?.run(
+        context,
+        bytemuck::bytes_of(&params),
+        (width, height),
+        bytes,
+    )?;
     Ok(PackedImage {
         width,
         height,

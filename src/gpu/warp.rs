@@ -28,7 +28,7 @@ impl<'a> GpuWarper<'a> {
         let uniform_size = std::mem::size_of::<WarpParamsGpu>() as u64;
         let run = SamplingRun::new(
             context,
-            &context.kernels.warp,
+            context.warp_kernel()?,
             uniform_size,
             source_size,
             output_size,
@@ -62,7 +62,7 @@ impl<'a> GpuWarper<'a> {
         };
         let pixels = self.run.run(
             self.context,
-            &self.context.kernels.warp,
+            self.context.warp_kernel()?,
             bytemuck::bytes_of(&params),
             Source::Packed(source),
             filter,
