@@ -68,12 +68,13 @@ pub(crate) fn decode_rgba8(bytes: &[u8]) -> Option<PackedImage> {
         }
         let mut started = decoder.rgba().ok()?;
         let (width, height) = (started.width(), started.height());
-        let mut pixels = vec![0u32; width.checked_mul(height)?];
-        let read = started
-            .read_scanlines_into::<u8>(bytemuck::cast_slice_mut(&mut pixels))
-            .ok()?
-            .len();
-        if read != pixels.len() * 4 {
+        // RGBA bytes in memory order are the packed u32s on a little-endian machine; read
+        // straight into them (no zeroed buffer first).
+        if !cfg!(target_endian = "little") {
+            return None;
+        }
+        let pixels = started.read_scanlines::<u32>().ok()?;
+        if pixels.len() != width.checked_mul(height)? {
             return None;
         }
         started.finish().ok()?;

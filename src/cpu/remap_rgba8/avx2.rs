@@ -15,6 +15,8 @@ use std::arch::x86_64::{
 };
 use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
 
+use std::mem::MaybeUninit;
+
 use super::Source;
 use crate::sampling::Filter;
 
@@ -31,7 +33,7 @@ pub(super) fn usable(source: Source<'_>) -> bool {
         && source.texels.len() == source.width * source.height
 }
 
-/// Remaps the longest multiple of eight pixels of `coords` into `out`; returns how many.
+/// Remaps (writes) the longest multiple of eight pixels of `coords` into `out`; returns how many.
 ///
 /// # Safety
 /// AVX2 must be available and `source.texels.len()` must fit in an i32.
@@ -39,7 +41,7 @@ pub(super) fn usable(source: Source<'_>) -> bool {
 pub(super) unsafe fn remap_span(
     source: Source<'_>,
     coords: &[[f32; 2]],
-    out: &mut [u32],
+    out: &mut [MaybeUninit<u32>],
     filter: Filter,
     background: u32,
 ) -> usize {

@@ -14,6 +14,8 @@ use std::arch::x86_64::{
     _mm512_storeu_si512, _mm512_sub_ps,
 };
 
+use std::mem::MaybeUninit;
+
 use super::Source;
 use crate::sampling::Filter;
 
@@ -29,7 +31,7 @@ pub(super) fn usable(source: Source<'_>) -> bool {
         && source.texels.len() == source.width * source.height
 }
 
-/// Remaps the longest multiple of sixteen pixels of `coords` into `out`; returns how many.
+/// Remaps (writes) the longest multiple of sixteen pixels of `coords` into `out`; returns how many.
 ///
 /// # Safety
 /// AVX-512F must be available and `source.texels.len()` must fit in an i32.
@@ -37,7 +39,7 @@ pub(super) fn usable(source: Source<'_>) -> bool {
 pub(super) unsafe fn remap_span(
     source: Source<'_>,
     coords: &[[f32; 2]],
-    out: &mut [u32],
+    out: &mut [MaybeUninit<u32>],
     filter: Filter,
     background: u32,
 ) -> usize {

@@ -20,6 +20,8 @@
 //! `avx2.rs`) with gathered texels; the scalar code below is the same arithmetic, operation for
 //! operation, so every path gives identical bytes.
 
+use std::mem::MaybeUninit;
+
 use rayon::prelude::*;
 
 #[cfg(target_arch = "x86_64")]
@@ -58,18 +60,30 @@ pub(super) fn remap_rgba8(
         width: source.width as usize,
         height: source.height as usize,
     };
-    let width = map.width as usize;
-    // Every pixel is written below; zeroed memory comes from the allocator without a pass.
-    let mut pixels = vec![0u32; map.coords.len()];
-    if width == 0 {
-        return Some(pixels);
-    }
     let path = Path::available(source)[0];
-    pixels
-        .par_chunks_mut(width * ROWS_PER_TASK)
-        .zip(map.coords.par_chunks(width * ROWS_PER_TASK))
+    Some(remap_through(path, source, map, filter, background))
+}
+
+/// The whole remap through `path`, rows in parallel. The output is written once, without
+/// zeroing it first (a memset of the whole frame was 5% of a batch's time).
+fn remap_through(
+    path: Path,
+    source: Source<'_>,
+    map: &ReprojectionMap,
+    filter: Filter,
+    background: u32,
+) -> Vec<u32> {
+    let count = map.coords.len();
+    let task = (map.width as usize * ROWS_PER_TASK).max(1);
+    let mut pixels: Vec<u32> = Vec::with_capacity(count);
+    pixels.spare_capacity_mut()[..count]
+        .par_chunks_mut(task)
+        .zip(map.coords.par_chunks(task))
         .for_each(|(out, coords)| remap_span(path, source, coords, out, filter, background));
-    Some(pixels)
+    // SAFETY: the chunks cover 0..count, and `remap_span` writes every element of its chunk
+    // (the vector code a prefix, the scalar code the rest).
+    unsafe { pixels.set_len(count) };
+    pixels
 }
 
 /// The code that runs the spans: the widest vector extension the CPU has, else scalar code.
@@ -109,7 +123,7 @@ fn remap_span(
     path: Path,
     source: Source<'_>,
     coords: &[[f32; 2]],
-    out: &mut [u32],
+    out: &mut [MaybeUninit<u32>],
     filter: Filter,
     bg: u32,
 ) {
@@ -126,18 +140,25 @@ fn remap_span(
     scalar_span(source, &coords[done..], &mut out[done..], filter, bg);
 }
 
-fn scalar_span(source: Source<'_>, coords: &[[f32; 2]], out: &mut [u32], filter: Filter, bg: u32) {
+/// Writes every element of `out` (as many as `coords` has).
+fn scalar_span(
+    source: Source<'_>,
+    coords: &[[f32; 2]],
+    out: &mut [MaybeUninit<u32>],
+    filter: Filter,
+    bg: u32,
+) {
     let (max_x, max_y) = (source.width as f32 - 0.5, source.height as f32 - 0.5);
     for (o, &[x, y]) in out.iter_mut().zip(coords) {
         let inside = x >= -0.5 && y >= -0.5 && x <= max_x && y <= max_y;
-        *o = if !inside {
+        o.write(if !inside {
             bg
         } else if filter == Filter::Nearest {
             let (nx, ny) = ((x + 0.5).floor(), (y + 0.5).floor());
             source.texels[clamped_index(source, nx as i32, ny as i32)]
         } else {
             bilinear(source, x, y)
-        };
+        });
     }
 }
 
@@ -239,11 +260,9 @@ mod tests {
                 width: 37,
                 height: 23,
             };
-            let mut scalar = vec![0; map.coords.len()];
-            scalar_span(src, &map.coords, &mut scalar, filter, 0x1234_5678);
+            let scalar = remap_through(Path::Scalar, src, &map, filter, 0x1234_5678);
             for path in Path::available(src) {
-                let mut fast = vec![0; map.coords.len()];
-                remap_span(path, src, &map.coords, &mut fast, filter, 0x1234_5678);
+                let fast = remap_through(path, src, &map, filter, 0x1234_5678);
                 assert_eq!(scalar, fast, "{filter:?} through {path:?}");
             }
         }
