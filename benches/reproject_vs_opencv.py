@@ -93,6 +93,8 @@ def batch(tmp, mx, my):
     rows = []
 
     def timed(name, fn, out=None):
+        # Written files are flushed before each run, so no tool pays for the last one's writes.
+        os.sync()
         start = time.perf_counter()
         fn()
         rows.append((name, FRAMES / (time.perf_counter() - start), out))
@@ -101,6 +103,9 @@ def batch(tmp, mx, my):
         subprocess.run([BINARY, "--device", device, "rectify", "--lens", lens, "--view", view, src,
                         "--output-dir", os.path.join(tmp, out), "--format", "jpg"], env=env, check=True, capture_output=True)
 
+    # The first batch run after the frames are written is slower whichever tool makes it (by a
+    # fifth here); one untimed run takes that out of the comparison.
+    visphere("auto", "warm-up")
     timed("visphere rectify (default `--device auto`: CPU sampling beside a software adapter)", lambda: visphere("auto", "a"), "a")
     timed("visphere rectify --device gpu (lavapipe samples)", lambda: visphere("gpu", "g"), "g")
     timed("visphere rectify --device cpu", lambda: visphere("cpu", "c"), "c")
