@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! The CPU remap's fast path for packed RGBA8 pictures with one nearest or bilinear sample a
-//! pixel: the batch job's common case, where the generic twin in `remap.rs` (f32 texels through
-//! a trait, libm floor and round) spends most of its time outside the arithmetic.
+//! The CPU remap's fast path for packed RGBA8 pictures with one nearest, bilinear or Lanczos-3
+//! sample a pixel: the batch job's common case, where the generic twin in `remap.rs` (f32
+//! texels through a trait, libm floor and round, 24 sines a Lanczos pixel) spends most of its
+//! time outside the arithmetic. Lanczos-3 is in `lanczos.rs`; the rest of this text is about
+//! nearest and bilinear.
 //!
 //! Same sampling as `shaders/shared/sampling.wgsl` and [`super::sampling::sample`], in f32 with
 //! no coordinate quantisation: a map entry p = (x, y) outside [-0.5, w - 0.5] x [-0.5, h - 0.5]
@@ -28,6 +30,7 @@ use rayon::prelude::*;
 mod avx2;
 #[cfg(target_arch = "x86_64")]
 mod avx512;
+mod lanczos;
 
 use super::sampling::PackedImage;
 use crate::sampling::Filter;
@@ -44,15 +47,19 @@ struct Source<'a> {
     height: usize,
 }
 
-/// `source` sampled through `map` by `filter` (nearest or bilinear; anything else is `None`),
-/// pixels outside the source set to the packed `background`.
+/// `source` sampled through `map` by `filter` (nearest, bilinear or Lanczos-3; bicubic is
+/// `None`), pixels outside the source set to the packed `background`.
 pub(super) fn remap_rgba8(
     source: &PackedImage,
     map: &ReprojectionMap,
     filter: Filter,
     background: u32,
 ) -> Option<Vec<u32>> {
-    if !matches!(filter, Filter::Nearest | Filter::Bilinear) || source.pixels.is_empty() {
+    let supported = matches!(
+        filter,
+        Filter::Nearest | Filter::Bilinear | Filter::Lanczos3
+    );
+    if !supported || source.pixels.is_empty() {
         return None;
     }
     let source = Source {
@@ -60,7 +67,12 @@ pub(super) fn remap_rgba8(
         width: source.width as usize,
         height: source.height as usize,
     };
-    let path = Path::available(source)[0];
+    // Lanczos-3 runs on the scalar code (its 36 taps a pixel are arithmetic, not memory).
+    let path = if filter == Filter::Lanczos3 {
+        Path::Scalar
+    } else {
+        Path::available(source)[0]
+    };
     Some(remap_through(path, source, map, filter, background))
 }
 
@@ -140,8 +152,45 @@ fn remap_span(
     scalar_span(source, &coords[done..], &mut out[done..], filter, bg);
 }
 
-/// Writes every element of `out` (as many as `coords` has).
+/// Writes every element of `out` (as many as `coords` has), one pixel at a time. The same code
+/// is compiled a second time for AVX2 and FMA and that copy runs where the CPU has them: the
+/// compiler then vectorises a pixel's channels (Lanczos-3's 36 taps most of all) and `mul_add`
+/// is one instruction instead of a library call. Both copies compute the same IEEE operations,
+/// so they give the same bytes.
 fn scalar_span(
+    source: Source<'_>,
+    coords: &[[f32; 2]],
+    out: &mut [MaybeUninit<u32>],
+    filter: Filter,
+    bg: u32,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: AVX2 and FMA are present.
+        unsafe { scalar_span_avx2(source, coords, out, filter, bg) };
+        return;
+    }
+    scalar_span_body(source, coords, out, filter, bg);
+}
+
+/// [`scalar_span`] compiled for AVX2 and FMA.
+///
+/// # Safety
+/// The CPU must have AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn scalar_span_avx2(
+    source: Source<'_>,
+    coords: &[[f32; 2]],
+    out: &mut [MaybeUninit<u32>],
+    filter: Filter,
+    bg: u32,
+) {
+    scalar_span_body(source, coords, out, filter, bg);
+}
+
+#[inline(always)]
+fn scalar_span_body(
     source: Source<'_>,
     coords: &[[f32; 2]],
     out: &mut [MaybeUninit<u32>],
@@ -156,18 +205,22 @@ fn scalar_span(
         } else if filter == Filter::Nearest {
             let (nx, ny) = ((x + 0.5).floor(), (y + 0.5).floor());
             source.texels[clamped_index(source, nx as i32, ny as i32)]
+        } else if filter == Filter::Lanczos3 {
+            lanczos::lanczos3(source, x, y)
         } else {
             bilinear(source, x, y)
         });
     }
 }
 
+#[inline(always)]
 fn clamped_index(source: Source<'_>, x: i32, y: i32) -> usize {
     let cx = x.clamp(0, source.width as i32 - 1) as usize;
     let cy = y.clamp(0, source.height as i32 - 1) as usize;
     cy * source.width + cx
 }
 
+#[inline(always)]
 fn bilinear(source: Source<'_>, x: f32, y: f32) -> u32 {
     let (bx, by) = (x.floor(), y.floor());
     let (fx, fy) = (x - bx, y - by);
@@ -193,6 +246,7 @@ fn bilinear(source: Source<'_>, x: f32, y: f32) -> u32 {
 /// them: w11 = fx fy, w10 = fx - w11, w01 = fy - w11, w00 = (1 - fx) - w01. All are >= 0 and
 /// sum to 1 within rounding, so a blend of bytes stays within [0, 255] to a few ulps and
 /// floor(v + 0.5) needs no clamp.
+#[inline(always)]
 fn weights(fx: f32, fy: f32) -> [f32; 4] {
     let w11 = fx * fy;
     let w01 = fy - w11;
@@ -271,7 +325,7 @@ mod tests {
     #[test]
     fn agrees_with_the_generic_twin_within_one_lsb() {
         for seed in 0..4 {
-            for filter in [Filter::Nearest, Filter::Bilinear] {
+            for filter in [Filter::Nearest, Filter::Bilinear, Filter::Lanczos3] {
                 let (source, map) = case(seed);
                 let background = 0x8040_20ff;
                 let fast = remap_rgba8(&source, &map, filter, background).expect("fast path");
