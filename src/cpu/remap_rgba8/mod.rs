@@ -170,7 +170,7 @@ fn scalar_span(
         unsafe { scalar_span_avx2(source, coords, out, filter, bg) };
         return;
     }
-    scalar_span_body(source, coords, out, filter, bg);
+    scalar_span_body::<false>(source, coords, out, filter, bg);
 }
 
 /// [`scalar_span`] compiled for AVX2 and FMA.
@@ -186,11 +186,12 @@ unsafe fn scalar_span_avx2(
     filter: Filter,
     bg: u32,
 ) {
-    scalar_span_body(source, coords, out, filter, bg);
+    scalar_span_body::<true>(source, coords, out, filter, bg);
 }
 
+/// `scalar_span`'s code; `AVX2` says whether it is being compiled into the AVX2 copy.
 #[inline(always)]
-fn scalar_span_body(
+fn scalar_span_body<const AVX2: bool>(
     source: Source<'_>,
     coords: &[[f32; 2]],
     out: &mut [MaybeUninit<u32>],
@@ -206,7 +207,7 @@ fn scalar_span_body(
             let (nx, ny) = ((x + 0.5).floor(), (y + 0.5).floor());
             source.texels[clamped_index(source, nx as i32, ny as i32)]
         } else if filter == Filter::Lanczos3 {
-            lanczos::lanczos3(source, x, y)
+            lanczos::lanczos3::<AVX2>(source, x, y)
         } else {
             bilinear(source, x, y)
         });
@@ -319,6 +320,35 @@ mod tests {
                 let fast = remap_through(path, src, &map, filter, 0x1234_5678);
                 assert_eq!(scalar, fast, "{filter:?} through {path:?}");
             }
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn both_copies_of_the_scalar_code_give_identical_pixels() {
+        let avx2 = std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma");
+        if !avx2 {
+            eprintln!("notice: no AVX2 and FMA here; only the baseline copy runs");
+            return;
+        }
+        for filter in [Filter::Nearest, Filter::Bilinear, Filter::Lanczos3] {
+            let (source, map) = case(11);
+            let src = Source {
+                texels: &source.pixels,
+                width: 37,
+                height: 23,
+            };
+            let mut baseline = vec![MaybeUninit::new(0u32); map.coords.len()];
+            let mut vector = baseline.clone();
+            scalar_span_body::<false>(src, &map.coords, &mut baseline, filter, 0x1234_5678);
+            // SAFETY: AVX2 and FMA are present (checked above).
+            unsafe { scalar_span_avx2(src, &map.coords, &mut vector, filter, 0x1234_5678) };
+            // SAFETY: every element was initialised (to 0, then written).
+            let read = |v: &[MaybeUninit<u32>]| -> Vec<u32> {
+                v.iter().map(|m| unsafe { m.assume_init() }).collect()
+            };
+            assert_eq!(read(&baseline), read(&vector), "{filter:?}");
         }
     }
 
