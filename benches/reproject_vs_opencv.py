@@ -64,9 +64,14 @@ def in_memory(tmp):
     mx, my = np.ascontiguousarray(m[..., 0]), np.ascontiguousarray(m[..., 1])
     cv2.setNumThreads(2)
     img = frame()
-    cv = {k: median_ms(lambda: cv2.remap(img, mx, my, f, borderMode=cv2.BORDER_CONSTANT), runs)
-          for k, f in [("bilinear", cv2.INTER_LINEAR), ("lanczos3", cv2.INTER_LANCZOS4)]}
-    print(f"### One 3840x2160 RGBA8 frame in memory (median of {runs}; OpenCV {cv2.__version__}, 2 threads)\n")
+    filters = [("bilinear", cv2.INTER_LINEAR), ("lanczos3", cv2.INTER_LANCZOS4)]
+    cv = {k: median_ms(lambda: cv2.remap(img, mx, my, f, borderMode=cv2.BORDER_CONSTANT), runs) for k, f in filters}
+    # The machine is shared: each side is measured again after the other, and the better median
+    # of the two sittings kept, so a busy minute does not decide the ratio.
+    again = cargo_bench("reproject", tmp)
+    bench = {k: min(v, again.get(k, v)) for k, v in bench.items()}
+    cv = {k: min(cv[k], median_ms(lambda: cv2.remap(img, mx, my, f, borderMode=cv2.BORDER_CONSTANT), runs)) for k, f in filters}
+    print(f"### One 3840x2160 RGBA8 frame in memory (better median of {runs} of two sittings each; OpenCV {cv2.__version__}, 2 threads)\n")
     print("| interpolation | visphere GPU (lavapipe), map uploaded once | visphere CPU | cv2.remap, float maps | cv2.remap / visphere GPU | cv2.remap / visphere CPU |")
     print("|---|---|---|---|---|---|")
     for k, name in [("bilinear", "INTER_LINEAR"), ("lanczos3", "INTER_LANCZOS4 (8x8)")]:
@@ -90,45 +95,51 @@ def batch(tmp, mx, my):
     with open(view, "w") as f:
         f.write(f"k = 1.0\nwidth = {W}\nheight = {H}\nfov_deg = 100.0\n")
     env = dict(os.environ, XDG_RUNTIME_DIR=tmp)
-    rows = []
+    rows = {}  # name -> [best pictures per second, output folder]
 
-    def timed(name, fn, out=None):
-        # Written files are flushed before each run, so no tool pays for the last one's writes.
+    def timed(name, fn, out):
+        # Written files are flushed first, so no tool pays for the previous one's writes; the
+        # output folder is emptied so every run writes all of its frames.
+        shutil.rmtree(os.path.join(tmp, out), ignore_errors=True)
+        os.makedirs(os.path.join(tmp, out))
         os.sync()
         start = time.perf_counter()
         fn()
-        rows.append((name, FRAMES / (time.perf_counter() - start), out))
+        rate = FRAMES / (time.perf_counter() - start)
+        rows[name] = [max(rate, rows.get(name, [0])[0]), out]
 
     def visphere(device, out):
         subprocess.run([BINARY, "--device", device, "rectify", "--lens", lens, "--view", view, src,
                         "--output-dir", os.path.join(tmp, out), "--format", "jpg"], env=env, check=True, capture_output=True)
 
-    # The first batch run after the frames are written is slower whichever tool makes it (by a
-    # fifth here); one untimed run takes that out of the comparison.
-    visphere("auto", "warm-up")
-    timed("visphere rectify (default `--device auto`: CPU sampling beside a software adapter)", lambda: visphere("auto", "a"), "a")
-    timed("visphere rectify --device gpu (lavapipe samples)", lambda: visphere("gpu", "g"), "g")
-    timed("visphere rectify --device cpu", lambda: visphere("cpu", "c"), "c")
-
     def opencv_loop():
-        os.makedirs(os.path.join(tmp, "o"))
         for name in sorted(os.listdir(src)):
             img = cv2.imread(os.path.join(src, name))
             out = cv2.remap(img, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
             cv2.imwrite(os.path.join(tmp, "o", name), out, [cv2.IMWRITE_JPEG_QUALITY, 90])
 
-    timed("OpenCV loop (imread, remap, imwrite), 2 threads", opencv_loop, "o")
-    if shutil.which("ffmpeg"):
-        v_fov_in = 200.0 * H / W
-        v_fov_out = math.degrees(2 * math.atan(math.tan(math.radians(50)) * H / W))
-        vf = f"v360=input=fisheye:ih_fov=200:iv_fov={v_fov_in:.4f}:output=flat:h_fov=100:v_fov={v_fov_out:.4f}:w={W}:h={H}:interp=linear"
-        os.makedirs(os.path.join(tmp, "f"))
-        timed("ffmpeg v360 (linear), 2 threads", lambda: subprocess.run(
-            ["ffmpeg", "-loglevel", "error", "-threads", "2", "-i", os.path.join(src, "f%03d.jpg"), "-vf", vf, "-q:v", "2",
-             "-start_number", "0", os.path.join(tmp, "f", "f%03d.jpg")], check=True), "f")
-    else:
-        rows.append(("ffmpeg v360", None, None))
-    print(f"\n### A batch of {FRAMES} 3840x2160 JPEGs, end to end (decode, reproject bilinear, encode JPEG q90)\n")
+    v_fov_in = 200.0 * H / W
+    v_fov_out = math.degrees(2 * math.atan(math.tan(math.radians(50)) * H / W))
+    vf = f"v360=input=fisheye:ih_fov=200:iv_fov={v_fov_in:.4f}:output=flat:h_fov=100:v_fov={v_fov_out:.4f}:w={W}:h={H}:interp=linear"
+
+    def ffmpeg():
+        subprocess.run(["ffmpeg", "-loglevel", "error", "-threads", "2", "-i", os.path.join(src, "f%03d.jpg"), "-vf", vf,
+                        "-q:v", "2", "-start_number", "0", os.path.join(tmp, "f", "f%03d.jpg")], check=True)
+
+    # The first batch run after the frames are written is slower whichever tool makes it (by a
+    # fifth here); one untimed run takes that out. Then every tool runs twice, in turn, and keeps
+    # its better rate: the machine is shared, and a busy minute should not decide the ranking.
+    visphere("auto", "warm-up")
+    for _ in range(2):
+        timed("visphere rectify (default `--device auto`: CPU sampling beside a software adapter)", lambda: visphere("auto", "a"), "a")
+        timed("visphere rectify --device gpu (lavapipe samples)", lambda: visphere("gpu", "g"), "g")
+        timed("visphere rectify --device cpu", lambda: visphere("cpu", "c"), "c")
+        timed("OpenCV loop (imread, remap, imwrite), 2 threads", opencv_loop, "o")
+        if shutil.which("ffmpeg"):
+            timed("ffmpeg v360 (linear), 2 threads", ffmpeg, "f")
+    if not shutil.which("ffmpeg"):
+        rows["ffmpeg v360"] = [None, None]
+    print(f"\n### A batch of {FRAMES} 3840x2160 JPEGs, end to end (decode, reproject bilinear, encode JPEG q90; better of two runs each)\n")
     # Each tool's last frame against the OpenCV loop's: the figures are only worth comparing if
     # every tool did the same job (JPEG noise aside).
     reference = cv2.imread(os.path.join(tmp, "o", f"f{FRAMES - 1:03d}.jpg")).astype(np.int16)
@@ -139,7 +150,7 @@ def batch(tmp, mx, my):
 
     print("| tool | pictures per second | mean abs. difference from the OpenCV loop's output, last frame (8-bit) |")
     print("|---|---|---|")
-    for name, rate, out in rows:
+    for name, (rate, out) in rows.items():
         print(f"| {name} | {rate:.2f} | {agreement(out)} |" if rate else f"| {name} | not installed | |")
 
 
