@@ -9,31 +9,17 @@ Usage: benches/bake_vs_opencv.py [--quick]   (needs opencv-python-headless and n
 The OpenCV call is timed before and after visphere's runs; the table uses the faster of the two
 medians, so a noisy neighbour penalises visphere, not OpenCV.
 """
-import json
 import os
-import statistics
 import subprocess
-import sys
 import tempfile
-import time
 
 import cv2
 import numpy as np
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 W, H = 3840, 2160
-QUICK = "--quick" in sys.argv
+from common import QUICK, ROOT, cargo_bench, median_ms
+
 RUNS = 3 if QUICK else 7
-
-
-def median_ms(fn, runs=RUNS):
-    fn()
-    times = []
-    for _ in range(runs):
-        start = time.perf_counter()
-        fn()
-        times.append((time.perf_counter() - start) * 1e3)
-    return statistics.median(times)
 
 
 def opencv_fisheye_map():
@@ -48,11 +34,7 @@ def opencv_fisheye_map():
 
 
 def visphere_bench():
-    env = dict(os.environ, XDG_RUNTIME_DIR=os.environ.get("XDG_RUNTIME_DIR", tempfile.mkdtemp()))
-    args = ["cargo", "bench", "--quiet", "--bench", "bake", "--"] + (["--quick"] if QUICK else [])
-    out = subprocess.run(args, cwd=ROOT, env=env, check=True, capture_output=True, text=True)
-    sys.stderr.write(out.stderr)
-    return {r["bench"]: r["ms"] for r in (json.loads(l) for l in out.stdout.splitlines() if l.startswith("{"))}
+    return cargo_bench("bake")
 
 
 def cli_bake_ms(binary, tmp):
@@ -72,11 +54,11 @@ def cli_bake_ms(binary, tmp):
 def main():
     cv2.setNumThreads(2)
     subprocess.run(["cargo", "build", "--release", "--quiet"], cwd=ROOT, check=True)
-    before = median_ms(opencv_fisheye_map)
+    before = median_ms(opencv_fisheye_map, RUNS)
     results = visphere_bench()
     with tempfile.TemporaryDirectory() as tmp:
         results["cli_bake_exr"] = cli_bake_ms(os.path.join(ROOT, "target", "release", "visphere"), tmp)
-    after = median_ms(opencv_fisheye_map)
+    after = median_ms(opencv_fisheye_map, RUNS)
     opencv = min(before, after)
 
     rows = [

@@ -20,16 +20,13 @@ Usage: benches/pose_vs_opencv.py [--quick]   (needs opencv-python-headless and n
 import json
 import os
 import subprocess
-import sys
 import tempfile
 import time
 
 import cv2
 import numpy as np
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-BINARY = os.path.join(ROOT, "target", "release", "visphere")
-QUICK = "--quick" in sys.argv
+from common import BINARY, QUICK, ROOT
 SIDE = 0.1
 NOISE = [0.0, 0.1, 0.5, 1.0, 2.0]
 N_PINHOLE = 600 if QUICK else 3000

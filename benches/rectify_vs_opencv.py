@@ -15,18 +15,13 @@ Usage: benches/rectify_vs_opencv.py [--quick]   (needs opencv-python-headless, n
 """
 import json
 import os
-import statistics
 import subprocess
-import sys
 import tempfile
-import time
 
 import cv2
 import numpy as np
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-BINARY = os.path.join(ROOT, "target", "release", "visphere")
-QUICK = "--quick" in sys.argv
+from common import BINARY, QUICK, ROOT, cargo_bench, median_ms
 N = 300 if QUICK else 2000
 W, H, F = 1600, 1200, 1150.0
 C = np.array([(W - 1) / 2, (H - 1) / 2])
@@ -102,16 +97,6 @@ def focal_table(tmp):
         print("\n(matplotlib missing: no plot)")
 
 
-def median_ms(fn, runs):
-    fn()
-    times = []
-    for _ in range(runs):
-        start = time.perf_counter()
-        fn()
-        times.append((time.perf_counter() - start) * 1e3)
-    return statistics.median(times)
-
-
 def warp_table():
     runs = 3 if QUICK else 7
     cv2.setNumThreads(2)
@@ -125,10 +110,7 @@ def warp_table():
         return cv2.warpPerspective(picture, m, (3840, 2160), flags=flags)
 
     before = {k: median_ms(lambda: opencv(f), runs) for k, f in [("bilinear", cv2.INTER_LINEAR), ("bicubic", cv2.INTER_CUBIC), ("lanczos3", cv2.INTER_LANCZOS4)]}
-    args = ["cargo", "bench", "--quiet", "--bench", "warp", "--"] + (["--quick"] if QUICK else [])
-    env = dict(os.environ, XDG_RUNTIME_DIR=os.environ.get("XDG_RUNTIME_DIR", tempfile.mkdtemp()))
-    out = subprocess.run(args, cwd=ROOT, env=env, check=True, capture_output=True, text=True)
-    bench = {r["bench"]: r["ms"] for r in (json.loads(l) for l in out.stdout.splitlines() if l.startswith("{"))}
+    bench = cargo_bench("warp")
     after = {k: median_ms(lambda: opencv(f), runs) for k, f in [("bilinear", cv2.INTER_LINEAR), ("bicubic", cv2.INTER_CUBIC), ("lanczos3", cv2.INTER_LANCZOS4)]}
     print(f"\n### Rectifying a 3840x2160 RGBA8 picture (median of {runs}; OpenCV {cv2.__version__}, 2 threads, best of the runs before and after)\n")
     print("| interpolation | visphere GPU (lavapipe), buffers reused | visphere GPU, first call | visphere CPU | cv2.warpPerspective | OpenCV / visphere GPU |")

@@ -13,41 +13,24 @@
 Usage: benches/reproject_vs_opencv.py [--quick]   (needs opencv-python-headless, numpy; ffmpeg
 for its row)
 """
-import json
 import math
 import os
 import shutil
-import statistics
 import subprocess
-import sys
 import tempfile
 import time
 
 import cv2
 import numpy as np
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-BINARY = os.path.join(ROOT, "target", "release", "visphere")
-QUICK = "--quick" in sys.argv
+from common import BINARY, QUICK, ROOT, cargo_bench as run_cargo_bench, median_ms
 W, H = 3840, 2160
 FRAMES = 10 if QUICK else 50
 
 
-def median_ms(fn, runs):
-    fn()
-    times = []
-    for _ in range(runs):
-        start = time.perf_counter()
-        fn()
-        times.append((time.perf_counter() - start) * 1e3)
-    return statistics.median(times)
-
-
 def cargo_bench(name, tmp, *args):
-    """Runs `cargo bench --bench NAME -- ARGS` and returns its JSON lines as {bench: ms}."""
-    command = ["cargo", "bench", "--quiet", "--bench", name, "--"] + (["--quick"] if QUICK else []) + list(args)
-    out = subprocess.run(command, cwd=ROOT, env=dict(os.environ, XDG_RUNTIME_DIR=tmp), check=True, capture_output=True, text=True)
-    return {r["bench"]: r["ms"] for r in (json.loads(l) for l in out.stdout.splitlines() if l.startswith("{"))}
+    """`common.cargo_bench` with the run's temporary folder as XDG_RUNTIME_DIR."""
+    return run_cargo_bench(name, *args, runtime_dir=tmp)
 
 
 def frame(seed=0):
