@@ -90,9 +90,12 @@ def focal_table(tmp):
         ax.grid(True, alpha=0.3)
         ax.legend()
         fig.tight_layout()
-        os.makedirs(os.path.join(ROOT, "benches", "results"), exist_ok=True)
-        fig.savefig(os.path.join(ROOT, "benches", "results", "rectify-noise.png"))
-        print("\n(plot: benches/results/rectify-noise.png)")
+        # A --quick run's plot (fewer rectangles) goes to the run's folder, not over the
+        # committed one.
+        folder = tmp if QUICK else os.path.join(ROOT, "benches", "results")
+        os.makedirs(folder, exist_ok=True)
+        fig.savefig(os.path.join(folder, "rectify-noise.png"))
+        print(f"\n(plot: {os.path.relpath(os.path.join(folder, 'rectify-noise.png'), ROOT)})")
     except ImportError:
         print("\n(matplotlib missing: no plot)")
 
