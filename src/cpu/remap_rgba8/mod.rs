@@ -76,6 +76,51 @@ pub(super) fn remap_rgba8(
     Some(remap_through(path, source, map, filter, background))
 }
 
+/// `source` sampled into a `width` x `height` picture at source positions made on the fly:
+/// `positions(y0, out)` fills `out` with the positions of output rows y0, y0 + 1, ... (row-major,
+/// as many rows as `out` holds; a negative or NaN entry takes the background). The warp's fast
+/// path: a homography's positions cost less to compute than a stored map costs to read. `None`
+/// for filters the fast path does not have (bicubic).
+pub(in crate::cpu) fn sample_rgba8_at(
+    source: &PackedImage,
+    (width, height): (u32, u32),
+    filter: Filter,
+    background: u32,
+    positions: impl Fn(usize, &mut [[f32; 2]]) + Sync,
+) -> Option<Vec<u32>> {
+    let supported = matches!(
+        filter,
+        Filter::Nearest | Filter::Bilinear | Filter::Lanczos3
+    );
+    if !supported || source.pixels.is_empty() {
+        return None;
+    }
+    let source = Source {
+        texels: &source.pixels,
+        width: source.width as usize,
+        height: source.height as usize,
+    };
+    let path = if filter == Filter::Lanczos3 {
+        Path::Scalar
+    } else {
+        Path::available(source)[0]
+    };
+    let (width, count) = (width as usize, width as usize * height as usize);
+    let task = (width * ROWS_PER_TASK).max(1);
+    let mut pixels: Vec<u32> = Vec::with_capacity(count);
+    pixels.spare_capacity_mut()[..count]
+        .par_chunks_mut(task)
+        .enumerate()
+        .for_each(|(i, out)| {
+            let mut coords = vec![[0.0f32; 2]; out.len()];
+            positions(i * ROWS_PER_TASK, &mut coords);
+            remap_span(path, source, &coords, out, filter, background);
+        });
+    // SAFETY: the chunks cover 0..count, and `remap_span` writes every element of its chunk.
+    unsafe { pixels.set_len(count) };
+    Some(pixels)
+}
+
 /// The whole remap through `path`, rows in parallel. The output is written once, without
 /// zeroing it first (a memset of the whole frame was 5% of a batch's time).
 fn remap_through(
