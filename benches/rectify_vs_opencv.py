@@ -116,16 +116,16 @@ def warp_table():
     bench = cargo_bench("warp")
     after = {k: median_ms(lambda: opencv(f), runs) for k, f in [("bilinear", cv2.INTER_LINEAR), ("bicubic", cv2.INTER_CUBIC), ("lanczos3", cv2.INTER_LANCZOS4)]}
     print(f"\n### Rectifying a 3840x2160 RGBA8 picture (median of {runs}; OpenCV {cv2.__version__}, 2 threads, best of the runs before and after)\n")
-    print("| interpolation | visphere GPU (lavapipe), buffers reused | visphere GPU, first call | visphere CPU | cv2.warpPerspective | OpenCV / visphere GPU |")
-    print("|---|---|---|---|---|---|")
+    print("| interpolation | visphere GPU (lavapipe), buffers reused | visphere GPU, first call | visphere CPU | cv2.warpPerspective | OpenCV / visphere GPU | OpenCV / visphere CPU |")
+    print("|---|---|---|---|---|---|---|")
     for k, cv_name in [("bilinear", "INTER_LINEAR"), ("bicubic", "INTER_CUBIC"), ("lanczos3", "INTER_LANCZOS4")]:
         cv = min(before[k], after[k])
         gpu = bench.get(f"gpu_{k}")
         first = bench.get("gpu_bilinear_first_call") if k == "bilinear" else None
         cpu = bench.get(f"cpu_{k}")
         cell = lambda x: f"{x:.1f} ms" if x is not None else "n/a"
-        ratio = f"{cv / gpu:.2f}x" if gpu else "n/a"
-        print(f"| {k} (OpenCV {cv_name}) | {cell(gpu)} | {cell(first)} | {cell(cpu)} | {cv:.1f} ms | {ratio} |")
+        ratio = lambda x: f"{cv / x:.2f}x" if x else "n/a"
+        print(f"| {k} (OpenCV {cv_name}) | {cell(gpu)} | {cell(first)} | {cell(cpu)} | {cv:.1f} ms | {ratio(gpu)} | {ratio(cpu)} |")
 
 
 def main():

@@ -45,9 +45,11 @@ pub fn warp(
         filter,
         background,
         |y0, out| {
-            for (i, p) in out.iter_mut().enumerate() {
-                let (x, y) = (i % width as usize, y0 + i / width as usize);
-                *p = position(x as f32, y as f32);
+            for (r, row) in out.chunks_mut(width as usize).enumerate() {
+                let v = (y0 + r) as f32;
+                for (x, p) in row.iter_mut().enumerate() {
+                    *p = position(x as f32, v);
+                }
             }
         },
     );
