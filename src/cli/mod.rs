@@ -97,7 +97,7 @@ pub(crate) fn run() -> anyhow::Result<Exit> {
         Command::Bake(args) => bake::run(&args, open_executor(device)?),
         Command::Pose(args) => pose::run(&args, open_executor(device)?, device),
         Command::Rectify(args) => rectify::run(&args, open_executor(device)?, device),
-        Command::RectifyQuad(args) => rectify_quad::run(&args, open_executor(device)?),
+        Command::RectifyQuad(args) => rectify_quad::run(&args, open_executor(device)?, device),
         Command::Focal(args) => focal::run(&args),
         Command::Demo(args) => demo::run(&args, open_executor(device)?),
     }

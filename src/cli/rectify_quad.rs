@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use glam::DVec2;
 use visphere::cpu::sampling::PackedImage;
-use visphere::gpu::Executor;
+use visphere::gpu::{DeviceChoice, Executor};
 use visphere::io::atomic::{Overwrite, check_output, write_picture};
 use visphere::rectify::{
     FocalUndefined, affine_aspect, check_quad, estimate_focal, keep_frame_canvas,
@@ -111,7 +111,11 @@ fn parse_aspect(text: &str) -> anyhow::Result<Option<f64>> {
     Ok(Some(value))
 }
 
-pub(crate) fn run(args: &RectifyQuadArgs, executor: Executor) -> anyhow::Result<Exit> {
+pub(crate) fn run(
+    args: &RectifyQuadArgs,
+    executor: Executor,
+    device: DeviceChoice,
+) -> anyhow::Result<Exit> {
     let overwrite = if args.overwrite {
         Overwrite::Allow
     } else {
@@ -216,7 +220,20 @@ pub(crate) fn run(args: &RectifyQuadArgs, executor: Executor) -> anyhow::Result<
             args.background,
         )
     };
-    let on_gpu = executor.gpu().map(|gpu| {
+    // As in `rectify`: beside a software adapter the CPU path's nearest and bilinear are several
+    // times faster (`benches/rectify_vs_opencv.py`), so `--device auto` takes them there.
+    let gpu = executor.gpu().filter(|gpu| {
+        let cpu_faster = device == DeviceChoice::Auto
+            && gpu.is_software()
+            && matches!(args.interpolation, Filter::Nearest | Filter::Bilinear);
+        if cpu_faster {
+            eprintln!(
+                "visphere: notice: the adapter is a software one; warping on the CPU path, which is faster there (--device gpu to use the adapter)"
+            );
+        }
+        !cpu_faster
+    });
+    let on_gpu = gpu.map(|gpu| {
         visphere::gpu::warp::warp(
             gpu,
             &source,
