@@ -3,8 +3,8 @@
 //! the shared filters (N x N samples placed through the map's local derivative when
 //! supersampling), or takes the background; 8-bit pictures come out packed RGBA8, 16-bit ones
 //! quantised to 16 bits as the kernel's pack2x16unorm does, float ones as they are. Rows in
-//! parallel. 8-bit pictures with one nearest or bilinear sample a pixel take the fast path of
-//! `remap_rgba8.rs` (within 1 LSB of the code here, tested there).
+//! parallel. 8-bit pictures with one sample a pixel take the fast path of `remap_rgba8/` (within
+//! 1 LSB of the code here, tested there).
 
 use rayon::prelude::*;
 

@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! CPU twin of `shaders/warp.wgsl`: output pixel (x, y) samples the source at H·(x, y, 1),
 //! perspective-divided, in f32 as the kernel does; background beyond the horizon or off the
-//! source. Rows in parallel; 8-bit nearest, bilinear and Lanczos-3 through the remap's fast path
-//! (`remap_rgba8/`), bicubic through the shared filters.
+//! source. Rows in parallel, through the remap's fast path (`remap_rgba8/`, within 1 LSB of the
+//! shared filters, tested below).
 
 use glam::DMat3;
 use rayon::prelude::*;
@@ -37,8 +37,8 @@ pub fn warp(
             [REPROJECT_INVALID; 2]
         }
     };
-    // 8-bit nearest, bilinear and Lanczos-3 go through the remap's fast path (within 1 LSB of
-    // the code below, tested there), positions computed a block of rows at a time.
+    // The remap's fast path (within 1 LSB of the shared filters below, tested here), positions
+    // computed a block of rows at a time.
     let fast = super::remap_rgba8::sample_rgba8_at(
         source,
         (width, height),
@@ -117,7 +117,12 @@ mod tests {
                 [REPROJECT_INVALID; 2]
             }
         };
-        for filter in [Filter::Nearest, Filter::Bilinear, Filter::Lanczos3] {
+        for filter in [
+            Filter::Nearest,
+            Filter::Bilinear,
+            Filter::Bicubic,
+            Filter::Lanczos3,
+        ] {
             let fast = warp(&source, &homography, 80, 60, filter, Background::default());
             let shared = with_shared_filters(&source, &position, (80, 60), filter, 0);
             let worst = fast

@@ -17,7 +17,8 @@
 
 use std::f32::consts::PI;
 
-use super::{Source, clamped_index};
+use super::Source;
+use super::separable::separable;
 
 /// sin(kπ/3) and cos(kπ/3) for k = -2..=3.
 const SIN_THIRDS: [f32; 6] = [
@@ -78,93 +79,14 @@ fn weights(f: f32) -> [f32; 6] {
     })
 }
 
-/// The source at (x, y), inside the picture's domain, through Lanczos-3, packed RGBA8.
-///
-/// Each row of six taps is summed as (t0 w0 + t2 w2 + t4 w4) + (t1 w1 + t3 w3 + t5 w5), in
-/// plain multiplies and adds (`mul_add` is a library call where the CPU has no FMA): with
-/// `AVX2` (only inside `scalar_span`'s AVX2 copy) rows whose six texels are contiguous go
-/// through [`row_avx2`], two texels a register, in that same order, so both give the same
-/// bytes.
+/// The source at (x, y), inside the picture's domain, through Lanczos-3, packed RGBA8: six
+/// taps a side from offset -2, normalised by the weights' sum.
 #[inline(always)]
 pub(super) fn lanczos3<const AVX2: bool>(source: Source<'_>, x: f32, y: f32) -> u32 {
     let (bx, by) = (x.floor(), y.floor());
     let (wx, wy) = (weights(x - bx), weights(y - by));
-    let (x0, y0) = (bx as i32, by as i32);
-    let contiguous = x0 >= 2 && x0 + 3 < source.width as i32;
-    let columns: [usize; 6] = std::array::from_fn(|i| clamped_index(source, x0 - 2 + i as i32, 0));
-    let mut sum = [0.0f32; 4];
-    for (j, &w_row) in wy.iter().enumerate() {
-        let start = clamped_index(source, 0, y0 - 2 + j as i32);
-        let across = if AVX2 && contiguous {
-            let texels = &source.texels[start + columns[0]..start + columns[0] + 6];
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: `AVX2` is true only in code compiled for AVX2 and FMA, which runs only
-            // where the CPU has them.
-            let across = unsafe { row_avx2(texels, &wx) };
-            #[cfg(not(target_arch = "x86_64"))]
-            let across = row(std::array::from_fn(|i| texels[i]), &wx);
-            across
-        } else {
-            row(columns.map(|c| source.texels[start + c]), &wx)
-        };
-        for (s, a) in sum.iter_mut().zip(across) {
-            *s += a * w_row;
-        }
-    }
     let total = wx.iter().sum::<f32>() * wy.iter().sum::<f32>();
-    let mut packed = 0;
-    for (shift, s) in [0, 8, 16, 24].into_iter().zip(sum) {
-        let v = (s / total).clamp(0.0, 255.0);
-        packed |= ((v + 0.5) as u32) << shift;
-    }
-    packed
-}
-
-/// One row of six taps: (t0 w0 + t2 w2 + t4 w4) + (t1 w1 + t3 w3 + t5 w5) per channel.
-#[inline(always)]
-fn row(texels: [u32; 6], w: &[f32; 6]) -> [f32; 4] {
-    let channels = |t: u32| t.to_le_bytes().map(f32::from);
-    let mut even = [0.0f32; 4];
-    let mut odd = [0.0f32; 4];
-    for pair in 0..3 {
-        let (a, b) = (channels(texels[2 * pair]), channels(texels[2 * pair + 1]));
-        for c in 0..4 {
-            even[c] += a[c] * w[2 * pair];
-            odd[c] += b[c] * w[2 * pair + 1];
-        }
-    }
-    std::array::from_fn(|c| even[c] + odd[c])
-}
-
-/// [`row`] for six contiguous texels with AVX2: texels 2i and 2i + 1 widened into one register
-/// (channels of the even tap in the low half, of the odd one in the high half), the three
-/// products summed in `row`'s order, the halves added.
-///
-/// # Safety
-/// The CPU must have AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn row_avx2(texels: &[u32], w: &[f32; 6]) -> [f32; 4] {
-    use std::arch::x86_64::{
-        _mm_add_ps, _mm_loadl_epi64, _mm_storeu_ps, _mm256_add_ps, _mm256_castps256_ps128,
-        _mm256_cvtepi32_ps, _mm256_cvtepu8_epi32, _mm256_extractf128_ps, _mm256_mul_ps,
-        _mm256_setr_ps, _mm256_setzero_ps,
-    };
-    assert!(texels.len() >= 6, "six texels");
-    let mut acc = _mm256_setzero_ps();
-    for pair in 0..3 {
-        // SAFETY: texels[2 pair..2 pair + 2] are in the slice (8 bytes).
-        let bytes = unsafe { _mm_loadl_epi64(texels.as_ptr().add(2 * pair).cast()) };
-        let values = _mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(bytes));
-        let (we, wo) = (w[2 * pair], w[2 * pair + 1]);
-        let weights = _mm256_setr_ps(we, we, we, we, wo, wo, wo, wo);
-        acc = _mm256_add_ps(acc, _mm256_mul_ps(values, weights));
-    }
-    let sum = _mm_add_ps(_mm256_castps256_ps128(acc), _mm256_extractf128_ps::<1>(acc));
-    let mut out = [0.0f32; 4];
-    // SAFETY: `out` holds four f32.
-    unsafe { _mm_storeu_ps(out.as_mut_ptr(), sum) };
-    out
+    separable::<6, AVX2>(source, (bx as i32 - 2, by as i32 - 2), (&wx, &wy), total)
 }
 
 #[cfg(test)]

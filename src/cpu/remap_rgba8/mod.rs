@@ -1,9 +1,9 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! The CPU remap's fast path for packed RGBA8 pictures with one nearest, bilinear or Lanczos-3
-//! sample a pixel: the batch job's common case, where the generic twin in `remap.rs` (f32
-//! texels through a trait, libm floor and round, 24 sines a Lanczos pixel) spends most of its
-//! time outside the arithmetic. Lanczos-3 is in `lanczos.rs`; the rest of this text is about
-//! nearest and bilinear.
+//! The CPU remap's fast path for packed RGBA8 pictures with one sample a pixel, every filter:
+//! the batch job's common case, where the generic twin in `remap.rs` (f32 texels through a
+//! trait, libm floor and round, 24 sines a Lanczos pixel) spends most of its time outside the
+//! arithmetic. Bicubic and Lanczos-3 are in `bicubic.rs` and `lanczos.rs` (their shared
+//! separable loop in `separable.rs`); the rest of this text is about nearest and bilinear.
 //!
 //! Same sampling as `shaders/shared/sampling.wgsl` and [`super::sampling::sample`], in f32 with
 //! no coordinate quantisation: a map entry p = (x, y) outside [-0.5, w - 0.5] x [-0.5, h - 0.5]
@@ -30,7 +30,9 @@ use rayon::prelude::*;
 mod avx2;
 #[cfg(target_arch = "x86_64")]
 mod avx512;
+mod bicubic;
 mod lanczos;
+mod separable;
 
 use super::sampling::PackedImage;
 use crate::sampling::Filter;
@@ -47,19 +49,15 @@ struct Source<'a> {
     height: usize,
 }
 
-/// `source` sampled through `map` by `filter` (nearest, bilinear or Lanczos-3; bicubic is
-/// `None`), pixels outside the source set to the packed `background`.
+/// `source` sampled through `map` by `filter`, pixels outside the source set to the packed
+/// `background`; `None` for an empty source (the twin handles it).
 pub(super) fn remap_rgba8(
     source: &PackedImage,
     map: &ReprojectionMap,
     filter: Filter,
     background: u32,
 ) -> Option<Vec<u32>> {
-    let supported = matches!(
-        filter,
-        Filter::Nearest | Filter::Bilinear | Filter::Lanczos3
-    );
-    if !supported || source.pixels.is_empty() {
+    if source.pixels.is_empty() {
         return None;
     }
     let source = Source {
@@ -67,8 +65,8 @@ pub(super) fn remap_rgba8(
         width: source.width as usize,
         height: source.height as usize,
     };
-    // Lanczos-3 runs on the scalar code (its 36 taps a pixel are arithmetic, not memory).
-    let path = if filter == Filter::Lanczos3 {
+    // Bicubic and Lanczos-3 run on the scalar code (their taps are arithmetic, not memory).
+    let path = if matches!(filter, Filter::Bicubic | Filter::Lanczos3) {
         Path::Scalar
     } else {
         Path::available(source)[0]
@@ -80,7 +78,7 @@ pub(super) fn remap_rgba8(
 /// `positions(y0, out)` fills `out` with the positions of output rows y0, y0 + 1, ... (row-major,
 /// as many rows as `out` holds; a negative or NaN entry takes the background). The warp's fast
 /// path: a homography's positions cost less to compute than a stored map costs to read. `None`
-/// for filters the fast path does not have (bicubic).
+/// for an empty source.
 pub(in crate::cpu) fn sample_rgba8_at(
     source: &PackedImage,
     (width, height): (u32, u32),
@@ -88,11 +86,7 @@ pub(in crate::cpu) fn sample_rgba8_at(
     background: u32,
     positions: impl Fn(usize, &mut [[f32; 2]]) + Sync,
 ) -> Option<Vec<u32>> {
-    let supported = matches!(
-        filter,
-        Filter::Nearest | Filter::Bilinear | Filter::Lanczos3
-    );
-    if !supported || source.pixels.is_empty() {
+    if source.pixels.is_empty() {
         return None;
     }
     let source = Source {
@@ -100,7 +94,7 @@ pub(in crate::cpu) fn sample_rgba8_at(
         width: source.width as usize,
         height: source.height as usize,
     };
-    let path = if filter == Filter::Lanczos3 {
+    let path = if matches!(filter, Filter::Bicubic | Filter::Lanczos3) {
         Path::Scalar
     } else {
         Path::available(source)[0]
@@ -253,6 +247,8 @@ fn scalar_span_body<const AVX2: bool>(
             source.texels[clamped_index(source, nx as i32, ny as i32)]
         } else if filter == Filter::Lanczos3 {
             lanczos::lanczos3::<AVX2>(source, x, y)
+        } else if filter == Filter::Bicubic {
+            bicubic::bicubic::<AVX2>(source, x, y)
         } else {
             bilinear(source, x, y)
         });
@@ -377,7 +373,12 @@ mod tests {
             eprintln!("notice: no AVX2 and FMA here; only the baseline copy runs");
             return;
         }
-        for filter in [Filter::Nearest, Filter::Bilinear, Filter::Lanczos3] {
+        for filter in [
+            Filter::Nearest,
+            Filter::Bilinear,
+            Filter::Bicubic,
+            Filter::Lanczos3,
+        ] {
             let (source, map) = case(11);
             let src = Source {
                 texels: &source.pixels,
@@ -400,7 +401,12 @@ mod tests {
     #[test]
     fn agrees_with_the_generic_twin_within_one_lsb() {
         for seed in 0..4 {
-            for filter in [Filter::Nearest, Filter::Bilinear, Filter::Lanczos3] {
+            for filter in [
+                Filter::Nearest,
+                Filter::Bilinear,
+                Filter::Bicubic,
+                Filter::Lanczos3,
+            ] {
                 let (source, map) = case(seed);
                 let background = 0x8040_20ff;
                 let fast = remap_rgba8(&source, &map, filter, background).expect("fast path");
