@@ -49,6 +49,17 @@ struct Source<'a> {
     height: usize,
 }
 
+impl<'a> Source<'a> {
+    /// `picture` as the fast path reads it; `None` if it has no pixels.
+    fn of(picture: &'a PackedImage) -> Option<Source<'a>> {
+        (!picture.pixels.is_empty()).then_some(Source {
+            texels: &picture.pixels,
+            width: picture.width as usize,
+            height: picture.height as usize,
+        })
+    }
+}
+
 /// `source` sampled through `map` by `filter`, pixels outside the source set to the packed
 /// `background`; `None` for an empty source (the twin handles it).
 pub(super) fn remap_rgba8(
@@ -57,21 +68,14 @@ pub(super) fn remap_rgba8(
     filter: Filter,
     background: u32,
 ) -> Option<Vec<u32>> {
-    if source.pixels.is_empty() {
-        return None;
-    }
-    let source = Source {
-        texels: &source.pixels,
-        width: source.width as usize,
-        height: source.height as usize,
-    };
-    // Bicubic and Lanczos-3 run on the scalar code (their taps are arithmetic, not memory).
-    let path = if matches!(filter, Filter::Bicubic | Filter::Lanczos3) {
-        Path::Scalar
-    } else {
-        Path::available(source)[0]
-    };
-    Some(remap_through(path, source, map, filter, background))
+    let source = Source::of(source)?;
+    Some(remap_through(
+        Path::for_filter(source, filter),
+        source,
+        map,
+        filter,
+        background,
+    ))
 }
 
 /// `source` sampled into a `width` x `height` picture at source positions made on the fly:
@@ -86,37 +90,21 @@ pub(in crate::cpu) fn sample_rgba8_at(
     background: u32,
     positions: impl Fn(usize, &mut [[f32; 2]]) + Sync,
 ) -> Option<Vec<u32>> {
-    if source.pixels.is_empty() {
-        return None;
-    }
-    let source = Source {
-        texels: &source.pixels,
-        width: source.width as usize,
-        height: source.height as usize,
-    };
-    let path = if matches!(filter, Filter::Bicubic | Filter::Lanczos3) {
-        Path::Scalar
-    } else {
-        Path::available(source)[0]
-    };
-    let (width, count) = (width as usize, width as usize * height as usize);
-    let task = (width * ROWS_PER_TASK).max(1);
-    let mut pixels: Vec<u32> = Vec::with_capacity(count);
-    pixels.spare_capacity_mut()[..count]
-        .par_chunks_mut(task)
-        .enumerate()
-        .for_each(|(i, out)| {
+    let source = Source::of(source)?;
+    let path = Path::for_filter(source, filter);
+    let count = width as usize * height as usize;
+    // SAFETY: `remap_span` writes every element of its block.
+    let pixels = unsafe {
+        in_row_blocks(count, width as usize, |y0, out| {
             let mut coords = vec![[0.0f32; 2]; out.len()];
-            positions(i * ROWS_PER_TASK, &mut coords);
+            positions(y0, &mut coords);
             remap_span(path, source, &coords, out, filter, background);
-        });
-    // SAFETY: the chunks cover 0..count, and `remap_span` writes every element of its chunk.
-    unsafe { pixels.set_len(count) };
+        })
+    };
     Some(pixels)
 }
 
-/// The whole remap through `path`, rows in parallel. The output is written once, without
-/// zeroing it first (a memset of the whole frame was 5% of a batch's time).
+/// The whole remap through `path`.
 fn remap_through(
     path: Path,
     source: Source<'_>,
@@ -124,15 +112,35 @@ fn remap_through(
     filter: Filter,
     background: u32,
 ) -> Vec<u32> {
-    let count = map.coords.len();
-    let task = (map.width as usize * ROWS_PER_TASK).max(1);
+    let width = map.width as usize;
+    // SAFETY: `remap_span` writes every element of its block (the vector code a prefix, the
+    // scalar code the rest).
+    unsafe {
+        in_row_blocks(map.coords.len(), width, |y0, out| {
+            let coords = &map.coords[y0 * width..y0 * width + out.len()];
+            remap_span(path, source, coords, out, filter, background);
+        })
+    }
+}
+
+/// An output of `count` pixels, rows of `width`, filled in parallel blocks of [`ROWS_PER_TASK`]
+/// rows by `fill(first row, block)`. It is written once, never zeroed first (a memset of the
+/// whole frame was 5% of a batch's time).
+///
+/// # Safety
+/// `fill` must write every element of the block it is given.
+unsafe fn in_row_blocks(
+    count: usize,
+    width: usize,
+    fill: impl Fn(usize, &mut [MaybeUninit<u32>]) + Sync,
+) -> Vec<u32> {
+    let task = (width * ROWS_PER_TASK).max(1);
     let mut pixels: Vec<u32> = Vec::with_capacity(count);
     pixels.spare_capacity_mut()[..count]
         .par_chunks_mut(task)
-        .zip(map.coords.par_chunks(task))
-        .for_each(|(out, coords)| remap_span(path, source, coords, out, filter, background));
-    // SAFETY: the chunks cover 0..count, and `remap_span` writes every element of its chunk
-    // (the vector code a prefix, the scalar code the rest).
+        .enumerate()
+        .for_each(|(i, block)| fill(i * ROWS_PER_TASK, block));
+    // SAFETY: the blocks cover 0..count and `fill` writes each whole (the caller's word).
     unsafe { pixels.set_len(count) };
     pixels
 }
@@ -151,6 +159,16 @@ enum Path {
 }
 
 impl Path {
+    /// The path for `filter`: bicubic and Lanczos-3 on the scalar code (their taps are
+    /// arithmetic, not memory), nearest and bilinear on the widest the CPU has.
+    fn for_filter(source: Source<'_>, filter: Filter) -> Path {
+        if matches!(filter, Filter::Bicubic | Filter::Lanczos3) {
+            Path::Scalar
+        } else {
+            Path::available(source)[0]
+        }
+    }
+
     /// Every path this CPU can run for `source`, widest first (the last is `Scalar`).
     fn available(source: Source<'_>) -> Vec<Path> {
         let mut paths = Vec::new();
