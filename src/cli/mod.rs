@@ -103,6 +103,31 @@ pub(crate) fn run() -> anyhow::Result<Exit> {
     }
 }
 
+/// Whether `--device auto` should sample on the CPU path rather than the adapter: a software
+/// adapter (lavapipe) is the same CPU running a compiled shader, and for one nearest or bilinear
+/// sample a pixel the CPU path's vector code is several times faster there
+/// (`benches/reproject_vs_opencv.py`, `benches/rectify_vs_opencv.py`). Says so in one line,
+/// naming `what` runs on the CPU.
+fn cpu_samples_faster(
+    device: DeviceChoice,
+    executor: &Executor,
+    filter: visphere::sampling::Filter,
+    supersample: u32,
+    what: &str,
+) -> bool {
+    use visphere::sampling::Filter;
+    let faster = device == DeviceChoice::Auto
+        && executor.gpu().is_some_and(|gpu| gpu.is_software())
+        && matches!(filter, Filter::Nearest | Filter::Bilinear)
+        && supersample <= 1;
+    if faster {
+        eprintln!(
+            "visphere: notice: the adapter is a software one; {what} on the CPU path, which is faster there (--device gpu to use the adapter)"
+        );
+    }
+    faster
+}
+
 /// Opens the executor for `device`, printing the one-line notice of a fallback to the CPU.
 fn open_executor(device: DeviceChoice) -> anyhow::Result<Executor> {
     let (executor, notice) = Executor::open(device)?;

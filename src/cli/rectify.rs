@@ -88,19 +88,15 @@ pub(crate) fn run(
     std::fs::create_dir_all(&args.output_dir)
         .with_context(|| format!("creating {}", args.output_dir.display()))?;
     let started = Instant::now();
-    // A software adapter (lavapipe) is the same CPU running a compiled shader: for 8-bit
-    // pictures with one nearest or bilinear sample a pixel the CPU path's vector code is several
-    // times faster there (`benches/reproject_vs_opencv.py`), so `--device auto` takes it, and
-    // computes the map on the CPU as well (also faster there). The adapter stays for the rest.
-    let cpu_for_rgba8 = device == DeviceChoice::Auto
-        && executor.gpu().is_some_and(|gpu| gpu.is_software())
-        && matches!(args.interpolation, Filter::Nearest | Filter::Bilinear)
-        && args.supersample <= 1;
-    if cpu_for_rgba8 {
-        eprintln!(
-            "visphere: notice: the adapter is a software one; the map and 8-bit pictures are computed on the CPU path, which is faster there (--device gpu to use the adapter)"
-        );
-    }
+    // Beside a software adapter 8-bit pictures are sampled on the CPU path, and the map is
+    // computed there too (also faster there); the adapter stays for 16-bit and float pictures.
+    let cpu_for_rgba8 = super::cpu_samples_faster(
+        device,
+        &executor,
+        args.interpolation,
+        args.supersample,
+        "the map and 8-bit pictures are computed",
+    );
 
     // A map beyond the GPU's buffer limit (about 4K x 4K entries on lavapipe) is computed on the
     // CPU, as it is for vector-map lenses.

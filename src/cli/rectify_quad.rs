@@ -220,20 +220,8 @@ pub(crate) fn run(
             args.background,
         )
     };
-    // As in `rectify`: beside a software adapter the CPU path's nearest and bilinear are several
-    // times faster (`benches/rectify_vs_opencv.py`), so `--device auto` takes them there.
-    let gpu = executor.gpu().filter(|gpu| {
-        let cpu_faster = device == DeviceChoice::Auto
-            && gpu.is_software()
-            && matches!(args.interpolation, Filter::Nearest | Filter::Bilinear);
-        if cpu_faster {
-            eprintln!(
-                "visphere: notice: the adapter is a software one; warping on the CPU path, which is faster there (--device gpu to use the adapter)"
-            );
-        }
-        !cpu_faster
-    });
-    let on_gpu = gpu.map(|gpu| {
+    let cpu_faster = super::cpu_samples_faster(device, &executor, args.interpolation, 1, "warping");
+    let on_gpu = executor.gpu().filter(|_| !cpu_faster).map(|gpu| {
         visphere::gpu::warp::warp(
             gpu,
             &source,

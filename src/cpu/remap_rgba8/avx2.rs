@@ -21,8 +21,9 @@ use super::Source;
 use crate::sampling::Filter;
 
 /// How far ahead (in f32: 1 KiB, 32 iterations) the map is prefetched. The hardware
-/// prefetcher alone leaves the loop waiting on the map: 29 ms for a 4K frame on this
-/// machine without it, 19 ms with it.
+/// prefetcher alone left the loop waiting on the map (a one-off profile on the 2-core
+/// development machine: 29 ms for a 4K bilinear frame without the prefetch, 19 ms with it;
+/// `cargo bench --bench reproject` measures the result).
 const PREFETCH_AHEAD: usize = 256;
 
 /// Whether this path may run: AVX2 present and texel indices within i32.

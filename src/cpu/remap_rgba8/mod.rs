@@ -124,8 +124,8 @@ fn remap_through(
 }
 
 /// An output of `count` pixels, rows of `width`, filled in parallel blocks of [`ROWS_PER_TASK`]
-/// rows by `fill(first row, block)`. It is written once, never zeroed first (a memset of the
-/// whole frame was 5% of a batch's time).
+/// rows by `fill(first row, block)`. It is written once, never zeroed first (in a one-off
+/// profile of a batch, the memset of each frame took 5% of the time).
 ///
 /// # Safety
 /// `fill` must write every element of the block it is given.
