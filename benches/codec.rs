@@ -13,9 +13,10 @@ use std::path::PathBuf;
 
 use support::median_ms;
 
-use visphere::cpu::sampling::PackedImage;
 use visphere::io::atomic::JPEG_QUALITY;
-use visphere::io::picture::{Picture, read_picture, write_picture_at_depth};
+use visphere::io::picture::{read_picture, write_picture_at_depth};
+use visphere::picture::PackedImage;
+use visphere::picture::Picture;
 
 const W: u32 = 3840;
 const H: u32 = 2160;

@@ -116,7 +116,7 @@ fn main() {
     );
     let start = Instant::now();
     std::hint::black_box(visphere::cpu::pose::pose(
-        &universal,
+        &lens,
         &batch,
         size,
         PoseMethod::Refined,

@@ -8,8 +8,8 @@
 mod support;
 
 use support::median_ms;
-use visphere::cpu::sampling::PackedImage;
 use visphere::lens::{FovAxis, Lens, UniversalLens};
+use visphere::picture::PackedImage;
 use visphere::sampling::{Background, Filter};
 use visphere::view::{Projection, View};
 
@@ -72,7 +72,7 @@ fn main() {
         ("lanczos3", Filter::Lanczos3),
     ] {
         let ms = median_ms(runs.min(3), || {
-            std::hint::black_box(visphere::cpu::remap::remap(
+            std::hint::black_box(visphere::fast::remap::remap(
                 &source,
                 &map,
                 filter,

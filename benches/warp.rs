@@ -10,8 +10,8 @@ mod support;
 use support::median_ms;
 
 use glam::DVec2;
-use visphere::cpu::sampling::PackedImage;
-use visphere::rectify::quad_to_rectangle;
+use visphere::picture::PackedImage;
+use visphere::quad::quad_to_rectangle;
 use visphere::sampling::{Background, Filter};
 
 const W: u32 = 3840;
@@ -76,7 +76,7 @@ fn main() {
     }
     for (name, filter) in filters {
         let ms = median_ms(runs.min(3), || {
-            std::hint::black_box(visphere::cpu::warp::warp(
+            std::hint::black_box(visphere::fast::warp::warp(
                 &source,
                 &sampling,
                 W,

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! The library's error type, sorted by whose fault an error is: the caller's input, a file, the
-//! GPU, or a feature this build does not have.
+//! The library's error type, sorted by whose fault an error is: the caller's input (a lens, a
+//! quad, a size), a file, the GPU (no adapter, its limits, a kernel fault), or visphere itself
+//! (its shaders, its invariants). Only [`Error::DeviceLimit`] moves work to the CPU path.
 
 use std::path::PathBuf;
 
@@ -78,9 +79,40 @@ pub enum Error {
         reason: String,
     },
 
-    /// The request is valid but this build or this device cannot serve it.
-    #[error("unsupported: {0}")]
-    Unsupported(String),
+    /// The job is beyond this adapter's limits (texture side, buffer binding, buffer size). The
+    /// one error on which [`crate::engine`] moves a job from the GPU to the CPU path, which has
+    /// no such limits.
+    #[error("{kernel}: beyond this GPU's limits: {reason}")]
+    DeviceLimit {
+        /// The kernel's label (`visphere.<name>`).
+        kernel: &'static str,
+        /// The size asked for and the limit it passes, in numbers.
+        reason: String,
+    },
+
+    /// `--device gpu` was asked for a job that has no GPU kernel for this input (a vector-map
+    /// lens, for kernels that evaluate the parametric model).
+    #[error("{job} has no GPU kernel for {reason}; use --device auto or --device cpu")]
+    NoGpuKernel {
+        /// The job (`bake`, `pose`, ...).
+        job: &'static str,
+        /// What about the input keeps it off the GPU.
+        reason: String,
+    },
+
+    /// The caller's input does not fit the job (a picture of another size than the lens, a
+    /// map with no pixels).
+    #[error("{0}")]
+    InvalidInput(String),
+
+    /// A WGSL source could not be composed (an unknown `#import`, an unknown kernel): a fault in
+    /// visphere's own shaders, never a reason to fall back.
+    #[error("shader composition: {0}")]
+    Shader(String),
+
+    /// A broken invariant inside visphere: a bug to report, never a reason to fall back.
+    #[error("internal error (please report it): {0}")]
+    Internal(String),
 }
 
 /// Shorthand for results of visphere's library functions.

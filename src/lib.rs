@@ -16,13 +16,16 @@
 
 pub mod cpu;
 pub mod draw;
+pub mod engine;
 pub mod error;
+pub mod fast;
 pub mod gpu;
 pub mod io;
 pub mod lens;
+pub mod picture;
 pub mod pose;
 pub mod preview;
-pub mod rectify;
+pub mod quad;
 pub mod sampling;
 pub mod view;
 

@@ -20,6 +20,16 @@ pub enum Filter {
     Lanczos3 = 3,
 }
 
+impl Filter {
+    /// Every filter, in the order of their WGSL `filter_kind` values.
+    pub const ALL: [Filter; 4] = [
+        Filter::Nearest,
+        Filter::Bilinear,
+        Filter::Bicubic,
+        Filter::Lanczos3,
+    ];
+}
+
 impl FromStr for Filter {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! Output views for reprojection: a projection (any universal-model lens, or equirectangular)
-//! and an orientation relative to the input camera.
+//! and an orientation relative to the input camera. View files: [`crate::io::view_file`].
 //!
 //! # Frames
 //!
@@ -49,13 +49,18 @@ impl View {
         pitch_deg: f64,
         roll_deg: f64,
     ) -> View {
-        let rotation = DMat3::from_rotation_y(yaw_deg.to_radians())
-            * DMat3::from_rotation_x(pitch_deg.to_radians())
-            * DMat3::from_rotation_z(roll_deg.to_radians());
         View {
             projection,
-            rotation,
+            rotation: View::yaw_pitch_roll(yaw_deg, pitch_deg, roll_deg),
         }
+    }
+
+    /// R = R_y(yaw)·R_x(pitch)·R_z(roll), angles in degrees (see the module docs).
+    #[must_use]
+    pub fn yaw_pitch_roll(yaw_deg: f64, pitch_deg: f64, roll_deg: f64) -> DMat3 {
+        DMat3::from_rotation_y(yaw_deg.to_radians())
+            * DMat3::from_rotation_x(pitch_deg.to_radians())
+            * DMat3::from_rotation_z(roll_deg.to_radians())
     }
 
     /// Output width in pixels.
@@ -125,63 +130,6 @@ impl ReprojectionMap {
     }
 }
 
-/// The fields of a view file: a lens file's fields (see [`crate::lens::LensFile`]) or
-/// `projection = "equirectangular"` with a size, plus an orientation.
-///
-/// ```toml
-/// projection = "universal"   # or "equirectangular" (then only width and height)
-/// k = 1.0
-/// width = 1920
-/// height = 1080
-/// fov_deg = 100.0
-/// yaw_deg = 30.0             # look right; pitch_deg looks up, roll_deg turns clockwise
-/// # or instead of yaw/pitch/roll: rotation = [[...], [...], [...]]  (rows; view ray -> input ray)
-/// # or: face_marker = { poses = "poses.json", id = "m7" }   (a `visphere pose` result)
-/// ```
-#[derive(Clone, Debug, Default, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ViewFile {
-    /// "universal" (default) or "equirectangular".
-    pub projection: Option<String>,
-    /// Universal model parameter.
-    pub k: Option<f64>,
-    /// Width in pixels.
-    pub width: Option<u32>,
-    /// Height in pixels.
-    pub height: Option<u32>,
-    /// Field of view in degrees.
-    pub fov_deg: Option<f64>,
-    /// Where `fov_deg` is measured.
-    pub fov_axis: Option<crate::lens::FovAxis>,
-    /// Focal length in pixels, instead of `fov_deg`.
-    pub focal_px: Option<f64>,
-    /// Principal point x.
-    pub cx: Option<f64>,
-    /// Principal point y.
-    pub cy: Option<f64>,
-    /// Yaw, degrees (positive looks right).
-    pub yaw_deg: Option<f64>,
-    /// Pitch, degrees (positive looks up).
-    pub pitch_deg: Option<f64>,
-    /// Roll, degrees (positive turns the view clockwise).
-    pub roll_deg: Option<f64>,
-    /// Rotation rows (view ray → input-camera ray), instead of yaw, pitch and roll.
-    pub rotation: Option<[[f64; 3]; 3]>,
-    /// Face a marker solved by `visphere pose`: `{ poses = "poses.json", id = "m7" }` (path
-    /// relative to the view file). The view looks at the marker's centre with the marker upright.
-    pub face_marker: Option<FaceMarker>,
-}
-
-/// A marker of a `visphere pose` output to face.
-#[derive(Clone, Debug, Default, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct FaceMarker {
-    /// The pose command's JSON output.
-    pub poses: std::path::PathBuf,
-    /// The quad's id in it.
-    pub id: String,
-}
-
 /// The view rotation that looks at a marker at `translation` (input-camera frame) with its x axis
 /// `marker_x` to the right: view z towards the centre, view x the marker's x made perpendicular.
 #[must_use]
@@ -191,165 +139,4 @@ pub fn facing_rotation(translation: DVec3, marker_x: DVec3) -> Option<DMat3> {
         .try_normalize()
         .unwrap_or_else(|| z.any_orthonormal_vector());
     Some(DMat3::from_cols(x, z.cross(x), z))
-}
-
-fn face_marker_rotation(view_path: &std::path::Path, face: &FaceMarker) -> crate::Result<DMat3> {
-    use crate::error::Error;
-    let path = view_path
-        .parent()
-        .unwrap_or(std::path::Path::new("."))
-        .join(&face.poses);
-    let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
-    let json: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| Error::format(&path, format!("not JSON: {e}")))?;
-    let quad = json["quads"]
-        .as_array()
-        .and_then(|quads| {
-            quads
-                .iter()
-                .find(|q| q["id"].as_str() == Some(face.id.as_str()))
-        })
-        .ok_or_else(|| Error::format(&path, format!("no quad with id \"{}\"", face.id)))?;
-    if quad["status"].as_str() != Some("ok") {
-        return Err(Error::format(
-            &path,
-            format!("quad \"{}\" has no pose: {}", face.id, quad["status"]),
-        ));
-    }
-    let number = |v: &serde_json::Value| {
-        v.as_f64()
-            .ok_or_else(|| Error::format(&path, "a pose entry is not a number"))
-    };
-    let t = DVec3::new(
-        number(&quad["translation"][0])?,
-        number(&quad["translation"][1])?,
-        number(&quad["translation"][2])?,
-    );
-    // The rotation's first column is the marker's x axis in the camera frame.
-    let x = DVec3::new(
-        number(&quad["rotation"][0][0])?,
-        number(&quad["rotation"][1][0])?,
-        number(&quad["rotation"][2][0])?,
-    );
-    facing_rotation(t, x).ok_or_else(|| {
-        Error::format(
-            &path,
-            format!("quad \"{}\" is at the camera's centre", face.id),
-        )
-    })
-}
-
-/// Reads a view file (see [`ViewFile`]).
-pub fn load_view(path: &std::path::Path) -> crate::Result<View> {
-    use crate::error::Error;
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let file: ViewFile = toml::from_str(&text).map_err(|e| Error::LensFileSyntax {
-        path: path.to_path_buf(),
-        reason: e.to_string().trim_end().replace('\n', " | "),
-    })?;
-    let invalid = |field: &'static str, reason: String| Error::InvalidLens {
-        source_name: path.display().to_string(),
-        field,
-        reason,
-    };
-    let projection = match file.projection.as_deref().unwrap_or("universal") {
-        "universal" => {
-            let lens = crate::lens::LensFile {
-                model: None,
-                k: file.k,
-                width: file.width,
-                height: file.height,
-                fov_deg: file.fov_deg,
-                fov_axis: file.fov_axis,
-                focal_px: file.focal_px,
-                cx: file.cx,
-                cy: file.cy,
-                path: None,
-            }
-            .resolve(path)?;
-            match lens {
-                crate::lens::Lens::Universal(l) => Projection::Universal(l),
-                crate::lens::Lens::VectorMap(_) => {
-                    return Err(invalid(
-                        "projection",
-                        "a view needs a parametric lens".into(),
-                    ));
-                }
-            }
-        }
-        "equirectangular" => {
-            for (field, present) in [
-                ("k", file.k.is_some()),
-                ("fov_deg", file.fov_deg.is_some()),
-                ("focal_px", file.focal_px.is_some()),
-            ] {
-                if present {
-                    return Err(invalid(
-                        field,
-                        "does not apply to an equirectangular view".into(),
-                    ));
-                }
-            }
-            let width = file
-                .width
-                .filter(|w| *w > 0)
-                .ok_or_else(|| invalid("width", "missing".into()))?;
-            let height = file
-                .height
-                .filter(|h| *h > 0)
-                .ok_or_else(|| invalid("height", "missing".into()))?;
-            Projection::Equirectangular { width, height }
-        }
-        other => {
-            return Err(invalid(
-                "projection",
-                format!(
-                    "unknown projection \"{other}\"; known: \"universal\", \"equirectangular\""
-                ),
-            ));
-        }
-    };
-    let angles = [file.yaw_deg, file.pitch_deg, file.roll_deg];
-    if let Some(face) = &file.face_marker {
-        if file.rotation.is_some() || angles.iter().any(Option::is_some) {
-            return Err(invalid(
-                "face_marker",
-                "give one orientation: face_marker, rotation or yaw/pitch/roll".into(),
-            ));
-        }
-        return Ok(View {
-            projection,
-            rotation: face_marker_rotation(path, face)?,
-        });
-    }
-    match (file.rotation, angles.iter().any(Option::is_some)) {
-        (Some(_), true) => Err(invalid(
-            "rotation",
-            "give either rotation or yaw/pitch/roll, not both".into(),
-        )),
-        (Some(rows), false) => {
-            let m = DMat3::from_cols_array_2d(&rows).transpose();
-            let orthogonal = (m.transpose() * m - DMat3::IDENTITY)
-                .to_cols_array()
-                .iter()
-                .all(|v| v.abs() < 1e-6)
-                && m.determinant() > 0.0;
-            if !orthogonal {
-                return Err(invalid(
-                    "rotation",
-                    "is not a rotation matrix (orthonormal, determinant +1)".into(),
-                ));
-            }
-            Ok(View {
-                projection,
-                rotation: m,
-            })
-        }
-        (None, _) => Ok(View::from_yaw_pitch_roll(
-            projection,
-            file.yaw_deg.unwrap_or(0.0),
-            file.pitch_deg.unwrap_or(0.0),
-            file.roll_deg.unwrap_or(0.0),
-        )),
-    }
 }

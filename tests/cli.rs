@@ -4,8 +4,9 @@
 mod common;
 
 use common::cli::{NO_VULKAN, visphere, visphere_with_env, write};
+use visphere::io::lens_file::load_lens;
 use visphere::io::vector_map::read_vector_map;
-use visphere::lens::{Lens, load_lens};
+use visphere::lens::Lens;
 
 const FISHEYE: &str =
     "model = \"universal\"\nk = 0.0\nwidth = 320\nheight = 240\nfov_deg = 200.0\n";

@@ -395,7 +395,7 @@ fn rectify_keeps_16_bit_and_float_depth() {
         image::Rgba([(x * 400) as u16, (y * 500) as u16, 1234, 65535])
     });
     deep.save(d.join("deep.png")).unwrap();
-    let hdr = visphere::cpu::sampling::FloatImage {
+    let hdr = visphere::picture::FloatImage {
         width: 160,
         height: 120,
         pixels: (0..160 * 120)
@@ -405,7 +405,7 @@ fn rectify_keeps_16_bit_and_float_depth() {
     };
     visphere::io::picture::write_picture_at_depth(
         &d.join("hdr.exr"),
-        &visphere::io::picture::Picture::Float(hdr),
+        &visphere::picture::Picture::Float(hdr),
     )
     .unwrap();
     for device in ["cpu", "auto"] {
@@ -428,7 +428,7 @@ fn rectify_keeps_16_bit_and_float_depth() {
         )
         .success();
         match visphere::io::picture::read_picture(&d.join(format!("{out}/deep.png"))).unwrap() {
-            visphere::io::picture::Picture::Rgba16(f) => {
+            visphere::picture::Picture::Rgba16(f) => {
                 let levels: std::collections::BTreeSet<u32> =
                     f.pixels.iter().map(|p| p[0].to_bits()).collect();
                 assert!(
@@ -440,7 +440,7 @@ fn rectify_keeps_16_bit_and_float_depth() {
             other => panic!("{device}: deep.png came back {}", other.depth_name()),
         }
         match visphere::io::picture::read_picture(&d.join(format!("{out}/hdr.exr"))).unwrap() {
-            visphere::io::picture::Picture::Float(f) => assert!(
+            visphere::picture::Picture::Float(f) => assert!(
                 f.pixels
                     .iter()
                     .any(|p| p[0] > 5.0 && (p[2] - 2.5).abs() < 1e-5)

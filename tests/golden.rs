@@ -6,8 +6,8 @@ mod common;
 
 use std::path::Path;
 
+use visphere::io::lens_file::load_lens;
 use visphere::io::vector_map::read_vector_map;
-use visphere::lens::load_lens;
 
 /// luts/ is committed to the repository: keep it small.
 const LUTS_SIZE_CAP_BYTES: u64 = 2 << 20;

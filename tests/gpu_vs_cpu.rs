@@ -213,7 +213,7 @@ fn pose_batch_matches_cpu() {
             quads[2][2],
             quads[2][3],
         ]);
-        let cpu = visphere::cpu::pose::pose(&lens, &quads, size, PoseMethod::Refined);
+        let cpu = visphere::cpu::pose::pose(&any, &quads, size, PoseMethod::Refined);
         let gpu_results =
             visphere::gpu::pose::pose(gpu, &lens, &quads, size, PoseMethod::Refined).unwrap();
         assert_eq!(cpu.len(), gpu_results.len());
@@ -284,7 +284,7 @@ fn closed_form_pose_batch_matches_cpu() {
             .map(|_| common::random_marker(&mut rng, &any, size, max_theta))
             .collect();
         let quads: Vec<_> = markers.iter().map(|m| m.corners).collect();
-        let cpu = visphere::cpu::pose::pose(&lens, &quads, size, PoseMethod::ClosedForm);
+        let cpu = visphere::cpu::pose::pose(&any, &quads, size, PoseMethod::ClosedForm);
         let gpu_results =
             visphere::gpu::pose::pose(gpu, &lens, &quads, size, PoseMethod::ClosedForm).unwrap();
         let (mut worst_rotation, mut worst_translation) = (0.0f64, 0.0f64);

@@ -2,11 +2,11 @@
 //! Exported reprojection maps (ST map, OpenCV .npy, ffmpeg PGM) applied back reproduce
 //! visphere's own reprojection, each read in its format's documented convention.
 
-use visphere::cpu::sampling::PackedImage;
 use visphere::io::remap_maps::{
     ffmpeg_map_paths, read_st_map, write_ffmpeg_pgm, write_opencv_npy, write_st_map,
 };
 use visphere::lens::{FovAxis, Lens, UniversalLens};
+use visphere::picture::PackedImage;
 use visphere::sampling::{Background, Filter};
 use visphere::view::{Projection, REPROJECT_INVALID, ReprojectionMap, View};
 

@@ -7,10 +7,10 @@ mod common;
 use glam::{DMat3, DVec2, DVec3};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
-use visphere::cpu::sampling::PackedImage;
 use visphere::lens::{Lens, UniversalLens};
+use visphere::picture::PackedImage;
 use visphere::pose::{MarkerSize, Pose};
-use visphere::rectify::{
+use visphere::quad::{
     FocalUndefined, QuadError, RectificationMatrix, apply_homography, check_quad, estimate_focal,
     lift, line_intersection, normalize_rectified, quad_to_rectangle, true_aspect,
 };

@@ -6,8 +6,8 @@ mod common;
 
 use glam::{DMat3, DVec2, DVec3};
 use image::{Rgba, RgbaImage};
-use visphere::cpu::sampling::PackedImage;
 use visphere::lens::{FovAxis, Lens, UniversalLens};
+use visphere::picture::PackedImage;
 use visphere::pose::{MarkerSize, Pose};
 use visphere::sampling::{Background, Filter};
 use visphere::view::{Projection, View, equirectangular_ray};
@@ -232,7 +232,7 @@ fn a_view_can_face_a_marker_from_a_pose_result() {
     std::fs::write(dir.path().join("poses.json"), poses.to_string()).unwrap();
     let view_path = dir.path().join("view.toml");
     std::fs::write(&view_path, "k = 1.0\nwidth = 101\nheight = 101\nfov_deg = 60.0\nface_marker = { poses = \"poses.json\", id = \"m7\" }\n").unwrap();
-    let view = visphere::view::load_view(&view_path).unwrap();
+    let view = visphere::io::view_file::load_view(&view_path).unwrap();
     let centre = view.input_ray(DVec2::new(50.0, 50.0)).unwrap();
     assert!((centre - t.normalize()).length() < 1e-12);
     let right = view.input_ray(DVec2::new(100.0, 50.0)).unwrap();
@@ -243,7 +243,7 @@ fn a_view_can_face_a_marker_from_a_pose_result() {
     // A quad without a pose, or a missing id, is a clear error naming the file.
     for id in ["other", "nope"] {
         std::fs::write(&view_path, format!("k = 1.0\nwidth = 101\nheight = 101\nfov_deg = 60.0\nface_marker = {{ poses = \"poses.json\", id = \"{id}\" }}\n")).unwrap();
-        let message = visphere::view::load_view(&view_path)
+        let message = visphere::io::view_file::load_view(&view_path)
             .unwrap_err()
             .to_string();
         assert!(
@@ -257,7 +257,7 @@ fn a_view_can_face_a_marker_from_a_pose_result() {
 /// values above 1 survive.
 #[test]
 fn sixteen_bit_and_float_pictures_round_trip() {
-    use visphere::cpu::sampling::FloatImage;
+    use visphere::picture::FloatImage;
     let fisheye = UniversalLens::from_fov(0.0, 200.0, FovAxis::Horizontal, 320, 240).unwrap();
     let pinhole = UniversalLens::from_fov(1.0, 90.0, FovAxis::Horizontal, 200, 150).unwrap();
     let view = View::from_yaw_pitch_roll(Projection::Universal(pinhole), 10.0, 5.0, 0.0);

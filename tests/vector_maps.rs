@@ -5,8 +5,9 @@
 mod common;
 
 use glam::{DVec2, Vec4};
+use visphere::io::lens_file::load_lens;
 use visphere::io::vector_map::{MapPrecision, read_vector_map, write_vector_map};
-use visphere::lens::{FovAxis, Lens, UniversalLens, VectorMap, VectorMapLens, load_lens};
+use visphere::lens::{FovAxis, Lens, UniversalLens, VectorMap, VectorMapLens};
 
 /// PNG quantisation: 16-bit unorm of (v + 1)/2 is within 2^-16 per component, about 2.6e-5 rad
 /// worst case after re-normalisation (universal-model.md §7 measured 0.0015°).

@@ -4,10 +4,11 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use visphere::gpu::Executor;
+use visphere::engine::Engine;
 use visphere::io::atomic::{Overwrite, check_output};
+use visphere::io::lens_file::load_lens;
 use visphere::io::vector_map::{MapFormat, MapPrecision, write_vector_map};
-use visphere::lens::{Lens, VectorMap, load_lens};
+use visphere::io::view_file::load_view;
 
 use super::Exit;
 
@@ -32,19 +33,20 @@ pub(crate) struct BakeArgs {
     overwrite: bool,
 }
 
-pub(crate) fn run(args: &BakeArgs, executor: Executor) -> anyhow::Result<Exit> {
+pub(crate) fn run(args: &BakeArgs, engine: &Engine) -> anyhow::Result<Exit> {
     let overwrite = if args.overwrite {
         Overwrite::Allow
     } else {
         Overwrite::Refuse
     };
     if let Some(view) = &args.view {
-        return bake_remap(args, view, &executor, overwrite);
+        return bake_remap(args, view, engine, overwrite);
     }
     MapFormat::of_path(&args.output)?;
     check_output(&args.output, &[&args.lens], overwrite)?;
     let lens = load_lens(&args.lens)?;
-    let map = bake_map(&lens, &executor)?;
+    let baked = engine.bake(&lens)?;
+    let map = baked.value;
     let precision = if args.half {
         MapPrecision::F16
     } else {
@@ -58,31 +60,16 @@ pub(crate) fn run(args: &BakeArgs, executor: Executor) -> anyhow::Result<Exit> {
         map.width,
         map.height,
         map.valid_count(),
-        device_name(&executor, &lens)
+        baked.on.device_name()
     );
     Ok(Exit::Success)
-}
-
-/// The vector map of `lens`: on the GPU for a parametric lens when one is open, else the CPU.
-pub(crate) fn bake_map(lens: &Lens, executor: &Executor) -> anyhow::Result<VectorMap> {
-    Ok(match (lens, executor.gpu()) {
-        (Lens::Universal(universal), Some(gpu)) => visphere::gpu::bake::bake(gpu, universal)?,
-        _ => visphere::cpu::bake::bake(lens)?,
-    })
-}
-
-fn device_name(executor: &Executor, lens: &Lens) -> &'static str {
-    match (lens, executor.gpu()) {
-        (Lens::Universal(_), Some(_)) => "gpu",
-        _ => "cpu",
-    }
 }
 
 /// `bake --view`: the lens-to-view remap in another tool's convention, chosen by extension.
 fn bake_remap(
     args: &BakeArgs,
     view_path: &std::path::Path,
-    executor: &Executor,
+    engine: &Engine,
     overwrite: Overwrite,
 ) -> anyhow::Result<Exit> {
     use visphere::io::remap_maps::{
@@ -109,13 +96,8 @@ fn bake_remap(
         check_output(output, &[&args.lens, view_path], overwrite)?;
     }
     let lens = load_lens(&args.lens)?;
-    let view = visphere::view::load_view(view_path)?;
-    let map = match (&lens, executor.gpu()) {
-        (Lens::Universal(universal), Some(gpu)) => {
-            visphere::gpu::reproject::reproject_map(gpu, universal, &view)?
-        }
-        _ => visphere::cpu::reproject::reproject_map(&lens, &view),
-    };
+    let view = load_view(view_path)?;
+    let map = engine.reprojection_map(&lens, &view)?.value;
     match extension.as_str() {
         "exr" => write_st_map(&args.output, &map)?,
         "npy" => write_opencv_npy(&args.output, &map)?,

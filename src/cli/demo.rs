@@ -7,14 +7,14 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use glam::DVec2;
-use visphere::gpu::Executor;
+use visphere::engine::{Engine, RemapOptions};
 use visphere::io::atomic::{write_picture, write_text};
+use visphere::io::corners::{CornerFile, CornerQuad, write_corner_file};
 use visphere::io::vector_map::{MapPrecision, write_vector_map};
 use visphere::lens::{FovAxis, Lens, UniversalLens, VectorMapLens};
 use visphere::preview::vector_map_preview;
 
 use super::Exit;
-use super::bake::bake_map;
 
 #[derive(Debug, clap::Args)]
 pub(crate) struct DemoArgs {
@@ -34,7 +34,7 @@ fov_deg = 200.0
 fov_axis = \"horizontal\"
 ";
 
-pub(crate) fn run(args: &DemoArgs, executor: Executor) -> anyhow::Result<Exit> {
+pub(crate) fn run(args: &DemoArgs, engine: &Engine) -> anyhow::Result<Exit> {
     let dir = &args.output_dir;
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let lens = Lens::Universal(UniversalLens::from_fov(
@@ -44,7 +44,7 @@ pub(crate) fn run(args: &DemoArgs, executor: Executor) -> anyhow::Result<Exit> {
         1024,
         1024,
     )?);
-    let device = if executor.gpu().is_some() {
+    let device = if engine.adapter().is_some() {
         "gpu"
     } else {
         "cpu"
@@ -55,7 +55,7 @@ pub(crate) fn run(args: &DemoArgs, executor: Executor) -> anyhow::Result<Exit> {
     write_text(&lens_path, DEMO_LENS_TOML)?;
     report(&lens_path, "the lens file (usable with --lens)");
 
-    let map = bake_map(&lens, &executor)?;
+    let map = engine.bake(&lens)?.value;
     let exr = dir.join("fisheye-200-map.exr");
     write_vector_map(&exr, &map, MapPrecision::F32, &lens.describe())?;
     report(
@@ -80,8 +80,8 @@ pub(crate) fn run(args: &DemoArgs, executor: Executor) -> anyhow::Result<Exit> {
     );
 
     demo_pose(dir, &lens, picture)?;
-    demo_rectify_quad(dir, &executor)?;
-    demo_reproject(dir, &lens, &executor)?;
+    demo_rectify_quad(dir, engine)?;
+    demo_reproject(dir, &lens, engine)?;
     Ok(Exit::Success)
 }
 
@@ -104,10 +104,12 @@ height = 512
 
 /// Renders the test room through the 200-degree fisheye, then reprojects that picture into a
 /// rectilinear and an equirectangular view, checking the first against a direct render.
-fn demo_reproject(dir: &Path, lens: &Lens, executor: &Executor) -> anyhow::Result<()> {
+fn demo_reproject(dir: &Path, lens: &Lens, engine: &Engine) -> anyhow::Result<()> {
     use glam::DVec3;
-    use visphere::sampling::{Background, Filter};
-    use visphere::view::{Projection, View, load_view};
+    use visphere::io::view_file::load_view;
+    use visphere::picture::{PackedImage, Picture};
+    use visphere::sampling::Filter;
+    use visphere::view::{Projection, View};
 
     let Lens::Universal(fisheye) = lens else {
         anyhow::bail!("the demo lens is parametric")
@@ -117,11 +119,8 @@ fn demo_reproject(dir: &Path, lens: &Lens, executor: &Executor) -> anyhow::Resul
         projection: Projection::Universal(*fisheye),
         rotation: glam::DMat3::IDENTITY,
     };
-    let render = |view: &View| -> anyhow::Result<visphere::cpu::sampling::PackedImage> {
-        Ok(match executor.gpu() {
-            Some(gpu) => visphere::gpu::scene::scene(gpu, view, camera)?,
-            None => visphere::cpu::scene::scene(view, camera),
-        })
+    let render = |view: &View| -> anyhow::Result<PackedImage> {
+        Ok(engine.render_scene(view, camera)?.value)
     };
     println!(
         "reproject: a room of checkered walls with a marker, seen through the fisheye, reprojected:"
@@ -146,16 +145,16 @@ fn demo_reproject(dir: &Path, lens: &Lens, executor: &Executor) -> anyhow::Resul
         write_text(&view_path, text)?;
         report(&view_path, "a view file (usable with --view)");
         let view = load_view(&view_path)?;
-        let map = match executor.gpu() {
-            Some(gpu) => visphere::gpu::reproject::reproject_map(gpu, fisheye, &view)?,
-            None => visphere::cpu::reproject::reproject_map(lens, &view),
+        let options = RemapOptions {
+            filter: Filter::Bicubic,
+            ..RemapOptions::default()
         };
-        let out = match executor.gpu() {
-            Some(gpu) => visphere::gpu::remap::GpuRemapper::new(gpu, &map, Background::default())?
-                .remap(&picture, Filter::Bicubic)?,
-            None => {
-                visphere::cpu::remap::remap(&picture, &map, Filter::Bicubic, Background::default())
-            }
+        let remapped = engine
+            .remapper(lens, &view, options)?
+            .remap(&Picture::Rgba8(picture.clone()))?
+            .value;
+        let Picture::Rgba8(out) = remapped else {
+            anyhow::bail!("an 8-bit picture remaps to an 8-bit picture")
         };
         let out_path = dir.join(format!("room-{name}.png"));
         write_picture(&out_path, &image::DynamicImage::from(out.to_rgba()))?;
@@ -178,7 +177,7 @@ fn demo_reproject(dir: &Path, lens: &Lens, executor: &Executor) -> anyhow::Resul
 }
 
 /// PSNR in dB over RGB between two pictures of one size, where both have a pixel.
-fn psnr(a: &visphere::cpu::sampling::PackedImage, b: &visphere::cpu::sampling::PackedImage) -> f64 {
+fn psnr(a: &visphere::picture::PackedImage, b: &visphere::picture::PackedImage) -> f64 {
     let (mut sum, mut n) = (0.0, 0usize);
     for (p, q) in a.pixels.iter().zip(&b.pixels) {
         let (p, q) = (p.to_le_bytes(), q.to_le_bytes());
@@ -279,11 +278,11 @@ fn poster(u: f64, v: f64) -> image::Rgba<u8> {
 
 /// Renders a tilted A3 poster through a rectilinear camera, then rectifies it from its corners
 /// alone, printing the focal length and aspect recovered beside the true ones.
-fn demo_rectify_quad(dir: &Path, executor: &Executor) -> anyhow::Result<()> {
+fn demo_rectify_quad(dir: &Path, engine: &Engine) -> anyhow::Result<()> {
     use glam::{DMat3, DVec3};
-    use visphere::cpu::sampling::PackedImage;
+    use visphere::picture::PackedImage;
     use visphere::pose::{MarkerSize, Pose};
-    use visphere::rectify::{estimate_focal, quad_to_rectangle, true_aspect};
+    use visphere::quad::{estimate_focal, quad_to_rectangle, true_aspect};
     use visphere::sampling::{Background, Filter};
 
     let (true_focal, size) = (
@@ -337,39 +336,27 @@ fn demo_rectify_quad(dir: &Path, executor: &Executor) -> anyhow::Result<()> {
     write_picture(&photo_path, &image::DynamicImage::from(picture.clone()))?;
     report(&photo_path, "the poster as the camera sees it");
     let corners_path = dir.join("poster-corners.json");
-    let quad =
-        serde_json::json!({"quads": [{"id": "poster", "corners": corners.map(|c| [c.x, c.y])}]});
-    write_text(
-        &corners_path,
-        &(serde_json::to_string_pretty(&quad)? + "\n"),
-    )?;
+    let quads = CornerFile {
+        quads: vec![CornerQuad::new("poster", &corners)],
+    };
+    write_corner_file(&corners_path, &quads)?;
     report(
         &corners_path,
         "its corners, for `visphere rectify-quad` and `visphere focal`",
     );
-    let (width, height) = (840u32, (840.0 / aspect).round() as u32);
+    let (width, height) = (840u32, (840.0f64 / aspect).round() as u32);
     let sampling =
         quad_to_rectangle(&corners, principal, f64::from(width), f64::from(height)).inverse();
     let source = PackedImage::from_rgba(&picture);
-    let rectified = match executor.gpu() {
-        Some(gpu) => visphere::gpu::warp::warp(
-            gpu,
+    let rectified = engine
+        .warp(
             &source,
             &sampling,
-            width,
-            height,
+            (width, height),
             Filter::Bicubic,
             Background::default(),
-        )?,
-        None => visphere::cpu::warp::warp(
-            &source,
-            &sampling,
-            width,
-            height,
-            Filter::Bicubic,
-            Background::default(),
-        ),
-    };
+        )?
+        .value;
     let rectified_path = dir.join("poster-rectified.png");
     let rectified_image = rectified.to_rgba();
     write_picture(&rectified_path, &image::DynamicImage::from(rectified_image))?;
@@ -442,13 +429,10 @@ fn demo_pose(dir: &Path, lens: &Lens, picture: image::RgbImage) -> anyhow::Resul
             estimate.best.rms_px
         );
         visphere::draw::draw_marker(&mut overlay, lens, &best, size);
-        quads.push(serde_json::json!({"id": name, "corners": corners.map(|c| [c.x, c.y])}));
+        quads.push(CornerQuad::new(name, &corners));
     }
     let corners_path = dir.join("fisheye-200-corners.json");
-    write_text(
-        &corners_path,
-        &(serde_json::to_string_pretty(&serde_json::json!({"quads": quads}))? + "\n"),
-    )?;
+    write_corner_file(&corners_path, &CornerFile { quads })?;
     report(&corners_path, "the markers' corners, for `visphere pose`");
     let drawn = dir.join("fisheye-200-poses.png");
     write_picture(&drawn, &image::DynamicImage::from(overlay))?;

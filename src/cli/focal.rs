@@ -6,12 +6,13 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use glam::DVec2;
 use serde::Serialize;
-use visphere::rectify::{FocalUndefined, affine_aspect, check_quad, estimate_focal, true_aspect};
+use visphere::io::corners::read_corner_file;
+use visphere::quad::{
+    FieldOfView, check_quad, estimate_focal, implied_aspect, picture_centre, pinhole_field_of_view,
+};
 
 use super::Exit;
-use super::corners::read_quads;
 use super::rectify_quad::parse_point;
 
 #[derive(Debug, clap::Args)]
@@ -28,20 +29,13 @@ pub(crate) struct FocalArgs {
 }
 
 #[derive(Serialize)]
-struct FovJson {
-    horizontal: f64,
-    vertical: f64,
-    diagonal: f64,
-}
-
-#[derive(Serialize)]
 struct FocalJson {
     id: String,
     status: String,
     focal_px: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     focal_undefined: Option<String>,
-    fov_deg: Option<FovJson>,
+    fov_deg: Option<FieldOfView>,
     aspect: Option<f64>,
     vanishing_x: Option<[f64; 2]>,
     vanishing_y: Option<[f64; 2]>,
@@ -62,20 +56,15 @@ fn parse_size(text: &str) -> anyhow::Result<(u32, u32)> {
     Ok((w, h))
 }
 
-/// Field of view in degrees across [lo, hi] (picture edges) for a pinhole of focal f centred at c.
-fn span_deg(c: f64, lo: f64, hi: f64, f: f64) -> f64 {
-    (((c - lo) / f).atan() + ((hi - c) / f).atan()).to_degrees()
-}
-
 pub(crate) fn run(args: &FocalArgs) -> anyhow::Result<Exit> {
     let (w, h) = parse_size(&args.image_size)?;
     let principal = match &args.principal_point {
         Some(text) => parse_point(text).context("--principal-point")?,
-        None => DVec2::new((f64::from(w) - 1.0) / 2.0, (f64::from(h) - 1.0) / 2.0),
+        None => picture_centre((w, h)),
     };
     let mut failures = Vec::new();
     let mut entries = Vec::new();
-    for quad in read_quads(&args.corners)? {
+    for quad in read_corner_file(&args.corners)? {
         let checked = quad.corners.clone().and_then(|c| {
             check_quad(&c, Some((w, h)))
                 .map(|_| c)
@@ -100,21 +89,11 @@ pub(crate) fn run(args: &FocalArgs) -> anyhow::Result<Exit> {
             }
         };
         let estimate = estimate_focal(&corners, principal);
-        let (fw, fh) = (f64::from(w), f64::from(h));
-        let fov = estimate.focal_px.ok().map(|f| FovJson {
-            horizontal: span_deg(principal.x, -0.5, fw - 0.5, f),
-            vertical: span_deg(principal.y, -0.5, fh - 0.5, f),
-            diagonal: {
-                let c = principal + DVec2::splat(0.5);
-                let to_corner = |x: f64, y: f64| (DVec2::new(x, y) - c).length();
-                ((to_corner(0.0, 0.0) / f).atan() + (to_corner(fw, fh) / f).atan()).to_degrees()
-            },
-        });
-        let aspect = match estimate.focal_px {
-            Ok(f) => true_aspect(&corners, principal, f),
-            Err(FocalUndefined::NoPerspective) => Some(affine_aspect(&corners)),
-            Err(_) => None,
-        };
+        let fov = estimate
+            .focal_px
+            .ok()
+            .map(|f| pinhole_field_of_view(principal, (w, h), f));
+        let aspect = implied_aspect(&corners, principal, estimate.focal_px);
         if let Err(reason) = estimate.focal_px {
             failures.push(format!("{}: {reason}", quad.id));
         }

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! `visphere info`: the adapter visphere would use.
 
-use visphere::gpu::{DeviceChoice, GpuContext};
+use visphere::engine::DeviceChoice;
 
 use super::Exit;
 
@@ -11,29 +11,32 @@ pub(crate) fn run(device: DeviceChoice) -> anyhow::Result<Exit> {
         println!("device: cpu (requested; wgpu not opened)");
         return Ok(Exit::Success);
     }
-    match GpuContext::new() {
-        Ok(context) => {
-            let limits = context.device.limits();
-            println!("adapter: {}", context.adapter_summary());
+    // Opened quietly: the fallback is reported below, as the answer to the question.
+    let engine =
+        visphere::engine::Engine::open_with_notices(device, std::sync::Arc::new(|_: &str| {}))?;
+    match engine.adapter() {
+        Some(adapter) => {
+            println!("adapter: {}", adapter.summary);
             println!(
                 "max_texture_dimension_2d: {}",
-                limits.max_texture_dimension_2d
+                adapter.max_texture_dimension_2d
             );
             println!(
                 "max_storage_buffer_binding_size: {}",
-                limits.max_storage_buffer_binding_size
+                adapter.max_storage_buffer_binding_size
             );
             println!(
                 "max_compute_invocations_per_workgroup: {}",
-                limits.max_compute_invocations_per_workgroup
+                adapter.max_compute_invocations_per_workgroup
             );
-            Ok(Exit::Success)
         }
-        Err(error) if device == DeviceChoice::Auto => {
-            println!("adapter: none ({error})");
+        None => {
+            println!(
+                "adapter: none ({})",
+                engine.fallback_reason().unwrap_or("not opened")
+            );
             println!("device: cpu (fallback)");
-            Ok(Exit::Success)
         }
-        Err(error) => Err(error.into()),
     }
+    Ok(Exit::Success)
 }

@@ -1,9 +1,10 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! Command-line parsing and dispatch. Each subcommand lives in its own module.
+//! Command-line parsing and dispatch. Each subcommand lives in its own module and holds only
+//! argument parsing, planning, progress and summaries: every job runs through
+//! [`visphere::engine::Engine`], which decides where.
 
 mod bake;
 mod batch;
-mod corners;
 mod demo;
 mod focal;
 mod info;
@@ -14,7 +15,7 @@ mod rectify_quad;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
-use visphere::gpu::{DeviceChoice, Executor};
+use visphere::engine::{DeviceChoice, Engine};
 
 /// Exit codes of `visphere`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -49,6 +50,10 @@ struct Opts {
     /// Where to compute: auto (the GPU, else the CPU with a notice), gpu (fail without one), cpu.
     #[arg(long, global = true, value_enum, default_value_t = DeviceArg::Auto)]
     device: DeviceArg,
+    /// More log lines on stderr: -v the adapter and where each job runs, -vv wgpu's and naga's
+    /// own messages too (RUST_LOG=... chooses them precisely).
+    #[arg(short, long, global = true, action = clap::ArgAction::Count)]
+    verbose: u8,
     #[command(subcommand)]
     command: Command,
 }
@@ -91,48 +96,39 @@ enum Command {
 /// Parses the command line and runs the subcommand.
 pub(crate) fn run() -> anyhow::Result<Exit> {
     let opts = Opts::parse();
+    init_logging(opts.verbose);
     let device = DeviceChoice::from(opts.device);
     match opts.command {
         Command::Info => info::run(device),
-        Command::Bake(args) => bake::run(&args, open_executor(device)?),
-        Command::Pose(args) => pose::run(&args, open_executor(device)?, device),
-        Command::Rectify(args) => rectify::run(&args, open_executor(device)?, device),
-        Command::RectifyQuad(args) => rectify_quad::run(&args, open_executor(device)?, device),
+        Command::Bake(args) => bake::run(&args, &open_engine(device)?),
+        Command::Pose(args) => pose::run(&args, &open_engine(device)?),
+        Command::Rectify(args) => rectify::run(&args, &open_engine(device)?),
+        Command::RectifyQuad(args) => rectify_quad::run(&args, &open_engine(device)?),
         Command::Focal(args) => focal::run(&args),
-        Command::Demo(args) => demo::run(&args, open_executor(device)?),
+        Command::Demo(args) => demo::run(&args, &open_engine(device)?),
     }
 }
 
-/// Whether `--device auto` should sample on the CPU path rather than the adapter: a software
-/// adapter (lavapipe) is the same CPU running a compiled shader, and for one nearest or bilinear
-/// sample a pixel the CPU path's vector code is several times faster there
-/// (`benches/reproject_vs_opencv.py`, `benches/rectify_vs_opencv.py`). Says so in one line,
-/// naming `what` runs on the CPU.
-fn cpu_samples_faster(
-    device: DeviceChoice,
-    executor: &Executor,
-    filter: visphere::sampling::Filter,
-    supersample: u32,
-    what: &str,
-) -> bool {
-    use visphere::sampling::Filter;
-    let faster = device == DeviceChoice::Auto
-        && executor.gpu().is_some_and(|gpu| gpu.is_software())
-        && matches!(filter, Filter::Nearest | Filter::Bilinear)
-        && supersample <= 1;
-    if faster {
-        eprintln!(
-            "visphere: notice: the adapter is a software one; {what} on the CPU path, which is faster there (--device gpu to use the adapter)"
-        );
-    }
-    faster
+/// Installs the logger: warnings and errors by default (wgpu's validation messages among them),
+/// `-v` info from visphere, `-vv` info from everything and debug from visphere, `-vvv` trace;
+/// `RUST_LOG` overrides all of it.
+fn init_logging(verbose: u8) {
+    let default = match verbose {
+        0 => "warn",
+        1 => "warn,visphere=info",
+        2 => "info,visphere=debug",
+        _ => "trace",
+    };
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(default))
+        .format_timestamp(None)
+        .init();
 }
 
-/// Opens the executor for `device`, printing the one-line notice of a fallback to the CPU.
-fn open_executor(device: DeviceChoice) -> anyhow::Result<Executor> {
-    let (executor, notice) = Executor::open(device)?;
-    if let Some(notice) = notice {
-        eprintln!("visphere: notice: {notice}");
-    }
-    Ok(executor)
+/// Opens the engine for `device`; its notices (a fallback, work moved to the CPU) go to stderr,
+/// one line each.
+pub(crate) fn open_engine(device: DeviceChoice) -> anyhow::Result<Engine> {
+    Ok(Engine::open_with_notices(
+        device,
+        std::sync::Arc::new(|notice: &str| eprintln!("visphere: notice: {notice}")),
+    )?)
 }

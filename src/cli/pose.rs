@@ -9,19 +9,17 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use glam::{DMat3, DVec2};
-use serde::Serialize;
-use visphere::gpu::{DeviceChoice, Executor};
+use glam::DVec2;
+use visphere::engine::Engine;
 use visphere::io::atomic::{Overwrite, check_output, write_picture, write_text};
-use visphere::lens::{Lens, load_lens};
+use visphere::io::corners::{ReadQuad, read_corner_file};
+use visphere::io::lens_file::load_lens;
+use visphere::io::poses::{PoseFile, PoseRecord};
+use visphere::lens::Lens;
 use visphere::pose::batch::BatchPose;
-use visphere::pose::{
-    MarkerSize, Pose, PoseError, PoseEstimate, PoseMethod, PoseSolution, order_by_fifth_point,
-    solve,
-};
+use visphere::pose::{MarkerSize, PoseMethod, order_by_fifth_point};
 
 use super::Exit;
-use super::corners::{InputQuad, read_quads};
 
 #[derive(Debug, clap::Args)]
 pub(crate) struct PoseArgs {
@@ -59,75 +57,7 @@ enum MethodArg {
     ClosedForm,
 }
 
-#[derive(Serialize)]
-struct SolutionJson {
-    rotation: [[f64; 3]; 3],
-    translation: [f64; 3],
-    rvec: [f64; 3],
-    tvec: [f64; 3],
-    corners_camera: [[f64; 3]; 4],
-    camera_position: [f64; 3],
-    reprojection_rms_px: Option<f64>,
-}
-
-#[derive(Serialize)]
-struct QuadJson {
-    id: String,
-    status: String,
-    #[serde(flatten)]
-    solution: Option<SolutionJson>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pose_matrix: Option<[[f64; 3]; 3]>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    vanishing_angle_deg: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    iterations: Option<usize>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    ambiguous: Option<bool>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    second: Option<SolutionJson>,
-}
-
-#[derive(Serialize)]
-struct OutputJson<'a> {
-    lens: String,
-    method: &'a str,
-    marker_size: [f64; 2],
-    quads: Vec<QuadJson>,
-}
-
-/// With `--device auto`, batches at least this large go to the GPU kernel; smaller ones stay on
-/// the CPU, where f64 is as fast for them. On a software adapter (lavapipe) only the closed form
-/// goes to the GPU: there the refined kernel is slower than the CPU solver on all cores (3.8 s
-/// against 1.9 s for 10^6 quads, `benches/pose.rs`).
-const GPU_BATCH_MIN_QUADS: usize = 4096;
-
-/// A solved quad from either path.
-#[expect(
-    clippy::large_enum_variant,
-    reason = "one per quad and short-lived; boxing would allocate per quad"
-)]
-enum Solved {
-    /// The CPU library solver (f64, all fields).
-    Cpu(PoseEstimate),
-    /// The GPU batch kernel (f32; no paper matrix).
-    Gpu(BatchPose),
-}
-
-impl Solved {
-    fn best(&self) -> Pose {
-        match self {
-            Solved::Cpu(e) => e.best.pose,
-            Solved::Gpu(b) => b.best,
-        }
-    }
-}
-
-pub(crate) fn run(
-    args: &PoseArgs,
-    executor: Executor,
-    device: DeviceChoice,
-) -> anyhow::Result<Exit> {
+pub(crate) fn run(args: &PoseArgs, engine: &Engine) -> anyhow::Result<Exit> {
     let overwrite = if args.overwrite {
         Overwrite::Allow
     } else {
@@ -143,55 +73,53 @@ pub(crate) fn run(
     let size = MarkerSize::parse(&args.marker_size)
         .map_err(|e| anyhow::anyhow!("--marker-size {}: {e}", args.marker_size))?;
     let lens = load_lens(&args.lens)?;
-    let quads = read_quads(&args.corners)?;
+    let quads = read_corner_file(&args.corners)?;
     let method = match args.method {
         MethodArg::Refined => PoseMethod::Refined,
         MethodArg::ClosedForm => PoseMethod::ClosedForm,
     };
-    let gpu = match (executor.gpu(), &lens) {
-        (Some(gpu), Lens::Universal(universal))
-            if device == DeviceChoice::Gpu
-                || (quads.len() >= GPU_BATCH_MIN_QUADS
-                    && (!gpu.is_software() || method == PoseMethod::ClosedForm)) =>
-        {
-            Some((gpu, *universal))
-        }
-        _ if device == DeviceChoice::Gpu => {
-            anyhow::bail!(
-                "the GPU pose kernel needs a universal (parametric) lens; use --device cpu for a vector map"
-            )
-        }
-        _ => None,
-    };
-    let results: Vec<(String, Result<Solved, String>)> = match gpu {
-        Some((gpu, universal)) => solve_on_gpu(gpu, &universal, &lens, &quads, size, method)?,
-        None => {
-            use rayon::prelude::*;
-            quads
-                .par_iter()
-                .map(|quad| {
-                    (
-                        quad.id.clone(),
-                        solve_quad(&lens, quad, size, method).map(Solved::Cpu),
-                    )
-                })
-                .collect()
-        }
-    };
+    // Plan: the readable quads, in order, go to the engine as one batch; the others keep
+    // their error.
+    let ordered: Vec<Result<[DVec2; 4], String>> =
+        quads.iter().map(|q| ordered_corners(&lens, q)).collect();
+    let batch: Vec<[DVec2; 4]> = ordered.iter().filter_map(|c| c.clone().ok()).collect();
+    let solved = engine.solve_poses(&lens, &batch, size, method)?;
+    log::info!("{} quads solved on the {}", batch.len(), solved.on);
+    let mut solved = solved.value.into_iter();
+    let results: Vec<(String, Result<BatchPose, String>)> = quads
+        .iter()
+        .zip(ordered)
+        .map(|(quad, corners)| {
+            let result = match corners {
+                Ok(_) => match solved.next() {
+                    Some(result) => result.map_err(|e| e.to_string()),
+                    None => Err("missing from the batch".to_string()),
+                },
+                Err(message) => Err(message),
+            };
+            (quad.id.clone(), result)
+        })
+        .collect();
     let failed = results.iter().filter(|(_, r)| r.is_err()).count();
-    let output = OutputJson {
-        lens: lens.describe(),
-        method: match method {
-            PoseMethod::Refined => "refined",
-            PoseMethod::ClosedForm => "closed-form",
-        },
-        marker_size: [size.width, size.height],
+    let output = PoseFile {
+        lens: Some(lens.describe()),
+        method: Some(
+            match method {
+                PoseMethod::Refined => "refined",
+                PoseMethod::ClosedForm => "closed-form",
+            }
+            .to_string(),
+        ),
+        marker_size: Some([size.width, size.height]),
         quads: results
             .iter()
-            .map(|(id, r)| quad_json(id, r, size))
+            .map(|(id, result)| match result {
+                Ok(solved) => PoseRecord::solved(id.as_str(), solved, size),
+                Err(reason) => PoseRecord::failed(id.as_str(), reason.as_str()),
+            })
             .collect(),
     };
-    let text = serde_json::to_string_pretty(&output)? + "\n";
+    let text = output.to_json()?;
     match &args.output {
         Some(path) => {
             write_text(path, &text)?;
@@ -214,129 +142,11 @@ pub(crate) fn run(
 }
 
 /// The quad's corners as A, B, C, D: read, and reordered by the fifth point if it has one.
-fn ordered_corners(lens: &Lens, quad: &InputQuad) -> Result<[DVec2; 4], String> {
+fn ordered_corners(lens: &Lens, quad: &ReadQuad) -> Result<[DVec2; 4], String> {
     let corners = quad.corners.clone()?;
     match quad.fifth {
-        Some(fifth) => {
-            order_by_fifth_point(lens, &corners, fifth).map_err(|e: PoseError| e.to_string())
-        }
+        Some(fifth) => order_by_fifth_point(lens, &corners, fifth).map_err(|e| e.to_string()),
         None => Ok(corners),
-    }
-}
-
-fn solve_quad(
-    lens: &Lens,
-    quad: &InputQuad,
-    size: MarkerSize,
-    method: PoseMethod,
-) -> Result<PoseEstimate, String> {
-    let corners = ordered_corners(lens, quad)?;
-    solve(lens, &corners, size, method).map_err(|e| e.to_string())
-}
-
-/// Solves every readable quad in one GPU batch; unreadable ones keep their error.
-fn solve_on_gpu(
-    gpu: &visphere::gpu::GpuContext,
-    universal: &visphere::lens::UniversalLens,
-    lens: &Lens,
-    quads: &[InputQuad],
-    size: MarkerSize,
-    method: PoseMethod,
-) -> anyhow::Result<Vec<(String, Result<Solved, String>)>> {
-    let ordered: Vec<Result<[DVec2; 4], String>> =
-        quads.iter().map(|q| ordered_corners(lens, q)).collect();
-    let batch: Vec<[DVec2; 4]> = ordered
-        .iter()
-        .filter_map(|c| c.as_ref().ok().copied())
-        .collect();
-    let mut solved = visphere::gpu::pose::pose(gpu, universal, &batch, size, method)?.into_iter();
-    Ok(quads
-        .iter()
-        .zip(ordered)
-        .map(|(quad, corners)| {
-            let result = match corners {
-                Ok(_) => match solved.next() {
-                    Some(Ok(pose)) => Ok(Solved::Gpu(pose)),
-                    Some(Err(error)) => Err(error.to_string()),
-                    None => Err("missing from the GPU batch".to_string()),
-                },
-                Err(message) => Err(message),
-            };
-            (quad.id.clone(), result)
-        })
-        .collect())
-}
-
-fn rows(m: DMat3) -> [[f64; 3]; 3] {
-    let t = m.transpose();
-    [
-        t.x_axis.to_array(),
-        t.y_axis.to_array(),
-        t.z_axis.to_array(),
-    ]
-}
-
-fn finite(v: f64) -> Option<f64> {
-    v.is_finite().then_some(v)
-}
-
-fn solution_json(s: &PoseSolution) -> SolutionJson {
-    let p = s.pose;
-    SolutionJson {
-        rotation: rows(p.rotation),
-        translation: p.translation.to_array(),
-        rvec: p.rvec().to_array(),
-        tvec: p.translation.to_array(),
-        corners_camera: s.corners_camera.map(|c| c.to_array()),
-        camera_position: p.camera_position().to_array(),
-        reprojection_rms_px: finite(s.rms_px),
-    }
-}
-
-fn batch_solution_json(pose: &Pose, rms_px: f64, size: MarkerSize) -> SolutionJson {
-    solution_json(&PoseSolution {
-        pose: *pose,
-        rms_px,
-        corners_camera: size
-            .object_points()
-            .map(|p| pose.rotation * p + pose.translation),
-    })
-}
-
-fn quad_json(id: &str, result: &Result<Solved, String>, size: MarkerSize) -> QuadJson {
-    match result {
-        Ok(Solved::Gpu(b)) => QuadJson {
-            id: id.to_string(),
-            status: "ok".into(),
-            solution: Some(batch_solution_json(&b.best, b.best_rms_px, size)),
-            pose_matrix: None,
-            vanishing_angle_deg: finite(b.vanishing_angle_deg),
-            iterations: Some(b.iterations),
-            ambiguous: Some(b.ambiguous),
-            second: b
-                .second
-                .map(|(pose, rms)| batch_solution_json(&pose, rms, size)),
-        },
-        Ok(Solved::Cpu(e)) => QuadJson {
-            id: id.to_string(),
-            status: "ok".into(),
-            solution: Some(solution_json(&e.best)),
-            pose_matrix: Some(rows(e.paper_pose_matrix)),
-            vanishing_angle_deg: finite(e.vanishing_angle_deg),
-            iterations: Some(e.iterations),
-            ambiguous: Some(e.ambiguous),
-            second: e.second.as_ref().map(solution_json),
-        },
-        Err(message) => QuadJson {
-            id: id.to_string(),
-            status: message.clone(),
-            solution: None,
-            pose_matrix: None,
-            vanishing_angle_deg: None,
-            iterations: None,
-            ambiguous: None,
-            second: None,
-        },
     }
 }
 
@@ -344,7 +154,7 @@ fn draw(
     lens: &Lens,
     picture: &Path,
     out: &Path,
-    results: &[(String, Result<Solved, String>)],
+    results: &[(String, Result<BatchPose, String>)],
     size: MarkerSize,
 ) -> anyhow::Result<()> {
     let mut image = image::open(picture)
@@ -362,7 +172,7 @@ fn draw(
     }
     for (_, result) in results {
         if let Ok(solved) = result {
-            visphere::draw::draw_marker(&mut image, lens, &solved.best(), size);
+            visphere::draw::draw_marker(&mut image, lens, &solved.best, size);
         }
     }
     write_picture(out, &image::DynamicImage::from(image))?;

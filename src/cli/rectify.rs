@@ -14,11 +14,12 @@ use std::sync::mpsc::sync_channel;
 use std::time::Instant;
 
 use anyhow::Context;
-use visphere::gpu::{DeviceChoice, Executor};
-use visphere::io::picture::{Picture, read_picture, write_picture_at_depth};
-use visphere::lens::{Lens, load_lens};
+use visphere::engine::{Engine, RemapOptions};
+use visphere::io::lens_file::load_lens;
+use visphere::io::picture::{read_picture, write_picture_at_depth};
+use visphere::io::view_file::load_view;
+use visphere::picture::Picture;
 use visphere::sampling::{Background, Filter};
-use visphere::view::{ReprojectionMap, load_view};
 
 use super::Exit;
 use super::batch::{Shard, expand_inputs};
@@ -69,11 +70,7 @@ enum Outcome {
     Failed(String),
 }
 
-pub(crate) fn run(
-    args: &RectifyArgs,
-    executor: Executor,
-    device: DeviceChoice,
-) -> anyhow::Result<Exit> {
+pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
     let format = match args.format.as_str() {
         "auto" => None,
         "png" | "jpg" | "jpeg" | "tif" | "tiff" | "exr" => Some(args.format.as_str()),
@@ -88,33 +85,13 @@ pub(crate) fn run(
     std::fs::create_dir_all(&args.output_dir)
         .with_context(|| format!("creating {}", args.output_dir.display()))?;
     let started = Instant::now();
-    // Beside a software adapter 8-bit pictures are sampled on the CPU path, and the map is
-    // computed there too (also faster there); the adapter stays for 16-bit and float pictures.
-    let cpu_for_rgba8 = super::cpu_samples_faster(
-        device,
-        &executor,
-        args.interpolation,
-        args.supersample,
-        "the map and 8-bit pictures are computed",
-    );
-
-    // A map beyond the GPU's buffer limit (about 4K x 4K entries on lavapipe) is computed on the
-    // CPU, as it is for vector-map lenses.
-    let gpu_map = match (&lens, executor.gpu()) {
-        (Lens::Universal(universal), Some(gpu)) if !cpu_for_rgba8 => {
-            match visphere::gpu::reproject::reproject_map(gpu, universal, &view) {
-                Ok(map) => Some(map),
-                Err(visphere::Error::Unsupported(reason)) => {
-                    eprintln!("visphere: notice: {reason}; computing the map on the CPU");
-                    None
-                }
-                Err(error) => return Err(error.into()),
-            }
-        }
-        _ => None,
+    let options = RemapOptions {
+        filter: args.interpolation,
+        background: args.background,
+        supersample: args.supersample,
     };
-    let map_device = if gpu_map.is_some() { "gpu" } else { "cpu" };
-    let map = gpu_map.unwrap_or_else(|| visphere::cpu::reproject::reproject_map(&lens, &view));
+    let remapper = engine.remapper(&lens, &view, options)?;
+    let map = remapper.map();
     eprintln!(
         "visphere: {} pictures, {}x{} -> {}x{} map in {:.0} ms on the {}",
         inputs.len(),
@@ -123,26 +100,8 @@ pub(crate) fn run(
         map.width,
         map.height,
         started.elapsed().as_secs_f64() * 1e3,
-        map_device
+        remapper.map_ran_on().device_name()
     );
-    // The GPU remapper holds the map on the device; it is made for the first picture that needs
-    // it. A map beyond the GPU's buffer limits runs on the CPU path instead, with a notice.
-    let remapper_cell = std::cell::OnceCell::new();
-    let remapper = || {
-        remapper_cell
-            .get_or_init(|| {
-                let gpu = executor.gpu()?;
-                match visphere::gpu::remap::GpuRemapper::new(gpu, &map, args.background) {
-                    Ok(remapper) => Some(Ok(remapper.with_supersample(args.supersample))),
-                    Err(visphere::Error::Unsupported(reason)) => {
-                        eprintln!("visphere: notice: {reason}; sampling on the CPU path");
-                        None
-                    }
-                    Err(error) => Some(Err(error.to_string())),
-                }
-            })
-            .as_ref()
-    };
 
     // Plan: outputs that exist are skipped or refused before any work.
     let mut outcomes: Vec<Option<Outcome>> = Vec::with_capacity(inputs.len());
@@ -204,14 +163,7 @@ pub(crate) fn run(
             done
         });
         for (index, output, picture) in decoded_rx {
-            let warped = picture.and_then(|p| {
-                let gpu = !(cpu_for_rgba8 && matches!(p, Picture::Rgba8(_)));
-                match gpu.then(remapper).flatten() {
-                    Some(Err(error)) => Err(anyhow::anyhow!("the GPU remapper: {error}")),
-                    Some(Ok(remapper)) => remap_one(&p, &map, Some(remapper), args),
-                    None => remap_one(&p, &map, None, args),
-                }
-            });
+            let warped = picture.and_then(|p| Ok(remapper.remap(&p)?.value));
             if warped_tx.send((index, output, warped)).is_err() {
                 break;
             }
@@ -248,54 +200,6 @@ pub(crate) fn run(
         eprintln!("  failed: {line}");
     }
     Ok(Exit::SomeFailed)
-}
-
-fn remap_one(
-    picture: &Picture,
-    map: &ReprojectionMap,
-    remapper: Option<&visphere::gpu::remap::GpuRemapper<'_>>,
-    args: &RectifyArgs,
-) -> anyhow::Result<Picture> {
-    let (width, height) = picture.size();
-    anyhow::ensure!(
-        (width, height) == (map.source_width, map.source_height),
-        "the picture is {width}x{height} but the lens is {}x{}",
-        map.source_width,
-        map.source_height
-    );
-    let (filter, background, n) = (args.interpolation, args.background, args.supersample);
-    // Pictures beyond the GPU's texture or buffer limits (16384 px a side on lavapipe) are
-    // sampled on the CPU path, which has no such limit.
-    let gpu_result = match (picture, remapper) {
-        (Picture::Rgba8(p), Some(gpu)) => Some(gpu.remap(p, filter).map(Picture::Rgba8)),
-        (Picture::Rgba16(f) | Picture::Float(f), Some(gpu)) => Some(
-            gpu.remap_float(f, filter)
-                .map(|image| wrap_like(picture, image)),
-        ),
-        _ => None,
-    };
-    match gpu_result {
-        Some(Ok(done)) => return Ok(done),
-        Some(Err(visphere::Error::Unsupported(_))) | None => {}
-        Some(Err(error)) => return Err(error.into()),
-    }
-    Ok(match picture {
-        Picture::Rgba8(p) => Picture::Rgba8(visphere::cpu::remap::remap_supersampled(
-            p, map, filter, background, n,
-        )),
-        Picture::Rgba16(f) | Picture::Float(f) => wrap_like(
-            picture,
-            visphere::cpu::remap::remap_float_supersampled(f, map, filter, background, n),
-        ),
-    })
-}
-
-/// `image` at the depth of `like`.
-fn wrap_like(like: &Picture, image: visphere::cpu::sampling::FloatImage) -> Picture {
-    match like {
-        Picture::Float(_) => Picture::Float(image),
-        _ => Picture::Rgba16(image),
-    }
 }
 
 fn output_path(dir: &Path, input: &Path, extension: &str) -> PathBuf {

@@ -7,17 +7,17 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use glam::DVec2;
-use visphere::cpu::sampling::PackedImage;
-use visphere::gpu::{DeviceChoice, Executor};
+use visphere::engine::Engine;
 use visphere::io::atomic::{Overwrite, check_output, write_picture};
-use visphere::rectify::{
-    FocalUndefined, affine_aspect, check_quad, estimate_focal, keep_frame_canvas,
-    quad_to_rectangle, true_aspect,
+use visphere::io::corners::{ReadQuad, read_corner_file};
+use visphere::picture::PackedImage;
+use visphere::quad::{
+    OutputSize, check_quad, choose_aspect, estimate_focal, keep_frame_canvas, output_size,
+    picture_centre, quad_to_rectangle,
 };
 use visphere::sampling::{Background, Filter};
 
 use super::Exit;
-use super::corners::read_quads;
 
 #[derive(Debug, clap::Args)]
 pub(crate) struct RectifyQuadArgs {
@@ -111,11 +111,24 @@ fn parse_aspect(text: &str) -> anyhow::Result<Option<f64>> {
     Ok(Some(value))
 }
 
-pub(crate) fn run(
-    args: &RectifyQuadArgs,
-    executor: Executor,
-    device: DeviceChoice,
-) -> anyhow::Result<Exit> {
+/// The quad named by `--quad` (its id, or its index), else the first.
+pub(crate) fn pick_quad<'q>(
+    quads: &'q [ReadQuad],
+    wanted: Option<&str>,
+    file: &std::path::Path,
+) -> anyhow::Result<&'q ReadQuad> {
+    match wanted {
+        None => quads.first(),
+        Some(id) => quads
+            .iter()
+            .enumerate()
+            .find(|(i, q)| q.id == id || i.to_string() == id)
+            .map(|(_, q)| q),
+    }
+    .with_context(|| format!("{}: no quad {}", file.display(), wanted.unwrap_or("at all")))
+}
+
+pub(crate) fn run(args: &RectifyQuadArgs, engine: &Engine) -> anyhow::Result<Exit> {
     let overwrite = if args.overwrite {
         Overwrite::Allow
     } else {
@@ -132,22 +145,8 @@ pub(crate) fn run(
         Some((w, h)) => Some(w / h),
         None => parse_aspect(&args.aspect).with_context(|| format!("--aspect {}", args.aspect))?,
     };
-    let quads = read_quads(&args.corners)?;
-    let quad = match &args.quad {
-        None => quads.first(),
-        Some(id) => quads
-            .iter()
-            .enumerate()
-            .find(|(i, q)| &q.id == id || i.to_string() == *id)
-            .map(|(_, q)| q),
-    }
-    .with_context(|| {
-        format!(
-            "{}: no quad {}",
-            args.corners.display(),
-            args.quad.as_deref().unwrap_or("at all")
-        )
-    })?;
+    let quads = read_corner_file(&args.corners)?;
+    let quad = pick_quad(&quads, args.quad.as_deref(), &args.corners)?;
     let corners = quad
         .corners
         .clone()
@@ -159,91 +158,50 @@ pub(crate) fn run(
     check_quad(&corners, Some(size)).map_err(|e| anyhow::anyhow!("quad {}: {e}", quad.id))?;
     let principal = match &args.principal_point {
         Some(text) => parse_point(text).context("--principal-point")?,
-        None => DVec2::new(
-            (f64::from(size.0) - 1.0) / 2.0,
-            (f64::from(size.1) - 1.0) / 2.0,
-        ),
+        None => picture_centre(size),
     };
 
-    let estimate = estimate_focal(&corners, principal);
-    let focal = args.focal_px.map(Ok).unwrap_or(estimate.focal_px);
-    let aspect = match given_aspect {
-        Some(a) => a,
-        None => match focal {
-            Ok(f) => true_aspect(&corners, principal, f).context("recovering the aspect ratio")?,
-            Err(FocalUndefined::NoPerspective) => affine_aspect(&corners),
-            Err(reason) => anyhow::bail!(
-                "--aspect auto needs the focal length, but {reason}; give --aspect or --focal-px"
-            ),
+    let focal = args
+        .focal_px
+        .map(Ok)
+        .unwrap_or(estimate_focal(&corners, principal).focal_px);
+    let aspect = choose_aspect(&corners, principal, given_aspect, focal)?;
+    let request = match (args.pixels_per_unit, physical, args.width, args.height) {
+        (Some(n), Some((width, height)), _, _) if n.is_finite() && n > 0.0 => OutputSize::PerUnit {
+            width,
+            height,
+            pixels_per_unit: n,
         },
-    };
-    let longest = (corners[1] - corners[0])
-        .length()
-        .max((corners[2] - corners[3]).length());
-    let per_unit = match (args.pixels_per_unit, physical) {
-        (Some(n), Some((w, h))) if n.is_finite() && n > 0.0 => Some((
-            (w * n).round().max(1.0) as u32,
-            (h * n).round().max(1.0) as u32,
-        )),
-        (Some(n), _) => anyhow::bail!("--pixels-per-unit {n}: must be positive"),
-        _ => None,
-    };
-    let (width, height) = match (args.width, args.height) {
-        _ if per_unit.is_some() => per_unit.unwrap_or((1, 1)),
-        (Some(w), Some(h)) => (w, h),
-        (Some(w), None) => (w, (f64::from(w) / aspect).round().max(1.0) as u32),
-        (None, Some(h)) => ((f64::from(h) * aspect).round().max(1.0) as u32, h),
-        (None, None) => (
-            longest.round().max(1.0) as u32,
-            (longest / aspect).round().max(1.0) as u32,
-        ),
+        (Some(n), _, _, _) => anyhow::bail!("--pixels-per-unit {n}: must be positive"),
+        (None, _, Some(w), Some(h)) => OutputSize::Exact(w, h),
+        (None, _, Some(w), None) => OutputSize::Width(w),
+        (None, _, None, Some(h)) => OutputSize::Height(h),
+        (None, _, None, None) => OutputSize::FitQuad,
     };
     anyhow::ensure!(
-        width > 0 && height > 0,
+        args.width != Some(0) && args.height != Some(0),
         "the output must be at least 1x1 pixel"
     );
+    let (width, height) = output_size(&corners, aspect, request);
     let to_output = quad_to_rectangle(&corners, principal, f64::from(width), f64::from(height));
     let (to_output, out_w, out_h) = if args.keep_frame {
         keep_frame_canvas(&to_output, size, f64::from(width), f64::from(height))
     } else {
         (to_output, width, height)
     };
-    let sampling = to_output.inverse();
     let source = PackedImage::from_rgba(&picture);
-    let on_cpu = || {
-        visphere::cpu::warp::warp(
-            &source,
-            &sampling,
-            out_w,
-            out_h,
-            args.interpolation,
-            args.background,
-        )
-    };
-    let cpu_faster = super::cpu_samples_faster(device, &executor, args.interpolation, 1, "warping");
-    let on_gpu = executor.gpu().filter(|_| !cpu_faster).map(|gpu| {
-        visphere::gpu::warp::warp(
-            gpu,
-            &source,
-            &sampling,
-            out_w,
-            out_h,
-            args.interpolation,
-            args.background,
-        )
-    });
-    let warped = match on_gpu {
-        Some(Ok(warped)) => warped,
-        Some(Err(visphere::Error::Unsupported(reason))) => {
-            // Beyond the GPU's texture or buffer limits: the CPU path has none.
-            eprintln!("visphere: notice: {reason}; warping on the CPU path");
-            on_cpu()
-        }
-        Some(Err(error)) => return Err(error.into()),
-        None => on_cpu(),
-    };
-    let image = warped.to_rgba();
-    write_picture(&args.output, &image::DynamicImage::from(image))?;
+    let warped = engine.warp(
+        &source,
+        &to_output.inverse(),
+        (out_w, out_h),
+        args.interpolation,
+        args.background,
+    )?;
+    log::info!("warped on the {}", warped.on);
+    write_picture(
+        &args.output,
+        &image::DynamicImage::from(warped.value.to_rgba()),
+    )?;
     let focal_text = match focal {
         Ok(f) => format!("{f:.2} px"),
         Err(reason) => format!("undefined ({reason})"),

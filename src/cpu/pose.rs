@@ -1,26 +1,25 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! CPU twin of `shaders/pose.wgsl`: the pose of each quad of a batch through a universal lens, by
+//! CPU twin of `shaders/pose.wgsl`: the pose of each quad of a batch through any lens (the kernel takes the universal one), by
 //! the refined method or the paper's closed form, in f64, quads in parallel. It runs the
 //! library's solver ([`crate::pose::solve`]), whose steps and constants the kernel mirrors.
 
 use glam::DVec2;
 use rayon::prelude::*;
 
-use crate::lens::{Lens, UniversalLens};
+use crate::lens::Lens;
 use crate::pose::batch::{BatchPose, BatchResult};
 use crate::pose::{MarkerSize, PoseMethod, solve};
 
 /// The pose of every quad (corners A, B, C, D in OpenCV pixels) by `method`, in input order.
 #[must_use]
 pub fn pose(
-    lens: &UniversalLens,
+    lens: &Lens,
     quads: &[[DVec2; 4]],
     size: MarkerSize,
     method: PoseMethod,
 ) -> Vec<BatchResult> {
-    let lens = Lens::Universal(*lens);
     quads
         .par_iter()
-        .map(|corners| solve(&lens, corners, size, method).map(|e| BatchPose::from(&e)))
+        .map(|corners| solve(lens, corners, size, method).map(|e| BatchPose::from(&e)))
         .collect()
 }

@@ -3,16 +3,17 @@
 //! the shared filters (N x N samples placed through the map's local derivative when
 //! supersampling), or takes the background; 8-bit pictures come out packed RGBA8, 16-bit ones
 //! quantised to 16 bits as the kernel's pack2x16unorm does, float ones as they are. Rows in
-//! parallel. 8-bit pictures with one sample a pixel take the fast path of `remap_rgba8/` (within
-//! 1 LSB of the code here, tested there).
+//! parallel. The production path for 8-bit pictures is [`crate::fast::remap`] (within 1 LSB of
+//! the code here, tested there).
 
 use rayon::prelude::*;
 
-use super::sampling::{FloatImage, PackedImage, Texels, pack, sample};
+use super::sampling::{Texels, pack, sample};
+use crate::picture::{FloatImage, PackedImage};
 use crate::sampling::{Background, Filter};
 use crate::view::ReprojectionMap;
 
-pub(super) fn remap_with<T: Texels, O: Copy + Send>(
+pub(crate) fn remap_with<T: Texels, O: Copy + Send>(
     source: &T,
     map: &ReprojectionMap,
     filter: Filter,
@@ -119,11 +120,7 @@ pub fn remap_supersampled(
     supersample: u32,
 ) -> PackedImage {
     let background = pack(background.0);
-    let fast = (supersample <= 1)
-        .then(|| super::remap_rgba8::remap_rgba8(source, map, filter, background))
-        .flatten();
-    let pixels =
-        fast.unwrap_or_else(|| remap_with(source, map, filter, supersample, background, pack));
+    let pixels = remap_with(source, map, filter, supersample, background, pack);
     PackedImage {
         width: map.width,
         height: map.height,

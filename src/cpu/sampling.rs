@@ -5,62 +5,8 @@
     reason = "keeps the loops comparable with the WGSL module"
 )]
 
+use crate::picture::{FloatImage, PackedImage};
 use crate::sampling::Filter;
-
-/// A packed RGBA8 picture, one u32 per pixel (R in the low byte), row-major, as the GPU reads it.
-#[derive(Clone, Debug, PartialEq)]
-pub struct PackedImage {
-    /// Width.
-    pub width: u32,
-    /// Height.
-    pub height: u32,
-    /// Pixels.
-    pub pixels: Vec<u32>,
-}
-
-impl PackedImage {
-    /// Packs an RGBA8 image.
-    #[must_use]
-    pub fn from_rgba(image: &image::RgbaImage) -> PackedImage {
-        PackedImage {
-            width: image.width(),
-            height: image.height(),
-            pixels: image.pixels().map(|p| u32::from_le_bytes(p.0)).collect(),
-        }
-    }
-
-    /// Unpacks into an RGBA8 image.
-    #[must_use]
-    pub fn to_rgba(&self) -> image::RgbaImage {
-        let bytes = self.rgba_bytes().into_owned();
-        image::RgbaImage::from_raw(self.width, self.height, bytes).unwrap_or_default()
-    }
-
-    /// The pixels as interleaved R, G, B, A bytes: borrowed on little-endian machines, where
-    /// the packing is already that byte order, copied elsewhere.
-    #[must_use]
-    pub fn rgba_bytes(&self) -> std::borrow::Cow<'_, [u8]> {
-        if cfg!(target_endian = "little") {
-            std::borrow::Cow::Borrowed(bytemuck::cast_slice(&self.pixels))
-        } else {
-            std::borrow::Cow::Owned(self.pixels.iter().flat_map(|p| p.to_le_bytes()).collect())
-        }
-    }
-}
-
-/// A picture of 16-bit or float pixels, as RGBA f32 (16-bit values scaled to [0, 1]); the GPU
-/// reads it from an rgba32float texture.
-#[derive(Clone, Debug, PartialEq)]
-pub struct FloatImage {
-    /// Width.
-    pub width: u32,
-    /// Height.
-    pub height: u32,
-    /// Pixels, row-major.
-    pub pixels: Vec<[f32; 4]>,
-    /// Whether the values are confined to [0, 1] (16-bit pictures) rather than float data.
-    pub unit_range: bool,
-}
 
 /// What the filters read: a picture's pixels as RGBA f32, clamped to the edge.
 pub trait Texels: Sync {

@@ -8,7 +8,8 @@
 use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 
-use super::sampling::{PackedImage, pack};
+use super::sampling::pack;
+use crate::picture::PackedImage;
 use crate::view::View;
 
 /// Half the room's side, metres (`ROOM_HALF` in scene.wgsl).

@@ -69,10 +69,13 @@ impl<'a> GpuBake<'a> {
             .max_storage_buffer_binding_size
             .min(limits.max_buffer_size);
         if row_bytes > max_band_bytes {
-            return Err(Error::Unsupported(format!(
-                "a {}-pixel-wide map needs {row_bytes} bytes per row, above this GPU's binding limit of {max_band_bytes}",
-                lens.width
-            )));
+            return Err(Error::DeviceLimit {
+                kernel: LABEL,
+                reason: format!(
+                    "a {}-pixel-wide map needs {row_bytes} bytes per row, above this GPU's binding limit of {max_band_bytes}",
+                    lens.width
+                ),
+            });
         }
         let rows_per_band = u32::try_from(max_band_bytes / row_bytes)
             .unwrap_or(u32::MAX)

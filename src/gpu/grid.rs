@@ -41,10 +41,15 @@ impl GridKernel {
     ) -> Result<Vec<u8>> {
         let device = &context.device;
         if out_bytes == 0 || out_bytes > device.limits().max_storage_buffer_binding_size {
-            return Err(Error::Unsupported(format!(
-                "{}: a {}x{} output of {out_bytes} bytes exceeds this GPU's buffer binding",
-                self.label, size.0, size.1
-            )));
+            return Err(Error::DeviceLimit {
+                kernel: self.label,
+                reason: format!(
+                    "a {}x{} output of {out_bytes} bytes exceeds the {}-byte buffer binding",
+                    size.0,
+                    size.1,
+                    device.limits().max_storage_buffer_binding_size
+                ),
+            });
         }
         let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some(self.label),

@@ -227,5 +227,6 @@ fn decode(record: &PoseRecordGpu, lens: &Lens, corners: &[DVec2; 4]) -> BatchRes
         ambiguous: flags & 1 != 0,
         vanishing_angle_deg: f64::from(record.fit[2]),
         iterations: record.info[1] as usize,
+        paper_pose_matrix: None,
     })
 }

@@ -12,14 +12,16 @@ use wgpu::util::DeviceExt;
 use super::GpuContext;
 use super::sampling::{Depth, SamplingRun, Source, Tile};
 use super::uniforms::RemapParamsGpu;
-use crate::cpu::sampling::{FloatImage, PackedImage};
 use crate::error::{Error, Result};
+use crate::picture::{FloatImage, PackedImage};
 use crate::sampling::{Background, Filter};
 use crate::view::ReprojectionMap;
 
 /// Pixels a filter reaches beyond its sample position: Lanczos-3 reads floor(p) - 2 ..
 /// floor(p) + 3, and position rounding adds one.
 const FILTER_REACH_PX: u32 = 4;
+/// Label of the remap kernel.
+const LABEL: &str = "visphere.remap";
 
 /// A map uploaded to the GPU, with the buffers to remap pictures of its source size through it
 /// (allocated at the first picture of each depth).
@@ -71,11 +73,18 @@ impl<'a> GpuRemapper<'a> {
     ) -> Result<Self> {
         let device = &context.device;
         let bytes = map.coords.len() as u64 * 8;
-        if bytes == 0 || bytes > device.limits().max_storage_buffer_binding_size {
-            return Err(Error::Unsupported(format!(
-                "a {}x{} map exceeds this GPU's buffer binding",
-                map.width, map.height
-            )));
+        if bytes == 0 {
+            return Err(Error::InvalidInput("the map has no pixels".into()));
+        }
+        let limit = device.limits().max_storage_buffer_binding_size;
+        if bytes > limit {
+            return Err(Error::DeviceLimit {
+                kernel: LABEL,
+                reason: format!(
+                    "a {}x{} map of {bytes} bytes exceeds the {limit}-byte buffer binding",
+                    map.width, map.height
+                ),
+            });
         }
         let map_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("visphere.remap.map"),
@@ -149,11 +158,12 @@ impl<'a> GpuRemapper<'a> {
             .max_tile
             .checked_sub(2 * margin)
             .filter(|c| *c > 0)
-            .ok_or_else(|| {
-                Error::Unsupported(format!(
+            .ok_or_else(|| Error::DeviceLimit {
+                kernel: LABEL,
+                reason: format!(
                     "tiles of {} px cannot hold a {margin}-px margin",
                     self.max_tile
-                ))
+                ),
             })?;
         let spans = |size: u32| {
             (0..size)
@@ -218,7 +228,7 @@ impl<'a> GpuRemapper<'a> {
             .iter()
             .find(|(d, _)| *d == depth)
             .map(|(_, r)| r)
-            .ok_or_else(|| Error::Unsupported("no run".into()))?;
+            .ok_or_else(|| Error::Internal("remap run missing after it was made".into()))?;
         run.run_tiles(
             self.context,
             self.context.remap_kernel()?,

@@ -7,8 +7,8 @@
 
 use super::GpuContext;
 use super::readback::ResultBuffer;
-use crate::cpu::sampling::{FloatImage, PackedImage};
 use crate::error::{Error, Result};
+use crate::picture::{FloatImage, PackedImage};
 use crate::sampling::Filter;
 
 /// `@workgroup_size(16, 16)` of every sampling kernel; if changing, also change it there.
@@ -190,7 +190,7 @@ impl SamplingPipelines {
     /// The pipeline of variant `v`, built now if it has not been.
     pub(crate) fn pipeline(&self, v: Variant) -> Result<&wgpu::ComputePipeline> {
         if !self.all_variants && (v.depth != Depth::Rgba8 || v.supersampling) {
-            return Err(Error::Unsupported(format!(
+            return Err(Error::Internal(format!(
                 "{} samples 8-bit pictures, one sample a pixel",
                 self.label
             )));
@@ -221,7 +221,7 @@ impl SamplingPipelines {
         let _ = self.built[slot].set(pipeline);
         self.built[slot]
             .get()
-            .ok_or_else(|| Error::Unsupported("pipeline cache".into()))
+            .ok_or_else(|| Error::Internal("pipeline cache".into()))
     }
 }
 
@@ -293,14 +293,17 @@ impl SamplingRun {
             || texture_size.0 > max_side
             || texture_size.1 > max_side
         {
-            return Err(Error::Unsupported(format!(
-                "a {}x{} to {}x{} picture at this depth exceeds this GPU's limits ({max_side}-pixel textures, {}-byte buffers)",
-                source_size.0,
-                source_size.1,
-                output_size.0,
-                output_size.1,
-                limits.max_storage_buffer_binding_size
-            )));
+            return Err(Error::DeviceLimit {
+                kernel: pipelines.label,
+                reason: format!(
+                    "a {}x{} to {}x{} picture at this depth exceeds this GPU's limits ({max_side}-pixel textures, {}-byte buffers)",
+                    source_size.0,
+                    source_size.1,
+                    output_size.0,
+                    output_size.1,
+                    limits.max_storage_buffer_binding_size
+                ),
+            });
         }
         let uniform = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some(pipelines.label),
@@ -390,7 +393,7 @@ impl SamplingRun {
         supersampling: bool,
     ) -> Result<Vec<u32>> {
         if source.size() != self.source_size || source.depth() != self.depth {
-            return Err(Error::Unsupported(format!(
+            return Err(Error::InvalidInput(format!(
                 "prepared for {}x{} {:?} pictures, not {}x{} {:?}",
                 self.source_size.0,
                 self.source_size.1,

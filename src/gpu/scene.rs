@@ -7,8 +7,8 @@ use glam::DVec3;
 use super::GpuContext;
 use super::reproject::{rotation_rows, view_lens};
 use super::uniforms::SceneParamsGpu;
-use crate::cpu::sampling::PackedImage;
 use crate::error::Result;
+use crate::picture::PackedImage;
 use crate::view::View;
 
 /// The scene through `view` from `camera` (room frame, metres), on the GPU.

@@ -53,7 +53,7 @@ pub fn kernel(name: &str) -> Result<&'static ShaderFile> {
     KERNELS
         .iter()
         .find(|k| k.name == name)
-        .ok_or_else(|| Error::Unsupported(format!("no WGSL kernel named `{name}`")))
+        .ok_or_else(|| Error::Shader(format!("no WGSL kernel named `{name}`")))
 }
 
 /// Resolves the `#import` directives of `file` (see the module documentation).
@@ -81,15 +81,13 @@ fn compose_into(
             .strip_prefix("#import")
             .map(str::trim)
             .filter(|name| !name.is_empty() && !name.contains(char::is_whitespace))
-            .ok_or_else(|| {
-                Error::Unsupported(format!("{}: unknown directive `{trimmed}`", at()))
-            })?;
+            .ok_or_else(|| Error::Shader(format!("{}: unknown directive `{trimmed}`", at())))?;
         let module = SHARED_MODULES
             .iter()
             .find(|m| m.name == module_name)
             .ok_or_else(|| {
                 let known: Vec<_> = SHARED_MODULES.iter().map(|m| m.name).collect();
-                Error::Unsupported(format!(
+                Error::Shader(format!(
                     "{}: unknown module `{module_name}` (known: {})",
                     at(),
                     known.join(", ")

@@ -7,8 +7,8 @@ use glam::DMat3;
 use super::GpuContext;
 use super::sampling::{Depth, SamplingRun, Source};
 use super::uniforms::WarpParamsGpu;
-use crate::cpu::sampling::PackedImage;
 use crate::error::Result;
+use crate::picture::PackedImage;
 use crate::sampling::{Background, Filter};
 
 /// A warp prepared on the GPU for one source and output size (see [`SamplingRun`]).

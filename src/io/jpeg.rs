@@ -10,7 +10,7 @@
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
-use crate::cpu::sampling::PackedImage;
+use crate::picture::PackedImage;
 
 /// Quality of every JPEG visphere writes, on libjpeg's 1-100 scale (chroma subsampled 4:2:0).
 pub const JPEG_QUALITY: u8 = 90;

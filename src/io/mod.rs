@@ -1,8 +1,23 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! Files: atomic output, pictures and their JPEG codec, the vector-map and remap-map formats.
+//! Every on-disk format, typed both ways, and atomic output. A new format gets a module here.
+//!
+//! | module | files |
+//! |---|---|
+//! | [`lens_file`] | lens TOML (`--lens`) |
+//! | [`view_file`] | view TOML (`--view`): a lens file plus an orientation |
+//! | [`corners`] | corner JSON (`pose`, `rectify-quad`, `focal`), schema `schemas/corners.schema.json` |
+//! | [`poses`] | pose JSON (`pose` output, `face_marker`), schema `schemas/poses.schema.json` |
+//! | [`vector_map`] | perspective vector maps (EXR, 16-bit PNG) |
+//! | [`remap_maps`] | lens-to-view maps for other tools (ST map EXR, OpenCV .npy, ffmpeg PGM) |
+//! | [`picture`], [`jpeg`] | pictures at their own depth |
+//! | [`atomic`] | the one way every output is written |
 
 pub mod atomic;
+pub mod corners;
 pub mod jpeg;
+pub mod lens_file;
 pub mod picture;
+pub mod poses;
 pub mod remap_maps;
 pub mod vector_map;
+pub mod view_file;

@@ -5,41 +5,9 @@
 
 use std::path::Path;
 
-use crate::cpu::sampling::{FloatImage, PackedImage};
 use crate::error::{Error, Result};
 use crate::io::atomic::{write_atomically, write_jpeg_rgba8, write_picture};
-
-/// A picture at its depth.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Picture {
-    /// 8 bits per channel.
-    Rgba8(PackedImage),
-    /// 16 bits per channel, as [0, 1] floats (`unit_range`).
-    Rgba16(FloatImage),
-    /// Float channels.
-    Float(FloatImage),
-}
-
-impl Picture {
-    /// Width and height.
-    #[must_use]
-    pub fn size(&self) -> (u32, u32) {
-        match self {
-            Picture::Rgba8(p) => (p.width, p.height),
-            Picture::Rgba16(f) | Picture::Float(f) => (f.width, f.height),
-        }
-    }
-
-    /// "8-bit", "16-bit" or "float".
-    #[must_use]
-    pub fn depth_name(&self) -> &'static str {
-        match self {
-            Picture::Rgba8(_) => "8-bit",
-            Picture::Rgba16(_) => "16-bit",
-            Picture::Float(_) => "float",
-        }
-    }
-}
+use crate::picture::{FloatImage, PackedImage, Picture};
 
 /// Reads a picture at its own depth (`.exr` through the EXR reader, JPEG through libjpeg-turbo
 /// where [`crate::io::jpeg::decode_rgba8`] applies, the rest through `image`).

@@ -1,13 +1,15 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! Lenses: maps between OpenCV pixel coordinates and unit incidence vectors in the OpenCV camera
-//! frame (x right, y down, z forward).
+//! frame (x right, y down, z forward). The models only: their files are read and written in
+//! [`crate::io`] (`lens_file`, `vector_map`), which imports this module and not the reverse.
+//!
+//! A new lens model: a module here with its f64 project/unproject, a variant of [`Lens`], its
+//! WGSL twin in `shaders/shared/`, and its fields in [`crate::io::lens_file`].
 
-mod file;
 mod paper;
 mod universal;
 mod vector_map;
 
-pub use file::{LensFile, load_lens};
 pub use paper::paper_rectilinear_incidence;
 pub use universal::{
     FovAxis, ThetaMax, UniversalLens, focal_from_half_fov, radius_over_focal,

@@ -2,6 +2,8 @@
 //! The result of solving many quads at once: what the GPU pose kernel returns per quad, and what
 //! its CPU twin returns, so the two compare field by field.
 
+use glam::DMat3;
+
 use super::{Pose, PoseError, PoseEstimate};
 
 /// One quad of a batch, solved by the refined method.
@@ -19,6 +21,9 @@ pub struct BatchPose {
     pub vanishing_angle_deg: f64,
     /// LM iterations of the best solution.
     pub iterations: usize,
+    /// The paper's pose matrix (eq. 9) as written, where the solver computed it (the f64 CPU
+    /// solver does; the f32 kernel does not).
+    pub paper_pose_matrix: Option<DMat3>,
 }
 
 /// One quad's outcome in a batch.
@@ -33,6 +38,7 @@ impl From<&PoseEstimate> for BatchPose {
             ambiguous: e.ambiguous,
             vanishing_angle_deg: e.vanishing_angle_deg,
             iterations: e.iterations,
+            paper_pose_matrix: Some(e.paper_pose_matrix),
         }
     }
 }

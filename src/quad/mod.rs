@@ -1,6 +1,9 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! 2-D rectification of a quad seen in a rectilinear picture with unknown lens parameters, and
-//! the focal length from a rectangle (pose paper §4–5).
+//! Quad rectification (`visphere rectify-quad`): a quad seen in a rectilinear picture with unknown
+//! lens parameters warped to an upright rectangle, and the focal length from a rectangle
+//! (`visphere focal`; pose paper §4–5). The rules that plan it from what the user knows (aspect,
+//! output size, principal point, fields of view) are in `plan.rs`. Full-frame reprojection
+//! (`visphere rectify`) is [`crate::view`] and [`crate::engine::Engine::remapper`].
 //!
 //! # Frames
 //!
@@ -21,9 +24,14 @@
 //! focal length happens to be 1.
 
 mod focal;
+mod plan;
 
 pub use focal::{
     FocalEstimate, FocalUndefined, affine_aspect, estimate_focal, line_intersection, true_aspect,
+};
+pub use plan::{
+    AspectUnknown, FieldOfView, OutputSize, choose_aspect, implied_aspect, output_size,
+    picture_centre, pinhole_field_of_view,
 };
 
 use glam::{DMat3, DVec2, DVec3};

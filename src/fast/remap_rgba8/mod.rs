@@ -1,11 +1,11 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! The CPU remap's fast path for packed RGBA8 pictures with one sample a pixel, every filter:
-//! the batch job's common case, where the generic twin in `remap.rs` (f32 texels through a
+//! the batch job's common case, where the spec in `cpu/remap.rs` (f32 texels through a
 //! trait, libm floor and round, 24 sines a Lanczos pixel) spends most of its time outside the
 //! arithmetic. Bicubic and Lanczos-3 are in `bicubic.rs` and `lanczos.rs` (their shared
 //! separable loop in `separable.rs`); the rest of this text is about nearest and bilinear.
 //!
-//! Same sampling as `shaders/shared/sampling.wgsl` and [`super::sampling::sample`], in f32 with
+//! Same sampling as `shaders/shared/sampling.wgsl` and [`crate::cpu::sampling::sample`], in f32 with
 //! no coordinate quantisation: a map entry p = (x, y) outside [-0.5, w - 0.5] x [-0.5, h - 0.5]
 //! (or NaN) takes the background; nearest takes the texel at floor(p + 0.5); bilinear blends
 //! the four texels around floor(p), clamped to the edge, with f = p - floor(p):
@@ -34,7 +34,7 @@ mod bicubic;
 mod lanczos;
 mod separable;
 
-use super::sampling::PackedImage;
+use crate::picture::PackedImage;
 use crate::sampling::Filter;
 use crate::view::ReprojectionMap;
 
@@ -62,7 +62,7 @@ impl<'a> Source<'a> {
 
 /// `source` sampled through `map` by `filter`, pixels outside the source set to the packed
 /// `background`; `None` for an empty source (the twin handles it).
-pub(super) fn remap_rgba8(
+pub(crate) fn remap_rgba8(
     source: &PackedImage,
     map: &ReprojectionMap,
     filter: Filter,
@@ -83,7 +83,7 @@ pub(super) fn remap_rgba8(
 /// as many rows as `out` holds; a negative or NaN entry takes the background). The warp's fast
 /// path: a homography's positions cost less to compute than a stored map costs to read. `None`
 /// for an empty source.
-pub(in crate::cpu) fn sample_rgba8_at(
+pub(in crate::fast) fn sample_rgba8_at(
     source: &PackedImage,
     (width, height): (u32, u32),
     filter: Filter,

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! Lens files: the TOML a user writes by hand and passes as `--lens FILE`.
+//! Lens files: the TOML a user writes by hand and passes as `--lens FILE` (or, verbatim, as a
+//! view: [`crate::io::view_file`]).
 //!
 //! ```toml
 //! model = "universal"      # or "vector-map" with path = "map.exr"
@@ -16,11 +17,9 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use super::Lens;
-use super::universal::{FovAxis, UniversalLens};
-use super::vector_map::VectorMapLens;
 use crate::error::{Error, Result};
 use crate::io::vector_map::read_vector_map;
+use crate::lens::{FovAxis, Lens, UniversalLens, VectorMapLens};
 
 /// The fields of a lens file, as written; [`LensFile::resolve`] checks them.
 #[derive(Clone, Debug, Default, Deserialize)]
@@ -56,12 +55,21 @@ pub fn load_lens(path: &Path) -> Result<Lens> {
     if is_vector_map_path(path) {
         return Ok(Lens::VectorMap(VectorMapLens::new(read_vector_map(path)?)?));
     }
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let file: LensFile = toml::from_str(&text).map_err(|e| Error::LensFileSyntax {
+    let file: LensFile = parse_toml(path, &read_text(path)?)?;
+    file.resolve(path)
+}
+
+/// The text of a TOML file.
+pub(crate) fn read_text(path: &Path) -> Result<String> {
+    std::fs::read_to_string(path).map_err(|e| Error::io(path, e))
+}
+
+/// `text` (of the file at `path`) parsed as `T`, a syntax error in one line naming the file.
+pub(crate) fn parse_toml<T: serde::de::DeserializeOwned>(path: &Path, text: &str) -> Result<T> {
+    toml::from_str(text).map_err(|e| Error::LensFileSyntax {
         path: path.to_path_buf(),
         reason: e.to_string().trim_end().replace('\n', " | "),
-    })?;
-    file.resolve(path)
+    })
 }
 
 fn is_vector_map_path(path: &Path) -> bool {

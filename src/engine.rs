@@ -1,0 +1,728 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! The engine: one method per job, each choosing where it runs by one rule, for every front end
+//! (the CLI, the demo, the Python package). Front ends call only this; they never name
+//! [`crate::gpu`], [`crate::cpu`] or [`crate::fast`].
+//!
+//! # Where a job runs
+//!
+//! There are three places: the GPU kernel ([`RanOn::Gpu`]), the CPU spec that the kernel is
+//! tested against ([`RanOn::CpuSpec`], [`crate::cpu`]), and the production CPU path
+//! ([`RanOn::CpuFast`], [`crate::fast`], within a stated tolerance of the spec). Every job
+//! returns its result with the place it ran ([`Ran`]). The rule, applied in this order:
+//!
+//! 1. `--device cpu` ([`DeviceChoice::Cpu`]): the CPU; wgpu is never opened.
+//! 2. No adapter: `Gpu` is an error ([`Error::NoAdapter`]); `Auto` runs on the CPU, with one
+//!    notice when the engine opens.
+//! 3. No GPU kernel for this input (a vector-map lens, for the kernels that evaluate the
+//!    parametric model: bake, reprojection map, pose): the CPU, with a notice under `Gpu`.
+//! 4. `Auto` only, where the CPU path is measured faster than this adapter
+//!    ([`Engine::cpu_is_faster`]): on a software adapter (lavapipe, llvmpipe) 8-bit nearest
+//!    and bilinear sampling at one sample a pixel (remap, warp) and the map of such a batch;
+//!    pose batches below [`GPU_POSE_MIN_QUADS`] quads, and refined ones on a software adapter.
+//!    A notice names what moves.
+//! 5. Otherwise the GPU. A kernel that answers [`Error::DeviceLimit`] (the job is beyond this
+//!    adapter's textures or buffers) is run again on the CPU, which has no such limits, with a
+//!    notice. No other error moves a job: a shader fault or a device loss is reported as it is.
+//!
+//! On the CPU a job takes the fast path where [`crate::fast`] has one (8-bit remap at one sample
+//! a pixel, 8-bit warp) and the spec otherwise.
+//!
+//! # Keep in sync
+//!
+//! A new kernel gets a method here with its routing written through [`Engine::on_gpu_or_cpu`],
+//! its measured CPU-faster cases in [`Engine::cpu_is_faster`], and a row in the rule above.
+
+use std::cell::RefCell;
+use std::sync::Arc;
+
+use glam::{DMat3, DVec2, DVec3};
+
+use crate::error::{Error, Result};
+use crate::gpu::GpuContext;
+use crate::gpu::remap::GpuRemapper;
+use crate::lens::{Lens, VectorMap};
+use crate::picture::{FloatImage, PackedImage, Picture};
+use crate::pose::batch::BatchResult;
+use crate::pose::{MarkerSize, PoseMethod};
+use crate::sampling::{Background, Filter};
+use crate::view::{ReprojectionMap, View};
+
+/// With `--device auto`, pose batches at least this large go to the GPU kernel; smaller ones
+/// stay on the CPU, where f64 is as fast for them. On a software adapter only the closed form
+/// goes to the GPU: there the refined kernel is slower than the CPU solver on all cores (3.8 s
+/// against 1.9 s for 10^6 quads, `benches/pose.rs`).
+pub const GPU_POSE_MIN_QUADS: usize = 4096;
+
+/// Where the computation runs, as the user asked for it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum DeviceChoice {
+    /// The GPU if one opens, else the CPU with a notice; the CPU where it is faster.
+    #[default]
+    Auto,
+    /// The GPU, or an error where no adapter opens.
+    Gpu,
+    /// The CPU; wgpu is never touched.
+    Cpu,
+}
+
+/// Where a job ran.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RanOn {
+    /// A WGSL kernel on the adapter.
+    Gpu,
+    /// The CPU spec ([`crate::cpu`]).
+    CpuSpec,
+    /// The production CPU path ([`crate::fast`]).
+    CpuFast,
+}
+
+impl RanOn {
+    /// "gpu" or "cpu", for messages.
+    #[must_use]
+    pub fn device_name(self) -> &'static str {
+        match self {
+            RanOn::Gpu => "gpu",
+            RanOn::CpuSpec | RanOn::CpuFast => "cpu",
+        }
+    }
+}
+
+impl std::fmt::Display for RanOn {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            RanOn::Gpu => "gpu",
+            RanOn::CpuSpec => "cpu",
+            RanOn::CpuFast => "cpu (fast path)",
+        })
+    }
+}
+
+/// A job's result and where it ran.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Ran<T> {
+    /// The result.
+    pub value: T,
+    /// Where it was computed.
+    pub on: RanOn,
+}
+
+impl<T> Ran<T> {
+    fn on(on: RanOn, value: T) -> Ran<T> {
+        Ran { value, on }
+    }
+}
+
+/// What the adapter is and the limits the kernels meet.
+#[derive(Clone, Debug)]
+pub struct AdapterReport {
+    /// "name (backend, device type, driver)".
+    pub summary: String,
+    /// Whether it runs on the CPU (lavapipe, llvmpipe).
+    pub software: bool,
+    /// Largest texture side.
+    pub max_texture_dimension_2d: u32,
+    /// Largest storage-buffer binding, bytes.
+    pub max_storage_buffer_binding_size: u64,
+    /// Largest workgroup.
+    pub max_compute_invocations_per_workgroup: u32,
+}
+
+/// Sampling options shared by every picture of a batch.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RemapOptions {
+    /// Interpolation.
+    pub filter: Filter,
+    /// Colour of pixels with no source.
+    pub background: Background,
+    /// N x N samples a pixel (1: one).
+    pub supersample: u32,
+}
+
+impl Default for RemapOptions {
+    fn default() -> Self {
+        RemapOptions {
+            filter: Filter::Bilinear,
+            background: Background::default(),
+            supersample: 1,
+        }
+    }
+}
+
+/// Receives the engine's one-line notices (a fallback, a job moved to the CPU).
+pub type NoticeSink = Arc<dyn Fn(&str) + Send + Sync>;
+
+/// The jobs, on the device the rule in the module docs picks.
+pub struct Engine {
+    choice: DeviceChoice,
+    gpu: Option<GpuContext>,
+    /// Why `Auto` has no GPU, if it has none.
+    fallback_reason: Option<String>,
+    notices: NoticeSink,
+}
+
+impl std::fmt::Debug for Engine {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Engine")
+            .field("choice", &self.choice)
+            .field("gpu", &self.gpu)
+            .finish_non_exhaustive()
+    }
+}
+
+/// The kind of sampling job, for [`Engine::cpu_is_faster`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Job {
+    /// 8-bit pictures sampled through a map or a homography with these options.
+    SampleRgba8 { filter: Filter, supersample: u32 },
+    /// A pose batch of this many quads.
+    Poses { quads: usize, method: PoseMethod },
+}
+
+impl Engine {
+    /// Opens the device for `choice`; notices go to the `log` crate (warn level).
+    pub fn open(choice: DeviceChoice) -> Result<Engine> {
+        Self::open_with_notices(choice, Arc::new(|notice| log::warn!("{notice}")))
+    }
+
+    /// Opens the device for `choice`; notices go to `notices` (the CLI prints them on stderr).
+    pub fn open_with_notices(choice: DeviceChoice, notices: NoticeSink) -> Result<Engine> {
+        let (gpu, fallback_reason) = match choice {
+            DeviceChoice::Cpu => (None, None),
+            DeviceChoice::Gpu => (Some(GpuContext::new()?), None),
+            DeviceChoice::Auto => match GpuContext::new() {
+                Ok(context) => (Some(context), None),
+                Err(error) => {
+                    notices(&format!("{error}; using the CPU path"));
+                    (None, Some(error.to_string()))
+                }
+            },
+        };
+        if let Some(gpu) = &gpu {
+            log::info!("adapter: {}", gpu.adapter_summary());
+        }
+        Ok(Engine {
+            choice,
+            gpu,
+            fallback_reason,
+            notices,
+        })
+    }
+
+    /// The choice this engine was opened with.
+    #[must_use]
+    pub fn choice(&self) -> DeviceChoice {
+        self.choice
+    }
+
+    /// The adapter in use, or `None` on the CPU.
+    #[must_use]
+    pub fn adapter(&self) -> Option<AdapterReport> {
+        let gpu = self.gpu.as_ref()?;
+        let limits = gpu.device.limits();
+        Some(AdapterReport {
+            summary: gpu.adapter_summary(),
+            software: gpu.is_software(),
+            max_texture_dimension_2d: limits.max_texture_dimension_2d,
+            max_storage_buffer_binding_size: limits.max_storage_buffer_binding_size,
+            max_compute_invocations_per_workgroup: limits.max_compute_invocations_per_workgroup,
+        })
+    }
+
+    /// Why `Auto` found no adapter, where it found none.
+    #[must_use]
+    pub fn fallback_reason(&self) -> Option<&str> {
+        self.fallback_reason.as_deref()
+    }
+
+    /// The GPU context, for benchmarks and tests that time or compare a kernel by itself.
+    #[must_use]
+    pub fn gpu_context(&self) -> Option<&GpuContext> {
+        self.gpu.as_ref()
+    }
+
+    fn notice(&self, text: &str) {
+        (self.notices)(text);
+    }
+
+    /// Rule 4 of the module docs: whether `Auto` should run `job` on the CPU although an
+    /// adapter is open (measured in `benches/reproject_vs_opencv.py`,
+    /// `benches/rectify_vs_opencv.py` and `benches/pose.rs`).
+    fn cpu_is_faster(&self, job: Job) -> bool {
+        let Some(gpu) = &self.gpu else { return true };
+        if self.choice != DeviceChoice::Auto {
+            return false;
+        }
+        match job {
+            Job::SampleRgba8 {
+                filter,
+                supersample,
+            } => {
+                gpu.is_software()
+                    && matches!(filter, Filter::Nearest | Filter::Bilinear)
+                    && supersample <= 1
+            }
+            Job::Poses { quads, method } => {
+                quads < GPU_POSE_MIN_QUADS
+                    || (gpu.is_software() && method != PoseMethod::ClosedForm)
+            }
+        }
+    }
+
+    /// The GPU for a job with a kernel for this input (rules 1-3 of the module docs): `None`
+    /// means the CPU. `kernel_takes_input` is false where the input has no kernel (`why` says
+    /// what), which `Gpu` reports as a notice.
+    fn gpu_for(&self, job: &str, kernel_takes_input: bool, why: &str) -> Option<&GpuContext> {
+        let gpu = self.gpu.as_ref()?;
+        if !kernel_takes_input {
+            if self.choice == DeviceChoice::Gpu {
+                self.notice(&format!(
+                    "{job} has no GPU kernel for {why}; on the CPU path"
+                ));
+            }
+            return None;
+        }
+        Some(gpu)
+    }
+
+    /// Rule 5: `gpu`'s result, or on [`Error::DeviceLimit`] the CPU's, with a notice. Every other
+    /// error is returned as it is.
+    fn on_gpu_or_cpu<T>(
+        &self,
+        gpu: Result<T>,
+        cpu: impl FnOnce() -> Ran<T>,
+        what: &str,
+    ) -> Result<Ran<T>> {
+        fall_back_on_device_limit(gpu, cpu, |reason| {
+            self.notice(&format!("{reason}; {what} on the CPU path"));
+        })
+    }
+
+    /// The perspective vector map of `lens`.
+    pub fn bake(&self, lens: &Lens) -> Result<Ran<VectorMap>> {
+        let cpu = || crate::cpu::bake::bake(lens).map(|map| Ran::on(RanOn::CpuSpec, map));
+        match (
+            lens,
+            self.gpu_for("bake", is_parametric(lens), "a vector-map lens"),
+        ) {
+            (Lens::Universal(universal), Some(gpu)) => {
+                match crate::gpu::bake::bake(gpu, universal) {
+                    Ok(map) => Ok(Ran::on(RanOn::Gpu, map)),
+                    Err(Error::DeviceLimit { reason, .. }) => {
+                        self.notice(&format!("{reason}; the map is baked on the CPU path"));
+                        cpu()
+                    }
+                    Err(error) => Err(error),
+                }
+            }
+            _ => cpu(),
+        }
+    }
+
+    /// For every pixel of `view`, the pixel of a picture taken through `lens` that its ray
+    /// lands on (the lens-to-view map).
+    pub fn reprojection_map(&self, lens: &Lens, view: &View) -> Result<Ran<ReprojectionMap>> {
+        self.reprojection_map_on(lens, view, false)
+    }
+
+    fn reprojection_map_on(
+        &self,
+        lens: &Lens,
+        view: &View,
+        prefer_cpu: bool,
+    ) -> Result<Ran<ReprojectionMap>> {
+        let cpu = || {
+            Ran::on(
+                RanOn::CpuSpec,
+                crate::cpu::reproject::reproject_map(lens, view),
+            )
+        };
+        let gpu = self
+            .gpu_for(
+                "the reprojection map",
+                is_parametric(lens),
+                "a vector-map lens",
+            )
+            .filter(|_| !prefer_cpu);
+        match (lens, gpu) {
+            (Lens::Universal(universal), Some(gpu)) => self.on_gpu_or_cpu(
+                crate::gpu::reproject::reproject_map(gpu, universal, view),
+                cpu,
+                "the map is computed",
+            ),
+            _ => Ok(cpu()),
+        }
+    }
+
+    /// A remapper for pictures taken through `lens`, into `view`: the map computed once, where
+    /// the batch's pictures will be sampled (rule 4: on the CPU beside a software adapter for
+    /// 8-bit nearest and bilinear), then [`Remapper::remap`] for each picture.
+    pub fn remapper(
+        &self,
+        lens: &Lens,
+        view: &View,
+        options: RemapOptions,
+    ) -> Result<Remapper<'_>> {
+        let rgba8_on_cpu =
+            self.rgba8_sampling_on_cpu(options, "the map and 8-bit pictures are computed");
+        let map = self.reprojection_map_on(lens, view, rgba8_on_cpu && self.gpu.is_some())?;
+        Ok(self.remapper_for_map(map, options, rgba8_on_cpu))
+    }
+
+    /// A remapper for a map made elsewhere (read from a file, or by [`Engine::reprojection_map`]).
+    #[must_use]
+    pub fn remapper_with_map(&self, map: ReprojectionMap, options: RemapOptions) -> Remapper<'_> {
+        let rgba8_on_cpu = self.rgba8_sampling_on_cpu(options, "8-bit pictures are sampled");
+        self.remapper_for_map(Ran::on(RanOn::CpuSpec, map), options, rgba8_on_cpu)
+    }
+
+    /// Whether 8-bit pictures sampled with `options` go to the CPU although an adapter is open
+    /// (rule 4), with the notice naming `what` moves.
+    fn rgba8_sampling_on_cpu(&self, options: RemapOptions, what: &str) -> bool {
+        let moved = self.gpu.is_some()
+            && self.cpu_is_faster(Job::SampleRgba8 {
+                filter: options.filter,
+                supersample: options.supersample,
+            });
+        if moved {
+            self.notice(&format!(
+                "the adapter is a software one; {what} on the CPU path, which is faster there (--device gpu to use the adapter)"
+            ));
+        }
+        moved
+    }
+
+    fn remapper_for_map(
+        &self,
+        map: Ran<ReprojectionMap>,
+        options: RemapOptions,
+        rgba8_on_cpu: bool,
+    ) -> Remapper<'_> {
+        Remapper {
+            engine: self,
+            map_on: map.on,
+            map: map.value,
+            options,
+            rgba8_on_cpu,
+            gpu: RefCell::new(GpuRemapperState::NotMade),
+        }
+    }
+
+    /// `source` warped into a `width` x `height` picture; `homography` maps output pixels to
+    /// source pixels.
+    pub fn warp(
+        &self,
+        source: &PackedImage,
+        homography: &DMat3,
+        (width, height): (u32, u32),
+        filter: Filter,
+        background: Background,
+    ) -> Result<Ran<PackedImage>> {
+        let cpu = || {
+            Ran::on(
+                RanOn::CpuFast,
+                crate::fast::warp::warp(source, homography, width, height, filter, background),
+            )
+        };
+        let options = RemapOptions {
+            filter,
+            background,
+            supersample: 1,
+        };
+        let gpu = self
+            .gpu
+            .as_ref()
+            .filter(|_| !self.rgba8_sampling_on_cpu(options, "warping"));
+        match gpu {
+            Some(gpu) => self.on_gpu_or_cpu(
+                crate::gpu::warp::warp(gpu, source, homography, width, height, filter, background),
+                cpu,
+                "warping",
+            ),
+            None => Ok(cpu()),
+        }
+    }
+
+    /// The poses of a batch of quads (corners A, B, C, D in pixels) through `lens`, in input
+    /// order, one result per quad.
+    pub fn solve_poses(
+        &self,
+        lens: &Lens,
+        quads: &[[DVec2; 4]],
+        size: MarkerSize,
+        method: PoseMethod,
+    ) -> Result<Ran<Vec<BatchResult>>> {
+        let cpu = || {
+            Ran::on(
+                RanOn::CpuSpec,
+                crate::cpu::pose::pose(lens, quads, size, method),
+            )
+        };
+        let job = Job::Poses {
+            quads: quads.len(),
+            method,
+        };
+        let gpu = self
+            .gpu_for("pose", is_parametric(lens), "a vector-map lens")
+            .filter(|_| !self.cpu_is_faster(job));
+        match (lens, gpu) {
+            (Lens::Universal(universal), Some(gpu)) => self.on_gpu_or_cpu(
+                crate::gpu::pose::pose(gpu, universal, quads, size, method),
+                cpu,
+                "poses are solved",
+            ),
+            _ => Ok(cpu()),
+        }
+    }
+
+    /// The test scene ([`crate::cpu::scene`]) through `view` from `camera` (room frame, metres).
+    pub fn render_scene(&self, view: &View, camera: DVec3) -> Result<Ran<PackedImage>> {
+        let cpu = || Ran::on(RanOn::CpuSpec, crate::cpu::scene::scene(view, camera));
+        match &self.gpu {
+            Some(gpu) => self.on_gpu_or_cpu(
+                crate::gpu::scene::scene(gpu, view, camera),
+                cpu,
+                "the scene is rendered",
+            ),
+            None => Ok(cpu()),
+        }
+    }
+}
+
+/// Whether `lens` is the parametric model the kernels evaluate.
+fn is_parametric(lens: &Lens) -> bool {
+    matches!(lens, Lens::Universal(_))
+}
+
+/// `gpu`, or on [`Error::DeviceLimit`] `cpu()` after telling `notice` the reason; any other error
+/// as it is. The engine's one fallback.
+fn fall_back_on_device_limit<T>(
+    gpu: Result<T>,
+    cpu: impl FnOnce() -> Ran<T>,
+    notice: impl FnOnce(&str),
+) -> Result<Ran<T>> {
+    match gpu {
+        Ok(value) => Ok(Ran::on(RanOn::Gpu, value)),
+        Err(Error::DeviceLimit { kernel, reason }) => {
+            notice(&format!("{kernel}: {reason}"));
+            Ok(cpu())
+        }
+        Err(error) => Err(error),
+    }
+}
+
+/// The GPU side of a remapper: made at the first picture that needs it.
+enum GpuRemapperState<'e> {
+    NotMade,
+    Made(GpuRemapper<'e>),
+    /// Beyond the adapter's limits: every picture on the CPU.
+    OnCpu,
+}
+
+/// Pictures of one source size sampled through one map: the map uploaded once to the GPU, or
+/// the CPU path, per picture as the rule picks (see [`Engine::remapper`]).
+pub struct Remapper<'e> {
+    engine: &'e Engine,
+    map: ReprojectionMap,
+    map_on: RanOn,
+    options: RemapOptions,
+    rgba8_on_cpu: bool,
+    gpu: RefCell<GpuRemapperState<'e>>,
+}
+
+impl Remapper<'_> {
+    /// The map the pictures are sampled through.
+    #[must_use]
+    pub fn map(&self) -> &ReprojectionMap {
+        &self.map
+    }
+
+    /// Where the map was computed.
+    #[must_use]
+    pub fn map_ran_on(&self) -> RanOn {
+        self.map_on
+    }
+
+    /// `picture` (of the map's source size) sampled through the map, at its own depth.
+    pub fn remap(&self, picture: &Picture) -> Result<Ran<Picture>> {
+        let (width, height) = picture.size();
+        let map = &self.map;
+        if (width, height) != (map.source_width, map.source_height) {
+            return Err(Error::InvalidInput(format!(
+                "the picture is {width}x{height} but the lens is {}x{}",
+                map.source_width, map.source_height
+            )));
+        }
+        let wants_gpu = !(self.rgba8_on_cpu && matches!(picture, Picture::Rgba8(_)));
+        if wants_gpu && let Some(done) = self.on_gpu(picture)? {
+            return Ok(done);
+        }
+        Ok(self.on_cpu(picture))
+    }
+
+    /// The GPU's result, or `None` where this picture goes to the CPU (no adapter, or beyond its
+    /// limits, with a notice).
+    fn on_gpu(&self, picture: &Picture) -> Result<Option<Ran<Picture>>> {
+        let Some(context) = &self.engine.gpu else {
+            return Ok(None);
+        };
+        let mut state = self.gpu.borrow_mut();
+        if matches!(*state, GpuRemapperState::NotMade) {
+            *state = match GpuRemapper::new(context, &self.map, self.options.background) {
+                Ok(remapper) => {
+                    GpuRemapperState::Made(remapper.with_supersample(self.options.supersample))
+                }
+                Err(Error::DeviceLimit { kernel, reason }) => {
+                    self.engine
+                        .notice(&format!("{kernel}: {reason}; sampling on the CPU path"));
+                    GpuRemapperState::OnCpu
+                }
+                Err(error) => return Err(error),
+            };
+        }
+        let GpuRemapperState::Made(remapper) = &*state else {
+            return Ok(None);
+        };
+        let filter = self.options.filter;
+        let result = match picture {
+            Picture::Rgba8(p) => remapper.remap(p, filter).map(Picture::Rgba8),
+            Picture::Rgba16(f) | Picture::Float(f) => remapper
+                .remap_float(f, filter)
+                .map(|image| same_depth(picture, image)),
+        };
+        match result {
+            Ok(done) => Ok(Some(Ran::on(RanOn::Gpu, done))),
+            // Pictures beyond the GPU's texture or buffer limits take the CPU path, which has
+            // no such limit.
+            Err(Error::DeviceLimit { kernel, reason }) => {
+                log::info!("{kernel}: {reason}; this picture on the CPU path");
+                Ok(None)
+            }
+            Err(error) => Err(error),
+        }
+    }
+
+    fn on_cpu(&self, picture: &Picture) -> Ran<Picture> {
+        let RemapOptions {
+            filter,
+            background,
+            supersample,
+        } = self.options;
+        match picture {
+            Picture::Rgba8(p) if supersample <= 1 => Ran::on(
+                RanOn::CpuFast,
+                Picture::Rgba8(crate::fast::remap::remap(p, &self.map, filter, background)),
+            ),
+            Picture::Rgba8(p) => Ran::on(
+                RanOn::CpuSpec,
+                Picture::Rgba8(crate::cpu::remap::remap_supersampled(
+                    p,
+                    &self.map,
+                    filter,
+                    background,
+                    supersample,
+                )),
+            ),
+            Picture::Rgba16(f) | Picture::Float(f) => Ran::on(
+                RanOn::CpuSpec,
+                same_depth(
+                    picture,
+                    crate::cpu::remap::remap_float_supersampled(
+                        f,
+                        &self.map,
+                        filter,
+                        background,
+                        supersample,
+                    ),
+                ),
+            ),
+        }
+    }
+}
+
+/// `image` at the depth of `like`.
+fn same_depth(like: &Picture, image: FloatImage) -> Picture {
+    match like {
+        Picture::Float(_) => Picture::Float(image),
+        _ => Picture::Rgba16(image),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_a_device_limit_moves_a_job_to_the_cpu() {
+        let cpu = || Ran::on(RanOn::CpuSpec, 2);
+        let mut notices = Vec::new();
+        let limit: Result<i32> = Err(Error::DeviceLimit {
+            kernel: "visphere.remap",
+            reason: "too big".into(),
+        });
+        let moved = fall_back_on_device_limit(limit, cpu, |n| notices.push(n.to_string()));
+        assert_eq!(moved.unwrap(), Ran::on(RanOn::CpuSpec, 2));
+        assert_eq!(notices, ["visphere.remap: too big"]);
+
+        // A broken shader import is a fault to report, not a reason to compute elsewhere.
+        let broken = crate::gpu::shader::ShaderFile {
+            name: "broken",
+            path: "shaders/broken.wgsl",
+            label: "visphere.broken",
+            source: "#import no_such_module\n@compute @workgroup_size(1) fn main() {}\n",
+        };
+        let shader_error = crate::gpu::shader::compose(&broken).unwrap_err();
+        assert!(matches!(shader_error, Error::Shader(_)), "{shader_error}");
+        for error in [
+            shader_error,
+            Error::Internal("invariant".into()),
+            Error::Gpu {
+                kernel: "visphere.remap",
+                reason: "device lost".into(),
+            },
+        ] {
+            let text = error.to_string();
+            let mut notices = Vec::new();
+            let result = fall_back_on_device_limit(Err::<i32, _>(error), cpu, |n| {
+                notices.push(n.to_string());
+            });
+            assert_eq!(result.unwrap_err().to_string(), text);
+            assert!(notices.is_empty(), "{text}");
+        }
+    }
+
+    #[test]
+    fn the_cpu_engine_runs_every_job_on_the_cpu() {
+        use crate::lens::{FovAxis, UniversalLens};
+        let engine = Engine::open(DeviceChoice::Cpu).unwrap();
+        assert!(engine.adapter().is_none());
+        let lens = Lens::Universal(
+            UniversalLens::from_fov(0.0, 200.0, FovAxis::Horizontal, 64, 48).unwrap(),
+        );
+        assert_eq!(engine.bake(&lens).unwrap().on, RanOn::CpuSpec);
+        let view = View {
+            projection: crate::view::Projection::Universal(
+                UniversalLens::from_fov(1.0, 90.0, FovAxis::Horizontal, 32, 24).unwrap(),
+            ),
+            rotation: DMat3::IDENTITY,
+        };
+        let remapper = engine
+            .remapper(&lens, &view, RemapOptions::default())
+            .unwrap();
+        assert_eq!(remapper.map_ran_on(), RanOn::CpuSpec);
+        let picture = Picture::Rgba8(PackedImage {
+            width: 64,
+            height: 48,
+            pixels: vec![0xff00_00ff; 64 * 48],
+        });
+        assert_eq!(remapper.remap(&picture).unwrap().on, RanOn::CpuFast);
+        let wrong = Picture::Rgba8(PackedImage {
+            width: 8,
+            height: 8,
+            pixels: vec![0; 64],
+        });
+        assert!(matches!(
+            remapper.remap(&wrong),
+            Err(Error::InvalidInput(_))
+        ));
+    }
+}

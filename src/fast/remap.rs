@@ -1,0 +1,29 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! The production CPU remap for 8-bit pictures with one sample a pixel, every filter, through
+//! `remap_rgba8/`: within 1 LSB of the spec ([`crate::cpu::remap::remap`]; tested there),
+//! nearest identical. Other depths and supersampling have no fast path: [`crate::engine`] sends
+//! them to the spec.
+
+use crate::cpu::sampling::pack;
+use crate::picture::PackedImage;
+use crate::sampling::{Background, Filter};
+use crate::view::ReprojectionMap;
+
+/// An 8-bit `source` sampled through `map`, one sample per pixel.
+#[must_use]
+pub fn remap(
+    source: &PackedImage,
+    map: &ReprojectionMap,
+    filter: Filter,
+    background: Background,
+) -> PackedImage {
+    match super::remap_rgba8::remap_rgba8(source, map, filter, pack(background.0)) {
+        Some(pixels) => PackedImage {
+            width: map.width,
+            height: map.height,
+            pixels,
+        },
+        // An empty source: the spec fills the background.
+        None => crate::cpu::remap::remap(source, map, filter, background),
+    }
+}

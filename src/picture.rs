@@ -1,0 +1,113 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Pictures in memory, as every path reads and writes them: packed RGBA8 (one u32 a pixel, R in
+//! the low byte, what the GPU's `unpack4x8unorm` reads), RGBA f32 for 16-bit and float pictures
+//! (what an rgba32float texture holds), and [`Picture`], a picture at its own depth. Files are
+//! in [`crate::io::picture`]; the filters that sample these are in [`crate::cpu::sampling`] (the
+//! spec) and [`crate::fast`] (the production CPU path).
+
+/// A packed RGBA8 picture, one u32 per pixel (R in the low byte), row-major, as the GPU reads it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PackedImage {
+    /// Width.
+    pub width: u32,
+    /// Height.
+    pub height: u32,
+    /// Pixels.
+    pub pixels: Vec<u32>,
+}
+
+impl PackedImage {
+    /// Packs an RGBA8 image.
+    #[must_use]
+    pub fn from_rgba(image: &image::RgbaImage) -> PackedImage {
+        PackedImage {
+            width: image.width(),
+            height: image.height(),
+            pixels: image.pixels().map(|p| u32::from_le_bytes(p.0)).collect(),
+        }
+    }
+
+    /// Unpacks into an RGBA8 image.
+    #[must_use]
+    pub fn to_rgba(&self) -> image::RgbaImage {
+        let bytes = self.rgba_bytes().into_owned();
+        image::RgbaImage::from_raw(self.width, self.height, bytes).unwrap_or_default()
+    }
+
+    /// The largest difference of one channel between two pictures of one size, in 8-bit steps
+    /// (255 where the sizes differ).
+    #[must_use]
+    pub fn max_lsb_difference(&self, other: &PackedImage) -> u8 {
+        if (self.width, self.height) != (other.width, other.height) {
+            return u8::MAX;
+        }
+        self.pixels
+            .iter()
+            .zip(&other.pixels)
+            .flat_map(|(a, b)| {
+                a.to_le_bytes()
+                    .into_iter()
+                    .zip(b.to_le_bytes())
+                    .map(|(x, y)| x.abs_diff(y))
+            })
+            .max()
+            .unwrap_or(0)
+    }
+
+    /// The pixels as interleaved R, G, B, A bytes: borrowed on little-endian machines, where
+    /// the packing is already that byte order, copied elsewhere.
+    #[must_use]
+    pub fn rgba_bytes(&self) -> std::borrow::Cow<'_, [u8]> {
+        if cfg!(target_endian = "little") {
+            std::borrow::Cow::Borrowed(bytemuck::cast_slice(&self.pixels))
+        } else {
+            std::borrow::Cow::Owned(self.pixels.iter().flat_map(|p| p.to_le_bytes()).collect())
+        }
+    }
+}
+
+/// A picture of 16-bit or float pixels, as RGBA f32 (16-bit values scaled to [0, 1]); the GPU
+/// reads it from an rgba32float texture.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FloatImage {
+    /// Width.
+    pub width: u32,
+    /// Height.
+    pub height: u32,
+    /// Pixels, row-major.
+    pub pixels: Vec<[f32; 4]>,
+    /// Whether the values are confined to [0, 1] (16-bit pictures) rather than float data.
+    pub unit_range: bool,
+}
+
+/// A picture at its depth.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Picture {
+    /// 8 bits per channel.
+    Rgba8(PackedImage),
+    /// 16 bits per channel, as [0, 1] floats (`unit_range`).
+    Rgba16(FloatImage),
+    /// Float channels.
+    Float(FloatImage),
+}
+
+impl Picture {
+    /// Width and height.
+    #[must_use]
+    pub fn size(&self) -> (u32, u32) {
+        match self {
+            Picture::Rgba8(p) => (p.width, p.height),
+            Picture::Rgba16(f) | Picture::Float(f) => (f.width, f.height),
+        }
+    }
+
+    /// "8-bit", "16-bit" or "float".
+    #[must_use]
+    pub fn depth_name(&self) -> &'static str {
+        match self {
+            Picture::Rgba8(_) => "8-bit",
+            Picture::Rgba16(_) => "16-bit",
+            Picture::Float(_) => "float",
+        }
+    }
+}
