@@ -508,3 +508,102 @@ fn rectify_handles_pictures_beyond_the_gpu_texture_limit() {
     assert_eq!(gpu_out, cpu_out);
     assert!(gpu_out.pixels().any(|p| p[3] == 255), "nothing was sampled");
 }
+
+/// A lens file works unchanged as a view: with its `model` line, in its focal-length form, or
+/// named by `lens = "..."`, the reprojection is the one of the equivalent plain view; a misspelt
+/// key is named.
+#[test]
+fn a_lens_file_works_unchanged_as_a_view() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    visphere(d, &["--device", "cpu", "demo"]).success();
+    let lens = "demo-out/fisheye-200.toml";
+    let picture = "demo-out/room-fisheye-200.png";
+    write(
+        d,
+        "pinhole.toml",
+        "# a lens file, as written by hand\nmodel = \"universal\"\nk = 1.0\nwidth = 320\nheight = 240\nfocal_px = 160.0\ncx = 159.5\ncy = 119.5\n",
+    );
+    write(
+        d,
+        "plain.toml",
+        "k = 1.0\nwidth = 320\nheight = 240\nfocal_px = 160.0\nyaw_deg = 0.0\n",
+    );
+    write(d, "named.toml", "lens = \"pinhole.toml\"\n");
+    let mut outputs = Vec::new();
+    for view in ["pinhole.toml", "plain.toml", "named.toml"] {
+        let out = format!("out-{view}");
+        visphere(
+            d,
+            &[
+                "--device",
+                "cpu",
+                "rectify",
+                "--lens",
+                lens,
+                "--view",
+                view,
+                picture,
+                "--output-dir",
+                &out,
+            ],
+        )
+        .success();
+        outputs.push(std::fs::read(d.join(out).join("room-fisheye-200.png")).unwrap());
+    }
+    assert!(outputs.iter().all(|o| *o == outputs[0]));
+    // The lens file as the view of `bake --view` too.
+    visphere(
+        d,
+        &[
+            "--device",
+            "cpu",
+            "bake",
+            "--lens",
+            lens,
+            "--view",
+            "pinhole.toml",
+            "-o",
+            "map.npy",
+        ],
+    )
+    .success();
+    // A misspelt key of either kind is named, in one line.
+    for (name, text, key) in [
+        (
+            "typo-lens.toml",
+            "model = \"universal\"\nk = 1.0\nwidth = 32\nheight = 24\nfov_dg = 90.0\n",
+            "fov_dg",
+        ),
+        (
+            "typo-view.toml",
+            "k = 1.0\nwidth = 32\nheight = 24\nfov_deg = 90.0\nyaw = 3.0\n",
+            "yaw",
+        ),
+        ("both.toml", "lens = \"pinhole.toml\"\nk = 1.0\n", "k"),
+    ] {
+        write(d, name, text);
+        let run = visphere(
+            d,
+            &[
+                "--device",
+                "cpu",
+                "rectify",
+                "--lens",
+                lens,
+                "--view",
+                name,
+                picture,
+                "--output-dir",
+                "typo",
+            ],
+        );
+        assert_eq!(run.code(), 1, "{name}: {}", run.stderr());
+        let stderr = run.stderr();
+        assert!(
+            stderr.contains(key) && stderr.contains(name),
+            "{name}: {stderr}"
+        );
+        assert_eq!(stderr.trim_end().lines().count(), 1, "{name}: {stderr}");
+    }
+}

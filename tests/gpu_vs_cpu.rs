@@ -1,5 +1,7 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! Each WGSL kernel against its CPU twin.
+//! Each WGSL kernel against its CPU twin, the spec: one `<kernel>_matches_cpu` test per kernel
+//! (`tests/shaders.rs` checks that every registered kernel has one), tolerances stated as data
+//! beside each.
 
 mod common;
 
@@ -84,7 +86,7 @@ fn compare(lens: &UniversalLens, gpu: &VectorMap, cpu: &VectorMap) -> Comparison
 }
 
 #[test]
-fn bake_matches_cpu_across_models_and_fields_of_view() {
+fn bake_matches_cpu() {
     let Some(gpu) = common::gpu() else { return };
     let cases = [
         (1.0, 90.0, FovAxis::Horizontal),
@@ -178,7 +180,7 @@ const POSE_ROTATION_TOLERANCE_DEG: f64 = 0.05;
 const POSE_TRANSLATION_TOLERANCE: f64 = 5e-4;
 
 #[test]
-fn pose_batch_matches_cpu() {
+fn pose_matches_cpu() {
     use glam::DVec2;
     use rand::SeedableRng;
     use rand_distr::{Distribution, Normal};
@@ -269,7 +271,7 @@ const CLOSED_FORM_ROTATION_TOLERANCE_DEG: f64 = 0.02;
 const CLOSED_FORM_TRANSLATION_TOLERANCE: f64 = 5e-4;
 
 #[test]
-fn closed_form_pose_batch_matches_cpu() {
+fn pose_closed_form_matches_cpu() {
     use rand::SeedableRng;
     use visphere::pose::{MarkerSize, PoseMethod};
 
@@ -305,4 +307,240 @@ fn closed_form_pose_batch_matches_cpu() {
                 && worst_translation < CLOSED_FORM_TRANSLATION_TOLERANCE
         );
     }
+}
+
+/// GPU (f32 rays, refined atan/asin) against the f64 CPU map, pixels; validity may differ only
+/// where a ray lands on the picture's edge.
+const REPROJECT_TOLERANCE_PX: f32 = 2e-3;
+
+#[test]
+fn reproject_matches_cpu() {
+    use visphere::view::{Projection, View};
+    let Some(gpu) = common::gpu() else { return };
+    let fisheye = UniversalLens::from_fov(-0.25, 250.0, FovAxis::Diagonal, 640, 480).unwrap();
+    let views = [
+        View::from_yaw_pitch_roll(
+            Projection::Universal(
+                UniversalLens::from_fov(1.0, 100.0, FovAxis::Horizontal, 320, 240).unwrap(),
+            ),
+            35.0,
+            -10.0,
+            5.0,
+        ),
+        View::from_yaw_pitch_roll(
+            Projection::Universal(
+                UniversalLens::from_fov(0.5, 180.0, FovAxis::Diagonal, 300, 300).unwrap(),
+            ),
+            -120.0,
+            20.0,
+            0.0,
+        ),
+        View::from_yaw_pitch_roll(
+            Projection::Equirectangular {
+                width: 360,
+                height: 180,
+            },
+            0.0,
+            0.0,
+            0.0,
+        ),
+    ];
+    for view in views {
+        let cpu = visphere::cpu::reproject::reproject_map(&Lens::Universal(fisheye), &view);
+        let gpu_map = visphere::gpu::reproject::reproject_map(gpu, &fisheye, &view).unwrap();
+        let (mut worst, mut mismatched, mut valid) = (0.0f32, 0usize, 0usize);
+        for i in 0..cpu.coords.len() {
+            match (cpu.is_valid(i), gpu_map.is_valid(i)) {
+                (true, true) => {
+                    let (a, b) = (cpu.coords[i], gpu_map.coords[i]);
+                    worst = worst.max((a[0] - b[0]).abs().max((a[1] - b[1]).abs()));
+                    valid += 1;
+                }
+                (false, false) => {}
+                _ => mismatched += 1,
+            }
+        }
+        eprintln!(
+            "reproject {:?}: worst {worst:.2e} px over {valid} entries, {mismatched} validity mismatches",
+            view.projection
+        );
+        assert!(valid > 1000);
+        assert!(worst < REPROJECT_TOLERANCE_PX, "{worst}");
+        assert!(mismatched * 1000 < cpu.coords.len(), "{mismatched}");
+    }
+}
+
+/// A detailed 8-bit source (the test room through a fisheye) and a map into a turned pinhole.
+fn room_and_map() -> (
+    visphere::picture::PackedImage,
+    visphere::view::ReprojectionMap,
+) {
+    use glam::{DMat3, DVec3};
+    use visphere::view::{Projection, View};
+    let fisheye = UniversalLens::from_fov(0.0, 200.0, FovAxis::Horizontal, 400, 400).unwrap();
+    let room = visphere::cpu::scene::scene(
+        &View {
+            projection: Projection::Universal(fisheye),
+            rotation: DMat3::IDENTITY,
+        },
+        DVec3::new(0.2, -0.1, 0.3),
+    );
+    let pinhole = UniversalLens::from_fov(1.0, 100.0, FovAxis::Horizontal, 320, 240).unwrap();
+    let view = View::from_yaw_pitch_roll(Projection::Universal(pinhole), 20.0, -5.0, 3.0);
+    let map = visphere::cpu::reproject::reproject_map(&Lens::Universal(fisheye), &view);
+    (room, map)
+}
+
+/// GPU sampling against the spec's, per filter: f32 in both, the same taps and weights, so a
+/// pixel may differ by more than 1 LSB only where another order of f32 operations tips a nearest
+/// tap across a texel boundary (none did on lavapipe: worst 1 LSB, 0 pixels beyond, every
+/// filter; the share allows a driver with other rounding a few).
+const SAMPLING_TOLERANCE: common::compare::Tolerance = common::compare::Tolerance {
+    max_lsb: 1,
+    max_share_beyond: 0.0005,
+};
+
+#[test]
+fn remap_matches_cpu() {
+    use visphere::sampling::{Background, Filter};
+    let Some(gpu) = common::gpu() else { return };
+    let (room, map) = room_and_map();
+    let background = Background([0.25, 0.5, 0.75, 1.0]);
+    for supersample in [1, 2] {
+        let remapper = visphere::gpu::remap::GpuRemapper::new(gpu, &map, background)
+            .unwrap()
+            .with_supersample(supersample);
+        for filter in Filter::ALL {
+            let spec = visphere::cpu::remap::remap_supersampled(
+                &room,
+                &map,
+                filter,
+                background,
+                supersample,
+            );
+            let on_gpu = remapper.remap(&room, filter).unwrap();
+            common::compare::assert_pictures_close(
+                &format!("remap-{filter:?}-x{supersample}"),
+                &on_gpu,
+                &spec,
+                SAMPLING_TOLERANCE,
+            );
+        }
+    }
+}
+
+#[test]
+fn warp_matches_cpu() {
+    use glam::DMat3;
+    use visphere::sampling::{Background, Filter};
+    let Some(gpu) = common::gpu() else { return };
+    let (room, _) = room_and_map();
+    // A perspective warp whose horizon crosses the output.
+    let homography = DMat3::from_cols_array_2d(&[
+        [0.9, 0.05, 0.0011],
+        [-0.1, 1.1, -0.0025],
+        [30.0, -20.0, 1.0],
+    ]);
+    for filter in Filter::ALL {
+        let spec =
+            visphere::cpu::warp::warp(&room, &homography, 360, 300, filter, Background::default());
+        let on_gpu = visphere::gpu::warp::warp(
+            gpu,
+            &room,
+            &homography,
+            360,
+            300,
+            filter,
+            Background::default(),
+        )
+        .unwrap();
+        let background = spec.pixels.iter().filter(|&&p| p == 0).count();
+        assert!(
+            background > 0 && background < spec.pixels.len(),
+            "{filter:?}"
+        );
+        common::compare::assert_pictures_close(
+            &format!("warp-{filter:?}"),
+            &on_gpu,
+            &spec,
+            SAMPLING_TOLERANCE,
+        );
+    }
+}
+
+/// The scene kernel against its twin: f32 rays against f64, so only pixels whose ray grazes a
+/// wall's corner or a marker cell's edge may take the other side's colour (none did on
+/// lavapipe: worst 1 LSB).
+const SCENE_TOLERANCE: common::compare::Tolerance = common::compare::Tolerance {
+    max_lsb: 1,
+    max_share_beyond: 0.0005,
+};
+
+#[test]
+fn scene_matches_cpu() {
+    use glam::DVec3;
+    use visphere::view::{Projection, View};
+    let Some(gpu) = common::gpu() else { return };
+    let camera = DVec3::new(0.2, -0.1, 0.3);
+    for view in [
+        View::from_yaw_pitch_roll(
+            Projection::Universal(
+                UniversalLens::from_fov(0.0, 200.0, FovAxis::Horizontal, 512, 512).unwrap(),
+            ),
+            0.0,
+            0.0,
+            0.0,
+        ),
+        View::from_yaw_pitch_roll(
+            Projection::Equirectangular {
+                width: 512,
+                height: 256,
+            },
+            15.0,
+            0.0,
+            0.0,
+        ),
+    ] {
+        let spec = visphere::cpu::scene::scene(&view, camera);
+        let on_gpu = visphere::gpu::scene::scene(gpu, &view, camera).unwrap();
+        common::compare::assert_pictures_close(
+            &format!("scene-{}x{}", view.width(), view.height()),
+            &on_gpu,
+            &spec,
+            SCENE_TOLERANCE,
+        );
+    }
+}
+
+/// The comparison helper fails beyond its tolerance and leaves the three pictures behind.
+#[test]
+fn the_comparison_helper_writes_the_pictures_of_a_failure() {
+    use visphere::picture::PackedImage;
+    let expected = PackedImage {
+        width: 8,
+        height: 4,
+        pixels: vec![0xff80_8080; 32],
+    };
+    let mut actual = expected.clone();
+    actual.pixels[5] = 0xff80_8090;
+    let tolerance = common::compare::Tolerance {
+        max_lsb: 1,
+        max_share_beyond: 0.0,
+    };
+    let name = "helper-self-test";
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("target/test-failures")
+        .join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    let failed = std::panic::catch_unwind(|| {
+        common::compare::assert_pictures_close(name, &actual, &expected, tolerance);
+    });
+    let message = *failed.unwrap_err().downcast::<String>().unwrap();
+    assert!(message.contains("worst 16 LSB"), "{message}");
+    for file in ["actual.png", "expected.png", "difference.png"] {
+        assert!(dir.join(file).exists(), "{file}");
+    }
+    let close =
+        common::compare::assert_pictures_close("helper-close", &expected, &expected, tolerance);
+    assert_eq!((close.worst_lsb, close.beyond), (0, 0));
 }

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! Every WGSL file under shaders/ is registered, composes, and passes naga's parser and
-//! validator, without a GPU.
+//! validator, without a GPU; and every kernel has its four faces: the WGSL file, its host code
+//! (`src/gpu/<name>.rs`), its CPU twin (`src/cpu/<name>.rs`) and a `<name>_matches_cpu` test in
+//! `tests/gpu_vs_cpu.rs`.
 
 use std::path::Path;
 
@@ -82,5 +84,19 @@ fn every_kernel_has_a_cpu_twin_of_the_same_name() {
                 .join(format!("{}.rs", kernel.name));
             assert!(twin.exists(), "{} has no {}", kernel.path, twin.display());
         }
+    }
+}
+
+#[test]
+fn every_kernel_has_a_gpu_vs_cpu_test() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let tests = std::fs::read_to_string(root.join("tests/gpu_vs_cpu.rs")).unwrap();
+    for kernel in KERNELS {
+        let test = format!("fn {}_matches_cpu()", kernel.name);
+        assert!(
+            tests.contains(&format!("#[test]\n{test}")),
+            "{} has no `{test}` test in tests/gpu_vs_cpu.rs",
+            kernel.path
+        );
     }
 }

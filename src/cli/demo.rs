@@ -8,8 +8,9 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use glam::DVec2;
 use visphere::engine::{Engine, RemapOptions};
-use visphere::io::atomic::{write_picture, write_text};
+use visphere::io::atomic::write_picture;
 use visphere::io::corners::{CornerFile, CornerQuad, write_corner_file};
+use visphere::io::lens_file::LensFile;
 use visphere::io::vector_map::{MapPrecision, write_vector_map};
 use visphere::lens::{FovAxis, Lens, UniversalLens, VectorMapLens};
 use visphere::preview::vector_map_preview;
@@ -22,17 +23,6 @@ pub(crate) struct DemoArgs {
     #[arg(long, default_value = "demo-out")]
     output_dir: PathBuf,
 }
-
-/// The built-in lens: equidistant (k = 0), 200 degrees across a 1024 x 1024 picture.
-const DEMO_LENS_TOML: &str = "\
-# visphere demo lens: a 200-degree equidistant fisheye
-model = \"universal\"
-k = 0.0
-width = 1024
-height = 1024
-fov_deg = 200.0
-fov_axis = \"horizontal\"
-";
 
 pub(crate) fn run(args: &DemoArgs, engine: &Engine) -> anyhow::Result<Exit> {
     let dir = &args.output_dir;
@@ -52,7 +42,19 @@ pub(crate) fn run(args: &DemoArgs, engine: &Engine) -> anyhow::Result<Exit> {
     println!("visphere demo: 200-degree equidistant fisheye, 1024x1024, on the {device}");
 
     let lens_path = dir.join("fisheye-200.toml");
-    write_text(&lens_path, DEMO_LENS_TOML)?;
+    LensFile {
+        model: Some("universal".into()),
+        k: Some(0.0),
+        width: Some(1024),
+        height: Some(1024),
+        fov_deg: Some(200.0),
+        fov_axis: Some(FovAxis::Horizontal),
+        ..LensFile::default()
+    }
+    .write(
+        &lens_path,
+        "visphere demo lens: a 200-degree equidistant fisheye",
+    )?;
     report(&lens_path, "the lens file (usable with --lens)");
 
     let map = engine.bake(&lens)?.value;
@@ -85,28 +87,11 @@ pub(crate) fn run(args: &DemoArgs, engine: &Engine) -> anyhow::Result<Exit> {
     Ok(Exit::Success)
 }
 
-/// The demo's rectilinear view (a view file: a lens plus an orientation).
-const DEMO_VIEW_TOML: &str = "\
-# visphere demo view: rectilinear, 90 degrees across 960 x 720, turned 30 degrees right
-k = 1.0
-width = 960
-height = 720
-fov_deg = 90.0
-yaw_deg = 30.0
-";
-/// The demo's equirectangular view.
-const DEMO_EQUIRECT_TOML: &str = "\
-# visphere demo view: the whole sphere, longitude across, latitude down
-projection = \"equirectangular\"
-width = 1024
-height = 512
-";
-
 /// Renders the test room through the 200-degree fisheye, then reprojects that picture into a
 /// rectilinear and an equirectangular view, checking the first against a direct render.
 fn demo_reproject(dir: &Path, lens: &Lens, engine: &Engine) -> anyhow::Result<()> {
     use glam::DVec3;
-    use visphere::io::view_file::load_view;
+    use visphere::io::view_file::{ViewFile, ViewProjection, load_view};
     use visphere::picture::{PackedImage, Picture};
     use visphere::sampling::Filter;
     use visphere::view::{Projection, View};
@@ -129,20 +114,37 @@ fn demo_reproject(dir: &Path, lens: &Lens, engine: &Engine) -> anyhow::Result<()
     let fisheye_path = dir.join("room-fisheye-200.png");
     write_picture(&fisheye_path, &image::DynamicImage::from(picture.to_rgba()))?;
     report(&fisheye_path, "the room through the 200-degree fisheye");
-    for (name, text, what) in [
+    let rectilinear = ViewFile {
+        projection: ViewProjection::Lens(LensFile {
+            k: Some(1.0),
+            width: Some(960),
+            height: Some(720),
+            fov_deg: Some(90.0),
+            ..LensFile::default()
+        }),
+        yaw_pitch_roll_deg: [30.0, 0.0, 0.0],
+    };
+    let equirectangular = ViewFile {
+        projection: ViewProjection::Equirectangular {
+            width: 1024,
+            height: 512,
+        },
+        yaw_pitch_roll_deg: [0.0; 3],
+    };
+    for (name, file, what) in [
         (
             "view-rectilinear",
-            DEMO_VIEW_TOML,
+            rectilinear,
             "rectilinear 90-degree view, turned 30 degrees right",
         ),
         (
             "view-equirectangular",
-            DEMO_EQUIRECT_TOML,
-            "equirectangular view of the whole sphere",
+            equirectangular,
+            "equirectangular view of the whole sphere, longitude across, latitude down",
         ),
     ] {
         let view_path = dir.join(format!("{name}.toml"));
-        write_text(&view_path, text)?;
+        file.write(&view_path, &format!("visphere demo view: {what}"))?;
         report(&view_path, "a view file (usable with --view)");
         let view = load_view(&view_path)?;
         let options = RemapOptions {

@@ -73,7 +73,11 @@ fn add_scaled(sum: &mut [f32; 4], c: [f32; 4], w: f32) {
     }
 }
 
-fn catmull_rom_weights(t: f32) -> [f32; 4] {
+/// The Catmull-Rom weights of the taps at offsets -1, 0, 1, 2 for fraction `t`:
+/// ½ (−t³ + 2t² − t, 3t³ − 5t² + 2, −3t³ + 4t² + t, t³ − t²), summing to 1 (the fast path uses
+/// these too).
+#[inline(always)]
+pub(crate) fn catmull_rom_weights(t: f32) -> [f32; 4] {
     let (t2, t3) = (t * t, t * t * t);
     [
         0.5 * (-t3 + 2.0 * t2 - t),
@@ -83,7 +87,9 @@ fn catmull_rom_weights(t: f32) -> [f32; 4] {
     ]
 }
 
-fn lanczos3_weight(x: f32) -> f32 {
+/// The Lanczos-3 weight L(x) = 3 sin(πx) sin(πx/3) / (πx)², 1 at x = 0, 0 for |x| >= 3 (the
+/// fast path computes the same from sine identities, tested against this).
+pub(crate) fn lanczos3_weight(x: f32) -> f32 {
     let ax = x.abs();
     if ax < 1e-6 {
         return 1.0;

@@ -159,6 +159,11 @@ impl GpuContext {
             .map_err(|e| Error::NoAdapter {
                 reason: format!("request_device: {e}"),
             })?;
+        // wgpu's default handler panics on an error no scope caught; visphere logs it instead
+        // (at error level, shown without -v), so a driver fault is reported, never an abort.
+        device.on_uncaptured_error(std::sync::Arc::new(|error: wgpu::Error| {
+            log::error!("GPU error outside a kernel's error scope: {error}");
+        }));
         let kernels = Kernels::default();
         Ok(GpuContext {
             instance,

@@ -15,35 +15,45 @@
 
 use std::path::{Path, PathBuf};
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::io::vector_map::read_vector_map;
 use crate::lens::{FovAxis, Lens, UniversalLens, VectorMapLens};
 
 /// The fields of a lens file, as written; [`LensFile::resolve`] checks them.
-#[derive(Clone, Debug, Default, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LensFile {
     /// "universal" (default) or "vector-map".
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub model: Option<String>,
     /// Universal model parameter.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub k: Option<f64>,
     /// Picture width in pixels.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub width: Option<u32>,
     /// Picture height in pixels.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub height: Option<u32>,
     /// Field of view in degrees along `fov_axis`.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub fov_deg: Option<f64>,
     /// Where `fov_deg` is measured.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub fov_axis: Option<FovAxis>,
     /// Focal length in pixels, instead of `fov_deg`.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub focal_px: Option<f64>,
     /// Principal point x (with `focal_px`; default (W − 1)/2).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub cx: Option<f64>,
     /// Principal point y (with `focal_px`; default (H − 1)/2).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub cy: Option<f64>,
     /// Vector-map file, relative to the lens file.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub path: Option<PathBuf>,
 }
 
@@ -83,6 +93,34 @@ fn is_vector_map_path(path: &Path) -> bool {
 }
 
 impl LensFile {
+    /// The file of a universal lens in its focal-length form (every parameter explicit).
+    #[must_use]
+    pub fn of_universal(lens: &UniversalLens) -> LensFile {
+        LensFile {
+            model: Some("universal".into()),
+            k: Some(lens.k),
+            width: Some(lens.width),
+            height: Some(lens.height),
+            focal_px: Some(lens.focal_px),
+            cx: Some(lens.cx),
+            cy: Some(lens.cy),
+            ..LensFile::default()
+        }
+    }
+
+    /// The file's TOML text, after `comment` (one `# ` line each, none if empty).
+    pub fn to_toml(&self, comment: &str) -> Result<String> {
+        let body = toml::to_string(self)
+            .map_err(|e| Error::Internal(format!("lens file to TOML: {e}")))?;
+        let header: String = comment.lines().map(|l| format!("# {l}\n")).collect();
+        Ok(header + &body)
+    }
+
+    /// Writes the file atomically (see [`LensFile::to_toml`]).
+    pub fn write(&self, path: &Path, comment: &str) -> Result<()> {
+        crate::io::atomic::write_text(path, &self.to_toml(comment)?)
+    }
+
     /// Checks the fields and builds the lens; `origin` names the file in errors and anchors a
     /// relative vector-map path.
     pub fn resolve(&self, origin: &Path) -> Result<Lens> {
@@ -172,5 +210,24 @@ impl LensFile {
         }
         .map_err(rename)?;
         Ok(Lens::Universal(lens))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_written_lens_file_reads_back_as_the_lens() {
+        let lens = UniversalLens::from_fov(-0.25, 230.0, FovAxis::Diagonal, 641, 479).unwrap();
+        let text = LensFile::of_universal(&lens)
+            .to_toml("a test lens")
+            .unwrap();
+        assert!(text.starts_with("# a test lens\n"), "{text}");
+        let back: LensFile = parse_toml(Path::new("t.toml"), &text).unwrap();
+        let Lens::Universal(read) = back.resolve(Path::new("t.toml")).unwrap() else {
+            panic!("a universal lens reads back as one");
+        };
+        assert_eq!(read, lens);
     }
 }

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! Reprojection maps in the conventions other tools use.
+//! Reprojection maps in the conventions other tools use, written and read back.
 //!
 //! | format | file | per output pixel | no source |
 //! |---|---|---|---|
@@ -138,4 +138,154 @@ pub fn read_st_map(path: &Path, source_width: u32, source_height: u32) -> Result
         source_height,
         coords,
     })
+}
+
+/// Reads an OpenCV `.npy` map (as [`write_opencv_npy`] writes it: little-endian float32 of shape
+/// (H, W, 2), C order) for a `source_width` x `source_height` picture; entries below −0.5 (the
+/// −10 of [`OPENCV_INVALID`], or any position left of the picture) have no source.
+pub fn read_opencv_npy(
+    path: &Path,
+    source_width: u32,
+    source_height: u32,
+) -> Result<ReprojectionMap> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let bad = |reason: &str| Error::format(path, format!("not a visphere .npy map: {reason}"));
+    if bytes.len() < 10 || &bytes[..8] != b"\x93NUMPY\x01\x00" {
+        return Err(bad("no NumPy 1.0 magic"));
+    }
+    let header_len = usize::from(u16::from_le_bytes([bytes[8], bytes[9]]));
+    let header = bytes
+        .get(10..10 + header_len)
+        .and_then(|h| std::str::from_utf8(h).ok())
+        .ok_or_else(|| bad("truncated header"))?;
+    if !header.contains("'descr': '<f4'") || !header.contains("'fortran_order': False") {
+        return Err(bad("needs little-endian float32 in C order"));
+    }
+    let dims: Vec<usize> = header
+        .split("'shape': (")
+        .nth(1)
+        .and_then(|s| s.split(')').next())
+        .map(|shape| {
+            shape
+                .split(',')
+                .filter_map(|d| d.trim().parse().ok())
+                .collect()
+        })
+        .unwrap_or_default();
+    let [height, width, 2] = dims[..] else {
+        return Err(bad("the shape is not (H, W, 2)"));
+    };
+    let data = &bytes[10 + header_len..];
+    let expected = width
+        .checked_mul(height)
+        .and_then(|n| n.checked_mul(8))
+        .ok_or_else(|| bad("the shape is too large"))?;
+    if data.len() != expected {
+        return Err(bad(&format!(
+            "{} bytes of data for a {width}x{height} map, expected {expected}",
+            data.len()
+        )));
+    }
+    let coords = data
+        .chunks_exact(8)
+        .map(|c| {
+            let x = f32::from_le_bytes([c[0], c[1], c[2], c[3]]);
+            let y = f32::from_le_bytes([c[4], c[5], c[6], c[7]]);
+            if x >= -0.5 && y >= -0.5 {
+                [x, y]
+            } else {
+                [REPROJECT_INVALID; 2]
+            }
+        })
+        .collect();
+    Ok(ReprojectionMap {
+        width: u32::try_from(width).map_err(|_| bad("too wide"))?,
+        height: u32::try_from(height).map_err(|_| bad("too tall"))?,
+        source_width,
+        source_height,
+        coords,
+    })
+}
+
+/// Reads the two 16-bit PGM maps of ffmpeg's `remap` filter written as `path` (see
+/// [`ffmpeg_map_paths`]) for a `source_width` x `source_height` picture: whole source pixels,
+/// [`FFMPEG_INVALID`] (or any value off the picture) for no source.
+pub fn read_ffmpeg_pgm(
+    path: &Path,
+    source_width: u32,
+    source_height: u32,
+) -> Result<ReprojectionMap> {
+    let (xs, ys) = ffmpeg_map_paths(path);
+    let (width, height, x_map) = read_pgm16(&xs)?;
+    let (y_width, y_height, y_map) = read_pgm16(&ys)?;
+    if (width, height) != (y_width, y_height) {
+        return Err(Error::format(
+            &ys,
+            format!(
+                "{y_width}x{y_height}, but {} is {width}x{height}",
+                xs.display()
+            ),
+        ));
+    }
+    let coords = x_map
+        .iter()
+        .zip(&y_map)
+        .map(|(&x, &y)| {
+            if u32::from(x) < source_width && u32::from(y) < source_height {
+                [f32::from(x), f32::from(y)]
+            } else {
+                [REPROJECT_INVALID; 2]
+            }
+        })
+        .collect();
+    Ok(ReprojectionMap {
+        width,
+        height,
+        source_width,
+        source_height,
+        coords,
+    })
+}
+
+/// A binary 16-bit PGM (`P5`, maxval 65535, big-endian samples).
+fn read_pgm16(path: &Path) -> Result<(u32, u32, Vec<u16>)> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let bad = |reason: &str| Error::format(path, format!("not a 16-bit PGM map: {reason}"));
+    // The header: four whitespace-separated fields, one whitespace byte after the last.
+    let mut fields = Vec::new();
+    let mut at = 0;
+    while fields.len() < 4 {
+        while bytes.get(at).is_some_and(u8::is_ascii_whitespace) {
+            at += 1;
+        }
+        let start = at;
+        while bytes.get(at).is_some_and(|b| !b.is_ascii_whitespace()) {
+            at += 1;
+        }
+        if start == at {
+            return Err(bad("truncated header"));
+        }
+        fields.push(String::from_utf8_lossy(&bytes[start..at]).into_owned());
+    }
+    let data = bytes.get(at + 1..).ok_or_else(|| bad("no samples"))?;
+    let number = |s: &str| {
+        s.parse::<u32>()
+            .map_err(|_| bad("the size is not a number"))
+    };
+    if fields[0] != "P5" || fields[3] != "65535" {
+        return Err(bad("needs P5 with maxval 65535"));
+    }
+    let (width, height) = (number(&fields[1])?, number(&fields[2])?);
+    let expected = u64::from(width) * u64::from(height) * 2;
+    if data.len() as u64 != expected {
+        return Err(bad(&format!(
+            "{} bytes of samples for {width}x{height}, expected {expected}",
+            data.len()
+        )));
+    }
+    let samples = data
+        .chunks_exact(2)
+        .map(|c| u16::from_be_bytes([c[0], c[1]]))
+        .collect();
+    Ok((width, height, samples))
 }

@@ -72,6 +72,59 @@ pub struct FaceMarker {
     pub id: String,
 }
 
+/// A view file to write: a lens (or the whole sphere, equirectangular) and yaw, pitch and roll.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ViewFile {
+    /// The view's projection.
+    pub projection: ViewProjection,
+    /// Yaw, pitch and roll in degrees (see [`crate::view`]).
+    pub yaw_pitch_roll_deg: [f64; 3],
+}
+
+/// The projection of a [`ViewFile`].
+#[derive(Clone, Debug, PartialEq)]
+pub enum ViewProjection {
+    /// A lens file's keys, verbatim.
+    Lens(LensFile),
+    /// Longitude across `width`, latitude down `height`.
+    Equirectangular {
+        /// Width in pixels.
+        width: u32,
+        /// Height in pixels.
+        height: u32,
+    },
+}
+
+impl ViewFile {
+    /// The file's TOML text, after `comment` (one `# ` line each); zero angles are left out.
+    pub fn to_toml(&self, comment: &str) -> Result<String> {
+        let mut text: String = comment.lines().map(|l| format!("# {l}\n")).collect();
+        match &self.projection {
+            ViewProjection::Lens(lens) => text.push_str(
+                &toml::to_string(lens)
+                    .map_err(|e| Error::Internal(format!("view file to TOML: {e}")))?,
+            ),
+            ViewProjection::Equirectangular { width, height } => text.push_str(&format!(
+                "projection = \"equirectangular\"\nwidth = {width}\nheight = {height}\n"
+            )),
+        }
+        for (key, angle) in ["yaw_deg", "pitch_deg", "roll_deg"]
+            .into_iter()
+            .zip(self.yaw_pitch_roll_deg)
+        {
+            if angle != 0.0 {
+                text.push_str(&format!("{key} = {}\n", toml::Value::Float(angle)));
+            }
+        }
+        Ok(text)
+    }
+
+    /// Writes the file atomically (see [`ViewFile::to_toml`]).
+    pub fn write(&self, path: &Path, comment: &str) -> Result<()> {
+        crate::io::atomic::write_text(path, &self.to_toml(comment)?)
+    }
+}
+
 /// Reads a view file (see the module docs).
 pub fn load_view(path: &Path) -> Result<View> {
     let text = read_text(path)?;
@@ -233,4 +286,44 @@ fn face_marker_rotation(poses: &Path, id: &str) -> Result<DMat3> {
     // The rotation's first column is the marker's x axis in the camera frame.
     facing_rotation(pose.translation, pose.rotation.x_axis)
         .ok_or_else(|| Error::format(poses, format!("quad \"{id}\" is at the camera's centre")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lens::{FovAxis, UniversalLens};
+
+    #[test]
+    fn written_view_files_read_back_as_the_view() {
+        let dir = tempfile::tempdir().unwrap();
+        let lens = UniversalLens::from_fov(1.0, 90.0, FovAxis::Horizontal, 96, 72).unwrap();
+        for (file, projection) in [
+            (
+                ViewProjection::Lens(LensFile::of_universal(&lens)),
+                Projection::Universal(lens),
+            ),
+            (
+                ViewProjection::Equirectangular {
+                    width: 64,
+                    height: 32,
+                },
+                Projection::Equirectangular {
+                    width: 64,
+                    height: 32,
+                },
+            ),
+        ] {
+            let path = dir.path().join("view.toml");
+            let _ = std::fs::remove_file(&path);
+            let view_file = ViewFile {
+                projection: file,
+                yaw_pitch_roll_deg: [30.0, -10.0, 0.0],
+            };
+            view_file.write(&path, "a test view").unwrap();
+            let view = load_view(&path).unwrap();
+            assert_eq!(view.projection, projection);
+            let expected = View::yaw_pitch_roll(30.0, -10.0, 0.0);
+            assert!((view.rotation - expected).abs_diff_eq(DMat3::ZERO, 1e-12));
+        }
+    }
 }

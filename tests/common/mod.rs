@@ -3,6 +3,7 @@
 #![allow(dead_code, reason = "each test binary uses a different subset")]
 
 pub(crate) mod cli;
+pub(crate) mod compare;
 
 use std::sync::OnceLock;
 

@@ -7,23 +7,12 @@
 //! w = ½ (-t³ + 2t² - t,  3t³ - 5t² + 2,  -3t³ + 4t² + t,  t³ - t²)
 //! ```
 //!
-//! (summing to 1, so no normalisation, as in the twin), through `separable.rs`; within 1 LSB of
-//! the twin (f32 rounding in another order).
+//! (summing to 1, so no normalisation, as in the twin; the weights are the spec's own function),
+//! through `separable.rs`; within 1 LSB of the twin (f32 rounding in another order).
 
 use super::Source;
 use super::separable::separable;
-
-/// The Catmull-Rom weights of the taps at offsets -1, 0, 1, 2 for fraction `t`.
-#[inline(always)]
-fn weights(t: f32) -> [f32; 4] {
-    let (t2, t3) = (t * t, t * t * t);
-    [
-        0.5 * (-t3 + 2.0 * t2 - t),
-        0.5 * (3.0 * t3 - 5.0 * t2 + 2.0),
-        0.5 * (-3.0 * t3 + 4.0 * t2 + t),
-        0.5 * (t3 - t2),
-    ]
-}
+use crate::cpu::sampling::catmull_rom_weights as weights;
 
 /// The source at (x, y), inside the picture's domain, through Catmull-Rom, packed RGBA8.
 #[inline(always)]

@@ -93,18 +93,7 @@ pub(super) fn lanczos3<const AVX2: bool>(source: Source<'_>, x: f32, y: f32) -> 
 mod tests {
     use super::*;
 
-    /// The twin's weight, as `lanczos3_weight` in src/cpu/sampling.rs.
-    fn direct(x: f32) -> f32 {
-        let ax = x.abs();
-        if ax < 1e-6 {
-            return 1.0;
-        }
-        if ax >= 3.0 {
-            return 0.0;
-        }
-        let px = PI * x;
-        3.0 * px.sin() * (px / 3.0).sin() / (px * px)
-    }
+    use crate::cpu::sampling::lanczos3_weight as direct;
 
     #[test]
     fn weights_from_the_identities_match_the_direct_formula() {
