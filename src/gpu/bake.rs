@@ -90,20 +90,12 @@ impl<'a> GpuBake<'a> {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         });
         let band = ResultBuffer::new(context, LABEL, band_bytes);
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("visphere.bake.bind_group"),
-            layout: &context.bake_kernel()?.layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: params.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: band.storage().as_entire_binding(),
-                },
-            ],
-        });
+        let bind_group = super::bind_buffers(
+            device,
+            "visphere.bake.bind_group",
+            &context.bake_kernel()?.layout,
+            &[&params, band.storage()],
+        );
         Ok(GpuBake {
             context,
             pipeline: &context.bake_kernel()?.pipeline,

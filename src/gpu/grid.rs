@@ -57,20 +57,8 @@ impl GridKernel {
             usage: wgpu::BufferUsages::UNIFORM,
         });
         let output = ResultBuffer::new(context, self.label, out_bytes);
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some(self.label),
-            layout: &self.layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: uniform.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: output.storage().as_entire_binding(),
-                },
-            ],
-        });
+        let bind_group =
+            super::bind_buffers(device, self.label, &self.layout, &[&uniform, output.storage()]);
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some(self.label),
         });

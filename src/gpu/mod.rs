@@ -57,6 +57,29 @@ pub(crate) struct Kernels {
     scene: OnceLock<grid::GridKernel>,
 }
 
+/// A bind group of `buffers` at bindings 0, 1, 2, ... of `layout` (the kernels that take only
+/// buffers: bake, pose, reproject, scene).
+pub(crate) fn bind_buffers(
+    device: &wgpu::Device,
+    label: &str,
+    layout: &wgpu::BindGroupLayout,
+    buffers: &[&wgpu::Buffer],
+) -> wgpu::BindGroup {
+    let entries: Vec<wgpu::BindGroupEntry<'_>> = buffers
+        .iter()
+        .zip(0u32..)
+        .map(|(buffer, binding)| wgpu::BindGroupEntry {
+            binding,
+            resource: buffer.as_entire_binding(),
+        })
+        .collect();
+    device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some(label),
+        layout,
+        entries: &entries,
+    })
+}
+
 /// The value in `cell`, built by `build` on first use. Two threads asking at once may both
 /// build it; one result is kept.
 fn built<T>(cell: &OnceLock<T>, build: impl FnOnce() -> Result<T>) -> Result<&T> {

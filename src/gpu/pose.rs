@@ -98,24 +98,12 @@ pub fn pose(
         mapped_at_creation: false,
     });
     let output = ResultBuffer::new(context, LABEL, record_bytes);
-    let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some("visphere.pose.bind_group"),
-        layout: &context.pose_kernel()?.layout,
-        entries: &[
-            wgpu::BindGroupEntry {
-                binding: 0,
-                resource: params.as_entire_binding(),
-            },
-            wgpu::BindGroupEntry {
-                binding: 1,
-                resource: input.as_entire_binding(),
-            },
-            wgpu::BindGroupEntry {
-                binding: 2,
-                resource: output.storage().as_entire_binding(),
-            },
-        ],
-    });
+    let bind_group = super::bind_buffers(
+        device,
+        "visphere.pose.bind_group",
+        &context.pose_kernel()?.layout,
+        &[&params, &input, output.storage()],
+    );
     let any_lens = Lens::Universal(*lens);
     let mut results = Vec::with_capacity(quads.len());
     for chunk in quads.chunks(chunk_quads) {
