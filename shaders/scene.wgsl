@@ -1,8 +1,9 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-// Renders the test scene through any view: a 4 m cube room around the camera, each wall tinted
-// and covered in a smooth checker (period 0.5 m), with a 0.6 m square marker (black border, a
-// 4 x 4 code of black and white cells) on the front wall (z = +2 m). Ground truth for
-// reprojection tests and the demo: the same scene can be rendered through any lens or view.
+// Renders a test scene through any view, N x N rays a pixel: `room`, a 4 m cube room around the
+// camera, each wall tinted and covered in a smooth checker (period 0.5 m), with a 0.6 m square
+// marker (black border, a 4 x 4 code of black and white cells) on the front wall (z = +2 m);
+// `markers`, the room with a marker on each wall; `checker`, sharp 10-degree cells of longitude
+// and latitude. Ground truth for rendering tests, reprojection tests and the demo.
 //
 // CPU twin: src/cpu/scene.rs (also its definition of the scene). Host side: src/gpu/scene.rs.
 
@@ -20,7 +21,13 @@ struct SceneParams {
     output_size: vec2<u32>,
     // 0 universal-model view, 1 equirectangular.
     view_kind: u32,
+    // 0 room, 1 markers, 2 checker (`SceneKind` in scene.rs).
+    scene_kind: u32,
+    // N: N x N rays a pixel.
+    supersample: u32,
     pad0: u32,
+    pad1: u32,
+    pad2: u32,
 }
 
 @group(0) @binding(0) var<uniform> params: SceneParams;
@@ -30,8 +37,31 @@ const PI: f32 = 3.14159265358979;
 const ROOM_HALF: f32 = 2.0;
 const CHECKER_PERIOD: f32 = 0.5;
 const MARKER_HALF: f32 = 0.3;
-// The marker's 4 x 4 code, row-major from the top-left, 1 = white (`MARKER_CODE` in scene.rs).
-const MARKER_CODE: u32 = 0x9A5Cu;
+const CHECKER_CELL_DEG: f32 = 10.0;
+
+// A marker on a wall: 4 x 4 code (row-major from the top-left, 1 = white) and its x and y axes
+// in the room (`MARKER_WALLS` in scene.rs, face by face).
+struct MarkerWall {
+    present: bool,
+    code: u32,
+    x_axis: vec3<f32>,
+    y_axis: vec3<f32>,
+}
+
+fn marker_on(face: u32, scene_kind: u32) -> MarkerWall {
+    let y_down = vec3<f32>(0.0, 1.0, 0.0);
+    if face == 4u {
+        return MarkerWall(scene_kind <= 1u, 0x9A5Cu, vec3<f32>(1.0, 0.0, 0.0), y_down);
+    }
+    let present = scene_kind == 1u;
+    switch face {
+        case 5u: { return MarkerWall(present, 0x6C93u, vec3<f32>(-1.0, 0.0, 0.0), y_down); }
+        case 0u: { return MarkerWall(present, 0x3A65u, vec3<f32>(0.0, 0.0, -1.0), y_down); }
+        case 1u: { return MarkerWall(present, 0xC5A3u, vec3<f32>(0.0, 0.0, 1.0), y_down); }
+        case 2u: { return MarkerWall(present, 0x5E21u, vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 0.0, -1.0)); }
+        default: { return MarkerWall(present, 0x87B4u, vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 0.0, 1.0)); }
+    }
+}
 
 fn wall_tint(face: u32) -> vec3<f32> {
     switch face {
@@ -44,8 +74,17 @@ fn wall_tint(face: u32) -> vec3<f32> {
     }
 }
 
-// Colour seen along unit ray d from point o inside the room.
-fn scene_colour(o: vec3<f32>, d: vec3<f32>) -> vec3<f32> {
+// Colour of the checker scene along unit ray d.
+fn checker_colour(d: vec3<f32>) -> vec3<f32> {
+    // atan2 for both angles: well conditioned at the poles, where asin(-y) is not.
+    let lon = degrees(precise_atan2(d.x, d.z));
+    let lat = degrees(precise_atan2(-d.y, length(d.xz)));
+    let parity = i32(floor(lon / CHECKER_CELL_DEG) + floor(lat / CHECKER_CELL_DEG));
+    return vec3<f32>(select(0.9, 0.1, (parity & 1) == 0));
+}
+
+// Colour seen along unit ray d from point o inside the room, with the scene's markers.
+fn scene_colour(o: vec3<f32>, d: vec3<f32>, scene_kind: u32) -> vec3<f32> {
     let bounds = select(vec3<f32>(-ROOM_HALF), vec3<f32>(ROOM_HALF), d > vec3<f32>(0.0));
     let t = (bounds - o) / d;
     var hit_t = t.x;
@@ -69,25 +108,23 @@ fn scene_colour(o: vec3<f32>, d: vec3<f32>) -> vec3<f32> {
         positive = d.z > 0.0;
     }
     let face = axis * 2u + select(1u, 0u, positive);
-    if face == 4u && abs(uv.x) < MARKER_HALF && abs(uv.y) < MARKER_HALF {
+    let marker = marker_on(face, scene_kind);
+    let m = vec2<f32>(dot(p, marker.x_axis), dot(p, marker.y_axis));
+    if marker.present && abs(m.x) < MARKER_HALF && abs(m.y) < MARKER_HALF {
         // Marker: a one-cell black border around the 4 x 4 code, 6 x 6 cells in all.
-        let cell = vec2<i32>(floor((uv + vec2<f32>(MARKER_HALF)) / (2.0 * MARKER_HALF) * 6.0));
+        let cell = vec2<i32>(floor((m + vec2<f32>(MARKER_HALF)) / (2.0 * MARKER_HALF) * 6.0));
         if cell.x == 0 || cell.y == 0 || cell.x == 5 || cell.y == 5 {
             return vec3<f32>(0.05);
         }
         let bit = u32((cell.y - 1) * 4 + (cell.x - 1));
-        return select(vec3<f32>(0.05), vec3<f32>(0.95), ((MARKER_CODE >> (15u - bit)) & 1u) == 1u);
+        return select(vec3<f32>(0.05), vec3<f32>(0.95), ((marker.code >> (15u - bit)) & 1u) == 1u);
     }
     let wave = sin(2.0 * PI * uv.x / CHECKER_PERIOD) * sin(2.0 * PI * uv.y / CHECKER_PERIOD);
     return wall_tint(face) * (0.6 + 0.35 * wave);
 }
 
-@compute @workgroup_size(16, 16)
-fn main(@builtin(global_invocation_id) id: vec3<u32>) {
-    if id.x >= params.output_size.x || id.y >= params.output_size.y {
-        return;
-    }
-    let pixel = vec2<f32>(id.xy);
+// The view's ray of pixel position `pixel`, turned into the room.
+fn room_ray(pixel: vec2<f32>) -> LensRay {
     var ray = LensRay(vec3<f32>(0.0), false);
     if params.view_kind == 1u {
         let lon = ((pixel.x + 0.5) / f32(params.output_size.x) * 2.0 - 1.0) * PI;
@@ -96,10 +133,37 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     } else {
         ray = universal_pixel_to_direction(params.view_lens, pixel);
     }
+    let d = ray.direction;
+    ray.direction = normalize(vec3<f32>(dot(params.row0.xyz, d), dot(params.row1.xyz, d), dot(params.row2.xyz, d)));
+    return ray;
+}
+
+@compute @workgroup_size(16, 16)
+fn main(@builtin(global_invocation_id) id: vec3<u32>) {
+    if id.x >= params.output_size.x || id.y >= params.output_size.y {
+        return;
+    }
+    let n = max(params.supersample, 1u);
+    var sum = vec3<f32>(0.0);
+    var inside = 0u;
+    for (var j = 0u; j < n; j++) {
+        for (var i = 0u; i < n; i++) {
+            let offset = (vec2<f32>(f32(i), f32(j)) + 0.5) / f32(n) - 0.5;
+            let ray = room_ray(vec2<f32>(id.xy) + offset);
+            if ray.valid {
+                if params.scene_kind == 2u {
+                    sum += checker_colour(ray.direction);
+                } else {
+                    sum += scene_colour(params.camera.xyz, ray.direction, params.scene_kind);
+                }
+                inside += 1u;
+            }
+        }
+    }
+    // Colour averaged over the rays inside the view's domain, alpha their share.
     var colour = vec4<f32>(0.0);
-    if ray.valid {
-        let d = normalize(vec3<f32>(dot(params.row0.xyz, ray.direction), dot(params.row1.xyz, ray.direction), dot(params.row2.xyz, ray.direction)));
-        colour = vec4<f32>(scene_colour(params.camera.xyz, d), 1.0);
+    if inside > 0u {
+        colour = vec4<f32>(sum / f32(inside), f32(inside) / f32(n * n));
     }
     output_pixels[id.y * params.output_size.x + id.x] = pack4x8unorm(colour);
 }

@@ -45,6 +45,7 @@ use crate::picture::{FloatImage, PackedImage, Picture};
 use crate::pose::batch::BatchResult;
 use crate::pose::{MarkerSize, PoseMethod};
 use crate::sampling::{Background, Filter};
+use crate::scene::SceneKind;
 use crate::view::{ReprojectionMap, View};
 
 /// With `--device auto`, pose batches at least this large go to the GPU kernel; smaller ones
@@ -474,17 +475,42 @@ impl Engine {
         }
     }
 
-    /// The test scene ([`crate::cpu::scene`]) through `view` from `camera` (room frame, metres).
-    pub fn render_scene(&self, view: &View, camera: DVec3) -> Result<Ran<PackedImage>> {
-        let cpu = || Ran::on(RanOn::CpuSpec, crate::cpu::scene::scene(view, camera));
+    /// A test scene ([`crate::cpu::scene`]) through `view` from `camera` (room frame, metres),
+    /// `supersample` x `supersample` rays a pixel.
+    pub fn render_scene(
+        &self,
+        view: &View,
+        kind: SceneKind,
+        camera: DVec3,
+        supersample: u32,
+    ) -> Result<Ran<PackedImage>> {
+        let cpu = || {
+            Ran::on(
+                RanOn::CpuSpec,
+                crate::cpu::scene::render(view, kind, camera, supersample),
+            )
+        };
         match &self.gpu {
             Some(gpu) => self.on_gpu_or_cpu(
-                crate::gpu::scene::scene(gpu, view, camera),
+                crate::gpu::scene::render(gpu, view, kind, camera, supersample),
                 cpu,
                 "the scene is rendered",
             ),
             None => Ok(cpu()),
         }
+    }
+
+    /// An equirectangular environment picture seen through `view`, sampled with the shared
+    /// filters at its own depth. The map is computed on the CPU (the reprojection kernel takes a
+    /// universal input lens, rule 3); the sampling follows the remap's rule.
+    pub fn render_environment(
+        &self,
+        environment: &Picture,
+        view: &View,
+        options: RemapOptions,
+    ) -> Result<Ran<Picture>> {
+        let map = crate::cpu::reproject::environment_map(view, environment.size());
+        self.remapper_with_map(map, options).remap(environment)
     }
 }
 

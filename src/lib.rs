@@ -27,6 +27,7 @@ pub mod pose;
 pub mod preview;
 pub mod quad;
 pub mod sampling;
+pub mod scene;
 pub mod view;
 
 pub use error::{Error, Result};

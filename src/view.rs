@@ -81,6 +81,20 @@ impl View {
         }
     }
 
+    /// The pixel where a ray of the view's own frame (not turned by its rotation) lands, or
+    /// `None` outside its domain.
+    #[must_use]
+    pub fn pixel_of_view_ray(&self, ray: DVec3) -> Option<DVec2> {
+        match self.projection {
+            Projection::Universal(lens) => lens
+                .direction_to_pixel(ray)
+                .filter(|p| lens.contains_pixel(*p)),
+            Projection::Equirectangular { width, height } => {
+                (ray.length_squared() > 0.0).then(|| equirectangular_pixel(ray, width, height))
+            }
+        }
+    }
+
     /// The input-camera ray of output pixel `pixel`, or `None` outside the view's domain.
     #[must_use]
     pub fn input_ray(&self, pixel: DVec2) -> Option<DVec3> {
@@ -100,6 +114,19 @@ pub fn equirectangular_ray(pixel: DVec2, width: u32, height: u32) -> DVec3 {
     let lon = ((pixel.x + 0.5) / f64::from(width) * 2.0 - 1.0) * std::f64::consts::PI;
     let lat = (0.5 - (pixel.y + 0.5) / f64::from(height)) * std::f64::consts::PI;
     DVec3::new(lat.cos() * lon.sin(), -lat.sin(), lat.cos() * lon.cos())
+}
+
+/// The pixel of `ray` (any length, not zero) in a `width` x `height` equirectangular picture:
+/// the inverse of [`equirectangular_ray`], x = (λ/π + 1)/2·W − ½, y = (½ − φ/π)·H − ½.
+#[must_use]
+pub fn equirectangular_pixel(ray: DVec3, width: u32, height: u32) -> DVec2 {
+    let d = ray.normalize_or_zero();
+    let lon = d.x.atan2(d.z);
+    let lat = (-d.y).clamp(-1.0, 1.0).asin();
+    DVec2::new(
+        (lon / std::f64::consts::PI + 1.0) / 2.0 * f64::from(width) - 0.5,
+        (0.5 - lat / std::f64::consts::PI) * f64::from(height) - 0.5,
+    )
 }
 
 /// Map entry of an output pixel with no source (`REPROJECT_INVALID` in the WGSL kernels).

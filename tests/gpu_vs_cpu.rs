@@ -476,38 +476,61 @@ const SCENE_TOLERANCE: common::compare::Tolerance = common::compare::Tolerance {
     max_share_beyond: 0.0005,
 };
 
+/// The sharp cells of the checker scene and the markers' edges: a ray on an edge may fall on
+/// the other side in f32, so a few pixels there differ by a whole shade (on lavapipe 10 of
+/// 262,144 for the markers at 2 x 2 rays, none for the checker).
+const SHARP_SCENE_TOLERANCE: common::compare::Tolerance = common::compare::Tolerance {
+    max_lsb: 1,
+    max_share_beyond: 0.0005,
+};
+
 #[test]
 fn scene_matches_cpu() {
     use glam::DVec3;
+    use visphere::scene::SceneKind;
     use visphere::view::{Projection, View};
     let Some(gpu) = common::gpu() else { return };
     let camera = DVec3::new(0.2, -0.1, 0.3);
-    for view in [
-        View::from_yaw_pitch_roll(
-            Projection::Universal(
-                UniversalLens::from_fov(0.0, 200.0, FovAxis::Horizontal, 512, 512).unwrap(),
-            ),
-            0.0,
-            0.0,
-            0.0,
+    let fisheye = View::from_yaw_pitch_roll(
+        Projection::Universal(
+            UniversalLens::from_fov(0.0, 200.0, FovAxis::Horizontal, 512, 512).unwrap(),
         ),
-        View::from_yaw_pitch_roll(
-            Projection::Equirectangular {
-                width: 512,
-                height: 256,
-            },
-            15.0,
-            0.0,
-            0.0,
+        0.0,
+        0.0,
+        0.0,
+    );
+    let equirectangular = View::from_yaw_pitch_roll(
+        Projection::Equirectangular {
+            width: 512,
+            height: 256,
+        },
+        15.0,
+        0.0,
+        0.0,
+    );
+    for (view, kind, supersample, tolerance) in [
+        (fisheye, SceneKind::Room, 1, SCENE_TOLERANCE),
+        (equirectangular, SceneKind::Room, 1, SCENE_TOLERANCE),
+        (fisheye, SceneKind::Markers, 2, SHARP_SCENE_TOLERANCE),
+        (
+            equirectangular,
+            SceneKind::Checker,
+            1,
+            SHARP_SCENE_TOLERANCE,
         ),
+        (fisheye, SceneKind::Checker, 3, SHARP_SCENE_TOLERANCE),
     ] {
-        let spec = visphere::cpu::scene::scene(&view, camera);
-        let on_gpu = visphere::gpu::scene::scene(gpu, &view, camera).unwrap();
+        let spec = visphere::cpu::scene::render(&view, kind, camera, supersample);
+        let on_gpu = visphere::gpu::scene::render(gpu, &view, kind, camera, supersample).unwrap();
         common::compare::assert_pictures_close(
-            &format!("scene-{}x{}", view.width(), view.height()),
+            &format!(
+                "scene-{kind:?}-{}x{}-x{supersample}",
+                view.width(),
+                view.height()
+            ),
             &on_gpu,
             &spec,
-            SCENE_TOLERANCE,
+            tolerance,
         );
     }
 }

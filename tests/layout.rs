@@ -403,7 +403,9 @@ fn scene_params_round_trip() {
         camera: [0.1, 0.2, 0.3, 0.0],
         output_size: [64, 48],
         view_kind: 1,
-        pad0: 9,
+        scene_kind: 2,
+        supersample: 3,
+        pad: [7, 8, 9],
     };
     let probe_source = r#"
 @compute @workgroup_size(1)
@@ -428,13 +430,17 @@ fn probe() {
     output_pixels[24] = p.output_size.x;
     output_pixels[25] = p.output_size.y;
     output_pixels[26] = p.view_kind;
-    output_pixels[27] = p.pad0;
+    output_pixels[27] = p.scene_kind;
+    output_pixels[28] = p.supersample;
+    output_pixels[29] = p.pad0;
+    output_pixels[30] = p.pad1;
+    output_pixels[31] = p.pad2;
 }
 "#;
-    let Some(words) = probe("scene", probe_source, bytemuck::bytes_of(&params), 1, 28) else {
+    let Some(words) = probe("scene", probe_source, bytemuck::bytes_of(&params), 1, 32) else {
         return;
     };
-    assert_eq!(std::mem::size_of::<SceneParamsGpu>(), 112);
+    assert_eq!(std::mem::size_of::<SceneParamsGpu>(), 128);
     assert_eq!(
         words,
         bytemuck::cast_slice::<_, u32>(bytemuck::bytes_of(&params))

@@ -14,6 +14,7 @@ use visphere::io::lens_file::LensFile;
 use visphere::io::vector_map::{MapPrecision, write_vector_map};
 use visphere::lens::{FovAxis, Lens, UniversalLens, VectorMapLens};
 use visphere::preview::vector_map_preview;
+use visphere::scene::SceneKind;
 
 use super::Exit;
 
@@ -105,7 +106,7 @@ fn demo_reproject(dir: &Path, lens: &Lens, engine: &Engine) -> anyhow::Result<()
         rotation: glam::DMat3::IDENTITY,
     };
     let render = |view: &View| -> anyhow::Result<PackedImage> {
-        Ok(engine.render_scene(view, camera)?.value)
+        Ok(engine.render_scene(view, SceneKind::Room, camera, 1)?.value)
     };
     println!(
         "reproject: a room of checkered walls with a marker, seen through the fisheye, reprojected:"

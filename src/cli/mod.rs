@@ -11,6 +11,7 @@ mod info;
 mod pose;
 mod rectify;
 mod rectify_quad;
+mod render;
 
 use std::process::ExitCode;
 
@@ -89,6 +90,8 @@ enum Command {
     RectifyQuad(rectify_quad::RectifyQuadArgs),
     /// The focal length, field of view and aspect ratio that a rectangle's corners imply.
     Focal(focal::FocalArgs),
+    /// Render a test scene or an environment picture through any view, with ground truth.
+    Render(render::RenderArgs),
     /// Run the main job on built-in data and write the outputs under demo-out/.
     Demo(demo::DemoArgs),
 }
@@ -105,6 +108,7 @@ pub(crate) fn run() -> anyhow::Result<Exit> {
         Command::Rectify(args) => rectify::run(&args, &open_engine(device)?),
         Command::RectifyQuad(args) => rectify_quad::run(&args, &open_engine(device)?),
         Command::Focal(args) => focal::run(&args),
+        Command::Render(args) => render::run(&args, &open_engine(device)?),
         Command::Demo(args) => demo::run(&args, &open_engine(device)?),
     }
 }

@@ -1,25 +1,19 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! CPU twin of `shaders/scene.wgsl`, and the test scene's definition: a 4 m cube room around the
-//! camera (OpenCV frame: x right, y down, z forward), each wall tinted and covered in a smooth
-//! checker of period 0.5 m, with a 0.6 m square marker (black border, 4 x 4 code) centred on the
-//! front wall z = +2 m. Rendered through any view; pixels outside the view's domain are
-//! transparent. Rows in parallel; f64 rays, f32 colours.
+//! CPU twin of `shaders/scene.wgsl`: the test scenes defined in [`crate::scene`], rendered
+//! through any view, N x N rays a pixel at offsets ((i + ½)/N − ½, (j + ½)/N − ½); the colour is
+//! averaged over the rays inside the view's domain and alpha is their share (0 outside). Rows in
+//! parallel; f64 rays, f32 colours.
 
 use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 
 use super::sampling::pack;
 use crate::picture::PackedImage;
+use crate::scene::{
+    CHECKER_CELL_DEG, CHECKER_PERIOD, CHECKER_SHADES, MARKER_HALF, MarkerWall, ROOM_HALF,
+    SceneKind, scene_markers,
+};
 use crate::view::View;
-
-/// Half the room's side, metres (`ROOM_HALF` in scene.wgsl).
-pub const ROOM_HALF: f64 = 2.0;
-/// Checker period on the walls, metres.
-pub const CHECKER_PERIOD: f64 = 0.5;
-/// Half the marker's side, metres.
-pub const MARKER_HALF: f64 = 0.3;
-/// The marker's 4 x 4 code, row-major from the top-left, 1 = white.
-pub const MARKER_CODE: u32 = 0x9A5C;
 
 fn wall_tint(face: usize) -> [f64; 3] {
     [
@@ -32,9 +26,25 @@ fn wall_tint(face: usize) -> [f64; 3] {
     ][face.min(5)]
 }
 
-/// The colour seen along unit ray `d` from `o` inside the room.
+/// The colour of `kind` seen along unit ray `d` from `o` inside the room.
+#[must_use]
+pub fn colour_of(kind: SceneKind, o: DVec3, d: DVec3) -> [f64; 3] {
+    if kind == SceneKind::Checker {
+        let lon = d.x.atan2(d.z).to_degrees();
+        let lat = (-d.y).atan2(d.x.hypot(d.z)).to_degrees();
+        let parity = ((lon / CHECKER_CELL_DEG).floor() + (lat / CHECKER_CELL_DEG).floor()) as i64;
+        return [CHECKER_SHADES[parity.rem_euclid(2) as usize]; 3];
+    }
+    room_colour(o, d, scene_markers(kind))
+}
+
+/// The colour seen along unit ray `d` from `o` inside the room (the `room` scene).
 #[must_use]
 pub fn scene_colour(o: DVec3, d: DVec3) -> [f64; 3] {
+    room_colour(o, d, scene_markers(SceneKind::Room))
+}
+
+fn room_colour(o: DVec3, d: DVec3, markers: &[MarkerWall]) -> [f64; 3] {
     let bound = |c: f64| if c > 0.0 { ROOM_HALF } else { -ROOM_HALF };
     let t = (DVec3::new(bound(d.x), bound(d.y), bound(d.z)) - o) / d;
     let (mut hit, mut axis) = (t.x, 0);
@@ -51,38 +61,67 @@ pub fn scene_colour(o: DVec3, d: DVec3) -> [f64; 3] {
         _ => (DVec2::new(p.x, p.y), d.z > 0.0),
     };
     let face = axis * 2 + usize::from(!positive);
-    if face == 4 && uv.x.abs() < MARKER_HALF && uv.y.abs() < MARKER_HALF {
-        let cell = ((uv + DVec2::splat(MARKER_HALF)) / (2.0 * MARKER_HALF) * 6.0).floor();
-        let (cx, cy) = (cell.x as i32, cell.y as i32);
-        if cx == 0 || cy == 0 || cx == 5 || cy == 5 {
-            return [0.05; 3];
+    if let Some(marker) = markers.iter().find(|m| m.face == face) {
+        // The marker's own coordinates of the hit, along its axes.
+        let m = DVec2::new(
+            p.dot(DVec3::from_array(marker.x_axis)),
+            p.dot(DVec3::from_array(marker.y_axis)),
+        );
+        if m.x.abs() < MARKER_HALF && m.y.abs() < MARKER_HALF {
+            let cell = ((m + DVec2::splat(MARKER_HALF)) / (2.0 * MARKER_HALF) * 6.0).floor();
+            let (cx, cy) = (cell.x as i32, cell.y as i32);
+            if cx == 0 || cy == 0 || cx == 5 || cy == 5 {
+                return [0.05; 3];
+            }
+            let bit = ((cy - 1) * 4 + (cx - 1)) as u32;
+            return if (marker.code >> (15 - bit)) & 1 == 1 {
+                [0.95; 3]
+            } else {
+                [0.05; 3]
+            };
         }
-        let bit = ((cy - 1) * 4 + (cx - 1)) as u32;
-        return if (MARKER_CODE >> (15 - bit)) & 1 == 1 {
-            [0.95; 3]
-        } else {
-            [0.05; 3]
-        };
     }
     let tau = std::f64::consts::TAU;
     let wave = (tau * uv.x / CHECKER_PERIOD).sin() * (tau * uv.y / CHECKER_PERIOD).sin();
     wall_tint(face).map(|c| c * (0.6 + 0.35 * wave))
 }
 
-/// The scene through `view`, from camera position `camera` (metres, room frame); the view's
-/// rotation takes its rays to room rays.
+/// The room scene through `view`, from camera position `camera` (metres, room frame), one ray
+/// a pixel; the view's rotation takes its rays to room rays.
 #[must_use]
 pub fn scene(view: &View, camera: DVec3) -> PackedImage {
+    render(view, SceneKind::Room, camera, 1)
+}
+
+/// `kind` through `view` from `camera`, `supersample` x `supersample` rays a pixel (module docs).
+#[must_use]
+pub fn render(view: &View, kind: SceneKind, camera: DVec3, supersample: u32) -> PackedImage {
     let (width, height) = (view.width(), view.height());
+    let n = supersample.max(1);
     let mut pixels = vec![0u32; width as usize * height as usize];
     pixels
-        .par_chunks_mut(width as usize)
+        .par_chunks_mut(width.max(1) as usize)
         .enumerate()
         .for_each(|(y, row)| {
             for (x, out) in row.iter_mut().enumerate() {
-                if let Some(ray) = view.input_ray(DVec2::new(x as f64, y as f64)) {
-                    let c = scene_colour(camera, ray.normalize());
-                    *out = pack([c[0] as f32, c[1] as f32, c[2] as f32, 1.0]);
+                let (mut sum, mut inside) = ([0.0f32; 3], 0u32);
+                for j in 0..n {
+                    for i in 0..n {
+                        let offset = |k: u32| (f64::from(k) + 0.5) / f64::from(n) - 0.5;
+                        let pixel = DVec2::new(x as f64 + offset(i), y as f64 + offset(j));
+                        if let Some(ray) = view.input_ray(pixel) {
+                            let c = colour_of(kind, camera, ray.normalize());
+                            for (s, v) in sum.iter_mut().zip(c) {
+                                *s += v as f32;
+                            }
+                            inside += 1;
+                        }
+                    }
+                }
+                // Colour averaged over the rays inside the view's domain, alpha their share.
+                if inside > 0 {
+                    let k = inside as f32;
+                    *out = pack([sum[0] / k, sum[1] / k, sum[2] / k, k / (n * n) as f32]);
                 }
             }
         });

@@ -57,8 +57,12 @@ impl GridKernel {
             usage: wgpu::BufferUsages::UNIFORM,
         });
         let output = ResultBuffer::new(context, self.label, out_bytes);
-        let bind_group =
-            super::bind_buffers(device, self.label, &self.layout, &[&uniform, output.storage()]);
+        let bind_group = super::bind_buffers(
+            device,
+            self.label,
+            &self.layout,
+            &[&uniform, output.storage()],
+        );
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some(self.label),
         });

@@ -9,10 +9,22 @@ use super::reproject::{rotation_rows, view_lens};
 use super::uniforms::SceneParamsGpu;
 use crate::error::Result;
 use crate::picture::PackedImage;
+use crate::scene::SceneKind;
 use crate::view::View;
 
-/// The scene through `view` from `camera` (room frame, metres), on the GPU.
+/// The room scene through `view` from `camera` (room frame, metres), one ray a pixel, on the GPU.
 pub fn scene(context: &GpuContext, view: &View, camera: DVec3) -> Result<PackedImage> {
+    render(context, view, SceneKind::Room, camera, 1)
+}
+
+/// `kind` through `view` from `camera`, `supersample` x `supersample` rays a pixel, on the GPU.
+pub fn render(
+    context: &GpuContext,
+    view: &View,
+    kind: SceneKind,
+    camera: DVec3,
+    supersample: u32,
+) -> Result<PackedImage> {
     let (width, height) = (view.width(), view.height());
     let (view_lens, view_kind) = view_lens(view);
     let params = SceneParamsGpu {
@@ -21,7 +33,9 @@ pub fn scene(context: &GpuContext, view: &View, camera: DVec3) -> Result<PackedI
         camera: [camera.x as f32, camera.y as f32, camera.z as f32, 0.0],
         output_size: [width, height],
         view_kind,
-        pad0: 0,
+        scene_kind: kind as u32,
+        supersample: supersample.max(1),
+        pad: [0; 3],
     };
     let bytes = u64::from(width) * u64::from(height) * 4;
     let out = context.scene_kernel()?.run(

@@ -186,6 +186,10 @@ pub struct SceneParamsGpu {
     pub output_size: [u32; 2],
     /// 0 universal-model view, 1 equirectangular.
     pub view_kind: u32,
+    /// 0 room, 1 markers, 2 checker ([`crate::scene::SceneKind`]).
+    pub scene_kind: u32,
+    /// N x N rays a pixel.
+    pub supersample: u32,
     /// Padding.
-    pub pad0: u32,
+    pub pad: [u32; 3],
 }

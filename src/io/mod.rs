@@ -7,6 +7,7 @@
 //! | [`view_file`] | view TOML (`--view`): a lens file plus an orientation |
 //! | [`corners`] | corner JSON (`pose`, `rectify-quad`, `focal`), schema `schemas/corners.schema.json` |
 //! | [`poses`] | pose JSON (`pose` output, `face_marker`), schema `schemas/poses.schema.json` |
+//! | [`scene_truth`] | ground-truth sidecars of `visphere render` (JSON) |
 //! | [`vector_map`] | perspective vector maps (EXR, 16-bit PNG) |
 //! | [`remap_maps`] | lens-to-view maps for other tools (ST map EXR, OpenCV .npy, ffmpeg PGM) |
 //! | [`picture`], [`jpeg`] | pictures at their own depth |
@@ -19,5 +20,6 @@ pub mod lens_file;
 pub mod picture;
 pub mod poses;
 pub mod remap_maps;
+pub mod scene_truth;
 pub mod vector_map;
 pub mod view_file;

@@ -1,0 +1,138 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! `visphere render --view VIEW [--scene room|markers|checker|ENV] -o OUT`: a test scene, or an
+//! equirectangular environment picture, rendered through any view, with a ground-truth sidecar
+//! (the markers' poses and corners as the view sees them) for rendering tests.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use glam::DVec3;
+use visphere::engine::{Engine, RemapOptions};
+use visphere::io::atomic::{Overwrite, check_output};
+use visphere::io::picture::{read_picture, write_picture_at_depth};
+use visphere::io::scene_truth::{SceneTruth, TruthMarker};
+use visphere::io::view_file::load_view;
+use visphere::picture::Picture;
+use visphere::sampling::Filter;
+use visphere::scene::{SceneKind, marker_truth};
+
+use super::Exit;
+
+#[derive(Debug, clap::Args)]
+pub(crate) struct RenderArgs {
+    /// The view to render through: a view file, or any lens file.
+    #[arg(long)]
+    view: PathBuf,
+    /// room, markers, checker, or an equirectangular picture of the whole sphere (.exr, .png,
+    /// .jpg, .tif) to sample with the shared filters.
+    #[arg(long, default_value = "room")]
+    scene: String,
+    /// Camera position in the room "X,Y,Z", metres (room scenes).
+    #[arg(long, default_value = "0,0,0")]
+    camera: String,
+    /// Rays (samples) a pixel, N x N.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=8))]
+    supersample: u32,
+    /// Interpolation of an environment picture: nearest, bilinear, bicubic, lanczos3.
+    #[arg(long, default_value = "bilinear")]
+    interpolation: Filter,
+    /// Output picture (.png, .exr, .jpg, .tif).
+    #[arg(long, short)]
+    output: PathBuf,
+    /// The ground-truth sidecar (JSON); by default OUTPUT with `.truth.json` for its extension.
+    #[arg(long)]
+    truth: Option<PathBuf>,
+    /// Replace existing outputs.
+    #[arg(long)]
+    overwrite: bool,
+}
+
+/// "X,Y,Z" as three finite numbers.
+fn parse_camera(text: &str) -> anyhow::Result<DVec3> {
+    let parts: Vec<f64> = text
+        .split(',')
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .with_context(|| format!("--camera {text}: not X,Y,Z"))?;
+    match parts.as_slice() {
+        [x, y, z] if [x, y, z].iter().all(|v| v.is_finite()) => Ok(DVec3::new(*x, *y, *z)),
+        _ => anyhow::bail!("--camera {text}: not X,Y,Z"),
+    }
+}
+
+pub(crate) fn truth_path(output: &Path) -> PathBuf {
+    output.with_extension("truth.json")
+}
+
+pub(crate) fn run(args: &RenderArgs, engine: &Engine) -> anyhow::Result<Exit> {
+    let overwrite = if args.overwrite {
+        Overwrite::Allow
+    } else {
+        Overwrite::Refuse
+    };
+    let truth_path = args
+        .truth
+        .clone()
+        .unwrap_or_else(|| truth_path(&args.output));
+    let camera = parse_camera(&args.camera)?;
+    let kind = args.scene.parse::<SceneKind>().ok();
+    let environment = kind.is_none().then(|| PathBuf::from(&args.scene));
+    if let Some(env) = &environment
+        && !env.exists()
+    {
+        anyhow::bail!(
+            "--scene {}: not a scene (room, markers, checker) nor an existing picture",
+            args.scene
+        );
+    }
+    let mut inputs: Vec<&Path> = vec![&args.view];
+    if let Some(env) = &environment {
+        inputs.push(env);
+    }
+    for output in [&args.output, &truth_path] {
+        check_output(output, &inputs, overwrite)?;
+    }
+    let view = load_view(&args.view)?;
+    let (picture, on) = match (kind, &environment) {
+        (Some(kind), _) => {
+            let rendered = engine.render_scene(&view, kind, camera, args.supersample)?;
+            (Picture::Rgba8(rendered.value), rendered.on)
+        }
+        (None, Some(env)) => {
+            let environment = read_picture(env)?;
+            let options = RemapOptions {
+                filter: args.interpolation,
+                supersample: args.supersample,
+                ..RemapOptions::default()
+            };
+            let rendered = engine.render_environment(&environment, &view, options)?;
+            (rendered.value, rendered.on)
+        }
+        (None, None) => unreachable!("a scene is a kind or a picture"),
+    };
+    write_picture_at_depth(&args.output, &picture)?;
+    let markers = kind
+        .map(|kind| marker_truth(kind, &view, camera))
+        .unwrap_or_default();
+    let truth = SceneTruth {
+        scene: args.scene.clone(),
+        camera_position: camera.to_array(),
+        size: [view.width(), view.height()],
+        view_rotation: view.rotation.transpose().to_cols_array_2d(),
+        supersample: args.supersample,
+        rendered_on: on.device_name().to_string(),
+        markers: markers.iter().map(TruthMarker::from).collect(),
+    };
+    truth.write(&truth_path)?;
+    println!(
+        "wrote {} ({}x{}, {} on the {}) and {} ({} markers)",
+        args.output.display(),
+        view.width(),
+        view.height(),
+        args.scene,
+        on.device_name(),
+        truth_path.display(),
+        truth.markers.len()
+    );
+    Ok(Exit::Success)
+}
