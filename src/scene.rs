@@ -48,8 +48,8 @@ pub const CHECKER_CELL_DEG: f64 = 10.0;
 pub const CHECKER_SHADES: [f64; 2] = [0.1, 0.9];
 
 /// A marker on a wall of the room: its id, 4 x 4 code (row-major from the top-left, 1 = white),
-/// and its frame: x and y axes along the wall (as `visphere pose` reports a marker: x right, y
-/// down as seen from the room), z into the wall, centre on the wall's middle.
+/// and the axes of its picture along the wall (x right, y down as seen from inside the room),
+/// centred on the wall's middle.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MarkerWall {
     /// The marker's id in the truth file.
@@ -65,8 +65,7 @@ pub struct MarkerWall {
 }
 
 /// The markers of the `markers` scene, one per wall; the first is the `room` scene's only one.
-/// Each frame is right-handed with z = x × y pointing into its wall (`scene.wgsl`'s
-/// `marker_axes` must match).
+/// For each, x × y points into its wall (`marker_on` in `scene.wgsl` must match).
 pub const MARKER_WALLS: [MarkerWall; 6] = [
     MarkerWall {
         id: "front",
@@ -113,15 +112,17 @@ pub const MARKER_WALLS: [MarkerWall; 6] = [
 ];
 
 impl MarkerWall {
-    /// The marker's rotation (columns x, y, z in the room frame) and centre, room frame.
+    /// The marker's pose in the room: rotation (columns: its axes in the room frame) and centre.
+    /// The frame is the one `visphere pose` reports (IPPE_SQUARE's, [`crate::pose`]): x right,
+    /// y up, z = x × y out of the wall, towards the room.
     #[must_use]
     pub fn pose_in_room(&self) -> (DMat3, DVec3) {
-        let (x, y) = (
+        let (x, down) = (
             DVec3::from_array(self.x_axis),
             DVec3::from_array(self.y_axis),
         );
-        let z = x.cross(y);
-        (DMat3::from_cols(x, y, z), z * ROOM_HALF)
+        let (y, z) = (-down, x.cross(-down));
+        (DMat3::from_cols(x, y, z), -z * ROOM_HALF)
     }
 }
 
