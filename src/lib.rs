@@ -14,6 +14,7 @@
 //! * [`rectify`]: 2-D rectification of a quad and the focal length from a rectangle.
 //! * [`view`]: output views (any universal lens, equirectangular) for reprojection.
 
+pub mod compare;
 pub mod cpu;
 pub mod draw;
 pub mod engine;

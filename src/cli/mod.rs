@@ -5,6 +5,7 @@
 
 mod bake;
 mod batch;
+mod compare;
 mod demo;
 mod focal;
 mod info;
@@ -90,6 +91,9 @@ enum Command {
     RectifyQuad(rectify_quad::RectifyQuadArgs),
     /// The focal length, field of view and aspect ratio that a rectangle's corners imply.
     Focal(focal::FocalArgs),
+    /// Compare two pictures as rendering tests do (PSNR, LSB, outliers, SSIM), as JSON; exit 1
+    /// beyond the tolerances given.
+    Compare(compare::CompareArgs),
     /// Render a test scene or an environment picture through any view, with ground truth.
     Render(render::RenderArgs),
     /// Run the main job on built-in data and write the outputs under demo-out/.
@@ -108,6 +112,7 @@ pub(crate) fn run() -> anyhow::Result<Exit> {
         Command::Rectify(args) => rectify::run(&args, &open_engine(device)?),
         Command::RectifyQuad(args) => rectify_quad::run(&args, &open_engine(device)?),
         Command::Focal(args) => focal::run(&args),
+        Command::Compare(args) => compare::run(&args),
         Command::Render(args) => render::run(&args, &open_engine(device)?),
         Command::Demo(args) => demo::run(&args, &open_engine(device)?),
     }

@@ -1,0 +1,318 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Picture comparison for rendering tests (`visphere compare`): the figures such tests use,
+//! computed over the colour channels (R, G, B) of two pictures of one size, optionally inside a
+//! mask.
+//!
+//! * Values are read in [0, 1] (8-bit v/255, 16-bit v/65535, float as it is). One LSB is a step
+//!   of the finer integer depth of the two (1/65535 if both are 16-bit, else 1/255; 1/255 for
+//!   float pictures).
+//! * PSNR = 10·log10(1 / MSE), the MSE over every compared channel value (as `cv2.PSNR` computes
+//!   it for R = the peak), +∞ for identical pictures.
+//! * Max and mean absolute difference, in LSB; the share of pixels whose largest channel
+//!   difference is beyond a tolerance in LSB, or whose alpha differs by more than it (a pixel
+//!   drawn in one picture and missing in the other counts).
+//! * SSIM (Wang, Bovik, Sheikh and Simoncelli 2004): an 11 x 11 Gaussian window of σ = 1.5,
+//!   C1 = (0.01)², C2 = (0.03)² for values in [0, 1], population (co)variances, averaged over the
+//!   window centres whose whole window lies inside the picture, and over the three channels
+//!   (what `skimage.metrics.structural_similarity(..., gaussian_weights=True, sigma=1.5,
+//!   use_sample_covariance=False)` computes). With a mask, the centres inside it.
+
+use crate::error::{Error, Result};
+use crate::picture::{PackedImage, Picture};
+
+/// SSIM's window: Gaussian of σ = 1.5 pixels, 11 taps (radius 5).
+const SSIM_SIGMA: f64 = 1.5;
+const SSIM_RADIUS: usize = 5;
+const SSIM_C1: f64 = 0.01 * 0.01;
+const SSIM_C2: f64 = 0.03 * 0.03;
+
+/// The figures of one comparison.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Comparison {
+    /// Width and height.
+    pub size: [u32; 2],
+    /// Pixels compared (all, or those inside the mask).
+    pub pixels: usize,
+    /// The LSB figures are in steps of 1/`lsb_scale`.
+    pub lsb_scale: u32,
+    /// PSNR, dB, over R, G, B (`None` for identical pictures: infinite).
+    pub psnr_db: Option<f64>,
+    /// Largest channel difference, LSB.
+    pub max_abs_lsb: f64,
+    /// Mean channel difference, LSB.
+    pub mean_abs_lsb: f64,
+    /// Pixels whose largest difference (colour or alpha) is beyond `tolerance_lsb`.
+    pub outliers: usize,
+    /// `outliers` over `pixels`.
+    pub outlier_share: f64,
+    /// The tolerance the outliers were counted against, LSB.
+    pub tolerance_lsb: f64,
+    /// Mean SSIM over R, G, B (`None` where the picture is smaller than the 11 x 11 window).
+    pub ssim: Option<f64>,
+}
+
+/// A picture's pixels as RGBA in [0, 1], with the LSB scale of its depth.
+fn unit_rgba(picture: &Picture) -> (Vec<[f64; 4]>, u32) {
+    match picture {
+        Picture::Rgba8(p) => (
+            p.pixels
+                .iter()
+                .map(|v| v.to_le_bytes().map(|b| f64::from(b) / 255.0))
+                .collect(),
+            255,
+        ),
+        Picture::Rgba16(f) => (f.pixels.iter().map(|p| p.map(f64::from)).collect(), 65535),
+        Picture::Float(f) => (f.pixels.iter().map(|p| p.map(f64::from)).collect(), 255),
+    }
+}
+
+/// Compares `a` with `b` (same size); `mask`, of the same size, selects the pixels where its red
+/// channel is at least one half; `tolerance_lsb` is the outlier threshold.
+pub fn compare(
+    a: &Picture,
+    b: &Picture,
+    mask: Option<&Picture>,
+    tolerance_lsb: f64,
+) -> Result<Comparison> {
+    let (width, height) = a.size();
+    if b.size() != (width, height) {
+        return Err(Error::InvalidInput(format!(
+            "the pictures differ in size: {width}x{height} and {}x{}",
+            b.size().0,
+            b.size().1
+        )));
+    }
+    if let Some(m) = mask
+        && m.size() != (width, height)
+    {
+        return Err(Error::InvalidInput(format!(
+            "the mask is {}x{} but the pictures are {width}x{height}",
+            m.size().0,
+            m.size().1
+        )));
+    }
+    let (pa, scale_a) = unit_rgba(a);
+    let (pb, scale_b) = unit_rgba(b);
+    let lsb_scale = scale_a.min(scale_b);
+    let lsb = f64::from(lsb_scale);
+    let inside: Vec<bool> = match mask {
+        Some(m) => unit_rgba(m).0.iter().map(|p| p[0] >= 0.5).collect(),
+        None => vec![true; pa.len()],
+    };
+    let (mut squared, mut absolute, mut max_abs) = (0.0f64, 0.0f64, 0.0f64);
+    let (mut pixels, mut outliers) = (0usize, 0usize);
+    for ((p, q), &keep) in pa.iter().zip(&pb).zip(&inside) {
+        if !keep {
+            continue;
+        }
+        pixels += 1;
+        // Differences in LSB, rounded to 1e-9 LSB so that whole steps count as whole.
+        let in_lsb = |d: f64| (d.abs() * lsb * 1e9).round() / 1e9;
+        let mut worst = in_lsb(p[3] - q[3]);
+        for k in 0..3 {
+            let d = p[k] - q[k];
+            squared += d * d;
+            absolute += in_lsb(d);
+            max_abs = max_abs.max(in_lsb(d));
+            worst = worst.max(in_lsb(d));
+        }
+        outliers += usize::from(worst > tolerance_lsb);
+    }
+    let values = (3 * pixels).max(1) as f64;
+    let mse = squared / values;
+    Ok(Comparison {
+        size: [width, height],
+        pixels,
+        lsb_scale,
+        psnr_db: (mse > 0.0).then(|| 10.0 * (1.0 / mse).log10()),
+        max_abs_lsb: max_abs,
+        mean_abs_lsb: absolute / values,
+        outliers,
+        outlier_share: outliers as f64 / pixels.max(1) as f64,
+        tolerance_lsb,
+        ssim: ssim(&pa, &pb, &inside, (width as usize, height as usize)),
+    })
+}
+
+/// The normalised Gaussian window's taps, `SSIM_RADIUS` each side.
+fn gaussian_taps() -> [f64; 2 * SSIM_RADIUS + 1] {
+    let mut taps = [0.0; 2 * SSIM_RADIUS + 1];
+    for (i, t) in taps.iter_mut().enumerate() {
+        let x = i as f64 - SSIM_RADIUS as f64;
+        *t = (-x * x / (2.0 * SSIM_SIGMA * SSIM_SIGMA)).exp();
+    }
+    let sum: f64 = taps.iter().sum();
+    taps.map(|t| t / sum)
+}
+
+/// Gaussian-weighted means of `values` (w x h) at every centre whose window fits: the output is
+/// (w − 10) x (h − 10), separable.
+fn filtered(values: &[f64], (w, h): (usize, usize), taps: &[f64]) -> Vec<f64> {
+    let r = SSIM_RADIUS;
+    let (ow, oh) = (w - 2 * r, h - 2 * r);
+    let mut across = vec![0.0; ow * h];
+    for y in 0..h {
+        for x in 0..ow {
+            across[y * ow + x] = taps
+                .iter()
+                .enumerate()
+                .map(|(i, t)| t * values[y * w + x + i])
+                .sum();
+        }
+    }
+    let mut out = vec![0.0; ow * oh];
+    for y in 0..oh {
+        for x in 0..ow {
+            out[y * ow + x] = taps
+                .iter()
+                .enumerate()
+                .map(|(i, t)| t * across[(y + i) * ow + x])
+                .sum();
+        }
+    }
+    out
+}
+
+fn ssim(a: &[[f64; 4]], b: &[[f64; 4]], inside: &[bool], (w, h): (usize, usize)) -> Option<f64> {
+    let r = SSIM_RADIUS;
+    if w <= 2 * r || h <= 2 * r {
+        return None;
+    }
+    let taps = gaussian_taps();
+    let (ow, oh) = (w - 2 * r, h - 2 * r);
+    let mut total = 0.0;
+    let mut count = 0usize;
+    for k in 0..3 {
+        let x: Vec<f64> = a.iter().map(|p| p[k]).collect();
+        let y: Vec<f64> = b.iter().map(|p| p[k]).collect();
+        let product =
+            |u: &[f64], v: &[f64]| -> Vec<f64> { u.iter().zip(v).map(|(p, q)| p * q).collect() };
+        let mx = filtered(&x, (w, h), &taps);
+        let my = filtered(&y, (w, h), &taps);
+        let mxx = filtered(&product(&x, &x), (w, h), &taps);
+        let myy = filtered(&product(&y, &y), (w, h), &taps);
+        let mxy = filtered(&product(&x, &y), (w, h), &taps);
+        for j in 0..oh {
+            for i in 0..ow {
+                if !inside[(j + r) * w + i + r] {
+                    continue;
+                }
+                let o = j * ow + i;
+                let (ux, uy) = (mx[o], my[o]);
+                let (vx, vy, cxy) = (mxx[o] - ux * ux, myy[o] - uy * uy, mxy[o] - ux * uy);
+                total += ((2.0 * ux * uy + SSIM_C1) * (2.0 * cxy + SSIM_C2))
+                    / ((ux * ux + uy * uy + SSIM_C1) * (vx + vy + SSIM_C2));
+                count += 1;
+            }
+        }
+    }
+    (count > 0).then(|| total / count as f64)
+}
+
+/// A picture of where `a` and `b` differ: each pixel's largest colour difference, amplified
+/// by `gain` and shown in grey; opaque.
+#[must_use]
+pub fn difference_picture(a: &Picture, b: &Picture, gain: f64) -> PackedImage {
+    let (width, height) = a.size();
+    let (pa, _) = unit_rgba(a);
+    let (pb, _) = unit_rgba(b);
+    let pixels = pa
+        .iter()
+        .zip(&pb)
+        .map(|(p, q)| {
+            let d = (0..4).map(|k| (p[k] - q[k]).abs()).fold(0.0, f64::max);
+            let v = (d * gain * 255.0).round().clamp(0.0, 255.0) as u8;
+            u32::from_le_bytes([v, v, v, 255])
+        })
+        .collect();
+    PackedImage {
+        width,
+        height,
+        pixels,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn picture(width: u32, height: u32, f: impl Fn(u32, u32) -> [u8; 4]) -> Picture {
+        Picture::Rgba8(PackedImage {
+            width,
+            height,
+            pixels: (0..height)
+                .flat_map(|y| (0..width).map(move |x| (x, y)))
+                .map(|(x, y)| u32::from_le_bytes(f(x, y)))
+                .collect(),
+        })
+    }
+
+    #[test]
+    fn figures_match_hand_computed_values() {
+        let a = picture(4, 2, |x, _| [100, 50, 0, 255]);
+        let same = compare(&a, &a, None, 0.0).unwrap();
+        assert_eq!(
+            (same.psnr_db, same.max_abs_lsb, same.outliers),
+            (None, 0.0, 0)
+        );
+        // One pixel off by 3 LSB in red, one by 1 in green: MSE = (9 + 1) / (8 · 3) / 255².
+        let b = picture(4, 2, |x, y| match (x, y) {
+            (0, 0) => [103, 50, 0, 255],
+            (1, 1) => [100, 51, 0, 255],
+            _ => [100, 50, 0, 255],
+        });
+        let c = compare(&a, &b, None, 1.0).unwrap();
+        let mse: f64 = 10.0 / 24.0 / (255.0 * 255.0);
+        assert!((c.psnr_db.unwrap() - 10.0 * (1.0 / mse).log10()).abs() < 1e-12);
+        assert_eq!((c.max_abs_lsb, c.outliers, c.pixels), (3.0, 1, 8));
+        assert!((c.mean_abs_lsb - 4.0 / 24.0).abs() < 1e-12);
+        // A pixel missing in one picture is an outlier even where its colour agrees.
+        let d = picture(4, 2, |x, y| {
+            if (x, y) == (2, 0) {
+                [100, 50, 0, 0]
+            } else {
+                [100, 50, 0, 255]
+            }
+        });
+        assert_eq!(compare(&a, &d, None, 1.0).unwrap().outliers, 1);
+        // A mask keeps only its white pixels.
+        let mask = picture(4, 2, |x, _| if x == 0 { [255; 4] } else { [0, 0, 0, 255] });
+        let masked = compare(&a, &b, Some(&mask), 1.0).unwrap();
+        assert_eq!(
+            (masked.pixels, masked.outliers, masked.max_abs_lsb),
+            (2, 1, 3.0)
+        );
+        assert!(compare(&a, &picture(2, 2, |_, _| [0; 4]), None, 1.0).is_err());
+    }
+
+    #[test]
+    fn ssim_is_one_for_identical_pictures_and_falls_with_noise() {
+        let a = picture(32, 24, |x, y| {
+            [(x * 8) as u8, (y * 10) as u8, ((x * y) % 256) as u8, 255]
+        });
+        let same = compare(&a, &a, None, 0.0).unwrap();
+        assert!((same.ssim.unwrap() - 1.0).abs() < 1e-12);
+        let noisy = picture(32, 24, |x, y| {
+            let n = if (x * 7 + y * 13) % 3 == 0 { 20 } else { 0 };
+            [
+                ((x * 8) as u8).saturating_add(n),
+                (y * 10) as u8,
+                ((x * y) % 256) as u8,
+                255,
+            ]
+        });
+        let s = compare(&a, &noisy, None, 0.0).unwrap().ssim.unwrap();
+        assert!(s < 0.99 && s > 0.5, "{s}");
+        assert!(
+            compare(
+                &picture(8, 8, |_, _| [0; 4]),
+                &picture(8, 8, |_, _| [0; 4]),
+                None,
+                0.0
+            )
+            .unwrap()
+            .ssim
+            .is_none()
+        );
+    }
+}
