@@ -9,6 +9,7 @@ mod compare;
 mod demo;
 mod focal;
 mod info;
+mod lut;
 mod pose;
 mod rectify;
 mod rectify_quad;
@@ -91,6 +92,8 @@ enum Command {
     RectifyQuad(rectify_quad::RectifyQuadArgs),
     /// The focal length, field of view and aspect ratio that a rectangle's corners imply.
     Focal(focal::FocalArgs),
+    /// LUT textures for engines: forward (view -> source uv) or inverse (direction -> lens uv).
+    Lut(lut::LutArgs),
     /// Compare two pictures as rendering tests do (PSNR, LSB, outliers, SSIM), as JSON; exit 1
     /// beyond the tolerances given.
     Compare(compare::CompareArgs),
@@ -113,6 +116,7 @@ pub(crate) fn run() -> anyhow::Result<Exit> {
         Command::RectifyQuad(args) => rectify_quad::run(&args, &open_engine(device)?),
         Command::Focal(args) => focal::run(&args),
         Command::Compare(args) => compare::run(&args),
+        Command::Lut(args) => lut::run(&args, &open_engine(device)?),
         Command::Render(args) => render::run(&args, &open_engine(device)?),
         Command::Demo(args) => demo::run(&args, &open_engine(device)?),
     }

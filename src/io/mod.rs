@@ -10,6 +10,7 @@
 //! | [`scene_truth`] | ground-truth sidecars of `visphere render` (JSON) |
 //! | [`vector_map`] | perspective vector maps (EXR, 16-bit PNG) |
 //! | [`remap_maps`] | lens-to-view maps for other tools (ST map EXR, OpenCV .npy, ffmpeg PGM) |
+//! | [`lut`] | LUT textures for engines (forward and inverse, EXR f32/f16, 16-bit PNG) |
 //! | [`picture`], [`jpeg`] | pictures at their own depth |
 //! | [`atomic`] | the one way every output is written |
 
@@ -17,6 +18,7 @@ pub mod atomic;
 pub mod corners;
 pub mod jpeg;
 pub mod lens_file;
+pub mod lut;
 pub mod picture;
 pub mod poses;
 pub mod remap_maps;
