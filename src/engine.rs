@@ -15,7 +15,9 @@
 //!    notice when the engine opens.
 //! 3. No GPU kernel for this input (a vector-map lens, for the kernels that evaluate the
 //!    parametric model: bake, reprojection map, pose): the CPU, with a notice under `Gpu`.
-//! 4. `Auto` only, where the CPU path is measured faster than this adapter
+//! 4. `Auto` only, where the CPU path is measured faster than this adapter, or exact where the
+//!    kernel is f32: the lens's own maps ([`Engine::unproject`], [`Engine::project`]) run in f64
+//!    on the CPU (exact to 1e-9 px; the kernel's f32 differs by about 1e-4 px);
 //!    ([`Engine::cpu_is_faster`]): on a software adapter (lavapipe, llvmpipe) 8-bit nearest
 //!    and bilinear sampling at one sample a pixel (remap, warp) and the map of such a batch;
 //!    pose batches below [`GPU_POSE_MIN_QUADS`] quads, and refined ones on a software adapter.
@@ -470,6 +472,48 @@ impl Engine {
                 crate::gpu::pose::pose(gpu, universal, quads, size, method),
                 cpu,
                 "poses are solved",
+            ),
+            _ => Ok(cpu()),
+        }
+    }
+
+    /// The unit direction of every pixel through `lens`, `None` outside its domain.
+    pub fn unproject(&self, lens: &Lens, pixels: &[DVec2]) -> Result<Ran<Vec<Option<DVec3>>>> {
+        let cpu = || {
+            Ran::on(
+                RanOn::CpuSpec,
+                crate::cpu::lens_map::unproject(lens, pixels),
+            )
+        };
+        let gpu = self
+            .gpu_for("unproject", is_parametric(lens), "a vector-map lens")
+            .filter(|_| self.choice == DeviceChoice::Gpu);
+        match (lens, gpu) {
+            (Lens::Universal(universal), Some(gpu)) => self.on_gpu_or_cpu(
+                crate::gpu::lens_map::unproject(gpu, universal, pixels),
+                cpu,
+                "pixels are unprojected",
+            ),
+            _ => Ok(cpu()),
+        }
+    }
+
+    /// The pixel of every direction through `lens`, `None` outside its domain.
+    pub fn project(&self, lens: &Lens, directions: &[DVec3]) -> Result<Ran<Vec<Option<DVec2>>>> {
+        let cpu = || {
+            Ran::on(
+                RanOn::CpuSpec,
+                crate::cpu::lens_map::project(lens, directions),
+            )
+        };
+        let gpu = self
+            .gpu_for("project", is_parametric(lens), "a vector-map lens")
+            .filter(|_| self.choice == DeviceChoice::Gpu);
+        match (lens, gpu) {
+            (Lens::Universal(universal), Some(gpu)) => self.on_gpu_or_cpu(
+                crate::gpu::lens_map::project(gpu, universal, directions),
+                cpu,
+                "directions are projected",
             ),
             _ => Ok(cpu()),
         }

@@ -309,6 +309,70 @@ fn pose_closed_form_matches_cpu() {
     }
 }
 
+/// The lens-map kernel (f32) against the f64 model: directions within this (radians) of the
+/// model's, pixels on the picture within this (pixels) of the model's; validity alike but
+/// within 1e-5 rad of the domain's edge.
+const LENS_MAP_ANGLE_TOLERANCE_RAD: f64 = 2e-6;
+const LENS_MAP_PIXEL_TOLERANCE_PX: f64 = 5e-4;
+
+#[test]
+fn lens_map_matches_cpu() {
+    use glam::{DVec2, DVec3};
+    use rand::{Rng, SeedableRng};
+    let Some(gpu) = common::gpu() else { return };
+    let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+    for (k, fov) in [(1.0, 100.0), (0.5, 220.0), (0.0, 280.0), (-0.5, 200.0)] {
+        let lens = UniversalLens::from_fov(k, fov, FovAxis::Diagonal, 800, 600).unwrap();
+        let any = Lens::Universal(lens);
+        let pixels: Vec<DVec2> = (0..4000)
+            .map(|_| DVec2::new(rng.random_range(-0.5..799.5), rng.random_range(-0.5..599.5)))
+            .collect();
+        let cpu = visphere::cpu::lens_map::unproject(&any, &pixels);
+        let on_gpu = visphere::gpu::lens_map::unproject(gpu, &lens, &pixels).unwrap();
+        let (mut worst_angle, mut mismatched) = (0.0f64, 0);
+        for (c, g) in cpu.iter().zip(&on_gpu) {
+            match (c, g) {
+                (Some(c), Some(g)) => worst_angle = worst_angle.max(common::angle_between(*c, *g)),
+                (None, None) => {}
+                _ => mismatched += 1,
+            }
+        }
+        // Pixels: of directions that land on the picture (the unprojected pixels), within
+        // the tolerance; validity: of directions all over the sphere.
+        let on_picture: Vec<DVec3> = cpu.iter().flatten().copied().collect();
+        let cpu_pixels = visphere::cpu::lens_map::project(&any, &on_picture);
+        let gpu_pixels = visphere::gpu::lens_map::project(gpu, &lens, &on_picture).unwrap();
+        let mut worst_px = 0.0f64;
+        for (c, g) in cpu_pixels.iter().zip(&gpu_pixels) {
+            if let (Some(c), Some(g)) = (c, g) {
+                worst_px = worst_px.max((*c - *g).length());
+            }
+        }
+        let sphere: Vec<DVec3> = (0..4000).map(|_| common::random_unit(&mut rng)).collect();
+        let cpu_valid = visphere::cpu::lens_map::project(&any, &sphere);
+        let gpu_valid = visphere::gpu::lens_map::project(gpu, &lens, &sphere).unwrap();
+        for ((c, g), d) in cpu_valid.iter().zip(&gpu_valid).zip(&sphere) {
+            if c.is_some() != g.is_some() {
+                let edge = (d.z.clamp(-1.0, 1.0).acos() - lens.theta_max().angle).abs();
+                assert!(
+                    edge < 1e-5,
+                    "k={k}: validity differs away from the edge at {d}"
+                );
+                mismatched += 1;
+            }
+        }
+        eprintln!(
+            "lens_map k={k} fov={fov}: worst {worst_angle:.2e} rad, {worst_px:.2e} px, {mismatched} edge mismatches"
+        );
+        assert!(
+            worst_angle < LENS_MAP_ANGLE_TOLERANCE_RAD,
+            "k={k}: {worst_angle}"
+        );
+        assert!(worst_px < LENS_MAP_PIXEL_TOLERANCE_PX, "k={k}: {worst_px}");
+        assert!(mismatched < 8, "k={k}: {mismatched}");
+    }
+}
+
 /// GPU (f32 rays, refined atan/asin) against the f64 CPU map, pixels; validity may differ only
 /// where a ray lands on the picture's edge.
 const REPROJECT_TOLERANCE_PX: f32 = 2e-3;

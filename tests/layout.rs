@@ -446,3 +446,49 @@ fn probe() {
         bytemuck::cast_slice::<_, u32>(bytemuck::bytes_of(&params))
     );
 }
+
+#[test]
+fn lens_map_params_round_trip() {
+    use visphere::gpu::uniforms::LensMapParamsGpu;
+    let params = LensMapParamsGpu {
+        lens: UniversalLensGpu {
+            k: -0.5,
+            focal_px: 410.0,
+            cx: 11.5,
+            cy: 12.5,
+            theta_max: 2.5,
+            theta_max_inclusive: 1,
+            width: 320,
+            height: 200,
+        },
+        count: 77,
+        mode: 1,
+        pad: [5, 6],
+    };
+    let probe_source = r#"
+@compute @workgroup_size(1)
+fn probe() {
+    let l = params.lens;
+    mapped[0] = bitcast<vec4<f32>>(vec4<u32>(bitcast<u32>(l.k), bitcast<u32>(l.focal_px), bitcast<u32>(l.cx), bitcast<u32>(l.cy)));
+    mapped[1] = bitcast<vec4<f32>>(vec4<u32>(bitcast<u32>(l.theta_max), l.theta_max_inclusive, l.width, l.height));
+    mapped[2] = bitcast<vec4<f32>>(vec4<u32>(params.count, params.mode, params.pad0, params.pad1));
+    let unused = points[0];
+}
+"#;
+    let points = [0u8; 16];
+    let Some(words) = probe_with_inputs(
+        "lens_map",
+        probe_source,
+        bytemuck::bytes_of(&params),
+        &[(1, &points)],
+        2,
+        12,
+    ) else {
+        return;
+    };
+    assert_eq!(std::mem::size_of::<LensMapParamsGpu>(), 48);
+    assert_eq!(
+        words,
+        bytemuck::cast_slice::<_, u32>(bytemuck::bytes_of(&params))
+    );
+}

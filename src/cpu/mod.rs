@@ -7,6 +7,7 @@
 //! fast path.
 
 pub mod bake;
+pub mod lens_map;
 pub mod pose;
 pub mod remap;
 pub mod reproject;

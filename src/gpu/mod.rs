@@ -11,6 +11,7 @@
 
 pub mod bake;
 mod grid;
+pub mod lens_map;
 pub mod pose;
 mod readback;
 pub mod remap;
@@ -50,6 +51,7 @@ pub struct GpuContext {
 #[derive(Default)]
 pub(crate) struct Kernels {
     bake: OnceLock<bake::BakePipeline>,
+    lens_map: OnceLock<lens_map::LensMapPipeline>,
     pose: OnceLock<pose::PosePipeline>,
     warp: OnceLock<sampling::SamplingPipelines>,
     remap: OnceLock<sampling::SamplingPipelines>,
@@ -102,6 +104,13 @@ impl GpuContext {
     /// The `bake` kernel's pipeline.
     pub(crate) fn bake_kernel(&self) -> Result<&bake::BakePipeline> {
         built(&self.kernels.bake, || bake::BakePipeline::new(&self.device))
+    }
+
+    /// The `lens_map` kernel's pipeline.
+    pub(crate) fn lens_map_kernel(&self) -> Result<&lens_map::LensMapPipeline> {
+        built(&self.kernels.lens_map, || {
+            lens_map::LensMapPipeline::new(&self.device)
+        })
     }
 
     /// The `pose` kernel's pipeline.

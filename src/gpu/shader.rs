@@ -46,7 +46,7 @@ pub const SHARED_MODULES: &[ShaderFile] =
 
 /// Compute kernels, `shaders/*.wgsl`; each has a CPU twin of the same name in `src/cpu/`.
 pub const KERNELS: &[ShaderFile] =
-    shader_files!("": "bake", "pose", "remap", "reproject", "scene", "warp");
+    shader_files!("": "bake", "lens_map", "pose", "remap", "reproject", "scene", "warp");
 
 /// The kernel named `name`.
 pub fn kernel(name: &str) -> Result<&'static ShaderFile> {

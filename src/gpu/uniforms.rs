@@ -193,3 +193,19 @@ pub struct SceneParamsGpu {
     /// Padding.
     pub pad: [u32; 3],
 }
+
+/// Parameters of the lens-map kernel.
+///
+/// This struct must be kept in sync with `LensMapParams` in `shaders/lens_map.wgsl`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+#[repr(C)]
+pub struct LensMapParamsGpu {
+    /// The lens.
+    pub lens: UniversalLensGpu,
+    /// Points in the batch.
+    pub count: u32,
+    /// 0 unproject (pixel -> direction), 1 project (direction -> pixel).
+    pub mode: u32,
+    /// Padding.
+    pub pad: [u32; 2],
+}
