@@ -29,6 +29,7 @@ pub mod preview;
 pub mod quad;
 pub mod sampling;
 pub mod scene;
+pub mod shader_export;
 pub mod view;
 
 pub use error::{Error, Result};

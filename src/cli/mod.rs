@@ -14,6 +14,7 @@ mod pose;
 mod rectify;
 mod rectify_quad;
 mod render;
+mod shader;
 
 use std::process::ExitCode;
 
@@ -99,6 +100,8 @@ enum Command {
     Compare(compare::CompareArgs),
     /// Render a test scene or an environment picture through any view, with ground truth.
     Render(render::RenderArgs),
+    /// A lens model's shader functions for other engines (WGSL, GLSL, HLSL, MSL, SPIR-V).
+    Shader(shader::ShaderArgs),
     /// Run the main job on built-in data and write the outputs under demo-out/.
     Demo(demo::DemoArgs),
 }
@@ -117,6 +120,7 @@ pub(crate) fn run() -> anyhow::Result<Exit> {
         Command::Focal(args) => focal::run(&args),
         Command::Compare(args) => compare::run(&args),
         Command::Lut(args) => lut::run(&args, &open_engine(device)?),
+        Command::Shader(args) => shader::run(&args),
         Command::Render(args) => render::run(&args, &open_engine(device)?),
         Command::Demo(args) => demo::run(&args, &open_engine(device)?),
     }

@@ -1,0 +1,86 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! `visphere shader --model MODEL --lang wgsl|glsl|hlsl|msl|spirv [--lens LENS] [-o FILE]`: a lens
+//! model's project/unproject functions, exported through naga's back ends from the WGSL
+//! visphere runs (see [`visphere::shader_export`]); stdout by default.
+
+use std::io::{IsTerminal, Write};
+use std::path::PathBuf;
+
+use visphere::io::atomic::{Overwrite, check_output, write_atomically};
+use visphere::io::lens_file::load_lens;
+use visphere::lens::Lens;
+use visphere::shader_export::{ExportedShader, ShaderLanguage, export_lens_shader};
+
+use super::Exit;
+
+#[derive(Debug, clap::Args)]
+pub(crate) struct ShaderArgs {
+    /// The lens model: universal.
+    #[arg(long, default_value = "universal")]
+    model: String,
+    /// wgsl, glsl, hlsl, msl or spirv.
+    #[arg(long)]
+    lang: ShaderLanguage,
+    /// A lens file whose constants are baked in (`VISPHERE_LENS`, `visphere_project`,
+    /// `visphere_unproject`).
+    #[arg(long)]
+    lens: Option<PathBuf>,
+    /// Write here instead of stdout.
+    #[arg(long, short)]
+    output: Option<PathBuf>,
+    /// Replace the output if it exists.
+    #[arg(long)]
+    overwrite: bool,
+}
+
+pub(crate) fn run(args: &ShaderArgs) -> anyhow::Result<Exit> {
+    let lens = match &args.lens {
+        Some(path) => match load_lens(path)? {
+            Lens::Universal(lens) => Some(lens),
+            Lens::VectorMap(_) => anyhow::bail!(
+                "{}: a vector-map lens has no shader of its model; sample its map as a texture",
+                path.display()
+            ),
+        },
+        None => None,
+    };
+    if let Some(lens_path) = &args.lens
+        && args.model != "universal"
+    {
+        anyhow::bail!(
+            "{}: a universal lens, but --model {}",
+            lens_path.display(),
+            args.model
+        );
+    }
+    let shader = export_lens_shader(&args.model, lens.as_ref(), args.lang)?;
+    let bytes = match &shader {
+        ExportedShader::Text(text) => text.clone().into_bytes(),
+        ExportedShader::SpirV(words) => words.iter().flat_map(|w| w.to_le_bytes()).collect(),
+    };
+    match &args.output {
+        Some(path) => {
+            let overwrite = if args.overwrite {
+                Overwrite::Allow
+            } else {
+                Overwrite::Refuse
+            };
+            let inputs: Vec<&std::path::Path> = args.lens.iter().map(PathBuf::as_path).collect();
+            check_output(path, &inputs, overwrite)?;
+            write_atomically(path, |w| {
+                w.write_all(&bytes).map_err(|e| visphere::Error::Io {
+                    path: path.clone(),
+                    error: e,
+                })
+            })?;
+            eprintln!("visphere: wrote {} ({} bytes)", path.display(), bytes.len());
+        }
+        None => {
+            if matches!(shader, ExportedShader::SpirV(_)) && std::io::stdout().is_terminal() {
+                anyhow::bail!("SPIR-V is binary: give -o FILE or redirect stdout");
+            }
+            std::io::stdout().write_all(&bytes)?;
+        }
+    }
+    Ok(Exit::Success)
+}
