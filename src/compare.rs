@@ -249,7 +249,7 @@ mod tests {
 
     #[test]
     fn figures_match_hand_computed_values() {
-        let a = picture(4, 2, |x, _| [100, 50, 0, 255]);
+        let a = picture(4, 2, |_, _| [100, 50, 0, 255]);
         let same = compare(&a, &a, None, 0.0).unwrap();
         assert_eq!(
             (same.psnr_db, same.max_abs_lsb, same.outliers),
