@@ -145,32 +145,32 @@ fn gaussian_taps() -> [f64; 2 * SSIM_RADIUS + 1] {
     taps.map(|t| t / sum)
 }
 
+/// One pass of the separable window: `out[o] = Σ_i taps[i] · values[start(o) + i·stride]` for
+/// the `count` outputs, `start` giving each output's first tap.
+fn convolve(
+    values: &[f64],
+    taps: &[f64],
+    count: usize,
+    stride: usize,
+    start: impl Fn(usize) -> usize,
+) -> Vec<f64> {
+    (0..count)
+        .map(|o| {
+            let s = start(o);
+            taps.iter()
+                .enumerate()
+                .map(|(i, t)| t * values[s + i * stride])
+                .sum()
+        })
+        .collect()
+}
+
 /// Gaussian-weighted means of `values` (w x h) at every centre whose window fits: the output is
-/// (w − 10) x (h − 10), separable.
+/// (w − 10) x (h − 10), across then down.
 fn filtered(values: &[f64], (w, h): (usize, usize), taps: &[f64]) -> Vec<f64> {
-    let r = SSIM_RADIUS;
-    let (ow, oh) = (w - 2 * r, h - 2 * r);
-    let mut across = vec![0.0; ow * h];
-    for y in 0..h {
-        for x in 0..ow {
-            across[y * ow + x] = taps
-                .iter()
-                .enumerate()
-                .map(|(i, t)| t * values[y * w + x + i])
-                .sum();
-        }
-    }
-    let mut out = vec![0.0; ow * oh];
-    for y in 0..oh {
-        for x in 0..ow {
-            out[y * ow + x] = taps
-                .iter()
-                .enumerate()
-                .map(|(i, t)| t * across[(y + i) * ow + x])
-                .sum();
-        }
-    }
-    out
+    let (ow, oh) = (w - 2 * SSIM_RADIUS, h - 2 * SSIM_RADIUS);
+    let across = convolve(values, taps, ow * h, 1, |o| (o / ow) * w + o % ow);
+    convolve(&across, taps, ow * oh, ow, |o| o)
 }
 
 fn ssim(a: &[[f64; 4]], b: &[[f64; 4]], inside: &[bool], (w, h): (usize, usize)) -> Option<f64> {

@@ -479,42 +479,41 @@ impl Engine {
 
     /// The unit direction of every pixel through `lens`, `None` outside its domain.
     pub fn unproject(&self, lens: &Lens, pixels: &[DVec2]) -> Result<Ran<Vec<Option<DVec3>>>> {
-        let cpu = || {
-            Ran::on(
-                RanOn::CpuSpec,
-                crate::cpu::lens_map::unproject(lens, pixels),
-            )
-        };
-        let gpu = self
-            .gpu_for("unproject", is_parametric(lens), "a vector-map lens")
-            .filter(|_| self.choice == DeviceChoice::Gpu);
-        match (lens, gpu) {
-            (Lens::Universal(universal), Some(gpu)) => self.on_gpu_or_cpu(
-                crate::gpu::lens_map::unproject(gpu, universal, pixels),
-                cpu,
-                "pixels are unprojected",
-            ),
-            _ => Ok(cpu()),
-        }
+        self.lens_map_job(
+            lens,
+            "pixels are unprojected",
+            |gpu, universal| crate::gpu::lens_map::unproject(gpu, universal, pixels),
+            || crate::cpu::lens_map::unproject(lens, pixels),
+        )
     }
 
     /// The pixel of every direction through `lens`, `None` outside its domain.
     pub fn project(&self, lens: &Lens, directions: &[DVec3]) -> Result<Ran<Vec<Option<DVec2>>>> {
-        let cpu = || {
-            Ran::on(
-                RanOn::CpuSpec,
-                crate::cpu::lens_map::project(lens, directions),
-            )
-        };
+        self.lens_map_job(
+            lens,
+            "directions are projected",
+            |gpu, universal| crate::gpu::lens_map::project(gpu, universal, directions),
+            || crate::cpu::lens_map::project(lens, directions),
+        )
+    }
+
+    /// A lens-map job: the kernel under `--device gpu` for a parametric lens, else the f64 CPU
+    /// model (rule 4).
+    fn lens_map_job<T>(
+        &self,
+        lens: &Lens,
+        what: &str,
+        on_gpu: impl FnOnce(&GpuContext, &crate::lens::UniversalLens) -> Result<T>,
+        on_cpu: impl FnOnce() -> T,
+    ) -> Result<Ran<T>> {
+        let cpu = || Ran::on(RanOn::CpuSpec, on_cpu());
         let gpu = self
-            .gpu_for("project", is_parametric(lens), "a vector-map lens")
+            .gpu_for("the lens map", is_parametric(lens), "a vector-map lens")
             .filter(|_| self.choice == DeviceChoice::Gpu);
         match (lens, gpu) {
-            (Lens::Universal(universal), Some(gpu)) => self.on_gpu_or_cpu(
-                crate::gpu::lens_map::project(gpu, universal, directions),
-                cpu,
-                "directions are projected",
-            ),
+            (Lens::Universal(universal), Some(gpu)) => {
+                self.on_gpu_or_cpu(on_gpu(gpu, universal), cpu, what)
+            }
             _ => Ok(cpu()),
         }
     }

@@ -67,49 +67,30 @@ pub struct MarkerWall {
 /// The markers of the `markers` scene, one per wall; the first is the `room` scene's only one.
 /// For each, x × y points into its wall (`marker_on` in `scene.wgsl` must match).
 pub const MARKER_WALLS: [MarkerWall; 6] = [
-    MarkerWall {
-        id: "front",
-        face: 4,
-        code: MARKER_CODE,
-        x_axis: [1.0, 0.0, 0.0],
-        y_axis: [0.0, 1.0, 0.0],
-    },
-    MarkerWall {
-        id: "back",
-        face: 5,
-        code: 0x6C93,
-        x_axis: [-1.0, 0.0, 0.0],
-        y_axis: [0.0, 1.0, 0.0],
-    },
-    MarkerWall {
-        id: "right",
-        face: 0,
-        code: 0x3A65,
-        x_axis: [0.0, 0.0, -1.0],
-        y_axis: [0.0, 1.0, 0.0],
-    },
-    MarkerWall {
-        id: "left",
-        face: 1,
-        code: 0xC5A3,
-        x_axis: [0.0, 0.0, 1.0],
-        y_axis: [0.0, 1.0, 0.0],
-    },
-    MarkerWall {
-        id: "floor",
-        face: 2,
-        code: 0x5E21,
-        x_axis: [1.0, 0.0, 0.0],
-        y_axis: [0.0, 0.0, -1.0],
-    },
-    MarkerWall {
-        id: "ceiling",
-        face: 3,
-        code: 0x87B4,
-        x_axis: [1.0, 0.0, 0.0],
-        y_axis: [0.0, 0.0, 1.0],
-    },
+    wall("front", 4, MARKER_CODE, [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]),
+    wall("back", 5, 0x6C93, [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]),
+    wall("right", 0, 0x3A65, [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]),
+    wall("left", 1, 0xC5A3, [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]),
+    wall("floor", 2, 0x5E21, [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]),
+    wall("ceiling", 3, 0x87B4, [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]),
 ];
+
+/// A row of [`MARKER_WALLS`].
+const fn wall(
+    id: &'static str,
+    face: usize,
+    code: u32,
+    x_axis: [f64; 3],
+    y_axis: [f64; 3],
+) -> MarkerWall {
+    MarkerWall {
+        id,
+        face,
+        code,
+        x_axis,
+        y_axis,
+    }
+}
 
 impl MarkerWall {
     /// The marker's pose in the room: rotation (columns: its axes in the room frame) and centre.

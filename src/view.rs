@@ -150,6 +150,22 @@ pub struct ReprojectionMap {
 }
 
 impl ReprojectionMap {
+    /// A `width` x `height` map of `coords` into a picture of `source` size (width, height).
+    #[must_use]
+    pub fn new(
+        (width, height): (u32, u32),
+        (source_width, source_height): (u32, u32),
+        coords: Vec<[f32; 2]>,
+    ) -> ReprojectionMap {
+        ReprojectionMap {
+            width,
+            height,
+            source_width,
+            source_height,
+            coords,
+        }
+    }
+
     /// Whether entry `i` has a source.
     #[must_use]
     pub fn is_valid(&self, i: usize) -> bool {

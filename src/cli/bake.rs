@@ -34,11 +34,7 @@ pub(crate) struct BakeArgs {
 }
 
 pub(crate) fn run(args: &BakeArgs, engine: &Engine) -> anyhow::Result<Exit> {
-    let overwrite = if args.overwrite {
-        Overwrite::Allow
-    } else {
-        Overwrite::Refuse
-    };
+    let overwrite = Overwrite::from_flag(args.overwrite);
     if let Some(view) = &args.view {
         return bake_remap(args, view, engine, overwrite);
     }

@@ -73,11 +73,7 @@ pub(crate) fn run(args: &CompareArgs) -> anyhow::Result<Exit> {
         );
     }
     if let Some(diff) = &args.diff {
-        let overwrite = if args.overwrite {
-            Overwrite::Allow
-        } else {
-            Overwrite::Refuse
-        };
+        let overwrite = Overwrite::from_flag(args.overwrite);
         check_output(diff, &[&args.a, &args.b], overwrite)?;
     }
     let a = read_picture(&args.a)?;

@@ -80,11 +80,7 @@ fn layout(kind: &str, size: Option<&str>) -> anyhow::Result<InverseLayout> {
 }
 
 pub(crate) fn run(args: &LutArgs, engine: &Engine) -> anyhow::Result<Exit> {
-    let overwrite = if args.overwrite {
-        Overwrite::Allow
-    } else {
-        Overwrite::Refuse
-    };
+    let overwrite = Overwrite::from_flag(args.overwrite);
     let is_png = args
         .output
         .extension()

@@ -149,3 +149,16 @@ pub(crate) fn open_engine(device: DeviceChoice) -> anyhow::Result<Engine> {
         std::sync::Arc::new(|notice: &str| eprintln!("visphere: notice: {notice}")),
     )?)
 }
+
+/// `N` finite numbers separated by commas ("X,Y", "X,Y,Z"); `shape` names the form in errors.
+pub(crate) fn parse_numbers<const N: usize>(text: &str, shape: &str) -> anyhow::Result<[f64; N]> {
+    let parts: Vec<f64> = text
+        .split(',')
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| anyhow::anyhow!("`{text}` is not {shape}"))?;
+    match <[f64; N]>::try_from(parts) {
+        Ok(values) if values.iter().all(|v| v.is_finite()) => Ok(values),
+        _ => anyhow::bail!("`{text}` is not {shape}"),
+    }
+}

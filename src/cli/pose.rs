@@ -58,11 +58,7 @@ enum MethodArg {
 }
 
 pub(crate) fn run(args: &PoseArgs, engine: &Engine) -> anyhow::Result<Exit> {
-    let overwrite = if args.overwrite {
-        Overwrite::Allow
-    } else {
-        Overwrite::Refuse
-    };
+    let overwrite = Overwrite::from_flag(args.overwrite);
     let mut inputs: Vec<&Path> = vec![&args.lens, &args.corners];
     if let Some(draw) = &args.draw {
         inputs.push(draw);

@@ -71,15 +71,7 @@ pub(crate) struct RectifyQuadArgs {
 
 /// Parses "X,Y".
 pub(crate) fn parse_point(text: &str) -> anyhow::Result<DVec2> {
-    let parts: Vec<f64> = text
-        .split(',')
-        .map(|p| p.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .with_context(|| format!("`{text}` is not X,Y"))?;
-    match parts.as_slice() {
-        [x, y] if x.is_finite() && y.is_finite() => Ok(DVec2::new(*x, *y)),
-        _ => anyhow::bail!("`{text}` is not X,Y"),
-    }
+    Ok(DVec2::from_array(super::parse_numbers::<2>(text, "X,Y")?))
 }
 
 /// Parses "WxH" (positive numbers).
@@ -129,11 +121,7 @@ pub(crate) fn pick_quad<'q>(
 }
 
 pub(crate) fn run(args: &RectifyQuadArgs, engine: &Engine) -> anyhow::Result<Exit> {
-    let overwrite = if args.overwrite {
-        Overwrite::Allow
-    } else {
-        Overwrite::Refuse
-    };
+    let overwrite = Overwrite::from_flag(args.overwrite);
     check_output(&args.output, &[&args.image, &args.corners], overwrite)?;
     let physical = args
         .size

@@ -49,15 +49,8 @@ pub(crate) struct RenderArgs {
 
 /// "X,Y,Z" as three finite numbers.
 fn parse_camera(text: &str) -> anyhow::Result<DVec3> {
-    let parts: Vec<f64> = text
-        .split(',')
-        .map(|p| p.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .with_context(|| format!("--camera {text}: not X,Y,Z"))?;
-    match parts.as_slice() {
-        [x, y, z] if [x, y, z].iter().all(|v| v.is_finite()) => Ok(DVec3::new(*x, *y, *z)),
-        _ => anyhow::bail!("--camera {text}: not X,Y,Z"),
-    }
+    let values = super::parse_numbers::<3>(text, "X,Y,Z").context("--camera")?;
+    Ok(DVec3::from_array(values))
 }
 
 pub(crate) fn truth_path(output: &Path) -> PathBuf {
@@ -65,11 +58,7 @@ pub(crate) fn truth_path(output: &Path) -> PathBuf {
 }
 
 pub(crate) fn run(args: &RenderArgs, engine: &Engine) -> anyhow::Result<Exit> {
-    let overwrite = if args.overwrite {
-        Overwrite::Allow
-    } else {
-        Overwrite::Refuse
-    };
+    let overwrite = Overwrite::from_flag(args.overwrite);
     let truth_path = args
         .truth
         .clone()

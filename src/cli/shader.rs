@@ -60,11 +60,7 @@ pub(crate) fn run(args: &ShaderArgs) -> anyhow::Result<Exit> {
     };
     match &args.output {
         Some(path) => {
-            let overwrite = if args.overwrite {
-                Overwrite::Allow
-            } else {
-                Overwrite::Refuse
-            };
+            let overwrite = Overwrite::from_flag(args.overwrite);
             let inputs: Vec<&std::path::Path> = args.lens.iter().map(PathBuf::as_path).collect();
             check_output(path, &inputs, overwrite)?;
             write_atomically(path, |w| {

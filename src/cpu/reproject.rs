@@ -51,11 +51,5 @@ fn map_with(
                 }
             }
         });
-    ReprojectionMap {
-        width,
-        height,
-        source_width: source.0,
-        source_height: source.1,
-        coords,
-    }
+    ReprojectionMap::new((width, height), (source.0, source.1), coords)
 }

@@ -24,20 +24,6 @@ const LABEL: &str = "visphere.bake";
 /// allocating and first touching the band buffer (page faults on CPU adapters) stays cheap.
 const DEFAULT_BAND_BYTES: u64 = 16 << 20;
 
-/// The bake kernel's pipeline.
-pub(crate) struct BakePipeline {
-    pipeline: wgpu::ComputePipeline,
-    layout: wgpu::BindGroupLayout,
-}
-
-impl BakePipeline {
-    pub(crate) fn new(device: &wgpu::Device) -> Result<Self> {
-        let pipeline = GpuContext::build_pipeline(device, "bake")?;
-        let layout = pipeline.get_bind_group_layout(0);
-        Ok(BakePipeline { pipeline, layout })
-    }
-}
-
 /// A bake prepared on the GPU: buffers allocated once, runnable many times (the benchmark
 /// times the kernel alone and the whole round trip).
 pub struct GpuBake<'a> {

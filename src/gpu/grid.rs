@@ -31,15 +31,15 @@ impl GridKernel {
         })
     }
 
-    /// Runs the kernel over `size` pixels with `params`, returning its `out_bytes` of output.
-    pub(crate) fn run(
+    /// Runs the kernel over `size` pixels with `params`, returning one `T` a pixel, row-major.
+    pub(crate) fn run<T: bytemuck::Pod>(
         &self,
         context: &GpuContext,
         params: &[u8],
         size: (u32, u32),
-        out_bytes: u64,
-    ) -> Result<Vec<u8>> {
+    ) -> Result<Vec<T>> {
         let device = &context.device;
+        let out_bytes = u64::from(size.0) * u64::from(size.1) * std::mem::size_of::<T>() as u64;
         if out_bytes == 0 || out_bytes > device.limits().max_storage_buffer_binding_size {
             return Err(Error::DeviceLimit {
                 kernel: self.label,
@@ -81,6 +81,6 @@ impl GridKernel {
         }
         output.encode_copy(&mut encoder, out_bytes);
         context.queue.submit([encoder.finish()]);
-        output.read(context, out_bytes, <[u8]>::to_vec)
+        output.read(context, out_bytes, bytemuck::pod_collect_to_vec::<u8, T>)
     }
 }

@@ -17,20 +17,6 @@ const WORKGROUP: u32 = 64;
 /// Points per dispatch: 16 bytes each in and out, 16 MiB a buffer.
 const CHUNK_POINTS: usize = 1 << 20;
 
-/// The kernel's pipeline.
-pub(crate) struct LensMapPipeline {
-    pipeline: wgpu::ComputePipeline,
-    layout: wgpu::BindGroupLayout,
-}
-
-impl LensMapPipeline {
-    pub(crate) fn new(device: &wgpu::Device) -> Result<Self> {
-        let pipeline = GpuContext::build_pipeline(device, "lens_map")?;
-        let layout = pipeline.get_bind_group_layout(0);
-        Ok(LensMapPipeline { pipeline, layout })
-    }
-}
-
 /// Runs the kernel in `mode` (0 unproject, 1 project) over `points` (xyz used, w ignored).
 fn run(
     context: &GpuContext,
@@ -85,20 +71,37 @@ fn run(
     Ok(out)
 }
 
+/// Runs the kernel in `mode` over `points` made by `input`, each output read by `output`
+/// where valid (w = 1).
+fn map_points<P, Q>(
+    context: &GpuContext,
+    lens: &UniversalLens,
+    points: &[P],
+    mode: u32,
+    input: impl Fn(&P) -> [f32; 4],
+    output: impl Fn(&[f32; 4]) -> Q,
+) -> Result<Vec<Option<Q>>> {
+    let packed: Vec<[f32; 4]> = points.iter().map(input).collect();
+    Ok(run(context, lens, &packed, mode)?
+        .iter()
+        .map(|m| (m[3] > 0.5).then(|| output(m)))
+        .collect())
+}
+
 /// The unit direction of every pixel, `None` outside the lens's domain, on the GPU.
 pub fn unproject(
     context: &GpuContext,
     lens: &UniversalLens,
     pixels: &[DVec2],
 ) -> Result<Vec<Option<DVec3>>> {
-    let points: Vec<[f32; 4]> = pixels
-        .iter()
-        .map(|p| [p.x as f32, p.y as f32, 0.0, 0.0])
-        .collect();
-    Ok(run(context, lens, &points, 0)?
-        .iter()
-        .map(|m| (m[3] > 0.5).then(|| DVec3::new(m[0].into(), m[1].into(), m[2].into())))
-        .collect())
+    map_points(
+        context,
+        lens,
+        pixels,
+        0,
+        |p| [p.x as f32, p.y as f32, 0.0, 0.0],
+        |m| DVec3::new(m[0].into(), m[1].into(), m[2].into()),
+    )
 }
 
 /// The pixel of every direction, `None` outside the lens's domain, on the GPU.
@@ -107,12 +110,12 @@ pub fn project(
     lens: &UniversalLens,
     directions: &[DVec3],
 ) -> Result<Vec<Option<DVec2>>> {
-    let points: Vec<[f32; 4]> = directions
-        .iter()
-        .map(|d| [d.x as f32, d.y as f32, d.z as f32, 0.0])
-        .collect();
-    Ok(run(context, lens, &points, 1)?
-        .iter()
-        .map(|m| (m[3] > 0.5).then(|| DVec2::new(m[0].into(), m[1].into())))
-        .collect())
+    map_points(
+        context,
+        lens,
+        directions,
+        1,
+        |d| [d.x as f32, d.y as f32, d.z as f32, 0.0],
+        |m| DVec2::new(m[0].into(), m[1].into()),
+    )
 }

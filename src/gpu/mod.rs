@@ -50,13 +50,29 @@ pub struct GpuContext {
 /// [`GpuContext`]).
 #[derive(Default)]
 pub(crate) struct Kernels {
-    bake: OnceLock<bake::BakePipeline>,
-    lens_map: OnceLock<lens_map::LensMapPipeline>,
-    pose: OnceLock<pose::PosePipeline>,
+    bake: OnceLock<BufferKernel>,
+    lens_map: OnceLock<BufferKernel>,
+    pose: OnceLock<BufferKernel>,
     warp: OnceLock<sampling::SamplingPipelines>,
     remap: OnceLock<sampling::SamplingPipelines>,
     reproject: OnceLock<grid::GridKernel>,
     scene: OnceLock<grid::GridKernel>,
+}
+
+/// The pipeline of a kernel that binds only buffers (bake, lens_map, pose), and its bind-group
+/// layout.
+pub(crate) struct BufferKernel {
+    pub(crate) pipeline: wgpu::ComputePipeline,
+    pub(crate) layout: wgpu::BindGroupLayout,
+}
+
+impl BufferKernel {
+    /// Builds kernel `name`'s pipeline with the layout its bindings imply.
+    pub(crate) fn new(device: &wgpu::Device, name: &str) -> Result<Self> {
+        let pipeline = GpuContext::build_pipeline(device, name)?;
+        let layout = pipeline.get_bind_group_layout(0);
+        Ok(BufferKernel { pipeline, layout })
+    }
 }
 
 /// A bind group of `buffers` at bindings 0, 1, 2, ... of `layout` (the kernels that take only
@@ -102,20 +118,24 @@ impl std::fmt::Debug for GpuContext {
 
 impl GpuContext {
     /// The `bake` kernel's pipeline.
-    pub(crate) fn bake_kernel(&self) -> Result<&bake::BakePipeline> {
-        built(&self.kernels.bake, || bake::BakePipeline::new(&self.device))
+    pub(crate) fn bake_kernel(&self) -> Result<&BufferKernel> {
+        built(&self.kernels.bake, || {
+            BufferKernel::new(&self.device, "bake")
+        })
     }
 
     /// The `lens_map` kernel's pipeline.
-    pub(crate) fn lens_map_kernel(&self) -> Result<&lens_map::LensMapPipeline> {
+    pub(crate) fn lens_map_kernel(&self) -> Result<&BufferKernel> {
         built(&self.kernels.lens_map, || {
-            lens_map::LensMapPipeline::new(&self.device)
+            BufferKernel::new(&self.device, "lens_map")
         })
     }
 
     /// The `pose` kernel's pipeline.
-    pub(crate) fn pose_kernel(&self) -> Result<&pose::PosePipeline> {
-        built(&self.kernels.pose, || pose::PosePipeline::new(&self.device))
+    pub(crate) fn pose_kernel(&self) -> Result<&BufferKernel> {
+        built(&self.kernels.pose, || {
+            BufferKernel::new(&self.device, "pose")
+        })
     }
 
     /// The `warp` kernel's pipelines (variants built on their first use).

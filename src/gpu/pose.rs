@@ -59,20 +59,6 @@ impl GpuPoseStatus {
     }
 }
 
-/// The pose kernel's pipeline.
-pub(crate) struct PosePipeline {
-    pipeline: wgpu::ComputePipeline,
-    layout: wgpu::BindGroupLayout,
-}
-
-impl PosePipeline {
-    pub(crate) fn new(device: &wgpu::Device) -> Result<Self> {
-        let pipeline = GpuContext::build_pipeline(device, "pose")?;
-        let layout = pipeline.get_bind_group_layout(0);
-        Ok(PosePipeline { pipeline, layout })
-    }
-}
-
 /// The pose of every quad (corners A, B, C, D in OpenCV pixels) by `method`, in input order,
 /// computed on the GPU in f32.
 pub fn pose(

@@ -40,19 +40,13 @@ pub fn reproject_map(
         view_kind,
         pad0: 0,
     };
-    let bytes = u64::from(width) * u64::from(height) * 8;
-    let out = context.reproject_kernel()?.run(
-        context,
-        bytemuck::bytes_of(&params),
+    let coords: Vec<[f32; 2]> =
+        context
+            .reproject_kernel()?
+            .run(context, bytemuck::bytes_of(&params), (width, height))?;
+    Ok(ReprojectionMap::new(
         (width, height),
-        bytes,
-    )?;
-    let coords = bytemuck::pod_collect_to_vec::<u8, [f32; 2]>(&out);
-    Ok(ReprojectionMap {
-        width,
-        height,
-        source_width: lens.width,
-        source_height: lens.height,
+        (lens.width, lens.height),
         coords,
-    })
+    ))
 }

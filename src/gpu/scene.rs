@@ -37,16 +37,13 @@ pub fn render(
         supersample: supersample.max(1),
         pad: [0; 3],
     };
-    let bytes = u64::from(width) * u64::from(height) * 4;
-    let out = context.scene_kernel()?.run(
-        context,
-        bytemuck::bytes_of(&params),
-        (width, height),
-        bytes,
-    )?;
+    let pixels =
+        context
+            .scene_kernel()?
+            .run(context, bytemuck::bytes_of(&params), (width, height))?;
     Ok(PackedImage {
         width,
         height,
-        pixels: bytemuck::pod_collect_to_vec::<u8, u32>(&out),
+        pixels,
     })
 }

@@ -18,6 +18,18 @@ pub enum Overwrite {
     Allow,
 }
 
+impl Overwrite {
+    /// `Allow` when `--overwrite` was given, else `Refuse`.
+    #[must_use]
+    pub fn from_flag(overwrite: bool) -> Overwrite {
+        if overwrite {
+            Overwrite::Allow
+        } else {
+            Overwrite::Refuse
+        }
+    }
+}
+
 /// Checks that `output` may be written: it is none of `inputs` and, unless allowed, does not
 /// exist yet.
 pub fn check_output(output: &Path, inputs: &[&Path], overwrite: Overwrite) -> Result<()> {

@@ -98,8 +98,21 @@ fn write_exr(
         attributes.software_name = Some(exr::meta::attribute::Text::from(
             format!("visphere {}", env!("CARGO_PKG_VERSION")).as_str(),
         ));
+        // One image, its channels f16 or f32 (the element type is the closure's).
+        macro_rules! write_image {
+            ($channels:expr) => {
+                Image::from_layer(Layer::new(
+                    size,
+                    attributes,
+                    Encoding::FAST_LOSSLESS,
+                    $channels,
+                ))
+                .write()
+                .to_buffered(writer)
+            };
+        }
         let result = if precision == LutPrecision::F16 {
-            let channels = SpecificChannels::rgba(|p: Vec2<usize>| {
+            write_image!(SpecificChannels::rgba(|p: Vec2<usize>| {
                 let (r, g, b, a) = texel(p);
                 (
                     f16::from_f32(r),
@@ -107,25 +120,9 @@ fn write_exr(
                     f16::from_f32(b),
                     f16::from_f32(a),
                 )
-            });
-            Image::from_layer(Layer::new(
-                size,
-                attributes,
-                Encoding::FAST_LOSSLESS,
-                channels,
-            ))
-            .write()
-            .to_buffered(writer)
+            }))
         } else {
-            let channels = SpecificChannels::rgba(texel);
-            Image::from_layer(Layer::new(
-                size,
-                attributes,
-                Encoding::FAST_LOSSLESS,
-                channels,
-            ))
-            .write()
-            .to_buffered(writer)
+            write_image!(SpecificChannels::rgba(texel))
         };
         result.map_err(|e| crate::error::Error::format(path, format!("writing EXR: {e}")))
     })
@@ -184,13 +181,11 @@ pub fn read_lut(
             [t[0] * sw - 0.5, v * sh - 0.5]
         })
         .collect();
-    Ok(ReprojectionMap {
-        width,
-        height,
-        source_width,
-        source_height,
+    Ok(ReprojectionMap::new(
+        (width, height),
+        (source_width, source_height),
         coords,
-    })
+    ))
 }
 
 /// The layout of an inverse LUT: which directions its texels stand for.
@@ -253,11 +248,5 @@ pub fn join_cube_faces(faces: &[ReprojectionMap]) -> ReprojectionMap {
             }
         }
     }
-    ReprojectionMap {
-        width,
-        height: side,
-        source_width,
-        source_height,
-        coords,
-    }
+    ReprojectionMap::new((width, side), (source_width, source_height), coords)
 }

@@ -131,13 +131,11 @@ pub fn read_st_map(path: &Path, source_width: u32, source_height: u32) -> Result
             }
         })
         .collect();
-    Ok(ReprojectionMap {
-        width: raw.0,
-        height: raw.1,
-        source_width,
-        source_height,
+    Ok(ReprojectionMap::new(
+        (raw.0, raw.1),
+        (source_width, source_height),
         coords,
-    })
+    ))
 }
 
 /// Reads an OpenCV `.npy` map (as [`write_opencv_npy`] writes it: little-endian float32 of shape
@@ -198,13 +196,14 @@ pub fn read_opencv_npy(
             }
         })
         .collect();
-    Ok(ReprojectionMap {
-        width: u32::try_from(width).map_err(|_| bad("too wide"))?,
-        height: u32::try_from(height).map_err(|_| bad("too tall"))?,
-        source_width,
-        source_height,
+    Ok(ReprojectionMap::new(
+        (
+            u32::try_from(width).map_err(|_| bad("too wide"))?,
+            u32::try_from(height).map_err(|_| bad("too tall"))?,
+        ),
+        (source_width, source_height),
         coords,
-    })
+    ))
 }
 
 /// Reads the two 16-bit PGM maps of ffmpeg's `remap` filter written as `path` (see
@@ -238,13 +237,11 @@ pub fn read_ffmpeg_pgm(
             }
         })
         .collect();
-    Ok(ReprojectionMap {
-        width,
-        height,
-        source_width,
-        source_height,
+    Ok(ReprojectionMap::new(
+        (width, height),
+        (source_width, source_height),
         coords,
-    })
+    ))
 }
 
 /// A binary 16-bit PGM (`P5`, maxval 65535, big-endian samples).
