@@ -290,3 +290,75 @@ fn shader_command_writes_every_language() {
     assert_eq!(run.code(), 1);
     assert!(run.stderr().contains("kb9"), "{}", run.stderr());
 }
+
+/// Whether `tool` is on PATH; with `VISPHERE_REQUIRE_TOOLS=1` (as `.ci/run` sets where it
+/// installed them) a missing one fails the test instead of skipping it.
+fn have_tool(tool: &str) -> bool {
+    let found = std::process::Command::new(tool)
+        .arg("--version")
+        .output()
+        .is_ok();
+    if !found {
+        assert!(
+            std::env::var("VISPHERE_REQUIRE_TOOLS").map_or(true, |v| v != "1"),
+            "VISPHERE_REQUIRE_TOOLS=1 but {tool} is not installed"
+        );
+        eprintln!("notice: {tool} is not installed; skipping its check");
+    }
+    found
+}
+
+#[test]
+fn khronos_validators_accept_the_exports() {
+    let dir = tempfile::tempdir().unwrap();
+    let lens = UniversalLens::from_fov(-0.25, 240.0, FovAxis::Horizontal, 640, 480).unwrap();
+    for (name, baked) in [("uniform", None), ("baked", Some(&lens))] {
+        if have_tool("spirv-val") {
+            let ExportedShader::SpirV(words) =
+                export_lens_shader("universal", baked, ShaderLanguage::SpirV).unwrap()
+            else {
+                panic!("SPIR-V is words");
+            };
+            let path = dir.path().join(format!("{name}.spv"));
+            std::fs::write(
+                &path,
+                words
+                    .iter()
+                    .flat_map(|w| w.to_le_bytes())
+                    .collect::<Vec<u8>>(),
+            )
+            .unwrap();
+            let run = std::process::Command::new("spirv-val")
+                .arg(&path)
+                .output()
+                .unwrap();
+            assert!(
+                run.status.success(),
+                "spirv-val {name}: {}",
+                String::from_utf8_lossy(&run.stderr)
+            );
+        }
+        if have_tool("glslangValidator") {
+            let ExportedShader::Text(glsl) =
+                export_lens_shader("universal", baked, ShaderLanguage::Glsl).unwrap()
+            else {
+                panic!("GLSL is text");
+            };
+            let source = dir.path().join(format!("{name}.comp"));
+            std::fs::write(&source, glsl).unwrap();
+            let compiled = dir.path().join(format!("{name}-glslang.spv"));
+            let run = std::process::Command::new("glslangValidator")
+                .arg("-V")
+                .arg(&source)
+                .arg("-o")
+                .arg(&compiled)
+                .output()
+                .unwrap();
+            assert!(
+                run.status.success(),
+                "glslangValidator {name}: {}",
+                String::from_utf8_lossy(&run.stdout)
+            );
+        }
+    }
+}
