@@ -91,6 +91,16 @@ fn bad_lens_files_are_refused_in_one_line_naming_the_field() {
         ),
         ("syntax.toml", "k = = 0.0\n", "line 1"),
         (
+            "zero-width.toml",
+            "k = 0.0\nwidth = 0\nheight = 10\nfov_deg = 200.0\n",
+            "`width`: must be at least 1 pixel",
+        ),
+        (
+            "huge.toml",
+            "k = 0.0\nwidth = 1000000\nheight = 1000000\nfov_deg = 200.0\n",
+            "above visphere's limit",
+        ),
+        (
             "vector-map.toml",
             "model = \"vector-map\"\npath = \"missing.exr\"\n",
             "missing.exr",

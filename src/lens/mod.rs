@@ -12,7 +12,7 @@ mod vector_map;
 
 pub use paper::paper_rectilinear_incidence;
 pub use universal::{
-    FovAxis, ThetaMax, UniversalLens, focal_from_half_fov, radius_over_focal,
+    FovAxis, MAX_LENS_PIXELS, ThetaMax, UniversalLens, focal_from_half_fov, radius_over_focal,
     theta_of_radius_over_focal,
 };
 pub use vector_map::{VectorMap, VectorMapLens};

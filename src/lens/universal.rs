@@ -186,6 +186,31 @@ fn check_k(k: f64) -> Result<()> {
     }
 }
 
+/// The most pixels (W·H) a lens may describe: 2^28, e.g. 16384 x 16384. Every map of such a
+/// lens is held in memory (its f32 vector map takes 16 bytes a pixel, 4 GiB at the limit), so a
+/// larger size is refused before anything is allocated.
+pub const MAX_LENS_PIXELS: u64 = 1 << 28;
+
+/// Checks a lens's picture size: each side at least 1 pixel, at most [`MAX_LENS_PIXELS`] in all.
+fn check_size(width: u32, height: u32) -> Result<()> {
+    if width == 0 {
+        return Err(invalid("width", "must be at least 1 pixel".into()));
+    }
+    if height == 0 {
+        return Err(invalid("height", "must be at least 1 pixel".into()));
+    }
+    let pixels = u64::from(width) * u64::from(height);
+    if pixels > MAX_LENS_PIXELS {
+        return Err(invalid(
+            "width",
+            format!(
+                "{width}x{height} is {pixels} pixels, above visphere's limit of {MAX_LENS_PIXELS} (2^28)"
+            ),
+        ));
+    }
+    Ok(())
+}
+
 impl UniversalLens {
     /// A lens from its parameters, checked: |k| ≤ 1, focal length and size positive, principal
     /// point finite.
@@ -197,12 +222,7 @@ impl UniversalLens {
                 format!("{focal_px} is not a positive focal length"),
             ));
         }
-        if width == 0 {
-            return Err(invalid("width", "must be at least 1 pixel".into()));
-        }
-        if height == 0 {
-            return Err(invalid("height", "must be at least 1 pixel".into()));
-        }
+        check_size(width, height)?;
         if !cx.is_finite() {
             return Err(invalid("cx", format!("{cx} is not finite")));
         }
@@ -222,6 +242,7 @@ impl UniversalLens {
     /// A centred lens whose field of view along `axis` is `fov_deg` degrees (up to 360 where the
     /// model reaches it).
     pub fn from_fov(k: f64, fov_deg: f64, axis: FovAxis, width: u32, height: u32) -> Result<Self> {
+        check_size(width, height)?;
         check_k(k)?;
         if !(fov_deg.is_finite() && fov_deg > 0.0 && fov_deg <= 360.0) {
             return Err(invalid("fov_deg", format!("{fov_deg} is not in (0, 360]")));
