@@ -72,8 +72,14 @@ fn layout(kind: &str, size: Option<&str>) -> anyhow::Result<InverseLayout> {
                     .filter(|v| (1..=32768).contains(v))
             };
             match (parse(w), parse(h)) {
-                (Some(width), Some(height)) => InverseLayout::Equirectangular { width, height },
-                _ => anyhow::bail!("--size {text}: sides from 1 to 32768"),
+                (Some(width), Some(height))
+                    if u64::from(width) * u64::from(height) <= visphere::lens::MAX_LENS_PIXELS =>
+                {
+                    InverseLayout::Equirectangular { width, height }
+                }
+                _ => anyhow::bail!(
+                    "--size {text}: sides from 1 to 32768, at most 2^28 pixels in all"
+                ),
             }
         }
     })

@@ -190,6 +190,16 @@ pub fn load_view(path: &Path) -> Result<View> {
                     .ok_or_else(|| invalid(field, "must be a whole number of pixels, at least 1"))
             };
             let (width, height) = (size("width")?, size("height")?);
+            let pixels = u64::from(width) * u64::from(height);
+            if pixels > crate::lens::MAX_LENS_PIXELS {
+                return Err(invalid(
+                    "width",
+                    &format!(
+                        "{width}x{height} is {pixels} pixels, above visphere's limit of {} (2^28)",
+                        crate::lens::MAX_LENS_PIXELS
+                    ),
+                ));
+            }
             if let Some(key) = table.keys().next() {
                 return Err(Error::InvalidLens {
                     source_name: path.display().to_string(),
