@@ -63,21 +63,42 @@ fn main() {
     report(
         "exr_write_f32",
         median_ms(runs, || {
-            write_vector_map(&exr, &map, MapPrecision::F32, "bench").expect("exr")
+            write_vector_map(
+                &exr,
+                &map,
+                MapPrecision::F32,
+                "bench",
+                visphere::io::atomic::Overwrite::Allow,
+            )
+            .expect("exr")
         }),
     );
     let half = dir.join("map-half.exr");
     report(
         "exr_write_f16",
         median_ms(runs, || {
-            write_vector_map(&half, &map, MapPrecision::F16, "bench").expect("exr")
+            write_vector_map(
+                &half,
+                &map,
+                MapPrecision::F16,
+                "bench",
+                visphere::io::atomic::Overwrite::Allow,
+            )
+            .expect("exr")
         }),
     );
     let png = dir.join("map.png");
     report(
         "png16_write",
         median_ms(runs.min(3), || {
-            write_vector_map(&png, &map, MapPrecision::F32, "bench").expect("png")
+            write_vector_map(
+                &png,
+                &map,
+                MapPrecision::F32,
+                "bench",
+                visphere::io::atomic::Overwrite::Allow,
+            )
+            .expect("png")
         }),
     );
     let _ = std::fs::remove_dir_all(&dir);

@@ -29,7 +29,12 @@ fn main() {
         Some(i) => PathBuf::from(args.get(i + 1).expect("--input needs a JPEG path")),
         None => {
             let path = dir.path().join("frame.jpg");
-            write_picture_at_depth(&path, &Picture::Rgba8(wave_frame())).expect("the frame");
+            write_picture_at_depth(
+                &path,
+                &Picture::Rgba8(wave_frame()),
+                visphere::io::atomic::Overwrite::Allow,
+            )
+            .expect("the frame");
             path
         }
     };
@@ -53,7 +58,8 @@ fn main() {
         "encode_jpeg_visphere",
         median_ms(runs, || {
             let _ = std::fs::remove_file(&output);
-            write_picture_at_depth(&output, &decoded).expect("encode");
+            write_picture_at_depth(&output, &decoded, visphere::io::atomic::Overwrite::Allow)
+                .expect("encode");
         }),
     );
     let rgb = image::DynamicImage::from(frame.to_rgba()).to_rgb8();

@@ -40,8 +40,12 @@ fn main() {
     println!("{{\"bench\": \"cpu_map\", \"ms\": {cpu_map_ms:.3}}}");
     let map = visphere::cpu::reproject::reproject_map(&Lens::Universal(fisheye), &view);
     if let Some(i) = args.iter().position(|a| a == "--write-map") {
-        visphere::io::remap_maps::write_opencv_npy(std::path::Path::new(&args[i + 1]), &map)
-            .expect("write map");
+        visphere::io::remap_maps::write_opencv_npy(
+            std::path::Path::new(&args[i + 1]),
+            &map,
+            visphere::io::atomic::Overwrite::Allow,
+        )
+        .expect("write map");
     }
     match visphere::gpu::GpuContext::new() {
         Ok(gpu) => {

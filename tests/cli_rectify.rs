@@ -406,6 +406,7 @@ fn rectify_keeps_16_bit_and_float_depth() {
     visphere::io::picture::write_picture_at_depth(
         &d.join("hdr.exr"),
         &visphere::picture::Picture::Float(hdr),
+        visphere::io::atomic::Overwrite::Allow,
     )
     .unwrap();
     for device in ["cpu", "auto"] {

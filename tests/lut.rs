@@ -32,7 +32,14 @@ fn forward_luts_read_back_within_their_precision() {
     ] {
         for origin in [VOrigin::Bottom, VOrigin::Top] {
             let path = dir.path().join(format!("{origin:?}-{name}"));
-            write_lut(&path, &map, precision, origin).unwrap();
+            write_lut(
+                &path,
+                &map,
+                precision,
+                origin,
+                visphere::io::atomic::Overwrite::Allow,
+            )
+            .unwrap();
             let back = read_lut(&path, (1024, 768), origin).unwrap();
             assert_eq!((back.width, back.height), (map.width, map.height));
             let mut worst = 0.0f32;
@@ -57,7 +64,8 @@ fn forward_luts_read_back_within_their_precision() {
             &dir.path().join("x.tif"),
             &map,
             LutPrecision::F32,
-            VOrigin::Top
+            VOrigin::Top,
+            visphere::io::atomic::Overwrite::Allow
         )
         .is_err()
     );

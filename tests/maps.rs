@@ -47,7 +47,7 @@ fn st_map_applied_back_matches() {
     let dir = tempfile::tempdir().unwrap();
     let (map, picture) = setup();
     let path = dir.path().join("st.exr");
-    write_st_map(&path, &map).unwrap();
+    write_st_map(&path, &map, visphere::io::atomic::Overwrite::Allow).unwrap();
     let back = read_st_map(&path, 300, 240).unwrap();
     let ours = visphere::cpu::remap::remap(&picture, &map, Filter::Bilinear, Background::default());
     let theirs =
@@ -60,7 +60,7 @@ fn opencv_map_applied_back_matches() {
     let dir = tempfile::tempdir().unwrap();
     let (map, picture) = setup();
     let path = dir.path().join("map.npy");
-    write_opencv_npy(&path, &map).unwrap();
+    write_opencv_npy(&path, &map, visphere::io::atomic::Overwrite::Allow).unwrap();
     // cv2.remap semantics: map_x, map_y are source pixel positions; outside means the border.
     let back = read_opencv_npy(&path, 300, 240).unwrap();
     assert_eq!((back.width, back.height), (map.width, map.height));
@@ -75,7 +75,7 @@ fn ffmpeg_maps_applied_back_match_nearest_sampling() {
     let dir = tempfile::tempdir().unwrap();
     let (map, picture) = setup();
     let path = dir.path().join("ff.pgm");
-    write_ffmpeg_pgm(&path, &map).unwrap();
+    write_ffmpeg_pgm(&path, &map, visphere::io::atomic::Overwrite::Allow).unwrap();
     let back = read_ffmpeg_pgm(&path, 300, 240).unwrap();
     assert_eq!((back.width, back.height), (map.width, map.height));
     // ffmpeg's remap takes the pixel at (xmap, ymap); out-of-range values give the fill colour:

@@ -47,7 +47,14 @@ fn exr_f32_round_trip_is_exact() {
     let map = baked(&lens);
     assert!(map.valid_count() < map.texels.len());
     let path = dir.path().join("map.exr");
-    write_vector_map(&path, &map, MapPrecision::F32, "test").unwrap();
+    write_vector_map(
+        &path,
+        &map,
+        MapPrecision::F32,
+        "test",
+        visphere::io::atomic::Overwrite::Allow,
+    )
+    .unwrap();
     let back = read_vector_map(&path).unwrap();
     // Re-normalising an f32 unit vector may move its last bit or two (ulp at 1 is 1.2e-7).
     assert!(worst_angle(&map, &back) < 1e-7);
@@ -64,10 +71,24 @@ fn exr_f16_and_png16_round_trips_stay_within_quantisation() {
     let dir = tempfile::tempdir().unwrap();
     let map = baked(&fisheye());
     let half = dir.path().join("half.exr");
-    write_vector_map(&half, &map, MapPrecision::F16, "test").unwrap();
+    write_vector_map(
+        &half,
+        &map,
+        MapPrecision::F16,
+        "test",
+        visphere::io::atomic::Overwrite::Allow,
+    )
+    .unwrap();
     let half_error = worst_angle(&map, &read_vector_map(&half).unwrap());
     let png = dir.path().join("map.png");
-    write_vector_map(&png, &map, MapPrecision::F32, "test").unwrap();
+    write_vector_map(
+        &png,
+        &map,
+        MapPrecision::F32,
+        "test",
+        visphere::io::atomic::Overwrite::Allow,
+    )
+    .unwrap();
     let png_error = worst_angle(&map, &read_vector_map(&png).unwrap());
     eprintln!("f16 EXR worst {half_error:.2e} rad, 16-bit PNG worst {png_error:.2e} rad");
     assert!(half_error < F16_ANGLE_TOLERANCE_RAD);
@@ -83,6 +104,7 @@ fn png_header_names_the_generator_and_the_lens() {
         &baked(&fisheye()),
         MapPrecision::F32,
         "universal k=0 test-lens",
+        visphere::io::atomic::Overwrite::Allow,
     )
     .unwrap();
     let bytes = std::fs::read(&path).unwrap();
@@ -153,7 +175,14 @@ fn a_baked_map_is_a_lens_file() {
     let dir = tempfile::tempdir().unwrap();
     let lens = fisheye();
     let map_path = dir.path().join("fisheye.exr");
-    write_vector_map(&map_path, &baked(&lens), MapPrecision::F32, "test").unwrap();
+    write_vector_map(
+        &map_path,
+        &baked(&lens),
+        MapPrecision::F32,
+        "test",
+        visphere::io::atomic::Overwrite::Allow,
+    )
+    .unwrap();
     std::fs::write(
         dir.path().join("lens.toml"),
         "model = \"vector-map\"\npath = \"fisheye.exr\"\n",

@@ -48,7 +48,7 @@ pub(crate) fn run(args: &BakeArgs, engine: &Engine) -> anyhow::Result<Exit> {
     } else {
         MapPrecision::F32
     };
-    write_vector_map(&args.output, &map, precision, &lens.describe())
+    write_vector_map(&args.output, &map, precision, &lens.describe(), overwrite)
         .with_context(|| format!("writing {}", args.output.display()))?;
     println!(
         "wrote {} ({}x{}, {} valid texels, {})",
@@ -95,9 +95,9 @@ fn bake_remap(
     let view = load_view(view_path)?;
     let map = engine.reprojection_map(&lens, &view)?.value;
     match extension.as_str() {
-        "exr" => write_st_map(&args.output, &map)?,
-        "npy" => write_opencv_npy(&args.output, &map)?,
-        _ => write_ffmpeg_pgm(&args.output, &map)?,
+        "exr" => write_st_map(&args.output, &map, overwrite)?,
+        "npy" => write_opencv_npy(&args.output, &map, overwrite)?,
+        _ => write_ffmpeg_pgm(&args.output, &map, overwrite)?,
     }
     let valid = (0..map.coords.len()).filter(|i| map.is_valid(*i)).count();
     for output in &outputs {

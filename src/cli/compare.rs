@@ -72,8 +72,8 @@ pub(crate) fn run(args: &CompareArgs) -> anyhow::Result<Exit> {
             "--max-outliers {share}: a share from 0 to 1"
         );
     }
+    let overwrite = Overwrite::from_flag(args.overwrite);
     if let Some(diff) = &args.diff {
-        let overwrite = Overwrite::from_flag(args.overwrite);
         check_output(diff, &[&args.a, &args.b], overwrite)?;
     }
     let a = read_picture(&args.a)?;
@@ -110,7 +110,11 @@ pub(crate) fn run(args: &CompareArgs) -> anyhow::Result<Exit> {
     }
     if let Some(diff) = &args.diff {
         let picture = difference_picture(&a, &b, DIFF_GAIN);
-        write_picture(diff, &image::DynamicImage::from(picture.to_rgba()))?;
+        write_picture(
+            diff,
+            &image::DynamicImage::from(picture.to_rgba()),
+            overwrite,
+        )?;
     }
     let report = Report {
         a: args.a.display().to_string(),

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use glam::DVec2;
 use visphere::engine::{Engine, RemapOptions};
-use visphere::io::atomic::write_picture;
+use visphere::io::atomic::{Overwrite, write_picture};
 use visphere::io::corners::{CornerFile, CornerQuad, write_corner_file};
 use visphere::io::lens_file::LensFile;
 use visphere::io::vector_map::{MapPrecision, write_vector_map};
@@ -55,23 +55,40 @@ pub(crate) fn run(args: &DemoArgs, engine: &Engine) -> anyhow::Result<Exit> {
     .write(
         &lens_path,
         "visphere demo lens: a 200-degree equidistant fisheye",
+        Overwrite::Allow,
     )?;
     report(&lens_path, "the lens file (usable with --lens)");
 
     let map = engine.bake(&lens)?.value;
     let exr = dir.join("fisheye-200-map.exr");
-    write_vector_map(&exr, &map, MapPrecision::F32, &lens.describe())?;
+    write_vector_map(
+        &exr,
+        &map,
+        MapPrecision::F32,
+        &lens.describe(),
+        Overwrite::Allow,
+    )?;
     report(
         &exr,
         "perspective vector map, RGBA f32 (RGB = direction, A = valid)",
     );
     let png = dir.join("fisheye-200-map.png");
-    write_vector_map(&png, &map, MapPrecision::F32, &lens.describe())?;
+    write_vector_map(
+        &png,
+        &map,
+        MapPrecision::F32,
+        &lens.describe(),
+        Overwrite::Allow,
+    )?;
     report(&png, "perspective vector map, 16-bit PNG, c = (v + 1)/2");
 
     let preview = dir.join("fisheye-200-preview.png");
     let picture = vector_map_preview(&map);
-    write_picture(&preview, &image::DynamicImage::from(picture.clone()))?;
+    write_picture(
+        &preview,
+        &image::DynamicImage::from(picture.clone()),
+        Overwrite::Allow,
+    )?;
     report(
         &preview,
         "directions as colours, 10-degree circles, 90-degree circle in white",
@@ -113,7 +130,11 @@ fn demo_reproject(dir: &Path, lens: &Lens, engine: &Engine) -> anyhow::Result<()
     );
     let picture = render(&fisheye_view)?;
     let fisheye_path = dir.join("room-fisheye-200.png");
-    write_picture(&fisheye_path, &image::DynamicImage::from(picture.to_rgba()))?;
+    write_picture(
+        &fisheye_path,
+        &image::DynamicImage::from(picture.to_rgba()),
+        Overwrite::Allow,
+    )?;
     report(&fisheye_path, "the room through the 200-degree fisheye");
     let rectilinear = ViewFile {
         projection: ViewProjection::Lens(LensFile {
@@ -145,7 +166,11 @@ fn demo_reproject(dir: &Path, lens: &Lens, engine: &Engine) -> anyhow::Result<()
         ),
     ] {
         let view_path = dir.join(format!("{name}.toml"));
-        file.write(&view_path, &format!("visphere demo view: {what}"))?;
+        file.write(
+            &view_path,
+            &format!("visphere demo view: {what}"),
+            Overwrite::Allow,
+        )?;
         report(&view_path, "a view file (usable with --view)");
         let view = load_view(&view_path)?;
         let options = RemapOptions {
@@ -160,7 +185,11 @@ fn demo_reproject(dir: &Path, lens: &Lens, engine: &Engine) -> anyhow::Result<()
             anyhow::bail!("an 8-bit picture remaps to an 8-bit picture")
         };
         let out_path = dir.join(format!("room-{name}.png"));
-        write_picture(&out_path, &image::DynamicImage::from(out.to_rgba()))?;
+        write_picture(
+            &out_path,
+            &image::DynamicImage::from(out.to_rgba()),
+            Overwrite::Allow,
+        )?;
         report(&out_path, what);
         if matches!(view.projection, Projection::Universal(_)) {
             let direct = render(&view)?;
@@ -304,13 +333,17 @@ fn demo_rectify_quad(dir: &Path, engine: &Engine) -> anyhow::Result<()> {
         size.width / size.height
     );
     let photo_path = dir.join("poster-photo.png");
-    write_picture(&photo_path, &image::DynamicImage::from(picture.clone()))?;
+    write_picture(
+        &photo_path,
+        &image::DynamicImage::from(picture.clone()),
+        Overwrite::Allow,
+    )?;
     report(&photo_path, "the poster as the camera sees it");
     let corners_path = dir.join("poster-corners.json");
     let quads = CornerFile {
         quads: vec![CornerQuad::new("poster", &corners)],
     };
-    write_corner_file(&corners_path, &quads)?;
+    write_corner_file(&corners_path, &quads, Overwrite::Allow)?;
     report(
         &corners_path,
         "its corners, for `visphere rectify-quad` and `visphere focal`",
@@ -330,7 +363,11 @@ fn demo_rectify_quad(dir: &Path, engine: &Engine) -> anyhow::Result<()> {
         .value;
     let rectified_path = dir.join("poster-rectified.png");
     let rectified_image = rectified.to_rgba();
-    write_picture(&rectified_path, &image::DynamicImage::from(rectified_image))?;
+    write_picture(
+        &rectified_path,
+        &image::DynamicImage::from(rectified_image),
+        Overwrite::Allow,
+    )?;
     report(
         &rectified_path,
         "the poster rectified to an upright rectangle of the recovered aspect",
@@ -403,10 +440,14 @@ fn demo_pose(dir: &Path, lens: &Lens, picture: image::RgbImage) -> anyhow::Resul
         quads.push(CornerQuad::new(name, &corners));
     }
     let corners_path = dir.join("fisheye-200-corners.json");
-    write_corner_file(&corners_path, &CornerFile { quads })?;
+    write_corner_file(&corners_path, &CornerFile { quads }, Overwrite::Allow)?;
     report(&corners_path, "the markers' corners, for `visphere pose`");
     let drawn = dir.join("fisheye-200-poses.png");
-    write_picture(&drawn, &image::DynamicImage::from(overlay))?;
+    write_picture(
+        &drawn,
+        &image::DynamicImage::from(overlay),
+        Overwrite::Allow,
+    )?;
     report(
         &drawn,
         "the solved markers' outlines and axes drawn through the lens",

@@ -142,7 +142,7 @@ pub(crate) fn run(args: &LutArgs, engine: &Engine) -> anyhow::Result<Exit> {
     } else {
         VOrigin::Bottom
     };
-    write_lut(&args.output, &map, precision, origin)?;
+    write_lut(&args.output, &map, precision, origin, overwrite)?;
     let valid = (0..map.coords.len()).filter(|i| map.is_valid(*i)).count();
     println!(
         "wrote {} ({what} LUT, {}x{}, {valid} texels with a source, v {})",

@@ -118,12 +118,12 @@ pub(crate) fn run(args: &PoseArgs, engine: &Engine) -> anyhow::Result<Exit> {
     let text = output.to_json()?;
     match &args.output {
         Some(path) => {
-            write_text(path, &text)?;
+            write_text(path, &text, overwrite)?;
         }
         None => print!("{text}"),
     }
     if let (Some(picture), Some(out)) = (&args.draw, &args.draw_output) {
-        draw(&lens, picture, out, &results, size)?;
+        draw(&lens, picture, out, &results, size, overwrite)?;
     }
     if failed > 0 {
         eprintln!("visphere: {failed} of {} quads failed:", results.len());
@@ -152,6 +152,7 @@ fn draw(
     out: &Path,
     results: &[(String, Result<BatchPose, String>)],
     size: MarkerSize,
+    overwrite: Overwrite,
 ) -> anyhow::Result<()> {
     let mut image = image::open(picture)
         .with_context(|| format!("reading {}", picture.display()))?
@@ -171,7 +172,7 @@ fn draw(
             visphere::draw::draw_marker(&mut image, lens, &solved.best, size);
         }
     }
-    write_picture(out, &image::DynamicImage::from(image))?;
+    write_picture(out, &image::DynamicImage::from(image), overwrite)?;
     eprintln!(
         "visphere: drew {} markers on {}",
         results.iter().filter(|(_, r)| r.is_ok()).count(),

@@ -133,6 +133,9 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
         outcomes.push(outcome);
     }
 
+    // An output that appears after the plan (another shard, a re-queued task) is kept unless
+    // --overwrite: the writer reports it (`io::atomic`).
+    let overwrite = visphere::io::atomic::Overwrite::from_flag(args.overwrite);
     let progress = Progress::new(jobs.len());
     let results = std::thread::scope(|scope| -> anyhow::Result<Vec<(usize, Outcome)>> {
         let (decoded_tx, decoded_rx) = sync_channel::<(usize, PathBuf, anyhow::Result<Picture>)>(2);
@@ -151,7 +154,7 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
             let mut done = Vec::new();
             for (index, output, warped) in warped_rx {
                 let outcome = match warped.and_then(|picture| {
-                    write_picture_at_depth(&output, &picture)?;
+                    write_picture_at_depth(&output, &picture, overwrite)?;
                     Ok(())
                 }) {
                     Ok(()) => Outcome::Written,

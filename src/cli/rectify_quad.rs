@@ -189,6 +189,7 @@ pub(crate) fn run(args: &RectifyQuadArgs, engine: &Engine) -> anyhow::Result<Exi
     write_picture(
         &args.output,
         &image::DynamicImage::from(warped.value.to_rgba()),
+        overwrite,
     )?;
     let focal_text = match focal {
         Ok(f) => format!("{f:.2} px"),

@@ -99,7 +99,7 @@ pub(crate) fn run(args: &RenderArgs, engine: &Engine) -> anyhow::Result<Exit> {
         }
         (None, None) => unreachable!("a scene is a kind or a picture"),
     };
-    write_picture_at_depth(&args.output, &picture)?;
+    write_picture_at_depth(&args.output, &picture, overwrite)?;
     let markers = kind
         .map(|kind| marker_truth(kind, &view, camera))
         .unwrap_or_default();
@@ -112,7 +112,7 @@ pub(crate) fn run(args: &RenderArgs, engine: &Engine) -> anyhow::Result<Exit> {
         rendered_on: on.device_name().to_string(),
         markers: markers.iter().map(TruthMarker::from).collect(),
     };
-    truth.write(&truth_path)?;
+    truth.write(&truth_path, overwrite)?;
     println!(
         "wrote {} ({}x{}, {} on the {}) and {} ({} markers)",
         args.output.display(),

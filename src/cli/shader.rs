@@ -63,7 +63,7 @@ pub(crate) fn run(args: &ShaderArgs) -> anyhow::Result<Exit> {
             let overwrite = Overwrite::from_flag(args.overwrite);
             let inputs: Vec<&std::path::Path> = args.lens.iter().map(PathBuf::as_path).collect();
             check_output(path, &inputs, overwrite)?;
-            write_atomically(path, |w| {
+            write_atomically(path, overwrite, |w| {
                 w.write_all(&bytes).map_err(|e| visphere::Error::Io {
                     path: path.clone(),
                     error: e,

@@ -1,6 +1,11 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! Atomic output: write a temporary file beside the target, then rename it into place, so a
-//! reader never sees half a file and a failed write leaves nothing behind.
+//! Atomic, crash-safe output: every file visphere writes is filled in a new temporary file beside
+//! its target (a unique name, `.NAME.XXXXXX.visphere-tmp`), flushed and `fsync`ed, then moved into
+//! place, and the directory `fsync`ed. Without permission to overwrite, the move is a no-clobber
+//! link (`tempfile`'s `persist_noclobber`): if the target appeared since it was checked (another
+//! process, a re-queued shard), this writer reports it and the other's output stands. So a reader
+//! never sees half a file, a run killed at any moment (SIGKILL included) leaves no partial file
+//! under a final name (at most a hidden temporary one), and a failed write leaves nothing.
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -65,9 +70,11 @@ fn canonical_or_joined(path: &Path) -> PathBuf {
     }
 }
 
-/// Writes `path` atomically: `write` fills a temporary file in the same directory, which is
-/// renamed over `path` only if `write` succeeds.
-pub fn write_atomically<F>(path: &Path, write: F) -> Result<()>
+/// Writes `path` atomically and crash-safely (see the module docs): `write` fills a new
+/// temporary file beside it, which is synced and moved into place only if `write` succeeds;
+/// with [`Overwrite::Refuse`] an existing `path` is never replaced, even one that appeared while
+/// `write` ran.
+pub fn write_atomically<F>(path: &Path, overwrite: Overwrite, write: F) -> Result<()>
 where
     F: FnOnce(&mut BufWriter<File>) -> Result<()>,
 {
@@ -78,28 +85,50 @@ where
     let name = path
         .file_name()
         .ok_or_else(|| Error::format(path, "an output path needs a file name"))?;
-    let temp = dir.join(format!(
-        ".{}.visphere-{}.tmp",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    let result = (|| {
-        let file = File::create(&temp).map_err(|e| Error::io(&temp, e))?;
-        let mut writer = BufWriter::with_capacity(1 << 20, file);
-        write(&mut writer)?;
-        writer.flush().map_err(|e| Error::io(&temp, e))?;
-        drop(writer);
-        std::fs::rename(&temp, path).map_err(|e| Error::io(path, e))
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&temp);
+    let temp = tempfile::Builder::new()
+        .prefix(&format!(".{}.", name.to_string_lossy()))
+        .suffix(".visphere-tmp")
+        .tempfile_in(dir)
+        .map_err(|e| Error::io(dir, e))?;
+    let temp_path = temp.path().to_path_buf();
+    let handle = temp
+        .as_file()
+        .try_clone()
+        .map_err(|e| Error::io(&temp_path, e))?;
+    let mut writer = BufWriter::with_capacity(1 << 20, handle);
+    // On any error `temp` is dropped, which removes the temporary file.
+    write(&mut writer)?;
+    writer.flush().map_err(|e| Error::io(&temp_path, e))?;
+    drop(writer);
+    temp.as_file()
+        .sync_all()
+        .map_err(|e| Error::io(&temp_path, e))?;
+    let moved = match overwrite {
+        Overwrite::Allow => temp.persist(path),
+        Overwrite::Refuse => temp.persist_noclobber(path),
+    };
+    match moved {
+        Ok(_) => {}
+        Err(error) if error.error.kind() == std::io::ErrorKind::AlreadyExists => {
+            return Err(Error::RefusedOverwrite {
+                path: path.to_path_buf(),
+                reason: "appeared while this output was being written (another writer?); \
+                         kept it (pass --overwrite to replace it)"
+                    .into(),
+            });
+        }
+        Err(error) => return Err(Error::io(path, error.error)),
     }
-    result
+    // The rename is durable once the directory is: sync it (where the platform can).
+    if let Ok(handle) = File::open(dir) {
+        let _ = handle.sync_all();
+    }
+    Ok(())
 }
 
 /// Writes `text` to `path` atomically.
-pub fn write_text(path: &Path, text: &str) -> Result<()> {
-    write_atomically(path, |w| {
+pub fn write_text(path: &Path, text: &str, overwrite: Overwrite) -> Result<()> {
+    write_atomically(path, overwrite, |w| {
         w.write_all(text.as_bytes()).map_err(|e| Error::io(path, e))
     })
 }
@@ -108,14 +137,18 @@ pub use crate::io::jpeg::JPEG_QUALITY;
 
 /// Writes a picture atomically in the format its extension names (PNG, JPEG, ...); JPEG drops
 /// the alpha channel and goes through [`write_jpeg_rgba8`].
-pub fn write_picture(path: &Path, picture: &image::DynamicImage) -> Result<()> {
+pub fn write_picture(
+    path: &Path,
+    picture: &image::DynamicImage,
+    overwrite: Overwrite,
+) -> Result<()> {
     let format = image::ImageFormat::from_path(path)
         .map_err(|e| Error::format(path, format!("unknown picture format: {e}")))?;
     if format == image::ImageFormat::Jpeg {
         let rgba = picture.to_rgba8();
-        return write_jpeg_rgba8(path, rgba.width(), rgba.height(), rgba.as_raw());
+        return write_jpeg_rgba8(path, rgba.width(), rgba.height(), rgba.as_raw(), overwrite);
     }
-    write_atomically(path, |w| {
+    write_atomically(path, overwrite, |w| {
         picture
             .write_to(w, format)
             .map_err(|e| Error::format(path, format!("writing the picture: {e}")))
@@ -125,10 +158,16 @@ pub fn write_picture(path: &Path, picture: &image::DynamicImage) -> Result<()> {
 /// Writes interleaved RGBA8 rows (`width * height * 4` bytes, alpha dropped) atomically as a
 /// baseline JPEG at [`JPEG_QUALITY`], chroma 4:2:0, through libjpeg-turbo's code
 /// ([`crate::io::jpeg`]). The file is encoded in memory first, so only I/O can fail mid-write.
-pub fn write_jpeg_rgba8(path: &Path, width: u32, height: u32, rgba: &[u8]) -> Result<()> {
+pub fn write_jpeg_rgba8(
+    path: &Path,
+    width: u32,
+    height: u32,
+    rgba: &[u8],
+    overwrite: Overwrite,
+) -> Result<()> {
     let bytes =
         crate::io::jpeg::encode_rgba8(width, height, rgba).map_err(|e| Error::format(path, e))?;
-    write_atomically(path, |w| {
+    write_atomically(path, overwrite, |w| {
         w.write_all(&bytes).map_err(|e| Error::io(path, e))
     })
 }
@@ -141,7 +180,7 @@ mod tests {
     fn failed_write_leaves_nothing() {
         let dir = tempfile::tempdir().unwrap();
         let target = dir.path().join("out.bin");
-        let result = write_atomically(&target, |w| {
+        let result = write_atomically(&target, Overwrite::Refuse, |w| {
             w.write_all(b"partial").unwrap();
             Err(Error::Degenerate("stop".into()))
         });
@@ -160,7 +199,7 @@ mod tests {
                 [(x * 2) as u8, (y * 3) as u8, 128, (i % 7) as u8]
             })
             .collect();
-        write_jpeg_rgba8(&target, width, height, &rgba).unwrap();
+        write_jpeg_rgba8(&target, width, height, &rgba, Overwrite::Refuse).unwrap();
         let read = image::open(&target).unwrap();
         assert_eq!(read.color(), image::ColorType::Rgb8, "JPEG keeps no alpha");
         let read = read.to_rgb8();
@@ -182,9 +221,33 @@ mod tests {
     fn jpeg_beyond_its_size_limit_is_refused_and_leaves_nothing() {
         let dir = tempfile::tempdir().unwrap();
         let target = dir.path().join("wide.jpg");
-        let error = write_jpeg_rgba8(&target, 70_000, 1, &[0; 280_000]).unwrap_err();
+        let error =
+            write_jpeg_rgba8(&target, 70_000, 1, &[0; 280_000], Overwrite::Refuse).unwrap_err();
         assert!(error.to_string().contains("65535"), "{error}");
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
+
+    #[test]
+    fn an_output_that_appears_meanwhile_is_kept_unless_overwriting() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("out.txt");
+        let result = write_atomically(&target, Overwrite::Refuse, |w| {
+            // Another writer finishes first.
+            std::fs::write(&target, b"theirs").unwrap();
+            w.write_all(b"ours").map_err(|e| Error::io(&target, e))
+        });
+        assert!(
+            matches!(result, Err(Error::RefusedOverwrite { .. })),
+            "{result:?}"
+        );
+        assert_eq!(std::fs::read(&target).unwrap(), b"theirs");
+        assert_eq!(
+            std::fs::read_dir(dir.path()).unwrap().count(),
+            1,
+            "no temporary file left"
+        );
+        write_text(&target, "ours", Overwrite::Allow).unwrap();
+        assert_eq!(std::fs::read(&target).unwrap(), b"ours");
     }
 
     #[test]

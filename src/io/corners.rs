@@ -75,10 +75,14 @@ pub fn read_corner_file(path: &Path) -> Result<Vec<ReadQuad>> {
 }
 
 /// Writes `file` atomically, as pretty JSON.
-pub fn write_corner_file(path: &Path, file: &CornerFile) -> Result<()> {
+pub fn write_corner_file(
+    path: &Path,
+    file: &CornerFile,
+    overwrite: crate::io::atomic::Overwrite,
+) -> Result<()> {
     let text = serde_json::to_string_pretty(file)
         .map_err(|e| Error::Internal(format!("corner file to JSON: {e}")))?;
-    crate::io::atomic::write_text(path, &(text + "\n"))
+    crate::io::atomic::write_text(path, &(text + "\n"), overwrite)
 }
 
 /// The quads of a corner file's text.

@@ -117,8 +117,13 @@ impl LensFile {
     }
 
     /// Writes the file atomically (see [`LensFile::to_toml`]).
-    pub fn write(&self, path: &Path, comment: &str) -> Result<()> {
-        crate::io::atomic::write_text(path, &self.to_toml(comment)?)
+    pub fn write(
+        &self,
+        path: &Path,
+        comment: &str,
+        overwrite: crate::io::atomic::Overwrite,
+    ) -> Result<()> {
+        crate::io::atomic::write_text(path, &self.to_toml(comment)?, overwrite)
     }
 
     /// Checks the fields and builds the lens; `origin` names the file in errors and anchors a

@@ -64,6 +64,7 @@ pub fn write_lut(
     map: &ReprojectionMap,
     precision: LutPrecision,
     origin: VOrigin,
+    overwrite: crate::io::atomic::Overwrite,
 ) -> Result<()> {
     let extension = path
         .extension()
@@ -71,8 +72,10 @@ pub fn write_lut(
         .map(str::to_ascii_lowercase)
         .unwrap_or_default();
     match (precision, extension.as_str()) {
-        (LutPrecision::F32 | LutPrecision::F16, "exr") => write_exr(path, map, precision, origin),
-        (LutPrecision::U16, "png") => write_png16(path, map, origin),
+        (LutPrecision::F32 | LutPrecision::F16, "exr") => {
+            write_exr(path, map, precision, origin, overwrite)
+        }
+        (LutPrecision::U16, "png") => write_png16(path, map, origin, overwrite),
         _ => Err(Error::format(
             path,
             "a LUT is written as .exr (f32 or f16) or .png (16-bit)",
@@ -85,6 +88,7 @@ fn write_exr(
     map: &ReprojectionMap,
     precision: LutPrecision,
     origin: VOrigin,
+    overwrite: crate::io::atomic::Overwrite,
 ) -> Result<()> {
     use exr::prelude::*;
     let width = map.width as usize;
@@ -93,7 +97,7 @@ fn write_exr(
         None => (-1.0, -1.0, 0.0, 0.0),
     };
     let size = (width, map.height as usize);
-    write_atomically(path, |writer| {
+    write_atomically(path, overwrite, |writer| {
         let mut attributes = LayerAttributes::named("lut");
         attributes.software_name = Some(exr::meta::attribute::Text::from(
             format!("visphere {}", env!("CARGO_PKG_VERSION")).as_str(),
@@ -128,7 +132,12 @@ fn write_exr(
     })
 }
 
-fn write_png16(path: &Path, map: &ReprojectionMap, origin: VOrigin) -> Result<()> {
+fn write_png16(
+    path: &Path,
+    map: &ReprojectionMap,
+    origin: VOrigin,
+    overwrite: crate::io::atomic::Overwrite,
+) -> Result<()> {
     let quantise = |v: f32| (v.clamp(0.0, 1.0) * 65535.0).round() as u16;
     let data: Vec<u16> = (0..map.coords.len())
         .flat_map(|i| match uv(map, i, origin) {
@@ -138,7 +147,7 @@ fn write_png16(path: &Path, map: &ReprojectionMap, origin: VOrigin) -> Result<()
         .collect();
     let picture = image::ImageBuffer::<image::Rgba<u16>, _>::from_raw(map.width, map.height, data)
         .ok_or_else(|| Error::Internal("LUT buffer size".into()))?;
-    crate::io::atomic::write_picture(path, &image::DynamicImage::ImageRgba16(picture))
+    crate::io::atomic::write_picture(path, &image::DynamicImage::ImageRgba16(picture), overwrite)
 }
 
 /// Reads a LUT texture back into source positions for a `source_width` x `source_height`

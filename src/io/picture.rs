@@ -6,7 +6,7 @@
 use std::path::Path;
 
 use crate::error::{Error, Result};
-use crate::io::atomic::{write_atomically, write_jpeg_rgba8, write_picture};
+use crate::io::atomic::{Overwrite, write_atomically, write_jpeg_rgba8, write_picture};
 use crate::picture::{FloatImage, PackedImage, Picture};
 
 /// Reads a picture at its own depth (`.exr` through the EXR reader, JPEG through libjpeg-turbo
@@ -78,7 +78,7 @@ pub fn read_picture(path: &Path) -> Result<Picture> {
 
 /// Writes a picture in the format its extension names, keeping its depth where the format can:
 /// 16-bit to PNG or TIFF, float to EXR or TIFF; JPEG is always 8-bit, PNG at most 16-bit.
-pub fn write_picture_at_depth(path: &Path, picture: &Picture) -> Result<()> {
+pub fn write_picture_at_depth(path: &Path, picture: &Picture, overwrite: Overwrite) -> Result<()> {
     let extension = path
         .extension()
         .and_then(|e| e.to_str())
@@ -106,31 +106,37 @@ pub fn write_picture_at_depth(path: &Path, picture: &Picture) -> Result<()> {
                     .collect(),
                 unit_range: true,
             };
-            write_exr(path, &f)
+            write_exr(path, &f, overwrite)
         }
-        (Picture::Rgba16(f) | Picture::Float(f), "exr") => write_exr(path, f),
+        (Picture::Rgba16(f) | Picture::Float(f), "exr") => write_exr(path, f, overwrite),
         (Picture::Rgba8(p), "jpg" | "jpeg") => {
-            write_jpeg_rgba8(path, p.width, p.height, &p.rgba_bytes())
+            write_jpeg_rgba8(path, p.width, p.height, &p.rgba_bytes(), overwrite)
         }
-        (Picture::Rgba8(p), _) => write_picture(path, &image::DynamicImage::from(p.to_rgba())),
+        (Picture::Rgba8(p), _) => {
+            write_picture(path, &image::DynamicImage::from(p.to_rgba()), overwrite)
+        }
         (Picture::Rgba16(f), "jpg" | "jpeg") | (Picture::Float(f), "jpg" | "jpeg") => {
-            write_picture(path, &image::DynamicImage::ImageRgba8(to16(f).to_rgba8()))
+            write_picture(
+                path,
+                &image::DynamicImage::ImageRgba8(to16(f).to_rgba8()),
+                overwrite,
+            )
         }
         (Picture::Float(f), "tif" | "tiff") => {
             let data: Vec<f32> = f.pixels.iter().flatten().copied().collect();
             let image = image::DynamicImage::ImageRgba32F(
                 image::ImageBuffer::from_raw(f.width, f.height, data).unwrap_or_default(),
             );
-            write_picture(path, &image)
+            write_picture(path, &image, overwrite)
         }
-        (Picture::Rgba16(f) | Picture::Float(f), _) => write_picture(path, &to16(f)),
+        (Picture::Rgba16(f) | Picture::Float(f), _) => write_picture(path, &to16(f), overwrite),
     }
 }
 
-fn write_exr(path: &Path, f: &FloatImage) -> Result<()> {
+fn write_exr(path: &Path, f: &FloatImage, overwrite: Overwrite) -> Result<()> {
     use exr::prelude::*;
     let width = f.width as usize;
-    write_atomically(path, |w| {
+    write_atomically(path, overwrite, |w| {
         let channels = SpecificChannels::rgba(|p: Vec2<usize>| {
             let c = f.pixels[p.y() * width + p.x()];
             (c[0], c[1], c[2], c[3])

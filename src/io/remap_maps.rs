@@ -13,7 +13,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
-use crate::io::atomic::write_atomically;
+use crate::io::atomic::{Overwrite, write_atomically};
 use crate::view::{REPROJECT_INVALID, ReprojectionMap};
 
 /// OpenCV map value for a pixel with no source.
@@ -36,11 +36,11 @@ pub fn ffmpeg_map_paths(path: &Path) -> (PathBuf, PathBuf) {
 }
 
 /// Writes `map` as an ST map EXR.
-pub fn write_st_map(path: &Path, map: &ReprojectionMap) -> Result<()> {
+pub fn write_st_map(path: &Path, map: &ReprojectionMap, overwrite: Overwrite) -> Result<()> {
     use exr::prelude::*;
     let (w, h) = (map.source_width as f32, map.source_height as f32);
     let width = map.width as usize;
-    write_atomically(path, |writer| {
+    write_atomically(path, overwrite, |writer| {
         let pixels = SpecificChannels::rgba(|p: Vec2<usize>| {
             let i = p.y() * width + p.x();
             if map.is_valid(i) {
@@ -67,7 +67,7 @@ pub fn write_st_map(path: &Path, map: &ReprojectionMap) -> Result<()> {
 }
 
 /// Writes `map` as a NumPy `.npy` float32 array of shape (H, W, 2) for `cv2.remap`.
-pub fn write_opencv_npy(path: &Path, map: &ReprojectionMap) -> Result<()> {
+pub fn write_opencv_npy(path: &Path, map: &ReprojectionMap, overwrite: Overwrite) -> Result<()> {
     let mut header = format!(
         "{{'descr': '<f4', 'fortran_order': False, 'shape': ({}, {}, 2), }}",
         map.height, map.width
@@ -76,7 +76,7 @@ pub fn write_opencv_npy(path: &Path, map: &ReprojectionMap) -> Result<()> {
     let unpadded = 10 + header.len() + 1;
     header.push_str(&" ".repeat(unpadded.next_multiple_of(64) - unpadded));
     header.push('\n');
-    write_atomically(path, |w| {
+    write_atomically(path, overwrite, |w| {
         let io = |e| Error::io(path, e);
         w.write_all(b"\x93NUMPY\x01\x00").map_err(io)?;
         w.write_all(&(header.len() as u16).to_le_bytes())
@@ -96,10 +96,10 @@ pub fn write_opencv_npy(path: &Path, map: &ReprojectionMap) -> Result<()> {
 }
 
 /// Writes `map` as the two 16-bit PGM maps of ffmpeg's `remap` filter (see [`ffmpeg_map_paths`]).
-pub fn write_ffmpeg_pgm(path: &Path, map: &ReprojectionMap) -> Result<()> {
+pub fn write_ffmpeg_pgm(path: &Path, map: &ReprojectionMap, overwrite: Overwrite) -> Result<()> {
     let (xs, ys) = ffmpeg_map_paths(path);
     for (file, axis, limit) in [(&xs, 0usize, map.source_width), (&ys, 1, map.source_height)] {
-        write_atomically(file, |w| {
+        write_atomically(file, overwrite, |w| {
             let io = |e| Error::io(file, e);
             write!(w, "P5\n{} {}\n65535\n", map.width, map.height).map_err(io)?;
             for (i, c) in map.coords.iter().enumerate() {

@@ -60,10 +60,10 @@ impl From<&MarkerTruth> for TruthMarker {
 
 impl SceneTruth {
     /// Writes the sidecar atomically, as pretty JSON.
-    pub fn write(&self, path: &Path) -> Result<()> {
+    pub fn write(&self, path: &Path, overwrite: crate::io::atomic::Overwrite) -> Result<()> {
         let text = serde_json::to_string_pretty(self)
             .map_err(|e| Error::Internal(format!("truth to JSON: {e}")))?;
-        crate::io::atomic::write_text(path, &(text + "\n"))
+        crate::io::atomic::write_text(path, &(text + "\n"), overwrite)
     }
 
     /// Reads a sidecar.

@@ -70,10 +70,13 @@ pub fn write_vector_map(
     map: &VectorMap,
     precision: MapPrecision,
     lens: &str,
+    overwrite: crate::io::atomic::Overwrite,
 ) -> Result<()> {
     match MapFormat::of_path(path)? {
-        MapFormat::Exr => write_atomically(path, |w| write_exr(path, w, map, precision, lens)),
-        MapFormat::Png => write_atomically(path, |w| write_png(path, w, map, lens)),
+        MapFormat::Exr => write_atomically(path, overwrite, |w| {
+            write_exr(path, w, map, precision, lens)
+        }),
+        MapFormat::Png => write_atomically(path, overwrite, |w| write_png(path, w, map, lens)),
     }
 }
 

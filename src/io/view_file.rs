@@ -120,8 +120,13 @@ impl ViewFile {
     }
 
     /// Writes the file atomically (see [`ViewFile::to_toml`]).
-    pub fn write(&self, path: &Path, comment: &str) -> Result<()> {
-        crate::io::atomic::write_text(path, &self.to_toml(comment)?)
+    pub fn write(
+        &self,
+        path: &Path,
+        comment: &str,
+        overwrite: crate::io::atomic::Overwrite,
+    ) -> Result<()> {
+        crate::io::atomic::write_text(path, &self.to_toml(comment)?, overwrite)
     }
 }
 
@@ -329,7 +334,9 @@ mod tests {
                 projection: file,
                 yaw_pitch_roll_deg: [30.0, -10.0, 0.0],
             };
-            view_file.write(&path, "a test view").unwrap();
+            view_file
+                .write(&path, "a test view", crate::io::atomic::Overwrite::Refuse)
+                .unwrap();
             let view = load_view(&path).unwrap();
             assert_eq!(view.projection, projection);
             let expected = View::yaw_pitch_roll(30.0, -10.0, 0.0);

@@ -1,0 +1,209 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Outputs under faults, the real binary: a batch killed with SIGKILL leaves no partial file under
+//! a final name and `--skip-existing` then completes it with the bytes of an uninterrupted run,
+//! on the CPU path and on the adapter; two processes writing one output: one wins, the other
+//! reports it, and the file is whole.
+
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use common::cli::write;
+use glam::DVec3;
+use visphere::io::atomic::Overwrite;
+use visphere::io::picture::write_picture_at_depth;
+use visphere::lens::{FovAxis, UniversalLens};
+use visphere::picture::Picture;
+use visphere::scene::SceneKind;
+use visphere::view::{Projection, View};
+
+fn visphere_command(dir: &Path, args: &[&str]) -> Command {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_visphere"));
+    command
+        .current_dir(dir)
+        .args(args)
+        .env("XDG_RUNTIME_DIR", dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped());
+    command
+}
+
+/// Final-named files of `dir` (temporary files start with a dot), sorted.
+fn final_files(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .map(|entries| {
+            entries
+                .filter_map(|e| e.ok())
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| !n.starts_with('.'))
+                .collect()
+        })
+        .unwrap_or_default();
+    names.sort();
+    names
+}
+
+fn fixtures(d: &Path, count: usize) {
+    write(
+        d,
+        "lens.toml",
+        "k = 0.0\nwidth = 640\nheight = 640\nfov_deg = 200.0\n",
+    );
+    write(
+        d,
+        "view.toml",
+        "k = 1.0\nwidth = 480\nheight = 360\nfov_deg = 100.0\nyaw_deg = 20.0\n",
+    );
+    std::fs::create_dir_all(d.join("in")).unwrap();
+    let fisheye = UniversalLens::from_fov(0.0, 200.0, FovAxis::Horizontal, 640, 640).unwrap();
+    let view = View::from_yaw_pitch_roll(Projection::Universal(fisheye), 0.0, 0.0, 0.0);
+    for i in 0..count {
+        let camera = DVec3::new(0.05 * i as f64, -0.1, 0.2);
+        let picture = visphere::cpu::scene::render(&view, SceneKind::Markers, camera, 1);
+        write_picture_at_depth(
+            &d.join(format!("in/frame-{i:03}.png")),
+            &Picture::Rgba8(picture),
+            Overwrite::Refuse,
+        )
+        .unwrap();
+    }
+}
+
+#[test]
+fn a_killed_batch_leaves_no_partial_output_and_resumes_to_the_same_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let count = 16;
+    fixtures(d, count);
+    let mut devices = vec!["cpu"];
+    if common::gpu().is_some() {
+        devices.push("gpu");
+    }
+    for device in devices {
+        let (reference, interrupted) = (format!("ref-{device}"), format!("out-{device}"));
+        let batch = |output: &str, extra: &[&str]| {
+            let mut args = vec![
+                "--device",
+                device,
+                "rectify",
+                "--lens",
+                "lens.toml",
+                "--view",
+                "view.toml",
+                "in",
+                "--output-dir",
+                output,
+                "--interpolation",
+                "lanczos3",
+                "--supersample",
+                "3",
+            ];
+            args.extend_from_slice(extra);
+            visphere_command(d, &args)
+        };
+        let status = batch(&reference, &[]).status().unwrap();
+        assert!(status.success(), "{device}: the reference batch failed");
+        assert_eq!(final_files(&d.join(&reference)).len(), count);
+
+        // Killed (SIGKILL) once its first outputs are in place.
+        let mut child = batch(&interrupted, &[]).spawn().unwrap();
+        let started = Instant::now();
+        while final_files(&d.join(&interrupted)).len() < 3
+            && started.elapsed() < Duration::from_secs(60)
+        {
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        child.kill().unwrap();
+        child.wait().unwrap();
+        let survivors = final_files(&d.join(&interrupted));
+        eprintln!(
+            "{device}: {} of {count} outputs written before the kill",
+            survivors.len()
+        );
+        for name in &survivors {
+            let (ours, theirs) = (
+                std::fs::read(d.join(&interrupted).join(name)).unwrap(),
+                std::fs::read(d.join(&reference).join(name)).unwrap(),
+            );
+            assert!(
+                ours == theirs,
+                "{device}: {name} under its final name is not whole"
+            );
+        }
+
+        // Resumed: the rest written, every file the uninterrupted run's bytes.
+        let status = batch(&interrupted, &["--skip-existing"]).status().unwrap();
+        assert!(status.success(), "{device}: the resumed batch failed");
+        let done = final_files(&d.join(&interrupted));
+        assert_eq!(done, final_files(&d.join(&reference)), "{device}");
+        for name in &done {
+            assert!(
+                std::fs::read(d.join(&interrupted).join(name)).unwrap()
+                    == std::fs::read(d.join(&reference).join(name)).unwrap(),
+                "{device}: {name} differs from the uninterrupted run"
+            );
+        }
+    }
+}
+
+#[test]
+fn two_writers_of_one_output_one_wins_and_the_other_reports_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write(
+        d,
+        "lens.toml",
+        "k = 0.0\nwidth = 1600\nheight = 1600\nfov_deg = 200.0\n",
+    );
+    for round in 0..6 {
+        let output = format!("map-{round}.exr");
+        let spawn = || {
+            visphere_command(
+                d,
+                &[
+                    "--device",
+                    "cpu",
+                    "bake",
+                    "--lens",
+                    "lens.toml",
+                    "-o",
+                    &output,
+                ],
+            )
+            .spawn()
+            .unwrap()
+        };
+        let (first, second) = (spawn(), spawn());
+        let results = [
+            first.wait_with_output().unwrap(),
+            second.wait_with_output().unwrap(),
+        ];
+        let winners = results.iter().filter(|r| r.status.success()).count();
+        assert_eq!(winners, 1, "round {round}: {winners} writers succeeded");
+        let loser = results.iter().find(|r| !r.status.success()).unwrap();
+        let message = String::from_utf8_lossy(&loser.stderr);
+        assert!(
+            message.contains(&output)
+                && (message.contains("exists") || message.contains("appeared")),
+            "round {round}: {message}"
+        );
+        let map = visphere::io::vector_map::read_vector_map(&d.join(&output)).unwrap();
+        assert_eq!((map.width, map.height), (1600, 1600));
+        assert_eq!(
+            final_files(d)
+                .iter()
+                .filter(|n| n.ends_with(".exr"))
+                .count(),
+            round + 1
+        );
+    }
+    // No temporary file is left by a writer that lost.
+    let leftovers: Vec<_> = std::fs::read_dir(d)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".visphere-tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+}
