@@ -108,7 +108,7 @@ fn write_exr(
                 Image::from_layer(Layer::new(
                     size,
                     attributes,
-                    Encoding::FAST_LOSSLESS,
+                    crate::io::vector_map::EXR_FAST_LOSSLESS,
                     $channels,
                 ))
                 .write()

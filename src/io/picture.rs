@@ -144,7 +144,7 @@ fn write_exr(path: &Path, f: &FloatImage, overwrite: Overwrite) -> Result<()> {
         Image::from_layer(Layer::new(
             (width, f.height as usize),
             LayerAttributes::named("rgba"),
-            Encoding::FAST_LOSSLESS,
+            crate::io::vector_map::EXR_FAST_LOSSLESS,
             channels,
         ))
         .write()

@@ -57,7 +57,7 @@ pub fn write_st_map(path: &Path, map: &ReprojectionMap, overwrite: Overwrite) ->
         Image::from_layer(Layer::new(
             (width, map.height as usize),
             attributes,
-            Encoding::FAST_LOSSLESS,
+            crate::io::vector_map::EXR_FAST_LOSSLESS,
             pixels,
         ))
         .write()

@@ -22,6 +22,18 @@ use crate::error::{Error, Result};
 use crate::io::atomic::write_atomically;
 use crate::lens::VectorMap;
 
+/// Lossless EXR compression with blocks in increasing order, so the same picture gives the same
+/// bytes run after run (exr's `FAST_LOSSLESS` writes compressed blocks in completion order).
+pub(crate) const EXR_FAST_LOSSLESS: exr::prelude::Encoding = exr::prelude::Encoding {
+    line_order: exr::prelude::LineOrder::Increasing,
+    ..exr::prelude::Encoding::FAST_LOSSLESS
+};
+/// As [`EXR_FAST_LOSSLESS`], for `SMALL_FAST_LOSSLESS` (f16 maps).
+pub(crate) const EXR_SMALL_FAST_LOSSLESS: exr::prelude::Encoding = exr::prelude::Encoding {
+    line_order: exr::prelude::LineOrder::Increasing,
+    ..exr::prelude::Encoding::SMALL_FAST_LOSSLESS
+};
+
 /// Sample precision of an EXR vector map.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum MapPrecision {
@@ -119,7 +131,7 @@ fn write_exr(
         MapPrecision::F16 => Image::from_layer(Layer::new(
             size,
             attributes,
-            Encoding::SMALL_FAST_LOSSLESS,
+            EXR_SMALL_FAST_LOSSLESS,
             SpecificChannels::rgba(|p| {
                 let t = texel(p);
                 (
