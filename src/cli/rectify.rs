@@ -186,7 +186,12 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
         match outcome {
             Some(Outcome::Written) => written += 1,
             Some(Outcome::Skipped) => skipped += 1,
-            Some(Outcome::Failed(reason)) => failed.push(format!("{}: {reason}", input.display())),
+            Some(Outcome::Failed(reason)) => {
+                // A reading error names the file already.
+                let prefix = format!("{}: ", input.display());
+                let reason = reason.strip_prefix(&prefix).unwrap_or(&reason);
+                failed.push(format!("{}: {reason}", input.display()));
+            }
             None => failed.push(format!("{}: not processed", input.display())),
         }
     }

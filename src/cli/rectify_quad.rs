@@ -96,10 +96,7 @@ fn parse_aspect(text: &str) -> anyhow::Result<Option<f64>> {
         Some((w, h)) => w.trim().parse::<f64>()? / h.trim().parse::<f64>()?,
         None => text.trim().parse::<f64>()?,
     };
-    anyhow::ensure!(
-        value.is_finite() && value > 0.0,
-        "--aspect {text}: not a positive ratio"
-    );
+    anyhow::ensure!(value.is_finite() && value > 0.0, "not a positive ratio");
     Ok(Some(value))
 }
 

@@ -1,0 +1,198 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! The README's bad-input table, walked: every kind of input against its faults, through the
+//! real binary, with the exit code and the words of the one line visphere answers, and nothing
+//! written. The table in the README is rendered from `CASES`; after changing a case, regenerate
+//! it with `VISPHERE_BLESS=1 cargo test --release --test bad_input`.
+
+mod common;
+
+use std::path::Path;
+
+use common::cli::visphere;
+
+/// One row: the input, its fault, the files it needs, the command, the exit code, and words of
+/// the answer (for a batch, of its summary).
+struct Case {
+    input: &'static str,
+    fault: &'static str,
+    files: &'static [(&'static str, &'static str)],
+    args: &'static [&'static str],
+    code: i32,
+    says: &'static str,
+}
+
+const LENS: (&str, &str) = (
+    "lens.toml",
+    "k = 0.0\nwidth = 64\nheight = 64\nfov_deg = 200.0\n",
+);
+const VIEW: (&str, &str) = (
+    "view.toml",
+    "k = 1.0\nwidth = 32\nheight = 24\nfov_deg = 90.0\n",
+);
+const CORNERS: (&str, &str) = ("c.json", "[[[30,30],[34,30],[34,34],[30,34]]]");
+
+#[rustfmt::skip]
+const BAKE: &[&str] = &[
+    "--device", "cpu", "bake", "--lens", "in.toml", "-o", "out.exr",
+];
+#[rustfmt::skip]
+const BAKE_VIEW: &[&str] = &[
+    "--device",
+    "cpu",
+    "bake",
+    "--lens",
+    "lens.toml",
+    "--view",
+    "in.toml",
+    "-o",
+    "out.npy",
+];
+#[rustfmt::skip]
+const POSE: &[&str] = &[
+    "--device",
+    "cpu",
+    "pose",
+    "--lens",
+    "lens.toml",
+    "--corners",
+    "in.json",
+    "--marker-size",
+    "0.1",
+    "-o",
+    "out.json",
+];
+
+#[rustfmt::skip]
+const CASES: &[Case] = &[
+    Case { input: "lens", fault: "missing", files: &[], args: BAKE, code: 1, says: "in.toml: No such file" },
+    Case { input: "lens", fault: "empty", files: &[("in.toml", "")], args: BAKE, code: 1, says: "field `k`: missing" },
+    Case { input: "lens", fault: "truncated", files: &[("in.toml", "k = 0.0\nwidth = 64\nhei")], args: BAKE, code: 1, says: "line 3" },
+    Case { input: "lens", fault: "wrong type", files: &[("in.toml", "k = \"zero\"\nwidth = 64\nheight = 64\nfov_deg = 200.0\n")], args: BAKE, code: 1, says: "expected f64" },
+    Case { input: "lens", fault: "misspelt key", files: &[("in.toml", "k = 0.0\nwidht = 64\nheight = 64\nfov_deg = 200.0\n")], args: BAKE, code: 1, says: "widht" },
+    Case { input: "lens", fault: "out of range", files: &[("in.toml", "k = 1.5\nwidth = 64\nheight = 64\nfov_deg = 90.0\n")], args: BAKE, code: 1, says: "field `k`: 1.5 is outside [-1, 1]" },
+    Case { input: "lens", fault: "NaN", files: &[("in.toml", "k = nan\nwidth = 64\nheight = 64\nfov_deg = 200.0\n")], args: BAKE, code: 1, says: "field `k`: NaN" },
+    Case { input: "lens", fault: "infinite", files: &[("in.toml", "k = 0.0\nwidth = 64\nheight = 64\nfov_deg = inf\n")], args: BAKE, code: 1, says: "field `fov_deg`: inf" },
+    Case { input: "lens", fault: "zero size", files: &[("in.toml", "k = 0.0\nwidth = 0\nheight = 64\nfov_deg = 200.0\n")], args: BAKE, code: 1, says: "field `width`: must be at least 1 pixel" },
+    Case { input: "lens", fault: "negative size", files: &[("in.toml", "k = 0.0\nwidth = -3\nheight = 64\nfov_deg = 200.0\n")], args: BAKE, code: 1, says: "expected u32" },
+    Case { input: "lens", fault: "huge", files: &[("in.toml", "k = 0.0\nwidth = 1000000\nheight = 1000000\nfov_deg = 200.0\n")], args: BAKE, code: 1, says: "above visphere's limit" },
+    Case { input: "lens", fault: "unknown model", files: &[("in.toml", "model = \"kannala\"\nk = 0.0\n")], args: BAKE, code: 1, says: "unknown model \"kannala\"" },
+    Case { input: "vector map", fault: "garbage", files: &[("in.exr", "garbage")], args: &["--device", "cpu", "bake", "--lens", "in.exr", "-o", "out.exr"], code: 1, says: "in.exr: reading EXR" },
+    Case { input: "view", fault: "misspelt key", files: &[LENS, ("in.toml", "k = 1.0\nwidth = 32\nheight = 24\nfov_deg = 90.0\nyaw = 3.0\n")], args: BAKE_VIEW, code: 1, says: "yaw" },
+    Case { input: "view", fault: "two orientations", files: &[LENS, ("in.toml", "k = 1.0\nwidth = 32\nheight = 24\nfov_deg = 90.0\nyaw_deg = 3.0\nrotation = [[1,0,0],[0,1,0],[0,0,1]]\n")], args: BAKE_VIEW, code: 1, says: "either rotation or yaw/pitch/roll" },
+    Case { input: "view", fault: "not a rotation", files: &[LENS, ("in.toml", "k = 1.0\nwidth = 32\nheight = 24\nfov_deg = 90.0\nrotation = [[1,0,0],[0,1,0],[0,0,2]]\n")], args: BAKE_VIEW, code: 1, says: "is not a rotation matrix" },
+    Case { input: "view", fault: "huge", files: &[LENS, ("in.toml", "projection = \"equirectangular\"\nwidth = 1000000\nheight = 500000\n")], args: BAKE_VIEW, code: 1, says: "above visphere's limit" },
+    Case { input: "poses (face_marker)", fault: "truncated", files: &[LENS, ("in.toml", "k = 1.0\nwidth = 32\nheight = 24\nfov_deg = 90.0\nface_marker = { poses = \"p.json\", id = \"m\" }\n"), ("p.json", "{\"quads\": [")], args: BAKE_VIEW, code: 1, says: "p.json: not a pose file" },
+    Case { input: "poses (face_marker)", fault: "no such quad", files: &[LENS, ("in.toml", "k = 1.0\nwidth = 32\nheight = 24\nfov_deg = 90.0\nface_marker = { poses = \"p.json\", id = \"m\" }\n"), ("p.json", "{\"quads\": []}")], args: BAKE_VIEW, code: 1, says: "no quad with id \"m\"" },
+    Case { input: "corners", fault: "empty", files: &[LENS, ("in.json", "")], args: POSE, code: 1, says: "in.json: not valid JSON" },
+    Case { input: "corners", fault: "truncated", files: &[LENS, ("in.json", "{\"quads\": [")], args: POSE, code: 1, says: "in.json: not valid JSON" },
+    Case { input: "corners", fault: "wrong shape", files: &[LENS, ("in.json", "{\"quad\": []}")], args: POSE, code: 1, says: "expected {\"quads\": [...]}" },
+    Case { input: "corners", fault: "out of range", files: &[LENS, ("in.json", "[[[1,2],[3,4],[5,6],[7,1e999]]]")], args: POSE, code: 1, says: "number out of range" },
+    Case { input: "corners", fault: "three corners (one quad)", files: &[LENS, ("in.json", "[[[1,2],[3,4],[5,6]]]")], args: POSE, code: 3, says: "expected 4 corners, got 3" },
+    Case { input: "corners", fault: "degenerate quad", files: &[LENS, ("in.json", "[[[30,30],[30,30],[34,34],[30,34]]]")], args: POSE, code: 3, says: "0:" },
+    Case { input: "pictures (batch)", fault: "empty, truncated, wrong size", files: &[LENS, VIEW, ("pics/empty.png", ""), ("pics/garbage.jpg", "garbage")], args: &["--device", "cpu", "rectify", "--lens", "lens.toml", "--view", "view.toml", "pics", "--output-dir", "out"], code: 3, says: "pics/garbage.jpg: reading the picture" },
+    Case { input: "picture", fault: "empty", files: &[CORNERS, ("in.png", "")], args: &["--device", "cpu", "rectify-quad", "in.png", "--corners", "c.json", "-o", "out.png"], code: 1, says: "reading in.png" },
+    Case { input: "pictures (compare)", fault: "sizes differ", files: &[("a.png", "")], args: &["compare", "a.png", "a.png"], code: 1, says: "a.png" },
+    Case { input: "command line", fault: "NaN marker size", files: &[LENS, CORNERS], args: &["--device", "cpu", "pose", "--lens", "lens.toml", "--corners", "c.json", "--marker-size", "nan"], code: 1, says: "must be positive" },
+    Case { input: "command line", fault: "zero aspect", files: &[CORNERS, ("in.png", "")], args: &["--device", "cpu", "rectify-quad", "in.png", "--corners", "c.json", "-o", "out.png", "--aspect", "0"], code: 1, says: "not a positive ratio" },
+    Case { input: "command line", fault: "shard out of range", files: &[LENS, VIEW], args: &["--device", "cpu", "rectify", "--lens", "lens.toml", "--view", "view.toml", "lens.toml", "--output-dir", "out", "--shard", "3/2"], code: 1, says: "needs 0 <= I < N, got 3/2" },
+    Case { input: "command line", fault: "NaN camera", files: &[VIEW], args: &["--device", "cpu", "render", "--view", "view.toml", "--camera", "1,nan,0", "-o", "out.png"], code: 1, says: "is not X,Y,Z" },
+    Case { input: "command line", fault: "supersample out of range", files: &[VIEW], args: &["--device", "cpu", "render", "--view", "view.toml", "--supersample", "9", "-o", "out.png"], code: 2, says: "9 is not in 1..=8" },
+    Case { input: "command line", fault: "existing output", files: &[LENS, ("out.exr", "mine")], args: &["--device", "cpu", "bake", "--lens", "lens.toml", "-o", "out.exr"], code: 1, says: "already exists" },
+    Case { input: "command line", fault: "output is the input", files: &[LENS, CORNERS], args: &["--device", "cpu", "pose", "--lens", "lens.toml", "--corners", "c.json", "--marker-size", "0.1", "-o", "c.json", "--overwrite"], code: 1, says: "inputs are never overwritten" },
+];
+
+/// The table as the README shows it.
+fn table() -> String {
+    let mut text = String::from("| input | fault | command | answer |\n|---|---|---|---|\n");
+    for case in CASES {
+        let command = case.args.join(" ").replace('|', "\\|");
+        text.push_str(&format!(
+            "| {} | {} | `visphere {command}` | exit {}: \"{}\" |\n",
+            case.input,
+            case.fault,
+            case.code,
+            case.says.replace('|', "\\|")
+        ));
+    }
+    text
+}
+
+#[test]
+fn every_bad_input_of_the_readme_table_gets_its_answer() {
+    for (row, case) in CASES.iter().enumerate() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        for (name, text) in case.files {
+            let path = d.join(name);
+            std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+            std::fs::write(path, text).unwrap();
+        }
+        let before: Vec<_> = walk(d);
+        let run = visphere(d, case.args);
+        let what = format!("row {row} ({} / {})", case.input, case.fault);
+        assert_eq!(run.code(), case.code, "{what}: {}", run.stderr());
+        let stderr = run.stderr();
+        assert!(stderr.contains(case.says), "{what}: {stderr}");
+        if case.code == 1 {
+            assert_eq!(
+                stderr.trim_end().lines().count(),
+                1,
+                "{what}: not one line:\n{stderr}"
+            );
+        }
+        // Nothing written but what a batch or a solver reports; every input file unchanged.
+        for (name, text) in case.files {
+            assert_eq!(
+                std::fs::read_to_string(d.join(name)).unwrap(),
+                *text,
+                "{what}: {name} changed"
+            );
+        }
+        let after = walk(d);
+        let new: Vec<_> = after.iter().filter(|p| !before.contains(p)).collect();
+        let allowed = |p: &&String| p.starts_with("out") && (case.code == 3 || p.ends_with('/'));
+        assert!(new.iter().all(allowed), "{what}: wrote {new:?}");
+    }
+}
+
+/// Every path under `dir`, relative, folders ending in '/'.
+fn walk(dir: &Path) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(folder) = stack.pop() {
+        for entry in std::fs::read_dir(&folder).unwrap().flatten() {
+            let path = entry.path();
+            let relative = path
+                .strip_prefix(dir)
+                .unwrap()
+                .to_string_lossy()
+                .into_owned();
+            if path.is_dir() {
+                out.push(relative + "/");
+                stack.push(path);
+            } else {
+                out.push(relative);
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn the_readme_table_is_the_cases() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md");
+    let readme = std::fs::read_to_string(&path).unwrap();
+    let (start, end) = ("<!-- bad-input-table -->\n", "<!-- /bad-input-table -->");
+    let from = readme.find(start).expect("the README's bad-input table") + start.len();
+    let to = readme.find(end).expect("its end marker");
+    let expected = table();
+    if std::env::var("VISPHERE_BLESS").is_ok_and(|v| v == "1") {
+        let blessed = format!("{}{expected}{}", &readme[..from], &readme[to..]);
+        std::fs::write(&path, blessed).unwrap();
+        return;
+    }
+    assert!(
+        readme[from..to] == expected,
+        "the README's bad-input table is not the cases; regenerate it with VISPHERE_BLESS=1 cargo test --release --test bad_input"
+    );
+}
