@@ -70,7 +70,7 @@ pub struct ReadQuad {
 /// Reads a corner file (see the module docs); a quad that is not four points gets an error of
 /// its own.
 pub fn read_corner_file(path: &Path) -> Result<Vec<ReadQuad>> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let text = crate::io::lens_file::read_text(path)?;
     parse_corners(&text).map_err(|reason| Error::format(path, reason))
 }
 

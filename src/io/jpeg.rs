@@ -68,6 +68,11 @@ pub(crate) fn decode_rgba8(bytes: &[u8]) -> Option<PackedImage> {
         }
         let mut started = decoder.rgba().ok()?;
         let (width, height) = (started.width(), started.height());
+        // A header may claim up to 65535 x 65535 pixels (17 GB as RGBA): beyond the picture
+        // limit nothing is allocated, and the `image` crate's limits answer instead.
+        if (width as u64) * (height as u64) > crate::io::picture::MAX_PICTURE_PIXELS {
+            return None;
+        }
         // RGBA bytes in memory order are the packed u32s on a little-endian machine; read
         // straight into them (no zeroed buffer first).
         if !cfg!(target_endian = "little") {
@@ -90,6 +95,17 @@ pub(crate) fn decode_rgba8(bytes: &[u8]) -> Option<PackedImage> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_header_claiming_a_huge_picture_is_refused_without_a_panic() {
+        // SOI, a baseline SOF0 of 65000 x 65000 with three components, EOI: no picture data.
+        let mut bytes = vec![0xFF, 0xD8, 0xFF, 0xC0, 0x00, 0x11, 0x08];
+        bytes.extend_from_slice(&65000u16.to_be_bytes());
+        bytes.extend_from_slice(&65000u16.to_be_bytes());
+        bytes.extend_from_slice(&[0x03, 0x01, 0x22, 0x00, 0x02, 0x11, 0x01, 0x03, 0x11, 0x01]);
+        bytes.extend_from_slice(&[0xFF, 0xD9]);
+        assert!(decode_rgba8(&bytes).is_none());
+    }
 
     fn ramp(width: u32, height: u32) -> Vec<u8> {
         (0..width * height)

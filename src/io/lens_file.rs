@@ -69,8 +69,23 @@ pub fn load_lens(path: &Path) -> Result<Lens> {
     file.resolve(path)
 }
 
-/// The text of a TOML file.
+/// The largest text file (lens, view, corner, pose, truth) visphere reads, bytes: 256 MiB, about
+/// 3 million quads of corners. Larger files are refused before they are read.
+pub const MAX_TEXT_FILE_BYTES: u64 = 256 << 20;
+
+/// The text of a lens, view, corner or pose file, refused above [`MAX_TEXT_FILE_BYTES`].
 pub(crate) fn read_text(path: &Path) -> Result<String> {
+    let size = std::fs::metadata(path)
+        .map_err(|e| Error::io(path, e))?
+        .len();
+    if size > MAX_TEXT_FILE_BYTES {
+        return Err(Error::format(
+            path,
+            format!(
+                "{size} bytes, above visphere's limit of {MAX_TEXT_FILE_BYTES} for a text file"
+            ),
+        ));
+    }
     std::fs::read_to_string(path).map_err(|e| Error::io(path, e))
 }
 

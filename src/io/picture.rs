@@ -9,6 +9,12 @@ use crate::error::{Error, Result};
 use crate::io::atomic::{Overwrite, write_atomically, write_jpeg_rgba8, write_picture};
 use crate::picture::{FloatImage, PackedImage, Picture};
 
+/// The most pixels of a picture visphere decodes: 2^28 (the lens limit,
+/// [`crate::lens::MAX_LENS_PIXELS`]); JPEG headers beyond it are not decoded by libjpeg-turbo,
+/// and the `image` crate, which reads the rest, refuses any single allocation above 512 MiB (its
+/// default limit) with an error naming the file.
+pub const MAX_PICTURE_PIXELS: u64 = crate::lens::MAX_LENS_PIXELS;
+
 /// Reads a picture at its own depth (`.exr` through the EXR reader, JPEG through libjpeg-turbo
 /// where [`crate::io::jpeg::decode_rgba8`] applies, the rest through `image`).
 pub fn read_picture(path: &Path) -> Result<Picture> {

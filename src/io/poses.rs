@@ -178,7 +178,7 @@ impl PoseFile {
 
 /// Reads a pose file.
 pub fn read_pose_file(path: &Path) -> Result<PoseFile> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let text = crate::io::lens_file::read_text(path)?;
     serde_json::from_str(&text).map_err(|e| Error::format(path, format!("not a pose file: {e}")))
 }
 

@@ -68,7 +68,7 @@ impl SceneTruth {
 
     /// Reads a sidecar.
     pub fn read(path: &Path) -> Result<SceneTruth> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = crate::io::lens_file::read_text(path)?;
         serde_json::from_str(&text)
             .map_err(|e| Error::format(path, format!("not a truth sidecar: {e}")))
     }

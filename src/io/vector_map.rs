@@ -221,6 +221,24 @@ fn clean_texel(raw: Vec4) -> Vec4 {
 /// The raw RGBA texels of an EXR file (first valid layer, largest level), as written.
 pub(crate) fn read_rgba_exr(path: &Path) -> Result<(u32, u32, Vec<Vec4>)> {
     use exr::prelude::*;
+    // The header first: a file may claim any size, and the pixels are allocated from it.
+    let meta = exr::meta::MetaData::read_from_file(path, false)
+        .map_err(|e| crate::error::Error::format(path, format!("reading EXR: {e}")))?;
+    for header in &meta.headers {
+        let size = header.layer_size;
+        let pixels = size.width() as u64 * size.height() as u64;
+        if pixels > crate::io::picture::MAX_PICTURE_PIXELS {
+            return Err(crate::error::Error::format(
+                path,
+                format!(
+                    "a {}x{} layer is {pixels} pixels, above visphere's limit of {}",
+                    size.width(),
+                    size.height(),
+                    crate::io::picture::MAX_PICTURE_PIXELS
+                ),
+            ));
+        }
+    }
     let image = read()
         .no_deep_data()
         .largest_resolution_level()
