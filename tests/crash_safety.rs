@@ -150,6 +150,16 @@ fn a_killed_batch_leaves_no_partial_output_and_resumes_to_the_same_bytes() {
 
 #[test]
 fn two_writers_of_one_output_one_wins_and_the_other_reports_it() {
+    let mut devices = vec!["cpu"];
+    if common::gpu().is_some() {
+        devices.push("gpu");
+    }
+    for device in devices {
+        two_writers(device);
+    }
+}
+
+fn two_writers(device: &str) {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     write(
@@ -164,7 +174,7 @@ fn two_writers_of_one_output_one_wins_and_the_other_reports_it() {
                 d,
                 &[
                     "--device",
-                    "cpu",
+                    device,
                     "bake",
                     "--lens",
                     "lens.toml",
@@ -181,7 +191,10 @@ fn two_writers_of_one_output_one_wins_and_the_other_reports_it() {
             second.wait_with_output().unwrap(),
         ];
         let winners = results.iter().filter(|r| r.status.success()).count();
-        assert_eq!(winners, 1, "round {round}: {winners} writers succeeded");
+        assert_eq!(
+            winners, 1,
+            "{device} round {round}: {winners} writers succeeded"
+        );
         let loser = results.iter().find(|r| !r.status.success()).unwrap();
         let message = String::from_utf8_lossy(&loser.stderr);
         assert!(
