@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use glam::DVec2;
 use visphere::engine::{Engine, RemapOptions};
-use visphere::io::atomic::{Overwrite, write_picture};
+use visphere::io::atomic::{Overwrite, write_picture, write_text};
 use visphere::io::corners::{CornerFile, CornerQuad, write_corner_file};
 use visphere::io::lens_file::LensFile;
 use visphere::io::vector_map::{MapPrecision, write_vector_map};
@@ -84,11 +84,7 @@ pub(crate) fn run(args: &DemoArgs, engine: &Engine) -> anyhow::Result<Exit> {
 
     let preview = dir.join("fisheye-200-preview.png");
     let picture = vector_map_preview(&map);
-    write_picture(
-        &preview,
-        &image::DynamicImage::from(picture.clone()),
-        Overwrite::Allow,
-    )?;
+    save(&preview, image::DynamicImage::from(picture.clone()))?;
     report(
         &preview,
         "directions as colours, 10-degree circles, 90-degree circle in white",
@@ -130,11 +126,7 @@ fn demo_reproject(dir: &Path, lens: &Lens, engine: &Engine) -> anyhow::Result<()
     );
     let picture = render(&fisheye_view)?;
     let fisheye_path = dir.join("room-fisheye-200.png");
-    write_picture(
-        &fisheye_path,
-        &image::DynamicImage::from(picture.to_rgba()),
-        Overwrite::Allow,
-    )?;
+    save(&fisheye_path, image::DynamicImage::from(picture.to_rgba()))?;
     report(&fisheye_path, "the room through the 200-degree fisheye");
     let rectilinear = ViewFile {
         projection: ViewProjection::Lens(LensFile {
@@ -166,9 +158,9 @@ fn demo_reproject(dir: &Path, lens: &Lens, engine: &Engine) -> anyhow::Result<()
         ),
     ] {
         let view_path = dir.join(format!("{name}.toml"));
-        file.write(
+        write_text(
             &view_path,
-            &format!("visphere demo view: {what}"),
+            &file.to_toml(&format!("visphere demo view: {what}"))?,
             Overwrite::Allow,
         )?;
         report(&view_path, "a view file (usable with --view)");
@@ -185,11 +177,7 @@ fn demo_reproject(dir: &Path, lens: &Lens, engine: &Engine) -> anyhow::Result<()
             anyhow::bail!("an 8-bit picture remaps to an 8-bit picture")
         };
         let out_path = dir.join(format!("room-{name}.png"));
-        write_picture(
-            &out_path,
-            &image::DynamicImage::from(out.to_rgba()),
-            Overwrite::Allow,
-        )?;
+        save(&out_path, image::DynamicImage::from(out.to_rgba()))?;
         report(&out_path, what);
         if matches!(view.projection, Projection::Universal(_)) {
             let direct = render(&view)?;
@@ -333,11 +321,7 @@ fn demo_rectify_quad(dir: &Path, engine: &Engine) -> anyhow::Result<()> {
         size.width / size.height
     );
     let photo_path = dir.join("poster-photo.png");
-    write_picture(
-        &photo_path,
-        &image::DynamicImage::from(picture.clone()),
-        Overwrite::Allow,
-    )?;
+    save(&photo_path, image::DynamicImage::from(picture.clone()))?;
     report(&photo_path, "the poster as the camera sees it");
     let corners_path = dir.join("poster-corners.json");
     let quads = CornerFile {
@@ -363,11 +347,7 @@ fn demo_rectify_quad(dir: &Path, engine: &Engine) -> anyhow::Result<()> {
         .value;
     let rectified_path = dir.join("poster-rectified.png");
     let rectified_image = rectified.to_rgba();
-    write_picture(
-        &rectified_path,
-        &image::DynamicImage::from(rectified_image),
-        Overwrite::Allow,
-    )?;
+    save(&rectified_path, image::DynamicImage::from(rectified_image))?;
     report(
         &rectified_path,
         "the poster rectified to an upright rectangle of the recovered aspect",
@@ -443,11 +423,7 @@ fn demo_pose(dir: &Path, lens: &Lens, picture: image::RgbImage) -> anyhow::Resul
     write_corner_file(&corners_path, &CornerFile { quads }, Overwrite::Allow)?;
     report(&corners_path, "the markers' corners, for `visphere pose`");
     let drawn = dir.join("fisheye-200-poses.png");
-    write_picture(
-        &drawn,
-        &image::DynamicImage::from(overlay),
-        Overwrite::Allow,
-    )?;
+    save(&drawn, image::DynamicImage::from(overlay))?;
     report(
         &drawn,
         "the solved markers' outlines and axes drawn through the lens",
@@ -458,6 +434,11 @@ fn demo_pose(dir: &Path, lens: &Lens, picture: image::RgbImage) -> anyhow::Resul
         corners_path.display()
     );
     Ok(())
+}
+
+/// Writes one of the demo's pictures (the demo replaces its own outputs).
+fn save(path: &Path, picture: image::DynamicImage) -> anyhow::Result<()> {
+    Ok(write_picture(path, &picture, Overwrite::Allow)?)
 }
 
 fn report(path: &Path, what: &str) {

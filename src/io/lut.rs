@@ -73,7 +73,7 @@ pub fn write_lut(
         .unwrap_or_default();
     match (precision, extension.as_str()) {
         (LutPrecision::F32 | LutPrecision::F16, "exr") => {
-            write_exr(path, map, precision, origin, overwrite)
+            write_exr(path, map, precision == LutPrecision::F16, origin, overwrite)
         }
         (LutPrecision::U16, "png") => write_png16(path, map, origin, overwrite),
         _ => Err(Error::format(
@@ -83,10 +83,11 @@ pub fn write_lut(
     }
 }
 
+/// The LUT as EXR, f16 where `half`.
 fn write_exr(
     path: &Path,
     map: &ReprojectionMap,
-    precision: LutPrecision,
+    half: bool,
     origin: VOrigin,
     overwrite: crate::io::atomic::Overwrite,
 ) -> Result<()> {
@@ -115,7 +116,7 @@ fn write_exr(
                 .to_buffered(writer)
             };
         }
-        let result = if precision == LutPrecision::F16 {
+        let result = if half {
             write_image!(SpecificChannels::rgba(|p: Vec2<usize>| {
                 let (r, g, b, a) = texel(p);
                 (

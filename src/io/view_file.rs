@@ -118,16 +118,6 @@ impl ViewFile {
         }
         Ok(text)
     }
-
-    /// Writes the file atomically (see [`ViewFile::to_toml`]).
-    pub fn write(
-        &self,
-        path: &Path,
-        comment: &str,
-        overwrite: crate::io::atomic::Overwrite,
-    ) -> Result<()> {
-        crate::io::atomic::write_text(path, &self.to_toml(comment)?, overwrite)
-    }
 }
 
 /// Reads a view file (see the module docs).
@@ -334,8 +324,8 @@ mod tests {
                 projection: file,
                 yaw_pitch_roll_deg: [30.0, -10.0, 0.0],
             };
-            view_file
-                .write(&path, "a test view", crate::io::atomic::Overwrite::Refuse)
+            let text = view_file.to_toml("a test view").unwrap();
+            crate::io::atomic::write_text(&path, &text, crate::io::atomic::Overwrite::Refuse)
                 .unwrap();
             let view = load_view(&path).unwrap();
             assert_eq!(view.projection, projection);
