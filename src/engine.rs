@@ -367,7 +367,7 @@ impl Engine {
     ) -> Result<Remapper<'_>> {
         let rgba8_on_cpu =
             self.rgba8_sampling_on_cpu(options, "the map and 8-bit pictures are computed");
-        let map = self.reprojection_map_on(lens, view, rgba8_on_cpu && self.gpu.is_some())?;
+        let map = self.reprojection_map_on(lens, view, rgba8_on_cpu)?;
         Ok(self.remapper_for_map(map, options, rgba8_on_cpu))
     }
 

@@ -38,12 +38,6 @@ pub fn colour_of(kind: SceneKind, o: DVec3, d: DVec3) -> [f64; 3] {
     room_colour(o, d, scene_markers(kind))
 }
 
-/// The colour seen along unit ray `d` from `o` inside the room (the `room` scene).
-#[must_use]
-pub fn scene_colour(o: DVec3, d: DVec3) -> [f64; 3] {
-    room_colour(o, d, scene_markers(SceneKind::Room))
-}
-
 fn room_colour(o: DVec3, d: DVec3, markers: &[MarkerWall]) -> [f64; 3] {
     let bound = |c: f64| if c > 0.0 { ROOM_HALF } else { -ROOM_HALF };
     let t = (DVec3::new(bound(d.x), bound(d.y), bound(d.z)) - o) / d;
