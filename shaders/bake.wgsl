@@ -1,13 +1,13 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-// Bakes the perspective vector map of a universal lens: texel (i, j) = direction of pixel (i, j).
+// Bakes the perspective vector map of a parametric lens (any model of shared/lens.wgsl): texel (i, j) = direction of pixel (i, j).
 //
 // CPU twin: src/cpu/bake.rs. Host side: src/gpu/bake.rs. One band of rows per dispatch.
 
-#import universal_lens
+#import lens
 
 // This struct must be kept in sync with `BakeParamsGpu` in src/gpu/uniforms.rs.
 struct BakeParams {
-    lens: UniversalLens,
+    lens: Lens,
     // First pixel of the band, and the band's size in pixels.
     origin: vec2<u32>,
     size: vec2<u32>,
@@ -23,7 +23,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let pixel = vec2<f32>(params.origin + id.xy);
-    let ray = universal_pixel_to_direction(params.lens, pixel);
+    let ray = lens_pixel_to_direction(params.lens, pixel);
     var texel = vec4<f32>(0.0);
     if ray.valid {
         texel = vec4<f32>(ray.direction, 1.0);

@@ -6,11 +6,11 @@
 //
 // CPU twin: src/cpu/lens_map.rs. Host side: src/gpu/lens_map.rs.
 
-#import universal_lens
+#import lens
 
 // This struct must be kept in sync with `LensMapParamsGpu` in src/gpu/uniforms.rs.
 struct LensMapParams {
-    lens: UniversalLens,
+    lens: Lens,
     count: u32,
     // 0 unproject (pixel -> direction), 1 project (direction -> pixel).
     mode: u32,
@@ -30,10 +30,10 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let p = points[i];
     if params.mode == 0u {
-        let ray = universal_pixel_to_direction(params.lens, p.xy);
+        let ray = lens_pixel_to_direction(params.lens, p.xy);
         mapped[i] = select(vec4<f32>(0.0), vec4<f32>(ray.direction, 1.0), ray.valid);
     } else {
-        let pixel = universal_direction_to_pixel(params.lens, p.xyz);
+        let pixel = lens_direction_to_pixel(params.lens, p.xyz);
         mapped[i] = select(vec4<f32>(0.0), vec4<f32>(pixel.pixel, 0.0, 1.0), pixel.valid);
     }
 }

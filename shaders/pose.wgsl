@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-// Marker pose for a batch of quads, one invocation per quad, through a universal lens.
+// Marker pose for a batch of quads, one invocation per quad, through a parametric lens (any model of shared/lens.wgsl).
 //
 // Mirrors src/pose/ (checks.rs, closed_form.rs, refine.rs, mod.rs) step for step, in f32:
 // corner checks on the sphere, the paper's vanishing directions (eq. 2) oriented from the rays,
@@ -8,11 +8,11 @@
 // CPU twin: src/cpu/pose.rs. Host side: src/gpu/pose.rs. If changing a constant or a step here,
 // also change it there and in src/pose/.
 
-#import universal_lens
+#import lens
 
 // This struct must be kept in sync with `PoseParamsGpu` in src/gpu/uniforms.rs.
 struct PoseParams {
-    lens: UniversalLens,
+    lens: Lens,
     marker_width: f32,
     marker_height: f32,
     quad_count: u32,
@@ -158,7 +158,7 @@ fn outer(a: vec3<f32>, b: vec3<f32>) -> mat3x3<f32> {
 
 fn accumulate(n: ptr<function, Normal>, pose: Pose, object: vec3<f32>, pixel: vec2<f32>) {
     let rotated = pose.r * object;
-    let projection = universal_direction_to_pixel_with_jacobian(params.lens, rotated + pose.t);
+    let projection = lens_direction_to_pixel_with_jacobian(params.lens, rotated + pose.t);
     if !projection.valid {
         (*n).valid = false;
         return;
@@ -194,10 +194,10 @@ fn evaluate(pose: Pose, corners: Corners) -> Normal {
 
 // Sum of squared reprojection errors, negative where a corner does not project.
 fn reprojection_error(pose: Pose, corners: Corners) -> f32 {
-    let pa = universal_direction_to_pixel(params.lens, pose.r * object_point(0u) + pose.t);
-    let pb = universal_direction_to_pixel(params.lens, pose.r * object_point(1u) + pose.t);
-    let pc = universal_direction_to_pixel(params.lens, pose.r * object_point(2u) + pose.t);
-    let pd = universal_direction_to_pixel(params.lens, pose.r * object_point(3u) + pose.t);
+    let pa = lens_direction_to_pixel(params.lens, pose.r * object_point(0u) + pose.t);
+    let pb = lens_direction_to_pixel(params.lens, pose.r * object_point(1u) + pose.t);
+    let pc = lens_direction_to_pixel(params.lens, pose.r * object_point(2u) + pose.t);
+    let pd = lens_direction_to_pixel(params.lens, pose.r * object_point(3u) + pose.t);
     if !(pa.valid && pb.valid && pc.valid && pd.valid) {
         return -1.0;
     }
@@ -379,10 +379,10 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         fail(index, STATUS_TOO_SMALL, 0u);
         return;
     }
-    let ray_a = universal_pixel_to_direction(params.lens, corners.a);
-    let ray_b = universal_pixel_to_direction(params.lens, corners.b);
-    let ray_c = universal_pixel_to_direction(params.lens, corners.c);
-    let ray_d = universal_pixel_to_direction(params.lens, corners.d);
+    let ray_a = lens_pixel_to_direction(params.lens, corners.a);
+    let ray_b = lens_pixel_to_direction(params.lens, corners.b);
+    let ray_c = lens_pixel_to_direction(params.lens, corners.c);
+    let ray_d = lens_pixel_to_direction(params.lens, corners.d);
     if !(ray_a.valid && ray_b.valid && ray_c.valid && ray_d.valid) {
         fail(index, STATUS_OUTSIDE_DOMAIN, 0u);
         return;

@@ -2,17 +2,17 @@
 // The reprojection map of an input lens and an output view: for every output pixel, its ray,
 // turned by the view's orientation, looked up in the input lens, as a source pixel position, or
 // REPROJECT_INVALID where the ray falls outside the lens's domain or picture. Computed once per
-// batch; `remap.wgsl` then samples each picture through it. Views are a universal-model lens
+// batch; `remap.wgsl` then samples each picture through it. Views are a parametric lens of any model
 // (rectilinear included) or equirectangular (longitude across, latitude down).
 //
 // CPU twin: src/cpu/reproject.rs. Host side: src/gpu/reproject.rs.
 
-#import universal_lens
+#import lens
 
 // This struct must be kept in sync with `ReprojectParamsGpu` in src/gpu/uniforms.rs.
 struct ReprojectParams {
-    input_lens: UniversalLens,
-    view_lens: UniversalLens,
+    input_lens: Lens,
+    view_lens: Lens,
     // Rows of R: input-camera ray = R * view ray; w unused.
     row0: vec4<f32>,
     row1: vec4<f32>,
@@ -51,11 +51,11 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     if params.view_kind == VIEW_EQUIRECTANGULAR {
         ray = LensRay(equirectangular_ray(pixel, params.output_size), true);
     } else {
-        ray = universal_pixel_to_direction(params.view_lens, pixel);
+        ray = lens_pixel_to_direction(params.view_lens, pixel);
     }
     if ray.valid {
         let d = vec3<f32>(dot(params.row0.xyz, ray.direction), dot(params.row1.xyz, ray.direction), dot(params.row2.xyz, ray.direction));
-        let source = universal_direction_to_pixel(params.input_lens, d);
+        let source = lens_direction_to_pixel(params.input_lens, d);
         let limit = vec2<f32>(f32(params.input_lens.width), f32(params.input_lens.height)) - vec2<f32>(0.5);
         if source.valid && all(source.pixel >= vec2<f32>(-0.5)) && all(source.pixel <= limit) {
             entry = source.pixel;

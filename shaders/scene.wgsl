@@ -7,11 +7,11 @@
 //
 // CPU twin: src/cpu/scene.rs (also its definition of the scene). Host side: src/gpu/scene.rs.
 
-#import universal_lens
+#import lens
 
 // This struct must be kept in sync with `SceneParamsGpu` in src/gpu/uniforms.rs.
 struct SceneParams {
-    view_lens: UniversalLens,
+    view_lens: Lens,
     // Rows of R: world (room) ray = R * view ray; w unused.
     row0: vec4<f32>,
     row1: vec4<f32>,
@@ -19,7 +19,7 @@ struct SceneParams {
     // Camera position in the room, metres; w unused.
     camera: vec4<f32>,
     output_size: vec2<u32>,
-    // 0 universal-model view, 1 equirectangular.
+    // 0 lens view (any model), 1 equirectangular.
     view_kind: u32,
     // 0 room, 1 markers, 2 checker (`SceneKind` in scene.rs).
     scene_kind: u32,
@@ -131,7 +131,7 @@ fn room_ray(pixel: vec2<f32>) -> LensRay {
         let lat = (0.5 - (pixel.y + 0.5) / f32(params.output_size.y)) * PI;
         ray = LensRay(vec3<f32>(cos(lat) * sin(lon), -sin(lat), cos(lat) * cos(lon)), true);
     } else {
-        ray = universal_pixel_to_direction(params.view_lens, pixel);
+        ray = lens_pixel_to_direction(params.view_lens, pixel);
     }
     let d = ray.direction;
     ray.direction = normalize(vec3<f32>(dot(params.row0.xyz, d), dot(params.row1.xyz, d), dot(params.row2.xyz, d)));

@@ -42,7 +42,7 @@ use glam::{DMat3, DVec2, DVec3};
 use crate::error::{Error, Result};
 use crate::gpu::GpuContext;
 use crate::gpu::remap::GpuRemapper;
-use crate::lens::{Lens, VectorMap};
+use crate::lens::{CalibratedLens, Lens, VectorMap};
 use crate::picture::{FloatImage, PackedImage, Picture};
 use crate::pose::batch::BatchResult;
 use crate::pose::{MarkerSize, PoseMethod};
@@ -304,11 +304,11 @@ impl Engine {
     pub fn bake(&self, lens: &Lens) -> Result<Ran<VectorMap>> {
         let cpu = || crate::cpu::bake::bake(lens).map(|map| Ran::on(RanOn::CpuSpec, map));
         match (
-            lens,
+            parametric_form(lens),
             self.gpu_for("bake", is_parametric(lens), "a vector-map lens"),
         ) {
-            (Lens::Universal(universal), Some(gpu)) => {
-                match crate::gpu::bake::bake(gpu, universal) {
+            (Some(parametric), Some(gpu)) => {
+                match crate::gpu::bake::bake(gpu, &parametric) {
                     Ok(map) => Ok(Ran::on(RanOn::Gpu, map)),
                     Err(Error::DeviceLimit { reason, .. }) => {
                         self.notice(&format!("{reason}; the map is baked on the CPU path"));
@@ -346,9 +346,9 @@ impl Engine {
                 "a vector-map lens",
             )
             .filter(|_| !prefer_cpu);
-        match (lens, gpu) {
-            (Lens::Universal(universal), Some(gpu)) => self.on_gpu_or_cpu(
-                crate::gpu::reproject::reproject_map(gpu, universal, view),
+        match (parametric_form(lens), gpu) {
+            (Some(parametric), Some(gpu)) => self.on_gpu_or_cpu(
+                crate::gpu::reproject::reproject_map(gpu, &parametric, view),
                 cpu,
                 "the map is computed",
             ),
@@ -467,9 +467,9 @@ impl Engine {
         let gpu = self
             .gpu_for("pose", is_parametric(lens), "a vector-map lens")
             .filter(|_| !self.cpu_is_faster(job));
-        match (lens, gpu) {
-            (Lens::Universal(universal), Some(gpu)) => self.on_gpu_or_cpu(
-                crate::gpu::pose::pose(gpu, universal, quads, size, method),
+        match (parametric_form(lens), gpu) {
+            (Some(parametric), Some(gpu)) => self.on_gpu_or_cpu(
+                crate::gpu::pose::pose(gpu, &parametric, quads, size, method),
                 cpu,
                 "poses are solved",
             ),
@@ -482,7 +482,7 @@ impl Engine {
         self.lens_map_job(
             lens,
             "pixels are unprojected",
-            |gpu, universal| crate::gpu::lens_map::unproject(gpu, universal, pixels),
+            |gpu, parametric| crate::gpu::lens_map::unproject(gpu, parametric, pixels),
             || crate::cpu::lens_map::unproject(lens, pixels),
         )
     }
@@ -492,7 +492,7 @@ impl Engine {
         self.lens_map_job(
             lens,
             "directions are projected",
-            |gpu, universal| crate::gpu::lens_map::project(gpu, universal, directions),
+            |gpu, parametric| crate::gpu::lens_map::project(gpu, parametric, directions),
             || crate::cpu::lens_map::project(lens, directions),
         )
     }
@@ -503,16 +503,16 @@ impl Engine {
         &self,
         lens: &Lens,
         what: &str,
-        on_gpu: impl FnOnce(&GpuContext, &crate::lens::UniversalLens) -> Result<T>,
+        on_gpu: impl FnOnce(&GpuContext, &CalibratedLens) -> Result<T>,
         on_cpu: impl FnOnce() -> T,
     ) -> Result<Ran<T>> {
         let cpu = || Ran::on(RanOn::CpuSpec, on_cpu());
         let gpu = self
             .gpu_for("the lens map", is_parametric(lens), "a vector-map lens")
             .filter(|_| self.choice == DeviceChoice::Gpu);
-        match (lens, gpu) {
-            (Lens::Universal(universal), Some(gpu)) => {
-                self.on_gpu_or_cpu(on_gpu(gpu, universal), cpu, what)
+        match (parametric_form(lens), gpu) {
+            (Some(parametric), Some(gpu)) => {
+                self.on_gpu_or_cpu(on_gpu(gpu, &parametric), cpu, what)
             }
             _ => Ok(cpu()),
         }
@@ -557,9 +557,18 @@ impl Engine {
     }
 }
 
-/// Whether `lens` is the parametric model the kernels evaluate.
+/// Whether `lens` is a parametric model the kernels evaluate (every model but a vector map).
 fn is_parametric(lens: &Lens) -> bool {
-    matches!(lens, Lens::Universal(_))
+    parametric_form(lens).is_some()
+}
+
+/// The lens in the one form the kernels take (`LensGpu`'s source), `None` for a vector map.
+fn parametric_form(lens: &Lens) -> Option<CalibratedLens> {
+    match lens {
+        Lens::Universal(universal) => Some(CalibratedLens::from(universal)),
+        Lens::Calibrated(calibrated) => Some(*calibrated),
+        Lens::VectorMap(_) => None,
+    }
 }
 
 /// `gpu`, or on [`Error::DeviceLimit`] `cpu()` after telling `notice` the reason; any other error

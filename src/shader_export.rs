@@ -1,14 +1,14 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! The lens shaders for other engines (`visphere shader`): the very WGSL visphere runs — a lens
-//! model's shared module (`shaders/shared/<model>_lens.wgsl` and what it imports) and the
-//! `lens_map` kernel as an entry point — translated by naga's back ends to WGSL, GLSL, HLSL, MSL
-//! or SPIR-V, so an engine computes what visphere computes.
+//! The lens shaders for other engines (`visphere shader`): the very WGSL visphere runs — the
+//! lens module (`shaders/shared/lens.wgsl`, every model's module it imports) and the `lens_map`
+//! kernel as an entry point — translated by naga's back ends to WGSL, GLSL, HLSL, MSL or SPIR-V,
+//! so an engine computes what visphere computes.
 //!
-//! The functions keep their WGSL names: `universal_pixel_to_direction(lens, pixel)` (pixel →
-//! unit direction, `valid` false outside the domain), `universal_direction_to_pixel(lens,
-//! direction)` and, with its Jacobian, `universal_direction_to_pixel_with_jacobian`, taking a
-//! `UniversalLens` struct (k, focal_px, cx, cy, theta_max, theta_max_inclusive, width, height;
-//! `src/gpu/uniforms.rs` documents each field). With a lens baked in, the module also has
+//! The functions keep their WGSL names: `lens_pixel_to_direction(lens, pixel)` (pixel → unit
+//! direction, `valid` false outside the domain), `lens_direction_to_pixel(lens, direction)` and,
+//! with its Jacobian, `lens_direction_to_pixel_with_jacobian`, taking a `Lens` struct (model id,
+//! size, fx fy cx cy, skew and the model's parameters; `LensGpu` in `src/gpu/uniforms.rs`
+//! documents each slot). With a lens baked in, the module also has
 //! `VISPHERE_LENS` (the constants) and `visphere_unproject(pixel)` / `visphere_project(direction)`,
 //! which the exported entry point then calls. Frames: OpenCV pixels (the top-left pixel's centre
 //! at (0, 0)) and the OpenCV camera (x right, y down, z forward).
@@ -19,10 +19,11 @@
 
 use crate::error::{Error, Result};
 use crate::gpu::shader::{compose, kernel};
-use crate::lens::UniversalLens;
+use crate::lens::CalibratedLens;
 
-/// Lens models with a WGSL module, as `--model` names them.
-pub const MODELS: [&str; 1] = ["universal"];
+/// Lens models the exported module evaluates, as `--model` names them (all of them: one module
+/// holds every model).
+pub const MODELS: [&str; 8] = crate::lens::models::MODEL_NAMES;
 
 /// A language `visphere shader` writes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -74,8 +75,15 @@ fn float_literal(v: f32) -> String {
     }
 }
 
-/// The WGSL of `model`'s lens module and the batch kernel, with `lens` baked in when given.
-pub fn lens_shader_wgsl(model: &str, lens: Option<&UniversalLens>) -> Result<String> {
+/// `vec4<f32>(a, b, c, d)` with exact literals.
+fn vec4_literal(v: [f32; 4]) -> String {
+    let parts: Vec<String> = v.iter().map(|x| float_literal(*x)).collect();
+    format!("vec4<f32>({})", parts.join(", "))
+}
+
+/// The WGSL of the lens module and the batch kernel, with `lens` baked in when given; `model`
+/// must name the lens's model.
+pub fn lens_shader_wgsl(model: &str, lens: Option<&CalibratedLens>) -> Result<String> {
     if !MODELS.contains(&model) {
         return Err(Error::InvalidInput(format!(
             "unknown lens model `{model}`; models with a shader: {}",
@@ -84,35 +92,37 @@ pub fn lens_shader_wgsl(model: &str, lens: Option<&UniversalLens>) -> Result<Str
     }
     let mut source = compose(kernel("lens_map")?)?;
     if let Some(lens) = lens {
-        let gpu = crate::gpu::uniforms::UniversalLensGpu::from(lens);
+        if lens.model.name() != model {
+            return Err(Error::InvalidInput(format!(
+                "the lens is a `{}` lens, but the model asked for is `{model}`",
+                lens.model.name()
+            )));
+        }
+        let gpu = crate::gpu::uniforms::LensGpu::from(lens);
+        let [c0, c1, c2] = gpu.coefficients;
         source.push_str(&format!(
-            "\n// visphere: the lens baked in (universal k={} focal_px={} cx={} cy={} {}x{}).\n\
-             const VISPHERE_LENS: UniversalLens = UniversalLens({}, {}, {}, {}, {}, {}u, {}u, {}u);\n\
-             fn visphere_unproject(pixel: vec2<f32>) -> LensRay {{\n    return universal_pixel_to_direction(VISPHERE_LENS, pixel);\n}}\n\
-             fn visphere_project(direction: vec3<f32>) -> LensPixel {{\n    return universal_direction_to_pixel(VISPHERE_LENS, direction);\n}}\n",
-            lens.k,
-            lens.focal_px,
-            lens.cx,
-            lens.cy,
-            lens.width,
-            lens.height,
-            float_literal(gpu.k),
-            float_literal(gpu.focal_px),
-            float_literal(gpu.cx),
-            float_literal(gpu.cy),
-            float_literal(gpu.theta_max),
-            gpu.theta_max_inclusive,
+            "\n// visphere: the lens baked in ({}).\n\
+             const VISPHERE_LENS: Lens = Lens({}u, {}u, {}u, 0u, {}, {}, array<vec4<f32>, 3>({}, {}, {}));\n\
+             fn visphere_unproject(pixel: vec2<f32>) -> LensRay {{\n    return lens_pixel_to_direction(VISPHERE_LENS, pixel);\n}}\n\
+             fn visphere_project(direction: vec3<f32>) -> LensPixel {{\n    return lens_direction_to_pixel(VISPHERE_LENS, direction);\n}}\n",
+            lens.describe(),
+            gpu.model,
             gpu.width,
             gpu.height,
+            vec4_literal(gpu.focal_centre),
+            vec4_literal(gpu.head),
+            vec4_literal(c0),
+            vec4_literal(c1),
+            vec4_literal(c2),
         ));
         // The entry point calls the baked functions, so every back end keeps them.
         source = source
             .replace(
-                "universal_pixel_to_direction(params.lens, p.xy)",
+                "lens_pixel_to_direction(params.lens, p.xy)",
                 "visphere_unproject(p.xy)",
             )
             .replace(
-                "universal_direction_to_pixel(params.lens, p.xyz)",
+                "lens_direction_to_pixel(params.lens, p.xyz)",
                 "visphere_project(p.xyz)",
             );
     }
@@ -139,7 +149,7 @@ fn back_end(language: &str, error: impl std::fmt::Display) -> Error {
 /// `model`'s lens shader (with `lens` baked in when given) in `language`.
 pub fn export_lens_shader(
     model: &str,
-    lens: Option<&UniversalLens>,
+    lens: Option<&CalibratedLens>,
     language: ShaderLanguage,
 ) -> Result<ExportedShader> {
     let source = lens_shader_wgsl(model, lens)?;
@@ -148,8 +158,8 @@ pub fn export_lens_shader(
         "visphere {} lens shader ({model}): {}",
         env!("CARGO_PKG_VERSION"),
         lens.map_or("the lens is a uniform".to_string(), |l| format!(
-            "k={} focal_px={} cx={} cy={} {}x{} baked in",
-            l.k, l.focal_px, l.cx, l.cy, l.width, l.height
+            "{} baked in",
+            l.describe()
         ))
     );
     Ok(match language {

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! Output views for reprojection: a projection (any universal-model lens, or equirectangular)
+//! Output views for reprojection: a projection (any parametric lens, or equirectangular)
 //! and an orientation relative to the input camera. View files: [`crate::io::view_file`].
 //!
 //! # Frames
@@ -15,13 +15,15 @@
 
 use glam::{DMat3, DVec2, DVec3};
 
-use crate::lens::UniversalLens;
+use crate::lens::{CalibratedLens, UniversalLens};
 
 /// How a view maps its pixels to rays.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Projection {
     /// A universal-model lens (k = 1 rectilinear, and every fisheye).
     Universal(UniversalLens),
+    /// A calibrated lens of any model: a real camera's look (re-distortion).
+    Calibrated(CalibratedLens),
     /// Longitude across, latitude down, the whole sphere.
     Equirectangular {
         /// Width in pixels (360° of longitude).
@@ -68,6 +70,7 @@ impl View {
     pub fn width(&self) -> u32 {
         match self.projection {
             Projection::Universal(lens) => lens.width,
+            Projection::Calibrated(lens) => lens.width(),
             Projection::Equirectangular { width, .. } => width,
         }
     }
@@ -77,6 +80,7 @@ impl View {
     pub fn height(&self) -> u32 {
         match self.projection {
             Projection::Universal(lens) => lens.height,
+            Projection::Calibrated(lens) => lens.height(),
             Projection::Equirectangular { height, .. } => height,
         }
     }
@@ -87,6 +91,9 @@ impl View {
     pub fn pixel_of_view_ray(&self, ray: DVec3) -> Option<DVec2> {
         match self.projection {
             Projection::Universal(lens) => lens
+                .direction_to_pixel(ray)
+                .filter(|p| lens.contains_pixel(*p)),
+            Projection::Calibrated(lens) => lens
                 .direction_to_pixel(ray)
                 .filter(|p| lens.contains_pixel(*p)),
             Projection::Equirectangular { width, height } => {
@@ -100,6 +107,7 @@ impl View {
     pub fn input_ray(&self, pixel: DVec2) -> Option<DVec3> {
         let ray = match self.projection {
             Projection::Universal(lens) => lens.pixel_to_direction(pixel)?,
+            Projection::Calibrated(lens) => lens.pixel_to_direction(pixel)?,
             Projection::Equirectangular { width, height } => {
                 equirectangular_ray(pixel, width, height)
             }

@@ -6,7 +6,7 @@
 mod common;
 
 use visphere::gpu::shader::{compose, kernel};
-use visphere::gpu::uniforms::{BakeParamsGpu, UniversalLensGpu};
+use visphere::gpu::uniforms::{BakeParamsGpu, LensGpu};
 use wgpu::util::DeviceExt;
 
 /// Runs `probe` (appended to `kernel_name`'s source; it writes the kernel's output buffer) with
@@ -113,55 +113,71 @@ fn probe_with_inputs(
     Some(words_back[..words].to_vec())
 }
 
+/// A lens with a distinct value in every word, so a field at the wrong offset shows.
+fn test_lens(seed: f32, model: u32) -> LensGpu {
+    let f = |i: f32| seed + i * 0.125;
+    LensGpu {
+        model,
+        width: 3840 + model,
+        height: 2160 + model,
+        pad0: 99,
+        focal_centre: [f(1.0), f(2.0), f(3.0), f(4.0)],
+        head: [f(5.0), f(6.0), f(7.0), f(8.0)],
+        coefficients: [
+            [f(9.0), f(10.0), f(11.0), f(12.0)],
+            [f(13.0), f(14.0), f(15.0), f(16.0)],
+            [f(17.0), f(18.0), f(19.0), f(20.0)],
+        ],
+    }
+}
+
+/// WGSL appended to every probe: a `Lens` as six vec4s of its bits.
+const LENS_WORDS: &str = r#"
+fn lens_vec4s(l: Lens) -> array<vec4<f32>, 6> {
+    return array<vec4<f32>, 6>(
+        bitcast<vec4<f32>>(vec4<u32>(l.model, l.width, l.height, l.pad0)),
+        l.focal_centre, l.head, l.coefficients[0], l.coefficients[1], l.coefficients[2]);
+}
+"#;
+
+#[test]
+fn lens_is_96_bytes() {
+    assert_eq!(std::mem::size_of::<LensGpu>(), 96);
+}
+
 #[test]
 fn bake_params_round_trip() {
     let params = BakeParamsGpu {
-        lens: UniversalLensGpu {
-            k: -0.375,
-            focal_px: 612.25,
-            cx: 1919.5,
-            cy: 1079.5,
-            theta_max: 3.0,
-            theta_max_inclusive: 1,
-            width: 3840,
-            height: 2160,
-        },
+        lens: test_lens(0.5, 2),
         origin: [7, 1234],
         size: [3840, 517],
     };
-    let probe_source = r#"
+    let probe_source = LENS_WORDS.to_string()
+        + r#"
 @compute @workgroup_size(1)
 fn probe() {
-    let l = params.lens;
-    band[0] = vec4<f32>(l.k, l.focal_px, l.cx, l.cy);
-    band[1] = vec4<f32>(l.theta_max, bitcast<f32>(l.theta_max_inclusive), bitcast<f32>(l.width), bitcast<f32>(l.height));
-    band[2] = bitcast<vec4<f32>>(vec4<u32>(params.origin, params.size));
+    let l = lens_vec4s(params.lens);
+    for (var i = 0u; i < 6u; i++) {
+        band[i] = l[i];
+    }
+    band[6] = bitcast<vec4<f32>>(vec4<u32>(params.origin, params.size));
 }
 "#;
-    let Some(words) = probe("bake", probe_source, bytemuck::bytes_of(&params), 1, 12) else {
+    let Some(words) = probe("bake", &probe_source, bytemuck::bytes_of(&params), 1, 28) else {
         return;
     };
     let expected: &[u32] = bytemuck::cast_slice(bytemuck::bytes_of(&params));
-    assert_eq!(std::mem::size_of::<BakeParamsGpu>(), 48);
+    assert_eq!(std::mem::size_of::<BakeParamsGpu>(), 112);
     assert_eq!(words, expected);
 }
 
-/// The pose kernel's three structs in one trip: the probe copies `PoseParams` and two `Quad`s
-/// into a `PoseRecord`, field by field, and the host compares bytes with the record it expects.
+/// The pose kernel's three structs in one trip: the probe copies `PoseParams` into record 0 and
+/// two `Quad`s into record 1, field by field, and the host compares bytes.
 #[test]
 fn pose_structs_round_trip() {
     use visphere::gpu::uniforms::{PoseParamsGpu, PoseRecordGpu, QuadGpu};
     let params = PoseParamsGpu {
-        lens: UniversalLensGpu {
-            k: 0.25,
-            focal_px: 700.5,
-            cx: 959.5,
-            cy: 539.5,
-            theta_max: 3.1,
-            theta_max_inclusive: 1,
-            width: 1920,
-            height: 1080,
-        },
+        lens: test_lens(1.5, 1),
         marker_width: 0.2,
         marker_height: 0.1,
         quad_count: 2,
@@ -177,62 +193,50 @@ fn pose_structs_round_trip() {
             cd: [13.0, 14.0, 15.0, 16.0],
         },
     ];
-    let probe = r#"
+    let probe = LENS_WORDS.to_string()
+        + r#"
 @compute @workgroup_size(1)
 fn probe() {
-    let l = params.lens;
+    let l = lens_vec4s(params.lens);
     var r: PoseRecord;
-    r.best_row0 = vec4<f32>(l.k, l.focal_px, l.cx, l.cy);
-    r.best_row1 = vec4<f32>(l.theta_max, bitcast<f32>(l.theta_max_inclusive), bitcast<f32>(l.width), bitcast<f32>(l.height));
-    r.best_row2 = vec4<f32>(params.marker_width, params.marker_height, bitcast<f32>(params.quad_count), bitcast<f32>(params.method));
-    r.second_row0 = quads[0].ab;
-    r.second_row1 = quads[0].cd;
-    r.second_row2 = quads[1].ab;
-    r.fit = quads[1].cd;
+    r.best_row0 = l[0];
+    r.best_row1 = l[1];
+    r.best_row2 = l[2];
+    r.second_row0 = l[3];
+    r.second_row1 = l[4];
+    r.second_row2 = l[5];
+    r.fit = vec4<f32>(params.marker_width, params.marker_height, bitcast<f32>(params.quad_count), bitcast<f32>(params.method));
     r.info = vec4<u32>(7u, 8u, 9u, 10u);
     records[0] = r;
+    var q: PoseRecord;
+    q.best_row0 = quads[0].ab;
+    q.best_row1 = quads[0].cd;
+    q.best_row2 = quads[1].ab;
+    q.second_row0 = quads[1].cd;
+    records[1] = q;
 }
 "#;
     let Some(words) = probe_with_inputs(
         "pose",
-        probe,
+        &probe,
         bytemuck::bytes_of(&params),
         &[(1, bytemuck::cast_slice(&quads))],
         2,
-        std::mem::size_of::<PoseRecordGpu>() / 4,
+        2 * std::mem::size_of::<PoseRecordGpu>() / 4,
     ) else {
         return;
     };
-    let record: PoseRecordGpu = bytemuck::pod_read_unaligned(bytemuck::cast_slice(&words));
-    let p: &[f32] = bytemuck::cast_slice(bytemuck::bytes_of(&params));
-    let expected = PoseRecordGpu {
-        best: [
-            [p[0], p[1], p[2], p[3]],
-            [p[4], p[5], p[6], p[7]],
-            [p[8], p[9], p[10], p[11]],
-        ],
-        second: [quads[0].ab, quads[0].cd, quads[1].ab],
-        fit: quads[1].cd,
-        info: [7, 8, 9, 10],
-    };
-    assert_eq!(std::mem::size_of::<PoseParamsGpu>(), 48);
+    let p: &[u32] = bytemuck::cast_slice(bytemuck::bytes_of(&params));
+    assert_eq!(&words[..28], p);
+    assert_eq!(&words[28..32], &[7, 8, 9, 10]);
+    let q: &[u32] = bytemuck::cast_slice(&quads);
+    assert_eq!(&words[32..48], q);
+    assert_eq!(std::mem::size_of::<PoseParamsGpu>(), 112);
     assert_eq!(std::mem::size_of::<PoseRecordGpu>(), 128);
-    assert_eq!(bytemuck::bytes_of(&record), bytemuck::bytes_of(&expected));
 }
-
 #[test]
 fn warp_reproject_and_remap_params_round_trip() {
     use visphere::gpu::uniforms::{RemapParamsGpu, ReprojectParamsGpu, WarpParamsGpu};
-    let lens = |k: f32, w: u32| UniversalLensGpu {
-        k,
-        focal_px: 500.25,
-        cx: 10.5,
-        cy: 20.5,
-        theta_max: 3.0,
-        theta_max_inclusive: 1,
-        width: w,
-        height: 77,
-    };
     let warp = WarpParamsGpu {
         rows: [
             [1.0, 2.0, 3.0, 0.0],
@@ -269,8 +273,8 @@ fn probe() {
     );
 
     let reproject = ReprojectParamsGpu {
-        input_lens: lens(0.25, 1000),
-        view_lens: lens(1.0, 2000),
+        input_lens: test_lens(0.25, 3),
+        view_lens: test_lens(10.0, 4),
         rows: [
             [1.0, 2.0, 3.0, 0.0],
             [4.0, 5.0, 6.0, 0.0],
@@ -281,7 +285,8 @@ fn probe() {
         pad0: 5,
     };
     // The reprojection kernel's output is array<vec2<f32>>: two words per entry.
-    let reproject_probe = r#"
+    let reproject_probe = LENS_WORDS.to_string()
+        + r#"
 fn put(i: u32, word: u32) {
     if i % 2u == 0u {
         map[i / 2u].x = bitcast<f32>(word);
@@ -290,45 +295,41 @@ fn put(i: u32, word: u32) {
     }
 }
 
-fn lens_words(l: UniversalLens, base: u32) {
-    put(base, bitcast<u32>(l.k));
-    put(base + 1u, bitcast<u32>(l.focal_px));
-    put(base + 2u, bitcast<u32>(l.cx));
-    put(base + 3u, bitcast<u32>(l.cy));
-    put(base + 4u, bitcast<u32>(l.theta_max));
-    put(base + 5u, l.theta_max_inclusive);
-    put(base + 6u, l.width);
-    put(base + 7u, l.height);
+fn put4(base: u32, v: vec4<f32>) {
+    put(base, bitcast<u32>(v.x));
+    put(base + 1u, bitcast<u32>(v.y));
+    put(base + 2u, bitcast<u32>(v.z));
+    put(base + 3u, bitcast<u32>(v.w));
 }
 
 @compute @workgroup_size(1)
 fn probe() {
     let p = params;
-    lens_words(p.input_lens, 0u);
-    lens_words(p.view_lens, 8u);
-    let rows = array<vec4<f32>, 3>(p.row0, p.row1, p.row2);
-    for (var i = 0u; i < 3u; i++) {
-        put(16u + 4u * i, bitcast<u32>(rows[i].x));
-        put(17u + 4u * i, bitcast<u32>(rows[i].y));
-        put(18u + 4u * i, bitcast<u32>(rows[i].z));
-        put(19u + 4u * i, bitcast<u32>(rows[i].w));
+    let a = lens_vec4s(p.input_lens);
+    let b = lens_vec4s(p.view_lens);
+    for (var i = 0u; i < 6u; i++) {
+        put4(4u * i, a[i]);
+        put4(24u + 4u * i, b[i]);
     }
-    put(28u, p.output_size.x);
-    put(29u, p.output_size.y);
-    put(30u, p.view_kind);
-    put(31u, p.pad0);
+    put4(48u, p.row0);
+    put4(52u, p.row1);
+    put4(56u, p.row2);
+    put(60u, p.output_size.x);
+    put(61u, p.output_size.y);
+    put(62u, p.view_kind);
+    put(63u, p.pad0);
 }
 "#;
     let Some(words) = probe(
         "reproject",
-        reproject_probe,
+        &reproject_probe,
         bytemuck::bytes_of(&reproject),
         1,
-        32,
+        64,
     ) else {
         return;
     };
-    assert_eq!(std::mem::size_of::<ReprojectParamsGpu>(), 128);
+    assert_eq!(std::mem::size_of::<ReprojectParamsGpu>(), 256);
     assert_eq!(
         words,
         bytemuck::cast_slice::<_, u32>(bytemuck::bytes_of(&reproject))
@@ -385,16 +386,7 @@ fn probe() {
 fn scene_params_round_trip() {
     use visphere::gpu::uniforms::SceneParamsGpu;
     let params = SceneParamsGpu {
-        view_lens: UniversalLensGpu {
-            k: 0.5,
-            focal_px: 300.0,
-            cx: 1.5,
-            cy: 2.5,
-            theta_max: 3.0,
-            theta_max_inclusive: 0,
-            width: 64,
-            height: 48,
-        },
+        view_lens: test_lens(2.0, 7),
         rows: [
             [1.0, 2.0, 3.0, 0.0],
             [4.0, 5.0, 6.0, 0.0],
@@ -407,40 +399,33 @@ fn scene_params_round_trip() {
         supersample: 3,
         pad: [7, 8, 9],
     };
-    let probe_source = r#"
+    let probe_source = LENS_WORDS.to_string()
+        + r#"
 @compute @workgroup_size(1)
 fn probe() {
     let p = params;
-    let l = p.view_lens;
-    output_pixels[0] = bitcast<u32>(l.k);
-    output_pixels[1] = bitcast<u32>(l.focal_px);
-    output_pixels[2] = bitcast<u32>(l.cx);
-    output_pixels[3] = bitcast<u32>(l.cy);
-    output_pixels[4] = bitcast<u32>(l.theta_max);
-    output_pixels[5] = l.theta_max_inclusive;
-    output_pixels[6] = l.width;
-    output_pixels[7] = l.height;
-    let v = array<vec4<f32>, 4>(p.row0, p.row1, p.row2, p.camera);
-    for (var i = 0u; i < 4u; i++) {
-        output_pixels[8u + 4u * i] = bitcast<u32>(v[i].x);
-        output_pixels[9u + 4u * i] = bitcast<u32>(v[i].y);
-        output_pixels[10u + 4u * i] = bitcast<u32>(v[i].z);
-        output_pixels[11u + 4u * i] = bitcast<u32>(v[i].w);
+    let l = lens_vec4s(p.view_lens);
+    let v = array<vec4<f32>, 10>(l[0], l[1], l[2], l[3], l[4], l[5], p.row0, p.row1, p.row2, p.camera);
+    for (var i = 0u; i < 10u; i++) {
+        output_pixels[4u * i] = bitcast<u32>(v[i].x);
+        output_pixels[1u + 4u * i] = bitcast<u32>(v[i].y);
+        output_pixels[2u + 4u * i] = bitcast<u32>(v[i].z);
+        output_pixels[3u + 4u * i] = bitcast<u32>(v[i].w);
     }
-    output_pixels[24] = p.output_size.x;
-    output_pixels[25] = p.output_size.y;
-    output_pixels[26] = p.view_kind;
-    output_pixels[27] = p.scene_kind;
-    output_pixels[28] = p.supersample;
-    output_pixels[29] = p.pad0;
-    output_pixels[30] = p.pad1;
-    output_pixels[31] = p.pad2;
+    output_pixels[40] = p.output_size.x;
+    output_pixels[41] = p.output_size.y;
+    output_pixels[42] = p.view_kind;
+    output_pixels[43] = p.scene_kind;
+    output_pixels[44] = p.supersample;
+    output_pixels[45] = p.pad0;
+    output_pixels[46] = p.pad1;
+    output_pixels[47] = p.pad2;
 }
 "#;
-    let Some(words) = probe("scene", probe_source, bytemuck::bytes_of(&params), 1, 32) else {
+    let Some(words) = probe("scene", &probe_source, bytemuck::bytes_of(&params), 1, 48) else {
         return;
     };
-    assert_eq!(std::mem::size_of::<SceneParamsGpu>(), 128);
+    assert_eq!(std::mem::size_of::<SceneParamsGpu>(), 192);
     assert_eq!(
         words,
         bytemuck::cast_slice::<_, u32>(bytemuck::bytes_of(&params))
@@ -451,42 +436,35 @@ fn probe() {
 fn lens_map_params_round_trip() {
     use visphere::gpu::uniforms::LensMapParamsGpu;
     let params = LensMapParamsGpu {
-        lens: UniversalLensGpu {
-            k: -0.5,
-            focal_px: 410.0,
-            cx: 11.5,
-            cy: 12.5,
-            theta_max: 2.5,
-            theta_max_inclusive: 1,
-            width: 320,
-            height: 200,
-        },
+        lens: test_lens(3.0, 5),
         count: 77,
         mode: 1,
         pad: [5, 6],
     };
-    let probe_source = r#"
+    let probe_source = LENS_WORDS.to_string()
+        + r#"
 @compute @workgroup_size(1)
 fn probe() {
-    let l = params.lens;
-    mapped[0] = bitcast<vec4<f32>>(vec4<u32>(bitcast<u32>(l.k), bitcast<u32>(l.focal_px), bitcast<u32>(l.cx), bitcast<u32>(l.cy)));
-    mapped[1] = bitcast<vec4<f32>>(vec4<u32>(bitcast<u32>(l.theta_max), l.theta_max_inclusive, l.width, l.height));
-    mapped[2] = bitcast<vec4<f32>>(vec4<u32>(params.count, params.mode, params.pad0, params.pad1));
+    let l = lens_vec4s(params.lens);
+    for (var i = 0u; i < 6u; i++) {
+        mapped[i] = l[i];
+    }
+    mapped[6] = bitcast<vec4<f32>>(vec4<u32>(params.count, params.mode, params.pad0, params.pad1));
     let unused = points[0];
 }
 "#;
     let points = [0u8; 16];
     let Some(words) = probe_with_inputs(
         "lens_map",
-        probe_source,
+        &probe_source,
         bytemuck::bytes_of(&params),
         &[(1, &points)],
         2,
-        12,
+        28,
     ) else {
         return;
     };
-    assert_eq!(std::mem::size_of::<LensMapParamsGpu>(), 48);
+    assert_eq!(std::mem::size_of::<LensMapParamsGpu>(), 112);
     assert_eq!(
         words,
         bytemuck::cast_slice::<_, u32>(bytemuck::bytes_of(&params))

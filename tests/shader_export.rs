@@ -11,8 +11,9 @@ use std::borrow::Cow;
 use common::cli::{visphere, write};
 use glam::{DVec2, DVec3};
 use rand::{Rng, SeedableRng};
-use visphere::gpu::uniforms::{LensMapParamsGpu, UniversalLensGpu};
-use visphere::lens::{FovAxis, Lens, UniversalLens};
+use visphere::gpu::uniforms::{LensGpu, LensMapParamsGpu};
+use visphere::lens::models::{CameraModel, DoubleSphere, Kb4};
+use visphere::lens::{CalibratedLens, FovAxis, Intrinsics, Lens, UniversalLens};
 use visphere::shader_export::{ExportedShader, ShaderLanguage, export_lens_shader};
 use wgpu::util::DeviceExt;
 
@@ -33,7 +34,7 @@ fn validate(module: &naga::Module, what: &str) {
 fn run_export(
     gpu: &visphere::gpu::GpuContext,
     source: wgpu::ShaderSource<'_>,
-    lens: &UniversalLens,
+    lens: &CalibratedLens,
     points: &[[f32; 4]],
     mode: u32,
 ) -> Vec<[f32; 4]> {
@@ -51,7 +52,7 @@ fn run_export(
         cache: None,
     });
     let params = LensMapParamsGpu {
-        lens: UniversalLensGpu::from(lens),
+        lens: LensGpu::from(lens),
         count: points.len() as u32,
         mode,
         pad: [0; 2],
@@ -119,16 +120,16 @@ fn run_export(
 fn check_against_model(
     gpu: &visphere::gpu::GpuContext,
     shader: impl Fn() -> wgpu::ShaderSource<'static>,
-    lens: &UniversalLens,
+    lens: &CalibratedLens,
     what: &str,
 ) {
-    let any = Lens::Universal(*lens);
+    let any = Lens::Calibrated(*lens);
     let mut rng = rand::rngs::StdRng::seed_from_u64(11);
     let pixels: Vec<DVec2> = (0..2000)
         .map(|_| {
             DVec2::new(
-                rng.random_range(-0.5..f64::from(lens.width) - 0.5),
-                rng.random_range(-0.5..f64::from(lens.height) - 0.5),
+                rng.random_range(-0.5..f64::from(lens.width()) - 0.5),
+                rng.random_range(-0.5..f64::from(lens.height()) - 0.5),
             )
         })
         .collect();
@@ -169,23 +170,43 @@ fn check_against_model(
 
 #[test]
 fn exported_wgsl_and_spirv_compute_what_the_model_computes() {
+    let intrinsics = Intrinsics {
+        fx: 230.0,
+        fy: 228.5,
+        cx: 321.0,
+        cy: 238.5,
+        skew: 0.0,
+        width: 640,
+        height: 480,
+    };
     let lenses = [
-        UniversalLens::from_fov(0.0, 200.0, FovAxis::Horizontal, 640, 480).unwrap(),
-        UniversalLens::from_fov(-0.5, 230.0, FovAxis::Diagonal, 500, 500).unwrap(),
-        UniversalLens::from_fov(1.0, 100.0, FovAxis::Horizontal, 320, 200).unwrap(),
+        UniversalLens::from_fov(0.0, 200.0, FovAxis::Horizontal, 640, 480).unwrap().into(),
+        UniversalLens::from_fov(-0.5, 230.0, FovAxis::Diagonal, 500, 500).unwrap().into(),
+        UniversalLens::from_fov(1.0, 100.0, FovAxis::Horizontal, 320, 200).unwrap().into(),
+        CalibratedLens::new(
+            CameraModel::Kb4(Kb4::new([0.03, -0.01, 0.002, -0.0002]).unwrap()),
+            intrinsics,
+        )
+        .unwrap(),
+        CalibratedLens::new(
+            CameraModel::DoubleSphere(DoubleSphere::new(-0.2, 0.58).unwrap()),
+            Intrinsics { fx: 160.0, fy: 160.0, ..intrinsics },
+        )
+        .unwrap(),
     ];
     for lens in &lenses {
+        let model = lens.model.name();
         for baked in [None, Some(lens)] {
-            let label = format!("k={} baked={}", lens.k, baked.is_some());
+            let label = format!("{} baked={}", lens.describe(), baked.is_some());
             let ExportedShader::Text(wgsl) =
-                export_lens_shader("universal", baked, ShaderLanguage::Wgsl).unwrap()
+                export_lens_shader(model, baked, ShaderLanguage::Wgsl).unwrap()
             else {
                 panic!("WGSL is text");
             };
             let module = naga::front::wgsl::parse_str(&wgsl).unwrap();
             validate(&module, "exported WGSL");
             let ExportedShader::SpirV(words) =
-                export_lens_shader("universal", baked, ShaderLanguage::SpirV).unwrap()
+                export_lens_shader(model, baked, ShaderLanguage::SpirV).unwrap()
             else {
                 panic!("SPIR-V is words");
             };
@@ -215,10 +236,12 @@ fn exported_wgsl_and_spirv_compute_what_the_model_computes() {
 
 #[test]
 fn glsl_compiles_back_and_runs_and_hlsl_msl_hold_the_functions() {
-    let lens = UniversalLens::from_fov(0.25, 250.0, FovAxis::Horizontal, 800, 600).unwrap();
+    let lens: CalibratedLens =
+        UniversalLens::from_fov(0.25, 250.0, FovAxis::Horizontal, 800, 600).unwrap().into();
+    let model = "universal";
     for baked in [None, Some(&lens)] {
         let ExportedShader::Text(glsl) =
-            export_lens_shader("universal", baked, ShaderLanguage::Glsl).unwrap()
+            export_lens_shader(model, baked, ShaderLanguage::Glsl).unwrap()
         else {
             panic!("GLSL is text");
         };
@@ -246,13 +269,13 @@ fn glsl_compiles_back_and_runs_and_hlsl_msl_hold_the_functions() {
         }
         for language in [ShaderLanguage::Hlsl, ShaderLanguage::Msl] {
             let ExportedShader::Text(text) =
-                export_lens_shader("universal", baked, language).unwrap()
+                export_lens_shader(model, baked, language).unwrap()
             else {
                 panic!("{language:?} is text");
             };
             for name in [
-                "universal_pixel_to_direction",
-                "universal_direction_to_pixel",
+                "lens_pixel_to_direction",
+                "lens_direction_to_pixel",
             ] {
                 assert!(text.contains(name), "{language:?} lacks {name}");
             }
@@ -311,11 +334,13 @@ fn have_tool(tool: &str) -> bool {
 #[test]
 fn khronos_validators_accept_the_exports() {
     let dir = tempfile::tempdir().unwrap();
-    let lens = UniversalLens::from_fov(-0.25, 240.0, FovAxis::Horizontal, 640, 480).unwrap();
+    let lens: CalibratedLens =
+        UniversalLens::from_fov(-0.25, 240.0, FovAxis::Horizontal, 640, 480).unwrap().into();
+    let model = "universal";
     for (name, baked) in [("uniform", None), ("baked", Some(&lens))] {
         if have_tool("spirv-val") {
             let ExportedShader::SpirV(words) =
-                export_lens_shader("universal", baked, ShaderLanguage::SpirV).unwrap()
+                export_lens_shader(model, baked, ShaderLanguage::SpirV).unwrap()
             else {
                 panic!("SPIR-V is words");
             };
@@ -340,7 +365,7 @@ fn khronos_validators_accept_the_exports() {
         }
         if have_tool("glslangValidator") {
             let ExportedShader::Text(glsl) =
-                export_lens_shader("universal", baked, ShaderLanguage::Glsl).unwrap()
+                export_lens_shader(model, baked, ShaderLanguage::Glsl).unwrap()
             else {
                 panic!("GLSL is text");
             };

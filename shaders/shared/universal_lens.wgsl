@@ -12,6 +12,7 @@
 // atan and asin come from precise_math (WGSL's built-ins are too loose for 1e-6 rad).
 
 #import precise_math
+#import lens_types
 
 // This struct must be kept in sync with `UniversalLensGpu` in src/gpu/uniforms.rs.
 struct UniversalLens {
@@ -28,11 +29,6 @@ struct UniversalLens {
 
 struct LensAngle {
     theta: f32,
-    valid: bool,
-}
-
-struct LensRay {
-    direction: vec3<f32>,
     valid: bool,
 }
 
@@ -110,11 +106,6 @@ fn universal_radius_derivative(lens: UniversalLens, theta: f32) -> f32 {
 }
 
 // Pixel of a direction, valid inside the domain (the back pole has no azimuth).
-struct LensPixel {
-    pixel: vec2<f32>,
-    valid: bool,
-}
-
 fn universal_direction_to_pixel(lens: UniversalLens, d: vec3<f32>) -> LensPixel {
     let centre = vec2<f32>(lens.cx, lens.cy);
     let rho = length(d.xy);
@@ -127,13 +118,6 @@ fn universal_direction_to_pixel(lens: UniversalLens, d: vec3<f32>) -> LensPixel 
 }
 
 // Pixel of a direction with its 2x3 Jacobian d(pixel)/d(direction), rows jx, jy.
-struct LensProjection {
-    pixel: vec2<f32>,
-    jx: vec3<f32>,
-    jy: vec3<f32>,
-    valid: bool,
-}
-
 // With rho = |(dx, dy)|, theta = atan2(rho, dz), u = (dx, dy)/rho, g = r(theta)/rho:
 //   pixel = c + g (dx, dy),  dp/dd = g [I | 0] + (dx, dy)^T grad(g),
 //   grad(g) = (r'(theta) grad(theta) - g grad(rho)) / rho,

@@ -8,16 +8,17 @@ use std::path::PathBuf;
 
 use visphere::io::atomic::{Overwrite, check_output, write_atomically};
 use visphere::io::lens_file::load_lens;
-use visphere::lens::Lens;
+use visphere::lens::{CalibratedLens, Lens};
 use visphere::shader_export::{ExportedShader, ShaderLanguage, export_lens_shader};
 
 use super::Exit;
 
 #[derive(Debug, clap::Args)]
 pub(crate) struct ShaderArgs {
-    /// The lens model: universal.
-    #[arg(long, default_value = "universal")]
-    model: String,
+    /// The lens model (universal, opencv, kb4, mei, ucm, eucm, double-sphere, fov); with
+    /// --lens, the lens's own model by default.
+    #[arg(long)]
+    model: Option<String>,
     /// wgsl, glsl, hlsl, msl or spirv.
     #[arg(long)]
     lang: ShaderLanguage,
@@ -36,7 +37,8 @@ pub(crate) struct ShaderArgs {
 pub(crate) fn run(args: &ShaderArgs) -> anyhow::Result<Exit> {
     let lens = match &args.lens {
         Some(path) => match load_lens(path)? {
-            Lens::Universal(lens) => Some(lens),
+            Lens::Universal(lens) => Some(CalibratedLens::from(&lens)),
+            Lens::Calibrated(lens) => Some(lens),
             Lens::VectorMap(_) => anyhow::bail!(
                 "{}: a vector-map lens has no shader of its model; sample its map as a texture",
                 path.display()
@@ -44,16 +46,21 @@ pub(crate) fn run(args: &ShaderArgs) -> anyhow::Result<Exit> {
         },
         None => None,
     };
-    if let Some(lens_path) = &args.lens
-        && args.model != "universal"
+    let model = match (&args.model, &lens) {
+        (Some(model), _) => model.clone(),
+        (None, Some(lens)) => lens.model.name().to_string(),
+        (None, None) => "universal".to_string(),
+    };
+    if let (Some(lens_path), Some(lens)) = (&args.lens, &lens)
+        && lens.model.name() != model
     {
         anyhow::bail!(
-            "{}: a universal lens, but --model {}",
+            "{}: a {} lens, but --model {model}",
             lens_path.display(),
-            args.model
+            lens.model.name()
         );
     }
-    let shader = export_lens_shader(&args.model, lens.as_ref(), args.lang)?;
+    let shader = export_lens_shader(&model, lens.as_ref(), args.lang)?;
     let bytes = match &shader {
         ExportedShader::Text(text) => text.clone().into_bytes(),
         ExportedShader::SpirV(words) => words.iter().flat_map(|w| w.to_le_bytes()).collect(),

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! Host side of `shaders/bake.wgsl`: the perspective vector map of a universal lens on the GPU.
+//! Host side of `shaders/bake.wgsl`: the perspective vector map of a parametric lens (any model) on the GPU.
 //!
 //! The map is computed in bands of whole rows, each at most one storage-buffer binding
 //! (`max_storage_buffer_binding_size`, 128 MiB on lavapipe), so any picture size works. CPU
@@ -11,9 +11,9 @@ use wgpu::util::DeviceExt;
 
 use super::GpuContext;
 use super::readback::ResultBuffer;
-use super::uniforms::{BakeParamsGpu, UniversalLensGpu};
+use super::uniforms::{BakeParamsGpu, LensGpu};
 use crate::error::{Error, Result};
-use crate::lens::{UniversalLens, VectorMap};
+use crate::lens::{CalibratedLens, VectorMap};
 
 /// Workgroup edge of `bake.wgsl` (`@workgroup_size(16, 16)`); if changing, also change it there.
 const WORKGROUP_EDGE: u32 = 16;
@@ -29,7 +29,7 @@ const DEFAULT_BAND_BYTES: u64 = 16 << 20;
 pub struct GpuBake<'a> {
     context: &'a GpuContext,
     pipeline: &'a wgpu::ComputePipeline,
-    lens: UniversalLens,
+    lens: LensGpu,
     rows_per_band: u32,
     params: wgpu::Buffer,
     band: ResultBuffer,
@@ -38,19 +38,21 @@ pub struct GpuBake<'a> {
 
 impl<'a> GpuBake<'a> {
     /// Allocates the band buffers for `lens`, bands of about 16 MiB.
-    pub fn new(context: &'a GpuContext, lens: &UniversalLens) -> Result<Self> {
-        let rows = (DEFAULT_BAND_BYTES / (u64::from(lens.width) * TEXEL_BYTES)).max(1);
+    pub fn new(context: &'a GpuContext, lens: impl Into<CalibratedLens>) -> Result<Self> {
+        let lens: CalibratedLens = lens.into();
+        let rows = (DEFAULT_BAND_BYTES / (u64::from(lens.width()) * TEXEL_BYTES)).max(1);
         Self::with_max_band_rows(context, lens, u32::try_from(rows).unwrap_or(u32::MAX))
     }
 
     /// As [`GpuBake::new`], with bands of at most `max_rows` rows (less memory, more dispatches).
     pub fn with_max_band_rows(
         context: &'a GpuContext,
-        lens: &UniversalLens,
+        lens: impl Into<CalibratedLens>,
         max_rows: u32,
     ) -> Result<Self> {
+        let lens: CalibratedLens = lens.into();
         let limits = context.device.limits();
-        let row_bytes = u64::from(lens.width) * TEXEL_BYTES;
+        let row_bytes = u64::from(lens.width()) * TEXEL_BYTES;
         let max_band_bytes = limits
             .max_storage_buffer_binding_size
             .min(limits.max_buffer_size);
@@ -59,13 +61,13 @@ impl<'a> GpuBake<'a> {
                 kernel: LABEL,
                 reason: format!(
                     "a {}-pixel-wide map needs {row_bytes} bytes per row, above this GPU's binding limit of {max_band_bytes}",
-                    lens.width
+                    lens.width()
                 ),
             });
         }
         let rows_per_band = u32::try_from(max_band_bytes / row_bytes)
             .unwrap_or(u32::MAX)
-            .min(lens.height)
+            .min(lens.height())
             .min(max_rows.max(1))
             .min(limits.max_compute_workgroups_per_dimension * WORKGROUP_EDGE);
         let band_bytes = row_bytes * u64::from(rows_per_band);
@@ -85,7 +87,7 @@ impl<'a> GpuBake<'a> {
         Ok(GpuBake {
             context,
             pipeline: &context.bake_kernel()?.pipeline,
-            lens: *lens,
+            lens: LensGpu::from(&lens),
             rows_per_band,
             params,
             band,
@@ -103,7 +105,7 @@ impl<'a> GpuBake<'a> {
     /// Encodes the kernel for the band starting at row `y0` with `rows` rows.
     fn encode_band(&self, y0: u32, rows: u32, read_back: bool) {
         let params = BakeParamsGpu {
-            lens: UniversalLensGpu::from(&self.lens),
+            lens: self.lens,
             origin: [0, y0],
             size: [self.lens.width, rows],
         };
@@ -193,6 +195,6 @@ impl<'a> GpuBake<'a> {
 const COPY_CHUNK_TEXELS: usize = 1 << 16;
 
 /// The perspective vector map of `lens`, computed on the GPU.
-pub fn bake(context: &GpuContext, lens: &UniversalLens) -> Result<VectorMap> {
+pub fn bake(context: &GpuContext, lens: impl Into<CalibratedLens>) -> Result<VectorMap> {
     GpuBake::new(context, lens)?.run()
 }

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! Host side of `shaders/lens_map.wgsl`: a universal lens's unprojection or projection over a
+//! Host side of `shaders/lens_map.wgsl`: a parametric lens's (any model) unprojection or projection over a
 //! batch of points on the GPU, in f32, in chunks of at most one storage-buffer binding. CPU twin:
 //! [`crate::cpu::lens_map`].
 
@@ -7,9 +7,9 @@ use glam::{DVec2, DVec3};
 
 use super::GpuContext;
 use super::readback::ResultBuffer;
-use super::uniforms::{LensMapParamsGpu, UniversalLensGpu};
+use super::uniforms::{LensGpu, LensMapParamsGpu};
 use crate::error::Result;
-use crate::lens::UniversalLens;
+use crate::lens::CalibratedLens;
 
 const LABEL: &str = "visphere.lens_map";
 /// `@workgroup_size(64)` of the kernel; if changing, also change it there.
@@ -20,7 +20,7 @@ const CHUNK_POINTS: usize = 1 << 20;
 /// Runs the kernel in `mode` (0 unproject, 1 project) over `points` (xyz used, w ignored).
 fn run(
     context: &GpuContext,
-    lens: &UniversalLens,
+    lens: &CalibratedLens,
     points: &[[f32; 4]],
     mode: u32,
 ) -> Result<Vec<[f32; 4]>> {
@@ -30,7 +30,7 @@ fn run(
     let mut out = Vec::with_capacity(points.len());
     for chunk in points.chunks(CHUNK_POINTS) {
         let params = LensMapParamsGpu {
-            lens: UniversalLensGpu::from(lens),
+            lens: LensGpu::from(lens),
             count: chunk.len() as u32,
             mode,
             pad: [0; 2],
@@ -75,7 +75,7 @@ fn run(
 /// where valid (w = 1).
 fn map_points<P, Q>(
     context: &GpuContext,
-    lens: &UniversalLens,
+    lens: &CalibratedLens,
     points: &[P],
     mode: u32,
     input: impl Fn(&P) -> [f32; 4],
@@ -91,12 +91,12 @@ fn map_points<P, Q>(
 /// The unit direction of every pixel, `None` outside the lens's domain, on the GPU.
 pub fn unproject(
     context: &GpuContext,
-    lens: &UniversalLens,
+    lens: impl Into<CalibratedLens>,
     pixels: &[DVec2],
 ) -> Result<Vec<Option<DVec3>>> {
     map_points(
         context,
-        lens,
+        &lens.into(),
         pixels,
         0,
         |p| [p.x as f32, p.y as f32, 0.0, 0.0],
@@ -107,12 +107,12 @@ pub fn unproject(
 /// The pixel of every direction, `None` outside the lens's domain, on the GPU.
 pub fn project(
     context: &GpuContext,
-    lens: &UniversalLens,
+    lens: impl Into<CalibratedLens>,
     directions: &[DVec3],
 ) -> Result<Vec<Option<DVec2>>> {
     map_points(
         context,
-        lens,
+        &lens.into(),
         directions,
         1,
         |d| [d.x as f32, d.y as f32, d.z as f32, 0.0],

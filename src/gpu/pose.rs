@@ -9,9 +9,9 @@ use wgpu::util::DeviceExt;
 
 use super::GpuContext;
 use super::readback::ResultBuffer;
-use super::uniforms::{PoseParamsGpu, PoseRecordGpu, QuadGpu, UniversalLensGpu};
+use super::uniforms::{LensGpu, PoseParamsGpu, PoseRecordGpu, QuadGpu};
 use crate::error::Result;
-use crate::lens::{Lens, UniversalLens};
+use crate::lens::{CalibratedLens, Lens};
 use crate::pose::batch::{BatchPose, BatchResult};
 use crate::pose::checks::corner_rays;
 use crate::pose::{MarkerSize, Pose, PoseError, PoseMethod};
@@ -63,11 +63,12 @@ impl GpuPoseStatus {
 /// computed on the GPU in f32.
 pub fn pose(
     context: &GpuContext,
-    lens: &UniversalLens,
+    lens: impl Into<CalibratedLens>,
     quads: &[[DVec2; 4]],
     size: MarkerSize,
     method: PoseMethod,
 ) -> Result<Vec<BatchResult>> {
+    let lens: CalibratedLens = lens.into();
     let device = &context.device;
     let chunk_quads = CHUNK_QUADS.min(quads.len().max(1));
     let quad_bytes = (chunk_quads * std::mem::size_of::<QuadGpu>()) as u64;
@@ -90,7 +91,7 @@ pub fn pose(
         &context.pose_kernel()?.layout,
         &[&params, &input, output.storage()],
     );
-    let any_lens = Lens::Universal(*lens);
+    let any_lens = Lens::Calibrated(lens);
     let mut results = Vec::with_capacity(quads.len());
     for chunk in quads.chunks(chunk_quads) {
         let packed: Vec<QuadGpu> = chunk
@@ -102,7 +103,7 @@ pub fn pose(
             .collect();
         let count = chunk.len() as u32;
         let uniform = PoseParamsGpu {
-            lens: UniversalLensGpu::from(lens),
+            lens: LensGpu::from(&lens),
             marker_width: size.width as f32,
             marker_height: size.height as f32,
             quad_count: count,

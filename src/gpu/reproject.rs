@@ -1,18 +1,19 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! Host side of `shaders/reproject.wgsl`: the reprojection map of a universal input lens and a
-//! view, on the GPU. CPU twin: [`crate::cpu::reproject`] (which also takes vector-map lenses).
+//! Host side of `shaders/reproject.wgsl`: the reprojection map of a parametric input lens (any model)
+//! and a view, on the GPU. CPU twin: [`crate::cpu::reproject`] (which also takes vector-map lenses).
 
 use super::GpuContext;
-use super::uniforms::{ReprojectParamsGpu, UniversalLensGpu};
+use super::uniforms::{LensGpu, ReprojectParamsGpu};
 use crate::error::Result;
-use crate::lens::UniversalLens;
+use crate::lens::CalibratedLens;
 use crate::view::{Projection, ReprojectionMap, View};
 
-/// The view's lens for the kernels and its `view_kind` (0 universal, 1 equirectangular).
-pub(crate) fn view_lens(view: &View) -> (UniversalLensGpu, u32) {
+/// The view's lens for the kernels and its `view_kind` (0 lens, 1 equirectangular).
+pub(crate) fn view_lens(view: &View) -> (LensGpu, u32) {
     match view.projection {
-        Projection::Universal(l) => (UniversalLensGpu::from(&l), 0),
-        Projection::Equirectangular { .. } => (UniversalLensGpu::default(), 1),
+        Projection::Universal(l) => (LensGpu::from(&l), 0),
+        Projection::Calibrated(l) => (LensGpu::from(&l), 0),
+        Projection::Equirectangular { .. } => (LensGpu::default(), 1),
     }
 }
 
@@ -27,13 +28,14 @@ pub(crate) fn rotation_rows(view: &View) -> [[f32; 4]; 3] {
 /// The map from `view`'s pixels to pixels of pictures taken through `lens`, computed on the GPU.
 pub fn reproject_map(
     context: &GpuContext,
-    lens: &UniversalLens,
+    lens: impl Into<CalibratedLens>,
     view: &View,
 ) -> Result<ReprojectionMap> {
+    let lens: CalibratedLens = lens.into();
     let (width, height) = (view.width(), view.height());
     let (view_lens, view_kind) = view_lens(view);
     let params = ReprojectParamsGpu {
-        input_lens: UniversalLensGpu::from(lens),
+        input_lens: LensGpu::from(&lens),
         view_lens,
         rows: rotation_rows(view),
         output_size: [width, height],
@@ -46,7 +48,7 @@ pub fn reproject_map(
             .run(context, bytemuck::bytes_of(&params), (width, height))?;
     Ok(ReprojectionMap::new(
         (width, height),
-        (lens.width, lens.height),
+        (lens.width(), lens.height()),
         coords,
     ))
 }

@@ -4,45 +4,142 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use crate::lens::UniversalLens;
+use crate::lens::{CalibratedLens, CameraModel, ThetaMax, UniversalLens};
 
-/// A universal lens as the GPU reads it.
+/// Model ids of [`LensGpu::model`] (`MODEL_*` in `shaders/shared/lens.wgsl`).
+pub mod model_id {
+    /// Fober's universal model.
+    pub const UNIVERSAL: u32 = 0;
+    /// OpenCV pinhole.
+    pub const OPENCV: u32 = 1;
+    /// Kannala–Brandt.
+    pub const KB4: u32 = 2;
+    /// Mei.
+    pub const MEI: u32 = 3;
+    /// Unified camera model.
+    pub const UCM: u32 = 4;
+    /// Extended unified camera model.
+    pub const EUCM: u32 = 5;
+    /// Double sphere.
+    pub const DOUBLE_SPHERE: u32 = 6;
+    /// FOV.
+    pub const FOV: u32 = 7;
+}
+
+/// A parametric lens of any model as the GPU reads it (96 bytes).
 ///
-/// This struct must be kept in sync with `UniversalLens` in `shaders/shared/universal_lens.wgsl`.
+/// `head` is (skew, p1, p2, p3) and `coefficients` twelve more floats, by model:
+///
+/// | model | p1 | p2 | p3 | coefficients |
+/// |---|---|---|---|---|
+/// | universal | k | θ_max | 1 if θ_max is inclusive | – |
+/// | opencv | radius limit | – | – | k1 k2 p1 p2, k3 k4 k5 k6, s1 s2 s3 s4 |
+/// | kb4 | θ_max | – | – | k1 k2 k3 k4 |
+/// | mei | ξ | radius limit | – | k1 k2 p1 p2 |
+/// | ucm | α | – | – | – |
+/// | eucm | α | β | – | – |
+/// | double-sphere | ξ | α | – | – |
+/// | fov | w | – | – | – |
+///
+/// An unbounded radius limit is `f32::MAX`.
+///
+/// This struct must be kept in sync with `Lens` in `shaders/shared/lens.wgsl`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 #[repr(C)]
-pub struct UniversalLensGpu {
-    /// Model parameter.
-    pub k: f32,
-    /// Focal length, pixels.
-    pub focal_px: f32,
-    /// Principal point x.
-    pub cx: f32,
-    /// Principal point y.
-    pub cy: f32,
-    /// Domain bound, radians.
-    pub theta_max: f32,
-    /// 1 when `theta_max` itself is in the domain.
-    pub theta_max_inclusive: u32,
+pub struct LensGpu {
+    /// One of [`model_id`].
+    pub model: u32,
     /// Picture width.
     pub width: u32,
     /// Picture height.
     pub height: u32,
+    /// Padding.
+    pub pad0: u32,
+    /// fx, fy, cx, cy in pixels.
+    pub focal_centre: [f32; 4],
+    /// Skew and the model's first three parameters (table above).
+    pub head: [f32; 4],
+    /// The model's coefficients (table above).
+    pub coefficients: [[f32; 4]; 3],
 }
 
-impl From<&UniversalLens> for UniversalLensGpu {
-    fn from(lens: &UniversalLens) -> Self {
-        let bound = lens.theta_max();
-        UniversalLensGpu {
-            k: lens.k as f32,
-            focal_px: lens.focal_px as f32,
-            cx: lens.cx as f32,
-            cy: lens.cy as f32,
-            theta_max: bound.angle as f32,
-            theta_max_inclusive: u32::from(bound.inclusive),
-            width: lens.width,
-            height: lens.height,
+/// f64 to f32 with an unbounded limit as `f32::MAX` (WGSL has no reliable infinity).
+fn bound(value: f64) -> f32 {
+    if value.is_finite() {
+        value as f32
+    } else {
+        f32::MAX
+    }
+}
+
+impl From<&CalibratedLens> for LensGpu {
+    fn from(lens: &CalibratedLens) -> Self {
+        let i = &lens.intrinsics;
+        let mut head = [i.skew as f32, 0.0, 0.0, 0.0];
+        let mut coefficients = [[0.0f32; 4]; 3];
+        let mut set_coefficients = |values: &[f64]| {
+            for (slot, value) in values.iter().enumerate() {
+                coefficients[slot / 4][slot % 4] = *value as f32;
+            }
+        };
+        let model = match &lens.model {
+            CameraModel::Universal { k } => {
+                let limit = ThetaMax::of(*k);
+                head[1] = *k as f32;
+                head[2] = limit.angle as f32;
+                head[3] = if limit.inclusive { 1.0 } else { 0.0 };
+                model_id::UNIVERSAL
+            }
+            CameraModel::OpenCv(distortion) => {
+                head[1] = bound(distortion.radius_limit);
+                set_coefficients(&distortion.coefficients);
+                model_id::OPENCV
+            }
+            CameraModel::Kb4(kb4) => {
+                head[1] = kb4.theta_max as f32;
+                set_coefficients(&kb4.k);
+                model_id::KB4
+            }
+            CameraModel::Mei(mei) => {
+                head[1] = mei.xi as f32;
+                head[2] = bound(mei.distortion.radius_limit);
+                set_coefficients(&mei.distortion.coefficients);
+                model_id::MEI
+            }
+            CameraModel::Ucm(ucm) => {
+                head[1] = ucm.alpha as f32;
+                model_id::UCM
+            }
+            CameraModel::Eucm(eucm) => {
+                head[1] = eucm.alpha as f32;
+                head[2] = eucm.beta as f32;
+                model_id::EUCM
+            }
+            CameraModel::DoubleSphere(ds) => {
+                head[1] = ds.xi as f32;
+                head[2] = ds.alpha as f32;
+                model_id::DOUBLE_SPHERE
+            }
+            CameraModel::Fov(fov) => {
+                head[1] = fov.w as f32;
+                model_id::FOV
+            }
+        };
+        LensGpu {
+            model,
+            width: i.width,
+            height: i.height,
+            pad0: 0,
+            focal_centre: [i.fx as f32, i.fy as f32, i.cx as f32, i.cy as f32],
+            head,
+            coefficients,
         }
+    }
+}
+
+impl From<&UniversalLens> for LensGpu {
+    fn from(lens: &UniversalLens) -> Self {
+        LensGpu::from(&CalibratedLens::from(lens))
     }
 }
 
@@ -53,7 +150,7 @@ impl From<&UniversalLens> for UniversalLensGpu {
 #[repr(C)]
 pub struct BakeParamsGpu {
     /// The lens.
-    pub lens: UniversalLensGpu,
+    pub lens: LensGpu,
     /// First pixel (x, y) of the band.
     pub origin: [u32; 2],
     /// Band size (width, height) in pixels.
@@ -67,7 +164,7 @@ pub struct BakeParamsGpu {
 #[repr(C)]
 pub struct PoseParamsGpu {
     /// The lens.
-    pub lens: UniversalLensGpu,
+    pub lens: LensGpu,
     /// Marker width (side AB).
     pub marker_width: f32,
     /// Marker height (side DA).
@@ -129,9 +226,9 @@ pub struct WarpParamsGpu {
 #[repr(C)]
 pub struct ReprojectParamsGpu {
     /// The input picture's lens.
-    pub input_lens: UniversalLensGpu,
+    pub input_lens: LensGpu,
     /// The output view's lens (unused for equirectangular views).
-    pub view_lens: UniversalLensGpu,
+    pub view_lens: LensGpu,
     /// Rows of R (input-camera ray = R · view ray), w unused.
     pub rows: [[f32; 4]; 3],
     /// Output width, height.
@@ -177,7 +274,7 @@ pub struct RemapParamsGpu {
 #[repr(C)]
 pub struct SceneParamsGpu {
     /// The view's lens (unused for equirectangular views).
-    pub view_lens: UniversalLensGpu,
+    pub view_lens: LensGpu,
     /// Rows of R (room ray = R · view ray), w unused.
     pub rows: [[f32; 4]; 3],
     /// Camera position in the room, metres, w unused.
@@ -201,7 +298,7 @@ pub struct SceneParamsGpu {
 #[repr(C)]
 pub struct LensMapParamsGpu {
     /// The lens.
-    pub lens: UniversalLensGpu,
+    pub lens: LensGpu,
     /// Points in the batch.
     pub count: u32,
     /// 0 unproject (pixel -> direction), 1 project (direction -> pixel).

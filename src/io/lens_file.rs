@@ -9,6 +9,30 @@
 //! height = 2048
 //! fov_deg = 200.0          # with fov_axis = "horizontal" | "vertical" | "diagonal"
 //! # or instead of fov_deg: focal_px = 586.7, and optionally cx = 1023.5, cy = 1023.5
+//! # or fx = 586.7, fy = 600.1 (non-square pixels, anamorphic lenses)
+//! ```
+//!
+//! A calibrated model (the table in [`crate::lens::models`]) gives its intrinsics and its own
+//! parameters:
+//!
+//! ```toml
+//! model = "kb4"            # opencv | kb4 | mei | ucm | eucm | double-sphere | fov
+//! width = 1920
+//! height = 1080
+//! fx = 905.2               # pixels; fy defaults to fx
+//! fy = 904.8
+//! cx = 959.5               # default (W - 1)/2, and likewise cy
+//! cy = 539.5
+//! skew = 0.0               # K[0][1] in pixels (OpenCV fisheye's alpha times fx)
+//! distortion = [0.05, -0.01, 0.002, -0.0003]   # kb4: k1 k2 k3 k4
+//! # opencv: distortion = k1 k2 p1 p2 [k3 [k4 k5 k6 [s1 s2 s3 s4 [tx ty]]]] (4, 5, 8, 12, 14)
+//! # mei: xi, distortion = k1 k2 p1 p2; ucm: alpha; eucm: alpha, beta;
+//! # double-sphere: xi, alpha; fov: w (radians)
+//!
+//! [source]                 # written by `visphere lens import`: where the lens came from
+//! format = "gyroflow"
+//! file = "GoPro_HERO8.json"
+//! scale = 1.0
 //! ```
 //!
 //! A `.exr` or `.png` path given where a lens file is expected is read as a vector-map lens.
@@ -19,7 +43,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::io::vector_map::read_vector_map;
-use crate::lens::{FovAxis, Lens, UniversalLens, VectorMapLens};
+use crate::lens::models::{
+    BrownConrady, CameraModel, DoubleSphere, Eucm, Fov, Kb4, MODEL_NAMES, Mei, Ucm,
+};
+use crate::lens::{CalibratedLens, FovAxis, Intrinsics, Lens, UniversalLens, VectorMapLens};
 
 /// The fields of a lens file, as written; [`LensFile::resolve`] checks them.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -55,10 +82,63 @@ pub struct LensFile {
     /// Vector-map file, relative to the lens file.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub path: Option<PathBuf>,
+    /// Focal length along x, pixels (calibrated models; universal with non-square pixels).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fx: Option<f64>,
+    /// Focal length along y, pixels (default `fx`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fy: Option<f64>,
+    /// K[0][1] in pixels (default 0).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub skew: Option<f64>,
+    /// The model's distortion coefficients (opencv, kb4, mei).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub distortion: Option<Vec<f64>>,
+    /// Mirror parameter ξ (mei, double-sphere).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub xi: Option<f64>,
+    /// α (ucm, eucm, double-sphere).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub alpha: Option<f64>,
+    /// β (eucm).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub beta: Option<f64>,
+    /// w in radians (fov).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub w: Option<f64>,
+    /// Where the lens came from (`visphere lens import`); informative only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub source: Option<LensSource>,
+}
+
+/// Where an imported lens came from.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LensSource {
+    /// The calibration format (gyroflow, opencv, kalibr, basalt, ros, camodocal).
+    pub format: String,
+    /// The calibration file, as given to the importer.
+    pub file: String,
+    /// The rig's camera it was taken from, where the file holds several.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub camera: Option<String>,
+    /// The scale applied to the calibration (1 where none).
+    pub scale: f64,
+    /// The calibration's own picture size, `[width, height]`.
+    pub calibration_size: [u32; 2],
 }
 
 /// The models a lens file may name.
-const KNOWN_MODELS: &str = "\"universal\", \"vector-map\"";
+const KNOWN_MODELS: &str = "\"universal\", \"opencv\", \"kb4\", \"mei\", \"ucm\", \"eucm\", \"double-sphere\", \"fov\", \"vector-map\"";
+
+/// The parameter fields of calibrated models, each with the models it applies to.
+const MODEL_FIELDS: [(&str, &[&str]); 5] = [
+    ("distortion", &["opencv", "kb4", "mei"]),
+    ("xi", &["mei", "double-sphere"]),
+    ("alpha", &["ucm", "eucm", "double-sphere"]),
+    ("beta", &["eucm"]),
+    ("w", &["fov"]),
+];
 
 /// Reads a lens: a TOML lens file, or a vector map (`.exr`, `.png`) used directly.
 pub fn load_lens(path: &Path) -> Result<Lens> {
@@ -123,6 +203,57 @@ impl LensFile {
         }
     }
 
+    /// The file of any parametric lens, every parameter explicit.
+    #[must_use]
+    pub fn of_lens(lens: &Lens) -> Option<LensFile> {
+        match lens {
+            Lens::Universal(universal) => Some(LensFile::of_universal(universal)),
+            Lens::Calibrated(calibrated) => Some(LensFile::of_calibrated(calibrated)),
+            Lens::VectorMap(_) => None,
+        }
+    }
+
+    /// The file of a calibrated lens, every parameter explicit.
+    #[must_use]
+    pub fn of_calibrated(lens: &CalibratedLens) -> LensFile {
+        let i = &lens.intrinsics;
+        let mut file = LensFile {
+            model: Some(lens.model.name().into()),
+            width: Some(i.width),
+            height: Some(i.height),
+            fx: Some(i.fx),
+            fy: Some(i.fy),
+            cx: Some(i.cx),
+            cy: Some(i.cy),
+            skew: Some(i.skew),
+            ..LensFile::default()
+        };
+        match &lens.model {
+            CameraModel::Universal { k } => file.k = Some(*k),
+            CameraModel::OpenCv(d) => {
+                let used = d.coefficients.iter().rposition(|c| *c != 0.0).map_or(0, |i| i + 1);
+                let count = [4, 5, 8, 12].into_iter().find(|n| *n >= used).unwrap_or(12);
+                file.distortion = Some(d.coefficients[..count].to_vec());
+            }
+            CameraModel::Kb4(m) => file.distortion = Some(m.k.to_vec()),
+            CameraModel::Mei(m) => {
+                file.xi = Some(m.xi);
+                file.distortion = Some(m.distortion.coefficients[..4].to_vec());
+            }
+            CameraModel::Ucm(m) => file.alpha = Some(m.alpha),
+            CameraModel::Eucm(m) => {
+                file.alpha = Some(m.alpha);
+                file.beta = Some(m.beta);
+            }
+            CameraModel::DoubleSphere(m) => {
+                file.xi = Some(m.xi);
+                file.alpha = Some(m.alpha);
+            }
+            CameraModel::Fov(m) => file.w = Some(m.w),
+        }
+        file
+    }
+
     /// The file's TOML text, after `comment` (one `# ` line each, none if empty).
     pub fn to_toml(&self, comment: &str) -> Result<String> {
         let body = toml::to_string(self)
@@ -150,8 +281,30 @@ impl LensFile {
             field,
             reason,
         };
-        match self.model.as_deref().unwrap_or("universal") {
+        let model = self.model.as_deref().unwrap_or("universal");
+        for (field, models) in MODEL_FIELDS {
+            let present = match field {
+                "distortion" => self.distortion.is_some(),
+                "xi" => self.xi.is_some(),
+                "alpha" => self.alpha.is_some(),
+                "beta" => self.beta.is_some(),
+                _ => self.w.is_some(),
+            };
+            if present && !models.contains(&model) {
+                return Err(invalid(
+                    field,
+                    format!("does not apply to a {model} lens (only to {})", models.join(", ")),
+                ));
+            }
+        }
+        match model {
+            "universal" if self.fx.is_some() || self.fy.is_some() => {
+                return self.resolve_calibrated(model, &invalid);
+            }
             "universal" => {}
+            m if m != "vector-map" && MODEL_NAMES.contains(&m) => {
+                return self.resolve_calibrated(model, &invalid);
+            }
             "vector-map" => {
                 let relative = self
                     .path
@@ -161,6 +314,9 @@ impl LensFile {
                     ("k", self.k.is_some()),
                     ("fov_deg", self.fov_deg.is_some()),
                     ("focal_px", self.focal_px.is_some()),
+                    ("fx", self.fx.is_some()),
+                    ("fy", self.fy.is_some()),
+                    ("skew", self.skew.is_some()),
                 ] {
                     if present {
                         return Err(invalid(field, "does not apply to a vector-map lens".into()));
@@ -190,6 +346,9 @@ impl LensFile {
         }
         if self.path.is_some() {
             return Err(invalid("path", "only a vector-map lens has a path".into()));
+        }
+        if self.skew.is_some() {
+            return Err(invalid("skew", "applies with fx and fy (a calibrated form)".into()));
         }
         let k = self.k.ok_or_else(|| invalid("k", "missing".into()))?;
         let width = self
@@ -230,6 +389,128 @@ impl LensFile {
         }
         .map_err(rename)?;
         Ok(Lens::Universal(lens))
+    }
+
+    /// A calibrated model's lens (or the universal model given by fx, fy).
+    fn resolve_calibrated(
+        &self,
+        model: &str,
+        invalid: &dyn Fn(&'static str, String) -> Error,
+    ) -> Result<Lens> {
+        if self.path.is_some() {
+            return Err(invalid("path", "only a vector-map lens has a path".into()));
+        }
+        for (field, present) in [
+            ("fov_deg", self.fov_deg.is_some()),
+            ("fov_axis", self.fov_axis.is_some()),
+            ("focal_px", self.focal_px.is_some()),
+        ] {
+            if present {
+                return Err(invalid(
+                    field,
+                    format!("does not apply to a {model} lens given by fx and fy"),
+                ));
+            }
+        }
+        if model != "universal" && self.k.is_some() {
+            return Err(invalid("k", format!("does not apply to a {model} lens (the universal model's)")));
+        }
+        let width = self.width.ok_or_else(|| invalid("width", "missing".into()))?;
+        let height = self.height.ok_or_else(|| invalid("height", "missing".into()))?;
+        let fx = self.fx.ok_or_else(|| invalid("fx", "missing".into()))?;
+        let intrinsics = Intrinsics {
+            fx,
+            fy: self.fy.unwrap_or(fx),
+            cx: self.cx.unwrap_or((f64::from(width) - 1.0) / 2.0),
+            cy: self.cy.unwrap_or((f64::from(height) - 1.0) / 2.0),
+            skew: self.skew.unwrap_or(0.0),
+            width,
+            height,
+        };
+        let need = |field: &'static str, value: Option<f64>| {
+            value.ok_or_else(|| invalid(field, format!("missing (a {model} lens needs it)")))
+        };
+        let coefficients = |counts: &[usize]| -> Result<&[f64]> {
+            let given = self
+                .distortion
+                .as_deref()
+                .ok_or_else(|| invalid("distortion", format!("missing (a {model} lens needs it)")))?;
+            if counts.contains(&given.len()) {
+                Ok(given)
+            } else {
+                let list: Vec<String> = counts.iter().map(ToString::to_string).collect();
+                Err(invalid(
+                    "distortion",
+                    format!(
+                        "{} coefficients; a {model} lens takes {}",
+                        given.len(),
+                        list.join(" or ")
+                    ),
+                ))
+            }
+        };
+        let model = match model {
+            "universal" => CameraModel::Universal { k: need("k", self.k)? },
+            "opencv" => {
+                let given = coefficients(&[4, 5, 8, 12, 14])?;
+                if given.len() == 14 && (given[12] != 0.0 || given[13] != 0.0) {
+                    return Err(invalid(
+                        "distortion",
+                        format!(
+                            "the tilted-sensor terms tx = {}, ty = {} are not supported (only zero)",
+                            given[12], given[13]
+                        ),
+                    ));
+                }
+                CameraModel::OpenCv(
+                    BrownConrady::new(&given[..given.len().min(12)])
+                        .map_err(|e| invalid("distortion", e))?,
+                )
+            }
+            "kb4" => {
+                let given = coefficients(&[4])?;
+                CameraModel::Kb4(
+                    Kb4::new([given[0], given[1], given[2], given[3]])
+                        .map_err(|e| invalid("distortion", e))?,
+                )
+            }
+            "mei" => {
+                let given = coefficients(&[4])?;
+                CameraModel::Mei(
+                    Mei::new(need("xi", self.xi)?, [given[0], given[1], given[2], given[3]])
+                        .map_err(|(field, e)| invalid(field, e))?,
+                )
+            }
+            "ucm" => CameraModel::Ucm(
+                Ucm::new(need("alpha", self.alpha)?).map_err(|e| invalid("alpha", e))?,
+            ),
+            "eucm" => CameraModel::Eucm(
+                Eucm::new(need("alpha", self.alpha)?, need("beta", self.beta)?)
+                    .map_err(|(field, e)| invalid(field, e))?,
+            ),
+            "double-sphere" => CameraModel::DoubleSphere(
+                DoubleSphere::new(need("xi", self.xi)?, need("alpha", self.alpha)?)
+                    .map_err(|(field, e)| invalid(field, e))?,
+            ),
+            _ => CameraModel::Fov(Fov::new(need("w", self.w)?).map_err(|e| invalid("w", e))?),
+        };
+        let lens = CalibratedLens::new(model, intrinsics).map_err(|error| match error {
+            Error::InvalidLens { field, reason, .. } => invalid(field, reason),
+            other => other,
+        })?;
+        // The universal model with square pixels and no skew is the paper's lens itself.
+        if let CameraModel::Universal { k } = lens.model
+            && intrinsics.fx == intrinsics.fy
+            && intrinsics.skew == 0.0
+        {
+            return UniversalLens::new(k, fx, intrinsics.cx, intrinsics.cy, width, height)
+                .map(Lens::Universal)
+                .map_err(|error| match error {
+                    Error::InvalidLens { field, reason, .. } => invalid(field, reason),
+                    other => other,
+                });
+        }
+        Ok(Lens::Calibrated(lens))
     }
 }
 

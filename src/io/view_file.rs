@@ -162,6 +162,7 @@ pub fn load_view(path: &Path) -> Result<View> {
             };
             match lens {
                 Lens::Universal(l) => Projection::Universal(l),
+                Lens::Calibrated(l) => Projection::Calibrated(l),
                 Lens::VectorMap(_) => {
                     return Err(invalid(
                         "model",

@@ -6,6 +6,7 @@
 //! A new lens model: a module here with its f64 project/unproject, a variant of [`Lens`], its
 //! WGSL twin in `shaders/shared/`, and its fields in [`crate::io::lens_file`].
 
+pub mod models;
 mod paper;
 mod universal;
 mod vector_map;
@@ -15,6 +16,7 @@ pub use universal::{
     FovAxis, MAX_LENS_PIXELS, ThetaMax, UniversalLens, focal_from_half_fov, radius_over_focal,
     theta_of_radius_over_focal,
 };
+pub use models::{CalibratedLens, CameraModel, Intrinsics};
 pub use vector_map::{VectorMap, VectorMapLens};
 
 use glam::{DVec2, DVec3};
@@ -22,11 +24,15 @@ use glam::{DVec2, DVec3};
 /// Relative step of the vector-map lens's numeric projection Jacobian.
 const VECTOR_MAP_JACOBIAN_STEP: f64 = 1e-5;
 
-/// Any lens visphere can use: the parametric model or a perspective vector map.
+/// Any lens visphere can use: the paper's model, a calibrated camera model, or a perspective
+/// vector map.
 #[derive(Clone, Debug)]
 pub enum Lens {
-    /// Fober's universal perspective model.
+    /// Fober's universal perspective model (one focal length).
     Universal(UniversalLens),
+    /// A calibrated camera model ([`models`]): OpenCV, Kannala–Brandt, Mei, UCM, EUCM, double
+    /// sphere, FOV, or the universal model with fx ≠ fy.
+    Calibrated(CalibratedLens),
     /// A baked or measured perspective vector map.
     VectorMap(VectorMapLens),
 }
@@ -37,6 +43,7 @@ impl Lens {
     pub fn width(&self) -> u32 {
         match self {
             Lens::Universal(lens) => lens.width,
+            Lens::Calibrated(lens) => lens.width(),
             Lens::VectorMap(lens) => lens.width(),
         }
     }
@@ -46,6 +53,7 @@ impl Lens {
     pub fn height(&self) -> u32 {
         match self {
             Lens::Universal(lens) => lens.height,
+            Lens::Calibrated(lens) => lens.height(),
             Lens::VectorMap(lens) => lens.height(),
         }
     }
@@ -55,6 +63,7 @@ impl Lens {
     pub fn contains_pixel(&self, pixel: DVec2) -> bool {
         match self {
             Lens::Universal(lens) => lens.contains_pixel(pixel),
+            Lens::Calibrated(lens) => lens.contains_pixel(pixel),
             Lens::VectorMap(lens) => lens.contains_pixel(pixel),
         }
     }
@@ -64,6 +73,7 @@ impl Lens {
     pub fn pixel_to_direction(&self, pixel: DVec2) -> Option<DVec3> {
         match self {
             Lens::Universal(lens) => lens.pixel_to_direction(pixel),
+            Lens::Calibrated(lens) => lens.pixel_to_direction(pixel),
             Lens::VectorMap(lens) => lens.pixel_to_direction(pixel),
         }
     }
@@ -73,13 +83,14 @@ impl Lens {
     pub fn direction_to_pixel(&self, direction: DVec3) -> Option<DVec2> {
         match self {
             Lens::Universal(lens) => lens.direction_to_pixel(direction),
+            Lens::Calibrated(lens) => lens.direction_to_pixel(direction),
             Lens::VectorMap(lens) => lens.direction_to_pixel(direction),
         }
     }
 
     /// Pixel of a direction with the 2×3 Jacobian ∂pixel/∂direction (rows x, y), or `None`
     /// outside the domain. Analytic for the universal model; central differences of
-    /// [`Lens::direction_to_pixel`] for a vector map.
+    /// [`Lens::direction_to_pixel`] for calibrated models and vector maps.
     #[must_use]
     pub fn direction_to_pixel_with_jacobian(
         &self,
@@ -87,6 +98,7 @@ impl Lens {
     ) -> Option<(DVec2, [DVec3; 2])> {
         match self {
             Lens::Universal(lens) => lens.direction_to_pixel_with_jacobian(direction),
+            Lens::Calibrated(lens) => lens.direction_to_pixel_with_jacobian(direction),
             Lens::VectorMap(lens) => {
                 let pixel = lens.direction_to_pixel(direction)?;
                 let step = VECTOR_MAP_JACOBIAN_STEP * direction.length();
@@ -112,6 +124,7 @@ impl Lens {
                 "universal k={} focal_px={} cx={} cy={} width={} height={}",
                 l.k, l.focal_px, l.cx, l.cy, l.width, l.height
             ),
+            Lens::Calibrated(l) => l.describe(),
             Lens::VectorMap(l) => format!("vector-map {}x{}", l.width(), l.height()),
         }
     }

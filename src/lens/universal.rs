@@ -192,7 +192,7 @@ fn check_k(k: f64) -> Result<()> {
 pub const MAX_LENS_PIXELS: u64 = 1 << 28;
 
 /// Checks a lens's picture size: each side at least 1 pixel, at most [`MAX_LENS_PIXELS`] in all.
-fn check_size(width: u32, height: u32) -> Result<()> {
+pub(crate) fn check_size(width: u32, height: u32) -> Result<()> {
     if width == 0 {
         return Err(invalid("width", "must be at least 1 pixel".into()));
     }

@@ -1,0 +1,205 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Brown–Conrady distortion of a normalised point, with OpenCV's rational and thin-prism terms:
+//! the distortion of the `opencv` model and (k1 k2 p1 p2 only) of the `mei` model.
+//!
+//! With p = (x, y), r² = x² + y²:
+//!
+//! ```text
+//! radial = (1 + k1 r² + k2 r⁴ + k3 r⁶) / (1 + k4 r² + k5 r⁴ + k6 r⁶)
+//! x_d = x·radial + 2 p1 x y + p2 (r² + 2x²) + s1 r² + s2 r⁴
+//! y_d = y·radial + p1 (r² + 2y²) + 2 p2 x y + s3 r² + s4 r⁴
+//! ```
+//!
+//! Domain: the radial image r·radial(r²) must still grow with r; it ends at the first radius
+//! where d(r·radial)/dr ≤ 0 or the denominator reaches 0 (found once, at construction).
+//! Inversion: a monotone 1-D solve of the radial part, then Newton in 2-D on the full model to
+//! 1e-12, refused where it does not converge inside the domain.
+//!
+//! Mirrored in WGSL by `shaders/shared/brown_conrady.wgsl`; if changing one, also change the other.
+
+use glam::{DMat2, DVec2};
+
+/// Largest undistorted radius searched for the domain's end: tan 89.4°.
+const RADIUS_SEARCH_LIMIT: f64 = 100.0;
+/// Samples of the domain search before bisection.
+const DOMAIN_SEARCH_STEPS: usize = 20_000;
+/// Newton iterations allowed for the inverse.
+const INVERSE_ITERATIONS: usize = 60;
+/// Convergence of the inverse, in normalised units (1e-12 of the focal length).
+const INVERSE_TOLERANCE: f64 = 1e-12;
+
+/// Distortion coefficients in OpenCV's order, k1 k2 p1 p2 k3 k4 k5 k6 s1 s2 s3 s4 (zeros where
+/// the file has fewer), with the domain bound they imply.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BrownConrady {
+    /// k1 k2 p1 p2 k3 k4 k5 k6 s1 s2 s3 s4.
+    pub coefficients: [f64; 12],
+    /// Largest undistorted radius in the domain (exclusive; ∞ where the search never ends it).
+    pub radius_limit: f64,
+}
+
+impl BrownConrady {
+    /// The distortion of `coefficients` (OpenCV's order, at most 12), or the reason it has no
+    /// domain.
+    pub fn new(coefficients: &[f64]) -> Result<Self, String> {
+        if coefficients.len() > 12 {
+            return Err(format!("{} coefficients, at most 12", coefficients.len()));
+        }
+        if let Some(bad) = coefficients.iter().find(|c| !c.is_finite()) {
+            return Err(format!("coefficient {bad} is not finite"));
+        }
+        let mut all = [0.0; 12];
+        all[..coefficients.len()].copy_from_slice(coefficients);
+        let mut model = BrownConrady {
+            coefficients: all,
+            radius_limit: f64::INFINITY,
+        };
+        model.radius_limit = model.find_radius_limit();
+        Ok(model)
+    }
+
+    /// (radial factor, its derivative in r²) at r² = s.
+    fn radial(&self, s: f64) -> (f64, f64) {
+        let c = &self.coefficients;
+        let numerator = 1.0 + s * (c[0] + s * (c[1] + s * c[4]));
+        let denominator = 1.0 + s * (c[5] + s * (c[6] + s * c[7]));
+        let d_numerator = c[0] + s * (2.0 * c[1] + 3.0 * s * c[4]);
+        let d_denominator = c[5] + s * (2.0 * c[6] + 3.0 * s * c[7]);
+        (
+            numerator / denominator,
+            (d_numerator * denominator - numerator * d_denominator) / (denominator * denominator),
+        )
+    }
+
+    fn denominator(&self, s: f64) -> f64 {
+        let c = &self.coefficients;
+        1.0 + s * (c[5] + s * (c[6] + s * c[7]))
+    }
+
+    /// d(r·radial(r²))/dr = radial + 2 r² radial′.
+    fn radial_image_slope(&self, r: f64) -> f64 {
+        let s = r * r;
+        let (radial, d_radial) = self.radial(s);
+        radial + 2.0 * s * d_radial
+    }
+
+    /// r·radial(r²), the radial part of the distorted radius.
+    #[must_use]
+    pub fn radial_image(&self, r: f64) -> f64 {
+        r * self.radial(r * r).0
+    }
+
+    fn fails(&self, r: f64) -> bool {
+        self.denominator(r * r) <= 0.0 || self.radial_image_slope(r) <= 0.0
+    }
+
+    fn find_radius_limit(&self) -> f64 {
+        let mut previous = 0.0;
+        for step in 1..=DOMAIN_SEARCH_STEPS {
+            // Finer steps near the axis, where real fits live: r grows quadratically.
+            let t = step as f64 / DOMAIN_SEARCH_STEPS as f64;
+            let r = RADIUS_SEARCH_LIMIT * t * t;
+            if self.fails(r) {
+                let (mut lo, mut hi) = (previous, r);
+                for _ in 0..80 {
+                    let mid = 0.5 * (lo + hi);
+                    if self.fails(mid) {
+                        hi = mid;
+                    } else {
+                        lo = mid;
+                    }
+                }
+                return lo;
+            }
+            previous = r;
+        }
+        f64::INFINITY
+    }
+
+    /// The distorted point of undistorted `p`, with ∂(x_d, y_d)/∂(x, y) (columns ∂/∂x, ∂/∂y).
+    #[must_use]
+    pub fn distort_with_jacobian(&self, p: DVec2) -> (DVec2, DMat2) {
+        let c = &self.coefficients;
+        let (k_p1, k_p2, s1, s2, s3, s4) = (c[2], c[3], c[8], c[9], c[10], c[11]);
+        let (x, y) = (p.x, p.y);
+        let s = x * x + y * y;
+        let (radial, d_radial) = self.radial(s);
+        let distorted = DVec2::new(
+            x * radial + 2.0 * k_p1 * x * y + k_p2 * (s + 2.0 * x * x) + s1 * s + s2 * s * s,
+            y * radial + k_p1 * (s + 2.0 * y * y) + 2.0 * k_p2 * x * y + s3 * s + s4 * s * s,
+        );
+        // ∂s/∂x = 2x, ∂s/∂y = 2y.
+        let prism_x = s1 + 2.0 * s2 * s;
+        let prism_y = s3 + 2.0 * s4 * s;
+        let dxd_dx = radial + x * d_radial * 2.0 * x + 2.0 * k_p1 * y + k_p2 * 6.0 * x + prism_x * 2.0 * x;
+        let dxd_dy = x * d_radial * 2.0 * y + 2.0 * k_p1 * x + k_p2 * 2.0 * y + prism_x * 2.0 * y;
+        let dyd_dx = y * d_radial * 2.0 * x + k_p1 * 2.0 * x + 2.0 * k_p2 * y + prism_y * 2.0 * x;
+        let dyd_dy = radial + y * d_radial * 2.0 * y + k_p1 * 6.0 * y + 2.0 * k_p2 * x + prism_y * 2.0 * y;
+        (
+            distorted,
+            DMat2::from_cols(DVec2::new(dxd_dx, dyd_dx), DVec2::new(dxd_dy, dyd_dy)),
+        )
+    }
+
+    /// The distorted point of `p`, or `None` outside the domain.
+    #[must_use]
+    pub fn distort(&self, p: DVec2) -> Option<DVec2> {
+        (p.length() < self.radius_limit).then(|| self.distort_with_jacobian(p).0)
+    }
+
+    /// The undistorted point whose image is `m`, or `None` where none lies in the domain or the
+    /// solve does not converge to 1e-12.
+    #[must_use]
+    pub fn undistort(&self, m: DVec2) -> Option<DVec2> {
+        if !(m.x.is_finite() && m.y.is_finite()) {
+            return None;
+        }
+        let target = m.length();
+        if target == 0.0 {
+            return Some(DVec2::ZERO);
+        }
+        // Radial start: r with r·radial(r²) = |m| on the monotone branch, by safeguarded Newton.
+        let mut hi = if self.radius_limit.is_finite() {
+            self.radius_limit
+        } else {
+            RADIUS_SEARCH_LIMIT * 1e3
+        };
+        if self.radial_image(hi) < target && self.radius_limit.is_finite() {
+            // Beyond the fold's image radially; tangential terms cannot move it back by much,
+            // but let Newton decide from the edge.
+            hi = self.radius_limit;
+        }
+        let mut lo = 0.0;
+        let mut r = target.min(hi);
+        for _ in 0..100 {
+            let f = self.radial_image(r) - target;
+            if f.abs() <= INVERSE_TOLERANCE * target.max(1.0) {
+                break;
+            }
+            if f > 0.0 {
+                hi = r;
+            } else {
+                lo = r;
+            }
+            let next = r - f / self.radial_image_slope(r);
+            r = if next > lo && next < hi { next } else { 0.5 * (lo + hi) };
+        }
+        let mut p = m * (r / target);
+        for _ in 0..INVERSE_ITERATIONS {
+            let (distorted, jacobian) = self.distort_with_jacobian(p);
+            let error = distorted - m;
+            if error.length() <= INVERSE_TOLERANCE * target.max(1.0) {
+                return (p.length() < self.radius_limit).then_some(p);
+            }
+            let determinant = jacobian.determinant();
+            if determinant.abs() < 1e-300 || !determinant.is_finite() {
+                return None;
+            }
+            p -= jacobian.inverse() * error;
+            if !(p.x.is_finite() && p.y.is_finite()) {
+                return None;
+            }
+        }
+        None
+    }
+}

@@ -1,0 +1,400 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Calibrated lenses: the camera models real calibration tools write (OpenCV, Kalibr, Basalt,
+//! Gyroflow, camodocal), each as a map between a unit ray and a *normalised point* m, joined to
+//! pixels by shared intrinsics (`camera-models.md` has the formulas and where each comes from):
+//!
+//! ```text
+//! u = fx·m_x + skew·m_y + cx,   v = fy·m_y + cy
+//! ```
+//!
+//! | model | parameters | domain | written by |
+//! |---|---|---|---|
+//! | `universal` | k | θ ≤ θ_max(k) | visphere (fx ≠ fy: anamorphic, non-square pixels) |
+//! | `opencv` | k1 k2 p1 p2 [k3 [k4 k5 k6 [s1 s2 s3 s4 [τx τy = 0]]]] | Z > 0, up to the radial fold | OpenCV, Kalibr `pinhole-radtan`, ROS `plumb_bob`/`rational_polynomial`, camodocal `PINHOLE` |
+//! | `kb4` | k1 k2 k3 k4 | θ up to the polynomial's turning point, ≤ 180° | OpenCV fisheye, Kalibr `equidistant`, Basalt `kb4`, ROS `equidistant`, Gyroflow, camodocal `KANNALA_BRANDT` |
+//! | `mei` | ξ, k1 k2 p1 p2 | s_z + ξ > 0 (and 1 + ξ s_z > 0 for ξ > 1) | `cv2.omnidir`, Kalibr `omni`, camodocal `MEI` |
+//! | `ucm` | α | Z > −w·d | Basalt `ucm` |
+//! | `eucm` | α, β | Z > −w·d_β | Basalt, Kalibr `eucm` |
+//! | `double-sphere` | ξ, α | Z > −w2·d1 | Basalt, Kalibr `ds` |
+//! | `fov` | w | all but the back pole | Kalibr `pinhole-fov`, Basalt `fov` |
+//!
+//! Every model's ray → m map and its inverse are f64 here, mirrored in WGSL by one shared module
+//! per model in `shaders/shared/` and joined by `shaders/shared/lens.wgsl`; keep them in sync
+//! (the GPU struct is [`crate::gpu::uniforms::LensGpu`]).
+
+mod brown_conrady;
+mod double_sphere;
+mod eucm;
+mod fov;
+mod kb4;
+mod mei;
+mod ucm;
+
+pub use brown_conrady::BrownConrady;
+pub use double_sphere::DoubleSphere;
+pub use eucm::Eucm;
+pub use fov::Fov;
+pub use kb4::Kb4;
+pub use mei::Mei;
+pub use ucm::Ucm;
+
+use glam::{DVec2, DVec3};
+
+use super::universal::{ThetaMax, radius_over_focal, theta_of_radius_over_focal};
+use crate::error::{Error, Result};
+
+/// Relative step of the numeric projection Jacobian (central differences in f64: about 1e-10
+/// relative error, far below what a Gauss–Newton step needs).
+const JACOBIAN_STEP: f64 = 1e-6;
+
+/// A model's map between unit rays and normalised points.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum CameraModel {
+    /// Fober's universal model, r/f = tan(kθ)/k, θ, sin(|k|θ)/|k|.
+    Universal {
+        /// k ∈ [−1, 1].
+        k: f64,
+    },
+    /// OpenCV's pinhole with Brown–Conrady, rational and thin-prism distortion.
+    OpenCv(BrownConrady),
+    /// Kannala–Brandt.
+    Kb4(Kb4),
+    /// Mei's unified omnidirectional model.
+    Mei(Mei),
+    /// The unified camera model.
+    Ucm(Ucm),
+    /// The extended unified camera model.
+    Eucm(Eucm),
+    /// The double sphere model.
+    DoubleSphere(DoubleSphere),
+    /// The FOV model.
+    Fov(Fov),
+}
+
+/// The model names a lens file may give (besides `vector-map`).
+pub const MODEL_NAMES: [&str; 8] = [
+    "universal",
+    "opencv",
+    "kb4",
+    "mei",
+    "ucm",
+    "eucm",
+    "double-sphere",
+    "fov",
+];
+
+impl CameraModel {
+    /// The `model = "..."` name of this model in a lens file.
+    #[must_use]
+    pub fn name(&self) -> &'static str {
+        match self {
+            CameraModel::Universal { .. } => "universal",
+            CameraModel::OpenCv(_) => "opencv",
+            CameraModel::Kb4(_) => "kb4",
+            CameraModel::Mei(_) => "mei",
+            CameraModel::Ucm(_) => "ucm",
+            CameraModel::Eucm(_) => "eucm",
+            CameraModel::DoubleSphere(_) => "double-sphere",
+            CameraModel::Fov(_) => "fov",
+        }
+    }
+
+    /// The normalised point of ray `d` (any length), or `None` outside the model's domain.
+    #[must_use]
+    pub fn project(&self, d: DVec3) -> Option<DVec2> {
+        match self {
+            CameraModel::Universal { k } => {
+                let lateral = DVec2::new(d.x, d.y);
+                let rho = lateral.length();
+                if !(rho.is_finite() && d.z.is_finite()) {
+                    return None;
+                }
+                if *k == 1.0 || rho == 0.0 {
+                    return (d.z > 0.0).then(|| lateral / d.z);
+                }
+                radius_over_focal(rho.atan2(d.z), *k).map(|r| lateral * (r / rho))
+            }
+            CameraModel::OpenCv(distortion) => {
+                if !(d.z > 0.0 && d.is_finite()) {
+                    return None;
+                }
+                distortion.distort(DVec2::new(d.x, d.y) / d.z)
+            }
+            CameraModel::Kb4(model) => model.project(d),
+            CameraModel::Mei(model) => model.project(d),
+            CameraModel::Ucm(model) => model.project(d),
+            CameraModel::Eucm(model) => model.project(d),
+            CameraModel::DoubleSphere(model) => model.project(d),
+            CameraModel::Fov(model) => model.project(d),
+        }
+    }
+
+    /// The unit ray of normalised point `m`, or `None` outside the model's domain.
+    #[must_use]
+    pub fn unproject(&self, m: DVec2) -> Option<DVec3> {
+        match self {
+            CameraModel::Universal { k } => {
+                if *k == 1.0 {
+                    return m.is_finite().then(|| DVec3::new(m.x, m.y, 1.0).normalize());
+                }
+                let r = m.length();
+                let theta = theta_of_radius_over_focal(r, *k)?;
+                if r == 0.0 {
+                    return Some(DVec3::Z);
+                }
+                let (sin, cos) = theta.sin_cos();
+                let lateral = m * (sin / r);
+                Some(DVec3::new(lateral.x, lateral.y, cos))
+            }
+            CameraModel::OpenCv(distortion) => {
+                let p = distortion.undistort(m)?;
+                Some(DVec3::new(p.x, p.y, 1.0).normalize())
+            }
+            CameraModel::Kb4(model) => model.unproject(m),
+            CameraModel::Mei(model) => model.unproject(m),
+            CameraModel::Ucm(model) => model.unproject(m),
+            CameraModel::Eucm(model) => model.unproject(m),
+            CameraModel::DoubleSphere(model) => model.unproject(m),
+            CameraModel::Fov(model) => model.unproject(m),
+        }
+    }
+
+    /// An upper bound on the incidence angle any ray of the model's domain has, radians.
+    #[must_use]
+    pub fn theta_bound(&self) -> f64 {
+        use std::f64::consts::{FRAC_PI_2, PI};
+        match self {
+            CameraModel::Universal { k } => ThetaMax::of(*k).angle,
+            CameraModel::OpenCv(_) => FRAC_PI_2,
+            CameraModel::Kb4(model) => model.theta_max,
+            _ => PI,
+        }
+    }
+}
+
+/// Focal lengths, principal point and skew of a calibrated lens, in pixels, and its picture.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Intrinsics {
+    /// Focal length along x, pixels.
+    pub fx: f64,
+    /// Focal length along y, pixels.
+    pub fy: f64,
+    /// Principal point x (OpenCV pixels: the top-left pixel's centre is (0, 0)).
+    pub cx: f64,
+    /// Principal point y.
+    pub cy: f64,
+    /// K[0][1], pixels: u gains skew·m_y (OpenCV fisheye's α is skew/fx).
+    pub skew: f64,
+    /// Picture width in pixels.
+    pub width: u32,
+    /// Picture height in pixels.
+    pub height: u32,
+}
+
+impl Intrinsics {
+    /// The pixel of normalised point m.
+    #[must_use]
+    pub fn pixel(&self, m: DVec2) -> DVec2 {
+        DVec2::new(self.fx * m.x + self.skew * m.y + self.cx, self.fy * m.y + self.cy)
+    }
+
+    /// The normalised point of a pixel.
+    #[must_use]
+    pub fn normalised(&self, pixel: DVec2) -> DVec2 {
+        let my = (pixel.y - self.cy) / self.fy;
+        DVec2::new((pixel.x - self.cx - self.skew * my) / self.fx, my)
+    }
+
+    /// The intrinsics of the same lens on pictures `width` x `height` of the same aspect: with
+    /// s = W′/W, f′ = s·f, c′ = s·(c + ½) − ½ (the pixel-centre-aware scaling), skew′ = s·skew.
+    pub fn scaled(&self, width: u32, height: u32) -> Result<(Intrinsics, f64)> {
+        let sx = f64::from(width) / f64::from(self.width);
+        let sy = f64::from(height) / f64::from(self.height);
+        if width == 0 || height == 0 || (sx - sy).abs() > 1e-3 * sx.max(sy) {
+            return Err(Error::InvalidInput(format!(
+                "cannot scale a {}x{} calibration to {width}x{height}: the aspect ratio differs \
+                 (x scale {sx}, y scale {sy}); crop the pictures to the calibration's aspect first",
+                self.width, self.height
+            )));
+        }
+        Ok((
+            Intrinsics {
+                fx: self.fx * sx,
+                fy: self.fy * sy,
+                cx: sx * (self.cx + 0.5) - 0.5,
+                cy: sy * (self.cy + 0.5) - 0.5,
+                skew: self.skew * sx,
+                width,
+                height,
+            },
+            sx,
+        ))
+    }
+}
+
+/// A lens of any calibrated model: its model and its intrinsics.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CalibratedLens {
+    /// The model.
+    pub model: CameraModel,
+    /// Focal lengths, principal point, skew, picture size.
+    pub intrinsics: Intrinsics,
+}
+
+/// An [`Error::InvalidLens`] for a lens built in code.
+fn invalid(field: &'static str, reason: String) -> Error {
+    Error::InvalidLens {
+        source_name: "lens".into(),
+        field,
+        reason,
+    }
+}
+
+impl CalibratedLens {
+    /// A lens, checked: positive finite focal lengths, finite principal point and skew, a size
+    /// within [`super::MAX_LENS_PIXELS`].
+    pub fn new(model: CameraModel, intrinsics: Intrinsics) -> Result<Self> {
+        let Intrinsics {
+            fx,
+            fy,
+            cx,
+            cy,
+            skew,
+            width,
+            height,
+        } = intrinsics;
+        for (field, value) in [("fx", fx), ("fy", fy)] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(invalid(field, format!("{value} is not a positive focal length")));
+            }
+        }
+        for (field, value) in [("cx", cx), ("cy", cy), ("skew", skew)] {
+            if !value.is_finite() {
+                return Err(invalid(field, format!("{value} is not finite")));
+            }
+        }
+        super::universal::check_size(width, height)?;
+        if let CameraModel::Universal { k } = model {
+            if !(-1.0..=1.0).contains(&k) {
+                return Err(invalid("k", format!("{k} is outside [-1, 1]")));
+            }
+        }
+        Ok(CalibratedLens { model, intrinsics })
+    }
+
+    /// Picture width in pixels.
+    #[must_use]
+    pub fn width(&self) -> u32 {
+        self.intrinsics.width
+    }
+
+    /// Picture height in pixels.
+    #[must_use]
+    pub fn height(&self) -> u32 {
+        self.intrinsics.height
+    }
+
+    /// Whether a pixel position lies on the picture, [−0.5, W − 0.5] × [−0.5, H − 0.5].
+    #[must_use]
+    pub fn contains_pixel(&self, pixel: DVec2) -> bool {
+        pixel.x >= -0.5
+            && pixel.y >= -0.5
+            && pixel.x <= f64::from(self.width()) - 0.5
+            && pixel.y <= f64::from(self.height()) - 0.5
+    }
+
+    /// Unit incidence vector of a pixel, or `None` outside the model's domain.
+    #[must_use]
+    pub fn pixel_to_direction(&self, pixel: DVec2) -> Option<DVec3> {
+        self.model.unproject(self.intrinsics.normalised(pixel))
+    }
+
+    /// Pixel of a direction (any length > 0), or `None` outside the model's domain.
+    #[must_use]
+    pub fn direction_to_pixel(&self, direction: DVec3) -> Option<DVec2> {
+        self.model
+            .project(direction)
+            .map(|m| self.intrinsics.pixel(m))
+            .filter(|p| p.is_finite())
+    }
+
+    /// Pixel of a direction with ∂pixel/∂direction (rows x, y) by central differences.
+    #[must_use]
+    pub fn direction_to_pixel_with_jacobian(&self, d: DVec3) -> Option<(DVec2, [DVec3; 2])> {
+        let pixel = self.direction_to_pixel(d)?;
+        let step = JACOBIAN_STEP * d.length();
+        let mut columns = [DVec2::ZERO; 3];
+        for (axis, column) in columns.iter_mut().enumerate() {
+            let mut offset = DVec3::ZERO;
+            offset[axis] = step;
+            let plus = self.direction_to_pixel(d + offset)?;
+            let minus = self.direction_to_pixel(d - offset)?;
+            *column = (plus - minus) / (2.0 * step);
+        }
+        let row = |r: usize| DVec3::new(columns[0][r], columns[1][r], columns[2][r]);
+        Some((pixel, [row(0), row(1)]))
+    }
+
+    /// The same lens on pictures `width` x `height` of the same aspect, and the scale applied.
+    pub fn scaled(&self, width: u32, height: u32) -> Result<(CalibratedLens, f64)> {
+        let (intrinsics, scale) = self.intrinsics.scaled(width, height)?;
+        Ok((CalibratedLens::new(self.model, intrinsics)?, scale))
+    }
+
+    /// A one-line description for file headers and logs.
+    #[must_use]
+    pub fn describe(&self) -> String {
+        let i = &self.intrinsics;
+        let parameters = match &self.model {
+            CameraModel::Universal { k } => format!("k={k}"),
+            CameraModel::OpenCv(d) => format!("distortion={:?}", d.coefficients),
+            CameraModel::Kb4(m) => format!("k={:?}", m.k),
+            CameraModel::Mei(m) => format!("xi={} distortion={:?}", m.xi, &m.distortion.coefficients[..4]),
+            CameraModel::Ucm(m) => format!("alpha={}", m.alpha),
+            CameraModel::Eucm(m) => format!("alpha={} beta={}", m.alpha, m.beta),
+            CameraModel::DoubleSphere(m) => format!("xi={} alpha={}", m.xi, m.alpha),
+            CameraModel::Fov(m) => format!("w={}", m.w),
+        };
+        format!(
+            "{} {parameters} fx={} fy={} cx={} cy={} skew={} width={} height={}",
+            self.model.name(),
+            i.fx,
+            i.fy,
+            i.cx,
+            i.cy,
+            i.skew,
+            i.width,
+            i.height
+        )
+    }
+}
+
+impl From<&super::UniversalLens> for CalibratedLens {
+    /// The universal lens as a calibrated lens with fx = fy = its focal length.
+    fn from(lens: &super::UniversalLens) -> Self {
+        CalibratedLens {
+            model: CameraModel::Universal { k: lens.k },
+            intrinsics: Intrinsics {
+                fx: lens.focal_px,
+                fy: lens.focal_px,
+                cx: lens.cx,
+                cy: lens.cy,
+                skew: 0.0,
+                width: lens.width,
+                height: lens.height,
+            },
+        }
+    }
+}
+
+impl From<super::UniversalLens> for CalibratedLens {
+    fn from(lens: super::UniversalLens) -> Self {
+        CalibratedLens::from(&lens)
+    }
+}
+
+impl From<&CalibratedLens> for CalibratedLens {
+    fn from(lens: &CalibratedLens) -> Self {
+        *lens
+    }
+}
