@@ -631,3 +631,142 @@ fn the_comparison_helper_writes_the_pictures_of_a_failure() {
         common::compare::assert_pictures_close("helper-close", &expected, &expected, tolerance);
     assert_eq!((close.worst_lsb, close.beyond), (0, 0));
 }
+
+/// The lens-map kernel against the f64 models, for every calibrated model: directions within
+/// this (radians; Mei with ξ > 1 near its fold is the worst, where a pixel spans a wide angle),
+/// the GPU's direction of a pixel projected back by the f64 model within this of the pixel, and
+/// pixels on the picture within this (pixels); validity may differ only for a few points next
+/// to a domain's edge (at most 0.2 %).
+const CALIBRATED_ANGLE_TOLERANCE_RAD: f64 = 2e-5;
+const CALIBRATED_PIXEL_TOLERANCE_PX: f64 = 2e-3;
+
+#[test]
+fn lens_map_matches_cpu_for_every_calibrated_model() {
+    use glam::{DVec2, DVec3};
+    use rand::{Rng, SeedableRng};
+    let Some(gpu) = common::gpu() else { return };
+    let mut rng = rand::rngs::StdRng::seed_from_u64(15);
+    for (name, any) in common::every_calibrated_model() {
+        let Lens::Calibrated(lens) = any else { unreachable!() };
+        let (w, h) = (f64::from(lens.width()), f64::from(lens.height()));
+        let pixels: Vec<DVec2> = (0..6000)
+            .map(|_| DVec2::new(rng.random_range(-0.5..w - 0.5), rng.random_range(-0.5..h - 0.5)))
+            .collect();
+        let cpu = visphere::cpu::lens_map::unproject(&any, &pixels);
+        let on_gpu = visphere::gpu::lens_map::unproject(gpu, &lens, &pixels).unwrap();
+        let (mut worst_angle, mut worst_back_px, mut mismatched) = (0.0f64, 0.0f64, 0);
+        for ((c, g), pixel) in cpu.iter().zip(&on_gpu).zip(&pixels) {
+            match (c, g) {
+                (Some(c), Some(g)) => {
+                    worst_angle = worst_angle.max(common::angle_between(*c, *g));
+                    if let Some(back) = any.direction_to_pixel(*g) {
+                        worst_back_px = worst_back_px.max((back - *pixel).length());
+                    }
+                }
+                (None, None) => {}
+                _ => mismatched += 1,
+            }
+        }
+        let on_picture: Vec<DVec3> = cpu.iter().flatten().copied().collect();
+        let cpu_pixels = visphere::cpu::lens_map::project(&any, &on_picture);
+        let gpu_pixels = visphere::gpu::lens_map::project(gpu, &lens, &on_picture).unwrap();
+        let mut worst_px = 0.0f64;
+        for (c, g) in cpu_pixels.iter().zip(&gpu_pixels) {
+            match (c, g) {
+                (Some(c), Some(g)) => worst_px = worst_px.max((*c - *g).length()),
+                _ => mismatched += 1,
+            }
+        }
+        let sphere: Vec<DVec3> = (0..6000).map(|_| common::random_unit(&mut rng)).collect();
+        let cpu_valid = visphere::cpu::lens_map::project(&any, &sphere);
+        let gpu_valid = visphere::gpu::lens_map::project(gpu, &lens, &sphere).unwrap();
+        mismatched += cpu_valid
+            .iter()
+            .zip(&gpu_valid)
+            .filter(|(c, g)| c.is_some() != g.is_some())
+            .count();
+        eprintln!(
+            "lens_map {name}: worst {worst_angle:.2e} rad ({worst_back_px:.2e} px back), {worst_px:.2e} px, {mismatched} edge mismatches of 18000"
+        );
+        assert!(worst_angle < CALIBRATED_ANGLE_TOLERANCE_RAD, "{name}: {worst_angle}");
+        assert!(worst_back_px < CALIBRATED_PIXEL_TOLERANCE_PX, "{name}: {worst_back_px}");
+        assert!(worst_px < CALIBRATED_PIXEL_TOLERANCE_PX, "{name}: {worst_px}");
+        assert!(mismatched < 36, "{name}: {mismatched}");
+    }
+}
+
+/// Bake, the reprojection map and pose through calibrated lenses on the GPU, against the CPU.
+#[test]
+fn calibrated_models_run_in_every_kernel() {
+    use glam::DVec2;
+    use rand::SeedableRng;
+    use visphere::pose::{MarkerSize, PoseMethod};
+    use visphere::view::{Projection, View};
+    let Some(gpu) = common::gpu() else { return };
+    let models = common::every_calibrated_model();
+    let rectilinear = UniversalLens::from_fov(1.0, 100.0, FovAxis::Horizontal, 320, 240).unwrap();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(31);
+    for (name, any) in &models {
+        let Lens::Calibrated(lens) = any else { unreachable!() };
+        // Bake, at a quarter of the size (the same model on smaller pictures).
+        let (small, _) = lens.scaled(lens.width() / 4, lens.height() / 4).unwrap();
+        let small_any = Lens::Calibrated(small);
+        let cpu_map = visphere::cpu::bake::bake(&small_any).unwrap();
+        let gpu_map = visphere::gpu::bake::bake(gpu, &small).unwrap();
+        let (mut worst_bake, mut bake_mismatch) = (0.0f64, 0);
+        for (c, g) in cpu_map.texels.iter().zip(&gpu_map.texels) {
+            if (c.w > 0.5) != (g.w > 0.5) {
+                bake_mismatch += 1;
+            } else if c.w > 0.5 {
+                worst_bake = worst_bake.max(common::angle_between(c.truncate().as_dvec3(), g.truncate().as_dvec3()));
+            }
+        }
+        // The map of the lens into a turned pinhole view, and the lens itself as a view of it.
+        let view = View::from_yaw_pitch_roll(Projection::Universal(rectilinear), 30.0, -10.0, 0.0);
+        let cpu_reproject = visphere::cpu::reproject::reproject_map(any, &view);
+        let gpu_reproject = visphere::gpu::reproject::reproject_map(gpu, lens, &view).unwrap();
+        let redistort = View::from_yaw_pitch_roll(Projection::Calibrated(small), 0.0, 0.0, 0.0);
+        let pinhole = Lens::Universal(UniversalLens::from_fov(1.0, 150.0, FovAxis::Horizontal, 640, 480).unwrap());
+        let cpu_redistort = visphere::cpu::reproject::reproject_map(&pinhole, &redistort);
+        let gpu_redistort = visphere::gpu::reproject::reproject_map(
+            gpu,
+            UniversalLens::from_fov(1.0, 150.0, FovAxis::Horizontal, 640, 480).unwrap(),
+            &redistort,
+        )
+        .unwrap();
+        let (mut worst_reproject, mut reproject_mismatch) = (0.0f32, 0);
+        for (cpu_map, gpu_map) in [(&cpu_reproject, &gpu_reproject), (&cpu_redistort, &gpu_redistort)] {
+            for i in 0..cpu_map.coords.len() {
+                match (cpu_map.is_valid(i), gpu_map.is_valid(i)) {
+                    (true, true) => {
+                        let (a, b) = (cpu_map.coords[i], gpu_map.coords[i]);
+                        worst_reproject = worst_reproject.max((a[0] - b[0]).abs().max((a[1] - b[1]).abs()));
+                    }
+                    (false, false) => {}
+                    _ => reproject_mismatch += 1,
+                }
+            }
+        }
+        // Pose of noise-free markers through the lens.
+        let size = MarkerSize { width: 0.1, height: 0.1 };
+        let max_theta = if name.starts_with("opencv") { 0.5 } else { 1.2 };
+        let markers: Vec<_> = (0..64)
+            .map(|_| common::random_marker(&mut rng, any, size, max_theta))
+            .collect();
+        let quads: Vec<[DVec2; 4]> = markers.iter().map(|m| m.corners).collect();
+        let gpu_poses = visphere::gpu::pose::pose(gpu, lens, &quads, size, PoseMethod::Refined).unwrap();
+        let mut worst_rotation = 0.0f64;
+        for (marker, result) in markers.iter().zip(&gpu_poses) {
+            let solved = result.as_ref().unwrap_or_else(|e| panic!("{name}: {e}"));
+            worst_rotation = worst_rotation.max(solved.best.rotation_angle_to(&marker.truth));
+        }
+        eprintln!(
+            "{name}: bake {worst_bake:.2e} rad ({bake_mismatch} edge), reproject {worst_reproject:.2e} px ({reproject_mismatch} edge), pose {worst_rotation:.2e} deg"
+        );
+        assert!(worst_bake < CALIBRATED_ANGLE_TOLERANCE_RAD, "{name}");
+        assert!(bake_mismatch * 500 < cpu_map.texels.len(), "{name}: {bake_mismatch}");
+        assert!(worst_reproject < 2e-2, "{name}: {worst_reproject}");
+        assert!(reproject_mismatch * 500 < cpu_reproject.coords.len() + cpu_redistort.coords.len(), "{name}");
+        assert!(worst_rotation < POSE_ROTATION_TOLERANCE_DEG, "{name}: {worst_rotation}");
+    }
+}

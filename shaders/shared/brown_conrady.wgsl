@@ -76,6 +76,9 @@ fn brown_conrady_inverse(bc: BrownConrady, m: vec2<f32>) -> LensPixel {
     for (var i = 0; i < 24; i++) {
         let radial = brown_conrady_radial(bc, r * r);
         let f = r * radial.x - wanted;
+        if abs(f) <= 1.0e-7 * max(wanted, 1.0) {
+            break;
+        }
         if f > 0.0 {
             hi = r;
         } else {
@@ -83,7 +86,7 @@ fn brown_conrady_inverse(bc: BrownConrady, m: vec2<f32>) -> LensPixel {
         }
         let slope = radial.x + 2.0 * r * r * radial.y;
         let next = r - f / slope;
-        if next > lo && next < hi {
+        if next >= lo && next <= hi {
             r = next;
         } else {
             r = 0.5 * (lo + hi);

@@ -43,13 +43,16 @@ fn kb4_unproject(k: vec4<f32>, theta_max: f32, m: vec2<f32>) -> LensRay {
     var theta = min(theta_d, hi);
     for (var i = 0; i < 24; i++) {
         let f = kb4_distorted_angle(k, theta) - theta_d;
+        if abs(f) <= 1.0e-7 * max(theta_d, 1.0) {
+            break;
+        }
         if f > 0.0 {
             hi = theta;
         } else {
             lo = theta;
         }
         let next = theta - f / kb4_slope(k, theta);
-        if next > lo && next < hi {
+        if next >= lo && next <= hi {
             theta = next;
         } else {
             theta = 0.5 * (lo + hi);

@@ -41,7 +41,7 @@ pub mod model_id {
 /// | double-sphere | ξ | α | – | – |
 /// | fov | w | – | – | – |
 ///
-/// An unbounded radius limit is `f32::MAX`.
+/// An unbounded radius limit is 1e30.
 ///
 /// This struct must be kept in sync with `Lens` in `shaders/shared/lens.wgsl`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
@@ -63,12 +63,16 @@ pub struct LensGpu {
     pub coefficients: [[f32; 4]; 3],
 }
 
-/// f64 to f32 with an unbounded limit as `f32::MAX` (WGSL has no reliable infinity).
+/// A radius limit that is no limit: 1e30 (WGSL has no reliable infinity, and values near
+/// `f32::MAX` overflow in the kernels' arithmetic).
+const UNBOUNDED: f32 = 1e30;
+
+/// f64 to f32 with an unbounded limit as [`UNBOUNDED`].
 fn bound(value: f64) -> f32 {
     if value.is_finite() {
-        value as f32
+        (value as f32).min(UNBOUNDED)
     } else {
-        f32::MAX
+        UNBOUNDED
     }
 }
 

@@ -10,8 +10,10 @@
 //! y_d = y·radial + p1 (r² + 2y²) + 2 p2 x y + s3 r² + s4 r⁴
 //! ```
 //!
-//! Domain: the radial image r·radial(r²) must still grow with r; it ends at the first radius
-//! where d(r·radial)/dr ≤ 0 or the denominator reaches 0 (found once, at construction).
+//! Domain: a disc of undistorted radii on which the map is one-to-one: it ends at the first
+//! radius where d(r·radial)/dr ≤ 0, the denominator reaches 0, or (with tangential and prism
+//! terms, in some direction) the 2-D map's Jacobian determinant or its outward growth reaches 0
+//! (found once, at construction, over 48 directions).
 //! Inversion: a monotone 1-D solve of the radial part, then Newton in 2-D on the full model to
 //! 1e-12, refused where it does not converge inside the domain.
 //!
@@ -22,7 +24,10 @@ use glam::{DMat2, DVec2};
 /// Largest undistorted radius searched for the domain's end: tan 89.4°.
 const RADIUS_SEARCH_LIMIT: f64 = 100.0;
 /// Samples of the domain search before bisection.
-const DOMAIN_SEARCH_STEPS: usize = 20_000;
+const DOMAIN_SEARCH_STEPS: usize = 2_000;
+/// Azimuths at which the domain search checks the 2-D map (tangential and prism terms make the
+/// fold depend on direction).
+const DOMAIN_SEARCH_AZIMUTHS: usize = 48;
 /// Newton iterations allowed for the inverse.
 const INVERSE_ITERATIONS: usize = 60;
 /// Convergence of the inverse, in normalised units (1e-12 of the focal length).
@@ -89,8 +94,27 @@ impl BrownConrady {
         r * self.radial(r * r).0
     }
 
+    /// Whether radius r is past the domain's end: the denominator vanishes, the radial image
+    /// stops growing, or, in some direction, the 2-D map folds (its Jacobian's determinant, or
+    /// the growth of the distorted point along its own direction, reaches 0).
     fn fails(&self, r: f64) -> bool {
-        self.denominator(r * r) <= 0.0 || self.radial_image_slope(r) <= 0.0
+        if self.denominator(r * r) <= 0.0 || self.radial_image_slope(r) <= 0.0 {
+            return true;
+        }
+        let has_off_radial_terms = self.coefficients[2..4]
+            .iter()
+            .chain(&self.coefficients[8..12])
+            .any(|c| *c != 0.0);
+        if !has_off_radial_terms || r == 0.0 {
+            return false;
+        }
+        (0..DOMAIN_SEARCH_AZIMUTHS).any(|i| {
+            let angle = std::f64::consts::TAU * i as f64 / DOMAIN_SEARCH_AZIMUTHS as f64;
+            let u = DVec2::new(angle.cos(), angle.sin());
+            let (distorted, jacobian) = self.distort_with_jacobian(u * r);
+            jacobian.determinant() <= 0.0
+                || (jacobian * u).dot(distorted.normalize_or_zero()) <= 0.0
+        })
     }
 
     fn find_radius_limit(&self) -> f64 {
@@ -184,22 +208,53 @@ impl BrownConrady {
             let next = r - f / self.radial_image_slope(r);
             r = if next > lo && next < hi { next } else { 0.5 * (lo + hi) };
         }
-        let mut p = m * (r / target);
+        // Starts: the radial solution, then points inside the fold (where tangential terms push
+        // the image beyond the radial maximum, the radial start sits on the fold itself).
+        let direction = m / target;
+        let mut starts = vec![direction * r];
+        if self.radius_limit.is_finite() {
+            starts.extend([0.98, 0.9, 0.7].map(|f| direction * (f * self.radius_limit)));
+        }
+        starts.into_iter().find_map(|start| self.newton_inverse(start, m, target))
+    }
+
+    /// Newton from `start` towards the undistorted point of `m` (|m| = `target`), with a
+    /// backtracking line search that keeps inside the domain; `None` where it stalls above 1e-12.
+    fn newton_inverse(&self, start: DVec2, m: DVec2, target: f64) -> Option<DVec2> {
+        let mut p = start;
+        let scale = target.max(1.0);
+        let (mut distorted, mut jacobian) = self.distort_with_jacobian(p);
+        let mut error = (distorted - m).length();
         for _ in 0..INVERSE_ITERATIONS {
-            let (distorted, jacobian) = self.distort_with_jacobian(p);
-            let error = distorted - m;
-            if error.length() <= INVERSE_TOLERANCE * target.max(1.0) {
-                return (p.length() < self.radius_limit).then_some(p);
+            if error <= 1e-3 * INVERSE_TOLERANCE * scale {
+                break;
             }
             let determinant = jacobian.determinant();
             if determinant.abs() < 1e-300 || !determinant.is_finite() {
-                return None;
+                break;
             }
-            p -= jacobian.inverse() * error;
-            if !(p.x.is_finite() && p.y.is_finite()) {
-                return None;
+            // Newton step, halved until it stays inside the domain and lowers the error (near
+            // the fold the full step can leave the monotone branch).
+            let step = jacobian.inverse() * (distorted - m);
+            let mut fraction = 1.0;
+            let mut improved = false;
+            while fraction > 1e-6 {
+                let candidate = p - step * fraction;
+                if candidate.length() < self.radius_limit {
+                    let (d, j) = self.distort_with_jacobian(candidate);
+                    let e = (d - m).length();
+                    if e < error {
+                        (p, distorted, jacobian, error) = (candidate, d, j, e);
+                        improved = true;
+                        break;
+                    }
+                }
+                fraction *= 0.5;
+            }
+            if !improved {
+                break;
             }
         }
-        None
+        (error <= INVERSE_TOLERANCE * scale && p.length() < self.radius_limit).then_some(p)
     }
 }
