@@ -9,6 +9,7 @@ mod compare;
 mod demo;
 mod focal;
 mod info;
+mod lens;
 mod lut;
 mod pose;
 mod rectify;
@@ -102,6 +103,9 @@ enum Command {
     Render(render::RenderArgs),
     /// A lens model's shader functions for other engines (WGSL, GLSL, HLSL, MSL, SPIR-V).
     Shader(shader::ShaderArgs),
+    /// Lenses: import a calibration (OpenCV, Kalibr, Basalt, Gyroflow, ROS, camodocal), show
+    /// what a lens covers, fit another model.
+    Lens(lens::LensArgs),
     /// Run the main job on built-in data and write the outputs under demo-out/.
     Demo(demo::DemoArgs),
 }
@@ -121,6 +125,7 @@ pub(crate) fn run() -> anyhow::Result<Exit> {
         Command::Compare(args) => compare::run(&args),
         Command::Lut(args) => lut::run(&args, &open_engine(device)?),
         Command::Shader(args) => shader::run(&args),
+        Command::Lens(args) => lens::run(&args),
         Command::Render(args) => render::run(&args, &open_engine(device)?),
         Command::Demo(args) => demo::run(&args, &open_engine(device)?),
     }

@@ -14,6 +14,7 @@
 //! | [`picture`], [`jpeg`] | pictures at their own depth |
 //! | [`atomic`] | the one way every output is written |
 
+pub mod calibration;
 pub mod atomic;
 pub mod corners;
 pub mod jpeg;

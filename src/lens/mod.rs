@@ -6,6 +6,8 @@
 //! A new lens model: a module here with its f64 project/unproject, a variant of [`Lens`], its
 //! WGSL twin in `shaders/shared/`, and its fields in [`crate::io::lens_file`].
 
+pub mod fit;
+pub mod info;
 pub mod models;
 mod paper;
 mod universal;
