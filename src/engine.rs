@@ -335,8 +335,8 @@ impl Engine {
     ) -> Result<Ran<ReprojectionMap>> {
         let cpu = || {
             Ran::on(
-                RanOn::CpuSpec,
-                crate::cpu::reproject::reproject_map(lens, view),
+                RanOn::CpuFast,
+                crate::fast::reproject::reproject_map(lens, view),
             )
         };
         let gpu = self

@@ -1,0 +1,48 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! The reprojection map of a real 4K fisheye, a KB4 lens (RunCam 2 4K Wide, its Gyroflow
+//! profile), into a 3840x2160 rectilinear view 100 degrees across, on the CPU path (once per
+//! batch): the f64 spec and the engine's `--device cpu` map. Prints one JSON object per line;
+//! `benches/kb4_vs_opencv.py` runs it beside `cv2.fisheye.initUndistortRectifyMap`. With
+//! `--write-map PATH` it also writes the engine's map as .npy.
+
+mod support;
+
+use std::path::Path;
+
+use support::median_ms;
+use visphere::engine::{DeviceChoice, Engine};
+use visphere::io::calibration::{lens_file_of, read_calibration};
+use visphere::lens::{FovAxis, Lens, UniversalLens};
+use visphere::view::{Projection, View};
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let runs = support::runs();
+    let profile = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/calibrations/gyroflow/RunCam_2_4k_Wide_3840x2160.json");
+    let calibration = read_calibration(&profile, None, None).expect("profile");
+    let (_, camera) = lens_file_of(&profile, &calibration, None, None).expect("camera");
+    let lens = Lens::Calibrated(camera.lens);
+    let pinhole =
+        UniversalLens::from_fov(1.0, 100.0, FovAxis::Horizontal, 3840, 2160).expect("view");
+    let view = View::from_yaw_pitch_roll(Projection::Universal(pinhole), 0.0, 0.0, 0.0);
+    let spec_ms = median_ms(runs.min(3), || {
+        std::hint::black_box(visphere::cpu::reproject::reproject_map(&lens, &view));
+    });
+    println!("{{\"bench\": \"kb4_map_spec\", \"ms\": {spec_ms:.3}}}");
+    let engine = Engine::open(DeviceChoice::Cpu).expect("engine");
+    let map_ms = median_ms(runs, || {
+        std::hint::black_box(engine.reprojection_map(&lens, &view).expect("map"));
+    });
+    println!("{{\"bench\": \"kb4_map_cpu\", \"ms\": {map_ms:.3}}}");
+    let map = engine.reprojection_map(&lens, &view).expect("map");
+    eprintln!("map computed on: {}", map.on.device_name());
+    if let Some(i) = args.iter().position(|a| a == "--write-map") {
+        visphere::io::remap_maps::write_opencv_npy(
+            Path::new(&args[i + 1]),
+            &map.value,
+            visphere::io::atomic::Overwrite::Allow,
+        )
+        .expect("write map");
+    }
+}
