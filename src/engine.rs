@@ -626,7 +626,8 @@ impl Remapper<'_> {
         let map = &self.map;
         if (width, height) != (map.source_width, map.source_height) {
             return Err(Error::InvalidInput(format!(
-                "the picture is {width}x{height} but the lens is {}x{}",
+                "the picture is {width}x{height} but the lens is {}x{} (a calibration made at \
+                 another size of the same aspect: `visphere lens import CALIB --size {width}x{height}`)",
                 map.source_width, map.source_height
             )));
         }
@@ -786,7 +787,7 @@ mod tests {
         let remapper = engine
             .remapper(&lens, &view, RemapOptions::default())
             .unwrap();
-        assert_eq!(remapper.map_ran_on(), RanOn::CpuSpec);
+        assert_eq!(remapper.map_ran_on(), RanOn::CpuFast);
         let picture = Picture::Rgba8(PackedImage {
             width: 64,
             height: 48,

@@ -63,6 +63,9 @@ const POSE: &[&str] = &[
 ];
 
 #[rustfmt::skip]
+/// `visphere lens import in.yaml -o out.toml`.
+const IMPORT: &[&str] = &["lens", "import", "in.yaml", "-o", "out.toml"];
+
 const CASES: &[Case] = &[
     Case { input: "lens", fault: "missing", files: &[], args: BAKE, code: 1, says: "in.toml: No such file" },
     Case { input: "lens", fault: "empty", files: &[("in.toml", "")], args: BAKE, code: 1, says: "field `k`: missing" },
@@ -76,6 +79,18 @@ const CASES: &[Case] = &[
     Case { input: "lens", fault: "negative size", files: &[("in.toml", "k = 0.0\nwidth = -3\nheight = 64\nfov_deg = 200.0\n")], args: BAKE, code: 1, says: "expected u32" },
     Case { input: "lens", fault: "huge", files: &[("in.toml", "k = 0.0\nwidth = 1000000\nheight = 1000000\nfov_deg = 200.0\n")], args: BAKE, code: 1, says: "above visphere's limit" },
     Case { input: "lens", fault: "unknown model", files: &[("in.toml", "model = \"kannala\"\nk = 0.0\n")], args: BAKE, code: 1, says: "unknown model \"kannala\"" },
+    Case { input: "lens (calibrated)", fault: "wrong coefficient count", files: &[("in.toml", "model = \"kb4\"\nwidth = 64\nheight = 64\nfx = 30.0\ndistortion = [0.1, 0.2]\n")], args: BAKE, code: 1, says: "field `distortion`: 2 coefficients; a kb4 lens takes 4" },
+    Case { input: "lens (calibrated)", fault: "parameter of another model", files: &[("in.toml", "model = \"fov\"\nwidth = 64\nheight = 64\nfx = 30.0\nw = 1.0\nxi = 0.5\n")], args: BAKE, code: 1, says: "field `xi`: does not apply to a fov lens" },
+    Case { input: "lens (calibrated)", fault: "tilted sensor", files: &[("in.toml", "model = \"opencv\"\nwidth = 64\nheight = 64\nfx = 30.0\ndistortion = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.1, 0.0]\n")], args: BAKE, code: 1, says: "tilted-sensor terms" },
+    Case { input: "calibration", fault: "missing", files: &[], args: IMPORT, code: 1, says: "in.yaml: No such file" },
+    Case { input: "calibration", fault: "empty", files: &[("in.yaml", "")], args: IMPORT, code: 1, says: "in.yaml: not a calibration file" },
+    Case { input: "calibration", fault: "truncated", files: &[("in.yaml", "cam0:\n  camera_model: pinhole\n  intrinsics: [461.6, 460.1")], args: IMPORT, code: 1, says: "in.yaml: not YAML" },
+    Case { input: "calibration", fault: "missing key", files: &[("in.yaml", "cam0:\n  camera_model: pinhole\n  intrinsics: [461.6, 460.1, 362.7, 246.0]\n  distortion_model: radtan\n  distortion_coeffs: [0.0, 0.0, 0.0, 0.0]\n")], args: IMPORT, code: 1, says: "key `cam0.resolution` is missing" },
+    Case { input: "calibration", fault: "wrong coefficient count", files: &[("in.yaml", "cam0:\n  camera_model: pinhole\n  intrinsics: [461.6, 460.1, 362.7, 246.0]\n  distortion_model: equidistant\n  distortion_coeffs: [0.1, 0.0]\n  resolution: [752, 480]\n")], args: IMPORT, code: 1, says: "2 coefficients for `equidistant`, expected 4" },
+    Case { input: "calibration", fault: "unknown model", files: &[("in.yaml", "model_type: SCARAMUZZA\nimage_width: 640\nimage_height: 480\nprojection_parameters: {}\n")], args: IMPORT, code: 1, says: "model_type `SCARAMUZZA` is not supported" },
+    Case { input: "calibration", fault: "no such camera", files: &[("in.yaml", "cam0:\n  camera_model: omni\n  intrinsics: [0.8, 833.0, 830.3, 373.8, 253.7]\n  distortion_model: none\n  resolution: [752, 480]\n")], args: &["lens", "import", "in.yaml", "--camera", "cam3", "-o", "out.toml"], code: 1, says: "no camera `cam3` in this file; it holds 0: cam0" },
+    Case { input: "calibration", fault: "NaN", files: &[("in.json", "{\"calib_dimension\": {\"w\": 64, \"h\": 48}, \"fisheye_params\": {\"camera_matrix\": [[30, 0, 32], [0, 30, 24], [0, 0, 1]], \"distortion_coeffs\": [0.1, 0.0, 0.0, \"nan\"]}}")], args: &["lens", "import", "in.json", "-o", "out.toml"], code: 1, says: "`\"nan\"` is not a finite number" },
+    Case { input: "calibration", fault: "huge", files: &[("in.yaml", "cam0:\n  camera_model: omni\n  intrinsics: [0.8, 833.0, 830.3, 373.8, 253.7]\n  distortion_model: none\n  resolution: [1000000, 1000000]\n")], args: IMPORT, code: 1, says: "above visphere's limit" },
     Case { input: "vector map", fault: "garbage", files: &[("in.exr", "garbage")], args: &["--device", "cpu", "bake", "--lens", "in.exr", "-o", "out.exr"], code: 1, says: "in.exr: reading EXR" },
     Case { input: "view", fault: "misspelt key", files: &[LENS, ("in.toml", "k = 1.0\nwidth = 32\nheight = 24\nfov_deg = 90.0\nyaw = 3.0\n")], args: BAKE_VIEW, code: 1, says: "yaw" },
     Case { input: "view", fault: "two orientations", files: &[LENS, ("in.toml", "k = 1.0\nwidth = 32\nheight = 24\nfov_deg = 90.0\nyaw_deg = 3.0\nrotation = [[1,0,0],[0,1,0],[0,0,1]]\n")], args: BAKE_VIEW, code: 1, says: "either rotation or yaw/pitch/roll" },

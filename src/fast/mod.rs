@@ -2,9 +2,10 @@
 //! The production CPU path: the kernels' work done fast on the CPU where the spec
 //! ([`crate::cpu`]) is too slow for a batch, each within a stated tolerance of the spec and
 //! tested against it. Today that is 8-bit sampling (remap and warp, every filter, one sample a
-//! pixel), the batch job's common case; every other CPU job runs the spec itself, which is
-//! already the fast way to do it (f64 geometry in parallel rows). [`crate::engine`] is the only
-//! caller.
+//! pixel), the batch job's common case, and the reprojection map (the f64 model on a grid,
+//! interpolated where exact enough: [`reproject`]); every other CPU job runs the spec itself,
+//! which is already the fast way to do it (f64 geometry in parallel rows). [`crate::engine`] is
+//! the only caller.
 //!
 //! All of visphere's `unsafe` code is here, in `remap_rgba8/` (uninitialised output written once,
 //! SIMD intrinsics behind run-time feature detection), each block with its `SAFETY` argument.

@@ -75,7 +75,16 @@ pub struct Calibration {
 /// FileStorage with four coefficients: `opencv` or `kb4`); `size` is the picture size of a file
 /// that does not record it.
 pub fn read_calibration(path: &Path, model: Option<&str>, size: Option<(u32, u32)>) -> Result<Calibration> {
-    let text = read_text(path)?;
+    parse_calibration(path, &read_text(path)?, model, size)
+}
+
+/// [`read_calibration`] of `text`, the content of the file at `path` (named in errors).
+pub fn parse_calibration(
+    path: &Path,
+    text: &str,
+    model: Option<&str>,
+    size: Option<(u32, u32)>,
+) -> Result<Calibration> {
     let trimmed = text.trim_start_matches('\u{feff}').trim_start();
     let (tree, json) = if trimmed.starts_with('{') {
         let tree: Value = serde_json::from_str(trimmed)
