@@ -228,3 +228,53 @@ fn lens_info_says_where_a_folding_kb4_loses_the_frame() {
     assert!(radius > 300.0 && radius < 500.0, "{info}");
     assert!(info["model_limit_deg"].as_f64().unwrap() < 110.0, "{info}");
 }
+
+/// An imported real lens in every command: pose (markers through it), rectify (as the input
+/// lens, and as the output view: re-distortion), lut and shader.
+#[test]
+fn an_imported_lens_works_in_every_command() {
+    use rand::SeedableRng;
+    use visphere::pose::MarkerSize;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let profile = fixture("gyroflow/GoPro_HERO8_Black_Wide_2.7k_4by3.json");
+    visphere(d, &["lens", "import", profile.to_str().unwrap(), "--size", "676x507", "-o", "gopro.toml"]).success();
+    let lens = load_lens(&d.join("gopro.toml")).unwrap();
+    // Pose: noise-free markers projected through the lens solve to their truth.
+    let mut rng = rand::rngs::StdRng::seed_from_u64(4);
+    let size = MarkerSize { width: 0.1, height: 0.1 };
+    let markers: Vec<_> = (0..20).map(|_| common::random_marker(&mut rng, &lens, size, 0.8)).collect();
+    let quads: Vec<Vec<[f64; 2]>> = markers.iter().map(|m| m.corners.iter().map(|c| c.to_array()).collect()).collect();
+    write(d, "corners.json", &serde_json::json!({ "quads": quads.iter().map(|q| serde_json::json!({ "corners": q })).collect::<Vec<_>>() }).to_string());
+    let out = visphere(d, &["--device", "cpu", "pose", "--lens", "gopro.toml", "--corners", "corners.json", "--marker-size", "0.1"]).success().stdout();
+    let poses: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let results = poses["quads"].as_array().unwrap();
+    assert_eq!(results.len(), 20);
+    for (marker, result) in markers.iter().zip(results) {
+        assert_eq!(result["status"], "ok");
+        let t = &result["translation"];
+        let got = DVec3::new(t[0].as_f64().unwrap(), t[1].as_f64().unwrap(), t[2].as_f64().unwrap());
+        assert!((got - marker.truth.translation).length() < 1e-6, "{got} vs {}", marker.truth.translation);
+    }
+    // A rectilinear render, re-distorted into the GoPro's look, and back.
+    write(d, "pinhole.toml", "k = 1.0\nwidth = 640\nheight = 480\nfov_deg = 120.0\n");
+    visphere(d, &["--device", "cpu", "render", "--view", "pinhole.toml", "-o", "cg.png"]).success();
+    std::fs::create_dir(d.join("look")).unwrap();
+    visphere(d, &["--device", "cpu", "rectify", "--lens", "pinhole.toml", "--view", "gopro.toml", "cg.png", "--output-dir", "look"]).success();
+    let look = image::open(d.join("look/cg.png")).unwrap();
+    assert_eq!((look.width(), look.height()), (676, 507));
+    std::fs::create_dir(d.join("flat")).unwrap();
+    write(d, "flat.toml", "k = 1.0\nwidth = 400\nheight = 300\nfov_deg = 80.0\n");
+    visphere(d, &["--device", "cpu", "rectify", "--lens", "gopro.toml", "--view", "flat.toml", "look/cg.png", "--output-dir", "flat"]).success();
+    let flat = image::open(d.join("flat/cg.png")).unwrap().to_rgba8();
+    assert!(flat.pixels().filter(|p| p[3] == 255).count() > 100_000);
+    // A picture of another size is refused, naming the fix.
+    let run = visphere(d, &["--device", "cpu", "rectify", "--lens", "gopro.toml", "--view", "flat.toml", "cg.png", "--output-dir", "flat2"]);
+    assert_eq!(run.code(), 3, "{}", run.stderr());
+    assert!(run.stderr().contains("but the lens is 676x507") && run.stderr().contains("--size 640x480"), "{}", run.stderr());
+    // LUT and shader.
+    visphere(d, &["--device", "cpu", "lut", "--lens", "gopro.toml", "--inverse", "equirectangular", "--size", "256x128", "-o", "inverse.exr"]).success();
+    let wgsl = visphere(d, &["shader", "--lang", "wgsl", "--lens", "gopro.toml"]).success().stdout();
+    assert!(wgsl.contains("VISPHERE_LENS") && wgsl.contains("kb4"), "{}", &wgsl[..200]);
+    let _ = DVec2::ZERO;
+}
