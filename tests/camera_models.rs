@@ -334,3 +334,53 @@ fn the_universal_model_with_square_pixels_stays_the_papers_lens() {
     assert!(d.length() < 1e-12);
     let _ = paper;
 }
+
+#[derive(serde::Deserialize)]
+struct BasaltFixture {
+    cases: Vec<BasaltCase>,
+}
+
+#[derive(serde::Deserialize)]
+struct BasaltCase {
+    name: String,
+    model: String,
+    parameters: Vec<f64>,
+    rays: Vec<[f64; 3]>,
+    pixels: Vec<[f64; 2]>,
+    valid: Vec<bool>,
+}
+
+/// The models OpenCV lacks against basalt-headers' own `project` formulas (an independent numpy
+/// transcription, `make_fixture.py`): the same pixel within 1e-6 px, the same validity.
+#[test]
+fn ucm_eucm_double_sphere_and_fov_match_basalts_formulas() {
+    let text = std::fs::read_to_string("tests/fixtures/camera_models/basalt_projections.json")
+        .expect("fixture present");
+    let fixture: BasaltFixture = serde_json::from_str(&text).unwrap();
+    assert_eq!(fixture.cases.len(), 5);
+    for case in &fixture.cases {
+        let p = &case.parameters;
+        let extra = match case.model.as_str() {
+            "ucm" => format!("alpha = {:?}\n", p[4]),
+            "eucm" => format!("alpha = {:?}\nbeta = {:?}\n", p[4], p[5]),
+            "double-sphere" => format!("xi = {:?}\nalpha = {:?}\n", p[4], p[5]),
+            "fov" => format!("w = {:?}\n", p[4]),
+            other => panic!("{other}"),
+        };
+        let lens = lens(&format!(
+            "model = \"{}\"\nwidth = 1280\nheight = 960\nfx = {:?}\nfy = {:?}\ncx = {:?}\ncy = {:?}\n{extra}",
+            case.model, p[0], p[1], p[2], p[3]
+        ));
+        let (mut worst, mut valid) = (0.0f64, 0);
+        for ((ray, expected), basalt_valid) in case.rays.iter().zip(&case.pixels).zip(&case.valid) {
+            let got = lens.direction_to_pixel(DVec3::from_array(*ray));
+            assert_eq!(got.is_some(), *basalt_valid, "{}: validity of {ray:?}", case.name);
+            if let Some(got) = got {
+                worst = worst.max((got - DVec2::from_array(*expected)).length());
+                valid += 1;
+            }
+        }
+        eprintln!("{} vs basalt-headers: worst {worst:.2e} px over {valid} valid rays of {}", case.name, case.rays.len());
+        assert!(valid > 200 && worst < OPENCV_TOLERANCE_PX, "{}: {worst}", case.name);
+    }
+}
