@@ -162,3 +162,60 @@ proptest! {
         }
     }
 }
+
+/// A random calibrated lens of any model, with parameters in each model's valid range.
+fn calibrated_lens() -> impl Strategy<Value = Lens> {
+    (
+        0usize..8,
+        proptest::array::uniform4(-0.3f64..0.3),
+        0.0f64..1.0,
+        0.2f64..2.0,
+        100.0f64..900.0,
+        0.9f64..1.1,
+    )
+        .prop_filter_map("a lens the model accepts", |(model, c, a, b, f, aspect)| {
+            let extra = match model {
+                0 => format!("model = \"opencv\"\ndistortion = [{:?}, {:?}, {:?}, {:?}, {:?}]\n", c[0], c[1] * 0.1, c[2] * 0.01, c[3] * 0.01, c[0] * c[1]),
+                1 => format!("model = \"kb4\"\ndistortion = [{:?}, {:?}, {:?}, {:?}]\n", c[0], c[1] * 0.3, c[2] * 0.1, c[3] * 0.03),
+                2 => format!("model = \"mei\"\nxi = {:?}\ndistortion = [{:?}, {:?}, {:?}, {:?}]\n", 2.0 * a, c[0], c[1] * 0.1, c[2] * 0.01, c[3] * 0.01),
+                3 => format!("model = \"ucm\"\nalpha = {:?}\n", a * 0.99),
+                4 => format!("model = \"eucm\"\nalpha = {a:?}\nbeta = {b:?}\n"),
+                5 => format!("model = \"double-sphere\"\nxi = {:?}\nalpha = {a:?}\n", c[0] * 3.0),
+                6 => format!("model = \"fov\"\nw = {:?}\n", 0.1 + 2.9 * a),
+                _ => format!("model = \"universal\"\nk = {:?}\n", 2.0 * a - 1.0),
+            };
+            common::lens_from_toml(&format!(
+                "{extra}width = 640\nheight = 480\nfx = {f:?}\nfy = {:?}\ncx = 321.0\ncy = 238.0\nskew = {:?}\n",
+                f * aspect,
+                c[3]
+            ))
+            .ok()
+        })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(512))]
+
+    #[test]
+    fn random_calibrated_lenses_round_trip_and_never_give_nan(
+        lens in calibrated_lens(),
+        u in -0.2f64..1.2,
+        v in -0.2f64..1.2,
+        ray in proptest::array::uniform3(-1.0f64..1.0),
+    ) {
+        let pixel = DVec2::new(u * 640.0, v * 480.0);
+        if let Some(direction) = lens.pixel_to_direction(pixel) {
+            prop_assert!(direction.is_finite() && (direction.length() - 1.0).abs() < 1e-9);
+            let back = lens.direction_to_pixel(direction);
+            prop_assert!(back.is_some(), "{} has no pixel for its own ray", lens.describe());
+            prop_assert!((back.unwrap() - pixel).length() < 1e-6, "{}: {pixel} -> {:?}", lens.describe(), back);
+        }
+        let ray = glam::DVec3::from_array(ray);
+        if let Some(p) = lens.direction_to_pixel(ray) {
+            prop_assert!(p.is_finite());
+            if let Some(d) = lens.pixel_to_direction(p) {
+                prop_assert!(common::angle_between(d, ray) < 1e-6, "{}: {ray} -> {p} -> {d}", lens.describe());
+            }
+        }
+    }
+}
