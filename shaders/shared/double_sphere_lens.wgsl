@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 // The double sphere model: d1 = |P|, d2 = |(X, Y, xi d1 + Z)|,
-// m = (X, Y)/(alpha d2 + (1 - alpha)(xi d1 + Z)), valid where Z > -w2 d1. Inverse (closed
+// m = (X, Y)/(alpha d2 + (1 - alpha)(xi d1 + Z)), valid where Z > -w2 d1 and the inverse gives
+// the ray back (the set is not one to one for extreme parameters). Inverse (closed
 // form), valid where r2 <= 1/(2 alpha - 1) for alpha > 1/2:
 // mz = (1 - alpha^2 r2)/(alpha sqrt(1 - (2 alpha - 1) r2) + 1 - alpha),
 // ray = ((mz xi + sqrt(mz^2 + (1 - xi^2) r2))/(mz^2 + r2)) (mx, my, mz) - (0, 0, xi).
@@ -22,7 +23,14 @@ fn double_sphere_project(xi: f32, alpha: f32, d: vec3<f32>) -> LensPixel {
     if !(d.z > -double_sphere_w2(xi, alpha) * d1 && den > 0.0) {
         return no_pixel();
     }
-    return LensPixel(d.xy / den, true);
+    let m = d.xy / den;
+    // Only the ray the inverse gives back (the valid set is not one to one for extreme
+    // parameters); 1e-4 rad allows for f32.
+    let back = double_sphere_unproject(xi, alpha, m);
+    if !back.valid || length(cross(back.direction, d / d1)) > 1.0e-4 || dot(back.direction, d) <= 0.0 {
+        return no_pixel();
+    }
+    return LensPixel(m, true);
 }
 
 fn double_sphere_unproject(xi: f32, alpha: f32, m: vec2<f32>) -> LensRay {

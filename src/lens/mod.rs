@@ -26,6 +26,28 @@ use glam::{DVec2, DVec3};
 /// Relative step of the vector-map lens's numeric projection Jacobian.
 const VECTOR_MAP_JACOBIAN_STEP: f64 = 1e-5;
 
+/// A projection's pixel with its 2×3 Jacobian ∂pixel/∂direction (rows x, y) by central
+/// differences of `project` with step `relative_step`·|d|, or `None` where any sample is
+/// outside the domain.
+pub(crate) fn numeric_projection_jacobian(
+    project: impl Fn(DVec3) -> Option<DVec2>,
+    direction: DVec3,
+    relative_step: f64,
+) -> Option<(DVec2, [DVec3; 2])> {
+    let pixel = project(direction)?;
+    let step = relative_step * direction.length();
+    let mut columns = [DVec2::ZERO; 3];
+    for (axis, column) in columns.iter_mut().enumerate() {
+        let mut offset = DVec3::ZERO;
+        offset[axis] = step;
+        let plus = project(direction + offset)?;
+        let minus = project(direction - offset)?;
+        *column = (plus - minus) / (2.0 * step);
+    }
+    let row = |r: usize| DVec3::new(columns[0][r], columns[1][r], columns[2][r]);
+    Some((pixel, [row(0), row(1)]))
+}
+
 /// Any lens visphere can use: the paper's model, a calibrated camera model, or a perspective
 /// vector map.
 #[derive(Clone, Debug)]
@@ -101,20 +123,11 @@ impl Lens {
         match self {
             Lens::Universal(lens) => lens.direction_to_pixel_with_jacobian(direction),
             Lens::Calibrated(lens) => lens.direction_to_pixel_with_jacobian(direction),
-            Lens::VectorMap(lens) => {
-                let pixel = lens.direction_to_pixel(direction)?;
-                let step = VECTOR_MAP_JACOBIAN_STEP * direction.length();
-                let mut columns = [DVec2::ZERO; 3];
-                for (axis, column) in columns.iter_mut().enumerate() {
-                    let mut offset = DVec3::ZERO;
-                    offset[axis] = step;
-                    let plus = lens.direction_to_pixel(direction + offset)?;
-                    let minus = lens.direction_to_pixel(direction - offset)?;
-                    *column = (plus - minus) / (2.0 * step);
-                }
-                let row = |r: usize| DVec3::new(columns[0][r], columns[1][r], columns[2][r]);
-                Some((pixel, [row(0), row(1)]))
-            }
+            Lens::VectorMap(lens) => numeric_projection_jacobian(
+                |d| lens.direction_to_pixel(d),
+                direction,
+                VECTOR_MAP_JACOBIAN_STEP,
+            ),
         }
     }
 

@@ -183,31 +183,18 @@ impl BrownConrady {
             return Some(DVec2::ZERO);
         }
         // Radial start: r with r·radial(r²) = |m| on the monotone branch, by safeguarded Newton.
-        let mut hi = if self.radius_limit.is_finite() {
+        // (Beyond the fold's radial image the solve ends at the fold; the 2-D Newton decides.)
+        let hi = if self.radius_limit.is_finite() {
             self.radius_limit
         } else {
             RADIUS_SEARCH_LIMIT * 1e3
         };
-        if self.radial_image(hi) < target && self.radius_limit.is_finite() {
-            // Beyond the fold's image radially; tangential terms cannot move it back by much,
-            // but let Newton decide from the edge.
-            hi = self.radius_limit;
-        }
-        let mut lo = 0.0;
-        let mut r = target.min(hi);
-        for _ in 0..100 {
-            let f = self.radial_image(r) - target;
-            if f.abs() <= INVERSE_TOLERANCE * target.max(1.0) {
-                break;
-            }
-            if f > 0.0 {
-                hi = r;
-            } else {
-                lo = r;
-            }
-            let next = r - f / self.radial_image_slope(r);
-            r = if next > lo && next < hi { next } else { 0.5 * (lo + hi) };
-        }
+        let r = super::monotone_root(
+            |r| (self.radial_image(r) - target, self.radial_image_slope(r)),
+            (0.0, hi),
+            target,
+            INVERSE_TOLERANCE * target.max(1.0),
+        );
         // Starts: the radial solution, then points inside the fold (where tangential terms push
         // the image beyond the radial maximum, the radial start sits on the fold itself).
         let direction = m / target;

@@ -3,7 +3,8 @@
 //! d1 = |P|, d2 = √(X² + Y² + (ξ d1 + Z)²), m = (X, Y)/(α d2 + (1 − α)(ξ d1 + Z)).
 //!
 //! Domain: Z > −w2 d1, w2 = (w1 + ξ)/√(2 w1 ξ + ξ² + 1), w1 = α/(1 − α) for α ≤ ½, else
-//! (1 − α)/α; pixels with r² ≤ 1/(2α − 1) for α > ½. Inverse (closed form):
+//! (1 − α)/α; pixels with r² ≤ 1/(2α − 1) for α > ½; and, since for extreme parameters that
+//! set is not one to one, only rays the inverse gives back (checked in `project`). Inverse (closed form):
 //! m_z = (1 − α² r²)/(α √(1 − (2α − 1) r²) + 1 − α),
 //! ray ∝ ((m_z ξ + √(m_z² + (1 − ξ²) r²))/(m_z² + r²))·(m_x, m_y, m_z) − (0, 0, ξ).
 //!
@@ -51,7 +52,14 @@ impl DoubleSphere {
         let shifted = self.xi * d1 + d.z;
         let d2 = (d.x * d.x + d.y * d.y + shifted * shifted).sqrt();
         let denominator = self.alpha * d2 + (1.0 - self.alpha) * shifted;
-        (d.z > -self.w2() * d1 && denominator > 0.0).then(|| DVec2::new(d.x, d.y) / denominator)
+        if !(d.z > -self.w2() * d1 && denominator > 0.0) {
+            return None;
+        }
+        let m = DVec2::new(d.x, d.y) / denominator;
+        // For extreme parameters (ξ well below 0 with α near 1) Basalt's valid set is not one to
+        // one: two rays share a pixel. Only the ray the closed-form inverse gives back is valid.
+        let back = self.unproject(m)?;
+        (back.cross(d / d1).length() < 1e-6 && back.dot(d) > 0.0).then_some(m)
     }
 
     /// The unit ray of normalised point `m`, or `None` outside the domain.

@@ -98,24 +98,12 @@ impl Kb4 {
         if theta_d == 0.0 {
             return Some(DVec3::Z);
         }
-        let (mut lo, mut hi) = (0.0, self.theta_max);
-        let mut theta = theta_d.min(hi);
-        for _ in 0..100 {
-            let f = self.distorted_angle(theta) - theta_d;
-            if f.abs() <= 1e-15 * theta_d.max(1.0) {
-                break;
-            }
-            if f > 0.0 {
-                hi = theta;
-            } else {
-                lo = theta;
-            }
-            let next = theta - f / self.slope(theta);
-            theta = if next > lo && next < hi { next } else { 0.5 * (lo + hi) };
-            if hi - lo < 1e-16 {
-                break;
-            }
-        }
+        let theta = super::monotone_root(
+            |t| (self.distorted_angle(t) - theta_d, self.slope(t)),
+            (0.0, self.theta_max),
+            theta_d,
+            1e-15 * theta_d.max(1.0),
+        );
         let (sin, cos) = theta.sin_cos();
         let lateral = m * (sin / theta_d);
         Some(DVec3::new(lateral.x, lateral.y, cos))

@@ -40,6 +40,35 @@ pub use ucm::Ucm;
 
 use glam::{DVec2, DVec3};
 
+/// The root of a function increasing on [lo, hi] (`value(x)` returns (f(x), f′(x))), from
+/// `start`: Newton steps, bisection wherever a step would leave the bracket, until |f| is below
+/// `tolerance` or the bracket closes.
+pub(crate) fn monotone_root(
+    value: impl Fn(f64) -> (f64, f64),
+    (mut lo, mut hi): (f64, f64),
+    start: f64,
+    tolerance: f64,
+) -> f64 {
+    let mut x = start.clamp(lo, hi);
+    for _ in 0..100 {
+        let (f, slope) = value(x);
+        if f.abs() <= tolerance {
+            break;
+        }
+        if f > 0.0 {
+            hi = x;
+        } else {
+            lo = x;
+        }
+        let next = x - f / slope;
+        x = if next > lo && next < hi { next } else { 0.5 * (lo + hi) };
+        if hi - lo <= f64::EPSILON * hi.abs() {
+            break;
+        }
+    }
+    x
+}
+
 use super::universal::{ThetaMax, radius_over_focal, theta_of_radius_over_focal};
 use crate::error::{Error, Result};
 
@@ -321,18 +350,7 @@ impl CalibratedLens {
     /// Pixel of a direction with ∂pixel/∂direction (rows x, y) by central differences.
     #[must_use]
     pub fn direction_to_pixel_with_jacobian(&self, d: DVec3) -> Option<(DVec2, [DVec3; 2])> {
-        let pixel = self.direction_to_pixel(d)?;
-        let step = JACOBIAN_STEP * d.length();
-        let mut columns = [DVec2::ZERO; 3];
-        for (axis, column) in columns.iter_mut().enumerate() {
-            let mut offset = DVec3::ZERO;
-            offset[axis] = step;
-            let plus = self.direction_to_pixel(d + offset)?;
-            let minus = self.direction_to_pixel(d - offset)?;
-            *column = (plus - minus) / (2.0 * step);
-        }
-        let row = |r: usize| DVec3::new(columns[0][r], columns[1][r], columns[2][r]);
-        Some((pixel, [row(0), row(1)]))
+        super::numeric_projection_jacobian(|d| self.direction_to_pixel(d), d, JACOBIAN_STEP)
     }
 
     /// The same lens on pictures `width` x `height` of the same aspect, and the scale applied.
