@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! The reprojection map of a real 4K fisheye, a KB4 lens (RunCam 2 4K Wide, its Gyroflow
 //! profile), into a 3840x2160 rectilinear view 100 degrees across, on the CPU path (once per
-//! batch): the f64 spec and the engine's `--device cpu` map. Prints one JSON object per line;
+//! batch): the f64 spec and the engine's `--device cpu` map; then the `--device cpu` map of a
+//! lens of every other model at the same size into the same view. Prints one JSON object per line;
 //! `benches/kb4_vs_opencv.py` runs it beside `cv2.fisheye.initUndistortRectifyMap`. With
 //! `--write-map PATH` it also writes the engine's map as .npy.
 
@@ -37,6 +38,27 @@ fn main() {
     println!("{{\"bench\": \"kb4_map_cpu\", \"ms\": {map_ms:.3}}}");
     let map = engine.reprojection_map(&lens, &view).expect("map");
     eprintln!("map computed on: {}", map.on.device_name());
+    // Every model at 3840x2160 (parameters of tests/common's lenses, focal lengths for 4K).
+    let size = "width = 3840\nheight = 2160\nfx = 1150.0\nfy = 1149.0\ncx = 1921.3\ncy = 1078.9\n";
+    for (name, extra) in [
+        ("universal", "model = \"universal\"\nk = 0.0\n"),
+        ("opencv", "model = \"opencv\"\nfx = 2100.0\nfy = 2098.0\ndistortion = [-0.28, 0.071, 1.2e-4, -2.3e-4, -0.0081]\n"),
+        ("mei", "model = \"mei\"\nfx = 2300.0\nfy = 2298.0\nxi = 1.2\ndistortion = [-0.21, 0.043, 2e-4, -3e-4]\n"),
+        ("ucm", "model = \"ucm\"\nalpha = 0.62\n"),
+        ("eucm", "model = \"eucm\"\nalpha = 0.63\nbeta = 1.04\n"),
+        ("double-sphere", "model = \"double-sphere\"\nxi = -0.24\nalpha = 0.567\n"),
+        ("fov", "model = \"fov\"\nw = 0.93\n"),
+    ] {
+        // A key given twice (fx, fy for the pinholes) keeps its last value: the model's own.
+        let mut table: toml::Table = toml::from_str(size).expect("size");
+        table.extend(toml::from_str::<toml::Table>(extra).expect("model"));
+        let file: visphere::io::lens_file::LensFile = table.try_into().expect("lens file");
+        let other = file.resolve(Path::new(name)).expect("lens");
+        let ms = median_ms(runs.min(5), || {
+            std::hint::black_box(engine.reprojection_map(&other, &view).expect("map"));
+        });
+        println!("{{\"bench\": \"map_{name}\", \"ms\": {ms:.3}}}");
+    }
     if let Some(i) = args.iter().position(|a| a == "--write-map") {
         visphere::io::remap_maps::write_opencv_npy(
             Path::new(&args[i + 1]),

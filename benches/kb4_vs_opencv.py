@@ -66,6 +66,12 @@ def the_map(tmp):
     print("|---|---|---|---|---|")
     print(f"| map, once per batch | {ours['kb4_map_cpu']:.1f} ms | {ours['kb4_map_spec']:.1f} ms | {theirs:.1f} ms | {theirs / ours['kb4_map_cpu']:.2f}x |")
     print(f"\nThe two maps agree to {np.median(diff):.1e} px median, {diff.max():.1e} px at most, over {valid.sum()} pixels.")
+    print(f"\nThe `--device cpu` map of a lens of every other model, 3840x2160 into the same view, against the same OpenCV map ({theirs:.1f} ms):\n")
+    print("| model | visphere `--device cpu` map | cv2.fisheye.initUndistortRectifyMap / visphere |")
+    print("|---|---|---|")
+    for model in ["universal", "opencv", "mei", "ucm", "eucm", "double-sphere", "fov"]:
+        ms = ours[f"map_{model}"]
+        print(f"| {model} | {ms:.1f} ms | {theirs / ms:.2f}x |")
     return mx, my
 
 
