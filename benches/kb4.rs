@@ -42,11 +42,20 @@ fn main() {
     let size = "width = 3840\nheight = 2160\nfx = 1150.0\nfy = 1149.0\ncx = 1921.3\ncy = 1078.9\n";
     for (name, extra) in [
         ("universal", "model = \"universal\"\nk = 0.0\n"),
-        ("opencv", "model = \"opencv\"\nfx = 2100.0\nfy = 2098.0\ndistortion = [-0.28, 0.071, 1.2e-4, -2.3e-4, -0.0081]\n"),
-        ("mei", "model = \"mei\"\nfx = 2300.0\nfy = 2298.0\nxi = 1.2\ndistortion = [-0.21, 0.043, 2e-4, -3e-4]\n"),
+        (
+            "opencv",
+            "model = \"opencv\"\nfx = 2100.0\nfy = 2098.0\ndistortion = [-0.28, 0.071, 1.2e-4, -2.3e-4, -0.0081]\n",
+        ),
+        (
+            "mei",
+            "model = \"mei\"\nfx = 2300.0\nfy = 2298.0\nxi = 1.2\ndistortion = [-0.21, 0.043, 2e-4, -3e-4]\n",
+        ),
         ("ucm", "model = \"ucm\"\nalpha = 0.62\n"),
         ("eucm", "model = \"eucm\"\nalpha = 0.63\nbeta = 1.04\n"),
-        ("double-sphere", "model = \"double-sphere\"\nxi = -0.24\nalpha = 0.567\n"),
+        (
+            "double-sphere",
+            "model = \"double-sphere\"\nxi = -0.24\nalpha = 0.567\n",
+        ),
         ("fov", "model = \"fov\"\nw = 0.93\n"),
     ] {
         // A key given twice (fx, fy for the pinholes) keeps its last value: the model's own.

@@ -307,16 +307,14 @@ impl Engine {
             parametric_form(lens),
             self.gpu_for("bake", is_parametric(lens), "a vector-map lens"),
         ) {
-            (Some(parametric), Some(gpu)) => {
-                match crate::gpu::bake::bake(gpu, &parametric) {
-                    Ok(map) => Ok(Ran::on(RanOn::Gpu, map)),
-                    Err(Error::DeviceLimit { reason, .. }) => {
-                        self.notice(&format!("{reason}; the map is baked on the CPU path"));
-                        cpu()
-                    }
-                    Err(error) => Err(error),
+            (Some(parametric), Some(gpu)) => match crate::gpu::bake::bake(gpu, &parametric) {
+                Ok(map) => Ok(Ran::on(RanOn::Gpu, map)),
+                Err(Error::DeviceLimit { reason, .. }) => {
+                    self.notice(&format!("{reason}; the map is baked on the CPU path"));
+                    cpu()
                 }
-            }
+                Err(error) => Err(error),
+            },
             _ => cpu(),
         }
     }

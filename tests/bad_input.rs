@@ -62,10 +62,10 @@ const POSE: &[&str] = &[
     "out.json",
 ];
 
-#[rustfmt::skip]
 /// `visphere lens import in.yaml -o out.toml`.
 const IMPORT: &[&str] = &["lens", "import", "in.yaml", "-o", "out.toml"];
 
+#[rustfmt::skip]
 const CASES: &[Case] = &[
     Case { input: "lens", fault: "missing", files: &[], args: BAKE, code: 1, says: "in.toml: No such file" },
     Case { input: "lens", fault: "empty", files: &[("in.toml", "")], args: BAKE, code: 1, says: "field `k`: missing" },

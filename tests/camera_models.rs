@@ -83,7 +83,9 @@ fn projections_match_opencv_to_a_micro_pixel() {
                 .unwrap_or_else(|| panic!("{}: {ray} has no pixel", case.name));
             worst = worst.max((got - DVec2::from_array(*expected)).length());
             // And back: OpenCV's pixel unprojects to the ray.
-            let back = lens.pixel_to_direction(DVec2::from_array(*expected)).unwrap();
+            let back = lens
+                .pixel_to_direction(DVec2::from_array(*expected))
+                .unwrap();
             assert!(
                 common::angle_between(back, ray) < 1e-9,
                 "{}: {ray} back {back}",
@@ -122,7 +124,10 @@ fn pixel_ray_pixel_round_trips_to_a_nano_pixel_over_every_domain() {
                 let Some(ray) = lens.pixel_to_direction(pixel) else {
                     continue;
                 };
-                assert!(ray.is_finite() && (ray.length() - 1.0).abs() < 1e-12, "{name}: {ray}");
+                assert!(
+                    ray.is_finite() && (ray.length() - 1.0).abs() < 1e-12,
+                    "{name}: {ray}"
+                );
                 let back = lens
                     .direction_to_pixel(ray)
                     .unwrap_or_else(|| panic!("{name}: the ray {ray} of {pixel} has no pixel"));
@@ -158,7 +163,11 @@ fn rays_beyond_ninety_degrees_round_trip_where_the_model_reaches() {
             reached += usize::from(ray.z < -0.05);
         }
         let opencv_pinhole = name.starts_with("opencv");
-        assert_eq!(opencv_pinhole, reached == 0, "{name}: {reached} rays beyond 93°");
+        assert_eq!(
+            opencv_pinhole,
+            reached == 0,
+            "{name}: {reached} rays beyond 93°"
+        );
     }
 }
 
@@ -191,19 +200,61 @@ fn the_exact_bridges_between_models_hold() {
     };
     let cases = [
         // KB4 with zero coefficients is the equidistant universal lens.
-        ("kb4 0 = universal k 0", lens(&format!("model = \"kb4\"\n{size}fx = 300.0\ndistortion = [0.0, 0.0, 0.0, 0.0]\n")), universal(0.0, 300.0)),
+        (
+            "kb4 0 = universal k 0",
+            lens(&format!(
+                "model = \"kb4\"\n{size}fx = 300.0\ndistortion = [0.0, 0.0, 0.0, 0.0]\n"
+            )),
+            universal(0.0, 300.0),
+        ),
         // UCM alpha = 0 is the pinhole.
-        ("ucm 0 = universal k 1", lens(&format!("model = \"ucm\"\n{size}fx = 300.0\nalpha = 0.0\n")), universal(1.0, 300.0)),
+        (
+            "ucm 0 = universal k 1",
+            lens(&format!("model = \"ucm\"\n{size}fx = 300.0\nalpha = 0.0\n")),
+            universal(1.0, 300.0),
+        ),
         // Mei xi = 1 without distortion is stereographic with f = gamma / 2.
-        ("mei xi 1 = universal k 0.5", lens(&format!("model = \"mei\"\n{size}fx = 600.0\nxi = 1.0\ndistortion = [0.0, 0.0, 0.0, 0.0]\n")), universal(0.5, 300.0)),
+        (
+            "mei xi 1 = universal k 0.5",
+            lens(&format!(
+                "model = \"mei\"\n{size}fx = 600.0\nxi = 1.0\ndistortion = [0.0, 0.0, 0.0, 0.0]\n"
+            )),
+            universal(0.5, 300.0),
+        ),
         // OpenCV with zero coefficients is the pinhole.
-        ("opencv 0 = universal k 1", lens(&format!("model = \"opencv\"\n{size}fx = 300.0\ndistortion = [0.0, 0.0, 0.0, 0.0, 0.0]\n")), universal(1.0, 300.0)),
+        (
+            "opencv 0 = universal k 1",
+            lens(&format!(
+                "model = \"opencv\"\n{size}fx = 300.0\ndistortion = [0.0, 0.0, 0.0, 0.0, 0.0]\n"
+            )),
+            universal(1.0, 300.0),
+        ),
         // Double sphere xi = 0 is the UCM with the same alpha.
-        ("ds xi 0 = ucm", lens(&format!("model = \"double-sphere\"\n{size}fx = 300.0\nxi = 0.0\nalpha = 0.6\n")), lens(&format!("model = \"ucm\"\n{size}fx = 300.0\nalpha = 0.6\n"))),
+        (
+            "ds xi 0 = ucm",
+            lens(&format!(
+                "model = \"double-sphere\"\n{size}fx = 300.0\nxi = 0.0\nalpha = 0.6\n"
+            )),
+            lens(&format!("model = \"ucm\"\n{size}fx = 300.0\nalpha = 0.6\n")),
+        ),
         // EUCM beta = 1 is the UCM.
-        ("eucm beta 1 = ucm", lens(&format!("model = \"eucm\"\n{size}fx = 300.0\nalpha = 0.45\nbeta = 1.0\n")), lens(&format!("model = \"ucm\"\n{size}fx = 300.0\nalpha = 0.45\n"))),
+        (
+            "eucm beta 1 = ucm",
+            lens(&format!(
+                "model = \"eucm\"\n{size}fx = 300.0\nalpha = 0.45\nbeta = 1.0\n"
+            )),
+            lens(&format!(
+                "model = \"ucm\"\n{size}fx = 300.0\nalpha = 0.45\n"
+            )),
+        ),
         // UCM alpha is Mei xi = alpha/(1 - alpha), f_mei = f/(1 - alpha).
-        ("ucm = mei", lens(&format!("model = \"ucm\"\n{size}fx = 300.0\nalpha = 0.6\n")), lens(&format!("model = \"mei\"\n{size}fx = 750.0\nxi = 1.5\ndistortion = [0.0, 0.0, 0.0, 0.0]\n"))),
+        (
+            "ucm = mei",
+            lens(&format!("model = \"ucm\"\n{size}fx = 300.0\nalpha = 0.6\n")),
+            lens(&format!(
+                "model = \"mei\"\n{size}fx = 750.0\nxi = 1.5\ndistortion = [0.0, 0.0, 0.0, 0.0]\n"
+            )),
+        ),
     ];
     for (name, a, b) in cases {
         let worst = max_pixel_difference(&a, &b);
@@ -225,17 +276,36 @@ fn domains_end_cleanly_never_nan_never_wrapped() {
     let CameraModel::Kb4(kb4) = calibrated.model else {
         panic!("kb4");
     };
-    assert!(kb4.theta_max < 0.6 * PI && kb4.theta_max > 0.5 * PI, "{}", kb4.theta_max);
+    assert!(
+        kb4.theta_max < 0.6 * PI && kb4.theta_max > 0.5 * PI,
+        "{}",
+        kb4.theta_max
+    );
     let edge = kb4.distorted_angle(kb4.theta_max);
     assert!(kb4.slope(kb4.theta_max) >= 0.0 && kb4.slope(kb4.theta_max + 1e-6) <= 0.0);
     let centre = DVec2::new(499.5, 499.5);
-    assert!(folding.pixel_to_direction(centre + DVec2::new(300.0 * edge * 0.999, 0.0)).is_some());
-    assert!(folding.pixel_to_direction(centre + DVec2::new(300.0 * edge * 1.001, 0.0)).is_none());
-    let beyond = DVec3::new((kb4.theta_max + 0.01).sin(), 0.0, (kb4.theta_max + 0.01).cos());
+    assert!(
+        folding
+            .pixel_to_direction(centre + DVec2::new(300.0 * edge * 0.999, 0.0))
+            .is_some()
+    );
+    assert!(
+        folding
+            .pixel_to_direction(centre + DVec2::new(300.0 * edge * 1.001, 0.0))
+            .is_none()
+    );
+    let beyond = DVec3::new(
+        (kb4.theta_max + 0.01).sin(),
+        0.0,
+        (kb4.theta_max + 0.01).cos(),
+    );
     assert!(folding.direction_to_pixel(beyond).is_none());
     // Every model on every ray and far pixel: None or finite.
     let mut rng = StdRng::seed_from_u64(5);
-    for (name, lens) in every_model().into_iter().chain([("folding", folding.clone())]) {
+    for (name, lens) in every_model()
+        .into_iter()
+        .chain([("folding", folding.clone())])
+    {
         for _ in 0..5000 {
             let ray = common::random_unit(&mut rng);
             if let Some(p) = lens.direction_to_pixel(ray) {
@@ -246,37 +316,107 @@ fn domains_end_cleanly_never_nan_never_wrapped() {
                 assert!(d.is_finite(), "{name}");
             }
         }
-        for hostile in [DVec3::ZERO, DVec3::NEG_Z, DVec3::splat(f64::NAN), DVec3::new(f64::INFINITY, 0.0, 1.0)] {
+        for hostile in [
+            DVec3::ZERO,
+            DVec3::NEG_Z,
+            DVec3::splat(f64::NAN),
+            DVec3::new(f64::INFINITY, 0.0, 1.0),
+        ] {
             if let Some(p) = lens.direction_to_pixel(hostile) {
                 assert!(p.is_finite(), "{name}: {hostile} -> {p}");
             }
         }
-        assert!(lens.pixel_to_direction(DVec2::splat(f64::NAN)).is_none(), "{name}");
+        assert!(
+            lens.pixel_to_direction(DVec2::splat(f64::NAN)).is_none(),
+            "{name}"
+        );
     }
     // The pinhole sees nothing behind it.
     let pinhole = &every_model()[2].1;
-    assert!(pinhole.direction_to_pixel(DVec3::new(0.1, 0.0, -1.0)).is_none());
+    assert!(
+        pinhole
+            .direction_to_pixel(DVec3::new(0.1, 0.0, -1.0))
+            .is_none()
+    );
 }
 
 #[test]
 fn lens_files_name_the_field_at_fault() {
     let base = "width = 640\nheight = 480\nfx = 300.0\n";
     let cases = [
-        (format!("model = \"kb4\"\n{base}distortion = [0.1, 0.2]\n"), "distortion", "2 coefficients"),
-        (format!("model = \"opencv\"\n{base}distortion = [0.1, 0.2, 0.0]\n"), "distortion", "4 or 5 or 8 or 12 or 14"),
-        (format!("model = \"opencv\"\n{base}distortion = [0.1, 0.2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.01, 0.0]\n"), "distortion", "tilted-sensor"),
+        (
+            format!("model = \"kb4\"\n{base}distortion = [0.1, 0.2]\n"),
+            "distortion",
+            "2 coefficients",
+        ),
+        (
+            format!("model = \"opencv\"\n{base}distortion = [0.1, 0.2, 0.0]\n"),
+            "distortion",
+            "4 or 5 or 8 or 12 or 14",
+        ),
+        (
+            format!(
+                "model = \"opencv\"\n{base}distortion = [0.1, 0.2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.01, 0.0]\n"
+            ),
+            "distortion",
+            "tilted-sensor",
+        ),
         (format!("model = \"kb4\"\n{base}"), "distortion", "missing"),
-        (format!("model = \"mei\"\n{base}distortion = [0.0, 0.0, 0.0, 0.0]\n"), "xi", "missing"),
-        (format!("model = \"ucm\"\n{base}alpha = 1.5\n"), "alpha", "outside"),
-        (format!("model = \"double-sphere\"\n{base}xi = 2.0\nalpha = 0.5\n"), "xi", "outside"),
-        (format!("model = \"eucm\"\n{base}alpha = 0.5\nbeta = -1.0\n"), "beta", "not positive"),
+        (
+            format!("model = \"mei\"\n{base}distortion = [0.0, 0.0, 0.0, 0.0]\n"),
+            "xi",
+            "missing",
+        ),
+        (
+            format!("model = \"ucm\"\n{base}alpha = 1.5\n"),
+            "alpha",
+            "outside",
+        ),
+        (
+            format!("model = \"double-sphere\"\n{base}xi = 2.0\nalpha = 0.5\n"),
+            "xi",
+            "outside",
+        ),
+        (
+            format!("model = \"eucm\"\n{base}alpha = 0.5\nbeta = -1.0\n"),
+            "beta",
+            "not positive",
+        ),
         (format!("model = \"fov\"\n{base}w = 4.0\n"), "w", "outside"),
-        (format!("model = \"fov\"\n{base}w = 1.0\nalpha = 0.5\n"), "alpha", "does not apply"),
-        (format!("model = \"kb4\"\n{base}k = 0.5\ndistortion = [0.0, 0.0, 0.0, 0.0]\n"), "k", "does not apply"),
-        (format!("model = \"kb4\"\nwidth = 640\nheight = 480\ndistortion = [0.0, 0.0, 0.0, 0.0]\n"), "fx", "missing"),
-        (format!("model = \"kb4\"\n{base}fy = -3.0\ndistortion = [0.0, 0.0, 0.0, 0.0]\n"), "fy", "positive"),
-        (format!("model = \"kb4\"\nwidth = 0\nheight = 480\nfx = 300.0\ndistortion = [0.0, 0.0, 0.0, 0.0]\n"), "width", "at least 1"),
-        (format!("model = \"pinhole\"\n{base}"), "model", "unknown model"),
+        (
+            format!("model = \"fov\"\n{base}w = 1.0\nalpha = 0.5\n"),
+            "alpha",
+            "does not apply",
+        ),
+        (
+            format!("model = \"kb4\"\n{base}k = 0.5\ndistortion = [0.0, 0.0, 0.0, 0.0]\n"),
+            "k",
+            "does not apply",
+        ),
+        (
+            format!(
+                "model = \"kb4\"\nwidth = 640\nheight = 480\ndistortion = [0.0, 0.0, 0.0, 0.0]\n"
+            ),
+            "fx",
+            "missing",
+        ),
+        (
+            format!("model = \"kb4\"\n{base}fy = -3.0\ndistortion = [0.0, 0.0, 0.0, 0.0]\n"),
+            "fy",
+            "positive",
+        ),
+        (
+            format!(
+                "model = \"kb4\"\nwidth = 0\nheight = 480\nfx = 300.0\ndistortion = [0.0, 0.0, 0.0, 0.0]\n"
+            ),
+            "width",
+            "at least 1",
+        ),
+        (
+            format!("model = \"pinhole\"\n{base}"),
+            "model",
+            "unknown model",
+        ),
     ];
     for (text, field, words) in cases {
         let message = lens_from_toml(&text).unwrap_err().to_string();
@@ -292,7 +432,14 @@ fn a_written_calibrated_lens_reads_back_exactly() {
     for (name, lens) in every_model() {
         let file = LensFile::of_lens(&lens).unwrap();
         let text = file.to_toml(name).unwrap();
-        let back = lens_from_toml(&text.lines().filter(|l| !l.starts_with('#')).collect::<Vec<_>>().join("\n")).unwrap();
+        let back = lens_from_toml(
+            &text
+                .lines()
+                .filter(|l| !l.starts_with('#'))
+                .collect::<Vec<_>>()
+                .join("\n"),
+        )
+        .unwrap();
         assert_eq!(format!("{lens:?}"), format!("{back:?}"), "{name}\n{text}");
     }
 }
@@ -310,22 +457,34 @@ fn scaling_keeps_every_ray_on_the_same_place_in_the_picture() {
         let mut rng = StdRng::seed_from_u64(9);
         for _ in 0..500 {
             let ray = common::random_unit(&mut rng);
-            if let (Some(p), Some(q)) = (calibrated.direction_to_pixel(ray), half.direction_to_pixel(ray)) {
+            if let (Some(p), Some(q)) = (
+                calibrated.direction_to_pixel(ray),
+                half.direction_to_pixel(ray),
+            ) {
                 // Pixel centres: p' = s (p + 1/2) - 1/2.
                 let expected = (p + DVec2::splat(0.5)) * scale - DVec2::splat(0.5);
                 assert!((q - expected).length() < 1e-9, "{name}: {q} vs {expected}");
             }
         }
-        assert!(calibrated.scaled(calibrated.width(), calibrated.height() / 3).is_err(), "{name}");
+        assert!(
+            calibrated
+                .scaled(calibrated.width(), calibrated.height() / 3)
+                .is_err(),
+            "{name}"
+        );
     }
 }
 
 #[test]
 fn the_universal_model_with_square_pixels_stays_the_papers_lens() {
-    let square = lens("model = \"universal\"\nk = 0.3\nwidth = 640\nheight = 480\nfx = 300.0\nfy = 300.0\n");
+    let square =
+        lens("model = \"universal\"\nk = 0.3\nwidth = 640\nheight = 480\nfx = 300.0\nfy = 300.0\n");
     assert!(matches!(square, Lens::Universal(_)));
-    let paper = Lens::Universal(UniversalLens::from_fov(0.3, 180.0, FovAxis::Horizontal, 640, 480).unwrap());
-    let anamorphic = lens("model = \"universal\"\nk = 0.3\nwidth = 640\nheight = 480\nfx = 300.0\nfy = 240.0\n");
+    let paper = Lens::Universal(
+        UniversalLens::from_fov(0.3, 180.0, FovAxis::Horizontal, 640, 480).unwrap(),
+    );
+    let anamorphic =
+        lens("model = \"universal\"\nk = 0.3\nwidth = 640\nheight = 480\nfx = 300.0\nfy = 240.0\n");
     assert!(matches!(anamorphic, Lens::Calibrated(_)));
     // fy stretches only y: a ray in the horizontal plane lands where the square lens puts it.
     let square_f = lens("model = \"universal\"\nk = 0.3\nwidth = 640\nheight = 480\nfx = 300.0\n");
@@ -374,13 +533,26 @@ fn ucm_eucm_double_sphere_and_fov_match_basalts_formulas() {
         let (mut worst, mut valid) = (0.0f64, 0);
         for ((ray, expected), basalt_valid) in case.rays.iter().zip(&case.pixels).zip(&case.valid) {
             let got = lens.direction_to_pixel(DVec3::from_array(*ray));
-            assert_eq!(got.is_some(), *basalt_valid, "{}: validity of {ray:?}", case.name);
+            assert_eq!(
+                got.is_some(),
+                *basalt_valid,
+                "{}: validity of {ray:?}",
+                case.name
+            );
             if let Some(got) = got {
                 worst = worst.max((got - DVec2::from_array(*expected)).length());
                 valid += 1;
             }
         }
-        eprintln!("{} vs basalt-headers: worst {worst:.2e} px over {valid} valid rays of {}", case.name, case.rays.len());
-        assert!(valid > 200 && worst < OPENCV_TOLERANCE_PX, "{}: {worst}", case.name);
+        eprintln!(
+            "{} vs basalt-headers: worst {worst:.2e} px over {valid} valid rays of {}",
+            case.name,
+            case.rays.len()
+        );
+        assert!(
+            valid > 200 && worst < OPENCV_TOLERANCE_PX,
+            "{}: {worst}",
+            case.name
+        );
     }
 }

@@ -647,10 +647,17 @@ fn lens_map_matches_cpu_for_every_calibrated_model() {
     let Some(gpu) = common::gpu() else { return };
     let mut rng = rand::rngs::StdRng::seed_from_u64(15);
     for (name, any) in common::every_calibrated_model() {
-        let Lens::Calibrated(lens) = any else { unreachable!() };
+        let Lens::Calibrated(lens) = any else {
+            unreachable!()
+        };
         let (w, h) = (f64::from(lens.width()), f64::from(lens.height()));
         let pixels: Vec<DVec2> = (0..6000)
-            .map(|_| DVec2::new(rng.random_range(-0.5..w - 0.5), rng.random_range(-0.5..h - 0.5)))
+            .map(|_| {
+                DVec2::new(
+                    rng.random_range(-0.5..w - 0.5),
+                    rng.random_range(-0.5..h - 0.5),
+                )
+            })
             .collect();
         let cpu = visphere::cpu::lens_map::unproject(&any, &pixels);
         let on_gpu = visphere::gpu::lens_map::unproject(gpu, &lens, &pixels).unwrap();
@@ -688,9 +695,18 @@ fn lens_map_matches_cpu_for_every_calibrated_model() {
         eprintln!(
             "lens_map {name}: worst {worst_angle:.2e} rad ({worst_back_px:.2e} px back), {worst_px:.2e} px, {mismatched} edge mismatches of 18000"
         );
-        assert!(worst_angle < CALIBRATED_ANGLE_TOLERANCE_RAD, "{name}: {worst_angle}");
-        assert!(worst_back_px < CALIBRATED_PIXEL_TOLERANCE_PX, "{name}: {worst_back_px}");
-        assert!(worst_px < CALIBRATED_PIXEL_TOLERANCE_PX, "{name}: {worst_px}");
+        assert!(
+            worst_angle < CALIBRATED_ANGLE_TOLERANCE_RAD,
+            "{name}: {worst_angle}"
+        );
+        assert!(
+            worst_back_px < CALIBRATED_PIXEL_TOLERANCE_PX,
+            "{name}: {worst_back_px}"
+        );
+        assert!(
+            worst_px < CALIBRATED_PIXEL_TOLERANCE_PX,
+            "{name}: {worst_px}"
+        );
         assert!(mismatched < 36, "{name}: {mismatched}");
     }
 }
@@ -707,7 +723,9 @@ fn calibrated_models_run_in_every_kernel() {
     let rectilinear = UniversalLens::from_fov(1.0, 100.0, FovAxis::Horizontal, 320, 240).unwrap();
     let mut rng = rand::rngs::StdRng::seed_from_u64(31);
     for (name, any) in &models {
-        let Lens::Calibrated(lens) = any else { unreachable!() };
+        let Lens::Calibrated(lens) = any else {
+            unreachable!()
+        };
         // Bake, at a quarter of the size (the same model on smaller pictures).
         let (small, _) = lens.scaled(lens.width() / 4, lens.height() / 4).unwrap();
         let small_any = Lens::Calibrated(small);
@@ -718,7 +736,10 @@ fn calibrated_models_run_in_every_kernel() {
             if (c.w > 0.5) != (g.w > 0.5) {
                 bake_mismatch += 1;
             } else if c.w > 0.5 {
-                worst_bake = worst_bake.max(common::angle_between(c.truncate().as_dvec3(), g.truncate().as_dvec3()));
+                worst_bake = worst_bake.max(common::angle_between(
+                    c.truncate().as_dvec3(),
+                    g.truncate().as_dvec3(),
+                ));
             }
         }
         // The map of the lens into a turned pinhole view, and the lens itself as a view of it.
@@ -726,7 +747,9 @@ fn calibrated_models_run_in_every_kernel() {
         let cpu_reproject = visphere::cpu::reproject::reproject_map(any, &view);
         let gpu_reproject = visphere::gpu::reproject::reproject_map(gpu, lens, &view).unwrap();
         let redistort = View::from_yaw_pitch_roll(Projection::Calibrated(small), 0.0, 0.0, 0.0);
-        let pinhole = Lens::Universal(UniversalLens::from_fov(1.0, 150.0, FovAxis::Horizontal, 640, 480).unwrap());
+        let pinhole = Lens::Universal(
+            UniversalLens::from_fov(1.0, 150.0, FovAxis::Horizontal, 640, 480).unwrap(),
+        );
         let cpu_redistort = visphere::cpu::reproject::reproject_map(&pinhole, &redistort);
         let gpu_redistort = visphere::gpu::reproject::reproject_map(
             gpu,
@@ -735,12 +758,16 @@ fn calibrated_models_run_in_every_kernel() {
         )
         .unwrap();
         let (mut worst_reproject, mut reproject_mismatch) = (0.0f32, 0);
-        for (cpu_map, gpu_map) in [(&cpu_reproject, &gpu_reproject), (&cpu_redistort, &gpu_redistort)] {
+        for (cpu_map, gpu_map) in [
+            (&cpu_reproject, &gpu_reproject),
+            (&cpu_redistort, &gpu_redistort),
+        ] {
             for i in 0..cpu_map.coords.len() {
                 match (cpu_map.is_valid(i), gpu_map.is_valid(i)) {
                     (true, true) => {
                         let (a, b) = (cpu_map.coords[i], gpu_map.coords[i]);
-                        worst_reproject = worst_reproject.max((a[0] - b[0]).abs().max((a[1] - b[1]).abs()));
+                        worst_reproject =
+                            worst_reproject.max((a[0] - b[0]).abs().max((a[1] - b[1]).abs()));
                     }
                     (false, false) => {}
                     _ => reproject_mismatch += 1,
@@ -748,13 +775,17 @@ fn calibrated_models_run_in_every_kernel() {
             }
         }
         // Pose of noise-free markers through the lens.
-        let size = MarkerSize { width: 0.1, height: 0.1 };
+        let size = MarkerSize {
+            width: 0.1,
+            height: 0.1,
+        };
         let max_theta = if name.starts_with("opencv") { 0.5 } else { 1.2 };
         let markers: Vec<_> = (0..64)
             .map(|_| common::random_marker(&mut rng, any, size, max_theta))
             .collect();
         let quads: Vec<[DVec2; 4]> = markers.iter().map(|m| m.corners).collect();
-        let gpu_poses = visphere::gpu::pose::pose(gpu, lens, &quads, size, PoseMethod::Refined).unwrap();
+        let gpu_poses =
+            visphere::gpu::pose::pose(gpu, lens, &quads, size, PoseMethod::Refined).unwrap();
         let mut worst_rotation = 0.0f64;
         for (marker, result) in markers.iter().zip(&gpu_poses) {
             let solved = result.as_ref().unwrap_or_else(|e| panic!("{name}: {e}"));
@@ -764,9 +795,18 @@ fn calibrated_models_run_in_every_kernel() {
             "{name}: bake {worst_bake:.2e} rad ({bake_mismatch} edge), reproject {worst_reproject:.2e} px ({reproject_mismatch} edge), pose {worst_rotation:.2e} deg"
         );
         assert!(worst_bake < CALIBRATED_ANGLE_TOLERANCE_RAD, "{name}");
-        assert!(bake_mismatch * 500 < cpu_map.texels.len(), "{name}: {bake_mismatch}");
+        assert!(
+            bake_mismatch * 500 < cpu_map.texels.len(),
+            "{name}: {bake_mismatch}"
+        );
         assert!(worst_reproject < 2e-2, "{name}: {worst_reproject}");
-        assert!(reproject_mismatch * 500 < cpu_reproject.coords.len() + cpu_redistort.coords.len(), "{name}");
-        assert!(worst_rotation < POSE_ROTATION_TOLERANCE_DEG, "{name}: {worst_rotation}");
+        assert!(
+            reproject_mismatch * 500 < cpu_reproject.coords.len() + cpu_redistort.coords.len(),
+            "{name}"
+        );
+        assert!(
+            worst_rotation < POSE_ROTATION_TOLERANCE_DEG,
+            "{name}: {worst_rotation}"
+        );
     }
 }

@@ -420,14 +420,37 @@ fn the_fast_cpu_map_is_within_its_tolerance_of_the_spec_for_every_model() {
     use visphere::lens::{FovAxis, Lens, UniversalLens};
     use visphere::view::{Projection, View};
     let pinhole = UniversalLens::from_fov(1.0, 100.0, FovAxis::Horizontal, 640, 360).unwrap();
-    let wide_pinhole = Lens::Universal(UniversalLens::from_fov(1.0, 150.0, FovAxis::Horizontal, 800, 600).unwrap());
+    let wide_pinhole = Lens::Universal(
+        UniversalLens::from_fov(1.0, 150.0, FovAxis::Horizontal, 800, 600).unwrap(),
+    );
     for (name, lens) in common::every_calibrated_model() {
-        let Lens::Calibrated(calibrated) = lens else { unreachable!() };
-        let (small, _) = calibrated.scaled(calibrated.width() / 2, calibrated.height() / 2).unwrap();
+        let Lens::Calibrated(calibrated) = lens else {
+            unreachable!()
+        };
+        let (small, _) = calibrated
+            .scaled(calibrated.width() / 2, calibrated.height() / 2)
+            .unwrap();
         let cases = [
-            (Lens::Calibrated(small), View::from_yaw_pitch_roll(Projection::Universal(pinhole), 25.0, -10.0, 3.0)),
-            (Lens::Calibrated(small), View::from_yaw_pitch_roll(Projection::Equirectangular { width: 720, height: 360 }, 0.0, 0.0, 0.0)),
-            (wide_pinhole.clone(), View::from_yaw_pitch_roll(Projection::Calibrated(small), 0.0, 0.0, 0.0)),
+            (
+                Lens::Calibrated(small),
+                View::from_yaw_pitch_roll(Projection::Universal(pinhole), 25.0, -10.0, 3.0),
+            ),
+            (
+                Lens::Calibrated(small),
+                View::from_yaw_pitch_roll(
+                    Projection::Equirectangular {
+                        width: 720,
+                        height: 360,
+                    },
+                    0.0,
+                    0.0,
+                    0.0,
+                ),
+            ),
+            (
+                wide_pinhole.clone(),
+                View::from_yaw_pitch_roll(Projection::Calibrated(small), 0.0, 0.0, 0.0),
+            ),
         ];
         for (lens, view) in cases {
             let spec = visphere::cpu::reproject::reproject_map(&lens, &view);
@@ -440,24 +463,46 @@ fn the_fast_cpu_map_is_within_its_tolerance_of_the_spec_for_every_model() {
                         let (a, b) = (spec.coords[i], fast.coords[i]);
                         let d = f64::from((a[0] - b[0]).abs().max((a[1] - b[1]).abs()));
                         if d > worst && d > 2e-3 {
-                            eprintln!("  at output {} ({}, {}): spec {a:?} fast {b:?}", i, i % view.width() as usize, i / view.width() as usize);
+                            eprintln!(
+                                "  at output {} ({}, {}): spec {a:?} fast {b:?}",
+                                i,
+                                i % view.width() as usize,
+                                i / view.width() as usize
+                            );
                         }
                         worst = worst.max(d);
                         valid += 1;
                     }
                     (false, false) => {}
                     (true, false) | (false, true) => {
-                        let p = if spec.is_valid(i) { spec.coords[i] } else { fast.coords[i] };
+                        let p = if spec.is_valid(i) {
+                            spec.coords[i]
+                        } else {
+                            fast.coords[i]
+                        };
                         let (x, y) = (f64::from(p[0]), f64::from(p[1]));
-                        let edge = (x + 0.5).min(w - 0.5 - x).min(y + 0.5).min(h - 0.5 - y).abs();
-                        assert!(edge < 0.01, "{name}: validity differs {edge} px from the edge");
+                        let edge = (x + 0.5)
+                            .min(w - 0.5 - x)
+                            .min(y + 0.5)
+                            .min(h - 0.5 - y)
+                            .abs();
+                        assert!(
+                            edge < 0.01,
+                            "{name}: validity differs {edge} px from the edge"
+                        );
                         mismatched += 1;
                     }
                 }
             }
-            eprintln!("{name} {:?}: worst {worst:.2e} px over {valid}, {mismatched} at the edge", view.projection.clone());
+            eprintln!(
+                "{name} {:?}: worst {worst:.2e} px over {valid}, {mismatched} at the edge",
+                view.projection.clone()
+            );
             assert!(valid > 10_000, "{name}");
-            assert!(worst <= INTERPOLATION_TOLERANCE_PX + 1e-3, "{name}: {worst}");
+            assert!(
+                worst <= INTERPOLATION_TOLERANCE_PX + 1e-3,
+                "{name}: {worst}"
+            );
         }
     }
 }

@@ -180,9 +180,15 @@ fn exported_wgsl_and_spirv_compute_what_the_model_computes() {
         height: 480,
     };
     let lenses = [
-        UniversalLens::from_fov(0.0, 200.0, FovAxis::Horizontal, 640, 480).unwrap().into(),
-        UniversalLens::from_fov(-0.5, 230.0, FovAxis::Diagonal, 500, 500).unwrap().into(),
-        UniversalLens::from_fov(1.0, 100.0, FovAxis::Horizontal, 320, 200).unwrap().into(),
+        UniversalLens::from_fov(0.0, 200.0, FovAxis::Horizontal, 640, 480)
+            .unwrap()
+            .into(),
+        UniversalLens::from_fov(-0.5, 230.0, FovAxis::Diagonal, 500, 500)
+            .unwrap()
+            .into(),
+        UniversalLens::from_fov(1.0, 100.0, FovAxis::Horizontal, 320, 200)
+            .unwrap()
+            .into(),
         CalibratedLens::new(
             CameraModel::Kb4(Kb4::new([0.03, -0.01, 0.002, -0.0002]).unwrap()),
             intrinsics,
@@ -190,7 +196,11 @@ fn exported_wgsl_and_spirv_compute_what_the_model_computes() {
         .unwrap(),
         CalibratedLens::new(
             CameraModel::DoubleSphere(DoubleSphere::new(-0.2, 0.58).unwrap()),
-            Intrinsics { fx: 160.0, fy: 160.0, ..intrinsics },
+            Intrinsics {
+                fx: 160.0,
+                fy: 160.0,
+                ..intrinsics
+            },
         )
         .unwrap(),
     ];
@@ -236,8 +246,9 @@ fn exported_wgsl_and_spirv_compute_what_the_model_computes() {
 
 #[test]
 fn glsl_compiles_back_and_runs_and_hlsl_msl_hold_the_functions() {
-    let lens: CalibratedLens =
-        UniversalLens::from_fov(0.25, 250.0, FovAxis::Horizontal, 800, 600).unwrap().into();
+    let lens: CalibratedLens = UniversalLens::from_fov(0.25, 250.0, FovAxis::Horizontal, 800, 600)
+        .unwrap()
+        .into();
     let model = "universal";
     for baked in [None, Some(&lens)] {
         let ExportedShader::Text(glsl) =
@@ -268,15 +279,11 @@ fn glsl_compiles_back_and_runs_and_hlsl_msl_hold_the_functions() {
             );
         }
         for language in [ShaderLanguage::Hlsl, ShaderLanguage::Msl] {
-            let ExportedShader::Text(text) =
-                export_lens_shader(model, baked, language).unwrap()
+            let ExportedShader::Text(text) = export_lens_shader(model, baked, language).unwrap()
             else {
                 panic!("{language:?} is text");
             };
-            for name in [
-                "lens_pixel_to_direction",
-                "lens_direction_to_pixel",
-            ] {
+            for name in ["lens_pixel_to_direction", "lens_direction_to_pixel"] {
                 assert!(text.contains(name), "{language:?} lacks {name}");
             }
             if baked.is_some() {
@@ -334,8 +341,9 @@ fn have_tool(tool: &str) -> bool {
 #[test]
 fn khronos_validators_accept_the_exports() {
     let dir = tempfile::tempdir().unwrap();
-    let lens: CalibratedLens =
-        UniversalLens::from_fov(-0.25, 240.0, FovAxis::Horizontal, 640, 480).unwrap().into();
+    let lens: CalibratedLens = UniversalLens::from_fov(-0.25, 240.0, FovAxis::Horizontal, 640, 480)
+        .unwrap()
+        .into();
     let model = "universal";
     for (name, baked) in [("uniform", None), ("baked", Some(&lens))] {
         if have_tool("spirv-val") {

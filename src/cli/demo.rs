@@ -104,8 +104,9 @@ pub(crate) fn run(args: &DemoArgs, engine: &Engine) -> anyhow::Result<Exit> {
 
 /// A real camera's calibration, built in: Gyroflow's public profile of a GoPro HERO8 Black, Wide,
 /// 2.7K 4:3 (CC0; tests/fixtures/calibrations/LICENSES.md).
-const GOPRO_PROFILE: &str =
-    include_str!("../../tests/fixtures/calibrations/gyroflow/GoPro_HERO8_Black_Wide_2.7k_4by3.json");
+const GOPRO_PROFILE: &str = include_str!(
+    "../../tests/fixtures/calibrations/gyroflow/GoPro_HERO8_Black_Wide_2.7k_4by3.json"
+);
 
 /// A real lens: the GoPro profile imported at half size, its coverage, its vector map, the test
 /// room rendered through it and rectified, and the universal lens nearest to it.
@@ -118,15 +119,27 @@ fn demo_real_lens(dir: &Path, engine: &Engine) -> anyhow::Result<()> {
     use visphere::sampling::Filter;
     use visphere::view::{Projection, View};
 
-    println!("real lens: a GoPro HERO8 Black (Wide, 2.7K 4:3) from its Gyroflow profile, a KB4 lens:");
+    println!(
+        "real lens: a GoPro HERO8 Black (Wide, 2.7K 4:3) from its Gyroflow profile, a KB4 lens:"
+    );
     let profile = dir.join("gopro-hero8-wide.json");
     write_text(&profile, GOPRO_PROFILE, Overwrite::Allow)?;
-    report(&profile, "the Gyroflow lens profile (CC0), as users hold it");
+    report(
+        &profile,
+        "the Gyroflow lens profile (CC0), as users hold it",
+    );
     let calibration = read_calibration(&profile, None, None)?;
     let (file, camera) = lens_file_of(&profile, &calibration, None, Some((1352, 1014)))?;
     let lens_path = dir.join("gopro-hero8-wide.toml");
-    file.write(&lens_path, "visphere demo: imported from the Gyroflow profile at half size (1352x1014)", Overwrite::Allow)?;
-    report(&lens_path, "`visphere lens import ... --size 1352x1014` of it");
+    file.write(
+        &lens_path,
+        "visphere demo: imported from the Gyroflow profile at half size (1352x1014)",
+        Overwrite::Allow,
+    )?;
+    report(
+        &lens_path,
+        "`visphere lens import ... --size 1352x1014` of it",
+    );
     let lens = Lens::Calibrated(camera.lens);
     let info = lens_info(&lens);
     let angle = |v: Option<f64>| v.map_or("-".to_string(), |d| format!("{d:.1}"));
@@ -140,17 +153,34 @@ fn demo_real_lens(dir: &Path, engine: &Engine) -> anyhow::Result<()> {
     );
     let baked = engine.bake(&lens)?;
     let exr = dir.join("gopro-hero8-wide-map.exr");
-    write_vector_map(&exr, &baked.value, MapPrecision::F32, &lens.describe(), Overwrite::Allow)?;
-    report(&exr, &format!("its perspective vector map (baked on the {})", baked.on.device_name()));
+    write_vector_map(
+        &exr,
+        &baked.value,
+        MapPrecision::F32,
+        &lens.describe(),
+        Overwrite::Allow,
+    )?;
+    report(
+        &exr,
+        &format!(
+            "its perspective vector map (baked on the {})",
+            baked.on.device_name()
+        ),
+    );
     let camera_position = glam::DVec3::new(0.2, -0.1, 0.3);
     let through_lens = View {
         projection: Projection::Calibrated(camera.lens),
         rotation: View::yaw_pitch_roll(20.0, 0.0, 0.0),
     };
-    let picture = engine.render_scene(&through_lens, SceneKind::Room, camera_position, 2)?.value;
+    let picture = engine
+        .render_scene(&through_lens, SceneKind::Room, camera_position, 2)?
+        .value;
     let room = dir.join("room-gopro.png");
     save(&room, image::DynamicImage::from(picture.to_rgba()))?;
-    report(&room, "the test room through the GoPro's lens, 2x2 supersampled");
+    report(
+        &room,
+        "the test room through the GoPro's lens, 2x2 supersampled",
+    );
     let view_path = dir.join("view-gopro-rectilinear.toml");
     write_text(
         &view_path,
@@ -164,7 +194,14 @@ fov_deg = 100.0
     )?;
     let view = load_view(&view_path)?;
     let rectified = engine
-        .remapper(&lens, &view, RemapOptions { filter: Filter::Bicubic, ..RemapOptions::default() })?
+        .remapper(
+            &lens,
+            &view,
+            RemapOptions {
+                filter: Filter::Bicubic,
+                ..RemapOptions::default()
+            },
+        )?
         .remap(&Picture::Rgba8(picture))?
         .value;
     let Picture::Rgba8(rectified) = rectified else {
@@ -172,9 +209,17 @@ fov_deg = 100.0
     };
     let out = dir.join("room-gopro-rectified.png");
     save(&out, image::DynamicImage::from(rectified.to_rgba()))?;
-    report(&out, "rectified: straight lines straight again, 100 degrees across");
-    let direct_view = View { rotation: View::yaw_pitch_roll(20.0, 0.0, 0.0), ..view };
-    let direct = engine.render_scene(&direct_view, SceneKind::Room, camera_position, 2)?.value;
+    report(
+        &out,
+        "rectified: straight lines straight again, 100 degrees across",
+    );
+    let direct_view = View {
+        rotation: View::yaw_pitch_roll(20.0, 0.0, 0.0),
+        ..view
+    };
+    let direct = engine
+        .render_scene(&direct_view, SceneKind::Room, camera_position, 2)?
+        .value;
     println!(
         "  check: rectified against the rectilinear view rendered directly: {:.1} dB PSNR",
         psnr(&direct, &rectified)

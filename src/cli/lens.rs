@@ -102,14 +102,21 @@ fn run_import(args: &ImportArgs) -> anyhow::Result<Exit> {
     let overwrite = Overwrite::from_flag(args.overwrite);
     check_output(&args.output, &[&args.calibration], overwrite)?;
     let calibration = read_calibration(&args.calibration, args.model.as_deref(), args.size)?;
-    let (file, camera) = lens_file_of(&args.calibration, &calibration, args.camera.as_deref(), args.size)?;
+    let (file, camera) = lens_file_of(
+        &args.calibration,
+        &calibration,
+        args.camera.as_deref(),
+        args.size,
+    )?;
     let source = file.source.as_ref().map_or(String::new(), |s| {
         format!(
             "imported by visphere {} from {} ({}{}), calibrated at {}x{}, scale {}",
             env!("CARGO_PKG_VERSION"),
             s.file,
             s.format,
-            s.camera.as_ref().map_or(String::new(), |c| format!(", camera {c}")),
+            s.camera
+                .as_ref()
+                .map_or(String::new(), |c| format!(", camera {c}")),
             s.calibration_size[0],
             s.calibration_size[1],
             s.scale

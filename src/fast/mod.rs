@@ -11,6 +11,6 @@
 //! SIMD intrinsics behind run-time feature detection), each block with its `SAFETY` argument.
 
 pub mod remap;
-pub mod reproject;
 mod remap_rgba8;
+pub mod reproject;
 pub mod warp;

@@ -147,7 +147,10 @@ fn cubic_fill(
     // The weights of the cell's 16 offsets, once (every interpolated cell has side CELL).
     let weights: [[f64; 4]; CELL as usize] =
         std::array::from_fn(|i| catmull_rom(i as f64 / f64::from(CELL)));
-    let (picture_w, picture_h) = (f64::from(lens.width()) - 0.5, f64::from(lens.height()) - 0.5);
+    let (picture_w, picture_h) = (
+        f64::from(lens.width()) - 0.5,
+        f64::from(lens.height()) - 0.5,
+    );
     for j in 0..cell.height {
         let wv = weights[j as usize];
         // The column nodes interpolated down to this row once, then across per pixel.
@@ -205,13 +208,20 @@ fn fill(
     let interpolable = match corners {
         [Some(a), Some(b), Some(c), Some(d)] => {
             let estimate = move |u: f64, v: f64| {
-                a * ((1.0 - u) * (1.0 - v)) + b * (u * (1.0 - v)) + c * ((1.0 - u) * v) + d * (u * v)
+                a * ((1.0 - u) * (1.0 - v))
+                    + b * (u * (1.0 - v))
+                    + c * ((1.0 - u) * v)
+                    + d * (u * v)
             };
             let close = |u: f64, v: f64| {
-                source(x0 + u * s, y0 + v * s)
-                    .is_some_and(|exact| (exact - estimate(u, v)).length() <= INTERPOLATION_TOLERANCE_PX)
+                source(x0 + u * s, y0 + v * s).is_some_and(|exact| {
+                    (exact - estimate(u, v)).length() <= INTERPOLATION_TOLERANCE_PX
+                })
             };
-            TEST_POINTS.iter().all(|&(u, v)| close(u, v)).then_some(estimate)
+            TEST_POINTS
+                .iter()
+                .all(|&(u, v)| close(u, v))
+                .then_some(estimate)
         }
         _ => None,
     };

@@ -231,7 +231,11 @@ impl LensFile {
         match &lens.model {
             CameraModel::Universal { k } => file.k = Some(*k),
             CameraModel::OpenCv(d) => {
-                let used = d.coefficients.iter().rposition(|c| *c != 0.0).map_or(0, |i| i + 1);
+                let used = d
+                    .coefficients
+                    .iter()
+                    .rposition(|c| *c != 0.0)
+                    .map_or(0, |i| i + 1);
                 let count = [4, 5, 8, 12].into_iter().find(|n| *n >= used).unwrap_or(12);
                 file.distortion = Some(d.coefficients[..count].to_vec());
             }
@@ -293,7 +297,10 @@ impl LensFile {
             if present && !models.contains(&model) {
                 return Err(invalid(
                     field,
-                    format!("does not apply to a {model} lens (only to {})", models.join(", ")),
+                    format!(
+                        "does not apply to a {model} lens (only to {})",
+                        models.join(", ")
+                    ),
                 ));
             }
         }
@@ -348,7 +355,10 @@ impl LensFile {
             return Err(invalid("path", "only a vector-map lens has a path".into()));
         }
         if self.skew.is_some() {
-            return Err(invalid("skew", "applies with fx and fy (a calibrated form)".into()));
+            return Err(invalid(
+                "skew",
+                "applies with fx and fy (a calibrated form)".into(),
+            ));
         }
         let k = self.k.ok_or_else(|| invalid("k", "missing".into()))?;
         let width = self
@@ -413,10 +423,17 @@ impl LensFile {
             }
         }
         if model != "universal" && self.k.is_some() {
-            return Err(invalid("k", format!("does not apply to a {model} lens (the universal model's)")));
+            return Err(invalid(
+                "k",
+                format!("does not apply to a {model} lens (the universal model's)"),
+            ));
         }
-        let width = self.width.ok_or_else(|| invalid("width", "missing".into()))?;
-        let height = self.height.ok_or_else(|| invalid("height", "missing".into()))?;
+        let width = self
+            .width
+            .ok_or_else(|| invalid("width", "missing".into()))?;
+        let height = self
+            .height
+            .ok_or_else(|| invalid("height", "missing".into()))?;
         let fx = self.fx.ok_or_else(|| invalid("fx", "missing".into()))?;
         let intrinsics = Intrinsics {
             fx,
@@ -431,10 +448,9 @@ impl LensFile {
             value.ok_or_else(|| invalid(field, format!("missing (a {model} lens needs it)")))
         };
         let coefficients = |counts: &[usize]| -> Result<&[f64]> {
-            let given = self
-                .distortion
-                .as_deref()
-                .ok_or_else(|| invalid("distortion", format!("missing (a {model} lens needs it)")))?;
+            let given = self.distortion.as_deref().ok_or_else(|| {
+                invalid("distortion", format!("missing (a {model} lens needs it)"))
+            })?;
             if counts.contains(&given.len()) {
                 Ok(given)
             } else {
@@ -450,7 +466,9 @@ impl LensFile {
             }
         };
         let model = match model {
-            "universal" => CameraModel::Universal { k: need("k", self.k)? },
+            "universal" => CameraModel::Universal {
+                k: need("k", self.k)?,
+            },
             "opencv" => {
                 let given = coefficients(&[4, 5, 8, 12, 14])?;
                 if given.len() == 14 && (given[12] != 0.0 || given[13] != 0.0) {
@@ -477,8 +495,11 @@ impl LensFile {
             "mei" => {
                 let given = coefficients(&[4])?;
                 CameraModel::Mei(
-                    Mei::new(need("xi", self.xi)?, [given[0], given[1], given[2], given[3]])
-                        .map_err(|(field, e)| invalid(field, e))?,
+                    Mei::new(
+                        need("xi", self.xi)?,
+                        [given[0], given[1], given[2], given[3]],
+                    )
+                    .map_err(|(field, e)| invalid(field, e))?,
                 )
             }
             "ucm" => CameraModel::Ucm(

@@ -14,8 +14,8 @@
 //! | [`picture`], [`jpeg`] | pictures at their own depth |
 //! | [`atomic`] | the one way every output is written |
 
-pub mod calibration;
 pub mod atomic;
+pub mod calibration;
 pub mod corners;
 pub mod jpeg;
 pub mod lens_file;

@@ -25,7 +25,16 @@ const UNMAPPED_PENALTY_PX: f64 = 1000.0;
 const ITERATIONS: usize = 200;
 
 /// The models `lens fit` can fit.
-pub const FIT_MODELS: [&str; 8] = ["universal", "kb4", "opencv", "mei", "ucm", "eucm", "double-sphere", "fov"];
+pub const FIT_MODELS: [&str; 8] = [
+    "universal",
+    "kb4",
+    "opencv",
+    "mei",
+    "ucm",
+    "eucm",
+    "double-sphere",
+    "fov",
+];
 
 /// A fitted lens and how well it matches.
 #[derive(Clone, Debug)]
@@ -103,7 +112,9 @@ fn lens_of(model: &str, p: &[f64], width: u32, height: u32) -> Option<Lens> {
         "fov" => CameraModel::Fov(Fov::new(q[0]).ok()?),
         _ => return None,
     };
-    CalibratedLens::new(camera, intrinsics).ok().map(Lens::Calibrated)
+    CalibratedLens::new(camera, intrinsics)
+        .ok()
+        .map(Lens::Calibrated)
 }
 
 /// Starting parameter vectors for `model`: the universal model is (k, f, cx, cy), the others
@@ -119,7 +130,17 @@ fn initial(model: &str, focal: DVec2, centre: DVec2) -> Vec<Vec<f64>> {
         "kb4" => vec![with(&[0.0; 4])],
         "opencv" => vec![with(&[0.0; 5])],
         // Mei's paraxial focal length is γ/(1 + ξ): start at ξ = 1, γ = 2f.
-        "mei" => vec![vec![2.0 * focal.x, 2.0 * focal.y, centre.x, centre.y, 1.0, 0.0, 0.0, 0.0, 0.0]],
+        "mei" => vec![vec![
+            2.0 * focal.x,
+            2.0 * focal.y,
+            centre.x,
+            centre.y,
+            1.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ]],
         // The unified models' paraxial focal length is fx itself.
         "ucm" => vec![with(&[0.5])],
         "eucm" => vec![with(&[0.5, 1.0])],
@@ -139,12 +160,18 @@ fn paraxial(lens: &Lens) -> (DVec2, DVec2) {
             DVec2::new(l.intrinsics.cx, l.intrinsics.cy),
         ),
         Lens::VectorMap(_) => {
-            let centre = DVec2::new(f64::from(lens.width()) - 1.0, f64::from(lens.height()) - 1.0) / 2.0;
+            let centre = DVec2::new(
+                f64::from(lens.width()) - 1.0,
+                f64::from(lens.height()) - 1.0,
+            ) / 2.0;
             let focal = (|| {
                 let c = lens.pixel_to_direction(centre)?;
                 let x = lens.pixel_to_direction(centre + DVec2::new(8.0, 0.0))?;
                 let y = lens.pixel_to_direction(centre + DVec2::new(0.0, 8.0))?;
-                Some(DVec2::new(8.0 / c.angle_between(x), 8.0 / c.angle_between(y)))
+                Some(DVec2::new(
+                    8.0 / c.angle_between(x),
+                    8.0 / c.angle_between(y),
+                ))
             })()
             .unwrap_or(DVec2::splat(f64::from(lens.width()) / 3.0));
             (focal, centre)
@@ -152,7 +179,13 @@ fn paraxial(lens: &Lens) -> (DVec2, DVec2) {
     }
 }
 
-fn residuals(model: &str, p: &[f64], samples: &[(DVec2, DVec3)], width: u32, height: u32) -> Option<Vec<f64>> {
+fn residuals(
+    model: &str,
+    p: &[f64],
+    samples: &[(DVec2, DVec3)],
+    width: u32,
+    height: u32,
+) -> Option<Vec<f64>> {
     let lens = lens_of(model, p, width, height)?;
     Some(
         samples
@@ -175,7 +208,8 @@ fn cost(r: &[f64]) -> f64 {
 fn solve(mut a: Vec<f64>, mut b: Vec<f64>) -> Option<Vec<f64>> {
     let n = b.len();
     for col in 0..n {
-        let pivot = (col..n).max_by(|&i, &j| a[i * n + col].abs().total_cmp(&a[j * n + col].abs()))?;
+        let pivot =
+            (col..n).max_by(|&i, &j| a[i * n + col].abs().total_cmp(&a[j * n + col].abs()))?;
         if a[pivot * n + col].abs() < 1e-300 {
             return None;
         }
@@ -200,7 +234,13 @@ fn solve(mut a: Vec<f64>, mut b: Vec<f64>) -> Option<Vec<f64>> {
 }
 
 /// Levenberg–Marquardt from `start`; the best parameters and their cost.
-fn minimise(model: &str, start: Vec<f64>, samples: &[(DVec2, DVec3)], width: u32, height: u32) -> Option<(Vec<f64>, f64)> {
+fn minimise(
+    model: &str,
+    start: Vec<f64>,
+    samples: &[(DVec2, DVec3)],
+    width: u32,
+    height: u32,
+) -> Option<(Vec<f64>, f64)> {
     let mut p = start;
     let mut r = residuals(model, &p, samples, width, height)?;
     let mut current = cost(&r);
@@ -231,7 +271,11 @@ fn minimise(model: &str, start: Vec<f64>, samples: &[(DVec2, DVec3)], width: u32
         for a in 0..n {
             gradient[a] = jacobian[a].iter().zip(&r).map(|(x, y)| x * y).sum();
             for b in a..n {
-                let v: f64 = jacobian[a].iter().zip(&jacobian[b]).map(|(x, y)| x * y).sum();
+                let v: f64 = jacobian[a]
+                    .iter()
+                    .zip(&jacobian[b])
+                    .map(|(x, y)| x * y)
+                    .sum();
                 normal[a * n + b] = v;
                 normal[b * n + a] = v;
             }
@@ -286,7 +330,9 @@ pub fn fit_lens(source: &Lens, model: &str) -> Result<LensFit> {
         .into_iter()
         .filter_map(|start| minimise(model, start, &samples, width, height))
         .min_by(|a, b| a.1.total_cmp(&b.1))
-        .ok_or_else(|| Error::Degenerate(format!("no {model} lens near this one to start a fit from")))?;
+        .ok_or_else(|| {
+            Error::Degenerate(format!("no {model} lens near this one to start a fit from"))
+        })?;
     let lens = lens_of(model, &best.0, width, height)
         .ok_or_else(|| Error::Internal("a fitted parameter vector left the model".into()))?;
     let (mut sum, mut mapped, mut max_px, mut worst_pixel) = (0.0, 0usize, 0.0f64, DVec2::ZERO);

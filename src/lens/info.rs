@@ -57,7 +57,8 @@ pub struct LensInfo {
 
 /// The incidence angle of a pixel's ray, degrees.
 fn incidence_deg(lens: &Lens, pixel: DVec2) -> Option<f64> {
-    lens.pixel_to_direction(pixel).map(|d| d.z.clamp(-1.0, 1.0).acos().to_degrees())
+    lens.pixel_to_direction(pixel)
+        .map(|d| d.z.clamp(-1.0, 1.0).acos().to_degrees())
 }
 
 /// The coverage of `lens`.

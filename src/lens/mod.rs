@@ -13,12 +13,12 @@ mod paper;
 mod universal;
 mod vector_map;
 
+pub use models::{CalibratedLens, CameraModel, Intrinsics};
 pub use paper::paper_rectilinear_incidence;
 pub use universal::{
     FovAxis, MAX_LENS_PIXELS, ThetaMax, UniversalLens, focal_from_half_fov, radius_over_focal,
     theta_of_radius_over_focal,
 };
-pub use models::{CalibratedLens, CameraModel, Intrinsics};
 pub use vector_map::{VectorMap, VectorMapLens};
 
 use glam::{DVec2, DVec3};

@@ -114,7 +114,8 @@ pub(crate) fn pixels_beyond_1lsb(a: &[u32], b: &[u32]) -> usize {
 
 /// A lens from lens-file TOML text, named `test.toml` in errors.
 pub(crate) fn lens_from_toml(text: &str) -> visphere::Result<Lens> {
-    let file: visphere::io::lens_file::LensFile = toml::from_str(text).expect("test lens files parse");
+    let file: visphere::io::lens_file::LensFile =
+        toml::from_str(text).expect("test lens files parse");
     file.resolve(std::path::Path::new("test.toml"))
 }
 
@@ -123,11 +124,14 @@ pub(crate) fn every_calibrated_model() -> Vec<(&'static str, Lens)> {
     let lens = |text: &str| lens_from_toml(text).unwrap_or_else(|e| panic!("{e}\n{text}"));
     let size = "width = 1280\nheight = 960\nfx = 420.5\nfy = 419.25\ncx = 641.3\ncy = 478.9\n";
     let with = |model: &str, extra: &str| lens(&format!("model = \"{model}\"\n{size}{extra}"));
-    let pinhole = "width = 1920\nheight = 1080\nfx = 1400.5\nfy = 1398.25\ncx = 965.3\ncy = 541.7\n";
+    let pinhole =
+        "width = 1920\nheight = 1080\nfx = 1400.5\nfy = 1398.25\ncx = 965.3\ncy = 541.7\n";
     vec![
         (
             "universal-anamorphic",
-            lens("model = \"universal\"\nwidth = 1280\nheight = 960\nfx = 420.5\nfy = 350.0\ncx = 641.3\ncy = 478.9\nk = 0.25\n"),
+            lens(
+                "model = \"universal\"\nwidth = 1280\nheight = 960\nfx = 420.5\nfy = 350.0\ncx = 641.3\ncy = 478.9\nk = 0.25\n",
+            ),
         ),
         (
             "opencv-rational",
@@ -141,11 +145,26 @@ pub(crate) fn every_calibrated_model() -> Vec<(&'static str, Lens)> {
                 "model = \"opencv\"\n{pinhole}distortion = [-0.28, 0.071, 1.2e-4, -2.3e-4, -0.0081]\n"
             )),
         ),
-        ("kb4", with("kb4", "skew = 0.6\ndistortion = [0.0467, 0.0183, -0.0105, 0.0021]\n")),
-        ("mei", with("mei", "skew = 0.35\nxi = 1.2\ndistortion = [-0.21, 0.043, 2e-4, -3e-4]\n")),
+        (
+            "kb4",
+            with(
+                "kb4",
+                "skew = 0.6\ndistortion = [0.0467, 0.0183, -0.0105, 0.0021]\n",
+            ),
+        ),
+        (
+            "mei",
+            with(
+                "mei",
+                "skew = 0.35\nxi = 1.2\ndistortion = [-0.21, 0.043, 2e-4, -3e-4]\n",
+            ),
+        ),
         ("ucm", with("ucm", "alpha = 0.62\n")),
         ("eucm", with("eucm", "alpha = 0.63\nbeta = 1.04\n")),
-        ("double-sphere", with("double-sphere", "xi = -0.24\nalpha = 0.567\n")),
+        (
+            "double-sphere",
+            with("double-sphere", "xi = -0.24\nalpha = 0.567\n"),
+        ),
         ("fov", with("fov", "w = 0.93\n")),
     ]
 }

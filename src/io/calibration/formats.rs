@@ -2,15 +2,19 @@
 //! One reader per calibration format: the keys each tool writes, to a visphere model
 //! (`camera-models.md` lists the formats; the README has a section for each).
 
-use super::tree::Node;
 use super::CalibratedCamera;
-use crate::lens::Intrinsics;
+use super::tree::Node;
 use crate::error::Result;
-use crate::lens::models::{BrownConrady, CameraModel, DoubleSphere, Eucm, Fov, Kb4, Mei, Ucm};
 use crate::lens::CalibratedLens;
+use crate::lens::Intrinsics;
+use crate::lens::models::{BrownConrady, CameraModel, DoubleSphere, Eucm, Fov, Kb4, Mei, Ucm};
 
 /// The lens of `model` and `intrinsics`, its errors naming `at`.
-fn lens(at: &Node<'_>, model: std::result::Result<CameraModel, String>, intrinsics: Intrinsics) -> Result<CalibratedLens> {
+fn lens(
+    at: &Node<'_>,
+    model: std::result::Result<CameraModel, String>,
+    intrinsics: Intrinsics,
+) -> Result<CalibratedLens> {
     let model = model.map_err(|reason| at.error(reason))?;
     CalibratedLens::new(model, intrinsics).map_err(|e| at.error(e))
 }
@@ -44,7 +48,11 @@ fn camera_matrix(at: &Node<'_>) -> Result<(f64, f64, f64, f64, f64)> {
     Ok((k[0], k[4], k[2], k[5], k[1]))
 }
 
-fn intrinsics((fx, fy, cx, cy, skew): (f64, f64, f64, f64, f64), width: u32, height: u32) -> Intrinsics {
+fn intrinsics(
+    (fx, fy, cx, cy, skew): (f64, f64, f64, f64, f64),
+    width: u32,
+    height: u32,
+) -> Intrinsics {
     Intrinsics {
         fx,
         fy,
@@ -61,11 +69,15 @@ fn intrinsics((fx, fy, cx, cy, skew): (f64, f64, f64, f64, f64), width: u32, hei
 /// `calib_params` (OpenCV pinhole).
 pub(crate) fn gyroflow(root: &Node<'_>) -> Result<Vec<CalibratedCamera>> {
     let dimension = root.need("calib_dimension")?;
-    let (width, height) = (dimension.need("w")?.pixels()?, dimension.need("h")?.pixels()?);
+    let (width, height) = (
+        dimension.need("w")?.pixels()?,
+        dimension.need("h")?.pixels()?,
+    );
     if let Some(superview) = root.get("is_superview")
         && superview.value.as_bool() == Some(true)
     {
-        return Err(superview.error("SuperView profiles (a non-linear stretch after the lens) are not supported"));
+        return Err(superview
+            .error("SuperView profiles (a non-linear stretch after the lens) are not supported"));
     }
     for key in ["input_horizontal_stretch", "input_vertical_stretch"] {
         if let Some(stretch) = root.get(key)
@@ -77,7 +89,10 @@ pub(crate) fn gyroflow(root: &Node<'_>) -> Result<Vec<CalibratedCamera>> {
             )));
         }
     }
-    let standard = root.get("use_opencv_standard").and_then(|v| v.value.as_bool()) == Some(true);
+    let standard = root
+        .get("use_opencv_standard")
+        .and_then(|v| v.value.as_bool())
+        == Some(true);
     let model = match root.get("distortion_model") {
         Some(node) => node.str()?.to_string(),
         None => match root.get("distortion_model_id") {
@@ -102,7 +117,11 @@ pub(crate) fn gyroflow(root: &Node<'_>) -> Result<Vec<CalibratedCamera>> {
             let params = root.need("calib_params")?;
             let k = camera_matrix(&params.need("camera_matrix")?)?;
             let d = params.need("distortion_coeffs")?;
-            lens(&d, opencv(&d.numbers_of(&[4, 5, 8, 12, 14])?), intrinsics(k, width, height))?
+            lens(
+                &d,
+                opencv(&d.numbers_of(&[4, 5, 8, 12, 14])?),
+                intrinsics(k, width, height),
+            )?
         }
         other => {
             return Err(root.need("distortion_model")?.error(format!(
@@ -125,9 +144,23 @@ pub(crate) fn opencv_storage(
     model_hint: Option<&str>,
     size: Option<(u32, u32)>,
 ) -> Result<Vec<CalibratedCamera>> {
-    let k_node = root.need_any(&["camera_matrix", "cameraMatrix", "K", "intrinsic_matrix", "camera_intrinsics", "M"])?;
+    let k_node = root.need_any(&[
+        "camera_matrix",
+        "cameraMatrix",
+        "K",
+        "intrinsic_matrix",
+        "camera_intrinsics",
+        "M",
+    ])?;
     let k = camera_matrix(&k_node)?;
-    let d_node = root.need_any(&["distortion_coefficients", "dist_coeffs", "distCoeffs", "D", "distortion", "dist"])?;
+    let d_node = root.need_any(&[
+        "distortion_coefficients",
+        "dist_coeffs",
+        "distCoeffs",
+        "D",
+        "distortion",
+        "dist",
+    ])?;
     let d = d_node.numbers()?;
     let (width, height) = match (root.get_any(&["image_width", "width"]), root.get_any(&["image_height", "height"])) {
         (Some(w), Some(h)) => (w.pixels()?, h.pixels()?),
@@ -153,7 +186,9 @@ pub(crate) fn opencv_storage(
         (Some(hint), _, _) => hint.to_string(),
         (None, _, Some(_)) => "mei".into(),
         (None, Some("fisheye" | "kb4" | "equidistant" | "kannala_brandt"), _) => "kb4".into(),
-        (None, Some("pinhole" | "plumb_bob" | "radtan" | "rational_polynomial" | "opencv"), _) => "opencv".into(),
+        (None, Some("pinhole" | "plumb_bob" | "radtan" | "rational_polynomial" | "opencv"), _) => {
+            "opencv".into()
+        }
         (None, Some("omnidir" | "omni" | "mei"), _) => "mei".into(),
         (None, _, None) if [5, 8, 12, 14].contains(&d.len()) => "opencv".into(),
         (None, _, None) if d.len() == 4 => {
@@ -162,12 +197,19 @@ pub(crate) fn opencv_storage(
             ));
         }
         (None, _, None) => {
-            return Err(d_node.error(format!("{} coefficients, expected 4, 5, 8, 12 or 14", d.len())));
+            return Err(d_node.error(format!(
+                "{} coefficients, expected 4, 5, 8, 12 or 14",
+                d.len()
+            )));
         }
     };
     let k_intrinsics = intrinsics(k, width, height);
     let lens = match model.as_str() {
-        "opencv" => lens(&d_node, opencv(&d_node.numbers_of(&[4, 5, 8, 12, 14])?), k_intrinsics)?,
+        "opencv" => lens(
+            &d_node,
+            opencv(&d_node.numbers_of(&[4, 5, 8, 12, 14])?),
+            k_intrinsics,
+        )?,
         "kb4" => lens(&d_node, kb4(&d_node.numbers_of(&[4])?), k_intrinsics)?,
         "mei" => {
             let xi = root.need("xi")?;
@@ -180,7 +222,10 @@ pub(crate) fn opencv_storage(
             )));
         }
     };
-    Ok(vec![CalibratedCamera { name: "camera".into(), lens }])
+    Ok(vec![CalibratedCamera {
+        name: "camera".into(),
+        lens,
+    }])
 }
 
 /// A Kalibr `camchain.yaml`: per `camN`, `camera_model`, `intrinsics`, `distortion_model`,
@@ -191,7 +236,9 @@ pub(crate) fn kalibr(root: &Node<'_>) -> Result<Vec<CalibratedCamera>> {
     };
     let mut cameras = Vec::new();
     for name in map.keys() {
-        let Some(camera) = root.get(name.as_str()) else { continue };
+        let Some(camera) = root.get(name.as_str()) else {
+            continue;
+        };
         if camera.get("camera_model").is_none() {
             continue;
         }
@@ -199,11 +246,19 @@ pub(crate) fn kalibr(root: &Node<'_>) -> Result<Vec<CalibratedCamera>> {
         let intrinsics_node = camera.need("intrinsics")?;
         let resolution = camera.need("resolution")?.numbers_of(&[2])?;
         let size = camera.need("resolution")?;
-        let pixel = |v: f64| u32::try_from(v as i64).ok().filter(|p| *p > 0 && v.fract() == 0.0);
+        let pixel = |v: f64| {
+            u32::try_from(v as i64)
+                .ok()
+                .filter(|p| *p > 0 && v.fract() == 0.0)
+        };
         let (Some(width), Some(height)) = (pixel(resolution[0]), pixel(resolution[1])) else {
             return Err(size.error("not a size in pixels"));
         };
-        let distortion = camera.get("distortion_model").map(|n| n.str()).transpose()?.unwrap_or("none");
+        let distortion = camera
+            .get("distortion_model")
+            .map(|n| n.str())
+            .transpose()?
+            .unwrap_or("none");
         let coefficients = match camera.get("distortion_coeffs") {
             Some(node) => node.numbers()?,
             None => Vec::new(),
@@ -219,7 +274,10 @@ pub(crate) fn kalibr(root: &Node<'_>) -> Result<Vec<CalibratedCamera>> {
                 )))
             }
         };
-        let (model, focal): (std::result::Result<CameraModel, String>, Vec<f64>) = match (projection.str()?, distortion) {
+        let (model, focal): (std::result::Result<CameraModel, String>, Vec<f64>) = match (
+            projection.str()?,
+            distortion,
+        ) {
             ("pinhole", "radtan") => {
                 check(4)?;
                 (opencv(&coefficients), intrinsics_node.numbers_of(&[4])?)
@@ -231,24 +289,36 @@ pub(crate) fn kalibr(root: &Node<'_>) -> Result<Vec<CalibratedCamera>> {
             }
             ("pinhole", "fov") => {
                 check(1)?;
-                (Fov::new(coefficients[0]).map(CameraModel::Fov), intrinsics_node.numbers_of(&[4])?)
+                (
+                    Fov::new(coefficients[0]).map(CameraModel::Fov),
+                    intrinsics_node.numbers_of(&[4])?,
+                )
             }
             ("omni", "radtan" | "none") => {
                 let i = intrinsics_node.numbers_of(&[5])?;
-                let d = if distortion == "none" { vec![0.0; 4] } else { check(4)?; coefficients.clone() };
+                let d = if distortion == "none" {
+                    vec![0.0; 4]
+                } else {
+                    check(4)?;
+                    coefficients.clone()
+                };
                 (mei(i[0], &d), i[1..].to_vec())
             }
             ("ds", "none") => {
                 let i = intrinsics_node.numbers_of(&[6])?;
                 (
-                    DoubleSphere::new(i[0], i[1]).map(CameraModel::DoubleSphere).map_err(|(f, r)| format!("{f}: {r}")),
+                    DoubleSphere::new(i[0], i[1])
+                        .map(CameraModel::DoubleSphere)
+                        .map_err(|(f, r)| format!("{f}: {r}")),
                     i[2..].to_vec(),
                 )
             }
             ("eucm", "none") => {
                 let i = intrinsics_node.numbers_of(&[6])?;
                 (
-                    Eucm::new(i[0], i[1]).map(CameraModel::Eucm).map_err(|(f, r)| format!("{f}: {r}")),
+                    Eucm::new(i[0], i[1])
+                        .map(CameraModel::Eucm)
+                        .map_err(|(f, r)| format!("{f}: {r}")),
                     i[2..].to_vec(),
                 )
             }
@@ -258,8 +328,15 @@ pub(crate) fn kalibr(root: &Node<'_>) -> Result<Vec<CalibratedCamera>> {
                 )));
             }
         };
-        let lens = lens(&intrinsics_node, model, intrinsics((focal[0], focal[1], focal[2], focal[3], 0.0), width, height))?;
-        cameras.push(CalibratedCamera { name: name.clone(), lens });
+        let lens = lens(
+            &intrinsics_node,
+            model,
+            intrinsics((focal[0], focal[1], focal[2], focal[3], 0.0), width, height),
+        )?;
+        cameras.push(CalibratedCamera {
+            name: name.clone(),
+            lens,
+        });
     }
     Ok(cameras)
 }
@@ -273,12 +350,18 @@ pub(crate) fn basalt(root: &Node<'_>) -> Result<Vec<CalibratedCamera>> {
     let count = list.value.as_array().map_or(0, Vec::len);
     let mut cameras = Vec::new();
     for i in 0..count {
-        let Some(camera) = list.index(i, "[i]") else { break };
+        let Some(camera) = list.index(i, "[i]") else {
+            break;
+        };
         let resolution = resolutions
             .index(i, "[i]")
             .ok_or_else(|| resolutions.error(format!("no resolution for camera {i}")))?;
         let wh = resolution.numbers_of(&[2])?;
-        let pixel = |v: f64| u32::try_from(v as i64).ok().filter(|p| *p > 0 && v.fract() == 0.0);
+        let pixel = |v: f64| {
+            u32::try_from(v as i64)
+                .ok()
+                .filter(|p| *p > 0 && v.fract() == 0.0)
+        };
         let (Some(width), Some(height)) = (pixel(wh[0]), pixel(wh[1])) else {
             return Err(resolution.error("not a size in pixels"));
         };
@@ -314,7 +397,10 @@ pub(crate) fn basalt(root: &Node<'_>) -> Result<Vec<CalibratedCamera>> {
 /// A ROS `camera_info` YAML: `image_width`, `image_height`, `camera_name`, `distortion_model`
 /// (plumb_bob, rational_polynomial, equidistant), `camera_matrix`, `distortion_coefficients`.
 pub(crate) fn ros(root: &Node<'_>) -> Result<Vec<CalibratedCamera>> {
-    let (width, height) = (root.need("image_width")?.pixels()?, root.need("image_height")?.pixels()?);
+    let (width, height) = (
+        root.need("image_width")?.pixels()?,
+        root.need("image_height")?.pixels()?,
+    );
     let k = camera_matrix(&root.need("camera_matrix")?)?;
     let model_node = root.need("distortion_model")?;
     let d = root.need("distortion_coefficients")?;
@@ -332,13 +418,19 @@ pub(crate) fn ros(root: &Node<'_>) -> Result<Vec<CalibratedCamera>> {
         .get("camera_name")
         .and_then(|n| n.value.as_str().map(str::to_string))
         .unwrap_or_else(|| "camera".into());
-    Ok(vec![CalibratedCamera { name, lens: lens(&d, model, intrinsics(k, width, height))? }])
+    Ok(vec![CalibratedCamera {
+        name,
+        lens: lens(&d, model, intrinsics(k, width, height))?,
+    }])
 }
 
 /// A camodocal YAML (OpenCV FileStorage): `model_type` PINHOLE, KANNALA_BRANDT or MEI, with
 /// `projection_parameters`, `distortion_parameters` and `mirror_parameters`.
 pub(crate) fn camodocal(root: &Node<'_>) -> Result<Vec<CalibratedCamera>> {
-    let (width, height) = (root.need("image_width")?.pixels()?, root.need("image_height")?.pixels()?);
+    let (width, height) = (
+        root.need("image_width")?.pixels()?,
+        root.need("image_height")?.pixels()?,
+    );
     let kind = root.need("model_type")?;
     let projection = root.need("projection_parameters")?;
     let number = |node: &Node<'_>, key: &'static str| -> Result<f64> { node.need(key)?.f64() };
@@ -346,8 +438,18 @@ pub(crate) fn camodocal(root: &Node<'_>) -> Result<Vec<CalibratedCamera>> {
         "PINHOLE" => {
             let d = root.need("distortion_parameters")?;
             (
-                opencv(&[number(&d, "k1")?, number(&d, "k2")?, number(&d, "p1")?, number(&d, "p2")?]),
-                (number(&projection, "fx")?, number(&projection, "fy")?, number(&projection, "cx")?, number(&projection, "cy")?),
+                opencv(&[
+                    number(&d, "k1")?,
+                    number(&d, "k2")?,
+                    number(&d, "p1")?,
+                    number(&d, "p2")?,
+                ]),
+                (
+                    number(&projection, "fx")?,
+                    number(&projection, "fy")?,
+                    number(&projection, "cx")?,
+                    number(&projection, "cy")?,
+                ),
             )
         }
         "KANNALA_BRANDT" => {
@@ -366,15 +468,33 @@ pub(crate) fn camodocal(root: &Node<'_>) -> Result<Vec<CalibratedCamera>> {
                     number(&coefficients_at, "k4")?,
                     number(&coefficients_at, "k5")?,
                 ]),
-                (number(&projection, "mu")?, number(&projection, "mv")?, number(&projection, "u0")?, number(&projection, "v0")?),
+                (
+                    number(&projection, "mu")?,
+                    number(&projection, "mv")?,
+                    number(&projection, "u0")?,
+                    number(&projection, "v0")?,
+                ),
             )
         }
         "MEI" => {
             let d = root.need("distortion_parameters")?;
             let mirror = root.need("mirror_parameters")?;
             (
-                mei(number(&mirror, "xi")?, &[number(&d, "k1")?, number(&d, "k2")?, number(&d, "p1")?, number(&d, "p2")?]),
-                (number(&projection, "gamma1")?, number(&projection, "gamma2")?, number(&projection, "u0")?, number(&projection, "v0")?),
+                mei(
+                    number(&mirror, "xi")?,
+                    &[
+                        number(&d, "k1")?,
+                        number(&d, "k2")?,
+                        number(&d, "p1")?,
+                        number(&d, "p2")?,
+                    ],
+                ),
+                (
+                    number(&projection, "gamma1")?,
+                    number(&projection, "gamma2")?,
+                    number(&projection, "u0")?,
+                    number(&projection, "v0")?,
+                ),
             )
         }
         other => {
@@ -390,6 +510,10 @@ pub(crate) fn camodocal(root: &Node<'_>) -> Result<Vec<CalibratedCamera>> {
     let (fx, fy, cx, cy) = focal;
     Ok(vec![CalibratedCamera {
         name,
-        lens: lens(&projection, model, intrinsics((fx, fy, cx, cy, 0.0), width, height))?,
+        lens: lens(
+            &projection,
+            model,
+            intrinsics((fx, fy, cx, cy, 0.0), width, height),
+        )?,
     }])
 }

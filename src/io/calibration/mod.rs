@@ -74,7 +74,11 @@ pub struct Calibration {
 /// Reads the calibration file at `path`. `model` settles what a file does not say (OpenCV
 /// FileStorage with four coefficients: `opencv` or `kb4`); `size` is the picture size of a file
 /// that does not record it.
-pub fn read_calibration(path: &Path, model: Option<&str>, size: Option<(u32, u32)>) -> Result<Calibration> {
+pub fn read_calibration(
+    path: &Path,
+    model: Option<&str>,
+    size: Option<(u32, u32)>,
+) -> Result<Calibration> {
     parse_calibration(path, &read_text(path)?, model, size)
 }
 
@@ -113,7 +117,10 @@ pub fn parse_calibration(
     } else if tree.is_object() {
         CalibrationFormat::OpenCv
     } else {
-        return Err(Error::format(path, "not a calibration file (no mapping of keys)"));
+        return Err(Error::format(
+            path,
+            "not a calibration file (no mapping of keys)",
+        ));
     };
     let cameras = match format {
         CalibrationFormat::Gyroflow => formats::gyroflow(&root)?,
@@ -124,7 +131,10 @@ pub fn parse_calibration(
         CalibrationFormat::Camodocal => formats::camodocal(&root)?,
     };
     if cameras.is_empty() {
-        return Err(Error::format(path, format!("no camera in this {} file", format.name())));
+        return Err(Error::format(
+            path,
+            format!("no camera in this {} file", format.name()),
+        ));
     }
     if let Some(model) = model
         && !matches!(format, CalibrationFormat::OpenCv)
@@ -165,9 +175,17 @@ pub fn lens_file_of(
             .cameras
             .iter()
             .find(|c| c.name == wanted)
-            .or_else(|| wanted.parse::<usize>().ok().and_then(|i| calibration.cameras.get(i)))
+            .or_else(|| {
+                wanted
+                    .parse::<usize>()
+                    .ok()
+                    .and_then(|i| calibration.cameras.get(i))
+            })
             .ok_or_else(|| {
-                Error::format(path, format!("no camera `{wanted}` in this file; it holds {}", names()))
+                Error::format(
+                    path,
+                    format!("no camera `{wanted}` in this file; it holds {}", names()),
+                )
             })?,
         None if calibration.cameras.len() == 1 => &calibration.cameras[0],
         None => {
@@ -193,7 +211,8 @@ pub fn lens_file_of(
     file.source = Some(LensSource {
         format: calibration.format.name().into(),
         file: path.display().to_string(),
-        camera: (calibration.cameras.len() > 1 || chosen.name != "camera").then(|| chosen.name.clone()),
+        camera: (calibration.cameras.len() > 1 || chosen.name != "camera")
+            .then(|| chosen.name.clone()),
         scale,
         calibration_size,
     });
@@ -205,4 +224,3 @@ pub fn lens_file_of(
         },
     ))
 }
-

@@ -73,7 +73,11 @@ impl<'a> Node<'a> {
     pub(crate) fn need(&'a self, key: &'a str) -> Result<Node<'a>> {
         self.get(key).ok_or_else(|| {
             let path = self.path();
-            let full = if path.is_empty() { key.to_string() } else { format!("{path}.{key}") };
+            let full = if path.is_empty() {
+                key.to_string()
+            } else {
+                format!("{path}.{key}")
+            };
             Error::format(self.file, format!("key `{full}` is missing"))
         })
     }
@@ -84,9 +88,18 @@ impl<'a> Node<'a> {
             let at = self.path();
             let names: Vec<String> = keys
                 .iter()
-                .map(|k| if at.is_empty() { format!("`{k}`") } else { format!("`{at}.{k}`") })
+                .map(|k| {
+                    if at.is_empty() {
+                        format!("`{k}`")
+                    } else {
+                        format!("`{at}.{k}`")
+                    }
+                })
                 .collect();
-            Error::format(self.file, format!("none of the keys {} is present", names.join(", ")))
+            Error::format(
+                self.file,
+                format!("none of the keys {} is present", names.join(", ")),
+            )
         })
     }
 
@@ -112,7 +125,12 @@ impl<'a> Node<'a> {
     pub(crate) fn pixels(&self) -> Result<u32> {
         self.value
             .as_u64()
-            .or_else(|| self.value.as_f64().filter(|v| v.fract() == 0.0 && *v >= 0.0).map(|v| v as u64))
+            .or_else(|| {
+                self.value
+                    .as_f64()
+                    .filter(|v| v.fract() == 0.0 && *v >= 0.0)
+                    .map(|v| v as u64)
+            })
             .and_then(|v| u32::try_from(v).ok())
             .filter(|v| *v > 0)
             .ok_or_else(|| self.error(format!("`{}` is not a size in pixels", short(self.value))))
@@ -202,7 +220,10 @@ pub(crate) fn yaml_tree(path: &Path, text: &str) -> Result<Value> {
         text
     };
     let yaml: serde_yaml::Value = serde_yaml::from_str(body).map_err(|e| {
-        Error::format(path, format!("not YAML: {}", e.to_string().replace('\n', " ")))
+        Error::format(
+            path,
+            format!("not YAML: {}", e.to_string().replace('\n', " ")),
+        )
     })?;
     Ok(to_json(yaml))
 }
@@ -215,16 +236,25 @@ fn to_json(value: serde_yaml::Value) -> Value {
             .as_i64()
             .map(Value::from)
             .or_else(|| n.as_u64().map(Value::from))
-            .or_else(|| n.as_f64().and_then(serde_json::Number::from_f64).map(Value::Number))
+            .or_else(|| {
+                n.as_f64()
+                    .and_then(serde_json::Number::from_f64)
+                    .map(Value::Number)
+            })
             .unwrap_or(Value::Null),
         serde_yaml::Value::String(s) => Value::String(s),
-        serde_yaml::Value::Sequence(items) => Value::Array(items.into_iter().map(to_json).collect()),
+        serde_yaml::Value::Sequence(items) => {
+            Value::Array(items.into_iter().map(to_json).collect())
+        }
         serde_yaml::Value::Mapping(map) => Value::Object(
             map.into_iter()
                 .map(|(k, v)| {
                     let key = match k {
                         serde_yaml::Value::String(s) => s,
-                        other => serde_yaml::to_string(&other).unwrap_or_default().trim().to_string(),
+                        other => serde_yaml::to_string(&other)
+                            .unwrap_or_default()
+                            .trim()
+                            .to_string(),
                     };
                     (key, to_json(v))
                 })

@@ -155,10 +155,12 @@ impl BrownConrady {
         // ∂s/∂x = 2x, ∂s/∂y = 2y.
         let prism_x = s1 + 2.0 * s2 * s;
         let prism_y = s3 + 2.0 * s4 * s;
-        let dxd_dx = radial + x * d_radial * 2.0 * x + 2.0 * k_p1 * y + k_p2 * 6.0 * x + prism_x * 2.0 * x;
+        let dxd_dx =
+            radial + x * d_radial * 2.0 * x + 2.0 * k_p1 * y + k_p2 * 6.0 * x + prism_x * 2.0 * x;
         let dxd_dy = x * d_radial * 2.0 * y + 2.0 * k_p1 * x + k_p2 * 2.0 * y + prism_x * 2.0 * y;
         let dyd_dx = y * d_radial * 2.0 * x + k_p1 * 2.0 * x + 2.0 * k_p2 * y + prism_y * 2.0 * x;
-        let dyd_dy = radial + y * d_radial * 2.0 * y + k_p1 * 6.0 * y + 2.0 * k_p2 * x + prism_y * 2.0 * y;
+        let dyd_dy =
+            radial + y * d_radial * 2.0 * y + k_p1 * 6.0 * y + 2.0 * k_p2 * x + prism_y * 2.0 * y;
         (
             distorted,
             DMat2::from_cols(DVec2::new(dxd_dx, dyd_dx), DVec2::new(dxd_dy, dyd_dy)),
@@ -202,7 +204,9 @@ impl BrownConrady {
         if self.radius_limit.is_finite() {
             starts.extend([0.98, 0.9, 0.7].map(|f| direction * (f * self.radius_limit)));
         }
-        starts.into_iter().find_map(|start| self.newton_inverse(start, m, target))
+        starts
+            .into_iter()
+            .find_map(|start| self.newton_inverse(start, m, target))
     }
 
     /// Newton from `start` towards the undistorted point of `m` (|m| = `target`), with a

@@ -57,7 +57,9 @@ impl Eucm {
         let mz = (1.0 - beta * alpha * alpha * r2) / (alpha * root + 1.0 - alpha);
         let ray = DVec3::new(m.x, m.y, mz).try_normalize()?;
         // The closed form holds on the projection's domain only: check the round trip's branch.
-        (ray.z > -fold_parameter(alpha) * (beta * (ray.x * ray.x + ray.y * ray.y) + ray.z * ray.z).sqrt())
-            .then_some(ray)
+        (ray.z
+            > -fold_parameter(alpha)
+                * (beta * (ray.x * ray.x + ray.y * ray.y) + ray.z * ray.z).sqrt())
+        .then_some(ray)
     }
 }

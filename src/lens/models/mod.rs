@@ -61,7 +61,11 @@ pub(crate) fn monotone_root(
             lo = x;
         }
         let next = x - f / slope;
-        x = if next > lo && next < hi { next } else { 0.5 * (lo + hi) };
+        x = if next > lo && next < hi {
+            next
+        } else {
+            0.5 * (lo + hi)
+        };
         if hi - lo <= f64::EPSILON * hi.abs() {
             break;
         }
@@ -224,7 +228,10 @@ impl Intrinsics {
     /// The pixel of normalised point m.
     #[must_use]
     pub fn pixel(&self, m: DVec2) -> DVec2 {
-        DVec2::new(self.fx * m.x + self.skew * m.y + self.cx, self.fy * m.y + self.cy)
+        DVec2::new(
+            self.fx * m.x + self.skew * m.y + self.cx,
+            self.fy * m.y + self.cy,
+        )
     }
 
     /// The normalised point of a pixel.
@@ -294,7 +301,10 @@ impl CalibratedLens {
         } = intrinsics;
         for (field, value) in [("fx", fx), ("fy", fy)] {
             if !(value.is_finite() && value > 0.0) {
-                return Err(invalid(field, format!("{value} is not a positive focal length")));
+                return Err(invalid(
+                    field,
+                    format!("{value} is not a positive focal length"),
+                ));
             }
         }
         for (field, value) in [("cx", cx), ("cy", cy), ("skew", skew)] {
@@ -367,7 +377,11 @@ impl CalibratedLens {
             CameraModel::Universal { k } => format!("k={k}"),
             CameraModel::OpenCv(d) => format!("distortion={:?}", d.coefficients),
             CameraModel::Kb4(m) => format!("k={:?}", m.k),
-            CameraModel::Mei(m) => format!("xi={} distortion={:?}", m.xi, &m.distortion.coefficients[..4]),
+            CameraModel::Mei(m) => format!(
+                "xi={} distortion={:?}",
+                m.xi,
+                &m.distortion.coefficients[..4]
+            ),
             CameraModel::Ucm(m) => format!("alpha={}", m.alpha),
             CameraModel::Eucm(m) => format!("alpha={} beta={}", m.alpha, m.beta),
             CameraModel::DoubleSphere(m) => format!("xi={} alpha={}", m.xi, m.alpha),
