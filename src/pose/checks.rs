@@ -27,10 +27,10 @@ pub fn corner_rays(lens: &Lens, corners: &[DVec2; 4]) -> Result<[DVec3; 4], Pose
     if corners.iter().any(|c| !c.is_finite()) {
         return Err(PoseError::NonFinite);
     }
+    // Squared distances: no square root on valid input, the same decisions.
     for i in 0..4 {
         for j in i + 1..4 {
-            let distance = corners[i].distance(corners[j]);
-            if distance < REPEATED_CORNER_PX {
+            if corners[i].distance_squared(corners[j]) < REPEATED_CORNER_PX * REPEATED_CORNER_PX {
                 return Err(PoseError::RepeatedCorners {
                     first: i,
                     second: j,
@@ -39,9 +39,11 @@ pub fn corner_rays(lens: &Lens, corners: &[DVec2; 4]) -> Result<[DVec3; 4], Pose
         }
     }
     for i in 0..4 {
-        let side = corners[i].distance(corners[(i + 1) % 4]);
-        if side < MIN_SIDE_PX {
-            return Err(PoseError::TooSmall { side_px: side });
+        let side_squared = corners[i].distance_squared(corners[(i + 1) % 4]);
+        if side_squared < MIN_SIDE_PX * MIN_SIDE_PX {
+            return Err(PoseError::TooSmall {
+                side_px: side_squared.sqrt(),
+            });
         }
     }
     let mut rays = [DVec3::ZERO; 4];
@@ -63,8 +65,12 @@ pub fn check_shape(rays: &[DVec3; 4]) -> Result<(), PoseError> {
     for i in 0..4 {
         let (p, q, r) = (rays[(i + 3) % 4], rays[i], rays[(i + 1) % 4]);
         let det = p.dot(q.cross(r));
-        let sine = det.abs() / (q.cross(p).length() * q.cross(r).length());
-        if sine.is_nan() || sine < COLLINEAR_SINE {
+        // sine = |det| / (|q × p| |q × r|) < COLLINEAR_SINE, squared: no root or division on
+        // valid input; NaN fails the comparison and counts as collinear.
+        let bound = COLLINEAR_SINE * COLLINEAR_SINE
+            * q.cross(p).length_squared()
+            * q.cross(r).length_squared();
+        if !(det * det >= bound) || bound == 0.0 {
             return Err(PoseError::Collinear { corner: i });
         }
         signs[i] = det.signum() as i8;

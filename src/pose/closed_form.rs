@@ -35,16 +35,21 @@ impl VanishingAxes {
     /// Eq. (2) from the corner rays [A, B, C, D], oriented as described in the module docs.
     pub fn from_rays(rays: &[DVec3; 4]) -> Result<VanishingAxes, PoseError> {
         let [a, b, c, d] = *rays;
-        let x = a.cross(b).cross(c.cross(d));
-        let y = a.cross(d).cross(c.cross(b));
-        let scale =
-            a.cross(b).length() * c.cross(d).length() + a.cross(d).length() * c.cross(b).length();
-        if x.length() <= EDGE_ON_EPSILON * scale || y.length() <= EDGE_ON_EPSILON * scale {
+        let (ab, cd, ad, cb) = (a.cross(b), c.cross(d), a.cross(d), c.cross(b));
+        let x = ab.cross(cd);
+        let y = ad.cross(cb);
+        // |a×b|·|c×d| + |a×d|·|c×b|, with one root a product; the lengths of X and Y compared
+        // squared, and their roots reused to normalise.
+        let scale = (ab.length_squared() * cd.length_squared()).sqrt()
+            + (ad.length_squared() * cb.length_squared()).sqrt();
+        let (x_squared, y_squared) = (x.length_squared(), y.length_squared());
+        let floor = EDGE_ON_EPSILON * scale;
+        if !(x_squared > floor * floor && y_squared > floor * floor) {
             return Err(PoseError::EdgeOn);
         }
-        let mut x = x.normalize();
-        let mut y = y.normalize();
-        if a.cross(x).dot(a.cross(b)) < 0.0 {
+        let mut x = x / x_squared.sqrt();
+        let mut y = y / y_squared.sqrt();
+        if a.cross(x).dot(ab) < 0.0 {
             x = -x;
         }
         if d.cross(y).dot(d.cross(a)) < 0.0 {
