@@ -361,12 +361,7 @@ impl LensFile {
             ));
         }
         let k = self.k.ok_or_else(|| invalid("k", "missing".into()))?;
-        let width = self
-            .width
-            .ok_or_else(|| invalid("width", "missing".into()))?;
-        let height = self
-            .height
-            .ok_or_else(|| invalid("height", "missing".into()))?;
+        let (width, height) = self.size(&invalid)?;
         let rename = |error: Error| match error {
             Error::InvalidLens { field, reason, .. } => invalid(field, reason),
             other => other,
@@ -401,6 +396,17 @@ impl LensFile {
         Ok(Lens::Universal(lens))
     }
 
+    /// `width` and `height`, each an error naming it where missing.
+    fn size(&self, invalid: &dyn Fn(&'static str, String) -> Error) -> Result<(u32, u32)> {
+        let width = self
+            .width
+            .ok_or_else(|| invalid("width", "missing".into()))?;
+        let height = self
+            .height
+            .ok_or_else(|| invalid("height", "missing".into()))?;
+        Ok((width, height))
+    }
+
     /// A calibrated model's lens (or the universal model given by fx, fy).
     fn resolve_calibrated(
         &self,
@@ -428,12 +434,7 @@ impl LensFile {
                 format!("does not apply to a {model} lens (the universal model's)"),
             ));
         }
-        let width = self
-            .width
-            .ok_or_else(|| invalid("width", "missing".into()))?;
-        let height = self
-            .height
-            .ok_or_else(|| invalid("height", "missing".into()))?;
+        let (width, height) = self.size(invalid)?;
         let fx = self.fx.ok_or_else(|| invalid("fx", "missing".into()))?;
         let intrinsics = Intrinsics {
             fx,

@@ -67,7 +67,8 @@ pub fn check_shape(rays: &[DVec3; 4]) -> Result<(), PoseError> {
         let det = p.dot(q.cross(r));
         // sine = |det| / (|q × p| |q × r|) < COLLINEAR_SINE, squared: no root or division on
         // valid input; NaN fails the comparison and counts as collinear.
-        let bound = COLLINEAR_SINE * COLLINEAR_SINE
+        let bound = COLLINEAR_SINE
+            * COLLINEAR_SINE
             * q.cross(p).length_squared()
             * q.cross(r).length_squared();
         if !(det * det >= bound) || bound == 0.0 {

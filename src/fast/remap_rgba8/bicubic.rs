@@ -24,11 +24,7 @@ pub(super) fn bicubic<const AVX2: bool>(source: Source<'_>, x: f32, y: f32) -> u
     let (wx, wy) = (weights(x - bx), weights(y - by));
     let (x0, y0) = (bx as i32 - 1, by as i32 - 1);
     #[cfg(target_arch = "x86_64")]
-    if AVX2
-        && x0 >= 0
-        && y0 >= 0
-        && x0 + 4 <= source.width as i32
-        && y0 + 4 <= source.height as i32
+    if AVX2 && x0 >= 0 && y0 >= 0 && x0 + 4 <= source.width as i32 && y0 + 4 <= source.height as i32
     {
         let start = y0 as usize * source.width + x0 as usize;
         // SAFETY: `AVX2` is true only in code compiled for AVX2 and FMA, which runs only where
@@ -49,10 +45,10 @@ pub(super) fn bicubic<const AVX2: bool>(source: Source<'_>, x: f32, y: f32) -> u
 #[target_feature(enable = "avx2,fma")]
 unsafe fn interior_avx2(source: Source<'_>, start: usize, wx: &[f32; 4], wy: &[f32; 4]) -> u32 {
     use std::arch::x86_64::{
-        _mm_add_ps, _mm_cvttps_epi32, _mm_loadl_epi64, _mm_max_ps, _mm_min_ps, _mm_mul_ps,
-        _mm_packs_epi32, _mm_packus_epi16, _mm_set1_ps, _mm_setzero_ps, _mm256_add_ps,
+        _mm_add_ps, _mm_cvtsi128_si32, _mm_cvttps_epi32, _mm_loadl_epi64, _mm_max_ps, _mm_min_ps,
+        _mm_mul_ps, _mm_packs_epi32, _mm_packus_epi16, _mm_set1_ps, _mm_setzero_ps, _mm256_add_ps,
         _mm256_castps256_ps128, _mm256_cvtepi32_ps, _mm256_cvtepu8_epi32, _mm256_extractf128_ps,
-        _mm256_mul_ps, _mm256_setr_ps, _mm256_setzero_ps, _mm_cvtsi128_si32,
+        _mm256_mul_ps, _mm256_setr_ps, _mm256_setzero_ps,
     };
     let w01 = _mm256_setr_ps(wx[0], wx[0], wx[0], wx[0], wx[1], wx[1], wx[1], wx[1]);
     let w23 = _mm256_setr_ps(wx[2], wx[2], wx[2], wx[2], wx[3], wx[3], wx[3], wx[3]);
@@ -62,7 +58,10 @@ unsafe fn interior_avx2(source: Source<'_>, start: usize, wx: &[f32; 4], wy: &[f
         // SAFETY: the row's four texels are inside the picture (the caller's word).
         let (a, b) = unsafe {
             let row = texels.add(start + j * source.width);
-            (_mm_loadl_epi64(row.cast()), _mm_loadl_epi64(row.add(2).cast()))
+            (
+                _mm_loadl_epi64(row.cast()),
+                _mm_loadl_epi64(row.add(2).cast()),
+            )
         };
         let (lo, hi) = (
             _mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(a)),

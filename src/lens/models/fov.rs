@@ -35,16 +35,9 @@ impl Fov {
     /// The normalised point of ray `d`, or `None` outside the domain.
     #[must_use]
     pub fn project(&self, d: DVec3) -> Option<DVec2> {
-        let lateral = DVec2::new(d.x, d.y);
-        let rho = lateral.length();
-        if !(rho.is_finite() && d.z.is_finite()) {
-            return None;
-        }
-        if rho == 0.0 {
-            return (d.z > 0.0).then_some(DVec2::ZERO);
-        }
-        let r_d = (self.twice_tan_half() * rho).atan2(d.z) / self.w;
-        Some(lateral * (r_d / rho))
+        super::radial_point(d, |rho, z| {
+            Some((self.twice_tan_half() * rho).atan2(z) / self.w)
+        })
     }
 
     /// The unit ray of normalised point `m`, or `None` outside the domain.

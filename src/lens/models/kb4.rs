@@ -76,16 +76,10 @@ impl Kb4 {
     /// The normalised point of ray `d`, or `None` outside the domain.
     #[must_use]
     pub fn project(&self, d: DVec3) -> Option<DVec2> {
-        let lateral = DVec2::new(d.x, d.y);
-        let rho = lateral.length();
-        if !(rho.is_finite() && d.z.is_finite()) {
-            return None;
-        }
-        if rho == 0.0 {
-            return (d.z > 0.0).then_some(DVec2::ZERO);
-        }
-        let theta = rho.atan2(d.z);
-        (theta <= self.theta_max).then(|| lateral * (self.distorted_angle(theta) / rho))
+        super::radial_point(d, |rho, z| {
+            let theta = rho.atan2(z);
+            (theta <= self.theta_max).then(|| self.distorted_angle(theta))
+        })
     }
 
     /// The unit ray of normalised point `m`, or `None` outside the domain.

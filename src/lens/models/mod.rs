@@ -73,6 +73,24 @@ pub(crate) fn monotone_root(
     x
 }
 
+/// The normalised point of a radially symmetric model: m = r_d·(X, Y)/ρ for a ray off the axis,
+/// with `radius(ρ, Z)` giving r_d (`None` outside the domain); the origin on the front pole;
+/// nothing on the back pole (no azimuth) or for a ray that is not finite.
+pub(crate) fn radial_point(
+    d: DVec3,
+    radius: impl FnOnce(f64, f64) -> Option<f64>,
+) -> Option<DVec2> {
+    let lateral = DVec2::new(d.x, d.y);
+    let rho = lateral.length();
+    if !(rho.is_finite() && d.z.is_finite()) {
+        return None;
+    }
+    if rho == 0.0 {
+        return (d.z > 0.0).then_some(DVec2::ZERO);
+    }
+    radius(rho, d.z).map(|r_d| lateral * (r_d / rho))
+}
+
 use super::universal::{ThetaMax, radius_over_focal, theta_of_radius_over_focal};
 use crate::error::{Error, Result};
 
