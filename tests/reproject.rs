@@ -462,14 +462,6 @@ fn the_fast_cpu_map_is_within_its_tolerance_of_the_spec_for_every_model() {
                     (true, true) => {
                         let (a, b) = (spec.coords[i], fast.coords[i]);
                         let d = f64::from((a[0] - b[0]).abs().max((a[1] - b[1]).abs()));
-                        if d > worst && d > 2e-3 {
-                            eprintln!(
-                                "  at output {} ({}, {}): spec {a:?} fast {b:?}",
-                                i,
-                                i % view.width() as usize,
-                                i / view.width() as usize
-                            );
-                        }
                         worst = worst.max(d);
                         valid += 1;
                     }

@@ -8,7 +8,9 @@
 //   yd = y radial + p1 (r2 + 2 y2) + 2 p2 x y + s3 r2 + s4 r4
 // Domain: undistorted radius below `radius_limit` (computed on the host, where the radial image
 // stops growing). The inverse: a monotone radial solve, then Newton in 2-D; invalid where it
-// does not converge to f32 rounding.
+// does not converge to f32 rounding. The f64 twin goes further near the fold (a line search and
+// further starts inside it); the two agree on every test lens (tests/gpu_vs_cpu.rs), and a
+// point the twin recovers only from those extra starts would be invalid here.
 
 #import lens_types
 

@@ -105,8 +105,19 @@ pub fn reproject_map(lens: &Lens, view: &View) -> ReprojectionMap {
     ReprojectionMap::new((width, height), (lens.width(), lens.height()), coords)
 }
 
+/// The Catmull–Rom weights of a cell's CELL offsets i/CELL, computed once at compile time.
+const CELL_WEIGHTS: [[f64; 4]; CELL as usize] = {
+    let mut table = [[0.0; 4]; CELL as usize];
+    let mut i = 0;
+    while i < CELL as usize {
+        table[i] = catmull_rom(i as f64 / CELL as f64);
+        i += 1;
+    }
+    table
+};
+
 /// Catmull–Rom weights of the four nodes around parameter t ∈ [0, 1].
-fn catmull_rom(t: f64) -> [f64; 4] {
+const fn catmull_rom(t: f64) -> [f64; 4] {
     let (t2, t3) = (t * t, t * t * t);
     [
         0.5 * (-t3 + 2.0 * t2 - t),
@@ -144,9 +155,8 @@ fn cubic_fill(
             _ => return false,
         }
     }
-    // The weights of the cell's 16 offsets, once (every interpolated cell has side CELL).
-    let weights: [[f64; 4]; CELL as usize] =
-        std::array::from_fn(|i| catmull_rom(i as f64 / f64::from(CELL)));
+    // Every interpolated cell has side CELL: its offsets' weights are the table's.
+    let weights = &CELL_WEIGHTS;
     let (picture_w, picture_h) = (
         f64::from(lens.width()) - 0.5,
         f64::from(lens.height()) - 0.5,
