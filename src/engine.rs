@@ -43,7 +43,7 @@ use crate::error::{Error, Result};
 use crate::gpu::GpuContext;
 use crate::gpu::remap::GpuRemapper;
 use crate::lens::{CalibratedLens, Lens, VectorMap};
-use crate::picture::{FloatImage, PackedImage, Picture};
+use crate::picture::{FloatImage, PackedImage, PackedRef, Picture};
 use crate::pose::batch::BatchResult;
 use crate::pose::{MarkerSize, PoseMethod};
 use crate::sampling::{Background, Filter};
@@ -112,6 +112,14 @@ pub struct Ran<T> {
 impl<T> Ran<T> {
     fn on(on: RanOn, value: T) -> Ran<T> {
         Ran { value, on }
+    }
+
+    /// The result changed by `f`, from the same place.
+    pub fn map<U>(self, f: impl FnOnce(T) -> U) -> Ran<U> {
+        Ran {
+            value: f(self.value),
+            on: self.on,
+        }
     }
 }
 
@@ -410,14 +418,15 @@ impl Engine {
 
     /// `source` warped into a `width` x `height` picture; `homography` maps output pixels to
     /// source pixels.
-    pub fn warp(
+    pub fn warp<'s>(
         &self,
-        source: &PackedImage,
+        source: impl Into<PackedRef<'s>>,
         homography: &DMat3,
         (width, height): (u32, u32),
         filter: Filter,
         background: Background,
     ) -> Result<Ran<PackedImage>> {
+        let source = source.into();
         let cpu = || {
             Ran::on(
                 RanOn::CpuFast,
@@ -620,7 +629,60 @@ impl Remapper<'_> {
 
     /// `picture` (of the map's source size) sampled through the map, at its own depth.
     pub fn remap(&self, picture: &Picture) -> Result<Ran<Picture>> {
-        let (width, height) = picture.size();
+        if let Picture::Rgba8(packed) = picture {
+            return Ok(self.remap_rgba8(packed)?.map(Picture::Rgba8));
+        }
+        self.check_size(picture.size())?;
+        let float = match picture {
+            Picture::Rgba16(f) | Picture::Float(f) => f,
+            Picture::Rgba8(_) => return Err(Error::Internal("8-bit picture on the float path".into())),
+        };
+        let filter = self.options.filter;
+        let on_gpu = self.on_gpu(|remapper| {
+            remapper
+                .remap_float(float, filter)
+                .map(|image| same_depth(picture, image))
+        })?;
+        Ok(on_gpu.unwrap_or_else(|| self.on_cpu(picture)))
+    }
+
+    /// An 8-bit picture (of the map's source size, borrowed: a [`PackedImage`] or pixels from
+    /// elsewhere) sampled through the map: [`Remapper::remap`] without a copy of the source.
+    pub fn remap_rgba8<'s>(&self, source: impl Into<PackedRef<'s>>) -> Result<Ran<PackedImage>> {
+        let source = source.into();
+        self.check_size((source.width, source.height))?;
+        let filter = self.options.filter;
+        if !self.rgba8_on_cpu
+            && let Some(done) = self.on_gpu(|remapper| remapper.remap(source, filter))?
+        {
+            return Ok(done);
+        }
+        let RemapOptions {
+            filter,
+            background,
+            supersample,
+        } = self.options;
+        Ok(if supersample <= 1 {
+            Ran::on(
+                RanOn::CpuFast,
+                crate::fast::remap::remap(source, &self.map, filter, background),
+            )
+        } else {
+            Ran::on(
+                RanOn::CpuSpec,
+                crate::cpu::remap::remap_supersampled(
+                    &source.to_owned_image(),
+                    &self.map,
+                    filter,
+                    background,
+                    supersample,
+                ),
+            )
+        })
+    }
+
+    /// An error unless a picture of `(width, height)` is of the map's source size.
+    fn check_size(&self, (width, height): (u32, u32)) -> Result<()> {
         let map = &self.map;
         if (width, height) != (map.source_width, map.source_height) {
             return Err(Error::InvalidInput(format!(
@@ -629,16 +691,15 @@ impl Remapper<'_> {
                 map.source_width, map.source_height
             )));
         }
-        let wants_gpu = !(self.rgba8_on_cpu && matches!(picture, Picture::Rgba8(_)));
-        if wants_gpu && let Some(done) = self.on_gpu(picture)? {
-            return Ok(done);
-        }
-        Ok(self.on_cpu(picture))
+        Ok(())
     }
 
     /// The GPU's result, or `None` where this picture goes to the CPU (no adapter, or beyond its
     /// limits, with a notice).
-    fn on_gpu(&self, picture: &Picture) -> Result<Option<Ran<Picture>>> {
+    fn on_gpu<T>(
+        &self,
+        sample: impl FnOnce(&GpuRemapper<'_>) -> Result<T>,
+    ) -> Result<Option<Ran<T>>> {
         let Some(context) = &self.engine.gpu else {
             return Ok(None);
         };
@@ -659,14 +720,7 @@ impl Remapper<'_> {
         let GpuRemapperState::Made(remapper) = &*state else {
             return Ok(None);
         };
-        let filter = self.options.filter;
-        let result = match picture {
-            Picture::Rgba8(p) => remapper.remap(p, filter).map(Picture::Rgba8),
-            Picture::Rgba16(f) | Picture::Float(f) => remapper
-                .remap_float(f, filter)
-                .map(|image| same_depth(picture, image)),
-        };
-        match result {
+        match sample(remapper) {
             Ok(done) => Ok(Some(Ran::on(RanOn::Gpu, done))),
             // Pictures beyond the GPU's texture or buffer limits take the CPU path, which has
             // no such limit.
@@ -678,6 +732,7 @@ impl Remapper<'_> {
         }
     }
 
+    /// A 16-bit or float picture on the CPU spec (8-bit ones take [`Remapper::remap_rgba8`]).
     fn on_cpu(&self, picture: &Picture) -> Ran<Picture> {
         let RemapOptions {
             filter,
@@ -685,10 +740,6 @@ impl Remapper<'_> {
             supersample,
         } = self.options;
         match picture {
-            Picture::Rgba8(p) if supersample <= 1 => Ran::on(
-                RanOn::CpuFast,
-                Picture::Rgba8(crate::fast::remap::remap(p, &self.map, filter, background)),
-            ),
             Picture::Rgba8(p) => Ran::on(
                 RanOn::CpuSpec,
                 Picture::Rgba8(crate::cpu::remap::remap_supersampled(

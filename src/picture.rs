@@ -16,6 +16,52 @@ pub struct PackedImage {
     pub pixels: Vec<u32>,
 }
 
+/// A packed RGBA8 picture borrowed from elsewhere (a [`PackedImage`], a numpy array of the Python
+/// package): the same layout, no copy. Every 8-bit sampler takes one (`impl Into<PackedRef>`, so
+/// `&PackedImage` works as it is).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PackedRef<'a> {
+    /// Width.
+    pub width: u32,
+    /// Height.
+    pub height: u32,
+    /// Pixels, row-major, `width * height` of them.
+    pub pixels: &'a [u32],
+}
+
+impl<'a> From<&'a PackedImage> for PackedRef<'a> {
+    fn from(image: &'a PackedImage) -> PackedRef<'a> {
+        PackedRef {
+            width: image.width,
+            height: image.height,
+            pixels: &image.pixels,
+        }
+    }
+}
+
+impl<'a> PackedRef<'a> {
+    /// `pixels` as a `width` x `height` picture, or `None` where their count is not the
+    /// product.
+    #[must_use]
+    pub fn new(width: u32, height: u32, pixels: &'a [u32]) -> Option<PackedRef<'a>> {
+        (pixels.len() as u64 == u64::from(width) * u64::from(height)).then_some(PackedRef {
+            width,
+            height,
+            pixels,
+        })
+    }
+
+    /// An owned copy.
+    #[must_use]
+    pub fn to_owned_image(&self) -> PackedImage {
+        PackedImage {
+            width: self.width,
+            height: self.height,
+            pixels: self.pixels.to_vec(),
+        }
+    }
+}
+
 impl PackedImage {
     /// Packs an RGBA8 image.
     #[must_use]

@@ -106,6 +106,44 @@ fn every_model() -> Vec<(&'static str, Lens)> {
     common::every_calibrated_model()
 }
 
+/// The projection Jacobian the pose refinement uses (analytic for OpenCV's pinhole model) agrees
+/// with central differences of the projection to 1e-6 of its size, over each model's picture.
+#[test]
+fn projection_jacobians_match_central_differences() {
+    for (name, lens) in every_model() {
+        let (w, h) = (f64::from(lens.width()), f64::from(lens.height()));
+        let mut checked = 0;
+        for j in 1..12 {
+            for i in 1..12 {
+                let pixel = DVec2::new(w * f64::from(i) / 12.0, h * f64::from(j) / 12.0);
+                let Some(ray) = lens.pixel_to_direction(pixel) else { continue };
+                let Some((at, rows)) = lens.direction_to_pixel_with_jacobian(ray) else { continue };
+                assert!((at - pixel).length() < 1e-6, "{name}: {at} for {pixel}");
+                let step = 1e-6;
+                for axis in 0..3 {
+                    let mut offset = DVec3::ZERO;
+                    offset[axis] = step;
+                    let (Some(plus), Some(minus)) = (
+                        lens.direction_to_pixel(ray + offset),
+                        lens.direction_to_pixel(ray - offset),
+                    ) else {
+                        continue;
+                    };
+                    let numeric = (plus - minus) / (2.0 * step);
+                    let analytic = DVec2::new(rows[0][axis], rows[1][axis]);
+                    let scale = rows[0].length().max(rows[1].length());
+                    assert!(
+                        (numeric - analytic).length() < 1e-6 * scale,
+                        "{name}: axis {axis} at {pixel}: {analytic} against {numeric}"
+                    );
+                }
+                checked += 1;
+            }
+        }
+        assert!(checked > 50, "{name}: {checked} pixels");
+    }
+}
+
 #[test]
 fn pixel_ray_pixel_round_trips_to_a_nano_pixel_over_every_domain() {
     for (name, lens) in every_model() {

@@ -8,9 +8,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use serde::Serialize;
 use visphere::io::corners::read_corner_file;
-use visphere::quad::{
-    FieldOfView, check_quad, estimate_focal, implied_aspect, picture_centre, pinhole_field_of_view,
-};
+use visphere::quad::{FocalReport, focal_report, picture_centre};
 
 use super::Exit;
 use super::rectify_quad::parse_point;
@@ -32,14 +30,8 @@ pub(crate) struct FocalArgs {
 struct FocalJson {
     id: String,
     status: String,
-    focal_px: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    focal_undefined: Option<String>,
-    fov_deg: Option<FieldOfView>,
-    aspect: Option<f64>,
-    vanishing_x: Option<[f64; 2]>,
-    vanishing_y: Option<[f64; 2]>,
-    principal_point: [f64; 2],
+    #[serde(flatten)]
+    report: FocalReport,
 }
 
 #[derive(Serialize)]
@@ -58,56 +50,49 @@ fn parse_size(text: &str) -> anyhow::Result<(u32, u32)> {
 
 pub(crate) fn run(args: &FocalArgs) -> anyhow::Result<Exit> {
     let (w, h) = parse_size(&args.image_size)?;
-    let principal = match &args.principal_point {
-        Some(text) => parse_point(text).context("--principal-point")?,
-        None => picture_centre((w, h)),
-    };
+    let principal = args
+        .principal_point
+        .as_deref()
+        .map(parse_point)
+        .transpose()
+        .context("--principal-point")?;
     let mut failures = Vec::new();
     let mut entries = Vec::new();
     for quad in read_corner_file(&args.corners)? {
-        let checked = quad.corners.clone().and_then(|c| {
-            check_quad(&c, Some((w, h)))
-                .map(|_| c)
-                .map_err(|e| e.to_string())
-        });
-        let corners = match checked {
-            Ok(c) => c,
+        let report = quad
+            .corners
+            .clone()
+            .and_then(|c| focal_report(&c, (w, h), principal).map_err(|e| e.to_string()));
+        match report {
+            Ok(report) => {
+                if let Some(reason) = &report.focal_undefined {
+                    failures.push(format!("{}: {reason}", quad.id));
+                }
+                entries.push(FocalJson {
+                    id: quad.id,
+                    status: "ok".into(),
+                    report,
+                });
+            }
             Err(message) => {
                 failures.push(format!("{}: {message}", quad.id));
                 entries.push(FocalJson {
                     id: quad.id,
                     status: message,
-                    focal_px: None,
-                    focal_undefined: None,
-                    fov_deg: None,
-                    aspect: None,
-                    vanishing_x: None,
-                    vanishing_y: None,
-                    principal_point: principal.to_array(),
+                    report: FocalReport {
+                        focal_px: None,
+                        focal_undefined: None,
+                        fov_deg: None,
+                        aspect: None,
+                        vanishing_x: None,
+                        vanishing_y: None,
+                        principal_point: principal
+                            .unwrap_or_else(|| picture_centre((w, h)))
+                            .to_array(),
+                    },
                 });
-                continue;
             }
-        };
-        let estimate = estimate_focal(&corners, principal);
-        let fov = estimate
-            .focal_px
-            .ok()
-            .map(|f| pinhole_field_of_view(principal, (w, h), f));
-        let aspect = implied_aspect(&corners, principal, estimate.focal_px);
-        if let Err(reason) = estimate.focal_px {
-            failures.push(format!("{}: {reason}", quad.id));
         }
-        entries.push(FocalJson {
-            id: quad.id,
-            status: "ok".into(),
-            focal_px: estimate.focal_px.ok(),
-            focal_undefined: estimate.focal_px.err().map(|e| e.to_string()),
-            fov_deg: fov,
-            aspect,
-            vanishing_x: estimate.vanishing_x.map(|v| v.to_array()),
-            vanishing_y: estimate.vanishing_y.map(|v| v.to_array()),
-            principal_point: principal.to_array(),
-        });
     }
     println!(
         "{}",

@@ -11,10 +11,7 @@ use visphere::engine::Engine;
 use visphere::io::atomic::{Overwrite, check_output, write_picture};
 use visphere::io::corners::{ReadQuad, read_corner_file};
 use visphere::picture::PackedImage;
-use visphere::quad::{
-    OutputSize, check_quad, choose_aspect, estimate_focal, keep_frame_canvas, output_size,
-    picture_centre, quad_to_rectangle,
-};
+use visphere::quad::{OutputSize, RectifyError, RectifyPlan, RectifyRequest, plan_rectification};
 use visphere::sampling::{Background, Filter};
 
 use super::Exit;
@@ -140,18 +137,13 @@ pub(crate) fn run(args: &RectifyQuadArgs, engine: &Engine) -> anyhow::Result<Exi
         .with_context(|| format!("reading {}", args.image.display()))?
         .into_rgba8();
     let size = (picture.width(), picture.height());
-    check_quad(&corners, Some(size)).map_err(|e| anyhow::anyhow!("quad {}: {e}", quad.id))?;
-    let principal = match &args.principal_point {
-        Some(text) => parse_point(text).context("--principal-point")?,
-        None => picture_centre(size),
-    };
-
-    let focal = args
-        .focal_px
-        .map(Ok)
-        .unwrap_or(estimate_focal(&corners, principal).focal_px);
-    let aspect = choose_aspect(&corners, principal, given_aspect, focal)?;
-    let request = match (args.pixels_per_unit, physical, args.width, args.height) {
+    let principal_point = args
+        .principal_point
+        .as_deref()
+        .map(parse_point)
+        .transpose()
+        .context("--principal-point")?;
+    let output = match (args.pixels_per_unit, physical, args.width, args.height) {
         (Some(n), Some((width, height)), _, _) if n.is_finite() && n > 0.0 => OutputSize::PerUnit {
             width,
             height,
@@ -163,21 +155,28 @@ pub(crate) fn run(args: &RectifyQuadArgs, engine: &Engine) -> anyhow::Result<Exi
         (None, _, None, Some(h)) => OutputSize::Height(h),
         (None, _, None, None) => OutputSize::FitQuad,
     };
-    anyhow::ensure!(
-        args.width != Some(0) && args.height != Some(0),
-        "the output must be at least 1x1 pixel"
-    );
-    let (width, height) = output_size(&corners, aspect, request);
-    let to_output = quad_to_rectangle(&corners, principal, f64::from(width), f64::from(height));
-    let (to_output, out_w, out_h) = if args.keep_frame {
-        keep_frame_canvas(&to_output, size, f64::from(width), f64::from(height))
-    } else {
-        (to_output, width, height)
+    let request = RectifyRequest {
+        aspect: given_aspect,
+        principal_point,
+        focal_px: args.focal_px,
+        output,
+        keep_frame: args.keep_frame,
     };
+    let plan = plan_rectification(&corners, size, &request).map_err(|e| match e {
+        RectifyError::Quad(e) => anyhow::anyhow!("quad {}: {e}", quad.id),
+        other => anyhow::anyhow!("{other}"),
+    })?;
+    let RectifyPlan {
+        width: out_w,
+        height: out_h,
+        aspect,
+        focal_px: focal,
+        ..
+    } = plan;
     let source = PackedImage::from_rgba(&picture);
     let warped = engine.warp(
         &source,
-        &to_output.inverse(),
+        &plan.output_to_source,
         (out_w, out_h),
         args.interpolation,
         args.background,

@@ -5,18 +5,19 @@
 //! them to the spec.
 
 use crate::cpu::sampling::pack;
-use crate::picture::PackedImage;
+use crate::picture::{PackedImage, PackedRef};
 use crate::sampling::{Background, Filter};
 use crate::view::ReprojectionMap;
 
 /// An 8-bit `source` sampled through `map`, one sample per pixel.
 #[must_use]
-pub fn remap(
-    source: &PackedImage,
+pub fn remap<'s>(
+    source: impl Into<PackedRef<'s>>,
     map: &ReprojectionMap,
     filter: Filter,
     background: Background,
 ) -> PackedImage {
+    let source = source.into();
     match super::remap_rgba8::remap_rgba8(source, map, filter, pack(background.0)) {
         Some(pixels) => PackedImage {
             width: map.width,
@@ -24,6 +25,6 @@ pub fn remap(
             pixels,
         },
         // An empty source: the spec fills the background.
-        None => crate::cpu::remap::remap(source, map, filter, background),
+        None => crate::cpu::remap::remap(&source.to_owned_image(), map, filter, background),
     }
 }

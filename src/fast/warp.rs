@@ -8,20 +8,21 @@ use glam::DMat3;
 
 use crate::cpu::sampling::pack;
 use crate::cpu::warp::{homography_rows, source_position};
-use crate::picture::PackedImage;
+use crate::picture::{PackedImage, PackedRef};
 use crate::sampling::{Background, Filter};
 
 /// Warps `source` into a `width` x `height` picture; `homography` maps output pixels to source
 /// pixels.
 #[must_use]
-pub fn warp(
-    source: &PackedImage,
+pub fn warp<'s>(
+    source: impl Into<PackedRef<'s>>,
     homography: &DMat3,
     width: u32,
     height: u32,
     filter: Filter,
     background: Background,
 ) -> PackedImage {
+    let source = source.into();
     let rows = homography_rows(homography);
     let packed_background = pack(background.0);
     let fast = super::remap_rgba8::sample_rgba8_at(
@@ -45,7 +46,14 @@ pub fn warp(
             pixels,
         },
         // An empty source: the spec fills the background.
-        None => crate::cpu::warp::warp(source, homography, width, height, filter, background),
+        None => crate::cpu::warp::warp(
+            &source.to_owned_image(),
+            homography,
+            width,
+            height,
+            filter,
+            background,
+        ),
     }
 }
 

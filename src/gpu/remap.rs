@@ -13,7 +13,7 @@ use super::GpuContext;
 use super::sampling::{Depth, SamplingRun, Source, Tile};
 use super::uniforms::RemapParamsGpu;
 use crate::error::{Error, Result};
-use crate::picture::{FloatImage, PackedImage};
+use crate::picture::{FloatImage, PackedImage, PackedRef};
 use crate::sampling::{Background, Filter};
 use crate::view::ReprojectionMap;
 
@@ -240,8 +240,12 @@ impl<'a> GpuRemapper<'a> {
     }
 
     /// An 8-bit picture through the map.
-    pub fn remap(&self, source: &PackedImage, filter: Filter) -> Result<PackedImage> {
-        let pixels = self.run(Source::Packed(source), filter)?;
+    pub fn remap<'s>(
+        &self,
+        source: impl Into<PackedRef<'s>>,
+        filter: Filter,
+    ) -> Result<PackedImage> {
+        let pixels = self.run(Source::Packed(source.into()), filter)?;
         Ok(PackedImage {
             width: self.sizes.1.0,
             height: self.sizes.1.1,

@@ -8,7 +8,7 @@
 use super::GpuContext;
 use super::readback::ResultBuffer;
 use crate::error::{Error, Result};
-use crate::picture::{FloatImage, PackedImage};
+use crate::picture::{FloatImage, PackedRef};
 use crate::sampling::Filter;
 
 /// `@workgroup_size(16, 16)` of every sampling kernel; if changing, also change it there.
@@ -48,7 +48,7 @@ impl Depth {
 /// A source picture at any depth, as the GPU uploads it.
 pub(crate) enum Source<'a> {
     /// 8-bit.
-    Packed(&'a PackedImage),
+    Packed(PackedRef<'a>),
     /// 16-bit (`unit_range`) or float.
     Float(&'a FloatImage),
 }
@@ -71,7 +71,7 @@ impl Source<'_> {
 
     fn bytes(&self) -> &[u8] {
         match self {
-            Source::Packed(p) => bytemuck::cast_slice(&p.pixels),
+            Source::Packed(p) => bytemuck::cast_slice(p.pixels),
             Source::Float(f) => bytemuck::cast_slice(&f.pixels),
         }
     }

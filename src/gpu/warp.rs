@@ -8,7 +8,7 @@ use super::GpuContext;
 use super::sampling::{Depth, SamplingRun, Source};
 use super::uniforms::WarpParamsGpu;
 use crate::error::Result;
-use crate::picture::PackedImage;
+use crate::picture::{PackedImage, PackedRef};
 use crate::sampling::{Background, Filter};
 
 /// A warp prepared on the GPU for one source and output size (see [`SamplingRun`]).
@@ -43,13 +43,14 @@ impl<'a> GpuWarper<'a> {
     }
 
     /// Warps `source` (of the prepared size); `homography` maps output pixels to source pixels.
-    pub fn warp(
+    pub fn warp<'s>(
         &self,
-        source: &PackedImage,
+        source: impl Into<PackedRef<'s>>,
         homography: &DMat3,
         filter: Filter,
         background: Background,
     ) -> Result<PackedImage> {
+        let source = source.into();
         let rows = homography
             .transpose()
             .to_cols_array_2d()
@@ -78,15 +79,16 @@ impl<'a> GpuWarper<'a> {
 
 /// Warps `source` into a `width` x `height` picture on the GPU; `homography` maps output pixels
 /// to source pixels. For many pictures of one size, prepare a [`GpuWarper`] instead.
-pub fn warp(
+pub fn warp<'s>(
     context: &GpuContext,
-    source: &PackedImage,
+    source: impl Into<PackedRef<'s>>,
     homography: &DMat3,
     width: u32,
     height: u32,
     filter: Filter,
     background: Background,
 ) -> Result<PackedImage> {
+    let source = source.into();
     GpuWarper::new(context, (source.width, source.height), (width, height))?
         .warp(source, homography, filter, background)
 }

@@ -134,3 +134,184 @@ pub fn pinhole_field_of_view(principal: DVec2, (width, height): (u32, u32), f: f
         diagonal: ((to_corner(0.0, 0.0) / f).atan() + (to_corner(fw, fh) / f).atan()).to_degrees(),
     }
 }
+
+/// What the user asks of a quad's rectification (`visphere rectify-quad`'s options, the Python
+/// package's `rectify_quad` arguments).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RectifyRequest {
+    /// The rectangle's aspect ratio (width / height); `None`: recovered from the focal length.
+    pub aspect: Option<f64>,
+    /// The principal point; `None`: the picture's centre.
+    pub principal_point: Option<DVec2>,
+    /// A known focal length in pixels, used instead of the estimate to recover the aspect.
+    pub focal_px: Option<f64>,
+    /// How the output's size is chosen.
+    pub output: OutputSize,
+    /// Keep the whole frame around the rectangle instead of the rectangle alone.
+    pub keep_frame: bool,
+}
+
+impl Default for RectifyRequest {
+    fn default() -> Self {
+        RectifyRequest {
+            aspect: None,
+            principal_point: None,
+            focal_px: None,
+            output: OutputSize::FitQuad,
+            keep_frame: false,
+        }
+    }
+}
+
+/// Why a rectification cannot be planned.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum RectifyError {
+    /// The quad itself.
+    #[error(transparent)]
+    Quad(#[from] super::QuadError),
+    /// The aspect ratio can be neither given nor recovered.
+    #[error(transparent)]
+    Aspect(#[from] AspectUnknown),
+    /// An option out of range, named.
+    #[error("{0}")]
+    Option(String),
+}
+
+/// A planned rectification: the warp and what it was chosen from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RectifyPlan {
+    /// Maps output pixels to source pixels (what the warp samples through).
+    pub output_to_source: glam::DMat3,
+    /// Output width, pixels.
+    pub width: u32,
+    /// Output height, pixels.
+    pub height: u32,
+    /// The aspect ratio rectified to.
+    pub aspect: f64,
+    /// Whether it was given (else recovered).
+    pub aspect_given: bool,
+    /// The focal length the quad implies (or the one given), or why there is none.
+    pub focal_px: Result<f64, FocalUndefined>,
+    /// The principal point used.
+    pub principal_point: DVec2,
+}
+
+/// The rectification of the quad `corners` (A top-left, B top-right, C bottom-right,
+/// D bottom-left) in a `picture` (width, height) rectilinear picture, as `request` asks.
+pub fn plan_rectification(
+    corners: &[DVec2; 4],
+    picture: (u32, u32),
+    request: &RectifyRequest,
+) -> Result<RectifyPlan, RectifyError> {
+    super::check_quad(corners, Some(picture))?;
+    let positive = |v: f64| v.is_finite() && v > 0.0;
+    if let Some(aspect) = request.aspect
+        && !positive(aspect)
+    {
+        return Err(RectifyError::Option(format!(
+            "the aspect ratio must be positive and finite, got {aspect}"
+        )));
+    }
+    if let Some(f) = request.focal_px
+        && !positive(f)
+    {
+        return Err(RectifyError::Option(format!(
+            "the focal length must be positive and finite, got {f} px"
+        )));
+    }
+    if let Some(p) = request.principal_point
+        && !p.is_finite()
+    {
+        return Err(RectifyError::Option(
+            "the principal point must be finite".into(),
+        ));
+    }
+    match request.output {
+        OutputSize::Exact(0, _) | OutputSize::Exact(_, 0) | OutputSize::Width(0) | OutputSize::Height(0) => {
+            return Err(RectifyError::Option(
+                "the output must be at least 1x1 pixel".into(),
+            ));
+        }
+        OutputSize::PerUnit {
+            width,
+            height,
+            pixels_per_unit,
+        } if !(positive(width) && positive(height) && positive(pixels_per_unit)) => {
+            return Err(RectifyError::Option(format!(
+                "the physical size {width}x{height} and pixels per unit {pixels_per_unit} must be positive"
+            )));
+        }
+        _ => {}
+    }
+    let principal = request
+        .principal_point
+        .unwrap_or_else(|| picture_centre(picture));
+    let focal = request
+        .focal_px
+        .map(Ok)
+        .unwrap_or_else(|| super::estimate_focal(corners, principal).focal_px);
+    let aspect = choose_aspect(corners, principal, request.aspect, focal)?;
+    let (width, height) = output_size(corners, aspect, request.output);
+    let to_output =
+        super::quad_to_rectangle(corners, principal, f64::from(width), f64::from(height));
+    let (to_output, width, height) = if request.keep_frame {
+        super::keep_frame_canvas(&to_output, picture, f64::from(width), f64::from(height))
+    } else {
+        (to_output, width, height)
+    };
+    Ok(RectifyPlan {
+        output_to_source: to_output.inverse(),
+        width,
+        height,
+        aspect,
+        aspect_given: request.aspect.is_some(),
+        focal_px: focal,
+        principal_point: principal,
+    })
+}
+
+/// What a rectangle's corners tell of a rectilinear picture's lens (`visphere focal`, the Python
+/// package's `focal`): the focal length, the fields of view it means, the rectangle's aspect and
+/// the vanishing points.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct FocalReport {
+    /// Focal length in pixels, where defined.
+    pub focal_px: Option<f64>,
+    /// Why it is undefined, where it is.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub focal_undefined: Option<String>,
+    /// Fields of view with that focal length.
+    pub fov_deg: Option<FieldOfView>,
+    /// The rectangle's aspect ratio (width / height).
+    pub aspect: Option<f64>,
+    /// Vanishing point of AB and DC, pixels (`None` at infinity).
+    pub vanishing_x: Option<[f64; 2]>,
+    /// Vanishing point of AD and BC, pixels (`None` at infinity).
+    pub vanishing_y: Option<[f64; 2]>,
+    /// The principal point used.
+    pub principal_point: [f64; 2],
+}
+
+/// The [`FocalReport`] of a quad in a `picture` (width, height) picture, with `principal_point`
+/// or the picture's centre; an error where the quad is not a valid one.
+pub fn focal_report(
+    corners: &[DVec2; 4],
+    picture: (u32, u32),
+    principal_point: Option<DVec2>,
+) -> Result<FocalReport, super::QuadError> {
+    super::check_quad(corners, Some(picture))?;
+    let principal = principal_point.unwrap_or_else(|| picture_centre(picture));
+    let estimate = super::estimate_focal(corners, principal);
+    Ok(FocalReport {
+        focal_px: estimate.focal_px.ok(),
+        focal_undefined: estimate.focal_px.err().map(|e| e.to_string()),
+        fov_deg: estimate
+            .focal_px
+            .ok()
+            .map(|f| pinhole_field_of_view(principal, picture, f)),
+        aspect: implied_aspect(corners, principal, estimate.focal_px),
+        vanishing_x: estimate.vanishing_x.map(|v| v.to_array()),
+        vanishing_y: estimate.vanishing_y.map(|v| v.to_array()),
+        principal_point: principal.to_array(),
+    })
+}

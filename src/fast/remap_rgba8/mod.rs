@@ -34,6 +34,8 @@ mod bicubic;
 mod lanczos;
 mod separable;
 
+use crate::picture::PackedRef;
+#[cfg(test)]
 use crate::picture::PackedImage;
 use crate::sampling::Filter;
 use crate::view::ReprojectionMap;
@@ -51,9 +53,9 @@ struct Source<'a> {
 
 impl<'a> Source<'a> {
     /// `picture` as the fast path reads it; `None` if it has no pixels.
-    fn of(picture: &'a PackedImage) -> Option<Source<'a>> {
+    fn of(picture: PackedRef<'a>) -> Option<Source<'a>> {
         (!picture.pixels.is_empty()).then_some(Source {
-            texels: &picture.pixels,
+            texels: picture.pixels,
             width: picture.width as usize,
             height: picture.height as usize,
         })
@@ -63,7 +65,7 @@ impl<'a> Source<'a> {
 /// `source` sampled through `map` by `filter`, pixels outside the source set to the packed
 /// `background`; `None` for an empty source (the twin handles it).
 pub(crate) fn remap_rgba8(
-    source: &PackedImage,
+    source: PackedRef<'_>,
     map: &ReprojectionMap,
     filter: Filter,
     background: u32,
@@ -84,7 +86,7 @@ pub(crate) fn remap_rgba8(
 /// path: a homography's positions cost less to compute than a stored map costs to read. `None`
 /// for an empty source.
 pub(in crate::fast) fn sample_rgba8_at(
-    source: &PackedImage,
+    source: PackedRef<'_>,
     (width, height): (u32, u32),
     filter: Filter,
     background: u32,
@@ -427,7 +429,7 @@ mod tests {
             ] {
                 let (source, map) = case(seed);
                 let background = 0x8040_20ff;
-                let fast = remap_rgba8(&source, &map, filter, background).expect("fast path");
+                let fast = remap_rgba8((&source).into(), &map, filter, background).expect("fast path");
                 let twin = remap_with(&source, &map, filter, 1, background, pack);
                 let mut differing = 0;
                 for (i, (a, b)) in fast.iter().zip(&twin).enumerate() {

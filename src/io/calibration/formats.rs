@@ -7,7 +7,7 @@ use super::tree::Node;
 use crate::error::Result;
 use crate::lens::CalibratedLens;
 use crate::lens::Intrinsics;
-use crate::lens::models::{BrownConrady, CameraModel, DoubleSphere, Eucm, Fov, Kb4, Mei, Ucm};
+use crate::lens::models::{CameraModel, DoubleSphere, Eucm, Fov, Kb4, Mei, Ucm};
 
 /// The lens of `model` and `intrinsics`, its errors naming `at`.
 fn lens(
@@ -20,13 +20,7 @@ fn lens(
 }
 
 fn opencv(coefficients: &[f64]) -> std::result::Result<CameraModel, String> {
-    if coefficients.len() == 14 && (coefficients[12] != 0.0 || coefficients[13] != 0.0) {
-        return Err(format!(
-            "the tilted-sensor terms tx = {}, ty = {} are not supported (only zero)",
-            coefficients[12], coefficients[13]
-        ));
-    }
-    BrownConrady::new(&coefficients[..coefficients.len().min(12)]).map(CameraModel::OpenCv)
+    CameraModel::opencv(coefficients)
 }
 
 fn kb4(k: &[f64]) -> std::result::Result<CameraModel, String> {
@@ -42,10 +36,9 @@ fn mei(xi: f64, d: &[f64]) -> std::result::Result<CameraModel, String> {
 /// (fx, fy, cx, cy, skew) of a 3x3 camera matrix, row-major.
 fn camera_matrix(at: &Node<'_>) -> Result<(f64, f64, f64, f64, f64)> {
     let k = at.numbers_of(&[9])?;
-    if k[3] != 0.0 || k[6] != 0.0 || k[7] != 0.0 || (k[8] - 1.0).abs() > 1e-12 {
-        return Err(at.error("not a camera matrix [fx s cx; 0 fy cy; 0 0 1]"));
-    }
-    Ok((k[0], k[4], k[2], k[5], k[1]))
+    let k: [f64; 9] = std::array::from_fn(|i| k[i]);
+    let i = Intrinsics::from_camera_matrix(&k, 1, 1).map_err(|reason| at.error(reason))?;
+    Ok((i.fx, i.fy, i.cx, i.cy, i.skew))
 }
 
 fn intrinsics(

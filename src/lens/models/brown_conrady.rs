@@ -170,7 +170,13 @@ impl BrownConrady {
     /// The distorted point of `p`, or `None` outside the domain.
     #[must_use]
     pub fn distort(&self, p: DVec2) -> Option<DVec2> {
-        (p.length() < self.radius_limit).then(|| self.distort_with_jacobian(p).0)
+        self.distort_in_domain(p).map(|(m, _)| m)
+    }
+
+    /// [`BrownConrady::distort_with_jacobian`] inside the domain, `None` outside.
+    #[must_use]
+    pub fn distort_in_domain(&self, p: DVec2) -> Option<(DVec2, DMat2)> {
+        (p.length() < self.radius_limit).then(|| self.distort_with_jacobian(p))
     }
 
     /// The undistorted point whose image is `m`, or `None` where none lies in the domain or the
@@ -183,6 +189,10 @@ impl BrownConrady {
         let target = m.length();
         if target == 0.0 {
             return Some(DVec2::ZERO);
+        }
+        // No distortion (a plain pinhole from `cv2.calibrateCamera` with zeros): the identity.
+        if self.coefficients == [0.0; 12] {
+            return Some(m);
         }
         // Radial start: r with r·radial(r²) = |m| on the monotone branch, by safeguarded Newton.
         // (Beyond the fold's radial image the solve ends at the fold; the 2-D Newton decides.)
@@ -200,12 +210,14 @@ impl BrownConrady {
         // Starts: the radial solution, then points inside the fold (where tangential terms push
         // the image beyond the radial maximum, the radial start sits on the fold itself).
         let direction = m / target;
-        let mut starts = vec![direction * r];
-        if self.radius_limit.is_finite() {
-            starts.extend([0.98, 0.9, 0.7].map(|f| direction * (f * self.radius_limit)));
-        }
-        starts
-            .into_iter()
+        let inside_fold = [0.98, 0.9, 0.7].map(|f| direction * (f * self.radius_limit));
+        let fold_starts: &[DVec2] = if self.radius_limit.is_finite() {
+            &inside_fold
+        } else {
+            &[]
+        };
+        std::iter::once(direction * r)
+            .chain(fold_starts.iter().copied())
             .find_map(|start| self.newton_inverse(start, m, target))
     }
 

@@ -135,6 +135,35 @@ pub const MODEL_NAMES: [&str; 8] = [
 ];
 
 impl CameraModel {
+    /// OpenCV's pinhole distortion from its `distCoeffs` (k1 k2 p1 p2 [k3 [k4 k5 k6 [s1 s2 s3
+    /// s4 [tx ty]]]]: 4, 5, 8, 12 or 14 numbers; the tilt terms only zero), or why not.
+    pub fn opencv(coefficients: &[f64]) -> std::result::Result<CameraModel, String> {
+        if ![4, 5, 8, 12, 14].contains(&coefficients.len()) {
+            return Err(format!(
+                "{} distortion coefficients, expected 4, 5, 8, 12 or 14",
+                coefficients.len()
+            ));
+        }
+        if coefficients.len() == 14 && (coefficients[12] != 0.0 || coefficients[13] != 0.0) {
+            return Err(format!(
+                "the tilted-sensor terms tx = {}, ty = {} are not supported (only zero)",
+                coefficients[12], coefficients[13]
+            ));
+        }
+        BrownConrady::new(&coefficients[..coefficients.len().min(12)]).map(CameraModel::OpenCv)
+    }
+
+    /// OpenCV's fisheye (`cv2.fisheye`) distortion from its `D` (k1 k2 k3 k4): Kannala–Brandt.
+    pub fn opencv_fisheye(d: &[f64]) -> std::result::Result<CameraModel, String> {
+        match d {
+            [k1, k2, k3, k4] => Kb4::new([*k1, *k2, *k3, *k4]).map(CameraModel::Kb4),
+            _ => Err(format!(
+                "{} fisheye distortion coefficients, expected 4 (k1 k2 k3 k4)",
+                d.len()
+            )),
+        }
+    }
+
     /// The `model = "..."` name of this model in a lens file.
     #[must_use]
     pub fn name(&self) -> &'static str {
@@ -243,6 +272,30 @@ pub struct Intrinsics {
 }
 
 impl Intrinsics {
+    /// The intrinsics of OpenCV's camera matrix K = [fx s cx; 0 fy cy; 0 0 1] (row-major) for
+    /// `width` x `height` pictures, or why `k` is not one.
+    pub fn from_camera_matrix(
+        k: &[f64; 9],
+        width: u32,
+        height: u32,
+    ) -> std::result::Result<Intrinsics, String> {
+        if k.iter().any(|v| !v.is_finite()) {
+            return Err("the camera matrix has a value that is not finite".into());
+        }
+        if k[3] != 0.0 || k[6] != 0.0 || k[7] != 0.0 || (k[8] - 1.0).abs() > 1e-12 {
+            return Err("not a camera matrix [fx s cx; 0 fy cy; 0 0 1]".into());
+        }
+        Ok(Intrinsics {
+            fx: k[0],
+            fy: k[4],
+            cx: k[2],
+            cy: k[5],
+            skew: k[1],
+            width,
+            height,
+        })
+    }
+
     /// The pixel of normalised point m.
     #[must_use]
     pub fn pixel(&self, m: DVec2) -> DVec2 {
@@ -375,10 +428,31 @@ impl CalibratedLens {
             .filter(|p| p.is_finite())
     }
 
-    /// Pixel of a direction with ∂pixel/∂direction (rows x, y) by central differences.
+    /// Pixel of a direction with ∂pixel/∂direction (rows x, y): analytic for OpenCV's pinhole
+    /// model, by the chain pixel = A·distort(p), p = (x, y)/z, with A = [fx skew; 0 fy] and
+    /// ∂p/∂d = [1/z 0 −p_x/z; 0 1/z −p_y/z]; by central differences for the other models.
     #[must_use]
     pub fn direction_to_pixel_with_jacobian(&self, d: DVec3) -> Option<(DVec2, [DVec3; 2])> {
-        super::numeric_projection_jacobian(|d| self.direction_to_pixel(d), d, JACOBIAN_STEP)
+        match &self.model {
+            CameraModel::OpenCv(distortion) => {
+                if !(d.z > 0.0 && d.is_finite()) {
+                    return None;
+                }
+                let inv_z = 1.0 / d.z;
+                let p = DVec2::new(d.x, d.y) * inv_z;
+                let (m, jacobian) = distortion.distort_in_domain(p)?;
+                let i = &self.intrinsics;
+                let pixel = Some(i.pixel(m)).filter(|p| p.is_finite())?;
+                let a = glam::DMat2::from_cols(DVec2::new(i.fx, 0.0), DVec2::new(i.skew, i.fy));
+                let g = a * jacobian;
+                let row = |r: usize| {
+                    let (gx, gy) = (g.x_axis[r], g.y_axis[r]);
+                    DVec3::new(gx * inv_z, gy * inv_z, -(gx * p.x + gy * p.y) * inv_z)
+                };
+                Some((pixel, [row(0), row(1)]))
+            }
+            _ => super::numeric_projection_jacobian(|d| self.direction_to_pixel(d), d, JACOBIAN_STEP),
+        }
     }
 
     /// The same lens on pictures `width` x `height` of the same aspect, and the scale applied.

@@ -1,0 +1,65 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! visphere's errors as Python exceptions: the classes live in `visphere/_errors.py` (so that
+//! they can also be `ValueError`, `OSError` or `RuntimeError`), looked up when one is raised.
+//!
+//! | `visphere::Error` | Python |
+//! |---|---|
+//! | `InvalidLens` | `LensError` (an `InvalidInputError`, a `ValueError`) |
+//! | `InvalidInput`, `Degenerate` | `InvalidInputError` |
+//! | `LensFileSyntax`, `Format` | `FileFormatError` (a `ValueError`) |
+//! | `Io`, `RefusedOverwrite` | `FileError` (an `OSError`) |
+//! | `NoAdapter` | `NoAdapterError` (a `DeviceError`, a `RuntimeError`) |
+//! | `Gpu`, `DeviceLimit`, `NoGpuKernel` | `DeviceError` |
+//! | `Shader`, `Internal` | `InternalError` (a `RuntimeError`) |
+
+use pyo3::prelude::*;
+
+/// A `visphere.<class_name>` exception with `message`.
+pub(crate) fn raise(class_name: &str, message: impl Into<String>) -> PyErr {
+    let message = message.into();
+    Python::attach(|py| {
+        let class = py
+            .import("visphere._errors")
+            .and_then(|module| module.getattr(class_name));
+        match class {
+            Ok(class) => match class.call1((message.clone(),)) {
+                Ok(instance) => PyErr::from_value(instance),
+                Err(error) => error,
+            },
+            // The package's Python half is missing: still an exception, not an abort.
+            Err(_) => pyo3::exceptions::PyRuntimeError::new_err(message),
+        }
+    })
+}
+
+/// A shape, dtype or value error in the argument `name` (`InvalidInputError`, a `ValueError`).
+pub(crate) fn invalid(name: &str, reason: impl std::fmt::Display) -> PyErr {
+    raise("InvalidInputError", format!("{name}: {reason}"))
+}
+
+/// A library error as its Python exception.
+pub(crate) fn to_py(error: visphere::Error) -> PyErr {
+    use visphere::Error as E;
+    let class = match &error {
+        E::InvalidLens { .. } => "LensError",
+        E::InvalidInput(_) | E::Degenerate(_) => "InvalidInputError",
+        E::LensFileSyntax { .. } | E::Format { .. } => "FileFormatError",
+        E::Io { .. } | E::RefusedOverwrite { .. } => "FileError",
+        E::NoAdapter { .. } => "NoAdapterError",
+        E::Gpu { .. } | E::DeviceLimit { .. } | E::NoGpuKernel { .. } => "DeviceError",
+        _ => "InternalError",
+    };
+    raise(class, error.to_string())
+}
+
+/// `Result<T, visphere::Error>` as a `PyResult`.
+pub(crate) trait OrRaise<T> {
+    /// The value, or the error as its Python exception.
+    fn or_raise(self) -> PyResult<T>;
+}
+
+impl<T> OrRaise<T> for visphere::Result<T> {
+    fn or_raise(self) -> PyResult<T> {
+        self.map_err(to_py)
+    }
+}

@@ -1,0 +1,473 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! `visphere.solve_poses`: marker poses from corners through any lens, in the conventions of
+//! `visphere pose` (the marker frame of OpenCV's IPPE_SQUARE: rvec and tvec drop into
+//! `cv2.drawFrameAxes`). The results stay in Rust until a field is read; each field becomes a
+//! read-only numpy array once, on first access.
+
+use std::sync::{Arc, OnceLock};
+
+use glam::DVec2;
+use pyo3::prelude::*;
+use pyo3::types::PyList;
+use rayon::prelude::*;
+use visphere::io::poses::{PoseFile, PoseRecord};
+use visphere::pose::batch::BatchResult;
+use visphere::pose::{MarkerSize, Pose, PoseMethod};
+
+use crate::arrays::{bool_out, f64_out, float64, items, numbers};
+use crate::devices::{detached, engine};
+use crate::errors::{OrRaise, invalid, raise};
+use crate::lens::Lens;
+
+/// The numpy array of a field, made at first access and kept (read-only).
+#[derive(Default)]
+struct Field(OnceLock<Py<PyAny>>);
+
+impl Field {
+    fn get<'py>(
+        &self,
+        py: Python<'py>,
+        make: impl FnOnce() -> PyResult<Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        if let Some(array) = self.0.get() {
+            return Ok(array.bind(py).clone());
+        }
+        let array = make()?;
+        array.call_method1("setflags", (false,))?;
+        Ok(self.0.get_or_init(|| array.unbind()).bind(py).clone())
+    }
+}
+
+/// One solution per marker (the best, or the other planar flip): arrays over the markers, NaN
+/// where ``ok`` is False.
+#[pyclass(frozen, module = "visphere._visphere")]
+pub(crate) struct Solutions {
+    results: Arc<Vec<BatchResult>>,
+    which: Which,
+    size: MarkerSize,
+    ok: Field,
+    rotation: Field,
+    translation: Field,
+    rvec: Field,
+    reprojection_rms_px: Field,
+    corners_camera: Field,
+    camera_position: Field,
+}
+
+/// Which solution of each marker a [`Solutions`] holds.
+#[derive(Clone, Copy)]
+enum Which {
+    Best,
+    Second,
+}
+
+impl Solutions {
+    fn new(results: Arc<Vec<BatchResult>>, which: Which, size: MarkerSize) -> Solutions {
+        Solutions {
+            results,
+            which,
+            size,
+            ok: Field::default(),
+            rotation: Field::default(),
+            translation: Field::default(),
+            rvec: Field::default(),
+            reprojection_rms_px: Field::default(),
+            corners_camera: Field::default(),
+            camera_position: Field::default(),
+        }
+    }
+
+    /// Marker `i`'s solution and its RMS error, where it has this one.
+    fn solution(&self, result: &BatchResult) -> Option<(Pose, f64)> {
+        let solved = result.as_ref().ok()?;
+        match self.which {
+            Which::Best => Some((solved.best, solved.best_rms_px)),
+            Which::Second => solved.second,
+        }
+    }
+
+    /// The numbers `values` gives for each solution (`NaN`s where there is none), shaped
+    /// (N, *shape).
+    fn per_pose<'py, const W: usize>(
+        &self,
+        py: Python<'py>,
+        shape: &[usize],
+        values: impl Fn(&Pose, f64) -> [f64; W] + Sync,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        // Without the GIL, markers in parallel (an rvec is a quaternion and an arccosine).
+        let flat = py.detach(|| {
+            let mut flat = vec![f64::NAN; self.results.len() * W];
+            flat.par_chunks_mut(W.max(1))
+                .zip(self.results.par_iter())
+                .for_each(|(out, result)| {
+                    if let Some((pose, rms)) = self.solution(result) {
+                        out.copy_from_slice(&values(&pose, rms));
+                    }
+                });
+            flat
+        });
+        let mut full = vec![self.results.len()];
+        full.extend_from_slice(shape);
+        f64_out(py, flat, &full)
+    }
+}
+
+#[pymethods]
+impl Solutions {
+    /// (N,) bool: whether the marker has this solution.
+    #[getter]
+    fn ok<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.ok.get(py, || {
+            Ok(bool_out(
+                py,
+                self.results.iter().map(|r| self.solution(r).is_some()).collect(),
+            ))
+        })
+    }
+
+    /// (N, 3, 3): R, its columns the marker's x, y, z axes in the camera frame
+    /// (camera point = R @ marker point + t).
+    #[getter]
+    fn rotation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.rotation.get(py, || {
+            self.per_pose(py, &[3, 3], |pose, _| pose.rotation.transpose().to_cols_array())
+        })
+    }
+
+    /// (N, 3): t, the marker's centre in the camera frame, in the unit of ``marker_size``.
+    #[getter]
+    fn translation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.translation.get(py, || {
+            self.per_pose(py, &[3], |pose, _| pose.translation.to_array())
+        })
+    }
+
+    /// (N, 3): OpenCV's rvec (Rodrigues: axis times angle) of ``rotation``.
+    #[getter]
+    fn rvec<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.rvec.get(py, || {
+            self.per_pose(py, &[3], |pose, _| pose.rvec().to_array())
+        })
+    }
+
+    /// (N, 3): OpenCV's tvec, the same as ``translation``.
+    #[getter]
+    fn tvec<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.translation(py)
+    }
+
+    /// (N,): RMS reprojection error of the four corners through the lens, pixels.
+    #[getter]
+    fn reprojection_rms_px<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.reprojection_rms_px
+            .get(py, || self.per_pose(py, &[], |_, rms| [rms]))
+    }
+
+    /// (N, 4, 3): the corners A, B, C, D in the camera frame.
+    #[getter]
+    fn corners_camera<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let points = self.size.object_points();
+        self.corners_camera.get(py, || {
+            self.per_pose(py, &[4, 3], |pose, _| {
+                let c = points.map(|p| pose.rotation * p + pose.translation);
+                [
+                    c[0].x, c[0].y, c[0].z, c[1].x, c[1].y, c[1].z, c[2].x, c[2].y, c[2].z, c[3].x,
+                    c[3].y, c[3].z,
+                ]
+            })
+        })
+    }
+
+    /// (N, 3): the camera's position in the marker frame, -R.T @ t.
+    #[getter]
+    fn camera_position<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.camera_position.get(py, || {
+            self.per_pose(py, &[3], |pose, _| pose.camera_position().to_array())
+        })
+    }
+
+    fn __len__(&self) -> usize {
+        self.results.len()
+    }
+}
+
+/// The poses of a batch of markers, in input order: the best solution's fields directly
+/// (``rotation``, ``translation``, ``rvec``, ``tvec``, ``reprojection_rms_px``, ...), the other
+/// planar flip in ``second``, and per marker ``ok``, ``status`` ("ok" or why not),
+/// ``ambiguous``, ``iterations`` and ``vanishing_angle_deg``.
+#[pyclass(frozen, module = "visphere._visphere")]
+pub(crate) struct Poses {
+    best: Py<Solutions>,
+    second: Py<Solutions>,
+    results: Arc<Vec<BatchResult>>,
+    size: MarkerSize,
+    method: PoseMethod,
+    lens: String,
+    device: &'static str,
+    ambiguous: Field,
+    iterations: Field,
+    vanishing_angle_deg: Field,
+}
+
+#[pymethods]
+impl Poses {
+    /// (N,) bool: whether the marker was solved.
+    #[getter]
+    fn ok<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.best.get().ok(py)
+    }
+
+    /// Per marker, "ok" or why it has no pose (a new list of str at each access).
+    #[getter]
+    fn status<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        PyList::new(
+            py,
+            self.results.iter().map(|r| match r {
+                Ok(_) => "ok".to_string(),
+                Err(reason) => reason.to_string(),
+            }),
+        )
+    }
+
+    /// (N, 3, 3): the best solution's rotation (see ``Solutions.rotation``).
+    #[getter]
+    fn rotation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.best.get().rotation(py)
+    }
+
+    /// (N, 3): the best solution's translation.
+    #[getter]
+    fn translation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.best.get().translation(py)
+    }
+
+    /// (N, 3): the best solution's rvec, for ``cv2.drawFrameAxes`` and ``cv2.projectPoints``.
+    #[getter]
+    fn rvec<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.best.get().rvec(py)
+    }
+
+    /// (N, 3): the best solution's tvec.
+    #[getter]
+    fn tvec<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.best.get().tvec(py)
+    }
+
+    /// (N,): the best solution's RMS reprojection error, pixels.
+    #[getter]
+    fn reprojection_rms_px<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.best.get().reprojection_rms_px(py)
+    }
+
+    /// (N, 4, 3): the best solution's corners in the camera frame.
+    #[getter]
+    fn corners_camera<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.best.get().corners_camera(py)
+    }
+
+    /// (N, 3): the camera's position in the marker frame.
+    #[getter]
+    fn camera_position<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.best.get().camera_position(py)
+    }
+
+    /// The other planar solution (the refined flip) of each marker, where it differs from the
+    /// best (``second.ok``); none for the closed form.
+    #[getter]
+    fn second(&self, py: Python<'_>) -> Py<Solutions> {
+        self.second.clone_ref(py)
+    }
+
+    /// (N,) bool: whether the two flips fit too alike to tell apart.
+    #[getter]
+    fn ambiguous<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.ambiguous.get(py, || {
+            Ok(bool_out(
+                py,
+                self.results
+                    .iter()
+                    .map(|r| r.as_ref().is_ok_and(|p| p.ambiguous))
+                    .collect(),
+            ))
+        })
+    }
+
+    /// (N,): Levenberg-Marquardt iterations of the best solution (0 for the closed form, -1
+    /// where unsolved).
+    #[getter]
+    fn iterations<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.iterations.get(py, || {
+            let values: Vec<i64> = self
+                .results
+                .iter()
+                .map(|r| r.as_ref().map_or(-1, |p| p.iterations as i64))
+                .collect();
+            Ok(numpy::IntoPyArray::into_pyarray(values, py).into_any())
+        })
+    }
+
+    /// (N,): the angle between the two vanishing directions, degrees (90 for a perfect
+    /// rectangle seen without noise).
+    #[getter]
+    fn vanishing_angle_deg<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.vanishing_angle_deg.get(py, || {
+            let values: Vec<f64> = self
+                .results
+                .iter()
+                .map(|r| r.as_ref().map_or(f64::NAN, |p| p.vanishing_angle_deg))
+                .collect();
+            f64_out(py, values, &[self.results.len()])
+        })
+    }
+
+    /// Where the poses were solved: "gpu" or "cpu".
+    #[getter]
+    fn device(&self) -> &'static str {
+        self.device
+    }
+
+    /// The pose file ``visphere pose`` writes for these markers (JSON text; ids are the
+    /// markers' indices).
+    fn to_json(&self) -> PyResult<String> {
+        let file = PoseFile {
+            lens: Some(self.lens.clone()),
+            method: Some(method_name(self.method).into()),
+            marker_size: Some([self.size.width, self.size.height]),
+            quads: self
+                .results
+                .iter()
+                .enumerate()
+                .map(|(i, r)| match r {
+                    Ok(solved) => PoseRecord::solved(i.to_string(), solved, self.size),
+                    Err(reason) => PoseRecord::failed(i.to_string(), reason.to_string()),
+                })
+                .collect(),
+        };
+        file.to_json().or_raise()
+    }
+
+    fn __len__(&self) -> usize {
+        self.results.len()
+    }
+
+    fn __repr__(&self) -> String {
+        let solved = self.results.iter().filter(|r| r.is_ok()).count();
+        format!(
+            "visphere.Poses({solved} of {} solved, {}, on the {})",
+            self.results.len(),
+            method_name(self.method),
+            self.device
+        )
+    }
+}
+
+fn method_name(method: PoseMethod) -> &'static str {
+    match method {
+        PoseMethod::Refined => "refined",
+        PoseMethod::ClosedForm => "closed-form",
+    }
+}
+
+/// The marker size: a float (square) or (width, height).
+fn marker_size(value: &Bound<'_, PyAny>) -> PyResult<MarkerSize> {
+    let size = if let Ok(side) = value.extract::<f64>() {
+        MarkerSize::square(side)
+    } else if let Ok((width, height)) = value.extract::<(f64, f64)>() {
+        MarkerSize { width, height }
+    } else {
+        return Err(invalid(
+            "marker_size",
+            "a number (a square's side) or (width, height)",
+        ));
+    };
+    let ok = |v: f64| v.is_finite() && v > 0.0;
+    if !(ok(size.width) && ok(size.height)) {
+        return Err(invalid(
+            "marker_size",
+            format!(
+                "must be positive and finite, got {} x {}",
+                size.width, size.height
+            ),
+        ));
+    }
+    Ok(size)
+}
+
+/// Marker poses from their corners through ``lens``.
+///
+/// ``corners``: (N, 4, 2) pixels (any leading shape: (4, 2) is one marker, the (N, 1, 4, 2) of
+/// ``np.array(cv2.aruco corners)`` is N); ``corner_order`` "opencv" (A top-left, B top-right,
+/// C bottom-right, D bottom-left, clockwise on screen: ``cv2.aruco`` and IPPE_SQUARE) or
+/// "apriltag" (the AprilTag library's and ``pupil_apriltags``'s: bottom-left, bottom-right,
+/// top-right, top-left, counter-clockwise on screen). ``marker_size`` a float (square) or
+/// (width, height), in the unit wanted for translations. ``method`` "refined" (the closed form,
+/// then Levenberg-Marquardt on the pixel error through the lens, both planar flips) or
+/// "closed-form" (the paper's eq. 2-9 as written). A marker that cannot be solved is not an
+/// exception: its ``ok`` is False and its ``status`` says why.
+#[pyfunction]
+#[pyo3(signature = (lens, corners, marker_size, method = "refined", corner_order = "opencv", device = "auto"))]
+pub(crate) fn solve_poses(
+    py: Python<'_>,
+    lens: &Lens,
+    corners: &Bound<'_, PyAny>,
+    marker_size: &Bound<'_, PyAny>,
+    method: &str,
+    corner_order: &str,
+    device: &str,
+) -> PyResult<Poses> {
+    let method = match method {
+        "refined" => PoseMethod::Refined,
+        "closed-form" | "closed_form" => PoseMethod::ClosedForm,
+        other => {
+            return Err(invalid(
+                "method",
+                format!("`{other}`, expected \"refined\" or \"closed-form\""),
+            ));
+        }
+    };
+    let apriltag = match corner_order {
+        "opencv" => false,
+        "apriltag" => true,
+        other => {
+            return Err(invalid(
+                "corner_order",
+                format!("`{other}`, expected \"opencv\" or \"apriltag\""),
+            ));
+        }
+    };
+    let size = self::marker_size(marker_size)?;
+    let array = float64(corners, "corners")?;
+    items(&array, &[4, 2], "corners", "(N, 4, 2)")?;
+    let quads: &[[DVec2; 4]] = bytemuck::cast_slice(numbers(&array, "corners")?);
+    let reordered: Vec<[DVec2; 4]>;
+    let quads = if apriltag {
+        reordered = quads.iter().map(|[d, c, b, a]| [*a, *b, *c, *d]).collect();
+        &reordered
+    } else {
+        quads
+    };
+    let engine = engine(py, device)?;
+    let core_lens = &lens.lens;
+    let solved = detached(py, || engine.solve_poses(core_lens, quads, size, method))?;
+    let device_name = solved.on.device_name();
+    let results: Arc<Vec<BatchResult>> = Arc::new(solved.value);
+    if results.len() != quads.len() {
+        return Err(raise(
+            "InternalError",
+            format!("{} poses for {} markers", results.len(), quads.len()),
+        ));
+    }
+    Ok(Poses {
+        best: Py::new(py, Solutions::new(Arc::clone(&results), Which::Best, size))?,
+        second: Py::new(py, Solutions::new(Arc::clone(&results), Which::Second, size))?,
+        results,
+        size,
+        method,
+        lens: lens.lens.describe(),
+        device: device_name,
+        ambiguous: Field::default(),
+        iterations: Field::default(),
+        vanishing_angle_deg: Field::default(),
+    })
+}
+

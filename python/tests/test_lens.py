@@ -1,0 +1,220 @@
+# SPDX-License-Identifier: MIT OR Apache-2.0
+"""visphere.Lens: constructors, the maps both ways, shapes, dtypes, errors, and the command line
+and OpenCV as references."""
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+import visphere
+from conftest import FIXTURES, write_lens
+
+
+def random_rays(n, max_deg, seed=1):
+    rng = np.random.default_rng(seed)
+    theta = np.radians(rng.uniform(0, max_deg, n))
+    phi = rng.uniform(-np.pi, np.pi, n)
+    return np.stack([np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi), np.cos(theta)], axis=1)
+
+
+def test_universal_fisheye_round_trip(device):
+    lens = visphere.Lens.universal(0.0, 640, 480, fov_deg=200.0)
+    assert (lens.model, lens.width, lens.height) == ("universal", 640, 480)
+    rays = random_rays(500, 99.0)
+    pixels, valid = lens.project(rays, device=device)
+    assert pixels.shape == (500, 2) and pixels.dtype == np.float64 and valid.all()
+    back, valid = lens.unproject(pixels, device=device)
+    assert back.shape == (500, 3) and valid.all()
+    # f64 on the CPU; the GPU kernel is f32 (about 1e-4 px, 1e-6 rad).
+    tolerance = 1e-9 if device == "cpu" else 2e-5
+    np.testing.assert_allclose(back, rays, atol=tolerance)
+
+
+def test_outside_the_domain_is_nan_and_invalid():
+    lens = visphere.Lens.universal(1.0, 640, 480, fov_deg=90.0)
+    pixels, valid = lens.project(np.array([[0.0, 0.0, 1.0], [0.0, 0.0, -1.0]]))
+    assert valid.tolist() == [True, False]
+    assert np.isnan(pixels[1]).all() and not np.isnan(pixels[0]).any()
+
+
+def test_fov_and_focal_forms_agree():
+    by_fov = visphere.Lens.universal(1.0, 800, 600, fov_deg=90.0)
+    by_focal = visphere.Lens.universal(1.0, 800, 600, focal_px=400.0)
+    pixel = np.array([[10.0, 20.0]])
+    np.testing.assert_allclose(by_fov.unproject(pixel)[0], by_focal.unproject(pixel)[0], atol=1e-12)
+    shifted = visphere.Lens.universal(1.0, 800, 600, focal_px=400.0, cx=300.0, cy=200.0)
+    rays, _ = shifted.unproject(np.array([[300.0, 200.0]]))
+    np.testing.assert_allclose(rays, [[0, 0, 1]], atol=1e-12)
+
+
+def test_inputs_of_other_dtypes_layouts_and_lists_are_converted():
+    lens = visphere.Lens.universal(0.5, 640, 480, fov_deg=160.0)
+    pixels = np.array([[1.0, 2.0], [300.0, 200.0], [600.0, 400.0]])
+    expected, _ = lens.unproject(pixels)
+    wide = np.zeros((3, 4))
+    wide[:, ::2] = pixels
+    strided = wide[:, ::2]
+    assert not strided.flags.c_contiguous
+    for variant in (pixels.astype(np.float32), strided, pixels.tolist(), np.asfortranarray(pixels)):
+        rays, _ = lens.unproject(variant)
+        np.testing.assert_allclose(rays, expected, atol=1e-6)
+    assert lens.unproject(np.zeros((0, 2)))[0].shape == (0, 3)
+
+
+@pytest.mark.parametrize(
+    "bad, message",
+    [
+        (np.zeros((3, 3)), "pixels: shape [3, 3], expected (N, 2)"),
+        (np.zeros(2), "pixels: shape [2], expected (N, 2)"),
+        (["a", "b"], "pixels: not an array of numbers"),
+    ],
+)
+def test_bad_shapes_name_the_argument(bad, message):
+    lens = visphere.Lens.universal(1.0, 640, 480, fov_deg=90.0)
+    with pytest.raises(visphere.InvalidInputError) as raised:
+        lens.unproject(bad)
+    assert message in str(raised.value)
+    assert isinstance(raised.value, ValueError) and isinstance(raised.value, visphere.Error)
+
+
+def test_lens_errors_name_the_field():
+    with pytest.raises(visphere.LensError, match="fov_deg"):
+        visphere.Lens.universal(1.0, 640, 480, fov_deg=200.0)
+    with pytest.raises(visphere.LensError, match="width"):
+        visphere.Lens.universal(1.0, 0, 480, fov_deg=90.0)
+    with pytest.raises(visphere.InvalidInputError, match="exactly one of fov_deg and focal_px"):
+        visphere.Lens.universal(1.0, 640, 480)
+    with pytest.raises(visphere.InvalidInputError, match="fov_axis"):
+        visphere.Lens.universal(1.0, 640, 480, fov_deg=90.0, fov_axis="sideways")
+    with pytest.raises(visphere.InvalidInputError, match="dist: 3 distortion coefficients"):
+        visphere.Lens.from_opencv(np.eye(3), [0.1, 0.2, 0.3], 640, 480)
+    with pytest.raises(visphere.InvalidInputError, match="K: not a camera matrix"):
+        visphere.Lens.from_opencv(np.ones((3, 3)), np.zeros(5), 640, 480)
+    with pytest.raises(visphere.InvalidInputError, match="K: 4 numbers, expected 9"):
+        visphere.Lens.from_opencv(np.eye(2), np.zeros(5), 640, 480)
+
+
+def test_files_that_are_missing_or_malformed(tmp_path):
+    with pytest.raises(visphere.FileError) as raised:
+        visphere.Lens.from_file(tmp_path / "missing.toml")
+    assert isinstance(raised.value, OSError) and "missing.toml" in str(raised.value)
+    bad = write_lens(tmp_path / "bad.toml", "model = \n")
+    with pytest.raises(visphere.FileFormatError, match="bad.toml"):
+        visphere.Lens.from_file(bad)
+    with pytest.raises(visphere.FileFormatError, match="garbage.yaml"):
+        visphere.Lens.import_calibration(write_lens(tmp_path / "garbage.yaml", "[1, 2"))
+
+
+def camera_matrix(fx, fy, cx, cy, skew=0.0):
+    return np.array([[fx, skew, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
+
+
+def test_opencv_fisheye_matches_cv2_fisheye():
+    K = camera_matrix(280.0, 279.0, 322.0, 241.0)
+    D = np.array([[0.05], [-0.02], [0.004], [-0.0005]])  # the shape cv2.fisheye.calibrate returns
+    lens = visphere.Lens.from_opencv_fisheye(K, D, 640, 480)
+    assert lens.model == "kb4"
+    # OpenCV's fisheye takes theta = atan(r / z), which folds beyond 90 degrees; visphere's KB4
+    # takes atan2 and goes on to the polynomial's turning point.
+    rays = random_rays(400, 89.5, seed=2)
+    ours, valid = lens.project(rays)
+    assert valid.all()
+    theirs, _ = cv2.fisheye.projectPoints(rays.reshape(-1, 1, 3), np.zeros(3), np.zeros(3), K, D)
+    np.testing.assert_allclose(ours, theirs.reshape(-1, 2), atol=1e-8)
+    # The inverse against cv2.fisheye.undistortPoints (normalised points, rays short of 90 deg).
+    front = random_rays(400, 80.0, seed=3)
+    pixels, _ = lens.project(front)
+    back, valid = lens.unproject(pixels)
+    normalised = cv2.fisheye.undistortPoints(pixels.reshape(-1, 1, 2), K, D).reshape(-1, 2)
+    expected = np.column_stack([normalised, np.ones(len(normalised))])
+    expected /= np.linalg.norm(expected, axis=1, keepdims=True)
+    assert valid.all()
+    np.testing.assert_allclose(back, expected, atol=1e-7)
+
+
+def test_opencv_fisheye_skew_is_alpha_times_fx():
+    fx, alpha = 280.0, 0.01
+    K = camera_matrix(fx, 279.0, 322.0, 241.0, skew=alpha * fx)
+    D = np.array([0.05, -0.02, 0.004, -0.0005])
+    lens = visphere.Lens.from_opencv_fisheye(K, D, 640, 480)
+    rays = random_rays(100, 89.5, seed=4)
+    theirs, _ = cv2.fisheye.projectPoints(
+        rays.reshape(-1, 1, 3), np.zeros(3), np.zeros(3), camera_matrix(fx, 279.0, 322.0, 241.0), D, alpha=alpha
+    )
+    np.testing.assert_allclose(lens.project(rays)[0], theirs.reshape(-1, 2), atol=1e-8)
+
+
+@pytest.mark.parametrize(
+    "dist",
+    [
+        [-0.28, 0.07, 0.001, -0.0005],
+        [-0.28, 0.07, 0.001, -0.0005, -0.008],
+        [0.4, -0.1, 0.001, 0.0007, 0.01, 0.7, -0.05, 0.02],
+        [0.4, -0.1, 0.001, 0.0007, 0.01, 0.7, -0.05, 0.02, 0.001, -0.0005, 0.0008, 0.0002, 0.0, 0.0],
+    ],
+)
+def test_opencv_pinhole_matches_cv2_project_points(dist):
+    K = camera_matrix(500.0, 498.0, 319.0, 241.0)
+    lens = visphere.Lens.from_opencv(K, np.array(dist).reshape(1, -1), 640, 480)
+    assert lens.model == "opencv"
+    rays = random_rays(300, 30.0, seed=5)
+    ours, valid = lens.project(rays)
+    assert valid.all()
+    theirs, _ = cv2.projectPoints(rays, np.zeros(3), np.zeros(3), K, np.array(dist))
+    np.testing.assert_allclose(ours, theirs.reshape(-1, 2), atol=1e-8)
+
+
+def test_bake_matches_the_command_line(cli, fisheye_path, device):
+    lens = visphere.Lens.from_file(fisheye_path)
+    baked = lens.bake(device=device)
+    assert baked.shape == (480, 640, 4) and baked.dtype == np.float32
+    cli.run("bake", "--lens", fisheye_path, "--output", "map.exr")
+    from_cli = visphere.Lens.from_file(cli.workdir / "map.exr")
+    assert from_cli.model == "vector-map"
+    np.testing.assert_allclose(baked, from_cli.bake(), atol=1e-5)
+    valid = baked[..., 3] == 1.0
+    np.testing.assert_allclose(np.linalg.norm(baked[valid][:, :3], axis=1), 1.0, atol=1e-5)
+
+
+def test_info_is_the_command_lines(cli, kb4_path):
+    assert visphere.Lens.from_file(kb4_path).info() == cli.json("lens", "info", kb4_path)
+
+
+@pytest.mark.parametrize(
+    "relative, camera",
+    [
+        ("kalibr/camchain-wiki.yaml", 1),
+        ("gyroflow/GoPro_HERO8_Black_Wide_2.7k_4by3.json", None),
+        ("basalt/euroc_ds_calib.json", "0"),
+        ("opencv/fisheye_calibration.yml", None),
+    ],
+)
+def test_import_calibration_is_the_command_lines(cli, relative, camera):
+    source = FIXTURES / "calibrations" / relative
+    lens = visphere.Lens.import_calibration(source, camera=camera)
+    args = ["lens", "import", source, "-o", "imported.toml"]
+    if camera is not None:
+        args += ["--camera", camera]
+    cli.run(*args)
+    from_cli = visphere.Lens.from_file(cli.workdir / "imported.toml")
+    assert lens.to_toml() == from_cli.to_toml()
+    doubled = visphere.Lens.import_calibration(source, camera=camera, size=(lens.width * 2, lens.height * 2))
+    assert (doubled.width, doubled.height) == (lens.width * 2, lens.height * 2)
+
+
+def test_a_rig_without_a_camera_lists_its_cameras():
+    with pytest.raises(visphere.FileFormatError, match="cameras in this file"):
+        visphere.Lens.import_calibration(FIXTURES / "calibrations" / "kalibr" / "camchain-wiki.yaml")
+    with pytest.raises(visphere.InvalidInputError, match="camera: a name"):
+        visphere.Lens.import_calibration(FIXTURES / "calibrations" / "kalibr" / "camchain-wiki.yaml", camera=1.5)
+
+
+def test_to_toml_round_trips(tmp_path):
+    lens = visphere.Lens.from_opencv_fisheye(camera_matrix(280, 279, 322, 241), [0.05, -0.02, 0.004, -0.0005], 640, 480)
+    path = tmp_path / "lens.toml"
+    path.write_text(lens.to_toml())
+    again = visphere.Lens.from_file(path)
+    rays = random_rays(50, 95.0)
+    np.testing.assert_array_equal(lens.project(rays)[0], again.project(rays)[0])
+    assert json.dumps(lens.info()) == json.dumps(again.info())
