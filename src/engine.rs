@@ -20,7 +20,8 @@
 //!    on the CPU (exact to 1e-9 px; the kernel's f32 differs by about 1e-4 px);
 //!    ([`Engine::cpu_is_faster`]): on a software adapter (lavapipe, llvmpipe) 8-bit nearest
 //!    and bilinear sampling at one sample a pixel (remap, warp) and the map of such a batch;
-//!    pose batches below [`GPU_POSE_MIN_QUADS`] quads, and refined ones on a software adapter.
+//!    pose batches below [`GPU_POSE_MIN_QUADS`] quads, and every pose batch on a software
+//!    adapter.
 //!    A notice names what moves.
 //! 5. Otherwise the GPU. A kernel that answers [`Error::DeviceLimit`] (the job is beyond this
 //!    adapter's textures or buffers) is run again on the CPU, which has no such limits, with a
@@ -51,9 +52,11 @@ use crate::scene::SceneKind;
 use crate::view::{ReprojectionMap, View};
 
 /// With `--device auto`, pose batches at least this large go to the GPU kernel; smaller ones
-/// stay on the CPU, where f64 is as fast for them. On a software adapter only the closed form
-/// goes to the GPU: there the refined kernel is slower than the CPU solver on all cores (3.8 s
-/// against 1.9 s for 10^6 quads, `benches/pose.rs`).
+/// stay on the CPU, where f64 is as fast for them. On a software adapter no pose batch goes to
+/// the GPU: there the kernels are slower than the CPU solver on all cores (refined: 3.8 s against
+/// 1.9 s for 10^6 quads, `benches/pose.rs`; closed form, end to end from Python: 1.3 µs against
+/// 0.18 µs a quad for 10^5 quads, 2.1 against 0.30 through OpenCV's pinhole model,
+/// `benches/python_vs_opencv.py`).
 pub const GPU_POSE_MIN_QUADS: usize = 4096;
 
 /// Where the computation runs, as the user asked for it.
@@ -272,10 +275,7 @@ impl Engine {
                     && matches!(filter, Filter::Nearest | Filter::Bilinear)
                     && supersample <= 1
             }
-            Job::Poses { quads, method } => {
-                quads < GPU_POSE_MIN_QUADS
-                    || (gpu.is_software() && method != PoseMethod::ClosedForm)
-            }
+            Job::Poses { quads, .. } => quads < GPU_POSE_MIN_QUADS || gpu.is_software(),
         }
     }
 
@@ -635,7 +635,9 @@ impl Remapper<'_> {
         self.check_size(picture.size())?;
         let float = match picture {
             Picture::Rgba16(f) | Picture::Float(f) => f,
-            Picture::Rgba8(_) => return Err(Error::Internal("8-bit picture on the float path".into())),
+            Picture::Rgba8(_) => {
+                return Err(Error::Internal("8-bit picture on the float path".into()));
+            }
         };
         let filter = self.options.filter;
         let on_gpu = self.on_gpu(|remapper| {

@@ -116,8 +116,12 @@ fn projection_jacobians_match_central_differences() {
         for j in 1..12 {
             for i in 1..12 {
                 let pixel = DVec2::new(w * f64::from(i) / 12.0, h * f64::from(j) / 12.0);
-                let Some(ray) = lens.pixel_to_direction(pixel) else { continue };
-                let Some((at, rows)) = lens.direction_to_pixel_with_jacobian(ray) else { continue };
+                let Some(ray) = lens.pixel_to_direction(pixel) else {
+                    continue;
+                };
+                let Some((at, rows)) = lens.direction_to_pixel_with_jacobian(ray) else {
+                    continue;
+                };
                 assert!((at - pixel).length() < 1e-6, "{name}: {at} for {pixel}");
                 let step = 1e-6;
                 for axis in 0..3 {

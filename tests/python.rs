@@ -29,14 +29,17 @@ fn unavailable<T>(reason: &str) -> Option<T> {
         !required(),
         "VISPHERE_REQUIRE_PYTHON=1 but the Python tests cannot run: {reason}"
     );
-    eprintln!("skipping the Python tests: {reason} (VISPHERE_REQUIRE_PYTHON=1 makes this a failure)");
+    eprintln!(
+        "skipping the Python tests: {reason} (VISPHERE_REQUIRE_PYTHON=1 makes this a failure)"
+    );
     None
 }
 
 /// The interpreter that makes the environments: `VISPHERE_PYTHON`, else `python3`, if it is 3.9
 /// or newer.
 fn interpreter() -> Option<PathBuf> {
-    let python = std::env::var_os("VISPHERE_PYTHON").map_or_else(|| "python3".into(), PathBuf::from);
+    let python =
+        std::env::var_os("VISPHERE_PYTHON").map_or_else(|| "python3".into(), PathBuf::from);
     let version = Command::new(&python)
         .args(["-c", "import sys, venv; print(sys.version_info >= (3, 9))"])
         .output();
@@ -59,7 +62,9 @@ struct Venv {
 impl Venv {
     /// Makes a virtual environment at `dir` with `python`.
     fn create(python: &Path, dir: &Path) -> Option<Venv> {
-        let out = run(Command::new(python).args(["-m", "venv", "--clear"]).arg(dir));
+        let out = run(Command::new(python)
+            .args(["-m", "venv", "--clear"])
+            .arg(dir));
         if !out.status.success() {
             return unavailable(&format!("`python3 -m venv` failed: {}", text(&out)));
         }
@@ -96,9 +101,15 @@ impl Venv {
             return Some(());
         }
         let message = text(&out);
-        let offline = ["No matching distribution", "Could not find a version", "Network is unreachable", "Temporary failure in name resolution", "Max retries exceeded"]
-            .iter()
-            .any(|sign| message.contains(sign));
+        let offline = [
+            "No matching distribution",
+            "Could not find a version",
+            "Network is unreachable",
+            "Temporary failure in name resolution",
+            "Max retries exceeded",
+        ]
+        .iter()
+        .any(|sign| message.contains(sign));
         if offline {
             return unavailable(&format!("pip cannot reach a package index: {message}"));
         }
@@ -137,25 +148,47 @@ fn dev_environment(python: &Path) -> Option<Venv> {
         std::fs::write(&stamp, &wanted).expect("stamp");
         venv
     };
-    venv.pip_install(&["--no-build-isolation", "--no-deps", "--force-reinstall", "./python"])?;
+    venv.pip_install(&[
+        "--no-build-isolation",
+        "--no-deps",
+        "--force-reinstall",
+        "./python",
+    ])?;
     Some(venv)
 }
 
 #[test]
 fn pytest_suite_passes() {
     let Some(python) = interpreter() else { return };
-    let Some(venv) = dev_environment(&python) else { return };
+    let Some(venv) = dev_environment(&python) else {
+        return;
+    };
     let scratch = tempfile::tempdir().expect("temp dir");
     let out = run(venv
         .command("python")
-        .args(["-m", "pytest", "-q", "-rs", "-p", "no:cacheprovider", "python/tests"])
+        .args([
+            "-m",
+            "pytest",
+            "-q",
+            "-rs",
+            "-p",
+            "no:cacheprovider",
+            "python/tests",
+        ])
         .env("VISPHERE_BIN", env!("CARGO_BIN_EXE_visphere"))
-        .env("XDG_RUNTIME_DIR", std::env::var_os("XDG_RUNTIME_DIR").unwrap_or_else(|| scratch.path().into()))
+        .env(
+            "XDG_RUNTIME_DIR",
+            std::env::var_os("XDG_RUNTIME_DIR").unwrap_or_else(|| scratch.path().into()),
+        )
         .env("TMPDIR", scratch.path()));
     let report = text(&out);
     println!("{report}");
     assert!(out.status.success(), "pytest failed:\n{report}");
-    let summary = report.lines().rev().find(|l| l.contains(" passed")).unwrap_or("");
+    let summary = report
+        .lines()
+        .rev()
+        .find(|l| l.contains(" passed"))
+        .unwrap_or("");
     assert!(
         !(required() && summary.contains("skipped")),
         "VISPHERE_REQUIRE_PYTHON=1 but pytest skipped cases: {summary}"
@@ -176,7 +209,10 @@ fn readme_examples() -> Vec<Example> {
     let mut rest = readme.as_str();
     while let Some(at) = rest.find("<!-- python-example -->") {
         rest = &rest[at..];
-        let start = rest.find("```python\n").expect("a python block after the marker") + 10;
+        let start = rest
+            .find("```python\n")
+            .expect("a python block after the marker")
+            + 10;
         let end = rest[start..].find("```").expect("the block's end") + start;
         let code = rest[start..end].to_string();
         rest = &rest[end + 3..];

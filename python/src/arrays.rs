@@ -4,9 +4,7 @@
 //! once with `numpy.ascontiguousarray`. Outputs are new arrays that own the Rust buffer they were
 //! computed in (no copy).
 
-use numpy::{
-    IntoPyArray, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods,
-};
+use numpy::{IntoPyArray, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
 use crate::errors::invalid;
@@ -56,7 +54,11 @@ pub(crate) fn items(
 }
 
 /// The number of rows of `array`, whose shape must be (N, `width`).
-pub(crate) fn rows(array: &PyReadonlyArrayDyn<'_, f64>, width: usize, name: &str) -> PyResult<usize> {
+pub(crate) fn rows(
+    array: &PyReadonlyArrayDyn<'_, f64>,
+    width: usize,
+    name: &str,
+) -> PyResult<usize> {
     match array.shape() {
         [n, w] if *w == width => Ok(*n),
         shape => Err(invalid(
@@ -67,7 +69,10 @@ pub(crate) fn rows(array: &PyReadonlyArrayDyn<'_, f64>, width: usize, name: &str
 }
 
 /// The float64 array's numbers (C-contiguous by construction).
-pub(crate) fn numbers<'a>(array: &'a PyReadonlyArrayDyn<'_, f64>, name: &str) -> PyResult<&'a [f64]> {
+pub(crate) fn numbers<'a>(
+    array: &'a PyReadonlyArrayDyn<'_, f64>,
+    name: &str,
+) -> PyResult<&'a [f64]> {
     array
         .as_slice()
         .map_err(|e| invalid(name, format!("not contiguous: {e}")))

@@ -29,9 +29,11 @@ fn warn(text: &str) {
     Python::attach(|py| {
         let warned = py.import("visphere._errors").and_then(|errors| {
             let category = errors.getattr("Notice")?;
-            py.import("warnings")?
-                .getattr("warn")?
-                .call1((format!("visphere: {text}"), category, 2))
+            py.import("warnings")?.getattr("warn")?.call1((
+                format!("visphere: {text}"),
+                category,
+                2,
+            ))
         });
         // A warning filter set to "error" makes warn raise; a notice is never a failure.
         drop(warned);
@@ -77,10 +79,7 @@ pub(crate) fn device_info<'py>(py: Python<'py>, device: &str) -> PyResult<Bound<
     let engine = engine(py, device)?;
     let info = PyDict::new(py);
     let adapter = engine.adapter();
-    info.set_item(
-        "device",
-        if adapter.is_some() { "gpu" } else { "cpu" },
-    )?;
+    info.set_item("device", if adapter.is_some() { "gpu" } else { "cpu" })?;
     info.set_item("choice", device)?;
     info.set_item("adapter", adapter.as_ref().map(|a| a.summary.clone()))?;
     info.set_item("software", adapter.as_ref().is_some_and(|a| a.software))?;

@@ -157,7 +157,10 @@ pub(crate) fn with_picture<R>(
     let borrow = |e: numpy::BorrowError| invalid(name, format!("cannot be read: {e}"));
     match depth {
         Depth::U8 => {
-            let array = value.cast::<PyArrayDyn<u8>>()?.try_readonly().map_err(borrow)?;
+            let array = value
+                .cast::<PyArrayDyn<u8>>()?
+                .try_readonly()
+                .map_err(borrow)?;
             if shape.channels == 4
                 && let Ok(bytes) = array.as_slice()
                 && let Ok(words) = bytemuck::try_cast_slice::<u8, u32>(bytes)
@@ -177,7 +180,10 @@ pub(crate) fn with_picture<R>(
             }))
         }
         Depth::U16 => {
-            let array = value.cast::<PyArrayDyn<u16>>()?.try_readonly().map_err(borrow)?;
+            let array = value
+                .cast::<PyArrayDyn<u16>>()?
+                .try_readonly()
+                .map_err(borrow)?;
             let pixels = texels(&array, shape, u16::MAX)
                 .into_par_iter()
                 .map(|t| t.map(|v| f32::from(v) / 65535.0))
@@ -190,7 +196,10 @@ pub(crate) fn with_picture<R>(
             }))
         }
         Depth::F32 => {
-            let array = value.cast::<PyArrayDyn<f32>>()?.try_readonly().map_err(borrow)?;
+            let array = value
+                .cast::<PyArrayDyn<f32>>()?
+                .try_readonly()
+                .map_err(borrow)?;
             use_it(PictureIn::Float(FloatImage {
                 width: shape.width,
                 height: shape.height,
@@ -230,7 +239,14 @@ pub(crate) fn packed_out<'py>(
         channels,
         w * h,
     );
-    shaped(py, values.into_pyarray(py).into_any(), h, w, channels, gray_2d)
+    shaped(
+        py,
+        values.into_pyarray(py).into_any(),
+        h,
+        w,
+        channels,
+        gray_2d,
+    )
 }
 
 /// The numpy array of a 16-bit or float result at `depth` with `channels`.
@@ -277,7 +293,5 @@ fn shaped<'py>(
 
 /// Whether `value` (already inspected as one channel) is (H, W) rather than (H, W, 1).
 pub(crate) fn is_2d(value: &Bound<'_, PyAny>) -> bool {
-    value
-        .cast::<PyUntypedArray>()
-        .is_ok_and(|a| a.ndim() == 2)
+    value.cast::<PyUntypedArray>().is_ok_and(|a| a.ndim() == 2)
 }

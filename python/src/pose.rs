@@ -19,6 +19,10 @@ use crate::devices::{detached, engine};
 use crate::errors::{OrRaise, invalid, raise};
 use crate::lens::Lens;
 
+/// Fields of fewer markers than this are made on the calling thread, with the GIL held (waking
+/// the thread pool costs more than they do).
+const PARALLEL_MIN_MARKERS: usize = 4096;
+
 /// The numpy array of a field, made at first access and kept (read-only).
 #[derive(Default)]
 struct Field(OnceLock<Py<PyAny>>);
@@ -95,17 +99,23 @@ impl Solutions {
         values: impl Fn(&Pose, f64) -> [f64; W] + Sync,
     ) -> PyResult<Bound<'py, PyAny>> {
         // Without the GIL, markers in parallel (an rvec is a quaternion and an arccosine).
-        let flat = py.detach(|| {
-            let mut flat = vec![f64::NAN; self.results.len() * W];
-            flat.par_chunks_mut(W.max(1))
-                .zip(self.results.par_iter())
-                .for_each(|(out, result)| {
-                    if let Some((pose, rms)) = self.solution(result) {
-                        out.copy_from_slice(&values(&pose, rms));
-                    }
-                });
-            flat
-        });
+        let fill = |out: &mut [f64], result: &BatchResult| {
+            if let Some((pose, rms)) = self.solution(result) {
+                out.copy_from_slice(&values(&pose, rms));
+            }
+        };
+        let mut flat = vec![f64::NAN; self.results.len() * W];
+        if self.results.len() < PARALLEL_MIN_MARKERS {
+            flat.chunks_mut(W.max(1))
+                .zip(self.results.iter())
+                .for_each(|(o, r)| fill(o, r));
+        } else {
+            py.detach(|| {
+                flat.par_chunks_mut(W.max(1))
+                    .zip(self.results.par_iter())
+                    .for_each(|(o, r)| fill(o, r));
+            });
+        }
         let mut full = vec![self.results.len()];
         full.extend_from_slice(shape);
         f64_out(py, flat, &full)
@@ -120,7 +130,10 @@ impl Solutions {
         self.ok.get(py, || {
             Ok(bool_out(
                 py,
-                self.results.iter().map(|r| self.solution(r).is_some()).collect(),
+                self.results
+                    .iter()
+                    .map(|r| self.solution(r).is_some())
+                    .collect(),
             ))
         })
     }
@@ -130,7 +143,9 @@ impl Solutions {
     #[getter]
     fn rotation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         self.rotation.get(py, || {
-            self.per_pose(py, &[3, 3], |pose, _| pose.rotation.transpose().to_cols_array())
+            self.per_pose(py, &[3, 3], |pose, _| {
+                pose.rotation.transpose().to_cols_array()
+            })
         })
     }
 
@@ -198,11 +213,11 @@ impl Solutions {
 #[pyclass(frozen, module = "visphere._visphere")]
 pub(crate) struct Poses {
     best: Py<Solutions>,
-    second: Py<Solutions>,
+    second: OnceLock<Py<Solutions>>,
     results: Arc<Vec<BatchResult>>,
     size: MarkerSize,
     method: PoseMethod,
-    lens: String,
+    lens: Arc<visphere::lens::Lens>,
     device: &'static str,
     ambiguous: Field,
     iterations: Field,
@@ -274,8 +289,15 @@ impl Poses {
     /// The other planar solution (the refined flip) of each marker, where it differs from the
     /// best (``second.ok``); none for the closed form.
     #[getter]
-    fn second(&self, py: Python<'_>) -> Py<Solutions> {
-        self.second.clone_ref(py)
+    fn second(&self, py: Python<'_>) -> PyResult<Py<Solutions>> {
+        if let Some(second) = self.second.get() {
+            return Ok(second.clone_ref(py));
+        }
+        let made = Py::new(
+            py,
+            Solutions::new(Arc::clone(&self.results), Which::Second, self.size),
+        )?;
+        Ok(self.second.get_or_init(|| made).clone_ref(py))
     }
 
     /// (N,) bool: whether the two flips fit too alike to tell apart.
@@ -330,7 +352,7 @@ impl Poses {
     /// markers' indices).
     fn to_json(&self) -> PyResult<String> {
         let file = PoseFile {
-            lens: Some(self.lens.clone()),
+            lens: Some(self.lens.describe()),
             method: Some(method_name(self.method).into()),
             marker_size: Some([self.size.width, self.size.height]),
             quads: self
@@ -448,7 +470,14 @@ pub(crate) fn solve_poses(
     };
     let engine = engine(py, device)?;
     let core_lens = &lens.lens;
-    let solved = detached(py, || engine.solve_poses(core_lens, quads, size, method))?;
+    // A few markers (the per-frame case) cost less than releasing and taking back the GIL.
+    let solved = if quads.len() < visphere::cpu::pose::PARALLEL_MIN_QUADS {
+        engine
+            .solve_poses(core_lens, quads, size, method)
+            .or_raise()?
+    } else {
+        detached(py, || engine.solve_poses(core_lens, quads, size, method))?
+    };
     let device_name = solved.on.device_name();
     let results: Arc<Vec<BatchResult>> = Arc::new(solved.value);
     if results.len() != quads.len() {
@@ -459,15 +488,14 @@ pub(crate) fn solve_poses(
     }
     Ok(Poses {
         best: Py::new(py, Solutions::new(Arc::clone(&results), Which::Best, size))?,
-        second: Py::new(py, Solutions::new(Arc::clone(&results), Which::Second, size))?,
+        second: OnceLock::new(),
         results,
         size,
         method,
-        lens: lens.lens.describe(),
+        lens: Arc::clone(&lens.lens),
         device: device_name,
         ambiguous: Field::default(),
         iterations: Field::default(),
         vanishing_angle_deg: Field::default(),
     })
 }
-

@@ -20,7 +20,8 @@ use crate::view::View;
 
 /// The interpolation named `text`.
 pub(crate) fn filter(text: &str) -> PyResult<Filter> {
-    text.parse::<Filter>().map_err(|e| invalid("interpolation", e))
+    text.parse::<Filter>()
+        .map_err(|e| invalid("interpolation", e))
 }
 
 /// The background of `value`: None (transparent), a name ("transparent", "black", "white"), a
@@ -30,11 +31,16 @@ pub(crate) fn background(value: Option<&Bound<'_, PyAny>>) -> PyResult<Backgroun
         return Ok(Background::default());
     };
     if let Ok(text) = value.extract::<String>() {
-        return text.parse::<Background>().map_err(|e| invalid("background", e));
+        return text
+            .parse::<Background>()
+            .map_err(|e| invalid("background", e));
     }
-    let numbers: Vec<f32> = value
-        .extract()
-        .map_err(|_| invalid("background", "a colour name, \"#rrggbb[aa]\" or 3 or 4 numbers in [0, 1]"))?;
+    let numbers: Vec<f32> = value.extract().map_err(|_| {
+        invalid(
+            "background",
+            "a colour name, \"#rrggbb[aa]\" or 3 or 4 numbers in [0, 1]",
+        )
+    })?;
     let in_range = numbers.iter().all(|v| (0.0..=1.0).contains(v));
     match numbers.as_slice() {
         [r, g, b] if in_range => Ok(Background([*r, *g, *b, 1.0])),
@@ -112,7 +118,12 @@ impl Reprojector {
                 format!(
                     "{}x{} pixels, but the lens is {}x{} (a calibration made at another size of \
                      the same aspect: Lens.import_calibration(path, size=({}, {})))",
-                    shape.width, shape.height, self.source.0, self.source.1, shape.width, shape.height
+                    shape.width,
+                    shape.height,
+                    self.source.0,
+                    self.source.1,
+                    shape.width,
+                    shape.height
                 ),
             ));
         }
@@ -120,9 +131,9 @@ impl Reprojector {
         let remapper = &self.remapper;
         with_picture(image, "image", inspected, |picture| {
             let done = detached(py, || {
-                let remapper = remapper
-                    .lock()
-                    .map_err(|_| visphere::Error::Internal("a reprojector's lock is poisoned".into()))?;
+                let remapper = remapper.lock().map_err(|_| {
+                    visphere::Error::Internal("a reprojector's lock is poisoned".into())
+                })?;
                 match &picture {
                     PictureIn::Float(float) => {
                         let picture = if float.unit_range {

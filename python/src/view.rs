@@ -63,8 +63,8 @@ impl View {
         pitch_deg: f64,
         roll_deg: f64,
     ) -> PyResult<View> {
-        let lens = UniversalLens::from_fov(1.0, fov_deg, FovAxis::Horizontal, width, height)
-            .or_raise()?;
+        let lens =
+            UniversalLens::from_fov(1.0, fov_deg, FovAxis::Horizontal, width, height).or_raise()?;
         Ok(View {
             view: CoreView::from_yaw_pitch_roll(
                 Projection::Universal(lens),

@@ -10,6 +10,10 @@ use crate::lens::Lens;
 use crate::pose::batch::{BatchPose, BatchResult};
 use crate::pose::{MarkerSize, PoseMethod, solve};
 
+/// Batches below this many quads are solved on the calling thread: handing work to the thread
+/// pool costs tens of microseconds (waking its threads), a refined pose a few.
+pub const PARALLEL_MIN_QUADS: usize = 64;
+
 /// The pose of every quad (corners A, B, C, D in OpenCV pixels) by `method`, in input order.
 #[must_use]
 pub fn pose(
@@ -18,8 +22,11 @@ pub fn pose(
     size: MarkerSize,
     method: PoseMethod,
 ) -> Vec<BatchResult> {
-    quads
-        .par_iter()
-        .map(|corners| solve(lens, corners, size, method).map(|e| BatchPose::from(&e)))
-        .collect()
+    let one =
+        |corners: &[DVec2; 4]| solve(lens, corners, size, method).map(|e| BatchPose::from(&e));
+    if quads.len() < PARALLEL_MIN_QUADS {
+        quads.iter().map(one).collect()
+    } else {
+        quads.par_iter().map(one).collect()
+    }
 }

@@ -28,10 +28,12 @@ pub const INITIAL_LAMBDA: f64 = 1e-3;
 /// Stop when a kept step lowers the squared error by less than this share (f64 only: the f32
 /// kernel stops when no step lowers the error).
 pub const RELATIVE_DECREASE_STOP: f64 = 1e-10;
-/// Stop when a kept step moves the rotation by less than this (radians) and the translation by
-/// less than this share of its length: converged to f64 precision, so further steps would only
-/// fail and cost evaluations.
-pub const STEP_STOP: f64 = 1e-8;
+/// A step that moves the rotation by less than this (radians) and the translation by less than
+/// this share of its length is taken without an evaluation and ends the iteration: the pose is
+/// then within about 1e-6 rad (6e-5 degrees, 1e-4 px for a marker filling a tenth of a 90-degree
+/// picture) of the optimum, far below what pixel noise moves it. (The f32 kernel evaluates
+/// every step and stops at 1e-6, its own precision.)
+pub const STEP_STOP: f64 = 1e-5;
 /// Damping increases (×10 each) tried per iteration before giving up.
 pub const MAX_DAMPING_TRIES: usize = 10;
 
@@ -46,35 +48,48 @@ pub struct Refined {
     pub iterations: usize,
 }
 
-/// Residuals per corner and their 2×6 Jacobians (rows x, y; columns ω, t).
-type Linearisation = ([DVec2; 4], [[[f64; 6]; 2]; 4]);
-
-/// Reprojection residuals π(R·Pᵢ + t) − pᵢ and their Jacobians, or `None` where a point leaves
-/// the lens's domain.
-fn residuals(
-    lens: &Lens,
-    pose: &Pose,
-    object: &[DVec3; 4],
-    pixels: &[DVec2; 4],
-) -> Option<Linearisation> {
-    let mut r = [DVec2::ZERO; 4];
-    let mut jac = [[[0.0; 6]; 2]; 4];
-    for i in 0..4 {
-        let rotated = pose.rotation * object[i];
-        let point = rotated + pose.translation;
-        let (pixel, jp) = lens.direction_to_pixel_with_jacobian(point)?;
-        r[i] = pixel - pixels[i];
-        for row in 0..2 {
-            // ∂π/∂ω = J_π · (−[R·P]×), i.e. row · (−[R·P]×) = (R·P) × row.
-            let dw = rotated.cross(jp[row]);
-            jac[i][row] = [dw.x, dw.y, dw.z, jp[row].x, jp[row].y, jp[row].z];
-        }
-    }
-    Some((r, jac))
+/// The Gauss–Newton system at a pose: JᵀJ (upper triangle, row by row), Jᵀr and Σ|r|², with r
+/// the reprojection residuals π(R·Pᵢ + t) − pᵢ and J their Jacobian in (ω, t), accumulated corner
+/// by corner (no 8 × 6 Jacobian is stored).
+#[derive(Clone, Copy)]
+struct Normal {
+    jtj: [f64; 21],
+    jtr: [f64; 6],
+    error: f64,
 }
 
-fn squared_error(r: &[DVec2; 4]) -> f64 {
-    r.iter().map(|v| v.length_squared()).sum()
+/// Index of entry (a, b), a ≤ b, of the packed upper triangle.
+const fn packed(a: usize, b: usize) -> usize {
+    a * 6 - a * (a + 1) / 2 + b
+}
+
+/// The system at `pose`, or `None` where a corner leaves the lens's domain.
+fn linearise(lens: &Lens, pose: &Pose, object: &[DVec3; 4], pixels: &[DVec2; 4]) -> Option<Normal> {
+    let mut normal = Normal {
+        jtj: [0.0; 21],
+        jtr: [0.0; 6],
+        error: 0.0,
+    };
+    for i in 0..4 {
+        let rotated = pose.rotation * object[i];
+        let (pixel, jp) = lens.direction_to_pixel_with_jacobian(rotated + pose.translation)?;
+        let r = pixel - pixels[i];
+        normal.error += r.length_squared();
+        for (row, residual) in [(0, r.x), (1, r.y)] {
+            // ∂π/∂ω = J_π · (−[R·P]×), i.e. row · (−[R·P]×) = (R·P) × row.
+            let dw = rotated.cross(jp[row]);
+            let j = [dw.x, dw.y, dw.z, jp[row].x, jp[row].y, jp[row].z];
+            let mut k = 0;
+            for a in 0..6 {
+                normal.jtr[a] += j[a] * residual;
+                for b in a..6 {
+                    normal.jtj[k] += j[a] * j[b];
+                    k += 1;
+                }
+            }
+        }
+    }
+    Some(normal)
 }
 
 /// Refines `start` by LM; `None` if the start itself cannot be projected.
@@ -86,38 +101,18 @@ pub fn refine(
     start: Pose,
 ) -> Option<Refined> {
     let mut pose = start;
-    let (mut r, mut jac) = residuals(lens, &pose, object, pixels)?;
-    let mut error = squared_error(&r);
+    let mut system = linearise(lens, &pose, object, pixels)?;
     let mut lambda = INITIAL_LAMBDA;
     let mut iterations = 0;
-    while iterations < MAX_ITERATIONS && error > 0.0 {
+    while iterations < MAX_ITERATIONS && system.error > 0.0 {
         iterations += 1;
-        let mut normal = [[0.0; 6]; 6];
-        let mut gradient = [0.0; 6];
-        for i in 0..4 {
-            for row in 0..2 {
-                let j = &jac[i][row];
-                let residual = if row == 0 { r[i].x } else { r[i].y };
-                for a in 0..6 {
-                    gradient[a] += j[a] * residual;
-                    for b in a..6 {
-                        normal[a][b] += j[a] * j[b];
-                    }
-                }
-            }
-        }
-        for a in 0..6 {
-            for b in 0..a {
-                normal[a][b] = normal[b][a];
-            }
-        }
         let mut improved = false;
         for _ in 0..MAX_DAMPING_TRIES {
-            let mut damped = normal;
-            for (a, row) in damped.iter_mut().enumerate() {
-                row[a] += lambda * normal[a][a].max(1e-12);
+            let mut damped = system.jtj;
+            for a in 0..6 {
+                damped[packed(a, a)] += lambda * system.jtj[packed(a, a)].max(1e-12);
             }
-            let Some(step) = solve6(damped, gradient.map(|g| -g)) else {
+            let Some(step) = solve6(&damped, system.jtr.map(|g| -g)) else {
                 lambda *= 10.0;
                 continue;
             };
@@ -127,18 +122,23 @@ pub fn refine(
                 rotation: DMat3::from_quat(cayley(omega)) * pose.rotation,
                 translation: pose.translation + shift,
             };
-            let tiny_step = omega.length() < STEP_STOP
-                && shift.length() < STEP_STOP * (1.0 + pose.translation.length());
-            match residuals(lens, &candidate, object, pixels) {
-                Some((r2, jac2)) if squared_error(&r2) < error => {
-                    let new_error = squared_error(&r2);
-                    let decrease = (error - new_error) / error;
+            // Converged: a step this small is taken without an evaluation, and the last. Under
+            // noise Gauss–Newton converges linearly (about tenfold a step), so the pose is then
+            // within about STEP_STOP / 10 of the optimum; without noise it converges
+            // quadratically, and this last step lands on it to rounding.
+            if omega.length_squared() < STEP_STOP * STEP_STOP
+                && shift.length_squared() < (STEP_STOP * (1.0 + pose.translation.length())).powi(2)
+            {
+                pose = candidate;
+                break;
+            }
+            match linearise(lens, &candidate, object, pixels) {
+                Some(next) if next.error < system.error => {
+                    let decrease = (system.error - next.error) / system.error;
                     pose = candidate;
-                    r = r2;
-                    jac = jac2;
-                    error = new_error;
+                    system = next;
                     lambda = (lambda * 0.1).max(1e-12);
-                    improved = decrease > RELATIVE_DECREASE_STOP && !tiny_step;
+                    improved = decrease > RELATIVE_DECREASE_STOP;
                     break;
                 }
                 _ => lambda *= 10.0,
@@ -148,12 +148,14 @@ pub fn refine(
             break;
         }
     }
+    // (A loop left by the tiny-step rule has `pose` one step past `error`'s evaluation: the
+    // error then differs from the pose's own by far less than a part in 10^8.)
     Some(Refined {
         pose: Pose {
             rotation: orthonormalize(pose.rotation),
             translation: pose.translation,
         },
-        squared_error: error,
+        squared_error: system.error,
         iterations,
     })
 }
@@ -169,13 +171,14 @@ fn orthonormalize(r: DMat3) -> DMat3 {
     DMat3::from_quat(DQuat::from_mat3(&r).normalize())
 }
 
-/// Solves the symmetric positive-definite 6×6 system a·x = b by Cholesky; `None` if it is not
-/// positive definite.
-fn solve6(a: [[f64; 6]; 6], b: [f64; 6]) -> Option<[f64; 6]> {
+/// Solves the symmetric positive-definite 6×6 system a·x = b (a as its packed upper triangle)
+/// by Cholesky, a = LLᵀ; `None` if it is not positive definite.
+fn solve6(a: &[f64; 21], b: [f64; 6]) -> Option<[f64; 6]> {
     let mut l = [[0.0; 6]; 6];
+    let mut inverse_diagonal = [0.0; 6];
     for i in 0..6 {
         for j in 0..=i {
-            let mut sum = a[i][j];
+            let mut sum = a[packed(j, i)];
             for k in 0..j {
                 sum -= l[i][k] * l[j][k];
             }
@@ -184,8 +187,9 @@ fn solve6(a: [[f64; 6]; 6], b: [f64; 6]) -> Option<[f64; 6]> {
                     return None;
                 }
                 l[i][i] = sum.sqrt();
+                inverse_diagonal[i] = 1.0 / l[i][i];
             } else {
-                l[i][j] = sum / l[j][j];
+                l[i][j] = sum * inverse_diagonal[j];
             }
         }
     }
@@ -195,7 +199,7 @@ fn solve6(a: [[f64; 6]; 6], b: [f64; 6]) -> Option<[f64; 6]> {
         for k in 0..i {
             sum -= l[i][k] * y[k];
         }
-        y[i] = sum / l[i][i];
+        y[i] = sum * inverse_diagonal[i];
     }
     let mut x = [0.0; 6];
     for i in (0..6).rev() {
@@ -203,7 +207,7 @@ fn solve6(a: [[f64; 6]; 6], b: [f64; 6]) -> Option<[f64; 6]> {
         for k in i + 1..6 {
             sum -= l[k][i] * x[k];
         }
-        x[i] = sum / l[i][i];
+        x[i] = sum * inverse_diagonal[i];
     }
     Some(x)
 }

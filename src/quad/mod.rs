@@ -30,8 +30,8 @@ pub use focal::{
     FocalEstimate, FocalUndefined, affine_aspect, estimate_focal, line_intersection, true_aspect,
 };
 pub use plan::{
-    AspectUnknown, FieldOfView, FocalReport, OutputSize, RectifyError, RectifyPlan,
-    RectifyRequest, choose_aspect, focal_report, implied_aspect, output_size, picture_centre,
+    AspectUnknown, FieldOfView, FocalReport, OutputSize, RectifyError, RectifyPlan, RectifyRequest,
+    choose_aspect, focal_report, implied_aspect, output_size, picture_centre,
     pinhole_field_of_view, plan_rectification,
 };
 

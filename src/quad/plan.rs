@@ -227,7 +227,10 @@ pub fn plan_rectification(
         ));
     }
     match request.output {
-        OutputSize::Exact(0, _) | OutputSize::Exact(_, 0) | OutputSize::Width(0) | OutputSize::Height(0) => {
+        OutputSize::Exact(0, _)
+        | OutputSize::Exact(_, 0)
+        | OutputSize::Width(0)
+        | OutputSize::Height(0) => {
             return Err(RectifyError::Option(
                 "the output must be at least 1x1 pixel".into(),
             ));

@@ -34,9 +34,9 @@ mod bicubic;
 mod lanczos;
 mod separable;
 
-use crate::picture::PackedRef;
 #[cfg(test)]
 use crate::picture::PackedImage;
+use crate::picture::PackedRef;
 use crate::sampling::Filter;
 use crate::view::ReprojectionMap;
 
@@ -429,7 +429,8 @@ mod tests {
             ] {
                 let (source, map) = case(seed);
                 let background = 0x8040_20ff;
-                let fast = remap_rgba8((&source).into(), &map, filter, background).expect("fast path");
+                let fast =
+                    remap_rgba8((&source).into(), &map, filter, background).expect("fast path");
                 let twin = remap_with(&source, &map, filter, 1, background, pack);
                 let mut differing = 0;
                 for (i, (a, b)) in fast.iter().zip(&twin).enumerate() {

@@ -144,6 +144,10 @@ impl BrownConrady {
     #[must_use]
     pub fn distort_with_jacobian(&self, p: DVec2) -> (DVec2, DMat2) {
         let c = &self.coefficients;
+        // No distortion (a pinhole calibrated with zeros): the identity.
+        if *c == [0.0; 12] {
+            return (p, DMat2::IDENTITY);
+        }
         let (k_p1, k_p2, s1, s2, s3, s4) = (c[2], c[3], c[8], c[9], c[10], c[11]);
         let (x, y) = (p.x, p.y);
         let s = x * x + y * y;

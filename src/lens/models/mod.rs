@@ -451,7 +451,9 @@ impl CalibratedLens {
                 };
                 Some((pixel, [row(0), row(1)]))
             }
-            _ => super::numeric_projection_jacobian(|d| self.direction_to_pixel(d), d, JACOBIAN_STEP),
+            _ => {
+                super::numeric_projection_jacobian(|d| self.direction_to_pixel(d), d, JACOBIAN_STEP)
+            }
         }
     }
 
