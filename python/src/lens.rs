@@ -57,6 +57,33 @@ impl Lens {
     }
 }
 
+/// A lens map of `values` ((N, IN) float64, the argument `name`) by `job` on the engine for
+/// `device`, without the GIL: ``(outputs (N, OUT), valid (N,))``, NaN where there is no output.
+fn map_points<'py, In: bytemuck::Pod + Sync, const OUT: usize>(
+    py: Python<'py>,
+    values: &Bound<'py, PyAny>,
+    name: &str,
+    device: &str,
+    job: impl FnOnce(&visphere::engine::Engine, &[In]) -> visphere::Result<Vec<Option<[f64; OUT]>>>
+    + Send,
+) -> PyResult<Bound<'py, PyTuple>> {
+    let width = std::mem::size_of::<In>() / std::mem::size_of::<f64>();
+    let array = float64(values, name)?;
+    let n = rows(&array, width, name)?;
+    let inputs: &[In] = bytemuck::cast_slice(numbers(&array, name)?);
+    let engine = engine(py, device)?;
+    let (flat, valid) = detached(py, || {
+        let outputs = job(engine, inputs)?;
+        let valid: Vec<bool> = outputs.iter().map(Option::is_some).collect();
+        let flat: Vec<f64> = outputs
+            .iter()
+            .flat_map(|o| o.unwrap_or([f64::NAN; OUT]))
+            .collect();
+        Ok((flat, valid))
+    })?;
+    PyTuple::new(py, [f64_out(py, flat, &[n, OUT])?, bool_out(py, valid)])
+}
+
 #[pymethods]
 impl Lens {
     /// The lens of a lens file (TOML, any model) or a vector map (``.exr``, ``.png``).
@@ -185,21 +212,15 @@ impl Lens {
         pixels: &Bound<'py, PyAny>,
         device: &str,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        let array = float64(pixels, "pixels")?;
-        let n = rows(&array, 2, "pixels")?;
-        let points: &[DVec2] = bytemuck::cast_slice(numbers(&array, "pixels")?);
-        let engine = engine(py, device)?;
         let lens = &self.lens;
-        let (rays, valid) = detached(py, || {
-            let rays = engine.unproject(lens, points)?.value;
-            let valid: Vec<bool> = rays.iter().map(Option::is_some).collect();
-            let flat: Vec<f64> = rays
-                .iter()
-                .flat_map(|r| r.unwrap_or(DVec3::NAN).to_array())
-                .collect();
-            Ok((flat, valid))
-        })?;
-        PyTuple::new(py, [f64_out(py, rays, &[n, 3])?, bool_out(py, valid)])
+        map_points(py, pixels, "pixels", device, |engine, points: &[DVec2]| {
+            Ok(engine
+                .unproject(lens, points)?
+                .value
+                .into_iter()
+                .map(|ray| ray.map(|r| r.to_array()))
+                .collect())
+        })
     }
 
     /// The pixel of every ray: ``rays`` (N, 3) (any length, not zero) in, ``(pixels (N, 2),
@@ -211,21 +232,15 @@ impl Lens {
         rays: &Bound<'py, PyAny>,
         device: &str,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        let array = float64(rays, "rays")?;
-        let n = rows(&array, 3, "rays")?;
-        let directions: &[DVec3] = bytemuck::cast_slice(numbers(&array, "rays")?);
-        let engine = engine(py, device)?;
         let lens = &self.lens;
-        let (pixels, valid) = detached(py, || {
-            let pixels = engine.project(lens, directions)?.value;
-            let valid: Vec<bool> = pixels.iter().map(Option::is_some).collect();
-            let flat: Vec<f64> = pixels
-                .iter()
-                .flat_map(|p| p.unwrap_or(DVec2::NAN).to_array())
-                .collect();
-            Ok((flat, valid))
-        })?;
-        PyTuple::new(py, [f64_out(py, pixels, &[n, 2])?, bool_out(py, valid)])
+        map_points(py, rays, "rays", device, |engine, directions: &[DVec3]| {
+            Ok(engine
+                .project(lens, directions)?
+                .value
+                .into_iter()
+                .map(|pixel| pixel.map(|p| p.to_array()))
+                .collect())
+        })
     }
 
     /// The perspective vector map: (height, width, 4) float32, (x, y, z) the pixel's unit ray
