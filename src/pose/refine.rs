@@ -6,10 +6,13 @@
 //! unit quaternion ‖(ω/2, 1)‖ (the Cayley map, equal to exp([ω]×) to first order and free of
 //! trigonometry), and the translation t. For object point Pᵢ the camera-frame point is dᵢ = R·Pᵢ + t, its pixel π(dᵢ), and
 //! ∂π/∂(ω, t) = J_π(dᵢ)·[−[R·Pᵢ]× | I]. Each step solves (JᵀJ + λ·diag(JᵀJ))·δ = −Jᵀr; a
-//! step that lowers the squared error is kept and λ shrinks, otherwise λ grows.
+//! step that lowers the squared error is kept and λ shrinks, otherwise λ grows. The iteration
+//! ends with a last step taken without an evaluation once steps are negligible (see
+//! [`STEP_STOP`] and [`PREDICTED_DECREASE_STOP`]).
 //!
-//! The GPU kernel `shaders/pose.wgsl` runs the same iteration with the same constants; if
-//! changing them, also change it there.
+//! The GPU kernel `shaders/pose.wgsl` runs the same iteration with the same damping constants;
+//! if changing them, also change it there. Its stopping rule is its own (f32: it evaluates every
+//! step and stops when none lowers the error or a step is below 1e-6).
 
 #![expect(
     clippy::needless_range_loop,
@@ -34,6 +37,15 @@ pub const RELATIVE_DECREASE_STOP: f64 = 1e-10;
 /// picture) of the optimum, far below what pixel noise moves it. (The f32 kernel evaluates
 /// every step and stops at 1e-6, its own precision.)
 pub const STEP_STOP: f64 = 1e-5;
+/// A near-Gauss–Newton step (damping at most [`INITIAL_LAMBDA`]) whose predicted decrease of
+/// the squared error, −δ·Jᵀr, is below this share of the error is taken without an evaluation
+/// and ends the iteration. At the optimum the error is about 2σ² for pixel noise σ (8 residuals,
+/// 6 parameters), so such a step is within √(2·1e-6) ≈ 0.0014 standard deviations of the pose's
+/// noise (Mahalanobis distance under σ²(JᵀJ)⁻¹), and after it the pose is closer still: a
+/// statistically invisible stop, one evaluation sooner than the step rule under noise. Without
+/// noise the error falls towards 0 as fast as the prediction, so this never fires and
+/// [`STEP_STOP`] ends the iteration.
+pub const PREDICTED_DECREASE_STOP: f64 = 1e-6;
 /// Damping increases (×10 each) tried per iteration before giving up.
 pub const MAX_DAMPING_TRIES: usize = 10;
 
@@ -122,13 +134,17 @@ pub fn refine(
                 rotation: DMat3::from_quat(cayley(omega)) * pose.rotation,
                 translation: pose.translation + shift,
             };
-            // Converged: a step this small is taken without an evaluation, and the last. Under
-            // noise Gauss–Newton converges linearly (about tenfold a step), so the pose is then
-            // within about STEP_STOP / 10 of the optimum; without noise it converges
-            // quadratically, and this last step lands on it to rounding.
-            if omega.length_squared() < STEP_STOP * STEP_STOP
-                && shift.length_squared() < (STEP_STOP * (1.0 + pose.translation.length())).powi(2)
-            {
+            // Converged: a step this small ([`STEP_STOP`]), or one that would change the fit
+            // by a negligible share of the noise ([`PREDICTED_DECREASE_STOP`]), is taken without
+            // an evaluation, and is the last. Under noise Gauss–Newton converges linearly (about
+            // tenfold a step), so the pose is then within a tenth of that step of the optimum;
+            // without noise it converges quadratically, and this last step lands on it.
+            let tiny = omega.length_squared() < STEP_STOP * STEP_STOP
+                && shift.length_squared() < (STEP_STOP * (1.0 + pose.translation.length())).powi(2);
+            let predicted: f64 = -(0..6).map(|a| step[a] * system.jtr[a]).sum::<f64>();
+            let negligible =
+                lambda <= INITIAL_LAMBDA && predicted < PREDICTED_DECREASE_STOP * system.error;
+            if tiny || negligible {
                 pose = candidate;
                 break;
             }
