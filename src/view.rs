@@ -33,6 +33,16 @@ pub enum Projection {
     },
 }
 
+impl Projection {
+    /// An equirectangular projection `width` x `height`, checked as every picture size visphere
+    /// takes: each side at least 1 pixel, at most [`crate::lens::MAX_LENS_PIXELS`] in all (the
+    /// reprojection map holds 8 bytes a pixel).
+    pub fn equirectangular(width: u32, height: u32) -> crate::Result<Projection> {
+        crate::lens::check_size(width, height)?;
+        Ok(Projection::Equirectangular { width, height })
+    }
+}
+
 /// An output view: a projection and its orientation.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct View {

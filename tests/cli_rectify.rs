@@ -163,6 +163,32 @@ fn rectify_quad_refuses_bad_quads_and_writes_nothing() {
         );
         assert!(!d.join(format!("{name}.png")).exists());
     }
+    // An output size beyond visphere's pixel limit is refused before anything is allocated.
+    for size in [
+        ["--width", "1000000", "--height", "1000000"],
+        ["--width", "4000000", "--aspect", "1"],
+    ] {
+        let mut args = vec![
+            "--device",
+            "cpu",
+            "rectify-quad",
+            "p.png",
+            "--corners",
+            "square.json",
+            "-o",
+            "huge.png",
+            "--overwrite",
+        ];
+        args.extend(size);
+        let run = visphere(d, &args);
+        assert_eq!(run.code(), 1, "{}", run.stderr());
+        assert!(
+            run.stderr().contains("above visphere's limit"),
+            "{}",
+            run.stderr()
+        );
+        assert!(!d.join("huge.png").exists());
+    }
     // focal reports the undefined case with its reason and a non-zero exit.
     let run = visphere(
         d,

@@ -110,12 +110,9 @@ impl View {
         pitch_deg: f64,
         roll_deg: f64,
     ) -> PyResult<View> {
-        if width == 0 || height == 0 {
-            return Err(invalid("width", "the view must be at least 1x1 pixel"));
-        }
         Ok(View {
             view: CoreView::from_yaw_pitch_roll(
-                Projection::Equirectangular { width, height },
+                Projection::equirectangular(width, height).or_raise()?,
                 yaw_deg,
                 pitch_deg,
                 roll_deg,

@@ -64,6 +64,8 @@ def test_quad_errors():
         visphere.rectify_quad(image, QUAD + 1000)
     with pytest.raises(visphere.QuadError, match="aspect ratio must be positive"):
         visphere.rectify_quad(image, QUAD, aspect=-1.0)
+    with pytest.raises(visphere.QuadError, match="above visphere's limit"):
+        visphere.rectify_quad(image, QUAD, width=1_000_000, height=1_000_000)
     with pytest.raises(visphere.InvalidInputError, match="8-bit"):
         visphere.rectify_quad(image.astype(np.uint16), QUAD)
     with pytest.raises(visphere.InvalidInputError, match=r"corners: shape \[3, 2\]"):

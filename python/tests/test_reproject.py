@@ -156,3 +156,9 @@ def test_views():
         visphere.View.of_lens(pinhole, rotation=np.ones((3, 3)))
     with pytest.raises(visphere.LensError):
         visphere.View.rectilinear(320, 240, 190.0)
+    # Sizes beyond visphere's pixel limit are refused before anything is allocated.
+    for huge in (lambda: visphere.View.equirectangular(400_000, 200_000), lambda: visphere.View.rectilinear(200_000, 200_000, 90.0)):
+        with pytest.raises(visphere.LensError, match="above visphere's limit"):
+            huge()
+    with pytest.raises(visphere.LensError, match="width"):
+        visphere.View.equirectangular(0, 10)

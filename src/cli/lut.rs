@@ -114,7 +114,7 @@ pub(crate) fn run(args: &LutArgs, engine: &Engine) -> anyhow::Result<Exit> {
         (None, Some(kind)) => match layout(kind, args.size.as_deref())? {
             InverseLayout::Equirectangular { width, height } => {
                 let view = View {
-                    projection: Projection::Equirectangular { width, height },
+                    projection: Projection::equirectangular(width, height)?,
                     rotation: glam::DMat3::IDENTITY,
                 };
                 (

@@ -15,6 +15,7 @@ mod vector_map;
 
 pub use models::{CalibratedLens, CameraModel, Intrinsics};
 pub use paper::paper_rectilinear_incidence;
+pub(crate) use universal::check_size;
 pub use universal::{
     FovAxis, MAX_LENS_PIXELS, ThetaMax, UniversalLens, focal_from_half_fov, radius_over_focal,
     theta_of_radius_over_focal,

@@ -262,6 +262,13 @@ pub fn plan_rectification(
     } else {
         (to_output, width, height)
     };
+    let pixels = u64::from(width) * u64::from(height);
+    if pixels > crate::lens::MAX_LENS_PIXELS {
+        return Err(RectifyError::Option(format!(
+            "the output would be {width}x{height}, {pixels} pixels, above visphere's limit of {} (2^28)",
+            crate::lens::MAX_LENS_PIXELS
+        )));
+    }
     Ok(RectifyPlan {
         output_to_source: to_output.inverse(),
         width,
