@@ -53,6 +53,24 @@ pub(crate) fn items(
     Ok(shape[..shape.len() - tail.len()].iter().product())
 }
 
+/// A size in pixels given as a Python int (`name` in errors): 0 to 2^32 − 1 (0 and sizes beyond
+/// visphere's limits are refused by the lens or view, naming the field).
+pub(crate) fn pixels(value: i64, name: &str) -> PyResult<u32> {
+    u32::try_from(value).map_err(|_| {
+        invalid(
+            name,
+            format!("{value}, expected a whole number of pixels, at least 1"),
+        )
+    })
+}
+
+/// [`pixels`] of an optional (width, height).
+pub(crate) fn size_pair(value: Option<(i64, i64)>, name: &str) -> PyResult<Option<(u32, u32)>> {
+    value
+        .map(|(w, h)| Ok((pixels(w, name)?, pixels(h, name)?)))
+        .transpose()
+}
+
 /// The number of rows of `array`, whose shape must be (N, `width`).
 pub(crate) fn rows(
     array: &PyReadonlyArrayDyn<'_, f64>,

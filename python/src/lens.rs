@@ -13,7 +13,7 @@ use visphere::io::calibration::{lens_file_of, read_calibration};
 use visphere::io::lens_file::{LensFile, load_lens};
 use visphere::lens::{CalibratedLens, CameraModel, FovAxis, Intrinsics, Lens as CoreLens};
 
-use crate::arrays::{bool_out, f64_out, fixed, flat, float64, numbers, rows};
+use crate::arrays::{bool_out, f64_out, fixed, flat, float64, numbers, pixels, rows, size_pair};
 use crate::devices::{detached, engine};
 use crate::errors::{OrRaise, invalid, raise};
 
@@ -101,8 +101,8 @@ impl Lens {
     #[expect(clippy::too_many_arguments, reason = "the Python signature")]
     fn universal(
         k: f64,
-        width: u32,
-        height: u32,
+        width: i64,
+        height: i64,
         fov_deg: Option<f64>,
         fov_axis: &str,
         focal_px: Option<f64>,
@@ -129,8 +129,8 @@ impl Lens {
         Lens::of_file(&LensFile {
             model: Some("universal".into()),
             k: Some(k),
-            width: Some(width),
-            height: Some(height),
+            width: Some(pixels(width, "width")?),
+            height: Some(pixels(height, "height")?),
             fov_deg,
             fov_axis: fov_deg.map(|_| fov_axis),
             focal_px,
@@ -149,11 +149,17 @@ impl Lens {
     fn from_opencv(
         K: &Bound<'_, PyAny>,
         dist: &Bound<'_, PyAny>,
-        width: u32,
-        height: u32,
+        width: i64,
+        height: i64,
     ) -> PyResult<Lens> {
         let model = CameraModel::opencv(&flat(dist, "dist")?);
-        Lens::calibrated(model, K, "dist", width, height)
+        Lens::calibrated(
+            model,
+            K,
+            "dist",
+            pixels(width, "width")?,
+            pixels(height, "height")?,
+        )
     }
 
     /// OpenCV's fisheye camera (``cv2.fisheye.calibrate``, Kannala-Brandt): camera matrix ``K``
@@ -165,11 +171,17 @@ impl Lens {
     fn from_opencv_fisheye(
         K: &Bound<'_, PyAny>,
         D: &Bound<'_, PyAny>,
-        width: u32,
-        height: u32,
+        width: i64,
+        height: i64,
     ) -> PyResult<Lens> {
         let model = CameraModel::opencv_fisheye(&flat(D, "D")?);
-        Lens::calibrated(model, K, "D", width, height)
+        Lens::calibrated(
+            model,
+            K,
+            "D",
+            pixels(width, "width")?,
+            pixels(height, "height")?,
+        )
     }
 
     /// The lens of a calibration file written by Gyroflow, OpenCV (FileStorage YAML or JSON),
@@ -183,9 +195,10 @@ impl Lens {
         py: Python<'_>,
         path: PathBuf,
         camera: Option<&Bound<'_, PyAny>>,
-        size: Option<(u32, u32)>,
+        size: Option<(i64, i64)>,
         model: Option<String>,
     ) -> PyResult<Lens> {
+        let size = size_pair(size, "size")?;
         let camera = match camera {
             None => None,
             Some(c) if c.is_instance_of::<pyo3::types::PyString>() => Some(c.extract::<String>()?),

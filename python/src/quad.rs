@@ -7,7 +7,7 @@ use glam::DVec2;
 use pyo3::prelude::*;
 use visphere::quad::{OutputSize, RectifyRequest, focal_report, plan_rectification};
 
-use crate::arrays::{fixed, float64, items, numbers};
+use crate::arrays::{fixed, float64, items, numbers, pixels};
 use crate::devices::{detached, engine};
 use crate::errors::{invalid, raise};
 use crate::picture::{Depth, inspect, is_2d, packed_out, with_picture};
@@ -44,8 +44,8 @@ pub(crate) fn rectify_quad<'py>(
     image: &Bound<'py, PyAny>,
     corners: &Bound<'py, PyAny>,
     aspect: Option<&Bound<'py, PyAny>>,
-    width: Option<u32>,
-    height: Option<u32>,
+    width: Option<i64>,
+    height: Option<i64>,
     size: Option<(f64, f64)>,
     pixels_per_unit: Option<f64>,
     keep_frame: bool,
@@ -64,6 +64,8 @@ pub(crate) fn rectify_quad<'py>(
         ));
     }
     let corners = quad_corners(corners)?;
+    let width = width.map(|w| pixels(w, "width")).transpose()?;
+    let height = height.map(|h| pixels(h, "height")).transpose()?;
     let given_aspect = match aspect {
         None => None,
         Some(a) if a.extract::<String>().is_ok_and(|s| s == "auto") => None,
@@ -143,10 +145,11 @@ pub(crate) fn rectify_quad<'py>(
 pub(crate) fn focal<'py>(
     py: Python<'py>,
     corners: &Bound<'py, PyAny>,
-    width: u32,
-    height: u32,
+    width: i64,
+    height: i64,
     principal_point: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
+    let (width, height) = (pixels(width, "width")?, pixels(height, "height")?);
     if width == 0 || height == 0 {
         return Err(invalid("width", "the picture must be at least 1x1 pixel"));
     }

@@ -10,7 +10,7 @@ use visphere::io::view_file::load_view;
 use visphere::lens::{FovAxis, Lens as CoreLens, UniversalLens};
 use visphere::view::{Projection, View as CoreView};
 
-use crate::arrays::{f64_out, fixed};
+use crate::arrays::{f64_out, fixed, pixels};
 use crate::devices::detached;
 use crate::errors::{OrRaise, invalid};
 use crate::lens::Lens;
@@ -104,12 +104,13 @@ impl View {
     #[staticmethod]
     #[pyo3(signature = (width, height, yaw_deg = 0.0, pitch_deg = 0.0, roll_deg = 0.0))]
     fn equirectangular(
-        width: u32,
-        height: u32,
+        width: i64,
+        height: i64,
         yaw_deg: f64,
         pitch_deg: f64,
         roll_deg: f64,
     ) -> PyResult<View> {
+        let (width, height) = (pixels(width, "width")?, pixels(height, "height")?);
         Ok(View {
             view: CoreView::from_yaw_pitch_roll(
                 Projection::equirectangular(width, height).or_raise()?,

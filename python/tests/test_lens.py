@@ -83,6 +83,10 @@ def test_lens_errors_name_the_field():
         visphere.Lens.universal(1.0, 640, 480, fov_deg=200.0)
     with pytest.raises(visphere.LensError, match="width"):
         visphere.Lens.universal(1.0, 0, 480, fov_deg=90.0)
+    with pytest.raises(visphere.InvalidInputError, match="height: -5, expected a whole number of pixels"):
+        visphere.Lens.universal(1.0, 640, -5, fov_deg=90.0)
+    with pytest.raises(visphere.InvalidInputError, match="width: -1"):
+        visphere.Lens.from_opencv_fisheye(np.eye(3), np.zeros(4), -1, 480)
     with pytest.raises(visphere.InvalidInputError, match="exactly one of fov_deg and focal_px"):
         visphere.Lens.universal(1.0, 640, 480)
     with pytest.raises(visphere.InvalidInputError, match="fov_axis"):
