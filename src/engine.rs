@@ -315,7 +315,7 @@ impl Engine {
             parametric_form(lens),
             self.gpu_for("bake", is_parametric(lens), "a vector-map lens"),
         ) {
-            (Some(parametric), Some(gpu)) => match crate::gpu::bake::bake(gpu, &parametric) {
+            (Some(parametric), Some(gpu)) => match crate::gpu::bake::bake(gpu, parametric) {
                 Ok(map) => Ok(Ran::on(RanOn::Gpu, map)),
                 Err(Error::DeviceLimit { reason, .. }) => {
                     self.notice(&format!("{reason}; the map is baked on the CPU path"));
@@ -354,7 +354,7 @@ impl Engine {
             .filter(|_| !prefer_cpu);
         match (parametric_form(lens), gpu) {
             (Some(parametric), Some(gpu)) => self.on_gpu_or_cpu(
-                crate::gpu::reproject::reproject_map(gpu, &parametric, view),
+                crate::gpu::reproject::reproject_map(gpu, parametric, view),
                 cpu,
                 "the map is computed",
             ),
@@ -476,7 +476,7 @@ impl Engine {
             .filter(|_| !self.cpu_is_faster(job));
         match (parametric_form(lens), gpu) {
             (Some(parametric), Some(gpu)) => self.on_gpu_or_cpu(
-                crate::gpu::pose::pose(gpu, &parametric, quads, size, method),
+                crate::gpu::pose::pose(gpu, parametric, quads, size, method),
                 cpu,
                 "poses are solved",
             ),
