@@ -225,6 +225,26 @@ fn readme_examples() -> Vec<Example> {
     examples
 }
 
+/// Whether `printed` is the README's `shown` output: the same words, and numbers within 0.02 of
+/// the README's (OpenCV's detector, installed at its newest version as the README says, may move
+/// a corner by a hair between releases).
+fn same_output(printed: &str, shown: &str) -> bool {
+    let tokens = |text: &str| -> Vec<String> {
+        text.split(|c: char| c.is_whitespace() || "[](),=".contains(c))
+            .filter(|t| !t.is_empty())
+            .map(str::to_string)
+            .collect()
+    };
+    let (a, b) = (tokens(printed), tokens(shown));
+    a.len() == b.len()
+        && a.iter()
+            .zip(&b)
+            .all(|(x, y)| match (x.parse::<f64>(), y.parse::<f64>()) {
+                (Ok(u), Ok(v)) => (u - v).abs() <= 0.02,
+                _ => x == y,
+            })
+}
+
 #[test]
 fn readme_example_runs_in_a_fresh_environment() {
     let examples = readme_examples();
@@ -255,10 +275,10 @@ fn readme_example_runs_in_a_fresh_environment() {
             text(&out)
         );
         if let Some(shown) = &example.output {
-            assert_eq!(
-                String::from_utf8_lossy(&out.stdout).trim_end(),
-                shown.trim_end(),
-                "README Python example {i} prints something else than the README shows"
+            let printed = String::from_utf8_lossy(&out.stdout);
+            assert!(
+                same_output(&printed, shown),
+                "README Python example {i} prints something else than the README shows:\n{printed}\nagainst\n{shown}"
             );
         }
         println!("example {i}:\n{}", text(&out));
