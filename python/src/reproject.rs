@@ -162,24 +162,27 @@ impl Reprojector {
     /// width) float32, source pixel positions, -10 where a view pixel has no source (outside
     /// every picture, so ``BORDER_CONSTANT`` gives the border value there).
     fn maps<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
-        let remapper = self
-            .remapper
-            .lock()
-            .map_err(|_| raise("InternalError", "a reprojector's lock is poisoned"))?;
-        let map = remapper.map();
-        let (w, h) = (map.width as usize, map.height as usize);
-        let mut xs = Vec::with_capacity(w * h);
-        let mut ys = Vec::with_capacity(w * h);
-        for (i, c) in map.coords.iter().enumerate() {
-            let [x, y] = if map.is_valid(i) {
-                *c
-            } else {
-                [OPENCV_INVALID; 2]
-            };
-            xs.push(x);
-            ys.push(y);
-        }
-        drop(remapper);
+        // Without the GIL: a picture being sampled in another thread holds the lock and may
+        // need the GIL for a notice.
+        let (xs, ys, w, h) = py
+            .detach(|| {
+                let remapper = self.remapper.lock().ok()?;
+                let map = remapper.map();
+                let (w, h) = (map.width as usize, map.height as usize);
+                let mut xs = Vec::with_capacity(w * h);
+                let mut ys = Vec::with_capacity(w * h);
+                for (i, c) in map.coords.iter().enumerate() {
+                    let [x, y] = if map.is_valid(i) {
+                        *c
+                    } else {
+                        [OPENCV_INVALID; 2]
+                    };
+                    xs.push(x);
+                    ys.push(y);
+                }
+                Some((xs, ys, w, h))
+            })
+            .ok_or_else(|| raise("InternalError", "a reprojector's lock is poisoned"))?;
         let xs = numpy::IntoPyArray::into_pyarray(xs, py).reshape([h, w])?;
         let ys = numpy::IntoPyArray::into_pyarray(ys, py).reshape([h, w])?;
         PyTuple::new(py, [xs.into_any(), ys.into_any()])
