@@ -4,12 +4,15 @@
 100 degrees off-axis (the last beyond the reach of cv2.aruco's detector on the raw picture), seen
 through fisheye_200.toml, by casting every pixel's ray (visphere's
 ``Lens.unproject``, 3 x 3 rays a pixel) onto the markers' planes. The true poses go to
-aruco_fisheye_truth.json. Run from the repository root:
-``python examples/python/make_aruco_fisheye.py`` (numpy, opencv-python-headless, visphere).
+aruco_fisheye_truth.json, beside this script or in the folder given as the first argument. Run
+from the repository root: ``python examples/python/make_aruco_fisheye.py [OUT_DIR]`` (numpy,
+opencv-python-headless, visphere). ``python/tests/test_examples.py`` checks that it makes the
+committed picture again, pixel for pixel.
 """
 
 import json
 import pathlib
+import sys
 
 import cv2
 import numpy as np
@@ -32,7 +35,7 @@ def facing_pose(off_axis_deg, azimuth_deg, distance=1.0):
     return np.column_stack([x, np.cross(z, x), z]), direction * distance
 
 
-def main():
+def main(out=HERE):
     lens = visphere.Lens.from_file(HERE / "fisheye_200.toml")
     dictionary = cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50)
     w, h = lens.width, lens.height
@@ -71,9 +74,9 @@ def main():
                 nearest[index] = depth[index]
             accumulated += value
     picture = np.round(accumulated.reshape(h, w) / (n * n) * 255).astype(np.uint8)
-    cv2.imwrite(str(HERE / "aruco_fisheye.png"), picture)
-    (HERE / "aruco_fisheye_truth.json").write_text(json.dumps({"marker_size": SIDE, "markers": truth}, indent=2) + "\n")
+    cv2.imwrite(str(out / "aruco_fisheye.png"), picture)
+    (out / "aruco_fisheye_truth.json").write_text(json.dumps({"marker_size": SIDE, "markers": truth}, indent=2) + "\n")
 
 
 if __name__ == "__main__":
-    main()
+    main(pathlib.Path(sys.argv[1]) if len(sys.argv) > 1 else HERE)
