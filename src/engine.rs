@@ -53,10 +53,9 @@ use crate::view::{ReprojectionMap, View};
 
 /// With `--device auto`, pose batches at least this large go to the GPU kernel; smaller ones
 /// stay on the CPU, where f64 is as fast for them. On a software adapter no pose batch goes to
-/// the GPU: there the kernels are slower than the CPU solver on all cores (refined: 3.8 s against
-/// 1.9 s for 10^6 quads, `benches/pose.rs`; closed form, end to end from Python: 1.3 µs against
-/// 0.18 µs a quad for 10^5 quads, 2.1 against 0.30 through OpenCV's pinhole model,
-/// `benches/python_vs_opencv.py`).
+/// the GPU: there the kernels are slower than the CPU solver (10^6 quads, `benches/pose.rs`, the
+/// README's run of 2026-12-15: closed form 0.76 s end to end on lavapipe against 0.35 s on one
+/// core; refined 5.2 s against 1.7 s on both cores).
 pub const GPU_POSE_MIN_QUADS: usize = 4096;
 
 /// Where the computation runs, as the user asked for it.
@@ -189,7 +188,7 @@ enum Job {
     /// 8-bit pictures sampled through a map or a homography with these options.
     SampleRgba8 { filter: Filter, supersample: u32 },
     /// A pose batch of this many quads.
-    Poses { quads: usize, method: PoseMethod },
+    Poses { quads: usize },
 }
 
 impl Engine {
@@ -275,7 +274,7 @@ impl Engine {
                     && matches!(filter, Filter::Nearest | Filter::Bilinear)
                     && supersample <= 1
             }
-            Job::Poses { quads, .. } => quads < GPU_POSE_MIN_QUADS || gpu.is_software(),
+            Job::Poses { quads } => quads < GPU_POSE_MIN_QUADS || gpu.is_software(),
         }
     }
 
@@ -467,10 +466,7 @@ impl Engine {
                 crate::cpu::pose::pose(lens, quads, size, method),
             )
         };
-        let job = Job::Poses {
-            quads: quads.len(),
-            method,
-        };
+        let job = Job::Poses { quads: quads.len() };
         let gpu = self
             .gpu_for("pose", is_parametric(lens), "a vector-map lens")
             .filter(|_| !self.cpu_is_faster(job));

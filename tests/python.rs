@@ -19,6 +19,19 @@ use std::process::{Command, Output};
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
+/// Held while a test builds the package: the two tests' builds share `target/` and maturin
+/// writes the same wheel file name into `target/wheels/`, so two at once can read each other's
+/// half-written wheel.
+static BUILDING: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// `pip install ARGS` of the package into `venv`, one build at a time.
+fn install_package(venv: &Venv, args: &[&str]) -> Option<()> {
+    let _one_at_a_time = BUILDING
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    venv.pip_install(args)
+}
+
 fn required() -> bool {
     std::env::var("VISPHERE_REQUIRE_PYTHON").is_ok_and(|v| v == "1")
 }
@@ -148,12 +161,15 @@ fn dev_environment(python: &Path) -> Option<Venv> {
         std::fs::write(&stamp, &wanted).expect("stamp");
         venv
     };
-    venv.pip_install(&[
-        "--no-build-isolation",
-        "--no-deps",
-        "--force-reinstall",
-        "./python",
-    ])?;
+    install_package(
+        &venv,
+        &[
+            "--no-build-isolation",
+            "--no-deps",
+            "--force-reinstall",
+            "./python",
+        ],
+    )?;
     Some(venv)
 }
 
@@ -255,10 +271,7 @@ fn readme_example_runs_in_a_fresh_environment() {
         return;
     };
     // As the README says: the package from source, and OpenCV for the example.
-    if venv
-        .pip_install(&["./python", "opencv-python-headless"])
-        .is_none()
-    {
+    if install_package(&venv, &["./python", "opencv-python-headless"]).is_none() {
         return;
     }
     for (i, example) in examples.iter().enumerate() {

@@ -12,7 +12,7 @@ use numpy::{
 };
 use pyo3::prelude::*;
 use rayon::prelude::*;
-use visphere::picture::{FloatImage, PackedImage, PackedRef};
+use visphere::picture::{FloatImage, PackedImage, PackedRef, Picture};
 
 use crate::errors::invalid;
 
@@ -38,8 +38,8 @@ pub(crate) enum PictureIn<'a> {
     Borrowed(PackedRef<'a>),
     /// 8-bit, packed from gray, RGB or a strided array.
     Packed(PackedImage),
-    /// 16-bit or float.
-    Float(FloatImage),
+    /// 16-bit (`Picture::Rgba16`) or float (`Picture::Float`).
+    Float(Picture),
 }
 
 impl PictureIn<'_> {
@@ -188,24 +188,24 @@ pub(crate) fn with_picture<R>(
                 .into_par_iter()
                 .map(|t| t.map(|v| f32::from(v) / 65535.0))
                 .collect();
-            use_it(PictureIn::Float(FloatImage {
+            use_it(PictureIn::Float(Picture::Rgba16(FloatImage {
                 width: shape.width,
                 height: shape.height,
                 pixels,
                 unit_range: true,
-            }))
+            })))
         }
         Depth::F32 => {
             let array = value
                 .cast::<PyArrayDyn<f32>>()?
                 .try_readonly()
                 .map_err(borrow)?;
-            use_it(PictureIn::Float(FloatImage {
+            use_it(PictureIn::Float(Picture::Float(FloatImage {
                 width: shape.width,
                 height: shape.height,
                 pixels: texels(&array, shape, 1.0),
                 unit_range: false,
-            }))
+            })))
         }
     }
 }
@@ -239,14 +239,7 @@ pub(crate) fn packed_out<'py>(
         channels,
         w * h,
     );
-    shaped(
-        py,
-        values.into_pyarray(py).into_any(),
-        h,
-        w,
-        channels,
-        gray_2d,
-    )
+    shaped(values.into_pyarray(py).into_any(), h, w, channels, gray_2d)
 }
 
 /// The numpy array of a 16-bit or float result at `depth` with `channels`.
@@ -273,11 +266,10 @@ pub(crate) fn float_out<'py>(
             .into_pyarray(py)
             .into_any()
     };
-    shaped(py, flat, h, w, channels, gray_2d)
+    shaped(flat, h, w, channels, gray_2d)
 }
 
 fn shaped<'py>(
-    _py: Python<'py>,
     flat: Bound<'py, PyAny>,
     h: usize,
     w: usize,

@@ -135,14 +135,7 @@ impl Reprojector {
                     visphere::Error::Internal("a reprojector's lock is poisoned".into())
                 })?;
                 match &picture {
-                    PictureIn::Float(float) => {
-                        let picture = if float.unit_range {
-                            Picture::Rgba16(float.clone())
-                        } else {
-                            Picture::Float(float.clone())
-                        };
-                        remapper.remap(&picture).map(|ran| ran.value)
-                    }
+                    PictureIn::Float(float) => remapper.remap(float).map(|ran| ran.value),
                     packed => match packed.packed() {
                         Some(p) => remapper.remap_rgba8(p).map(|ran| Picture::Rgba8(ran.value)),
                         None => Err(visphere::Error::Internal("no picture".into())),
