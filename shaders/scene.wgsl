@@ -2,8 +2,11 @@
 // Renders a test scene through any view, N x N rays a pixel: `room`, a 4 m cube room around the
 // camera, each wall tinted and covered in a smooth checker (period 0.5 m), with a 0.6 m square
 // marker (black border, a 4 x 4 code of black and white cells) on the front wall (z = +2 m);
-// `markers`, the room with a marker on each wall; `checker`, sharp 10-degree cells of longitude
-// and latitude. Ground truth for rendering tests, reprojection tests and the demo.
+// `markers`, the room with a marker on each wall; `walls`, the room without markers; `checker`,
+// sharp 10-degree cells of longitude and latitude. The markers (the walls' and any placed ones)
+// come in a buffer: cards of (N + 2 + 2m) cells across, an N x N code in a black border in a white
+// margin of m cells, seen from the front only, the nearest one before the wall winning. Ground
+// truth for rendering tests, detection tests, reprojection tests and the demo.
 //
 // CPU twin: src/cpu/scene.rs (also its definition of the scene). Host side: src/gpu/scene.rs.
 
@@ -21,46 +24,87 @@ struct SceneParams {
     output_size: vec2<u32>,
     // 0 lens view (any model), 1 equirectangular.
     view_kind: u32,
-    // 0 room, 1 markers, 2 checker (`SceneKind` in scene.rs).
+    // 0 room, 1 markers, 2 checker, 3 walls (`SceneKind` in scene.rs).
     scene_kind: u32,
     // N: N x N rays a pixel.
     supersample: u32,
-    pad0: u32,
+    // Markers in `markers` (the buffer holds at least one, unused when this is 0).
+    marker_count: u32,
     pad1: u32,
     pad2: u32,
 }
 
+// A marker card. This struct must be kept in sync with `SceneMarkerGpu` in src/gpu/uniforms.rs.
+struct SceneMarker {
+    // Its x axis in the room; w: half the black square's side, metres.
+    x_axis: vec4<f32>,
+    // Down its face (−y of its pose); w: white margin cells.
+    y_down: vec4<f32>,
+    // Out of its face, towards whoever sees it; w: data cells per side, N.
+    out: vec4<f32>,
+    // Its centre in the room, metres; w unused.
+    centre: vec4<f32>,
+    // Data cells row-major from the top-left, cell i at bit i % 32 of word i / 32; 1 = white.
+    bits: vec4<u32>,
+}
+
 @group(0) @binding(0) var<uniform> params: SceneParams;
 @group(0) @binding(1) var<storage, read_write> output_pixels: array<u32>;
+@group(0) @binding(2) var<storage, read> markers: array<SceneMarker>;
 
 const PI: f32 = 3.14159265358979;
 const ROOM_HALF: f32 = 2.0;
 const CHECKER_PERIOD: f32 = 0.5;
-const MARKER_HALF: f32 = 0.3;
 const CHECKER_CELL_DEG: f32 = 10.0;
 
-// A marker on a wall: 4 x 4 code (row-major from the top-left, 1 = white) and its x and y axes
-// in the room (`MARKER_WALLS` in scene.rs, face by face).
-struct MarkerWall {
-    present: bool,
-    code: u32,
-    x_axis: vec3<f32>,
-    y_axis: vec3<f32>,
+// How far past the wall a card on it still wins (relative to the ray's length to the wall).
+const ON_WALL: f32 = 1e-5;
+
+// The shade of marker card `k` at `m` on its plane (along x, down its face, from its centre), or
+// -1 off the card.
+fn card_shade(k: u32, m: vec2<f32>) -> f32 {
+    let marker = markers[k];
+    let n = i32(marker.out.w);
+    let margin = i32(marker.y_down.w);
+    let across = n + 2 + 2 * margin;
+    let half_card = marker.x_axis.w * f32(across) / f32(n + 2);
+    if abs(m.x) >= half_card || abs(m.y) >= half_card {
+        return -1.0;
+    }
+    let cell = vec2<i32>(floor((m + vec2<f32>(half_card)) / (2.0 * half_card) * f32(across))) - vec2<i32>(margin);
+    if cell.x < 0 || cell.y < 0 || cell.x > n + 1 || cell.y > n + 1 {
+        return 0.95;
+    }
+    if cell.x == 0 || cell.y == 0 || cell.x == n + 1 || cell.y == n + 1 {
+        return 0.05;
+    }
+    let bit = u32((cell.y - 1) * n + (cell.x - 1));
+    let word = select(marker.bits.x, marker.bits.y, bit >= 32u);
+    return select(0.05, 0.95, ((word >> (bit % 32u)) & 1u) == 1u);
 }
 
-fn marker_on(face: u32, scene_kind: u32) -> MarkerWall {
-    let y_down = vec3<f32>(0.0, 1.0, 0.0);
-    if face == 4u {
-        return MarkerWall(scene_kind <= 1u, 0x9A5Cu, vec3<f32>(1.0, 0.0, 0.0), y_down);
+// The shade of the nearest card along the ray before `wall_t`, or -1 where there is none.
+fn nearest_card(o: vec3<f32>, d: vec3<f32>, wall_t: f32) -> f32 {
+    var nearest_t = wall_t * (1.0 + ON_WALL);
+    var shade = -1.0;
+    for (var k = 0u; k < params.marker_count; k++) {
+        let marker = markers[k];
+        let facing = dot(d, marker.out.xyz);
+        if facing >= 0.0 {
+            continue;
+        }
+        let t = dot(marker.centre.xyz - o, marker.out.xyz) / facing;
+        if t <= 0.0 || t > nearest_t {
+            continue;
+        }
+        let offset = o + d * t - marker.centre.xyz;
+        let s = card_shade(k, vec2<f32>(dot(offset, marker.x_axis.xyz), dot(offset, marker.y_down.xyz)));
+        if s >= 0.0 {
+            nearest_t = t;
+            shade = s;
+        }
     }
-    let present = scene_kind == 1u;
-    switch face {
-        case 5u: { return MarkerWall(present, 0x6C93u, vec3<f32>(-1.0, 0.0, 0.0), y_down); }
-        case 0u: { return MarkerWall(present, 0x3A65u, vec3<f32>(0.0, 0.0, -1.0), y_down); }
-        case 1u: { return MarkerWall(present, 0xC5A3u, vec3<f32>(0.0, 0.0, 1.0), y_down); }
-        case 2u: { return MarkerWall(present, 0x5E21u, vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 0.0, -1.0)); }
-        default: { return MarkerWall(present, 0x87B4u, vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 0.0, 1.0)); }
-    }
+    return shade;
 }
 
 fn wall_tint(face: u32) -> vec3<f32> {
@@ -84,7 +128,7 @@ fn checker_colour(d: vec3<f32>) -> vec3<f32> {
 }
 
 // Colour seen along unit ray d from point o inside the room, with the scene's markers.
-fn scene_colour(o: vec3<f32>, d: vec3<f32>, scene_kind: u32) -> vec3<f32> {
+fn scene_colour(o: vec3<f32>, d: vec3<f32>) -> vec3<f32> {
     let bounds = select(vec3<f32>(-ROOM_HALF), vec3<f32>(ROOM_HALF), d > vec3<f32>(0.0));
     let t = (bounds - o) / d;
     var hit_t = t.x;
@@ -108,16 +152,9 @@ fn scene_colour(o: vec3<f32>, d: vec3<f32>, scene_kind: u32) -> vec3<f32> {
         positive = d.z > 0.0;
     }
     let face = axis * 2u + select(1u, 0u, positive);
-    let marker = marker_on(face, scene_kind);
-    let m = vec2<f32>(dot(p, marker.x_axis), dot(p, marker.y_axis));
-    if marker.present && abs(m.x) < MARKER_HALF && abs(m.y) < MARKER_HALF {
-        // Marker: a one-cell black border around the 4 x 4 code, 6 x 6 cells in all.
-        let cell = vec2<i32>(floor((m + vec2<f32>(MARKER_HALF)) / (2.0 * MARKER_HALF) * 6.0));
-        if cell.x == 0 || cell.y == 0 || cell.x == 5 || cell.y == 5 {
-            return vec3<f32>(0.05);
-        }
-        let bit = u32((cell.y - 1) * 4 + (cell.x - 1));
-        return select(vec3<f32>(0.05), vec3<f32>(0.95), ((marker.code >> (15u - bit)) & 1u) == 1u);
+    let shade = nearest_card(o, d, hit_t);
+    if shade >= 0.0 {
+        return vec3<f32>(shade);
     }
     let wave = sin(2.0 * PI * uv.x / CHECKER_PERIOD) * sin(2.0 * PI * uv.y / CHECKER_PERIOD);
     return wall_tint(face) * (0.6 + 0.35 * wave);
@@ -154,7 +191,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
                 if params.scene_kind == 2u {
                     sum += checker_colour(ray.direction);
                 } else {
-                    sum += scene_colour(params.camera.xyz, ray.direction, params.scene_kind);
+                    sum += scene_colour(params.camera.xyz, ray.direction);
                 }
                 inside += 1u;
             }

@@ -48,7 +48,7 @@ use crate::picture::{FloatImage, PackedImage, PackedRef, Picture};
 use crate::pose::batch::BatchResult;
 use crate::pose::{MarkerSize, PoseMethod};
 use crate::sampling::{Background, Filter};
-use crate::scene::SceneKind;
+use crate::scene::{SceneKind, SceneMarker};
 use crate::view::{ReprojectionMap, View};
 
 /// With `--device auto`, pose batches at least this large go to the GPU kernel; smaller ones
@@ -376,6 +376,25 @@ impl Engine {
         Ok(self.remapper_for_map(map, options, rgba8_on_cpu))
     }
 
+    /// Remappers for pictures taken through `lens`, into each of `views` (as
+    /// [`Engine::remapper`] for each, the routing decided and noticed once).
+    pub fn remappers(
+        &self,
+        lens: &Lens,
+        views: &[View],
+        options: RemapOptions,
+    ) -> Result<Vec<Remapper<'_>>> {
+        let rgba8_on_cpu =
+            self.rgba8_sampling_on_cpu(options, "the maps and 8-bit pictures are computed");
+        views
+            .iter()
+            .map(|view| {
+                let map = self.reprojection_map_on(lens, view, rgba8_on_cpu)?;
+                Ok(self.remapper_for_map(map, options, rgba8_on_cpu))
+            })
+            .collect()
+    }
+
     /// A remapper for a map made elsewhere (read from a file, or by [`Engine::reprojection_map`]).
     #[must_use]
     pub fn remapper_with_map(&self, map: ReprojectionMap, options: RemapOptions) -> Remapper<'_> {
@@ -530,15 +549,27 @@ impl Engine {
         camera: DVec3,
         supersample: u32,
     ) -> Result<Ran<PackedImage>> {
+        self.render_scene_with(view, kind, &[], camera, supersample)
+    }
+
+    /// As [`Engine::render_scene`], with `placed` markers in the room too.
+    pub fn render_scene_with(
+        &self,
+        view: &View,
+        kind: SceneKind,
+        placed: &[SceneMarker],
+        camera: DVec3,
+        supersample: u32,
+    ) -> Result<Ran<PackedImage>> {
         let cpu = || {
             Ran::on(
                 RanOn::CpuSpec,
-                crate::cpu::scene::render(view, kind, camera, supersample),
+                crate::cpu::scene::render(view, kind, placed, camera, supersample),
             )
         };
         match &self.gpu {
             Some(gpu) => self.on_gpu_or_cpu(
-                crate::gpu::scene::render(gpu, view, kind, camera, supersample),
+                crate::gpu::scene::render(gpu, view, kind, placed, camera, supersample),
                 cpu,
                 "the scene is rendered",
             ),

@@ -9,6 +9,8 @@
 //! * [`io`]: vector maps on disk (EXR, 16-bit PNG) and atomic output.
 //! * [`pose`]: marker pose from four corners on the visual sphere (the paper's closed form,
 //!   refined).
+//! * [`markers`]: marker dictionaries (ArUco, AprilTag) and their detection through any lens, over
+//!   the whole sphere.
 //! * [`draw`]: overlays drawn through a lens (marker outlines and axes).
 //! * [`preview`]: pictures that show a vector map to a person.
 //! * [`rectify`]: 2-D rectification of a quad and the focal length from a rectangle.
@@ -23,6 +25,7 @@ pub mod fast;
 pub mod gpu;
 pub mod io;
 pub mod lens;
+pub mod markers;
 pub mod picture;
 pub mod pose;
 pub mod preview;

@@ -8,12 +8,21 @@
 //!   (black border, 4 x 4 code) centred on the front wall z = +2 m;
 //! * `markers`: the same room with a marker centred on each of its six walls
 //!   ([`MARKER_WALLS`]: ids, codes and axes);
+//! * `walls`: the room without markers (a backdrop for [`SceneMarker`]s placed at will);
 //! * `checker`: the sphere of directions in sharp 10-degree cells of longitude and latitude
 //!   (lon = atan2(x, z), lat = atan2(−y, √(x² + z²))), dark where ⌊lon/10°⌋ + ⌊lat/10°⌋ is even, light where
 //!   odd: independent of the camera's position.
+//!
+//! Markers of any dictionary ([`crate::markers::Dictionary`]), at any pose and size and in any
+//! number, are [`SceneMarker`]s placed in the room scenes (not in `checker`): a card of
+//! (N + 2 + 2m) x (N + 2 + 2m) cells, the marker's black-bordered N x N code inside a white margin
+//! of m cells, seen from its front only (from behind it is not there). The wall markers are
+//! [`SceneMarker`]s too ([`MarkerWall::scene_marker`]), without a margin. A ray takes the nearest
+//! card it meets in front of the walls (a card on a wall wins over the wall).
 
 use glam::{DMat3, DVec2, DVec3};
 
+use crate::markers::Dictionary;
 use crate::pose::{MarkerSize, Pose};
 use crate::view::View;
 
@@ -28,6 +37,8 @@ pub enum SceneKind {
     Markers = 1,
     /// Sharp 10-degree cells of longitude and latitude.
     Checker = 2,
+    /// The room without markers.
+    Walls = 3,
 }
 
 impl std::str::FromStr for SceneKind {
@@ -37,7 +48,10 @@ impl std::str::FromStr for SceneKind {
             "room" => Ok(SceneKind::Room),
             "markers" => Ok(SceneKind::Markers),
             "checker" => Ok(SceneKind::Checker),
-            other => Err(format!("unknown scene `{other}` (room, markers, checker)")),
+            "walls" => Ok(SceneKind::Walls),
+            other => Err(format!(
+                "unknown scene `{other}` (room, markers, walls, checker)"
+            )),
         }
     }
 }
@@ -105,16 +119,244 @@ impl MarkerWall {
         let (y, z) = (-down, x.cross(-down));
         (DMat3::from_cols(x, y, z), -z * ROOM_HALF)
     }
+
+    /// The wall marker as a [`SceneMarker`] (its 4 x 4 code, no margin).
+    #[must_use]
+    pub fn scene_marker(&self) -> SceneMarker {
+        let (rotation, translation) = self.pose_in_room();
+        SceneMarker {
+            label: self.id.to_string(),
+            dictionary: None,
+            marker_id: None,
+            code: Some(self.code),
+            data_cells: 4,
+            cells: (0..16).map(|i| (self.code >> (15 - i)) & 1 == 1).collect(),
+            side: 2.0 * MARKER_HALF,
+            margin_cells: 0,
+            pose: Pose {
+                rotation,
+                translation,
+            },
+        }
+    }
 }
 
-/// The markers a scene shows.
+/// A square marker placed in a room scene (module docs): its code's cells and its pose in the
+/// room.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneMarker {
+    /// Its name in the truth file.
+    pub label: String,
+    /// The dictionary it comes from, if any.
+    pub dictionary: Option<Dictionary>,
+    /// Its id in that dictionary.
+    pub marker_id: Option<usize>,
+    /// A wall marker's 4 x 4 code (row-major from the top-left, 1 = white).
+    pub code: Option<u32>,
+    /// Data cells per side, N (at most 7: the GPU holds 64 bits).
+    pub data_cells: usize,
+    /// The N x N data cells, row-major from the top-left, `true` = white.
+    pub cells: Vec<bool>,
+    /// Side of the black square (the marker's size for `visphere pose`), metres.
+    pub side: f64,
+    /// White cells around the black border.
+    pub margin_cells: u32,
+    /// Marker-to-room pose: rotation columns x right, y up, z out of its face (towards whoever
+    /// sees it), translation its centre, metres.
+    pub pose: Pose,
+}
+
+/// Why a marker cannot be placed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlaceMarkerError {
+    /// No such id in the dictionary.
+    #[error("{dictionary} has no marker {id} (ids 0 to {last})")]
+    NoSuchId {
+        /// The dictionary.
+        dictionary: Dictionary,
+        /// The id asked for.
+        id: usize,
+        /// Its last id.
+        last: usize,
+    },
+    /// A side that is not a positive finite length, or a pose that is not a rotation.
+    #[error("marker {0}: its side must be positive and finite and its rotation a rotation")]
+    Degenerate(String),
+}
+
+impl SceneMarker {
+    /// Marker `id` of `dictionary` with a black square of `side` metres and a one-cell white
+    /// margin, at `pose` (marker to room).
+    pub fn from_dictionary(
+        dictionary: Dictionary,
+        id: usize,
+        side: f64,
+        pose: Pose,
+    ) -> Result<SceneMarker, PlaceMarkerError> {
+        let cells = dictionary.cells(id).ok_or(PlaceMarkerError::NoSuchId {
+            dictionary,
+            id,
+            last: dictionary.len().saturating_sub(1),
+        })?;
+        let label = format!("{dictionary}/{id}");
+        let r = pose.rotation;
+        let orthonormal = (r.transpose() * r - DMat3::IDENTITY)
+            .to_cols_array()
+            .iter()
+            .all(|v| v.abs() < 1e-6)
+            && r.determinant() > 0.0;
+        if !(side.is_finite() && side > 0.0 && orthonormal && pose.translation.is_finite()) {
+            return Err(PlaceMarkerError::Degenerate(label));
+        }
+        Ok(SceneMarker {
+            label,
+            dictionary: Some(dictionary),
+            marker_id: Some(id),
+            code: None,
+            data_cells: dictionary.data_cells(),
+            cells,
+            side,
+            margin_cells: 1,
+            pose,
+        })
+    }
+
+    /// A marker at `centre` (room frame) facing a camera at `camera`, its x axis as near the
+    /// room's x as the facing allows, turned by `roll_deg` about its normal.
+    pub fn facing(
+        dictionary: Dictionary,
+        id: usize,
+        side: f64,
+        centre: DVec3,
+        camera: DVec3,
+        roll_deg: f64,
+    ) -> Result<SceneMarker, PlaceMarkerError> {
+        let out = (camera - centre).normalize_or_zero();
+        let helper = if out.y.abs() > 0.9 {
+            DVec3::Z
+        } else {
+            DVec3::NEG_Y
+        };
+        // y up in the room is −y (OpenCV frame, y down).
+        let x = helper.cross(out).normalize_or_zero();
+        let y = out.cross(x);
+        let roll = DMat3::from_axis_angle(out, -roll_deg.to_radians());
+        let pose = Pose {
+            rotation: roll * DMat3::from_cols(x, y, out),
+            translation: centre,
+        };
+        SceneMarker::from_dictionary(dictionary, id, side, pose)
+    }
+
+    /// The bits of [`SceneMarker::cells`], bit i of the 64 the i-th cell (the GPU's form).
+    #[must_use]
+    pub fn cell_bits(&self) -> u64 {
+        self.cells
+            .iter()
+            .take(64)
+            .enumerate()
+            .fold(0u64, |bits, (i, &white)| bits | (u64::from(white) << i))
+    }
+
+    /// The card's face at room point `p` on its plane: `None` off the card, else the shade
+    /// (0.05 black, 0.95 white) of the cell there. `m` is `p` in the card's frame: along its
+    /// x axis and down its face (−y), from its centre, metres.
+    #[must_use]
+    pub fn shade_at(&self, m: DVec2) -> Option<f64> {
+        let n = self.data_cells as i64;
+        let across = n + 2 + 2 * i64::from(self.margin_cells);
+        let half_card = self.side / 2.0 * across as f64 / (n + 2) as f64;
+        if m.x.abs() >= half_card || m.y.abs() >= half_card {
+            return None;
+        }
+        let cell = ((m + DVec2::splat(half_card)) / (2.0 * half_card) * across as f64).floor();
+        let margin = i64::from(self.margin_cells);
+        let (cx, cy) = (cell.x as i64 - margin, cell.y as i64 - margin);
+        let inside = |c: i64| (0..n + 2).contains(&c);
+        if !inside(cx) || !inside(cy) {
+            return Some(0.95);
+        }
+        if cx == 0 || cy == 0 || cx == n + 1 || cy == n + 1 {
+            return Some(0.05);
+        }
+        let white = self.cells[((cy - 1) * n + (cx - 1)) as usize];
+        Some(if white { 0.95 } else { 0.05 })
+    }
+}
+
+/// A field of markers of `dictionary` for detection tests, the demo and the benchmark: on rings
+/// of constant angle θ off the camera's axis (+z), from 0 to `reach_deg` in steps of
+/// `ring_step_deg`, as many on each ring as fit two marker widths apart, each `distance` metres
+/// from `camera`, facing it, black squares `side` metres across, turned by 23° more than the one
+/// before (so every quarter turn of the code is seen); ids 0, 1, 2, ... in that order. The rings
+/// are at least 1.5 card widths apart (a turned card is up to 1.41 across) (a smaller `ring_step_deg` is widened), so no card hides
+/// another.
+pub fn marker_field(
+    dictionary: Dictionary,
+    reach_deg: f64,
+    ring_step_deg: f64,
+    side: f64,
+    distance: f64,
+    camera: DVec3,
+) -> Result<Vec<SceneMarker>, PlaceMarkerError> {
+    let across = 2.0
+        * (side * (dictionary.data_cells() + 4) as f64
+            / (dictionary.data_cells() + 2) as f64
+            / 2.0
+            / distance)
+            .atan();
+    let ring_step_deg = ring_step_deg.max(1.5 * across.to_degrees());
+    let mut markers = Vec::new();
+    let mut theta_deg: f64 = 0.0;
+    while theta_deg <= reach_deg + 1e-9 && markers.len() < dictionary.len() {
+        let theta = theta_deg.to_radians();
+        let count = if theta_deg == 0.0 {
+            1
+        } else {
+            ((std::f64::consts::TAU * theta.sin() / (2.0 * across)).floor() as usize).max(1)
+        };
+        for i in 0..count {
+            if markers.len() >= dictionary.len() {
+                break;
+            }
+            let phi = (i as f64 + 0.25 * theta_deg / ring_step_deg) / count as f64
+                * std::f64::consts::TAU;
+            let direction = DVec3::new(
+                theta.sin() * phi.cos(),
+                theta.sin() * phi.sin(),
+                theta.cos(),
+            );
+            let id = markers.len();
+            markers.push(SceneMarker::facing(
+                dictionary,
+                id,
+                side,
+                camera + direction * distance,
+                camera,
+                23.0 * id as f64,
+            )?);
+        }
+        theta_deg += ring_step_deg;
+    }
+    Ok(markers)
+}
+
+/// The markers a scene shows of its own (its walls'), then `placed` (none in `checker`).
 #[must_use]
-pub fn scene_markers(kind: SceneKind) -> &'static [MarkerWall] {
-    match kind {
+pub fn scene_markers(kind: SceneKind, placed: &[SceneMarker]) -> Vec<SceneMarker> {
+    let walls: &[MarkerWall] = match kind {
         SceneKind::Room => &MARKER_WALLS[..1],
         SceneKind::Markers => &MARKER_WALLS,
-        SceneKind::Checker => &[],
+        SceneKind::Checker | SceneKind::Walls => &[],
+    };
+    if kind == SceneKind::Checker {
+        return Vec::new();
     }
+    walls
+        .iter()
+        .map(MarkerWall::scene_marker)
+        .chain(placed.iter().cloned())
+        .collect()
 }
 
 /// Half the room's side, metres (`ROOM_HALF` in scene.wgsl).
@@ -129,8 +371,8 @@ pub const MARKER_CODE: u32 = 0x9A5C;
 /// A marker of a rendered scene as the view sees it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MarkerTruth {
-    /// The marker's wall and code.
-    pub marker: MarkerWall,
+    /// The marker.
+    pub marker: SceneMarker,
     /// Its side, metres.
     pub size: MarkerSize,
     /// Marker-to-view pose (rotation columns: the marker's axes in the view's frame; translation:
@@ -142,26 +384,31 @@ pub struct MarkerTruth {
     pub corners_px: [Option<DVec2>; 4],
 }
 
-/// The markers of `kind` seen through `view` from `camera` (room frame): the view's rotation
-/// R_v takes view rays to room rays, so a room point p is R_vᵀ(p − camera) in the view's frame.
+/// The markers of `kind` and `placed` seen through `view` from `camera` (room frame): the view's
+/// rotation R_v takes view rays to room rays, so a room point p is R_vᵀ(p − camera) in the view's
+/// frame.
 #[must_use]
-pub fn marker_truth(kind: SceneKind, view: &View, camera: DVec3) -> Vec<MarkerTruth> {
+pub fn marker_truth(
+    kind: SceneKind,
+    placed: &[SceneMarker],
+    view: &View,
+    camera: DVec3,
+) -> Vec<MarkerTruth> {
     let to_view = view.rotation.transpose();
-    let size = MarkerSize::square(2.0 * MARKER_HALF);
-    scene_markers(kind)
-        .iter()
+    scene_markers(kind, placed)
+        .into_iter()
         .map(|marker| {
-            let (rotation, centre) = marker.pose_in_room();
+            let size = MarkerSize::square(marker.side);
             let pose = Pose {
-                rotation: to_view * rotation,
-                translation: to_view * (centre - camera),
+                rotation: to_view * marker.pose.rotation,
+                translation: to_view * (marker.pose.translation - camera),
             };
             let corners_view = size
                 .object_points()
                 .map(|p| pose.rotation * p + pose.translation);
             let corners_px = corners_view.map(|c| view.pixel_of_view_ray(c));
             MarkerTruth {
-                marker: *marker,
+                marker,
                 size,
                 pose,
                 corners_view,

@@ -61,7 +61,7 @@ fn fixtures(d: &Path, count: usize) {
     let view = View::from_yaw_pitch_roll(Projection::Universal(fisheye), 0.0, 0.0, 0.0);
     for i in 0..count {
         let camera = DVec3::new(0.05 * i as f64, -0.1, 0.2);
-        let picture = visphere::cpu::scene::render(&view, SceneKind::Markers, camera, 1);
+        let picture = visphere::cpu::scene::render(&view, SceneKind::Markers, &[], camera, 1);
         write_picture_at_depth(
             &d.join(format!("in/frame-{i:03}.png")),
             &Picture::Rgba8(picture),

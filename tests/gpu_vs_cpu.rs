@@ -572,8 +572,22 @@ fn scene_matches_cpu() {
         0.0,
         0.0,
     );
+    // Dictionary markers placed from the axis to the rim, every code size (4 to 7 cells).
+    let mut placed = Vec::new();
+    // Each field at its own distance: where cards overlap the nearer wins, without a tie.
+    for (family, reach, distance) in [
+        ("aruco:4x4_50", 60.0, 1.1),
+        ("aruco:7x7_50", 100.0, 1.3),
+        ("apriltag:36h11", 30.0, 1.5),
+    ] {
+        let dictionary: visphere::markers::Dictionary = family.parse().unwrap();
+        placed.extend(
+            visphere::scene::marker_field(dictionary, reach, 25.0, 0.2, distance, camera).unwrap(),
+        );
+    }
     for (view, kind, supersample, tolerance) in [
         (fisheye, SceneKind::Room, 1, SCENE_TOLERANCE),
+        (fisheye, SceneKind::Walls, 2, SHARP_SCENE_TOLERANCE),
         (equirectangular, SceneKind::Room, 1, SCENE_TOLERANCE),
         (fisheye, SceneKind::Markers, 2, SHARP_SCENE_TOLERANCE),
         (
@@ -584,8 +598,13 @@ fn scene_matches_cpu() {
         ),
         (fisheye, SceneKind::Checker, 3, SHARP_SCENE_TOLERANCE),
     ] {
-        let spec = visphere::cpu::scene::render(&view, kind, camera, supersample);
-        let on_gpu = visphere::gpu::scene::render(gpu, &view, kind, camera, supersample).unwrap();
+        let markers: &[visphere::scene::SceneMarker] = match kind {
+            SceneKind::Walls => &placed,
+            _ => &[],
+        };
+        let spec = visphere::cpu::scene::render(&view, kind, markers, camera, supersample);
+        let on_gpu =
+            visphere::gpu::scene::render(gpu, &view, kind, markers, camera, supersample).unwrap();
         common::compare::assert_pictures_close(
             &format!(
                 "scene-{kind:?}-{}x{}-x{supersample}",

@@ -397,7 +397,8 @@ fn scene_params_round_trip() {
         view_kind: 1,
         scene_kind: 2,
         supersample: 3,
-        pad: [7, 8, 9],
+        marker_count: 7,
+        pad: [8, 9],
     };
     let probe_source = LENS_WORDS.to_string()
         + r#"
@@ -417,7 +418,7 @@ fn probe() {
     output_pixels[42] = p.view_kind;
     output_pixels[43] = p.scene_kind;
     output_pixels[44] = p.supersample;
-    output_pixels[45] = p.pad0;
+    output_pixels[45] = p.marker_count;
     output_pixels[46] = p.pad1;
     output_pixels[47] = p.pad2;
 }
@@ -430,6 +431,56 @@ fn probe() {
         words,
         bytemuck::cast_slice::<_, u32>(bytemuck::bytes_of(&params))
     );
+}
+
+#[test]
+fn scene_marker_round_trip() {
+    use visphere::gpu::uniforms::{SceneMarkerGpu, SceneParamsGpu};
+    let card = |seed: f32| SceneMarkerGpu {
+        x_axis: [seed, seed + 1.0, seed + 2.0, 0.3],
+        y_down: [seed + 3.0, seed + 4.0, seed + 5.0, 1.0],
+        out: [seed + 6.0, seed + 7.0, seed + 8.0, 6.0],
+        centre: [seed + 9.0, seed + 10.0, seed + 11.0, seed + 12.0],
+        bits: [0xDEAD_BEEF, 0x0123_4567, 5, 6],
+    };
+    let cards = [card(0.5), card(20.25)];
+    let probe_source = r#"
+@compute @workgroup_size(1)
+fn probe() {
+    for (var k = 0u; k < 2u; k++) {
+        let m = markers[k];
+        let v = array<vec4<f32>, 4>(m.x_axis, m.y_down, m.out, m.centre);
+        for (var i = 0u; i < 4u; i++) {
+            output_pixels[20u * k + 4u * i] = bitcast<u32>(v[i].x);
+            output_pixels[20u * k + 4u * i + 1u] = bitcast<u32>(v[i].y);
+            output_pixels[20u * k + 4u * i + 2u] = bitcast<u32>(v[i].z);
+            output_pixels[20u * k + 4u * i + 3u] = bitcast<u32>(v[i].w);
+        }
+        output_pixels[20u * k + 16u] = m.bits.x;
+        output_pixels[20u * k + 17u] = m.bits.y;
+        output_pixels[20u * k + 18u] = m.bits.z;
+        output_pixels[20u * k + 19u] = m.bits.w;
+    }
+    output_pixels[40] = params.marker_count;
+}
+"#;
+    let params = SceneParamsGpu {
+        marker_count: 2,
+        ..SceneParamsGpu::default()
+    };
+    let Some(words) = probe_with_inputs(
+        "scene",
+        probe_source,
+        bytemuck::bytes_of(&params),
+        &[(2, bytemuck::cast_slice(&cards))],
+        1,
+        41,
+    ) else {
+        return;
+    };
+    assert_eq!(std::mem::size_of::<SceneMarkerGpu>(), 80);
+    assert_eq!(words[..40], *bytemuck::cast_slice::<_, u32>(&cards));
+    assert_eq!(words[40], 2);
 }
 
 #[test]

@@ -49,7 +49,7 @@ fn truth_corners_are_where_the_picture_shows_them_and_solve_to_the_truth_poses()
         .render_scene(&view, SceneKind::Markers, camera, 1)
         .unwrap()
         .value;
-    let truth = marker_truth(SceneKind::Markers, &view, camera);
+    let truth = marker_truth(SceneKind::Markers, &[], &view, camera);
     assert_eq!(truth.len(), 6);
     let lens = Lens::Universal(fisheye);
     let mut solved = 0;
@@ -70,12 +70,12 @@ fn truth_corners_are_where_the_picture_shows_them_and_solve_to_the_truth_poses()
             assert!(
                 luma(&picture, inside) < 30.0,
                 "{} corner {i} inside",
-                marker.marker.id
+                marker.marker.label
             );
             assert!(
                 luma(&picture, outside) > 40.0,
                 "{} corner {i} outside",
-                marker.marker.id
+                marker.marker.label
             );
         }
         let corners = [corners[0], corners[1], corners[2], corners[3]];
@@ -85,13 +85,13 @@ fn truth_corners_are_where_the_picture_shows_them_and_solve_to_the_truth_poses()
             MarkerSize::square(0.6),
             PoseMethod::Refined,
         )
-        .unwrap_or_else(|e| panic!("{}: {e:?} at {corners:?}", marker.marker.id));
+        .unwrap_or_else(|e| panic!("{}: {e:?} at {corners:?}", marker.marker.label));
         let angle = estimate.best.pose.rotation_angle_to(&marker.pose);
         let offset = (estimate.best.pose.translation - marker.pose.translation).length();
         assert!(
             angle < 1e-6 && offset < 1e-9,
             "{}: {angle} deg, {offset} m",
-            marker.marker.id
+            marker.marker.label
         );
         solved += 1;
     }

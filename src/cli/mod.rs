@@ -7,6 +7,7 @@ mod bake;
 mod batch;
 mod compare;
 mod demo;
+mod detect;
 mod focal;
 mod info;
 mod lens;
@@ -86,8 +87,10 @@ enum Command {
     Info,
     /// Write a lens's perspective vector map (EXR or 16-bit PNG).
     Bake(bake::BakeArgs),
-    /// Marker poses from corner files (JSON), through any lens, beyond 180 degrees too.
+    /// Marker poses from corner files (JSON) or pictures, through any lens, beyond 180 degrees too.
     Pose(pose::PoseArgs),
+    /// Find ArUco and AprilTag markers through any lens, over its whole field: a corner file.
+    Detect(detect::DetectArgs),
     /// Reproject pictures taken through a lens into another view, in batches.
     Rectify(rectify::RectifyArgs),
     /// Warp a picture so that a quad becomes an upright rectangle, with no lens parameters known.
@@ -119,6 +122,7 @@ pub(crate) fn run() -> anyhow::Result<Exit> {
         Command::Info => info::run(device),
         Command::Bake(args) => bake::run(&args, &open_engine(device)?),
         Command::Pose(args) => pose::run(&args, &open_engine(device)?),
+        Command::Detect(args) => detect::run(&args, &open_engine(device)?),
         Command::Rectify(args) => rectify::run(&args, &open_engine(device)?),
         Command::RectifyQuad(args) => rectify_quad::run(&args, &open_engine(device)?),
         Command::Focal(args) => focal::run(&args),

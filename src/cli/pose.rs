@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! `visphere pose`: marker poses from corner files, as JSON.
+//! `visphere pose`: marker poses from corner files, or from pictures (`--image`, the markers
+//! detected through the lens first, as `visphere detect` does), as JSON.
 //!
 //! Input (OpenCV pixel coordinates, corners A top-left, B top-right, C bottom-right,
 //! D bottom-left): `{"quads": [{"id": "m7", "corners": [[x, y], ...], "fifth": [x, y]}]}`, with
@@ -16,6 +17,7 @@ use visphere::io::corners::{ReadQuad, read_corner_file};
 use visphere::io::lens_file::load_lens;
 use visphere::io::poses::{PoseFile, PoseRecord};
 use visphere::lens::Lens;
+use visphere::markers::{DetectOptions, MarkerDetector};
 use visphere::pose::batch::BatchPose;
 use visphere::pose::{MarkerSize, PoseMethod, order_by_fifth_point};
 
@@ -27,8 +29,14 @@ pub(crate) struct PoseArgs {
     #[arg(long)]
     lens: PathBuf,
     /// Corner file (JSON).
+    #[arg(long, required_unless_present = "image", conflicts_with = "image")]
+    corners: Option<PathBuf>,
+    /// Pictures (files, folders, globs) to detect the markers in, instead of a corner file.
+    #[arg(long, num_args = 1.., requires = "markers")]
+    image: Vec<String>,
+    /// With --image: the marker families to detect (as `visphere detect --markers`).
     #[arg(long)]
-    corners: PathBuf,
+    markers: Option<String>,
     /// Marker size: side of a square ("0.1") or width x height ("0.2x0.1"), in the unit wanted
     /// for translations.
     #[arg(long)]
@@ -37,14 +45,16 @@ pub(crate) struct PoseArgs {
     /// eq. 2-9 as written).
     #[arg(long, value_enum, default_value_t = MethodArg::Refined)]
     method: MethodArg,
-    /// Write the JSON here instead of stdout.
+    /// Write the JSON here instead of stdout (with several --image pictures: a folder, each
+    /// picture's `<stem>.poses.json` in it).
     #[arg(long, short)]
     output: Option<PathBuf>,
-    /// A picture from the lens to draw each solved marker's outline and axes on.
-    #[arg(long, requires = "draw_output")]
+    /// A picture from the lens to draw each solved marker's outline and axes on (with one
+    /// --image picture: that picture, unless given).
+    #[arg(long)]
     draw: Option<PathBuf>,
     /// Where to write the drawn picture (PNG).
-    #[arg(long, requires = "draw")]
+    #[arg(long)]
     draw_output: Option<PathBuf>,
     /// Replace existing output files.
     #[arg(long)]
@@ -57,29 +67,168 @@ enum MethodArg {
     ClosedForm,
 }
 
+/// One solved corner set: each quad's id and its pose or why not.
+type Solved = Vec<(String, Result<BatchPose, String>)>;
+
 pub(crate) fn run(args: &PoseArgs, engine: &Engine) -> anyhow::Result<Exit> {
+    anyhow::ensure!(
+        args.draw.is_some() == args.draw_output.is_some() || !args.image.is_empty(),
+        "--draw and --draw-output go together"
+    );
+    let size = MarkerSize::parse(&args.marker_size)
+        .map_err(|e| anyhow::anyhow!("--marker-size {}: {e}", args.marker_size))?;
+    let method = match args.method {
+        MethodArg::Refined => PoseMethod::Refined,
+        MethodArg::ClosedForm => PoseMethod::ClosedForm,
+    };
+    let Some(corners) = &args.corners else {
+        return run_images(args, engine, size, method);
+    };
     let overwrite = Overwrite::from_flag(args.overwrite);
-    let mut inputs: Vec<&Path> = vec![&args.lens, &args.corners];
+    let mut inputs: Vec<&Path> = vec![&args.lens, corners];
     if let Some(draw) = &args.draw {
         inputs.push(draw);
     }
     for output in [&args.output, &args.draw_output].into_iter().flatten() {
         check_output(output, &inputs, overwrite)?;
     }
-    let size = MarkerSize::parse(&args.marker_size)
-        .map_err(|e| anyhow::anyhow!("--marker-size {}: {e}", args.marker_size))?;
     let lens = load_lens(&args.lens)?;
-    let quads = read_corner_file(&args.corners)?;
-    let method = match args.method {
-        MethodArg::Refined => PoseMethod::Refined,
-        MethodArg::ClosedForm => PoseMethod::ClosedForm,
-    };
+    let quads = read_corner_file(corners)?;
+    let (output, results) = solve_quads(engine, &lens, &quads, size, method)?;
+    let text = output.to_json()?;
+    match &args.output {
+        Some(path) => {
+            write_text(path, &text, overwrite)?;
+        }
+        None => print!("{text}"),
+    }
+    if let (Some(picture), Some(out)) = (&args.draw, &args.draw_output) {
+        draw(&lens, picture, out, &results, size, overwrite)?;
+    }
+    Ok(report_failures(&results))
+}
+
+/// Reports the quads that failed; the exit code.
+fn report_failures(results: &Solved) -> Exit {
+    let failed = results.iter().filter(|(_, r)| r.is_err()).count();
+    if failed > 0 {
+        eprintln!("visphere: {failed} of {} quads failed:", results.len());
+        for (id, result) in results {
+            if let Err(message) = result {
+                eprintln!("  {id}: {message}");
+            }
+        }
+        return Exit::SomeFailed;
+    }
+    Exit::Success
+}
+
+/// `pose --image`: each picture's markers detected, then solved (module docs).
+fn run_images(
+    args: &PoseArgs,
+    engine: &Engine,
+    size: MarkerSize,
+    method: PoseMethod,
+) -> anyhow::Result<Exit> {
+    let overwrite = Overwrite::from_flag(args.overwrite);
+    let dictionaries = super::detect::parse_dictionaries(args.markers.as_deref().unwrap_or(""))?;
+    let pictures = super::batch::expand_inputs(&args.image)?;
+    let several = pictures.len() > 1;
+    if several {
+        anyhow::ensure!(
+            args.draw_output.is_none(),
+            "--draw-output takes one --image picture"
+        );
+        let dir = args
+            .output
+            .as_ref()
+            .context("several pictures: give -o a folder for their pose files")?;
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let lens = load_lens(&args.lens)?;
+    let detector = MarkerDetector::new(engine, &lens, DetectOptions::new(dictionaries))?;
+    let mut failed_pictures = 0;
+    let mut exit = Exit::Success;
+    for (index, picture) in pictures.iter().enumerate() {
+        let output = match (&args.output, several) {
+            (Some(dir), true) => Some(super::detect::output_in(dir, picture, ".poses.json")),
+            (output, _) => output.clone(),
+        };
+        let result = (|| -> anyhow::Result<Solved> {
+            let inputs = [picture.as_path(), args.lens.as_path()];
+            for out in [&output, &args.draw_output].into_iter().flatten() {
+                check_output(out, &inputs, overwrite)?;
+            }
+            let detections = super::detect::detect_in(&detector, picture)?;
+            let quads: Vec<ReadQuad> = detections
+                .iter()
+                .map(|d| ReadQuad {
+                    id: d.id.to_string(),
+                    corners: Ok(d.corners_px),
+                    fifth: None,
+                })
+                .collect();
+            let (file, results) = solve_quads(engine, &lens, &quads, size, method)?;
+            let text = file.to_json()?;
+            match &output {
+                Some(path) => write_text(path, &text, overwrite)?,
+                None => print!("{text}"),
+            }
+            if let Some(out) = &args.draw_output {
+                let source = args.draw.as_deref().unwrap_or(picture);
+                draw(&lens, source, out, &results, size, overwrite)?;
+            }
+            Ok(results)
+        })();
+        match result {
+            Ok(results) => {
+                eprintln!(
+                    "visphere: [{}/{}] {}: {} markers",
+                    index + 1,
+                    pictures.len(),
+                    picture.display(),
+                    results.len()
+                );
+                if let Exit::SomeFailed = report_failures(&results) {
+                    exit = Exit::SomeFailed;
+                }
+            }
+            Err(error) => {
+                eprintln!(
+                    "visphere: [{}/{}] {}: {error:#}",
+                    index + 1,
+                    pictures.len(),
+                    picture.display()
+                );
+                failed_pictures += 1;
+                exit = Exit::SomeFailed;
+            }
+        }
+    }
+    if failed_pictures > 0 {
+        eprintln!(
+            "visphere: {failed_pictures} of {} pictures failed",
+            pictures.len()
+        );
+    }
+    Ok(exit)
+}
+
+/// The poses of `quads` through `lens`, solved as one batch on the engine, as a pose file and
+/// each quad's outcome.
+fn solve_quads(
+    engine: &Engine,
+    lens: &Lens,
+    quads: &[ReadQuad],
+    size: MarkerSize,
+    method: PoseMethod,
+) -> anyhow::Result<(PoseFile, Solved)> {
     // Plan: the readable quads, in order, go to the engine as one batch; the others keep
     // their error.
     let ordered: Vec<Result<[DVec2; 4], String>> =
-        quads.iter().map(|q| ordered_corners(&lens, q)).collect();
+        quads.iter().map(|q| ordered_corners(lens, q)).collect();
     let batch: Vec<[DVec2; 4]> = ordered.iter().filter_map(|c| c.clone().ok()).collect();
-    let solved = engine.solve_poses(&lens, &batch, size, method)?;
+    let solved = engine.solve_poses(lens, &batch, size, method)?;
     log::info!("{} quads solved on the {}", batch.len(), solved.on);
     let mut solved = solved.value.into_iter();
     let results: Vec<(String, Result<BatchPose, String>)> = quads
@@ -96,7 +245,6 @@ pub(crate) fn run(args: &PoseArgs, engine: &Engine) -> anyhow::Result<Exit> {
             (quad.id.clone(), result)
         })
         .collect();
-    let failed = results.iter().filter(|(_, r)| r.is_err()).count();
     let output = PoseFile {
         lens: Some(lens.describe()),
         method: Some(
@@ -115,26 +263,7 @@ pub(crate) fn run(args: &PoseArgs, engine: &Engine) -> anyhow::Result<Exit> {
             })
             .collect(),
     };
-    let text = output.to_json()?;
-    match &args.output {
-        Some(path) => {
-            write_text(path, &text, overwrite)?;
-        }
-        None => print!("{text}"),
-    }
-    if let (Some(picture), Some(out)) = (&args.draw, &args.draw_output) {
-        draw(&lens, picture, out, &results, size, overwrite)?;
-    }
-    if failed > 0 {
-        eprintln!("visphere: {failed} of {} quads failed:", results.len());
-        for (id, result) in &results {
-            if let Err(message) = result {
-                eprintln!("  {id}: {message}");
-            }
-        }
-        return Ok(Exit::SomeFailed);
-    }
-    Ok(Exit::Success)
+    Ok((output, results))
 }
 
 /// The quad's corners as A, B, C, D: read, and reordered by the fifth point if it has one.
@@ -150,7 +279,7 @@ fn draw(
     lens: &Lens,
     picture: &Path,
     out: &Path,
-    results: &[(String, Result<BatchPose, String>)],
+    results: &Solved,
     size: MarkerSize,
     overwrite: Overwrite,
 ) -> anyhow::Result<()> {

@@ -6,15 +6,17 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use glam::DVec3;
+use glam::{DMat3, DVec3};
 use visphere::engine::{Engine, RemapOptions};
 use visphere::io::atomic::{Overwrite, check_output};
 use visphere::io::picture::{read_picture, write_picture_at_depth};
 use visphere::io::scene_truth::{SceneTruth, TruthMarker};
 use visphere::io::view_file::load_view;
+use visphere::markers::Dictionary;
 use visphere::picture::Picture;
+use visphere::pose::Pose;
 use visphere::sampling::Filter;
-use visphere::scene::{SceneKind, marker_truth};
+use visphere::scene::{SceneKind, SceneMarker, marker_truth};
 
 use super::Exit;
 
@@ -23,13 +25,18 @@ pub(crate) struct RenderArgs {
     /// The view to render through: a view file, or any lens file.
     #[arg(long)]
     view: PathBuf,
-    /// room, markers, checker, or an equirectangular picture of the whole sphere (.exr, .png,
+    /// room, markers, walls, checker, or an equirectangular picture of the whole sphere (.exr, .png,
     /// .jpg, .tif) to sample with the shared filters.
     #[arg(long, default_value = "room")]
     scene: String,
     /// Camera position in the room "X,Y,Z", metres (room scenes).
     #[arg(long, default_value = "0,0,0")]
     camera: String,
+    /// Markers of any dictionary to place in the room (TOML, `[[marker]]` tables: `family`, `id`,
+    /// `side` in metres, `centre` [x, y, z] in the room; facing the camera, turned by `roll_deg`,
+    /// or `rvec` [x, y, z], the marker-to-room rotation as OpenCV's Rodrigues vector).
+    #[arg(long)]
+    markers: Option<PathBuf>,
     /// Rays (samples) a pixel, N x N.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=8))]
     supersample: u32,
@@ -53,6 +60,74 @@ fn parse_camera(text: &str) -> anyhow::Result<DVec3> {
     Ok(DVec3::from_array(values))
 }
 
+/// A `--markers` file.
+#[derive(Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PlacedFile {
+    #[serde(default)]
+    marker: Vec<PlacedEntry>,
+}
+
+/// One `[[marker]]` of a `--markers` file.
+#[derive(Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PlacedEntry {
+    family: String,
+    id: usize,
+    side: f64,
+    centre: [f64; 3],
+    #[serde(default)]
+    roll_deg: f64,
+    rvec: Option<[f64; 3]>,
+}
+
+/// The markers of a `--markers` file, facing `camera` unless their rotation is given.
+fn read_placed(path: &Path, camera: DVec3) -> anyhow::Result<Vec<SceneMarker>> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let file: PlacedFile =
+        toml::from_str(&text).with_context(|| format!("{}: not a marker file", path.display()))?;
+    file.marker
+        .iter()
+        .enumerate()
+        .map(|(i, entry)| {
+            let dictionary: Dictionary = entry
+                .family
+                .parse()
+                .with_context(|| format!("{}: marker {i}", path.display()))?;
+            let centre = DVec3::from_array(entry.centre);
+            let placed = match entry.rvec {
+                Some(rvec) => {
+                    let v = DVec3::from_array(rvec);
+                    let rotation = if v.length() > 0.0 {
+                        DMat3::from_axis_angle(v.normalize(), v.length())
+                    } else {
+                        DMat3::IDENTITY
+                    };
+                    SceneMarker::from_dictionary(
+                        dictionary,
+                        entry.id,
+                        entry.side,
+                        Pose {
+                            rotation,
+                            translation: centre,
+                        },
+                    )
+                }
+                None => SceneMarker::facing(
+                    dictionary,
+                    entry.id,
+                    entry.side,
+                    centre,
+                    camera,
+                    entry.roll_deg,
+                ),
+            };
+            placed.with_context(|| format!("{}: marker {i}", path.display()))
+        })
+        .collect()
+}
+
 pub(crate) fn truth_path(output: &Path) -> PathBuf {
     output.with_extension("truth.json")
 }
@@ -74,7 +149,18 @@ pub(crate) fn run(args: &RenderArgs, engine: &Engine) -> anyhow::Result<Exit> {
             args.scene
         );
     }
+    let placed = match &args.markers {
+        Some(path) => read_placed(path, camera)?,
+        None => Vec::new(),
+    };
+    anyhow::ensure!(
+        placed.is_empty() || matches!(kind, Some(k) if k != SceneKind::Checker),
+        "--markers are placed in the room scenes (room, markers, walls)"
+    );
     let mut inputs: Vec<&Path> = vec![&args.view];
+    if let Some(path) = &args.markers {
+        inputs.push(path);
+    }
     if let Some(env) = &environment {
         inputs.push(env);
     }
@@ -84,7 +170,8 @@ pub(crate) fn run(args: &RenderArgs, engine: &Engine) -> anyhow::Result<Exit> {
     let view = load_view(&args.view)?;
     let (picture, on) = match (kind, &environment) {
         (Some(kind), _) => {
-            let rendered = engine.render_scene(&view, kind, camera, args.supersample)?;
+            let rendered =
+                engine.render_scene_with(&view, kind, &placed, camera, args.supersample)?;
             (Picture::Rgba8(rendered.value), rendered.on)
         }
         (None, Some(env)) => {
@@ -101,7 +188,7 @@ pub(crate) fn run(args: &RenderArgs, engine: &Engine) -> anyhow::Result<Exit> {
     };
     write_picture_at_depth(&args.output, &picture, overwrite)?;
     let markers = kind
-        .map(|kind| marker_truth(kind, &view, camera))
+        .map(|kind| marker_truth(kind, &placed, &view, camera))
         .unwrap_or_default();
     let truth = SceneTruth {
         scene: args.scene.clone(),

@@ -10,8 +10,8 @@ use rayon::prelude::*;
 use super::sampling::pack;
 use crate::picture::PackedImage;
 use crate::scene::{
-    CHECKER_CELL_DEG, CHECKER_PERIOD, CHECKER_SHADES, MARKER_HALF, MarkerWall, ROOM_HALF,
-    SceneKind, scene_markers,
+    CHECKER_CELL_DEG, CHECKER_PERIOD, CHECKER_SHADES, ROOM_HALF, SceneKind, SceneMarker,
+    scene_markers,
 };
 use crate::view::View;
 
@@ -26,19 +26,48 @@ fn wall_tint(face: usize) -> [f64; 3] {
     ][face.min(5)]
 }
 
-/// The colour of `kind` seen along unit ray `d` from `o` inside the room.
+/// How far past the wall a card on it still wins (relative to the ray's length to the wall).
+const ON_WALL: f64 = 1e-5;
+
+/// The colour of `kind` with `markers` (its own and placed ones, [`scene_markers`]) seen along
+/// unit ray `d` from `o` inside the room.
 #[must_use]
-pub fn colour_of(kind: SceneKind, o: DVec3, d: DVec3) -> [f64; 3] {
+pub fn colour_of(kind: SceneKind, markers: &[SceneMarker], o: DVec3, d: DVec3) -> [f64; 3] {
     if kind == SceneKind::Checker {
         let lon = d.x.atan2(d.z).to_degrees();
         let lat = (-d.y).atan2(d.x.hypot(d.z)).to_degrees();
         let parity = ((lon / CHECKER_CELL_DEG).floor() + (lat / CHECKER_CELL_DEG).floor()) as i64;
         return [CHECKER_SHADES[parity.rem_euclid(2) as usize]; 3];
     }
-    room_colour(o, d, scene_markers(kind))
+    room_colour(o, d, markers)
 }
 
-fn room_colour(o: DVec3, d: DVec3, markers: &[MarkerWall]) -> [f64; 3] {
+/// The shade of the nearest card along the ray that lies before `wall_t`, if any.
+fn card_shade(o: DVec3, d: DVec3, wall_t: f64, markers: &[SceneMarker]) -> Option<f64> {
+    let mut nearest: Option<(f64, f64)> = None;
+    for marker in markers {
+        let out = marker.pose.rotation.z_axis;
+        let facing = d.dot(out);
+        if facing >= 0.0 {
+            continue;
+        }
+        let t = (marker.pose.translation - o).dot(out) / facing;
+        if t <= 0.0 || t > wall_t * (1.0 + ON_WALL) || nearest.is_some_and(|(n, _)| t >= n) {
+            continue;
+        }
+        let offset = o + d * t - marker.pose.translation;
+        let m = DVec2::new(
+            offset.dot(marker.pose.rotation.x_axis),
+            -offset.dot(marker.pose.rotation.y_axis),
+        );
+        if let Some(shade) = marker.shade_at(m) {
+            nearest = Some((t, shade));
+        }
+    }
+    nearest.map(|(_, shade)| shade)
+}
+
+fn room_colour(o: DVec3, d: DVec3, markers: &[SceneMarker]) -> [f64; 3] {
     let bound = |c: f64| if c > 0.0 { ROOM_HALF } else { -ROOM_HALF };
     let t = (DVec3::new(bound(d.x), bound(d.y), bound(d.z)) - o) / d;
     let (mut hit, mut axis) = (t.x, 0);
@@ -55,25 +84,8 @@ fn room_colour(o: DVec3, d: DVec3, markers: &[MarkerWall]) -> [f64; 3] {
         _ => (DVec2::new(p.x, p.y), d.z > 0.0),
     };
     let face = axis * 2 + usize::from(!positive);
-    if let Some(marker) = markers.iter().find(|m| m.face == face) {
-        // The marker's own coordinates of the hit, along its axes.
-        let m = DVec2::new(
-            p.dot(DVec3::from_array(marker.x_axis)),
-            p.dot(DVec3::from_array(marker.y_axis)),
-        );
-        if m.x.abs() < MARKER_HALF && m.y.abs() < MARKER_HALF {
-            let cell = ((m + DVec2::splat(MARKER_HALF)) / (2.0 * MARKER_HALF) * 6.0).floor();
-            let (cx, cy) = (cell.x as i32, cell.y as i32);
-            if cx == 0 || cy == 0 || cx == 5 || cy == 5 {
-                return [0.05; 3];
-            }
-            let bit = ((cy - 1) * 4 + (cx - 1)) as u32;
-            return if (marker.code >> (15 - bit)) & 1 == 1 {
-                [0.95; 3]
-            } else {
-                [0.05; 3]
-            };
-        }
+    if let Some(shade) = card_shade(o, d, hit, markers) {
+        return [shade; 3];
     }
     let tau = std::f64::consts::TAU;
     let wave = (tau * uv.x / CHECKER_PERIOD).sin() * (tau * uv.y / CHECKER_PERIOD).sin();
@@ -84,12 +96,20 @@ fn room_colour(o: DVec3, d: DVec3, markers: &[MarkerWall]) -> [f64; 3] {
 /// a pixel; the view's rotation takes its rays to room rays.
 #[must_use]
 pub fn scene(view: &View, camera: DVec3) -> PackedImage {
-    render(view, SceneKind::Room, camera, 1)
+    render(view, SceneKind::Room, &[], camera, 1)
 }
 
-/// `kind` through `view` from `camera`, `supersample` x `supersample` rays a pixel (module docs).
+/// `kind` with `placed` markers through `view` from `camera`, `supersample` x `supersample` rays
+/// a pixel (module docs).
 #[must_use]
-pub fn render(view: &View, kind: SceneKind, camera: DVec3, supersample: u32) -> PackedImage {
+pub fn render(
+    view: &View,
+    kind: SceneKind,
+    placed: &[SceneMarker],
+    camera: DVec3,
+    supersample: u32,
+) -> PackedImage {
+    let markers = scene_markers(kind, placed);
     let (width, height) = (view.width(), view.height());
     let n = supersample.max(1);
     let mut pixels = vec![0u32; width as usize * height as usize];
@@ -104,7 +124,7 @@ pub fn render(view: &View, kind: SceneKind, camera: DVec3, supersample: u32) -> 
                         let offset = |k: u32| (f64::from(k) + 0.5) / f64::from(n) - 0.5;
                         let pixel = DVec2::new(x as f64 + offset(i), y as f64 + offset(j));
                         if let Some(ray) = view.input_ray(pixel) {
-                            let c = colour_of(kind, camera, ray.normalize());
+                            let c = colour_of(kind, &markers, camera, ray.normalize());
                             for (s, v) in sum.iter_mut().zip(c) {
                                 *s += v as f32;
                             }

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! Host side shared by the kernels that take a uniform at binding 0, write one output buffer at
-//! binding 1, and run one invocation per output pixel in 16 x 16 workgroups
-//! (`reproject.wgsl`, `scene.wgsl`).
+//! binding 1, read any further storage buffers at bindings 2, 3, ..., and run one invocation per
+//! output pixel in 16 x 16 workgroups (`reproject.wgsl`, `scene.wgsl`).
 
 use wgpu::util::DeviceExt;
 
@@ -38,7 +38,31 @@ impl GridKernel {
         params: &[u8],
         size: (u32, u32),
     ) -> Result<Vec<T>> {
+        self.run_with_inputs(context, params, &[], size)
+    }
+
+    /// As [`GridKernel::run`], with read-only storage buffers `inputs` at bindings 2, 3, ...
+    /// (each non-empty and within one binding).
+    pub(crate) fn run_with_inputs<T: bytemuck::Pod>(
+        &self,
+        context: &GpuContext,
+        params: &[u8],
+        inputs: &[&[u8]],
+        size: (u32, u32),
+    ) -> Result<Vec<T>> {
         let device = &context.device;
+        for input in inputs {
+            let bytes = input.len() as u64;
+            if bytes == 0 || bytes > device.limits().max_storage_buffer_binding_size {
+                return Err(Error::DeviceLimit {
+                    kernel: self.label,
+                    reason: format!(
+                        "an input of {bytes} bytes does not fit the {}-byte buffer binding",
+                        device.limits().max_storage_buffer_binding_size
+                    ),
+                });
+            }
+        }
         let out_bytes = u64::from(size.0) * u64::from(size.1) * std::mem::size_of::<T>() as u64;
         if out_bytes == 0 || out_bytes > device.limits().max_storage_buffer_binding_size {
             return Err(Error::DeviceLimit {
@@ -57,12 +81,19 @@ impl GridKernel {
             usage: wgpu::BufferUsages::UNIFORM,
         });
         let output = ResultBuffer::new(context, self.label, out_bytes);
-        let bind_group = super::bind_buffers(
-            device,
-            self.label,
-            &self.layout,
-            &[&uniform, output.storage()],
-        );
+        let input_buffers: Vec<wgpu::Buffer> = inputs
+            .iter()
+            .map(|bytes| {
+                device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(self.label),
+                    contents: bytes,
+                    usage: wgpu::BufferUsages::STORAGE,
+                })
+            })
+            .collect();
+        let mut buffers = vec![&uniform, output.storage()];
+        buffers.extend(input_buffers.iter());
+        let bind_group = super::bind_buffers(device, self.label, &self.layout, &buffers);
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some(self.label),
         });

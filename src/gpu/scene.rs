@@ -6,25 +6,41 @@ use glam::DVec3;
 
 use super::GpuContext;
 use super::reproject::{rotation_rows, view_lens};
-use super::uniforms::SceneParamsGpu;
-use crate::error::Result;
+use super::uniforms::{SceneMarkerGpu, SceneParamsGpu};
+use crate::error::{Error, Result};
 use crate::picture::PackedImage;
-use crate::scene::SceneKind;
+use crate::scene::{SceneKind, SceneMarker, scene_markers};
 use crate::view::View;
 
 /// The room scene through `view` from `camera` (room frame, metres), one ray a pixel, on the GPU.
 pub fn scene(context: &GpuContext, view: &View, camera: DVec3) -> Result<PackedImage> {
-    render(context, view, SceneKind::Room, camera, 1)
+    render(context, view, SceneKind::Room, &[], camera, 1)
 }
 
-/// `kind` through `view` from `camera`, `supersample` x `supersample` rays a pixel, on the GPU.
+/// `kind` with `placed` markers through `view` from `camera`, `supersample` x `supersample` rays
+/// a pixel, on the GPU.
 pub fn render(
     context: &GpuContext,
     view: &View,
     kind: SceneKind,
+    placed: &[SceneMarker],
     camera: DVec3,
     supersample: u32,
 ) -> Result<PackedImage> {
+    let markers: Vec<SceneMarkerGpu> = scene_markers(kind, placed)
+        .iter()
+        .map(SceneMarkerGpu::from)
+        .collect();
+    let marker_count = u32::try_from(markers.len()).map_err(|_| Error::DeviceLimit {
+        kernel: "scene",
+        reason: format!("{} markers are more than one dispatch takes", markers.len()),
+    })?;
+    // A binding is never empty: one unused card when there are none.
+    let buffer = if markers.is_empty() {
+        vec![SceneMarkerGpu::default()]
+    } else {
+        markers
+    };
     let (width, height) = (view.width(), view.height());
     let (view_lens, view_kind) = view_lens(view);
     let params = SceneParamsGpu {
@@ -35,12 +51,15 @@ pub fn render(
         view_kind,
         scene_kind: kind as u32,
         supersample: supersample.max(1),
-        pad: [0; 3],
+        marker_count,
+        pad: [0; 2],
     };
-    let pixels =
-        context
-            .scene_kernel()?
-            .run(context, bytemuck::bytes_of(&params), (width, height))?;
+    let pixels = context.scene_kernel()?.run_with_inputs(
+        context,
+        bytemuck::bytes_of(&params),
+        &[bytemuck::cast_slice(&buffer)],
+        (width, height),
+    )?;
     Ok(PackedImage {
         width,
         height,

@@ -287,12 +287,47 @@ pub struct SceneParamsGpu {
     pub output_size: [u32; 2],
     /// 0 universal-model view, 1 equirectangular.
     pub view_kind: u32,
-    /// 0 room, 1 markers, 2 checker ([`crate::scene::SceneKind`]).
+    /// 0 room, 1 markers, 2 checker, 3 walls ([`crate::scene::SceneKind`]).
     pub scene_kind: u32,
     /// N x N rays a pixel.
     pub supersample: u32,
+    /// Markers in the marker buffer (binding 2).
+    pub marker_count: u32,
     /// Padding.
-    pub pad: [u32; 3],
+    pub pad: [u32; 2],
+}
+
+/// A marker card of the scene kernel ([`crate::scene::SceneMarker`]).
+///
+/// This struct must be kept in sync with `SceneMarker` in `shaders/scene.wgsl`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+#[repr(C)]
+pub struct SceneMarkerGpu {
+    /// Its x axis in the room; w half the black square's side, metres.
+    pub x_axis: [f32; 4],
+    /// Down its face (−y of its pose); w its white margin, cells.
+    pub y_down: [f32; 4],
+    /// Out of its face; w data cells per side.
+    pub out: [f32; 4],
+    /// Its centre in the room, metres; w unused.
+    pub centre: [f32; 4],
+    /// Data cells, cell i at bit i % 32 of word i / 32; zw unused.
+    pub bits: [u32; 4],
+}
+
+impl From<&crate::scene::SceneMarker> for SceneMarkerGpu {
+    fn from(marker: &crate::scene::SceneMarker) -> Self {
+        let v4 = |v: glam::DVec3, w: f64| [v.x as f32, v.y as f32, v.z as f32, w as f32];
+        let r = marker.pose.rotation;
+        let bits = marker.cell_bits();
+        SceneMarkerGpu {
+            x_axis: v4(r.x_axis, marker.side / 2.0),
+            y_down: v4(-r.y_axis, f64::from(marker.margin_cells)),
+            out: v4(r.z_axis, marker.data_cells as f64),
+            centre: v4(marker.pose.translation, 0.0),
+            bits: [bits as u32, (bits >> 32) as u32, 0, 0],
+        }
+    }
 }
 
 /// Parameters of the lens-map kernel.

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! Corner files, read by `pose`, `rectify-quad` and `focal` and written by the demo (and, later,
-//! by a detector): quads in OpenCV pixel coordinates, corners A top-left, B top-right,
+//! Corner files, read by `pose`, `rectify-quad` and `focal` and written by the demo and by
+//! `visphere detect`: quads in OpenCV pixel coordinates, corners A top-left, B top-right,
 //! C bottom-right, D bottom-left.
 //!
 //! ```json
@@ -42,6 +42,16 @@ pub struct CornerQuad {
     /// A fifth point on the marker's side A-B, to put the corners in order (P5P).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fifth: Option<[f64; 2]>,
+    /// The dictionary of a detected marker (`aruco:4x4_50`, `apriltag:36h11`, ...; `visphere
+    /// detect`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dictionary: Option<String>,
+    /// Bits of a detected marker's code that were corrected.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub corrected_bits: Option<u8>,
+    /// The detection view a marker was found in (its index in the detector's layout).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub view: Option<usize>,
 }
 
 impl CornerQuad {
@@ -52,6 +62,9 @@ impl CornerQuad {
             id: Some(id.into()),
             corners: corners.map(|c| [c.x, c.y]),
             fifth: None,
+            dictionary: None,
+            corrected_bits: None,
+            view: None,
         }
     }
 }
@@ -159,6 +172,9 @@ mod tests {
                     id: None,
                     corners: [[0.5, 0.25], [3.0, 0.0], [3.0, 3.0], [0.0, 3.0]],
                     fifth: Some([1.5, 0.0]),
+                    dictionary: None,
+                    corrected_bits: None,
+                    view: None,
                 },
             ],
         };

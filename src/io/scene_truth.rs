@@ -33,10 +33,17 @@ pub struct SceneTruth {
 /// One marker of a truth sidecar.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TruthMarker {
-    /// The marker's id (its wall).
+    /// The marker's name: its wall, or `dictionary/id`.
     pub id: String,
-    /// Its 4 x 4 code, row-major from the top-left, 1 = white.
-    pub code: u32,
+    /// A wall marker's 4 x 4 code, row-major from the top-left, 1 = white.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub code: Option<u32>,
+    /// A dictionary marker's dictionary (`aruco:4x4_50`, `apriltag:36h11`, ...).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dictionary: Option<String>,
+    /// Its id in that dictionary.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub marker_id: Option<usize>,
     /// Width and height, metres.
     pub marker_size: [f64; 2],
     /// Its pose in the view's frame.
@@ -49,8 +56,10 @@ pub struct TruthMarker {
 impl From<&MarkerTruth> for TruthMarker {
     fn from(truth: &MarkerTruth) -> Self {
         TruthMarker {
-            id: truth.marker.id.to_string(),
+            id: truth.marker.label.clone(),
             code: truth.marker.code,
+            dictionary: truth.marker.dictionary.map(|d| d.to_string()),
+            marker_id: truth.marker.marker_id,
             marker_size: [truth.size.width, truth.size.height],
             pose: SolutionRecord::new(&truth.pose, f64::NAN, truth.size),
             corners_px: truth.corners_px.map(|c| c.map(|p| [p.x, p.y])),

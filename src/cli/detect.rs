@@ -1,0 +1,184 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! `visphere detect --lens LENS --markers FAMILY[,FAMILY] IMAGES... [-o OUT]`: square markers
+//! found through any lens over its whole field ([`visphere::markers`]), written as the corner
+//! file `visphere pose` reads (each quad's `id` its id in its dictionary, with its dictionary, the
+//! bits corrected and the view it was found in).
+//!
+//! One picture: OUT is the corner file (stdout without `-o`). Several: OUT is a folder, each
+//! picture's file `<stem>.corners.json` in it. A picture that cannot be read or does not match the
+//! lens is reported and skipped; the exit code is then 3.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context;
+use visphere::engine::Engine;
+use visphere::io::atomic::{Overwrite, check_output, write_text};
+use visphere::io::corners::{CornerFile, CornerQuad};
+use visphere::io::lens_file::load_lens;
+use visphere::io::picture::read_picture;
+use visphere::markers::{DetectOptions, Dictionary, MarkerDetection, MarkerDetector};
+
+use super::Exit;
+use super::batch::{Shard, expand_inputs};
+
+#[derive(Debug, clap::Args)]
+pub(crate) struct DetectArgs {
+    /// The pictures' lens: lens file (TOML) or vector map.
+    #[arg(long)]
+    lens: PathBuf,
+    /// Marker families, comma-separated: aruco:4x4_50 ... aruco:7x7_1000, aruco:original,
+    /// apriltag:36h11, apriltag:25h9, apriltag:16h5.
+    #[arg(long)]
+    markers: String,
+    /// Pictures, folders of pictures, or glob patterns.
+    #[arg(required = true)]
+    inputs: Vec<String>,
+    /// The corner file (one picture; stdout without it), or a folder (several pictures).
+    #[arg(long, short)]
+    output: Option<PathBuf>,
+    /// View pixels to the picture's (below 1: faster, misses the smallest markers).
+    #[arg(long, default_value_t = 1.0)]
+    view_scale: f64,
+    /// Keep the corners as found in the views (no great-circle refinement).
+    #[arg(long)]
+    no_refine: bool,
+    /// Replace existing outputs.
+    #[arg(long)]
+    overwrite: bool,
+    /// Process only a slice of the inputs: I/N (0-based), "slurm", or "k8s/N".
+    #[arg(long)]
+    shard: Option<String>,
+}
+
+/// `FAMILY[,FAMILY]` as dictionaries.
+pub(crate) fn parse_dictionaries(text: &str) -> anyhow::Result<Vec<Dictionary>> {
+    let dictionaries = text
+        .split(',')
+        .filter(|s| !s.trim().is_empty())
+        .map(|s| {
+            s.parse::<Dictionary>()
+                .map_err(|e| anyhow::anyhow!("--markers: {e}"))
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    anyhow::ensure!(
+        !dictionaries.is_empty(),
+        "--markers: name at least one family"
+    );
+    Ok(dictionaries)
+}
+
+/// The detections as corner-file quads.
+pub(crate) fn corner_file(detections: &[MarkerDetection]) -> CornerFile {
+    CornerFile {
+        quads: detections
+            .iter()
+            .map(|d| CornerQuad {
+                dictionary: Some(d.dictionary.to_string()),
+                corrected_bits: Some(d.corrected_bits),
+                view: Some(d.view),
+                ..CornerQuad::new(d.id.to_string(), &d.corners_px)
+            })
+            .collect(),
+    }
+}
+
+/// The markers of the picture at `path`, or why not.
+pub(crate) fn detect_in(
+    detector: &MarkerDetector<'_>,
+    path: &Path,
+) -> anyhow::Result<Vec<MarkerDetection>> {
+    let picture = read_picture(path)?;
+    detector
+        .detect(&picture)
+        .with_context(|| format!("{}", path.display()))
+}
+
+/// Where picture `input`'s output goes when OUT is a folder.
+pub(crate) fn output_in(dir: &Path, input: &Path, suffix: &str) -> PathBuf {
+    let stem = input
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "picture".into());
+    dir.join(format!("{stem}{suffix}"))
+}
+
+pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
+    let overwrite = Overwrite::from_flag(args.overwrite);
+    let dictionaries = parse_dictionaries(&args.markers)?;
+    let mut inputs = expand_inputs(&args.inputs)?;
+    if let Some(shard) = &args.shard {
+        inputs = Shard::parse(shard)?.take(inputs);
+    }
+    let several = inputs.len() > 1 || args.output.as_ref().is_some_and(|o| o.is_dir());
+    if several {
+        let dir = args
+            .output
+            .as_ref()
+            .context("several pictures: give -o a folder for their corner files")?;
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let lens = load_lens(&args.lens)?;
+    let started = Instant::now();
+    let options = DetectOptions {
+        view_scale: args.view_scale,
+        refine: !args.no_refine,
+        ..DetectOptions::new(dictionaries)
+    };
+    let detector = MarkerDetector::new(engine, &lens, options)?;
+    eprintln!(
+        "visphere: {} pictures, {} detection views, made in {:.0} ms",
+        inputs.len(),
+        detector.views().len(),
+        started.elapsed().as_secs_f64() * 1e3
+    );
+    let mut failed = Vec::new();
+    for (index, input) in inputs.iter().enumerate() {
+        let output = match (&args.output, several) {
+            (Some(dir), true) => Some(output_in(dir, input, ".corners.json")),
+            (output, _) => output.clone(),
+        };
+        let started = Instant::now();
+        let result = (|| -> anyhow::Result<usize> {
+            if let Some(output) = &output {
+                check_output(output, &[input.as_path(), args.lens.as_path()], overwrite)?;
+            }
+            let detections = detect_in(&detector, input)?;
+            let file = corner_file(&detections);
+            let text = serde_json::to_string_pretty(&file)? + "\n";
+            match &output {
+                Some(path) => write_text(path, &text, overwrite)?,
+                None => print!("{text}"),
+            }
+            Ok(detections.len())
+        })();
+        match result {
+            Ok(count) => eprintln!(
+                "visphere: [{}/{}] {}: {count} markers in {:.0} ms",
+                index + 1,
+                inputs.len(),
+                input.display(),
+                started.elapsed().as_secs_f64() * 1e3
+            ),
+            Err(error) => {
+                eprintln!(
+                    "visphere: [{}/{}] {}: {error:#}",
+                    index + 1,
+                    inputs.len(),
+                    input.display()
+                );
+                failed.push(input.clone());
+            }
+        }
+    }
+    if failed.is_empty() {
+        Ok(Exit::Success)
+    } else {
+        eprintln!(
+            "visphere: {} of {} pictures failed",
+            failed.len(),
+            inputs.len()
+        );
+        Ok(Exit::SomeFailed)
+    }
+}

@@ -1,0 +1,382 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Marker detection on the visual sphere: a picture through any lens, seen through the
+//! rectilinear views of [`super::views`] (each sampled with the reprojection map, on the GPU or
+//! the CPU path, as the engine routes it), markers found in each view by kornia-apriltag's quad
+//! finder and decoder (the AprilTag library's method, fed the ArUco dictionaries as custom
+//! families, [`super::dictionary`]), each corner mapped back exactly (view pixel → ray → picture
+//! pixel through the lens), the same marker seen in several views merged, and its corners
+//! refined in the original picture as great circles ([`super::refine`]).
+//!
+//! Detections are the same marker when their centres are closer than half the marker's angular
+//! size; of those the one kept has the fewest corrected bits, then lies nearest its view's axis
+//! (the least stretched). (A marker decoded as another id with a corrected bit, in a view that
+//! samples it worse, is so dropped beside its clean decoding.) A decoding with a decision margin
+//! under [`MIN_DECISION_MARGIN`] is not a marker. A detection with a corner
+//! within [`VIEW_EDGE_PX`] of its view's edge, or whose corners do not land on the picture, is
+//! dropped: another view sees that marker whole.
+
+use glam::{DVec2, DVec3};
+use kornia_apriltag::family::TagFamilyKind;
+use kornia_apriltag::{AprilTagDecoder, DecodeTagsConfig};
+use kornia_image::{Image, ImageSize};
+use rayon::prelude::*;
+
+use super::dictionary::Dictionary;
+use super::refine::{GreyPicture, refine_corners};
+use super::views::{DetectionView, detection_views};
+use crate::engine::{Engine, RemapOptions, Remapper};
+use crate::error::{Error, Result};
+use crate::lens::Lens;
+use crate::picture::{PackedImage, Picture};
+use crate::sampling::{Background, Filter};
+
+/// A detection whose corner is nearer its view's edge than this, pixels, is dropped.
+pub const VIEW_EDGE_PX: f64 = 2.0;
+
+/// The weakest decision margin (kornia's: the smallest gap between a bit's value and its
+/// threshold, in grey levels) taken as a marker.
+pub const MIN_DECISION_MARGIN: f32 = 20.0;
+
+/// Whether a quad found in a view is shaped like a marker seen through a rectilinear view:
+/// convex, each side at least 1.5 pixels a cell (`cells` across with the border), each corner's
+/// angle within 20° to 160°. (The decoder's own checks let slivers through on noisy pictures.)
+fn plausible_quad(corners: &[DVec2; 4], cells: usize) -> bool {
+    let min_side = 1.5 * cells as f64;
+    let mut sign = 0.0f64;
+    for i in 0..4 {
+        let (prev, here, next) = (corners[(i + 3) % 4], corners[i], corners[(i + 1) % 4]);
+        let (a, b) = (prev - here, next - here);
+        if (next - here).length() < min_side {
+            return false;
+        }
+        let turn = (here - prev).perp_dot(next - here);
+        if turn == 0.0 || (sign != 0.0 && turn.signum() != sign) {
+            return false;
+        }
+        sign = turn.signum();
+        let angle = a.angle_to(b).abs().to_degrees();
+        if !(20.0..=160.0).contains(&angle) {
+            return false;
+        }
+    }
+    true
+}
+
+/// What to detect, and how.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DetectOptions {
+    /// The dictionaries to look for (one or more).
+    pub dictionaries: Vec<Dictionary>,
+    /// View pixels to the picture's at each view's axis (1: the picture's own resolution).
+    pub view_scale: f64,
+    /// Whether to refine the corners in the original picture (great circles).
+    pub refine: bool,
+    /// Every how many pixels the quad finder looks (1: all; 2: kornia's default, faster,
+    /// misses small markers).
+    pub decimate: usize,
+}
+
+impl DetectOptions {
+    /// Defaults for `dictionaries`: views at the picture's resolution, refined, every pixel.
+    #[must_use]
+    pub fn new(dictionaries: Vec<Dictionary>) -> DetectOptions {
+        DetectOptions {
+            dictionaries,
+            view_scale: 1.0,
+            refine: true,
+            decimate: 1,
+        }
+    }
+}
+
+/// One marker found.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MarkerDetection {
+    /// Its dictionary.
+    pub dictionary: Dictionary,
+    /// Its id in the dictionary.
+    pub id: usize,
+    /// Bits of its code that were wrong and corrected.
+    pub corrected_bits: u8,
+    /// The decoder's decision margin (larger: clearer).
+    pub decision_margin: f32,
+    /// The index of the view it was found in.
+    pub view: usize,
+    /// Corners A (top-left), B, C, D of the marker as printed, in the picture's pixels.
+    pub corners_px: [DVec2; 4],
+    /// Their rays in the lens's frame (unit).
+    pub corners_ray: [DVec3; 4],
+    /// Whether the great-circle refinement moved the corners (false: as mapped from the view).
+    pub refined: bool,
+}
+
+/// A detector for pictures through one lens: the views and their maps made once.
+pub struct MarkerDetector<'e> {
+    lens: Lens,
+    views: Vec<DetectionView>,
+    remappers: Vec<Remapper<'e>>,
+    families: Vec<(Dictionary, TagFamilyKind)>,
+    options: DetectOptions,
+}
+
+impl std::fmt::Debug for MarkerDetector<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("MarkerDetector")
+            .field("views", &self.views.len())
+            .field("options", &self.options)
+            .finish_non_exhaustive()
+    }
+}
+
+/// A kornia error as the library's.
+fn kornia_error(error: impl std::fmt::Display) -> Error {
+    Error::Internal(format!("marker detector: {error}"))
+}
+
+/// A picture's luminance (Rec. 601) in [0, 1].
+#[must_use]
+pub fn grey_of(picture: &Picture) -> GreyPicture {
+    let (width, height) = picture.size();
+    let values = match picture {
+        Picture::Rgba8(p) => p
+            .pixels
+            .par_iter()
+            .map(|&px| {
+                let [r, g, b, _] = px.to_le_bytes();
+                (0.299 * f32::from(r) + 0.587 * f32::from(g) + 0.114 * f32::from(b)) / 255.0
+            })
+            .collect(),
+        Picture::Rgba16(f) | Picture::Float(f) => f
+            .pixels
+            .par_iter()
+            .map(|[r, g, b, _]| (0.299 * r + 0.587 * g + 0.114 * b).clamp(0.0, 1.0))
+            .collect(),
+    };
+    GreyPicture {
+        width,
+        height,
+        values,
+    }
+}
+
+/// The grey picture packed as RGBA8 (R = G = B), what the 8-bit samplers take.
+fn packed_grey(grey: &GreyPicture) -> PackedImage {
+    PackedImage {
+        width: grey.width,
+        height: grey.height,
+        pixels: grey
+            .values
+            .par_iter()
+            .map(|&v| {
+                let g = (v * 255.0 + 0.5) as u32;
+                g | g << 8 | g << 16 | 0xFF00_0000
+            })
+            .collect(),
+    }
+}
+
+/// One view's picture as kornia's grey image; pixels with no source mid-grey.
+fn view_image(packed: &PackedImage) -> Result<Image<u8, 1>> {
+    let data: Vec<u8> = packed
+        .pixels
+        .iter()
+        .map(|&px| {
+            if px >> 24 == 0 {
+                128
+            } else {
+                (px & 0xFF) as u8
+            }
+        })
+        .collect();
+    let size = ImageSize {
+        width: packed.width as usize,
+        height: packed.height as usize,
+    };
+    Image::new(size, data).map_err(kornia_error)
+}
+
+impl<'e> MarkerDetector<'e> {
+    /// A detector for pictures through `lens`, the view maps made by `engine`.
+    pub fn new(engine: &'e Engine, lens: &Lens, options: DetectOptions) -> Result<Self> {
+        if options.dictionaries.is_empty() {
+            return Err(Error::Internal("no marker dictionary to detect".into()));
+        }
+        if !(options.view_scale.is_finite() && options.view_scale > 0.0) {
+            return Err(Error::Internal(format!(
+                "view scale {} is not a positive number",
+                options.view_scale
+            )));
+        }
+        let views = detection_views(lens, options.view_scale)?;
+        let remap = RemapOptions {
+            filter: Filter::Bilinear,
+            background: Background::default(),
+            supersample: 1,
+        };
+        let view_list: Vec<_> = views.iter().map(|v| v.view).collect();
+        let remappers = engine.remappers(lens, &view_list, remap)?;
+        let families = options
+            .dictionaries
+            .iter()
+            .map(|&d| d.kornia_family().map(|k| (d, k)).map_err(kornia_error))
+            .collect::<Result<Vec<_>>>()?;
+        Ok(MarkerDetector {
+            lens: lens.clone(),
+            views,
+            remappers,
+            families,
+            options,
+        })
+    }
+
+    /// The views it looks through.
+    #[must_use]
+    pub fn views(&self) -> &[DetectionView] {
+        &self.views
+    }
+
+    /// The markers in `picture` (taken through the detector's lens), in order of dictionary,
+    /// then id.
+    pub fn detect(&self, picture: &Picture) -> Result<Vec<MarkerDetection>> {
+        let (w, h) = picture.size();
+        if (w, h) != (self.lens.width(), self.lens.height()) {
+            return Err(Error::Internal(format!(
+                "the picture is {w}x{h}, the lens {}x{}",
+                self.lens.width(),
+                self.lens.height()
+            )));
+        }
+        let grey = grey_of(picture);
+        let packed = packed_grey(&grey);
+        let sampled = self
+            .remappers
+            .iter()
+            .map(|r| r.remap_rgba8(&packed).map(|ran| ran.value))
+            .collect::<Result<Vec<_>>>()?;
+        let (lens, views, families) = (&self.lens, &self.views, &self.families[..]);
+        let decimate = self.options.decimate;
+        let found = sampled
+            .par_iter()
+            .enumerate()
+            .map(|(index, view_picture)| {
+                detect_in_view(lens, &views[index], index, families, decimate, view_picture)
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let mut merged = merge(found.into_iter().flatten().collect(), views);
+        if self.options.refine {
+            merged.par_iter_mut().for_each(|d| {
+                let cells = d.dictionary.data_cells() + 2;
+                if let Some(rays) = refine_corners(lens, &grey, d.corners_ray, cells)
+                    && let Some(pixels) = rays
+                        .iter()
+                        .map(|&r| lens.direction_to_pixel(r))
+                        .collect::<Option<Vec<_>>>()
+                {
+                    d.corners_ray = rays;
+                    d.corners_px = [pixels[0], pixels[1], pixels[2], pixels[3]];
+                    d.refined = true;
+                }
+            });
+        }
+        merged.sort_by_key(|d| (d.dictionary.to_string(), d.id));
+        Ok(merged)
+    }
+}
+
+/// The markers kornia finds in `view` (number `index`), their corners mapped to the picture.
+fn detect_in_view(
+    lens: &Lens,
+    view: &DetectionView,
+    index: usize,
+    families: &[(Dictionary, TagFamilyKind)],
+    decimate: usize,
+    picture: &PackedImage,
+) -> Result<Vec<MarkerDetection>> {
+    let image = view_image(picture)?;
+    let kinds: Vec<TagFamilyKind> = families.iter().map(|(_, k)| k.clone()).collect();
+    let mut config = DecodeTagsConfig::new(kinds).map_err(kornia_error)?;
+    config.downscale_factor = decimate.max(1);
+    config.min_tag_width = 3;
+    let mut decoder = AprilTagDecoder::new(config, image.size()).map_err(kornia_error)?;
+    let detections = decoder.decode(&image).map_err(kornia_error)?;
+    let view = &view.view;
+    let (vw, vh) = (f64::from(view.width()), f64::from(view.height()));
+    let mut out = Vec::new();
+    for detection in detections {
+        if detection.decision_margin < MIN_DECISION_MARGIN {
+            continue;
+        }
+        let Some(&(dictionary, _)) = families
+            .iter()
+            .find(|(_, k)| *k == detection.tag_family_kind)
+        else {
+            continue;
+        };
+        // Corners A, B, C, D: tag coordinates (−1, −1), (1, −1), (1, 1), (−1, 1) through the
+        // decoded (turned) homography.
+        let tag = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)];
+        let view_px = tag.map(|(x, y)| {
+            let p = detection.quad.homography_project(x, y);
+            DVec2::new(f64::from(p.x), f64::from(p.y))
+        });
+        let inside = view_px.iter().all(|p| {
+            p.x >= VIEW_EDGE_PX - 0.5
+                && p.y >= VIEW_EDGE_PX - 0.5
+                && p.x <= vw - 0.5 - VIEW_EDGE_PX
+                && p.y <= vh - 0.5 - VIEW_EDGE_PX
+        });
+        if !inside || !plausible_quad(&view_px, dictionary.data_cells() + 2) {
+            continue;
+        }
+        let rays: Option<Vec<DVec3>> = view_px.iter().map(|&p| view.input_ray(p)).collect();
+        let Some(rays) = rays else { continue };
+        let rays = [rays[0], rays[1], rays[2], rays[3]].map(DVec3::normalize);
+        let pixels: Option<Vec<DVec2>> = rays
+            .iter()
+            .map(|&r| {
+                lens.direction_to_pixel(r)
+                    .filter(|&p| lens.contains_pixel(p))
+            })
+            .collect();
+        let Some(pixels) = pixels else { continue };
+        out.push(MarkerDetection {
+            dictionary,
+            id: usize::from(detection.id),
+            corrected_bits: detection.hamming,
+            decision_margin: detection.decision_margin,
+            view: index,
+            corners_px: [pixels[0], pixels[1], pixels[2], pixels[3]],
+            corners_ray: rays,
+            refined: false,
+        });
+    }
+    Ok(out)
+}
+
+/// The centre ray of a detection.
+fn centre_ray(d: &MarkerDetection) -> DVec3 {
+    d.corners_ray.iter().sum::<DVec3>().normalize()
+}
+
+/// One detection per marker (module docs).
+fn merge(mut all: Vec<MarkerDetection>, views: &[DetectionView]) -> Vec<MarkerDetection> {
+    // Fewest corrected bits, then nearest its view's axis, first.
+    all.sort_by(|a, b| {
+        let off = |d: &MarkerDetection| -centre_ray(d).dot(views[d.view].axis);
+        a.corrected_bits
+            .cmp(&b.corrected_bits)
+            .then(off(a).total_cmp(&off(b)))
+    });
+    let mut kept: Vec<MarkerDetection> = Vec::new();
+    for d in all {
+        let centre = centre_ray(&d);
+        let size = d.corners_ray[0].angle_between(d.corners_ray[2]);
+        let duplicate = kept
+            .iter()
+            .any(|k| centre_ray(k).angle_between(centre) < size / 2.0);
+        if !duplicate {
+            kept.push(d);
+        }
+    }
+    kept
+}

@@ -1,0 +1,250 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Sub-pixel marker corners in the original picture, from the paper's geometry: a straight edge
+//! of the marker is a great circle on the visual sphere whatever the lens, so each edge is fitted
+//! as a plane through the centre of projection to edge points found in the picture, and each
+//! corner is the intersection of its two edges' planes.
+//!
+//! For each edge A→B (rays a, b), at N points r(t) = slerp(a, b, t), t ∈ [0.12, 0.88] (clear of the
+//! corners, where the other edge bends the profile), the picture is sampled (bilinear) along the
+//! normal of the edge's image p(t) = project(r(t)), across ±w pixels in quarter pixels; the edge
+//! point is the centroid of the profile's rise (dark inside to light outside) within a pixel of
+//! its steepest step, unprojected to ray e_j with weight g_j (the step). The plane's normal n is the
+//! eigenvector of Σ g_j e_j e_jᵀ with the smallest eigenvalue (inverse iteration from a × b); edge
+//! points more than 3 robust deviations off the plane are dropped and the plane refitted. Corner
+//! A = ±(n_DA × n_AB), the sign that keeps it near the old A. Three rounds, w shrinking from 0.45
+//! of a cell (never past the one-cell black border or white margin) to half that.
+
+use glam::{DMat3, DVec2, DVec3};
+
+use crate::lens::Lens;
+
+/// A grey picture, values in [0, 1], row-major.
+#[derive(Clone, Debug)]
+pub struct GreyPicture {
+    /// Width.
+    pub width: u32,
+    /// Height.
+    pub height: u32,
+    /// Values.
+    pub values: Vec<f32>,
+}
+
+impl GreyPicture {
+    /// The bilinear value at pixel position `p` (pixel centres at integers), `None` off the
+    /// picture.
+    #[must_use]
+    pub fn sample(&self, p: DVec2) -> Option<f32> {
+        let (w, h) = (self.width as usize, self.height as usize);
+        if !(p.x >= 0.0 && p.y >= 0.0 && p.x <= (w - 1) as f64 && p.y <= (h - 1) as f64) {
+            return None;
+        }
+        let (x0, y0) = (p.x.floor() as usize, p.y.floor() as usize);
+        let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
+        let (fx, fy) = ((p.x - x0 as f64) as f32, (p.y - y0 as f64) as f32);
+        let v = |x: usize, y: usize| self.values[y * w + x];
+        let top = v(x0, y0) + (v(x1, y0) - v(x0, y0)) * fx;
+        let bottom = v(x0, y1) + (v(x1, y1) - v(x0, y1)) * fx;
+        Some(top + (bottom - top) * fy)
+    }
+}
+
+/// Rounds of edge search and fit.
+const ROUNDS: usize = 3;
+/// Profile step, pixels.
+const STEP: f64 = 0.25;
+/// The weakest step (of the [0, 1] range) taken as an edge.
+const MIN_STEP: f32 = 0.04;
+/// Fewest edge points an edge is fitted to.
+const MIN_POINTS: usize = 6;
+
+/// Unit vector along the great circle from `a` to `b` at fraction `t`.
+fn slerp(a: DVec3, b: DVec3, t: f64) -> DVec3 {
+    let angle = a.angle_between(b);
+    if angle < 1e-12 {
+        return a;
+    }
+    ((a * ((1.0 - t) * angle).sin() + b * (t * angle).sin()) / angle.sin()).normalize()
+}
+
+/// The unit normal of the plane through the origin nearest (weighted least squares) to `points`,
+/// starting from `guess`.
+fn fit_plane(points: &[(DVec3, f64)], guess: DVec3) -> Option<DVec3> {
+    let mut m = DMat3::ZERO;
+    for &(e, w) in points {
+        m += DMat3::from_cols(e * e.x, e * e.y, e * e.z) * w;
+    }
+    let shift = 1e-12 * (m.x_axis.x + m.y_axis.y + m.z_axis.z);
+    let m = m + DMat3::from_diagonal(DVec3::splat(shift));
+    if m.determinant().abs() < 1e-300 {
+        return None;
+    }
+    let inverse = m.inverse();
+    let mut n = guess.normalize();
+    for _ in 0..4 {
+        n = (inverse * n).normalize_or_zero();
+    }
+    (n.length_squared() > 0.5).then_some(n)
+}
+
+/// Edge points of the edge from `a` to `b` in `picture`, searched ±`window` pixels, and their
+/// weights; `centre_px` (the marker's centre in the picture) tells inside from outside.
+fn edge_points(
+    lens: &Lens,
+    picture: &GreyPicture,
+    a: DVec3,
+    b: DVec3,
+    centre_px: DVec2,
+    window: f64,
+) -> Vec<(DVec3, f64)> {
+    let (pa, pb) = match (lens.direction_to_pixel(a), lens.direction_to_pixel(b)) {
+        (Some(pa), Some(pb)) => (pa, pb),
+        _ => return Vec::new(),
+    };
+    let count = ((pa.distance(pb) / 1.5).round() as usize).clamp(8, 96);
+    let steps = (window / STEP).ceil() as i64;
+    let mut points = Vec::with_capacity(count);
+    let mut profile = Vec::with_capacity(2 * steps as usize + 1);
+    for i in 0..count {
+        let t = 0.12 + 0.76 * (i as f64 + 0.5) / count as f64;
+        let r = slerp(a, b, t);
+        let (Some(p), Some(before), Some(after)) = (
+            lens.direction_to_pixel(r),
+            lens.direction_to_pixel(slerp(a, b, t - 0.01)),
+            lens.direction_to_pixel(slerp(a, b, t + 0.01)),
+        ) else {
+            continue;
+        };
+        let tangent = (after - before).normalize_or_zero();
+        let mut normal = tangent.perp();
+        if normal.dot(p - centre_px) < 0.0 {
+            normal = -normal;
+        }
+        profile.clear();
+        let mut complete = true;
+        for k in -steps..=steps {
+            match picture.sample(p + normal * (k as f64 * STEP)) {
+                Some(v) => profile.push(v),
+                None => {
+                    complete = false;
+                    break;
+                }
+            }
+        }
+        if !complete || profile.len() < 5 {
+            continue;
+        }
+        // The rise along +normal (outward: dark border to light margin).
+        let rise: Vec<f32> = (1..profile.len() - 1)
+            .map(|k| 0.5 * (profile[k + 1] - profile[k - 1]))
+            .collect();
+        let (peak, &top) = rise
+            .iter()
+            .enumerate()
+            .max_by(|x, y| x.1.total_cmp(y.1))
+            .expect("a profile of 5 or more");
+        if top * 2.0 < MIN_STEP {
+            continue;
+        }
+        let reach = (1.0 / STEP) as usize;
+        let (lo, hi) = (
+            peak.saturating_sub(reach),
+            (peak + reach).min(rise.len() - 1),
+        );
+        let (mut sum, mut weight) = (0.0f64, 0.0f64);
+        for (k, &g) in rise.iter().enumerate().take(hi + 1).skip(lo) {
+            let g = f64::from(g.max(0.0));
+            sum += g * ((k + 1) as f64 - steps as f64) * STEP;
+            weight += g;
+        }
+        if weight <= 0.0 {
+            continue;
+        }
+        let offset = sum / weight;
+        if let Some(e) = lens.pixel_to_direction(p + normal * offset) {
+            points.push((e, f64::from(top)));
+        }
+    }
+    points
+}
+
+/// Drops points further than 3 robust deviations from the plane of normal `n`.
+fn without_outliers(points: &[(DVec3, f64)], n: DVec3) -> Vec<(DVec3, f64)> {
+    let mut residuals: Vec<f64> = points.iter().map(|(e, _)| e.dot(n).abs()).collect();
+    residuals.sort_by(f64::total_cmp);
+    let median = residuals[residuals.len() / 2];
+    let limit = 3.0 * 1.4826 * median + 1e-9;
+    points
+        .iter()
+        .filter(|(e, _)| e.dot(n).abs() <= limit)
+        .copied()
+        .collect()
+}
+
+/// The marker's corner rays A, B, C, D refined in `picture` (module docs); `cells` is its
+/// width in cells with the border (N + 2). `None` when an edge cannot be fitted (off the
+/// picture, too faint): the caller keeps the corners it had.
+#[must_use]
+pub fn refine_corners(
+    lens: &Lens,
+    picture: &GreyPicture,
+    corners: [DVec3; 4],
+    cells: usize,
+) -> Option<[DVec3; 4]> {
+    let mut corners = corners;
+    for round in 0..ROUNDS {
+        let pixels = corners.map(|c| lens.direction_to_pixel(c));
+        let pixels: Vec<DVec2> = pixels.iter().copied().collect::<Option<Vec<_>>>()?;
+        let centre_px = pixels.iter().sum::<DVec2>() / 4.0;
+        let side_px = (0..4)
+            .map(|i| pixels[i].distance(pixels[(i + 1) % 4]))
+            .fold(f64::INFINITY, f64::min);
+        let cell_px = side_px / cells as f64;
+        let window = (0.45 * cell_px / (1 << round) as f64).clamp(0.75, 4.0);
+        let mut normals = [DVec3::ZERO; 4];
+        for i in 0..4 {
+            let (a, b) = (corners[i], corners[(i + 1) % 4]);
+            let points = edge_points(lens, picture, a, b, centre_px, window);
+            if points.len() < MIN_POINTS {
+                return None;
+            }
+            let guess = a.cross(b);
+            let n = fit_plane(&points, guess)?;
+            let kept = without_outliers(&points, n);
+            if kept.len() < MIN_POINTS {
+                return None;
+            }
+            let n = fit_plane(&kept, n)?;
+            normals[i] = if n.dot(guess) < 0.0 { -n } else { n };
+        }
+        let mut next = corners;
+        for i in 0..4 {
+            let c = normals[(i + 3) % 4].cross(normals[i]).normalize_or_zero();
+            if c.length_squared() < 0.5 {
+                return None;
+            }
+            next[i] = if c.dot(corners[i]) < 0.0 { -c } else { c };
+        }
+        corners = next;
+    }
+    Some(corners)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn plane_fit_finds_a_great_circle() {
+        let n = DVec3::new(0.2, -0.5, 0.8).normalize();
+        let u = n.any_orthonormal_vector();
+        let v = n.cross(u);
+        let points: Vec<(DVec3, f64)> = (0..20)
+            .map(|i| {
+                let t = f64::from(i) * 0.1;
+                (u * t.cos() + v * t.sin(), 1.0)
+            })
+            .collect();
+        let fitted = fit_plane(&points, n + DVec3::new(0.1, 0.1, 0.0)).unwrap();
+        assert!(fitted.dot(n).abs() > 1.0 - 1e-12);
+    }
+}
