@@ -1,10 +1,9 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! Marker detection through any lens against rendered ground truth: fields of markers from the
-//! axis to the lens's edge through a 90° rectilinear, a 200° and a 280° fisheye lens: markers of
-//! 20 px or more found with their ids (at least [`MIN_FOUND`] of them: kornia's quad finder
-//! misses some whole, clean markers, in the picture's centre too; issue #14's goal is all),
-//! nothing else, their corners within 0.1 px RMS (noise-free) and their poses within the pose
-//! benchmark's accuracy; no detection at all on marker-free noisy pictures; and `visphere detect` / `visphere pose --image`, the real binary, on a batch with
+//! axis to the lens's edge through a 90° rectilinear, a 200° and a 280° fisheye lens: every marker
+//! of 20 px or more wholly on the picture found with its id, nothing else, the corners within
+//! 0.1 px RMS (noise-free; 0.15 through the 280° lens) and the poses within the pose benchmark's
+//! accuracy; no detection at all on marker-free noisy pictures; and `visphere detect` / `visphere pose --image`, the real binary, on a batch with
 //! a bad picture in it.
 
 mod common;
@@ -21,9 +20,8 @@ use visphere::pose::{PoseMethod, solve};
 use visphere::scene::{SceneKind, SceneMarker, marker_field, marker_truth};
 use visphere::view::{Projection, View};
 
-/// The share of markers that must be found (measured: 0.79 through the 90° lens, 1.0 through
-/// the fisheye lenses).
-const MIN_FOUND: f64 = 0.75;
+/// The share of markers that must be found: all.
+const MIN_FOUND: f64 = 1.0;
 /// The noise-free corner goal, pixels RMS.
 const CORNER_RMS_GOAL_PX: f64 = 0.1;
 /// The median rotation error the pose benchmark's solver reaches at 0.5 px noise (README), deg.

@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! `visphere demo`: the main job on built-in data. Bakes the vector map of a built-in
 //! 200-degree equidistant fisheye, checks it against the model, and writes it with a picture
-//! that shows it.
+//! that shows it; then poses, marker detection through the fisheye (one marker 95 degrees
+//! off-axis), quad rectification, reprojection and a real lens.
 
 use std::path::{Path, PathBuf};
 
@@ -96,6 +97,7 @@ pub(crate) fn run(args: &DemoArgs, engine: &Engine) -> anyhow::Result<Exit> {
     );
 
     demo_pose(dir, &lens, picture)?;
+    demo_detect(dir, &lens, engine)?;
     demo_rectify_quad(dir, engine)?;
     demo_reproject(dir, &lens, engine)?;
     demo_real_lens(dir, engine)?;
@@ -575,6 +577,110 @@ fn demo_pose(dir: &Path, lens: &Lens, picture: image::RgbImage) -> anyhow::Resul
 }
 
 /// Writes one of the demo's pictures (the demo replaces its own outputs).
+/// Dictionary markers rendered through the 200-degree fisheye, one of them 95 degrees off-axis,
+/// found through the lens over its whole field, their corners compared with the truth, and solved.
+fn demo_detect(dir: &Path, lens: &Lens, engine: &Engine) -> anyhow::Result<()> {
+    use glam::DVec3;
+    use visphere::markers::{DetectOptions, Dictionary, MarkerDetector};
+    use visphere::picture::Picture;
+    use visphere::pose::{MarkerSize, PoseMethod};
+    use visphere::scene::{SceneMarker, marker_truth};
+    use visphere::view::{Projection, View};
+
+    let Lens::Universal(fisheye) = lens else {
+        anyhow::bail!("the demo lens is parametric")
+    };
+    let dictionary: Dictionary = "aruco:4x4_50".parse()?;
+    let side = 0.2;
+    // (angle off the axis, azimuth) in degrees: the last one towards a corner of the frame, where
+    // the 200-degree lens reaches past 95 degrees.
+    let places = [
+        (0.0, 0.0),
+        (30.0, 200.0),
+        (55.0, 100.0),
+        (75.0, 300.0),
+        (85.0, 170.0),
+        (95.0, 45.0),
+    ];
+    let placed = places
+        .iter()
+        .enumerate()
+        .map(|(id, &(theta, phi)): (usize, &(f64, f64))| {
+            let (t, p) = (theta.to_radians(), phi.to_radians());
+            let centre = DVec3::new(t.sin() * p.cos(), t.sin() * p.sin(), t.cos()) * 1.2;
+            SceneMarker::facing(dictionary, id, side, centre, DVec3::ZERO, 25.0 * id as f64)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let view = View {
+        projection: Projection::Universal(*fisheye),
+        rotation: glam::DMat3::IDENTITY,
+    };
+    let picture = engine
+        .render_scene_with(&view, SceneKind::Walls, &placed, DVec3::ZERO, 3)?
+        .value;
+    println!(
+        "detect: six {dictionary} markers through the 200-degree fisheye, 0 to 95 degrees off-axis:"
+    );
+    let picture_path = dir.join("markers-fisheye-200.png");
+    save(&picture_path, image::DynamicImage::from(picture.to_rgba()))?;
+    report(&picture_path, "the rendered picture (its truth below)");
+    let truth = marker_truth(SceneKind::Walls, &placed, &view, DVec3::ZERO);
+    let detector = MarkerDetector::new(engine, lens, DetectOptions::new(vec![dictionary]))?;
+    let found = detector.detect(&Picture::Rgba8(picture.clone()))?;
+    let corners_path = dir.join("markers-fisheye-200.corners.json");
+    write_text(
+        &corners_path,
+        &(serde_json::to_string_pretty(&super::detect::corner_file(&found))? + "\n"),
+        Overwrite::Allow,
+    )?;
+    report(
+        &corners_path,
+        &format!(
+            "{} markers found in {} views (`visphere detect`)",
+            found.len(),
+            detector.views().len()
+        ),
+    );
+    let size = MarkerSize::square(side);
+    let mut drawn = picture.to_rgba();
+    for marker in &truth {
+        let id = marker.marker.marker_id.unwrap_or(usize::MAX);
+        let off_axis = marker.pose.translation.angle_between(DVec3::Z).to_degrees();
+        let Some(detection) = found.iter().find(|d| d.id == id) else {
+            println!("  marker {id}, {off_axis:.0} degrees off-axis: not found");
+            continue;
+        };
+        let error = (0..4)
+            .filter_map(|i| {
+                marker.corners_px[i].map(|t| detection.corners_px[i].distance_squared(t))
+            })
+            .sum::<f64>()
+            / 4.0;
+        let solved = visphere::pose::solve(lens, &detection.corners_px, size, PoseMethod::Refined)?;
+        let r = solved.best.pose.rotation.transpose() * marker.pose.rotation;
+        let rotation_error = ((r.x_axis.x + r.y_axis.y + r.z_axis.z - 1.0) / 2.0)
+            .clamp(-1.0, 1.0)
+            .acos()
+            .to_degrees();
+        let translation_error = (solved.best.pose.translation - marker.pose.translation).length();
+        println!(
+            "  marker {id}, {off_axis:.0} degrees off-axis: corners {:.3} px RMS from the truth, pose {rotation_error:.2} degrees / {:.1} mm off",
+            error.sqrt(),
+            1e3 * translation_error
+        );
+        visphere::draw::draw_marker(&mut drawn, lens, &solved.best.pose, size);
+    }
+    let drawn_path = dir.join("markers-fisheye-200-poses.png");
+    save(&drawn_path, image::DynamicImage::from(drawn))?;
+    report(&drawn_path, "the solved poses drawn through the lens");
+    println!(
+        "  try: visphere pose --lens {} --image {} --markers {dictionary} --marker-size {side}",
+        dir.join("fisheye-200.toml").display(),
+        picture_path.display()
+    );
+    Ok(())
+}
+
 fn save(path: &Path, picture: image::DynamicImage) -> anyhow::Result<()> {
     Ok(write_picture(path, &picture, Overwrite::Allow)?)
 }

@@ -2,7 +2,7 @@
 //! Marker detection on the visual sphere: a picture through any lens, seen through the
 //! rectilinear views of [`super::views`] (each sampled with the reprojection map, on the GPU or
 //! the CPU path, as the engine routes it), markers found in each view by kornia-apriltag's quad
-//! finder and decoder (the AprilTag library's method, fed the ArUco dictionaries as custom
+//! finder and decoder (two passes, [`DetectOptions::passes`]; the AprilTag library's method, fed the ArUco dictionaries as custom
 //! families, [`super::dictionary`]), each corner mapped back exactly (view pixel → ray → picture
 //! pixel through the lens), the same marker seen in several views merged, and its corners
 //! refined in the original picture as great circles ([`super::refine`]).
@@ -11,7 +11,9 @@
 //! size; of those the one kept has the fewest corrected bits, then lies nearest its view's axis
 //! (the least stretched). (A marker decoded as another id with a corrected bit, in a view that
 //! samples it worse, is so dropped beside its clean decoding.) A decoding with a decision margin
-//! under [`MIN_DECISION_MARGIN`] is not a marker. A detection with a corner
+//! under [`MIN_DECISION_MARGIN`] is not a marker, nor (with the refinement on, the default) one
+//! whose four edges cannot all be fitted as great circles in the picture: a code-like patch of
+//! texture decodes now and then, but has no marker's four straight edges. A detection with a corner
 //! within [`VIEW_EDGE_PX`] of its view's edge, or whose corners do not land on the picture, is
 //! dropped: another view sees that marker whole.
 
@@ -71,9 +73,11 @@ pub struct DetectOptions {
     pub view_scale: f64,
     /// Whether to refine the corners in the original picture (great circles).
     pub refine: bool,
-    /// Every how many pixels the quad finder looks (1: all; 2: kornia's default, faster,
-    /// misses small markers).
-    pub decimate: usize,
+    /// The quad finder's passes over each view, each looking at every n-th pixel: 1 finds the
+    /// smallest markers, 2 (kornia's default) some that the full-resolution pass misses (its
+    /// segmentation loses some whole, clean markers; measured in `tests/detect.rs`), at a
+    /// quarter of the cost. Default: both, 2 then 1.
+    pub passes: Vec<usize>,
 }
 
 impl DetectOptions {
@@ -84,7 +88,7 @@ impl DetectOptions {
             dictionaries,
             view_scale: 1.0,
             refine: true,
-            decimate: 1,
+            passes: vec![2, 1],
         }
     }
 }
@@ -254,12 +258,12 @@ impl<'e> MarkerDetector<'e> {
             .map(|r| r.remap_rgba8(&packed).map(|ran| ran.value))
             .collect::<Result<Vec<_>>>()?;
         let (lens, views, families) = (&self.lens, &self.views, &self.families[..]);
-        let decimate = self.options.decimate;
+        let passes = &self.options.passes[..];
         let found = sampled
             .par_iter()
             .enumerate()
             .map(|(index, view_picture)| {
-                detect_in_view(lens, &views[index], index, families, decimate, view_picture)
+                detect_in_view(lens, &views[index], index, families, passes, view_picture)
             })
             .collect::<Result<Vec<_>>>()?;
         let mut merged = merge(found.into_iter().flatten().collect(), views);
@@ -277,6 +281,8 @@ impl<'e> MarkerDetector<'e> {
                     d.refined = true;
                 }
             });
+            // Four straight edges or not a marker (module docs).
+            merged.retain(|d| d.refined);
         }
         merged.sort_by_key(|d| (d.dictionary.to_string(), d.id));
         Ok(merged)
@@ -289,16 +295,19 @@ fn detect_in_view(
     view: &DetectionView,
     index: usize,
     families: &[(Dictionary, TagFamilyKind)],
-    decimate: usize,
+    passes: &[usize],
     picture: &PackedImage,
 ) -> Result<Vec<MarkerDetection>> {
     let image = view_image(picture)?;
     let kinds: Vec<TagFamilyKind> = families.iter().map(|(_, k)| k.clone()).collect();
-    let mut config = DecodeTagsConfig::new(kinds).map_err(kornia_error)?;
-    config.downscale_factor = decimate.max(1);
-    config.min_tag_width = 3;
-    let mut decoder = AprilTagDecoder::new(config, image.size()).map_err(kornia_error)?;
-    let detections = decoder.decode(&image).map_err(kornia_error)?;
+    let mut detections = Vec::new();
+    for &factor in passes {
+        let mut config = DecodeTagsConfig::new(kinds.clone()).map_err(kornia_error)?;
+        config.downscale_factor = factor.max(1);
+        config.min_tag_width = 3;
+        let mut decoder = AprilTagDecoder::new(config, image.size()).map_err(kornia_error)?;
+        detections.extend(decoder.decode(&image).map_err(kornia_error)?);
+    }
     let view = &view.view;
     let (vw, vh) = (f64::from(view.width()), f64::from(view.height()));
     let mut out = Vec::new();
