@@ -287,8 +287,9 @@ impl SceneMarker {
 /// A field of markers of `dictionary` for detection tests, the demo and the benchmark: on rings
 /// of constant angle θ off the camera's axis (+z), from 0 to `reach_deg` in steps of
 /// `ring_step_deg`, as many on each ring as fit two marker widths apart, each `distance` metres
-/// from `camera`, facing it, black squares `side` metres across, turned by 23° more than the one
-/// before (so every quarter turn of the code is seen); ids 0, 1, 2, ... in that order. The rings
+/// from `camera`, facing it, black squares `side` metres across, turned by 7° + 23° per id (so every quarter
+/// turn of the code is seen, and no edge lies along the pixel grid, where a supersampled render's
+/// edges fall on its sub-sample grid); ids 0, 1, 2, ... in that order. The rings
 /// are at least 1.5 card widths apart (a turned card is up to 1.41 across) (a smaller `ring_step_deg` is widened), so no card hides
 /// another.
 pub fn marker_field(
@@ -333,7 +334,7 @@ pub fn marker_field(
                 side,
                 camera + direction * distance,
                 camera,
-                23.0 * id as f64,
+                7.0 + 23.0 * id as f64,
             )?);
         }
         theta_deg += ring_step_deg;

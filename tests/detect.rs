@@ -2,7 +2,7 @@
 //! Marker detection through any lens against rendered ground truth: fields of markers from the
 //! axis to the lens's edge through a 90° rectilinear, a 200° and a 280° fisheye lens: every marker
 //! of 20 px or more wholly on the picture found with its id, nothing else, the corners within
-//! 0.1 px RMS (noise-free; 0.15 through the 280° lens) and the poses within the pose benchmark's
+//! 0.1 px RMS (noise-free) and the poses within the pose benchmark's
 //! accuracy; no detection at all on marker-free noisy pictures; and `visphere detect` / `visphere pose --image`, the real binary, on a batch with
 //! a bad picture in it.
 
@@ -124,8 +124,8 @@ fn markers_are_found_with_their_ids_and_exact_corners_through_90_200_and_280_deg
     let engine = Engine::open(DeviceChoice::Auto).unwrap();
     let cases = [
         // name, k, fov, field reach and ring step (deg), family, corner RMS and median rotation
-        // limits: the goals (0.1 px, the pose benchmark's median), except through the 280° lens
-        // (measured 0.126 px and 1.45°, its markers 27 px at the rim: goals not met).
+        // limits: the goals (0.1 px, the pose benchmark's median; measured 0.020, 0.048, 0.071 px
+        // and 0.14°, 0.85°, 1.10°).
         (
             "rectilinear 90°",
             1.0,

@@ -608,7 +608,14 @@ fn demo_detect(dir: &Path, lens: &Lens, engine: &Engine) -> anyhow::Result<()> {
         .map(|(id, &(theta, phi)): (usize, &(f64, f64))| {
             let (t, p) = (theta.to_radians(), phi.to_radians());
             let centre = DVec3::new(t.sin() * p.cos(), t.sin() * p.sin(), t.cos()) * 1.2;
-            SceneMarker::facing(dictionary, id, side, centre, DVec3::ZERO, 25.0 * id as f64)
+            SceneMarker::facing(
+                dictionary,
+                id,
+                side,
+                centre,
+                DVec3::ZERO,
+                10.0 + 25.0 * id as f64,
+            )
         })
         .collect::<Result<Vec<_>, _>>()?;
     let view = View {

@@ -6,9 +6,10 @@
 //!
 //! For each edge A→B (rays a, b), at N points r(t) = slerp(a, b, t), t ∈ [0.12, 0.88] (clear of the
 //! corners, where the other edge bends the profile), the picture is sampled (bilinear) along the
-//! normal of the edge's image p(t) = project(r(t)), across ±w pixels in quarter pixels; the edge
-//! point is the centroid of the profile's rise (dark inside to light outside) within a pixel of
-//! its steepest step, unprojected to ray e_j with weight g_j (the step). The plane's normal n is the
+//! normal of the edge's image p(t) = project(r(t)), in quarter pixels; the edge point is the
+//! centroid of the profile's rise (dark inside to light outside) within a pixel of its steepest
+//! step, that step searched within ±w pixels (the profile reaching a pixel further, so the
+//! centroid is never cut), unprojected to ray e_j with weight g_j (the step). The plane's normal n is the
 //! eigenvector of Σ g_j e_j e_jᵀ with the smallest eigenvalue (inverse iteration from a × b); edge
 //! points more than 3 robust deviations off the plane are dropped and the plane refitted. Corner
 //! A = ±(n_DA × n_AB), the sign that keeps it near the old A. Three rounds, w shrinking from 0.45
@@ -54,6 +55,8 @@ const ROUNDS: usize = 3;
 const STEP: f64 = 0.25;
 /// The weakest step (of the [0, 1] range) taken as an edge.
 const MIN_STEP: f32 = 0.04;
+/// Half-width of the centroid around the steepest step, pixels.
+const CENTROID_PX: f64 = 1.0;
 /// Fewest edge points an edge is fitted to.
 const MIN_POINTS: usize = 6;
 
@@ -101,7 +104,10 @@ fn edge_points(
         _ => return Vec::new(),
     };
     let count = ((pa.distance(pb) / 1.5).round() as usize).clamp(8, 96);
-    let steps = (window / STEP).ceil() as i64;
+    // The profile reaches CENTROID_PX + a step past the search window, so the centroid around a
+    // peak at the window's end is whole (a cut one leans towards the window's centre).
+    let steps = ((window + CENTROID_PX + STEP) / STEP).ceil() as i64;
+    let search = (window / STEP).ceil() as i64;
     let mut points = Vec::with_capacity(count);
     let mut profile = Vec::with_capacity(2 * steps as usize + 1);
     for i in 0..count {
@@ -137,15 +143,19 @@ fn edge_points(
         let rise: Vec<f32> = (1..profile.len() - 1)
             .map(|k| 0.5 * (profile[k + 1] - profile[k - 1]))
             .collect();
-        let (peak, &top) = rise
+        let offset_of = |k: usize| (k as i64 + 1 - steps) as f64 * STEP;
+        let Some((peak, &top)) = rise
             .iter()
             .enumerate()
+            .filter(|(k, _)| (k + 1).abs_diff(steps as usize) as i64 <= search)
             .max_by(|x, y| x.1.total_cmp(y.1))
-            .expect("a profile of 5 or more");
+        else {
+            continue;
+        };
         if top * 2.0 < MIN_STEP {
             continue;
         }
-        let reach = (1.0 / STEP) as usize;
+        let reach = (CENTROID_PX / STEP) as usize;
         let (lo, hi) = (
             peak.saturating_sub(reach),
             (peak + reach).min(rise.len() - 1),
@@ -153,7 +163,7 @@ fn edge_points(
         let (mut sum, mut weight) = (0.0f64, 0.0f64);
         for (k, &g) in rise.iter().enumerate().take(hi + 1).skip(lo) {
             let g = f64::from(g.max(0.0));
-            sum += g * ((k + 1) as f64 - steps as f64) * STEP;
+            sum += g * offset_of(k);
             weight += g;
         }
         if weight <= 0.0 {
