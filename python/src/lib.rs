@@ -17,6 +17,7 @@ mod arrays;
 mod devices;
 mod errors;
 mod lens;
+mod markers;
 mod picture;
 mod pose;
 mod quad;
@@ -34,6 +35,7 @@ fn _visphere(module: &Bound<'_, PyModule>) -> PyResult<()> {
     module.add_class::<pose::Poses>()?;
     module.add_class::<pose::Solutions>()?;
     module.add_class::<reproject::Reprojector>()?;
+    module.add_class::<markers::MarkerDetector>()?;
     module.add_function(wrap_pyfunction!(pose::solve_poses, module)?)?;
     module.add_function(wrap_pyfunction!(quad::rectify_quad, module)?)?;
     module.add_function(wrap_pyfunction!(quad::focal, module)?)?;

@@ -2,8 +2,8 @@
 """visphere: camera geometry on the visual sphere, from numpy and OpenCV code.
 
 Lenses of every model visphere knows (Fober's universal model, OpenCV pinhole and fisheye,
-Kannala-Brandt, Mei, UCM, EUCM, double sphere, FOV, vector maps), marker poses from four
-corners through any of them (beyond 180 degrees), reprojection of pictures into any view, and
+Kannala-Brandt, Mei, UCM, EUCM, double sphere, FOV, vector maps), marker detection and poses
+from four corners through any of them (beyond 180 degrees), reprojection of pictures into any view, and
 quad rectification, on the GPU (WGSL through wgpu) or the CPU path, by the same rule as the
 ``visphere`` command line.
 
@@ -25,6 +25,7 @@ from ._errors import (
 )
 from ._visphere import (
     Lens,
+    MarkerDetector,
     Poses,
     Reprojector,
     Solutions,
@@ -45,6 +46,7 @@ __all__ = [
     "InvalidInputError",
     "Lens",
     "LensError",
+    "MarkerDetector",
     "NoAdapterError",
     "Notice",
     "Poses",

@@ -2,7 +2,7 @@
 """Type stubs of visphere's native module (the docstrings are on the objects themselves)."""
 
 from os import PathLike
-from typing import Any, Literal, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, List, Literal, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -161,6 +161,18 @@ class Reprojector:
     def output_size(self) -> Tuple[int, int]: ...
     @property
     def map_device(self) -> Literal["gpu", "cpu"]: ...
+
+class MarkerDetector:
+    def __init__(
+        self,
+        lens: Lens,
+        markers: Union[str, Sequence[str]],
+        refine: bool = True,
+        device: Device = "auto",
+    ) -> None: ...
+    def detect(self, image: Picture) -> List[Dict[str, Any]]: ...
+    @property
+    def view_count(self) -> int: ...
 
 def rectify_quad(
     image: npt.NDArray[np.uint8],

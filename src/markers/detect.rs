@@ -14,8 +14,9 @@
 //! under [`MIN_DECISION_MARGIN`] is not a marker, nor (with the refinement on, the default) one
 //! whose four edges cannot all be fitted as great circles in the picture: a code-like patch of
 //! texture decodes now and then, but has no marker's four straight edges. A detection with a corner
-//! within [`VIEW_EDGE_PX`] of its view's edge, or whose corners do not land on the picture, is
-//! dropped: another view sees that marker whole.
+//! within [`VIEW_EDGE_PX`] of its view's edge, or whose centre does not land on the picture, is
+//! dropped: another view sees that marker whole. (A corner may lie just off the picture: the
+//! view saw the marker's rest, and its edges are fitted where they are on the picture.)
 
 use glam::{DVec2, DVec3};
 use kornia_apriltag::family::TagFamilyKind;
@@ -340,14 +341,17 @@ fn detect_in_view(
         let rays: Option<Vec<DVec3>> = view_px.iter().map(|&p| view.input_ray(p)).collect();
         let Some(rays) = rays else { continue };
         let rays = [rays[0], rays[1], rays[2], rays[3]].map(DVec3::normalize);
-        let pixels: Option<Vec<DVec2>> = rays
-            .iter()
-            .map(|&r| {
-                lens.direction_to_pixel(r)
-                    .filter(|&p| lens.contains_pixel(p))
-            })
-            .collect();
+        // Every corner through the lens, the centre on the picture (a corner may lie just off
+        // it, the marker's rest seen: its edges are fitted where they are on the picture).
+        let pixels: Option<Vec<DVec2>> = rays.iter().map(|&r| lens.direction_to_pixel(r)).collect();
         let Some(pixels) = pixels else { continue };
+        let centre = rays.iter().sum::<DVec3>().normalize();
+        if !lens
+            .direction_to_pixel(centre)
+            .is_some_and(|p| lens.contains_pixel(p))
+        {
+            continue;
+        }
         out.push(MarkerDetection {
             dictionary,
             id: usize::from(detection.id),
