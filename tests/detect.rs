@@ -124,8 +124,8 @@ fn markers_are_found_with_their_ids_and_exact_corners_through_90_200_and_280_deg
     let engine = Engine::open(DeviceChoice::Auto).unwrap();
     let cases = [
         // name, k, fov, field reach and ring step (deg), family, corner RMS and median rotation
-        // limits: the goals (0.1 px, the pose benchmark's median; measured 0.020, 0.048, 0.071 px
-        // and 0.14°, 0.85°, 1.10°).
+        // limits: the goals (0.1 px, the pose benchmark's median; measured 0.018, 0.030, 0.042 px
+        // and 0.16°, 0.67°, 0.85°).
         (
             "rectilinear 90°",
             1.0,

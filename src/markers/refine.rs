@@ -7,8 +7,8 @@
 //! For each edge A→B (rays a, b), at N points r(t) = slerp(a, b, t), t ∈ [0.12, 0.88] (clear of the
 //! corners, where the other edge bends the profile), the picture is sampled (bilinear) along the
 //! normal of the edge's image p(t) = project(r(t)), in quarter pixels; the edge point is the
-//! centroid of the profile's rise (dark inside to light outside) within a pixel of its steepest
-//! step, that step searched within ±w pixels (the profile reaching a pixel further, so the
+//! centroid of the profile's rise (dark inside to light outside) within 1.5 pixels of its steepest
+//! step (a pixel's interpolated ramp either side, whole: exact for a sharp edge on any grid), that step searched within ±w pixels (the profile reaching 1.5 pixels further, so the
 //! centroid is never cut), unprojected to ray e_j with weight g_j (the step). The plane's normal n is the
 //! eigenvector of Σ g_j e_j e_jᵀ with the smallest eigenvalue (inverse iteration from a × b); edge
 //! points more than 3 robust deviations off the plane are dropped and the plane refitted. Corner
@@ -56,7 +56,7 @@ const STEP: f64 = 0.25;
 /// The weakest step (of the [0, 1] range) taken as an edge.
 const MIN_STEP: f32 = 0.04;
 /// Half-width of the centroid around the steepest step, pixels.
-const CENTROID_PX: f64 = 1.0;
+const CENTROID_PX: f64 = 1.5;
 /// Fewest edge points an edge is fitted to.
 const MIN_POINTS: usize = 6;
 
