@@ -148,6 +148,7 @@ def main():
             assert r.returncode == 0, r.stderr
             noisy(os.path.join(tmp, f"{name}_clean.png"), os.path.join(tmp, f"{name}.png"), seed)
             pictures.append(name)
+        os.makedirs(os.path.join(tmp, f"out_{tag}"), exist_ok=True)
         r = run(["detect", "--lens", "lens.toml", "--markers", family] + [f"{n}.png" for n in pictures]
                 + ["-o", f"out_{tag}", "--overwrite"], tmp)
         assert r.returncode == 0, r.stderr

@@ -40,6 +40,10 @@ pub(crate) struct DetectArgs {
     /// View pixels to the picture's (below 1: faster, misses the smallest markers).
     #[arg(long, default_value_t = 1.0)]
     view_scale: f64,
+    /// The quad finder's passes over each view, every n-th pixel, comma-separated: "2,1" finds
+    /// the most; "2" is about 3 times faster and misses markers under some 40 px.
+    #[arg(long, default_value = "2,1")]
+    passes: String,
     /// Keep the corners as found in the views (no great-circle refinement).
     #[arg(long)]
     no_refine: bool,
@@ -110,7 +114,14 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
     if let Some(shard) = &args.shard {
         inputs = Shard::parse(shard)?.take(inputs);
     }
-    let several = inputs.len() > 1 || args.output.as_ref().is_some_and(|o| o.is_dir());
+    // OUT is a folder for several pictures, or when it is one (or is named as one, `out/`).
+    let several = inputs.len() > 1
+        || args.output.as_ref().is_some_and(|o| {
+            o.is_dir()
+                || o.as_os_str()
+                    .to_string_lossy()
+                    .ends_with(std::path::MAIN_SEPARATOR)
+        });
     if several {
         let dir = args
             .output
@@ -120,8 +131,21 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
     }
     let lens = load_lens(&args.lens)?;
     let started = Instant::now();
+    let passes = args
+        .passes
+        .split(',')
+        .map(|p| {
+            p.trim()
+                .parse::<usize>()
+                .ok()
+                .filter(|n| (1..=4).contains(n))
+        })
+        .collect::<Option<Vec<_>>>()
+        .filter(|p| !p.is_empty())
+        .with_context(|| format!("--passes {}: give factors 1 to 4, as 2,1", args.passes))?;
     let options = DetectOptions {
         view_scale: args.view_scale,
+        passes,
         refine: !args.no_refine,
         ..DetectOptions::new(dictionaries)
     };

@@ -251,13 +251,31 @@ impl<'e> MarkerDetector<'e> {
                 self.lens.height()
             )));
         }
+        let started = std::time::Instant::now();
+        let lap = |what: &str, since: &mut std::time::Instant| {
+            log::debug!(
+                "detect: {what} in {:.1} ms",
+                since.elapsed().as_secs_f64() * 1e3
+            );
+            *since = std::time::Instant::now();
+        };
+        let mut since = started;
         let grey = grey_of(picture);
         let packed = packed_grey(&grey);
+        lap("grey picture", &mut since);
         let sampled = self
             .remappers
             .iter()
             .map(|r| r.remap_rgba8(&packed).map(|ran| ran.value))
             .collect::<Result<Vec<_>>>()?;
+        lap(
+            &format!(
+                "{} views sampled ({:.1} Mpx)",
+                sampled.len(),
+                sampled.iter().map(|p| p.pixels.len()).sum::<usize>() as f64 / 1e6
+            ),
+            &mut since,
+        );
         let (lens, views, families) = (&self.lens, &self.views, &self.families[..]);
         let passes = &self.options.passes[..];
         let found = sampled
@@ -268,6 +286,7 @@ impl<'e> MarkerDetector<'e> {
             })
             .collect::<Result<Vec<_>>>()?;
         let mut merged = merge(found.into_iter().flatten().collect(), views);
+        lap("markers found in the views", &mut since);
         if self.options.refine {
             merged.par_iter_mut().for_each(|d| {
                 let cells = d.dictionary.data_cells() + 2;
@@ -284,6 +303,7 @@ impl<'e> MarkerDetector<'e> {
             });
             // Four straight edges or not a marker (module docs).
             merged.retain(|d| d.refined);
+            lap("corners refined", &mut since);
         }
         merged.sort_by_key(|d| (d.dictionary.to_string(), d.id));
         Ok(merged)
