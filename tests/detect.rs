@@ -295,6 +295,33 @@ fn detect_and_pose_image_run_a_batch_past_a_bad_picture() {
     assert_eq!(run.code(), 3, "{}", run.stderr());
     assert!(run.stderr().contains("b.png"), "{}", run.stderr());
     assert!(!path.join("corners/b.corners.json").exists());
+    // Resuming: the corner file written is left alone, the bad picture fails again.
+    let before = std::fs::read_to_string(path.join("corners/a.corners.json")).unwrap();
+    let again = visphere(
+        path,
+        &[
+            "detect",
+            "--lens",
+            "fisheye.toml",
+            "--markers",
+            "aruco:5x5_100",
+            "a.png",
+            "b.png",
+            "-o",
+            "corners",
+            "--skip-existing",
+        ],
+    );
+    assert_eq!(again.code(), 3, "{}", again.stderr());
+    assert!(
+        again.stderr().contains("exists, skipped"),
+        "{}",
+        again.stderr()
+    );
+    assert_eq!(
+        std::fs::read_to_string(path.join("corners/a.corners.json")).unwrap(),
+        before
+    );
     let corners: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(path.join("corners/a.corners.json")).unwrap(),
     )

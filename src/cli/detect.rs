@@ -50,6 +50,9 @@ pub(crate) struct DetectArgs {
     /// Replace existing outputs.
     #[arg(long)]
     overwrite: bool,
+    /// Leave existing corner files alone and count them as done (to resume an interrupted run).
+    #[arg(long, conflicts_with = "overwrite")]
+    skip_existing: bool,
     /// Process only a slice of the inputs: I/N (0-based), "slurm", or "k8s/N".
     #[arg(long)]
     shard: Option<String>,
@@ -162,6 +165,18 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
             (Some(dir), true) => Some(output_in(dir, input, ".corners.json")),
             (output, _) => output.clone(),
         };
+        if args.skip_existing
+            && let Some(existing) = output.as_ref().filter(|o| o.exists())
+        {
+            eprintln!(
+                "visphere: [{}/{}] {}: {} exists, skipped",
+                index + 1,
+                inputs.len(),
+                input.display(),
+                existing.display()
+            );
+            continue;
+        }
         let started = Instant::now();
         let result = (|| -> anyhow::Result<usize> {
             if let Some(output) = &output {
