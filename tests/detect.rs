@@ -339,7 +339,10 @@ fn detect_and_pose_image_run_a_batch_past_a_bad_picture() {
             .as_array()
             .unwrap()
             .iter()
-            .find(|m| m["dictionary"] == dictionary && m["marker_id"].to_string() == id)
+            .find(|m| {
+                m["dictionary"] == dictionary
+                    && m["marker_id"].as_u64().map(|v| v.to_string()).as_deref() == Some(id)
+            })
             .unwrap_or_else(|| panic!("{dictionary} {id} not in the truth"));
         for (c, t) in quad["corners"]
             .as_array()

@@ -200,12 +200,7 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
                 started.elapsed().as_secs_f64() * 1e3
             ),
             Err(error) => {
-                eprintln!(
-                    "visphere: [{}/{}] {}: {error:#}",
-                    index + 1,
-                    inputs.len(),
-                    input.display()
-                );
+                eprintln!("visphere: [{}/{}] {error:#}", index + 1, inputs.len(),);
                 failed.push(input.clone());
             }
         }

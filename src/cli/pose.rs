@@ -194,12 +194,7 @@ fn run_images(
                 }
             }
             Err(error) => {
-                eprintln!(
-                    "visphere: [{}/{}] {}: {error:#}",
-                    index + 1,
-                    pictures.len(),
-                    picture.display()
-                );
+                eprintln!("visphere: [{}/{}] {error:#}", index + 1, pictures.len(),);
                 failed_pictures += 1;
                 exit = Exit::SomeFailed;
             }

@@ -204,11 +204,15 @@ impl<'e> MarkerDetector<'e> {
     /// A detector for pictures through `lens`, the view maps made by `engine`.
     pub fn new(engine: &'e Engine, lens: &Lens, options: DetectOptions) -> Result<Self> {
         if options.dictionaries.is_empty() {
-            return Err(Error::Internal("no marker dictionary to detect".into()));
+            return Err(Error::InvalidInput("no marker dictionary to detect".into()));
         }
-        if !(options.view_scale.is_finite() && options.view_scale > 0.0) {
-            return Err(Error::Internal(format!(
-                "view scale {} is not a positive number",
+        if !(options.view_scale.is_finite()
+            && options.view_scale > 0.0
+            && options.view_scale <= 4.0)
+            || options.passes.is_empty()
+        {
+            return Err(Error::InvalidInput(format!(
+                "view scale {} is not in (0, 4], or no quad-finder pass",
                 options.view_scale
             )));
         }
@@ -245,7 +249,7 @@ impl<'e> MarkerDetector<'e> {
     pub fn detect(&self, picture: &Picture) -> Result<Vec<MarkerDetection>> {
         let (w, h) = picture.size();
         if (w, h) != (self.lens.width(), self.lens.height()) {
-            return Err(Error::Internal(format!(
+            return Err(Error::InvalidInput(format!(
                 "the picture is {w}x{h}, the lens {}x{}",
                 self.lens.width(),
                 self.lens.height()
