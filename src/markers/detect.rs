@@ -267,30 +267,43 @@ impl<'e> MarkerDetector<'e> {
         let grey = grey_of(picture);
         let packed = packed_grey(&grey);
         lap("grey picture", &mut since);
-        let sampled = self
-            .remappers
-            .iter()
-            .map(|r| r.remap_rgba8(&packed).map(|ran| ran.value))
-            .collect::<Result<Vec<_>>>()?;
-        lap(
-            &format!(
-                "{} views sampled ({:.1} Mpx)",
-                sampled.len(),
-                sampled.iter().map(|p| p.pixels.len()).sum::<usize>() as f64 / 1e6
-            ),
-            &mut since,
-        );
+        // Views a few at a time (as many as threads): sampled, searched, dropped, so memory
+        // holds a handful of views, not all (a 4K 280-degree picture has 94 Mpx of them).
         let (lens, views, families) = (&self.lens, &self.views, &self.families[..]);
         let passes = &self.options.passes[..];
-        let found = sampled
-            .par_iter()
-            .enumerate()
-            .map(|(index, view_picture)| {
-                detect_in_view(lens, &views[index], index, families, passes, view_picture)
-            })
-            .collect::<Result<Vec<_>>>()?;
-        let mut merged = merge(found.into_iter().flatten().collect(), views);
-        lap("markers found in the views", &mut since);
+        let batch = rayon::current_num_threads().max(1);
+        let (mut found, mut sampled_px) = (Vec::new(), 0usize);
+        let (mut sampling, mut searching) = (0.0f64, 0.0f64);
+        for start in (0..self.remappers.len()).step_by(batch) {
+            let end = (start + batch).min(self.remappers.len());
+            let t = std::time::Instant::now();
+            let sampled = self.remappers[start..end]
+                .iter()
+                .map(|r| r.remap_rgba8(&packed).map(|ran| ran.value))
+                .collect::<Result<Vec<_>>>()?;
+            sampled_px += sampled.iter().map(|p| p.pixels.len()).sum::<usize>();
+            sampling += t.elapsed().as_secs_f64();
+            let t = std::time::Instant::now();
+            let in_batch = sampled
+                .par_iter()
+                .enumerate()
+                .map(|(i, view_picture)| {
+                    let index = start + i;
+                    detect_in_view(lens, &views[index], index, families, passes, view_picture)
+                })
+                .collect::<Result<Vec<_>>>()?;
+            found.extend(in_batch.into_iter().flatten());
+            searching += t.elapsed().as_secs_f64();
+        }
+        log::debug!(
+            "detect: {} views sampled ({:.1} Mpx) in {:.1} ms, searched in {:.1} ms",
+            views.len(),
+            sampled_px as f64 / 1e6,
+            sampling * 1e3,
+            searching * 1e3
+        );
+        let mut merged = merge(found, views);
+        since = std::time::Instant::now();
         if self.options.refine {
             merged.par_iter_mut().for_each(|d| {
                 let cells = d.dictionary.data_cells() + 2;
