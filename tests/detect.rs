@@ -3,7 +3,8 @@
 //! axis to the lens's edge through a 90° rectilinear, a 200° and a 280° fisheye lens: every marker
 //! of 20 px or more wholly on the picture found with its id, nothing else, the corners within
 //! 0.1 px RMS (noise-free) and the poses within the pose benchmark's
-//! accuracy; no detection at all on marker-free noisy pictures; and `visphere detect` / `visphere pose --image`, the real binary, on a batch with
+//! accuracy; no detection at all on marker-free noisy pictures; views sampled on the GPU finding
+//! what the CPU path finds, corners within 0.02 px; and `visphere detect` / `visphere pose --image`, the real binary, on a batch with
 //! a bad picture in it.
 
 mod common;
@@ -419,4 +420,40 @@ fn detect_and_pose_image_run_a_batch_past_a_bad_picture() {
         "{}",
         bad.stderr()
     );
+}
+
+#[test]
+fn views_sampled_on_the_gpu_find_the_same_markers_and_corners_as_the_cpu_path() {
+    if common::gpu().is_none() {
+        return;
+    }
+    let on_gpu = Engine::open(DeviceChoice::Gpu).unwrap();
+    let on_cpu = Engine::open(DeviceChoice::Cpu).unwrap();
+    let lens = UniversalLens::from_fov(0.0, 240.0, FovAxis::Horizontal, 700, 700).unwrap();
+    let dictionary: Dictionary = "aruco:5x5_250".parse().unwrap();
+    let field = marker_field(dictionary, 115.0, 25.0, 0.2, 1.2, DVec3::ZERO).unwrap();
+    let view = View::from_yaw_pitch_roll(Projection::Universal(lens), 0.0, 0.0, 0.0);
+    let picture = on_cpu
+        .render_scene_with(&view, SceneKind::Walls, &field, DVec3::ZERO, 3)
+        .unwrap()
+        .value;
+    let lens = Lens::Universal(lens);
+    let detect = |engine: &Engine| {
+        MarkerDetector::new(engine, &lens, DetectOptions::new(vec![dictionary]))
+            .unwrap()
+            .detect(&Picture::Rgba8(picture.clone()))
+            .unwrap()
+    };
+    let (gpu, cpu) = (detect(&on_gpu), detect(&on_cpu));
+    assert!(cpu.len() >= 15, "{} markers", cpu.len());
+    let ids = |found: &[visphere::markers::MarkerDetection]| {
+        found.iter().map(|d| d.id).collect::<Vec<_>>()
+    };
+    assert_eq!(ids(&gpu), ids(&cpu));
+    // The views differ by the GPU's f32 sampling; the corners are refined in the picture itself.
+    for (g, c) in gpu.iter().zip(&cpu) {
+        for (p, q) in g.corners_px.iter().zip(&c.corners_px) {
+            assert!(p.distance(*q) < 0.02, "marker {}: {p} against {q}", g.id);
+        }
+    }
 }

@@ -44,7 +44,8 @@ pub(crate) struct DetectArgs {
     /// the most; "2" is about 3 times faster and misses markers under some 40 px.
     #[arg(long, default_value = "2,1")]
     passes: String,
-    /// Keep the corners as found in the views (no great-circle refinement).
+    /// Keep the corners as found in the views (no great-circle refinement, and so no check that
+    /// a detection has four straight edges).
     #[arg(long)]
     no_refine: bool,
     /// Replace existing outputs.
