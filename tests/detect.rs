@@ -1,11 +1,11 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! Marker detection through any lens against rendered ground truth: fields of markers from the
-//! axis to the lens's edge through a 90° rectilinear, a 200° and a 280° fisheye lens: every marker
-//! of 20 px or more wholly on the picture found with its id, nothing else, the corners within
-//! 0.1 px RMS (noise-free) and the poses within the pose benchmark's
-//! accuracy; no detection at all on marker-free noisy pictures; views sampled on the GPU finding
-//! what the CPU path finds, corners within 0.02 px; and `visphere detect` / `visphere pose --image`, the real binary, on a batch with
-//! a bad picture in it.
+//! axis to the lens's edge through a 90° rectilinear, a 200° and a 280° fisheye lens, every marker
+//! of 20 px or more wholly on the picture found with its id and nothing else, the corners within
+//! 0.1 px RMS (noise-free) and the poses within the pose benchmark's accuracy; no detection at all
+//! on marker-free noisy pictures; views sampled on the GPU finding what the CPU path finds, the
+//! corners within 0.02 px; and `visphere detect` / `visphere pose --image`, the real binary, on a
+//! batch with a bad picture in it.
 
 mod common;
 
