@@ -22,6 +22,8 @@ use glam::{DVec2, DVec3};
 use kornia_apriltag::family::TagFamilyKind;
 use kornia_apriltag::{AprilTagDecoder, DecodeTagsConfig};
 use kornia_image::{Image, ImageSize};
+use std::sync::Mutex;
+
 use rayon::prelude::*;
 
 use super::dictionary::Dictionary;
@@ -111,24 +113,40 @@ pub struct MarkerDetection {
     pub corners_px: [DVec2; 4],
     /// Their rays in the lens's frame (unit).
     pub corners_ray: [DVec3; 4],
-    /// Whether the great-circle refinement moved the corners (false: as mapped from the view).
-    pub refined: bool,
 }
 
 /// A detector for pictures through one lens: the views and their maps made once.
 pub struct MarkerDetector<'e> {
+    /// The views' samplers (not shareable between threads: they may hold GPU state).
+    remappers: Vec<Remapper<'e>>,
+    /// The rest, which the threads searching the views share.
+    finder: Finder,
+}
+
+/// What the threads searching the views share: the lens, the views, the families, the options
+/// and the decoder pool.
+struct Finder {
     lens: Lens,
     views: Vec<DetectionView>,
-    remappers: Vec<Remapper<'e>>,
     families: Vec<(Dictionary, TagFamilyKind)>,
     options: DetectOptions,
+    /// kornia's decoders (each sized for one view size and pass), kept between views and
+    /// pictures: built once, not per view and picture (each holds a few bytes a pixel).
+    decoders: Mutex<Vec<PooledDecoder>>,
+}
+
+/// A decoder of the pool: the view size and pass it is built for.
+struct PooledDecoder {
+    size: ImageSize,
+    factor: usize,
+    decoder: AprilTagDecoder,
 }
 
 impl std::fmt::Debug for MarkerDetector<'_> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("MarkerDetector")
-            .field("views", &self.views.len())
-            .field("options", &self.options)
+            .field("views", &self.finder.views.len())
+            .field("options", &self.finder.options)
             .finish_non_exhaustive()
     }
 }
@@ -230,47 +248,43 @@ impl<'e> MarkerDetector<'e> {
             .map(|&d| d.kornia_family().map(|k| (d, k)).map_err(kornia_error))
             .collect::<Result<Vec<_>>>()?;
         Ok(MarkerDetector {
-            lens: lens.clone(),
-            views,
             remappers,
-            families,
-            options,
+            finder: Finder {
+                lens: lens.clone(),
+                views,
+                families,
+                options,
+                decoders: Mutex::new(Vec::new()),
+            },
         })
     }
 
     /// The views it looks through.
     #[must_use]
     pub fn views(&self) -> &[DetectionView] {
-        &self.views
+        &self.finder.views
     }
 
     /// The markers in `picture` (taken through the detector's lens), in order of dictionary,
     /// then id.
     pub fn detect(&self, picture: &Picture) -> Result<Vec<MarkerDetection>> {
         let (w, h) = picture.size();
-        if (w, h) != (self.lens.width(), self.lens.height()) {
+        let lens = &self.finder.lens;
+        if (w, h) != (lens.width(), lens.height()) {
             return Err(Error::InvalidInput(format!(
                 "the picture is {w}x{h}, the lens {}x{}",
-                self.lens.width(),
-                self.lens.height()
+                lens.width(),
+                lens.height()
             )));
         }
+        let ms = |since: std::time::Instant| since.elapsed().as_secs_f64() * 1e3;
         let started = std::time::Instant::now();
-        let lap = |what: &str, since: &mut std::time::Instant| {
-            log::debug!(
-                "detect: {what} in {:.1} ms",
-                since.elapsed().as_secs_f64() * 1e3
-            );
-            *since = std::time::Instant::now();
-        };
-        let mut since = started;
         let grey = grey_of(picture);
         let packed = packed_grey(&grey);
-        lap("grey picture", &mut since);
         // Views a few at a time (as many as threads): sampled, searched, dropped, so memory
         // holds a handful of views, not all (a 4K 280-degree picture has 94 Mpx of them).
-        let (lens, views, families) = (&self.lens, &self.views, &self.families[..]);
-        let passes = &self.options.passes[..];
+        let finder = &self.finder;
+        let views = &finder.views;
         let batch = rayon::current_num_threads().max(1);
         let (mut found, mut sampled_px) = (Vec::new(), 0usize);
         let (mut sampling, mut searching) = (0.0f64, 0.0f64);
@@ -282,125 +296,141 @@ impl<'e> MarkerDetector<'e> {
                 .map(|r| r.remap_rgba8(&packed).map(|ran| ran.value))
                 .collect::<Result<Vec<_>>>()?;
             sampled_px += sampled.iter().map(|p| p.pixels.len()).sum::<usize>();
-            sampling += t.elapsed().as_secs_f64();
+            sampling += ms(t);
             let t = std::time::Instant::now();
             let in_batch = sampled
                 .par_iter()
                 .enumerate()
-                .map(|(i, view_picture)| {
-                    let index = start + i;
-                    detect_in_view(lens, &views[index], index, families, passes, view_picture)
-                })
+                .map(|(i, view_picture)| finder.detect_in_view(start + i, view_picture))
                 .collect::<Result<Vec<_>>>()?;
             found.extend(in_batch.into_iter().flatten());
-            searching += t.elapsed().as_secs_f64();
+            searching += ms(t);
+        }
+        let mut merged = merge(found, views);
+        let t = std::time::Instant::now();
+        if finder.options.refine {
+            // Refined, or not a marker: four straight edges (module docs).
+            merged = merged
+                .into_par_iter()
+                .filter_map(|mut d| {
+                    let cells = d.dictionary.data_cells() + 2;
+                    let rays = refine_corners(lens, &grey, d.corners_ray, cells)?;
+                    let pixels = rays.map(|r| lens.direction_to_pixel(r));
+                    d.corners_px = [pixels[0]?, pixels[1]?, pixels[2]?, pixels[3]?];
+                    d.corners_ray = rays;
+                    Some(d)
+                })
+                .collect();
         }
         log::debug!(
-            "detect: {} views sampled ({:.1} Mpx) in {:.1} ms, searched in {:.1} ms",
+            "detect: {:.1} ms: {} views sampled ({:.1} Mpx) in {sampling:.1} ms, searched in \
+             {searching:.1} ms, corners refined in {:.1} ms",
+            ms(started),
             views.len(),
             sampled_px as f64 / 1e6,
-            sampling * 1e3,
-            searching * 1e3
+            ms(t)
         );
-        let mut merged = merge(found, views);
-        since = std::time::Instant::now();
-        if self.options.refine {
-            merged.par_iter_mut().for_each(|d| {
-                let cells = d.dictionary.data_cells() + 2;
-                if let Some(rays) = refine_corners(lens, &grey, d.corners_ray, cells)
-                    && let Some(pixels) = rays
-                        .iter()
-                        .map(|&r| lens.direction_to_pixel(r))
-                        .collect::<Option<Vec<_>>>()
-                {
-                    d.corners_ray = rays;
-                    d.corners_px = [pixels[0], pixels[1], pixels[2], pixels[3]];
-                    d.refined = true;
-                }
-            });
-            // Four straight edges or not a marker (module docs).
-            merged.retain(|d| d.refined);
-            lap("corners refined", &mut since);
-        }
         merged.sort_by_key(|d| (d.dictionary.to_string(), d.id));
         Ok(merged)
     }
 }
 
-/// The markers kornia finds in `view` (number `index`), their corners mapped to the picture.
-fn detect_in_view(
-    lens: &Lens,
-    view: &DetectionView,
-    index: usize,
-    families: &[(Dictionary, TagFamilyKind)],
-    passes: &[usize],
-    picture: &PackedImage,
-) -> Result<Vec<MarkerDetection>> {
-    let image = view_image(picture)?;
-    let kinds: Vec<TagFamilyKind> = families.iter().map(|(_, k)| k.clone()).collect();
-    let mut detections = Vec::new();
-    for &factor in passes {
-        let mut config = DecodeTagsConfig::new(kinds.clone()).map_err(kornia_error)?;
+impl Finder {
+    /// A decoder for `size` and pass `factor`, from the pool or new.
+    fn decoder(&self, size: ImageSize, factor: usize) -> Result<PooledDecoder> {
+        let pooled = {
+            let mut pool = self
+                .decoders
+                .lock()
+                .map_err(|_| Error::Internal("the decoder pool's lock is poisoned".into()))?;
+            pool.iter()
+                .position(|d| d.size == size && d.factor == factor)
+                .map(|i| pool.swap_remove(i))
+        };
+        if let Some(pooled) = pooled {
+            return Ok(pooled);
+        }
+        let kinds: Vec<TagFamilyKind> = self.families.iter().map(|(_, k)| k.clone()).collect();
+        let mut config = DecodeTagsConfig::new(kinds).map_err(kornia_error)?;
         config.downscale_factor = factor.max(1);
         config.min_tag_width = 3;
-        let mut decoder = AprilTagDecoder::new(config, image.size()).map_err(kornia_error)?;
-        detections.extend(decoder.decode(&image).map_err(kornia_error)?);
+        let decoder = AprilTagDecoder::new(config, size).map_err(kornia_error)?;
+        Ok(PooledDecoder {
+            size,
+            factor,
+            decoder,
+        })
     }
-    let view = &view.view;
-    let (vw, vh) = (f64::from(view.width()), f64::from(view.height()));
-    let mut out = Vec::new();
-    for detection in detections {
-        if detection.decision_margin < MIN_DECISION_MARGIN {
-            continue;
+
+    /// The markers kornia finds in view `index`, their corners mapped to the picture.
+    fn detect_in_view(&self, index: usize, picture: &PackedImage) -> Result<Vec<MarkerDetection>> {
+        let (lens, families) = (&self.lens, &self.families[..]);
+        let image = view_image(picture)?;
+        let mut detections = Vec::new();
+        for &factor in &self.options.passes {
+            let mut pooled = self.decoder(image.size(), factor)?;
+            let found = pooled.decoder.decode(&image).map_err(kornia_error);
+            if let Ok(mut pool) = self.decoders.lock() {
+                pool.push(pooled);
+            }
+            detections.extend(found?);
         }
-        let Some(&(dictionary, _)) = families
-            .iter()
-            .find(|(_, k)| *k == detection.tag_family_kind)
-        else {
-            continue;
-        };
-        // Corners A, B, C, D: tag coordinates (−1, −1), (1, −1), (1, 1), (−1, 1) through the
-        // decoded (turned) homography.
-        let tag = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)];
-        let view_px = tag.map(|(x, y)| {
-            let p = detection.quad.homography_project(x, y);
-            DVec2::new(f64::from(p.x), f64::from(p.y))
-        });
-        let inside = view_px.iter().all(|p| {
-            p.x >= VIEW_EDGE_PX - 0.5
-                && p.y >= VIEW_EDGE_PX - 0.5
-                && p.x <= vw - 0.5 - VIEW_EDGE_PX
-                && p.y <= vh - 0.5 - VIEW_EDGE_PX
-        });
-        if !inside || !plausible_quad(&view_px, dictionary.data_cells() + 2) {
-            continue;
+        let view = &self.views[index].view;
+        let (vw, vh) = (f64::from(view.width()), f64::from(view.height()));
+        let mut out = Vec::new();
+        for detection in detections {
+            if detection.decision_margin < MIN_DECISION_MARGIN {
+                continue;
+            }
+            let Some(&(dictionary, _)) = families
+                .iter()
+                .find(|(_, k)| *k == detection.tag_family_kind)
+            else {
+                continue;
+            };
+            // Corners A, B, C, D: tag coordinates (−1, −1), (1, −1), (1, 1), (−1, 1) through the
+            // decoded (turned) homography.
+            let tag = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)];
+            let view_px = tag.map(|(x, y)| {
+                let p = detection.quad.homography_project(x, y);
+                DVec2::new(f64::from(p.x), f64::from(p.y))
+            });
+            let inside = view_px.iter().all(|p| {
+                p.x >= VIEW_EDGE_PX - 0.5
+                    && p.y >= VIEW_EDGE_PX - 0.5
+                    && p.x <= vw - 0.5 - VIEW_EDGE_PX
+                    && p.y <= vh - 0.5 - VIEW_EDGE_PX
+            });
+            if !inside || !plausible_quad(&view_px, dictionary.data_cells() + 2) {
+                continue;
+            }
+            let rays: Option<Vec<DVec3>> = view_px.iter().map(|&p| view.input_ray(p)).collect();
+            let Some(rays) = rays else { continue };
+            let rays = [rays[0], rays[1], rays[2], rays[3]].map(DVec3::normalize);
+            // Every corner through the lens, the centre on the picture (a corner may lie just off
+            // it, the marker's rest seen: its edges are fitted where they are on the picture).
+            let pixels: Option<Vec<DVec2>> =
+                rays.iter().map(|&r| lens.direction_to_pixel(r)).collect();
+            let Some(pixels) = pixels else { continue };
+            let centre = rays.iter().sum::<DVec3>().normalize();
+            if !lens
+                .direction_to_pixel(centre)
+                .is_some_and(|p| lens.contains_pixel(p))
+            {
+                continue;
+            }
+            out.push(MarkerDetection {
+                dictionary,
+                id: usize::from(detection.id),
+                corrected_bits: detection.hamming,
+                decision_margin: detection.decision_margin,
+                view: index,
+                corners_px: [pixels[0], pixels[1], pixels[2], pixels[3]],
+                corners_ray: rays,
+            });
         }
-        let rays: Option<Vec<DVec3>> = view_px.iter().map(|&p| view.input_ray(p)).collect();
-        let Some(rays) = rays else { continue };
-        let rays = [rays[0], rays[1], rays[2], rays[3]].map(DVec3::normalize);
-        // Every corner through the lens, the centre on the picture (a corner may lie just off
-        // it, the marker's rest seen: its edges are fitted where they are on the picture).
-        let pixels: Option<Vec<DVec2>> = rays.iter().map(|&r| lens.direction_to_pixel(r)).collect();
-        let Some(pixels) = pixels else { continue };
-        let centre = rays.iter().sum::<DVec3>().normalize();
-        if !lens
-            .direction_to_pixel(centre)
-            .is_some_and(|p| lens.contains_pixel(p))
-        {
-            continue;
-        }
-        out.push(MarkerDetection {
-            dictionary,
-            id: usize::from(detection.id),
-            corrected_bits: detection.hamming,
-            decision_margin: detection.decision_margin,
-            view: index,
-            corners_px: [pixels[0], pixels[1], pixels[2], pixels[3]],
-            corners_ray: rays,
-            refined: false,
-        });
+        Ok(out)
     }
-    Ok(out)
 }
 
 /// The centre ray of a detection.

@@ -238,7 +238,7 @@ impl Dictionary {
                 &full[..usize::from(count).min(full.len())]
             }
             Dictionary::ArucoOriginal => table(ARUCO_ORIGINAL, &TABLE_ORIGINAL),
-            Dictionary::AprilTag(family) => april_family(family).1,
+            Dictionary::AprilTag(family) => &april_family(family).1,
         }
     }
 
@@ -326,8 +326,8 @@ impl Dictionary {
 }
 
 /// An AprilTag family's kornia definition and its codes as u64, built once.
-fn april_family(family: AprilTagFamily) -> &'static (TagFamily, &'static [u64]) {
-    static FAMILIES: [OnceLock<(TagFamily, &'static [u64])>; 3] =
+fn april_family(family: AprilTagFamily) -> &'static (TagFamily, Vec<u64>) {
+    static FAMILIES: [OnceLock<(TagFamily, Vec<u64>)>; 3] =
         [OnceLock::new(), OnceLock::new(), OnceLock::new()];
     let (index, build): (usize, fn() -> Result<TagFamily, _>) = match family {
         AprilTagFamily::Tag36h11 => (0, TagFamily::tag36_h11),
@@ -337,7 +337,7 @@ fn april_family(family: AprilTagFamily) -> &'static (TagFamily, &'static [u64]) 
     FAMILIES[index].get_or_init(|| {
         let tag = build().expect("kornia's built-in families build");
         let codes: Vec<u64> = tag.code_data.iter().map(|&c| c as u64).collect();
-        (tag, Vec::leak(codes))
+        (tag, codes)
     })
 }
 

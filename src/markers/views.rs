@@ -114,16 +114,9 @@ pub fn lens_reach(lens: &Lens) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// A rotation taking +z to `axis`.
+/// A rotation taking +z to `axis` (unit), its x axis as near the lens's x as that allows.
 fn looking_along(axis: DVec3) -> DMat3 {
-    let helper = if axis.y.abs() > 0.9 {
-        DVec3::Z
-    } else {
-        DVec3::Y
-    };
-    let x = helper.cross(axis).normalize();
-    let y = axis.cross(x);
-    DMat3::from_cols(x, y, axis)
+    crate::view::facing_rotation(axis, DVec3::X).unwrap_or(DMat3::IDENTITY)
 }
 
 /// The axes of the layout for a lens reaching `reach` radians off its axis.
