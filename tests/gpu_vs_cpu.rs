@@ -174,10 +174,13 @@ fn bake_into_a_reused_map_equals_a_fresh_one() {
 /// this (pixels RMS); f32 pixels (6e-5 px at 1000 px) and the flat cost of small, distant
 /// markers leave the pose itself less tightly pinned, within the rotation (degrees) and
 /// translation (share of distance) bounds below. Noise-free markers must be solved to the
-/// rotation bound.
+/// rotation bound. Under noise the CPU solver stops within a few hundredths of the pose's own
+/// standard deviation of the optimum (`refine::PREDICTED_DECREASE_STOP`), which along the flat
+/// direction of a small, distant marker's cost (its depth: about 1 % of the distance at 0.5 px
+/// here) is up to about 0.06 % of the distance.
 const POSE_RMS_TOLERANCE_PX: f64 = 2e-3;
 const POSE_ROTATION_TOLERANCE_DEG: f64 = 0.05;
-const POSE_TRANSLATION_TOLERANCE: f64 = 5e-4;
+const POSE_TRANSLATION_TOLERANCE: f64 = 1e-3;
 
 #[test]
 fn pose_matches_cpu() {

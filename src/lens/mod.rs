@@ -94,6 +94,7 @@ impl Lens {
     }
 
     /// Unit incidence vector of a pixel, or `None` outside the lens's domain.
+    #[inline]
     #[must_use]
     pub fn pixel_to_direction(&self, pixel: DVec2) -> Option<DVec3> {
         match self {
@@ -104,6 +105,7 @@ impl Lens {
     }
 
     /// Pixel of a direction, or `None` outside the lens's domain.
+    #[inline]
     #[must_use]
     pub fn direction_to_pixel(&self, direction: DVec3) -> Option<DVec2> {
         match self {
@@ -116,8 +118,23 @@ impl Lens {
     /// Pixel of a direction with the 2×3 Jacobian ∂pixel/∂direction (rows x, y), or `None`
     /// outside the domain. Analytic for the universal model; central differences of
     /// [`Lens::direction_to_pixel`] for calibrated models and vector maps.
+    #[inline]
     #[must_use]
     pub fn direction_to_pixel_with_jacobian(
+        &self,
+        direction: DVec3,
+    ) -> Option<(DVec2, [DVec3; 2])> {
+        match self {
+            Lens::Universal(lens) => lens.direction_to_pixel_with_jacobian(direction),
+            _ => self.other_direction_to_pixel_with_jacobian(direction),
+        }
+    }
+
+    /// [`Lens::direction_to_pixel_with_jacobian`] for the models other than the universal one,
+    /// out of line, so that the universal model's fast path inlines into the pose solver's
+    /// inner loop.
+    #[inline(never)]
+    fn other_direction_to_pixel_with_jacobian(
         &self,
         direction: DVec3,
     ) -> Option<(DVec2, [DVec3; 2])> {

@@ -315,15 +315,23 @@ impl UniversalLens {
     ///
     /// The pixel need not lie on the picture: the model extends past its edges.
     #[must_use]
+    #[inline]
     pub fn pixel_to_direction(&self, pixel: DVec2) -> Option<DVec3> {
         let offset = pixel - DVec2::new(self.cx, self.cy);
+        if self.k == 1.0 {
+            // Rectilinear: (sin θ·d/r, cos θ) with tan θ = r/f is exactly normalize(d, f).
+            return offset
+                .is_finite()
+                .then(|| DVec3::new(offset.x, offset.y, self.focal_px).normalize());
+        }
+        self.curved_pixel_to_direction(offset)
+    }
+
+    /// [`UniversalLens::pixel_to_direction`] for k ≠ 1, from the offset from the principal point.
+    fn curved_pixel_to_direction(&self, offset: DVec2) -> Option<DVec3> {
         let radius = offset.length();
         if !radius.is_finite() {
             return None;
-        }
-        if self.k == 1.0 {
-            // Rectilinear: (sin θ·d/r, cos θ) with tan θ = r/f is exactly normalize(d, f).
-            return Some(DVec3::new(offset.x, offset.y, self.focal_px).normalize());
         }
         let theta = self.theta_of_radius(radius)?;
         if radius == 0.0 {
@@ -340,16 +348,23 @@ impl UniversalLens {
     /// is a single point, which it is not for k ≥ 0 at 360°, so it is `None` unless it is the
     /// picture's own centre (never).
     #[must_use]
+    #[inline]
     pub fn direction_to_pixel(&self, direction: DVec3) -> Option<DVec2> {
+        if self.k == 1.0 {
+            // Rectilinear: r = f·tan θ = f·ρ/z, defined in front of the camera only (θ < 90°).
+            let lateral = DVec2::new(direction.x, direction.y);
+            return (direction.is_finite() && direction.z > 0.0)
+                .then(|| DVec2::new(self.cx, self.cy) + lateral * (self.focal_px / direction.z));
+        }
+        self.curved_direction_to_pixel(direction)
+    }
+
+    /// [`UniversalLens::direction_to_pixel`] for k ≠ 1.
+    fn curved_direction_to_pixel(&self, direction: DVec3) -> Option<DVec2> {
         let lateral = DVec2::new(direction.x, direction.y);
         let lateral_len = lateral.length();
         if !(lateral_len.is_finite() && direction.z.is_finite()) {
             return None;
-        }
-        if self.k == 1.0 {
-            // Rectilinear: r = f·tan θ = f·ρ/z, defined in front of the camera only (θ < 90°).
-            return (direction.z > 0.0)
-                .then(|| DVec2::new(self.cx, self.cy) + lateral * (self.focal_px / direction.z));
         }
         if lateral_len == 0.0 {
             // On the axis: the front pole is the principal point, the back pole has no azimuth.
@@ -367,17 +382,35 @@ impl UniversalLens {
     /// c + g·(d_x, d_y), so ∂p/∂d = g·[I | 0] + (d_x, d_y)ᵀ ∇g, with
     /// ∇g = (r′(θ)∇θ − (r/ρ)∇ρ)/ρ, ∇θ = (d_z·u, −ρ)/|d|², ∇ρ = (u, 0).
     #[must_use]
+    #[inline]
     pub fn direction_to_pixel_with_jacobian(&self, d: DVec3) -> Option<(DVec2, [DVec3; 2])> {
+        if self.k == 1.0 {
+            return (d.is_finite() && d.z > 0.0).then(|| self.pinhole_with_jacobian(d));
+        }
+        self.curved_direction_to_pixel_with_jacobian(d)
+    }
+
+    /// Rectilinear everywhere, and any lens near its front pole: p = c + f·(d_x, d_y)/d_z and
+    /// its Jacobian, for d_z > 0.
+    #[inline]
+    fn pinhole_with_jacobian(&self, d: DVec3) -> (DVec2, [DVec3; 2]) {
+        let inverse_z = 1.0 / d.z;
+        let scale = self.focal_px * inverse_z;
+        let pixel = DVec2::new(self.cx + d.x * scale, self.cy + d.y * scale);
+        let jx = DVec3::new(scale, 0.0, -scale * d.x * inverse_z);
+        let jy = DVec3::new(0.0, scale, -scale * d.y * inverse_z);
+        (pixel, [jx, jy])
+    }
+
+    /// [`UniversalLens::direction_to_pixel_with_jacobian`] for k ≠ 1.
+    fn curved_direction_to_pixel_with_jacobian(&self, d: DVec3) -> Option<(DVec2, [DVec3; 2])> {
         let lateral = DVec2::new(d.x, d.y);
         let rho = lateral.length();
         let pixel = self.direction_to_pixel(d)?;
         let norm2 = d.length_squared();
-        if self.k == 1.0 || rho < 1e-12 * norm2.sqrt() {
-            // Rectilinear everywhere, and any lens near its front pole: p = c + f·(d_x, d_y)/d_z.
-            let scale = self.focal_px / d.z;
-            let jx = DVec3::new(scale, 0.0, -scale * d.x / d.z);
-            let jy = DVec3::new(0.0, scale, -scale * d.y / d.z);
-            return Some((pixel, [jx, jy]));
+        if rho < 1e-12 * norm2.sqrt() {
+            let (_, jacobian) = self.pinhole_with_jacobian(d);
+            return Some((pixel, jacobian));
         }
         let theta = rho.atan2(d.z);
         let radius = self.radius_of_theta(theta)?;

@@ -28,6 +28,7 @@ pub mod batch;
 pub mod checks;
 pub mod closed_form;
 pub mod refine;
+pub mod tangent_plane;
 
 use glam::{DMat3, DQuat, DVec2, DVec3};
 
@@ -256,6 +257,13 @@ pub const AMBIGUITY_FLOOR_PX: f64 = 0.05;
 /// Flips whose rotations differ by less than this (degrees) are the same solution.
 const SAME_SOLUTION_DEG: f64 = 0.01;
 
+/// Whether rotations `a` and `b` differ by less than [`SAME_SOLUTION_DEG`]: the angle φ of
+/// aᵀb has trace(aᵀb) = 1 + 2 cos φ, and trace(aᵀb) = Σᵢⱼ aᵢⱼbᵢⱼ (no trigonometry).
+fn same_rotation(a: &DMat3, b: &DMat3) -> bool {
+    let trace = a.x_axis.dot(b.x_axis) + a.y_axis.dot(b.y_axis) + a.z_axis.dot(b.z_axis);
+    trace > 1.0 + 2.0 * SAME_SOLUTION_DEG.to_radians().cos()
+}
+
 /// Solves one quad.
 pub fn solve(
     lens: &Lens,
@@ -292,27 +300,38 @@ pub fn solve(
             })
         }
         PoseMethod::Refined => {
-            let start = principled_closed_form(&rays, &axes, size)?;
-            let first =
-                refine::refine(lens, &object, corners, start).ok_or(PoseError::RefinementFailed)?;
-            let flipped = flip(&first.pose).and_then(|f| refine::refine(lens, &object, corners, f));
+            let (better, other) = match tangent_plane::planar_poses(&rays, size) {
+                // Both flips from the tangent plane, each near its own optimum.
+                Some([one, other]) => (
+                    refine::refine(lens, &object, corners, one),
+                    refine::refine(lens, &object, corners, other),
+                ),
+                // The closed form, refined, then its flip.
+                None => {
+                    let start = principled_closed_form(&rays, &axes, size)?;
+                    let first = refine::refine(lens, &object, corners, start);
+                    let flipped = first
+                        .and_then(|f| flip(&f.pose))
+                        .and_then(|f| refine::refine(lens, &object, corners, f));
+                    (first, flipped)
+                }
+            };
+            let (better, other) = match (better, other) {
+                (Some(a), Some(b)) if b.squared_error < a.squared_error => (b, Some(a)),
+                (Some(a), b) => (a, b),
+                (None, Some(b)) => (b, None),
+                (None, None) => return Err(PoseError::RefinementFailed),
+            };
             let solution = |r: &refine::Refined| PoseSolution {
                 pose: r.pose,
                 rms_px: (r.squared_error / 4.0).sqrt(),
                 corners_camera: object.map(|p| r.pose.rotation * p + r.pose.translation),
             };
-            let mut best = solution(&first);
-            let mut iterations = first.iterations;
-            let mut second = flipped
-                .filter(|f| f.pose.rotation_angle_to(&first.pose) > SAME_SOLUTION_DEG)
-                .map(|f| (solution(&f), f.iterations));
-            if let Some((s, it)) = second.as_mut()
-                && s.rms_px < best.rms_px
-            {
-                std::mem::swap(s, &mut best);
-                std::mem::swap(it, &mut iterations);
-            }
-            let second = second.map(|(s, _)| s);
+            let best = solution(&better);
+            // Two starts that converged to one pose are one solution.
+            let second = other
+                .filter(|o| !same_rotation(&o.pose.rotation, &better.pose.rotation))
+                .map(|o| solution(&o));
             let ambiguous = second
                 .is_some_and(|s| s.rms_px <= AMBIGUITY_RATIO * best.rms_px + AMBIGUITY_FLOOR_PX);
             Ok(PoseEstimate {
@@ -321,7 +340,7 @@ pub fn solve(
                 ambiguous,
                 vanishing_angle_deg: axes.angle_deg(),
                 paper_pose_matrix: paper,
-                iterations,
+                iterations: better.iterations,
             })
         }
     }

@@ -40,12 +40,13 @@ pub const STEP_STOP: f64 = 1e-5;
 /// A near-Gauss–Newton step (damping at most [`INITIAL_LAMBDA`]) whose predicted decrease of
 /// the squared error, −δ·Jᵀr, is below this share of the error is taken without an evaluation
 /// and ends the iteration. At the optimum the error is about 2σ² for pixel noise σ (8 residuals,
-/// 6 parameters), so such a step is within √(2·1e-6) ≈ 0.0014 standard deviations of the pose's
-/// noise (Mahalanobis distance under σ²(JᵀJ)⁻¹), and after it the pose is closer still: a
-/// statistically invisible stop, one evaluation sooner than the step rule under noise. Without
-/// noise the error falls towards 0 as fast as the prediction, so this never fires and
-/// [`STEP_STOP`] ends the iteration.
-pub const PREDICTED_DECREASE_STOP: f64 = 1e-6;
+/// 6 parameters), so such a step is at most √(2·1e-3) ≈ 0.045 standard deviations of the pose's
+/// noise long (Mahalanobis distance under σ²(JᵀJ)⁻¹), and after it the pose is within a fifth of
+/// that of the optimum (Gauss–Newton's rate here, measured: 0.01–0.2 a step), about 0.01 σ: it
+/// adds 0.005 % to the variance of the pose's error, statistically invisible. Without noise the
+/// error falls towards 0 as fast as the prediction, so this never fires and [`STEP_STOP`] ends
+/// the iteration.
+pub const PREDICTED_DECREASE_STOP: f64 = 1e-3;
 /// Damping increases (×10 each) tried per iteration before giving up.
 pub const MAX_DAMPING_TRIES: usize = 10;
 
@@ -54,7 +55,8 @@ pub const MAX_DAMPING_TRIES: usize = 10;
 pub struct Refined {
     /// The pose.
     pub pose: Pose,
-    /// Σ |π(R·Pᵢ + t) − pᵢ|².
+    /// Σ |π(R·Pᵢ + t) − pᵢ|² (where the last step was taken without an evaluation, the
+    /// Gauss–Newton model's value after it).
     pub squared_error: f64,
     /// Iterations run.
     pub iterations: usize,
@@ -75,6 +77,22 @@ const fn packed(a: usize, b: usize) -> usize {
     a * 6 - a * (a + 1) / 2 + b
 }
 
+/// The packed upper triangle's entries (a, b), in order: a fixed-length loop the compiler
+/// unrolls.
+const UPPER_TRIANGLE: [(usize, usize); 21] = {
+    let mut pairs = [(0, 0); 21];
+    let mut a = 0;
+    while a < 6 {
+        let mut b = a;
+        while b < 6 {
+            pairs[packed(a, b)] = (a, b);
+            b += 1;
+        }
+        a += 1;
+    }
+    pairs
+};
+
 /// The system at `pose`, or `None` where a corner leaves the lens's domain.
 fn linearise(lens: &Lens, pose: &Pose, object: &[DVec3; 4], pixels: &[DVec2; 4]) -> Option<Normal> {
     let mut normal = Normal {
@@ -91,13 +109,11 @@ fn linearise(lens: &Lens, pose: &Pose, object: &[DVec3; 4], pixels: &[DVec2; 4])
             // ∂π/∂ω = J_π · (−[R·P]×), i.e. row · (−[R·P]×) = (R·P) × row.
             let dw = rotated.cross(jp[row]);
             let j = [dw.x, dw.y, dw.z, jp[row].x, jp[row].y, jp[row].z];
-            let mut k = 0;
             for a in 0..6 {
                 normal.jtr[a] += j[a] * residual;
-                for b in a..6 {
-                    normal.jtj[k] += j[a] * j[b];
-                    k += 1;
-                }
+            }
+            for (entry, &(a, b)) in normal.jtj.iter_mut().zip(&UPPER_TRIANGLE) {
+                *entry += j[a] * j[b];
             }
         }
     }
@@ -116,6 +132,7 @@ pub fn refine(
     let mut system = linearise(lens, &pose, object, pixels)?;
     let mut lambda = INITIAL_LAMBDA;
     let mut iterations = 0;
+    let mut final_error = f64::NAN;
     while iterations < MAX_ITERATIONS && system.error > 0.0 {
         iterations += 1;
         let mut improved = false;
@@ -146,6 +163,9 @@ pub fn refine(
                 lambda <= INITIAL_LAMBDA && predicted < PREDICTED_DECREASE_STOP * system.error;
             if tiny || negligible {
                 pose = candidate;
+                // The Gauss–Newton model's error after the step, |r + Jδ|² = |r|² + δ·Jᵀr
+                // (exact to second order in δ, which is negligible here).
+                final_error = (system.error - predicted.max(0.0)).max(0.0);
                 break;
             }
             match linearise(lens, &candidate, object, pixels) {
@@ -164,14 +184,17 @@ pub fn refine(
             break;
         }
     }
-    // (A loop left by the tiny-step rule has `pose` one step past `error`'s evaluation: the
-    // error then differs from the pose's own by far less than a part in 10^8.)
+    // A loop left by a stopping rule has `pose` one step past the last evaluation; its error is
+    // then the model's. Otherwise it is the last evaluation's.
+    if final_error.is_nan() {
+        final_error = system.error;
+    }
     Some(Refined {
         pose: Pose {
             rotation: orthonormalize(pose.rotation),
             translation: pose.translation,
         },
-        squared_error: system.error,
+        squared_error: final_error,
         iterations,
     })
 }
@@ -188,42 +211,42 @@ fn orthonormalize(r: DMat3) -> DMat3 {
 }
 
 /// Solves the symmetric positive-definite 6×6 system a·x = b (a as its packed upper triangle)
-/// by Cholesky, a = LLᵀ; `None` if it is not positive definite.
+/// by the Schur complement of its translation block, as `shaders/pose.wgsl` does: with
+/// a = [[A_ωω, A_ωt], [A_ωtᵀ, A_tt]] and K = A_ωt·A_tt⁻¹, the complement S = A_ωω − K·A_ωtᵀ gives
+/// δω = S⁻¹(b_ω − K·b_t) and δt = A_tt⁻¹(b_t − A_ωtᵀ·δω). Two 3×3 inverses by their adjugates,
+/// two divisions in all. a is positive definite exactly when A_tt and S are, which
+/// [`inverse_spd3`] checks by their leading minors; `None` otherwise (NaN included).
 fn solve6(a: &[f64; 21], b: [f64; 6]) -> Option<[f64; 6]> {
-    let mut l = [[0.0; 6]; 6];
-    let mut inverse_diagonal = [0.0; 6];
-    for i in 0..6 {
-        for j in 0..=i {
-            let mut sum = a[packed(j, i)];
-            for k in 0..j {
-                sum -= l[i][k] * l[j][k];
-            }
-            if i == j {
-                if sum.is_nan() || sum <= 0.0 {
-                    return None;
-                }
-                l[i][i] = sum.sqrt();
-                inverse_diagonal[i] = 1.0 / l[i][i];
-            } else {
-                l[i][j] = sum * inverse_diagonal[j];
-            }
-        }
+    let entry = |i: usize, j: usize| a[packed(i.min(j), i.max(j))];
+    let block = |rows: usize, cols: usize| {
+        DMat3::from_cols_array_2d(&std::array::from_fn(|c| {
+            std::array::from_fn(|r| entry(rows + r, cols + c))
+        }))
+    };
+    let (ww, wt, tt) = (block(0, 0), block(0, 3), block(3, 3));
+    let b_w = DVec3::new(b[0], b[1], b[2]);
+    let b_t = DVec3::new(b[3], b[4], b[5]);
+    let tt_inverse = inverse_spd3(&tt)?;
+    let k = wt * tt_inverse;
+    let schur = ww - k * wt.transpose();
+    let dw = inverse_spd3(&schur)? * (b_w - k * b_t);
+    let dt = tt_inverse * (b_t - wt.transpose() * dw);
+    Some([dw.x, dw.y, dw.z, dt.x, dt.y, dt.z])
+}
+
+/// The inverse of a symmetric 3×3 matrix by its adjugate, `None` unless it is positive definite
+/// (every leading minor above 0, as Cholesky would require).
+fn inverse_spd3(m: &DMat3) -> Option<DMat3> {
+    let (c0, c1, c2) = (
+        m.y_axis.cross(m.z_axis),
+        m.z_axis.cross(m.x_axis),
+        m.x_axis.cross(m.y_axis),
+    );
+    let det = m.x_axis.dot(c0);
+    let minor2 = m.x_axis.x * m.y_axis.y - m.y_axis.x * m.x_axis.y;
+    if !(m.x_axis.x > 0.0 && minor2 > 0.0 && det > 0.0) {
+        return None;
     }
-    let mut y = [0.0; 6];
-    for i in 0..6 {
-        let mut sum = b[i];
-        for k in 0..i {
-            sum -= l[i][k] * y[k];
-        }
-        y[i] = sum * inverse_diagonal[i];
-    }
-    let mut x = [0.0; 6];
-    for i in (0..6).rev() {
-        let mut sum = y[i];
-        for k in i + 1..6 {
-            sum -= l[k][i] * x[k];
-        }
-        x[i] = sum * inverse_diagonal[i];
-    }
-    Some(x)
+    // The adjugate's rows are c0, c1, c2; m is symmetric, so its columns are too.
+    Some(DMat3::from_cols(c0, c1, c2) * (1.0 / det))
 }
