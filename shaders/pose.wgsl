@@ -4,9 +4,9 @@
 // Mirrors src/pose/ (checks.rs, closed_form.rs, refine.rs, mod.rs) step for step, in f32:
 // corner checks on the sphere, the paper's vanishing directions (eq. 2) oriented from the rays,
 // their nearest rotation, rectification to the plane (eq. 5) and the scale from all four sides,
-// then Levenberg-Marquardt on the pixel reprojection error, started from both planar poses of
-// the tangent plane of the marker's centre (src/pose/tangent_plane.rs), or where they fail from
-// that closed form and its planar flip.
+// then Levenberg-Marquardt on the pixel reprojection error for that pose and for its planar flip.
+// (The CPU solver starts instead from the two poses of src/pose/tangent_plane.rs, nearer the
+// optimum; ported here, that start made this kernel 1.4x slower on lavapipe for the same optimum.)
 // CPU twin: src/cpu/pose.rs. Host side: src/gpu/pose.rs. If changing a constant or a step here,
 // also change it there and in src/pose/.
 
@@ -76,8 +76,6 @@ const INITIAL_LAMBDA: f32 = 1e-3;
 const MAX_DAMPING_TRIES: u32 = 10u;
 // STEP_STOP, scaled for f32.
 const STEP_STOP: f32 = 1e-6;
-// src/pose/tangent_plane.rs (scaled for f32)
-const MIN_COSINE: f32 = 1e-4;
 // src/pose/mod.rs
 const AMBIGUITY_RATIO: f32 = 1.5;
 const AMBIGUITY_FLOOR_PX: f32 = 0.05;
@@ -331,115 +329,6 @@ fn flip(pose: Pose) -> Flip {
     return Flip(Pose(turn * pose.r, pose.t), true);
 }
 
-// Both planar poses from the homography of the corners in the tangent plane of the marker's
-// centre ray, as src/pose/tangent_plane.rs (its module docs derive each step).
-struct TangentStarts {
-    first: Pose,
-    second: Pose,
-    valid: bool,
-}
-
-fn perp_dot(u: vec2<f32>, v: vec2<f32>) -> f32 {
-    return u.x * v.y - u.y * v.x;
-}
-
-fn tangent_plane_poses(a: vec3<f32>, b: vec3<f32>, c: vec3<f32>, d: vec3<f32>) -> TangentStarts {
-    var out: TangentStarts;
-    out.valid = false;
-    let crossing = cross(cross(a, c), cross(b, d));
-    let crossing_length = length(crossing);
-    if !(crossing_length > 0.0) {
-        return out;
-    }
-    var centre = crossing / crossing_length;
-    if dot(centre, a + b + c + d) < 0.0 {
-        centre = -centre;
-    }
-    // An orthonormal pair (e1, e2) of centre (as glam's any_orthonormal_pair).
-    let sign = select(-1.0, 1.0, centre.z >= 0.0);
-    let k = -1.0 / (sign + centre.z);
-    let m = centre.x * centre.y * k;
-    let e1 = vec3<f32>(1.0 + sign * centre.x * centre.x * k, sign * m, -sign * centre.x);
-    let e2 = vec3<f32>(m, sign + centre.y * centre.y * k, -centre.y);
-    let depth = vec4<f32>(dot(centre, a), dot(centre, b), dot(centre, c), dot(centre, d));
-    if !all(depth > vec4<f32>(MIN_COSINE)) {
-        return out;
-    }
-    let u0 = vec2<f32>(dot(e1, a), dot(e2, a)) / depth.x;
-    let u1 = vec2<f32>(dot(e1, b), dot(e2, b)) / depth.y;
-    let u2 = vec2<f32>(dot(e1, c), dot(e2, c)) / depth.z;
-    let u3 = vec2<f32>(dot(e1, d), dot(e2, d)) / depth.w;
-    // The unit square's homography (0,0), (1,0), (1,1), (0,1) -> u0..u3 and its Jacobian at the
-    // centre, composed with s = x/w + 1/2, t = 1/2 - y/h.
-    let sum = u0 - u1 + u2 - u3;
-    let d1 = u1 - u2;
-    let d2 = u3 - u2;
-    let denominator = perp_dot(d1, d2);
-    if !(abs(denominator) > 1e-30) {
-        return out;
-    }
-    let g = perp_dot(sum, d2) / denominator;
-    let h = perp_dot(d1, sum) / denominator;
-    let av = u1 - u0 + u1 * g;
-    let bv = u3 - u0 + u3 * h;
-    let weight = 0.5 * (g + h) + 1.0;
-    let image_centre = (0.5 * (av + bv) + u0) / weight;
-    let j0 = (av - image_centre * g) / (weight * params.marker_width);
-    let j1 = -(bv - image_centre * h) / (weight * params.marker_height);
-    if !(j0.x * j1.y - j1.x * j0.y < 0.0) {
-        return out;
-    }
-    // R'top = J / sigma1 and q with R'top^T R'top + q q^T = I, without cancellation.
-    let ja = j0.x;
-    let jb = j1.x;
-    let jc = j0.y;
-    let jd = j1.y;
-    let gap = sqrt(((ja + jd) * (ja + jd) + (jb - jc) * (jb - jc)) * ((ja - jd) * (ja - jd) + (jb + jc) * (jb + jc)));
-    let frobenius = ja * ja + jb * jb + jc * jc + jd * jd;
-    let sigma1 = sqrt(0.5 * (frobenius + gap));
-    if !(sigma1 > 0.0) || !is_finite(sigma1) {
-        return out;
-    }
-    let p = ja * ja + jc * jc;
-    let r = ja * jb + jc * jd;
-    let s = jb * jb + jd * jd;
-    let v1 = select(vec2<f32>(0.5 * (p - s + gap), r), vec2<f32>(r, 0.5 * (s - p + gap)), s >= p);
-    let v1_length = length(v1);
-    var q = vec2<f32>(0.0);
-    if v1_length > 0.0 {
-        q = vec2<f32>(-v1.y, v1.x) / v1_length * (sqrt(gap) / sigma1);
-    }
-    let c1 = j0 / sigma1;
-    let c2 = j1 / sigma1;
-    let frame = mat3x3<f32>(e1, e2, centre);
-    let r1 = vec3<f32>(c1, q.x);
-    let r2 = vec3<f32>(c2, q.y);
-    let r1_flipped = vec3<f32>(c1, -q.x);
-    let r2_flipped = vec3<f32>(c2, -q.y);
-    let rotation = frame * mat3x3<f32>(r1, r2, cross(r1, r2));
-    let rotation_flipped = frame * mat3x3<f32>(r1_flipped, r2_flipped, cross(r1_flipped, r2_flipped));
-    // T minimises the corners' distances from their rays: (sum (I - v v^T)) T = -sum (I - v v^T) R P.
-    let identity = mat3x3<f32>(vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 1.0, 0.0), vec3<f32>(0.0, 0.0, 1.0));
-    let spread = identity * 4.0 - outer(a, a) - outer(b, b) - outer(c, c) - outer(d, d);
-    let spread_inverse = inverse_spd3(spread);
-    if !spread_inverse.valid {
-        return out;
-    }
-    out.first = Pose(rotation, -(spread_inverse.m * ray_offsets(rotation, a, b, c, d)));
-    out.second = Pose(rotation_flipped, -(spread_inverse.m * ray_offsets(rotation_flipped, a, b, c, d)));
-    out.valid = is_finite(out.first.t.x + out.first.t.y + out.first.t.z + out.second.t.x + out.second.t.y + out.second.t.z);
-    return out;
-}
-
-// sum over the corners of (I - v v^T) R P.
-fn ray_offsets(rotation: mat3x3<f32>, a: vec3<f32>, b: vec3<f32>, c: vec3<f32>, d: vec3<f32>) -> vec3<f32> {
-    let pa = rotation * object_point(0u);
-    let pb = rotation * object_point(1u);
-    let pc = rotation * object_point(2u);
-    let pd = rotation * object_point(3u);
-    return pa - a * dot(a, pa) + pb - b * dot(b, pb) + pc - c * dot(c, pc) + pd - d * dot(d, pd);
-}
-
 // (sine of the spherical angle at q between arcs q-p and q-r, det(p, q, r)).
 fn corner_turn(p: vec3<f32>, q: vec3<f32>, r: vec3<f32>) -> vec2<f32> {
     let det = dot(p, cross(q, r));
@@ -579,27 +468,8 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
 
-    // Refinement from both tangent-plane poses, or from the start and its flip; the better first.
-    var first: Refined;
-    var other: Refined;
-    other.valid = false;
-    let starts = tangent_plane_poses(a, b, c, d);
-    if starts.valid {
-        first = refine(starts.first, corners);
-        other = refine(starts.second, corners);
-        if !first.valid {
-            first = other;
-            other.valid = false;
-        }
-    } else {
-        first = refine(start, corners);
-        if first.valid {
-            let flipped = flip(first.pose);
-            if flipped.valid {
-                other = refine(flipped.pose, corners);
-            }
-        }
-    }
+    // Refinement of the start and of its flip; the better first.
+    let first = refine(start, corners);
     if !first.valid {
         fail(index, STATUS_REFINEMENT_FAILED, 0u);
         return;
@@ -607,15 +477,18 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     var best = first;
     var second = first;
     var has_second = false;
-    if other.valid {
-        if other.error < first.error {
-            best = other;
-            second = first;
-        } else {
-            second = other;
+    let flipped = flip(first.pose);
+    if flipped.valid {
+        let other = refine(flipped.pose, corners);
+        if other.valid && rotation_angle_deg(other.pose.r, first.pose.r) > SAME_SOLUTION_DEG {
+            has_second = true;
+            if other.error < first.error {
+                best = other;
+                second = first;
+            } else {
+                second = other;
+            }
         }
-        // Two starts that converged to one pose are one solution.
-        has_second = rotation_angle_deg(other.pose.r, first.pose.r) > SAME_SOLUTION_DEG;
     }
     let best_rms = sqrt(best.error * 0.25);
     let second_rms = select(0.0, sqrt(second.error * 0.25), has_second);

@@ -6,17 +6,16 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use glam::{DMat3, DVec3};
+use glam::DVec3;
 use visphere::engine::{Engine, RemapOptions};
 use visphere::io::atomic::{Overwrite, check_output};
+use visphere::io::marker_file::load_markers;
 use visphere::io::picture::{read_picture, write_picture_at_depth};
 use visphere::io::scene_truth::{SceneTruth, TruthMarker};
 use visphere::io::view_file::load_view;
-use visphere::markers::Dictionary;
 use visphere::picture::Picture;
-use visphere::pose::Pose;
 use visphere::sampling::Filter;
-use visphere::scene::{SceneKind, SceneMarker, marker_truth};
+use visphere::scene::{SceneKind, marker_truth};
 
 use super::Exit;
 
@@ -60,74 +59,6 @@ fn parse_camera(text: &str) -> anyhow::Result<DVec3> {
     Ok(DVec3::from_array(values))
 }
 
-/// A `--markers` file.
-#[derive(Debug, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct PlacedFile {
-    #[serde(default)]
-    marker: Vec<PlacedEntry>,
-}
-
-/// One `[[marker]]` of a `--markers` file.
-#[derive(Debug, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct PlacedEntry {
-    family: String,
-    id: usize,
-    side: f64,
-    centre: [f64; 3],
-    #[serde(default)]
-    roll_deg: f64,
-    rvec: Option<[f64; 3]>,
-}
-
-/// The markers of a `--markers` file, facing `camera` unless their rotation is given.
-fn read_placed(path: &Path, camera: DVec3) -> anyhow::Result<Vec<SceneMarker>> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let file: PlacedFile =
-        toml::from_str(&text).with_context(|| format!("{}: not a marker file", path.display()))?;
-    file.marker
-        .iter()
-        .enumerate()
-        .map(|(i, entry)| {
-            let dictionary: Dictionary = entry
-                .family
-                .parse()
-                .with_context(|| format!("{}: marker {i}", path.display()))?;
-            let centre = DVec3::from_array(entry.centre);
-            let placed = match entry.rvec {
-                Some(rvec) => {
-                    let v = DVec3::from_array(rvec);
-                    let rotation = if v.length() > 0.0 {
-                        DMat3::from_axis_angle(v.normalize(), v.length())
-                    } else {
-                        DMat3::IDENTITY
-                    };
-                    SceneMarker::from_dictionary(
-                        dictionary,
-                        entry.id,
-                        entry.side,
-                        Pose {
-                            rotation,
-                            translation: centre,
-                        },
-                    )
-                }
-                None => SceneMarker::facing(
-                    dictionary,
-                    entry.id,
-                    entry.side,
-                    centre,
-                    camera,
-                    entry.roll_deg,
-                ),
-            };
-            placed.with_context(|| format!("{}: marker {i}", path.display()))
-        })
-        .collect()
-}
-
 pub(crate) fn truth_path(output: &Path) -> PathBuf {
     output.with_extension("truth.json")
 }
@@ -150,7 +81,7 @@ pub(crate) fn run(args: &RenderArgs, engine: &Engine) -> anyhow::Result<Exit> {
         );
     }
     let placed = match &args.markers {
-        Some(path) => read_placed(path, camera)?,
+        Some(path) => load_markers(path, camera)?,
         None => Vec::new(),
     };
     anyhow::ensure!(

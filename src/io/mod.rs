@@ -7,6 +7,7 @@
 //! | [`view_file`] | view TOML (`--view`): a lens file plus an orientation |
 //! | [`corners`] | corner JSON (`pose`, `rectify-quad`, `focal`), schema `schemas/corners.schema.json` |
 //! | [`poses`] | pose JSON (`pose` output, `face_marker`), schema `schemas/poses.schema.json` |
+//! | [`marker_file`] | markers placed in the room scenes (`render --markers`, TOML) |
 //! | [`scene_truth`] | ground-truth sidecars of `visphere render` (JSON) |
 //! | [`vector_map`] | perspective vector maps (EXR, 16-bit PNG) |
 //! | [`remap_maps`] | lens-to-view maps for other tools (ST map EXR, OpenCV .npy, ffmpeg PGM) |
@@ -20,6 +21,7 @@ pub mod corners;
 pub mod jpeg;
 pub mod lens_file;
 pub mod lut;
+pub mod marker_file;
 pub mod picture;
 pub mod poses;
 pub mod remap_maps;

@@ -18,11 +18,13 @@
 //!   Ĉ as reference, scale eq. 7 from side AB alone, corners eq. 8. The rotation reported is the
 //!   rotation nearest to P (under noise P is not orthogonal); P itself is kept as
 //!   `paper_pose_matrix`.
-//! * [`PoseMethod::Refined`] (default): the closed form made principled under noise — X̂ and Ŷ
-//!   turned into the nearest rotation (polar factor, deviation split evenly), scale fitted to all
-//!   four sides — then Levenberg–Marquardt on the pixel reprojection error through the lens
-//!   ([`refine`]), for it and for its planar flip (the normal reflected about the line of sight
-//!   to the marker's centre), both reported, the better first.
+//! * [`PoseMethod::Refined`] (default): both planar poses from the tangent plane of the marker's
+//!   centre ([`tangent_plane`], IPPE on the sphere), each refined by Levenberg–Marquardt on the
+//!   pixel reprojection error through the lens ([`refine`]), both reported, the better first.
+//!   Where the tangent plane fails, the start is the closed form made principled under noise — X̂
+//!   and Ŷ turned into the nearest rotation (polar factor, deviation split evenly), scale fitted
+//!   to all four sides — and its planar flip (the normal reflected about the line of sight to the
+//!   marker's centre).
 
 pub mod batch;
 pub mod checks;

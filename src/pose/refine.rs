@@ -41,9 +41,10 @@ pub const STEP_STOP: f64 = 1e-5;
 /// the squared error, −δ·Jᵀr, is below this share of the error is taken without an evaluation
 /// and ends the iteration. At the optimum the error is about 2σ² for pixel noise σ (8 residuals,
 /// 6 parameters), so such a step is at most √(2·1e-3) ≈ 0.045 standard deviations of the pose's
-/// noise long (Mahalanobis distance under σ²(JᵀJ)⁻¹), and after it the pose is within a fifth of
-/// that of the optimum (Gauss–Newton's rate here, measured: 0.01–0.2 a step), about 0.01 σ: it
-/// adds 0.005 % to the variance of the pose's error, statistically invisible. Without noise the
+/// noise long (Mahalanobis distance under σ²(JᵀJ)⁻¹), and after it the pose is within 0.1–0.4
+/// of that of the optimum (Gauss–Newton's rate here, measured on the pose benchmark's markers:
+/// the square root of successive predicted decreases' ratio), at most about 0.02 σ: it adds
+/// 0.04 % to the variance of the pose's error, statistically invisible. Without noise the
 /// error falls towards 0 as fast as the prediction, so this never fires and [`STEP_STOP`] ends
 /// the iteration.
 pub const PREDICTED_DECREASE_STOP: f64 = 1e-3;

@@ -31,8 +31,10 @@
 //! which is linear in T: (Σ (I − V̂ᵢV̂ᵢᵀ))·T = −Σ (I − V̂ᵢV̂ᵢᵀ)·R·Pᵢ, one 3 × 3 system shared by
 //! both flips.
 //!
-//! The CPU solver (`src/pose`) and the pose kernel (`shaders/pose.wgsl`) start from the same
-//! poses; if changing one, also change the other.
+//! The pose kernel (`shaders/pose.wgsl`, f32) starts from the closed form and its planar flip
+//! instead: ported there, this start made the kernel 1.4x slower on lavapipe (100,000 quads: 0.87
+//! against 0.63 s refined, 0.43 against 0.19 s in closed form, where it is not even run: the
+//! longer kernel compiles worse), for the same optimum, which the twin test checks.
 
 use glam::{DMat2, DMat3, DVec2, DVec3};
 
