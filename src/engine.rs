@@ -309,6 +309,7 @@ impl Engine {
 
     /// The perspective vector map of `lens`.
     pub fn bake(&self, lens: &Lens) -> Result<Ran<VectorMap>> {
+        ensure_memory(lens.width(), lens.height(), 16, "vector map")?;
         let cpu = || crate::cpu::bake::bake(lens).map(|map| Ran::on(RanOn::CpuSpec, map));
         match (
             parametric_form(lens),
@@ -338,6 +339,7 @@ impl Engine {
         view: &View,
         prefer_cpu: bool,
     ) -> Result<Ran<ReprojectionMap>> {
+        ensure_memory(view.width(), view.height(), 8, "reprojection map")?;
         let cpu = || {
             Ran::on(
                 RanOn::CpuFast,
@@ -445,6 +447,7 @@ impl Engine {
         background: Background,
     ) -> Result<Ran<PackedImage>> {
         let source = source.into();
+        ensure_memory(width, height, 4, "warped picture")?;
         let cpu = || {
             Ran::on(
                 RanOn::CpuFast,
@@ -561,6 +564,7 @@ impl Engine {
         camera: DVec3,
         supersample: u32,
     ) -> Result<Ran<PackedImage>> {
+        ensure_memory(view.width(), view.height(), 4, "rendered picture")?;
         let cpu = || {
             Ran::on(
                 RanOn::CpuSpec,
@@ -586,9 +590,20 @@ impl Engine {
         view: &View,
         options: RemapOptions,
     ) -> Result<Ran<Picture>> {
+        ensure_memory(view.width(), view.height(), 8, "reprojection map")?;
         let map = crate::cpu::reproject::environment_map(view, environment.size());
         self.remapper_with_map(map, options).remap(environment)
     }
+}
+
+/// [`Error::OutOfMemory`] unless a job's result of `bytes_per_pixel` for each of `width` x
+/// `height` pixels can be allocated (see [`crate::memory`]: checked here, where every job is
+/// routed, so that neither path aborts on it).
+fn ensure_memory(width: u32, height: u32, bytes_per_pixel: u64, what: &str) -> Result<()> {
+    let pixels = u64::from(width) * u64::from(height);
+    crate::memory::ensure_available(crate::memory::bytes_of(pixels, bytes_per_pixel), || {
+        format!("the {width}x{height} {what}")
+    })
 }
 
 /// Whether `lens` is a parametric model the kernels evaluate (every model but a vector map).
@@ -660,6 +675,7 @@ impl Remapper<'_> {
             return Ok(self.remap_rgba8(packed)?.map(Picture::Rgba8));
         }
         self.check_size(picture.size())?;
+        ensure_memory(self.map.width, self.map.height, 16, "remapped picture")?;
         let float = match picture {
             Picture::Rgba16(f) | Picture::Float(f) => f,
             Picture::Rgba8(_) => {
@@ -680,6 +696,7 @@ impl Remapper<'_> {
     pub fn remap_rgba8<'s>(&self, source: impl Into<PackedRef<'s>>) -> Result<Ran<PackedImage>> {
         let source = source.into();
         self.check_size((source.width, source.height))?;
+        ensure_memory(self.map.width, self.map.height, 4, "remapped picture")?;
         let filter = self.options.filter;
         if !self.rgba8_on_cpu
             && let Some(done) = self.on_gpu(|remapper| remapper.remap(source, filter))?

@@ -100,6 +100,17 @@ pub enum Error {
         reason: String,
     },
 
+    /// A buffer whose size comes from an input could not be allocated: the process has less
+    /// memory (or address space) than the job needs. Checked before the job starts, so nothing
+    /// is half written.
+    #[error("out of memory: {what} needs {}, which this process cannot allocate", crate::memory::human_bytes(*bytes))]
+    OutOfMemory {
+        /// The buffer, with its size in pixels or items.
+        what: String,
+        /// Bytes asked for.
+        bytes: u64,
+    },
+
     /// The caller's input does not fit the job (a picture of another size than the lens, a
     /// map with no pixels).
     #[error("{0}")]

@@ -26,6 +26,7 @@ pub mod gpu;
 pub mod io;
 pub mod lens;
 pub mod markers;
+pub mod memory;
 pub mod picture;
 pub mod pose;
 pub mod preview;

@@ -220,3 +220,94 @@ fn two_writers(device: &str) {
         .collect();
     assert!(leftovers.is_empty(), "{leftovers:?}");
 }
+
+/// `args` run by the real binary with its address space limited to `limit_bytes` (`ulimit -v`,
+/// as a small container or a shared cluster node limits it); its exit code and stderr.
+fn run_with_memory_limit(dir: &Path, limit_bytes: u64, args: &[String]) -> (Option<i32>, String) {
+    let binary = env!("CARGO_BIN_EXE_visphere");
+    let quoted: Vec<String> = args.iter().map(|a| format!("'{a}'")).collect();
+    let script = format!(
+        "ulimit -v {} && exec '{binary}' {}",
+        limit_bytes / 1024,
+        quoted.join(" ")
+    );
+    let output = Command::new("sh")
+        .current_dir(dir)
+        .args(["-c", &script])
+        .env("XDG_RUNTIME_DIR", dir)
+        .env("RUST_BACKTRACE", "0")
+        .output()
+        .expect("sh runs");
+    (
+        output.status.code(),
+        String::from_utf8_lossy(&output.stderr).into_owned(),
+    )
+}
+
+/// Buffers within the input limits but beyond what the process may allocate: a one-line error
+/// naming the buffer and its size, exit 1, nothing written; never the allocator's abort (exit
+/// 134 with a backtrace), whichever buffer is first too big.
+#[test]
+fn allocations_the_process_cannot_make_are_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let lens = |side: u32| format!("k = 0.0\nfov_deg = 180.0\nwidth = {side}\nheight = {side}\n");
+    write(dir.path(), "big.toml", &lens(16384));
+    write(dir.path(), "small.toml", &lens(64));
+    let view = "k = 1.0\nfov_deg = 90.0\nwidth = 16384\nheight = 16384\n";
+    write(dir.path(), "view.toml", view);
+    let cpu = |args: &str| -> Vec<String> {
+        ["--device", "cpu"]
+            .into_iter()
+            .chain(args.split(' '))
+            .map(String::from)
+            .collect()
+    };
+    let small_render = cpu("render --view small.toml -o small.png");
+    let (code, stderr) = run_with_memory_limit(dir.path(), 4 << 30, &small_render);
+    assert_eq!(code, Some(0), "a small render fits: {stderr}");
+    // 1.5 GB of address space: a 4 GiB vector map, a 2 GiB reprojection map (a batch's, a
+    // LUT's); 1 GB: a 1 GiB rendered picture.
+    for (limit, args, expected) in [
+        (
+            1_500_000_000,
+            cpu("bake --lens big.toml -o out.exr"),
+            "out of memory: the 16384x16384 vector map needs 4.0 GiB",
+        ),
+        (
+            1_500_000_000,
+            cpu("rectify --lens small.toml --view view.toml --output-dir rectified small.png"),
+            "out of memory: the 16384x16384 reprojection map needs 2.0 GiB",
+        ),
+        (
+            1_500_000_000,
+            cpu("lut --lens small.toml --view view.toml -o lut.exr"),
+            "out of memory: the 16384x16384 reprojection map needs 2.0 GiB",
+        ),
+        (
+            1_000_000_000,
+            cpu("render --view view.toml -o out.png"),
+            "out of memory: the 16384x16384 rendered picture needs 1.0 GiB",
+        ),
+    ] {
+        let (code, stderr) = run_with_memory_limit(dir.path(), limit, &args);
+        assert_eq!(code, Some(1), "{args:?}: {stderr}");
+        assert!(stderr.contains(expected), "{args:?}: {stderr}");
+        assert!(!stderr.contains("backtrace"), "{args:?}: {stderr}");
+        assert_eq!(stderr.trim().lines().count(), 1, "{args:?}: {stderr}");
+    }
+    // The batch made its output folder before its map; nothing is in it.
+    let rectified = dir.path().join("rectified");
+    assert_eq!(std::fs::read_dir(&rectified).unwrap().count(), 0);
+    std::fs::remove_dir(rectified).unwrap();
+    assert_eq!(
+        final_files(dir.path()),
+        [
+            "big.toml",
+            "small.png",
+            "small.toml",
+            "small.truth.json",
+            "view.toml"
+        ],
+        "nothing written by the failed runs"
+    );
+}

@@ -11,7 +11,9 @@ use crate::lens::{Lens, VectorMap};
 /// The perspective vector map of `lens`, one texel per pixel centre.
 pub fn bake(lens: &Lens) -> Result<VectorMap> {
     let (width, height) = (lens.width(), lens.height());
-    let mut texels = vec![Vec4::ZERO; width as usize * height as usize];
+    let mut texels = crate::memory::filled(Vec4::ZERO, width as usize * height as usize, || {
+        format!("the {width}x{height} vector map")
+    })?;
     texels
         .par_chunks_mut(width as usize)
         .enumerate()

@@ -36,6 +36,16 @@ pub fn read_picture(path: &Path) -> Result<Picture> {
         .extension()
         .and_then(|e| e.to_str())
         .is_some_and(|e| e.eq_ignore_ascii_case("jpg") || e.eq_ignore_ascii_case("jpeg"));
+    // The header first: the decoded pixels, and the picture made from them, must fit in memory
+    // (the `image` crate's own limits refuse single allocations above 512 MiB, but not a sum).
+    let (width, height) = image::image_dimensions(path)
+        .map_err(|e| Error::format(path, format!("reading the picture: {e}")))?;
+    let pixels = u64::from(width) * u64::from(height);
+    if pixels <= MAX_PICTURE_PIXELS {
+        crate::memory::ensure_available(crate::memory::bytes_of(pixels, 24), || {
+            format!("{}: the {width}x{height} picture", path.display())
+        })?;
+    }
     if is_jpeg {
         let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
         if let Some(packed) = crate::io::jpeg::decode_rgba8(&bytes) {
@@ -90,6 +100,19 @@ pub fn write_picture_at_depth(path: &Path, picture: &Picture, overwrite: Overwri
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase)
         .unwrap_or_default();
+    // The copy each format's encoder is given (bytes a pixel), checked before it is made.
+    let copy_bytes = match (picture, extension.as_str()) {
+        (Picture::Rgba8(_), "exr") | (Picture::Float(_), "tif" | "tiff") => 16,
+        (Picture::Rgba8(_), "jpg" | "jpeg") | (Picture::Rgba16(_) | Picture::Float(_), "exr") => 0,
+        (Picture::Rgba8(_), _) => 4,
+        (Picture::Rgba16(_) | Picture::Float(_), "jpg" | "jpeg") => 12,
+        (Picture::Rgba16(_) | Picture::Float(_), _) => 8,
+    };
+    let (width, height) = picture.size();
+    crate::memory::ensure_available(
+        crate::memory::bytes_of(u64::from(width) * u64::from(height), copy_bytes),
+        || format!("{}: encoding the {width}x{height} picture", path.display()),
+    )?;
     let to16 = |f: &FloatImage| {
         let data: Vec<u16> = f
             .pixels

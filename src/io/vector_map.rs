@@ -238,6 +238,15 @@ pub(crate) fn read_rgba_exr(path: &Path) -> Result<(u32, u32, Vec<Vec4>)> {
                 ),
             ));
         }
+        // The texels, and the reader's own decoded lines besides (about as much again).
+        crate::memory::ensure_available(crate::memory::bytes_of(pixels, 32), || {
+            format!(
+                "{}: the {}x{} EXR layer",
+                path.display(),
+                size.width(),
+                size.height()
+            )
+        })?;
     }
     let image = read()
         .no_deep_data()
