@@ -10,6 +10,7 @@
 //! | `Io`, `RefusedOverwrite` | `FileError` (an `OSError`) |
 //! | `NoAdapter` | `NoAdapterError` (a `DeviceError`, a `RuntimeError`) |
 //! | `Gpu`, `DeviceLimit`, `NoGpuKernel` | `DeviceError` |
+//! | `OutOfMemory` | `OutOfMemoryError` (a `MemoryError`) |
 //! | `Shader`, `Internal` | `InternalError` (a `RuntimeError`) |
 
 use pyo3::prelude::*;
@@ -47,6 +48,7 @@ pub(crate) fn to_py(error: visphere::Error) -> PyErr {
         E::Io { .. } | E::RefusedOverwrite { .. } => "FileError",
         E::NoAdapter { .. } => "NoAdapterError",
         E::Gpu { .. } | E::DeviceLimit { .. } | E::NoGpuKernel { .. } => "DeviceError",
+        E::OutOfMemory { .. } => "OutOfMemoryError",
         _ => "InternalError",
     };
     raise(class, error.to_string())

@@ -101,3 +101,30 @@ def test_every_public_name_has_a_docstring():
         for attribute, member in vars(obj).items() if isinstance(obj, type) else ():
             if not attribute.startswith("_") and callable(member) or isinstance(member, property):
                 assert getattr(member, "__doc__", None), f"{name}.{attribute}"
+
+
+def test_a_map_the_process_cannot_allocate_is_a_memory_error():
+    # In a child process whose address space is limited to 1.5 GB: a 16384 x 16384 view's
+    # reprojection map is 2 GiB.
+    import subprocess
+    import sys
+    import textwrap
+
+    script = textwrap.dedent(
+        """
+        import resource, sys, visphere
+        resource.setrlimit(resource.RLIMIT_AS, (1_500_000_000, 1_500_000_000))
+        lens = visphere.Lens.universal(0.0, 64, 64, fov_deg=180.0)
+        view = visphere.View.rectilinear(16384, 16384, fov_deg=90.0)
+        try:
+            visphere.Reprojector(lens, view, device="cpu")
+        except visphere.OutOfMemoryError as error:
+            assert isinstance(error, MemoryError)
+            print(error)
+            sys.exit(0)
+        sys.exit("no error")
+        """
+    )
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "the 16384x16384 reprojection map needs 2.0 GiB" in done.stdout

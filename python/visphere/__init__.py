@@ -13,6 +13,7 @@ camera frame (x right, y down, z forward); geometry is float64; pictures keep th
 
 from ._errors import (
     DeviceError,
+    OutOfMemoryError,
     Error,
     FileError,
     FileFormatError,
@@ -39,6 +40,7 @@ from ._visphere import (
 
 __all__ = [
     "DeviceError",
+    "OutOfMemoryError",
     "Error",
     "FileError",
     "FileFormatError",

@@ -43,6 +43,11 @@ class NoAdapterError(DeviceError):
     "cpu")."""
 
 
+class OutOfMemoryError(Error, MemoryError):
+    """A buffer sized by an input (a map, a picture) is more than the process can allocate: the
+    message names it and its size; nothing was computed or written."""
+
+
 class InternalError(Error, RuntimeError):
     """A broken invariant inside visphere: a bug to report."""
 
