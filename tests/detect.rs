@@ -402,6 +402,29 @@ fn detect_and_pose_image_run_a_batch_past_a_bad_picture() {
         assert_eq!(quad["status"], "ok", "{quad}");
     }
     assert!(path.join("drawn.png").exists());
+    // --draw without --draw-output would draw nowhere: refused, not ignored.
+    let nowhere = visphere(
+        path,
+        &[
+            "pose",
+            "--lens",
+            "fisheye.toml",
+            "--image",
+            "a.png",
+            "--markers",
+            "aruco:5x5_100",
+            "--marker-size",
+            "0.25",
+            "--draw",
+            "a.png",
+        ],
+    );
+    assert_eq!(nowhere.code(), 1, "{}", nowhere.stderr());
+    assert!(
+        nowhere.stderr().contains("--draw needs --draw-output"),
+        "{}",
+        nowhere.stderr()
+    );
     let bad = visphere(
         path,
         &[

@@ -72,8 +72,12 @@ type Solved = Vec<(String, Result<BatchPose, String>)>;
 
 pub(crate) fn run(args: &PoseArgs, engine: &Engine) -> anyhow::Result<Exit> {
     anyhow::ensure!(
-        args.draw.is_some() == args.draw_output.is_some() || !args.image.is_empty(),
-        "--draw and --draw-output go together"
+        args.draw.is_none() || args.draw_output.is_some(),
+        "--draw needs --draw-output (where to write the drawn picture)"
+    );
+    anyhow::ensure!(
+        args.draw_output.is_none() || args.draw.is_some() || !args.image.is_empty(),
+        "--draw-output needs --draw (the picture to draw on) or --image"
     );
     let size = MarkerSize::parse(&args.marker_size)
         .map_err(|e| anyhow::anyhow!("--marker-size {}: {e}", args.marker_size))?;
