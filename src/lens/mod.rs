@@ -126,13 +126,18 @@ impl Lens {
     ) -> Option<(DVec2, [DVec3; 2])> {
         match self {
             Lens::Universal(lens) => lens.direction_to_pixel_with_jacobian(direction),
-            _ => self.other_direction_to_pixel_with_jacobian(direction),
+            Lens::Calibrated(lens) => match &lens.model {
+                models::CameraModel::OpenCv(distortion) => {
+                    lens.opencv_projection_with_jacobian(distortion, direction)
+                }
+                _ => self.other_direction_to_pixel_with_jacobian(direction),
+            },
+            Lens::VectorMap(_) => self.other_direction_to_pixel_with_jacobian(direction),
         }
     }
 
-    /// [`Lens::direction_to_pixel_with_jacobian`] for the models other than the universal one,
-    /// out of line, so that the universal model's fast path inlines into the pose solver's
-    /// inner loop.
+    /// [`Lens::direction_to_pixel_with_jacobian`] for the models other than the universal one
+    /// and OpenCV's, out of line, so that those two inline into the pose solver's inner loop.
     #[inline(never)]
     fn other_direction_to_pixel_with_jacobian(
         &self,

@@ -178,8 +178,13 @@ impl BrownConrady {
     }
 
     /// [`BrownConrady::distort_with_jacobian`] inside the domain, `None` outside.
+    #[inline]
     #[must_use]
     pub fn distort_in_domain(&self, p: DVec2) -> Option<(DVec2, DMat2)> {
+        // No distortion (a pinhole calibrated with zeros): the identity, everywhere.
+        if self.coefficients == [0.0; 12] {
+            return p.is_finite().then_some((p, DMat2::IDENTITY));
+        }
         (p.length() < self.radius_limit).then(|| self.distort_with_jacobian(p))
     }
 

@@ -434,27 +434,36 @@ impl CalibratedLens {
     #[must_use]
     pub fn direction_to_pixel_with_jacobian(&self, d: DVec3) -> Option<(DVec2, [DVec3; 2])> {
         match &self.model {
-            CameraModel::OpenCv(distortion) => {
-                if !(d.z > 0.0 && d.is_finite()) {
-                    return None;
-                }
-                let inv_z = 1.0 / d.z;
-                let p = DVec2::new(d.x, d.y) * inv_z;
-                let (m, jacobian) = distortion.distort_in_domain(p)?;
-                let i = &self.intrinsics;
-                let pixel = Some(i.pixel(m)).filter(|p| p.is_finite())?;
-                let a = glam::DMat2::from_cols(DVec2::new(i.fx, 0.0), DVec2::new(i.skew, i.fy));
-                let g = a * jacobian;
-                let row = |r: usize| {
-                    let (gx, gy) = (g.x_axis[r], g.y_axis[r]);
-                    DVec3::new(gx * inv_z, gy * inv_z, -(gx * p.x + gy * p.y) * inv_z)
-                };
-                Some((pixel, [row(0), row(1)]))
-            }
+            CameraModel::OpenCv(distortion) => self.opencv_projection_with_jacobian(distortion, d),
             _ => {
                 super::numeric_projection_jacobian(|d| self.direction_to_pixel(d), d, JACOBIAN_STEP)
             }
         }
+    }
+
+    /// [`CalibratedLens::direction_to_pixel_with_jacobian`] for OpenCV's model (`distortion`
+    /// its own), inline: the pose solver's inner loop for OpenCV calibrations.
+    #[inline(always)]
+    pub(crate) fn opencv_projection_with_jacobian(
+        &self,
+        distortion: &BrownConrady,
+        d: DVec3,
+    ) -> Option<(DVec2, [DVec3; 2])> {
+        if !(d.z > 0.0 && d.is_finite()) {
+            return None;
+        }
+        let inv_z = 1.0 / d.z;
+        let p = DVec2::new(d.x, d.y) * inv_z;
+        let (m, jacobian) = distortion.distort_in_domain(p)?;
+        let i = &self.intrinsics;
+        let pixel = Some(i.pixel(m)).filter(|p| p.is_finite())?;
+        let a = glam::DMat2::from_cols(DVec2::new(i.fx, 0.0), DVec2::new(i.skew, i.fy));
+        let g = a * jacobian;
+        let row = |r: usize| {
+            let (gx, gy) = (g.x_axis[r], g.y_axis[r]);
+            DVec3::new(gx * inv_z, gy * inv_z, -(gx * p.x + gy * p.y) * inv_z)
+        };
+        Some((pixel, [row(0), row(1)]))
     }
 
     /// The same lens on pictures `width` x `height` of the same aspect, and the scale applied.
