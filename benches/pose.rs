@@ -100,6 +100,18 @@ fn main() {
             sample.len(),
         );
     }
+    // The refinement's work a marker: LM iterations of the best solution, on average.
+    let iterations: usize = sample
+        .iter()
+        .filter_map(|quad| solve(&lens, quad, size, PoseMethod::Refined).ok())
+        .map(|e| e.iterations)
+        .sum();
+    report(
+        "refined_mean_iterations_of_the_best",
+        iterations as f64 / sample.len() as f64,
+        "iterations",
+        sample.len(),
+    );
     let batch = random_quads(&lens, size, if quick { 100_000 } else { 1_000_000 }, 2);
     // The batch results are collected, as the GPU path returns them.
     let start = Instant::now();
