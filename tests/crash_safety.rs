@@ -295,10 +295,6 @@ fn allocations_the_process_cannot_make_are_errors() {
         assert!(!stderr.contains("backtrace"), "{args:?}: {stderr}");
         assert_eq!(stderr.trim().lines().count(), 1, "{args:?}: {stderr}");
     }
-    // The batch made its output folder before its map; nothing is in it.
-    let rectified = dir.path().join("rectified");
-    assert_eq!(std::fs::read_dir(&rectified).unwrap().count(), 0);
-    std::fs::remove_dir(rectified).unwrap();
     assert_eq!(
         final_files(dir.path()),
         [

@@ -82,8 +82,6 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
     if let Some(shard) = &args.shard {
         inputs = Shard::parse(shard)?.take(inputs);
     }
-    std::fs::create_dir_all(&args.output_dir)
-        .with_context(|| format!("creating {}", args.output_dir.display()))?;
     let started = Instant::now();
     let options = RemapOptions {
         filter: args.interpolation,
@@ -91,6 +89,9 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
         supersample: args.supersample,
     };
     let remapper = engine.remapper(&lens, &view, options)?;
+    // The output folder once the map is made: a batch that cannot start leaves none behind.
+    std::fs::create_dir_all(&args.output_dir)
+        .with_context(|| format!("creating {}", args.output_dir.display()))?;
     let map = remapper.map();
     eprintln!(
         "visphere: {} pictures, {}x{} -> {}x{} map in {:.0} ms on the {}",
