@@ -38,13 +38,15 @@ pub fn read_picture(path: &Path) -> Result<Picture> {
         .is_some_and(|e| e.eq_ignore_ascii_case("jpg") || e.eq_ignore_ascii_case("jpeg"));
     // The header first: the decoded pixels, and the picture made from them, must fit in memory
     // (the `image` crate's own limits refuse single allocations above 512 MiB, but not a sum).
-    let (width, height) = image::image_dimensions(path)
-        .map_err(|e| Error::format(path, format!("reading the picture: {e}")))?;
-    let pixels = u64::from(width) * u64::from(height);
-    if pixels <= MAX_PICTURE_PIXELS {
-        crate::memory::ensure_available(crate::memory::bytes_of(pixels, 24), || {
-            format!("{}: the {width}x{height} picture", path.display())
-        })?;
+    // A header the `image` crate cannot read is left to the decoders below, which may still read
+    // the picture (libjpeg-turbo) or say why not.
+    if let Ok((width, height)) = image::image_dimensions(path) {
+        let pixels = u64::from(width) * u64::from(height);
+        if pixels <= MAX_PICTURE_PIXELS {
+            crate::memory::ensure_available(crate::memory::bytes_of(pixels, 24), || {
+                format!("{}: the {width}x{height} picture", path.display())
+            })?;
+        }
     }
     if is_jpeg {
         let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
