@@ -237,7 +237,7 @@ fn solve6(a: &[f64; 21], b: [f64; 6]) -> Option<[f64; 6]> {
 
 /// The inverse of a symmetric 3×3 matrix by its adjugate, `None` unless it is positive definite
 /// (every leading minor above 0, as Cholesky would require).
-fn inverse_spd3(m: &DMat3) -> Option<DMat3> {
+pub(crate) fn inverse_spd3(m: &DMat3) -> Option<DMat3> {
     let (c0, c1, c2) = (
         m.y_axis.cross(m.z_axis),
         m.z_axis.cross(m.x_axis),

@@ -82,10 +82,8 @@ pub fn planar_poses(rays: &[DVec3; 4], size: MarkerSize) -> Option<[Pose; 2]> {
     for ray in rays {
         spread -= outer(*ray, *ray);
     }
-    if !(spread.determinant().abs() > f64::EPSILON) {
-        return None;
-    }
-    let spread_inverse = spread.inverse();
+    // Positive definite unless every ray is the same.
+    let spread_inverse = super::refine::inverse_spd3(&spread)?;
     let object = size.object_points();
     let pose = |rotation: DMat3| {
         let mut offset = DVec3::ZERO;
