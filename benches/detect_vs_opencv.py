@@ -1,19 +1,24 @@
 # SPDX-License-Identifier: MIT OR Apache-2.0
 """Marker detection through a 280° fisheye, visphere against the raw-picture detectors.
 
-    .venv-bench/bin/pip install opencv-python-headless numpy matplotlib pupil-apriltags
+    .venv-bench/bin/pip install opencv-python-headless numpy matplotlib pupil-apriltags ./python
     cargo build --release
     .venv-bench/bin/python benches/detect_vs_opencv.py        # --quick: one picture a family
 
 The same rendered 4K pictures (3840 x 2160, an equidistant 280° fisheye across the width; markers
 0.12 m across 1.2 m away, facing the camera, on rings from the axis to 138° off it, `visphere
 render` with 2 x 2 rays a pixel) with image noise (a Gaussian blur of 0.5 px, then Gaussian noise
-of 3 grey levels) go to `visphere detect` (one batch; its own per-picture time, the views' maps
-made once per batch and reported apart) and, in this process, to `cv2.aruco.ArucoDetector`
-(sub-pixel corner refinement) for ArUco 5x5_1000 and to `pupil_apriltags` (the AprilTag
-library, 2 threads, no decimation) for tag36h11, both on the raw picture. A marker counts as found
-when its id is reported with its corners within 3 px RMS of the truth (any corner order, so
-conventions do not count against anyone). Bands: the angle of the marker's centre off the axis.
+of 3 grey levels) go to `visphere detect` (one batch, whose corner files are scored; its views'
+maps made once per batch, that time reported apart) and, in this process, to
+`cv2.aruco.ArucoDetector` (sub-pixel corner refinement) for ArUco 5x5_1000 and to
+`pupil_apriltags` (the AprilTag library, 2 threads, no decimation) for tag36h11, both on the raw
+picture. The time a picture is the median of 3 calls in this process on the same grey array for
+all three (visphere through its Python package, `MarkerDetector(lens, family).detect(grey)`, the
+detector made once, as the peers' are); the command line's own per-picture time, with its PNG read
+and corner file written, is reported beside. (Install the package from this checkout, the
+`./python` above, so it is the code the binary was built from.) A marker counts as found when its
+id is reported with its corners within 3 px RMS of the truth (any corner order, so conventions do
+not count against anyone). Bands: the angle of the marker's centre off the axis.
 Writes benches/results/detect_vs_opencv-<date>.md and benches/results/detect-rate.png.
 """
 import datetime
@@ -29,6 +34,7 @@ import time
 
 import cv2
 import numpy as np
+import visphere
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from common import BINARY, QUICK, ROOT  # noqa: E402
@@ -123,6 +129,18 @@ def opencv_aruco(gray):
     return [(int(i), c.reshape(4, 2)) for i, c in zip(ids.ravel(), corners)]
 
 
+_APRIL = []
+
+
+def april_detector(pupil_apriltags):
+    """One AprilTag detector for the run, never destroyed: pupil_apriltags 1.0.4.post11's destructor
+    (apriltag_detector_destroy -> quick_decode_uninit) reads and writes freed memory (valgrind
+    shows it), which aborts the process in glibc's malloc checks once other libraries share the heap."""
+    if not _APRIL:
+        _APRIL.append(pupil_apriltags.Detector(families="tag36h11", nthreads=2, quad_decimate=1.0, refine_edges=1))
+    return _APRIL[0]
+
+
 def main():
     try:
         import pupil_apriltags
@@ -152,9 +170,12 @@ def main():
         r = run(["detect", "--lens", "lens.toml", "--markers", family] + [f"{n}.png" for n in pictures]
                 + ["-o", f"out_{tag}", "--overwrite"], tmp)
         assert r.returncode == 0, r.stderr
-        ours_ms = [float(x) for x in re.findall(r"markers in (\d+) ms", r.stderr)]
+        cli_ms = [float(x) for x in re.findall(r"markers in (\d+) ms", r.stderr)]
         setup = re.search(r"(\d+) detection views, made in (\d+) ms", r.stderr)
-        ours, theirs, peer_ms = [], [], []
+        # Timed as the peers are: in this process, on the same grey array, the detector (its
+        # views' maps) made once, a first call beside (it sizes the quad finder's buffers).
+        detector_in_process = visphere.MarkerDetector(visphere.Lens.from_file(os.path.join(tmp, "lens.toml")), family)
+        ours, theirs, peer_ms, ours_ms = [], [], [], []
         for name in pictures:
             markers = truth_markers(os.path.join(tmp, f"{name}_clean.truth.json"))
             quads = json.load(open(os.path.join(tmp, f"out_{tag}", f"{name}.corners.json")))["quads"]
@@ -163,8 +184,15 @@ def main():
             if family.startswith("aruco"):
                 detect = lambda: opencv_aruco(gray)  # noqa: E731
             else:
-                detector = pupil_apriltags.Detector(families="tag36h11", nthreads=2, quad_decimate=1.0, refine_edges=1)
+                detector = april_detector(pupil_apriltags)
                 detect = lambda: [(d.tag_id, d.corners) for d in detector.detect(gray)]  # noqa: E731
+            detector_in_process.detect(gray)
+            times = []
+            for _ in range(1 if QUICK else 3):
+                start = time.perf_counter()
+                detector_in_process.detect(gray)
+                times.append((time.perf_counter() - start) * 1e3)
+            ours_ms.append(statistics.median(times))
             found = detect()
             times = []
             for _ in range(1 if QUICK else 3):
@@ -185,7 +213,8 @@ def main():
             rows.append(f"| {family} | {label} | " + " | ".join(cells)
                         + f" | {rms(central):.3f} / {rms(every):.3f} px | {statistics.median(ms):.0f} ms |")
             curves[f"{label}, {family}"] = scored
-        rows.append(f"| | (visphere: {setup.group(1)} views, their maps made once in {setup.group(2)} ms) | | | | | |")
+        rows.append(f"| | (visphere: {setup.group(1)} views, their maps made once in {setup.group(2)} ms; "
+                    f"`visphere detect` {statistics.median(cli_ms):.0f} ms a picture with its PNG read and corner file written) | | | | | |")
     today = datetime.date.today().isoformat()
     header = [
         f"# Marker detection through a 280° fisheye, {WIDTH} x {HEIGHT} ({today})",
@@ -232,3 +261,6 @@ def main():
 
 if __name__ == "__main__":
     main()
+    sys.stdout.flush()
+    # Past the AprilTag library's faulty destructor (april_detector).
+    os._exit(0)

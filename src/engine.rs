@@ -41,6 +41,7 @@ use std::sync::Arc;
 use glam::{DMat3, DVec2, DVec3};
 
 use crate::error::{Error, Result};
+use crate::fast::reproject::INTERPOLATION_TOLERANCE_PX;
 use crate::gpu::GpuContext;
 use crate::gpu::remap::GpuRemapper;
 use crate::lens::{CalibratedLens, Lens, VectorMap};
@@ -330,20 +331,23 @@ impl Engine {
     /// For every pixel of `view`, the pixel of a picture taken through `lens` that its ray
     /// lands on (the lens-to-view map).
     pub fn reprojection_map(&self, lens: &Lens, view: &View) -> Result<Ran<ReprojectionMap>> {
-        self.reprojection_map_on(lens, view, false)
+        self.reprojection_map_on(lens, view, false, INTERPOLATION_TOLERANCE_PX)
     }
 
+    /// The map, on the CPU path when `prefer_cpu`, its cells interpolated there within
+    /// `tolerance_px` ([`crate::fast::reproject`]; the GPU computes every pixel).
     fn reprojection_map_on(
         &self,
         lens: &Lens,
         view: &View,
         prefer_cpu: bool,
+        tolerance_px: f64,
     ) -> Result<Ran<ReprojectionMap>> {
         ensure_memory(view.width(), view.height(), 8, "reprojection map")?;
         let cpu = || {
             Ran::on(
                 RanOn::CpuFast,
-                crate::fast::reproject::reproject_map(lens, view),
+                crate::fast::reproject::reproject_map_within(lens, view, tolerance_px),
             )
         };
         let gpu = self
@@ -374,7 +378,7 @@ impl Engine {
     ) -> Result<Remapper<'_>> {
         let rgba8_on_cpu =
             self.rgba8_sampling_on_cpu(options, "the map and 8-bit pictures are computed");
-        let map = self.reprojection_map_on(lens, view, rgba8_on_cpu)?;
+        let map = self.reprojection_map_on(lens, view, rgba8_on_cpu, INTERPOLATION_TOLERANCE_PX)?;
         Ok(self.remapper_for_map(map, options, rgba8_on_cpu))
     }
 
@@ -386,12 +390,25 @@ impl Engine {
         views: &[View],
         options: RemapOptions,
     ) -> Result<Vec<Remapper<'_>>> {
+        self.remappers_within(lens, views, options, INTERPOLATION_TOLERANCE_PX)
+    }
+
+    /// [`Engine::remappers`] with maps made on the CPU path within `tolerance_px` source pixels
+    /// of the spec ([`crate::fast::reproject::reproject_map_within`]), for views whose use needs
+    /// less than 1/512 pixel: marker detection's, whose corners are refined in the picture.
+    pub fn remappers_within(
+        &self,
+        lens: &Lens,
+        views: &[View],
+        options: RemapOptions,
+        tolerance_px: f64,
+    ) -> Result<Vec<Remapper<'_>>> {
         let rgba8_on_cpu =
             self.rgba8_sampling_on_cpu(options, "the maps and 8-bit pictures are computed");
         views
             .iter()
             .map(|view| {
-                let map = self.reprojection_map_on(lens, view, rgba8_on_cpu)?;
+                let map = self.reprojection_map_on(lens, view, rgba8_on_cpu, tolerance_px)?;
                 Ok(self.remapper_for_map(map, options, rgba8_on_cpu))
             })
             .collect()

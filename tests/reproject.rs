@@ -498,3 +498,34 @@ fn the_fast_cpu_map_is_within_its_tolerance_of_the_spec_for_every_model() {
         }
     }
 }
+
+#[test]
+fn the_fast_cpu_map_keeps_a_coarser_tolerance_on_the_marker_detection_views() {
+    use visphere::lens::{FovAxis, Lens, UniversalLens};
+    use visphere::markers::detect::VIEW_MAP_TOLERANCE_PX;
+    use visphere::markers::views::detection_views;
+    let lens = Lens::Universal(
+        UniversalLens::from_fov(0.0, 280.0, FovAxis::Horizontal, 900, 600).unwrap(),
+    );
+    let views = detection_views(&lens, 1.0, 7).unwrap();
+    let (mut worst, mut valid) = (0.0f64, 0usize);
+    for view in &views {
+        let spec = visphere::cpu::reproject::reproject_map(&lens, &view.view);
+        let fast = visphere::fast::reproject::reproject_map_within(
+            &lens,
+            &view.view,
+            VIEW_MAP_TOLERANCE_PX,
+        );
+        for i in 0..spec.coords.len() {
+            if spec.is_valid(i) && fast.is_valid(i) {
+                let (a, b) = (spec.coords[i], fast.coords[i]);
+                worst = worst.max(f64::from((a[0] - b[0]).abs().max((a[1] - b[1]).abs())));
+                valid += 1;
+            }
+        }
+    }
+    eprintln!("{} views: worst {worst:.2e} px over {valid}", views.len());
+    assert!(valid > 500_000);
+    // The test points sample each cell (module docs of fast::reproject): the same 1e-3 beside.
+    assert!(worst <= VIEW_MAP_TOLERANCE_PX + 1e-3, "{worst}");
+}

@@ -40,9 +40,10 @@ pub(crate) struct DetectArgs {
     /// View pixels to the picture's (below 1: faster, misses the smallest markers).
     #[arg(long, default_value_t = 1.0)]
     view_scale: f64,
-    /// The quad finder's passes over each view, every n-th pixel, comma-separated: "2,1" finds
-    /// the most; "2" is about 3 times faster and misses markers under some 40 px.
-    #[arg(long, default_value = "2,1")]
+    /// The quad finder's passes over each view, every n-th pixel, comma-separated: "1" (every
+    /// pixel; the views' coarser levels find the large markers); "2" is faster and misses
+    /// markers under some 40 px.
+    #[arg(long, default_value = "1")]
     passes: String,
     /// Keep the corners as found in the views (no great-circle refinement, and so no check that
     /// a detection has four straight edges).

@@ -49,6 +49,14 @@ const SMALLEST_CELL: u32 = 2;
 /// [`INTERPOLATION_TOLERANCE_PX`] of [`crate::cpu::reproject::reproject_map`] (module docs).
 #[must_use]
 pub fn reproject_map(lens: &Lens, view: &View) -> ReprojectionMap {
+    reproject_map_within(lens, view, INTERPOLATION_TOLERANCE_PX)
+}
+
+/// [`reproject_map`] with the interpolation's test tolerance `tolerance_px` (source pixels) in
+/// place of [`INTERPOLATION_TOLERANCE_PX`]: a coarser one interpolates more cells, for maps
+/// whose use does not need 1/512 pixel (marker detection's views).
+#[must_use]
+pub fn reproject_map_within(lens: &Lens, view: &View, tolerance_px: f64) -> ReprojectionMap {
     let (width, height) = (view.width(), view.height());
     let source = |x: f64, y: f64| -> Option<DVec2> {
         view.input_ray(DVec2::new(x, y))
@@ -84,6 +92,7 @@ pub fn reproject_map(lens: &Lens, view: &View) -> ReprojectionMap {
                     size: CELL,
                     width: CELL.min(width - cx * CELL),
                     height: CELL.min(band_rows),
+                    tolerance: tolerance_px,
                 };
                 let gy = band as u32;
                 // The 4x4 nodes around the cell: columns cx-1..cx+2, rows gy-1..gy+2.
@@ -138,6 +147,7 @@ fn cubic_fill(
     band_y0: u32,
     rows: &mut [[f32; 2]],
 ) -> bool {
+    let tolerance = cell.tolerance;
     let s = f64::from(cell.size);
     let estimate = |u: f64, v: f64| {
         let (wu, wv) = (catmull_rom(u), catmull_rom(v));
@@ -151,7 +161,7 @@ fn cubic_fill(
     let (x0, y0) = (f64::from(cell.x0), f64::from(cell.y0));
     for (u, v) in TEST_POINTS {
         match source(x0 + u * s, y0 + v * s) {
-            Some(exact) if (exact - estimate(u, v)).length() <= INTERPOLATION_TOLERANCE_PX => {}
+            Some(exact) if (exact - estimate(u, v)).length() <= tolerance => {}
             _ => return false,
         }
     }
@@ -183,13 +193,14 @@ fn cubic_fill(
 }
 
 /// A square cell of side `size` at (x0, y0), of which `width` x `height` pixels are on the
-/// output.
+/// output, interpolated where its test points lie within `tolerance` source pixels of the spec.
 struct Cell {
     x0: u32,
     y0: u32,
     size: u32,
     width: u32,
     height: u32,
+    tolerance: f64,
 }
 
 /// Writes `cell`'s entries into `rows` (the band starting at output row `band_y0`).
@@ -201,6 +212,7 @@ fn fill(
     band_y0: u32,
     rows: &mut [[f32; 2]],
 ) {
+    let tolerance = cell.tolerance;
     let put = |rows: &mut [[f32; 2]], x: u32, y: u32, p: Option<DVec2>| {
         rows[(y - band_y0) as usize * width as usize + x as usize] =
             match p.filter(|p| lens.contains_pixel(*p)) {
@@ -224,9 +236,8 @@ fn fill(
                     + d * (u * v)
             };
             let close = |u: f64, v: f64| {
-                source(x0 + u * s, y0 + v * s).is_some_and(|exact| {
-                    (exact - estimate(u, v)).length() <= INTERPOLATION_TOLERANCE_PX
-                })
+                source(x0 + u * s, y0 + v * s)
+                    .is_some_and(|exact| (exact - estimate(u, v)).length() <= tolerance)
             };
             TEST_POINTS
                 .iter()
@@ -252,6 +263,7 @@ fn fill(
                     size: half,
                     width: half.min(cell.width - dx),
                     height: half.min(cell.height - dy),
+                    tolerance: cell.tolerance,
                 };
                 fill(&sub, source, lens, width, band_y0, rows);
             }

@@ -2,14 +2,16 @@
 //! Marker detection on the visual sphere: a picture through any lens, seen through the
 //! rectilinear views of [`super::views`] (each sampled with the reprojection map, on the GPU or
 //! the CPU path, as the engine routes it), markers found in each view by kornia-apriltag's quad
-//! finder and decoder (two passes, [`DetectOptions::passes`]; the AprilTag library's method, fed the ArUco dictionaries as custom
-//! families, [`super::dictionary`]), each corner mapped back exactly (view pixel → ray → picture
-//! pixel through the lens), the same marker seen in several views merged, and its corners
-//! refined in the original picture as great circles ([`super::refine`]).
+//! finder and decoder (one pass at every pixel by default, [`DetectOptions::passes`]: the views'
+//! coarser levels are the coarser passes; the AprilTag library's method, fed the ArUco
+//! dictionaries as custom families, [`super::dictionary`]), each corner mapped back exactly (view
+//! pixel → ray → picture pixel through the lens), the same marker seen in several views merged,
+//! and its corners refined in the original picture as great circles ([`super::refine`]).
 //!
 //! Detections are the same marker when their centres are closer than half the marker's angular
-//! size; of those the one kept has the fewest corrected bits, then lies nearest its view's axis
-//! (the least stretched). (A marker decoded as another id with a corrected bit, in a view that
+//! size; of those the one kept has the fewest corrected bits, then comes from the finest level,
+//! then lies nearest its view's axis (the least stretched). (A marker decoded as another id with a
+//! corrected bit, in a view that
 //! samples it worse, is so dropped beside its clean decoding.) A decoding with a decision margin
 //! under [`MIN_DECISION_MARGIN`] is not a marker, nor (with the refinement on, the default) one
 //! whose four edges cannot all be fitted as great circles in the picture: a code-like patch of
@@ -34,6 +36,20 @@ use crate::error::{Error, Result};
 use crate::lens::Lens;
 use crate::picture::{PackedImage, Picture};
 use crate::sampling::{Background, Filter};
+
+/// How near the views' maps (on the CPU path) are to the spec, picture pixels: the corners are
+/// refined in the picture itself, so the views need no 1/512 pixel.
+pub const VIEW_MAP_TOLERANCE_PX: f64 = 1.0 / 32.0;
+
+/// The stages of kornia's quad finder, as its `decode_timed` reports them.
+const KORNIA_STAGES: [&str; 6] = [
+    "decimation",
+    "threshold",
+    "components",
+    "gradient clusters",
+    "quads",
+    "decoding",
+];
 
 /// A detection whose corner is nearer its view's edge than this, pixels, is dropped.
 pub const VIEW_EDGE_PX: f64 = 2.0;
@@ -76,10 +92,8 @@ pub struct DetectOptions {
     pub view_scale: f64,
     /// Whether to refine the corners in the original picture (great circles).
     pub refine: bool,
-    /// The quad finder's passes over each view, each looking at every n-th pixel: 1 finds the
-    /// smallest markers, 2 (kornia's default) some that the full-resolution pass misses (its
-    /// segmentation loses some whole, clean markers; measured in `tests/detect.rs`), at a
-    /// quarter of the cost. Default: both, 2 then 1.
+    /// The quad finder's passes over each view, each looking at every n-th pixel. Default: one,
+    /// at every pixel (the views' levels are the coarser passes, [`super::views`]).
     pub passes: Vec<usize>,
 }
 
@@ -91,7 +105,7 @@ impl DetectOptions {
             dictionaries,
             view_scale: 1.0,
             refine: true,
-            passes: vec![2, 1],
+            passes: vec![1],
         }
     }
 }
@@ -182,7 +196,8 @@ pub fn grey_of(picture: &Picture) -> GreyPicture {
     }
 }
 
-/// The grey picture packed as RGBA8 (R = G = B), what the 8-bit samplers take.
+/// The grey picture packed as RGBA8 (R = G = B), what the 8-bit samplers take (for pictures
+/// that are not 8-bit already).
 fn packed_grey(grey: &GreyPicture) -> PackedImage {
     PackedImage {
         width: grey.width,
@@ -198,18 +213,20 @@ fn packed_grey(grey: &GreyPicture) -> PackedImage {
     }
 }
 
-/// One view's picture as kornia's grey image; pixels with no source mid-grey.
+/// The luminance (Rec. 601, rounded) of an RGBA8 pixel.
+fn luma8(px: u32) -> u8 {
+    let [r, g, b, _] = px.to_le_bytes();
+    // 0.299, 0.587, 0.114 in 1/65536ths (they sum to 65536).
+    let y = 19_595 * u32::from(r) + 38_470 * u32::from(g) + 7_471 * u32::from(b);
+    ((y + 32_768) >> 16) as u8
+}
+
+/// One view's picture as kornia's grey image (its luminance); pixels with no source mid-grey.
 fn view_image(packed: &PackedImage) -> Result<Image<u8, 1>> {
     let data: Vec<u8> = packed
         .pixels
         .iter()
-        .map(|&px| {
-            if px >> 24 == 0 {
-                128
-            } else {
-                (px & 0xFF) as u8
-            }
-        })
+        .map(|&px| if px >> 24 == 0 { 128 } else { luma8(px) })
         .collect();
     let size = ImageSize {
         width: packed.width as usize,
@@ -234,14 +251,20 @@ impl<'e> MarkerDetector<'e> {
                 options.view_scale
             )));
         }
-        let views = detection_views(lens, options.view_scale)?;
+        let cells = options
+            .dictionaries
+            .iter()
+            .map(|d| d.data_cells() + 2)
+            .max()
+            .unwrap_or(8);
+        let views = detection_views(lens, options.view_scale, cells)?;
         let remap = RemapOptions {
             filter: Filter::Bilinear,
             background: Background::default(),
             supersample: 1,
         };
         let view_list: Vec<_> = views.iter().map(|v| v.view).collect();
-        let remappers = engine.remappers(lens, &view_list, remap)?;
+        let remappers = engine.remappers_within(lens, &view_list, remap, VIEW_MAP_TOLERANCE_PX)?;
         let families = options
             .dictionaries
             .iter()
@@ -280,30 +303,53 @@ impl<'e> MarkerDetector<'e> {
         let ms = |since: std::time::Instant| since.elapsed().as_secs_f64() * 1e3;
         let started = std::time::Instant::now();
         let grey = grey_of(picture);
-        let packed = packed_grey(&grey);
-        // Views a few at a time (as many as threads): sampled, searched, dropped, so memory
-        // holds a handful of views, not all (a 4K 280-degree picture has 94 Mpx of them).
+        // The views sample an 8-bit picture as it is (their luminance is taken after), others
+        // as their luminance.
+        let converted;
+        let packed = match picture {
+            Picture::Rgba8(p) => p,
+            _ => {
+                converted = packed_grey(&grey);
+                &converted
+            }
+        };
+        // Views a few at a time (as many as threads), the largest first so that each batch's
+        // views take about as long: sampled, searched, dropped, so memory holds a handful of
+        // views, not all.
         let finder = &self.finder;
         let views = &finder.views;
         let batch = rayon::current_num_threads().max(1);
+        let mut order: Vec<usize> = (0..views.len()).collect();
+        order.sort_by_key(|&i| {
+            let v = &views[i].view;
+            std::cmp::Reverse(u64::from(v.width()) * u64::from(v.height()))
+        });
         let (mut found, mut sampled_px) = (Vec::new(), 0usize);
         let (mut sampling, mut searching) = (0.0f64, 0.0f64);
-        for start in (0..self.remappers.len()).step_by(batch) {
-            let end = (start + batch).min(self.remappers.len());
+        let mut stages = [0u64; 6];
+        for indices in order.chunks(batch) {
             let t = std::time::Instant::now();
-            let sampled = self.remappers[start..end]
+            let sampled = indices
                 .iter()
-                .map(|r| r.remap_rgba8(&packed).map(|ran| ran.value))
+                .map(|&i| {
+                    self.remappers[i]
+                        .remap_rgba8(packed)
+                        .map(|ran| (i, ran.value))
+                })
                 .collect::<Result<Vec<_>>>()?;
-            sampled_px += sampled.iter().map(|p| p.pixels.len()).sum::<usize>();
+            sampled_px += sampled.iter().map(|(_, p)| p.pixels.len()).sum::<usize>();
             sampling += ms(t);
             let t = std::time::Instant::now();
             let in_batch = sampled
                 .par_iter()
-                .enumerate()
-                .map(|(i, view_picture)| finder.detect_in_view(start + i, view_picture))
+                .map(|(i, view_picture)| finder.detect_in_view(*i, view_picture))
                 .collect::<Result<Vec<_>>>()?;
-            found.extend(in_batch.into_iter().flatten());
+            for (in_view, stage_us) in in_batch {
+                found.extend(in_view);
+                for (total, us) in stages.iter_mut().zip(stage_us) {
+                    *total += us;
+                }
+            }
             searching += ms(t);
         }
         let mut merged = merge(found, views);
@@ -324,10 +370,17 @@ impl<'e> MarkerDetector<'e> {
         }
         log::debug!(
             "detect: {:.1} ms: {} views sampled ({:.1} Mpx) in {sampling:.1} ms, searched in \
-             {searching:.1} ms, corners refined in {:.1} ms",
+             {searching:.1} ms (CPU: {}), corners refined in {:.1} ms",
             ms(started),
             views.len(),
             sampled_px as f64 / 1e6,
+            KORNIA_STAGES
+                .iter()
+                .zip(stages)
+                .skip(1)
+                .map(|(name, us)| format!("{name} {:.0} ms", us as f64 / 1e3))
+                .collect::<Vec<_>>()
+                .join(", "),
             ms(t)
         );
         merged.sort_by_key(|d| (d.dictionary.to_string(), d.id));
@@ -353,7 +406,16 @@ impl Finder {
         let kinds: Vec<TagFamilyKind> = self.families.iter().map(|(_, k)| k.clone()).collect();
         let mut config = DecodeTagsConfig::new(kinds).map_err(kornia_error)?;
         config.downscale_factor = factor.max(1);
-        config.min_tag_width = 3;
+        // Quads too small to pass `plausible_quad` (1.5 pixels a cell) are dropped by the quad
+        // finder itself, before their lines are fitted and their bits read.
+        let smallest_cells = self
+            .families
+            .iter()
+            .map(|(d, _)| d.data_cells() + 2)
+            .min()
+            .unwrap_or(6);
+        config.min_tag_width = ((1.5 * smallest_cells as f64) as usize).max(3);
+        config.fit_quad_config.min_cluster_pixels = 4 * config.min_tag_width;
         let decoder = AprilTagDecoder::new(config, size).map_err(kornia_error)?;
         Ok(PooledDecoder {
             size,
@@ -362,18 +424,28 @@ impl Finder {
         })
     }
 
-    /// The markers kornia finds in view `index`, their corners mapped to the picture.
-    fn detect_in_view(&self, index: usize, picture: &PackedImage) -> Result<Vec<MarkerDetection>> {
+    /// The markers kornia finds in view `index`, their corners mapped to the picture, and the
+    /// time its quad finder's stages took (µs: [`KORNIA_STAGES`]).
+    fn detect_in_view(
+        &self,
+        index: usize,
+        picture: &PackedImage,
+    ) -> Result<(Vec<MarkerDetection>, [u64; 6])> {
         let (lens, families) = (&self.lens, &self.families[..]);
         let image = view_image(picture)?;
         let mut detections = Vec::new();
+        let mut stages = [0u64; 6];
         for &factor in &self.options.passes {
             let mut pooled = self.decoder(image.size(), factor)?;
-            let found = pooled.decoder.decode(&image).map_err(kornia_error);
+            let found = pooled.decoder.decode_timed(&image).map_err(kornia_error);
             if let Ok(mut pool) = self.decoders.lock() {
                 pool.push(pooled);
             }
-            detections.extend(found?);
+            let (found, stage_us) = found?;
+            for (total, us) in stages.iter_mut().zip(stage_us) {
+                *total += us;
+            }
+            detections.extend(found);
         }
         let view = &self.views[index].view;
         let (vw, vh) = (f64::from(view.width()), f64::from(view.height()));
@@ -429,7 +501,7 @@ impl Finder {
                 corners_ray: rays,
             });
         }
-        Ok(out)
+        Ok((out, stages))
     }
 }
 
@@ -440,11 +512,12 @@ fn centre_ray(d: &MarkerDetection) -> DVec3 {
 
 /// One detection per marker (module docs).
 fn merge(mut all: Vec<MarkerDetection>, views: &[DetectionView]) -> Vec<MarkerDetection> {
-    // Fewest corrected bits, then nearest its view's axis, first.
+    // Fewest corrected bits, then the finest level, then nearest its view's axis, first.
     all.sort_by(|a, b| {
         let off = |d: &MarkerDetection| -centre_ray(d).dot(views[d.view].axis);
         a.corrected_bits
             .cmp(&b.corrected_bits)
+            .then(views[a.view].level.cmp(&views[b.view].level))
             .then(off(a).total_cmp(&off(b)))
     });
     let mut kept: Vec<MarkerDetection> = Vec::new();
