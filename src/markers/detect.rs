@@ -15,10 +15,17 @@
 //! samples it worse, is so dropped beside its clean decoding.) A decoding with a decision margin
 //! under [`MIN_DECISION_MARGIN`] is not a marker, nor (with the refinement on, the default) one
 //! whose four edges cannot all be fitted as great circles in the picture: a code-like patch of
-//! texture decodes now and then, but has no marker's four straight edges. A detection with a corner
-//! within [`VIEW_EDGE_PX`] of its view's edge, or whose centre does not land on the picture, is
-//! dropped: another view sees that marker whole. (A corner may lie just off the picture: the
-//! view saw the marker's rest, and its edges are fitted where they are on the picture.)
+//! texture decodes now and then, but has no marker's four straight edges. A detection is taken
+//! from a view only if it lies within the margin its level is padded for of the view's tile
+//! (its angular radius, centre ray to its farthest corner, plus its centre's angle to the tile,
+//! under the margin): such a marker is wholly in the view ([`super::views`]), and a marker the view
+//! cuts at its edge (whose visible part may decode, a cut side taken for an edge) reaches the
+//! view's edge, which lies the margin from the tile, so is never taken; it is taken from a
+//! coarser level, whose margin holds it. On a face's last level,
+//! whose margin is the largest, any detection clear of the view's edge is taken. A detection with
+//! a corner within [`VIEW_EDGE_PX`] of its view's edge, or whose centre does not land on the
+//! picture, is dropped. (A corner may lie just off the picture: the view saw the marker's rest,
+//! and its edges are fitted where they are on the picture.)
 
 use glam::{DVec2, DVec3};
 use kornia_apriltag::family::TagFamilyKind;
@@ -485,6 +492,16 @@ impl Finder {
                 rays.iter().map(|&r| lens.direction_to_pixel(r)).collect();
             let Some(pixels) = pixels else { continue };
             let centre = rays.iter().sum::<DVec3>().normalize();
+            // Taken only if it lies within the margin of the view's tile, so wholly in the view
+            // (module docs); on a face's last level, if it is in the view at all.
+            let radius = rays
+                .iter()
+                .map(|r| r.angle_between(centre))
+                .fold(0.0, f64::max);
+            let layout = &self.views[index];
+            if !(layout.is_last_level() || radius + layout.angle_to_tile(centre) < layout.margin) {
+                continue;
+            }
             if !lens
                 .direction_to_pixel(centre)
                 .is_some_and(|p| lens.contains_pixel(p))

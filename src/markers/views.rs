@@ -20,25 +20,37 @@
 //! scale and padded for margin `Mₙ = 2ⁿ M₀`: a marker is found on the first level where its cells
 //! are at most [`CELL_PX`] view pixels (so between `CELL_PX / 2` and `CELL_PX` there, or fewer on
 //! level 0), and that level's margin holds it: `M₀ = (1/√2) · CELL_PX · cells / f`, the angular
-//! radius of a facing square of `cells` cells of [`CELL_PX`] pixels at the lens's smallest face
-//! scale `f` (pixels a radian). The last level is padded for [`MAX_MARGIN_DEG`] (markers up to
+//! radius of a facing square of `cells` cells of [`CELL_PX`] pixels at the face's scale `f`
+//! (pixels a radian, below). The last level is padded for [`MAX_MARGIN_DEG`] (markers up to
 //! twice that across are held whole): the first whose successor's margin would pass it, or whose
 //! successor's faces would be under [`MIN_VIEW_SIDE`] pixels.
 //!
-//! Each face's scale is the lens's own at the face's axis (the smaller singular value of its
-//! projection's Jacobian there, so a marker keeps about the pixels it has in the picture, times
-//! `scale`); where the axis is off the picture (the back face of a lens past 180°), the scale at the
-//! face's sampled direction nearest its axis that is on the picture, times that direction's cosine
-//! to the axis (a pinhole view's scale grows as `1/cos` off its axis). A face is kept when a
+//! A face may be split into 2 x 2 tiles, each its own pinhole view (its axis through the tile's
+//! centre), holding the directions within the margin of the tile: found numerically, the caps of
+//! radius `M` about the tile's sampled edges projected into the view (the tile is convex on the
+//! sphere, so the outline of its margin is theirs), widened by a hair; for a whole face this is
+//! the padding `t` above. A tile is less stretched than a face (a pinhole view's scale grows as
+//! `1/cos²` off its axis, three times at a cube corner) but pays the margin on every side; for
+//! each face and level the split with fewer pixels is taken (whole faces where the margin is wide
+//! against the face, as on a small picture's coarse levels).
+//!
+//! Each view's scale is the lens's own at its axis (the smaller singular value of its projection's
+//! Jacobian there, so a marker keeps about the pixels it has in the picture, times `scale`);
+//! where the axis is off the picture (the back face of a lens past 180°), the scale at the tile's
+//! sampled direction nearest its axis that is on the picture, times that direction's cosine to
+//! the axis (a pinhole view's scale grows as `1/cos` off its axis). A tile is kept when a
 //! direction it owns lands on the picture, and cut to the bounding box of its pixels whose rays
-//! land on the picture (sampled every [`CUT_STEP_PX`] pixels, widened by [`CUT_PAD_PX`]): the
-//! rest is off the picture and holds no marker wholly on it. A face is at most
-//! [`MAX_VIEW_SIDE`] pixels a side (a larger one is made coarser).
+//! land on the picture (sampled every [`CUT_STEP_PX`] pixels, widened by [`CUT_PAD_PX`]): the rest
+//! is off the picture and holds no marker wholly on it. A view is at most [`MAX_VIEW_SIDE`] pixels
+//! a side (a larger one is made coarser).
 //!
 //! Through a 280° fisheye on a 4K frame (3840 x 2160) the old layout (90° views on rings 35°
 //! apart, every direction 12° inside one) took 38 views of 94 Mpx, 11 times the picture; this one
-//! takes some 17 Mpx (`benches/detect_vs_opencv.py` prints the figure). The lens's domain is the
-//! picture: a circular fisheye in a frame, or a frame cropping the circle, both work.
+//! takes 96 views of 19 Mpx, 2.3 times (`tests` bound it). The lens's domain is the picture: a
+//! circular fisheye in a frame, or a frame cropping the circle, both work.
+//!
+//! Which view a detection is taken from is [`super::detect`]'s rule: one that holds it whole,
+//! [`DetectionView::angle_to_tile`] plus its radius under the level's margin.
 
 use glam::{DMat3, DVec2, DVec3};
 use rayon::prelude::*;
@@ -61,18 +73,70 @@ pub const CUT_STEP_PX: u32 = 4;
 /// How far a face's cut reaches past its sampled footprint, pixels.
 pub const CUT_PAD_PX: u32 = 2 * CUT_STEP_PX;
 
-/// One view of a layout: the view (its rotation takes its rays to the lens's), its face's axis
-/// and its level.
+/// One view of a layout: the view (its rotation takes its rays to the lens's), the part of a
+/// cube face it owns, and its level.
 #[derive(Clone, Debug)]
 pub struct DetectionView {
     /// The rectilinear view (cut: its principal point need not be its centre).
     pub view: View,
-    /// Its face's axis in the lens's frame (unit).
+    /// Its axis in the lens's frame (unit).
     pub axis: DVec3,
+    /// Its cube face's axis in the lens's frame (unit).
+    pub face: DVec3,
+    /// The tile of the face it owns, `[u0, u1, v0, v1]`: the directions the face owns with
+    /// `u0 ≤ x/z ≤ u1`, `v0 ≤ y/z ≤ v1` in the face's frame.
+    pub owned: [f64; 4],
     /// Its level: its scale is `2^-level` of the lens's.
     pub level: u32,
     /// The margin its level is padded for, radians (module docs).
     pub margin: f64,
+}
+
+impl DetectionView {
+    /// The angle from the direction `d` (lens frame, unit) to the tile this view owns: 0 inside
+    /// it; else to the nearest of its edges, arcs of great circles between its corners.
+    #[must_use]
+    pub fn angle_to_tile(&self, d: DVec3) -> f64 {
+        let Some(face) = cube_faces().into_iter().find(|f| f.z_axis == self.face) else {
+            return std::f64::consts::PI;
+        };
+        let [u0, u1, v0, v1] = self.owned;
+        let corners = [(u0, v0), (u1, v0), (u1, v1), (u0, v1)]
+            .map(|(u, v)| (face * DVec3::new(u, v, 1.0)).normalize());
+        let inside_of = (face * DVec3::new(0.5 * (u0 + u1), 0.5 * (v0 + v1), 1.0)).normalize();
+        let mut inside = true;
+        let mut nearest = f64::INFINITY;
+        for k in 0..4 {
+            let (a, b) = (corners[k], corners[(k + 1) % 4]);
+            let mut n = a.cross(b).normalize();
+            if n.dot(inside_of) < 0.0 {
+                n = -n;
+            }
+            let side = d.dot(n);
+            inside &= side >= 0.0;
+            // The nearest point of the great circle, if it lies on the arc; else the arc's ends.
+            let foot = (d - n * side).normalize_or_zero();
+            let on_arc =
+                a.cross(foot).dot(a.cross(b)) >= 0.0 && foot.cross(b).dot(a.cross(b)) >= 0.0;
+            let to_edge = if on_arc && foot != DVec3::ZERO {
+                side.abs().clamp(0.0, 1.0).asin()
+            } else {
+                d.angle_between(a).min(d.angle_between(b))
+            };
+            nearest = nearest.min(to_edge);
+        }
+        if inside && d.dot(inside_of) > 0.0 {
+            0.0
+        } else {
+            nearest
+        }
+    }
+
+    /// Whether this is its face's last level, padded for [`MAX_MARGIN_DEG`].
+    #[must_use]
+    pub fn is_last_level(&self) -> bool {
+        self.margin >= MAX_MARGIN_DEG.to_radians() - 1e-12
+    }
 }
 
 /// The six faces of the cube turned with the lens: rotations whose z column is the face's axis
@@ -125,21 +189,23 @@ fn on_picture(lens: &Lens, d: DVec3) -> bool {
         .is_some_and(|p| lens.contains_pixel(p))
 }
 
-/// A face's scale at the lens's own (module docs): at its axis, or at its sampled direction
-/// nearest the axis that is on the picture, times that direction's cosine to the axis; `None`
-/// when no direction the face owns is on the picture.
-fn face_scale(lens: &Lens, face: DMat3) -> Option<f64> {
+/// A tile's scale at the lens's own (module docs): at the view's axis, or at the tile's sampled
+/// direction nearest it that is on the picture, times that direction's cosine to the axis; `None`
+/// when no direction the tile owns is on the picture.
+fn tile_scale(lens: &Lens, face: DMat3, owned: [f64; 4], axis: DVec3) -> Option<f64> {
     const N: i32 = 32;
+    let [u0, u1, v0, v1] = owned;
     let mut nearest: Option<(f64, DVec3)> = None;
     for j in 0..=N {
         for i in 0..=N {
-            // Directions the face owns: |x|, |y| ≤ z, a hair inside.
-            let u = 0.999 * (2.0 * f64::from(i) / f64::from(N) - 1.0);
-            let v = 0.999 * (2.0 * f64::from(j) / f64::from(N) - 1.0);
-            let local = DVec3::new(u, v, 1.0).normalize();
-            let d = face * local;
-            if on_picture(lens, d) && nearest.is_none_or(|(c, _)| local.z > c) {
-                nearest = Some((local.z, d));
+            // A hair inside the tile.
+            let (a, b) = (f64::from(i) / f64::from(N), f64::from(j) / f64::from(N));
+            let u = u0 + (u1 - u0) * (0.0005 + 0.999 * a);
+            let v = v0 + (v1 - v0) * (0.0005 + 0.999 * b);
+            let d = face * DVec3::new(u, v, 1.0).normalize();
+            let cosine = d.dot(axis);
+            if on_picture(lens, d) && nearest.is_none_or(|(c, _)| cosine > c) {
+                nearest = Some((cosine, d));
             }
         }
     }
@@ -147,18 +213,129 @@ fn face_scale(lens: &Lens, face: DMat3) -> Option<f64> {
     Some(scale_at(lens, d)? * cosine)
 }
 
-/// The pixel box `[x0, x1) x [y0, y1)` of a `side` x `side` face view whose rays land on the
-/// picture, widened by [`CUT_PAD_PX`] and kept inside the face; `None` when none does.
-fn footprint(lens: &Lens, view: &View, side: u32) -> Option<[u32; 4]> {
-    let samples: Vec<u32> = (0..side)
-        .step_by(CUT_STEP_PX as usize)
-        .chain(std::iter::once(side - 1))
-        .collect();
-    let rows: Vec<Option<(u32, u32, u32)>> = samples
+/// The rotation of a tile's view: its axis through the tile's centre, its x axis as near the
+/// face's as that allows.
+fn tile_rotation(face: DMat3, owned: [f64; 4]) -> DMat3 {
+    let [u0, u1, v0, v1] = owned;
+    let axis = face * DVec3::new(0.5 * (u0 + u1), 0.5 * (v0 + v1), 1.0).normalize();
+    crate::view::facing_rotation(axis, face.x_axis).unwrap_or(face)
+}
+
+/// The extent `[x0, x1, y0, y1]` (in `x/z`, `y/z` of the view `rotation`) of the directions within
+/// `margin` of the tile `owned` of `face`: the caps of radius `margin` about its sampled edges
+/// (the tile is convex on the sphere, so its margin's outline is theirs), widened by
+/// [`EXTENT_SLACK`] for the sampling. For a whole face it is the padding `t` of
+/// [`padding_for_margin`] (a test checks it).
+fn tile_extent(face: DMat3, owned: [f64; 4], rotation: DMat3, margin: f64) -> Option<[f64; 4]> {
+    const EDGE: usize = 48;
+    const RIM: usize = 48;
+    let [u0, u1, v0, v1] = owned;
+    let corners = [(u0, v0), (u1, v0), (u1, v1), (u0, v1)];
+    let to_view = rotation.transpose() * face;
+    let mut extent = [
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    ];
+    for k in 0..4 {
+        let ((ua, va), (ub, vb)) = (corners[k], corners[(k + 1) % 4]);
+        for i in 0..=EDGE {
+            let s = i as f64 / EDGE as f64;
+            let p = to_view * DVec3::new(ua + (ub - ua) * s, va + (vb - va) * s, 1.0).normalize();
+            let frame = crate::view::facing_rotation(p, DVec3::X)?;
+            for j in 0..RIM {
+                let a = j as f64 / RIM as f64 * std::f64::consts::TAU;
+                let q = frame
+                    * DVec3::new(margin.sin() * a.cos(), margin.sin() * a.sin(), margin.cos());
+                if q.z < 0.05 {
+                    return None;
+                }
+                let (x, y) = (q.x / q.z, q.y / q.z);
+                extent = [
+                    extent[0].min(x),
+                    extent[1].max(x),
+                    extent[2].min(y),
+                    extent[3].max(y),
+                ];
+            }
+        }
+    }
+    Some([
+        extent[0] - EXTENT_SLACK,
+        extent[1] + EXTENT_SLACK,
+        extent[2] - EXTENT_SLACK,
+        extent[3] + EXTENT_SLACK,
+    ])
+}
+
+/// How far a tile's extent is widened past its sampled outline, in `x/z` (a 48-point rim misses
+/// a cap's extent by under 0.3 % of its radius).
+const EXTENT_SLACK: f64 = 2e-3;
+
+/// The view of a tile at `focal` (pixels a radian at its axis), cut to its footprint on the
+/// picture; `None` when it has none, or no extent.
+fn tile_view(
+    lens: &Lens,
+    face: DMat3,
+    owned: [f64; 4],
+    focal: f64,
+    margin: f64,
+) -> Result<Option<View>> {
+    let rotation = tile_rotation(face, owned);
+    let Some([x0, x1, y0, y1]) = tile_extent(face, owned, rotation, margin) else {
+        return Ok(None);
+    };
+    let largest = f64::from(MAX_VIEW_SIDE);
+    let focal = focal.min(largest / (x1 - x0)).min(largest / (y1 - y0));
+    let (width, height) = (
+        ((x1 - x0) * focal).ceil().max(1.0) as u32,
+        ((y1 - y0) * focal).ceil().max(1.0) as u32,
+    );
+    // Pixel centres at integers: x/z = x0 at pixel −0.5.
+    let whole = View {
+        projection: Projection::Universal(UniversalLens::new(
+            1.0,
+            focal,
+            -x0 * focal - 0.5,
+            -y0 * focal - 0.5,
+            width,
+            height,
+        )?),
+        rotation,
+    };
+    let Some([a0, b0, a1, b1]) = footprint(lens, &whole) else {
+        return Ok(None);
+    };
+    Ok(Some(View {
+        projection: Projection::Universal(UniversalLens::new(
+            1.0,
+            focal,
+            -x0 * focal - 0.5 - f64::from(a0),
+            -y0 * focal - 0.5 - f64::from(b0),
+            a1 - a0,
+            b1 - b0,
+        )?),
+        rotation,
+    }))
+}
+
+/// The pixel box `[x0, x1) x [y0, y1)` of `view` whose rays land on the picture, widened by
+/// [`CUT_PAD_PX`] and kept inside the view; `None` when none does.
+fn footprint(lens: &Lens, view: &View) -> Option<[u32; 4]> {
+    let (width, height) = (view.width(), view.height());
+    let along = |n: u32| -> Vec<u32> {
+        (0..n)
+            .step_by(CUT_STEP_PX as usize)
+            .chain(std::iter::once(n - 1))
+            .collect()
+    };
+    let (columns, lines) = (along(width), along(height));
+    let rows: Vec<Option<(u32, u32, u32)>> = lines
         .par_iter()
         .map(|&y| {
             let mut span: Option<(u32, u32)> = None;
-            for &x in &samples {
+            for &x in &columns {
                 let ray = view.input_ray(DVec2::new(f64::from(x), f64::from(y)));
                 if ray.is_some_and(|r| on_picture(lens, r)) {
                     span = Some(span.map_or((x, x), |(a, b)| (a.min(x), b.max(x))));
@@ -177,10 +354,21 @@ fn footprint(lens: &Lens, view: &View, side: u32) -> Option<[u32; 4]> {
     Some([
         x0.saturating_sub(CUT_PAD_PX),
         y0.saturating_sub(CUT_PAD_PX),
-        (x1 + CUT_PAD_PX + 1).min(side),
-        (y1 + CUT_PAD_PX + 1).min(side),
+        (x1 + CUT_PAD_PX + 1).min(width),
+        (y1 + CUT_PAD_PX + 1).min(height),
     ])
 }
+
+/// The tiles of a face split `n` x `n`, each `[u0, u1, v0, v1]`.
+fn tiles(n: usize) -> Vec<[f64; 4]> {
+    let edge = |i: usize| -1.0 + 2.0 * i as f64 / n as f64;
+    (0..n)
+        .flat_map(|j| (0..n).map(move |i| [edge(i), edge(i + 1), edge(j), edge(j + 1)]))
+        .collect()
+}
+
+/// How each face may be split into tiles (module docs): whole, or 2 x 2.
+const SPLITS: [usize; 2] = [1, 2];
 
 /// The detection views of `lens` (module docs), `scale` view pixels to the picture's, for
 /// markers of up to `cells` cells across (their data cells and black border): each face's levels,
@@ -189,7 +377,8 @@ pub fn detection_views(lens: &Lens, scale: f64, cells: usize) -> Result<Vec<Dete
     let largest_margin = MAX_MARGIN_DEG.to_radians();
     let mut views = Vec::new();
     for face in cube_faces() {
-        let Some(focal) = face_scale(lens, face).map(|f| f * scale) else {
+        let whole = [-1.0, 1.0, -1.0, 1.0];
+        let Some(focal) = tile_scale(lens, face, whole, face.z_axis).map(|f| f * scale) else {
             continue;
         };
         let first_margin = std::f64::consts::FRAC_1_SQRT_2 * CELL_PX * cells as f64 / focal;
@@ -201,35 +390,37 @@ pub fn detection_views(lens: &Lens, scale: f64, cells: usize) -> Result<Vec<Dete
             let mut last = 2.0 * doubled > largest_margin;
             let margin = if last { largest_margin } else { doubled };
             let t = padding_for_margin(margin).unwrap_or(1.0);
-            let side = ((2.0 * t * focal / shrink).ceil() as u32).clamp(1, MAX_VIEW_SIDE);
-            last |= side / 2 < MIN_VIEW_SIDE;
-            let focal = f64::from(side) / (2.0 * t);
-            let centre = (f64::from(side) - 1.0) / 2.0;
-            let whole = View {
-                projection: Projection::Universal(UniversalLens::new(
-                    1.0, focal, centre, centre, side, side,
-                )?),
-                rotation: face,
-            };
-            if let Some([x0, y0, x1, y1]) = footprint(lens, &whole, side) {
-                let view = View {
-                    projection: Projection::Universal(UniversalLens::new(
-                        1.0,
-                        focal,
-                        centre - f64::from(x0),
-                        centre - f64::from(y0),
-                        x1 - x0,
-                        y1 - y0,
-                    )?),
-                    rotation: face,
-                };
-                views.push(DetectionView {
-                    view,
-                    axis: face.z_axis,
-                    level,
-                    margin,
-                });
+            last |= 2.0 * t * focal / shrink / 2.0 < f64::from(MIN_VIEW_SIDE);
+            // The split with the fewest pixels.
+            let mut best: Option<(u64, Vec<DetectionView>)> = None;
+            for split in SPLITS {
+                let mut made = Vec::new();
+                for owned in tiles(split) {
+                    let axis = tile_rotation(face, owned).z_axis;
+                    let Some(tile_focal) = tile_scale(lens, face, owned, axis) else {
+                        continue;
+                    };
+                    let tile_focal = tile_focal * scale / shrink;
+                    if let Some(view) = tile_view(lens, face, owned, tile_focal, margin)? {
+                        made.push(DetectionView {
+                            axis: view.rotation.z_axis,
+                            view,
+                            face: face.z_axis,
+                            owned,
+                            level,
+                            margin,
+                        });
+                    }
+                }
+                let pixels: u64 = made
+                    .iter()
+                    .map(|v| u64::from(v.view.width()) * u64::from(v.view.height()))
+                    .sum();
+                if best.as_ref().is_none_or(|(p, _)| pixels < *p) {
+                    best = Some((pixels, made));
+                }
             }
+            views.extend(best.map(|(_, made)| made).unwrap_or_default());
             if last {
                 break;
             }
@@ -348,13 +539,38 @@ mod tests {
                     .max_by(|a, b| a.z_axis.dot(d).total_cmp(&b.z_axis.dot(d)))
                     .unwrap()
                     .z_axis;
-                let levels: Vec<&DetectionView> = views.iter().filter(|v| v.axis == own).collect();
-                for level in levels.iter().map(|v| v.level) {
-                    let view = levels.iter().find(|v| v.level == level).unwrap();
-                    let points = cap(d, view.margin);
+                let face = faces.iter().find(|f| f.z_axis == own).unwrap();
+                let local = face.transpose() * d;
+                let (u, v) = (local.x / local.z, local.y / local.z);
+                let mut levels: Vec<u32> = views
+                    .iter()
+                    .filter(|w| w.face == own)
+                    .map(|w| w.level)
+                    .collect();
+                levels.dedup();
+                for level in levels {
+                    let owner = views.iter().find(|w| {
+                        let [u0, u1, v0, v1] = w.owned;
+                        w.face == own
+                            && w.level == level
+                            && (u0..=u1).contains(&u)
+                            && (v0..=v1).contains(&v)
+                    });
+                    let points = cap(
+                        d,
+                        views
+                            .iter()
+                            .find(|w| w.level == level && w.face == own)
+                            .unwrap()
+                            .margin,
+                    );
                     if !points.iter().all(|&p| on_picture(&lens, p)) {
                         continue;
                     }
+                    let view = owner.unwrap_or_else(|| {
+                        panic!("{}: level {level}: no view owns {d}", lens.describe())
+                    });
+                    assert_eq!(view.angle_to_tile(d), 0.0);
                     checked += 1;
                     let held = points.iter().all(|&p| {
                         let local = view.view.rotation.transpose() * p;
@@ -375,10 +591,60 @@ mod tests {
     }
 
     #[test]
+    fn the_angle_to_a_tile_is_zero_inside_and_the_arc_distance_outside() {
+        let lens = &lenses()[2];
+        let views = detection_views(lens, 1.0, 7).unwrap();
+        for view in views.iter().take(12) {
+            let face = cube_faces()
+                .into_iter()
+                .find(|f| f.z_axis == view.face)
+                .unwrap();
+            let [u0, u1, v0, v1] = view.owned;
+            let at = |u: f64, v: f64| (face * DVec3::new(u, v, 1.0)).normalize();
+            let centre = at(0.5 * (u0 + u1), 0.5 * (v0 + v1));
+            assert_eq!(view.angle_to_tile(centre), 0.0);
+            // Past the middle of the u1 edge by a small angle, along the edge's normal.
+            let edge = at(u1, 0.5 * (v0 + v1));
+            let out = (face * DVec3::new(1.0, 0.0, -u1)).normalize();
+            for angle in [0.001f64, 0.01, 0.05] {
+                let d = (edge * angle.cos() + out * angle.sin()).normalize();
+                let got = view.angle_to_tile(d);
+                assert!((got - angle).abs() < 1e-9, "{got} against {angle}");
+            }
+            // Beyond a corner: the distance to the corner.
+            let corner = at(u1, v1);
+            let away = (corner - centre).normalize();
+            let d = (corner + away * 0.02).normalize();
+            assert!((view.angle_to_tile(d) - d.angle_between(corner)).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn a_whole_face_extent_is_its_padding() {
+        for margin_deg in [2.0f64, 10.0, 20.0] {
+            let margin = margin_deg.to_radians();
+            let t = padding_for_margin(margin).unwrap();
+            for face in cube_faces() {
+                let owned = [-1.0, 1.0, -1.0, 1.0];
+                let rotation = tile_rotation(face, owned);
+                assert!((rotation.z_axis - face.z_axis).length() < 1e-12);
+                let extent = tile_extent(face, owned, rotation, margin).unwrap();
+                for (e, want) in extent.iter().zip([-t, t, -t, t]) {
+                    assert!(
+                        (e - want).abs() <= EXTENT_SLACK + 1e-9,
+                        "{margin_deg}°: {e} against {want}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
     fn the_views_cost_a_few_pictures_not_dozens() {
-        // Pixels of all views against the picture's, with the old layout's figure beside (38
-        // views of 94 Mpx for the 4K 280° fisheye, 37 Mpx for the 1 Mpx rectilinear lens).
-        for (lens, most) in lenses().into_iter().zip([2.0, 7.0, 3.5]) {
+        // Pixels of all views against the picture's (measured 1.36, 4.45 and 2.33), with the
+        // old layout's figures beside: 38 views of 94 Mpx (11.3 pictures) for the 4K 280°
+        // fisheye, 37 Mpx for the 1 Mpx rectilinear lens, 13.5 for the 200° fisheye.
+        for (lens, most) in lenses().into_iter().zip([2.0, 5.0, 2.7]) {
             let views = detection_views(&lens, 1.0, 7).unwrap();
             let pixels: f64 = views
                 .iter()
