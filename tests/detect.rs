@@ -446,6 +446,32 @@ fn detect_and_pose_image_run_a_batch_past_a_bad_picture() {
         "{}",
         bad.stderr()
     );
+    // A batch that cannot start (its lens file invalid) leaves no output folder behind.
+    std::fs::write(path.join("broken.toml"), "model = \"universal\"\nk = 7\n").unwrap();
+    for (command, size) in [("detect", None), ("pose", Some("0.25"))] {
+        let mut args = vec![
+            command,
+            "--lens",
+            "broken.toml",
+            "--markers",
+            "aruco:5x5_100",
+        ];
+        if let Some(size) = size {
+            args.extend(["--marker-size", size, "--image"]);
+        }
+        args.extend(["a.png", "b.png", "-o", "never"]);
+        let run = visphere(path, &args);
+        assert!(![0, 3].contains(&run.code()), "{command}: {}", run.stderr());
+        assert!(
+            run.stderr().contains("broken.toml"),
+            "{command}: {}",
+            run.stderr()
+        );
+        assert!(
+            !path.join("never").exists(),
+            "{command} left its output folder"
+        );
+    }
 }
 
 #[test]

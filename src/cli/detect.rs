@@ -128,11 +128,9 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
                     .ends_with(std::path::MAIN_SEPARATOR)
         });
     if several {
-        let dir = args
-            .output
+        args.output
             .as_ref()
             .context("several pictures: give -o a folder for their corner files")?;
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
     let lens = load_lens(&args.lens)?;
     let started = Instant::now();
@@ -155,6 +153,10 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
         ..DetectOptions::new(dictionaries)
     };
     let detector = MarkerDetector::new(engine, &lens, options)?;
+    // The output folder once the detector is made: a batch that cannot start leaves none behind.
+    if let (true, Some(dir)) = (several, &args.output) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
     eprintln!(
         "visphere: {} pictures, {} detection views, made in {:.0} ms",
         inputs.len(),

@@ -143,14 +143,16 @@ fn run_images(
             args.draw_output.is_none(),
             "--draw-output takes one --image picture"
         );
-        let dir = args
-            .output
+        args.output
             .as_ref()
             .context("several pictures: give -o a folder for their pose files")?;
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
     let lens = load_lens(&args.lens)?;
     let detector = MarkerDetector::new(engine, &lens, DetectOptions::new(dictionaries))?;
+    // The output folder once the detector is made: a batch that cannot start leaves none behind.
+    if let (true, Some(dir)) = (several, &args.output) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
     let mut failed_pictures = 0;
     let mut exit = Exit::Success;
     for (index, picture) in pictures.iter().enumerate() {
