@@ -274,7 +274,8 @@ fn tile_extent(face: DMat3, owned: [f64; 4], rotation: DMat3, margin: f64) -> Op
 const EXTENT_SLACK: f64 = 2e-3;
 
 /// The view of a tile at `focal` (pixels a radian at its axis), cut to its footprint on the
-/// picture; `None` when it has none, or no extent.
+/// picture (module docs); `None` when it has none, or no extent. Made coarser only where the cut
+/// view would pass [`MAX_VIEW_SIDE`].
 fn tile_view(
     lens: &Lens,
     face: DMat3,
@@ -283,17 +284,20 @@ fn tile_view(
     margin: f64,
 ) -> Result<Option<View>> {
     let rotation = tile_rotation(face, owned);
-    let Some([x0, x1, y0, y1]) = tile_extent(face, owned, rotation, margin) else {
+    let Some(extent) = tile_extent(face, owned, rotation, margin) else {
+        return Ok(None);
+    };
+    let Some([x0, x1, y0, y1]) = footprint(lens, rotation, extent, focal) else {
         return Ok(None);
     };
     let largest = f64::from(MAX_VIEW_SIDE);
     let focal = focal.min(largest / (x1 - x0)).min(largest / (y1 - y0));
     let (width, height) = (
-        ((x1 - x0) * focal).ceil().max(1.0) as u32,
-        ((y1 - y0) * focal).ceil().max(1.0) as u32,
+        ((x1 - x0) * focal).ceil().clamp(1.0, largest) as u32,
+        ((y1 - y0) * focal).ceil().clamp(1.0, largest) as u32,
     );
     // Pixel centres at integers: x/z = x0 at pixel −0.5.
-    let whole = View {
+    Ok(Some(View {
         projection: Projection::Universal(UniversalLens::new(
             1.0,
             focal,
@@ -303,61 +307,88 @@ fn tile_view(
             height,
         )?),
         rotation,
-    };
-    let Some([a0, b0, a1, b1]) = footprint(lens, &whole) else {
-        return Ok(None);
-    };
-    Ok(Some(View {
-        projection: Projection::Universal(UniversalLens::new(
-            1.0,
-            focal,
-            -x0 * focal - 0.5 - f64::from(a0),
-            -y0 * focal - 0.5 - f64::from(b0),
-            a1 - a0,
-            b1 - b0,
-        )?),
-        rotation,
     }))
 }
 
-/// The pixel box `[x0, x1) x [y0, y1)` of `view` whose rays land on the picture, widened by
-/// [`CUT_PAD_PX`] and kept inside the view; `None` when none does.
-fn footprint(lens: &Lens, view: &View) -> Option<[u32; 4]> {
-    let (width, height) = (view.width(), view.height());
-    let along = |n: u32| -> Vec<u32> {
+/// The part `[x0, x1, y0, y1]` (in `x/z`, `y/z` of the view `rotation`) of `extent` whose rays
+/// land on the picture: sampled on a grid of at most [`COARSE_SAMPLES`] a side, then within the
+/// box found (widened by a coarse step) every [`CUT_STEP_PX`] pixels at `focal` (or at most
+/// [`FINE_SAMPLES`] a side), widened by [`CUT_PAD_PX`] and kept inside `extent`; the picture's
+/// centre and corner rays are samples too, so a picture smaller than a coarse step is not missed.
+/// `None` when none lands.
+fn footprint(lens: &Lens, rotation: DMat3, extent: [f64; 4], focal: f64) -> Option<[f64; 4]> {
+    let [x0, x1, y0, y1] = extent;
+    let lands = |x: f64, y: f64| on_picture(lens, rotation * DVec3::new(x, y, 1.0).normalize());
+    // The box of the grid points of [a0, a1] x [b0, b1], `n` a side, that land.
+    let sampled = |[a0, a1, b0, b1]: [f64; 4], n: usize| -> Option<[f64; 4]> {
+        let at = |lo: f64, hi: f64, i: usize| lo + (hi - lo) * i as f64 / (n - 1) as f64;
         (0..n)
-            .step_by(CUT_STEP_PX as usize)
-            .chain(std::iter::once(n - 1))
-            .collect()
+            .into_par_iter()
+            .filter_map(|j| {
+                let y = at(b0, b1, j);
+                let hits: Vec<f64> = (0..n)
+                    .map(|i| at(a0, a1, i))
+                    .filter(|&x| lands(x, y))
+                    .collect();
+                Some([*hits.first()?, *hits.last()?, y, y])
+            })
+            .reduce_with(|a, b| {
+                [
+                    a[0].min(b[0]),
+                    a[1].max(b[1]),
+                    a[2].min(b[2]),
+                    a[3].max(b[3]),
+                ]
+            })
     };
-    let (columns, lines) = (along(width), along(height));
-    let rows: Vec<Option<(u32, u32, u32)>> = lines
-        .par_iter()
-        .map(|&y| {
-            let mut span: Option<(u32, u32)> = None;
-            for &x in &columns {
-                let ray = view.input_ray(DVec2::new(f64::from(x), f64::from(y)));
-                if ray.is_some_and(|r| on_picture(lens, r)) {
-                    span = Some(span.map_or((x, x), |(a, b)| (a.min(x), b.max(x))));
-                }
-            }
-            span.map(|(a, b)| (y, a, b))
+    let side = |span: f64, most: usize| {
+        ((span * focal / f64::from(CUT_STEP_PX)).ceil() as usize + 1).clamp(2, most)
+    };
+    let n = side((x1 - x0).max(y1 - y0), COARSE_SAMPLES);
+    let step = (x1 - x0).max(y1 - y0) / (n - 1) as f64;
+    // The picture's centre and corners, where they lie in the extent.
+    let (w, h) = (f64::from(lens.width()), f64::from(lens.height()));
+    let seeds: Vec<[f64; 4]> = [(0.5, 0.5), (0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)]
+        .into_iter()
+        .filter_map(|(u, v)| {
+            let pixel = DVec2::new(u * (w - 1.0), v * (h - 1.0));
+            let local = rotation.transpose() * lens.pixel_to_direction(pixel)?;
+            let (x, y) = (local.x / local.z, local.y / local.z);
+            (local.z > 0.0 && (x0..=x1).contains(&x) && (y0..=y1).contains(&y))
+                .then_some([x, x, y, y])
         })
         .collect();
-    let mut cut: Option<[u32; 4]> = None;
-    for (y, a, b) in rows.into_iter().flatten() {
-        cut = Some(cut.map_or([a, y, b, y], |[x0, y0, x1, y1]| {
-            [x0.min(a), y0.min(y), x1.max(b), y1.max(y)]
-        }));
-    }
-    let [x0, y0, x1, y1] = cut?;
-    Some([
-        x0.saturating_sub(CUT_PAD_PX),
-        y0.saturating_sub(CUT_PAD_PX),
-        (x1 + CUT_PAD_PX + 1).min(width),
-        (y1 + CUT_PAD_PX + 1).min(height),
-    ])
+    let union = |a: [f64; 4], b: [f64; 4]| {
+        [
+            a[0].min(b[0]),
+            a[1].max(b[1]),
+            a[2].min(b[2]),
+            a[3].max(b[3]),
+        ]
+    };
+    let coarse = sampled(extent, n).into_iter().chain(seeds).reduce(union)?;
+    let within = |b: [f64; 4], pad: f64| {
+        [
+            (b[0] - pad).max(x0),
+            (b[1] + pad).min(x1),
+            (b[2] - pad).max(y0),
+            (b[3] + pad).min(y1),
+        ]
+    };
+    let fine_box = within(coarse, step);
+    let fine = side(
+        (fine_box[1] - fine_box[0]).max(fine_box[3] - fine_box[2]),
+        FINE_SAMPLES,
+    );
+    let found = sampled(fine_box, fine).map_or(coarse, |f| union(f, coarse));
+    let fine_step = (fine_box[1] - fine_box[0]).max(fine_box[3] - fine_box[2]) / (fine - 1) as f64;
+    Some(within(found, fine_step + f64::from(CUT_PAD_PX) / focal))
 }
+
+/// The most samples a side of a tile's first look at its footprint.
+const COARSE_SAMPLES: usize = 129;
+/// The most samples a side of its second look, within what the first found.
+const FINE_SAMPLES: usize = 1025;
 
 /// The tiles of a face split `n` x `n`, each `[u0, u1, v0, v1]`.
 fn tiles(n: usize) -> Vec<[f64; 4]> {
@@ -617,6 +648,34 @@ mod tests {
             let d = (corner + away * 0.02).normalize();
             assert!((view.angle_to_tile(d) - d.angle_between(corner)).abs() < 1e-9);
         }
+    }
+
+    #[test]
+    fn a_narrow_lens_keeps_its_resolution_on_level_zero() {
+        // 30° across 4K: 7,165 pixels a radian, a face of which would be some 16,000 across.
+        let lens = Lens::Universal(
+            UniversalLens::from_fov(1.0, 30.0, FovAxis::Horizontal, 3840, 2160).unwrap(),
+        );
+        let views = detection_views(&lens, 1.0, 7).unwrap();
+        let Lens::Universal(universal) = &lens else {
+            unreachable!()
+        };
+        let finest = views.iter().filter(|v| v.level == 0);
+        let mut pixels = 0.0;
+        for view in finest {
+            let Projection::Universal(projection) = view.view.projection else {
+                unreachable!()
+            };
+            assert!(
+                projection.focal_px >= 0.99 * universal.focal_px,
+                "{} against {}",
+                projection.focal_px,
+                universal.focal_px
+            );
+            pixels += f64::from(view.view.width()) * f64::from(view.view.height());
+        }
+        // About the picture itself, its margin beside.
+        assert!(pixels < 1.6 * 3840.0 * 2160.0, "{pixels}");
     }
 
     #[test]
