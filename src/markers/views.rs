@@ -190,8 +190,8 @@ fn on_picture(lens: &Lens, d: DVec3) -> bool {
 }
 
 /// A tile's scale at the lens's own (module docs): at the view's axis, or at the tile's sampled
-/// direction nearest it that is on the picture, times that direction's cosine to the axis; `None`
-/// when no direction the tile owns is on the picture.
+/// direction nearest it that is on the picture (a 33 x 33 grid, and the picture's centre and
+/// corner rays), times that direction's cosine to the axis; `None` when none is on the picture.
 fn tile_scale(lens: &Lens, face: DMat3, owned: [f64; 4], axis: DVec3) -> Option<f64> {
     const N: i32 = 32;
     let [u0, u1, v0, v1] = owned;
@@ -207,6 +207,26 @@ fn tile_scale(lens: &Lens, face: DMat3, owned: [f64; 4], axis: DVec3) -> Option<
             if on_picture(lens, d) && nearest.is_none_or(|(c, _)| cosine > c) {
                 nearest = Some((cosine, d));
             }
+        }
+    }
+    // The picture's centre and corner rays the tile owns, so a picture narrower than the grid's
+    // step is not missed.
+    let (w, h) = (f64::from(lens.width()), f64::from(lens.height()));
+    for (a, b) in [(0.5, 0.5), (0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)] {
+        let Some(d) = lens.pixel_to_direction(DVec2::new(a * (w - 1.0), b * (h - 1.0))) else {
+            continue;
+        };
+        let local = face.transpose() * d;
+        let (u, v) = (local.x / local.z, local.y / local.z);
+        let owned_by_face = local.z >= local.x.abs().max(local.y.abs());
+        let cosine = d.dot(axis);
+        if owned_by_face
+            && (u0..=u1).contains(&u)
+            && (v0..=v1).contains(&v)
+            && on_picture(lens, d)
+            && nearest.is_none_or(|(c, _)| cosine > c)
+        {
+            nearest = Some((cosine, d));
         }
     }
     let (cosine, d) = nearest?;
@@ -676,6 +696,12 @@ mod tests {
         }
         // About the picture itself, its margin beside.
         assert!(pixels < 1.6 * 3840.0 * 2160.0, "{pixels}");
+        // A picture narrower than the tiles' sampling grid still has its views.
+        let telephoto = Lens::Universal(
+            UniversalLens::from_fov(1.0, 1.0, FovAxis::Horizontal, 1920, 1080).unwrap(),
+        );
+        let views = detection_views(&telephoto, 1.0, 7).unwrap();
+        assert!(views.iter().any(|v| v.level == 0), "{} views", views.len());
     }
 
     #[test]
