@@ -21,8 +21,8 @@
 //! under the margin): such a marker is wholly in the view ([`super::views`]), and a marker the view
 //! cuts at its edge (whose visible part may decode, a cut side taken for an edge) reaches the
 //! view's edge, which lies the margin from the tile, so is never taken; it is taken from a
-//! coarser level, whose margin holds it. On a face's last level,
-//! whose margin is the largest, any detection clear of the view's edge is taken. A detection with
+//! coarser level, whose margin holds it. On a face's last level (padded for the largest margin,
+//! or the coarsest its size allows) any detection clear of the view's edge is taken. A detection with
 //! a corner within [`VIEW_EDGE_PX`] of its view's edge, or whose centre does not land on the
 //! picture, is dropped. (A corner may lie just off the picture: the view saw the marker's rest,
 //! and its edges are fitted where they are on the picture.)
@@ -499,7 +499,7 @@ impl Finder {
                 .map(|r| r.angle_between(centre))
                 .fold(0.0, f64::max);
             let layout = &self.views[index];
-            if !(layout.is_last_level() || radius + layout.angle_to_tile(centre) < layout.margin) {
+            if !(layout.last_level || radius + layout.angle_to_tile(centre) < layout.margin) {
                 continue;
             }
             if !lens

@@ -68,9 +68,9 @@ pub const MAX_MARGIN_DEG: f64 = 20.0;
 pub const MAX_VIEW_SIDE: u32 = 4096;
 /// The smallest side of a face, pixels: no coarser level is made.
 pub const MIN_VIEW_SIDE: u32 = 64;
-/// The pixel step at which a face's footprint on the picture is sampled.
+/// The pixel step at which a view's footprint on the picture is sampled, at the finest.
 pub const CUT_STEP_PX: u32 = 4;
-/// How far a face's cut reaches past its sampled footprint, pixels.
+/// How far a view's cut reaches past its sampled footprint, pixels.
 pub const CUT_PAD_PX: u32 = 2 * CUT_STEP_PX;
 
 /// One view of a layout: the view (its rotation takes its rays to the lens's), the part of a
@@ -90,6 +90,9 @@ pub struct DetectionView {
     pub level: u32,
     /// The margin its level is padded for, radians (module docs).
     pub margin: f64,
+    /// Whether its level is its face's last (padded for [`MAX_MARGIN_DEG`], or the coarsest its
+    /// face's size allows).
+    pub last_level: bool,
 }
 
 impl DetectionView {
@@ -130,12 +133,6 @@ impl DetectionView {
         } else {
             nearest
         }
-    }
-
-    /// Whether this is its face's last level, padded for [`MAX_MARGIN_DEG`].
-    #[must_use]
-    pub fn is_last_level(&self) -> bool {
-        self.margin >= MAX_MARGIN_DEG.to_radians() - 1e-12
     }
 }
 
@@ -436,12 +433,12 @@ pub fn detection_views(lens: &Lens, scale: f64, cells: usize) -> Result<Vec<Dete
         for level in 0u32..31 {
             let shrink = f64::from(1u32 << level);
             // The last level: the one whose successor's margin would pass the largest, or whose
-            // successor's face would be under the smallest side.
+            // successor's face would be under the smallest side; padded for the largest margin.
             let doubled = first_margin * shrink;
-            let mut last = 2.0 * doubled > largest_margin;
+            let t = padding_for_margin(doubled.min(largest_margin)).unwrap_or(1.0);
+            let last =
+                2.0 * doubled > largest_margin || t * focal / shrink < f64::from(MIN_VIEW_SIDE);
             let margin = if last { largest_margin } else { doubled };
-            let t = padding_for_margin(margin).unwrap_or(1.0);
-            last |= 2.0 * t * focal / shrink / 2.0 < f64::from(MIN_VIEW_SIDE);
             // The split with the fewest pixels.
             let mut best: Option<(u64, Vec<DetectionView>)> = None;
             for split in SPLITS {
@@ -460,6 +457,7 @@ pub fn detection_views(lens: &Lens, scale: f64, cells: usize) -> Result<Vec<Dete
                             owned,
                             level,
                             margin,
+                            last_level: last,
                         });
                     }
                 }
@@ -702,6 +700,27 @@ mod tests {
         );
         let views = detection_views(&telephoto, 1.0, 7).unwrap();
         assert!(views.iter().any(|v| v.level == 0), "{} views", views.len());
+    }
+
+    #[test]
+    fn every_face_has_a_last_level_even_when_its_size_ends_the_pyramid() {
+        // A small picture: its faces reach the smallest side before the largest margin.
+        let small = Lens::Universal(
+            UniversalLens::from_fov(0.0, 180.0, FovAxis::Horizontal, 320, 240).unwrap(),
+        );
+        for lens in [small, lenses()[2].clone()] {
+            let views = detection_views(&lens, 1.0, 7).unwrap();
+            for face in cube_faces() {
+                let of_face: Vec<&DetectionView> =
+                    views.iter().filter(|v| v.face == face.z_axis).collect();
+                let Some(coarsest) = of_face.iter().map(|v| v.level).max() else {
+                    continue;
+                };
+                for v in &of_face {
+                    assert_eq!(v.last_level, v.level == coarsest, "{}", lens.describe());
+                }
+            }
+        }
     }
 
     #[test]
