@@ -302,7 +302,7 @@ pub fn marker_field(
 ) -> Result<Vec<SceneMarker>, PlaceMarkerError> {
     let across = 2.0
         * (side * (dictionary.data_cells() + 4) as f64
-            / (dictionary.data_cells() + 2) as f64
+            / dictionary.cells_across() as f64
             / 2.0
             / distance)
             .atan();

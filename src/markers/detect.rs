@@ -11,19 +11,19 @@
 //! Detections are the same marker when their centres are closer than half the marker's angular
 //! size; of those the one kept has the fewest corrected bits, then comes from the finest level,
 //! then lies nearest its view's axis (the least stretched). (A marker decoded as another id with a
-//! corrected bit, in a view that
-//! samples it worse, is so dropped beside its clean decoding.) A decoding with a decision margin
-//! under [`MIN_DECISION_MARGIN`] is not a marker, nor (with the refinement on, the default) one
-//! whose four edges cannot all be fitted as great circles in the picture: a code-like patch of
-//! texture decodes now and then, but has no marker's four straight edges. A detection is taken
+//! corrected bit, in a view that samples it worse, is so dropped beside its clean decoding.) A
+//! decoding with a decision margin under [`MIN_DECISION_MARGIN`] is not a marker, nor (with the
+//! refinement on, the default) one whose four edges cannot all be fitted as great circles in the
+//! picture: a code-like patch of texture decodes now and then, but has no marker's four straight
+//! edges. A detection is taken
 //! from a view only if it lies within the margin its level is padded for of the view's tile
 //! (its angular radius, centre ray to its farthest corner, plus its centre's angle to the tile,
 //! under the margin): such a marker is wholly in the view ([`super::views`]), and a marker the view
 //! cuts at its edge (whose visible part may decode, a cut side taken for an edge) reaches the
 //! view's edge, which lies the margin from the tile, so is never taken; it is taken from a
 //! coarser level, whose margin holds it. On a face's last level (padded for the largest margin,
-//! or the coarsest its size allows) any detection clear of the view's edge is taken. A detection with
-//! a corner within [`VIEW_EDGE_PX`] of its view's edge, or whose centre does not land on the
+//! or the coarsest its size allows) any detection clear of the view's edge is taken. A detection
+//! with a corner within [`VIEW_EDGE_PX`] of its view's edge, or whose centre does not land on the
 //! picture, is dropped. (A corner may lie just off the picture: the view saw the marker's rest,
 //! and its edges are fitted where they are on the picture.)
 
@@ -261,7 +261,7 @@ impl<'e> MarkerDetector<'e> {
         let cells = options
             .dictionaries
             .iter()
-            .map(|d| d.data_cells() + 2)
+            .map(|d| d.cells_across())
             .max()
             .unwrap_or(8);
         let views = detection_views(lens, options.view_scale, cells)?;
@@ -366,7 +366,7 @@ impl<'e> MarkerDetector<'e> {
             merged = merged
                 .into_par_iter()
                 .filter_map(|mut d| {
-                    let cells = d.dictionary.data_cells() + 2;
+                    let cells = d.dictionary.cells_across();
                     let rays = refine_corners(lens, &grey, d.corners_ray, cells)?;
                     let pixels = rays.map(|r| lens.direction_to_pixel(r));
                     d.corners_px = [pixels[0]?, pixels[1]?, pixels[2]?, pixels[3]?];
@@ -418,7 +418,7 @@ impl Finder {
         let smallest_cells = self
             .families
             .iter()
-            .map(|(d, _)| d.data_cells() + 2)
+            .map(|(d, _)| d.cells_across())
             .min()
             .unwrap_or(6);
         config.min_tag_width = ((1.5 * smallest_cells as f64) as usize).max(3);
@@ -480,7 +480,7 @@ impl Finder {
                     && p.x <= vw - 0.5 - VIEW_EDGE_PX
                     && p.y <= vh - 0.5 - VIEW_EDGE_PX
             });
-            if !inside || !plausible_quad(&view_px, dictionary.data_cells() + 2) {
+            if !inside || !plausible_quad(&view_px, dictionary.cells_across()) {
                 continue;
             }
             let rays: Option<Vec<DVec3>> = view_px.iter().map(|&p| view.input_ray(p)).collect();

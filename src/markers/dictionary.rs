@@ -185,6 +185,12 @@ impl Dictionary {
         }
     }
 
+    /// Cells across the marker with its black border (N + 2).
+    #[must_use]
+    pub fn cells_across(self) -> usize {
+        self.data_cells() + 2
+    }
+
     /// Markers in the dictionary (ids 0 .. len).
     #[must_use]
     pub fn len(self) -> usize {

@@ -81,8 +81,9 @@ pub struct DetectionView {
     pub view: View,
     /// Its axis in the lens's frame (unit).
     pub axis: DVec3,
-    /// Its cube face's axis in the lens's frame (unit).
-    pub face: DVec3,
+    /// Its cube face: the rotation taking the face's rays to the lens's (its z column the face's
+    /// axis), one of [`cube_faces`].
+    pub face: DMat3,
     /// The tile of the face it owns, `[u0, u1, v0, v1]`: the directions the face owns with
     /// `u0 ≤ x/z ≤ u1`, `v0 ≤ y/z ≤ v1` in the face's frame.
     pub owned: [f64; 4],
@@ -100,9 +101,7 @@ impl DetectionView {
     /// it; else to the nearest of its edges, arcs of great circles between its corners.
     #[must_use]
     pub fn angle_to_tile(&self, d: DVec3) -> f64 {
-        let Some(face) = cube_faces().into_iter().find(|f| f.z_axis == self.face) else {
-            return std::f64::consts::PI;
-        };
+        let face = self.face;
         let [u0, u1, v0, v1] = self.owned;
         let corners = [(u0, v0), (u1, v0), (u1, v1), (u0, v1)]
             .map(|(u, v)| (face * DVec3::new(u, v, 1.0)).normalize());
@@ -208,11 +207,7 @@ fn tile_scale(lens: &Lens, face: DMat3, owned: [f64; 4], axis: DVec3) -> Option<
     }
     // The picture's centre and corner rays the tile owns, so a picture narrower than the grid's
     // step is not missed.
-    let (w, h) = (f64::from(lens.width()), f64::from(lens.height()));
-    for (a, b) in [(0.5, 0.5), (0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)] {
-        let Some(d) = lens.pixel_to_direction(DVec2::new(a * (w - 1.0), b * (h - 1.0))) else {
-            continue;
-        };
+    for d in picture_landmarks(lens) {
         let local = face.transpose() * d;
         let (u, v) = (local.x / local.z, local.y / local.z);
         let owned_by_face = local.z >= local.x.abs().max(local.y.abs());
@@ -228,6 +223,24 @@ fn tile_scale(lens: &Lens, face: DMat3, owned: [f64; 4], axis: DVec3) -> Option<
     }
     let (cosine, d) = nearest?;
     Some(scale_at(lens, d)? * cosine)
+}
+
+/// The rays of the picture's centre and corner pixels (those that have one).
+fn picture_landmarks(lens: &Lens) -> impl Iterator<Item = DVec3> + '_ {
+    let (w, h) = (f64::from(lens.width()), f64::from(lens.height()));
+    [(0.5, 0.5), (0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)]
+        .into_iter()
+        .filter_map(move |(a, b)| lens.pixel_to_direction(DVec2::new(a * (w - 1.0), b * (h - 1.0))))
+}
+
+/// The smallest box `[x0, x1, y0, y1]` holding boxes `a` and `b`.
+fn union(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+    [
+        a[0].min(b[0]),
+        a[1].max(b[1]),
+        a[2].min(b[2]),
+        a[3].max(b[3]),
+    ]
 }
 
 /// The rotation of a tile's view: its axis through the tile's centre, its x axis as near the
@@ -269,12 +282,7 @@ fn tile_extent(face: DMat3, owned: [f64; 4], rotation: DMat3, margin: f64) -> Op
                     return None;
                 }
                 let (x, y) = (q.x / q.z, q.y / q.z);
-                extent = [
-                    extent[0].min(x),
-                    extent[1].max(x),
-                    extent[2].min(y),
-                    extent[3].max(y),
-                ];
+                extent = union(extent, [x, x, y, y]);
             }
         }
     }
@@ -349,14 +357,7 @@ fn footprint(lens: &Lens, rotation: DMat3, extent: [f64; 4], focal: f64) -> Opti
                     .collect();
                 Some([*hits.first()?, *hits.last()?, y, y])
             })
-            .reduce_with(|a, b| {
-                [
-                    a[0].min(b[0]),
-                    a[1].max(b[1]),
-                    a[2].min(b[2]),
-                    a[3].max(b[3]),
-                ]
-            })
+            .reduce_with(union)
     };
     let side = |span: f64, most: usize| {
         ((span * focal / f64::from(CUT_STEP_PX)).ceil() as usize + 1).clamp(2, most)
@@ -364,25 +365,14 @@ fn footprint(lens: &Lens, rotation: DMat3, extent: [f64; 4], focal: f64) -> Opti
     let n = side((x1 - x0).max(y1 - y0), COARSE_SAMPLES);
     let step = (x1 - x0).max(y1 - y0) / (n - 1) as f64;
     // The picture's centre and corners, where they lie in the extent.
-    let (w, h) = (f64::from(lens.width()), f64::from(lens.height()));
-    let seeds: Vec<[f64; 4]> = [(0.5, 0.5), (0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)]
-        .into_iter()
-        .filter_map(|(u, v)| {
-            let pixel = DVec2::new(u * (w - 1.0), v * (h - 1.0));
-            let local = rotation.transpose() * lens.pixel_to_direction(pixel)?;
+    let seeds: Vec<[f64; 4]> = picture_landmarks(lens)
+        .filter_map(|d| {
+            let local = rotation.transpose() * d;
             let (x, y) = (local.x / local.z, local.y / local.z);
             (local.z > 0.0 && (x0..=x1).contains(&x) && (y0..=y1).contains(&y))
                 .then_some([x, x, y, y])
         })
         .collect();
-    let union = |a: [f64; 4], b: [f64; 4]| {
-        [
-            a[0].min(b[0]),
-            a[1].max(b[1]),
-            a[2].min(b[2]),
-            a[3].max(b[3]),
-        ]
-    };
     let coarse = sampled(extent, n).into_iter().chain(seeds).reduce(union)?;
     let within = |b: [f64; 4], pad: f64| {
         [
@@ -453,7 +443,7 @@ pub fn detection_views(lens: &Lens, scale: f64, cells: usize) -> Result<Vec<Dete
                         made.push(DetectionView {
                             axis: view.rotation.z_axis,
                             view,
-                            face: face.z_axis,
+                            face,
                             owned,
                             level,
                             margin,
@@ -593,14 +583,14 @@ mod tests {
                 let (u, v) = (local.x / local.z, local.y / local.z);
                 let mut levels: Vec<u32> = views
                     .iter()
-                    .filter(|w| w.face == own)
+                    .filter(|w| w.face.z_axis == own)
                     .map(|w| w.level)
                     .collect();
                 levels.dedup();
                 for level in levels {
                     let owner = views.iter().find(|w| {
                         let [u0, u1, v0, v1] = w.owned;
-                        w.face == own
+                        w.face.z_axis == own
                             && w.level == level
                             && (u0..=u1).contains(&u)
                             && (v0..=v1).contains(&v)
@@ -609,7 +599,7 @@ mod tests {
                         d,
                         views
                             .iter()
-                            .find(|w| w.level == level && w.face == own)
+                            .find(|w| w.level == level && w.face.z_axis == own)
                             .unwrap()
                             .margin,
                     );
@@ -644,10 +634,7 @@ mod tests {
         let lens = &lenses()[2];
         let views = detection_views(lens, 1.0, 7).unwrap();
         for view in views.iter().take(12) {
-            let face = cube_faces()
-                .into_iter()
-                .find(|f| f.z_axis == view.face)
-                .unwrap();
+            let face = view.face;
             let [u0, u1, v0, v1] = view.owned;
             let at = |u: f64, v: f64| (face * DVec3::new(u, v, 1.0)).normalize();
             let centre = at(0.5 * (u0 + u1), 0.5 * (v0 + v1));
@@ -712,7 +699,7 @@ mod tests {
             let views = detection_views(&lens, 1.0, 7).unwrap();
             for face in cube_faces() {
                 let of_face: Vec<&DetectionView> =
-                    views.iter().filter(|v| v.face == face.z_axis).collect();
+                    views.iter().filter(|v| v.face == face).collect();
                 let Some(coarsest) = of_face.iter().map(|v| v.level).max() else {
                     continue;
                 };
