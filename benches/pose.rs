@@ -90,7 +90,10 @@ fn main() {
     ] {
         let seconds = best_of_3(|| {
             for quad in &sample {
-                std::hint::black_box(solve(&lens, quad, size, method).ok());
+                // Each result stays where `solve` writes it (converting it to an `Option` would
+                // copy its 470 bytes).
+                let estimate = solve(&lens, quad, size, method);
+                std::hint::black_box(&estimate);
             }
         });
         report(

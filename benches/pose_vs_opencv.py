@@ -243,10 +243,14 @@ def speed_table():
     cv2.setNumThreads(1)
 
     def per_call_us(fn):
-        start = time.perf_counter()
-        for c in corners:
-            fn(c)
-        return (time.perf_counter() - start) / len(corners) * 1e6
+        # Best of 3, as `benches/pose.rs` times visphere.
+        best = float("inf")
+        for _ in range(3):
+            start = time.perf_counter()
+            for c in corners:
+                fn(c)
+            best = min(best, time.perf_counter() - start)
+        return best / len(corners) * 1e6
 
     ippe = per_call_us(lambda c: cv2.solvePnP(OBJECT, c, cam.K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE))
     ippe_generic = per_call_us(lambda c: cv2.solvePnPGeneric(OBJECT, c, cam.K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE))

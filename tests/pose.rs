@@ -68,7 +68,7 @@ fn noise_free_markers_are_solved_exactly_at_every_field_of_view() {
                     translation_error < 1e-9,
                     "k={k} fov={fov} {method:?}: translation off by {translation_error}"
                 );
-                assert!((estimate.vanishing_angle_deg - 90.0).abs() < 1e-6);
+                assert!((estimate.vanishing_angle_deg() - 90.0).abs() < 1e-6);
             }
         }
     }

@@ -99,6 +99,16 @@ impl Lens {
     pub fn pixel_to_direction(&self, pixel: DVec2) -> Option<DVec3> {
         match self {
             Lens::Universal(lens) => lens.pixel_to_direction(pixel),
+            _ => self.other_pixel_to_direction(pixel),
+        }
+    }
+
+    /// [`Lens::pixel_to_direction`] for the models other than the universal one, out of line,
+    /// so that the universal model's inlines into its callers' loops.
+    #[inline(never)]
+    fn other_pixel_to_direction(&self, pixel: DVec2) -> Option<DVec3> {
+        match self {
+            Lens::Universal(lens) => lens.pixel_to_direction(pixel),
             Lens::Calibrated(lens) => lens.pixel_to_direction(pixel),
             Lens::VectorMap(lens) => lens.pixel_to_direction(pixel),
         }
@@ -108,6 +118,15 @@ impl Lens {
     #[inline]
     #[must_use]
     pub fn direction_to_pixel(&self, direction: DVec3) -> Option<DVec2> {
+        match self {
+            Lens::Universal(lens) => lens.direction_to_pixel(direction),
+            _ => self.other_direction_to_pixel(direction),
+        }
+    }
+
+    /// [`Lens::direction_to_pixel`] for the models other than the universal one, out of line.
+    #[inline(never)]
+    fn other_direction_to_pixel(&self, direction: DVec3) -> Option<DVec2> {
         match self {
             Lens::Universal(lens) => lens.direction_to_pixel(direction),
             Lens::Calibrated(lens) => lens.direction_to_pixel(direction),

@@ -36,9 +36,9 @@ impl From<&PoseEstimate> for BatchPose {
             best_rms_px: e.best.rms_px,
             second: e.second.map(|s| (s.pose, s.rms_px)),
             ambiguous: e.ambiguous,
-            vanishing_angle_deg: e.vanishing_angle_deg,
+            vanishing_angle_deg: e.vanishing_angle_deg(),
             iterations: e.iterations,
-            paper_pose_matrix: Some(e.paper_pose_matrix),
+            paper_pose_matrix: Some(e.paper_pose_matrix()),
         }
     }
 }

@@ -22,30 +22,39 @@ pub const MIN_SIDE_PX: f64 = 2.0;
 /// this.
 pub const COLLINEAR_SINE: f64 = 1e-6;
 
+/// A quad's corner rays and the normals of its sides' great circles.
+#[derive(Clone, Copy, Debug)]
+pub struct SphericalQuad {
+    /// Unit rays of A, B, C, D.
+    pub rays: [DVec3; 4],
+    /// Vᵢ × Vᵢ₊₁ for the sides AB, BC, CD, DA (not normalised).
+    pub side_normals: [DVec3; 4],
+}
+
+/// Vᵢ × Vᵢ₊₁ for the sides AB, BC, CD, DA.
+#[must_use]
+pub fn side_normals(rays: &[DVec3; 4]) -> [DVec3; 4] {
+    [
+        rays[0].cross(rays[1]),
+        rays[1].cross(rays[2]),
+        rays[2].cross(rays[3]),
+        rays[3].cross(rays[0]),
+    ]
+}
+
 /// Checks the pixel corners and returns their rays.
 pub fn corner_rays(lens: &Lens, corners: &[DVec2; 4]) -> Result<[DVec3; 4], PoseError> {
+    spherical_quad(lens, corners).map(|quad| quad.rays)
+}
+
+/// Checks the pixel corners and returns their rays and side normals (inline: the result is
+/// written where the solver keeps it, not copied there).
+#[inline(always)]
+pub fn spherical_quad(lens: &Lens, corners: &[DVec2; 4]) -> Result<SphericalQuad, PoseError> {
     if corners.iter().any(|c| !c.is_finite()) {
         return Err(PoseError::NonFinite);
     }
-    // Squared distances: no square root on valid input, the same decisions.
-    for i in 0..4 {
-        for j in i + 1..4 {
-            if corners[i].distance_squared(corners[j]) < REPEATED_CORNER_PX * REPEATED_CORNER_PX {
-                return Err(PoseError::RepeatedCorners {
-                    first: i,
-                    second: j,
-                });
-            }
-        }
-    }
-    for i in 0..4 {
-        let side_squared = corners[i].distance_squared(corners[(i + 1) % 4]);
-        if side_squared < MIN_SIDE_PX * MIN_SIDE_PX {
-            return Err(PoseError::TooSmall {
-                side_px: side_squared.sqrt(),
-            });
-        }
-    }
+    check_pixel_distances(corners)?;
     let mut rays = [DVec3::ZERO; 4];
     for (i, (ray, corner)) in rays.iter_mut().zip(corners).enumerate() {
         *ray = lens
@@ -55,22 +64,65 @@ pub fn corner_rays(lens: &Lens, corners: &[DVec2; 4]) -> Result<[DVec3; 4], Pose
                 pixel: *corner,
             })?;
     }
-    check_shape(&rays)?;
-    Ok(rays)
+    let side_normals = side_normals(&rays);
+    check_shape_with(&rays, &side_normals)?;
+    Ok(SphericalQuad { rays, side_normals })
+}
+
+/// No two corners the same, no side too short. Squared distances: no square root on valid
+/// input. Sides at least [`MIN_SIDE_PX`] long are not repeated corners, so on valid input only the
+/// diagonals need the repetition test; otherwise every pair is tested in order, so that a
+/// repeated corner is reported as such before a short side.
+fn check_pixel_distances(corners: &[DVec2; 4]) -> Result<(), PoseError> {
+    let side = |i: usize| corners[i].distance_squared(corners[(i + 1) % 4]);
+    let sides = [side(0), side(1), side(2), side(3)];
+    let repeated = REPEATED_CORNER_PX * REPEATED_CORNER_PX;
+    let diagonals_apart = corners[0].distance_squared(corners[2]) >= repeated
+        && corners[1].distance_squared(corners[3]) >= repeated;
+    if diagonals_apart && sides.iter().all(|&side| side >= MIN_SIDE_PX * MIN_SIDE_PX) {
+        return Ok(());
+    }
+    for i in 0..4 {
+        for j in i + 1..4 {
+            if corners[i].distance_squared(corners[j]) < repeated {
+                return Err(PoseError::RepeatedCorners {
+                    first: i,
+                    second: j,
+                });
+            }
+        }
+    }
+    match sides.iter().find(|&&side| side < MIN_SIDE_PX * MIN_SIDE_PX) {
+        Some(&side_squared) => Err(PoseError::TooSmall {
+            side_px: side_squared.sqrt(),
+        }),
+        // Unreachable: the quick test above failed on a diagonal or a side, tested again here.
+        None => Ok(()),
+    }
 }
 
 /// Collinearity, convexity and facing of four rays.
 pub fn check_shape(rays: &[DVec3; 4]) -> Result<(), PoseError> {
+    check_shape_with(rays, &side_normals(rays))
+}
+
+/// [`check_shape`] with the side normals nᵢ = Vᵢ × Vᵢ₊₁ already at hand: the triple product at
+/// corner i is det(Vᵢ₋₁, Vᵢ, Vᵢ₊₁) = Vᵢ₋₁·nᵢ, and |Vᵢ × Vᵢ₋₁| = |nᵢ₋₁|.
+fn check_shape_with(rays: &[DVec3; 4], normals: &[DVec3; 4]) -> Result<(), PoseError> {
+    let lengths_squared = [
+        normals[0].length_squared(),
+        normals[1].length_squared(),
+        normals[2].length_squared(),
+        normals[3].length_squared(),
+    ];
     let mut signs = [0i8; 4];
     for i in 0..4 {
-        let (p, q, r) = (rays[(i + 3) % 4], rays[i], rays[(i + 1) % 4]);
-        let det = p.dot(q.cross(r));
+        let previous = (i + 3) % 4;
+        let det = rays[previous].dot(normals[i]);
         // sine = |det| / (|q × p| |q × r|) < COLLINEAR_SINE, squared: no root or division on
         // valid input; NaN fails the comparison and counts as collinear.
-        let bound = COLLINEAR_SINE
-            * COLLINEAR_SINE
-            * q.cross(p).length_squared()
-            * q.cross(r).length_squared();
+        let bound =
+            COLLINEAR_SINE * COLLINEAR_SINE * lengths_squared[previous] * lengths_squared[i];
         if !(det * det >= bound) || bound == 0.0 {
             return Err(PoseError::Collinear { corner: i });
         }

@@ -18,6 +18,7 @@
 use glam::{DMat3, DVec3};
 
 use super::PoseError;
+use super::checks::side_normals;
 
 /// The vanishing directions of the marker's two pairs of sides, oriented as the marker's x and y.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -34,14 +35,24 @@ const EDGE_ON_EPSILON: f64 = 1e-12;
 impl VanishingAxes {
     /// Eq. (2) from the corner rays [A, B, C, D], oriented as described in the module docs.
     pub fn from_rays(rays: &[DVec3; 4]) -> Result<VanishingAxes, PoseError> {
-        let [a, b, c, d] = *rays;
-        let (ab, cd, ad, cb) = (a.cross(b), c.cross(d), a.cross(d), c.cross(b));
+        VanishingAxes::from_side_normals(rays, &side_normals(rays))
+    }
+
+    /// [`VanishingAxes::from_rays`] with the side normals nᵢ = Vᵢ × Vᵢ₊₁ (AB, BC, CD, DA) at
+    /// hand: Â × B̂ = n₀, Ĉ × D̂ = n₂, Â × D̂ = −n₃ and Ĉ × B̂ = −n₁, so X ∝ n₀ × n₂ and
+    /// Y ∝ n₃ × n₁.
+    pub fn from_side_normals(
+        rays: &[DVec3; 4],
+        normals: &[DVec3; 4],
+    ) -> Result<VanishingAxes, PoseError> {
+        let [a, _, _, d] = *rays;
+        let [ab, bc, cd, da] = *normals;
         let x = ab.cross(cd);
-        let y = ad.cross(cb);
+        let y = da.cross(bc);
         // |a×b|·|c×d| + |a×d|·|c×b|, with one root a product; the lengths of X and Y compared
         // squared, and their roots reused to normalise.
         let scale = (ab.length_squared() * cd.length_squared()).sqrt()
-            + (ad.length_squared() * cb.length_squared()).sqrt();
+            + (da.length_squared() * bc.length_squared()).sqrt();
         let (x_squared, y_squared) = (x.length_squared(), y.length_squared());
         let floor = EDGE_ON_EPSILON * scale;
         if !(x_squared > floor * floor && y_squared > floor * floor) {
@@ -52,7 +63,8 @@ impl VanishingAxes {
         if a.cross(x).dot(ab) < 0.0 {
             x = -x;
         }
-        if d.cross(y).dot(d.cross(a)) < 0.0 {
+        // D̂ × Â = n₃.
+        if d.cross(y).dot(da) < 0.0 {
             y = -y;
         }
         Ok(VanishingAxes { x, y })
@@ -73,8 +85,13 @@ impl VanishingAxes {
     /// under noise.
     #[must_use]
     pub fn paper_pose_matrix(&self) -> DMat3 {
-        let z = self.x.cross(self.y).normalize();
-        DMat3::from_cols(self.x, self.y, z).transpose()
+        DMat3::from_cols(self.x, self.y, self.paper_normal()).transpose()
+    }
+
+    /// Ẑ = ‖X̂ × Ŷ‖, the paper's marker normal (P's third row).
+    #[must_use]
+    pub fn paper_normal(&self) -> DVec3 {
+        self.x.cross(self.y).normalize()
     }
 
     /// The rotation nearest to [X̂ Ŷ] (marker → camera, columns x, y, z): the polar factor of the

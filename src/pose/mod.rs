@@ -244,12 +244,25 @@ pub struct PoseEstimate {
     /// Whether the two fit too alike to tell apart: the second's RMS error is within
     /// [`AMBIGUITY_RATIO`] × the best's + [`AMBIGUITY_FLOOR_PX`].
     pub ambiguous: bool,
-    /// Angle between the vanishing directions X̂ and Ŷ, degrees (90 for a perfect rectangle).
-    pub vanishing_angle_deg: f64,
-    /// The paper's pose matrix P (rows X̂, Ŷ, Ẑ), from the closed form.
-    pub paper_pose_matrix: DMat3,
+    /// The vanishing directions X̂ and Ŷ (eq. 2), from which [`PoseEstimate::vanishing_angle_deg`]
+    /// and [`PoseEstimate::paper_pose_matrix`] are made when asked.
+    pub vanishing_axes: VanishingAxes,
     /// LM iterations of the best solution (0 for the closed form).
     pub iterations: usize,
+}
+
+impl PoseEstimate {
+    /// Angle between the vanishing directions X̂ and Ŷ, degrees (90 for a perfect rectangle).
+    #[must_use]
+    pub fn vanishing_angle_deg(&self) -> f64 {
+        self.vanishing_axes.angle_deg()
+    }
+
+    /// The paper's pose matrix P (rows X̂, Ŷ, Ẑ), from the closed form.
+    #[must_use]
+    pub fn paper_pose_matrix(&self) -> DMat3 {
+        self.vanishing_axes.paper_pose_matrix()
+    }
 }
 
 /// See [`PoseEstimate::ambiguous`].
@@ -274,16 +287,21 @@ pub fn solve(
     method: PoseMethod,
 ) -> Result<PoseEstimate, PoseError> {
     size.validate()?;
-    let rays = checks::corner_rays(lens, corners)?;
-    let axes = VanishingAxes::from_rays(&rays)?;
-    let paper = axes.paper_pose_matrix();
+    let quad = checks::spherical_quad(lens, corners)?;
+    let rays = quad.rays;
+    let axes = VanishingAxes::from_side_normals(&rays, &quad.side_normals)?;
     let object = size.object_points();
     match method {
         PoseMethod::ClosedForm => {
-            let normal = paper.row(2);
+            let normal = axes.paper_normal();
             let on_plane = rectify_to_plane(&rays, normal)?;
             let scale = scale_from_width(&on_plane, size.width);
-            let corners_camera = on_plane.map(|p| p * scale);
+            let corners_camera = [
+                on_plane[0] * scale,
+                on_plane[1] * scale,
+                on_plane[2] * scale,
+                on_plane[3] * scale,
+            ];
             let pose = Pose {
                 rotation: axes.nearest_rotation(),
                 translation: corners_camera.iter().sum::<DVec3>() / 4.0,
@@ -296,8 +314,7 @@ pub fn solve(
                 },
                 second: None,
                 ambiguous: false,
-                vanishing_angle_deg: axes.angle_deg(),
-                paper_pose_matrix: paper,
+                vanishing_axes: axes,
                 iterations: 0,
             })
         }
@@ -327,7 +344,15 @@ pub fn solve(
             let solution = |r: &refine::Refined| PoseSolution {
                 pose: r.pose,
                 rms_px: (r.squared_error / 4.0).sqrt(),
-                corners_camera: object.map(|p| r.pose.rotation * p + r.pose.translation),
+                corners_camera: {
+                    let place = |p: DVec3| r.pose.rotation * p + r.pose.translation;
+                    [
+                        place(object[0]),
+                        place(object[1]),
+                        place(object[2]),
+                        place(object[3]),
+                    ]
+                },
             };
             let best = solution(&better);
             // Two starts that converged to one pose are one solution.
@@ -340,8 +365,7 @@ pub fn solve(
                 best,
                 second,
                 ambiguous,
-                vanishing_angle_deg: axes.angle_deg(),
-                paper_pose_matrix: paper,
+                vanishing_axes: axes,
                 iterations: better.iterations,
             })
         }

@@ -4,7 +4,8 @@
 //!
 //! Parameters: a rotation increment ω applied on the left, R ← Q(ω)·R with Q the rotation of the
 //! unit quaternion ‖(ω/2, 1)‖ (the Cayley map, equal to exp([ω]×) to first order and free of
-//! trigonometry), and the translation t. For object point Pᵢ the camera-frame point is dᵢ = R·Pᵢ + t, its pixel π(dᵢ), and
+//! trigonometry), and the translation t. R is carried as a unit quaternion, q ← ‖(ω/2, 1)·q‖, so
+//! it stays orthonormal without a clean-up. For object point Pᵢ the camera-frame point is dᵢ = R·Pᵢ + t, its pixel π(dᵢ), and
 //! ∂π/∂(ω, t) = J_π(dᵢ)·[−[R·Pᵢ]× | I]. Each step solves (JᵀJ + λ·diag(JᵀJ))·δ = −Jᵀr; a
 //! step that lowers the squared error is kept and λ shrinks, otherwise λ grows. The iteration
 //! ends with a last step taken without an evaluation once steps are negligible (see
@@ -23,6 +24,7 @@ use glam::{DMat3, DQuat, DVec2, DVec3};
 
 use super::Pose;
 use crate::lens::Lens;
+use crate::lens::models::CameraModel;
 
 /// Most LM iterations.
 pub const MAX_ITERATIONS: usize = 20;
@@ -64,8 +66,7 @@ pub struct Refined {
 }
 
 /// The Gauss–Newton system at a pose: JᵀJ (upper triangle, row by row), Jᵀr and Σ|r|², with r
-/// the reprojection residuals π(R·Pᵢ + t) − pᵢ and J their Jacobian in (ω, t), accumulated corner
-/// by corner (no 8 × 6 Jacobian is stored).
+/// the reprojection residuals π(R·Pᵢ + t) − pᵢ and J their Jacobian in (ω, t).
 #[derive(Clone, Copy)]
 struct Normal {
     jtj: [f64; 21],
@@ -73,55 +74,78 @@ struct Normal {
     error: f64,
 }
 
+impl Normal {
+    const EMPTY: Normal = Normal {
+        jtj: [0.0; 21],
+        jtr: [0.0; 6],
+        error: 0.0,
+    };
+}
+
+/// Σ aᵢbᵢ over the eight residuals, in an order the compiler vectorises.
+#[inline(always)]
+fn dot8(a: &[f64; 8], b: &[f64; 8]) -> f64 {
+    let mut lanes = [0.0; 4];
+    for i in 0..4 {
+        lanes[i] = a[i] * b[i] + a[i + 4] * b[i + 4];
+    }
+    (lanes[0] + lanes[2]) + (lanes[1] + lanes[3])
+}
+
 /// Index of entry (a, b), a ≤ b, of the packed upper triangle.
 const fn packed(a: usize, b: usize) -> usize {
     a * 6 - a * (a + 1) / 2 + b
 }
 
-/// The packed upper triangle's entries (a, b), in order: a fixed-length loop the compiler
-/// unrolls.
-const UPPER_TRIANGLE: [(usize, usize); 21] = {
-    let mut pairs = [(0, 0); 21];
-    let mut a = 0;
-    while a < 6 {
-        let mut b = a;
-        while b < 6 {
-            pairs[packed(a, b)] = (a, b);
-            b += 1;
-        }
-        a += 1;
-    }
-    pairs
-};
-
-/// The system at `pose`, or `None` where a corner leaves the lens's domain.
-fn linearise(lens: &Lens, pose: &Pose, object: &[DVec3; 4], pixels: &[DVec2; 4]) -> Option<Normal> {
-    let mut normal = Normal {
-        jtj: [0.0; 21],
-        jtr: [0.0; 6],
-        error: 0.0,
-    };
+/// The system at `pose` written into `normal`, or `None` where a corner leaves the lens's
+/// domain; `project` is the lens's [`Lens::direction_to_pixel_with_jacobian`].
+#[inline(always)]
+fn linearise(
+    project: &impl Fn(DVec3) -> Option<(DVec2, [DVec3; 2])>,
+    pose: &Pose,
+    object: &[DVec3; 4],
+    pixels: &[DVec2; 4],
+    normal: &mut Normal,
+) -> Option<()> {
+    // J's six columns over the eight residuals (x and y of corners A to D); the entries of JᵀJ
+    // and Jᵀr are then dot products of columns, each summed in registers (accumulating JᵀJ row
+    // by row instead reads and writes each entry eight times).
+    let mut columns = [[0.0; 8]; 6];
+    let mut residuals = [0.0; 8];
     for i in 0..4 {
         let rotated = pose.rotation * object[i];
-        let (pixel, jp) = lens.direction_to_pixel_with_jacobian(rotated + pose.translation)?;
+        let (pixel, jp) = project(rotated + pose.translation)?;
         let r = pixel - pixels[i];
-        normal.error += r.length_squared();
-        for (row, residual) in [(0, r.x), (1, r.y)] {
+        residuals[2 * i] = r.x;
+        residuals[2 * i + 1] = r.y;
+        for row in 0..2 {
             // ∂π/∂ω = J_π · (−[R·P]×), i.e. row · (−[R·P]×) = (R·P) × row.
             let dw = rotated.cross(jp[row]);
-            let j = [dw.x, dw.y, dw.z, jp[row].x, jp[row].y, jp[row].z];
-            for a in 0..6 {
-                normal.jtr[a] += j[a] * residual;
-            }
-            for (entry, &(a, b)) in normal.jtj.iter_mut().zip(&UPPER_TRIANGLE) {
-                *entry += j[a] * j[b];
-            }
+            let k = 2 * i + row;
+            columns[0][k] = dw.x;
+            columns[1][k] = dw.y;
+            columns[2][k] = dw.z;
+            columns[3][k] = jp[row].x;
+            columns[4][k] = jp[row].y;
+            columns[5][k] = jp[row].z;
         }
     }
-    Some(normal)
+    normal.error = dot8(&residuals, &residuals);
+    let mut n = 0;
+    for a in 0..6 {
+        for b in a..6 {
+            normal.jtj[n] = dot8(&columns[a], &columns[b]);
+            n += 1;
+        }
+        normal.jtr[a] = dot8(&columns[a], &residuals);
+    }
+    Some(())
 }
 
 /// Refines `start` by LM; `None` if the start itself cannot be projected.
+///
+/// The projection is chosen once here, not per corner: the universal model's and OpenCV's are
+/// inlined into their own copy of the iteration, the other models are called out of line.
 #[must_use]
 pub fn refine(
     lens: &Lens,
@@ -129,57 +153,126 @@ pub fn refine(
     pixels: &[DVec2; 4],
     start: Pose,
 ) -> Option<Refined> {
-    let mut pose = start;
-    let mut system = linearise(lens, &pose, object, pixels)?;
+    match lens {
+        Lens::Universal(universal) => refine_with(
+            &|d| universal.direction_to_pixel_with_jacobian(d),
+            object,
+            pixels,
+            start,
+        ),
+        Lens::Calibrated(calibrated) => match &calibrated.model {
+            CameraModel::OpenCv(distortion) => refine_with(
+                &|d| calibrated.opencv_projection_with_jacobian(distortion, d),
+                object,
+                pixels,
+                start,
+            ),
+            _ => refine_with(
+                &|d| lens.direction_to_pixel_with_jacobian(d),
+                object,
+                pixels,
+                start,
+            ),
+        },
+        Lens::VectorMap(_) => refine_with(
+            &|d| lens.direction_to_pixel_with_jacobian(d),
+            object,
+            pixels,
+            start,
+        ),
+    }
+}
+
+/// The pose `step` (ω, δt) moves to from `pose` (whose rotation is `orientation`), and its
+/// orientation.
+#[inline(always)]
+fn advance(orientation: DQuat, pose: &Pose, step: &[f64; 6]) -> (DQuat, Pose) {
+    let omega = DVec3::new(step[0], step[1], step[2]);
+    let turned = (cayley(omega) * orientation).normalize();
+    let moved = Pose {
+        rotation: DMat3::from_quat(turned),
+        translation: pose.translation + DVec3::new(step[3], step[4], step[5]),
+    };
+    (turned, moved)
+}
+
+/// −δ·Jᵀr: the decrease of the squared error the Gauss–Newton model predicts for step δ.
+#[inline(always)]
+fn predicted_decrease(step: &[f64; 6], gradient: &[f64; 6]) -> f64 {
+    -(0..6).map(|a| step[a] * gradient[a]).sum::<f64>()
+}
+
+/// Whether `step` from `pose` ends the iteration, taken without an evaluation: it is tiny
+/// ([`STEP_STOP`]), or near Gauss–Newton (damping at most [`INITIAL_LAMBDA`]) and predicted to
+/// change the fit by a negligible share of the noise ([`PREDICTED_DECREASE_STOP`]).
+#[inline(always)]
+fn is_last_step(step: &[f64; 6], pose: &Pose, predicted: f64, lambda: f64, error: f64) -> bool {
+    let omega = DVec3::new(step[0], step[1], step[2]);
+    let shift = DVec3::new(step[3], step[4], step[5]);
+    let tiny = omega.length_squared() < STEP_STOP * STEP_STOP
+        && shift.length_squared() < (STEP_STOP * (1.0 + pose.translation.length())).powi(2);
+    tiny || (lambda <= INITIAL_LAMBDA && predicted < PREDICTED_DECREASE_STOP * error)
+}
+
+/// [`refine`] through `project`, the lens's [`Lens::direction_to_pixel_with_jacobian`].
+fn refine_with(
+    project: &impl Fn(DVec3) -> Option<(DVec2, [DVec3; 2])>,
+    object: &[DVec3; 4],
+    pixels: &[DVec2; 4],
+    start: Pose,
+) -> Option<Refined> {
+    // The rotation is carried as a unit quaternion, so it never drifts from orthonormal.
+    let mut orientation = DQuat::from_mat3(&start.rotation).normalize();
+    let mut pose = Pose {
+        rotation: DMat3::from_quat(orientation),
+        translation: start.translation,
+    };
+    // Two systems, the current one and the candidate's, written in place (no copies).
+    let mut systems = [Normal::EMPTY, Normal::EMPTY];
+    let mut current = 0;
+    linearise(project, &pose, object, pixels, &mut systems[0])?;
     let mut lambda = INITIAL_LAMBDA;
     let mut iterations = 0;
     let mut final_error = f64::NAN;
-    while iterations < MAX_ITERATIONS && system.error > 0.0 {
+    while iterations < MAX_ITERATIONS && systems[current].error > 0.0 {
         iterations += 1;
         let mut improved = false;
         for _ in 0..MAX_DAMPING_TRIES {
-            let mut damped = system.jtj;
-            for a in 0..6 {
-                damped[packed(a, a)] += lambda * system.jtj[packed(a, a)].max(1e-12);
-            }
-            let Some(step) = solve6(&damped, system.jtr.map(|g| -g)) else {
+            let Some(factor) = Factor::new(&systems[current].jtj, lambda) else {
                 lambda *= 10.0;
                 continue;
             };
-            let omega = DVec3::new(step[0], step[1], step[2]);
-            let shift = DVec3::new(step[3], step[4], step[5]);
-            let candidate = Pose {
-                rotation: DMat3::from_quat(cayley(omega)) * pose.rotation,
-                translation: pose.translation + shift,
-            };
-            // Converged: a step this small ([`STEP_STOP`]), or one that would change the fit
-            // by a negligible share of the noise ([`PREDICTED_DECREASE_STOP`]), is taken without
-            // an evaluation, and is the last. Under noise Gauss–Newton converges linearly (about
-            // tenfold a step), so the pose is then within a tenth of that step of the optimum;
-            // without noise it converges quadratically, and this last step lands on it.
-            let tiny = omega.length_squared() < STEP_STOP * STEP_STOP
-                && shift.length_squared() < (STEP_STOP * (1.0 + pose.translation.length())).powi(2);
-            let predicted: f64 = -(0..6).map(|a| step[a] * system.jtr[a]).sum::<f64>();
-            let negligible =
-                lambda <= INITIAL_LAMBDA && predicted < PREDICTED_DECREASE_STOP * system.error;
-            if tiny || negligible {
+            let (error, gradient) = (systems[current].error, systems[current].jtr);
+            let step = factor.solve(&gradient);
+            let (turned, candidate) = advance(orientation, &pose, &step);
+            let predicted = predicted_decrease(&step, &gradient);
+            // Converged: the step is taken without an evaluation, and is the last. Under noise
+            // Gauss–Newton converges linearly (about tenfold a step), so the pose is then within
+            // a tenth of that step of the optimum; without noise it converges quadratically, and
+            // this last step lands on it.
+            if is_last_step(&step, &pose, predicted, lambda, error) {
                 pose = candidate;
                 // The Gauss–Newton model's error after the step, |r + Jδ|² = |r|² + δ·Jᵀr
                 // (exact to second order in δ, which is negligible here).
-                final_error = (system.error - predicted.max(0.0)).max(0.0);
+                final_error = (error - predicted.max(0.0)).max(0.0);
                 break;
             }
-            match linearise(lens, &candidate, object, pixels) {
-                Some(next) if next.error < system.error => {
-                    let decrease = (system.error - next.error) / system.error;
-                    pose = candidate;
-                    system = next;
-                    lambda = (lambda * 0.1).max(1e-12);
-                    improved = decrease > RELATIVE_DECREASE_STOP;
-                    break;
-                }
-                _ => lambda *= 10.0,
+            let next = 1 - current;
+            let trial = &mut systems[next];
+            if linearise(project, &candidate, object, pixels, trial).is_none()
+                || trial.error.is_nan()
+                || trial.error >= error
+            {
+                lambda *= 10.0;
+                continue;
             }
+            let decrease = (error - trial.error) / error;
+            orientation = turned;
+            pose = candidate;
+            current = next;
+            lambda = (lambda * 0.1).max(1e-12);
+            improved = decrease > RELATIVE_DECREASE_STOP;
+            break;
         }
         if !improved {
             break;
@@ -188,51 +281,86 @@ pub fn refine(
     // A loop left by a stopping rule has `pose` one step past the last evaluation; its error is
     // then the model's. Otherwise it is the last evaluation's.
     if final_error.is_nan() {
-        final_error = system.error;
+        final_error = systems[current].error;
     }
     Some(Refined {
-        pose: Pose {
-            rotation: orthonormalize(pose.rotation),
-            translation: pose.translation,
-        },
+        pose,
         squared_error: final_error,
         iterations,
     })
 }
 
-/// The rotation increment of step ω: the unit quaternion ‖(ω/2, 1)‖.
+/// The rotation increment of step ω: the quaternion (ω/2, 1), not normalised (the product
+/// with the orientation is normalised once).
 fn cayley(omega: DVec3) -> DQuat {
     let half = omega * 0.5;
-    DQuat::from_xyzw(half.x, half.y, half.z, 1.0).normalize()
+    DQuat::from_xyzw(half.x, half.y, half.z, 1.0)
 }
 
-/// Removes the rounding drift of repeated rotation products.
-fn orthonormalize(r: DMat3) -> DMat3 {
-    DMat3::from_quat(DQuat::from_mat3(&r).normalize())
+/// The damped system A + λ·diag(A), A = JᵀJ, factored by the Schur complement of its
+/// translation block, as `shaders/pose.wgsl` solves it: with A = [[A_ωω, A_ωt], [A_ωtᵀ, A_tt]]
+/// (damped) and K = A_ωt·A_tt⁻¹, the complement S = A_ωω − K·A_ωtᵀ gives, for the step
+/// δ = −A⁻¹g, δω = S⁻¹(b_ω − K·b_t) and δt = A_tt⁻¹(b_t − A_ωtᵀ·δω) with b = −g. Two 3×3
+/// inverses by their adjugates, two divisions in all; the damped matrix is positive definite
+/// exactly when A_tt and S are, which [`inverse_spd3`] checks by their leading minors.
+struct Factor {
+    tt_inverse: DMat3,
+    /// A_ωt (rows ω, columns t).
+    wt: DMat3,
+    k: DMat3,
+    schur_inverse: DMat3,
 }
 
-/// Solves the symmetric positive-definite 6×6 system a·x = b (a as its packed upper triangle)
-/// by the Schur complement of its translation block, as `shaders/pose.wgsl` does: with
-/// a = [[A_ωω, A_ωt], [A_ωtᵀ, A_tt]] and K = A_ωt·A_tt⁻¹, the complement S = A_ωω − K·A_ωtᵀ gives
-/// δω = S⁻¹(b_ω − K·b_t) and δt = A_tt⁻¹(b_t − A_ωtᵀ·δω). Two 3×3 inverses by their adjugates,
-/// two divisions in all. a is positive definite exactly when A_tt and S are, which
-/// [`inverse_spd3`] checks by their leading minors; `None` otherwise (NaN included).
-fn solve6(a: &[f64; 21], b: [f64; 6]) -> Option<[f64; 6]> {
-    let entry = |i: usize, j: usize| a[packed(i.min(j), i.max(j))];
-    let block = |rows: usize, cols: usize| {
-        DMat3::from_cols_array_2d(&std::array::from_fn(|c| {
-            std::array::from_fn(|r| entry(rows + r, cols + c))
-        }))
-    };
-    let (ww, wt, tt) = (block(0, 0), block(0, 3), block(3, 3));
-    let b_w = DVec3::new(b[0], b[1], b[2]);
-    let b_t = DVec3::new(b[3], b[4], b[5]);
-    let tt_inverse = inverse_spd3(&tt)?;
-    let k = wt * tt_inverse;
-    let schur = ww - k * wt.transpose();
-    let dw = inverse_spd3(&schur)? * (b_w - k * b_t);
-    let dt = tt_inverse * (b_t - wt.transpose() * dw);
-    Some([dw.x, dw.y, dw.z, dt.x, dt.y, dt.z])
+impl Factor {
+    /// The factorization of the damped `a` (JᵀJ as its packed upper triangle; damped diagonal
+    /// entries at least λ·1e-12), `None` unless it is positive definite (NaN included).
+    #[inline(always)]
+    fn new(a: &[f64; 21], lambda: f64) -> Option<Factor> {
+        // Entry (i, j), i ≤ j, damped on the diagonal; the indices are constants below.
+        let e = |i: usize, j: usize| {
+            let entry = a[packed(i, j)];
+            if i == j {
+                entry + lambda * entry.max(1e-12)
+            } else {
+                entry
+            }
+        };
+        let column = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
+        let ww = DMat3::from_cols(
+            column(e(0, 0), e(0, 1), e(0, 2)),
+            column(e(0, 1), e(1, 1), e(1, 2)),
+            column(e(0, 2), e(1, 2), e(2, 2)),
+        );
+        let wt = DMat3::from_cols(
+            column(e(0, 3), e(1, 3), e(2, 3)),
+            column(e(0, 4), e(1, 4), e(2, 4)),
+            column(e(0, 5), e(1, 5), e(2, 5)),
+        );
+        let tt = DMat3::from_cols(
+            column(e(3, 3), e(3, 4), e(3, 5)),
+            column(e(3, 4), e(4, 4), e(4, 5)),
+            column(e(3, 5), e(4, 5), e(5, 5)),
+        );
+        let tt_inverse = inverse_spd3(&tt)?;
+        let k = wt * tt_inverse;
+        let schur_inverse = inverse_spd3(&(ww - k * wt.transpose()))?;
+        Some(Factor {
+            tt_inverse,
+            wt,
+            k,
+            schur_inverse,
+        })
+    }
+
+    /// The step δ = −A⁻¹·g for gradient g = Jᵀr.
+    #[inline(always)]
+    fn solve(&self, gradient: &[f64; 6]) -> [f64; 6] {
+        let b_w = -DVec3::new(gradient[0], gradient[1], gradient[2]);
+        let b_t = -DVec3::new(gradient[3], gradient[4], gradient[5]);
+        let dw = self.schur_inverse * (b_w - self.k * b_t);
+        let dt = self.tt_inverse * (b_t - self.wt.transpose() * dw);
+        [dw.x, dw.y, dw.z, dt.x, dt.y, dt.z]
+    }
 }
 
 /// The inverse of a symmetric 3×3 matrix by its adjugate, `None` unless it is positive definite

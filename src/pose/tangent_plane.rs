@@ -96,7 +96,7 @@ pub fn planar_poses(rays: &[DVec3; 4], size: MarkerSize) -> Option<[Pose; 2]> {
             translation: -(spread_inverse * offset),
         }
     };
-    let poses = rotations.map(pose);
+    let poses = [pose(rotations[0]), pose(rotations[1])];
     poses
         .iter()
         .all(|p| p.translation.is_finite() && p.rotation.is_finite())
@@ -116,15 +116,16 @@ fn centre_jacobian(image: &[DVec2; 4], size: MarkerSize) -> Option<DMat2> {
         return None;
     }
     // u(s, t) = (a·s + b·t + p₀)/(g·s + h·t + 1), per coordinate.
-    let g = sum.perp_dot(d2) / denominator;
-    let h = d1.perp_dot(sum) / denominator;
+    let inverse_denominator = 1.0 / denominator;
+    let g = sum.perp_dot(d2) * inverse_denominator;
+    let h = d1.perp_dot(sum) * inverse_denominator;
     let a = p1 - p0 + p1 * g;
     let b = p3 - p0 + p3 * h;
-    let weight = 0.5 * (g + h) + 1.0;
-    let centre = (0.5 * (a + b) + p0) / weight;
-    let du_ds = (a - centre * g) / weight;
-    let du_dt = (b - centre * h) / weight;
-    let jacobian = DMat2::from_cols(du_ds / size.width, -du_dt / size.height);
+    let inverse_weight = 1.0 / (0.5 * (g + h) + 1.0);
+    let centre = (0.5 * (a + b) + p0) * inverse_weight;
+    let du_ds = (a - centre * g) * (inverse_weight / size.width);
+    let du_dt = (b - centre * h) * (inverse_weight / size.height);
+    let jacobian = DMat2::from_cols(du_ds, -du_dt);
     jacobian.is_finite().then_some(jacobian)
 }
 
