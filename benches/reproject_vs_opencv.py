@@ -9,6 +9,8 @@
 2. A batch of 50 4K JPEGs end to end (decode, reproject, encode JPEG): `visphere rectify` against
    an OpenCV loop (imread, remap, imwrite) and ffmpeg's v360 filter, in pictures per second.
 3. The JPEG codecs alone on one frame: `cargo bench --bench codec` beside cv2.imread/imwrite.
+4. The batch against its ceiling: the CPU time a picture needs, decode + remap + encode as
+   measured alone above, divided by the cores.
 
 Usage: benches/reproject_vs_opencv.py [--quick]   (needs opencv-python-headless, numpy; ffmpeg
 for its row)
@@ -63,7 +65,7 @@ def in_memory(tmp):
         ratio = lambda v: f"{cv[k] / v:.2f}x" if v else "n/a"
         print(f"| {k} (OpenCV {name}) | {cell(gpu)} | {cell(cpu)} | {cv[k]:.1f} ms | {ratio(gpu)} | {ratio(cpu)} |")
     print(f"\nThe map itself, once per batch: GPU {bench.get('gpu_map', float('nan')):.0f} ms, CPU {bench.get('cpu_map', float('nan')):.0f} ms.")
-    return mx, my
+    return mx, my, bench.get("cpu_remap_bilinear")
 
 
 def batch(tmp, mx, my):
@@ -135,6 +137,7 @@ def batch(tmp, mx, my):
     print("|---|---|---|")
     for name, (rate, out) in rows.items():
         print(f"| {name} | {rate:.2f} | {agreement(out)} |" if rate else f"| {name} | not installed | |")
+    return {name: rate for name, (rate, _) in rows.items()}
 
 
 def codecs(tmp):
@@ -152,14 +155,36 @@ def codecs(tmp):
     print(f"| decode | {bench['decode_jpeg']:.1f} ms | {decode:.1f} ms | {decode / bench['decode_jpeg']:.2f}x |")
     print(f"| encode (libjpeg-turbo's code through `mozjpeg`, 4:2:0) | {bench['encode_jpeg_visphere']:.1f} ms | {encode:.1f} ms | {encode / bench['encode_jpeg_visphere']:.2f}x |")
     print(f"| encode (`image` crate, not used) | {bench['encode_jpeg_image_crate']:.1f} ms | | |")
+    return bench["decode_jpeg"], bench["encode_jpeg_visphere"]
+
+
+def ceiling(remap_ms, decode_ms, encode_ms, rates):
+    """The batch's ceiling on this machine: the CPU time a picture needs, summed over the stages
+    measured alone in this run (decode and encode on one thread each, the remap on both cores,
+    so twice its wall time), divided by the cores."""
+    cores = 2
+    per_picture = decode_ms + cores * remap_ms + encode_ms
+    limit = cores * 1000.0 / per_picture
+    default = next(r for n, r in rates.items() if n.startswith("visphere rectify (default"))
+    opencv = next(r for n, r in rates.items() if n.startswith("OpenCV loop"))
+    print("\n### The batch against its ceiling\n")
+    print(f"CPU time a picture needs, stage by stage (this run): decode {decode_ms:.1f} ms + remap "
+          f"{remap_ms:.1f} ms x {cores} cores + encode {encode_ms:.1f} ms = {per_picture:.1f} ms; on {cores} "
+          f"cores the ceiling is {limit:.2f} pictures/s.\n")
+    print("| | pictures per second | share of the ceiling | against the OpenCV loop |")
+    print("|---|---|---|---|")
+    print(f"| ceiling | {limit:.2f} | 100 % | {limit / opencv:.2f}x |")
+    print(f"| visphere rectify (default) | {default:.2f} | {100 * default / limit:.0f} % | {default / opencv:.2f}x |")
+    print(f"| OpenCV loop | {opencv:.2f} | {100 * opencv / limit:.0f} % | 1.00x |")
 
 
 def main():
     subprocess.run(["cargo", "build", "--release", "--quiet"], cwd=ROOT, check=True)
     with tempfile.TemporaryDirectory() as tmp:
-        mx, my = in_memory(tmp)
-        batch(tmp, mx, my)
-        codecs(tmp)
+        mx, my, remap_ms = in_memory(tmp)
+        rates = batch(tmp, mx, my)
+        decode_ms, encode_ms = codecs(tmp)
+        ceiling(remap_ms, decode_ms, encode_ms, rates)
 
 
 if __name__ == "__main__":

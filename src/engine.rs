@@ -688,8 +688,15 @@ impl Remapper<'_> {
 
     /// `picture` (of the map's source size) sampled through the map, at its own depth.
     pub fn remap(&self, picture: &Picture) -> Result<Ran<Picture>> {
+        self.remap_reusing(picture, Vec::new())
+    }
+
+    /// [`Remapper::remap`], an 8-bit result on the CPU path written into `buffer`'s memory
+    /// where it holds enough (a batch hands back an output it has written; the GPU path and
+    /// other depths drop it).
+    pub fn remap_reusing(&self, picture: &Picture, buffer: Vec<u32>) -> Result<Ran<Picture>> {
         if let Picture::Rgba8(packed) = picture {
-            return Ok(self.remap_rgba8(packed)?.map(Picture::Rgba8));
+            return Ok(self.remap_rgba8_into(packed, buffer)?.map(Picture::Rgba8));
         }
         self.check_size(picture.size())?;
         ensure_memory(self.map.width, self.map.height, 16, "remapped picture")?;
@@ -711,6 +718,15 @@ impl Remapper<'_> {
     /// An 8-bit picture (of the map's source size, borrowed: a [`PackedImage`] or pixels from
     /// elsewhere) sampled through the map: [`Remapper::remap`] without a copy of the source.
     pub fn remap_rgba8<'s>(&self, source: impl Into<PackedRef<'s>>) -> Result<Ran<PackedImage>> {
+        self.remap_rgba8_into(source, Vec::new())
+    }
+
+    /// [`Remapper::remap_rgba8`] into `buffer`'s memory on the CPU path, where it holds enough.
+    pub fn remap_rgba8_into<'s>(
+        &self,
+        source: impl Into<PackedRef<'s>>,
+        buffer: Vec<u32>,
+    ) -> Result<Ran<PackedImage>> {
         let source = source.into();
         self.check_size((source.width, source.height))?;
         ensure_memory(self.map.width, self.map.height, 4, "remapped picture")?;
@@ -728,7 +744,7 @@ impl Remapper<'_> {
         Ok(if supersample <= 1 {
             Ran::on(
                 RanOn::CpuFast,
-                crate::fast::remap::remap(source, &self.map, filter, background),
+                crate::fast::remap::remap_into(source, &self.map, filter, background, buffer),
             )
         } else {
             Ran::on(

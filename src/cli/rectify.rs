@@ -5,18 +5,19 @@
 //! The lens-to-view map is computed once per batch (on the GPU for a parametric lens); then one
 //! thread decodes, the main thread samples each picture through the map (GPU or CPU), and one
 //! thread encodes and writes, with at most two pictures waiting between stages, so memory stays
-//! bounded whatever the batch size. A bad input is reported and skipped; the summary lists it
+//! bounded whatever the batch size; 8-bit pictures' texels go back to the stage before once a
+//! stage is done with them, so a batch allocates its frames once. A bad input is reported and skipped; the summary lists it
 //! and the exit code is 3.
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::sync::mpsc::sync_channel;
+use std::sync::mpsc::{channel, sync_channel};
 use std::time::Instant;
 
 use anyhow::Context;
 use visphere::engine::{Engine, RemapOptions};
 use visphere::io::lens_file::load_lens;
-use visphere::io::picture::{read_picture, write_picture_at_depth};
+use visphere::io::picture::{read_picture_reusing, write_picture_at_depth};
 use visphere::io::view_file::load_view;
 use visphere::picture::Picture;
 use visphere::sampling::{Background, Filter};
@@ -141,11 +142,19 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
     let results = std::thread::scope(|scope| -> anyhow::Result<Vec<(usize, Outcome)>> {
         let (decoded_tx, decoded_rx) = sync_channel::<(usize, PathBuf, anyhow::Result<Picture>)>(2);
         let (warped_tx, warped_rx) = sync_channel::<(usize, PathBuf, anyhow::Result<Picture>)>(2);
+        // The texels of pictures a stage is done with go back to the stage that fills such
+        // buffers: an input the sampler has read to the decoder, an output the encoder has
+        // written to the sampler. A batch's 4K frames then take no new allocation (and none of
+        // its page faults, about a tenth of the CPU time otherwise). The buffers in use are
+        // never more than the pictures in flight, plus one.
+        let (read_tx, read_rx) = channel::<Vec<u32>>();
+        let (written_tx, written_rx) = channel::<Vec<u32>>();
         let decoder_jobs = &jobs;
         let progress = &progress;
         scope.spawn(move || {
             for (index, input, output) in decoder_jobs {
-                let picture = read_picture(input).map_err(anyhow::Error::from);
+                let buffer = read_rx.try_recv().unwrap_or_default();
+                let picture = read_picture_reusing(input, buffer).map_err(anyhow::Error::from);
                 if decoded_tx.send((*index, output.clone(), picture)).is_err() {
                     break;
                 }
@@ -156,6 +165,10 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
             for (index, output, warped) in warped_rx {
                 let outcome = match warped.and_then(|picture| {
                     write_picture_at_depth(&output, &picture, overwrite)?;
+                    if let Picture::Rgba8(packed) = picture {
+                        // The sampler may have finished: then the buffer is dropped.
+                        let _ = written_tx.send(packed.pixels);
+                    }
                     Ok(())
                 }) {
                     Ok(()) => Outcome::Written,
@@ -167,7 +180,15 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
             done
         });
         for (index, output, picture) in decoded_rx {
-            let warped = picture.and_then(|p| Ok(remapper.remap(&p)?.value));
+            let buffer = written_rx.try_recv().unwrap_or_default();
+            let warped = picture.and_then(|p| {
+                let warped = remapper.remap_reusing(&p, buffer)?.value;
+                if let Picture::Rgba8(packed) = p {
+                    // The decoder may have finished: then the buffer is dropped.
+                    let _ = read_tx.send(packed.pixels);
+                }
+                Ok(warped)
+            });
             if warped_tx.send((index, output, warped)).is_err() {
                 break;
             }

@@ -17,8 +17,21 @@ pub fn remap<'s>(
     filter: Filter,
     background: Background,
 ) -> PackedImage {
+    remap_into(source, map, filter, background, Vec::new())
+}
+
+/// [`remap`] into `buffer`'s memory where it holds enough (its texels are overwritten, never
+/// read): a batch's outputs of one size then take no allocation and no page faults.
+#[must_use]
+pub fn remap_into<'s>(
+    source: impl Into<PackedRef<'s>>,
+    map: &ReprojectionMap,
+    filter: Filter,
+    background: Background,
+    buffer: Vec<u32>,
+) -> PackedImage {
     let source = source.into();
-    match super::remap_rgba8::remap_rgba8(source, map, filter, pack(background.0)) {
+    match super::remap_rgba8::remap_rgba8(source, map, filter, pack(background.0), buffer) {
         Some(pixels) => PackedImage {
             width: map.width,
             height: map.height,

@@ -48,12 +48,20 @@ pub(crate) fn encode_rgba8(width: u32, height: u32, rgba: &[u8]) -> Result<Vec<u
     }
 }
 
+/// [`decode_rgba8_reusing`] into a new buffer.
+#[cfg(test)]
+pub(crate) fn decode_rgba8(bytes: &[u8]) -> Option<PackedImage> {
+    decode_rgba8_reusing(bytes, Vec::new())
+}
+
 /// A complete JPEG file's bytes decoded to packed RGBA8 (alpha 255), or `None` where this path
 /// does not apply or fails: not starting with SOI and ending with EOI (a truncated file, which
 /// libjpeg would pad with grey and only warn about, or one with data after its image), a colour
 /// space other than YCbCr or greyscale (CMYK), or any libjpeg error. The caller then reads the
-/// file through the `image` crate, which reports what is wrong with it.
-pub(crate) fn decode_rgba8(bytes: &[u8]) -> Option<PackedImage> {
+/// file through the `image` crate, which reports what is wrong with it. The texels go into
+/// `buffer`'s memory where it holds enough (a batch's pictures of one size then decode with no
+/// allocation and no page faults), else into a new buffer.
+pub(crate) fn decode_rgba8_reusing(bytes: &[u8], buffer: Vec<u32>) -> Option<PackedImage> {
     let complete = bytes.starts_with(&[0xFF, 0xD8]) && bytes.ends_with(&[0xFF, 0xD9]);
     if !complete {
         return None;
@@ -78,8 +86,20 @@ pub(crate) fn decode_rgba8(bytes: &[u8]) -> Option<PackedImage> {
         if !cfg!(target_endian = "little") {
             return None;
         }
-        let pixels = started.read_scanlines::<u32>().ok()?;
-        if pixels.len() != width.checked_mul(height)? {
+        let count = width.checked_mul(height)?;
+        let pixels = if buffer.capacity() >= count {
+            // A buffer of this size already holds a picture's texels: resizing it writes
+            // nothing, and the decoder overwrites them all.
+            let mut pixels = buffer;
+            pixels.resize(count, 0);
+            if started.read_scanlines_into(&mut pixels).ok()?.len() != count {
+                return None;
+            }
+            pixels
+        } else {
+            started.read_scanlines::<u32>().ok()?
+        };
+        if pixels.len() != count {
             return None;
         }
         started.finish().ok()?;
@@ -135,6 +155,19 @@ mod tests {
             }
         }
         assert!(worst <= 3, "decoders differ by {worst}");
+    }
+
+    #[test]
+    fn decoding_into_a_used_buffer_gives_the_same_picture() {
+        let (width, height) = (96u32, 64u32);
+        let bytes = encode_rgba8(width, height, &ramp(width, height)).unwrap();
+        let fresh = decode_rgba8(&bytes).expect("a complete YCbCr JPEG");
+        // Larger, of the same size and smaller than the picture, full of other texels.
+        for len in [96 * 64 + 100, 96 * 64, 10] {
+            let used = vec![0xdead_beef_u32; len];
+            let reused = decode_rgba8_reusing(&bytes, used).expect("a complete YCbCr JPEG");
+            assert_eq!(reused, fresh, "a used buffer of {len}");
+        }
     }
 
     #[test]

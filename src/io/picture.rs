@@ -16,8 +16,14 @@ use crate::picture::{FloatImage, PackedImage, Picture};
 pub const MAX_PICTURE_PIXELS: u64 = crate::lens::MAX_LENS_PIXELS;
 
 /// Reads a picture at its own depth (`.exr` through the EXR reader, JPEG through libjpeg-turbo
-/// where [`crate::io::jpeg::decode_rgba8`] applies, the rest through `image`).
+/// where [`crate::io::jpeg::decode_rgba8_reusing`] applies, the rest through `image`).
 pub fn read_picture(path: &Path) -> Result<Picture> {
+    read_picture_reusing(path, Vec::new())
+}
+
+/// [`read_picture`], an 8-bit JPEG decoded into `buffer`'s memory where it holds enough (a
+/// batch hands back the texels of a picture it is done with; other formats drop it).
+pub fn read_picture_reusing(path: &Path, buffer: Vec<u32>) -> Result<Picture> {
     let is_exr = path
         .extension()
         .and_then(|e| e.to_str())
@@ -50,7 +56,7 @@ pub fn read_picture(path: &Path) -> Result<Picture> {
     }
     if is_jpeg {
         let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-        if let Some(packed) = crate::io::jpeg::decode_rgba8(&bytes) {
+        if let Some(packed) = crate::io::jpeg::decode_rgba8_reusing(&bytes, buffer) {
             return Ok(Picture::Rgba8(packed));
         }
     }

@@ -69,6 +69,7 @@ pub(crate) fn remap_rgba8(
     map: &ReprojectionMap,
     filter: Filter,
     background: u32,
+    buffer: Vec<u32>,
 ) -> Option<Vec<u32>> {
     let source = Source::of(source)?;
     Some(remap_through(
@@ -77,6 +78,7 @@ pub(crate) fn remap_rgba8(
         map,
         filter,
         background,
+        buffer,
     ))
 }
 
@@ -97,37 +99,50 @@ pub(in crate::fast) fn sample_rgba8_at(
     let count = width as usize * height as usize;
     // SAFETY: `remap_span` writes every element of its block.
     let pixels = unsafe {
-        in_row_blocks(count, width as usize, |y0, out| {
-            let mut coords = vec![[0.0f32; 2]; out.len()];
-            positions(y0, &mut coords);
-            remap_span(path, source, &coords, out, filter, background);
-        })
+        in_row_blocks(
+            count,
+            width as usize,
+            |y0, out| {
+                let mut coords = vec![[0.0f32; 2]; out.len()];
+                positions(y0, &mut coords);
+                remap_span(path, source, &coords, out, filter, background);
+            },
+            Vec::new(),
+        )
     };
     Some(pixels)
 }
 
-/// The whole remap through `path`.
+/// The whole remap through `path`, into `buffer`'s memory where it holds enough.
 fn remap_through(
     path: Path,
     source: Source<'_>,
     map: &ReprojectionMap,
     filter: Filter,
     background: u32,
+    buffer: Vec<u32>,
 ) -> Vec<u32> {
     let width = map.width as usize;
     // SAFETY: `remap_span` writes every element of its block (the vector code a prefix, the
     // scalar code the rest).
     unsafe {
-        in_row_blocks(map.coords.len(), width, |y0, out| {
-            let coords = &map.coords[y0 * width..y0 * width + out.len()];
-            remap_span(path, source, coords, out, filter, background);
-        })
+        in_row_blocks(
+            map.coords.len(),
+            width,
+            |y0, out| {
+                let coords = &map.coords[y0 * width..y0 * width + out.len()];
+                remap_span(path, source, coords, out, filter, background);
+            },
+            buffer,
+        )
     }
 }
 
 /// An output of `count` pixels, rows of `width`, filled in parallel blocks of [`ROWS_PER_TASK`]
-/// rows by `fill(first row, block)`. It is written once, never zeroed first (in a one-off
-/// profile of a batch, the memset of each frame took 5% of the time).
+/// rows by `fill(first row, block)`, in `buffer`'s memory where it holds enough (its contents
+/// are dropped unread). It is written once, never zeroed first (in a one-off profile of a
+/// batch, the memset of each frame took 5% of the time, and each new 33 MB frame's page faults
+/// about as much again).
 ///
 /// # Safety
 /// `fill` must write every element of the block it is given.
@@ -135,9 +150,12 @@ unsafe fn in_row_blocks(
     count: usize,
     width: usize,
     fill: impl Fn(usize, &mut [MaybeUninit<u32>]) + Sync,
+    buffer: Vec<u32>,
 ) -> Vec<u32> {
     let task = (width * ROWS_PER_TASK).max(1);
-    let mut pixels: Vec<u32> = Vec::with_capacity(count);
+    let mut pixels = buffer;
+    pixels.clear();
+    pixels.reserve_exact(count);
     pixels.spare_capacity_mut()[..count]
         .par_chunks_mut(task)
         .enumerate()
@@ -376,9 +394,11 @@ mod tests {
                 width: 37,
                 height: 23,
             };
-            let scalar = remap_through(Path::Scalar, src, &map, filter, 0x1234_5678);
+            let scalar = remap_through(Path::Scalar, src, &map, filter, 0x1234_5678, Vec::new());
             for path in Path::available(src) {
-                let fast = remap_through(path, src, &map, filter, 0x1234_5678);
+                // Into a used buffer: its old texels must not show.
+                let used = vec![0xdead_beef; map.coords.len() + 7];
+                let fast = remap_through(path, src, &map, filter, 0x1234_5678, used);
                 assert_eq!(scalar, fast, "{filter:?} through {path:?}");
             }
         }
@@ -429,8 +449,8 @@ mod tests {
             ] {
                 let (source, map) = case(seed);
                 let background = 0x8040_20ff;
-                let fast =
-                    remap_rgba8((&source).into(), &map, filter, background).expect("fast path");
+                let fast = remap_rgba8((&source).into(), &map, filter, background, Vec::new())
+                    .expect("fast path");
                 let twin = remap_with(&source, &map, filter, 1, background, pack);
                 let mut differing = 0;
                 for (i, (a, b)) in fast.iter().zip(&twin).enumerate() {
