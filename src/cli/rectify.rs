@@ -89,22 +89,6 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
         background: args.background,
         supersample: args.supersample,
     };
-    let remapper = engine.remapper(&lens, &view, options)?;
-    // The output folder once the map is made: a batch that cannot start leaves none behind.
-    std::fs::create_dir_all(&args.output_dir)
-        .with_context(|| format!("creating {}", args.output_dir.display()))?;
-    let map = remapper.map();
-    eprintln!(
-        "visphere: {} pictures, {}x{} -> {}x{} map in {:.0} ms on the {}",
-        inputs.len(),
-        map.source_width,
-        map.source_height,
-        map.width,
-        map.height,
-        started.elapsed().as_secs_f64() * 1e3,
-        remapper.map_ran_on().device_name()
-    );
-
     // Plan: outputs that exist are skipped or refused before any work.
     let mut outcomes: Vec<Option<Outcome>> = Vec::with_capacity(inputs.len());
     let mut jobs = Vec::new();
@@ -151,6 +135,7 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
         let (written_tx, written_rx) = channel::<Vec<u32>>();
         let decoder_jobs = &jobs;
         let progress = &progress;
+        // The decoder starts while the map is made, so the first pictures are ready when it is.
         scope.spawn(move || {
             for (index, input, output) in decoder_jobs {
                 let buffer = read_rx.try_recv().unwrap_or_default();
@@ -160,6 +145,24 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
                 }
             }
         });
+        // Where the map cannot be made, `decoded_rx` is dropped on the way out, which ends the
+        // decoder.
+        let remapper = engine.remapper(&lens, &view, options)?;
+        // The output folder once the map is made: a batch that cannot start leaves none behind.
+        std::fs::create_dir_all(&args.output_dir)
+            .with_context(|| format!("creating {}", args.output_dir.display()))?;
+        let map = remapper.map();
+        eprintln!(
+            "visphere: {} pictures, {}x{} -> {}x{} map in {:.0} ms on the {}",
+            inputs.len(),
+            map.source_width,
+            map.source_height,
+            map.width,
+            map.height,
+            started.elapsed().as_secs_f64() * 1e3,
+            remapper.map_ran_on().device_name()
+        );
+
         let encoder = scope.spawn(move || {
             let mut done = Vec::new();
             for (index, output, warped) in warped_rx {
