@@ -3,8 +3,8 @@
 //! lens's) pictures reprojected into a view, many at a time.
 //!
 //! The lens-to-view map is computed once per batch (on the GPU for a parametric lens); then one
-//! thread decodes, the main thread samples each picture through the map (GPU or CPU), and one
-//! thread encodes and writes, with at most two pictures waiting between stages, so memory stays
+//! thread decodes, the main thread samples each picture through the map (GPU or CPU), and two
+//! threads encode and write, with at most two pictures waiting between stages, so memory stays
 //! bounded whatever the batch size; 8-bit pictures' texels go back to the stage before once a
 //! stage is done with them, so a batch allocates its frames once. A bad input is reported and skipped; the summary lists it
 //! and the exit code is 3.
@@ -24,6 +24,11 @@ use visphere::sampling::{Background, Filter};
 
 use super::Exit;
 use super::batch::{Shard, expand_inputs};
+
+/// Threads that encode and write the outputs.
+const ENCODERS: usize = 2;
+/// Threads that read and decode the inputs.
+const DECODERS: usize = 2;
 
 #[derive(Debug, clap::Args)]
 pub(crate) struct RectifyArgs {
@@ -123,28 +128,41 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
     // --overwrite: the writer reports it (`io::atomic`).
     let overwrite = visphere::io::atomic::Overwrite::from_flag(args.overwrite);
     let progress = Progress::new(jobs.len());
+    let (warped_tx, warped_rx) = sync_channel::<(usize, PathBuf, anyhow::Result<Picture>)>(2);
+    // The encoders take turns at the channel, the decoders at the buffers coming back.
+    let warped_rx = std::sync::Mutex::new(warped_rx);
+    let (read_tx, read_rx) = channel::<Vec<u32>>();
+    let read_rx = std::sync::Mutex::new(read_rx);
     let results = std::thread::scope(|scope| -> anyhow::Result<Vec<(usize, Outcome)>> {
         let (decoded_tx, decoded_rx) = sync_channel::<(usize, PathBuf, anyhow::Result<Picture>)>(2);
-        let (warped_tx, warped_rx) = sync_channel::<(usize, PathBuf, anyhow::Result<Picture>)>(2);
         // The texels of pictures a stage is done with go back to the stage that fills such
         // buffers: an input the sampler has read to the decoder, an output the encoder has
         // written to the sampler. A batch's 4K frames then take no new allocation (and none of
         // its page faults, about a tenth of the CPU time otherwise). The buffers in use are
         // never more than the pictures in flight, plus one.
-        let (read_tx, read_rx) = channel::<Vec<u32>>();
         let (written_tx, written_rx) = channel::<Vec<u32>>();
         let decoder_jobs = &jobs;
         let progress = &progress;
-        // The decoder starts while the map is made, so the first pictures are ready when it is.
-        scope.spawn(move || {
-            for (index, input, output) in decoder_jobs {
-                let buffer = read_rx.try_recv().unwrap_or_default();
-                let picture = read_picture_reusing(input, buffer).map_err(anyhow::Error::from);
-                if decoded_tx.send((*index, output.clone(), picture)).is_err() {
-                    break;
+        // The decoders start while the map is made, so the first pictures are ready when it
+        // is; decoder d takes pictures d, d + DECODERS, ...
+        let read_rx = &read_rx;
+        for decoder in 0..DECODERS {
+            let decoded_tx = decoded_tx.clone();
+            scope.spawn(move || {
+                for (index, input, output) in decoder_jobs.iter().skip(decoder).step_by(DECODERS) {
+                    let buffer = read_rx
+                        .lock()
+                        .ok()
+                        .and_then(|r| r.try_recv().ok())
+                        .unwrap_or_default();
+                    let picture = read_picture_reusing(input, buffer).map_err(anyhow::Error::from);
+                    if decoded_tx.send((*index, output.clone(), picture)).is_err() {
+                        break;
+                    }
                 }
-            }
-        });
+            });
+        }
+        drop(decoded_tx);
         // Where the map cannot be made, `decoded_rx` is dropped on the way out, which ends the
         // decoder.
         let remapper = engine.remapper(&lens, &view, options)?;
@@ -163,25 +181,41 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
             remapper.map_ran_on().device_name()
         );
 
-        let encoder = scope.spawn(move || {
-            let mut done = Vec::new();
-            for (index, output, warped) in warped_rx {
-                let outcome = match warped.and_then(|picture| {
-                    write_picture_at_depth(&output, &picture, overwrite)?;
-                    if let Picture::Rgba8(packed) = picture {
-                        // The sampler may have finished: then the buffer is dropped.
-                        let _ = written_tx.send(packed.pixels);
+        // Two encoders: one picture's encoding is the longest single-threaded step, and with
+        // two, the last pictures of a batch encode side by side and neither core waits on one.
+        let encoders: Vec<_> = (0..ENCODERS)
+            .map(|_| {
+                let (warped_rx, written_tx) = (&warped_rx, written_tx.clone());
+                scope.spawn(move || {
+                    let mut done = Vec::new();
+                    loop {
+                        // The lock is held only to take the next picture.
+                        let next = match warped_rx.lock() {
+                            Ok(receiver) => receiver.recv(),
+                            Err(_) => break,
+                        };
+                        let Ok((index, output, warped)) = next else {
+                            break;
+                        };
+                        let outcome = match warped.and_then(|picture| {
+                            write_picture_at_depth(&output, &picture, overwrite)?;
+                            if let Picture::Rgba8(packed) = picture {
+                                // The sampler may have finished: then the buffer is dropped.
+                                let _ = written_tx.send(packed.pixels);
+                            }
+                            Ok(())
+                        }) {
+                            Ok(()) => Outcome::Written,
+                            Err(error) => Outcome::Failed(format!("{error:#}")),
+                        };
+                        progress.step(&output, &outcome);
+                        done.push((index, outcome));
                     }
-                    Ok(())
-                }) {
-                    Ok(()) => Outcome::Written,
-                    Err(error) => Outcome::Failed(format!("{error:#}")),
-                };
-                progress.step(&output, &outcome);
-                done.push((index, outcome));
-            }
-            done
-        });
+                    done
+                })
+            })
+            .collect();
+        drop(written_tx);
         for (index, output, picture) in decoded_rx {
             let buffer = written_rx.try_recv().unwrap_or_default();
             let warped = picture.and_then(|p| {
@@ -197,9 +231,15 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
             }
         }
         drop(warped_tx);
-        encoder
-            .join()
-            .map_err(|_| anyhow::anyhow!("the encoder thread panicked"))
+        let mut done = Vec::new();
+        for encoder in encoders {
+            done.extend(
+                encoder
+                    .join()
+                    .map_err(|_| anyhow::anyhow!("an encoder thread panicked"))?,
+            );
+        }
+        Ok(done)
     })?;
     for (index, outcome) in results {
         outcomes[index] = Some(outcome);
