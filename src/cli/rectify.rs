@@ -27,8 +27,6 @@ use super::batch::{Shard, expand_inputs};
 
 /// Threads that encode and write the outputs.
 const ENCODERS: usize = 2;
-/// Threads that read and decode the inputs.
-const DECODERS: usize = 2;
 
 #[derive(Debug, clap::Args)]
 pub(crate) struct RectifyArgs {
@@ -129,10 +127,8 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
     let overwrite = visphere::io::atomic::Overwrite::from_flag(args.overwrite);
     let progress = Progress::new(jobs.len());
     let (warped_tx, warped_rx) = sync_channel::<(usize, PathBuf, anyhow::Result<Picture>)>(2);
-    // The encoders take turns at the channel, the decoders at the buffers coming back.
+    // The encoders take turns at the channel.
     let warped_rx = std::sync::Mutex::new(warped_rx);
-    let (read_tx, read_rx) = channel::<Vec<u32>>();
-    let read_rx = std::sync::Mutex::new(read_rx);
     let results = std::thread::scope(|scope| -> anyhow::Result<Vec<(usize, Outcome)>> {
         let (decoded_tx, decoded_rx) = sync_channel::<(usize, PathBuf, anyhow::Result<Picture>)>(2);
         // The texels of pictures a stage is done with go back to the stage that fills such
@@ -140,29 +136,20 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
         // written to the sampler. A batch's 4K frames then take no new allocation (and none of
         // its page faults, about a tenth of the CPU time otherwise). The buffers in use are
         // never more than the pictures in flight, plus one.
+        let (read_tx, read_rx) = channel::<Vec<u32>>();
         let (written_tx, written_rx) = channel::<Vec<u32>>();
         let decoder_jobs = &jobs;
         let progress = &progress;
-        // The decoders start while the map is made, so the first pictures are ready when it
-        // is; decoder d takes pictures d, d + DECODERS, ...
-        let read_rx = &read_rx;
-        for decoder in 0..DECODERS {
-            let decoded_tx = decoded_tx.clone();
-            scope.spawn(move || {
-                for (index, input, output) in decoder_jobs.iter().skip(decoder).step_by(DECODERS) {
-                    let buffer = read_rx
-                        .lock()
-                        .ok()
-                        .and_then(|r| r.try_recv().ok())
-                        .unwrap_or_default();
-                    let picture = read_picture_reusing(input, buffer).map_err(anyhow::Error::from);
-                    if decoded_tx.send((*index, output.clone(), picture)).is_err() {
-                        break;
-                    }
+        // The decoder starts while the map is made, so the first pictures are ready when it is.
+        scope.spawn(move || {
+            for (index, input, output) in decoder_jobs {
+                let buffer = read_rx.try_recv().unwrap_or_default();
+                let picture = read_picture_reusing(input, buffer).map_err(anyhow::Error::from);
+                if decoded_tx.send((*index, output.clone(), picture)).is_err() {
+                    break;
                 }
-            });
-        }
-        drop(decoded_tx);
+            }
+        });
         // Where the map cannot be made, `decoded_rx` is dropped on the way out, which ends the
         // decoder.
         let remapper = engine.remapper(&lens, &view, options)?;
