@@ -5,7 +5,10 @@
 //! 90-degree 1280x720 pinhole camera, 0.5 px of corner noise. Prints one JSON object per line;
 //! `benches/pose_vs_opencv.py` runs it beside OpenCV.
 //!
-//! `cargo bench --bench pose` (add `-- --quick` for 100,000 instead of 1,000,000 GPU quads).
+//! `cargo bench --bench pose` (add `-- --quick` for 100,000 instead of 1,000,000 GPU quads;
+//! `-- --per-pose [--method closed-form|refined]` for the per-pose figures alone, one pass over
+//! the markers each: the run to count instructions a pose with `valgrind --tool=callgrind`, a
+//! figure this shared machine does not blur, as the README's pose section does).
 
 use std::time::Instant;
 
@@ -67,8 +70,13 @@ fn report(name: &str, value: f64, unit: &str, count: usize) {
 }
 
 /// Best-of-3 wall time, seconds, of `f`.
-fn best_of_3(mut f: impl FnMut()) -> f64 {
-    (0..3)
+fn best_of_3(f: impl FnMut()) -> f64 {
+    best_of(3, f)
+}
+
+/// The best wall time of `passes` runs of `f`, seconds.
+fn best_of(passes: usize, mut f: impl FnMut()) -> f64 {
+    (0..passes)
         .map(|_| {
             let start = Instant::now();
             f();
@@ -79,16 +87,32 @@ fn best_of_3(mut f: impl FnMut()) -> f64 {
 
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
+    let per_pose_only = std::env::args().any(|a| a == "--per-pose");
+    // `--method closed-form` or `--method refined`: that method's per-pose figure alone.
+    let args: Vec<String> = std::env::args().collect();
+    let only = args
+        .iter()
+        .position(|a| a == "--method")
+        .and_then(|i| args.get(i + 1))
+        .cloned();
     let universal =
         UniversalLens::from_fov(1.0, 90.0, FovAxis::Horizontal, 1280, 720).expect("lens");
     let lens = Lens::Universal(universal);
     let size = MarkerSize::square(0.1);
     let sample = random_quads(&lens, size, 20_000, 1);
-    for (name, method) in [
-        ("closed_form_per_pose", PoseMethod::ClosedForm),
-        ("refined_per_pose", PoseMethod::Refined),
+    for (name, flag, method) in [
+        (
+            "closed_form_per_pose",
+            "closed-form",
+            PoseMethod::ClosedForm,
+        ),
+        ("refined_per_pose", "refined", PoseMethod::Refined),
     ] {
-        let seconds = best_of_3(|| {
+        if only.as_deref().is_some_and(|o| o != flag) {
+            continue;
+        }
+        let passes = if per_pose_only { 1 } else { 3 };
+        let seconds = best_of(passes, || {
             for quad in &sample {
                 // Each result stays where `solve` writes it (converting it to an `Option` would
                 // copy its 470 bytes).
@@ -102,6 +126,9 @@ fn main() {
             "us",
             sample.len(),
         );
+    }
+    if per_pose_only {
+        return;
     }
     // The refinement's work a marker: LM iterations of the best solution, on average.
     let iterations: usize = sample

@@ -2,12 +2,12 @@
 //! `visphere rectify --lens IN.toml --view OUT.toml INPUTS... --output-dir DIR`: fisheye (or any
 //! lens's) pictures reprojected into a view, many at a time.
 //!
-//! The lens-to-view map is computed once per batch (on the GPU for a parametric lens); then one
-//! thread decodes, the main thread samples each picture through the map (GPU or CPU), and two
-//! threads encode and write, with at most two pictures waiting between stages, so memory stays
-//! bounded whatever the batch size; 8-bit pictures' texels go back to the stage before once a
-//! stage is done with them, so a batch allocates its frames once. A bad input is reported and skipped; the summary lists it
-//! and the exit code is 3.
+//! The lens-to-view map is computed once per batch (on the GPU for a parametric lens) while one
+//! thread starts decoding; the main thread samples each picture through the map (GPU or CPU),
+//! and two threads encode and write, with at most two pictures waiting between stages, so
+//! memory stays bounded whatever the batch size. 8-bit pictures' texels go back to the stage
+//! before once a stage is done with them, so a batch allocates its frames once. A bad input is
+//! reported and skipped; the summary lists it and the exit code is 3.
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};

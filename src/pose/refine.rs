@@ -238,12 +238,11 @@ fn refine_with(
         iterations += 1;
         let mut improved = false;
         for _ in 0..MAX_DAMPING_TRIES {
-            let Some(factor) = Factor::new(&systems[current].jtj, lambda) else {
+            let (error, gradient) = (systems[current].error, systems[current].jtr);
+            let Some(step) = damped_step(&systems[current].jtj, lambda, &gradient) else {
                 lambda *= 10.0;
                 continue;
             };
-            let (error, gradient) = (systems[current].error, systems[current].jtr);
-            let step = factor.solve(&gradient);
             let (turned, candidate) = advance(orientation, &pose, &step);
             let predicted = predicted_decrease(&step, &gradient);
             // Converged: the step is taken without an evaluation, and is the last. Under noise
@@ -297,70 +296,49 @@ fn cayley(omega: DVec3) -> DQuat {
     DQuat::from_xyzw(half.x, half.y, half.z, 1.0)
 }
 
-/// The damped system A + λ·diag(A), A = JᵀJ, factored by the Schur complement of its
-/// translation block, as `shaders/pose.wgsl` solves it: with A = [[A_ωω, A_ωt], [A_ωtᵀ, A_tt]]
-/// (damped) and K = A_ωt·A_tt⁻¹, the complement S = A_ωω − K·A_ωtᵀ gives, for the step
-/// δ = −A⁻¹g, δω = S⁻¹(b_ω − K·b_t) and δt = A_tt⁻¹(b_t − A_ωtᵀ·δω) with b = −g. Two 3×3
-/// inverses by their adjugates, two divisions in all; the damped matrix is positive definite
-/// exactly when A_tt and S are, which [`inverse_spd3`] checks by their leading minors.
-struct Factor {
-    tt_inverse: DMat3,
-    /// A_ωt (rows ω, columns t).
-    wt: DMat3,
-    k: DMat3,
-    schur_inverse: DMat3,
-}
-
-impl Factor {
-    /// The factorization of the damped `a` (JᵀJ as its packed upper triangle; damped diagonal
-    /// entries at least λ·1e-12), `None` unless it is positive definite (NaN included).
-    #[inline(always)]
-    fn new(a: &[f64; 21], lambda: f64) -> Option<Factor> {
-        // Entry (i, j), i ≤ j, damped on the diagonal; the indices are constants below.
-        let e = |i: usize, j: usize| {
-            let entry = a[packed(i, j)];
-            if i == j {
-                entry + lambda * entry.max(1e-12)
-            } else {
-                entry
-            }
-        };
-        let column = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
-        let ww = DMat3::from_cols(
-            column(e(0, 0), e(0, 1), e(0, 2)),
-            column(e(0, 1), e(1, 1), e(1, 2)),
-            column(e(0, 2), e(1, 2), e(2, 2)),
-        );
-        let wt = DMat3::from_cols(
-            column(e(0, 3), e(1, 3), e(2, 3)),
-            column(e(0, 4), e(1, 4), e(2, 4)),
-            column(e(0, 5), e(1, 5), e(2, 5)),
-        );
-        let tt = DMat3::from_cols(
-            column(e(3, 3), e(3, 4), e(3, 5)),
-            column(e(3, 4), e(4, 4), e(4, 5)),
-            column(e(3, 5), e(4, 5), e(5, 5)),
-        );
-        let tt_inverse = inverse_spd3(&tt)?;
-        let k = wt * tt_inverse;
-        let schur_inverse = inverse_spd3(&(ww - k * wt.transpose()))?;
-        Some(Factor {
-            tt_inverse,
-            wt,
-            k,
-            schur_inverse,
-        })
-    }
-
-    /// The step δ = −A⁻¹·g for gradient g = Jᵀr.
-    #[inline(always)]
-    fn solve(&self, gradient: &[f64; 6]) -> [f64; 6] {
-        let b_w = -DVec3::new(gradient[0], gradient[1], gradient[2]);
-        let b_t = -DVec3::new(gradient[3], gradient[4], gradient[5]);
-        let dw = self.schur_inverse * (b_w - self.k * b_t);
-        let dt = self.tt_inverse * (b_t - self.wt.transpose() * dw);
-        [dw.x, dw.y, dw.z, dt.x, dt.y, dt.z]
-    }
+/// The step δ = −(A + λ·diag(A))⁻¹·g for A = JᵀJ (`a`, its packed upper triangle; the damped
+/// diagonal entries at least λ·1e-12) and gradient g = Jᵀr, by the Schur complement of the
+/// translation block, as `shaders/pose.wgsl` solves it: with the damped
+/// A = [[A_ωω, A_ωt], [A_ωtᵀ, A_tt]] and K = A_ωt·A_tt⁻¹, the complement S = A_ωω − K·A_ωtᵀ
+/// gives δω = S⁻¹(b_ω − K·b_t) and δt = A_tt⁻¹(b_t − A_ωtᵀ·δω) with b = −g. Two 3×3 inverses
+/// by their adjugates, two divisions in all; the damped matrix is positive definite exactly
+/// when A_tt and S are, which [`inverse_spd3`] checks by their leading minors: `None` otherwise
+/// (NaN included).
+#[inline(always)]
+fn damped_step(a: &[f64; 21], lambda: f64, gradient: &[f64; 6]) -> Option<[f64; 6]> {
+    // Entry (i, j), i ≤ j, damped on the diagonal; the indices are constants below.
+    let e = |i: usize, j: usize| {
+        let entry = a[packed(i, j)];
+        if i == j {
+            entry + lambda * entry.max(1e-12)
+        } else {
+            entry
+        }
+    };
+    let column = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
+    let ww = DMat3::from_cols(
+        column(e(0, 0), e(0, 1), e(0, 2)),
+        column(e(0, 1), e(1, 1), e(1, 2)),
+        column(e(0, 2), e(1, 2), e(2, 2)),
+    );
+    // Rows ω, columns t.
+    let wt = DMat3::from_cols(
+        column(e(0, 3), e(1, 3), e(2, 3)),
+        column(e(0, 4), e(1, 4), e(2, 4)),
+        column(e(0, 5), e(1, 5), e(2, 5)),
+    );
+    let tt = DMat3::from_cols(
+        column(e(3, 3), e(3, 4), e(3, 5)),
+        column(e(3, 4), e(4, 4), e(4, 5)),
+        column(e(3, 5), e(4, 5), e(5, 5)),
+    );
+    let b_w = -DVec3::new(gradient[0], gradient[1], gradient[2]);
+    let b_t = -DVec3::new(gradient[3], gradient[4], gradient[5]);
+    let tt_inverse = inverse_spd3(&tt)?;
+    let k = wt * tt_inverse;
+    let dw = inverse_spd3(&(ww - k * wt.transpose()))? * (b_w - k * b_t);
+    let dt = tt_inverse * (b_t - wt.transpose() * dw);
+    Some([dw.x, dw.y, dw.z, dt.x, dt.y, dt.z])
 }
 
 /// The inverse of a symmetric 3×3 matrix by its adjugate, `None` unless it is positive definite
