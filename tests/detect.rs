@@ -1,11 +1,12 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! Marker detection through any lens against rendered ground truth: fields of markers from the
-//! axis to the lens's edge through a 90° rectilinear, a 200° and a 280° fisheye lens, every marker
-//! of 20 px or more wholly on the picture found with its id and nothing else, the corners within
-//! 0.1 px RMS (noise-free) and the poses within the pose benchmark's accuracy; no detection at all
-//! on marker-free noisy pictures; views sampled on the GPU finding what the CPU path finds, the
-//! corners within 0.05 px; and `visphere detect` / `visphere pose --image`, the real binary, on a
-//! batch with a bad picture in it.
+//! axis to the lens's edge through a 90° rectilinear, a 200° and a 280° fisheye lens (and small
+//! markers, from 20 px, through the rectilinear one), every marker of 20 px or more wholly on the
+//! picture found with its id and nothing else, the corners within 0.1 px RMS (noise-free) and the
+//! poses within the pose benchmark's accuracy, by the candidates' search and (280°) the exhaustive
+//! one; no detection at all on marker-free noisy pictures; the exhaustive search's views sampled
+//! on the GPU finding what the CPU path finds, the corners within 0.05 px; and `visphere detect` /
+//! `visphere pose --image`, the real binary, on a batch with a bad picture in it.
 
 mod common;
 
@@ -15,7 +16,7 @@ use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use visphere::engine::{DeviceChoice, Engine};
 use visphere::lens::{FovAxis, Lens, UniversalLens};
-use visphere::markers::{DetectOptions, Dictionary, MarkerDetector};
+use visphere::markers::{DetectOptions, Dictionary, MarkerDetector, Search};
 use visphere::picture::{PackedImage, Picture};
 use visphere::pose::{PoseMethod, solve};
 use visphere::scene::{SceneKind, SceneMarker, marker_field, marker_truth};
@@ -33,6 +34,8 @@ const POSE_BENCH_MEDIAN_ROTATION_DEG: f64 = 1.3;
 
 struct Outcome {
     markers: usize,
+    /// The smallest side of the markers to find, pixels.
+    smallest_px: f64,
     found: usize,
     rms_px: f64,
     median_rotation_deg: f64,
@@ -45,6 +48,7 @@ fn detect_field(
     lens: UniversalLens,
     field: &[SceneMarker],
     dictionary: Dictionary,
+    search: Search,
 ) -> Outcome {
     let view = View::from_yaw_pitch_roll(Projection::Universal(lens), 0.0, 0.0, 0.0);
     let picture = engine
@@ -53,12 +57,16 @@ fn detect_field(
         .value;
     let truth = marker_truth(SceneKind::Walls, field, &view, DVec3::ZERO);
     let lens = Lens::Universal(lens);
-    let detector =
-        MarkerDetector::new(engine, &lens, DetectOptions::new(vec![dictionary])).unwrap();
+    let options = DetectOptions {
+        search,
+        ..DetectOptions::new(vec![dictionary])
+    };
+    let detector = MarkerDetector::new(engine, &lens, options).unwrap();
     let found = detector.detect(&Picture::Rgba8(picture)).unwrap();
     let mut squares = Vec::new();
     let mut rotation_errors = Vec::new();
     let mut expected = 0;
+    let mut smallest_px = f64::INFINITY;
     for marker in &truth {
         let id = marker.marker.marker_id.unwrap();
         let Some(corners) = marker
@@ -78,6 +86,7 @@ fn detect_field(
             continue;
         }
         expected += 1;
+        smallest_px = smallest_px.min(side);
         let Some(detection) = detection else {
             eprintln!(
                 "{}: marker {id} ({side:.0} px, {:?}) missed",
@@ -114,6 +123,7 @@ fn detect_field(
     rotation_errors.sort_by(f64::total_cmp);
     Outcome {
         markers: expected,
+        smallest_px,
         found: squares.len() / 4,
         rms_px: (squares.iter().sum::<f64>() / squares.len().max(1) as f64).sqrt(),
         median_rotation_deg: rotation_errors
@@ -127,16 +137,19 @@ fn detect_field(
 fn markers_are_found_with_their_ids_and_exact_corners_through_90_200_and_280_degree_lenses() {
     let engine = Engine::open(DeviceChoice::Auto).unwrap();
     let cases = [
-        // name, k, fov, field reach and ring step (deg), family, corner RMS and median rotation
-        // limits: the goals (0.1 px, the pose benchmark's median; measured 0.018, 0.030, 0.042 px
-        // and 0.16°, 0.67°, 0.85°).
+        // name, k, fov, field reach and ring step (deg), marker side (m, at 1.2 m), family,
+        // search, corner RMS and median rotation limits: the goals (0.1 px, the pose
+        // benchmark's median; measured, candidates: 0.018, 0.035, 0.045, 0.03 px and 0.16°,
+        // 0.68°, 1.0°; exhaustive 0.045 px, 1.0°).
         (
             "rectilinear 90°",
             1.0,
             90.0,
             40.0,
             10.0,
+            0.16,
             "aruco:4x4_50",
+            Search::Candidates,
             CORNER_RMS_GOAL_PX,
             POSE_BENCH_MEDIAN_ROTATION_DEG,
         ),
@@ -146,7 +159,9 @@ fn markers_are_found_with_their_ids_and_exact_corners_through_90_200_and_280_deg
             200.0,
             95.0,
             19.0,
+            0.16,
             "aruco:6x6_250",
+            Search::Candidates,
             CORNER_RMS_GOAL_PX,
             POSE_BENCH_MEDIAN_ROTATION_DEG,
         ),
@@ -156,19 +171,55 @@ fn markers_are_found_with_their_ids_and_exact_corners_through_90_200_and_280_deg
             280.0,
             135.0,
             27.0,
+            0.16,
             "apriltag:36h11",
+            Search::Candidates,
             0.15,
             2.0,
         ),
+        (
+            "fisheye 280°, the exhaustive search",
+            0.0,
+            280.0,
+            135.0,
+            27.0,
+            0.16,
+            "apriltag:36h11",
+            Search::Exhaustive,
+            0.15,
+            2.0,
+        ),
+        // The smallest markers the goal names: 20 px a side and more (cells from 3 px), from the
+        // axis to the corners of a rectilinear view (the pose of so small a marker is not
+        // asked for: a tenth of a pixel turns it by degrees). A smaller picture, so fewer
+        // markers to render.
+        (
+            "rectilinear 90° (600 px), markers from 20 px",
+            1.0,
+            90.0,
+            50.0,
+            8.0,
+            0.08,
+            "aruco:5x5_100",
+            Search::Candidates,
+            CORNER_RMS_GOAL_PX,
+            f64::INFINITY,
+        ),
     ];
-    for (name, k, fov, reach, step, family, rms_limit, rotation_limit) in cases {
-        let lens = UniversalLens::from_fov(k, fov, FovAxis::Horizontal, 1000, 1000).unwrap();
+    for (name, k, fov, reach, step, side, family, search, rms_limit, rotation_limit) in cases {
+        let size = if name.contains("600 px") { 600 } else { 1000 };
+        let lens = UniversalLens::from_fov(k, fov, FovAxis::Horizontal, size, size).unwrap();
         let dictionary: Dictionary = family.parse().unwrap();
-        let field = marker_field(dictionary, reach, step, 0.16, 1.2, DVec3::ZERO).unwrap();
-        let outcome = detect_field(&engine, lens, &field, dictionary);
+        let field = marker_field(dictionary, reach, step, side, 1.2, DVec3::ZERO).unwrap();
+        let outcome = detect_field(&engine, lens, &field, dictionary, search);
         eprintln!(
-            "{name}, {family}: {} of {} markers, corners {:.3} px RMS, median rotation error {:.3}°",
-            outcome.found, outcome.markers, outcome.rms_px, outcome.median_rotation_deg
+            "{name}, {family}: {} of {} markers ({:.0} px a side and more), corners {:.3} px RMS, \
+             median rotation error {:.3}°",
+            outcome.found,
+            outcome.markers,
+            outcome.smallest_px,
+            outcome.rms_px,
+            outcome.median_rotation_deg
         );
         assert!(
             outcome.markers >= 10,
@@ -490,8 +541,14 @@ fn views_sampled_on_the_gpu_find_the_same_markers_and_corners_as_the_cpu_path() 
         .unwrap()
         .value;
     let lens = Lens::Universal(lens);
+    // The exhaustive search: its views are sampled as the engine routes them (the candidates'
+    // views are made and sampled per picture on the CPU).
     let detect = |engine: &Engine| {
-        MarkerDetector::new(engine, &lens, DetectOptions::new(vec![dictionary]))
+        let options = DetectOptions {
+            search: Search::Exhaustive,
+            ..DetectOptions::new(vec![dictionary])
+        };
+        MarkerDetector::new(engine, &lens, options)
             .unwrap()
             .detect(&Picture::Rgba8(picture.clone()))
             .unwrap()

@@ -5,27 +5,33 @@
 use std::sync::Mutex;
 
 use numpy::PyArray2;
+use numpy::{PyArrayDyn, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use visphere::engine::Engine;
-use visphere::markers::{DetectOptions, Dictionary, MarkerDetector as CoreDetector};
+use visphere::markers::{
+    DetectOptions, Dictionary, GreyPicture, GreyValues, MarkerDetector as CoreDetector, Search,
+};
 use visphere::picture::Picture;
 
 use crate::devices::{detached, engine};
 use crate::errors::invalid;
 use crate::lens::Lens;
-use crate::picture::{PictureIn, inspect, with_picture};
+use crate::picture::{Depth, PictureIn, inspect, with_picture};
 
 /// Finds square markers (ArUco, AprilTag) in pictures taken through ``lens``, over its whole
-/// field: the picture seen through rectilinear views that cover it, markers found in each, their
-/// corners mapped back and refined in the picture as great circles on the visual sphere.
-/// ``markers``: a family name or a list of them (``"aruco:4x4_50"`` ... ``"aruco:7x7_1000"``,
-/// ``"aruco:original"``, ``"apriltag:36h11"``, ``"apriltag:25h9"``, ``"apriltag:16h5"``).
+/// field: each candidate (a dark region with a light hole) seen through its own rectilinear
+/// view, or (``search="exhaustive"``) the picture through views that cover it; markers found in
+/// each view, their corners mapped back and refined in the picture as great circles on the
+/// visual sphere. ``markers``: a family name or a list of them (``"aruco:4x4_50"`` ...
+/// ``"aruco:7x7_1000"``, ``"aruco:original"``, ``"apriltag:36h11"``, ``"apriltag:25h9"``,
+/// ``"apriltag:16h5"``).
 #[pyclass(frozen, module = "visphere._visphere")]
 pub(crate) struct MarkerDetector {
     detector: Mutex<CoreDetector<'static>>,
     size: (u32, u32),
     views: usize,
+    search: &'static str,
 }
 
 /// The dictionaries of `markers`: one name or a sequence of names.
@@ -50,16 +56,28 @@ fn dictionaries(markers: &Bound<'_, PyAny>) -> PyResult<Vec<Dictionary>> {
 #[pymethods]
 impl MarkerDetector {
     #[new]
-    #[pyo3(signature = (lens, markers, refine = true, device = "auto"))]
+    #[pyo3(signature = (lens, markers, refine = true, device = "auto", search = "candidates"))]
     fn new(
         py: Python<'_>,
         lens: &Lens,
         markers: &Bound<'_, PyAny>,
         refine: bool,
         device: &str,
+        search: &str,
     ) -> PyResult<Self> {
+        let search = match search {
+            "candidates" => Search::Candidates,
+            "exhaustive" => Search::Exhaustive,
+            other => {
+                return Err(invalid(
+                    "search",
+                    format!("{other:?}, expected \"candidates\" or \"exhaustive\""),
+                ));
+            }
+        };
         let options = DetectOptions {
             refine,
+            search,
             ..DetectOptions::new(dictionaries(markers)?)
         };
         let engine: &'static Engine = engine(py, device)?;
@@ -67,6 +85,10 @@ impl MarkerDetector {
         let detector = detached(py, || CoreDetector::new(engine, core_lens, options))?;
         Ok(MarkerDetector {
             views: detector.views().len(),
+            search: match search {
+                Search::Candidates => "candidates",
+                Search::Exhaustive => "exhaustive",
+            },
             size: (core_lens.width(), core_lens.height()),
             detector: Mutex::new(detector),
         })
@@ -94,6 +116,27 @@ impl MarkerDetector {
             ));
         }
         let detector = &self.detector;
+        let lock = || {
+            detector
+                .lock()
+                .map_err(|_| visphere::Error::Internal("a detector's lock is poisoned".into()))
+        };
+        // A contiguous 8-bit grey array is the grey picture the detector works on: taken as it
+        // is (one copy), not expanded to RGBA and its luminance taken again.
+        if let (Depth::U8, 1) = (inspected.0, shape.channels)
+            && let Ok(array) = image.cast::<PyArrayDyn<u8>>()
+            && let Ok(readonly) = array.try_readonly()
+            && let Ok(levels) = readonly.as_slice()
+        {
+            let grey = GreyPicture {
+                width: shape.width,
+                height: shape.height,
+                values: GreyValues::Levels(levels.to_vec()),
+            };
+            drop(readonly);
+            let found = detached(py, || lock()?.detect_grey(&grey))?;
+            return detections_list(py, &found);
+        }
         let found = with_picture(image, "image", inspected, |picture| {
             detached(py, || {
                 let owned = match picture {
@@ -101,14 +144,41 @@ impl MarkerDetector {
                     PictureIn::Packed(packed) => Picture::Rgba8(packed),
                     PictureIn::Borrowed(packed) => Picture::Rgba8(packed.to_owned_image()),
                 };
-                let detector = detector.lock().map_err(|_| {
-                    visphere::Error::Internal("a detector's lock is poisoned".into())
-                })?;
-                detector.detect(&owned)
+                lock()?.detect(&owned)
             })
         })?;
+        detections_list(py, &found)
+    }
+
+    /// How many rectilinear views the detector looks through everywhere (the exhaustive
+    /// search's; 0 for the candidates', whose views are made per picture).
+    #[getter]
+    fn view_count(&self) -> usize {
+        self.views
+    }
+
+    /// Where it looks: ``"candidates"`` or ``"exhaustive"``.
+    #[getter]
+    fn search(&self) -> &'static str {
+        self.search
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "MarkerDetector({}x{} picture, search {}, {} views)",
+            self.size.0, self.size.1, self.search, self.views
+        )
+    }
+}
+
+/// Detections as the list of dicts ``detect`` returns.
+fn detections_list<'py>(
+    py: Python<'py>,
+    found: &[visphere::markers::MarkerDetection],
+) -> PyResult<Bound<'py, PyList>> {
+    {
         let list = PyList::empty(py);
-        for d in &found {
+        for d in found {
             let entry = PyDict::new(py);
             entry.set_item("dictionary", d.dictionary.to_string())?;
             entry.set_item("id", d.id)?;
@@ -120,18 +190,5 @@ impl MarkerDetector {
             list.append(entry)?;
         }
         Ok(list)
-    }
-
-    /// How many rectilinear views the detector looks through.
-    #[getter]
-    fn view_count(&self) -> usize {
-        self.views
-    }
-
-    fn __repr__(&self) -> String {
-        format!(
-            "MarkerDetector({}x{} picture, {} views)",
-            self.size.0, self.size.1, self.views
-        )
     }
 }

@@ -25,9 +25,18 @@ def test_every_marker_is_found_and_solves_to_its_truth():
     picture = cv2.imread(str(EXAMPLES / "aruco_fisheye.png"))
     lens = visphere.Lens.from_file(EXAMPLES / "fisheye_200.toml")
     detector = visphere.MarkerDetector(lens, "aruco:4x4_50")
-    assert detector.view_count > 10
+    assert detector.search == "candidates" and detector.view_count == 0
     found = detector.detect(picture)
     assert [d["id"] for d in found] == sorted(truth)
+    # The exhaustive search (views covering the lens) finds the same markers, and a grey array
+    # (taken as the grey picture itself) the same corners as its RGB picture.
+    exhaustive = visphere.MarkerDetector(lens, "aruco:4x4_50", search="exhaustive")
+    assert exhaustive.search == "exhaustive" and exhaustive.view_count > 10
+    assert [d["id"] for d in exhaustive.detect(picture)] == sorted(truth)
+    grey = detector.detect(cv2.cvtColor(picture, cv2.COLOR_RGB2GRAY))
+    assert [d["id"] for d in grey] == sorted(truth)
+    for g, d in zip(grey, found):
+        np.testing.assert_allclose(g["corners"], d["corners"], atol=0.05)
     assert all(d["dictionary"] == "aruco:4x4_50" and d["corners"].shape == (4, 2) for d in found)
     poses = visphere.solve_poses(lens, np.stack([d["corners"] for d in found]), 0.15)
     for d, rotation, tvec in zip(found, poses.rotation, poses.tvec):
@@ -55,6 +64,8 @@ def test_bad_input_is_refused_clearly():
     lens = visphere.Lens.from_file(EXAMPLES / "fisheye_200.toml")
     with pytest.raises(visphere.InvalidInputError, match="unknown marker family"):
         visphere.MarkerDetector(lens, "aruco:9x9_50")
+    with pytest.raises(visphere.InvalidInputError, match="search"):
+        visphere.MarkerDetector(lens, "aruco:4x4_50", search="everywhere")
     detector = visphere.MarkerDetector(lens, "apriltag:36h11")
     with pytest.raises(visphere.InvalidInputError, match="960x960"):
         detector.detect(np.zeros((100, 120, 3), np.uint8))

@@ -643,9 +643,8 @@ fn demo_detect(dir: &Path, lens: &Lens, engine: &Engine) -> anyhow::Result<()> {
     report(
         &corners_path,
         &format!(
-            "{} markers found in {} views (`visphere detect`)",
-            found.len(),
-            detector.views().len()
+            "{} markers found, each through its own view (`visphere detect`)",
+            found.len()
         ),
     );
     let size = MarkerSize::square(side);

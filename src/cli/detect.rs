@@ -17,7 +17,7 @@ use visphere::io::atomic::{Overwrite, check_output, write_text};
 use visphere::io::corners::{CornerFile, CornerQuad};
 use visphere::io::lens_file::load_lens;
 use visphere::io::picture::read_picture;
-use visphere::markers::{DetectOptions, Dictionary, MarkerDetection, MarkerDetector};
+use visphere::markers::{DetectOptions, Dictionary, MarkerDetection, MarkerDetector, Search};
 
 use super::Exit;
 use super::batch::{Shard, expand_inputs};
@@ -37,12 +37,17 @@ pub(crate) struct DetectArgs {
     /// The corner file (one picture; stdout without it), or a folder (several pictures).
     #[arg(long, short)]
     output: Option<PathBuf>,
+    /// Where to look: "candidates" (dark regions with a light hole, each through its own small
+    /// view: fast) or "exhaustive" (everywhere, through views covering the lens: for markers
+    /// without a light margin, several times slower).
+    #[arg(long, value_enum, default_value_t = SearchArg::Candidates)]
+    pub(crate) search: SearchArg,
     /// View pixels to the picture's (below 1: faster, misses the smallest markers).
     #[arg(long, default_value_t = 1.0)]
     view_scale: f64,
     /// The quad finder's passes over each view, every n-th pixel, comma-separated: "1" (every
-    /// pixel; the views' coarser levels find the large markers); "2" is faster and misses
-    /// markers under some 40 px.
+    /// pixel; the exhaustive views' coarser levels find the large markers); "2" is faster and
+    /// misses markers under some 40 px.
     #[arg(long, default_value = "1")]
     passes: String,
     /// Keep the corners as found in the views (no great-circle refinement, and so no check that
@@ -58,6 +63,35 @@ pub(crate) struct DetectArgs {
     /// Process only a slice of the inputs: I/N (0-based), "slurm", or "k8s/N".
     #[arg(long)]
     shard: Option<String>,
+}
+
+/// `--search`.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub(crate) enum SearchArg {
+    Candidates,
+    Exhaustive,
+}
+
+impl SearchArg {
+    pub(crate) fn search(self) -> Search {
+        match self {
+            SearchArg::Candidates => Search::Candidates,
+            SearchArg::Exhaustive => Search::Exhaustive,
+        }
+    }
+}
+
+/// What the detector made up front, for the batch's first line.
+pub(crate) fn setup_line(detector: &MarkerDetector<'_>, pictures: usize, ms: f64) -> String {
+    match detector.search() {
+        Search::Candidates => format!(
+            "visphere: {pictures} pictures, searched at their candidates (views made per picture)"
+        ),
+        Search::Exhaustive => format!(
+            "visphere: {pictures} pictures, {} detection views, made in {ms:.0} ms",
+            detector.views().len()
+        ),
+    }
 }
 
 /// `FAMILY[,FAMILY]` as dictionaries.
@@ -150,6 +184,7 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
         view_scale: args.view_scale,
         passes,
         refine: !args.no_refine,
+        search: args.search.search(),
         ..DetectOptions::new(dictionaries)
     };
     let detector = MarkerDetector::new(engine, &lens, options)?;
@@ -158,10 +193,12 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
     eprintln!(
-        "visphere: {} pictures, {} detection views, made in {:.0} ms",
-        inputs.len(),
-        detector.views().len(),
-        started.elapsed().as_secs_f64() * 1e3
+        "{}",
+        setup_line(
+            &detector,
+            inputs.len(),
+            started.elapsed().as_secs_f64() * 1e3
+        )
     );
     let mut failed = Vec::new();
     for (index, input) in inputs.iter().enumerate() {

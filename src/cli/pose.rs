@@ -37,6 +37,9 @@ pub(crate) struct PoseArgs {
     /// With --image: the marker families to detect (as `visphere detect --markers`).
     #[arg(long)]
     markers: Option<String>,
+    /// With --image: where to look for the markers, as `visphere detect --search`.
+    #[arg(long, value_enum, default_value_t = super::detect::SearchArg::Candidates)]
+    search: super::detect::SearchArg,
     /// Marker size: side of a square ("0.1") or width x height ("0.2x0.1"), in the unit wanted
     /// for translations.
     #[arg(long)]
@@ -148,7 +151,11 @@ fn run_images(
             .context("several pictures: give -o a folder for their pose files")?;
     }
     let lens = load_lens(&args.lens)?;
-    let detector = MarkerDetector::new(engine, &lens, DetectOptions::new(dictionaries))?;
+    let options = DetectOptions {
+        search: args.search.search(),
+        ..DetectOptions::new(dictionaries)
+    };
+    let detector = MarkerDetector::new(engine, &lens, options)?;
     // The output folder once the detector is made: a batch that cannot start leaves none behind.
     if let (true, Some(dir)) = (several, &args.output) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;

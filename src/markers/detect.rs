@@ -35,14 +35,17 @@ use std::sync::Mutex;
 
 use rayon::prelude::*;
 
+use super::candidate_views::{NO_SOURCE_GREY, candidate_view, sample_grey, view_map};
+use super::candidates::find_candidates;
 use super::dictionary::Dictionary;
-use super::refine::{GreyPicture, refine_corners};
+use super::refine::{GreyPicture, GreyValues, refine_corners};
 use super::views::{DetectionView, detection_views};
 use crate::engine::{Engine, RemapOptions, Remapper};
 use crate::error::{Error, Result};
 use crate::lens::Lens;
 use crate::picture::{PackedImage, Picture};
 use crate::sampling::{Background, Filter};
+use crate::view::View;
 
 /// How near the views' maps (on the CPU path) are to the spec, picture pixels: the corners are
 /// refined in the picture itself, so the views need no 1/512 pixel.
@@ -102,6 +105,21 @@ pub struct DetectOptions {
     /// The quad finder's passes over each view, each looking at every n-th pixel. Default: one,
     /// at every pixel (the views' levels are the coarser passes, [`super::views`]).
     pub passes: Vec<usize>,
+    /// Where to look (default: at the candidates).
+    pub search: Search,
+}
+
+/// Where the detector looks for markers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Search {
+    /// At each candidate of [`super::candidates`] (a dark region with a light hole) through its
+    /// own small view ([`super::candidate_views`]), made and sampled per picture on the CPU:
+    /// the views hold about the markers' pixels, not the picture's many times over.
+    Candidates,
+    /// Everywhere, through the layout of [`super::views`] (its maps made once, sampled on the GPU
+    /// or the CPU path as the engine routes it): for markers the candidates miss (no light
+    /// margin, a border the threshold breaks), at several times the time.
+    Exhaustive,
 }
 
 impl DetectOptions {
@@ -113,6 +131,7 @@ impl DetectOptions {
             view_scale: 1.0,
             refine: true,
             passes: vec![1],
+            search: Search::Candidates,
         }
     }
 }
@@ -128,7 +147,8 @@ pub struct MarkerDetection {
     pub corrected_bits: u8,
     /// The decoder's decision margin (larger: clearer).
     pub decision_margin: f32,
-    /// The index of the view it was found in.
+    /// The index of the view it was found in (of [`MarkerDetector::views`] in the exhaustive
+    /// search; of the picture's candidates, largest first, in the candidates').
     pub view: usize,
     /// Corners A (top-left), B, C, D of the marker as printed, in the picture's pixels.
     pub corners_px: [DVec2; 4],
@@ -136,9 +156,11 @@ pub struct MarkerDetection {
     pub corners_ray: [DVec3; 4],
 }
 
-/// A detector for pictures through one lens: the views and their maps made once.
+/// A detector for pictures through one lens: the views and their maps made once (for the
+/// exhaustive search).
 pub struct MarkerDetector<'e> {
-    /// The views' samplers (not shareable between threads: they may hold GPU state).
+    /// The views' samplers (not shareable between threads: they may hold GPU state); none for
+    /// the candidates' search.
     remappers: Vec<Remapper<'e>>,
     /// The rest, which the threads searching the views share.
     finder: Finder,
@@ -148,6 +170,7 @@ pub struct MarkerDetector<'e> {
 /// and the decoder pool.
 struct Finder {
     lens: Lens,
+    /// The exhaustive search's layout (empty for the candidates').
     views: Vec<DetectionView>,
     families: Vec<(Dictionary, TagFamilyKind)>,
     options: DetectOptions,
@@ -177,29 +200,37 @@ fn kornia_error(error: impl std::fmt::Display) -> Error {
     Error::Internal(format!("marker detector: {error}"))
 }
 
-/// A picture's luminance (Rec. 601) in [0, 1].
+/// A picture's luminance (Rec. 601): an 8-bit picture's in grey levels (rounded), another's in
+/// [0, 1].
 #[must_use]
 pub fn grey_of(picture: &Picture) -> GreyPicture {
     let (width, height) = picture.size();
     let values = match picture {
-        Picture::Rgba8(p) => p
-            .pixels
-            .par_iter()
-            .map(|&px| {
-                let [r, g, b, _] = px.to_le_bytes();
-                (0.299 * f32::from(r) + 0.587 * f32::from(g) + 0.114 * f32::from(b)) / 255.0
-            })
-            .collect(),
-        Picture::Rgba16(f) | Picture::Float(f) => f
-            .pixels
-            .par_iter()
-            .map(|[r, g, b, _]| (0.299 * r + 0.587 * g + 0.114 * b).clamp(0.0, 1.0))
-            .collect(),
+        Picture::Rgba8(p) => GreyValues::Levels(p.pixels.par_iter().map(|&px| luma8(px)).collect()),
+        Picture::Rgba16(f) | Picture::Float(f) => GreyValues::Fractions(
+            f.pixels
+                .par_iter()
+                .map(|[r, g, b, _]| (0.299 * r + 0.587 * g + 0.114 * b).clamp(0.0, 1.0))
+                .collect(),
+        ),
     };
     GreyPicture {
         width,
         height,
         values,
+    }
+}
+
+/// A grey picture's values in grey levels (rounded).
+fn levels_of(grey: &GreyPicture) -> std::borrow::Cow<'_, [u8]> {
+    match &grey.values {
+        GreyValues::Levels(levels) => std::borrow::Cow::Borrowed(levels),
+        GreyValues::Fractions(values) => std::borrow::Cow::Owned(
+            values
+                .par_iter()
+                .map(|&v| (v * 255.0 + 0.5) as u8)
+                .collect(),
+        ),
     }
 }
 
@@ -209,11 +240,10 @@ fn packed_grey(grey: &GreyPicture) -> PackedImage {
     PackedImage {
         width: grey.width,
         height: grey.height,
-        pixels: grey
-            .values
+        pixels: levels_of(grey)
             .par_iter()
-            .map(|&v| {
-                let g = (v * 255.0 + 0.5) as u32;
+            .map(|&g| {
+                let g = u32::from(g);
                 g | g << 8 | g << 16 | 0xFF00_0000
             })
             .collect(),
@@ -233,11 +263,22 @@ fn view_image(packed: &PackedImage) -> Result<Image<u8, 1>> {
     let data: Vec<u8> = packed
         .pixels
         .iter()
-        .map(|&px| if px >> 24 == 0 { 128 } else { luma8(px) })
+        .map(|&px| {
+            if px >> 24 == 0 {
+                NO_SOURCE_GREY
+            } else {
+                luma8(px)
+            }
+        })
         .collect();
+    grey_image(packed.width, packed.height, data)
+}
+
+/// Grey levels as kornia's image.
+fn grey_image(width: u32, height: u32, data: Vec<u8>) -> Result<Image<u8, 1>> {
     let size = ImageSize {
-        width: packed.width as usize,
-        height: packed.height as usize,
+        width: width as usize,
+        height: height as usize,
     };
     Image::new(size, data).map_err(kornia_error)
 }
@@ -264,14 +305,21 @@ impl<'e> MarkerDetector<'e> {
             .map(|d| d.cells_across())
             .max()
             .unwrap_or(8);
-        let views = detection_views(lens, options.view_scale, cells)?;
-        let remap = RemapOptions {
-            filter: Filter::Bilinear,
-            background: Background::default(),
-            supersample: 1,
+        let (views, remappers) = match options.search {
+            Search::Candidates => (Vec::new(), Vec::new()),
+            Search::Exhaustive => {
+                let views = detection_views(lens, options.view_scale, cells)?;
+                let remap = RemapOptions {
+                    filter: Filter::Bilinear,
+                    background: Background::default(),
+                    supersample: 1,
+                };
+                let view_list: Vec<_> = views.iter().map(|v| v.view).collect();
+                let remappers =
+                    engine.remappers_within(lens, &view_list, remap, VIEW_MAP_TOLERANCE_PX)?;
+                (views, remappers)
+            }
         };
-        let view_list: Vec<_> = views.iter().map(|v| v.view).collect();
-        let remappers = engine.remappers_within(lens, &view_list, remap, VIEW_MAP_TOLERANCE_PX)?;
         let families = options
             .dictionaries
             .iter()
@@ -289,7 +337,14 @@ impl<'e> MarkerDetector<'e> {
         })
     }
 
-    /// The views it looks through.
+    /// Where it looks.
+    #[must_use]
+    pub fn search(&self) -> Search {
+        self.finder.options.search
+    }
+
+    /// The views it looks through everywhere (the exhaustive search's; none for the candidates',
+    /// whose views are made per picture).
     #[must_use]
     pub fn views(&self) -> &[DetectionView] {
         &self.finder.views
@@ -299,6 +354,30 @@ impl<'e> MarkerDetector<'e> {
     /// then id.
     pub fn detect(&self, picture: &Picture) -> Result<Vec<MarkerDetection>> {
         let (w, h) = picture.size();
+        self.check_size(w, h)?;
+        self.detect_with(Some(picture), &grey_of(picture))
+    }
+
+    /// The markers in a grey picture (its luminance, as [`grey_of`] makes it), in order of
+    /// dictionary, then id: for callers that hold the grey picture already.
+    pub fn detect_grey(&self, grey: &GreyPicture) -> Result<Vec<MarkerDetection>> {
+        let expected = grey.width as usize * grey.height as usize;
+        let held = match &grey.values {
+            GreyValues::Levels(v) => v.len(),
+            GreyValues::Fractions(v) => v.len(),
+        };
+        if held != expected {
+            return Err(Error::InvalidInput(format!(
+                "a {}x{} grey picture holds {held} values",
+                grey.width, grey.height
+            )));
+        }
+        self.check_size(grey.width, grey.height)?;
+        self.detect_with(None, grey)
+    }
+
+    /// An error unless a `w` x `h` picture is the lens's size.
+    fn check_size(&self, w: u32, h: u32) -> Result<()> {
         let lens = &self.finder.lens;
         if (w, h) != (lens.width(), lens.height()) {
             return Err(Error::InvalidInput(format!(
@@ -307,16 +386,123 @@ impl<'e> MarkerDetector<'e> {
                 lens.height()
             )));
         }
-        let ms = |since: std::time::Instant| since.elapsed().as_secs_f64() * 1e3;
+        Ok(())
+    }
+
+    /// The markers in `grey`, the luminance of `picture` where the caller has it.
+    fn detect_with(
+        &self,
+        picture: Option<&Picture>,
+        grey: &GreyPicture,
+    ) -> Result<Vec<MarkerDetection>> {
+        let lens = &self.finder.lens;
         let started = std::time::Instant::now();
-        let grey = grey_of(picture);
+        let (found, rank): (Vec<MarkerDetection>, Rank<'_>) = match self.finder.options.search {
+            Search::Candidates => (
+                self.search_candidates(grey)?,
+                Box::new(|d: &MarkerDetection| (0, -f64::from(d.decision_margin))),
+            ),
+            Search::Exhaustive => {
+                let views = &self.finder.views;
+                (
+                    self.search_views(picture, grey)?,
+                    Box::new(move |d: &MarkerDetection| {
+                        (views[d.view].level, -centre_ray(d).dot(views[d.view].axis))
+                    }),
+                )
+            }
+        };
+        let mut merged = merge(found, &rank);
+        let t = std::time::Instant::now();
+        if self.finder.options.refine {
+            // Refined, or not a marker: four straight edges (module docs).
+            merged = merged
+                .into_par_iter()
+                .filter_map(|mut d| {
+                    let cells = d.dictionary.cells_across();
+                    let rays = refine_corners(lens, grey, d.corners_ray, cells)?;
+                    let pixels = rays.map(|r| lens.direction_to_pixel(r));
+                    d.corners_px = [pixels[0]?, pixels[1]?, pixels[2]?, pixels[3]?];
+                    d.corners_ray = rays;
+                    Some(d)
+                })
+                .collect();
+        }
+        log::debug!(
+            "detect: {:.1} ms, of which corners refined in {:.1} ms",
+            ms(started),
+            ms(t)
+        );
+        merged.sort_by_key(|d| (d.dictionary.to_string(), d.id));
+        Ok(merged)
+    }
+
+    /// The markers found at the picture's candidates, each through its own view (module docs).
+    fn search_candidates(&self, grey: &GreyPicture) -> Result<Vec<MarkerDetection>> {
+        let finder = &self.finder;
+        let (lens, options) = (&finder.lens, &finder.options);
+        let t = std::time::Instant::now();
+        let luma = levels_of(grey);
+        let (w, h) = (grey.width, grey.height);
+        let cells = options
+            .dictionaries
+            .iter()
+            .map(|d| d.cells_across())
+            .max()
+            .unwrap_or(8);
+        let candidates = find_candidates(&luma, w, h, cells)?;
+        let found_in = ms(t);
+        let t = std::time::Instant::now();
+        let sampled_px = std::sync::atomic::AtomicUsize::new(0);
+        let in_candidates = candidates
+            .par_iter()
+            .enumerate()
+            .map(|(index, candidate)| {
+                let Some(view) = candidate_view(lens, candidate, cells, options.view_scale) else {
+                    return Ok((Vec::new(), [0; 6]));
+                };
+                let map = view_map(lens, &view);
+                let image =
+                    grey_image(view.width(), view.height(), sample_grey(&map, &luma, w, h))?;
+                sampled_px.fetch_add(map.coords.len(), std::sync::atomic::Ordering::Relaxed);
+                // The marker this candidate is for: its centre in the candidate's box.
+                finder.detect_in_view(&view, index, &image, &|_, _, centre_px| {
+                    candidate.contains(centre_px.x, centre_px.y)
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let mut stages = [0u64; 6];
+        let mut found = Vec::new();
+        for (in_view, stage_us) in in_candidates {
+            found.extend(in_view);
+            for (total, us) in stages.iter_mut().zip(stage_us) {
+                *total += us;
+            }
+        }
+        log::debug!(
+            "detect: {} candidates found in {found_in:.1} ms, their views ({:.2} Mpx) made, \
+             sampled and searched in {:.1} ms (CPU: {})",
+            candidates.len(),
+            sampled_px.into_inner() as f64 / 1e6,
+            ms(t),
+            stage_times(&stages)
+        );
+        Ok(found)
+    }
+
+    /// The markers found through the layout's views (module docs).
+    fn search_views(
+        &self,
+        picture: Option<&Picture>,
+        grey: &GreyPicture,
+    ) -> Result<Vec<MarkerDetection>> {
         // The views sample an 8-bit picture as it is (their luminance is taken after), others
         // as their luminance.
         let converted;
         let packed = match picture {
-            Picture::Rgba8(p) => p,
+            Some(Picture::Rgba8(p)) => p,
             _ => {
-                converted = packed_grey(&grey);
+                converted = packed_grey(grey);
                 &converted
             }
         };
@@ -349,7 +535,20 @@ impl<'e> MarkerDetector<'e> {
             let t = std::time::Instant::now();
             let in_batch = sampled
                 .par_iter()
-                .map(|(i, view_picture)| finder.detect_in_view(*i, view_picture))
+                .map(|(i, view_picture)| {
+                    let layout = &views[*i];
+                    // Taken only if it lies within the margin of the view's tile, so wholly in
+                    // the view (module docs); on a face's last level, if it is in the view at all.
+                    finder.detect_in_view(
+                        &layout.view,
+                        *i,
+                        &view_image(view_picture)?,
+                        &|radius, centre, _| {
+                            layout.last_level
+                                || radius + layout.angle_to_tile(centre) < layout.margin
+                        },
+                    )
+                })
                 .collect::<Result<Vec<_>>>()?;
             for (in_view, stage_us) in in_batch {
                 found.extend(in_view);
@@ -359,41 +558,35 @@ impl<'e> MarkerDetector<'e> {
             }
             searching += ms(t);
         }
-        let mut merged = merge(found, views);
-        let t = std::time::Instant::now();
-        if finder.options.refine {
-            // Refined, or not a marker: four straight edges (module docs).
-            merged = merged
-                .into_par_iter()
-                .filter_map(|mut d| {
-                    let cells = d.dictionary.cells_across();
-                    let rays = refine_corners(lens, &grey, d.corners_ray, cells)?;
-                    let pixels = rays.map(|r| lens.direction_to_pixel(r));
-                    d.corners_px = [pixels[0]?, pixels[1]?, pixels[2]?, pixels[3]?];
-                    d.corners_ray = rays;
-                    Some(d)
-                })
-                .collect();
-        }
         log::debug!(
-            "detect: {:.1} ms: {} views sampled ({:.1} Mpx) in {sampling:.1} ms, searched in \
-             {searching:.1} ms (CPU: {}), corners refined in {:.1} ms",
-            ms(started),
+            "detect: {} views sampled ({:.1} Mpx) in {sampling:.1} ms, searched in \
+             {searching:.1} ms (CPU: {})",
             views.len(),
             sampled_px as f64 / 1e6,
-            KORNIA_STAGES
-                .iter()
-                .zip(stages)
-                .skip(1)
-                .map(|(name, us)| format!("{name} {:.0} ms", us as f64 / 1e3))
-                .collect::<Vec<_>>()
-                .join(", "),
-            ms(t)
+            stage_times(&stages)
         );
-        merged.sort_by_key(|d| (d.dictionary.to_string(), d.id));
-        Ok(merged)
+        Ok(found)
     }
 }
+
+/// Milliseconds since `since`.
+fn ms(since: std::time::Instant) -> f64 {
+    since.elapsed().as_secs_f64() * 1e3
+}
+
+/// kornia's stage times (µs), past its decimation, as a log line's list.
+fn stage_times(stages: &[u64; 6]) -> String {
+    KORNIA_STAGES
+        .iter()
+        .zip(stages)
+        .skip(1)
+        .map(|(name, us)| format!("{name} {:.0} ms", *us as f64 / 1e3))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// How detections of one marker rank, after their corrected bits (lower first).
+type Rank<'a> = Box<dyn Fn(&MarkerDetection) -> (u32, f64) + Sync + 'a>;
 
 impl Finder {
     /// A decoder for `size` and pass `factor`, from the pool or new.
@@ -431,20 +624,23 @@ impl Finder {
         })
     }
 
-    /// The markers kornia finds in view `index`, their corners mapped to the picture, and the
-    /// time its quad finder's stages took (µs: [`KORNIA_STAGES`]).
+    /// The markers kornia finds in `image`, seen through `view` (number `index`), their corners
+    /// mapped to the picture, those `accept` takes (given a detection's angular radius, its
+    /// centre's ray and its centre's picture pixel), and the time its quad finder's stages took
+    /// (µs: [`KORNIA_STAGES`]).
     fn detect_in_view(
         &self,
+        view: &View,
         index: usize,
-        picture: &PackedImage,
+        image: &Image<u8, 1>,
+        accept: &(dyn Fn(f64, DVec3, DVec2) -> bool + Sync),
     ) -> Result<(Vec<MarkerDetection>, [u64; 6])> {
         let (lens, families) = (&self.lens, &self.families[..]);
-        let image = view_image(picture)?;
         let mut detections = Vec::new();
         let mut stages = [0u64; 6];
         for &factor in &self.options.passes {
             let mut pooled = self.decoder(image.size(), factor)?;
-            let found = pooled.decoder.decode_timed(&image).map_err(kornia_error);
+            let found = pooled.decoder.decode_timed(image).map_err(kornia_error);
             if let Ok(mut pool) = self.decoders.lock() {
                 pool.push(pooled);
             }
@@ -454,7 +650,6 @@ impl Finder {
             }
             detections.extend(found);
         }
-        let view = &self.views[index].view;
         let (vw, vh) = (f64::from(view.width()), f64::from(view.height()));
         let mut out = Vec::new();
         for detection in detections {
@@ -492,20 +687,17 @@ impl Finder {
                 rays.iter().map(|&r| lens.direction_to_pixel(r)).collect();
             let Some(pixels) = pixels else { continue };
             let centre = rays.iter().sum::<DVec3>().normalize();
-            // Taken only if it lies within the margin of the view's tile, so wholly in the view
-            // (module docs); on a face's last level, if it is in the view at all.
             let radius = rays
                 .iter()
                 .map(|r| r.angle_between(centre))
                 .fold(0.0, f64::max);
-            let layout = &self.views[index];
-            if !(layout.last_level || radius + layout.angle_to_tile(centre) < layout.margin) {
-                continue;
-            }
-            if !lens
+            let Some(centre_px) = lens
                 .direction_to_pixel(centre)
-                .is_some_and(|p| lens.contains_pixel(p))
-            {
+                .filter(|&p| lens.contains_pixel(p))
+            else {
+                continue;
+            };
+            if !accept(radius, centre, centre_px) {
                 continue;
             }
             out.push(MarkerDetection {
@@ -527,15 +719,15 @@ fn centre_ray(d: &MarkerDetection) -> DVec3 {
     d.corners_ray.iter().sum::<DVec3>().normalize()
 }
 
-/// One detection per marker (module docs).
-fn merge(mut all: Vec<MarkerDetection>, views: &[DetectionView]) -> Vec<MarkerDetection> {
-    // Fewest corrected bits, then the finest level, then nearest its view's axis, first.
+/// One detection per marker (module docs): of each marker's, the one with the fewest corrected
+/// bits, then the first by `rank`.
+fn merge(mut all: Vec<MarkerDetection>, rank: &Rank<'_>) -> Vec<MarkerDetection> {
     all.sort_by(|a, b| {
-        let off = |d: &MarkerDetection| -centre_ray(d).dot(views[d.view].axis);
+        let (ra, rb) = (rank(a), rank(b));
         a.corrected_bits
             .cmp(&b.corrected_bits)
-            .then(views[a.view].level.cmp(&views[b.view].level))
-            .then(off(a).total_cmp(&off(b)))
+            .then(ra.0.cmp(&rb.0))
+            .then(ra.1.total_cmp(&rb.1))
     });
     let mut kept: Vec<MarkerDetection> = Vec::new();
     for d in all {

@@ -5,8 +5,11 @@
 pub mod dictionary;
 
 pub use dictionary::{AprilTagFamily, Dictionary, UnknownDictionary};
+pub mod candidate_views;
+pub mod candidates;
 pub mod detect;
 pub mod refine;
 pub mod views;
 
-pub use detect::{DetectOptions, MarkerDetection, MarkerDetector};
+pub use detect::{DetectOptions, MarkerDetection, MarkerDetector, Search};
+pub use refine::{GreyPicture, GreyValues};

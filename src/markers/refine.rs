@@ -5,21 +5,22 @@
 //! corner is the intersection of its two edges' planes.
 //!
 //! For each edge A→B (rays a, b), at N points r(t) = slerp(a, b, t), t ∈ [0.12, 0.88] (clear of the
-//! corners, where the other edge bends the profile), the picture is sampled (bilinear) along the
-//! normal of the edge's image p(t) = project(r(t)), in quarter pixels; the edge point is the
+//! corners, where the other edge bends the profile; about every 2 pixels of its image, at most
+//! 64), the picture is sampled (bilinear) along the normal of the edge's image p(t) = project(r(t))
+//! (its tangent from the neighbouring points' images), in quarter pixels; the edge point is the
 //! centroid of the profile's rise (dark inside to light outside) within 1.5 pixels of its steepest
 //! step (a pixel's interpolated ramp either side, whole: exact for a sharp edge on any grid), that step searched within ±w pixels (the profile reaching 1.5 pixels further, so the
 //! centroid is never cut), unprojected to ray e_j with weight g_j (the step). The plane's normal n is the
 //! eigenvector of Σ g_j e_j e_jᵀ with the smallest eigenvalue (inverse iteration from a × b); edge
 //! points more than 3 robust deviations off the plane are dropped and the plane refitted. Corner
-//! A = ±(n_DA × n_AB), the sign that keeps it near the old A. Three rounds, w shrinking from 0.45
+//! A = ±(n_DA × n_AB), the sign that keeps it near the old A. Two rounds, w shrinking from 0.45
 //! of a cell (never past the one-cell black border or white margin) to half that.
 
 use glam::{DMat3, DVec2, DVec3};
 
 use crate::lens::Lens;
 
-/// A grey picture, values in [0, 1], row-major.
+/// A grey picture, row-major: grey levels (an 8-bit picture's luminance) or values in [0, 1].
 #[derive(Clone, Debug)]
 pub struct GreyPicture {
     /// Width.
@@ -27,12 +28,21 @@ pub struct GreyPicture {
     /// Height.
     pub height: u32,
     /// Values.
-    pub values: Vec<f32>,
+    pub values: GreyValues,
+}
+
+/// A grey picture's values.
+#[derive(Clone, Debug)]
+pub enum GreyValues {
+    /// Grey levels 0 to 255 (read as level / 255).
+    Levels(Vec<u8>),
+    /// Values in [0, 1] (a 16-bit or float picture's).
+    Fractions(Vec<f32>),
 }
 
 impl GreyPicture {
-    /// The bilinear value at pixel position `p` (pixel centres at integers), `None` off the
-    /// picture.
+    /// The bilinear value, in [0, 1], at pixel position `p` (pixel centres at integers), `None`
+    /// off the picture.
     #[must_use]
     pub fn sample(&self, p: DVec2) -> Option<f32> {
         let (w, h) = (self.width as usize, self.height as usize);
@@ -42,15 +52,76 @@ impl GreyPicture {
         let (x0, y0) = (p.x.floor() as usize, p.y.floor() as usize);
         let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
         let (fx, fy) = ((p.x - x0 as f64) as f32, (p.y - y0 as f64) as f32);
-        let v = |x: usize, y: usize| self.values[y * w + x];
-        let top = v(x0, y0) + (v(x1, y0) - v(x0, y0)) * fx;
-        let bottom = v(x0, y1) + (v(x1, y1) - v(x0, y1)) * fx;
-        Some(top + (bottom - top) * fy)
+        let bilinear = |v: &dyn Fn(usize) -> f32| {
+            let top = v(y0 * w + x0) + (v(y0 * w + x1) - v(y0 * w + x0)) * fx;
+            let bottom = v(y1 * w + x0) + (v(y1 * w + x1) - v(y1 * w + x0)) * fx;
+            top + (bottom - top) * fy
+        };
+        Some(match &self.values {
+            GreyValues::Levels(levels) => bilinear(&|i| f32::from(levels[i])) * (1.0 / 255.0),
+            GreyValues::Fractions(values) => bilinear(&|i| values[i]),
+        })
+    }
+
+    /// The bilinear values, in [0, 1], at `first + k · step` for `k` in `0..count`, into `out`
+    /// (cleared first); false, with `out` incomplete, when a point is off the picture (the
+    /// picture is convex: the two ends are checked).
+    #[must_use]
+    pub fn profile(&self, first: DVec2, step: DVec2, count: usize, out: &mut Vec<f32>) -> bool {
+        out.clear();
+        let last = first + step * count.saturating_sub(1) as f64;
+        let (w, h) = (self.width as usize, self.height as usize);
+        let inside =
+            |p: DVec2| p.x >= 0.0 && p.y >= 0.0 && p.x <= (w - 1) as f64 && p.y <= (h - 1) as f64;
+        if count == 0 || !(inside(first) && inside(last)) {
+            return false;
+        }
+        match &self.values {
+            GreyValues::Levels(levels) => {
+                sample_line(levels, w, first, step, count, out, |v| {
+                    f32::from(v) * (1.0 / 255.0)
+                });
+            }
+            GreyValues::Fractions(values) => sample_line(values, w, first, step, count, out, |v| v),
+        }
+        true
+    }
+}
+
+/// Bilinear samples of the grid `values` (`w` wide) along a line wholly on it (the caller
+/// checked), as [`GreyPicture::profile`] takes them.
+fn sample_line<T: Copy>(
+    values: &[T],
+    w: usize,
+    first: DVec2,
+    step: DVec2,
+    count: usize,
+    out: &mut Vec<f32>,
+    value: impl Fn(T) -> f32,
+) {
+    let h = values.len() / w;
+    // In f32 (positions to 1/4096 pixel on a 16k picture), stepped.
+    let (mut x, mut y) = (first.x as f32, first.y as f32);
+    let (dx, dy) = (step.x as f32, step.y as f32);
+    for _ in 0..count {
+        // On the grid: the floor is the truncation (non-negative), clamped for the last row and
+        // column (and a hair of rounding past them).
+        let (x0, y0) = ((x as usize).min(w - 1), (y as usize).min(h - 1));
+        let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
+        let (fx, fy) = (x - x0 as f32, y - y0 as f32);
+        let v = |i: usize| value(values[i]);
+        let (top_left, top_right) = (v(y0 * w + x0), v(y0 * w + x1));
+        let (bottom_left, bottom_right) = (v(y1 * w + x0), v(y1 * w + x1));
+        let top = top_left + (top_right - top_left) * fx;
+        let bottom = bottom_left + (bottom_right - bottom_left) * fx;
+        x += dx;
+        y += dy;
+        out.push(top + (bottom - top) * fy);
     }
 }
 
 /// Rounds of edge search and fit.
-const ROUNDS: usize = 3;
+const ROUNDS: usize = 2;
 /// Profile step, pixels.
 const STEP: f64 = 0.25;
 /// The weakest step (of the [0, 1] range) taken as an edge.
@@ -60,13 +131,39 @@ const CENTROID_PX: f64 = 1.5;
 /// Fewest edge points an edge is fitted to.
 const MIN_POINTS: usize = 6;
 
-/// Unit vector along the great circle from `a` to `b` at fraction `t`.
-fn slerp(a: DVec3, b: DVec3, t: f64) -> DVec3 {
-    let angle = a.angle_between(b);
-    if angle < 1e-12 {
-        return a;
+/// Edge points are searched about every this many pixels along an edge's image.
+const POINT_SPACING_PX: f64 = 2.0;
+/// The most edge points searched along one edge.
+const MAX_POINTS: usize = 64;
+
+/// The great circle's arc from `a` to `b` (unit vectors), its angle computed once.
+struct Arc {
+    a: DVec3,
+    b: DVec3,
+    angle: f64,
+    sin_angle: f64,
+}
+
+impl Arc {
+    fn new(a: DVec3, b: DVec3) -> Arc {
+        let angle = a.angle_between(b);
+        Arc {
+            a,
+            b,
+            angle,
+            sin_angle: angle.sin(),
+        }
     }
-    ((a * ((1.0 - t) * angle).sin() + b * (t * angle).sin()) / angle.sin()).normalize()
+
+    /// The unit vector at fraction `t` of the way (slerp).
+    fn at(&self, t: f64) -> DVec3 {
+        if self.angle < 1e-12 {
+            return self.a;
+        }
+        ((self.a * ((1.0 - t) * self.angle).sin() + self.b * (t * self.angle).sin())
+            / self.sin_angle)
+            .normalize()
+    }
 }
 
 /// The unit normal of the plane through the origin nearest (weighted least squares) to `points`,
@@ -103,21 +200,24 @@ fn edge_points(
         (Some(pa), Some(pb)) => (pa, pb),
         _ => return Vec::new(),
     };
-    let count = ((pa.distance(pb) / 1.5).round() as usize).clamp(8, 96);
+    let count = ((pa.distance(pb) / POINT_SPACING_PX).round() as usize).clamp(8, MAX_POINTS);
     // The profile reaches CENTROID_PX + a step past the search window, so the centroid around a
     // peak at the window's end is whole (a cut one leans towards the window's centre).
     let steps = ((window + CENTROID_PX + STEP) / STEP).ceil() as i64;
     let search = (window / STEP).ceil() as i64;
     let mut points = Vec::with_capacity(count);
     let mut profile = Vec::with_capacity(2 * steps as usize + 1);
+    if steps < 2 {
+        return points;
+    }
+    // The edge's image at the points and one step beyond each end: p(t_i), i = -1 ..= count.
+    let arc = Arc::new(a, b);
+    let at = |i: isize| 0.12 + 0.76 * (i as f64 + 0.5) / count as f64;
+    let image: Vec<Option<DVec2>> = (-1..=count as isize)
+        .map(|i| lens.direction_to_pixel(arc.at(at(i))))
+        .collect();
     for i in 0..count {
-        let t = 0.12 + 0.76 * (i as f64 + 0.5) / count as f64;
-        let r = slerp(a, b, t);
-        let (Some(p), Some(before), Some(after)) = (
-            lens.direction_to_pixel(r),
-            lens.direction_to_pixel(slerp(a, b, t - 0.01)),
-            lens.direction_to_pixel(slerp(a, b, t + 0.01)),
-        ) else {
+        let (Some(before), Some(p), Some(after)) = (image[i], image[i + 1], image[i + 2]) else {
             continue;
         };
         let tangent = (after - before).normalize_or_zero();
@@ -125,18 +225,8 @@ fn edge_points(
         if normal.dot(p - centre_px) < 0.0 {
             normal = -normal;
         }
-        profile.clear();
-        let mut complete = true;
-        for k in -steps..=steps {
-            match picture.sample(p + normal * (k as f64 * STEP)) {
-                Some(v) => profile.push(v),
-                None => {
-                    complete = false;
-                    break;
-                }
-            }
-        }
-        if !complete || profile.len() < 5 {
+        let (first, step) = (p - normal * (steps as f64 * STEP), normal * STEP);
+        if !picture.profile(first, step, 2 * steps as usize + 1, &mut profile) {
             continue;
         }
         // The rise along +normal (outward: dark border to light margin).
