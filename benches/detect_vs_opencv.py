@@ -8,14 +8,16 @@
 The same rendered 4K pictures (3840 x 2160, an equidistant 280° fisheye across the width; markers
 0.12 m across 1.2 m away, facing the camera, on rings from the axis to 138° off it, `visphere
 render` with 2 x 2 rays a pixel) with image noise (a Gaussian blur of 0.5 px, then Gaussian noise
-of 3 grey levels) go to `visphere detect` (one batch, whose corner files are scored; its views'
-maps made once per batch, that time reported apart) and, in this process, to
+of 3 grey levels) go to `visphere detect`, at its candidates (the default) and exhaustively (one
+batch each, whose corner files are scored; the exhaustive views' maps made once per batch, that
+time reported apart) and, in this process, to
 `cv2.aruco.ArucoDetector` (sub-pixel corner refinement) for ArUco 5x5_1000 and to
 `pupil_apriltags` (the AprilTag library, 2 threads, no decimation) for tag36h11, both on the raw
 picture. The time a picture is the median of 3 calls in this process on the same grey array for
-all three (visphere through its Python package, `MarkerDetector(lens, family).detect(grey)`, the
-detector made once, as the peers' are); the command line's own per-picture time, with its PNG read
-and corner file written, is reported beside. (Install the package from this checkout, the
+all (visphere through its Python package, `MarkerDetector(lens, family, search=...).detect(grey)`,
+the detector made once, as the peers' are; the calls interleaved, so the machine's load falls on
+all alike), and its ratio to the peer's; the command line's own per-picture time, with its PNG
+read and corner file written, is reported beside. (Install the package from this checkout, the
 `./python` above, so it is the code the binary was built from.) A marker counts as found when its
 id is reported with its corners within 3 px RMS of the truth (any corner order, so conventions do
 not count against anyone). Bands: the angle of the marker's centre off the axis.
@@ -166,42 +168,61 @@ def main():
             assert r.returncode == 0, r.stderr
             noisy(os.path.join(tmp, f"{name}_clean.png"), os.path.join(tmp, f"{name}.png"), seed)
             pictures.append(name)
-        os.makedirs(os.path.join(tmp, f"out_{tag}"), exist_ok=True)
-        r = run(["detect", "--lens", "lens.toml", "--markers", family] + [f"{n}.png" for n in pictures]
-                + ["-o", f"out_{tag}", "--overwrite"], tmp)
-        assert r.returncode == 0, r.stderr
-        cli_ms = [float(x) for x in re.findall(r"markers in (\d+) ms", r.stderr)]
-        setup = re.search(r"(\d+) detection views, made in (\d+) ms", r.stderr)
-        # Timed as the peers are: in this process, on the same grey array, the detector (its
-        # views' maps) made once, a first call beside (it sizes the quad finder's buffers).
-        detector_in_process = visphere.MarkerDetector(visphere.Lens.from_file(os.path.join(tmp, "lens.toml")), family)
-        ours, theirs, peer_ms, ours_ms = [], [], [], []
+        searches = {}
+        for search in ("candidates", "exhaustive"):
+            out = f"out_{tag}_{search}"
+            os.makedirs(os.path.join(tmp, out), exist_ok=True)
+            r = run(["detect", "--lens", "lens.toml", "--markers", family, "--search", search]
+                    + [f"{n}.png" for n in pictures] + ["-o", out, "--overwrite"], tmp)
+            assert r.returncode == 0, r.stderr
+            setup = re.search(r"(\d+) detection views, made in (\d+) ms", r.stderr)
+            searches[search] = {
+                "out": out,
+                "cli_ms": [float(x) for x in re.findall(r"markers in (\d+) ms", r.stderr)],
+                "setup": setup.groups() if setup else None,
+                # Timed as the peers are: in this process, on the same grey array, the detector
+                # made once (for the exhaustive search, its views' maps), a first call beside
+                # (it sizes the quad finder's buffers).
+                "detector": visphere.MarkerDetector(
+                    visphere.Lens.from_file(os.path.join(tmp, "lens.toml")), family, search=search),
+                "scored": [],
+                "ms": [],
+            }
+        theirs, peer_ms = [], []
         for name in pictures:
             markers = truth_markers(os.path.join(tmp, f"{name}_clean.truth.json"))
-            quads = json.load(open(os.path.join(tmp, f"out_{tag}", f"{name}.corners.json")))["quads"]
-            ours += score(markers, [(q["id"], q["corners"]) for q in quads])
             gray = cv2.cvtColor(cv2.imread(os.path.join(tmp, f"{name}.png")), cv2.COLOR_BGR2GRAY)
+            for search in searches.values():
+                quads = json.load(open(os.path.join(tmp, search["out"], f"{name}.corners.json")))["quads"]
+                search["scored"] += score(markers, [(q["id"], q["corners"]) for q in quads])
             if family.startswith("aruco"):
                 detect = lambda: opencv_aruco(gray)  # noqa: E731
             else:
                 detector = april_detector(pupil_apriltags)
                 detect = lambda: [(d.tag_id, d.corners) for d in detector.detect(gray)]  # noqa: E731
-            detector_in_process.detect(gray)
-            times = []
-            for _ in range(1 if QUICK else 3):
-                start = time.perf_counter()
-                detector_in_process.detect(gray)
-                times.append((time.perf_counter() - start) * 1e3)
-            ours_ms.append(statistics.median(times))
             found = detect()
-            times = []
+            for search in searches.values():
+                search["detector"].detect(gray)
+            # Interleaved, so that the machine's load falls on all alike.
+            times = {key: [] for key in list(searches) + ["peer"]}
             for _ in range(1 if QUICK else 3):
+                for key, search in searches.items():
+                    start = time.perf_counter()
+                    search["detector"].detect(gray)
+                    times[key].append((time.perf_counter() - start) * 1e3)
                 start = time.perf_counter()
                 detect()
-                times.append((time.perf_counter() - start) * 1e3)
-            peer_ms.append(statistics.median(times))
+                times["peer"].append((time.perf_counter() - start) * 1e3)
+            for key, search in searches.items():
+                search["ms"].append(statistics.median(times[key]))
+            peer_ms.append(statistics.median(times["peer"]))
             theirs += score(markers, found)
-        for label, scored, ms in (("visphere detect", ours, ours_ms), (peer, theirs, peer_ms)):
+        rms = lambda v: math.sqrt(sum(x * x for x in v) / len(v)) if v else float("nan")  # noqa: E731
+        labelled = [("visphere detect", searches["candidates"]["scored"], searches["candidates"]["ms"]),
+                    ("visphere detect --search exhaustive", searches["exhaustive"]["scored"],
+                     searches["exhaustive"]["ms"]),
+                    (peer, theirs, peer_ms)]
+        for label, scored, ms in labelled:
             cells = []
             for lo, hi in BANDS:
                 band = [s for s in scored if lo <= s[0] < hi]
@@ -209,12 +230,16 @@ def main():
                 cells.append(f"{hits}/{len(band)} ({100 * hits / max(1, len(band)):.1f} %)")
             central = [s[2] for s in scored if s[0] < 45 and s[2] is not None]
             every = [s[2] for s in scored if s[2] is not None]
-            rms = lambda v: math.sqrt(sum(x * x for x in v) / len(v)) if v else float("nan")  # noqa: E731
+            ratio = statistics.median(ms) / statistics.median(peer_ms)
             rows.append(f"| {family} | {label} | " + " | ".join(cells)
-                        + f" | {rms(central):.3f} / {rms(every):.3f} px | {statistics.median(ms):.0f} ms |")
-            curves[f"{label}, {family}"] = scored
-        rows.append(f"| | (visphere: {setup.group(1)} views, their maps made once in {setup.group(2)} ms; "
-                    f"`visphere detect` {statistics.median(cli_ms):.0f} ms a picture with its PNG read and corner file written) | | | | | |")
+                        + f" | {rms(central):.3f} / {rms(every):.3f} px | {statistics.median(ms):.0f} ms"
+                        + (f" ({ratio:.2f}x)" if ms is not peer_ms else "") + " |")
+            if label != "visphere detect --search exhaustive":
+                curves[f"{label}, {family}"] = scored
+        exhaustive = searches["exhaustive"]
+        rows.append(f"| | (`visphere detect` {statistics.median(searches['candidates']['cli_ms']):.0f} ms a picture with "
+                    f"its PNG read and corner file written, {statistics.median(exhaustive['cli_ms']):.0f} ms exhaustive; "
+                    f"the exhaustive search's {exhaustive['setup'][0]} views' maps made once in {exhaustive['setup'][1]} ms) | | | | | |")
     today = datetime.date.today().isoformat()
     header = [
         f"# Marker detection through a 280° fisheye, {WIDTH} x {HEIGHT} ({today})",
@@ -222,7 +247,7 @@ def main():
         f"{PICTURES} picture(s) a family, blur 0.5 px + noise 3 grey levels; found = id with corners within {FOUND_RMS_PX} px RMS.",
         f"OpenCV {cv2.__version__}; {os.cpu_count()} cores; command: .venv-bench/bin/python benches/detect_vs_opencv.py",
         "",
-        "| family | detector | 0-45° | 45-90° | 90-140° | corner RMS 0-45° / all | time a picture |",
+        "| family | detector | 0-45° | 45-90° | 90-140° | corner RMS 0-45° / all | time a picture (to the peer's) |",
         "|---|---|---|---|---|---|---|",
     ]
     text = "\n".join(header + rows) + "\n"

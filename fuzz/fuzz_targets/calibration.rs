@@ -4,18 +4,28 @@
 //! centre pixel without a panic.
 #![no_main]
 libfuzzer_sys::fuzz_target!(|data: &[u8]| {
-    let Ok(text) = std::str::from_utf8(data) else { return };
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
     let path = std::path::Path::new("fuzz.yaml");
-    let Ok(calibration) = visphere::io::calibration::parse_calibration(path, text, None, Some((64, 48))) else {
+    let Ok(calibration) =
+        visphere::io::calibration::parse_calibration(path, text, None, Some((64, 48)))
+    else {
         return;
     };
     for index in 0..calibration.cameras.len() {
         let name = index.to_string();
-        if let Ok((file, camera)) = visphere::io::calibration::lens_file_of(path, &calibration, Some(&name), None) {
+        if let Ok((file, camera)) =
+            visphere::io::calibration::lens_file_of(path, &calibration, Some(&name), None)
+        {
             let text = file.to_toml("fuzz").expect("a lens file writes");
-            let back: visphere::io::lens_file::LensFile = toml::from_str(&text).expect("it reads back");
+            let back: visphere::io::lens_file::LensFile =
+                toml::from_str(&text).expect("it reads back");
             let lens = back.resolve(path).expect("and resolves");
-            let centre = glam::DVec2::new(f64::from(camera.lens.width()) / 2.0, f64::from(camera.lens.height()) / 2.0);
+            let centre = glam::DVec2::new(
+                f64::from(camera.lens.width()) / 2.0,
+                f64::from(camera.lens.height()) / 2.0,
+            );
             if let Some(ray) = lens.pixel_to_direction(centre) {
                 let _ = lens.direction_to_pixel(ray);
             }

@@ -3,7 +3,9 @@
 #![no_main]
 libfuzzer_sys::fuzz_target!(|data: &[u8]| {
     use visphere::io::{lut, remap_maps};
-    let Some((kind, bytes)) = data.split_first() else { return };
+    let Some((kind, bytes)) = data.split_first() else {
+        return;
+    };
     let dir = tempfile::tempdir().expect("a temporary folder");
     let _ = match kind % 3 {
         0 => {

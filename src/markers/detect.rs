@@ -1,29 +1,36 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! Marker detection on the visual sphere: a picture through any lens, seen through the
-//! rectilinear views of [`super::views`] (each sampled with the reprojection map, on the GPU or
-//! the CPU path, as the engine routes it), markers found in each view by kornia-apriltag's quad
-//! finder and decoder (one pass at every pixel by default, [`DetectOptions::passes`]: the views'
-//! coarser levels are the coarser passes; the AprilTag library's method, fed the ArUco
-//! dictionaries as custom families, [`super::dictionary`]), each corner mapped back exactly (view
-//! pixel → ray → picture pixel through the lens), the same marker seen in several views merged,
-//! and its corners refined in the original picture as great circles ([`super::refine`]).
+//! Marker detection on the visual sphere: a picture through any lens, seen through rectilinear
+//! views (a straight edge is straight only in a rectilinear picture), markers found in each view
+//! by kornia-apriltag's quad finder and decoder (the AprilTag library's method, fed the ArUco
+//! dictionaries as custom families, [`super::dictionary`]; one pass at every pixel by default,
+//! [`DetectOptions::passes`]), each corner mapped back exactly (view pixel → ray → picture pixel
+//! through the lens), the same marker seen in several views merged, and its corners refined in
+//! the original picture as great circles ([`super::refine`]). Where it looks ([`Search`]):
+//!
+//! * **At the candidates** (the default): the dark regions of the picture with a light hole
+//!   ([`super::candidates`], found in the picture itself whatever the lens), each through its own
+//!   small view ([`super::candidate_views`]), made and sampled per picture on the CPU. A view
+//!   keeps only a detection whose centre lies in its candidate's box (the marker it was made
+//!   for; a neighbour its edge cuts is another candidate's).
+//! * **Exhaustively**: through the layout of [`super::views`], views covering the lens's whole
+//!   domain on a pyramid of levels, their maps made once and sampled on the GPU or the CPU path as
+//!   the engine routes them. A detection is taken from a view only if it lies within the margin
+//!   its level is padded for of the view's tile (its angular radius, centre ray to its farthest
+//!   corner, plus its centre's angle to the tile, under the margin): such a marker is wholly in
+//!   the view, and a marker the view cuts at its edge (whose visible part may decode, a cut side
+//!   taken for an edge) reaches the view's edge, which lies the margin from the tile, so is never
+//!   taken; a coarser level, whose margin holds it, takes it. On a face's last level any
+//!   detection clear of the view's edge is taken.
 //!
 //! Detections are the same marker when their centres are closer than half the marker's angular
-//! size; of those the one kept has the fewest corrected bits, then comes from the finest level,
-//! then lies nearest its view's axis (the least stretched). (A marker decoded as another id with a
-//! corrected bit, in a view that samples it worse, is so dropped beside its clean decoding.) A
-//! decoding with a decision margin under [`MIN_DECISION_MARGIN`] is not a marker, nor (with the
-//! refinement on, the default) one whose four edges cannot all be fitted as great circles in the
-//! picture: a code-like patch of texture decodes now and then, but has no marker's four straight
-//! edges. A detection is taken
-//! from a view only if it lies within the margin its level is padded for of the view's tile
-//! (its angular radius, centre ray to its farthest corner, plus its centre's angle to the tile,
-//! under the margin): such a marker is wholly in the view ([`super::views`]), and a marker the view
-//! cuts at its edge (whose visible part may decode, a cut side taken for an edge) reaches the
-//! view's edge, which lies the margin from the tile, so is never taken; it is taken from a
-//! coarser level, whose margin holds it. On a face's last level (padded for the largest margin,
-//! or the coarsest its size allows) any detection clear of the view's edge is taken. A detection
-//! with a corner within [`VIEW_EDGE_PX`] of its view's edge, or whose centre does not land on the
+//! size; of those the one kept has the fewest corrected bits, then (exhaustive) comes from the
+//! finest level and lies nearest its view's axis (the least stretched), or (candidates) has the
+//! largest decision margin. (A marker decoded as another id with a corrected bit, in a view that
+//! samples it worse, is so dropped beside its clean decoding.) A decoding with a decision margin
+//! under [`MIN_DECISION_MARGIN`] is not a marker, nor (with the refinement on, the default) one
+//! whose four edges cannot all be fitted as great circles in the picture: a code-like patch of
+//! texture decodes now and then, but has no marker's four straight edges. A detection with a
+//! corner within [`VIEW_EDGE_PX`] of its view's edge, or whose centre does not land on the
 //! picture, is dropped. (A corner may lie just off the picture: the view saw the marker's rest,
 //! and its edges are fitted where they are on the picture.)
 
