@@ -139,8 +139,8 @@ fn markers_are_found_with_their_ids_and_exact_corners_through_90_200_and_280_deg
     let cases = [
         // name, k, fov, field reach and ring step (deg), marker side (m, at 1.2 m), family,
         // search, corner RMS and median rotation limits: the goals (0.1 px, the pose
-        // benchmark's median; measured, candidates: 0.018, 0.035, 0.045, 0.03 px and 0.16°,
-        // 0.68°, 1.0°; exhaustive 0.045 px, 1.0°).
+        // benchmark's median; measured, candidates: 0.018, 0.035, 0.045 px and 0.15°, 0.68°,
+        // 1.0°, the small markers 0.055 px; exhaustive 0.045 px, 0.91°).
         (
             "rectilinear 90°",
             1.0,
@@ -174,8 +174,8 @@ fn markers_are_found_with_their_ids_and_exact_corners_through_90_200_and_280_deg
             0.16,
             "apriltag:36h11",
             Search::Candidates,
-            0.15,
-            2.0,
+            CORNER_RMS_GOAL_PX,
+            POSE_BENCH_MEDIAN_ROTATION_DEG,
         ),
         (
             "fisheye 280°, the exhaustive search",
@@ -186,8 +186,8 @@ fn markers_are_found_with_their_ids_and_exact_corners_through_90_200_and_280_deg
             0.16,
             "apriltag:36h11",
             Search::Exhaustive,
-            0.15,
-            2.0,
+            CORNER_RMS_GOAL_PX,
+            POSE_BENCH_MEDIAN_ROTATION_DEG,
         ),
         // The smallest markers the goal names: 20 px a side and more (cells from 3 px), from the
         // axis to the corners of a rectilinear view (the pose of so small a marker is not
