@@ -246,6 +246,32 @@ fn markers_are_found_with_their_ids_and_exact_corners_through_90_200_and_280_deg
     }
 }
 
+#[test]
+fn a_marker_filling_most_of_the_view_is_found_by_both_searches() {
+    // A 4x4 marker 1.6 m across at 1.2 m through a 90° lens: some 660 px, cells of 110 px, wider
+    // than the candidates' threshold window (found on a coarser level), its corners from a view
+    // at 5 px a cell (22 picture pixels a view pixel) refined in the picture.
+    let engine = Engine::open(DeviceChoice::Cpu).unwrap();
+    let lens = UniversalLens::from_fov(1.0, 90.0, FovAxis::Horizontal, 1000, 1000).unwrap();
+    let dictionary: Dictionary = "aruco:4x4_50".parse().unwrap();
+    let field = marker_field(dictionary, 0.0, 10.0, 1.6, 1.2, DVec3::ZERO).unwrap();
+    assert_eq!(field.len(), 1);
+    for search in [Search::Candidates, Search::Exhaustive] {
+        let outcome = detect_field(&engine, lens, &field, dictionary, search);
+        eprintln!(
+            "{search:?}: {} of {} ({:.0} px a side), corners {:.3} px RMS",
+            outcome.found, outcome.markers, outcome.smallest_px, outcome.rms_px
+        );
+        assert_eq!((outcome.found, outcome.markers), (1, 1), "{search:?}");
+        assert!(outcome.smallest_px > 600.0);
+        assert!(
+            outcome.rms_px <= CORNER_RMS_GOAL_PX,
+            "{search:?}: {}",
+            outcome.rms_px
+        );
+    }
+}
+
 /// `picture` with Gaussian noise of `sigma` grey levels on each channel.
 fn with_noise(picture: &PackedImage, sigma: f64, seed: u64) -> PackedImage {
     let mut rng = rand::rngs::StdRng::seed_from_u64(seed);

@@ -27,7 +27,10 @@
 //!    [`MIN_LEVELS_APART`] (a region wider than the threshold's window goes hollow, its inside
 //!    near the local mean: a hole only a little lighter than its rim).
 //!
-//! Memory: the runs, then (probed for, [`crate::memory`]) a region's parent and statistics a run.
+//! 5. **Levels.** Steps 1-4 run on the picture and on its coarser levels, each
+//!    [`LEVEL_SHRINK`] times smaller a side, down to [`MIN_LEVEL_SIDE`]: a marker whose cells are
+//!    wider than the window goes hollow, its border's inside near the local mean (its largest hole
+//!    that hollow, of the border's own grey), and is found on a level where they are not.
 //!
 //! What a candidate is not: a decision. The detector looks at each through a small rectilinear
 //! view and lets the decoder and the four-edge check decide ([`super::detect`]); this stage only
@@ -328,9 +331,20 @@ struct LightStats {
 /// root and the index of its hole's sum.
 const BYTES_PER_RUN: u64 = 64;
 
+/// Each coarser level of the picture is this many times smaller a side.
+pub const LEVEL_SHRINK: usize = 4;
+/// The smallest side of a coarser level, pixels: none smaller is made.
+pub const MIN_LEVEL_SIDE: usize = 64;
+
 /// The candidates in a grey picture (`width` x `height`, row-major), for markers of up to `cells`
 /// cells across with their border (module docs), largest first; [`Error::OutOfMemory`] when the
-/// picture's regions (bounded by its runs, found first) cannot be held.
+/// picture's regions (bounded by its runs, found first) cannot be held. The picture and its
+/// coarser levels, each [`LEVEL_SHRINK`] times smaller a side (block means) down to
+/// [`MIN_LEVEL_SIDE`], are searched: a marker whose cells are wider than the threshold's window
+/// goes hollow (its border's inside is near the local mean), and is found on a level where they
+/// are not. A coarser level keeps only candidates whose cells would be a quarter block wide or
+/// more there (so the levels overlap: a finer one holds cells of up to half its window), and
+/// drops those whose box is a finer level's ([`SAME_BOX_OVERLAP`]).
 pub fn find_candidates(
     luma: &[u8],
     width: u32,
@@ -341,6 +355,86 @@ pub fn find_candidates(
     if w == 0 || h == 0 || luma.len() < w * h {
         return Ok(Vec::new());
     }
+    let mut found = candidates_of_level(luma, width, height, cells)?;
+    let (mut level, mut lw, mut lh, mut scale) = (None::<Vec<u8>>, w, h, 1usize);
+    while lw / LEVEL_SHRINK >= MIN_LEVEL_SIDE && lh / LEVEL_SHRINK >= MIN_LEVEL_SIDE {
+        let shrunk = shrink(level.as_deref().unwrap_or(luma), lw, lh);
+        (lw, lh, scale) = (lw / LEVEL_SHRINK, lh / LEVEL_SHRINK, scale * LEVEL_SHRINK);
+        let coarse = candidates_of_level(&shrunk, lw as u32, lh as u32, cells)?;
+        let scale32 = scale as u32;
+        // Only markers with cells of a quarter block or more (on this level): the finer level's
+        // window holds cells of up to half of its 3 blocks, so the two overlap.
+        let large = (BLOCK / 4 * cells) as u32;
+        for c in coarse
+            .into_iter()
+            .filter(|c| c.width().max(c.height()) >= large)
+        {
+            let up = Candidate {
+                x0: c.x0 * scale32,
+                y0: c.y0 * scale32,
+                x1: (c.x1 * scale32).min(width),
+                y1: (c.y1 * scale32).min(height),
+                dark_px: c.dark_px.saturating_mul(scale32 * scale32),
+                hole_px: c.hole_px.saturating_mul(scale32 * scale32),
+            };
+            let known = found.iter().any(|f| overlap(f, &up) >= SAME_BOX_OVERLAP);
+            if !known {
+                found.push(up);
+            }
+        }
+        level = Some(shrunk);
+    }
+    found.sort_by_key(|c| std::cmp::Reverse(u64::from(c.dark_px) + u64::from(c.hole_px)));
+    found.truncate(MAX_CANDIDATES);
+    Ok(found)
+}
+
+/// Boxes of two levels whose intersection is at least this share of their union are the same
+/// candidate (a coarse level's box is a finer one's to a coarse pixel or two).
+pub const SAME_BOX_OVERLAP: f64 = 0.5;
+
+/// The area of the intersection of two candidates' boxes over that of their union.
+fn overlap(a: &Candidate, b: &Candidate) -> f64 {
+    let across =
+        |a0: u32, a1: u32, b0: u32, b1: u32| f64::from(a1.min(b1).saturating_sub(a0.max(b0)));
+    let inter = across(a.x0, a.x1, b.x0, b.x1) * across(a.y0, a.y1, b.y0, b.y1);
+    let area = |c: &Candidate| f64::from(c.width()) * f64::from(c.height());
+    inter / (area(a) + area(b) - inter).max(1.0)
+}
+
+/// The picture `luma` (`w` x `h`) [`LEVEL_SHRINK`] times smaller a side: the means of its
+/// blocks (a part block at the right and bottom edges dropped).
+fn shrink(luma: &[u8], w: usize, h: usize) -> Vec<u8> {
+    let (sw, sh) = (w / LEVEL_SHRINK, h / LEVEL_SHRINK);
+    let n = LEVEL_SHRINK;
+    (0..sh)
+        .into_par_iter()
+        .flat_map_iter(|y| {
+            let band = &luma[y * n * w..(y * n + n) * w];
+            (0..sw).map(move |x| {
+                let sum: u32 = band
+                    .chunks_exact(w)
+                    .map(|row| {
+                        row[x * n..x * n + n]
+                            .iter()
+                            .map(|&v| u32::from(v))
+                            .sum::<u32>()
+                    })
+                    .sum();
+                ((sum + (n * n / 2) as u32) / (n * n) as u32) as u8
+            })
+        })
+        .collect()
+}
+
+/// The candidates of one level (module docs).
+fn candidates_of_level(
+    luma: &[u8],
+    width: u32,
+    height: u32,
+    cells: usize,
+) -> Result<Vec<Candidate>> {
+    let (w, h) = (width as usize, height as usize);
     let dark = dark_runs(luma, w, h);
     let runs = dark.iter().map(|row| 2 * row.len() as u64 + 1).sum::<u64>();
     memory::ensure_available(memory::bytes_of(runs, BYTES_PER_RUN), || {
@@ -484,7 +578,7 @@ pub fn find_candidates(
             run_index += 1;
         }
     }
-    let mut candidates: Vec<Candidate> = shaped
+    let candidates: Vec<Candidate> = shaped
         .iter()
         .filter(|s| {
             let k = sum_index[s.largest_hole_root as usize] as usize;
@@ -502,8 +596,6 @@ pub fn find_candidates(
             hole_px: s.hole_px,
         })
         .collect();
-    candidates.sort_by_key(|c| std::cmp::Reverse(u64::from(c.dark_px) + u64::from(c.hole_px)));
-    candidates.truncate(MAX_CANDIDATES);
     Ok(candidates)
 }
 

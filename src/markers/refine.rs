@@ -13,8 +13,10 @@
 //! centroid is never cut), unprojected to ray e_j with weight g_j (the step). The plane's normal n is the
 //! eigenvector of Σ g_j e_j e_jᵀ with the smallest eigenvalue (inverse iteration from a × b); edge
 //! points more than 3 robust deviations off the plane are dropped and the plane refitted. Corner
-//! A = ±(n_DA × n_AB), the sign that keeps it near the old A. Two rounds, w shrinking from 0.45
-//! of a cell (never past the one-cell black border or white margin) to half that.
+//! A = ±(n_DA × n_AB), the sign that keeps it near the old A. Two rounds, w from 4 pixels (a
+//! quarter cell for cells over 16 pixels: their corners come from views at a few pixels a cell)
+//! but never past 0.45 of a cell (the one-cell black border or white margin), then half that
+//! (at least 0.75 pixels).
 
 use glam::{DMat3, DVec2, DVec3};
 
@@ -299,7 +301,11 @@ pub fn refine_corners(
             .map(|i| pixels[i].distance(pixels[(i + 1) % 4]))
             .fold(f64::INFINITY, f64::min);
         let cell_px = side_px / cells as f64;
-        let window = (0.45 * cell_px / (1 << round) as f64).clamp(0.75, 4.0);
+        // The first round's reach: 4 pixels, or a quarter cell for large cells (their corners
+        // come from views at a few pixels a cell, a view pixel many of the picture's), never
+        // past 0.45 of a cell.
+        let first = (0.45 * cell_px).min((0.25 * cell_px).max(4.0));
+        let window = (first / f64::from(1u32 << round)).max(0.75);
         let mut normals = [DVec3::ZERO; 4];
         for i in 0..4 {
             let (a, b) = (corners[i], corners[(i + 1) % 4]);
