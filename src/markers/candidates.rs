@@ -458,77 +458,88 @@ fn candidates_of_level(
     };
     let dark_first = firsts(&dark.iter().map(Vec::len).collect::<Vec<_>>());
     let light_first = firsts(&light.iter().map(Vec::len).collect::<Vec<_>>());
-    let mut dark_regions = Regions::new(dark_first[h] as usize);
-    let mut light_regions = Regions::new(light_first[h] as usize);
-    let light_only: Vec<Vec<Run>> = light
-        .iter()
-        .map(|row| row.iter().map(|(r, _)| *r).collect())
-        .collect();
-    for y in 1..h {
-        join_rows(
-            &mut dark_regions,
-            &dark[y - 1],
-            dark_first[y - 1],
-            &dark[y],
-            dark_first[y],
-            1,
-        );
-        join_rows(
-            &mut light_regions,
-            &light_only[y - 1],
-            light_first[y - 1],
-            &light_only[y],
-            light_first[y],
-            0,
-        );
-    }
-    // Dark regions' boxes and pixels, keyed by root.
-    let mut stats: Vec<Option<DarkStats>> = vec![None; dark_first[h] as usize];
-    for (y, row) in dark.iter().enumerate() {
-        for (i, run) in row.iter().enumerate() {
-            let root = dark_regions.root(dark_first[y] + i as u32) as usize;
-            let y = y as u32;
-            let s = stats[root].get_or_insert(DarkStats {
-                x0: run.x0,
-                y0: y,
-                x1: run.x1,
-                y1: y + 1,
-                dark_px: 0,
-                dark_sum: 0,
-                hole_px: 0,
-                largest_hole: 0,
-                largest_hole_root: 0,
-            });
-            s.x0 = s.x0.min(run.x0);
-            s.x1 = s.x1.max(run.x1);
-            s.y1 = y + 1;
-            s.dark_px += run.x1 - run.x0;
-            s.dark_sum += u64::from(run.sum);
+    // The dark and the light regions are independent until the holes are assigned: each joined
+    // and summed on its own thread.
+    let dark_side = || {
+        let mut regions = Regions::new(dark_first[h] as usize);
+        for y in 1..h {
+            join_rows(
+                &mut regions,
+                &dark[y - 1],
+                dark_first[y - 1],
+                &dark[y],
+                dark_first[y],
+                1,
+            );
         }
-    }
-    // Light regions: pixels, border, leftmost run's left neighbour.
-    let mut lights: Vec<Option<LightStats>> = vec![None; light_first[h] as usize];
-    let mut light_roots = Vec::with_capacity(light_first[h] as usize);
-    for (y, row) in light.iter().enumerate() {
-        for (i, (run, left)) in row.iter().enumerate() {
-            let root = light_regions.root(light_first[y] + i as u32);
-            light_roots.push(root);
-            let border = y == 0 || y == h - 1 || run.x0 == 0 || run.x1 == width;
-            let left_dark = left.map(|k| dark_first[y] + k as u32);
-            let s = lights[root as usize].get_or_insert(LightStats {
-                px: 0,
-                border: false,
-                leftmost_x: run.x0,
-                left_dark,
-            });
-            s.px += run.x1 - run.x0;
-            s.border |= border;
-            if run.x0 < s.leftmost_x {
-                s.leftmost_x = run.x0;
-                s.left_dark = left_dark;
+        // Dark regions' boxes and pixels, keyed by root.
+        let mut stats: Vec<Option<DarkStats>> = vec![None; dark_first[h] as usize];
+        for (y, row) in dark.iter().enumerate() {
+            for (i, run) in row.iter().enumerate() {
+                let root = regions.root(dark_first[y] + i as u32) as usize;
+                let y = y as u32;
+                let s = stats[root].get_or_insert(DarkStats {
+                    x0: run.x0,
+                    y0: y,
+                    x1: run.x1,
+                    y1: y + 1,
+                    dark_px: 0,
+                    dark_sum: 0,
+                    hole_px: 0,
+                    largest_hole: 0,
+                    largest_hole_root: 0,
+                });
+                s.x0 = s.x0.min(run.x0);
+                s.x1 = s.x1.max(run.x1);
+                s.y1 = y + 1;
+                s.dark_px += run.x1 - run.x0;
+                s.dark_sum += u64::from(run.sum);
             }
         }
-    }
+        (regions, stats)
+    };
+    let light_side = || {
+        let mut regions = Regions::new(light_first[h] as usize);
+        let runs_of_row: Vec<Vec<Run>> = light
+            .iter()
+            .map(|row| row.iter().map(|(r, _)| *r).collect())
+            .collect();
+        for y in 1..h {
+            join_rows(
+                &mut regions,
+                &runs_of_row[y - 1],
+                light_first[y - 1],
+                &runs_of_row[y],
+                light_first[y],
+                0,
+            );
+        }
+        // Light regions: pixels, border, leftmost run's left neighbour.
+        let mut lights: Vec<Option<LightStats>> = vec![None; light_first[h] as usize];
+        let mut roots = Vec::with_capacity(light_first[h] as usize);
+        for (y, row) in light.iter().enumerate() {
+            for (i, (run, left)) in row.iter().enumerate() {
+                let root = regions.root(light_first[y] + i as u32);
+                roots.push(root);
+                let border = y == 0 || y == h - 1 || run.x0 == 0 || run.x1 == width;
+                let left_dark = left.map(|k| dark_first[y] + k as u32);
+                let s = lights[root as usize].get_or_insert(LightStats {
+                    px: 0,
+                    border: false,
+                    leftmost_x: run.x0,
+                    left_dark,
+                });
+                s.px += run.x1 - run.x0;
+                s.border |= border;
+                if run.x0 < s.leftmost_x {
+                    s.leftmost_x = run.x0;
+                    s.left_dark = left_dark;
+                }
+            }
+        }
+        (lights, roots)
+    };
+    let ((mut dark_regions, mut stats), (lights, light_roots)) = rayon::join(dark_side, light_side);
     for (root, light) in lights.iter().enumerate() {
         let Some(light) = light.filter(|l| !l.border) else {
             continue;
