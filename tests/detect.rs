@@ -272,6 +272,43 @@ fn a_marker_filling_most_of_the_view_is_found_by_both_searches() {
     }
 }
 
+#[test]
+fn a_picture_of_thousands_of_ring_candidates_is_searched_within_the_view_budget() {
+    // 2,500 dark rings with a light hole (each a candidate, none a marker): the views pass the
+    // budget (4 Mpx here), the rest are skipped with a warning; nothing is found.
+    let engine = Engine::open(DeviceChoice::Cpu).unwrap();
+    let lens = UniversalLens::from_fov(0.0, 200.0, FovAxis::Horizontal, 1000, 1000).unwrap();
+    let pixels = (0..1000u32 * 1000)
+        .map(|i| {
+            let (x, y) = (i % 1000 % 20, i / 1000 % 20);
+            let ring = (3..17).contains(&x) && (3..17).contains(&y);
+            let hole = (7..13).contains(&x) && (7..13).contains(&y);
+            let v: u32 = if ring && !hole { 20 } else { 230 };
+            v | v << 8 | v << 16 | 0xFF00_0000
+        })
+        .collect();
+    let picture = Picture::Rgba8(PackedImage {
+        width: 1000,
+        height: 1000,
+        pixels,
+    });
+    let candidates = {
+        let grey = visphere::markers::detect::grey_of(&picture);
+        let visphere::markers::GreyValues::Levels(levels) = &grey.values else {
+            panic!("an 8-bit picture's grey levels")
+        };
+        visphere::markers::candidates::find_candidates(levels, 1000, 1000, 7).unwrap()
+    };
+    assert!(candidates.len() >= 2_000, "{} candidates", candidates.len());
+    let detector = MarkerDetector::new(
+        &engine,
+        &Lens::Universal(lens),
+        DetectOptions::new(vec!["aruco:5x5_1000".parse().unwrap()]),
+    )
+    .unwrap();
+    assert!(detector.detect(&picture).unwrap().is_empty());
+}
+
 /// `picture` with Gaussian noise of `sigma` grey levels on each channel.
 fn with_noise(picture: &PackedImage, sigma: f64, seed: u64) -> PackedImage {
     let mut rng = rand::rngs::StdRng::seed_from_u64(seed);

@@ -68,6 +68,15 @@ const KORNIA_STAGES: [&str; 6] = [
     "decoding",
 ];
 
+/// The candidates' views of a picture hold at most this many pixels, or
+/// [`CANDIDATE_VIEW_BUDGET_PICTURES`] times the picture's if more (the largest candidates first;
+/// the rest are not looked at, with a warning): a hostile picture with thousands of candidates
+/// costs a bounded time. (A real one's views are a fraction of its pixels: an eighth on the
+/// benchmark's 4K picture.)
+pub const CANDIDATE_VIEW_BUDGET_PX: u64 = 4_000_000;
+/// See [`CANDIDATE_VIEW_BUDGET_PX`].
+pub const CANDIDATE_VIEW_BUDGET_PICTURES: u64 = 3;
+
 /// A detection whose corner is nearer its view's edge than this, pixels, is dropped.
 pub const VIEW_EDGE_PX: f64 = 2.0;
 
@@ -460,20 +469,36 @@ impl<'e> MarkerDetector<'e> {
         let candidates = find_candidates(&luma, w, h, cells)?;
         let found_in = ms(t);
         let t = std::time::Instant::now();
-        let sampled_px = std::sync::atomic::AtomicUsize::new(0);
-        let in_candidates = candidates
+        // The views, largest candidate first, within the budget of view pixels.
+        let budget = CANDIDATE_VIEW_BUDGET_PX
+            .max(CANDIDATE_VIEW_BUDGET_PICTURES * u64::from(w) * u64::from(h));
+        let mut views = Vec::with_capacity(candidates.len());
+        let mut sampled_px = 0u64;
+        for (index, candidate) in candidates.iter().enumerate() {
+            let Some(view) = candidate_view(lens, candidate, cells, options.view_scale) else {
+                continue;
+            };
+            let px = u64::from(view.width()) * u64::from(view.height());
+            if sampled_px + px > budget {
+                log::warn!(
+                    "detect: {} of {} candidates not looked at: their views would pass {:.1} Mpx",
+                    candidates.len() - index,
+                    candidates.len(),
+                    budget as f64 / 1e6
+                );
+                break;
+            }
+            sampled_px += px;
+            views.push((index, candidate, view));
+        }
+        let in_candidates = views
             .par_iter()
-            .enumerate()
-            .map(|(index, candidate)| {
-                let Some(view) = candidate_view(lens, candidate, cells, options.view_scale) else {
-                    return Ok((Vec::new(), [0; 6]));
-                };
-                let map = view_map(lens, &view);
+            .map(|(index, candidate, view)| {
+                let map = view_map(lens, view);
                 let image =
                     grey_image(view.width(), view.height(), sample_grey(&map, &luma, w, h))?;
-                sampled_px.fetch_add(map.coords.len(), std::sync::atomic::Ordering::Relaxed);
                 // The marker this candidate is for: its centre in the candidate's box.
-                finder.detect_in_view(&view, index, &image, &|_, _, centre_px| {
+                finder.detect_in_view(view, *index, &image, &|_, _, centre_px| {
                     candidate.contains(centre_px.x, centre_px.y)
                 })
             })
@@ -490,7 +515,7 @@ impl<'e> MarkerDetector<'e> {
             "detect: {} candidates found in {found_in:.1} ms, their views ({:.2} Mpx) made, \
              sampled and searched in {:.1} ms (CPU: {})",
             candidates.len(),
-            sampled_px.into_inner() as f64 / 1e6,
+            sampled_px as f64 / 1e6,
             ms(t),
             stage_times(&stages)
         );
