@@ -309,6 +309,42 @@ fn a_picture_of_thousands_of_ring_candidates_is_searched_within_the_view_budget(
     assert!(detector.detect(&picture).unwrap().is_empty());
 }
 
+#[test]
+fn the_fuzzed_periodic_picture_is_searched_without_error() {
+    // The `candidates` fuzz target's slow unit (fuzz/fuzz_targets/candidates.rs reads it so):
+    // 256 x 256, its 53 grey levels repeated, thousands of small candidates.
+    let unit: [u8; 55] = [
+        0xff, 0xff, 0xff, 0xff, 0xff, 0xfb, 0xff, 0xff, 0xfb, 0xff, 0xff, 0x21, 0xff, 0xff, 0xff,
+        0x09, 0xb0, 0xff, 0x24, 0x14, 0xff, 0x03, 0x0c, 0x00, 0xff, 0xff, 0xff, 0xff, 0xff, 0x05,
+        0x1a, 0xff, 0x21, 0xff, 0xff, 0xff, 0x09, 0xb0, 0xff, 0x24, 0x14, 0xff, 0x03, 0x0c, 0x00,
+        0xff, 0xff, 0xff, 0xff, 0x1c, 0x05, 0x1a, 0x59, 0x40, 0x9c,
+    ];
+    let (width, height) = (u32::from(unit[0]) + 1, u32::from(unit[1]) + 1);
+    let pixels = unit[2..]
+        .iter()
+        .cycle()
+        .take((width * height) as usize)
+        .map(|&v| {
+            let v = u32::from(v);
+            v | v << 8 | v << 16 | 0xFF00_0000
+        })
+        .collect();
+    let picture = Picture::Rgba8(PackedImage {
+        width,
+        height,
+        pixels,
+    });
+    let lens = UniversalLens::from_fov(0.0, 280.0, FovAxis::Horizontal, width, height).unwrap();
+    let engine = Engine::open(DeviceChoice::Cpu).unwrap();
+    let detector = MarkerDetector::new(
+        &engine,
+        &Lens::Universal(lens),
+        DetectOptions::new(Dictionary::all()),
+    )
+    .unwrap();
+    assert!(detector.detect(&picture).is_ok());
+}
+
 /// `picture` with Gaussian noise of `sigma` grey levels on each channel.
 fn with_noise(picture: &PackedImage, sigma: f64, seed: u64) -> PackedImage {
     let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
