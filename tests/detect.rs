@@ -278,20 +278,16 @@ fn a_picture_of_thousands_of_ring_candidates_is_searched_within_the_view_budget(
     // budget (4 Mpx here), the rest are skipped with a warning; nothing is found.
     let engine = Engine::open(DeviceChoice::Cpu).unwrap();
     let lens = UniversalLens::from_fov(0.0, 200.0, FovAxis::Horizontal, 1000, 1000).unwrap();
-    let pixels = (0..1000u32 * 1000)
-        .map(|i| {
+    let picture = grey_picture(
+        1000,
+        1000,
+        (0..1000u32 * 1000).map(|i| {
             let (x, y) = (i % 1000 % 20, i / 1000 % 20);
             let ring = (3..17).contains(&x) && (3..17).contains(&y);
             let hole = (7..13).contains(&x) && (7..13).contains(&y);
-            let v: u32 = if ring && !hole { 20 } else { 230 };
-            v | v << 8 | v << 16 | 0xFF00_0000
-        })
-        .collect();
-    let picture = Picture::Rgba8(PackedImage {
-        width: 1000,
-        height: 1000,
-        pixels,
-    });
+            if ring && !hole { 20 } else { 230 }
+        }),
+    );
     let candidates = {
         let grey = visphere::markers::detect::grey_of(&picture);
         let visphere::markers::GreyValues::Levels(levels) = &grey.values else {
@@ -320,20 +316,15 @@ fn the_fuzzed_periodic_picture_is_searched_without_error() {
         0xff, 0xff, 0xff, 0xff, 0x1c, 0x05, 0x1a, 0x59, 0x40, 0x9c,
     ];
     let (width, height) = (u32::from(unit[0]) + 1, u32::from(unit[1]) + 1);
-    let pixels = unit[2..]
-        .iter()
-        .cycle()
-        .take((width * height) as usize)
-        .map(|&v| {
-            let v = u32::from(v);
-            v | v << 8 | v << 16 | 0xFF00_0000
-        })
-        .collect();
-    let picture = Picture::Rgba8(PackedImage {
+    let picture = grey_picture(
         width,
         height,
-        pixels,
-    });
+        unit[2..]
+            .iter()
+            .copied()
+            .cycle()
+            .take((width * height) as usize),
+    );
     let lens = UniversalLens::from_fov(0.0, 280.0, FovAxis::Horizontal, width, height).unwrap();
     let engine = Engine::open(DeviceChoice::Cpu).unwrap();
     let detector = MarkerDetector::new(
@@ -343,6 +334,21 @@ fn the_fuzzed_periodic_picture_is_searched_without_error() {
     )
     .unwrap();
     assert!(detector.detect(&picture).is_ok());
+}
+
+/// An 8-bit picture of the grey `levels` (row-major, R = G = B, opaque).
+fn grey_picture(width: u32, height: u32, levels: impl Iterator<Item = u8>) -> Picture {
+    let pixels = levels
+        .map(|v| {
+            let v = u32::from(v);
+            v | v << 8 | v << 16 | 0xFF00_0000
+        })
+        .collect();
+    Picture::Rgba8(PackedImage {
+        width,
+        height,
+        pixels,
+    })
 }
 
 /// `picture` with Gaussian noise of `sigma` grey levels on each channel.

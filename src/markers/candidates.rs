@@ -302,6 +302,23 @@ fn join_rows(
     }
 }
 
+/// The regions of `rows`' runs (global index of a row's first run in `first`, one past the last
+/// at the end), each row's runs joined to the row above's they touch ([`join_rows`]'s `reach`).
+fn joined_regions(rows: &[Vec<Run>], first: &[u32], reach: u32) -> Regions {
+    let mut regions = Regions::new(first[rows.len()] as usize);
+    for y in 1..rows.len() {
+        join_rows(
+            &mut regions,
+            &rows[y - 1],
+            first[y - 1],
+            &rows[y],
+            first[y],
+            reach,
+        );
+    }
+    regions
+}
+
 /// A dark region's statistics.
 #[derive(Clone, Copy, Debug)]
 struct DarkStats {
@@ -461,17 +478,7 @@ fn candidates_of_level(
     // The dark and the light regions are independent until the holes are assigned: each joined
     // and summed on its own thread.
     let dark_side = || {
-        let mut regions = Regions::new(dark_first[h] as usize);
-        for y in 1..h {
-            join_rows(
-                &mut regions,
-                &dark[y - 1],
-                dark_first[y - 1],
-                &dark[y],
-                dark_first[y],
-                1,
-            );
-        }
+        let mut regions = joined_regions(&dark, &dark_first, 1);
         // Dark regions' boxes and pixels, keyed by root.
         let mut stats: Vec<Option<DarkStats>> = vec![None; dark_first[h] as usize];
         for (y, row) in dark.iter().enumerate() {
@@ -499,21 +506,11 @@ fn candidates_of_level(
         (regions, stats)
     };
     let light_side = || {
-        let mut regions = Regions::new(light_first[h] as usize);
         let runs_of_row: Vec<Vec<Run>> = light
             .iter()
             .map(|row| row.iter().map(|(r, _)| *r).collect())
             .collect();
-        for y in 1..h {
-            join_rows(
-                &mut regions,
-                &runs_of_row[y - 1],
-                light_first[y - 1],
-                &runs_of_row[y],
-                light_first[y],
-                0,
-            );
-        }
+        let mut regions = joined_regions(&runs_of_row, &light_first, 0);
         // Light regions: pixels, border, leftmost run's left neighbour.
         let mut lights: Vec<Option<LightStats>> = vec![None; light_first[h] as usize];
         let mut roots = Vec::with_capacity(light_first[h] as usize);

@@ -190,6 +190,8 @@ struct Finder {
     views: Vec<DetectionView>,
     families: Vec<(Dictionary, TagFamilyKind)>,
     options: DetectOptions,
+    /// The most cells across (with the border) of the dictionaries' markers.
+    cells: usize,
     /// kornia's decoders (each sized for one view size and pass), kept between views and
     /// pictures: built once, not per view and picture (each holds a few bytes a pixel).
     decoders: Mutex<Vec<PooledDecoder>>,
@@ -348,6 +350,7 @@ impl<'e> MarkerDetector<'e> {
                 views,
                 families,
                 options,
+                cells,
                 decoders: Mutex::new(Vec::new()),
             },
         })
@@ -460,12 +463,7 @@ impl<'e> MarkerDetector<'e> {
         let t = std::time::Instant::now();
         let luma = levels_of(grey);
         let (w, h) = (grey.width, grey.height);
-        let cells = options
-            .dictionaries
-            .iter()
-            .map(|d| d.cells_across())
-            .max()
-            .unwrap_or(8);
+        let cells = finder.cells;
         let candidates = find_candidates(&luma, w, h, cells)?;
         let found_in = ms(t);
         let t = std::time::Instant::now();

@@ -43,28 +43,6 @@ pub enum GreyValues {
 }
 
 impl GreyPicture {
-    /// The bilinear value, in [0, 1], at pixel position `p` (pixel centres at integers), `None`
-    /// off the picture.
-    #[must_use]
-    pub fn sample(&self, p: DVec2) -> Option<f32> {
-        let (w, h) = (self.width as usize, self.height as usize);
-        if !(p.x >= 0.0 && p.y >= 0.0 && p.x <= (w - 1) as f64 && p.y <= (h - 1) as f64) {
-            return None;
-        }
-        let (x0, y0) = (p.x.floor() as usize, p.y.floor() as usize);
-        let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
-        let (fx, fy) = ((p.x - x0 as f64) as f32, (p.y - y0 as f64) as f32);
-        let bilinear = |v: &dyn Fn(usize) -> f32| {
-            let top = v(y0 * w + x0) + (v(y0 * w + x1) - v(y0 * w + x0)) * fx;
-            let bottom = v(y1 * w + x0) + (v(y1 * w + x1) - v(y1 * w + x0)) * fx;
-            top + (bottom - top) * fy
-        };
-        Some(match &self.values {
-            GreyValues::Levels(levels) => bilinear(&|i| f32::from(levels[i])) * (1.0 / 255.0),
-            GreyValues::Fractions(values) => bilinear(&|i| values[i]),
-        })
-    }
-
     /// The bilinear values, in [0, 1], at `first + k · step` for `k` in `0..count`, into `out`
     /// (cleared first); false, with `out` incomplete, when a point is off the picture (the
     /// picture is convex: the two ends are checked).
