@@ -128,7 +128,8 @@ fuzzer=$!
 trap 'kill "$fuzzer" 2> /dev/null || true' EXIT
 
 # The largest `cov:` so far, from libFuzzer's status lines (INITED, NEW, REDUCE, pulse).
-edges() { grep -o 'cov: [0-9]*' "$log" | awk '{ if ($2 > m) m = $2 } END { print m + 0 }'; }
+# (No status line yet, while a large corpus loads, is 0, not grep's failure under pipefail.)
+edges() { { grep -o 'cov: [0-9]*' "$log" || true; } | awk '{ if ($2 > m) m = $2 } END { print m + 0 }'; }
 
 start=$SECONDS
 first=
@@ -160,7 +161,7 @@ else
     wait "$fuzzer" 2> /dev/null || true
 fi
 trap - EXIT
-runs=$(grep -o '^#[0-9]*' "$log" | tail -1 | tr -d '#')
+runs=$({ grep -o '^#[0-9]*' "$log" || true; } | tail -1 | tr -d '#')
 elapsed=$((SECONDS - start))
 quiet_for=$((SECONDS - last_new))
 verdict=saturated
