@@ -3,15 +3,16 @@
 #
 # Runs one cargo-fuzz target until its coverage stops growing: until no new edge (libFuzzer's
 # `cov:`) has been found for QUIET seconds, or MAX seconds have passed. The corpus
-# (fuzz/corpus/TARGET) is seeded, when empty, from the repository's own files and the demo's
-# outputs (`cargo run --release -- demo` writes demo-out/; seeds it lacks are skipped). Prints a
+# (fuzz/corpus/TARGET) is seeded, when empty, from the repository's own files, the demo's
+# outputs (`cargo run --release -- demo` writes demo-out/; seeds it lacks are skipped) and small
+# pictures and maps written by target/release/visphere. Prints a
 # summary line at the end (edges at the start and end, seconds since the last new edge, inputs
 # run) and exits 1 if the fuzzer found a crash (its input is under fuzz/artifacts/TARGET/).
 #
 #   fuzz/saturate.sh TARGET [QUIET_S=600] [MAX_S=3600] [-- extra libFuzzer flags]
 #
 # Build the targets first (`cd fuzz && cargo +nightly fuzz build`; `-s none` for a build
-# without AddressSanitizer, several times faster on the decoders). SATURATE_BIN overrides the
+# without AddressSanitizer, about 2.5x the inputs a second on the picture decoders). SATURATE_BIN overrides the
 # binary's folder. The decoders' targets run with a 16 GiB malloc limit: the readers probe for a
 # header's claimed size (src/memory.rs), which libFuzzer's default limit reports as a crash.
 set -euo pipefail
@@ -72,7 +73,7 @@ if [[ -z $(ls -A "$corpus") ]]; then
         picture)
             seed 1 tests/fixtures/compare/*.png examples/python/aruco_fisheye.png
             seed 3 luts/equidistant-200-256x256-half.exr
-            # Small JPEG and TIFF seeds, rendered by visphere itself through a 32 x 32 view.
+            # Small JPEG, TIFF and PNG seeds, rendered by visphere itself through a 32 x 24 view.
             if [[ -x target/release/visphere ]]; then
                 tmp=$(mktemp -d)
                 printf 'model = "universal"\nk = 0.5\nfov_deg = 180\nwidth = 32\nheight = 24\n' > "$tmp/lens.toml"
@@ -165,7 +166,11 @@ runs=$({ grep -o '^#[0-9]*' "$log" || true; } | tail -1 | tr -d '#')
 elapsed=$((SECONDS - start))
 quiet_for=$((SECONDS - last_new))
 verdict=saturated
-((quiet_for < quiet)) && verdict="not saturated (stopped at MAX_S)"
+if ((stopped_by_us == 0)); then
+    verdict="the fuzzer stopped on its own"
+elif ((quiet_for < quiet)); then
+    verdict="not saturated (stopped at MAX_S)"
+fi
 echo "saturate: $target: ${elapsed} s, ${runs:-0} inputs, edges ${first:-?} -> $best, none new for the last ${quiet_for} s: $verdict; log $log"
 if ((stopped_by_us == 0)) && grep -q -E 'ERROR: libFuzzer|SUMMARY: AddressSanitizer|panicked at' "$log"; then
     echo "saturate: $target found a crash: see $log and $artifacts" >&2
