@@ -5,11 +5,14 @@
 //! pixel), the batch job's common case, and the reprojection map (the f64 model on a grid,
 //! interpolated where exact enough: [`reproject`]); every other CPU job runs the spec itself,
 //! which is already the fast way to do it (f64 geometry in parallel rows). [`crate::engine`] is
-//! the only caller.
+//! the only caller, but for [`gram`], the pose refinement's normal equations in one product
+//! ([`crate::pose::refine`]).
 //!
 //! All of visphere's `unsafe` code is here, in `remap_rgba8/` (uninitialised output written once,
-//! SIMD intrinsics behind run-time feature detection), each block with its `SAFETY` argument.
+//! SIMD intrinsics behind run-time feature detection) and `gram.rs` (the same detection), each
+//! block with its `SAFETY` argument.
 
+pub mod gram;
 pub mod remap;
 mod remap_rgba8;
 pub mod reproject;

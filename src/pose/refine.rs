@@ -15,14 +15,10 @@
 //! if changing them, also change it there. Its stopping rule is its own (f32: it evaluates every
 //! step and stops when none lowers the error or a step is below 1e-6).
 
-#![expect(
-    clippy::needless_range_loop,
-    reason = "keeps the loops comparable with shaders/pose.wgsl"
-)]
-
 use glam::{DMat3, DQuat, DVec2, DVec3};
 
 use super::Pose;
+use crate::fast::gram::{Gram, Rows, gram_into};
 use crate::lens::Lens;
 use crate::lens::models::CameraModel;
 
@@ -65,36 +61,31 @@ pub struct Refined {
     pub iterations: usize,
 }
 
-/// The Gauss–Newton system at a pose: JᵀJ (upper triangle, row by row), Jᵀr and Σ|r|², with r
-/// the reprojection residuals π(R·Pᵢ + t) − pᵢ and J their Jacobian in (ω, t).
+/// The Gauss–Newton system at a pose, as the Gram matrix of [J | r] ([`crate::fast::gram`]),
+/// with r the reprojection residuals π(R·Pᵢ + t) − pᵢ (x and y of corners A to D) and J their
+/// Jacobian in (ω, t): entry (a, b), a ≤ b < 6, is (JᵀJ)_ab, entry (a, 6) is (Jᵀr)_a and
+/// entry (6, 6) is Σ|r|².
 #[derive(Clone, Copy)]
 struct Normal {
-    jtj: [f64; 21],
-    jtr: [f64; 6],
-    error: f64,
+    gram: Gram,
 }
 
 impl Normal {
     const EMPTY: Normal = Normal {
-        jtj: [0.0; 21],
-        jtr: [0.0; 6],
-        error: 0.0,
+        gram: [[0.0; 8]; 7],
     };
-}
 
-/// Σ aᵢbᵢ over the eight residuals, in an order the compiler vectorises.
-#[inline(always)]
-fn dot8(a: &[f64; 8], b: &[f64; 8]) -> f64 {
-    let mut lanes = [0.0; 4];
-    for i in 0..4 {
-        lanes[i] = a[i] * b[i] + a[i + 4] * b[i + 4];
+    /// Σ|r|², the squared reprojection error.
+    #[inline(always)]
+    fn error(&self) -> f64 {
+        self.gram[6][6]
     }
-    (lanes[0] + lanes[2]) + (lanes[1] + lanes[3])
-}
 
-/// Index of entry (a, b), a ≤ b, of the packed upper triangle.
-const fn packed(a: usize, b: usize) -> usize {
-    a * 6 - a * (a + 1) / 2 + b
+    /// Jᵀr, the gradient of half the squared error.
+    #[inline(always)]
+    fn gradient(&self) -> [f64; 6] {
+        std::array::from_fn(|a| self.gram[a][6])
+    }
 }
 
 /// The system at `pose` written into `normal`, or `None` where a corner leaves the lens's
@@ -105,40 +96,23 @@ fn linearise(
     pose: &Pose,
     object: &[DVec3; 4],
     pixels: &[DVec2; 4],
+    rows: &mut Rows,
     normal: &mut Normal,
 ) -> Option<()> {
-    // J's six columns over the eight residuals (x and y of corners A to D); the entries of JᵀJ
-    // and Jᵀr are then dot products of columns, each summed in registers (accumulating JᵀJ row
-    // by row instead reads and writes each entry eight times).
-    let mut columns = [[0.0; 8]; 6];
-    let mut residuals = [0.0; 8];
+    // One row [J | r | 0] a residual (`rows` is the caller's scratch, its last column 0, so
+    // that it is not zeroed a linearisation); JᵀJ, Jᵀr and |r|² are then one Gram product.
     for i in 0..4 {
         let rotated = pose.rotation * object[i];
         let (pixel, jp) = project(rotated + pose.translation)?;
         let r = pixel - pixels[i];
-        residuals[2 * i] = r.x;
-        residuals[2 * i + 1] = r.y;
-        for row in 0..2 {
+        for (axis, residual) in [r.x, r.y].into_iter().enumerate() {
             // ∂π/∂ω = J_π · (−[R·P]×), i.e. row · (−[R·P]×) = (R·P) × row.
-            let dw = rotated.cross(jp[row]);
-            let k = 2 * i + row;
-            columns[0][k] = dw.x;
-            columns[1][k] = dw.y;
-            columns[2][k] = dw.z;
-            columns[3][k] = jp[row].x;
-            columns[4][k] = jp[row].y;
-            columns[5][k] = jp[row].z;
+            let dw = rotated.cross(jp[axis]);
+            let j = jp[axis];
+            rows[2 * i + axis][..7].copy_from_slice(&[dw.x, dw.y, dw.z, j.x, j.y, j.z, residual]);
         }
     }
-    normal.error = dot8(&residuals, &residuals);
-    let mut n = 0;
-    for a in 0..6 {
-        for b in a..6 {
-            normal.jtj[n] = dot8(&columns[a], &columns[b]);
-            n += 1;
-        }
-        normal.jtr[a] = dot8(&columns[a], &residuals);
-    }
+    gram_into(rows, &mut normal.gram);
     Some(())
 }
 
@@ -229,17 +203,18 @@ fn refine_with(
     };
     // Two systems, the current one and the candidate's, written in place (no copies).
     let mut systems = [Normal::EMPTY, Normal::EMPTY];
+    let mut rows = [[0.0; 8]; 8];
     let mut current = 0;
-    linearise(project, &pose, object, pixels, &mut systems[0])?;
+    linearise(project, &pose, object, pixels, &mut rows, &mut systems[0])?;
     let mut lambda = INITIAL_LAMBDA;
     let mut iterations = 0;
     let mut final_error = f64::NAN;
-    while iterations < MAX_ITERATIONS && systems[current].error > 0.0 {
+    while iterations < MAX_ITERATIONS && systems[current].error() > 0.0 {
         iterations += 1;
         let mut improved = false;
         for _ in 0..MAX_DAMPING_TRIES {
-            let (error, gradient) = (systems[current].error, systems[current].jtr);
-            let Some(step) = damped_step(&systems[current].jtj, lambda, &gradient) else {
+            let (error, gradient) = (systems[current].error(), systems[current].gradient());
+            let Some(step) = damped_step(&systems[current].gram, lambda, &gradient) else {
                 lambda *= 10.0;
                 continue;
             };
@@ -258,14 +233,14 @@ fn refine_with(
             }
             let next = 1 - current;
             let trial = &mut systems[next];
-            if linearise(project, &candidate, object, pixels, trial).is_none()
-                || trial.error.is_nan()
-                || trial.error >= error
+            if linearise(project, &candidate, object, pixels, &mut rows, trial).is_none()
+                || trial.error().is_nan()
+                || trial.error() >= error
             {
                 lambda *= 10.0;
                 continue;
             }
-            let decrease = (error - trial.error) / error;
+            let decrease = (error - trial.error()) / error;
             orientation = turned;
             pose = candidate;
             current = next;
@@ -280,7 +255,7 @@ fn refine_with(
     // A loop left by a stopping rule has `pose` one step past the last evaluation; its error is
     // then the model's. Otherwise it is the last evaluation's.
     if final_error.is_nan() {
-        final_error = systems[current].error;
+        final_error = systems[current].error();
     }
     Some(Refined {
         pose,
@@ -296,7 +271,7 @@ fn cayley(omega: DVec3) -> DQuat {
     DQuat::from_xyzw(half.x, half.y, half.z, 1.0)
 }
 
-/// The step δ = −(A + λ·diag(A))⁻¹·g for A = JᵀJ (`a`, its packed upper triangle; the damped
+/// The step δ = −(A + λ·diag(A))⁻¹·g for A = JᵀJ (`a`: the Gram matrix, read at i ≤ j; the damped
 /// diagonal entries at least λ·1e-12) and gradient g = Jᵀr, by the Schur complement of the
 /// translation block, as `shaders/pose.wgsl` solves it: with the damped
 /// A = [[A_ωω, A_ωt], [A_ωtᵀ, A_tt]] and K = A_ωt·A_tt⁻¹, the complement S = A_ωω − K·A_ωtᵀ
@@ -305,10 +280,10 @@ fn cayley(omega: DVec3) -> DQuat {
 /// when A_tt and S are, which [`inverse_spd3`] checks by their leading minors: `None` otherwise
 /// (NaN included).
 #[inline(always)]
-fn damped_step(a: &[f64; 21], lambda: f64, gradient: &[f64; 6]) -> Option<[f64; 6]> {
+fn damped_step(a: &Gram, lambda: f64, gradient: &[f64; 6]) -> Option<[f64; 6]> {
     // Entry (i, j), i ≤ j, damped on the diagonal; the indices are constants below.
     let e = |i: usize, j: usize| {
-        let entry = a[packed(i, j)];
+        let entry = a[i][j];
         if i == j {
             entry + lambda * entry.max(1e-12)
         } else {
