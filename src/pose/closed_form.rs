@@ -115,7 +115,8 @@ pub fn rectify_to_plane(rays: &[DVec3; 4], normal: DVec3) -> Result<[DVec3; 4], 
     for (point, ray) in out.iter_mut().zip(rays) {
         let denominator = ray.dot(normal);
         let ratio = numerator / denominator;
-        if !ratio.is_finite() || ratio <= 0.0 {
+        // Positive and finite (NaN fails both comparisons).
+        if !(ratio > 0.0 && ratio < f64::INFINITY) {
             return Err(PoseError::EdgeOn);
         }
         *point = *ray * ratio;

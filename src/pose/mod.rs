@@ -406,10 +406,27 @@ pub fn flip(pose: &Pose) -> Option<Pose> {
     })
 }
 
+/// Root-mean-square reprojection error of `pose` over the four corners, pixels (NaN where a
+/// corner does not project). The universal model's projection is chosen once and inlined.
 fn rms_error(lens: &Lens, pose: &Pose, object: &[DVec3; 4], pixels: &[DVec2; 4]) -> f64 {
+    match lens {
+        Lens::Universal(universal) => {
+            rms_error_with(|d| universal.direction_to_pixel(d), pose, object, pixels)
+        }
+        _ => rms_error_with(|d| lens.direction_to_pixel(d), pose, object, pixels),
+    }
+}
+
+#[inline(always)]
+fn rms_error_with(
+    project: impl Fn(DVec3) -> Option<DVec2>,
+    pose: &Pose,
+    object: &[DVec3; 4],
+    pixels: &[DVec2; 4],
+) -> f64 {
     let mut sum = 0.0;
     for (p, q) in object.iter().zip(pixels) {
-        match lens.direction_to_pixel(pose.rotation * *p + pose.translation) {
+        match project(pose.rotation * *p + pose.translation) {
             Some(pixel) => sum += pixel.distance_squared(*q),
             None => return f64::NAN,
         }
