@@ -15,11 +15,13 @@ markers off by more than 10 degrees) and the 95th percentile of the better of th
 Speed: `cargo bench --bench pose` (visphere, per pose on one core, and 1,000,000-quad batches)
 beside OpenCV's IPPE_SQUARE calls timed here, one core each (cv2.setNumThreads(1)).
 
-Usage: benches/pose_vs_opencv.py [--quick]   (needs opencv-python-headless and numpy)
+Usage: benches/pose_vs_opencv.py [--quick] [--speed-only]   (needs opencv-python-headless and numpy;
+--speed-only skips the accuracy tables, for repeated speed runs on a noisy machine)
 """
 import json
 import os
 import subprocess
+import sys
 import tempfile
 import time
 
@@ -278,8 +280,9 @@ def speed_table():
 def main():
     subprocess.run(["cargo", "build", "--release", "--quiet"], cwd=ROOT, check=True)
     print(f"OpenCV {cv2.__version__}\n")
-    with tempfile.TemporaryDirectory() as tmp:
-        accuracy_tables(tmp)
+    if "--speed-only" not in sys.argv:
+        with tempfile.TemporaryDirectory() as tmp:
+            accuracy_tables(tmp)
     speed_table()
 
 

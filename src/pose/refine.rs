@@ -18,6 +18,8 @@
 use glam::{DMat3, DQuat, DVec2, DVec3};
 
 use super::Pose;
+#[cfg(test)]
+use crate::fast::gram::gram_scalar_into;
 use crate::fast::gram::{Gram, Rows, gram_into};
 use crate::lens::Lens;
 use crate::lens::models::CameraModel;
@@ -89,10 +91,12 @@ impl Normal {
 }
 
 /// The system at `pose` written into `normal`, or `None` where a corner leaves the lens's
-/// domain; `project` is the lens's [`Lens::direction_to_pixel_with_jacobian`].
+/// domain; `project` is the lens's [`Lens::direction_to_pixel_with_jacobian`], `gram` the Gram
+/// product ([`gram_into`]; its scalar twin in the tests).
 #[inline(always)]
 fn linearise(
     project: &impl Fn(DVec3) -> Option<(DVec2, [DVec3; 2])>,
+    gram: &impl Fn(&Rows, &mut Gram),
     pose: &Pose,
     object: &[DVec3; 4],
     pixels: &[DVec2; 4],
@@ -112,7 +116,7 @@ fn linearise(
             rows[2 * i + axis][..7].copy_from_slice(&[dw.x, dw.y, dw.z, j.x, j.y, j.z, residual]);
         }
     }
-    gram_into(rows, &mut normal.gram);
+    gram(rows, &mut normal.gram);
     Some(())
 }
 
@@ -130,6 +134,7 @@ pub fn refine(
     match lens {
         Lens::Universal(universal) => refine_with(
             &|d| universal.direction_to_pixel_with_jacobian(d),
+            &gram_into,
             object,
             pixels,
             start,
@@ -137,12 +142,14 @@ pub fn refine(
         Lens::Calibrated(calibrated) => match &calibrated.model {
             CameraModel::OpenCv(distortion) => refine_with(
                 &|d| calibrated.opencv_projection_with_jacobian(distortion, d),
+                &gram_into,
                 object,
                 pixels,
                 start,
             ),
             _ => refine_with(
                 &|d| lens.direction_to_pixel_with_jacobian(d),
+                &gram_into,
                 object,
                 pixels,
                 start,
@@ -150,6 +157,7 @@ pub fn refine(
         },
         Lens::VectorMap(_) => refine_with(
             &|d| lens.direction_to_pixel_with_jacobian(d),
+            &gram_into,
             object,
             pixels,
             start,
@@ -188,9 +196,11 @@ fn is_last_step(step: &[f64; 6], pose: &Pose, predicted: f64, lambda: f64, error
     tiny || (lambda <= INITIAL_LAMBDA && predicted < PREDICTED_DECREASE_STOP * error)
 }
 
-/// [`refine`] through `project`, the lens's [`Lens::direction_to_pixel_with_jacobian`].
+/// [`refine`] through `project`, the lens's [`Lens::direction_to_pixel_with_jacobian`], with
+/// `gram` for the normal equations.
 fn refine_with(
     project: &impl Fn(DVec3) -> Option<(DVec2, [DVec3; 2])>,
+    gram: &impl Fn(&Rows, &mut Gram),
     object: &[DVec3; 4],
     pixels: &[DVec2; 4],
     start: Pose,
@@ -205,7 +215,15 @@ fn refine_with(
     let mut systems = [Normal::EMPTY, Normal::EMPTY];
     let mut rows = [[0.0; 8]; 8];
     let mut current = 0;
-    linearise(project, &pose, object, pixels, &mut rows, &mut systems[0])?;
+    linearise(
+        project,
+        gram,
+        &pose,
+        object,
+        pixels,
+        &mut rows,
+        &mut systems[0],
+    )?;
     let mut lambda = INITIAL_LAMBDA;
     let mut iterations = 0;
     let mut final_error = f64::NAN;
@@ -233,7 +251,7 @@ fn refine_with(
             }
             let next = 1 - current;
             let trial = &mut systems[next];
-            if linearise(project, &candidate, object, pixels, &mut rows, trial).is_none()
+            if linearise(project, gram, &candidate, object, pixels, &mut rows, trial).is_none()
                 || trial.error().is_nan()
                 || trial.error() >= error
             {
@@ -331,4 +349,95 @@ pub(crate) fn inverse_spd3(m: &DMat3) -> Option<DMat3> {
     }
     // The adjugate's rows are c0, c1, c2; m is symmetric, so its columns are too.
     Some(DMat3::from_cols(c0, c1, c2) * (1.0 / det))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lens::{FovAxis, UniversalLens};
+    use crate::pose::{MarkerSize, tangent_plane};
+
+    /// The fused (AVX2/FMA) and the scalar Gram products give the same refined poses: both
+    /// sums are exact to a few units in the last place, so the iterations differ only where a
+    /// stopping test falls on the other side of its threshold, within the stopping tolerance.
+    #[test]
+    fn the_fused_and_the_scalar_gram_product_refine_to_the_same_pose() {
+        let size = MarkerSize::square(0.1);
+        let object = size.object_points();
+        // Largest difference of a rotation entry, of a translation (m), of the RMS error (px).
+        let mut worst = (0.0f64, 0.0f64, 0.0f64);
+        let mut compared = 0;
+        for (k, fov) in [(1.0, 90.0), (0.0, 200.0), (-0.5, 280.0)] {
+            let lens = UniversalLens::from_fov(k, fov, FovAxis::Horizontal, 1024, 1024).unwrap();
+            let project = |d| lens.direction_to_pixel_with_jacobian(d);
+            for n in 0..400u32 {
+                // A marker 0.3-1.3 m along a ray spread over the picture, tilted and rolled,
+                // its corners moved by a deterministic ±0.5 px pattern.
+                let t = f64::from(n);
+                let pixel = DVec2::new(80.0 + (t * 97.0) % 864.0, 80.0 + (t * 61.0) % 864.0);
+                let Some(sight) = lens.pixel_to_direction(pixel) else {
+                    continue;
+                };
+                let tilt = DMat3::from_axis_angle(sight.any_orthonormal_vector(), (t * 0.37) % 1.0);
+                let z = tilt * -sight;
+                let x = z
+                    .cross(DVec3::new((t * 0.71).sin(), (t * 0.53).cos(), 0.3))
+                    .normalize();
+                let truth = Pose {
+                    rotation: DMat3::from_cols(x, z.cross(x), z),
+                    translation: sight * (0.3 + (t * 0.29) % 1.0),
+                };
+                let Some(corners) = object
+                    .iter()
+                    .map(|p| lens.direction_to_pixel(truth.rotation * *p + truth.translation))
+                    .collect::<Option<Vec<_>>>()
+                else {
+                    continue;
+                };
+                let pixels: [DVec2; 4] = std::array::from_fn(|i| {
+                    let j = f64::from(n) * 4.0 + i as f64;
+                    corners[i] + 0.5 * DVec2::new((j * 1.3).sin(), (j * 2.1).cos())
+                });
+                let Some(rays) = pixels
+                    .iter()
+                    .map(|p| lens.pixel_to_direction(*p))
+                    .collect::<Option<Vec<_>>>()
+                else {
+                    continue;
+                };
+                let Some(starts) =
+                    tangent_plane::planar_poses(&[rays[0], rays[1], rays[2], rays[3]], size)
+                else {
+                    continue;
+                };
+                for start in starts {
+                    let fused = refine_with(&project, &gram_into, &object, &pixels, start);
+                    let scalar = refine_with(&project, &gram_scalar_into, &object, &pixels, start);
+                    let (Some(fused), Some(scalar)) = (fused, scalar) else {
+                        assert!(fused.is_none() && scalar.is_none());
+                        continue;
+                    };
+                    let entries = (fused.pose.rotation - scalar.pose.rotation).to_cols_array();
+                    worst.0 = entries.iter().fold(worst.0, |w, e| w.max(e.abs()));
+                    worst.1 = worst
+                        .1
+                        .max((fused.pose.translation - scalar.pose.translation).length());
+                    worst.2 = worst
+                        .2
+                        .max((fused.squared_error.sqrt() - scalar.squared_error.sqrt()).abs());
+                    compared += 1;
+                }
+            }
+        }
+        eprintln!(
+            "fused against scalar, {compared} refinements: rotation entries {:.1e}, translation {:.1e} m, error {:.1e} px",
+            worst.0, worst.1, worst.2
+        );
+        assert!(compared > 1500, "{compared} refinements compared");
+        // 1e-9 of a rotation entry is 6e-8 degrees; 1e-9 m is a nanometre.
+        assert!(
+            worst.0 < 1e-9 && worst.1 < 1e-9 && worst.2 < 1e-9,
+            "{worst:?}"
+        );
+    }
 }
