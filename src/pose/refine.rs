@@ -43,10 +43,14 @@ pub const STEP_STOP: f64 = 1e-5;
 /// 6 parameters), so such a step is at most √(2·1e-3) ≈ 0.045 standard deviations of the pose's
 /// noise long (Mahalanobis distance under σ²(JᵀJ)⁻¹), and after it the pose is within 0.1–0.4
 /// of that of the optimum (Gauss–Newton's rate here, measured on the pose benchmark's markers:
-/// the square root of successive predicted decreases' ratio), at most about 0.02 σ: it adds
-/// 0.04 % to the variance of the pose's error, statistically invisible. Without noise the
-/// error falls towards 0 as fast as the prediction, so this never fires and [`STEP_STOP`] ends
-/// the iteration.
+/// the square root of successive predicted decreases' ratio), about 0.02 σ: it adds 0.04 % to
+/// the variance of the pose's error, statistically invisible. That holds for the typical
+/// marker, not for every one: where Gauss–Newton converges more slowly than that rate, this
+/// stop comes too early. Against an independent optimum
+/// (a one-off check, 1,500 markers at 0.5 px, pinhole and 280° fisheye) the best pose's
+/// corners were p99 0.018–0.024 σ from the optimum's but 0.12–0.26 σ at worst, along flat
+/// directions (up to 0.7° and 7° of rotation there). Without noise the error falls towards 0
+/// as fast as the prediction, so this never fires and [`STEP_STOP`] ends the iteration.
 pub const PREDICTED_DECREASE_STOP: f64 = 1e-3;
 /// Damping increases (×10 each) tried per iteration before giving up.
 pub const MAX_DAMPING_TRIES: usize = 10;
