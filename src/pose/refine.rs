@@ -47,7 +47,7 @@ pub const STEP_STOP: f64 = 1e-5;
 /// the variance of the pose's error, statistically invisible. That holds for the typical
 /// marker, not for every one: where Gauss–Newton converges more slowly than that rate, this
 /// stop comes too early. Against an independent optimum
-/// (a one-off check, 1,500 markers at 0.5 px, pinhole and 280° fisheye) the best pose's
+/// (`cargo bench --bench pose_optimum`: 1,500 markers at 0.5 px, pinhole and 280° fisheye) the best pose's
 /// corners were p99 0.018–0.024 σ from the optimum's but 0.12–0.26 σ at worst, along flat
 /// directions (up to 0.7° and 7° of rotation there). Without noise the error falls towards 0
 /// as fast as the prediction, so this never fires and [`STEP_STOP`] ends the iteration.
@@ -107,8 +107,8 @@ fn linearise(
     rows: &mut Rows,
     normal: &mut Normal,
 ) -> Option<()> {
-    // One row [J | r | 0] a residual (`rows` is the caller's scratch, its last column 0, so
-    // that it is not zeroed a linearisation); JᵀJ, Jᵀr and |r|² are then one Gram product.
+    // One row [J | r | ·] a residual (`rows` is the caller's scratch, zeroed once a refinement;
+    // its padding column is never read); JᵀJ, Jᵀr and |r|² are then one Gram product.
     for i in 0..4 {
         let rotated = pose.rotation * object[i];
         let (pixel, jp) = project(rotated + pose.translation)?;
