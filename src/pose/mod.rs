@@ -30,6 +30,7 @@ pub mod batch;
 pub mod checks;
 pub mod closed_form;
 pub mod refine;
+mod symmetric;
 pub mod tangent_plane;
 
 use glam::{DMat3, DQuat, DVec2, DVec3};

@@ -18,6 +18,7 @@
 use glam::{DMat3, DQuat, DVec2, DVec3};
 
 use super::Pose;
+use super::symmetric::Symmetric3;
 #[cfg(test)]
 use crate::fast::gram::gram_scalar_into;
 use crate::fast::gram::{Gram, Rows, gram_into};
@@ -296,63 +297,45 @@ fn cayley(omega: DVec3) -> DQuat {
 /// The step δ = −(A + λ·diag(A))⁻¹·g for A = JᵀJ (`a`: the Gram matrix, read at i ≤ j; the damped
 /// diagonal entries at least λ·1e-12) and gradient g = Jᵀr, by the Schur complement of the
 /// translation block, as `shaders/pose.wgsl` solves it: with the damped
-/// A = [[A_ωω, A_ωt], [A_ωtᵀ, A_tt]] and K = A_ωt·A_tt⁻¹, the complement S = A_ωω − K·A_ωtᵀ
-/// gives δω = S⁻¹(b_ω − K·b_t) and δt = A_tt⁻¹(b_t − A_ωtᵀ·δω) with b = −g. Two 3×3 inverses
-/// by their adjugates, two divisions in all; the damped matrix is positive definite exactly
-/// when A_tt and S are, which [`inverse_spd3`] checks by their leading minors: `None` otherwise
-/// (NaN included).
+/// A = [[A_ωω, C], [Cᵀ, A_tt]] (C = A_ωt) and K = C·A_tt⁻¹, the complement S = A_ωω − K·Cᵀ
+/// gives δω = S⁻¹(b_ω − K·b_t) and δt = A_tt⁻¹(b_t − Cᵀ·δω) with b = −g. A_tt, S and their
+/// inverses are symmetric, so each is formed from its six distinct entries ([`Symmetric3`]): two
+/// inverses by their adjugates, two divisions in all. The damped matrix is positive definite
+/// exactly when A_tt and S are, which [`Symmetric3::inverse_spd`] checks by their leading
+/// minors: `None` otherwise (NaN included).
 #[inline(always)]
 fn damped_step(a: &Gram, lambda: f64, gradient: &[f64; 6]) -> Option<[f64; 6]> {
-    // Entry (i, j), i ≤ j, damped on the diagonal; the indices are constants below.
-    let e = |i: usize, j: usize| {
-        let entry = a[i][j];
-        if i == j {
-            entry + lambda * entry.max(1e-12)
-        } else {
-            entry
-        }
+    let damped = |i: usize| {
+        let entry = a[i][i];
+        entry + lambda * entry.max(1e-12)
     };
-    let column = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
-    let ww = DMat3::from_cols(
-        column(e(0, 0), e(0, 1), e(0, 2)),
-        column(e(0, 1), e(1, 1), e(1, 2)),
-        column(e(0, 2), e(1, 2), e(2, 2)),
-    );
-    // Rows ω, columns t.
-    let wt = DMat3::from_cols(
-        column(e(0, 3), e(1, 3), e(2, 3)),
-        column(e(0, 4), e(1, 4), e(2, 4)),
-        column(e(0, 5), e(1, 5), e(2, 5)),
-    );
-    let tt = DMat3::from_cols(
-        column(e(3, 3), e(3, 4), e(3, 5)),
-        column(e(3, 4), e(4, 4), e(4, 5)),
-        column(e(3, 5), e(4, 5), e(5, 5)),
-    );
+    let translation = Symmetric3 {
+        xx: damped(3),
+        xy: a[3][4],
+        xz: a[3][5],
+        yy: damped(4),
+        yz: a[4][5],
+        zz: damped(5),
+    };
+    let translation_inverse = translation.inverse_spd()?;
+    // C's rows, one a rotation parameter; K's rows are A_tt⁻¹ times them (A_tt⁻¹ is symmetric).
+    let coupling = [0, 1, 2].map(|i| DVec3::new(a[i][3], a[i][4], a[i][5]));
+    let k = coupling.map(|row| translation_inverse.mul_vec(row));
+    let schur = Symmetric3 {
+        xx: damped(0) - k[0].dot(coupling[0]),
+        xy: a[0][1] - k[0].dot(coupling[1]),
+        xz: a[0][2] - k[0].dot(coupling[2]),
+        yy: damped(1) - k[1].dot(coupling[1]),
+        yz: a[1][2] - k[1].dot(coupling[2]),
+        zz: damped(2) - k[2].dot(coupling[2]),
+    };
     let b_w = -DVec3::new(gradient[0], gradient[1], gradient[2]);
     let b_t = -DVec3::new(gradient[3], gradient[4], gradient[5]);
-    let tt_inverse = inverse_spd3(&tt)?;
-    let k = wt * tt_inverse;
-    let dw = inverse_spd3(&(ww - k * wt.transpose()))? * (b_w - k * b_t);
-    let dt = tt_inverse * (b_t - wt.transpose() * dw);
+    let reduced = b_w - DVec3::new(k[0].dot(b_t), k[1].dot(b_t), k[2].dot(b_t));
+    let dw = schur.inverse_spd()?.mul_vec(reduced);
+    let coupled = coupling[0] * dw.x + coupling[1] * dw.y + coupling[2] * dw.z;
+    let dt = translation_inverse.mul_vec(b_t - coupled);
     Some([dw.x, dw.y, dw.z, dt.x, dt.y, dt.z])
-}
-
-/// The inverse of a symmetric 3×3 matrix by its adjugate, `None` unless it is positive definite
-/// (every leading minor above 0, as Cholesky would require).
-pub(crate) fn inverse_spd3(m: &DMat3) -> Option<DMat3> {
-    let (c0, c1, c2) = (
-        m.y_axis.cross(m.z_axis),
-        m.z_axis.cross(m.x_axis),
-        m.x_axis.cross(m.y_axis),
-    );
-    let det = m.x_axis.dot(c0);
-    let minor2 = m.x_axis.x * m.y_axis.y - m.y_axis.x * m.x_axis.y;
-    if !(m.x_axis.x > 0.0 && minor2 > 0.0 && det > 0.0) {
-        return None;
-    }
-    // The adjugate's rows are c0, c1, c2; m is symmetric, so its columns are too.
-    Some(DMat3::from_cols(c0, c1, c2) * (1.0 / det))
 }
 
 #[cfg(test)]

@@ -38,6 +38,7 @@
 
 use glam::{DMat2, DMat3, DVec2, DVec3};
 
+use super::symmetric::Symmetric3;
 use super::{MarkerSize, Pose};
 
 /// A corner closer than this to 90° from the centre's ray (cosine) has no tangent-plane image.
@@ -77,24 +78,25 @@ pub fn planar_poses(rays: &[DVec3; 4], size: MarkerSize) -> Option<[Pose; 2]> {
         frame * DMat3::from_cols(r1, r2, r1.cross(r2))
     };
     let rotations = [rotation(1.0), rotation(-1.0)];
-    // Σ (I − V̂V̂ᵀ) = 4I − Σ V̂V̂ᵀ, and its inverse, shared by both flips.
-    let mut spread = DMat3::IDENTITY * 4.0;
-    for ray in rays {
-        spread -= outer(*ray, *ray);
-    }
+    // Σ (I − V̂V̂ᵀ) = 4I − Σ V̂V̂ᵀ, and its inverse, shared by both flips. The corners sum to 0,
+    // so the right-hand side −Σ (I − V̂ᵢV̂ᵢᵀ)·R·Pᵢ is Σ V̂ᵢV̂ᵢᵀ·(xᵢ·r₁ + yᵢ·r₂) for the corners
+    // Pᵢ = (xᵢ, yᵢ, 0) and R's first two columns r₁, r₂: M_x·r₁ + M_y·r₂ with
+    // M_x = Σ xᵢ·V̂ᵢV̂ᵢᵀ and M_y = Σ yᵢ·V̂ᵢV̂ᵢᵀ, also shared.
+    let [a, b, c, d] = rays.map(Symmetric3::outer);
+    let spread = Symmetric3::scaled_identity(4.0)
+        .minus(&a)
+        .minus(&b)
+        .minus(&c)
+        .minus(&d);
     // Positive definite unless every ray is the same.
-    let spread_inverse = super::refine::inverse_spd3(&spread)?;
-    let object = size.object_points();
-    let pose = |rotation: DMat3| {
-        let mut offset = DVec3::ZERO;
-        for (point, ray) in object.iter().zip(rays) {
-            let placed = rotation * *point;
-            offset += placed - *ray * ray.dot(placed);
-        }
-        Pose {
-            rotation,
-            translation: -(spread_inverse * offset),
-        }
+    let spread_inverse = spread.inverse_spd()?;
+    // Corners A (−w, h), B (w, h), C (w, −h), D (−w, −h), halves of the marker's sides.
+    let along_x = b.plus(&c).minus(&a).minus(&d).scaled(0.5 * size.width);
+    let along_y = a.plus(&b).minus(&c).minus(&d).scaled(0.5 * size.height);
+    let pose = |rotation: DMat3| Pose {
+        rotation,
+        translation: spread_inverse
+            .mul_vec(along_x.mul_vec(rotation.x_axis) + along_y.mul_vec(rotation.y_axis)),
     };
     let poses = [pose(rotations[0]), pose(rotations[1])];
     poses
@@ -158,10 +160,6 @@ fn orthonormal_columns(jacobian: DMat2) -> Option<(DMat2, DVec2)> {
         None => DVec2::ZERO,
     };
     Some((jacobian * (1.0 / sigma1), q))
-}
-
-fn outer(a: DVec3, b: DVec3) -> DMat3 {
-    DMat3::from_cols(a * b.x, a * b.y, a * b.z)
 }
 
 #[cfg(test)]
