@@ -8,12 +8,15 @@
 //! the only caller, but for [`gram`], the pose refinement's normal equations in one product
 //! ([`crate::pose::refine`]).
 //!
+//! [`vex`] compiles the pose solver a second time for AVX ([`crate::pose::solve`]).
+//!
 //! All of visphere's `unsafe` code is here, in `remap_rgba8/` (uninitialised output written once,
-//! SIMD intrinsics behind run-time feature detection) and `gram.rs` (the same detection), each
-//! block with its `SAFETY` argument.
+//! SIMD intrinsics behind run-time feature detection), `gram.rs` and `vex.rs` (the same
+//! detection), each block with its `SAFETY` argument.
 
 pub mod gram;
 pub mod remap;
 mod remap_rgba8;
 pub mod reproject;
+pub mod vex;
 pub mod warp;

@@ -98,6 +98,7 @@ impl VanishingAxes {
     /// 3×2 matrix [X̂ Ŷ], which splits the deviation from 90° evenly between the two axes
     /// around their bisector: x′ = (e₊ + e₋)/√2, y′ = (e₊ − e₋)/√2 with e± = ‖X̂ ± Ŷ‖.
     #[must_use]
+    #[inline(always)]
     pub fn nearest_rotation(&self) -> DMat3 {
         let plus = (self.x + self.y).normalize();
         let minus = (self.x - self.y).normalize();

@@ -35,7 +35,9 @@ pub mod tangent_plane;
 
 use glam::{DMat3, DQuat, DVec2, DVec3};
 
-use crate::lens::Lens;
+use crate::fast::vex::with_avx;
+
+use crate::lens::{Lens, UniversalLens};
 use closed_form::{VanishingAxes, rectify_to_plane, scale_from_all_sides, scale_from_width};
 
 /// Why a quad has no pose.
@@ -275,13 +277,36 @@ const SAME_SOLUTION_DEG: f64 = 0.01;
 
 /// Whether rotations `a` and `b` differ by less than [`SAME_SOLUTION_DEG`]: the angle φ of
 /// aᵀb has trace(aᵀb) = 1 + 2 cos φ, and trace(aᵀb) = Σᵢⱼ aᵢⱼbᵢⱼ (no trigonometry).
+#[inline(always)]
 fn same_rotation(a: &DMat3, b: &DMat3) -> bool {
     let trace = a.x_axis.dot(b.x_axis) + a.y_axis.dot(b.y_axis) + a.z_axis.dot(b.z_axis);
     trace > 1.0 + 2.0 * SAME_SOLUTION_DEG.to_radians().cos()
 }
 
 /// Solves one quad.
+///
+/// The solver is compiled twice, as built and for AVX ([`with_avx`]: the same operations, so
+/// the same results, in fewer instructions), and runs the AVX build where the CPU has it.
 pub fn solve(
+    lens: &Lens,
+    corners: &[DVec2; 4],
+    size: MarkerSize,
+    method: PoseMethod,
+) -> Result<PoseEstimate, PoseError> {
+    with_avx(solve_of, (lens, corners, size, method))
+}
+
+/// [`solve_in_order`] with its arguments in one tuple, for [`with_avx`].
+#[inline(always)]
+fn solve_of(
+    (lens, corners, size, method): (&Lens, &[DVec2; 4], MarkerSize, PoseMethod),
+) -> Result<PoseEstimate, PoseError> {
+    solve_in_order(lens, corners, size, method)
+}
+
+/// [`solve`]: the checks, the vanishing axes, then the method's pose.
+#[inline(always)]
+fn solve_in_order(
     lens: &Lens,
     corners: &[DVec2; 4],
     size: MarkerSize,
@@ -342,24 +367,14 @@ pub fn solve(
                 (None, Some(b)) => (b, None),
                 (None, None) => return Err(PoseError::RefinementFailed),
             };
-            let solution = |r: &refine::Refined| PoseSolution {
-                pose: r.pose,
-                rms_px: (r.squared_error / 4.0).sqrt(),
-                corners_camera: {
-                    let place = |p: DVec3| r.pose.rotation * p + r.pose.translation;
-                    [
-                        place(object[0]),
-                        place(object[1]),
-                        place(object[2]),
-                        place(object[3]),
-                    ]
-                },
-            };
-            let best = solution(&better);
+            let best = solution_of(&better, &object);
             // Two starts that converged to one pose are one solution.
-            let second = other
-                .filter(|o| !same_rotation(&o.pose.rotation, &better.pose.rotation))
-                .map(|o| solution(&o));
+            let second = match other {
+                Some(o) if !same_rotation(&o.pose.rotation, &better.pose.rotation) => {
+                    Some(solution_of(&o, &object))
+                }
+                _ => None,
+            };
             let ambiguous = second
                 .is_some_and(|s| s.rms_px <= AMBIGUITY_RATIO * best.rms_px + AMBIGUITY_FLOOR_PX);
             Ok(PoseEstimate {
@@ -370,6 +385,17 @@ pub fn solve(
                 iterations: better.iterations,
             })
         }
+    }
+}
+
+/// A refined pose as a solution: its RMS error and the marker's corners `object` placed by it.
+#[inline(always)]
+fn solution_of(refined: &refine::Refined, object: &[DVec3; 4]) -> PoseSolution {
+    let pose = &refined.pose;
+    PoseSolution {
+        pose: *pose,
+        rms_px: (refined.squared_error / 4.0).sqrt(),
+        corners_camera: [0, 1, 2, 3].map(|i| pose.rotation * object[i] + pose.translation),
     }
 }
 
@@ -409,25 +435,43 @@ pub fn flip(pose: &Pose) -> Option<Pose> {
 
 /// Root-mean-square reprojection error of `pose` over the four corners, pixels (NaN where a
 /// corner does not project). The universal model's projection is chosen once and inlined.
+#[inline(always)]
 fn rms_error(lens: &Lens, pose: &Pose, object: &[DVec3; 4], pixels: &[DVec2; 4]) -> f64 {
     match lens {
-        Lens::Universal(universal) => {
-            rms_error_with(|d| universal.direction_to_pixel(d), pose, object, pixels)
-        }
-        _ => rms_error_with(|d| lens.direction_to_pixel(d), pose, object, pixels),
+        Lens::Universal(universal) => rms_error_through(universal, pose, object, pixels),
+        _ => rms_error_through(lens, pose, object, pixels),
+    }
+}
+
+/// A lens's pixel of a camera-frame direction (a trait, not a closure, so that the universal
+/// model's is inlined into [`solve`]'s AVX build).
+trait ToPixel {
+    fn to_pixel(&self, direction: DVec3) -> Option<DVec2>;
+}
+
+impl ToPixel for UniversalLens {
+    #[inline(always)]
+    fn to_pixel(&self, direction: DVec3) -> Option<DVec2> {
+        self.direction_to_pixel(direction)
+    }
+}
+
+impl ToPixel for Lens {
+    fn to_pixel(&self, direction: DVec3) -> Option<DVec2> {
+        self.direction_to_pixel(direction)
     }
 }
 
 #[inline(always)]
-fn rms_error_with(
-    project: impl Fn(DVec3) -> Option<DVec2>,
+fn rms_error_through(
+    lens: &impl ToPixel,
     pose: &Pose,
     object: &[DVec3; 4],
     pixels: &[DVec2; 4],
 ) -> f64 {
     let mut sum = 0.0;
     for (p, q) in object.iter().zip(pixels) {
-        match project(pose.rotation * *p + pose.translation) {
+        match lens.to_pixel(pose.rotation * *p + pose.translation) {
             Some(pixel) => sum += pixel.distance_squared(*q),
             None => return f64::NAN,
         }
@@ -458,3 +502,42 @@ pub fn order_by_fifth_point(
 
 /// A fifth point farther than this (sine of the angle) from every side's great circle is on none.
 pub const FIFTH_POINT_MAX_SINE: f64 = 0.01;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lens::FovAxis;
+
+    /// `solve` runs its AVX build where the CPU has AVX ([`with_avx`]); the baseline build
+    /// (`solve_of` called directly) gives the same bits, by both methods, error or pose.
+    #[test]
+    fn the_avx_build_of_the_solver_gives_the_baseline_builds_bits() {
+        let size = MarkerSize::square(0.1);
+        let mut solved = 0;
+        for (k, fov) in [(1.0, 90.0), (0.0, 200.0), (-0.5, 280.0)] {
+            let lens = Lens::Universal(
+                UniversalLens::from_fov(k, fov, FovAxis::Horizontal, 1024, 1024).unwrap(),
+            );
+            for n in 0..300u32 {
+                // A quad around a point spread over the picture, sides and skew varied, some
+                // degenerate (the same errors must come back too).
+                let t = f64::from(n);
+                let centre = DVec2::new(60.0 + (t * 97.0) % 900.0, 60.0 + (t * 61.0) % 900.0);
+                let (a, b) = (10.0 + (t * 7.0) % 50.0, (t * 0.37).sin() * 15.0);
+                let corners = [
+                    centre + DVec2::new(-a, -a + b),
+                    centre + DVec2::new(a + b, -a),
+                    centre + DVec2::new(a, a - 0.5 * b),
+                    centre + DVec2::new(-a - b, a),
+                ];
+                for method in [PoseMethod::ClosedForm, PoseMethod::Refined] {
+                    let vex = solve(&lens, &corners, size, method);
+                    let baseline = solve_of((&lens, &corners, size, method));
+                    assert_eq!(format!("{vex:?}"), format!("{baseline:?}"), "{corners:?}");
+                    solved += usize::from(vex.is_ok());
+                }
+            }
+        }
+        assert!(solved > 1000, "{solved} solved");
+    }
+}

@@ -22,8 +22,9 @@ use super::symmetric::Symmetric3;
 #[cfg(test)]
 use crate::fast::gram::gram_scalar_into;
 use crate::fast::gram::{Gram, Rows, gram_into};
-use crate::lens::Lens;
-use crate::lens::models::CameraModel;
+use crate::fast::vex::with_avx;
+use crate::lens::models::{BrownConrady, CalibratedLens, CameraModel};
+use crate::lens::{Lens, UniversalLens};
 
 /// Most LM iterations.
 pub const MAX_ITERATIONS: usize = 20;
@@ -100,7 +101,7 @@ impl Normal {
 /// product ([`gram_into`]; its scalar twin in the tests).
 #[inline(always)]
 fn linearise(
-    project: &impl Fn(DVec3) -> Option<(DVec2, [DVec3; 2])>,
+    project: &impl Projection,
     gram: &impl Fn(&Rows, &mut Gram),
     pose: &Pose,
     object: &[DVec3; 4],
@@ -112,7 +113,7 @@ fn linearise(
     // its padding column is never read); JᵀJ, Jᵀr and |r|² are then one Gram product.
     for i in 0..4 {
         let rotated = pose.rotation * object[i];
-        let (pixel, jp) = project(rotated + pose.translation)?;
+        let (pixel, jp) = project.project(rotated + pose.translation)?;
         let r = pixel - pixels[i];
         for (axis, residual) in [r.x, r.y].into_iter().enumerate() {
             // ∂π/∂ω = J_π · (−[R·P]×), i.e. row · (−[R·P]×) = (R·P) × row.
@@ -137,36 +138,27 @@ pub fn refine(
     start: Pose,
 ) -> Option<Refined> {
     match lens {
-        Lens::Universal(universal) => refine_with(
-            &|d| universal.direction_to_pixel_with_jacobian(d),
-            &gram_into,
-            object,
-            pixels,
-            start,
+        Lens::Universal(universal) => with_avx(
+            refine_with_of,
+            (universal, &gram_into, object, pixels, start),
         ),
         Lens::Calibrated(calibrated) => match &calibrated.model {
-            CameraModel::OpenCv(distortion) => refine_with(
-                &|d| calibrated.opencv_projection_with_jacobian(distortion, d),
-                &gram_into,
-                object,
-                pixels,
-                start,
+            CameraModel::OpenCv(distortion) => with_avx(
+                refine_with_of,
+                (
+                    &OpenCvProjection {
+                        calibrated,
+                        distortion,
+                    },
+                    &gram_into,
+                    object,
+                    pixels,
+                    start,
+                ),
             ),
-            _ => refine_with(
-                &|d| lens.direction_to_pixel_with_jacobian(d),
-                &gram_into,
-                object,
-                pixels,
-                start,
-            ),
+            _ => with_avx(refine_with_of, (lens, &gram_into, object, pixels, start)),
         },
-        Lens::VectorMap(_) => refine_with(
-            &|d| lens.direction_to_pixel_with_jacobian(d),
-            &gram_into,
-            object,
-            pixels,
-            start,
-        ),
+        Lens::VectorMap(_) => with_avx(refine_with_of, (lens, &gram_into, object, pixels, start)),
     }
 }
 
@@ -201,10 +193,63 @@ fn is_last_step(step: &[f64; 6], pose: &Pose, predicted: f64, lambda: f64, error
     tiny || (lambda <= INITIAL_LAMBDA && predicted < PREDICTED_DECREASE_STOP * error)
 }
 
+/// [`refine_with`] with its arguments in one tuple, for [`with_avx`].
+#[inline(always)]
+#[expect(
+    clippy::type_complexity,
+    reason = "the arguments of refine_with, as one tuple"
+)]
+fn refine_with_of<P, G>(
+    (project, gram, object, pixels, start): (&P, &G, &[DVec3; 4], &[DVec2; 4], Pose),
+) -> Option<Refined>
+where
+    P: Projection,
+    G: Fn(&Rows, &mut Gram),
+{
+    refine_with(project, gram, object, pixels, start)
+}
+
+/// A lens's pixel of a camera-frame direction and its 2×3 Jacobian
+/// ([`Lens::direction_to_pixel_with_jacobian`]), `None` outside its domain. A trait, not a
+/// closure, so that the projection is inlined into the AVX build of the iteration
+/// ([`with_avx`] inlines functions, not closures).
+trait Projection {
+    fn project(&self, d: DVec3) -> Option<(DVec2, [DVec3; 2])>;
+}
+
+impl Projection for UniversalLens {
+    #[inline(always)]
+    fn project(&self, d: DVec3) -> Option<(DVec2, [DVec3; 2])> {
+        self.direction_to_pixel_with_jacobian(d)
+    }
+}
+
+/// An OpenCV (Brown–Conrady) calibration's projection, inlined.
+struct OpenCvProjection<'a> {
+    calibrated: &'a CalibratedLens,
+    distortion: &'a BrownConrady,
+}
+
+impl Projection for OpenCvProjection<'_> {
+    #[inline(always)]
+    fn project(&self, d: DVec3) -> Option<(DVec2, [DVec3; 2])> {
+        self.calibrated
+            .opencv_projection_with_jacobian(self.distortion, d)
+    }
+}
+
+/// Any other lens, called out of line.
+impl Projection for Lens {
+    fn project(&self, d: DVec3) -> Option<(DVec2, [DVec3; 2])> {
+        self.direction_to_pixel_with_jacobian(d)
+    }
+}
+
 /// [`refine`] through `project`, the lens's [`Lens::direction_to_pixel_with_jacobian`], with
 /// `gram` for the normal equations.
+#[inline(always)]
 fn refine_with(
-    project: &impl Fn(DVec3) -> Option<(DVec2, [DVec3; 2])>,
+    project: &impl Projection,
     gram: &impl Fn(&Rows, &mut Gram),
     object: &[DVec3; 4],
     pixels: &[DVec2; 4],
@@ -344,9 +389,20 @@ mod tests {
     use crate::lens::{FovAxis, UniversalLens};
     use crate::pose::{MarkerSize, tangent_plane};
 
+    /// A refinement's every bit: rotation, translation, error, iterations.
+    fn bits(refined: &Option<Refined>) -> Option<(Vec<u64>, usize)> {
+        refined.map(|r| {
+            let mut all: Vec<u64> = r.pose.rotation.to_cols_array().map(f64::to_bits).to_vec();
+            all.extend(r.pose.translation.to_array().map(f64::to_bits));
+            all.push(r.squared_error.to_bits());
+            (all, r.iterations)
+        })
+    }
+
     /// The fused (AVX2/FMA) and the scalar Gram products give the same refined poses: both
     /// sums are exact to a few units in the last place, so the iterations differ only where a
     /// stopping test falls on the other side of its threshold, within the stopping tolerance.
+    /// The AVX build of the whole iteration ([`with_avx`]) gives the baseline build's bits.
     #[test]
     fn the_fused_and_the_scalar_gram_product_refine_to_the_same_pose() {
         let size = MarkerSize::square(0.1);
@@ -356,7 +412,7 @@ mod tests {
         let mut compared = 0;
         for (k, fov) in [(1.0, 90.0), (0.0, 200.0), (-0.5, 280.0)] {
             let lens = UniversalLens::from_fov(k, fov, FovAxis::Horizontal, 1024, 1024).unwrap();
-            let project = |d| lens.direction_to_pixel_with_jacobian(d);
+            let project = &lens;
             for n in 0..400u32 {
                 // A marker 0.3-1.3 m along a ray spread over the picture, tilted and rolled,
                 // its corners moved by a deterministic ±0.5 px pattern.
@@ -398,8 +454,14 @@ mod tests {
                     continue;
                 };
                 for start in starts {
-                    let fused = refine_with(&project, &gram_into, &object, &pixels, start);
-                    let scalar = refine_with(&project, &gram_scalar_into, &object, &pixels, start);
+                    let fused = refine_with(project, &gram_into, &object, &pixels, start);
+                    let scalar = refine_with(project, &gram_scalar_into, &object, &pixels, start);
+                    // The AVX build of the iteration runs the same operations: the same bits.
+                    let vex = with_avx(
+                        refine_with_of,
+                        (project, &gram_into, &object, &pixels, start),
+                    );
+                    assert_eq!(bits(&fused), bits(&vex), "AVX build against the baseline");
                     let (Some(fused), Some(scalar)) = (fused, scalar) else {
                         assert!(fused.is_none() && scalar.is_none());
                         continue;
