@@ -195,10 +195,6 @@ fn is_last_step(step: &[f64; 6], pose: &Pose, predicted: f64, lambda: f64, error
 
 /// [`refine_with`] with its arguments in one tuple, for [`with_avx`].
 #[inline(always)]
-#[expect(
-    clippy::type_complexity,
-    reason = "the arguments of refine_with, as one tuple"
-)]
 fn refine_with_of<P, G>(
     (project, gram, object, pixels, start): (&P, &G, &[DVec3; 4], &[DVec2; 4], Pose),
 ) -> Option<Refined>
