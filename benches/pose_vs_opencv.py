@@ -13,13 +13,16 @@ Per case: median rotation error (degrees) and translation error (mm), the flip r
 markers off by more than 10 degrees) and the 95th percentile of the better of the two solutions.
 
 Speed: `cargo bench --bench pose` (visphere, per pose on one core, and 1,000,000-quad batches)
-beside OpenCV's IPPE_SQUARE calls timed here, one core each (cv2.setNumThreads(1)).
+beside OpenCV's IPPE_SQUARE calls timed here, one core each (cv2.setNumThreads(1)), and, where
+g++ and OpenCV's C++ headers are installed (Debian: libopencv-calib3d-dev), the same calls timed
+from C++ on the same corners (`benches/ippe_square.cpp`), without Python's call overhead.
 
 Usage: benches/pose_vs_opencv.py [--quick] [--speed-only]   (needs opencv-python-headless and numpy;
 --speed-only skips the accuracy tables, for repeated speed runs on a noisy machine)
 """
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -256,14 +259,24 @@ def speed_table():
 
     ippe = per_call_us(lambda c: cv2.solvePnP(OBJECT, c, cam.K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE))
     ippe_generic = per_call_us(lambda c: cv2.solvePnPGeneric(OBJECT, c, cam.K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE))
+    cpp = ippe_from_cpp(cam, corners)
     closed = bench["closed_form_per_pose"]["value"]
     refined = bench["refined_per_pose"]["value"]
     print("\n### Speed per pose, one core (pinhole, 0.5 px noise)\n")
     print("| solver | us per pose | IPPE_SQUARE (solvePnP) / this | IPPE_SQUARE both solutions (solvePnPGeneric) / this |")
     print("|---|---|---|---|")
-    for name, us in [("visphere closed form (paper)", closed), ("visphere refined, both flips", refined),
-                     ("OpenCV solvePnP IPPE_SQUARE (from Python)", ippe), ("OpenCV solvePnPGeneric IPPE_SQUARE (from Python)", ippe_generic)]:
+    rows = [("visphere closed form (paper)", closed), ("visphere refined, both flips", refined),
+            ("OpenCV solvePnP IPPE_SQUARE (from Python)", ippe), ("OpenCV solvePnPGeneric IPPE_SQUARE (from Python)", ippe_generic)]
+    if cpp:
+        rows += [(f"OpenCV {cpp['version']} solvePnP IPPE_SQUARE (from C++)", cpp["single"]),
+                 (f"OpenCV {cpp['version']} solvePnPGeneric IPPE_SQUARE (from C++)", cpp["both"])]
+    for name, us in rows:
         print(f"| {name} | {us:.3f} | {ippe / us:.1f}x | {ippe_generic / us:.1f}x |")
+    if cpp:
+        print(f"\nAgainst the C++ calls: closed form {cpp['single'] / closed:.1f}x (solvePnP), "
+              f"{cpp['both'] / closed:.1f}x (solvePnPGeneric); refined {cpp['single'] / refined:.1f}x, {cpp['both'] / refined:.1f}x.")
+    else:
+        print("\n(No C++ OpenCV here, g++ and /usr/include/opencv4 needed: the C++ rows are left out.)")
     n = bench["cpu_closed_form_batch_one_core"]["count"]
     print(f"\n### Batches of {n:,} quads\n")
     print("| path | seconds | quads per second |")
@@ -275,6 +288,25 @@ def speed_table():
         if key in bench:
             s = bench[key]["value"]
             print(f"| {name} | {s:.3f} | {n / s:,.0f} |")
+
+
+def ippe_from_cpp(cam, corners):
+    """OpenCV's IPPE_SQUARE timed from C++ on `corners` (benches/ippe_square.cpp), or None where
+    g++ or OpenCV's C++ headers are missing."""
+    if shutil.which("g++") is None or not os.path.isdir("/usr/include/opencv4"):
+        return None
+    with tempfile.TemporaryDirectory() as tmp:
+        binary = os.path.join(tmp, "ippe_square")
+        subprocess.run(["g++", "-O2", "-o", binary, os.path.join(ROOT, "benches", "ippe_square.cpp"),
+                        "-I/usr/include/opencv4", "-lopencv_calib3d", "-lopencv_core"], check=True)
+        k = cam.K
+        lines = [" ".join(repr(float(v)) for v in (SIDE, k[0, 0], k[1, 1], k[0, 2], k[1, 2]))]
+        lines += [" ".join(repr(float(v)) for v in c.ravel()) for c in corners]
+        out = subprocess.run([binary], input="\n".join(lines) + "\n", check=True, capture_output=True, text=True)
+    rows = {r["bench"]: r for r in (json.loads(l) for l in out.stdout.splitlines() if l.startswith("{"))}
+    return {"single": rows["cpp_solvepnp_ippe_square"]["value"],
+            "both": rows["cpp_solvepnpgeneric_ippe_square"]["value"],
+            "version": rows["cpp_solvepnp_ippe_square"]["opencv"]}
 
 
 def main():
