@@ -295,14 +295,19 @@ def ippe_from_cpp(cam, corners):
     g++ or OpenCV's C++ headers are missing."""
     if shutil.which("g++") is None or not os.path.isdir("/usr/include/opencv4"):
         return None
-    with tempfile.TemporaryDirectory() as tmp:
-        binary = os.path.join(tmp, "ippe_square")
-        subprocess.run(["g++", "-O2", "-o", binary, os.path.join(ROOT, "benches", "ippe_square.cpp"),
-                        "-I/usr/include/opencv4", "-lopencv_calib3d", "-lopencv_core"], check=True)
-        k = cam.K
-        lines = [" ".join(repr(float(v)) for v in (SIDE, k[0, 0], k[1, 1], k[0, 2], k[1, 2]))]
-        lines += [" ".join(repr(float(v)) for v in c.ravel()) for c in corners]
-        out = subprocess.run([binary], input="\n".join(lines) + "\n", check=True, capture_output=True, text=True)
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            binary = os.path.join(tmp, "ippe_square")
+            subprocess.run(["g++", "-O2", "-o", binary, os.path.join(ROOT, "benches", "ippe_square.cpp"),
+                            "-I/usr/include/opencv4", "-lopencv_calib3d", "-lopencv_core"], check=True)
+            k = cam.K
+            lines = [" ".join(repr(float(v)) for v in (SIDE, k[0, 0], k[1, 1], k[0, 2], k[1, 2]))]
+            lines += [" ".join(repr(float(v)) for v in c.ravel()) for c in corners]
+            out = subprocess.run([binary], input="\n".join(lines) + "\n", check=True, capture_output=True, text=True)
+    except (subprocess.CalledProcessError, OSError) as error:
+        # Headers without the libraries, or a build that does not run: the C++ rows are left out.
+        print(f"(The C++ IPPE_SQUARE peer could not be built or run: {error})", file=sys.stderr)
+        return None
     rows = {r["bench"]: r for r in (json.loads(l) for l in out.stdout.splitlines() if l.startswith("{"))}
     return {"single": rows["cpp_solvepnp_ippe_square"]["value"],
             "both": rows["cpp_solvepnpgeneric_ippe_square"]["value"],
