@@ -12,52 +12,26 @@
 
 use std::time::Instant;
 
-use glam::{DMat3, DVec2, DVec3};
+use glam::DVec2;
+use rand::SeedableRng;
 use rand::rngs::StdRng;
-use rand::{Rng, SeedableRng};
-use rand_distr::{Distribution, Normal};
+use rand_distr::Normal;
 use visphere::lens::{FovAxis, Lens, UniversalLens};
 use visphere::pose::batch::BatchPose;
-use visphere::pose::{MarkerSize, Pose, PoseMethod, solve};
+use visphere::pose::{MarkerSize, PoseMethod, solve};
+
+#[path = "support/markers.rs"]
+mod markers;
 
 fn random_quads(lens: &Lens, size: MarkerSize, count: usize, seed: u64) -> Vec<[DVec2; 4]> {
     let mut rng = StdRng::seed_from_u64(seed);
     let noise = Normal::new(0.0, 0.5).unwrap();
     let mut quads = Vec::with_capacity(count);
     while quads.len() < count {
-        let pixel = DVec2::new(
-            rng.random_range(100.0..1180.0),
-            rng.random_range(100.0..620.0),
-        );
-        let Some(sight) = lens.pixel_to_direction(pixel) else {
-            continue;
-        };
-        let tilt = rng.random_range(0.0..1.0);
-        let z = DMat3::from_axis_angle(sight.any_orthonormal_vector(), tilt) * -sight;
-        let x = z
-            .cross(DVec3::new(
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-                0.3,
-            ))
-            .normalize();
-        let pose = Pose {
-            rotation: DMat3::from_cols(x, z.cross(x), z),
-            translation: sight * rng.random_range(0.3..2.0),
-        };
-        let corners: Option<Vec<DVec2>> = size
-            .object_points()
-            .iter()
-            .map(|p| lens.direction_to_pixel(pose.rotation * *p + pose.translation))
-            .collect();
-        if let Some(c) = corners {
-            let mut jitter = || DVec2::new(noise.sample(&mut rng), noise.sample(&mut rng));
-            quads.push([
-                c[0] + jitter(),
-                c[1] + jitter(),
-                c[2] + jitter(),
-                c[3] + jitter(),
-            ]);
+        if let Some(quad) =
+            markers::random_marker(&mut rng, lens, size, (100.0..1180.0, 100.0..620.0), &noise)
+        {
+            quads.push(quad);
         }
     }
     quads

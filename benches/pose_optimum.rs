@@ -5,11 +5,14 @@
 //! between the two (degrees) and the corners' displacement in units of the noise σ, p50 to max:
 //! the figures `refine::PREDICTED_DECREASE_STOP`'s docs quote. `cargo bench --bench pose_optimum`.
 use glam::{DMat3, DQuat, DVec2, DVec3};
+use rand::SeedableRng;
 use rand::rngs::StdRng;
-use rand::{Rng, SeedableRng};
-use rand_distr::{Distribution, Normal};
+use rand_distr::Normal;
 use visphere::lens::{FovAxis, Lens, UniversalLens};
 use visphere::pose::{MarkerSize, Pose, PoseMethod, solve};
+
+#[path = "support/markers.rs"]
+mod markers;
 
 fn error(lens: &Lens, pose: &Pose, object: &[DVec3; 4], px: &[DVec2; 4]) -> f64 {
     object
@@ -113,33 +116,10 @@ fn main() {
         let (mut rot, mut lower, mut n) = (Vec::new(), 0, 0usize);
         let mut mahas: Vec<f64> = Vec::new();
         while n < 1500 {
-            let pixel = DVec2::new(
-                rng.random_range(60.0..w as f64 - 60.0),
-                rng.random_range(60.0..h as f64 - 60.0),
-            );
-            let Some(sight) = lens.pixel_to_direction(pixel) else {
+            let pixels = (60.0..f64::from(w) - 60.0, 60.0..f64::from(h) - 60.0);
+            let Some(quad) = markers::random_marker(&mut rng, &lens, size, pixels, &noise) else {
                 continue;
             };
-            let tilt = rng.random_range(0.0..1.0);
-            let z = DMat3::from_axis_angle(sight.any_orthonormal_vector(), tilt) * -sight;
-            let x = z
-                .cross(DVec3::new(
-                    rng.random_range(-1.0..1.0),
-                    rng.random_range(-1.0..1.0),
-                    0.3,
-                ))
-                .normalize();
-            let pose = Pose {
-                rotation: DMat3::from_cols(x, z.cross(x), z),
-                translation: sight * rng.random_range(0.3..2.0),
-            };
-            let c: Option<Vec<DVec2>> = object
-                .iter()
-                .map(|p| lens.direction_to_pixel(pose.rotation * *p + pose.translation))
-                .collect();
-            let Some(c) = c else { continue };
-            let mut j = || DVec2::new(noise.sample(&mut rng), noise.sample(&mut rng));
-            let quad = [c[0] + j(), c[1] + j(), c[2] + j(), c[3] + j()];
             let Ok(e) = solve(&lens, &quad, size, PoseMethod::Refined) else {
                 continue;
             };

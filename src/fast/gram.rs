@@ -25,7 +25,7 @@ pub type Gram = [[f64; 8]; 7];
 #[inline]
 pub fn gram_into(rows: &Rows, out: &mut Gram) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+    if super::has_avx2_fma() {
         // SAFETY: AVX2 and FMA are present (checked just above).
         unsafe { gram_avx2(rows, out) };
         return;

@@ -8,15 +8,25 @@
 //! the only caller, but for [`gram`], the pose refinement's normal equations in one product
 //! ([`crate::pose::refine`]).
 //!
-//! [`vex`] compiles the pose solver a second time for AVX ([`crate::pose::solve`]).
+//! [`vex`] compiles the pose solver a second time for AVX ([`crate::pose::solve`]), and
+//! [`finite`] gives its checks finiteness tests that cost a few instructions.
 //!
 //! All of visphere's `unsafe` code is here, in `remap_rgba8/` (uninitialised output written once,
 //! SIMD intrinsics behind run-time feature detection), `gram.rs` and `vex.rs` (the same
 //! detection), each block with its `SAFETY` argument.
 
+pub mod finite;
 pub mod gram;
 pub mod remap;
 mod remap_rgba8;
 pub mod reproject;
 pub mod vex;
 pub mod warp;
+
+/// Whether this CPU has AVX2 and FMA, the pair the SIMD paths here are built for (std detects
+/// them once and caches the answer).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+pub(crate) fn has_avx2_fma() -> bool {
+    std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+}

@@ -17,8 +17,8 @@ pub use models::{CalibratedLens, CameraModel, Intrinsics};
 pub use paper::paper_rectilinear_incidence;
 pub(crate) use universal::check_size;
 pub use universal::{
-    FovAxis, MAX_LENS_PIXELS, ThetaMax, UniversalLens, focal_from_half_fov, radius_over_focal,
-    theta_of_radius_over_focal,
+    FovAxis, MAX_LENS_PIXELS, Rectilinear, ThetaMax, UniversalLens, focal_from_half_fov,
+    radius_over_focal, theta_of_radius_over_focal,
 };
 pub use vector_map::{VectorMap, VectorMapLens};
 

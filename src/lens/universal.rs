@@ -30,6 +30,7 @@ use glam::{DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::fast::finite::is_finite3;
 
 /// Where a field of view is measured, centred on the principal point (universal-model.md §4.2).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -317,14 +318,10 @@ impl UniversalLens {
     #[must_use]
     #[inline]
     pub fn pixel_to_direction(&self, pixel: DVec2) -> Option<DVec3> {
-        let offset = pixel - DVec2::new(self.cx, self.cy);
         if self.k == 1.0 {
-            // Rectilinear: (sin θ·d/r, cos θ) with tan θ = r/f is exactly normalize(d, f).
-            return offset
-                .is_finite()
-                .then(|| DVec3::new(offset.x, offset.y, self.focal_px).normalize());
+            return Rectilinear(self).pixel_to_direction(pixel);
         }
-        self.curved_pixel_to_direction(offset)
+        self.curved_pixel_to_direction(pixel - DVec2::new(self.cx, self.cy))
     }
 
     /// [`UniversalLens::pixel_to_direction`] for k ≠ 1, from the offset from the principal point.
@@ -351,10 +348,7 @@ impl UniversalLens {
     #[inline]
     pub fn direction_to_pixel(&self, direction: DVec3) -> Option<DVec2> {
         if self.k == 1.0 {
-            // Rectilinear: r = f·tan θ = f·ρ/z, defined in front of the camera only (θ < 90°).
-            let lateral = DVec2::new(direction.x, direction.y);
-            return (direction.is_finite() && direction.z > 0.0)
-                .then(|| DVec2::new(self.cx, self.cy) + lateral * (self.focal_px / direction.z));
+            return Rectilinear(self).direction_to_pixel(direction);
         }
         self.curved_direction_to_pixel(direction)
     }
@@ -385,14 +379,22 @@ impl UniversalLens {
     #[inline]
     pub fn direction_to_pixel_with_jacobian(&self, d: DVec3) -> Option<(DVec2, [DVec3; 2])> {
         if self.k == 1.0 {
-            return (d.is_finite() && d.z > 0.0).then(|| self.pinhole_with_jacobian(d));
+            return Rectilinear(self).direction_to_pixel_with_jacobian(d);
         }
         self.curved_direction_to_pixel_with_jacobian(d)
     }
 
+    /// The lens as the pinhole it is at k = 1, `None` for any other k: for callers that
+    /// test k once for many points (the pose solver), not once a point.
+    #[inline(always)]
+    #[must_use]
+    pub fn as_rectilinear(&self) -> Option<Rectilinear<'_>> {
+        (self.k == 1.0).then_some(Rectilinear(self))
+    }
+
     /// Rectilinear everywhere, and any lens near its front pole: p = c + f·(d_x, d_y)/d_z and
     /// its Jacobian, for d_z > 0.
-    #[inline]
+    #[inline(always)]
     fn pinhole_with_jacobian(&self, d: DVec3) -> (DVec2, [DVec3; 2]) {
         let inverse_z = 1.0 / d.z;
         let scale = self.focal_px * inverse_z;
@@ -438,6 +440,44 @@ impl UniversalLens {
             } else {
                 1.0
             }
+    }
+}
+
+/// A [`UniversalLens`] at k = 1, the rectilinear (pinhole) model r = f·tan θ, from
+/// [`UniversalLens::as_rectilinear`]: its mappings without the test of k, which
+/// [`UniversalLens`]'s own run first and then call these.
+#[derive(Clone, Copy, Debug)]
+pub struct Rectilinear<'a>(&'a UniversalLens);
+
+impl Rectilinear<'_> {
+    /// [`UniversalLens::pixel_to_direction`] at k = 1: (sin θ·d/r, cos θ) with tan θ = r/f is
+    /// exactly ‖(d, f)‖ for the offset d from the principal point.
+    #[inline(always)]
+    #[must_use]
+    pub fn pixel_to_direction(self, pixel: DVec2) -> Option<DVec3> {
+        let lens = self.0;
+        let offset = pixel - DVec2::new(lens.cx, lens.cy);
+        offset
+            .is_finite()
+            .then(|| DVec3::new(offset.x, offset.y, lens.focal_px).normalize())
+    }
+
+    /// [`UniversalLens::direction_to_pixel`] at k = 1: r = f·tan θ = f·ρ/z, defined in front of
+    /// the camera only (θ < 90°).
+    #[inline(always)]
+    #[must_use]
+    pub fn direction_to_pixel(self, direction: DVec3) -> Option<DVec2> {
+        let lens = self.0;
+        let lateral = DVec2::new(direction.x, direction.y);
+        (is_finite3(direction) & (direction.z > 0.0))
+            .then(|| DVec2::new(lens.cx, lens.cy) + lateral * (lens.focal_px / direction.z))
+    }
+
+    /// [`UniversalLens::direction_to_pixel_with_jacobian`] at k = 1.
+    #[inline(always)]
+    #[must_use]
+    pub fn direction_to_pixel_with_jacobian(self, d: DVec3) -> Option<(DVec2, [DVec3; 2])> {
+        (is_finite3(d) & (d.z > 0.0)).then(|| self.0.pinhole_with_jacobian(d))
     }
 }
 

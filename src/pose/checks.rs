@@ -12,6 +12,7 @@
 use glam::{DVec2, DVec3};
 
 use super::PoseError;
+use super::projection::Projection;
 use crate::lens::Lens;
 
 /// Corners closer than this (pixels) are the same corner.
@@ -47,22 +48,28 @@ pub fn corner_rays(lens: &Lens, corners: &[DVec2; 4]) -> Result<[DVec3; 4], Pose
     spherical_quad(lens, corners).map(|quad| quad.rays)
 }
 
-/// Checks the pixel corners and returns their rays and side normals (inline: the result is
-/// written where the solver keeps it, not copied there).
-#[inline(always)]
+/// Checks the pixel corners and returns their rays and side normals.
 pub fn spherical_quad(lens: &Lens, corners: &[DVec2; 4]) -> Result<SphericalQuad, PoseError> {
+    spherical_quad_through(lens, corners)
+}
+
+/// [`spherical_quad`] through a projection already picked (inline: the result is written where
+/// the solver keeps it, not copied there).
+#[inline(always)]
+pub(crate) fn spherical_quad_through(
+    projection: &impl Projection,
+    corners: &[DVec2; 4],
+) -> Result<SphericalQuad, PoseError> {
     if corners.iter().any(|c| !c.is_finite()) {
         return Err(PoseError::NonFinite);
     }
     check_pixel_distances(corners)?;
     let mut rays = [DVec3::ZERO; 4];
     for (i, (ray, corner)) in rays.iter_mut().zip(corners).enumerate() {
-        *ray = lens
-            .pixel_to_direction(*corner)
-            .ok_or(PoseError::OutsideDomain {
-                corner: i,
-                pixel: *corner,
-            })?;
+        *ray = projection.ray(*corner).ok_or(PoseError::OutsideDomain {
+            corner: i,
+            pixel: *corner,
+        })?;
     }
     let side_normals = side_normals(&rays);
     check_shape_with(&rays, &side_normals)?;
@@ -73,6 +80,7 @@ pub fn spherical_quad(lens: &Lens, corners: &[DVec2; 4]) -> Result<SphericalQuad
 /// input. Sides at least [`MIN_SIDE_PX`] long are not repeated corners, so on valid input only the
 /// diagonals need the repetition test; otherwise every pair is tested in order, so that a
 /// repeated corner is reported as such before a short side.
+#[inline(always)]
 fn check_pixel_distances(corners: &[DVec2; 4]) -> Result<(), PoseError> {
     let side = |i: usize| corners[i].distance_squared(corners[(i + 1) % 4]);
     let sides = [side(0), side(1), side(2), side(3)];
@@ -108,6 +116,7 @@ pub fn check_shape(rays: &[DVec3; 4]) -> Result<(), PoseError> {
 
 /// [`check_shape`] with the side normals nᵢ = Vᵢ × Vᵢ₊₁ already at hand: the triple product at
 /// corner i is det(Vᵢ₋₁, Vᵢ, Vᵢ₊₁) = Vᵢ₋₁·nᵢ, and |Vᵢ × Vᵢ₋₁| = |nᵢ₋₁|.
+#[inline(always)]
 fn check_shape_with(rays: &[DVec3; 4], normals: &[DVec3; 4]) -> Result<(), PoseError> {
     let lengths_squared = [
         normals[0].length_squared(),

@@ -19,6 +19,7 @@ use glam::{DMat3, DVec3};
 
 use super::PoseError;
 use super::checks::side_normals;
+use crate::fast::finite::is_positive_finite;
 
 /// The vanishing directions of the marker's two pairs of sides, oriented as the marker's x and y.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -41,6 +42,7 @@ impl VanishingAxes {
     /// [`VanishingAxes::from_rays`] with the side normals nᵢ = Vᵢ × Vᵢ₊₁ (AB, BC, CD, DA) at
     /// hand: Â × B̂ = n₀, Ĉ × D̂ = n₂, Â × D̂ = −n₃ and Ĉ × B̂ = −n₁, so X ∝ n₀ × n₂ and
     /// Y ∝ n₃ × n₁.
+    #[inline(always)]
     pub fn from_side_normals(
         rays: &[DVec3; 4],
         normals: &[DVec3; 4],
@@ -116,8 +118,7 @@ pub fn rectify_to_plane(rays: &[DVec3; 4], normal: DVec3) -> Result<[DVec3; 4], 
     for (point, ray) in out.iter_mut().zip(rays) {
         let denominator = ray.dot(normal);
         let ratio = numerator / denominator;
-        // Positive and finite (NaN fails both comparisons).
-        if !(ratio > 0.0 && ratio < f64::INFINITY) {
+        if !is_positive_finite(ratio) {
             return Err(PoseError::EdgeOn);
         }
         *point = *ray * ratio;

@@ -29,15 +29,18 @@
 pub mod batch;
 pub mod checks;
 pub mod closed_form;
+mod projection;
 pub mod refine;
 mod symmetric;
 pub mod tangent_plane;
 
 use glam::{DMat3, DQuat, DVec2, DVec3};
 
+use crate::fast::finite::is_positive_finite;
 use crate::fast::vex::with_avx;
+use projection::{Projection, ThroughProjection, with_projection};
 
-use crate::lens::{Lens, UniversalLens};
+use crate::lens::Lens;
 use closed_form::{VanishingAxes, rectify_to_plane, scale_from_all_sides, scale_from_width};
 
 /// Why a quad has no pose.
@@ -154,8 +157,7 @@ impl MarkerSize {
     }
 
     fn validate(&self) -> Result<(), PoseError> {
-        let ok = |v: f64| v.is_finite() && v > 0.0;
-        if ok(self.width) && ok(self.height) {
+        if is_positive_finite(self.width) & is_positive_finite(self.height) {
             Ok(())
         } else {
             Err(PoseError::BadMarkerSize {
@@ -296,31 +298,56 @@ pub fn solve(
     with_avx(solve_of, (lens, corners, size, method))
 }
 
-/// [`solve_in_order`] with its arguments in one tuple, for [`with_avx`].
+/// [`solve_in_order`] with its arguments in one tuple, for [`with_avx`], through the lens's
+/// projection, picked once ([`with_projection`]).
 #[inline(always)]
 fn solve_of(
     (lens, corners, size, method): (&Lens, &[DVec2; 4], MarkerSize, PoseMethod),
 ) -> Result<PoseEstimate, PoseError> {
-    solve_in_order(lens, corners, size, method)
+    with_projection(
+        lens,
+        Solve {
+            corners,
+            size,
+            method,
+        },
+    )
 }
 
-/// [`solve`]: the checks, the vanishing axes, then the method's pose.
+/// One quad to solve, to run through a lens's projection.
+struct Solve<'a> {
+    corners: &'a [DVec2; 4],
+    size: MarkerSize,
+    method: PoseMethod,
+}
+
+impl ThroughProjection for Solve<'_> {
+    type Output = Result<PoseEstimate, PoseError>;
+
+    #[inline(always)]
+    fn run(self, _lens: &Lens, projection: &impl Projection) -> Self::Output {
+        solve_in_order(projection, self.corners, self.size, self.method)
+    }
+}
+
+/// [`solve`] through `projection`: the checks, the vanishing axes, then the method's pose.
 #[inline(always)]
 fn solve_in_order(
-    lens: &Lens,
+    projection: &impl Projection,
     corners: &[DVec2; 4],
     size: MarkerSize,
     method: PoseMethod,
 ) -> Result<PoseEstimate, PoseError> {
     size.validate()?;
-    let quad = checks::spherical_quad(lens, corners)?;
+    let quad = checks::spherical_quad_through(projection, corners)?;
     let rays = quad.rays;
     let axes = VanishingAxes::from_side_normals(&rays, &quad.side_normals)?;
-    let object = size.object_points();
     match method {
         PoseMethod::ClosedForm => {
-            let normal = axes.paper_normal();
-            let on_plane = rectify_to_plane(&rays, normal)?;
+            let rotation = axes.nearest_rotation();
+            // Its z axis is the paper's normal ‖X̂ × Ŷ‖: x′ × y′ = e₋ × e₊ ∝ (X̂ − Ŷ) × (X̂ + Ŷ)
+            // = 2 X̂ × Ŷ, and unit, as x′ ⊥ y′.
+            let on_plane = rectify_to_plane(&rays, rotation.z_axis)?;
             let scale = scale_from_width(&on_plane, size.width);
             let corners_camera = [
                 on_plane[0] * scale,
@@ -329,13 +356,13 @@ fn solve_in_order(
                 on_plane[3] * scale,
             ];
             let pose = Pose {
-                rotation: axes.nearest_rotation(),
+                rotation,
                 translation: corners_camera.iter().sum::<DVec3>() / 4.0,
             };
             Ok(PoseEstimate {
                 best: PoseSolution {
                     pose,
-                    rms_px: rms_error(lens, &pose, &object, corners),
+                    rms_px: rms_error(projection, &pose, size, corners),
                     corners_camera,
                 },
                 second: None,
@@ -345,21 +372,17 @@ fn solve_in_order(
             })
         }
         PoseMethod::Refined => {
-            let (better, other) = match tangent_plane::planar_poses(&rays, size) {
-                // Both flips from the tangent plane, each near its own optimum.
-                Some([one, other]) => (
-                    refine::refine(lens, &object, corners, one),
-                    refine::refine(lens, &object, corners, other),
-                ),
-                // The closed form, refined, then its flip.
-                None => {
-                    let start = principled_closed_form(&rays, &axes, size)?;
-                    let first = refine::refine(lens, &object, corners, start);
-                    let flipped = first
-                        .and_then(|f| flip(&f.pose))
-                        .and_then(|f| refine::refine(lens, &object, corners, f));
-                    (first, flipped)
-                }
+            let object = size.object_points();
+            // Both flips from the tangent plane, each near its own optimum; or the closed form,
+            // refined, then its flip. (One call site for each refinement: each is inlined.)
+            let (start, other_start) = match tangent_plane::planar_poses(&rays, size) {
+                Some([one, other]) => (one, Some(other)),
+                None => (principled_closed_form(&rays, &axes, size)?, None),
+            };
+            let better = refine::refine_through(projection, &object, corners, start);
+            let other = match other_start.or_else(|| better.and_then(|f| flip(&f.pose))) {
+                Some(start) => refine::refine_through(projection, &object, corners, start),
+                None => None,
             };
             let (better, other) = match (better, other) {
                 (Some(a), Some(b)) if b.squared_error < a.squared_error => (b, Some(a)),
@@ -433,46 +456,29 @@ pub fn flip(pose: &Pose) -> Option<Pose> {
     })
 }
 
-/// Root-mean-square reprojection error of `pose` over the four corners, pixels (NaN where a
-/// corner does not project). The universal model's projection is chosen once and inlined.
+/// Root-mean-square reprojection error of `pose` over the four corners of a marker of `size`,
+/// pixels (NaN where a corner does not project). The corners (∓w/2, ±h/2, 0) land at t ∓ a ± b
+/// with a = (w/2)·x̂ and b = (h/2)·ŷ, the rotation's first two columns: two products, not four.
 #[inline(always)]
-fn rms_error(lens: &Lens, pose: &Pose, object: &[DVec3; 4], pixels: &[DVec2; 4]) -> f64 {
-    match lens {
-        Lens::Universal(universal) => rms_error_through(universal, pose, object, pixels),
-        _ => rms_error_through(lens, pose, object, pixels),
-    }
-}
-
-/// A lens's pixel of a camera-frame direction (a trait, not a closure, so that the universal
-/// model's is inlined into [`solve`]'s AVX build).
-trait ToPixel {
-    fn to_pixel(&self, direction: DVec3) -> Option<DVec2>;
-}
-
-impl ToPixel for UniversalLens {
-    #[inline(always)]
-    fn to_pixel(&self, direction: DVec3) -> Option<DVec2> {
-        self.direction_to_pixel(direction)
-    }
-}
-
-impl ToPixel for Lens {
-    fn to_pixel(&self, direction: DVec3) -> Option<DVec2> {
-        self.direction_to_pixel(direction)
-    }
-}
-
-#[inline(always)]
-fn rms_error_through(
-    lens: &impl ToPixel,
+fn rms_error(
+    projection: &impl Projection,
     pose: &Pose,
-    object: &[DVec3; 4],
+    size: MarkerSize,
     pixels: &[DVec2; 4],
 ) -> f64 {
+    let across = pose.rotation.x_axis * (size.width / 2.0);
+    let up = pose.rotation.y_axis * (size.height / 2.0);
+    let centre = pose.translation;
+    let corners = [
+        centre - across + up,
+        centre + across + up,
+        centre + across - up,
+        centre - across - up,
+    ];
     let mut sum = 0.0;
-    for (p, q) in object.iter().zip(pixels) {
-        match lens.to_pixel(pose.rotation * *p + pose.translation) {
-            Some(pixel) => sum += pixel.distance_squared(*q),
+    for (corner, pixel) in corners.iter().zip(pixels) {
+        match projection.pixel(*corner) {
+            Some(projected) => sum += projected.distance_squared(*pixel),
             None => return f64::NAN,
         }
     }
@@ -506,7 +512,7 @@ pub const FIFTH_POINT_MAX_SINE: f64 = 0.01;
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lens::FovAxis;
+    use crate::lens::{FovAxis, UniversalLens};
 
     /// `solve` runs its AVX build where the CPU has AVX ([`with_avx`]); the baseline build
     /// (`solve_of` called directly) gives the same bits, by both methods, error or pose.

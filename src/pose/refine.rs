@@ -18,13 +18,13 @@
 use glam::{DMat3, DQuat, DVec2, DVec3};
 
 use super::Pose;
+use super::projection::{Projection, ThroughProjection, with_projection};
 use super::symmetric::Symmetric3;
 #[cfg(test)]
 use crate::fast::gram::gram_scalar_into;
 use crate::fast::gram::{Gram, Rows, gram_into};
 use crate::fast::vex::with_avx;
-use crate::lens::models::{BrownConrady, CalibratedLens, CameraModel};
-use crate::lens::{Lens, UniversalLens};
+use crate::lens::Lens;
 
 /// Most LM iterations.
 pub const MAX_ITERATIONS: usize = 20;
@@ -97,7 +97,7 @@ impl Normal {
 }
 
 /// The system at `pose` written into `normal`, or `None` where a corner leaves the lens's
-/// domain; `project` is the lens's [`Lens::direction_to_pixel_with_jacobian`], `gram` the Gram
+/// domain; `project` is the lens's [`Projection`], `gram` the Gram
 /// product ([`gram_into`]; its scalar twin in the tests).
 #[inline(always)]
 fn linearise(
@@ -113,7 +113,7 @@ fn linearise(
     // its padding column is never read); JᵀJ, Jᵀr and |r|² are then one Gram product.
     for i in 0..4 {
         let rotated = pose.rotation * object[i];
-        let (pixel, jp) = project.project(rotated + pose.translation)?;
+        let (pixel, jp) = project.pixel_with_jacobian(rotated + pose.translation)?;
         let r = pixel - pixels[i];
         for (axis, residual) in [r.x, r.y].into_iter().enumerate() {
             // ∂π/∂ω = J_π · (−[R·P]×), i.e. row · (−[R·P]×) = (R·P) × row.
@@ -128,8 +128,8 @@ fn linearise(
 
 /// Refines `start` by LM; `None` if the start itself cannot be projected.
 ///
-/// The projection is chosen once here, not per corner: the universal model's and OpenCV's are
-/// inlined into their own copy of the iteration, the other models are called out of line.
+/// The projection is chosen once here, not per corner ([`with_projection`]), and the iteration
+/// runs in its AVX build where the CPU has it ([`with_avx`]).
 #[must_use]
 pub fn refine(
     lens: &Lens,
@@ -137,29 +137,50 @@ pub fn refine(
     pixels: &[DVec2; 4],
     start: Pose,
 ) -> Option<Refined> {
-    match lens {
-        Lens::Universal(universal) => with_avx(
-            refine_with_of,
-            (universal, &gram_into, object, pixels, start),
-        ),
-        Lens::Calibrated(calibrated) => match &calibrated.model {
-            CameraModel::OpenCv(distortion) => with_avx(
-                refine_with_of,
-                (
-                    &OpenCvProjection {
-                        calibrated,
-                        distortion,
-                    },
-                    &gram_into,
-                    object,
-                    pixels,
-                    start,
-                ),
-            ),
-            _ => with_avx(refine_with_of, (lens, &gram_into, object, pixels, start)),
+    with_avx(refine_of, (lens, object, pixels, start))
+}
+
+/// [`refine`] with its arguments in one tuple, for [`with_avx`].
+#[inline(always)]
+fn refine_of(
+    (lens, object, pixels, start): (&Lens, &[DVec3; 4], &[DVec2; 4], Pose),
+) -> Option<Refined> {
+    with_projection(
+        lens,
+        Refinement {
+            object,
+            pixels,
+            start,
         },
-        Lens::VectorMap(_) => with_avx(refine_with_of, (lens, &gram_into, object, pixels, start)),
+    )
+}
+
+/// A refinement's inputs, to run through a lens's projection.
+struct Refinement<'a> {
+    object: &'a [DVec3; 4],
+    pixels: &'a [DVec2; 4],
+    start: Pose,
+}
+
+impl ThroughProjection for Refinement<'_> {
+    type Output = Option<Refined>;
+
+    #[inline(always)]
+    fn run(self, _lens: &Lens, projection: &impl Projection) -> Option<Refined> {
+        refine_through(projection, self.object, self.pixels, self.start)
     }
+}
+
+/// [`refine`] through a projection already picked, inlined into the caller (the pose solver,
+/// which picks it once for both flips).
+#[inline(always)]
+pub(crate) fn refine_through(
+    projection: &impl Projection,
+    object: &[DVec3; 4],
+    pixels: &[DVec2; 4],
+    start: Pose,
+) -> Option<Refined> {
+    refine_with(projection, &gram_into, object, pixels, start)
 }
 
 /// The pose `step` (ω, δt) moves to from `pose` (whose rotation is `orientation`), and its
@@ -193,7 +214,9 @@ fn is_last_step(step: &[f64; 6], pose: &Pose, predicted: f64, lambda: f64, error
     tiny || (lambda <= INITIAL_LAMBDA && predicted < PREDICTED_DECREASE_STOP * error)
 }
 
-/// [`refine_with`] with its arguments in one tuple, for [`with_avx`].
+/// [`refine_with`] with its arguments in one tuple, for [`with_avx`] (the tests' AVX build of
+/// one refinement with a given Gram product).
+#[cfg(test)]
 #[inline(always)]
 fn refine_with_of<P, G>(
     (project, gram, object, pixels, start): (&P, &G, &[DVec3; 4], &[DVec2; 4], Pose),
@@ -205,43 +228,7 @@ where
     refine_with(project, gram, object, pixels, start)
 }
 
-/// A lens's pixel of a camera-frame direction and its 2×3 Jacobian
-/// ([`Lens::direction_to_pixel_with_jacobian`]), `None` outside its domain. A trait, not a
-/// closure, so that the projection is inlined into the AVX build of the iteration
-/// ([`with_avx`] inlines functions, not closures).
-trait Projection {
-    fn project(&self, d: DVec3) -> Option<(DVec2, [DVec3; 2])>;
-}
-
-impl Projection for UniversalLens {
-    #[inline(always)]
-    fn project(&self, d: DVec3) -> Option<(DVec2, [DVec3; 2])> {
-        self.direction_to_pixel_with_jacobian(d)
-    }
-}
-
-/// An OpenCV (Brown–Conrady) calibration's projection, inlined.
-struct OpenCvProjection<'a> {
-    calibrated: &'a CalibratedLens,
-    distortion: &'a BrownConrady,
-}
-
-impl Projection for OpenCvProjection<'_> {
-    #[inline(always)]
-    fn project(&self, d: DVec3) -> Option<(DVec2, [DVec3; 2])> {
-        self.calibrated
-            .opencv_projection_with_jacobian(self.distortion, d)
-    }
-}
-
-/// Any other lens, called out of line.
-impl Projection for Lens {
-    fn project(&self, d: DVec3) -> Option<(DVec2, [DVec3; 2])> {
-        self.direction_to_pixel_with_jacobian(d)
-    }
-}
-
-/// [`refine`] through `project`, the lens's [`Lens::direction_to_pixel_with_jacobian`], with
+/// [`refine`] through `project`, the lens's [`Projection`], with
 /// `gram` for the normal equations.
 #[inline(always)]
 fn refine_with(

@@ -28,8 +28,7 @@ const PREFETCH_AHEAD: usize = 256;
 
 /// Whether this path may run: AVX2 present and texel indices within i32.
 pub(super) fn usable(source: Source<'_>) -> bool {
-    std::arch::is_x86_feature_detected!("avx2")
-        && std::arch::is_x86_feature_detected!("fma")
+    crate::fast::has_avx2_fma()
         && i32::try_from(source.texels.len()).is_ok()
         && source.texels.len() == source.width * source.height
 }

@@ -242,7 +242,7 @@ fn scalar_span(
     bg: u32,
 ) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+    if crate::fast::has_avx2_fma() {
         // SAFETY: AVX2 and FMA are present.
         unsafe { scalar_span_avx2(source, coords, out, filter, bg) };
         return;
@@ -407,8 +407,7 @@ mod tests {
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn both_copies_of_the_scalar_code_give_identical_pixels() {
-        let avx2 = std::arch::is_x86_feature_detected!("avx2")
-            && std::arch::is_x86_feature_detected!("fma");
+        let avx2 = crate::fast::has_avx2_fma();
         if !avx2 {
             eprintln!("notice: no AVX2 and FMA here; only the baseline copy runs");
             return;
