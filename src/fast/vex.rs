@@ -8,6 +8,14 @@
 /// `work(arguments)`, compiled for AVX where the CPU has it (detected at run time, cached by
 /// std), else as built. `work` must be inlined into this call for the AVX build to apply: pass
 /// an `#[inline(always)]` function, not a closure (LLVM does not inline a closure into it).
+///
+/// `work` is inlined because LLVM sees the one function pointer `run_avx::<A, R>` is ever
+/// called with. Two functions of the same argument and result types would share that
+/// `run_avx` and be called through the pointer, in their baseline builds (measured: the pose
+/// solver split into one function a method, both of the same types, lost its AVX build and ran
+/// 20 % more instructions). Give each function its own argument type. (Passing the function as
+/// a type parameter instead does not help: LLVM then leaves its `FnOnce::call_once` out of
+/// line.)
 #[inline(always)]
 pub fn with_avx<A, R>(work: fn(A) -> R, arguments: A) -> R {
     #[cfg(target_arch = "x86_64")]

@@ -17,7 +17,11 @@
 //! * [`PoseMethod::ClosedForm`]: the paper as written. P from eq. 2–4, rectification eq. 5 with
 //!   Ĉ as reference, scale eq. 7 from side AB alone, corners eq. 8. The rotation reported is the
 //!   rotation nearest to P (under noise P is not orthogonal); P itself is kept as
-//!   `paper_pose_matrix`.
+//!   `paper_pose_matrix`. The rectification's normal is that rotation's z axis, which is P's
+//!   third row Ẑ = ‖X̂ × Ŷ‖ up to rounding.
+//!
+//! The lens is picked once a quad (`projection.rs`), and the solver runs in its AVX build where
+//! the CPU has one ([`crate::fast::vex`]).
 //! * [`PoseMethod::Refined`] (default): both planar poses from the tangent plane of the marker's
 //!   centre ([`tangent_plane`], IPPE on the sphere), each refined by Levenberg–Marquardt on the
 //!   pixel reprojection error through the lens ([`refine`]), both reported, the better first.
