@@ -128,8 +128,8 @@ fn linearise(
 
 /// Refines `start` by LM; `None` if the start itself cannot be projected.
 ///
-/// The projection is chosen once here, not per corner (`projection::with_projection`), and the iteration
-/// runs in its AVX build where the CPU has it ([`with_avx`]).
+/// The projection is chosen once here, not per corner (`projection::with_projection`), and the
+/// iteration runs in its AVX build where the CPU has it ([`with_avx`]).
 #[must_use]
 pub fn refine(
     lens: &Lens,
