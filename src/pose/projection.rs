@@ -57,39 +57,36 @@ pub(crate) fn with_projection<W: ThroughProjection>(lens: &Lens, work: W) -> W::
     }
 }
 
-impl Projection for Rectilinear<'_> {
-    #[inline(always)]
-    fn ray(&self, pixel: DVec2) -> Option<DVec3> {
-        self.pixel_to_direction(pixel)
-    }
+/// `Projection` for a type with the lens's three methods of the same names, each delegated to,
+/// with `$attr` (the inlining) on each.
+macro_rules! projection_by_methods {
+    ($(#[$attr:meta])* $lens:ty) => {
+        impl Projection for $lens {
+            $(#[$attr])*
+            fn ray(&self, pixel: DVec2) -> Option<DVec3> {
+                self.pixel_to_direction(pixel)
+            }
 
-    #[inline(always)]
-    fn pixel(&self, direction: DVec3) -> Option<DVec2> {
-        self.direction_to_pixel(direction)
-    }
+            $(#[$attr])*
+            fn pixel(&self, direction: DVec3) -> Option<DVec2> {
+                self.direction_to_pixel(direction)
+            }
 
-    #[inline(always)]
-    fn pixel_with_jacobian(&self, direction: DVec3) -> Option<(DVec2, [DVec3; 2])> {
-        self.direction_to_pixel_with_jacobian(direction)
-    }
+            $(#[$attr])*
+            fn pixel_with_jacobian(&self, direction: DVec3) -> Option<(DVec2, [DVec3; 2])> {
+                self.direction_to_pixel_with_jacobian(direction)
+            }
+        }
+    };
 }
 
-impl Projection for UniversalLens {
+projection_by_methods!(#[inline(always)] Rectilinear<'_>);
+projection_by_methods!(
     #[inline(always)]
-    fn ray(&self, pixel: DVec2) -> Option<DVec3> {
-        self.pixel_to_direction(pixel)
-    }
-
-    #[inline(always)]
-    fn pixel(&self, direction: DVec3) -> Option<DVec2> {
-        self.direction_to_pixel(direction)
-    }
-
-    #[inline(always)]
-    fn pixel_with_jacobian(&self, direction: DVec3) -> Option<(DVec2, [DVec3; 2])> {
-        self.direction_to_pixel_with_jacobian(direction)
-    }
-}
+    UniversalLens
+);
+// Any lens, through its own dispatch, out of line.
+projection_by_methods!(Lens);
 
 /// An OpenCV (Brown–Conrady) calibration: its projection with its Jacobian inlined, as
 /// [`Lens::direction_to_pixel_with_jacobian`] calls it; its other mappings out of line.
@@ -111,20 +108,5 @@ impl Projection for OpenCvProjection<'_> {
     fn pixel_with_jacobian(&self, direction: DVec3) -> Option<(DVec2, [DVec3; 2])> {
         self.calibrated
             .opencv_projection_with_jacobian(self.distortion, direction)
-    }
-}
-
-/// Any lens, through its own dispatch, out of line.
-impl Projection for Lens {
-    fn ray(&self, pixel: DVec2) -> Option<DVec3> {
-        self.pixel_to_direction(pixel)
-    }
-
-    fn pixel(&self, direction: DVec3) -> Option<DVec2> {
-        self.direction_to_pixel(direction)
-    }
-
-    fn pixel_with_jacobian(&self, direction: DVec3) -> Option<(DVec2, [DVec3; 2])> {
-        self.direction_to_pixel_with_jacobian(direction)
     }
 }
