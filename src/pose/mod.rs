@@ -19,9 +19,6 @@
 //!   rotation nearest to P (under noise P is not orthogonal); P itself is kept as
 //!   `paper_pose_matrix`. The rectification's normal is that rotation's z axis, which is P's
 //!   third row Ẑ = ‖X̂ × Ŷ‖ up to rounding.
-//!
-//! The lens is picked once a quad (`projection.rs`), and the solver runs in its AVX build where
-//! the CPU has one ([`crate::fast::vex`]).
 //! * [`PoseMethod::Refined`] (default): both planar poses from the tangent plane of the marker's
 //!   centre ([`tangent_plane`], IPPE on the sphere), each refined by Levenberg–Marquardt on the
 //!   pixel reprojection error through the lens ([`refine`]), both reported, the better first.
@@ -29,6 +26,9 @@
 //!   and Ŷ turned into the nearest rotation (polar factor, deviation split evenly), scale fitted
 //!   to all four sides — and its planar flip (the normal reflected about the line of sight to the
 //!   marker's centre).
+//!
+//! The lens is picked once a quad (`projection.rs`), and the solver runs in its AVX build where
+//! the CPU has one ([`crate::fast::vex`]).
 
 pub mod batch;
 pub mod checks;
@@ -329,7 +329,7 @@ impl ThroughProjection for Solve<'_> {
     type Output = Result<PoseEstimate, PoseError>;
 
     #[inline(always)]
-    fn run(self, _lens: &Lens, projection: &impl Projection) -> Self::Output {
+    fn run(self, projection: &impl Projection) -> Self::Output {
         solve_in_order(projection, self.corners, self.size, self.method)
     }
 }

@@ -29,8 +29,8 @@ pub(crate) trait Projection {
 pub(crate) trait ThroughProjection {
     /// What the work gives.
     type Output;
-    /// Runs the work through `projection`, the mappings of `lens`.
-    fn run(self, lens: &Lens, projection: &impl Projection) -> Self::Output;
+    /// Runs the work through `projection`, the lens's mappings.
+    fn run(self, projection: &impl Projection) -> Self::Output;
 }
 
 /// Runs `work` through the projection of `lens`: the universal model at k = 1
@@ -40,20 +40,17 @@ pub(crate) trait ThroughProjection {
 pub(crate) fn with_projection<W: ThroughProjection>(lens: &Lens, work: W) -> W::Output {
     match lens {
         Lens::Universal(universal) => match universal.as_rectilinear() {
-            Some(rectilinear) => work.run(lens, &rectilinear),
-            None => work.run(lens, universal),
+            Some(rectilinear) => work.run(&rectilinear),
+            None => work.run(universal),
         },
         Lens::Calibrated(calibrated) => match &calibrated.model {
-            CameraModel::OpenCv(distortion) => work.run(
-                lens,
-                &OpenCvProjection {
-                    calibrated,
-                    distortion,
-                },
-            ),
-            _ => work.run(lens, lens),
+            CameraModel::OpenCv(distortion) => work.run(&OpenCvProjection {
+                calibrated,
+                distortion,
+            }),
+            _ => work.run(lens),
         },
-        Lens::VectorMap(_) => work.run(lens, lens),
+        Lens::VectorMap(_) => work.run(lens),
     }
 }
 
@@ -90,9 +87,9 @@ projection_by_methods!(Lens);
 
 /// An OpenCV (Brown–Conrady) calibration: its projection with its Jacobian inlined, as
 /// [`Lens::direction_to_pixel_with_jacobian`] calls it; its other mappings out of line.
-pub(crate) struct OpenCvProjection<'a> {
-    pub(crate) calibrated: &'a CalibratedLens,
-    pub(crate) distortion: &'a BrownConrady,
+struct OpenCvProjection<'a> {
+    calibrated: &'a CalibratedLens,
+    distortion: &'a BrownConrady,
 }
 
 impl Projection for OpenCvProjection<'_> {
@@ -108,5 +105,88 @@ impl Projection for OpenCvProjection<'_> {
     fn pixel_with_jacobian(&self, direction: DVec3) -> Option<(DVec2, [DVec3; 2])> {
         self.calibrated
             .opencv_projection_with_jacobian(self.distortion, direction)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lens::FovAxis;
+    use crate::lens::models::Intrinsics;
+
+    /// Every mapping at a grid of pixels and directions, as bits (`None` as itself).
+    struct Sample;
+
+    type Bits = Vec<Option<Vec<u64>>>;
+
+    impl ThroughProjection for Sample {
+        type Output = Bits;
+
+        fn run(self, projection: &impl Projection) -> Bits {
+            let mut out = Vec::new();
+            for i in 0..9 {
+                for j in 0..9 {
+                    let pixel =
+                        DVec2::new(-200.0 + 180.0 * f64::from(i), -100.0 + 130.0 * f64::from(j));
+                    out.push(
+                        projection
+                            .ray(pixel)
+                            .map(|r| r.to_array().map(f64::to_bits).to_vec()),
+                    );
+                    let direction = DVec3::new(
+                        f64::from(i) - 4.0,
+                        f64::from(j) - 4.0,
+                        2.5 - f64::from(i + j) * 0.4,
+                    );
+                    out.push(
+                        projection
+                            .pixel(direction)
+                            .map(|p| p.to_array().map(f64::to_bits).to_vec()),
+                    );
+                    out.push(
+                        projection
+                            .pixel_with_jacobian(direction)
+                            .map(|(p, [jx, jy])| {
+                                [p.x, p.y, jx.x, jx.y, jx.z, jy.x, jy.y, jy.z]
+                                    .map(f64::to_bits)
+                                    .to_vec()
+                            }),
+                    );
+                }
+            }
+            out
+        }
+    }
+
+    /// The projection [`with_projection`] picks gives the bits of the lens's own methods, for
+    /// the pinhole, a fisheye and an OpenCV calibration (the cases it inlines), inside and
+    /// outside each domain.
+    #[test]
+    fn the_picked_projection_gives_the_lens_methods_bits() {
+        let pinhole = UniversalLens::from_fov(1.0, 90.0, FovAxis::Horizontal, 1280, 720).unwrap();
+        let fisheye = UniversalLens::from_fov(0.0, 200.0, FovAxis::Horizontal, 1280, 720).unwrap();
+        let intrinsics = Intrinsics {
+            fx: 700.0,
+            fy: 710.0,
+            cx: 640.0,
+            cy: 360.0,
+            skew: 0.0,
+            width: 1280,
+            height: 720,
+        };
+        let distortion = BrownConrady::new(&[-0.28, 0.07, 1e-3, -5e-4, 0.0]).unwrap();
+        let opencv = CalibratedLens::new(CameraModel::OpenCv(distortion), intrinsics).unwrap();
+        let mut some = 0;
+        for lens in [
+            Lens::Universal(pinhole),
+            Lens::Universal(fisheye),
+            Lens::Calibrated(opencv),
+        ] {
+            let picked = with_projection(&lens, Sample);
+            let own = Sample.run(&lens);
+            assert_eq!(picked, own, "{lens:?}");
+            some += picked.iter().filter(|b| b.is_some()).count();
+        }
+        assert!(some > 300, "{some} mappings in a domain");
     }
 }

@@ -166,7 +166,7 @@ impl ThroughProjection for Refinement<'_> {
     type Output = Option<Refined>;
 
     #[inline(always)]
-    fn run(self, _lens: &Lens, projection: &impl Projection) -> Option<Refined> {
+    fn run(self, projection: &impl Projection) -> Option<Refined> {
         refine_through(projection, self.object, self.pixels, self.start)
     }
 }
