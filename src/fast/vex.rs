@@ -8,6 +8,10 @@
 /// `work(arguments)`, compiled for AVX where the CPU has it (detected at run time, cached by
 /// std), else as built. `work` must be inlined into this call for the AVX build to apply: pass
 /// an `#[inline(always)]` function, not a closure (LLVM does not inline a closure into it).
+/// The same holds inside `work`: a closure it calls, `bool::then`'s included, and the closure of
+/// an array's `map` (which `core::array::try_map` calls) can stay out of line and run in the
+/// baseline build; the pose solver writes them out (measured with callgrind: 13 `try_map` calls
+/// a refined pose, about 830 instructions).
 ///
 /// `work` is inlined because LLVM sees the one function pointer `run_avx::<A, R>` is ever
 /// called with. Two functions of the same argument and result types would share that

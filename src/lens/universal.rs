@@ -467,10 +467,36 @@ impl Rectilinear<'_> {
     #[inline(always)]
     #[must_use]
     pub fn direction_to_pixel(self, direction: DVec3) -> Option<DVec2> {
+        (is_finite3(direction) & (direction.z > 0.0)).then(|| self.pinhole_pixel(direction))
+    }
+
+    /// [`Rectilinear::direction_to_pixel`] of four directions, `None` where any has none, with
+    /// one domain test for the four: every coordinate finite (the products d·0 summed stay 0)
+    /// and every z positive. The pixels are the ones the four calls give.
+    #[inline(always)]
+    #[must_use]
+    pub fn directions_to_pixels(self, directions: &[DVec3; 4]) -> Option<[DVec2; 4]> {
+        let [a, b, c, d] = *directions;
+        let finite = is_finite3(a * 0.0 + b * 0.0 + c * 0.0 + d * 0.0);
+        let in_front = (a.z > 0.0) & (b.z > 0.0) & (c.z > 0.0) & (d.z > 0.0);
+        if finite & in_front {
+            Some([
+                self.pinhole_pixel(a),
+                self.pinhole_pixel(b),
+                self.pinhole_pixel(c),
+                self.pinhole_pixel(d),
+            ])
+        } else {
+            None
+        }
+    }
+
+    /// r = f·tan θ for a direction in the domain: c + (x, y)·f/z.
+    #[inline(always)]
+    fn pinhole_pixel(self, direction: DVec3) -> DVec2 {
         let lens = self.0;
         let lateral = DVec2::new(direction.x, direction.y);
-        (is_finite3(direction) & (direction.z > 0.0))
-            .then(|| DVec2::new(lens.cx, lens.cy) + lateral * (lens.focal_px / direction.z))
+        DVec2::new(lens.cx, lens.cy) + lateral * (lens.focal_px / direction.z)
     }
 
     /// [`UniversalLens::direction_to_pixel_with_jacobian`] at k = 1.

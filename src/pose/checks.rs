@@ -34,6 +34,7 @@ pub struct SphericalQuad {
 
 /// Vᵢ × Vᵢ₊₁ for the sides AB, BC, CD, DA.
 #[must_use]
+#[inline(always)]
 pub fn side_normals(rays: &[DVec3; 4]) -> [DVec3; 4] {
     [
         rays[0].cross(rays[1]),
@@ -124,7 +125,8 @@ fn check_shape_with(rays: &[DVec3; 4], normals: &[DVec3; 4]) -> Result<(), PoseE
         normals[2].length_squared(),
         normals[3].length_squared(),
     ];
-    let mut signs = [0i8; 4];
+    // Bit i set where corner i turns clockwise (det > 0; the test below has ruled out 0 and NaN).
+    let mut clockwise = 0u8;
     for i in 0..4 {
         let previous = (i + 3) % 4;
         let det = rays[previous].dot(normals[i]);
@@ -135,11 +137,11 @@ fn check_shape_with(rays: &[DVec3; 4], normals: &[DVec3; 4]) -> Result<(), PoseE
         if !(det * det >= bound) || bound == 0.0 {
             return Err(PoseError::Collinear { corner: i });
         }
-        signs[i] = det.signum() as i8;
+        clockwise |= u8::from(det > 0.0) << i;
     }
-    match signs.iter().map(|&s| i32::from(s)).sum::<i32>() {
-        4 => Ok(()),
-        -4 => Err(PoseError::BackFacing),
+    match clockwise {
+        0b1111 => Ok(()),
+        0 => Err(PoseError::BackFacing),
         _ => Err(PoseError::SelfIntersecting),
     }
 }

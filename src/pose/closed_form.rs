@@ -112,6 +112,7 @@ impl VanishingAxes {
 
 /// Eq. (5): the rays extended to the marker's plane, whose normal is `normal`, taking Ĉ itself
 /// as the point on the plane (so C′ = Ĉ and the others scale by (Ĉ·N)/(V̂·N)).
+#[inline(always)]
 pub fn rectify_to_plane(rays: &[DVec3; 4], normal: DVec3) -> Result<[DVec3; 4], PoseError> {
     let numerator = rays[2].dot(normal);
     let mut out = [DVec3::ZERO; 4];

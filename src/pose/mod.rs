@@ -422,7 +422,13 @@ fn solution_of(refined: &refine::Refined, object: &[DVec3; 4]) -> PoseSolution {
     PoseSolution {
         pose: *pose,
         rms_px: (refined.squared_error / 4.0).sqrt(),
-        corners_camera: [0, 1, 2, 3].map(|i| pose.rotation * object[i] + pose.translation),
+        // Written out: an array's `map` runs its closure out of line, in the baseline build.
+        corners_camera: [
+            pose.rotation * object[0] + pose.translation,
+            pose.rotation * object[1] + pose.translation,
+            pose.rotation * object[2] + pose.translation,
+            pose.rotation * object[3] + pose.translation,
+        ],
     }
 }
 
@@ -479,14 +485,16 @@ fn rms_error(
         centre + across - up,
         centre - across - up,
     ];
-    let mut sum = 0.0;
-    for (corner, pixel) in corners.iter().zip(pixels) {
-        match projection.pixel(*corner) {
-            Some(projected) => sum += projected.distance_squared(*pixel),
-            None => return f64::NAN,
+    match projection.pixels(&corners) {
+        Some(projected) => {
+            let mut sum = 0.0;
+            for (projected, pixel) in projected.iter().zip(pixels) {
+                sum += projected.distance_squared(*pixel);
+            }
+            (sum / 4.0).sqrt()
         }
+        None => f64::NAN,
     }
-    (sum / 4.0).sqrt()
 }
 
 /// Reorders corners given in any clockwise order so that side AB is the one through `fifth`, a

@@ -23,6 +23,17 @@ pub(crate) trait Projection {
     fn pixel(&self, direction: DVec3) -> Option<DVec2>;
     /// [`Lens::direction_to_pixel_with_jacobian`].
     fn pixel_with_jacobian(&self, direction: DVec3) -> Option<(DVec2, [DVec3; 2])>;
+    /// [`Projection::pixel`] of four directions, `None` where any has none. A projection whose
+    /// domain test is cheaper for four at once tests them together; the pixels are the same.
+    #[inline(always)]
+    fn pixels(&self, directions: &[DVec3; 4]) -> Option<[DVec2; 4]> {
+        Some([
+            self.pixel(directions[0])?,
+            self.pixel(directions[1])?,
+            self.pixel(directions[2])?,
+            self.pixel(directions[3])?,
+        ])
+    }
 }
 
 /// Work to run through a lens's [`Projection`], once it is picked.
@@ -77,7 +88,28 @@ macro_rules! projection_by_methods {
     };
 }
 
-projection_by_methods!(#[inline(always)] Rectilinear<'_>);
+impl Projection for Rectilinear<'_> {
+    #[inline(always)]
+    fn ray(&self, pixel: DVec2) -> Option<DVec3> {
+        self.pixel_to_direction(pixel)
+    }
+
+    #[inline(always)]
+    fn pixel(&self, direction: DVec3) -> Option<DVec2> {
+        self.direction_to_pixel(direction)
+    }
+
+    #[inline(always)]
+    fn pixel_with_jacobian(&self, direction: DVec3) -> Option<(DVec2, [DVec3; 2])> {
+        self.direction_to_pixel_with_jacobian(direction)
+    }
+
+    #[inline(always)]
+    fn pixels(&self, directions: &[DVec3; 4]) -> Option<[DVec2; 4]> {
+        self.directions_to_pixels(directions)
+    }
+}
+
 projection_by_methods!(
     #[inline(always)]
     UniversalLens
@@ -143,6 +175,20 @@ mod tests {
                             .pixel(direction)
                             .map(|p| p.to_array().map(f64::to_bits).to_vec()),
                     );
+                    // Four directions at once: this one and three turned about the axes,
+                    // so that one out of the domain makes all four none.
+                    let turned = [
+                        direction,
+                        DVec3::new(direction.y, direction.x, direction.z),
+                        DVec3::new(-direction.x, direction.y, direction.z + 1.0),
+                        DVec3::new(direction.x, -direction.y, direction.z - 1.0),
+                    ];
+                    out.push(projection.pixels(&turned).map(|pixels| {
+                        pixels
+                            .iter()
+                            .flat_map(|p| p.to_array().map(f64::to_bits))
+                            .collect()
+                    }));
                     out.push(
                         projection
                             .pixel_with_jacobian(direction)

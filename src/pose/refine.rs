@@ -347,8 +347,17 @@ fn damped_step(a: &Gram, lambda: f64, gradient: &[f64; 6]) -> Option<[f64; 6]> {
     };
     let translation_inverse = translation.inverse_spd()?;
     // C's rows, one a rotation parameter; K's rows are A_tt⁻¹ times them (A_tt⁻¹ is symmetric).
-    let coupling = [0, 1, 2].map(|i| DVec3::new(a[i][3], a[i][4], a[i][5]));
-    let k = coupling.map(|row| translation_inverse.mul_vec(row));
+    // Written out: an array's `map` runs its closure out of line, in the baseline build.
+    let coupling = [
+        DVec3::new(a[0][3], a[0][4], a[0][5]),
+        DVec3::new(a[1][3], a[1][4], a[1][5]),
+        DVec3::new(a[2][3], a[2][4], a[2][5]),
+    ];
+    let k = [
+        translation_inverse.mul_vec(coupling[0]),
+        translation_inverse.mul_vec(coupling[1]),
+        translation_inverse.mul_vec(coupling[2]),
+    ];
     let schur = Symmetric3 {
         xx: damped(0) - k[0].dot(coupling[0]),
         xy: a[0][1] - k[0].dot(coupling[1]),

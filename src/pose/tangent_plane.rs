@@ -40,6 +40,8 @@ use glam::{DMat2, DMat3, DVec2, DVec3};
 
 use super::symmetric::Symmetric3;
 use super::{MarkerSize, Pose};
+use crate::fast::finite::is_finite3;
+use crate::fast::vex::with_avx;
 
 /// A corner closer than this to 90° from the centre's ray (cosine) has no tangent-plane image.
 const MIN_COSINE: f64 = 1e-6;
@@ -48,8 +50,17 @@ const MIN_COSINE: f64 = 1e-6;
 /// picture), the second the first's flip; `None` where the construction fails (a marker
 /// 180° wide or more, the corners not a front-facing quad, rounding at an edge-on view); the
 /// caller then starts from the closed form.
+///
+/// Compiled twice, as built and for AVX ([`with_avx`]), like the solver that calls it (an AVX
+/// build does not carry into a call that is not inlined).
 #[must_use]
 pub fn planar_poses(rays: &[DVec3; 4], size: MarkerSize) -> Option<[Pose; 2]> {
+    with_avx(planar_poses_of, (rays, size))
+}
+
+/// [`planar_poses`] with its arguments in one tuple, for [`with_avx`].
+#[inline(always)]
+fn planar_poses_of((rays, size): (&[DVec3; 4], MarkerSize)) -> Option<[Pose; 2]> {
     let [a, b, c, d] = *rays;
     let mut centre = a.cross(c).cross(b.cross(d)).try_normalize()?;
     if centre.dot(a + b + c + d) < 0.0 {
@@ -72,12 +83,10 @@ pub fn planar_poses(rays: &[DVec3; 4], size: MarkerSize) -> Option<[Pose; 2]> {
     let (top, q) = orthonormal_columns(jacobian)?;
     let (c1, c2) = (top.x_axis, top.y_axis);
     let frame = DMat3::from_cols(e1, e2, centre);
-    let rotation = |sign: f64| {
-        let r1 = DVec3::new(c1.x, c1.y, sign * q.x);
-        let r2 = DVec3::new(c2.x, c2.y, sign * q.y);
-        frame * DMat3::from_cols(r1, r2, r1.cross(r2))
-    };
-    let rotations = [rotation(1.0), rotation(-1.0)];
+    let rotations = [
+        lifted_rotation(&frame, c1, c2, q),
+        lifted_rotation(&frame, c1, c2, -q),
+    ];
     // Σ (I − V̂V̂ᵀ) = 4I − Σ V̂V̂ᵀ, and its inverse, shared by both flips. The corners sum to 0,
     // so the right-hand side −Σ (I − V̂ᵢV̂ᵢᵀ)·R·Pᵢ is Σ V̂ᵢV̂ᵢᵀ·(xᵢ·r₁ + yᵢ·r₂) for the corners
     // Pᵢ = (xᵢ, yᵢ, 0) and R's first two columns r₁, r₂: M_x·r₁ + M_y·r₂ with
@@ -93,21 +102,48 @@ pub fn planar_poses(rays: &[DVec3; 4], size: MarkerSize) -> Option<[Pose; 2]> {
     // Corners A (−w, h), B (w, h), C (w, −h), D (−w, −h), halves of the marker's sides.
     let along_x = b.plus(&c).minus(&a).minus(&d).scaled(0.5 * size.width);
     let along_y = a.plus(&b).minus(&c).minus(&d).scaled(0.5 * size.height);
-    let pose = |rotation: DMat3| Pose {
-        rotation,
-        translation: spread_inverse
-            .mul_vec(along_x.mul_vec(rotation.x_axis) + along_y.mul_vec(rotation.y_axis)),
-    };
-    let poses = [pose(rotations[0]), pose(rotations[1])];
-    poses
-        .iter()
-        .all(|p| p.translation.is_finite() && p.rotation.is_finite())
-        .then_some(poses)
+    // Written out, not a closure: LLVM leaves a closure out of line, out of the AVX build.
+    let [first, second] = rotations;
+    let poses = [
+        Pose {
+            rotation: first,
+            translation: spread_inverse
+                .mul_vec(along_x.mul_vec(first.x_axis) + along_y.mul_vec(first.y_axis)),
+        },
+        Pose {
+            rotation: second,
+            translation: spread_inverse
+                .mul_vec(along_x.mul_vec(second.x_axis) + along_y.mul_vec(second.y_axis)),
+        },
+    ];
+    (is_finite_pose(&poses[0]) & is_finite_pose(&poses[1])).then_some(poses)
+}
+
+/// The rotation whose first two columns are `c1` and `c2` lifted out of the tangent plane by
+/// `q` (r₁ = (c₁, q_x), r₂ = (c₂, q_y), r₃ = r₁ × r₂), taken from the plane's `frame` to the
+/// camera's.
+#[inline(always)]
+fn lifted_rotation(frame: &DMat3, c1: DVec2, c2: DVec2, q: DVec2) -> DMat3 {
+    let r1 = DVec3::new(c1.x, c1.y, q.x);
+    let r2 = DVec3::new(c2.x, c2.y, q.y);
+    *frame * DMat3::from_cols(r1, r2, r1.cross(r2))
+}
+
+/// Every entry of the pose's rotation and translation finite.
+#[inline(always)]
+fn is_finite_pose(pose: &Pose) -> bool {
+    let [x, y, z] = [
+        pose.rotation.x_axis,
+        pose.rotation.y_axis,
+        pose.rotation.z_axis,
+    ];
+    is_finite3(x * 0.0 + y * 0.0 + z * 0.0 + pose.translation * 0.0)
 }
 
 /// ∂u/∂(x, y) at the marker's centre of the homography taking the marker's corners (x, y) to
 /// `image`: the unit square's homography s, t ↦ u (Heckbert's closed form, (0, 0), (1, 0),
 /// (1, 1), (0, 1) to A, B, C, D) composed with s = x/w + ½, t = ½ − y/h.
+#[inline(always)]
 fn centre_jacobian(image: &[DVec2; 4], size: MarkerSize) -> Option<DMat2> {
     let [p0, p1, p2, p3] = *image;
     let sum = p0 - p1 + p2 - p3;
@@ -137,6 +173,7 @@ fn centre_jacobian(image: &[DVec2; 4], size: MarkerSize) -> Option<DMat2> {
 /// ‖J‖²_F ± 2 det J are the sums of squares (a ± d)² + (b ∓ c)², so
 /// σ₁² − σ₂² = √((‖J‖²_F)² − 4 det²J) = √(((a + d)² + (b − c)²)·((a − d)² + (b + c)²)), and v₁
 /// comes from JᵀJ − σ₁²I's row with no cancellation. `None` for a zero or non-finite J.
+#[inline(always)]
 fn orthonormal_columns(jacobian: DMat2) -> Option<(DMat2, DVec2)> {
     let (a, b) = (jacobian.x_axis.x, jacobian.y_axis.x);
     let (c, d) = (jacobian.x_axis.y, jacobian.y_axis.y);
@@ -209,6 +246,33 @@ mod tests {
             assert!(nearest.0 < 1e-7, "rotation off by {} deg", nearest.0);
             assert!(nearest.1 < 1e-9, "translation off by {}", nearest.1);
         }
+    }
+
+    /// The AVX build ([`planar_poses`]) gives the bits of the baseline build
+    /// ([`planar_poses_of`] called directly), at poses spread over the sphere, `None`s included.
+    #[test]
+    fn the_avx_build_gives_the_baseline_builds_bits() {
+        let size = MarkerSize {
+            width: 0.2,
+            height: 0.1,
+        };
+        let mut some = 0;
+        for n in 0..400u32 {
+            let t = f64::from(n);
+            let axis = DVec3::new((t * 0.7).sin(), (t * 1.3).cos(), (t * 0.3).sin() + 0.2);
+            let angle = (t * 0.91) % std::f64::consts::PI;
+            let translation = DVec3::new(
+                (t * 0.37).sin(),
+                (t * 0.53).cos() * 0.5,
+                (t * 0.11).cos() + 0.3,
+            );
+            let rays = rays_of(&pose(axis, angle, translation), size);
+            let vex = planar_poses(&rays, size);
+            let baseline = planar_poses_of((&rays, size));
+            assert_eq!(format!("{vex:?}"), format!("{baseline:?}"), "{rays:?}");
+            some += usize::from(vex.is_some());
+        }
+        assert!((100..400).contains(&some), "{some} of 400 with poses");
     }
 
     #[test]
