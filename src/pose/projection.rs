@@ -66,10 +66,13 @@ pub(crate) fn with_projection<W: ThroughProjection>(lens: &Lens, work: W) -> W::
 }
 
 /// `Projection` for a type with the lens's three methods of the same names, each delegated to,
-/// with `$attr` (the inlining) on each.
+/// with `$attr` (the inlining) on each; any further methods (overrides of the trait's defaults)
+/// after a `;`.
 macro_rules! projection_by_methods {
-    ($(#[$attr:meta])* $lens:ty) => {
+    ($(#[$attr:meta])* $lens:ty $(; $($extra:tt)*)?) => {
         impl Projection for $lens {
+            $($($extra)*)?
+
             $(#[$attr])*
             fn ray(&self, pixel: DVec2) -> Option<DVec3> {
                 self.pixel_to_direction(pixel)
@@ -88,27 +91,14 @@ macro_rules! projection_by_methods {
     };
 }
 
-impl Projection for Rectilinear<'_> {
+projection_by_methods!(
     #[inline(always)]
-    fn ray(&self, pixel: DVec2) -> Option<DVec3> {
-        self.pixel_to_direction(pixel)
-    }
-
-    #[inline(always)]
-    fn pixel(&self, direction: DVec3) -> Option<DVec2> {
-        self.direction_to_pixel(direction)
-    }
-
-    #[inline(always)]
-    fn pixel_with_jacobian(&self, direction: DVec3) -> Option<(DVec2, [DVec3; 2])> {
-        self.direction_to_pixel_with_jacobian(direction)
-    }
-
+    Rectilinear<'_>;
     #[inline(always)]
     fn pixels(&self, directions: &[DVec3; 4]) -> Option<[DVec2; 4]> {
         self.directions_to_pixels(directions)
     }
-}
+);
 
 projection_by_methods!(
     #[inline(always)]
