@@ -455,11 +455,21 @@ impl Rectilinear<'_> {
     #[inline(always)]
     #[must_use]
     pub fn pixel_to_direction(self, pixel: DVec2) -> Option<DVec3> {
+        self.pixel_to_ray(pixel).map(DVec3::normalize)
+    }
+
+    /// The ray (d, f) of a pixel at offset d from the principal point, not normalised:
+    /// [`Rectilinear::pixel_to_direction`] is its normalisation, bit for bit. For work that does
+    /// not need unit rays (the pose's closed form: its cross products and its plane meet the
+    /// rays' lengths only as positive factors), it spares a root and a division a ray.
+    #[inline(always)]
+    #[must_use]
+    pub fn pixel_to_ray(self, pixel: DVec2) -> Option<DVec3> {
         let lens = self.0;
         let offset = pixel - DVec2::new(lens.cx, lens.cy);
         offset
             .is_finite()
-            .then(|| DVec3::new(offset.x, offset.y, lens.focal_px).normalize())
+            .then(|| DVec3::new(offset.x, offset.y, lens.focal_px))
     }
 
     /// [`UniversalLens::direction_to_pixel`] at k = 1: r = f·tan θ = f·ρ/z, defined in front of

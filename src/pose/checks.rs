@@ -26,7 +26,8 @@ pub const COLLINEAR_SINE: f64 = 1e-6;
 /// A quad's corner rays and the normals of its sides' great circles.
 #[derive(Clone, Copy, Debug)]
 pub struct SphericalQuad {
-    /// Unit rays of A, B, C, D.
+    /// Rays of A, B, C, D: unit from [`spherical_quad`]; the solver's own
+    /// (`spherical_quad_through`) are the projection's raw rays, of any positive length.
     pub rays: [DVec3; 4],
     /// Vᵢ × Vᵢ₊₁ for the sides AB, BC, CD, DA (not normalised).
     pub side_normals: [DVec3; 4],
@@ -54,8 +55,9 @@ pub fn spherical_quad(lens: &Lens, corners: &[DVec2; 4]) -> Result<SphericalQuad
     spherical_quad_through(lens, corners)
 }
 
-/// [`spherical_quad`] through a projection already picked (inline: the result is written where
-/// the solver keeps it, not copied there).
+/// [`spherical_quad`] through a projection already picked, with its raw rays
+/// ([`Projection::raw_ray`]: the tests below hold for rays of any positive length), inline: the
+/// result is written where the solver keeps it, not copied there.
 #[inline(always)]
 pub(crate) fn spherical_quad_through(
     projection: &impl Projection,
@@ -67,10 +69,12 @@ pub(crate) fn spherical_quad_through(
     check_pixel_distances(corners)?;
     let mut rays = [DVec3::ZERO; 4];
     for (i, (ray, corner)) in rays.iter_mut().zip(corners).enumerate() {
-        *ray = projection.ray(*corner).ok_or(PoseError::OutsideDomain {
-            corner: i,
-            pixel: *corner,
-        })?;
+        *ray = projection
+            .raw_ray(*corner)
+            .ok_or(PoseError::OutsideDomain {
+                corner: i,
+                pixel: *corner,
+            })?;
     }
     let side_normals = side_normals(&rays);
     check_shape_with(&rays, &side_normals)?;
@@ -116,7 +120,10 @@ pub fn check_shape(rays: &[DVec3; 4]) -> Result<(), PoseError> {
 }
 
 /// [`check_shape`] with the side normals nᵢ = Vᵢ × Vᵢ₊₁ already at hand: the triple product at
-/// corner i is det(Vᵢ₋₁, Vᵢ, Vᵢ₊₁) = Vᵢ₋₁·nᵢ, and |Vᵢ × Vᵢ₋₁| = |nᵢ₋₁|.
+/// corner i is det(Vᵢ₋₁, Vᵢ, Vᵢ₊₁) = Vᵢ₋₁·nᵢ, and |Vᵢ × Vᵢ₋₁| = |nᵢ₋₁|. The rays may have any
+/// positive lengths: the sine of the spherical angle at q between p and r is
+/// |(q × p) × (q × r)| / (|q × p| |q × r|), and (q × p) × (q × r) = det(q, p, r)·q, so the sine
+/// is |det|·|q| / (|q × p| |q × r|), which the rays' lengths leave unchanged.
 #[inline(always)]
 fn check_shape_with(rays: &[DVec3; 4], normals: &[DVec3; 4]) -> Result<(), PoseError> {
     let lengths_squared = [
@@ -130,11 +137,11 @@ fn check_shape_with(rays: &[DVec3; 4], normals: &[DVec3; 4]) -> Result<(), PoseE
     for i in 0..4 {
         let previous = (i + 3) % 4;
         let det = rays[previous].dot(normals[i]);
-        // sine = |det| / (|q × p| |q × r|) < COLLINEAR_SINE, squared: no root or division on
-        // valid input; NaN fails the comparison and counts as collinear.
+        // sine = |det|·|q| / (|q × p| |q × r|) < COLLINEAR_SINE, squared: no root or division
+        // on valid input; NaN fails the comparison and counts as collinear.
         let bound =
             COLLINEAR_SINE * COLLINEAR_SINE * lengths_squared[previous] * lengths_squared[i];
-        if !(det * det >= bound) || bound == 0.0 {
+        if !(det * det * rays[i].length_squared() >= bound) || bound == 0.0 {
             return Err(PoseError::Collinear { corner: i });
         }
         clockwise |= u8::from(det > 0.0) << i;

@@ -17,8 +17,8 @@
 //! * [`PoseMethod::ClosedForm`]: the paper as written. P from eq. 2–4, rectification eq. 5 with
 //!   Ĉ as reference, scale eq. 7 from side AB alone, corners eq. 8. The rotation reported is the
 //!   rotation nearest to P (under noise P is not orthogonal); P itself is kept as
-//!   `paper_pose_matrix`. The rectification's normal is that rotation's z axis, which is P's
-//!   third row Ẑ = ‖X̂ × Ŷ‖ up to rounding.
+//!   `paper_pose_matrix`. The rectification's normal is X × Y, the vanishing directions before
+//!   they are normalised, parallel to P's third row Ẑ = ‖X̂ × Ŷ‖ and to that rotation's z axis.
 //! * [`PoseMethod::Refined`] (default): both planar poses from the tangent plane of the marker's
 //!   centre ([`tangent_plane`], IPPE on the sphere), each refined by Levenberg–Marquardt on the
 //!   pixel reprojection error through the lens ([`refine`]), both reported, the better first.
@@ -45,7 +45,7 @@ use crate::fast::vex::with_avx;
 use projection::{Projection, ThroughProjection, with_projection};
 
 use crate::lens::Lens;
-use closed_form::{VanishingAxes, rectify_to_plane, scale_from_all_sides, scale_from_width};
+use closed_form::{VanishingAxes, VanishingDirections, rectify_to_plane, scale_from_all_sides};
 
 /// Why a quad has no pose.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -343,25 +343,24 @@ fn solve_in_order(
     method: PoseMethod,
 ) -> Result<PoseEstimate, PoseError> {
     size.validate()?;
+    // The projection's raw rays: the checks, the vanishing axes and the closed form need no
+    // unit rays (they meet their lengths only as positive factors); the refinement does.
     let quad = checks::spherical_quad_through(projection, corners)?;
     let rays = quad.rays;
-    let axes = VanishingAxes::from_side_normals(&rays, &quad.side_normals)?;
+    let directions = VanishingDirections::from_side_normals(&rays, &quad.side_normals)?;
+    let axes = directions.axes();
     match method {
         PoseMethod::ClosedForm => {
-            let rotation = axes.nearest_rotation();
-            // Its z axis is the paper's normal ‖X̂ × Ŷ‖: x′ × y′ = e₋ × e₊ ∝ (X̂ − Ŷ) × (X̂ + Ŷ)
-            // = 2 X̂ × Ŷ, and unit, as x′ ⊥ y′.
-            let on_plane = rectify_to_plane(&rays, rotation.z_axis)?;
-            let scale = scale_from_width(&on_plane, size.width);
-            let corners_camera = [
-                on_plane[0] * scale,
-                on_plane[1] * scale,
-                on_plane[2] * scale,
-                on_plane[3] * scale,
-            ];
+            let rotation = directions.nearest_rotation();
+            // The plane's normal is the rotation's z axis, the paper's ‖X̂ × Ŷ‖ (x′ × y′ ∝
+            // (X̂ − Ŷ) × (X̂ + Ŷ) = 2 X̂ × Ŷ), but taken as X × Y, before the roots that make the
+            // rotation: the rectification, the scale and the translation do not wait for them
+            // (the two chains run side by side).
+            let (corners_camera, centre) =
+                closed_form::placed_corners(&rays, directions.plane_normal(), size.width)?;
             let pose = Pose {
                 rotation,
-                translation: corners_camera.iter().sum::<DVec3>() / 4.0,
+                translation: centre,
             };
             Ok(PoseEstimate {
                 best: PoseSolution {
@@ -376,6 +375,12 @@ fn solve_in_order(
             })
         }
         PoseMethod::Refined => {
+            let rays = [
+                projection.unit(rays[0]),
+                projection.unit(rays[1]),
+                projection.unit(rays[2]),
+                projection.unit(rays[3]),
+            ];
             let object = size.object_points();
             // Both flips from the tangent plane, each near its own optimum; or the closed form,
             // refined, then its flip. (One call site for each refinement: each is inlined.)
@@ -487,11 +492,13 @@ fn rms_error(
     ];
     match projection.pixels(&corners) {
         Some(projected) => {
-            let mut sum = 0.0;
-            for (projected, pixel) in projected.iter().zip(pixels) {
-                sum += projected.distance_squared(*pixel);
-            }
-            (sum / 4.0).sqrt()
+            // Summed as a tree, two additions deep, not three (written out: no closure, which
+            // LLVM may leave out of the AVX build).
+            let near =
+                projected[0].distance_squared(pixels[0]) + projected[1].distance_squared(pixels[1]);
+            let far =
+                projected[2].distance_squared(pixels[2]) + projected[3].distance_squared(pixels[3]);
+            ((near + far) * 0.25).sqrt()
         }
         None => f64::NAN,
     }

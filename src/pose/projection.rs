@@ -8,7 +8,8 @@
 //!
 //! Every implementation is the lens's own method ([`Lens::pixel_to_direction`],
 //! [`Lens::direction_to_pixel`], [`Lens::direction_to_pixel_with_jacobian`]), so each gives the
-//! bits the [`Lens`] gives; only the dispatch moves.
+//! bits the [`Lens`] gives; only the dispatch moves. The one addition is the raw ray, a ray not
+//! yet normalised where that is cheaper (the pinhole's), which normalised gives the lens's ray.
 
 use glam::{DVec2, DVec3};
 
@@ -19,6 +20,18 @@ use crate::lens::{Lens, Rectilinear, UniversalLens};
 pub(crate) trait Projection {
     /// [`Lens::pixel_to_direction`].
     fn ray(&self, pixel: DVec2) -> Option<DVec3>;
+    /// A ray of `pixel` of some positive length, `None` exactly where [`Projection::ray`] is:
+    /// the unit ray itself unless the projection has a cheaper one (the pinhole's (d, f)).
+    /// [`Projection::unit`] of it is [`Projection::ray`]'s ray, bit for bit.
+    #[inline(always)]
+    fn raw_ray(&self, pixel: DVec2) -> Option<DVec3> {
+        self.ray(pixel)
+    }
+    /// The unit ray of a [`Projection::raw_ray`] (the identity where that is unit already).
+    #[inline(always)]
+    fn unit(&self, raw: DVec3) -> DVec3 {
+        raw
+    }
     /// [`Lens::direction_to_pixel`].
     fn pixel(&self, direction: DVec3) -> Option<DVec2>;
     /// [`Lens::direction_to_pixel_with_jacobian`].
@@ -98,6 +111,16 @@ projection_by_methods!(
     fn pixels(&self, directions: &[DVec3; 4]) -> Option<[DVec2; 4]> {
         self.directions_to_pixels(directions)
     }
+
+    #[inline(always)]
+    fn raw_ray(&self, pixel: DVec2) -> Option<DVec3> {
+        self.pixel_to_ray(pixel)
+    }
+
+    #[inline(always)]
+    fn unit(&self, raw: DVec3) -> DVec3 {
+        raw.normalize()
+    }
 );
 
 projection_by_methods!(
@@ -154,6 +177,12 @@ mod tests {
                         projection
                             .ray(pixel)
                             .map(|r| r.to_array().map(f64::to_bits).to_vec()),
+                    );
+                    // The raw ray made unit is the ray.
+                    out.push(
+                        projection
+                            .raw_ray(pixel)
+                            .map(|r| projection.unit(r).to_array().map(f64::to_bits).to_vec()),
                     );
                     let direction = DVec3::new(
                         f64::from(i) - 4.0,

@@ -238,12 +238,11 @@ fn refine_with(
     pixels: &[DVec2; 4],
     start: Pose,
 ) -> Option<Refined> {
-    // The rotation is carried as a unit quaternion, so it never drifts from orthonormal.
+    // The rotation is carried as a unit quaternion, so it never drifts from orthonormal; the
+    // start is linearised at its own rotation (orthonormal to rounding), not at the
+    // quaternion's matrix, which differs from it by rounding only.
     let mut orientation = DQuat::from_mat3(&start.rotation).normalize();
-    let mut pose = Pose {
-        rotation: DMat3::from_quat(orientation),
-        translation: start.translation,
-    };
+    let mut pose = start;
     // Two systems, the current one and the candidate's, written in place (no copies).
     let mut systems = [Normal::EMPTY, Normal::EMPTY];
     let mut rows = [[0.0; 8]; 8];
