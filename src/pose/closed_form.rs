@@ -134,9 +134,8 @@ impl VanishingDirections {
         let (x_length, y_length) = (x_squared.sqrt(), y_squared.sqrt());
         let product = x_length * y_length;
         let dot = x.dot(y);
-        let plus = (x * y_length + y * x_length) * (4.0 * product * (product + dot)).sqrt().recip();
-        let minus =
-            (x * y_length - y * x_length) * (4.0 * product * (product - dot)).sqrt().recip();
+        let plus = (x * y_length + y * x_length) * inverse_root(4.0 * product * (product + dot));
+        let minus = (x * y_length - y * x_length) * inverse_root(4.0 * product * (product - dot));
         let x = plus + minus;
         let y = plus - minus;
         DMat3::from_cols(x, y, x.cross(y))
@@ -211,6 +210,14 @@ pub fn rectify_to_plane(rays: &[DVec3; 4], normal: DVec3) -> Result<[DVec3; 4], 
     Ok(out)
 }
 
+/// 1/√v as √v/v: the root and the division side by side, not one after the other (a root's
+/// latency and a multiplication, against a root's and a division's), within an ulp or two of
+/// 1/√v.
+#[inline(always)]
+fn inverse_root(v: f64) -> f64 {
+    v.sqrt() * v.recip()
+}
+
 /// Eq. (5) and (7) composed: the corners in the camera frame, the rays extended to the plane
 /// with normal `normal` (any length, either sign) and scaled so that side AB is `width` long,
 /// and their centre. With dᵢ = Vᵢ·N, eq. 5 puts corner i at Vᵢ·(C·N)/dᵢ, and eq. 7 scales by
@@ -239,7 +246,7 @@ pub fn placed_corners(
         depths[3].abs().recip(),
     ];
     let side = b * depths[0] - a * depths[1];
-    let k = width * (depths[0] * depths[1]).abs() / side.length();
+    let k = width * (depths[0] * depths[1]).abs() * inverse_root(side.length_squared());
     let factors = [
         k * weights[0],
         k * weights[1],

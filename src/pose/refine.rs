@@ -4,8 +4,11 @@
 //!
 //! Parameters: a rotation increment ω applied on the left, R ← Q(ω)·R with Q the rotation of the
 //! unit quaternion ‖(ω/2, 1)‖ (the Cayley map, equal to exp([ω]×) to first order and free of
-//! trigonometry), and the translation t. R is carried as a unit quaternion, q ← ‖(ω/2, 1)·q‖, so
-//! it stays orthonormal without a clean-up. For object point Pᵢ the camera-frame point is dᵢ = R·Pᵢ + t, its pixel π(dᵢ), and
+//! trigonometry), and the translation t. R is carried as its matrix: Q(ω) is orthonormal to
+//! rounding, so each product moves R from orthonormal by an ulp or so, a few in all over at
+//! most [`MAX_ITERATIONS`] steps, with no clean-up and no conversion of the start's matrix to
+//! a quaternion (whose case analysis branches on the rotation). For object point Pᵢ the
+//! camera-frame point is dᵢ = R·Pᵢ + t, its pixel π(dᵢ), and
 //! ∂π/∂(ω, t) = J_π(dᵢ)·[−[R·Pᵢ]× | I]. Each step solves (JᵀJ + λ·diag(JᵀJ))·δ = −Jᵀr; a
 //! step that lowers the squared error is kept and λ shrinks, otherwise λ grows. The iteration
 //! ends with a last step taken without an evaluation once steps are negligible (see
@@ -183,17 +186,14 @@ pub(crate) fn refine_through(
     refine_with(projection, &gram_into, object, pixels, start)
 }
 
-/// The pose `step` (ω, δt) moves to from `pose` (whose rotation is `orientation`), and its
-/// orientation.
+/// The pose `step` (ω, δt) moves to from `pose`: R ← Q(ω)·R, t ← t + δt.
 #[inline(always)]
-fn advance(orientation: DQuat, pose: &Pose, step: &[f64; 6]) -> (DQuat, Pose) {
+fn advance(pose: &Pose, step: &[f64; 6]) -> Pose {
     let omega = DVec3::new(step[0], step[1], step[2]);
-    let turned = (cayley(omega) * orientation).normalize();
-    let moved = Pose {
-        rotation: DMat3::from_quat(turned),
+    Pose {
+        rotation: DMat3::from_quat(cayley(omega)) * pose.rotation,
         translation: pose.translation + DVec3::new(step[3], step[4], step[5]),
-    };
-    (turned, moved)
+    }
 }
 
 /// −δ·Jᵀr: the decrease of the squared error the Gauss–Newton model predicts for step δ.
@@ -238,10 +238,6 @@ fn refine_with(
     pixels: &[DVec2; 4],
     start: Pose,
 ) -> Option<Refined> {
-    // The rotation is carried as a unit quaternion, so it never drifts from orthonormal; the
-    // start is linearised at its own rotation (orthonormal to rounding), not at the
-    // quaternion's matrix, which differs from it by rounding only.
-    let mut orientation = DQuat::from_mat3(&start.rotation).normalize();
     let mut pose = start;
     // Two systems, the current one and the candidate's, written in place (no copies).
     let mut systems = [Normal::EMPTY, Normal::EMPTY];
@@ -268,7 +264,7 @@ fn refine_with(
                 lambda *= 10.0;
                 continue;
             };
-            let (turned, candidate) = advance(orientation, &pose, &step);
+            let candidate = advance(&pose, &step);
             let predicted = predicted_decrease(&step, &gradient);
             // Converged: the step is taken without an evaluation, and is the last. Under noise
             // Gauss–Newton converges linearly (about tenfold a step), so the pose is then within
@@ -291,7 +287,6 @@ fn refine_with(
                 continue;
             }
             let decrease = (error - trial.error()) / error;
-            orientation = turned;
             pose = candidate;
             current = next;
             lambda = (lambda * 0.1).max(1e-12);
@@ -314,11 +309,11 @@ fn refine_with(
     })
 }
 
-/// The rotation increment of step ω: the quaternion (ω/2, 1), not normalised (the product
-/// with the orientation is normalised once).
+/// The rotation increment of step ω: the unit quaternion ‖(ω/2, 1)‖.
+#[inline(always)]
 fn cayley(omega: DVec3) -> DQuat {
     let half = omega * 0.5;
-    DQuat::from_xyzw(half.x, half.y, half.z, 1.0)
+    DQuat::from_xyzw(half.x, half.y, half.z, 1.0).normalize()
 }
 
 /// The step δ = −(A + λ·diag(A))⁻¹·g for A = JᵀJ (`a`: the Gram matrix, read at i ≤ j; the damped
@@ -479,5 +474,50 @@ mod tests {
             worst.0 < 1e-9 && worst.1 < 1e-9 && worst.2 < 1e-9,
             "{worst:?}"
         );
+    }
+
+    /// R is carried as a matrix, turned by Q(ω) each kept step: from starts far from the
+    /// optimum (a turn of 0.3 rad and a tenth of the distance off), refinements of many steps
+    /// end orthonormal to a few ulp, and at the truth where there is no noise.
+    #[test]
+    fn the_rotation_stays_orthonormal_over_many_steps() {
+        let size = MarkerSize::square(0.1);
+        let object = size.object_points();
+        let lens = UniversalLens::from_fov(0.0, 200.0, FovAxis::Horizontal, 1024, 1024).unwrap();
+        let (mut long, mut worst) = (0, 0.0f64);
+        for n in 0..200u32 {
+            let t = f64::from(n);
+            let sight = DVec3::new((t * 0.3).sin() * 0.8, (t * 0.7).cos() * 0.5, 0.6).normalize();
+            let z = DMat3::from_axis_angle(sight.any_orthonormal_vector(), 0.5 * (t * 0.37).sin())
+                * -sight;
+            let x = z
+                .cross(DVec3::new((t * 0.71).sin(), (t * 0.53).cos(), 0.3))
+                .normalize();
+            let truth = Pose {
+                rotation: DMat3::from_cols(x, z.cross(x), z),
+                translation: sight * (0.4 + (t * 0.29) % 1.0),
+            };
+            let pixels: [DVec2; 4] = std::array::from_fn(|i| {
+                lens.direction_to_pixel(truth.rotation * object[i] + truth.translation)
+                    .unwrap()
+            });
+            let axis = DVec3::new((t * 1.1).cos(), (t * 0.9).sin(), 0.5).normalize();
+            let start = Pose {
+                rotation: DMat3::from_axis_angle(axis, 0.3) * truth.rotation,
+                translation: truth.translation * 1.1,
+            };
+            let refined = refine(&Lens::Universal(lens), &object, &pixels, start).unwrap();
+            let r = refined.pose.rotation;
+            let off = (r.transpose() * r - DMat3::IDENTITY).to_cols_array();
+            worst = off.iter().fold(worst, |w, e| w.max(e.abs()));
+            long += usize::from(refined.iterations >= 4);
+            assert!(
+                refined.pose.rotation_angle_to(&truth) < 1e-6,
+                "{n}: {refined:?}"
+            );
+            assert!((refined.pose.translation - truth.translation).length() < 1e-9);
+        }
+        assert!(long > 100, "{long} refinements of 4 steps or more");
+        assert!(worst < 1e-14, "{worst:e} from orthonormal");
     }
 }
