@@ -15,7 +15,9 @@ markers off by more than 10 degrees) and the 95th percentile of the better of th
 Speed: `cargo bench --bench pose` (visphere, per pose on one core, and 1,000,000-quad batches)
 beside OpenCV's IPPE_SQUARE calls timed here, one core each (cv2.setNumThreads(1)), and, where
 g++ and OpenCV's C++ headers are installed (Debian: libopencv-calib3d-dev), the same calls timed
-from C++ on the same corners (`benches/ippe_square.cpp`), without Python's call overhead.
+from C++ on the same corners (`benches/ippe_square.cpp`), without Python's call overhead. The
+per-pose figures come from five rounds in which visphere and OpenCV take turns (two with
+--quick), the best of each: a slow spell of this shared machine then falls on both sides.
 
 Usage: benches/pose_vs_opencv.py [--quick] [--speed-only]   (needs opencv-python-headless and numpy;
 --speed-only skips the accuracy tables, for repeated speed runs on a noisy machine)
@@ -236,11 +238,24 @@ def accuracy_tables(tmp):
             print(f"| {sigma} | {fmt(refined)} | {fmt(route)} | {fmt(closed)} | {off} ({failures_beyond} of {beyond}) |")
 
 
+ROUNDS = 2 if QUICK else 5
+
+
 def speed_table():
-    args = ["cargo", "bench", "--quiet", "--bench", "pose", "--"] + (["--quick"] if QUICK else [])
+    """Per-pose speed, visphere and OpenCV's IPPE_SQUARE taking turns: ROUNDS rounds, each the
+    visphere per-pose bench (`benches/pose.rs --per-pose`, best of one pass each method), the
+    Python calls (best of 3 passes) and the C++ calls (best of 3), and the best of each over the
+    rounds. This machine is shared, and its speed changes from second to second; alternating
+    puts a slow spell on both sides, not on whichever was timed then. The batches come from one
+    full run of the bench."""
     env = dict(os.environ, XDG_RUNTIME_DIR=os.environ.get("XDG_RUNTIME_DIR", tempfile.mkdtemp()))
-    out = subprocess.run(args, cwd=ROOT, env=env, check=True, capture_output=True, text=True)
-    bench = {r["bench"]: r for r in (json.loads(l) for l in out.stdout.splitlines() if l.startswith("{"))}
+
+    def run_bench(extra):
+        args = ["cargo", "bench", "--quiet", "--bench", "pose", "--"] + extra
+        out = subprocess.run(args, cwd=ROOT, env=env, check=True, capture_output=True, text=True)
+        return {r["bench"]: r for r in (json.loads(l) for l in out.stdout.splitlines() if l.startswith("{"))}
+
+    bench = run_bench(["--quick"] if QUICK else [])
     cam = Pinhole()
     markers = make_markers(cam, 2000, 5)
     rng = np.random.default_rng(5)
@@ -257,26 +272,48 @@ def speed_table():
             best = min(best, time.perf_counter() - start)
         return best / len(corners) * 1e6
 
-    ippe = per_call_us(lambda c: cv2.solvePnP(OBJECT, c, cam.K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE))
-    ippe_generic = per_call_us(lambda c: cv2.solvePnPGeneric(OBJECT, c, cam.K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE))
-    cpp = ippe_from_cpp(cam, corners)
-    closed = bench["closed_form_per_pose"]["value"]
-    refined = bench["refined_per_pose"]["value"]
-    print("\n### Speed per pose, one core (pinhole, 0.5 px noise)\n")
+    best = {}
+
+    def keep(name, value):
+        best.setdefault(name, []).append(value)
+
+    with tempfile.TemporaryDirectory() as tmp:
+        cpp = build_ippe_cpp(tmp)
+        for _ in range(ROUNDS):
+            per_pose = run_bench(["--per-pose"])
+            keep("closed", per_pose["closed_form_per_pose"]["value"])
+            keep("refined", per_pose["refined_per_pose"]["value"])
+            keep("ippe", per_call_us(lambda c: cv2.solvePnP(OBJECT, c, cam.K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE)))
+            keep("ippe_generic", per_call_us(lambda c: cv2.solvePnPGeneric(OBJECT, c, cam.K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE)))
+            if cpp:
+                timed = run_ippe_cpp(cpp, cam, corners)
+                if timed:
+                    keep("cpp_single", timed["single"])
+                    keep("cpp_both", timed["both"])
+                    version = timed["version"]
+    closed, refined, ippe, ippe_generic = (min(best[k]) for k in ("closed", "refined", "ippe", "ippe_generic"))
+    have_cpp = "cpp_single" in best
+    print(f"\n### Speed per pose, one core (pinhole, 0.5 px noise), best of {ROUNDS} alternating rounds\n")
     print("| solver | us per pose | IPPE_SQUARE (solvePnP) / this | IPPE_SQUARE both solutions (solvePnPGeneric) / this |")
     print("|---|---|---|---|")
     rows = [("visphere closed form (paper)", closed), ("visphere refined, both flips", refined),
             ("OpenCV solvePnP IPPE_SQUARE (from Python)", ippe), ("OpenCV solvePnPGeneric IPPE_SQUARE (from Python)", ippe_generic)]
-    if cpp:
-        rows += [(f"OpenCV {cpp['version']} solvePnP IPPE_SQUARE (from C++)", cpp["single"]),
-                 (f"OpenCV {cpp['version']} solvePnPGeneric IPPE_SQUARE (from C++)", cpp["both"])]
+    if have_cpp:
+        cpp_single, cpp_both = min(best["cpp_single"]), min(best["cpp_both"])
+        rows += [(f"OpenCV {version} solvePnP IPPE_SQUARE (from C++)", cpp_single),
+                 (f"OpenCV {version} solvePnPGeneric IPPE_SQUARE (from C++)", cpp_both)]
     for name, us in rows:
         print(f"| {name} | {us:.3f} | {ippe / us:.1f}x | {ippe_generic / us:.1f}x |")
-    if cpp:
-        print(f"\nAgainst the C++ calls: closed form {cpp['single'] / closed:.1f}x (solvePnP), "
-              f"{cpp['both'] / closed:.1f}x (solvePnPGeneric); refined {cpp['single'] / refined:.1f}x, {cpp['both'] / refined:.1f}x.")
+    if have_cpp:
+        print(f"\nAgainst the C++ calls: closed form {cpp_single / closed:.1f}x (solvePnP), "
+              f"{cpp_both / closed:.1f}x (solvePnPGeneric); refined {cpp_single / refined:.1f}x, {cpp_both / refined:.1f}x.")
     else:
         print("\n(No C++ OpenCV here, g++ and /usr/include/opencv4 needed: the C++ rows are left out.)")
+    print("\nEach round, µs (closed form, refined, IPPE_SQUARE from Python" + (", from C++" if have_cpp else "") + "):\n")
+    for i in range(ROUNDS):
+        cells = [best["closed"][i], best["refined"][i], best["ippe"][i]] + ([best["cpp_single"][i]] if have_cpp and i < len(best["cpp_single"]) else [])
+        print(f"- round {i + 1}: " + ", ".join(f"{v:.3f}" for v in cells)
+              + f" (ratios {cells[2] / cells[0]:.1f}x and {cells[2] / cells[1]:.1f}x against Python)")
     n = bench["cpu_closed_form_batch_one_core"]["count"]
     print(f"\n### Batches of {n:,} quads\n")
     print("| path | seconds | quads per second |")
@@ -290,23 +327,31 @@ def speed_table():
             print(f"| {name} | {s:.3f} | {n / s:,.0f} |")
 
 
-def ippe_from_cpp(cam, corners):
-    """OpenCV's IPPE_SQUARE timed from C++ on `corners` (benches/ippe_square.cpp), or None where
-    g++ or OpenCV's C++ headers are missing."""
+def build_ippe_cpp(tmp):
+    """The C++ IPPE_SQUARE peer (benches/ippe_square.cpp) built in `tmp`, or None where g++ or
+    OpenCV's C++ headers are missing or the build fails."""
     if shutil.which("g++") is None or not os.path.isdir("/usr/include/opencv4"):
         return None
+    binary = os.path.join(tmp, "ippe_square")
     try:
-        with tempfile.TemporaryDirectory() as tmp:
-            binary = os.path.join(tmp, "ippe_square")
-            subprocess.run(["g++", "-O2", "-o", binary, os.path.join(ROOT, "benches", "ippe_square.cpp"),
-                            "-I/usr/include/opencv4", "-lopencv_calib3d", "-lopencv_core"], check=True)
-            k = cam.K
-            lines = [" ".join(repr(float(v)) for v in (SIDE, k[0, 0], k[1, 1], k[0, 2], k[1, 2]))]
-            lines += [" ".join(repr(float(v)) for v in c.ravel()) for c in corners]
-            out = subprocess.run([binary], input="\n".join(lines) + "\n", check=True, capture_output=True, text=True)
+        subprocess.run(["g++", "-O2", "-o", binary, os.path.join(ROOT, "benches", "ippe_square.cpp"),
+                        "-I/usr/include/opencv4", "-lopencv_calib3d", "-lopencv_core"], check=True)
     except (subprocess.CalledProcessError, OSError) as error:
-        # Headers without the libraries, or a build that does not run: the C++ rows are left out.
-        print(f"(The C++ IPPE_SQUARE peer could not be built or run: {error})", file=sys.stderr)
+        # Headers without the libraries: the C++ rows are left out.
+        print(f"(The C++ IPPE_SQUARE peer could not be built: {error})", file=sys.stderr)
+        return None
+    return binary
+
+
+def run_ippe_cpp(binary, cam, corners):
+    """OpenCV's IPPE_SQUARE timed from C++ on `corners`, or None where the binary does not run."""
+    k = cam.K
+    lines = [" ".join(repr(float(v)) for v in (SIDE, k[0, 0], k[1, 1], k[0, 2], k[1, 2]))]
+    lines += [" ".join(repr(float(v)) for v in c.ravel()) for c in corners]
+    try:
+        out = subprocess.run([binary], input="\n".join(lines) + "\n", check=True, capture_output=True, text=True)
+    except (subprocess.CalledProcessError, OSError) as error:
+        print(f"(The C++ IPPE_SQUARE peer could not run: {error})", file=sys.stderr)
         return None
     rows = {r["bench"]: r for r in (json.loads(l) for l in out.stdout.splitlines() if l.startswith("{"))}
     return {"single": rows["cpp_solvepnp_ippe_square"]["value"],

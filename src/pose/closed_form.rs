@@ -48,6 +48,8 @@ pub struct VanishingDirections {
     pub y: DVec3,
     /// |X|² and |Y|², computed once for the edge-on test, the axes and the rotation.
     lengths_squared: [f64; 2],
+    /// X × Y before X and Y are oriented (the plane's normal up to sign).
+    normal: DVec3,
 }
 
 impl VanishingDirections {
@@ -58,6 +60,7 @@ impl VanishingDirections {
             x,
             y,
             lengths_squared: [x.length_squared(), y.length_squared()],
+            normal: x.cross(y),
         }
     }
 
@@ -78,6 +81,9 @@ impl VanishingDirections {
         // square of that sum is at most twice the sum of the squares, which the test uses (a
         // floor at most √2 higher, for no root).
         let (x_squared, y_squared) = (x.length_squared(), y.length_squared());
+        // The normal from X and Y as they come: the orientation tests below change its sign
+        // only, which the rectification does not see, so it need not wait for them.
+        let normal = x.cross(y);
         let floor_squared = 2.0
             * EDGE_ON_EPSILON
             * EDGE_ON_EPSILON
@@ -97,6 +103,7 @@ impl VanishingDirections {
             x,
             y,
             lengths_squared: [x_squared, y_squared],
+            normal,
         })
     }
 
@@ -111,12 +118,13 @@ impl VanishingDirections {
         }
     }
 
-    /// X × Y, the marker plane's normal: parallel to the paper's Ẑ = ‖X̂ × Ŷ‖ and to
-    /// [`VanishingDirections::nearest_rotation`]'s z axis, without a root or a division.
+    /// ±X × Y, the marker plane's normal: parallel to the paper's Ẑ = ‖X̂ × Ŷ‖ and to
+    /// [`VanishingDirections::nearest_rotation`]'s z axis, without a root or a division, and
+    /// of either sign (X and Y before their orientation).
     #[must_use]
     #[inline(always)]
     pub fn plane_normal(&self) -> DVec3 {
-        self.x.cross(self.y)
+        self.normal
     }
 
     /// The rotation nearest to [X̂ Ŷ] (marker → camera, columns x, y, z): the polar factor of
