@@ -39,13 +39,14 @@ const EDGE_ON_EPSILON: f64 = 1e-12;
 /// The vanishing directions X and Y as eq. (2)'s cross products give them, before the
 /// normalisation, oriented as the marker's x and y (module docs). The closed form works from
 /// these: the marker's plane and its rotation need no unit X̂ and Ŷ, so the roots that make them
-/// are off the solver's longest chain of dependent operations.
+/// are off the solver's longest chain of dependent operations. The fields are private: the
+/// lengths and the normal are derived from X and Y once, and stay theirs.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct VanishingDirections {
     /// X ∝ (Â × B̂) × (Ĉ × D̂), the direction of sides AB and DC.
-    pub x: DVec3,
+    x: DVec3,
     /// Y ∝ (Â × D̂) × (Ĉ × B̂), the direction of sides DA and CB.
-    pub y: DVec3,
+    y: DVec3,
     /// |X|² and |Y|², computed once for the edge-on test, the axes and the rotation.
     lengths_squared: [f64; 2],
     /// X × Y before X and Y are oriented (the plane's normal up to sign).

@@ -375,6 +375,19 @@ mod tests {
     use crate::lens::{FovAxis, UniversalLens};
     use crate::pose::{MarkerSize, tangent_plane};
 
+    /// A marker `distance` along the unit ray `sight`, facing the camera tilted by `tilt`
+    /// radians, rolled by a direction drawn from `t`.
+    fn marker_pose(sight: DVec3, tilt: f64, t: f64, distance: f64) -> Pose {
+        let z = DMat3::from_axis_angle(sight.any_orthonormal_vector(), tilt) * -sight;
+        let x = z
+            .cross(DVec3::new((t * 0.71).sin(), (t * 0.53).cos(), 0.3))
+            .normalize();
+        Pose {
+            rotation: DMat3::from_cols(x, z.cross(x), z),
+            translation: sight * distance,
+        }
+    }
+
     /// A refinement's every bit: rotation, translation, error, iterations.
     fn bits(refined: &Option<Refined>) -> Option<(Vec<u64>, usize)> {
         refined.map(|r| {
@@ -407,15 +420,7 @@ mod tests {
                 let Some(sight) = lens.pixel_to_direction(pixel) else {
                     continue;
                 };
-                let tilt = DMat3::from_axis_angle(sight.any_orthonormal_vector(), (t * 0.37) % 1.0);
-                let z = tilt * -sight;
-                let x = z
-                    .cross(DVec3::new((t * 0.71).sin(), (t * 0.53).cos(), 0.3))
-                    .normalize();
-                let truth = Pose {
-                    rotation: DMat3::from_cols(x, z.cross(x), z),
-                    translation: sight * (0.3 + (t * 0.29) % 1.0),
-                };
+                let truth = marker_pose(sight, (t * 0.37) % 1.0, t, 0.3 + (t * 0.29) % 1.0);
                 let Some(corners) = object
                     .iter()
                     .map(|p| lens.direction_to_pixel(truth.rotation * *p + truth.translation))
@@ -488,15 +493,7 @@ mod tests {
         for n in 0..200u32 {
             let t = f64::from(n);
             let sight = DVec3::new((t * 0.3).sin() * 0.8, (t * 0.7).cos() * 0.5, 0.6).normalize();
-            let z = DMat3::from_axis_angle(sight.any_orthonormal_vector(), 0.5 * (t * 0.37).sin())
-                * -sight;
-            let x = z
-                .cross(DVec3::new((t * 0.71).sin(), (t * 0.53).cos(), 0.3))
-                .normalize();
-            let truth = Pose {
-                rotation: DMat3::from_cols(x, z.cross(x), z),
-                translation: sight * (0.4 + (t * 0.29) % 1.0),
-            };
+            let truth = marker_pose(sight, 0.5 * (t * 0.37).sin(), t, 0.4 + (t * 0.29) % 1.0);
             let pixels: [DVec2; 4] = std::array::from_fn(|i| {
                 lens.direction_to_pixel(truth.rotation * object[i] + truth.translation)
                     .unwrap()
