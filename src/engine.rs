@@ -18,7 +18,7 @@
 //! 4. `Auto` only, where the CPU path is measured faster than this adapter, or exact where the
 //!    kernel is f32: the lens's own maps ([`Engine::unproject`], [`Engine::project`]) run in f64
 //!    on the CPU (exact to 1e-9 px; the kernel's f32 differs by about 1e-4 px);
-//!    ([`Engine::cpu_is_faster`]): on a software adapter (lavapipe, llvmpipe) 8-bit nearest
+//!    (`Engine::cpu_is_faster`): on a software adapter (lavapipe, llvmpipe) 8-bit nearest
 //!    and bilinear sampling at one sample a pixel (remap, warp) and the map of such a batch;
 //!    pose batches below [`GPU_POSE_MIN_QUADS`] quads, and every pose batch on a software
 //!    adapter.
@@ -32,8 +32,8 @@
 //!
 //! # Keep in sync
 //!
-//! A new kernel gets a method here with its routing written through [`Engine::on_gpu_or_cpu`],
-//! its measured CPU-faster cases in [`Engine::cpu_is_faster`], and a row in the rule above.
+//! A new kernel gets a method here with its routing written through `Engine::on_gpu_or_cpu`,
+//! its measured CPU-faster cases in `Engine::cpu_is_faster`, and a row in the rule above.
 
 use std::cell::RefCell;
 use std::sync::Arc;

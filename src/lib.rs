@@ -13,7 +13,7 @@
 //!   the whole sphere.
 //! * [`draw`]: overlays drawn through a lens (marker outlines and axes).
 //! * [`preview`]: pictures that show a vector map to a person.
-//! * [`rectify`]: 2-D rectification of a quad and the focal length from a rectangle.
+//! * [`quad`]: 2-D rectification of a quad and the focal length from a rectangle.
 //! * [`view`]: output views (any universal lens, equirectangular) for reprojection.
 
 pub mod compare;

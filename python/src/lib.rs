@@ -2,11 +2,11 @@
 //! `visphere._visphere`: the native half of the Python package (`python/visphere/` is the other).
 //!
 //! Every job goes through [`visphere::engine::Engine`], so Python and the CLI share one device
-//! rule; the engines are opened once per process and device choice ([`devices`]). Arrays come in
+//! rule; the engines are opened once per process and device choice (`devices`). Arrays come in
 //! as numpy arrays (C-contiguous float64 and RGBA8 inputs are read in place, anything else is
-//! converted once, [`arrays`]) and go out as new numpy arrays that own their Rust buffers. The
+//! converted once, `arrays`) and go out as new numpy arrays that own their Rust buffers. The
 //! GIL is released for the work itself. Errors become the `visphere.Error` hierarchy defined in
-//! `visphere/_errors.py` ([`errors`]).
+//! `visphere/_errors.py` (`errors`).
 //!
 //! # Keep in sync
 //!

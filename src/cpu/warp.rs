@@ -2,7 +2,7 @@
 //! CPU twin of `shaders/warp.wgsl`: output pixel (x, y) samples the source at H·(x, y, 1),
 //! perspective-divided, in f32 as the kernel does; background beyond the horizon (q.z <= 0) or
 //! off the source. Rows in parallel. The production path for 8-bit pictures is
-//! [`crate::fast::warp`], which takes its positions from [`source_position`] here.
+//! [`crate::fast::warp`], which takes its positions from `source_position` here.
 
 use glam::DMat3;
 use rayon::prelude::*;

@@ -5,7 +5,7 @@
 //!
 //! A map is smooth away from its domain's edges. Each 16x16 cell is first tried with
 //! Catmull–Rom interpolation of the 4x4 grid nodes around it (exact for quadratics, error
-//! O(h³)), accepted if the exact positions at [`TEST_POINTS`] (a 3x3 lattice inside and the
+//! O(h³)), accepted if the exact positions at `TEST_POINTS` (a 3x3 lattice inside and the
 //! midpoints of its top and left edges) lie within [`INTERPOLATION_TOLERANCE_PX`] of the
 //! estimate. Otherwise the cell is filled adaptively: bilinear from its corners with the same
 //! test, split in four down to 2x2 cells, and a cell with a corner outside the lens's or the

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! The production CPU warp for 8-bit pictures: the spec's positions
-//! ([`crate::cpu::warp::source_position`], f32 as the kernel) computed a block of rows at a time
+//! (`crate::cpu::warp::source_position`, f32 as the kernel) computed a block of rows at a time
 //! and sampled by the remap's fast path (`remap_rgba8/`), within 1 LSB of the spec
 //! ([`crate::cpu::warp::warp`], tested below).
 

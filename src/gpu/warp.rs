@@ -11,7 +11,7 @@ use crate::error::Result;
 use crate::picture::{PackedImage, PackedRef};
 use crate::sampling::{Background, Filter};
 
-/// A warp prepared on the GPU for one source and output size (see [`SamplingRun`]).
+/// A warp prepared on the GPU for one source and output size (see `SamplingRun`).
 pub struct GpuWarper<'a> {
     context: &'a GpuContext,
     run: SamplingRun,

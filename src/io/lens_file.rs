@@ -88,7 +88,7 @@ pub struct LensFile {
     /// Focal length along y, pixels (default `fx`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub fy: Option<f64>,
-    /// K[0][1] in pixels (default 0).
+    /// K\[0\]\[1\] in pixels (default 0).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub skew: Option<f64>,
     /// The model's distortion coefficients (opencv, kb4, mei).

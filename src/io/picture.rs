@@ -16,7 +16,7 @@ use crate::picture::{FloatImage, PackedImage, Picture};
 pub const MAX_PICTURE_PIXELS: u64 = crate::lens::MAX_LENS_PIXELS;
 
 /// Reads a picture at its own depth (`.exr` through the EXR reader, JPEG through libjpeg-turbo
-/// where [`crate::io::jpeg::decode_rgba8_reusing`] applies, the rest through `image`).
+/// where `crate::io::jpeg::decode_rgba8_reusing` applies, the rest through `image`).
 pub fn read_picture(path: &Path) -> Result<Picture> {
     read_picture_reusing(path, Vec::new())
 }

@@ -354,7 +354,7 @@ pub const LEVEL_SHRINK: usize = 4;
 pub const MIN_LEVEL_SIDE: usize = 64;
 
 /// The candidates in a grey picture (`width` x `height`, row-major), for markers of up to `cells`
-/// cells across with their border (module docs), largest first; [`Error::OutOfMemory`] when the
+/// cells across with their border (module docs), largest first; [`crate::error::Error::OutOfMemory`] when the
 /// picture's regions (bounded by its runs, found first) cannot be held. The picture and its
 /// coarser levels, each [`LEVEL_SHRINK`] times smaller a side (block means) down to
 /// [`MIN_LEVEL_SIDE`], are searched: a marker whose cells are wider than the threshold's window

@@ -16,7 +16,7 @@
 //!
 //! kornia's decoder (the AprilTag library's) turns a code by a quarter turn with a shift of its
 //! bits, so a family's bits must be listed in four quarters, each the previous turned 90°
-//! clockwise, the centre cell of an odd grid last. [`Dictionary::kornia_family`] lists an ArUco
+//! clockwise, the centre cell of an odd grid last. `Dictionary::kornia_family` lists an ArUco
 //! dictionary's cells in that order: quarter 0 is the block of rows 0..⌊N/2⌋ and columns
 //! 0..⌈N/2⌉, and cell (x, y) turns to (N − 1 − y, x). The AprilTag families already are.
 

@@ -3,7 +3,7 @@
 //! maximum-likelihood pose for Gaussian pixel noise at any field of view.
 //!
 //! Parameters: a rotation increment ω applied on the left, R ← Q(ω)·R with Q the rotation of the
-//! unit quaternion ‖(ω/2, 1)‖ (the Cayley map, equal to exp([ω]×) to first order and free of
+//! unit quaternion ‖(ω/2, 1)‖ (the Cayley map, equal to exp(\[ω\]×) to first order and free of
 //! trigonometry), and the translation t. R is carried as its matrix: Q(ω) is orthonormal to
 //! rounding, so each product moves R from orthonormal by an ulp or so, a few in all over at
 //! most [`MAX_ITERATIONS`] steps, with no clean-up and no conversion of the start's matrix to

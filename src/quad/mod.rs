@@ -19,8 +19,8 @@
 //! becomes a parallelogram; with the true focal length in place of 1 it is a rectangle of the
 //! true aspect. A final affine map takes that parallelogram onto the output rectangle (eq. 15–16
 //! generalised: eq. 16 alone assumes the parallelogram is axis-aligned). The composition is the
-//! one homography that takes the quad's corners to the rectangle's, which [`QuadWarp`] inverts for
-//! sampling: the paper's transposed R is R's inverse only when X̂ ⊥ Ŷ, which holds only when the
+//! one homography that takes the quad's corners to the rectangle's, [`quad_to_rectangle`], which
+//! the warp inverts for sampling: the paper's transposed R is R's inverse only when X̂ ⊥ Ŷ, which holds only when the
 //! focal length happens to be 1.
 
 mod focal;
@@ -230,7 +230,7 @@ const KEEP_FRAME_MAX_PX: f64 = 16384.0;
 
 /// For `--keep-frame`: the canvas that holds the whole picture warped by `quad_to_output` (a
 /// picture → output homography from [`quad_to_rectangle`] for a `width` x `height` rectangle),
-/// within [`KEEP_FRAME_REACH`] rectangle sizes of it. Returns the homography shifted onto the
+/// within `KEEP_FRAME_REACH` (3) rectangle sizes of it. Returns the homography shifted onto the
 /// canvas and the canvas size.
 #[must_use]
 pub fn keep_frame_canvas(

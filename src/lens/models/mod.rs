@@ -263,7 +263,7 @@ pub struct Intrinsics {
     pub cx: f64,
     /// Principal point y.
     pub cy: f64,
-    /// K[0][1], pixels: u gains skew·m_y (OpenCV fisheye's α is skew/fx).
+    /// K\[0\]\[1\], pixels: u gains skew·m_y (OpenCV fisheye's α is skew/fx).
     pub skew: f64,
     /// Picture width in pixels.
     pub width: u32,
