@@ -25,7 +25,7 @@ fn main() {
     match GpuContext::new() {
         Ok(gpu) => {
             eprintln!("adapter: {}", gpu.adapter_summary());
-            let prepared = GpuBake::new(&gpu, &lens).expect("gpu bake");
+            let prepared = GpuBake::new(&gpu, lens).expect("gpu bake");
             report(
                 "gpu_kernel_only",
                 median_ms(runs, || prepared.run_kernel_only().expect("kernel")),
@@ -44,7 +44,7 @@ fn main() {
             report(
                 "gpu_end_to_end",
                 median_ms(runs, || {
-                    std::hint::black_box(visphere::gpu::bake::bake(&gpu, &lens).expect("bake"));
+                    std::hint::black_box(visphere::gpu::bake::bake(&gpu, lens).expect("bake"));
                 }),
             );
         }

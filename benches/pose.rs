@@ -151,10 +151,10 @@ fn main() {
                 ("gpu_refined_batch_end_to_end", PoseMethod::Refined),
             ] {
                 // Warm-up: lavapipe compiles the kernel at its first dispatch.
-                let _ = visphere::gpu::pose::pose(&gpu, &universal, &batch[..1024], size, method);
+                let _ = visphere::gpu::pose::pose(&gpu, universal, &batch[..1024], size, method);
                 let seconds = best_of_3(|| {
                     std::hint::black_box(
-                        visphere::gpu::pose::pose(&gpu, &universal, &batch, size, method)
+                        visphere::gpu::pose::pose(&gpu, universal, &batch, size, method)
                             .expect("gpu pose"),
                     );
                 });

@@ -72,8 +72,8 @@ fn optimum(lens: &Lens, start: Pose, object: &[DVec3; 4], px: &[DVec2; 4]) -> Po
                 }
             }
         }
-        for a in 0..6 {
-            m[a][a] *= 1.0 + lambda;
+        for (a, row) in m.iter_mut().enumerate() {
+            row[a] *= 1.0 + lambda;
         }
         // Gaussian elimination with partial pivoting.
         for c in 0..6 {
@@ -84,8 +84,9 @@ fn optimum(lens: &Lens, start: Pose, object: &[DVec3; 4], px: &[DVec2; 4]) -> Po
             for r in 0..6 {
                 if r != c {
                     let f = m[r][c] / m[c][c];
-                    for q in c..7 {
-                        m[r][q] -= f * m[c][q];
+                    let pivot = m[c];
+                    for (value, p) in m[r][c..].iter_mut().zip(&pivot[c..]) {
+                        *value -= f * p;
                     }
                 }
             }

@@ -52,7 +52,7 @@ fn main() {
             eprintln!("adapter: {}", gpu.adapter_summary());
             let ms = median_ms(runs, || {
                 std::hint::black_box(
-                    visphere::gpu::reproject::reproject_map(&gpu, &fisheye, &view).expect("map"),
+                    visphere::gpu::reproject::reproject_map(&gpu, fisheye, &view).expect("map"),
                 );
             });
             println!("{{\"bench\": \"gpu_map\", \"ms\": {ms:.3}}}");

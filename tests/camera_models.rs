@@ -436,9 +436,7 @@ fn lens_files_name_the_field_at_fault() {
             "does not apply",
         ),
         (
-            format!(
-                "model = \"kb4\"\nwidth = 640\nheight = 480\ndistortion = [0.0, 0.0, 0.0, 0.0]\n"
-            ),
+            "model = \"kb4\"\nwidth = 640\nheight = 480\ndistortion = [0.0, 0.0, 0.0, 0.0]\n".to_string(),
             "fx",
             "missing",
         ),
@@ -448,9 +446,7 @@ fn lens_files_name_the_field_at_fault() {
             "positive",
         ),
         (
-            format!(
-                "model = \"kb4\"\nwidth = 0\nheight = 480\nfx = 300.0\ndistortion = [0.0, 0.0, 0.0, 0.0]\n"
-            ),
+            "model = \"kb4\"\nwidth = 0\nheight = 480\nfx = 300.0\ndistortion = [0.0, 0.0, 0.0, 0.0]\n".to_string(),
             "width",
             "at least 1",
         ),

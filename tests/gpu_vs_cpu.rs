@@ -103,7 +103,7 @@ fn bake_matches_cpu() {
     ];
     for (k, fov, axis) in cases {
         let lens = UniversalLens::from_fov(k, fov, axis, 641, 479).unwrap();
-        let gpu_map = visphere::gpu::bake::bake(gpu, &lens).unwrap();
+        let gpu_map = visphere::gpu::bake::bake(gpu, lens).unwrap();
         let cpu_map = visphere::cpu::bake::bake(&Lens::Universal(lens)).unwrap();
         let result = compare(&lens, &gpu_map, &cpu_map);
         eprintln!(
@@ -135,8 +135,8 @@ fn bake_matches_cpu() {
 fn bake_in_bands_equals_one_dispatch_and_4k_matches_cpu() {
     let Some(gpu) = common::gpu() else { return };
     let lens = UniversalLens::from_fov(0.0, 200.0, FovAxis::Horizontal, 3840, 2160).unwrap();
-    let whole = GpuBake::new(gpu, &lens).unwrap().run().unwrap();
-    let banded = GpuBake::with_max_band_rows(gpu, &lens, 333)
+    let whole = GpuBake::new(gpu, lens).unwrap().run().unwrap();
+    let banded = GpuBake::with_max_band_rows(gpu, lens, 333)
         .unwrap()
         .run()
         .unwrap();
@@ -163,8 +163,8 @@ fn bake_into_a_reused_map_equals_a_fresh_one() {
     let Some(gpu) = common::gpu() else { return };
     let small = UniversalLens::from_fov(0.5, 250.0, FovAxis::Diagonal, 97, 61).unwrap();
     let lens = UniversalLens::from_fov(-0.5, 200.0, FovAxis::Horizontal, 130, 90).unwrap();
-    let mut reused = visphere::gpu::bake::bake(gpu, &small).unwrap();
-    let prepared = GpuBake::with_max_band_rows(gpu, &lens, 17).unwrap();
+    let mut reused = visphere::gpu::bake::bake(gpu, small).unwrap();
+    let prepared = GpuBake::with_max_band_rows(gpu, lens, 17).unwrap();
     prepared.run_into(&mut reused).unwrap();
     assert_eq!(reused, prepared.run().unwrap());
 }
@@ -220,7 +220,7 @@ fn pose_matches_cpu() {
         ]);
         let cpu = visphere::cpu::pose::pose(&any, &quads, size, PoseMethod::Refined);
         let gpu_results =
-            visphere::gpu::pose::pose(gpu, &lens, &quads, size, PoseMethod::Refined).unwrap();
+            visphere::gpu::pose::pose(gpu, lens, &quads, size, PoseMethod::Refined).unwrap();
         assert_eq!(cpu.len(), gpu_results.len());
         let (mut worst_rotation, mut worst_translation, mut worst_rms, mut compared, mut flipped) =
             (0.0f64, 0.0f64, 0.0f64, 0, 0);
@@ -291,7 +291,7 @@ fn pose_closed_form_matches_cpu() {
         let quads: Vec<_> = markers.iter().map(|m| m.corners).collect();
         let cpu = visphere::cpu::pose::pose(&any, &quads, size, PoseMethod::ClosedForm);
         let gpu_results =
-            visphere::gpu::pose::pose(gpu, &lens, &quads, size, PoseMethod::ClosedForm).unwrap();
+            visphere::gpu::pose::pose(gpu, lens, &quads, size, PoseMethod::ClosedForm).unwrap();
         let (mut worst_rotation, mut worst_translation) = (0.0f64, 0.0f64);
         for ((c, g), marker) in cpu.iter().zip(&gpu_results).zip(&markers) {
             let (c, g) = (c.as_ref().unwrap(), g.as_ref().unwrap());
@@ -331,7 +331,7 @@ fn lens_map_matches_cpu() {
             .map(|_| DVec2::new(rng.random_range(-0.5..799.5), rng.random_range(-0.5..599.5)))
             .collect();
         let cpu = visphere::cpu::lens_map::unproject(&any, &pixels);
-        let on_gpu = visphere::gpu::lens_map::unproject(gpu, &lens, &pixels).unwrap();
+        let on_gpu = visphere::gpu::lens_map::unproject(gpu, lens, &pixels).unwrap();
         let (mut worst_angle, mut mismatched) = (0.0f64, 0);
         for (c, g) in cpu.iter().zip(&on_gpu) {
             match (c, g) {
@@ -344,7 +344,7 @@ fn lens_map_matches_cpu() {
         // the tolerance; validity: of directions all over the sphere.
         let on_picture: Vec<DVec3> = cpu.iter().flatten().copied().collect();
         let cpu_pixels = visphere::cpu::lens_map::project(&any, &on_picture);
-        let gpu_pixels = visphere::gpu::lens_map::project(gpu, &lens, &on_picture).unwrap();
+        let gpu_pixels = visphere::gpu::lens_map::project(gpu, lens, &on_picture).unwrap();
         let mut worst_px = 0.0f64;
         for (c, g) in cpu_pixels.iter().zip(&gpu_pixels) {
             if let (Some(c), Some(g)) = (c, g) {
@@ -353,7 +353,7 @@ fn lens_map_matches_cpu() {
         }
         let sphere: Vec<DVec3> = (0..4000).map(|_| common::random_unit(&mut rng)).collect();
         let cpu_valid = visphere::cpu::lens_map::project(&any, &sphere);
-        let gpu_valid = visphere::gpu::lens_map::project(gpu, &lens, &sphere).unwrap();
+        let gpu_valid = visphere::gpu::lens_map::project(gpu, lens, &sphere).unwrap();
         for ((c, g), d) in cpu_valid.iter().zip(&gpu_valid).zip(&sphere) {
             if c.is_some() != g.is_some() {
                 let edge = (d.z.clamp(-1.0, 1.0).acos() - lens.theta_max().angle).abs();
@@ -414,7 +414,7 @@ fn reproject_matches_cpu() {
     ];
     for view in views {
         let cpu = visphere::cpu::reproject::reproject_map(&Lens::Universal(fisheye), &view);
-        let gpu_map = visphere::gpu::reproject::reproject_map(gpu, &fisheye, &view).unwrap();
+        let gpu_map = visphere::gpu::reproject::reproject_map(gpu, fisheye, &view).unwrap();
         let (mut worst, mut mismatched, mut valid) = (0.0f32, 0usize, 0usize);
         for i in 0..cpu.coords.len() {
             match (cpu.is_valid(i), gpu_map.is_valid(i)) {
@@ -682,7 +682,7 @@ fn lens_map_matches_cpu_for_every_calibrated_model() {
             })
             .collect();
         let cpu = visphere::cpu::lens_map::unproject(&any, &pixels);
-        let on_gpu = visphere::gpu::lens_map::unproject(gpu, &lens, &pixels).unwrap();
+        let on_gpu = visphere::gpu::lens_map::unproject(gpu, lens, &pixels).unwrap();
         let (mut worst_angle, mut worst_back_px, mut mismatched) = (0.0f64, 0.0f64, 0);
         for ((c, g), pixel) in cpu.iter().zip(&on_gpu).zip(&pixels) {
             match (c, g) {
@@ -698,7 +698,7 @@ fn lens_map_matches_cpu_for_every_calibrated_model() {
         }
         let on_picture: Vec<DVec3> = cpu.iter().flatten().copied().collect();
         let cpu_pixels = visphere::cpu::lens_map::project(&any, &on_picture);
-        let gpu_pixels = visphere::gpu::lens_map::project(gpu, &lens, &on_picture).unwrap();
+        let gpu_pixels = visphere::gpu::lens_map::project(gpu, lens, &on_picture).unwrap();
         let mut worst_px = 0.0f64;
         for (c, g) in cpu_pixels.iter().zip(&gpu_pixels) {
             match (c, g) {
@@ -708,7 +708,7 @@ fn lens_map_matches_cpu_for_every_calibrated_model() {
         }
         let sphere: Vec<DVec3> = (0..6000).map(|_| common::random_unit(&mut rng)).collect();
         let cpu_valid = visphere::cpu::lens_map::project(&any, &sphere);
-        let gpu_valid = visphere::gpu::lens_map::project(gpu, &lens, &sphere).unwrap();
+        let gpu_valid = visphere::gpu::lens_map::project(gpu, lens, &sphere).unwrap();
         mismatched += cpu_valid
             .iter()
             .zip(&gpu_valid)
@@ -752,7 +752,7 @@ fn calibrated_models_run_in_every_kernel() {
         let (small, _) = lens.scaled(lens.width() / 4, lens.height() / 4).unwrap();
         let small_any = Lens::Calibrated(small);
         let cpu_map = visphere::cpu::bake::bake(&small_any).unwrap();
-        let gpu_map = visphere::gpu::bake::bake(gpu, &small).unwrap();
+        let gpu_map = visphere::gpu::bake::bake(gpu, small).unwrap();
         let (mut worst_bake, mut bake_mismatch) = (0.0f64, 0);
         for (c, g) in cpu_map.texels.iter().zip(&gpu_map.texels) {
             if (c.w > 0.5) != (g.w > 0.5) {

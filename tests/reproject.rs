@@ -88,7 +88,7 @@ fn fisheye_reprojected_to_rectilinear_matches_a_direct_render() {
     let black = Background([0.0, 0.0, 0.0, 1.0]);
     let cpu_map = visphere::cpu::reproject::reproject_map(&Lens::Universal(fisheye), &view);
     let gpu_remapper = common::gpu().map(|gpu| {
-        let gpu_map = visphere::gpu::reproject::reproject_map(gpu, &fisheye, &view).unwrap();
+        let gpu_map = visphere::gpu::reproject::reproject_map(gpu, fisheye, &view).unwrap();
         let (mut worst, mut mismatched) = (0.0f32, 0usize);
         for i in 0..cpu_map.coords.len() {
             match (cpu_map.is_valid(i), gpu_map.is_valid(i)) {

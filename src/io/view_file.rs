@@ -83,6 +83,10 @@ pub struct ViewFile {
 
 /// The projection of a [`ViewFile`].
 #[derive(Clone, Debug, PartialEq)]
+#[allow(
+    clippy::large_enum_variant,
+    reason = "one a view file, read once a run: its size does not matter, and a box would not help"
+)]
 pub enum ViewProjection {
     /// A lens file's keys, verbatim.
     Lens(LensFile),

@@ -30,6 +30,13 @@
 //! The lens is picked once a quad (`projection.rs`), and the solver runs in its AVX build where
 //! the CPU has one ([`crate::fast::vex`]).
 
+// The solvers' guards are written `!(x > bound)`, which is true for NaN as well: a NaN input or
+// intermediate is refused by the same test as an out-of-range one.
+#![allow(
+    clippy::neg_cmp_op_on_partial_ord,
+    reason = "`!(x > bound)` refuses NaN too, on purpose"
+)]
+
 pub mod batch;
 pub mod checks;
 pub mod closed_form;

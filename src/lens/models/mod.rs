@@ -384,10 +384,10 @@ impl CalibratedLens {
             }
         }
         super::universal::check_size(width, height)?;
-        if let CameraModel::Universal { k } = model {
-            if !(-1.0..=1.0).contains(&k) {
-                return Err(invalid("k", format!("{k} is outside [-1, 1]")));
-            }
+        if let CameraModel::Universal { k } = model
+            && !(-1.0..=1.0).contains(&k)
+        {
+            return Err(invalid("k", format!("{k} is outside [-1, 1]")));
         }
         Ok(CalibratedLens { model, intrinsics })
     }
