@@ -3,7 +3,9 @@
 #
 # Runs one cargo-fuzz target until its coverage stops growing: until no new edge (libFuzzer's
 # `cov:`) has been found for QUIET seconds, or MAX seconds have passed. The corpus
-# (fuzz/corpus/TARGET) is seeded, when empty, from the repository's own files, the demo's
+# (fuzz/corpus/TARGET, not in the repository) is seeded, when empty, from the minimised corpus
+# kept in the repository (fuzz/kept-corpus/TARGET, written by fuzz/keep-corpus.sh), the
+# repository's own files, the demo's
 # outputs (`cargo run --release -- demo` writes demo-out/; seeds it lacks are skipped) and small
 # pictures and maps written by target/release/visphere. Prints a
 # summary line at the end (edges at the start and end, seconds since the last new edge, inputs
@@ -12,9 +14,8 @@
 #   fuzz/saturate.sh TARGET [QUIET_S=600] [MAX_S=3600] [-- extra libFuzzer flags]
 #
 # Build the targets first (`cd fuzz && cargo +nightly fuzz build`; `-s none` for a build
-# without AddressSanitizer, about 2.5x the inputs a second on the picture decoders). SATURATE_BIN overrides the
-# binary's folder. The decoders' targets run with a 16 GiB malloc limit: the readers probe for a
-# header's claimed size (src/memory.rs), which libFuzzer's default limit reports as a crash.
+# without AddressSanitizer, about 2.5x the inputs a second on the picture decoders).
+# SATURATE_BIN overrides the binary's folder. Each target's libFuzzer limits are in limits.sh.
 set -euo pipefail
 
 target=${1:?usage: fuzz/saturate.sh TARGET [QUIET_S] [MAX_S] [-- libFuzzer flags]}
@@ -53,6 +54,11 @@ seed() {
 
 if [[ -z $(ls -A "$corpus") ]]; then
     cd "$root"
+    kept=$fuzz_dir/kept-corpus/$target
+    if [[ -d $kept ]]; then
+        cp "$kept"/* "$corpus"/ 2> /dev/null || true
+        echo "saturate: $(ls -A "$corpus" | wc -l) inputs from $kept"
+    fi
     demo=demo-out
     case $target in
         corners) seed - "$demo"/*corners.json examples/python/aruco_fisheye_truth.json ;;
@@ -119,9 +125,8 @@ if [[ -z $(ls -A "$corpus") ]]; then
 fi
 
 flags=(-artifact_prefix="$artifacts/" -print_final_stats=1)
-case $target in
-    picture | vector_map) flags+=(-malloc_limit_mb=16384 -rss_limit_mb=8192) ;;
-esac
+source "$fuzz_dir/limits.sh"
+flags+=("${target_limits[@]}")
 
 log=$(mktemp "${TMPDIR:-/tmp}/saturate-$target.XXXXXX.log")
 "$binary" "${flags[@]}" "${extra[@]}" "$corpus" > "$log" 2>&1 &

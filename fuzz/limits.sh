@@ -1,0 +1,10 @@
+# SPDX-License-Identifier: MIT OR Apache-2.0
+#
+# Sourced by saturate.sh and keep-corpus.sh with $target set: libFuzzer's limits for the target,
+# in the array target_limits. The decoders' targets run with a 16 GiB malloc limit: the readers
+# probe for a header's claimed size (src/memory.rs), which libFuzzer's default limit (its RSS
+# limit, 2 GiB) reports as a crash.
+case $target in
+    picture | vector_map) target_limits=(-malloc_limit_mb=16384 -rss_limit_mb=8192) ;;
+    *) target_limits=() ;;
+esac
