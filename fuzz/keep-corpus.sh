@@ -6,7 +6,8 @@
 # the smallest set of inputs that reaches the same coverage (libFuzzer's -merge=1), which then
 # replaces fuzz/kept-corpus/TARGET. saturate.sh seeds an empty working corpus from it, so a
 # campaign on a fresh machine goes on where the last one stopped. Refuses a kept corpus over
-# MAX_KB (default 2048) of files, or any input over 256 KB, rather than bloat the repository.
+# MAX_KB (default 4096) of files, or any input over 256 KB, rather than bloat the repository
+# (text inputs, the most, compress several times over in git's packs).
 #
 #   fuzz/keep-corpus.sh TARGET [MAX_KB]
 #
@@ -17,7 +18,7 @@
 set -euo pipefail
 
 target=${1:?usage: fuzz/keep-corpus.sh TARGET [MAX_KB]}
-max_kb=${2:-2048}
+max_kb=${2:-4096}
 fuzz_dir=$(cd "$(dirname "$0")" && pwd)
 bin_dir=${SATURATE_BIN:-$fuzz_dir/target/x86_64-unknown-linux-gnu/release}
 binary=$bin_dir/$target
