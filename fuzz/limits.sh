@@ -1,10 +1,12 @@
 # SPDX-License-Identifier: MIT OR Apache-2.0
 #
 # Sourced by saturate.sh and keep-corpus.sh with $target set: libFuzzer's limits for the target,
-# in the array target_limits. The decoders' targets run with a 16 GiB malloc limit: the readers
-# probe for a header's claimed size (src/memory.rs), which libFuzzer's default limit (its RSS
-# limit, 2 GiB) reports as a crash.
+# in the array target_limits, and the sanitizers' options. The decoders' targets run with a
+# 16 GiB malloc limit: the readers probe for a header's claimed size (src/memory.rs), which
+# libFuzzer's default limit (its RSS limit, 2 GiB) reports as a crash. LeakSanitizer reads its
+# suppressions from lsan.supp (a glibc allocation of threads that outlive an input).
 case $target in
     picture | vector_map) target_limits=(-malloc_limit_mb=16384 -rss_limit_mb=8192) ;;
     *) target_limits=() ;;
 esac
+export LSAN_OPTIONS="suppressions=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)/lsan.supp${LSAN_OPTIONS:+:$LSAN_OPTIONS}"
