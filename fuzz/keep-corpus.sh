@@ -47,6 +47,10 @@ if ((kb > max_kb)) || ((${largest:-0} > 262144)); then
     exit 1
 fi
 before=$(ls -A "$kept" | wc -l)
-rm -rf "$kept"
+# The old set moves aside before the new one moves in, each a rename: a kill between them
+# leaves both sets whole, never a half-deleted one.
+old=$(mktemp -d "$fuzz_dir/kept-corpus/.$target-old.XXXXXX")
+mv "$kept" "$old/set"
 mv "$merged" "$kept"
+rm -rf "$old"
 echo "keep-corpus: $target: $before kept + $(ls -A "$snapshot" | wc -l) working inputs -> $files inputs, $kb KB in $kept; log $log"

@@ -4,7 +4,7 @@
 # in the array target_limits, and the sanitizers' options. The decoders' targets run with a
 # 16 GiB malloc limit: the readers probe for a header's claimed size (src/memory.rs), which
 # libFuzzer's default limit (its RSS limit, 2 GiB) reports as a crash. LeakSanitizer reads its
-# suppressions from lsan.supp (a glibc allocation of threads that outlive an input).
+# suppressions from lsan.supp (allocations of threads that outlive an input).
 case $target in
     picture | vector_map) target_limits=(-malloc_limit_mb=16384 -rss_limit_mb=8192) ;;
     *) target_limits=() ;;
