@@ -15,7 +15,8 @@
 #
 # Build the targets first (`cd fuzz && cargo +nightly fuzz build`; `-s none` for a build
 # without AddressSanitizer, about 2.5x the inputs a second on the picture decoders).
-# SATURATE_BIN overrides the binary's folder. Each target's libFuzzer limits are in limits.sh.
+# SATURATE_BIN overrides the binary's folder. Each target's libFuzzer limits and dictionary
+# (fuzz/dicts/) are in limits.sh.
 set -euo pipefail
 
 target=${1:?usage: fuzz/saturate.sh TARGET [QUIET_S] [MAX_S] [-- libFuzzer flags]}
@@ -70,12 +71,14 @@ if [[ -z $(ls -A "$corpus") ]]; then
                     -o "$corpus/seed-poses.json" --overwrite 2> /dev/null || true
             fi
             seed - tests/fixtures/compare/expected.json ;;
+        # fuzz/seeds/: a small lens file of every model (and views of them, turned, facing a
+        # marker): the repository's and the demo's own files are universal and KB4 lenses only.
         lens_file | detection_views)
-            seed - luts/*.toml "$demo"/*.toml examples/python/fisheye_200.toml ;;
-        view_file) seed - "$demo"/view-*.toml luts/*.toml ;;
+            seed - luts/*.toml "$demo"/*.toml examples/python/fisheye_200.toml fuzz/seeds/lens/*.toml ;;
+        view_file) seed - "$demo"/view-*.toml luts/*.toml fuzz/seeds/view/*.toml fuzz/seeds/lens/*.toml ;;
         marker_file)
             printf '[[marker]]\nfamily = "aruco:4x4_50"\nid = 7\nside = 0.2\ncentre = [0.5, 0.2, 2.0]\nroll_deg = 15\n\n[[marker]]\nfamily = "apriltag:36h11"\nid = 3\nside = 0.3\ncentre = [-1.0, 0.0, 1.5]\nrvec = [0.1, 2.9, 0.2]\n' > "$corpus/seed-markers.toml" ;;
-        calibration) seed - tests/fixtures/calibrations/*/*.{yaml,yml,json} "$demo"/gopro-hero8-wide.json ;;
+        calibration) seed - tests/fixtures/calibrations/*/*.{yaml,yml,json} "$demo"/gopro-hero8-wide.json fuzz/seeds/calibration/*.json ;;
         picture)
             seed 1 tests/fixtures/compare/*.png examples/python/aruco_fisheye.png
             seed 3 luts/equidistant-200-256x256-half.exr
