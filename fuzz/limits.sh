@@ -4,9 +4,16 @@
 # in the array target_limits, and the sanitizers' options. The decoders' targets run with a
 # 16 GiB malloc limit: the readers probe for a header's claimed size (src/memory.rs), which
 # libFuzzer's default limit (its RSS limit, 2 GiB) reports as a crash. LeakSanitizer reads its
-# suppressions from lsan.supp (allocations of threads that outlive an input).
+# suppressions from lsan.supp (allocations of threads that outlive an input). The text formats'
+# targets get a dictionary (fuzz/dicts/): their keys and model names, which random mutation
+# seldom spells (without them the lens targets never reached six of the eight lens models).
+limits_dir=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 case $target in
     picture | vector_map) target_limits=(-malloc_limit_mb=16384 -rss_limit_mb=8192) ;;
     *) target_limits=() ;;
 esac
-export LSAN_OPTIONS="suppressions=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)/lsan.supp${LSAN_OPTIONS:+:$LSAN_OPTIONS}"
+case $target in
+    lens_file | view_file | detection_views) target_limits+=(-dict="$limits_dir/dicts/lens.dict") ;;
+    calibration | marker_file) target_limits+=(-dict="$limits_dir/dicts/$target.dict") ;;
+esac
+export LSAN_OPTIONS="suppressions=$limits_dir/lsan.supp${LSAN_OPTIONS:+:$LSAN_OPTIONS}"
