@@ -23,7 +23,8 @@ binary=$fuzz_dir/target/x86_64-unknown-linux-gnu/release/$target
 source "$fuzz_dir/limits.sh"
 
 log=$(mktemp "${TMPDIR:-/tmp}/coverage-$target.XXXXXX.log")
-if ! "$binary" "${target_limits[@]}" -runs=0 -print_coverage=1 "$corpus" > "$log" 2>&1; then
+# A slow or crashing input is written beside the log, not into the current folder.
+if ! "$binary" "${target_limits[@]}" -artifact_prefix="${log%.log}-" -runs=0 -print_coverage=1 "$corpus" > "$log" 2>&1; then
     echo "coverage: $target: the run failed (a crash in the corpus?): see $log" >&2
     exit 1
 fi

@@ -35,7 +35,8 @@ snapshot=$(mktemp -d "${TMPDIR:-/tmp}/keep-corpus-$target.XXXXXX")
 trap 'rm -rf "$merged" "$snapshot"' EXIT
 cp -r "$corpus"/. "$snapshot"/ 2> /dev/null || true
 log=$(mktemp "${TMPDIR:-/tmp}/keep-corpus-$target.XXXXXX.log")
-if ! "$binary" "${target_limits[@]}" -merge=1 "$merged" "$kept" "$snapshot" > "$log" 2>&1; then
+# A slow or crashing input is written beside the log, not into the current folder.
+if ! "$binary" "${target_limits[@]}" -artifact_prefix="${log%.log}-" -merge=1 "$merged" "$kept" "$snapshot" > "$log" 2>&1; then
     echo "keep-corpus: $target: the merge failed (a crash in the corpus?): see $log" >&2
     exit 1
 fi
