@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! Calibration files (Gyroflow, OpenCV FileStorage, Kalibr, Basalt, ROS, camodocal) through the
-//! importer, and every camera it accepts written as a lens file, read back, and mapping its
-//! centre pixel without a panic.
+//! importer, and every camera it accepts written as a lens file (at its own picture size, and
+//! scaled to half and to twice it, which may be refused: an odd size halved changes the aspect,
+//! a doubled one may pass the pixel limit), read back, and mapping its centre pixel without a
+//! panic.
 #![no_main]
 libfuzzer_sys::fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else {
@@ -13,11 +15,19 @@ libfuzzer_sys::fuzz_target!(|data: &[u8]| {
     else {
         return;
     };
-    for index in 0..calibration.cameras.len() {
+    for (index, camera) in calibration.cameras.iter().enumerate() {
         let name = index.to_string();
-        if let Ok((file, camera)) =
-            visphere::io::calibration::lens_file_of(path, &calibration, Some(&name), None)
-        {
+        let (width, height) = (camera.lens.width(), camera.lens.height());
+        for size in [
+            None,
+            Some((width.div_ceil(2), height.div_ceil(2))),
+            Some((width.saturating_mul(2), height.saturating_mul(2))),
+        ] {
+            let Ok((file, camera)) =
+                visphere::io::calibration::lens_file_of(path, &calibration, Some(&name), size)
+            else {
+                continue;
+            };
             let text = file.to_toml("fuzz").expect("a lens file writes");
             let back: visphere::io::lens_file::LensFile =
                 toml::from_str(&text).expect("it reads back");
