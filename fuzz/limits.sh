@@ -6,7 +6,8 @@
 # libFuzzer's default limit (its RSS limit, 2 GiB) reports as a crash. LeakSanitizer reads its
 # suppressions from lsan.supp (allocations of threads that outlive an input). The text formats'
 # targets get a dictionary (fuzz/dicts/): their keys and model names, which random mutation
-# seldom spells (without them the lens targets never reached six of the eight lens models).
+# seldom spells (with the repository's own files as their only seeds, before fuzz/seeds/, the
+# lens targets never reached six of the eight lens models).
 limits_dir=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 case $target in
     picture | vector_map) target_limits=(-malloc_limit_mb=16384 -rss_limit_mb=8192) ;;
