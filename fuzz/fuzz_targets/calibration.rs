@@ -15,15 +15,15 @@ libfuzzer_sys::fuzz_target!(|data: &[u8]| {
     else {
         return;
     };
-    for (index, camera) in calibration.cameras.iter().enumerate() {
+    for (index, own) in calibration.cameras.iter().enumerate() {
         let name = index.to_string();
-        let (width, height) = (camera.lens.width(), camera.lens.height());
+        let (width, height) = (own.lens.width(), own.lens.height());
         for size in [
             None,
             Some((width.div_ceil(2), height.div_ceil(2))),
             Some((width.saturating_mul(2), height.saturating_mul(2))),
         ] {
-            let Ok((file, camera)) =
+            let Ok((file, _)) =
                 visphere::io::calibration::lens_file_of(path, &calibration, Some(&name), size)
             else {
                 continue;
@@ -32,13 +32,7 @@ libfuzzer_sys::fuzz_target!(|data: &[u8]| {
             let back: visphere::io::lens_file::LensFile =
                 toml::from_str(&text).expect("it reads back");
             let lens = back.resolve(path).expect("and resolves");
-            let centre = glam::DVec2::new(
-                f64::from(camera.lens.width()) / 2.0,
-                f64::from(camera.lens.height()) / 2.0,
-            );
-            if let Some(ray) = lens.pixel_to_direction(centre) {
-                let _ = lens.direction_to_pixel(ray);
-            }
+            visphere_fuzz::map_centre_and_back(&lens);
         }
     }
 });

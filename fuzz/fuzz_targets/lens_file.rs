@@ -7,12 +7,6 @@ libfuzzer_sys::fuzz_target!(|data: &[u8]| {
     let path = dir.path().join("lens.toml");
     std::fs::write(&path, data).expect("the input file");
     if let Ok(lens) = visphere::io::lens_file::load_lens(&path) {
-        let centre = glam::DVec2::new(
-            f64::from(lens.width()) / 2.0,
-            f64::from(lens.height()) / 2.0,
-        );
-        if let Some(ray) = lens.pixel_to_direction(centre) {
-            let _ = lens.direction_to_pixel(ray);
-        }
+        visphere_fuzz::map_centre_and_back(&lens);
     }
 });

@@ -18,12 +18,5 @@ libfuzzer_sys::fuzz_target!(|data: &[u8]| {
     let Ok(lens) = visphere::lens::VectorMapLens::new(map) else {
         return;
     };
-    let lens = visphere::lens::Lens::VectorMap(lens);
-    let centre = glam::DVec2::new(
-        f64::from(lens.width()) / 2.0,
-        f64::from(lens.height()) / 2.0,
-    );
-    if let Some(ray) = lens.pixel_to_direction(centre) {
-        let _ = lens.direction_to_pixel(ray);
-    }
+    visphere_fuzz::map_centre_and_back(&visphere::lens::Lens::VectorMap(lens));
 });
