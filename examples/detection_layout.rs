@@ -4,7 +4,8 @@
 //!
 //! ```sh
 //! cargo run --release --example detection_layout -- LENS.toml
-//! # the fuzzer's slow lens, 0.02 degrees over 356 x 672 pixels (README "Bad input"):
+//! # the lens the fuzzer found slow (0.6 s before the fix), 0.02 degrees over 356 x 672 pixels
+//! # (README "Bad input"):
 //! cargo run --release --example detection_layout -- \
 //!     fuzz/kept-corpus/detection_views/f64ff8b93da1a8302e55ef76e211236a63523e67
 //! ```

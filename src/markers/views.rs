@@ -23,7 +23,10 @@
 //! radius of a facing square of `cells` cells of [`CELL_PX`] pixels at the face's scale `f`
 //! (pixels a radian, below). The last level is padded for [`MAX_MARGIN_DEG`] (markers up to
 //! twice that across are held whole): the first whose successor's margin would pass it, or whose
-//! successor's faces would be under [`MIN_VIEW_SIDE`] pixels.
+//! successor's faces would be under [`MIN_VIEW_SIDE`] pixels; and on every face at once, the
+//! first whose successor's views, cut to the picture, would all be under [`MIN_VIEW_SIDE`]
+//! pixels a side (a narrow lens's picture is a small part of a face: its faces' size alone would
+//! stack levels of ever tinier views).
 //!
 //! A face may be split into 2 x 2 tiles, each its own pinhole view (its axis through the tile's
 //! centre), holding the directions within the margin of the tile: found numerically, the caps of
@@ -66,7 +69,8 @@ pub const CELL_PX: f64 = 6.0;
 pub const MAX_MARGIN_DEG: f64 = 20.0;
 /// The largest side of a view, pixels.
 pub const MAX_VIEW_SIDE: u32 = 4096;
-/// The smallest side of a face, pixels: no coarser level is made.
+/// The smallest side of a face, pixels: no level is made whose faces would be under it, nor one
+/// whose views, cut to the picture, would all be (module docs).
 pub const MIN_VIEW_SIDE: u32 = 64;
 /// The pixel step at which a view's footprint on the picture is sampled, at the finest.
 pub const CUT_STEP_PX: u32 = 4;
@@ -340,7 +344,9 @@ fn tile_view(
 /// box found (widened by a coarse step) every [`CUT_STEP_PX`] pixels at `focal` (or at most
 /// [`FINE_SAMPLES`] a side), widened by [`CUT_PAD_PX`] and kept inside `extent`; the picture's
 /// centre and corner rays are samples too, so a picture smaller than a coarse step is not missed.
-/// `None` when none lands.
+/// Where what the first look found is under a quarter of that box in each direction, looks of
+/// [`COARSE_SAMPLES`] a side in between narrow it first (the same rule: each box found, widened
+/// by its step). `None` when none lands.
 fn footprint(lens: &Lens, rotation: DMat3, extent: [f64; 4], focal: f64) -> Option<[f64; 4]> {
     let [x0, x1, y0, y1] = extent;
     let lands = |x: f64, y: f64| on_picture(lens, rotation * DVec3::new(x, y, 1.0).normalize());
@@ -373,7 +379,7 @@ fn footprint(lens: &Lens, rotation: DMat3, extent: [f64; 4], focal: f64) -> Opti
                 .then_some([x, x, y, y])
         })
         .collect();
-    let coarse = sampled(extent, n).into_iter().chain(seeds).reduce(union)?;
+    let mut coarse = sampled(extent, n).into_iter().chain(seeds).reduce(union)?;
     let within = |b: [f64; 4], pad: f64| {
         [
             (b[0] - pad).max(x0),
@@ -382,13 +388,28 @@ fn footprint(lens: &Lens, rotation: DMat3, extent: [f64; 4], focal: f64) -> Opti
             (b[3] + pad).min(y1),
         ]
     };
-    let fine_box = within(coarse, step);
-    let fine = side(
-        (fine_box[1] - fine_box[0]).max(fine_box[3] - fine_box[2]),
-        FINE_SAMPLES,
-    );
+    let span = |b: [f64; 4]| (b[1] - b[0]).max(b[3] - b[2]);
+    let mut fine_box = within(coarse, step);
+    let mut fine = side(span(fine_box), FINE_SAMPLES);
+    // Where what landed is a small part of the box the fine look would sample (a picture much
+    // narrower than a coarse step: a narrow lens seen through a face), looks in between narrow
+    // the box first, each at most COARSE_SAMPLES a side, so the fine look's samples fall on the
+    // picture (a 0.02-degree lens took a million samples a tile, a second a layout).
+    let small = |a: [f64; 4], b: [f64; 4]| {
+        4.0 * (a[1] - a[0]) < b[1] - b[0] && 4.0 * (a[3] - a[2]) < b[3] - b[2]
+    };
+    while fine > COARSE_SAMPLES && small(coarse, fine_box) {
+        let between = sampled(fine_box, COARSE_SAMPLES).map_or(coarse, |f| union(f, coarse));
+        let step = span(fine_box) / (COARSE_SAMPLES - 1) as f64;
+        let narrowed = within(between, step);
+        if span(narrowed) >= span(fine_box) {
+            break;
+        }
+        (coarse, fine_box) = (between, narrowed);
+        fine = side(span(fine_box), FINE_SAMPLES);
+    }
     let found = sampled(fine_box, fine).map_or(coarse, |f| union(f, coarse));
-    let fine_step = (fine_box[1] - fine_box[0]).max(fine_box[3] - fine_box[2]) / (fine - 1) as f64;
+    let fine_step = span(fine_box) / (fine - 1) as f64;
     Some(within(found, fine_step + f64::from(CUT_PAD_PX) / focal))
 }
 
@@ -413,59 +434,117 @@ const SPLITS: [usize; 2] = [1, 2];
 /// finest first.
 pub fn detection_views(lens: &Lens, scale: f64, cells: usize) -> Result<Vec<DetectionView>> {
     let largest_margin = MAX_MARGIN_DEG.to_radians();
-    let mut views = Vec::new();
-    for face in cube_faces() {
-        let whole = [-1.0, 1.0, -1.0, 1.0];
-        let Some(focal) = tile_scale(lens, face, whole, face.z_axis).map(|f| f * scale) else {
-            continue;
-        };
-        let first_margin = std::f64::consts::FRAC_1_SQRT_2 * CELL_PX * cells as f64 / focal;
-        for level in 0u32..31 {
-            let shrink = f64::from(1u32 << level);
-            // The last level: the one whose successor's margin would pass the largest, or whose
-            // successor's face would be under the smallest side; padded for the largest margin.
-            let doubled = first_margin * shrink;
+    // The faces that see the picture, each with its scale and its pyramid so far.
+    let mut pyramids: Vec<Pyramid> = cube_faces()
+        .into_iter()
+        .filter_map(|face| {
+            let whole = [-1.0, 1.0, -1.0, 1.0];
+            let focal = tile_scale(lens, face, whole, face.z_axis)? * scale;
+            Some(Pyramid {
+                face,
+                focal,
+                first_margin: std::f64::consts::FRAC_1_SQRT_2 * CELL_PX * cells as f64 / focal,
+                views: Vec::new(),
+                done: false,
+            })
+        })
+        .collect();
+    for level in 0u32..31 {
+        let shrink = f64::from(1u32 << level);
+        // Each unfinished face's level, padded for its margin; the last by its own bounds: the
+        // level whose successor's margin would pass the largest, or whose successor's face
+        // would be under the smallest side, padded for the largest margin.
+        let mut made = Vec::new();
+        for (index, pyramid) in pyramids.iter().enumerate().filter(|(_, p)| !p.done) {
+            let doubled = pyramid.first_margin * shrink;
             let t = padding_for_margin(doubled.min(largest_margin)).unwrap_or(1.0);
-            let last =
-                2.0 * doubled > largest_margin || t * focal / shrink < f64::from(MIN_VIEW_SIDE);
+            let last = 2.0 * doubled > largest_margin
+                || t * pyramid.focal / shrink < f64::from(MIN_VIEW_SIDE);
             let margin = if last { largest_margin } else { doubled };
-            // The split with the fewest pixels.
-            let mut best: Option<(u64, Vec<DetectionView>)> = None;
-            for split in SPLITS {
-                let mut made = Vec::new();
-                for owned in tiles(split) {
-                    let axis = tile_rotation(face, owned).z_axis;
-                    let Some(tile_focal) = tile_scale(lens, face, owned, axis) else {
-                        continue;
-                    };
-                    let tile_focal = tile_focal * scale / shrink;
-                    if let Some(view) = tile_view(lens, face, owned, tile_focal, margin)? {
-                        made.push(DetectionView {
-                            axis: view.rotation.z_axis,
-                            view,
-                            face,
-                            owned,
-                            level,
-                            margin,
-                            last_level: last,
-                        });
-                    }
-                }
-                let pixels: u64 = made
-                    .iter()
-                    .map(|v| u64::from(v.view.width()) * u64::from(v.view.height()))
-                    .sum();
-                if best.as_ref().is_none_or(|(p, _)| pixels < *p) {
-                    best = Some((pixels, made));
-                }
-            }
-            views.extend(best.map(|(_, made)| made).unwrap_or_default());
-            if last {
-                break;
-            }
+            let views = level_views(lens, pyramid, scale, level, margin, last)?;
+            made.push((index, last, views));
+        }
+        // The last level of every face, too, where the successor's views, cut to the picture,
+        // would all be under the smallest side: a narrow lens's picture is a small part of a
+        // face, and the face's size alone would make levels of ever tinier views.
+        let side = |v: &DetectionView| v.view.width().max(v.view.height());
+        let tiny = made
+            .iter()
+            .filter(|(_, last, _)| !last)
+            .flat_map(|(_, _, views)| views)
+            .all(|v| side(v) < 2 * MIN_VIEW_SIDE);
+        for (index, last, views) in made {
+            let pyramid = &mut pyramids[index];
+            let views = if tiny && !last {
+                level_views(lens, pyramid, scale, level, largest_margin, true)?
+            } else {
+                views
+            };
+            pyramid.views.extend(views);
+            pyramid.done = last || tiny;
+        }
+        if pyramids.iter().all(|p| p.done) {
+            break;
         }
     }
-    Ok(views)
+    Ok(pyramids.into_iter().flat_map(|p| p.views).collect())
+}
+
+/// One face's pyramid of levels, as [`detection_views`] makes it.
+struct Pyramid {
+    face: DMat3,
+    /// The lens's scale at the face (pixels a radian, times the views' `scale`).
+    focal: f64,
+    /// Level 0's margin, radians (module docs).
+    first_margin: f64,
+    /// Its views so far, finest first.
+    views: Vec<DetectionView>,
+    /// Whether its last level is made.
+    done: bool,
+}
+
+/// The views of `pyramid`'s face on `level`, padded for `margin`: whole or split into tiles,
+/// whichever has fewer pixels.
+fn level_views(
+    lens: &Lens,
+    pyramid: &Pyramid,
+    scale: f64,
+    level: u32,
+    margin: f64,
+    last: bool,
+) -> Result<Vec<DetectionView>> {
+    let face = pyramid.face;
+    let shrink = f64::from(1u32 << level);
+    let mut best: Option<(u64, Vec<DetectionView>)> = None;
+    for split in SPLITS {
+        let mut made = Vec::new();
+        for owned in tiles(split) {
+            let axis = tile_rotation(face, owned).z_axis;
+            let Some(tile_focal) = tile_scale(lens, face, owned, axis) else {
+                continue;
+            };
+            let tile_focal = tile_focal * scale / shrink;
+            if let Some(view) = tile_view(lens, face, owned, tile_focal, margin)? {
+                made.push(DetectionView {
+                    axis: view.rotation.z_axis,
+                    view,
+                    face,
+                    owned,
+                    level,
+                    margin,
+                    last_level: last,
+                });
+            }
+        }
+        let pixels: u64 = made
+            .iter()
+            .map(|v| u64::from(v.view.width()) * u64::from(v.view.height()))
+            .sum();
+        if best.as_ref().is_none_or(|(p, _)| pixels < *p) {
+            best = Some((pixels, made));
+        }
+    }
+    Ok(best.map(|(_, made)| made).unwrap_or_default())
 }
 
 #[cfg(test)]
@@ -687,6 +766,52 @@ mod tests {
         );
         let views = detection_views(&telephoto, 1.0, 7).unwrap();
         assert!(views.iter().any(|v| v.level == 0), "{} views", views.len());
+    }
+
+    #[test]
+    fn a_narrow_lens_ends_its_pyramid_where_its_cut_views_get_small() {
+        // 0.02° over 356 x 672 pixels (a lens the fuzzer found): its faces are a million pixels
+        // a radian, so their size alone made 14 levels, down to views of 23 x 23; its picture
+        // is a speck in a coarse step, so each tile's fine look took a million samples.
+        let speck = Lens::Universal(
+            UniversalLens::from_fov(0.0, 0.02, FovAxis::Horizontal, 356, 672).unwrap(),
+        );
+        let views = detection_views(&speck, 1.0, 6).unwrap();
+        let levels = views.iter().map(|v| v.level).max().unwrap() + 1;
+        assert!(levels <= 5, "{levels} levels");
+        // Level 0 is the picture, cut to its pixels and the padding.
+        let pad = 4 * CUT_PAD_PX;
+        for v in views.iter().filter(|v| v.level == 0) {
+            assert!(
+                v.view.width() <= 356 + pad && v.view.height() <= 672 + pad,
+                "{}x{}",
+                v.view.width(),
+                v.view.height()
+            );
+        }
+        // Every level but the last has a view its successor halves to the smallest side or more.
+        let telephoto = |fov, w, h| {
+            Lens::Universal(UniversalLens::from_fov(1.0, fov, FovAxis::Horizontal, w, h).unwrap())
+        };
+        let mut all = lenses();
+        all.extend([
+            speck,
+            telephoto(5.0, 1920, 1080),
+            telephoto(30.0, 3840, 2160),
+        ]);
+        for lens in all {
+            let views = detection_views(&lens, 1.0, 7).unwrap();
+            let coarsest = views.iter().map(|v| v.level).max().unwrap();
+            for level in 0..coarsest {
+                assert!(
+                    views.iter().any(|v| v.level == level
+                        && !v.last_level
+                        && v.view.width().max(v.view.height()) >= 2 * MIN_VIEW_SIDE),
+                    "{}: level {level} of {coarsest}",
+                    lens.describe()
+                );
+            }
+        }
     }
 
     #[test]
