@@ -8,7 +8,11 @@
 # entered. A saturation run only says the fuzzer stopped finding edges; this says where it never
 # went (a model no seed or dictionary word leads to, say). Edges under AddressSanitizer include
 # the never-taken report branches of its checks, so a function's share covered is low even when
-# every line runs; the list of functions never entered is the part to read.
+# every line runs; the list of functions never entered is the part to read. The edge counters
+# are 8 bits and wrap: code an input runs a multiple of 256 times (once a pixel of a 16 x 16
+# render) reads as never run, for this list and for the fuzzer's own feedback alike, and where
+# threads share the counters the wrap comes and goes from run to run (their increments race).
+# The targets and the seeds use odd pixel counts for that reason.
 #
 #   fuzz/coverage.sh TARGET [CORPUS=fuzz/kept-corpus/TARGET]
 set -euo pipefail

@@ -82,10 +82,12 @@ if [[ -z $(ls -A "$corpus") ]]; then
         picture)
             seed 1 tests/fixtures/compare/*.png examples/python/aruco_fisheye.png
             seed 3 luts/equidistant-200-256x256-half.exr
-            # Small JPEG, TIFF and PNG seeds, rendered by visphere itself through a 32 x 24 view.
+            # Small JPEG, TIFF and PNG seeds, rendered by visphere itself through a 31 x 23 view
+            # (an odd pixel count: libFuzzer's 8-bit edge counters wrap at 256, so code run once a
+            # pixel of a 32 x 24 picture, 768 times, counts as never run).
             if [[ -x target/release/visphere ]]; then
                 tmp=$(mktemp -d)
-                printf 'model = "universal"\nk = 0.5\nfov_deg = 180\nwidth = 32\nheight = 24\n' > "$tmp/lens.toml"
+                printf 'model = "universal"\nk = 0.5\nfov_deg = 180\nwidth = 31\nheight = 23\n' > "$tmp/lens.toml"
                 for ext in jpg tif png; do
                     target/release/visphere --device cpu render --view "$tmp/lens.toml" \
                         -o "$tmp/room.$ext" --overwrite > /dev/null 2>&1 || true
@@ -97,12 +99,13 @@ if [[ -z $(ls -A "$corpus") ]]; then
             fi ;;
         vector_map | remap_maps)
             # Small maps written by visphere itself (the 256 x 256 files in luts/ are 180-330 KB,
-            # which slows every mutation): a 200-degree fisheye's vector map, and its remap into
-            # a 64 x 48 pinhole view (the size the target reads) as .npy, PGM pair and LUT PNG.
+            # which slows every mutation): a 31 x 31 200-degree fisheye's vector map, and its remap
+            # into a 63 x 47 pinhole view (the size the target reads) as .npy, PGM pair and LUT
+            # PNG; odd texel counts, as for the pictures above.
             if [[ -x target/release/visphere ]]; then
                 tmp=$(mktemp -d)
-                printf 'model = "universal"\nk = 0.0\nfov_deg = 200\nwidth = 32\nheight = 32\n' > "$tmp/lens.toml"
-                printf 'model = "universal"\nk = 1.0\nfov_deg = 90\nwidth = 64\nheight = 48\n' > "$tmp/view.toml"
+                printf 'model = "universal"\nk = 0.0\nfov_deg = 200\nwidth = 31\nheight = 31\n' > "$tmp/lens.toml"
+                printf 'model = "universal"\nk = 1.0\nfov_deg = 90\nwidth = 63\nheight = 47\n' > "$tmp/view.toml"
                 v=(target/release/visphere --device cpu)
                 {
                     "${v[@]}" bake --lens "$tmp/lens.toml" -o "$tmp/map.exr"
