@@ -82,6 +82,7 @@ const CASES: &[Case] = &[
     Case { input: "lens (calibrated)", fault: "wrong coefficient count", files: &[("in.toml", "model = \"kb4\"\nwidth = 64\nheight = 64\nfx = 30.0\ndistortion = [0.1, 0.2]\n")], args: BAKE, code: 1, says: "field `distortion`: 2 coefficients; a kb4 lens takes 4" },
     Case { input: "lens (calibrated)", fault: "parameter of another model", files: &[("in.toml", "model = \"fov\"\nwidth = 64\nheight = 64\nfx = 30.0\nw = 1.0\nxi = 0.5\n")], args: BAKE, code: 1, says: "field `xi`: does not apply to a fov lens" },
     Case { input: "lens (calibrated)", fault: "tilted sensor", files: &[("in.toml", "model = \"opencv\"\nwidth = 64\nheight = 64\nfx = 30.0\ndistortion = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.1, 0.0]\n")], args: BAKE, code: 1, says: "tilted-sensor terms" },
+    Case { input: "lens (calibrated)", fault: "coefficient out of range", files: &[("in.toml", "model = \"opencv\"\nwidth = 64\nheight = 48\nfx = 50.0\ndistortion = [0.1, 1e308, 0.002, 0.002]\n")], args: BAKE, code: 1, says: "coefficient 1e308 is out of range: at most 1e12 in magnitude" },
     Case { input: "calibration", fault: "missing", files: &[], args: IMPORT, code: 1, says: "in.yaml: No such file" },
     Case { input: "calibration", fault: "empty", files: &[("in.yaml", "")], args: IMPORT, code: 1, says: "in.yaml: not a calibration file" },
     Case { input: "calibration", fault: "truncated", files: &[("in.yaml", "cam0:\n  camera_model: pinhole\n  intrinsics: [461.6, 460.1")], args: IMPORT, code: 1, says: "in.yaml: not YAML" },

@@ -404,6 +404,19 @@ fn lens_files_name_the_field_at_fault() {
             "tilted-sensor",
         ),
         (format!("model = \"kb4\"\n{base}"), "distortion", "missing"),
+        // The detection_views fuzz target's input: 2·k2 overflowed at the axis (below).
+        (
+            format!(
+                "model = \"opencv\"\n{base}distortion = [0.1, 1e308, 0.002, 0.002, 0.01, 0.3, -0.02, 0.005, 0.001, -0.000, 0.0005, 0.0002, 0.0, 0.0]\n"
+            ),
+            "distortion",
+            "coefficient 1e308 is out of range",
+        ),
+        (
+            format!("model = \"kb4\"\n{base}distortion = [0.0, 0.0, 0.0, -2e12]\n"),
+            "distortion",
+            "out of range",
+        ),
         (
             format!("model = \"mei\"\n{base}distortion = [0.0, 0.0, 0.0, 0.0]\n"),
             "xi",
@@ -462,6 +475,37 @@ fn lens_files_name_the_field_at_fault() {
             message.contains("test.toml") && message.contains(field) && message.contains(words),
             "{text}\n-> {message}"
         );
+    }
+}
+
+#[test]
+fn coefficients_at_the_bound_keep_the_axis_finite_and_the_detection_views() {
+    // The detection_views fuzz target found a lens (the opencv one here, with k2 = 1e308) whose
+    // centre pixel round-trips but whose Jacobian at the axis was NaN (2·k2 = inf, times r² = 0),
+    // so the layout had no view at all. Coefficients are now at most
+    // MAX_DISTORTION_COEFFICIENT; at that bound the axis and the layout are whole.
+    let bound = visphere::lens::models::MAX_DISTORTION_COEFFICIENT;
+    let base = "width = 64\nheight = 48\nfx = 50.0\ncx = 31.5\ncy = 23.5\n";
+    for text in [
+        format!(
+            "model = \"opencv\"\n{base}distortion = [0.1, {bound:e}, 0.002, 0.002, 0.01, 0.3, -0.02, 0.005, 0.001, -0.000, 0.0005, 0.0002, 0.0, 0.0]\n"
+        ),
+        format!("model = \"kb4\"\n{base}distortion = [0.1, 0.0, {bound:e}, -{bound:e}]\n"),
+    ] {
+        let lens = lens(&text);
+        let (pixel, jacobian) = lens
+            .direction_to_pixel_with_jacobian(DVec3::Z)
+            .unwrap_or_else(|| panic!("no pixel on the axis\n{text}"));
+        assert!(
+            (pixel - DVec2::new(31.5, 23.5)).length() < 1e-9,
+            "{pixel}\n{text}"
+        );
+        assert!(
+            jacobian.iter().all(|row| row.is_finite()),
+            "{jacobian:?}\n{text}"
+        );
+        let views = visphere::markers::views::detection_views(&lens, 1.0, 6).unwrap();
+        assert!(!views.is_empty(), "no detection view\n{text}");
     }
 }
 

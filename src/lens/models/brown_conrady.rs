@@ -50,8 +50,8 @@ impl BrownConrady {
         if coefficients.len() > 12 {
             return Err(format!("{} coefficients, at most 12", coefficients.len()));
         }
-        if let Some(bad) = coefficients.iter().find(|c| !c.is_finite()) {
-            return Err(format!("coefficient {bad} is not finite"));
+        if let Some(reason) = super::out_of_range_coefficient(coefficients) {
+            return Err(reason);
         }
         let mut all = [0.0; 12];
         all[..coefficients.len()].copy_from_slice(coefficients);

@@ -29,8 +29,8 @@ pub struct Kb4 {
 impl Kb4 {
     /// The model of `k`, or the reason it is not one.
     pub fn new(k: [f64; 4]) -> Result<Self, String> {
-        if let Some(bad) = k.iter().find(|c| !c.is_finite()) {
-            return Err(format!("coefficient {bad} is not finite"));
+        if let Some(reason) = super::out_of_range_coefficient(&k) {
+            return Err(reason);
         }
         let mut model = Kb4 { k, theta_max: PI };
         let mut previous = 0.0;

@@ -40,6 +40,30 @@ pub use ucm::Ucm;
 
 use glam::{DVec2, DVec3};
 
+/// The largest magnitude of a polynomial distortion coefficient (Brown–Conrady's k, p and s,
+/// Kannala–Brandt's k): far past any calibration's (those of `tests/fixtures/calibrations` are
+/// within ±0.36), and small enough that no term of a model or of its derivative overflows
+/// inside the domain searched (r ≤ 100, θ ≤ π: |9 k θ⁸| and |3 k s³| stay below 10²⁸). A larger
+/// one overflowed at the axis itself: 2·k2 = ∞ for k2 = 10³⁰⁸, times r² = 0, gave a NaN Jacobian
+/// (the fuzzer's detection_views input, a lens with no detection view).
+pub const MAX_DISTORTION_COEFFICIENT: f64 = 1e12;
+
+/// The first of `coefficients` that is not finite or is larger than
+/// [`MAX_DISTORTION_COEFFICIENT`], as the reason the model is refused.
+pub(crate) fn out_of_range_coefficient(coefficients: &[f64]) -> Option<String> {
+    coefficients.iter().find_map(|&c| {
+        if !c.is_finite() {
+            Some(format!("coefficient {c} is not finite"))
+        } else if c.abs() > MAX_DISTORTION_COEFFICIENT {
+            Some(format!(
+                "coefficient {c:e} is out of range: at most {MAX_DISTORTION_COEFFICIENT:e} in magnitude"
+            ))
+        } else {
+            None
+        }
+    })
+}
+
 /// The root of a function increasing on [lo, hi] (`value(x)` returns (f(x), f′(x))), from
 /// `start`: Newton steps, bisection wherever a step would leave the bracket, until |f| is below
 /// `tolerance` or the bracket closes.
