@@ -1,8 +1,11 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! Marker detection's view layout for any lens a lens file gives (the real loader, a file in a
 //! temporary folder): no panic, every view of a size the samplers take, and at least one view for
-//! a lens whose centre pixel has a ray. Lenses are kept to 512 x 512 pixels (the layout's cost
-//! does not grow with the picture, but its views' do).
+//! a lens whose centre pixel and its eight neighbours (kept on the picture) have rays that land
+//! back on the picture. (The centre alone is not enough: an EUCM lens with β = 10¹² maps the whole
+//! sphere inside a millionth of a pixel of its centre, whose ray is the axis; no marker is seen
+//! there, and no view is owed.) Lenses are kept to 512 x 512 pixels (the layout's cost does not
+//! grow with the picture, but its views' do).
 #![no_main]
 use visphere::markers::views::{MAX_VIEW_SIDE, detection_views};
 
@@ -19,16 +22,26 @@ libfuzzer_sys::fuzz_target!(|data: &[u8]| {
     let Ok(views) = detection_views(&lens, 1.0, 6) else {
         return;
     };
-    let centre = glam::DVec2::new(
-        f64::from(lens.width() - 1) / 2.0,
-        f64::from(lens.height() - 1) / 2.0,
-    );
-    if lens
-        .pixel_to_direction(centre)
-        .and_then(|ray| lens.direction_to_pixel(ray))
-        .is_some_and(|p| lens.contains_pixel(p))
-    {
-        assert!(!views.is_empty(), "no view of a lens that sees its centre");
+    let (right, bottom) = (f64::from(lens.width() - 1), f64::from(lens.height() - 1));
+    let centre = glam::DVec2::new(right / 2.0, bottom / 2.0);
+    let sees = |p: glam::DVec2| {
+        lens.pixel_to_direction(p)
+            .and_then(|ray| lens.direction_to_pixel(ray))
+            .is_some_and(|q| lens.contains_pixel(q))
+    };
+    let mut patch = (-1..=1)
+        .flat_map(|j| (-1..=1).map(move |i| (i, j)))
+        .map(|(i, j)| {
+            glam::DVec2::new(
+                (centre.x + f64::from(i)).clamp(0.0, right),
+                (centre.y + f64::from(j)).clamp(0.0, bottom),
+            )
+        });
+    if patch.all(sees) {
+        assert!(
+            !views.is_empty(),
+            "no view of a lens that sees the pixels about its centre"
+        );
     }
     for v in &views {
         let (w, h) = (v.view.width(), v.view.height());
