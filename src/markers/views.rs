@@ -368,8 +368,10 @@ fn footprint(lens: &Lens, rotation: DMat3, extent: [f64; 4], focal: f64) -> Opti
     let side = |span: f64, most: usize| {
         ((span * focal / f64::from(CUT_STEP_PX)).ceil() as usize + 1).clamp(2, most)
     };
-    let n = side((x1 - x0).max(y1 - y0), COARSE_SAMPLES);
-    let step = (x1 - x0).max(y1 - y0) / (n - 1) as f64;
+    // A box's larger side, in x/z or y/z.
+    let span = |b: [f64; 4]| (b[1] - b[0]).max(b[3] - b[2]);
+    let n = side(span(extent), COARSE_SAMPLES);
+    let step = span(extent) / (n - 1) as f64;
     // The picture's centre and corners, where they lie in the extent.
     let seeds: Vec<[f64; 4]> = picture_landmarks(lens)
         .filter_map(|d| {
@@ -388,7 +390,6 @@ fn footprint(lens: &Lens, rotation: DMat3, extent: [f64; 4], focal: f64) -> Opti
             (b[3] + pad).min(y1),
         ]
     };
-    let span = |b: [f64; 4]| (b[1] - b[0]).max(b[3] - b[2]);
     let mut fine_box = within(coarse, step);
     let mut fine = side(span(fine_box), FINE_SAMPLES);
     // Where what landed is a small part of the box the fine look would sample (a picture much
