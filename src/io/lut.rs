@@ -106,13 +106,16 @@ fn write_exr(
         // One image, its channels f16 or f32 (the element type is the closure's).
         macro_rules! write_image {
             ($channels:expr) => {
-                Image::from_layer(Layer::new(
-                    size,
-                    attributes,
-                    crate::io::vector_map::EXR_FAST_LOSSLESS,
-                    $channels,
-                ))
-                .write()
+                crate::io::vector_map::exr_writer(
+                    Image::from_layer(Layer::new(
+                        size,
+                        attributes,
+                        crate::io::vector_map::EXR_FAST_LOSSLESS,
+                        $channels,
+                    ))
+                    .write(),
+                    (size.0 * size.1) as u64,
+                )
                 .to_buffered(writer)
             };
         }

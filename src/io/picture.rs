@@ -178,15 +178,16 @@ fn write_exr(path: &Path, f: &FloatImage, overwrite: Overwrite) -> Result<()> {
             let c = f.pixels[p.y() * width + p.x()];
             (c[0], c[1], c[2], c[3])
         });
-        Image::from_layer(Layer::new(
+        let image = Image::from_layer(Layer::new(
             (width, f.height as usize),
             LayerAttributes::named("rgba"),
             crate::io::vector_map::EXR_FAST_LOSSLESS,
             channels,
-        ))
-        .write()
-        .to_buffered(w)
-        .map_err(|e| crate::error::Error::format(path, format!("writing EXR: {e}")))
+        ));
+        let pixels = width as u64 * f.height as u64;
+        crate::io::vector_map::exr_writer(image.write(), pixels)
+            .to_buffered(w)
+            .map_err(|e| crate::error::Error::format(path, format!("writing EXR: {e}")))
     })
 }
 
@@ -210,5 +211,54 @@ mod tests {
         for (packed, p) in read.pixels.iter().zip(rgb.pixels()) {
             assert_eq!(packed.to_le_bytes(), [p.0[0], p.0[1], p.0[2], 255]);
         }
+    }
+
+    /// An EXR written and read on a rayon worker (sequentially, [`exr_in_parallel`]) has the
+    /// bytes and texels of one written and read on this thread (in parallel, for a layer above
+    /// the threshold).
+    ///
+    /// [`exr_in_parallel`]: crate::io::vector_map::exr_in_parallel
+    #[test]
+    fn exr_pictures_have_the_same_bytes_written_and_read_in_parallel_or_not() {
+        use crate::io::vector_map::{EXR_PARALLEL_MIN_PIXELS, exr_in_parallel};
+        let (width, height) = (301u32, 223u32);
+        assert!(width as u64 * height as u64 >= EXR_PARALLEL_MIN_PIXELS);
+        let pixels = (0..width * height)
+            .map(|i| {
+                let (x, y) = ((i % width) as f32, (i / width) as f32);
+                [x / 7.0, (x * y).sin(), y * 0.25, 1.0 - x / 300.0]
+            })
+            .collect();
+        let picture = Picture::Float(FloatImage {
+            width,
+            height,
+            pixels,
+            unit_range: false,
+        });
+        let dir = tempfile::tempdir().unwrap();
+        let (parallel, sequential) = (dir.path().join("p.exr"), dir.path().join("s.exr"));
+        assert!(exr_in_parallel(u64::from(width * height)));
+        write_picture_at_depth(&parallel, &picture, Overwrite::Refuse).unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let read_on_worker = pool.install(|| {
+            assert!(!exr_in_parallel(u64::from(width * height)));
+            write_picture_at_depth(&sequential, &picture, Overwrite::Refuse).unwrap();
+            read_picture(&parallel).unwrap()
+        });
+        assert_eq!(
+            std::fs::read(&parallel).unwrap(),
+            std::fs::read(&sequential).unwrap()
+        );
+        let (Picture::Float(on_worker), Picture::Float(here), Picture::Float(written)) =
+            (read_on_worker, read_picture(&sequential).unwrap(), picture)
+        else {
+            panic!("a float EXR reads as float");
+        };
+        assert_eq!(on_worker.pixels, written.pixels);
+        assert_eq!(here.pixels, written.pixels);
+        assert!(!exr_in_parallel(EXR_PARALLEL_MIN_PIXELS - 1));
     }
 }

@@ -54,15 +54,16 @@ pub fn write_st_map(path: &Path, map: &ReprojectionMap, overwrite: Overwrite) ->
         attributes.software_name = Some(exr::meta::attribute::Text::from(
             format!("visphere {}", env!("CARGO_PKG_VERSION")).as_str(),
         ));
-        Image::from_layer(Layer::new(
+        let image = Image::from_layer(Layer::new(
             (width, map.height as usize),
             attributes,
             crate::io::vector_map::EXR_FAST_LOSSLESS,
             pixels,
-        ))
-        .write()
-        .to_buffered(writer)
-        .map_err(|e| crate::error::Error::format(path, format!("writing EXR: {e}")))
+        ));
+        let texels = width as u64 * map.height as u64;
+        crate::io::vector_map::exr_writer(image.write(), texels)
+            .to_buffered(writer)
+            .map_err(|e| crate::error::Error::format(path, format!("writing EXR: {e}")))
     })
 }
 

@@ -34,6 +34,36 @@ pub(crate) const EXR_SMALL_FAST_LOSSLESS: exr::prelude::Encoding = exr::prelude:
     ..exr::prelude::Encoding::SMALL_FAST_LOSSLESS
 };
 
+/// Layers below this many texels are read and written on the calling thread ([`exr_in_parallel`]).
+pub(crate) const EXR_PARALLEL_MIN_PIXELS: u64 = 1 << 16;
+
+/// Whether exr should compress or decompress a layer of `pixels` texels in parallel. Each
+/// parallel read or write builds a rayon pool of its own, one thread a core, and drops it at
+/// the end. On one of visphere's own rayon workers (a batch reads and writes its pictures
+/// there) that pool oversubscribes the cores the batch already fills, and it is built once a
+/// picture: 300 EXR pictures of 96 x 64 spawned 1,205 threads. Below
+/// [`EXR_PARALLEL_MIN_PIXELS`] the pool costs more than its blocks save. The bytes are the same
+/// either way: the blocks are written in increasing order ([`EXR_FAST_LOSSLESS`]).
+pub(crate) fn exr_in_parallel(pixels: u64) -> bool {
+    rayon::current_thread_index().is_none() && pixels >= EXR_PARALLEL_MIN_PIXELS
+}
+
+/// exr's writer for a layer of `pixels` texels, made sequential unless [`exr_in_parallel`].
+pub(crate) fn exr_writer<'img, L, F>(
+    writer: exr::image::write::WriteImageWithOptions<'img, L, F>,
+    pixels: u64,
+) -> exr::image::write::WriteImageWithOptions<'img, L, F>
+where
+    L: exr::image::write::layers::WritableLayers<'img>,
+    F: FnMut(f64),
+{
+    if exr_in_parallel(pixels) {
+        writer
+    } else {
+        writer.non_parallel()
+    }
+}
+
 /// Sample precision of an EXR vector map.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum MapPrecision {
@@ -116,34 +146,37 @@ fn write_exr(
     );
     let texel = |p: Vec2<usize>| map.texels[p.y() * width + p.x()];
     let size = (width, map.height as usize);
+    let pixels = width as u64 * map.height as u64;
     let result = match precision {
-        MapPrecision::F32 => Image::from_layer(Layer::new(
-            size,
-            attributes,
-            Encoding::UNCOMPRESSED,
-            SpecificChannels::rgba(|p| {
-                let t = texel(p);
-                (t.x, t.y, t.z, t.w)
-            }),
-        ))
-        .write()
-        .to_buffered(writer),
-        MapPrecision::F16 => Image::from_layer(Layer::new(
-            size,
-            attributes,
-            EXR_SMALL_FAST_LOSSLESS,
-            SpecificChannels::rgba(|p| {
-                let t = texel(p);
-                (
-                    f16::from_f32(t.x),
-                    f16::from_f32(t.y),
-                    f16::from_f32(t.z),
-                    f16::from_f32(t.w),
-                )
-            }),
-        ))
-        .write()
-        .to_buffered(writer),
+        MapPrecision::F32 => {
+            let image = Image::from_layer(Layer::new(
+                size,
+                attributes,
+                Encoding::UNCOMPRESSED,
+                SpecificChannels::rgba(|p| {
+                    let t = texel(p);
+                    (t.x, t.y, t.z, t.w)
+                }),
+            ));
+            exr_writer(image.write(), pixels).to_buffered(writer)
+        }
+        MapPrecision::F16 => {
+            let image = Image::from_layer(Layer::new(
+                size,
+                attributes,
+                EXR_SMALL_FAST_LOSSLESS,
+                SpecificChannels::rgba(|p| {
+                    let t = texel(p);
+                    (
+                        f16::from_f32(t.x),
+                        f16::from_f32(t.y),
+                        f16::from_f32(t.z),
+                        f16::from_f32(t.w),
+                    )
+                }),
+            ));
+            exr_writer(image.write(), pixels).to_buffered(writer)
+        }
     };
     result.map_err(|e| crate::error::Error::format(path, format!("writing EXR: {e}")))
 }
@@ -248,7 +281,13 @@ pub(crate) fn read_rgba_exr(path: &Path) -> Result<(u32, u32, Vec<Vec4>)> {
             )
         })?;
     }
-    let image = read()
+    let largest = meta
+        .headers
+        .iter()
+        .map(|h| h.layer_size.width() as u64 * h.layer_size.height() as u64)
+        .max()
+        .unwrap_or(0);
+    let reader = read()
         .no_deep_data()
         .largest_resolution_level()
         .rgba_channels(
@@ -259,7 +298,13 @@ pub(crate) fn read_rgba_exr(path: &Path) -> Result<(u32, u32, Vec<Vec4>)> {
             },
         )
         .first_valid_layer()
-        .all_attributes()
+        .all_attributes();
+    let reader = if exr_in_parallel(largest) {
+        reader
+    } else {
+        reader.non_parallel()
+    };
+    let image = reader
         .from_file(path)
         .map_err(|e| crate::error::Error::format(path, format!("reading EXR: {e}")))?;
     let size = image.layer_data.size;
