@@ -12,3 +12,33 @@ pub fn map_centre_and_back(lens: &visphere::lens::Lens) {
         let _ = lens.direction_to_pixel(ray);
     }
 }
+
+/// The bytes of a 7 x 5 vector map of a 200-degree universal fisheye, as EXR and as PNG,
+/// baked on the CPU once a process.
+fn small_vector_maps() -> &'static (Vec<u8>, Vec<u8>) {
+    static MAPS: std::sync::OnceLock<(Vec<u8>, Vec<u8>)> = std::sync::OnceLock::new();
+    MAPS.get_or_init(|| {
+        use visphere::io::atomic::Overwrite;
+        use visphere::io::vector_map::{MapPrecision, write_vector_map};
+        use visphere::lens::{FovAxis, Lens, UniversalLens};
+        let lens = Lens::Universal(
+            UniversalLens::from_fov(0.0, 200.0, FovAxis::Horizontal, 7, 5).expect("the lens"),
+        );
+        let map = visphere::cpu::bake::bake(&lens).expect("the map");
+        let dir = tempfile::tempdir().expect("a temporary folder");
+        let bytes = |name: &str| {
+            let path = dir.path().join(name);
+            write_vector_map(&path, &map, MapPrecision::F32, "fuzz", Overwrite::Refuse)
+                .expect("the map file");
+            std::fs::read(&path).expect("the map file's bytes")
+        };
+        (bytes("map.exr"), bytes("map.png"))
+    })
+}
+
+/// Writes [`small_vector_maps`] into `dir` as `map.exr` and `map.png`.
+pub fn place_small_vector_maps(dir: &std::path::Path) {
+    let (exr, png) = small_vector_maps();
+    std::fs::write(dir.join("map.exr"), exr).expect("map.exr");
+    std::fs::write(dir.join("map.png"), png).expect("map.png");
+}
