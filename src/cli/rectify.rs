@@ -141,7 +141,13 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
         let decoder_jobs = &jobs;
         let progress = &progress;
         // The decoder starts while the map is made, so the first pictures are ready when it is.
+        // With more than one picture the stages overlap and fill the cores between them: each
+        // reads or writes an EXR on its own thread, without a pool of exr's beside it.
+        let stages_overlap = decoder_jobs.len() > 1;
         scope.spawn(move || {
+            if stages_overlap {
+                visphere::io::vector_map::keep_exr_on_this_thread();
+            }
             for (index, input, output) in decoder_jobs {
                 let buffer = read_rx.try_recv().unwrap_or_default();
                 let picture = read_picture_reusing(input, buffer).map_err(anyhow::Error::from);
@@ -174,6 +180,9 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
             .map(|_| {
                 let (warped_rx, written_tx) = (&warped_rx, written_tx.clone());
                 scope.spawn(move || {
+                    if stages_overlap {
+                        visphere::io::vector_map::keep_exr_on_this_thread();
+                    }
                     let mut done = Vec::new();
                     loop {
                         // The lock is held only to take the next picture.

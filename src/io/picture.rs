@@ -213,7 +213,7 @@ mod tests {
         }
     }
 
-    /// An EXR written and read on a rayon worker (sequentially, [`exr_in_parallel`]) has the
+    /// An EXR written and read on a rayon worker (on that thread alone, [`exr_in_parallel`]) has the
     /// bytes and texels of one written and read on this thread (in parallel, for a layer above
     /// the threshold).
     ///
@@ -260,5 +260,16 @@ mod tests {
         assert_eq!(on_worker.pixels, written.pixels);
         assert_eq!(here.pixels, written.pixels);
         assert!(!exr_in_parallel(EXR_PARALLEL_MIN_PIXELS - 1));
+        // A thread marked as a pipeline's stage keeps its EXRs to itself; others do not.
+        let marked = std::thread::spawn(|| {
+            crate::io::vector_map::keep_exr_on_this_thread();
+            exr_in_parallel(EXR_PARALLEL_MIN_PIXELS)
+        });
+        assert!(!marked.join().unwrap());
+        assert!(
+            std::thread::spawn(|| exr_in_parallel(EXR_PARALLEL_MIN_PIXELS))
+                .join()
+                .unwrap()
+        );
     }
 }

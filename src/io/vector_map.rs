@@ -37,15 +37,33 @@ pub(crate) const EXR_SMALL_FAST_LOSSLESS: exr::prelude::Encoding = exr::prelude:
 /// Layers below this many texels are read and written on the calling thread ([`exr_in_parallel`]).
 pub(crate) const EXR_PARALLEL_MIN_PIXELS: u64 = 1 << 16;
 
-/// Whether exr should compress or decompress a layer of `pixels` texels in parallel. Each
-/// parallel read or write builds a rayon pool of its own, one thread a core, and drops it at
-/// the end. On one of visphere's own rayon workers (a batch reads and writes its pictures
-/// there) that pool oversubscribes the cores the batch already fills, and it is built once a
-/// picture: 300 EXR pictures of 96 x 64 spawned 1,205 threads. Below
-/// [`EXR_PARALLEL_MIN_PIXELS`] the pool costs more than its blocks save. The bytes are the same
-/// either way: the blocks are written in increasing order ([`EXR_FAST_LOSSLESS`]).
+/// Whether exr should compress or decompress a layer of `pixels` texels in parallel: on a thread
+/// that is neither a rayon worker nor marked by [`keep_exr_on_this_thread`], for a layer of at
+/// least [`EXR_PARALLEL_MIN_PIXELS`]. Each parallel read or write builds a rayon pool of its
+/// own, one thread a core, and drops it at the end: 300 EXR pictures of 96 x 64 through
+/// `rectify` spawned 1,205 threads. On a rayon worker that pool oversubscribes the cores the
+/// worker's own pool already fills, and below [`EXR_PARALLEL_MIN_PIXELS`] it costs more than
+/// its blocks save. The bytes are the same either way: the blocks are written in increasing
+/// order ([`EXR_FAST_LOSSLESS`]).
 pub(crate) fn exr_in_parallel(pixels: u64) -> bool {
-    rayon::current_thread_index().is_none() && pixels >= EXR_PARALLEL_MIN_PIXELS
+    rayon::current_thread_index().is_none()
+        && !EXR_ON_THIS_THREAD_ONLY.get()
+        && pixels >= EXR_PARALLEL_MIN_PIXELS
+}
+
+thread_local! {
+    /// Set by [`keep_exr_on_this_thread`].
+    static EXR_ON_THIS_THREAD_ONLY: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// From now on, this thread reads and writes EXR files on itself alone ([`exr_in_parallel`]
+/// says no). For the stages of a pipeline that fill the cores between them, such as a batch's
+/// decoder and encoders, which are threads of their own rather than rayon workers: a 4K EXR
+/// batch of 10 pictures through `rectify` took 7.0-7.4 s this way against 7.6-8.0 s with a
+/// pool a picture, while one picture alone is faster with the pool (1.06-1.29 s against
+/// 1.22-1.45 s).
+pub fn keep_exr_on_this_thread() {
+    EXR_ON_THIS_THREAD_ONLY.set(true);
 }
 
 /// exr's writer for a layer of `pixels` texels, made sequential unless [`exr_in_parallel`].
