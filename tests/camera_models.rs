@@ -437,6 +437,19 @@ fn lens_files_name_the_field_at_fault() {
             "beta",
             "not positive",
         ),
+        // Parameters in range whose image of the sphere is smaller than a pixel: an EUCM lens
+        // with beta = 1e12 (the detection_views fuzz target's) and a KB4 lens whose k1 = -1e12
+        // folds its image back within a millionth of a radian.
+        (
+            format!("model = \"eucm\"\n{base}alpha = 0.6\nbeta = 1e12\n"),
+            "beta",
+            "beside the principal point has no ray",
+        ),
+        (
+            format!("model = \"kb4\"\n{base}distortion = [-1e12, 0.0, 0.0, 0.0]\n"),
+            "distortion",
+            "within a pixel of its centre",
+        ),
         (format!("model = \"fov\"\n{base}w = 4.0\n"), "w", "outside"),
         (
             format!("model = \"fov\"\n{base}w = 1.0\nalpha = 0.5\n"),
