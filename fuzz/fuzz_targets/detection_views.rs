@@ -4,8 +4,9 @@
 //! a lens whose centre pixel and its eight neighbours (kept on the picture) have rays that land
 //! back on the picture. (The centre alone is not enough: an EUCM lens with β = 10¹² maps the whole
 //! sphere inside a millionth of a pixel of its centre, whose ray is the axis; no marker is seen
-//! there, and no view is owed.) Lenses are kept to 512 x 512 pixels (the layout's cost does not
-//! grow with the picture, but its views' do).
+//! there, and no view is owed. The lens loader refuses such a lens now.) Lenses are kept to
+//! 512 x 512 pixels (the layout's cost does not grow with the picture, but its views' do). A
+//! small vector map lies beside each input (`map.exr`, `map.png`), for vector-map lens files.
 #![no_main]
 use visphere::markers::views::{MAX_VIEW_SIDE, detection_views};
 
@@ -13,6 +14,7 @@ libfuzzer_sys::fuzz_target!(|data: &[u8]| {
     let dir = tempfile::tempdir().expect("a temporary folder");
     let path = dir.path().join("lens.toml");
     std::fs::write(&path, data).expect("the input file");
+    visphere_fuzz::place_small_vector_maps(dir.path());
     let Ok(lens) = visphere::io::lens_file::load_lens(&path) else {
         return;
     };
