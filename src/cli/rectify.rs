@@ -146,7 +146,7 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
         let stages_overlap = decoder_jobs.len() > 1;
         scope.spawn(move || {
             if stages_overlap {
-                visphere::io::vector_map::keep_exr_on_this_thread();
+                visphere::io::exr::keep_exr_on_this_thread();
             }
             for (index, input, output) in decoder_jobs {
                 let buffer = read_rx.try_recv().unwrap_or_default();
@@ -181,7 +181,7 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
                 let (warped_rx, written_tx) = (&warped_rx, written_tx.clone());
                 scope.spawn(move || {
                     if stages_overlap {
-                        visphere::io::vector_map::keep_exr_on_this_thread();
+                        visphere::io::exr::keep_exr_on_this_thread();
                     }
                     let mut done = Vec::new();
                     loop {

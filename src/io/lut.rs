@@ -106,11 +106,11 @@ fn write_exr(
         // One image, its channels f16 or f32 (the element type is the closure's).
         macro_rules! write_image {
             ($channels:expr) => {
-                crate::io::vector_map::exr_writer(
+                crate::io::exr::writer(
                     Image::from_layer(Layer::new(
                         size,
                         attributes,
-                        crate::io::vector_map::EXR_FAST_LOSSLESS,
+                        crate::io::exr::FAST_LOSSLESS,
                         $channels,
                     ))
                     .write(),
@@ -176,7 +176,7 @@ pub fn read_lut(
             .map(|p| p.0.map(|v| f32::from(v) / 65535.0))
             .collect();
     } else {
-        let (w, h, raw) = crate::io::vector_map::read_rgba_exr(path)?;
+        let (w, h, raw) = crate::io::exr::read_rgba_exr(path)?;
         (width, height) = (w, h);
         texels = raw.iter().map(|t| t.to_array()).collect();
     }

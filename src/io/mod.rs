@@ -13,11 +13,13 @@
 //! | [`remap_maps`] | lens-to-view maps for other tools (ST map EXR, OpenCV .npy, ffmpeg PGM) |
 //! | [`lut`] | LUT textures for engines (forward and inverse, EXR f32/f16, 16-bit PNG) |
 //! | [`picture`], [`jpeg`] | pictures at their own depth |
+//! | [`exr`] | what every EXR file shares: encodings, the RGBA reader, exr's threads |
 //! | [`atomic`] | the one way every output is written |
 
 pub mod atomic;
 pub mod calibration;
 pub mod corners;
+pub mod exr;
 pub mod jpeg;
 pub mod lens_file;
 pub mod lut;

@@ -29,7 +29,7 @@ pub fn read_picture_reusing(path: &Path, buffer: Vec<u32>) -> Result<Picture> {
         .and_then(|e| e.to_str())
         .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
     if is_exr {
-        let (width, height, texels) = crate::io::vector_map::read_rgba_exr(path)?;
+        let (width, height, texels) = crate::io::exr::read_rgba_exr(path)?;
         let pixels = texels.iter().map(|t| t.to_array()).collect();
         return Ok(Picture::Float(FloatImage {
             width,
@@ -181,11 +181,11 @@ fn write_exr(path: &Path, f: &FloatImage, overwrite: Overwrite) -> Result<()> {
         let image = Image::from_layer(Layer::new(
             (width, f.height as usize),
             LayerAttributes::named("rgba"),
-            crate::io::vector_map::EXR_FAST_LOSSLESS,
+            crate::io::exr::FAST_LOSSLESS,
             channels,
         ));
         let pixels = width as u64 * f.height as u64;
-        crate::io::vector_map::exr_writer(image.write(), pixels)
+        crate::io::exr::writer(image.write(), pixels)
             .to_buffered(w)
             .map_err(|e| crate::error::Error::format(path, format!("writing EXR: {e}")))
     })
@@ -213,16 +213,16 @@ mod tests {
         }
     }
 
-    /// An EXR written and read on a rayon worker (on that thread alone, [`exr_in_parallel`]) has the
+    /// An EXR written and read on a rayon worker (on that thread alone, [`in_parallel`]) has the
     /// bytes and texels of one written and read on this thread (in parallel, for a layer above
     /// the threshold).
     ///
-    /// [`exr_in_parallel`]: crate::io::vector_map::exr_in_parallel
+    /// [`in_parallel`]: crate::io::exr::in_parallel
     #[test]
     fn exr_pictures_have_the_same_bytes_written_and_read_in_parallel_or_not() {
-        use crate::io::vector_map::{EXR_PARALLEL_MIN_PIXELS, exr_in_parallel};
+        use crate::io::exr::{PARALLEL_MIN_PIXELS, in_parallel};
         let (width, height) = (301u32, 223u32);
-        assert!(width as u64 * height as u64 >= EXR_PARALLEL_MIN_PIXELS);
+        assert!(width as u64 * height as u64 >= PARALLEL_MIN_PIXELS);
         let pixels = (0..width * height)
             .map(|i| {
                 let (x, y) = ((i % width) as f32, (i / width) as f32);
@@ -237,14 +237,14 @@ mod tests {
         });
         let dir = tempfile::tempdir().unwrap();
         let (parallel, sequential) = (dir.path().join("p.exr"), dir.path().join("s.exr"));
-        assert!(exr_in_parallel(u64::from(width * height)));
+        assert!(in_parallel(u64::from(width * height)));
         write_picture_at_depth(&parallel, &picture, Overwrite::Refuse).unwrap();
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(1)
             .build()
             .unwrap();
         let read_on_worker = pool.install(|| {
-            assert!(!exr_in_parallel(u64::from(width * height)));
+            assert!(!in_parallel(u64::from(width * height)));
             write_picture_at_depth(&sequential, &picture, Overwrite::Refuse).unwrap();
             read_picture(&parallel).unwrap()
         });
@@ -259,15 +259,15 @@ mod tests {
         };
         assert_eq!(on_worker.pixels, written.pixels);
         assert_eq!(here.pixels, written.pixels);
-        assert!(!exr_in_parallel(EXR_PARALLEL_MIN_PIXELS - 1));
+        assert!(!in_parallel(PARALLEL_MIN_PIXELS - 1));
         // A thread marked as a pipeline's stage keeps its EXRs to itself; others do not.
         let marked = std::thread::spawn(|| {
-            crate::io::vector_map::keep_exr_on_this_thread();
-            exr_in_parallel(EXR_PARALLEL_MIN_PIXELS)
+            crate::io::exr::keep_exr_on_this_thread();
+            in_parallel(PARALLEL_MIN_PIXELS)
         });
         assert!(!marked.join().unwrap());
         assert!(
-            std::thread::spawn(|| exr_in_parallel(EXR_PARALLEL_MIN_PIXELS))
+            std::thread::spawn(|| in_parallel(PARALLEL_MIN_PIXELS))
                 .join()
                 .unwrap()
         );

@@ -57,11 +57,11 @@ pub fn write_st_map(path: &Path, map: &ReprojectionMap, overwrite: Overwrite) ->
         let image = Image::from_layer(Layer::new(
             (width, map.height as usize),
             attributes,
-            crate::io::vector_map::EXR_FAST_LOSSLESS,
+            crate::io::exr::FAST_LOSSLESS,
             pixels,
         ));
         let texels = width as u64 * map.height as u64;
-        crate::io::vector_map::exr_writer(image.write(), texels)
+        crate::io::exr::writer(image.write(), texels)
             .to_buffered(writer)
             .map_err(|e| crate::error::Error::format(path, format!("writing EXR: {e}")))
     })
@@ -119,7 +119,7 @@ pub fn write_ffmpeg_pgm(path: &Path, map: &ReprojectionMap, overwrite: Overwrite
 
 /// Reads an ST map EXR back into source positions for a `source_width` x `source_height` picture.
 pub fn read_st_map(path: &Path, source_width: u32, source_height: u32) -> Result<ReprojectionMap> {
-    let raw = crate::io::vector_map::read_rgba_exr(path)?;
+    let raw = crate::io::exr::read_rgba_exr(path)?;
     let (w, h) = (source_width as f32, source_height as f32);
     let coords = raw
         .2

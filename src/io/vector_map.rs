@@ -22,66 +22,6 @@ use crate::error::{Error, Result};
 use crate::io::atomic::write_atomically;
 use crate::lens::VectorMap;
 
-/// Lossless EXR compression with blocks in increasing order, so the same picture gives the same
-/// bytes run after run (exr's `FAST_LOSSLESS` writes compressed blocks in completion order).
-pub(crate) const EXR_FAST_LOSSLESS: exr::prelude::Encoding = exr::prelude::Encoding {
-    line_order: exr::prelude::LineOrder::Increasing,
-    ..exr::prelude::Encoding::FAST_LOSSLESS
-};
-/// As [`EXR_FAST_LOSSLESS`], for `SMALL_FAST_LOSSLESS` (f16 maps).
-pub(crate) const EXR_SMALL_FAST_LOSSLESS: exr::prelude::Encoding = exr::prelude::Encoding {
-    line_order: exr::prelude::LineOrder::Increasing,
-    ..exr::prelude::Encoding::SMALL_FAST_LOSSLESS
-};
-
-/// Layers below this many texels are read and written on the calling thread ([`exr_in_parallel`]).
-pub(crate) const EXR_PARALLEL_MIN_PIXELS: u64 = 1 << 16;
-
-/// Whether exr should compress or decompress a layer of `pixels` texels in parallel: on a thread
-/// that is neither a rayon worker nor marked by [`keep_exr_on_this_thread`], for a layer of at
-/// least [`EXR_PARALLEL_MIN_PIXELS`]. Each parallel read or write builds a rayon pool of its
-/// own, one thread a core, and drops it at the end: 300 EXR pictures of 96 x 64 through
-/// `rectify` spawned 1,205 threads. On a rayon worker that pool oversubscribes the cores the
-/// worker's own pool already fills, and below [`EXR_PARALLEL_MIN_PIXELS`] it costs more than
-/// its blocks save. The bytes are the same either way: the blocks are written in increasing
-/// order ([`EXR_FAST_LOSSLESS`]).
-pub(crate) fn exr_in_parallel(pixels: u64) -> bool {
-    rayon::current_thread_index().is_none()
-        && !EXR_ON_THIS_THREAD_ONLY.get()
-        && pixels >= EXR_PARALLEL_MIN_PIXELS
-}
-
-thread_local! {
-    /// Set by [`keep_exr_on_this_thread`].
-    static EXR_ON_THIS_THREAD_ONLY: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-}
-
-/// From now on, this thread reads and writes EXR files on itself alone ([`exr_in_parallel`]
-/// says no). For the stages of a pipeline that fill the cores between them, such as a batch's
-/// decoder and encoders, which are threads of their own rather than rayon workers: a 4K EXR
-/// batch of 10 pictures through `rectify` took 7.0-7.4 s this way against 7.6-8.0 s with a
-/// pool a picture, while one picture alone is faster with the pool (1.06-1.29 s against
-/// 1.22-1.45 s).
-pub fn keep_exr_on_this_thread() {
-    EXR_ON_THIS_THREAD_ONLY.set(true);
-}
-
-/// exr's writer for a layer of `pixels` texels, made sequential unless [`exr_in_parallel`].
-pub(crate) fn exr_writer<'img, L, F>(
-    writer: exr::image::write::WriteImageWithOptions<'img, L, F>,
-    pixels: u64,
-) -> exr::image::write::WriteImageWithOptions<'img, L, F>
-where
-    L: exr::image::write::layers::WritableLayers<'img>,
-    F: FnMut(f64),
-{
-    if exr_in_parallel(pixels) {
-        writer
-    } else {
-        writer.non_parallel()
-    }
-}
-
 /// Sample precision of an EXR vector map.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum MapPrecision {
@@ -176,13 +116,13 @@ fn write_exr(
                     (t.x, t.y, t.z, t.w)
                 }),
             ));
-            exr_writer(image.write(), pixels).to_buffered(writer)
+            crate::io::exr::writer(image.write(), pixels).to_buffered(writer)
         }
         MapPrecision::F16 => {
             let image = Image::from_layer(Layer::new(
                 size,
                 attributes,
-                EXR_SMALL_FAST_LOSSLESS,
+                crate::io::exr::SMALL_FAST_LOSSLESS,
                 SpecificChannels::rgba(|p| {
                     let t = texel(p);
                     (
@@ -193,7 +133,7 @@ fn write_exr(
                     )
                 }),
             ));
-            exr_writer(image.write(), pixels).to_buffered(writer)
+            crate::io::exr::writer(image.write(), pixels).to_buffered(writer)
         }
     };
     result.map_err(|e| crate::error::Error::format(path, format!("writing EXR: {e}")))
@@ -253,7 +193,7 @@ pub fn read_vector_map(path: &Path) -> Result<VectorMap> {
         ));
     }
     let (width, height, texels) = match MapFormat::of_path(path)? {
-        MapFormat::Exr => read_rgba_exr(path)?,
+        MapFormat::Exr => crate::io::exr::read_rgba_exr(path)?,
         MapFormat::Png => read_png(path)?,
     };
     let texels = texels.into_iter().map(clean_texel).collect();
@@ -267,75 +207,6 @@ fn clean_texel(raw: Vec4) -> Vec4 {
         Some(unit) if raw.w >= 0.5 => unit.extend(1.0),
         _ => Vec4::ZERO,
     }
-}
-
-/// The raw RGBA texels of an EXR file (first valid layer, largest level), as written.
-pub(crate) fn read_rgba_exr(path: &Path) -> Result<(u32, u32, Vec<Vec4>)> {
-    use exr::prelude::*;
-    // The header first: a file may claim any size, and the pixels are allocated from it.
-    let meta = exr::meta::MetaData::read_from_file(path, false)
-        .map_err(|e| crate::error::Error::format(path, format!("reading EXR: {e}")))?;
-    for header in &meta.headers {
-        let size = header.layer_size;
-        let pixels = size.width() as u64 * size.height() as u64;
-        if pixels > crate::io::picture::MAX_PICTURE_PIXELS {
-            return Err(crate::error::Error::format(
-                path,
-                format!(
-                    "a {}x{} layer is {pixels} pixels, above visphere's limit of {}",
-                    size.width(),
-                    size.height(),
-                    crate::io::picture::MAX_PICTURE_PIXELS
-                ),
-            ));
-        }
-        // The texels, and the reader's own decoded lines besides (about as much again).
-        crate::memory::ensure_available(crate::memory::bytes_of(pixels, 32), || {
-            format!(
-                "{}: the {}x{} EXR layer",
-                path.display(),
-                size.width(),
-                size.height()
-            )
-        })?;
-    }
-    let largest = meta
-        .headers
-        .iter()
-        .map(|h| h.layer_size.width() as u64 * h.layer_size.height() as u64)
-        .max()
-        .unwrap_or(0);
-    let reader = read()
-        .no_deep_data()
-        .largest_resolution_level()
-        .rgba_channels(
-            |resolution, _| (resolution.width(), vec![Vec4::ZERO; resolution.area()]),
-            |(width, texels): &mut (usize, Vec<Vec4>), p, (r, g, b, a): (f32, f32, f32, f32)| {
-                // A missing alpha channel reads as 1: every non-zero direction is valid.
-                texels[p.y() * *width + p.x()] = Vec4::new(r, g, b, a);
-            },
-        )
-        .first_valid_layer()
-        .all_attributes();
-    let reader = if exr_in_parallel(largest) {
-        reader
-    } else {
-        reader.non_parallel()
-    };
-    let image = reader
-        .from_file(path)
-        .map_err(|e| crate::error::Error::format(path, format!("reading EXR: {e}")))?;
-    let size = image.layer_data.size;
-    let (_, texels) = image.layer_data.channel_data.pixels;
-    Ok((
-        to_u32(path, size.width())?,
-        to_u32(path, size.height())?,
-        texels,
-    ))
-}
-
-fn to_u32(path: &Path, n: usize) -> Result<u32> {
-    u32::try_from(n).map_err(|_| Error::format(path, format!("dimension {n} is too large")))
 }
 
 fn read_png(path: &Path) -> Result<(u32, u32, Vec<Vec4>)> {
