@@ -28,8 +28,8 @@ pub const PARALLEL_MIN_PIXELS: u64 = 1 << 16;
 /// Whether exr should compress or decompress a layer of `pixels` texels in parallel: on a thread
 /// that is neither a rayon worker nor marked by [`keep_exr_on_this_thread`], for a layer of at
 /// least [`PARALLEL_MIN_PIXELS`]. Each parallel read or write builds a rayon pool of its
-/// own, one thread a core, and drops it at the end: 300 EXR pictures of 96 x 64 through
-/// `rectify` spawned 1,205 threads. On a rayon worker that pool oversubscribes the cores the
+/// own, one thread a core, and drops it at the end (300 EXR pictures of 96 x 64 through
+/// `rectify` spawned 1,205 threads: `benches/exr_batch.sh`). On a rayon worker that pool oversubscribes the cores the
 /// worker's own pool already fills, and below [`PARALLEL_MIN_PIXELS`] it costs more than
 /// its blocks save. The bytes are the same either way: the blocks are written in increasing
 /// order (`FAST_LOSSLESS`).
@@ -46,10 +46,9 @@ thread_local! {
 
 /// From now on, this thread reads and writes EXR files on itself alone ([`in_parallel`]
 /// says no). For the stages of a pipeline that fill the cores between them, such as a batch's
-/// decoder and encoders, which are threads of their own rather than rayon workers: a 4K EXR
-/// batch of 10 pictures through `rectify` took 7.0-7.4 s this way against 7.6-8.0 s with a
-/// pool a picture, while one picture alone is faster with the pool (1.06-1.29 s against
-/// 1.22-1.45 s).
+/// decoder and encoders, which are threads of their own rather than rayon workers. One picture
+/// alone is faster with exr's pool, a batch without it (`benches/exr_batch.sh`; the figures
+/// are in the README, "EXR on the calling thread").
 pub fn keep_exr_on_this_thread() {
     ON_THIS_THREAD_ONLY.set(true);
 }
@@ -76,9 +75,12 @@ pub(crate) fn read_rgba_exr(path: &Path) -> Result<(u32, u32, Vec<Vec4>)> {
     // The header first: a file may claim any size, and the pixels are allocated from it.
     let meta = exr::meta::MetaData::read_from_file(path, false)
         .map_err(|e| crate::error::Error::format(path, format!("reading EXR: {e}")))?;
+    // The largest layer's texels decide whether exr reads it on threads of its own.
+    let mut largest = 0;
     for header in &meta.headers {
         let size = header.layer_size;
         let pixels = size.width() as u64 * size.height() as u64;
+        largest = largest.max(pixels);
         if pixels > crate::io::picture::MAX_PICTURE_PIXELS {
             return Err(crate::error::Error::format(
                 path,
@@ -100,12 +102,6 @@ pub(crate) fn read_rgba_exr(path: &Path) -> Result<(u32, u32, Vec<Vec4>)> {
             )
         })?;
     }
-    let largest = meta
-        .headers
-        .iter()
-        .map(|h| h.layer_size.width() as u64 * h.layer_size.height() as u64)
-        .max()
-        .unwrap_or(0);
     let reader = read()
         .no_deep_data()
         .largest_resolution_level()
