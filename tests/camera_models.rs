@@ -450,6 +450,18 @@ fn lens_files_name_the_field_at_fault() {
             "distortion",
             "within a pixel of its centre",
         ),
+        // fy 4.8e9 times fx (the detection_views fuzz target's): its picture is a line of the
+        // sphere, where no marker fits; and the bound's other side.
+        (
+            "model = \"eucm\"\nwidth = 64\nheight = 48\nfx = 30.0\nfy = 142949672951.5\ncy = 23.5\nalpha = 0.6\nbeta = 1.1\n".to_string(),
+            "fy",
+            "may differ at most 100 times",
+        ),
+        (
+            format!("model = \"kb4\"\n{base}fy = 2.9\ndistortion = [0.0, 0.0, 0.0, 0.0]\n"),
+            "fy",
+            "may differ at most 100 times",
+        ),
         (format!("model = \"fov\"\n{base}w = 4.0\n"), "w", "outside"),
         (
             format!("model = \"fov\"\n{base}w = 1.0\nalpha = 0.5\n"),

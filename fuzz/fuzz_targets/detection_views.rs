@@ -4,9 +4,11 @@
 //! a lens whose centre pixel and its eight neighbours (kept on the picture) have rays that land
 //! back on the picture. (The centre alone is not enough: an EUCM lens with β = 10¹² maps the whole
 //! sphere inside a millionth of a pixel of its centre, whose ray is the axis; no marker is seen
-//! there, and no view is owed. The lens loader refuses such a lens now.) Lenses are kept to
-//! 512 x 512 pixels (the layout's cost does not grow with the picture, but its views' do). A
-//! small vector map lies beside each input (`map.exr`, `map.png`), for vector-map lens files.
+//! there, and no view is owed. The lens loader refuses such a lens now, and one whose fy is
+//! 4.8·10⁹ times its fx, a picture that is a line of the sphere: `MAX_PIXEL_ASPECT`.) Lenses are
+//! kept to 512 x 512 pixels (the layout's cost does not grow with the picture, but its views'
+//! do). A small vector map lies beside each input (`map.exr`, `map.png`), for vector-map lens
+//! files.
 #![no_main]
 use visphere::markers::views::{MAX_VIEW_SIDE, detection_views};
 

@@ -48,6 +48,13 @@ use glam::{DVec2, DVec3};
 /// (the fuzzer's detection_views input, a lens with no detection view).
 pub const MAX_DISTORTION_COEFFICIENT: f64 = 1e12;
 
+/// The most `fx` and `fy` may differ, as a ratio either way: a pixel this many times taller than
+/// wide (or wider than tall). Real sensors' pixels are square within a percent, and the widest
+/// anamorphic squeeze is 2x; past this the picture is a line of the sphere (the
+/// detection_views fuzz target's input had fy = 4.8·10⁹ fx: its 48 rows spanned 3·10⁻¹⁰ rad, and
+/// no marker fits there).
+pub const MAX_PIXEL_ASPECT: f64 = 100.0;
+
 /// The first of `coefficients` that is not finite or is larger than
 /// [`MAX_DISTORTION_COEFFICIENT`], as the reason the model is refused.
 pub(crate) fn out_of_range_coefficient(coefficients: &[f64]) -> Option<String> {
@@ -401,6 +408,16 @@ impl CalibratedLens {
                     format!("{value} is not a positive focal length"),
                 ));
             }
+        }
+        let aspect = fy / fx;
+        if !(1.0 / MAX_PIXEL_ASPECT..=MAX_PIXEL_ASPECT).contains(&aspect) {
+            return Err(invalid(
+                "fy",
+                format!(
+                    "{fy} is {aspect:.3e} times fx ({fx}): fx and fy may differ at most \
+                     {MAX_PIXEL_ASPECT} times (a pixel's aspect ratio)"
+                ),
+            ));
         }
         for (field, value) in [("cx", cx), ("cy", cy), ("skew", skew)] {
             if !value.is_finite() {
