@@ -25,7 +25,7 @@ pub(crate) fn filter(text: &str) -> PyResult<Filter> {
 }
 
 /// The background of `value`: None (transparent), a name ("transparent", "black", "white"), a
-/// "#rrggbb[aa]" colour, or 3 or 4 numbers in [0, 1].
+/// "#rrggbb" or "#rrggbbaa" colour, or 3 or 4 numbers from 0 to 1.
 pub(crate) fn background(value: Option<&Bound<'_, PyAny>>) -> PyResult<Background> {
     let Some(value) = value else {
         return Ok(Background::default());
@@ -55,8 +55,8 @@ pub(crate) fn background(value: Option<&Bound<'_, PyAny>>) -> PyResult<Backgroun
 /// Pictures taken through ``lens`` reprojected into ``view``: ``rp(image)`` for each picture,
 /// ``rp.maps()`` for OpenCV. The map is computed once, here. ``interpolation`` "nearest",
 /// "bilinear", "bicubic" or "lanczos3"; ``background`` where a view pixel has no source
-/// (None: transparent; a name, "#rrggbb[aa]", or 3 or 4 numbers in [0, 1]); ``supersample``
-/// N x N samples a pixel.
+/// (None: transparent; a name, "#rrggbb" or "#rrggbbaa", or 3 or 4 numbers from 0 to 1);
+/// ``supersample`` N x N samples a pixel.
 #[pyclass(frozen, module = "visphere._visphere")]
 pub(crate) struct Reprojector {
     remapper: Mutex<Remapper<'static>>,

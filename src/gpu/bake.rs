@@ -17,7 +17,7 @@ use crate::lens::{CalibratedLens, VectorMap};
 
 /// Workgroup edge of `bake.wgsl` (`@workgroup_size(16, 16)`); if changing, also change it there.
 const WORKGROUP_EDGE: u32 = 16;
-/// Bytes per texel: vec4<f32>.
+/// Bytes per texel: `vec4<f32>`.
 const TEXEL_BYTES: u64 = 16;
 const LABEL: &str = "visphere.bake";
 /// Largest band by default: big enough that dispatch overhead is negligible, small enough that

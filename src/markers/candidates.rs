@@ -260,7 +260,7 @@ fn sum_of(line: &[u8], x0: u32, x1: u32) -> u32 {
 
 /// The light runs of a row `width` long between its dark `runs`, each with the index (in the
 /// row) of the dark run just left of it, if any (their sums are left 0: only holes' are needed,
-/// [`hole_sums`]).
+/// `candidates_of_level`).
 fn light_runs(width: u32, dark: &[Run]) -> Vec<(Run, Option<usize>)> {
     let mut light = Vec::with_capacity(dark.len() + 1);
     let mut x = 0;
