@@ -300,3 +300,81 @@ fn info_names_the_adapter_or_says_there_is_none() {
     let run = visphere(dir.path(), &["--device", "cpu", "info"]).success();
     assert!(run.stdout().contains("cpu"));
 }
+
+/// `visphere ... | head -1`: a stdout whose reader is gone. Each command runs with a pipe whose
+/// read end is closed before it starts, so its every write to stdout fails (EPIPE): no panic (it
+/// was one, exit 101 with a backtrace), the job still done, and the exit code the command's own.
+/// A stdout that fails otherwise (`> /dev/full`) is an error naming stdout.
+#[test]
+fn a_closed_stdout_ends_nothing_and_keeps_the_exit_code() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write(d, "fisheye.toml", FISHEYE);
+    let rectangle =
+        r#"{"quads": [{"id": "far", "corners": [[10, 10], [50, 12], [52, 40], [8, 38]]}]}"#;
+    write(d, "quad.json", rectangle);
+    let run_into = |stdout: std::process::Stdio, args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_visphere"))
+            .current_dir(d)
+            .args(args)
+            .env("XDG_RUNTIME_DIR", d)
+            .stdout(stdout)
+            .stderr(std::process::Stdio::piped())
+            .output()
+            .expect("run visphere")
+    };
+    let closed_pipe = || {
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        std::process::Stdio::from(writer)
+    };
+    let cases: [(&[&str], i32, &str); 5] = [
+        (&["--device", "cpu", "info"], 0, ""),
+        (&["lens", "info", "fisheye.toml"], 0, ""),
+        (&["shader", "--model", "kb4", "--lang", "glsl"], 0, ""),
+        (
+            &[
+                "--device",
+                "cpu",
+                "bake",
+                "--lens",
+                "fisheye.toml",
+                "-o",
+                "map.png",
+            ],
+            0,
+            "",
+        ),
+        // Its principal point far off: the quad fits no focal length, exit 3, said on stderr.
+        (
+            &[
+                "focal",
+                "--corners",
+                "quad.json",
+                "--image-size",
+                "99999999x99999999",
+            ],
+            3,
+            "1 quads have no focal length",
+        ),
+    ];
+    for (args, code, says) in cases {
+        let output = run_into(closed_pipe(), args);
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert_eq!(output.status.code(), Some(code), "{args:?}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+        assert!(stderr.contains(says), "{args:?}: {stderr}");
+    }
+    let map =
+        read_vector_map(&d.join("map.png")).expect("the map, written though stdout was closed");
+    assert_eq!((map.width, map.height), (320, 240));
+    if let Ok(full) = std::fs::OpenOptions::new().write(true).open("/dev/full") {
+        let output = run_into(full.into(), &["lens", "info", "fisheye.toml"]);
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert_eq!(output.status.code(), Some(1), "{stderr}");
+        assert!(
+            stderr.contains("writing to stdout") && !stderr.contains("panicked"),
+            "{stderr}"
+        );
+    }
+}

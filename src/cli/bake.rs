@@ -50,14 +50,14 @@ pub(crate) fn run(args: &BakeArgs, engine: &Engine) -> anyhow::Result<Exit> {
     };
     write_vector_map(&args.output, &map, precision, &lens.describe(), overwrite)
         .with_context(|| format!("writing {}", args.output.display()))?;
-    println!(
+    outln!(
         "wrote {} ({}x{}, {} valid texels, {})",
         args.output.display(),
         map.width,
         map.height,
         map.valid_count(),
         baked.on.device_name()
-    );
+    )?;
     Ok(Exit::Success)
 }
 
@@ -101,12 +101,12 @@ fn bake_remap(
     }
     let valid = (0..map.coords.len()).filter(|i| map.is_valid(*i)).count();
     for output in &outputs {
-        println!(
+        outln!(
             "wrote {} ({}x{} remap, {valid} pixels with a source)",
             output.display(),
             map.width,
             map.height
-        );
+        )?;
     }
     Ok(Exit::Success)
 }

@@ -123,7 +123,7 @@ pub(crate) fn run(args: &CompareArgs) -> anyhow::Result<Exit> {
         pass: failed.is_empty(),
         failed: &failed,
     };
-    println!("{}", serde_json::to_string_pretty(&report)?);
+    outln!("{}", serde_json::to_string_pretty(&report)?)?;
     if failed.is_empty() {
         return Ok(Exit::Success);
     }

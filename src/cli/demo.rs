@@ -41,7 +41,7 @@ pub(crate) fn run(args: &DemoArgs, engine: &Engine) -> anyhow::Result<Exit> {
     } else {
         "cpu"
     };
-    println!("visphere demo: 200-degree equidistant fisheye, 1024x1024, on the {device}");
+    outln!("visphere demo: 200-degree equidistant fisheye, 1024x1024, on the {device}")?;
 
     let lens_path = dir.join("fisheye-200.toml");
     LensFile {
@@ -58,7 +58,7 @@ pub(crate) fn run(args: &DemoArgs, engine: &Engine) -> anyhow::Result<Exit> {
         "visphere demo lens: a 200-degree equidistant fisheye",
         Overwrite::Allow,
     )?;
-    report(&lens_path, "the lens file (usable with --lens)");
+    report(&lens_path, "the lens file (usable with --lens)")?;
 
     let map = engine.bake(&lens)?.value;
     let exr = dir.join("fisheye-200-map.exr");
@@ -72,7 +72,7 @@ pub(crate) fn run(args: &DemoArgs, engine: &Engine) -> anyhow::Result<Exit> {
     report(
         &exr,
         "perspective vector map, RGBA f32 (RGB = direction, A = valid)",
-    );
+    )?;
     let png = dir.join("fisheye-200-map.png");
     write_vector_map(
         &png,
@@ -81,7 +81,7 @@ pub(crate) fn run(args: &DemoArgs, engine: &Engine) -> anyhow::Result<Exit> {
         &lens.describe(),
         Overwrite::Allow,
     )?;
-    report(&png, "perspective vector map, 16-bit PNG, c = (v + 1)/2");
+    report(&png, "perspective vector map, 16-bit PNG, c = (v + 1)/2")?;
 
     let preview = dir.join("fisheye-200-preview.png");
     let picture = vector_map_preview(&map);
@@ -89,12 +89,12 @@ pub(crate) fn run(args: &DemoArgs, engine: &Engine) -> anyhow::Result<Exit> {
     report(
         &preview,
         "directions as colours, 10-degree circles, 90-degree circle in white",
-    );
+    )?;
 
     let worst = worst_map_error_deg(&lens, &VectorMapLens::new(map)?);
-    println!(
+    outln!(
         "check: the baked map read back as a lens agrees with the model to {worst:.2e} degrees"
-    );
+    )?;
 
     demo_pose(dir, &lens, picture)?;
     demo_detect(dir, &lens, engine)?;
@@ -121,15 +121,15 @@ fn demo_real_lens(dir: &Path, engine: &Engine) -> anyhow::Result<()> {
     use visphere::sampling::Filter;
     use visphere::view::{Projection, View};
 
-    println!(
+    outln!(
         "real lens: a GoPro HERO8 Black (Wide, 2.7K 4:3) from its Gyroflow profile, a KB4 lens:"
-    );
+    )?;
     let profile = dir.join("gopro-hero8-wide.json");
     write_text(&profile, GOPRO_PROFILE, Overwrite::Allow)?;
     report(
         &profile,
         "the Gyroflow lens profile (CC0), as users hold it",
-    );
+    )?;
     let calibration = read_calibration(&profile, None, None)?;
     let (file, camera) = lens_file_of(&profile, &calibration, None, Some((1352, 1014)))?;
     let lens_path = dir.join("gopro-hero8-wide.toml");
@@ -141,18 +141,18 @@ fn demo_real_lens(dir: &Path, engine: &Engine) -> anyhow::Result<()> {
     report(
         &lens_path,
         "`visphere lens import ... --size 1352x1014` of it",
-    );
+    )?;
     let lens = Lens::Calibrated(camera.lens);
     let info = lens_info(&lens);
     let angle = |v: Option<f64>| v.map_or("-".to_string(), |d| format!("{d:.1}"));
-    println!(
+    outln!(
         "  lens info: {} degrees across, {} down, {} diagonally; up to {:.1} degrees off-axis; {:.1} % of pixels have a direction",
         angle(info.fov_horizontal_deg),
         angle(info.fov_vertical_deg),
         angle(info.fov_diagonal_deg),
         info.max_incidence_deg,
         100.0 * info.valid_share
-    );
+    )?;
     let baked = engine.bake(&lens)?;
     let exr = dir.join("gopro-hero8-wide-map.exr");
     write_vector_map(
@@ -168,7 +168,7 @@ fn demo_real_lens(dir: &Path, engine: &Engine) -> anyhow::Result<()> {
             "its perspective vector map (baked on the {})",
             baked.on.device_name()
         ),
-    );
+    )?;
     let camera_position = glam::DVec3::new(0.2, -0.1, 0.3);
     let through_lens = View {
         projection: Projection::Calibrated(camera.lens),
@@ -182,7 +182,7 @@ fn demo_real_lens(dir: &Path, engine: &Engine) -> anyhow::Result<()> {
     report(
         &room,
         "the test room through the GoPro's lens, 2x2 supersampled",
-    );
+    )?;
     let view_path = dir.join("view-gopro-rectilinear.toml");
     write_text(
         &view_path,
@@ -214,7 +214,7 @@ fov_deg = 100.0
     report(
         &out,
         "rectified: straight lines straight again, 100 degrees across",
-    );
+    )?;
     let direct_view = View {
         rotation: View::yaw_pitch_roll(20.0, 0.0, 0.0),
         ..view
@@ -222,13 +222,13 @@ fov_deg = 100.0
     let direct = engine
         .render_scene(&direct_view, SceneKind::Room, camera_position, 2)?
         .value;
-    println!(
+    outln!(
         "  check: rectified against the rectilinear view rendered directly: {:.1} dB PSNR",
         psnr(&direct, &rectified)
-    );
+    )?;
     let fit = fit_lens(&lens, "universal")?;
     if let Lens::Universal(nearest) = &fit.lens {
-        println!(
+        outln!(
             "  lens fit: the nearest universal lens is k = {:.3}, f = {:.1} px, missing the GoPro by {:.2} px RMS, {:.1} px at the worst pixel ({:.1}, {:.1})",
             nearest.k,
             nearest.focal_px,
@@ -236,7 +236,7 @@ fov_deg = 100.0
             fit.report.max_px,
             fit.report.worst_pixel[0],
             fit.report.worst_pixel[1]
-        );
+        )?;
     }
     Ok(())
 }
@@ -261,13 +261,13 @@ fn demo_reproject(dir: &Path, lens: &Lens, engine: &Engine) -> anyhow::Result<()
     let render = |view: &View| -> anyhow::Result<PackedImage> {
         Ok(engine.render_scene(view, SceneKind::Room, camera, 1)?.value)
     };
-    println!(
+    outln!(
         "reproject: a room of checkered walls with a marker, seen through the fisheye, reprojected:"
-    );
+    )?;
     let picture = render(&fisheye_view)?;
     let fisheye_path = dir.join("room-fisheye-200.png");
     save(&fisheye_path, image::DynamicImage::from(picture.to_rgba()))?;
-    report(&fisheye_path, "the room through the 200-degree fisheye");
+    report(&fisheye_path, "the room through the 200-degree fisheye")?;
     let rectilinear = ViewFile {
         projection: ViewProjection::Lens(LensFile {
             k: Some(1.0),
@@ -303,7 +303,7 @@ fn demo_reproject(dir: &Path, lens: &Lens, engine: &Engine) -> anyhow::Result<()
             &file.to_toml(&format!("visphere demo view: {what}"))?,
             Overwrite::Allow,
         )?;
-        report(&view_path, "a view file (usable with --view)");
+        report(&view_path, "a view file (usable with --view)")?;
         let view = load_view(&view_path)?;
         let options = RemapOptions {
             filter: Filter::Bicubic,
@@ -318,21 +318,21 @@ fn demo_reproject(dir: &Path, lens: &Lens, engine: &Engine) -> anyhow::Result<()
         };
         let out_path = dir.join(format!("room-{name}.png"));
         save(&out_path, image::DynamicImage::from(out.to_rgba()))?;
-        report(&out_path, what);
+        report(&out_path, what)?;
         if matches!(view.projection, Projection::Universal(_)) {
             let direct = render(&view)?;
-            println!(
+            outln!(
                 "  check: reprojected against rendered directly: {:.1} dB PSNR",
                 psnr(&direct, &out)
-            );
+            )?;
         }
     }
-    println!(
+    outln!(
         "  try: visphere rectify --lens {} --view {} {} --output-dir rectified",
         dir.join("fisheye-200.toml").display(),
         dir.join("view-rectilinear.toml").display(),
         fisheye_path.display()
-    );
+    )?;
     Ok(())
 }
 
@@ -452,17 +452,17 @@ fn demo_rectify_quad(dir: &Path, engine: &Engine) -> anyhow::Result<()> {
     let focal = estimate_focal(&corners, principal).focal_px?;
     let aspect =
         true_aspect(&corners, principal, focal).ok_or_else(|| anyhow::anyhow!("no aspect"))?;
-    println!(
+    outln!(
         "rectify-quad: an A3 poster photographed at an angle, rectified from its corners alone (0.3 px jitter):"
-    );
-    println!("  focal length: true {true_focal:.1} px, estimated {focal:.1} px");
-    println!(
+    )?;
+    outln!("  focal length: true {true_focal:.1} px, estimated {focal:.1} px")?;
+    outln!(
         "  aspect ratio: true {:.4}, recovered {aspect:.4}",
         size.width / size.height
-    );
+    )?;
     let photo_path = dir.join("poster-photo.png");
     save(&photo_path, image::DynamicImage::from(picture.clone()))?;
-    report(&photo_path, "the poster as the camera sees it");
+    report(&photo_path, "the poster as the camera sees it")?;
     let corners_path = dir.join("poster-corners.json");
     let quads = CornerFile {
         quads: vec![CornerQuad::new("poster", &corners)],
@@ -471,7 +471,7 @@ fn demo_rectify_quad(dir: &Path, engine: &Engine) -> anyhow::Result<()> {
     report(
         &corners_path,
         "its corners, for `visphere rectify-quad` and `visphere focal`",
-    );
+    )?;
     let (width, height) = (840u32, (840.0f64 / aspect).round() as u32);
     let sampling =
         quad_to_rectangle(&corners, principal, f64::from(width), f64::from(height)).inverse();
@@ -491,12 +491,12 @@ fn demo_rectify_quad(dir: &Path, engine: &Engine) -> anyhow::Result<()> {
     report(
         &rectified_path,
         "the poster rectified to an upright rectangle of the recovered aspect",
-    );
-    println!(
+    )?;
+    outln!(
         "  try: visphere rectify-quad {} --corners {} -o rectified.png",
         photo_path.display(),
         corners_path.display()
-    );
+    )?;
     Ok(())
 }
 
@@ -519,10 +519,10 @@ fn demo_pose(dir: &Path, lens: &Lens, picture: image::RgbImage) -> anyhow::Resul
     let size = MarkerSize::square(DEMO_MARKER_SIZE);
     let jitter = [(0.3, -0.2), (-0.25, 0.3), (0.2, 0.25), (-0.3, -0.15)];
     let mut quads = Vec::new();
-    println!(
+    outln!(
         "pose: {}-cm markers solved from corners with 0.3 px of jitter (refined method):",
         DEMO_MARKER_SIZE * 100.0
-    );
+    )?;
     let mut overlay = image::DynamicImage::ImageRgb8(picture).into_rgba8();
     for (name, off_axis, azimuth, distance, tilt) in DEMO_MARKERS {
         let (theta, phi) = (off_axis.to_radians(), azimuth.to_radians());
@@ -550,29 +550,29 @@ fn demo_pose(dir: &Path, lens: &Lens, picture: image::RgbImage) -> anyhow::Resul
         let corners = [corners[0], corners[1], corners[2], corners[3]];
         let estimate = solve(lens, &corners, size, PoseMethod::Refined)?;
         let best = estimate.best.pose;
-        println!(
+        outln!(
             "  {name:>10}: {off_axis:>3} deg off-axis at {distance} m: rotation off by {:.2} deg, position off by {:.1} mm, RMS {:.2} px",
             best.rotation_angle_to(&truth),
             (best.translation - truth.translation).length() * 1000.0,
             estimate.best.rms_px
-        );
+        )?;
         visphere::draw::draw_marker(&mut overlay, lens, &best, size);
         quads.push(CornerQuad::new(name, &corners));
     }
     let corners_path = dir.join("fisheye-200-corners.json");
     write_corner_file(&corners_path, &CornerFile { quads }, Overwrite::Allow)?;
-    report(&corners_path, "the markers' corners, for `visphere pose`");
+    report(&corners_path, "the markers' corners, for `visphere pose`")?;
     let drawn = dir.join("fisheye-200-poses.png");
     save(&drawn, image::DynamicImage::from(overlay))?;
     report(
         &drawn,
         "the solved markers' outlines and axes drawn through the lens",
-    );
-    println!(
+    )?;
+    outln!(
         "  try: visphere pose --lens {} --corners {} --marker-size {DEMO_MARKER_SIZE}",
         dir.join("fisheye-200.toml").display(),
         corners_path.display()
-    );
+    )?;
     Ok(())
 }
 
@@ -625,12 +625,12 @@ fn demo_detect(dir: &Path, lens: &Lens, engine: &Engine) -> anyhow::Result<()> {
     let picture = engine
         .render_scene_with(&view, SceneKind::Walls, &placed, DVec3::ZERO, 3)?
         .value;
-    println!(
+    outln!(
         "detect: six {dictionary} markers through the 200-degree fisheye, 0 to 95 degrees off-axis:"
-    );
+    )?;
     let picture_path = dir.join("markers-fisheye-200.png");
     save(&picture_path, image::DynamicImage::from(picture.to_rgba()))?;
-    report(&picture_path, "the rendered picture (its truth below)");
+    report(&picture_path, "the rendered picture (its truth below)")?;
     let truth = marker_truth(SceneKind::Walls, &placed, &view, DVec3::ZERO);
     let detector = MarkerDetector::new(engine, lens, DetectOptions::new(vec![dictionary]))?;
     let found = detector.detect(&Picture::Rgba8(picture.clone()))?;
@@ -646,14 +646,14 @@ fn demo_detect(dir: &Path, lens: &Lens, engine: &Engine) -> anyhow::Result<()> {
             "{} markers found, each through its own view (`visphere detect`)",
             found.len()
         ),
-    );
+    )?;
     let size = MarkerSize::square(side);
     let mut drawn = picture.to_rgba();
     for marker in &truth {
         let id = marker.marker.marker_id.unwrap_or(usize::MAX);
         let off_axis = marker.pose.translation.angle_between(DVec3::Z).to_degrees();
         let Some(detection) = found.iter().find(|d| d.id == id) else {
-            println!("  marker {id}, {off_axis:.0} degrees off-axis: not found");
+            outln!("  marker {id}, {off_axis:.0} degrees off-axis: not found")?;
             continue;
         };
         let error = (0..4)
@@ -669,21 +669,21 @@ fn demo_detect(dir: &Path, lens: &Lens, engine: &Engine) -> anyhow::Result<()> {
             .acos()
             .to_degrees();
         let translation_error = (solved.best.pose.translation - marker.pose.translation).length();
-        println!(
+        outln!(
             "  marker {id}, {off_axis:.0} degrees off-axis: corners {:.3} px RMS from the truth, pose {rotation_error:.2} degrees / {:.1} mm off",
             error.sqrt(),
             1e3 * translation_error
-        );
+        )?;
         visphere::draw::draw_marker(&mut drawn, lens, &solved.best.pose, size);
     }
     let drawn_path = dir.join("markers-fisheye-200-poses.png");
     save(&drawn_path, image::DynamicImage::from(drawn))?;
-    report(&drawn_path, "the solved poses drawn through the lens");
-    println!(
+    report(&drawn_path, "the solved poses drawn through the lens")?;
+    outln!(
         "  try: visphere pose --lens {} --image {} --markers {dictionary} --marker-size {side}",
         dir.join("fisheye-200.toml").display(),
         picture_path.display()
-    );
+    )?;
     Ok(())
 }
 
@@ -691,8 +691,8 @@ fn save(path: &Path, picture: image::DynamicImage) -> anyhow::Result<()> {
     Ok(write_picture(path, &picture, Overwrite::Allow)?)
 }
 
-fn report(path: &Path, what: &str) {
-    println!("  wrote {}: {what}", path.display());
+fn report(path: &Path, what: &str) -> std::io::Result<()> {
+    outln!("  wrote {}: {what}", path.display())
 }
 
 /// Largest angle between the model's and the map's direction over a grid of sub-pixel positions.

@@ -228,7 +228,7 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
             let text = serde_json::to_string_pretty(&file)? + "\n";
             match &output {
                 Some(path) => write_text(path, &text, overwrite)?,
-                None => print!("{text}"),
+                None => out!("{text}")?,
             }
             Ok(detections.len())
         })();

@@ -94,10 +94,10 @@ pub(crate) fn run(args: &FocalArgs) -> anyhow::Result<Exit> {
             }
         }
     }
-    println!(
+    outln!(
         "{}",
         serde_json::to_string_pretty(&Output { quads: entries })?
-    );
+    )?;
     if failures.is_empty() {
         return Ok(Exit::Success);
     }

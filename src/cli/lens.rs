@@ -91,7 +91,7 @@ pub(crate) fn run(args: &LensArgs) -> anyhow::Result<Exit> {
         LensCommand::Import(import) => run_import(import),
         LensCommand::Info(info) => {
             let lens = load_lens(&info.lens)?;
-            println!("{}", serde_json::to_string_pretty(&lens_info(&lens))?);
+            outln!("{}", serde_json::to_string_pretty(&lens_info(&lens))?)?;
             Ok(Exit::Success)
         }
         LensCommand::Fit(fit) => run_fit(fit),
@@ -156,7 +156,7 @@ fn run_fit(args: &FitArgs) -> anyhow::Result<Exit> {
         r.unmapped
     );
     file.write(&args.output, &comment, overwrite)?;
-    println!("{}", serde_json::to_string_pretty(r)?);
+    outln!("{}", serde_json::to_string_pretty(r)?)?;
     eprintln!("visphere: wrote {}", args.output.display());
     Ok(Exit::Success)
 }

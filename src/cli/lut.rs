@@ -144,12 +144,12 @@ pub(crate) fn run(args: &LutArgs, engine: &Engine) -> anyhow::Result<Exit> {
     };
     write_lut(&args.output, &map, precision, origin, overwrite)?;
     let valid = (0..map.coords.len()).filter(|i| map.is_valid(*i)).count();
-    println!(
+    outln!(
         "wrote {} ({what} LUT, {}x{}, {valid} texels with a source, v {})",
         args.output.display(),
         map.width,
         map.height,
         if args.v_down { "down" } else { "up" }
-    );
+    )?;
     Ok(Exit::Success)
 }

@@ -3,6 +3,9 @@
 //! argument parsing, planning, progress and summaries: every job runs through
 //! [`visphere::engine::Engine`], which decides where.
 
+#[macro_use]
+mod output;
+
 mod bake;
 mod batch;
 mod compare;

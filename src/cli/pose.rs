@@ -107,7 +107,7 @@ pub(crate) fn run(args: &PoseArgs, engine: &Engine) -> anyhow::Result<Exit> {
         Some(path) => {
             write_text(path, &text, overwrite)?;
         }
-        None => print!("{text}"),
+        None => out!("{text}")?,
     }
     if let (Some(picture), Some(out)) = (&args.draw, &args.draw_output) {
         draw(&lens, picture, out, &results, size, overwrite)?;
@@ -185,7 +185,7 @@ fn run_images(
             let text = file.to_json()?;
             match &output {
                 Some(path) => write_text(path, &text, overwrite)?,
-                None => print!("{text}"),
+                None => out!("{text}")?,
             }
             if let Some(out) = &args.draw_output {
                 let source = args.draw.as_deref().unwrap_or(picture);

@@ -191,7 +191,7 @@ pub(crate) fn run(args: &RectifyQuadArgs, engine: &Engine) -> anyhow::Result<Exi
         Ok(f) => format!("{f:.2} px"),
         Err(reason) => format!("undefined ({reason})"),
     };
-    println!(
+    outln!(
         "wrote {} ({out_w}x{out_h}): aspect {aspect:.6} ({}), focal {focal_text}",
         args.output.display(),
         if given_aspect.is_some() {
@@ -199,6 +199,6 @@ pub(crate) fn run(args: &RectifyQuadArgs, engine: &Engine) -> anyhow::Result<Exi
         } else {
             "recovered"
         }
-    );
+    )?;
     Ok(Exit::Success)
 }

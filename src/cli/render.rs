@@ -131,7 +131,7 @@ pub(crate) fn run(args: &RenderArgs, engine: &Engine) -> anyhow::Result<Exit> {
         markers: markers.iter().map(TruthMarker::from).collect(),
     };
     truth.write(&truth_path, overwrite)?;
-    println!(
+    outln!(
         "wrote {} ({}x{}, {} on the {}) and {} ({} markers)",
         args.output.display(),
         view.width(),
@@ -140,6 +140,6 @@ pub(crate) fn run(args: &RenderArgs, engine: &Engine) -> anyhow::Result<Exit> {
         on.device_name(),
         truth_path.display(),
         truth.markers.len()
-    );
+    )?;
     Ok(Exit::Success)
 }

@@ -82,7 +82,7 @@ pub(crate) fn run(args: &ShaderArgs) -> anyhow::Result<Exit> {
             if matches!(shader, ExportedShader::SpirV(_)) && std::io::stdout().is_terminal() {
                 anyhow::bail!("SPIR-V is binary: give -o FILE or redirect stdout");
             }
-            std::io::stdout().write_all(&bytes)?;
+            super::output::write_stdout(&bytes)?;
         }
     }
     Ok(Exit::Success)

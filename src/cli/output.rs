@@ -1,0 +1,52 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Printing to stdout, whose reader may be gone.
+//!
+//! `visphere ... | head -1` closes the pipe after a line; Rust's `println!` then panics
+//! ("failed printing to stdout: Broken pipe", exit 101, a backtrace). Everything the command
+//! line prints goes through [`outln!`] and [`out!`] instead: a closed stdout is not an error
+//! (what was to be printed is dropped, the job goes on to its end, and its exit code is its
+//! own: a batch's outputs are still written, its failures still counted), while any other error
+//! writing it (a full disk behind `> report.json`) is one, naming stdout.
+
+use std::io::{ErrorKind, Write};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Set once stdout's reader is gone: nothing more is written to it.
+static CLOSED: AtomicBool = AtomicBool::new(false);
+
+/// Writes `bytes` to stdout and flushes them, unless its reader is gone (then nothing is
+/// written, now or later, and this is `Ok`).
+pub(crate) fn write_stdout(bytes: &[u8]) -> std::io::Result<()> {
+    if CLOSED.load(Ordering::Relaxed) {
+        return Ok(());
+    }
+    let mut stdout = std::io::stdout().lock();
+    match stdout.write_all(bytes).and_then(|()| stdout.flush()) {
+        Err(error) if error.kind() == ErrorKind::BrokenPipe => {
+            CLOSED.store(true, Ordering::Relaxed);
+            Ok(())
+        }
+        Err(error) => Err(std::io::Error::new(
+            error.kind(),
+            format!("writing to stdout: {error}"),
+        )),
+        Ok(()) => Ok(()),
+    }
+}
+
+/// `print!` through [`write_stdout`]: an `std::io::Result<()>`.
+macro_rules! out {
+    ($($arg:tt)*) => {
+        $crate::cli::output::write_stdout(format!($($arg)*).as_bytes())
+    };
+}
+
+/// `println!` through [`write_stdout`]: an `std::io::Result<()>`.
+macro_rules! outln {
+    () => {
+        $crate::cli::output::write_stdout(b"\n")
+    };
+    ($($arg:tt)*) => {
+        $crate::cli::output::write_stdout((format!($($arg)*) + "\n").as_bytes())
+    };
+}
