@@ -153,20 +153,11 @@ pub fn load_lens(path: &Path) -> Result<Lens> {
 /// 3 million quads of corners. Larger files are refused before they are read.
 pub const MAX_TEXT_FILE_BYTES: u64 = 256 << 20;
 
-/// The text of a lens, view, corner or pose file, refused above [`MAX_TEXT_FILE_BYTES`].
+/// The text of a lens, view, corner or pose file, refused above [`MAX_TEXT_FILE_BYTES`] (also
+/// where the file is a pipe or a device, whose size is known only once read:
+/// [`crate::io::bounded`]).
 pub(crate) fn read_text(path: &Path) -> Result<String> {
-    let size = std::fs::metadata(path)
-        .map_err(|e| Error::io(path, e))?
-        .len();
-    if size > MAX_TEXT_FILE_BYTES {
-        return Err(Error::format(
-            path,
-            format!(
-                "{size} bytes, above visphere's limit of {MAX_TEXT_FILE_BYTES} for a text file"
-            ),
-        ));
-    }
-    std::fs::read_to_string(path).map_err(|e| Error::io(path, e))
+    crate::io::bounded::read_bounded_text(path, MAX_TEXT_FILE_BYTES, "a text file")
 }
 
 /// `text` (of the file at `path`) parsed as `T`, a syntax error in one line naming the file.

@@ -15,8 +15,10 @@
 //! | [`picture`], [`jpeg`] | pictures at their own depth |
 //! | [`exr`] | what every EXR file shares: encodings, the RGBA reader, exr's threads |
 //! | [`atomic`] | the one way every output is written |
+//! | [`bounded`] | whole files read with a bound on their size, pipes and devices too |
 
 pub mod atomic;
+pub(crate) mod bounded;
 pub mod calibration;
 pub mod corners;
 pub mod exr;

@@ -15,6 +15,11 @@ use crate::picture::{FloatImage, PackedImage, Picture};
 /// default limit) with an error naming the file.
 pub const MAX_PICTURE_PIXELS: u64 = crate::lens::MAX_LENS_PIXELS;
 
+/// The largest JPEG file visphere reads into memory to decode, bytes: four a pixel of the
+/// largest picture (1 GiB), past any JPEG's compressed size (a baseline JPEG at quality 100 is
+/// about 1 byte a pixel).
+pub const MAX_JPEG_FILE_BYTES: u64 = 4 * MAX_PICTURE_PIXELS;
+
 /// Reads a picture at its own depth (`.exr` through the EXR reader, JPEG through libjpeg-turbo
 /// where `crate::io::jpeg::decode_rgba8_reusing` applies, the rest through `image`).
 pub fn read_picture(path: &Path) -> Result<Picture> {
@@ -24,6 +29,16 @@ pub fn read_picture(path: &Path) -> Result<Picture> {
 /// [`read_picture`], an 8-bit JPEG decoded into `buffer`'s memory where it holds enough (a
 /// batch hands back the texels of a picture it is done with; other formats drop it).
 pub fn read_picture_reusing(path: &Path, buffer: Vec<u32>) -> Result<Picture> {
+    // A picture is read from a file: its header, then its pixels (a pipe would be used up by
+    // the first read), and a JPEG's size is checked before any read (the `image` crate reads a
+    // whole JPEG to find its header: `/dev/zero` named .jpg grew it to 14 GB).
+    let metadata = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
+    if !metadata.is_file() {
+        return Err(Error::format(
+            path,
+            "not a file (a folder, a pipe or a device): a picture is read from a file",
+        ));
+    }
     let is_exr = path
         .extension()
         .and_then(|e| e.to_str())
@@ -42,6 +57,15 @@ pub fn read_picture_reusing(path: &Path, buffer: Vec<u32>) -> Result<Picture> {
         .extension()
         .and_then(|e| e.to_str())
         .is_some_and(|e| e.eq_ignore_ascii_case("jpg") || e.eq_ignore_ascii_case("jpeg"));
+    if is_jpeg && metadata.len() > MAX_JPEG_FILE_BYTES {
+        return Err(Error::format(
+            path,
+            format!(
+                "{} bytes, above visphere's limit of {MAX_JPEG_FILE_BYTES} for a JPEG file",
+                metadata.len()
+            ),
+        ));
+    }
     // The header first: the decoded pixels, and the picture made from them, must fit in memory
     // (the `image` crate's own limits refuse single allocations above 512 MiB, but not a sum).
     // A header the `image` crate cannot read is left to the decoders below, which may still read
@@ -55,7 +79,7 @@ pub fn read_picture_reusing(path: &Path, buffer: Vec<u32>) -> Result<Picture> {
         }
     }
     if is_jpeg {
-        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        let bytes = crate::io::bounded::read_bounded(path, MAX_JPEG_FILE_BYTES, "a JPEG file")?;
         if let Some(packed) = crate::io::jpeg::decode_rgba8_reusing(&bytes, buffer) {
             return Ok(Picture::Rgba8(packed));
         }

@@ -147,7 +147,9 @@ pub fn read_opencv_npy(
     source_width: u32,
     source_height: u32,
 ) -> Result<ReprojectionMap> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    // Its header (under 64 KiB: a u16 gives its length) and two float32 a texel.
+    let limit = (1 << 16) + 8 * crate::lens::MAX_LENS_PIXELS;
+    let bytes = crate::io::bounded::read_bounded(path, limit, "a .npy map")?;
     let bad = |reason: &str| Error::format(path, format!("not a visphere .npy map: {reason}"));
     if bytes.len() < 10 || &bytes[..8] != b"\x93NUMPY\x01\x00" {
         return Err(bad("no NumPy 1.0 magic"));
@@ -247,7 +249,9 @@ pub fn read_ffmpeg_pgm(
 
 /// A binary 16-bit PGM (`P5`, maxval 65535, big-endian samples).
 fn read_pgm16(path: &Path) -> Result<(u32, u32, Vec<u16>)> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    // Its header (four short fields) and two bytes a texel.
+    let limit = (1 << 16) + 2 * crate::lens::MAX_LENS_PIXELS;
+    let bytes = crate::io::bounded::read_bounded(path, limit, "a PGM map")?;
     let bad = |reason: &str| Error::format(path, format!("not a 16-bit PGM map: {reason}"));
     // The header: four whitespace-separated fields, one whitespace byte after the last.
     let mut fields = Vec::new();
