@@ -41,6 +41,9 @@ pub(crate) enum Exit {
     Usage = 2,
     /// A batch ran to the end but some items failed (listed on stderr and in the output).
     SomeFailed = 3,
+    /// Interrupted (Ctrl-C, SIGTERM, SIGHUP): the outputs being written were removed, those
+    /// written before are whole ([`on_interrupt`]).
+    Interrupted = 130,
 }
 
 impl From<Exit> for ExitCode {
@@ -120,6 +123,9 @@ enum Command {
 pub(crate) fn run() -> anyhow::Result<Exit> {
     let opts = Opts::parse();
     init_logging(opts.verbose);
+    if let Err(error) = ctrlc::set_handler(on_interrupt) {
+        log::warn!("no handler of Ctrl-C ({error}): an interrupted run may leave temporary files");
+    }
     let device = DeviceChoice::from(opts.device);
     match opts.command {
         Command::Info => info::run(device),
@@ -136,6 +142,15 @@ pub(crate) fn run() -> anyhow::Result<Exit> {
         Command::Render(args) => render::run(&args, &open_engine(device)?),
         Command::Demo(args) => demo::run(&args, &open_engine(device)?),
     }
+}
+
+/// Ctrl-C, SIGTERM or SIGHUP: the outputs being written (their temporary files) are removed and
+/// the process ends with [`Exit::Interrupted`]; what was written before is whole, so a rerun with
+/// `--skip-existing` finishes the job.
+fn on_interrupt() {
+    let removed = visphere::io::atomic::remove_temporary_files();
+    eprintln!("visphere: interrupted; {removed} outputs being written were removed");
+    std::process::exit(Exit::Interrupted as i32);
 }
 
 /// Installs the logger: warnings and errors by default (wgpu's validation messages among them),

@@ -6,12 +6,54 @@
 //! process, a re-queued shard), this writer reports it and the other's output stands. So a reader
 //! never sees half a file, a run killed at any moment (SIGKILL included) leaves no partial file
 //! under a final name (at most a hidden temporary one), and a failed write leaves nothing.
+//!
+//! The temporary files being written are listed ([`remove_temporary_files`]): the command line
+//! removes them when it is interrupted (Ctrl-C, SIGTERM, SIGHUP) before it exits, so an
+//! interrupted batch leaves only whole outputs, which `--skip-existing` then keeps. Each is
+//! created and listed under one lock, which the removal holds to the end: none is made after it.
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::{Mutex, MutexGuard};
 
 use crate::error::{Error, Result};
+
+/// The temporary files being written now (module docs).
+static IN_FLIGHT: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+/// The list, whatever a thread that panicked while holding it left (a path or two too many is
+/// harmless: removing a file that is gone does nothing).
+fn in_flight() -> MutexGuard<'static, Vec<PathBuf>> {
+    IN_FLIGHT
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// A listed temporary file, taken off the list when dropped (moved into place or removed).
+struct Listed(PathBuf);
+
+impl Drop for Listed {
+    fn drop(&mut self) {
+        let mut list = in_flight();
+        if let Some(at) = list.iter().position(|p| *p == self.0) {
+            list.swap_remove(at);
+        }
+    }
+}
+
+/// Removes every temporary file being written, and blocks any new one from being made: for a
+/// handler of an interrupt that then ends the process (the command line's). Returns how many
+/// were removed. The lock it takes is never released, so call it only on the way out.
+pub fn remove_temporary_files() -> usize {
+    let list = in_flight();
+    let removed = list
+        .iter()
+        .filter(|path| std::fs::remove_file(path).is_ok())
+        .count();
+    std::mem::forget(list);
+    removed
+}
 
 /// Whether an existing output may be replaced.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -85,11 +127,18 @@ where
     let name = path
         .file_name()
         .ok_or_else(|| Error::format(path, "an output path needs a file name"))?;
-    let temp = tempfile::Builder::new()
-        .prefix(&format!(".{}.", name.to_string_lossy()))
-        .suffix(".visphere-tmp")
-        .tempfile_in(dir)
-        .map_err(|e| Error::io(dir, e))?;
+    // Made and listed under the list's lock (module docs).
+    let (temp, _listed) = {
+        let mut list = in_flight();
+        let temp = tempfile::Builder::new()
+            .prefix(&format!(".{}.", name.to_string_lossy()))
+            .suffix(".visphere-tmp")
+            .tempfile_in(dir)
+            .map_err(|e| Error::io(dir, e))?;
+        list.push(temp.path().to_path_buf());
+        let listed = Listed(temp.path().to_path_buf());
+        (temp, listed)
+    };
     let temp_path = temp.path().to_path_buf();
     let handle = temp
         .as_file()
