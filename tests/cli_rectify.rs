@@ -634,3 +634,150 @@ fn a_lens_file_works_unchanged_as_a_view() {
         assert_eq!(stderr.trim_end().lines().count(), 1, "{name}: {stderr}");
     }
 }
+
+/// Output names in a batch: two inputs of one stem (`a/x.png` and `b/x.png`, `x.png` and
+/// `x.jpg`) would write one file, the later replacing the earlier under `--overwrite`: the
+/// second is reported and nothing is replaced, in `rectify` (every shard agreeing) and
+/// `detect`. A name that is not UTF-8 keeps its bytes (it was made lossy, so two such names could
+/// meet), and a file whose name holds glob characters is taken as named.
+#[test]
+fn batch_outputs_of_one_name_are_reported_and_names_keep_their_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write(
+        d,
+        "fisheye.toml",
+        "k = 0.0\nwidth = 64\nheight = 48\nfov_deg = 200.0\n",
+    );
+    write(
+        d,
+        "view.toml",
+        "k = 1.0\nwidth = 32\nheight = 24\nfov_deg = 90.0\n",
+    );
+    let picture = |shade: u8| image::RgbImage::from_pixel(64, 48, image::Rgb([shade, 0, 0]));
+    for (name, shade) in [("a/x.png", 10), ("b/x.png", 200), ("a/x.jpg", 90)] {
+        std::fs::create_dir_all(d.join(name).parent().unwrap()).unwrap();
+        picture(shade).save(d.join(name)).unwrap();
+    }
+    let rectify = |extra: &[&str]| {
+        let mut args = vec![
+            "--device",
+            "cpu",
+            "rectify",
+            "--lens",
+            "fisheye.toml",
+            "--view",
+            "view.toml",
+            "a",
+            "b",
+            "--output-dir",
+            "out",
+        ];
+        args.extend_from_slice(extra);
+        visphere(d, &args)
+    };
+    let run = rectify(&[]);
+    assert_eq!(run.code(), 3, "{}", run.stderr());
+    // Sorted, a/x.jpg comes first and wins its name.
+    for loser in ["a/x.png", "b/x.png"] {
+        assert!(
+            run.stderr().contains(&format!(
+                "failed: {loser}: its output out/x.png is also a/x.jpg's"
+            )),
+            "{}",
+            run.stderr()
+        );
+    }
+    let first = std::fs::read(d.join("out/x.png")).unwrap();
+    let run = rectify(&["--overwrite"]);
+    assert_eq!(run.code(), 3, "{}", run.stderr());
+    assert_eq!(
+        std::fs::read(d.join("out/x.png")).unwrap(),
+        first,
+        "replaced"
+    );
+    assert_eq!(std::fs::read_dir(d.join("out")).unwrap().count(), 1);
+    // Every shard refuses the same inputs, whichever of them it holds.
+    for shard in ["0/2", "1/2"] {
+        let run = rectify(&["--overwrite", "--shard", shard]);
+        assert_eq!(run.code(), 3, "{shard}: {}", run.stderr());
+        assert!(
+            run.stderr().contains("is also a/x.jpg's"),
+            "{}",
+            run.stderr()
+        );
+        assert_eq!(
+            std::fs::read(d.join("out/x.png")).unwrap(),
+            first,
+            "{shard}"
+        );
+    }
+    let run = visphere(
+        d,
+        &[
+            "--device",
+            "cpu",
+            "detect",
+            "--lens",
+            "fisheye.toml",
+            "--markers",
+            "aruco:4x4_50",
+            "a",
+            "b",
+            "-o",
+            "corners",
+        ],
+    );
+    assert_eq!(run.code(), 3, "{}", run.stderr());
+    assert!(
+        run.stderr()
+            .contains("its output corners/x.corners.json is also a/x.jpg's"),
+        "{}",
+        run.stderr()
+    );
+
+    // Names: bytes that are not UTF-8, and glob characters in a name that exists.
+    #[cfg(unix)]
+    {
+        use std::os::unix::ffi::OsStrExt;
+        let names = [
+            std::ffi::OsStr::from_bytes(b"odd/\xff.png"),
+            std::ffi::OsStr::from_bytes(b"odd/\xfe.png"),
+        ];
+        std::fs::create_dir_all(d.join("odd")).unwrap();
+        for name in names {
+            picture(50).save(d.join(name)).unwrap();
+        }
+        picture(60).save(d.join("shot [1].png")).unwrap();
+        let run = visphere(
+            d,
+            &[
+                "--device",
+                "cpu",
+                "rectify",
+                "--lens",
+                "fisheye.toml",
+                "--view",
+                "view.toml",
+                "odd",
+                "shot [1].png",
+                "--output-dir",
+                "named",
+            ],
+        );
+        assert_eq!(run.code(), 0, "{}", run.stderr());
+        let mut written: Vec<Vec<u8>> = std::fs::read_dir(d.join("named"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().as_bytes().to_vec())
+            .collect();
+        written.sort();
+        assert_eq!(
+            written,
+            [
+                b"shot [1].png".to_vec(),
+                b"\xfe.png".to_vec(),
+                b"\xff.png".to_vec()
+            ]
+        );
+    }
+}

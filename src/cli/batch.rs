@@ -2,6 +2,9 @@
 //! Batch inputs: expanding files, folders and globs into a deterministic list, and the shard of
 //! it this process takes (`--shard I/N`, or from Slurm array jobs and Kubernetes indexed jobs).
 
+use std::collections::HashMap;
+use std::collections::hash_map::Entry;
+use std::ffi::{OsStr, OsString};
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
@@ -16,30 +19,71 @@ fn is_picture(path: &Path) -> bool {
 }
 
 /// Files, folders (their pictures, not recursive) and glob patterns, expanded, sorted and
-/// without repeats. A named file is kept whatever its extension (it is reported if unreadable).
-pub(crate) fn expand_inputs(inputs: &[String]) -> anyhow::Result<Vec<PathBuf>> {
+/// without repeats. A named file is kept whatever its extension (it is reported if unreadable);
+/// a name that exists is taken as it is, glob characters and all (`shot [1].png`); names need
+/// not be UTF-8 (a glob pattern must be).
+pub(crate) fn expand_inputs(inputs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
     let mut out = Vec::new();
-    for input in inputs {
-        let path = Path::new(input);
+    for path in inputs {
+        let shown = path.display();
         if path.is_dir() {
-            for entry in std::fs::read_dir(path).with_context(|| format!("reading {input}"))? {
-                let file = entry.with_context(|| format!("reading {input}"))?.path();
+            for entry in std::fs::read_dir(path).with_context(|| format!("reading {shown}"))? {
+                let file = entry.with_context(|| format!("reading {shown}"))?.path();
                 if file.is_file() && is_picture(&file) {
                     out.push(file);
                 }
             }
-        } else if input.contains(['*', '?', '[']) {
-            let matches = glob::glob(input).with_context(|| format!("pattern {input}"))?;
+        } else if let Some(pattern) = path
+            .to_str()
+            .filter(|p| p.contains(['*', '?', '[']) && !path.exists())
+        {
+            let matches = glob::glob(pattern).with_context(|| format!("pattern {pattern}"))?;
             let before = out.len();
             out.extend(matches.filter_map(Result::ok).filter(|p| p.is_file()));
-            anyhow::ensure!(out.len() > before, "pattern {input} matches no file");
+            anyhow::ensure!(out.len() > before, "pattern {pattern} matches no file");
         } else {
-            out.push(path.to_path_buf());
+            out.push(path.clone());
         }
     }
     out.sort();
     out.dedup();
     Ok(out)
+}
+
+/// The output in `dir` of each of `inputs`: its file stem (its bytes as they are, UTF-8 or not)
+/// followed by `suffix_of(input)` (as ".png" or ".corners.json"). Two inputs of one stem (`a/x.png`
+/// and `b/x.png`, or `x.png` and `x.jpg`) would write one file, the second replacing the first
+/// under `--overwrite`: every input after the first of an output gets the reason instead, so
+/// the batch reports it and goes on. Made from the whole list, before it is sharded, so every
+/// shard gives the same answer.
+pub(crate) fn outputs_in(
+    dir: &Path,
+    inputs: &[PathBuf],
+    suffix_of: impl Fn(&Path) -> String,
+) -> Vec<Result<PathBuf, String>> {
+    let mut first_of: HashMap<PathBuf, &Path> = HashMap::new();
+    inputs
+        .iter()
+        .map(|input| {
+            let mut name = input
+                .file_stem()
+                .map_or_else(|| OsString::from("picture"), OsStr::to_os_string);
+            name.push(suffix_of(input));
+            let output = dir.join(name);
+            match first_of.entry(output.clone()) {
+                Entry::Occupied(first) => Err(format!(
+                    "its output {} is also {}'s (inputs of one name in different folders or \
+                     formats: write them to different folders)",
+                    output.display(),
+                    first.get().display()
+                )),
+                Entry::Vacant(slot) => {
+                    slot.insert(input);
+                    Ok(output)
+                }
+            }
+        })
+        .collect()
 }
 
 /// Which slice of the input list this process takes: item i goes to shard i mod N.

@@ -20,7 +20,7 @@ use visphere::io::picture::read_picture;
 use visphere::markers::{DetectOptions, Dictionary, MarkerDetection, MarkerDetector, Search};
 
 use super::Exit;
-use super::batch::{Shard, expand_inputs};
+use super::batch::{Shard, expand_inputs, outputs_in};
 
 #[derive(Debug, clap::Args)]
 pub(crate) struct DetectArgs {
@@ -33,7 +33,7 @@ pub(crate) struct DetectArgs {
     markers: String,
     /// Pictures, folders of pictures, or glob patterns.
     #[arg(required = true)]
-    inputs: Vec<String>,
+    inputs: Vec<PathBuf>,
     /// The corner file (one picture; stdout without it), or a folder (several pictures).
     #[arg(long, short)]
     output: Option<PathBuf>,
@@ -137,23 +137,12 @@ pub(crate) fn detect_in(
         .with_context(|| format!("{}", path.display()))
 }
 
-/// Where picture `input`'s output goes when OUT is a folder.
-pub(crate) fn output_in(dir: &Path, input: &Path, suffix: &str) -> PathBuf {
-    let stem = input
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "picture".into());
-    dir.join(format!("{stem}{suffix}"))
-}
-
 pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
     let overwrite = Overwrite::from_flag(args.overwrite);
     let dictionaries = parse_dictionaries(&args.markers)?;
-    let mut inputs = expand_inputs(&args.inputs)?;
-    if let Some(shard) = &args.shard {
-        inputs = Shard::parse(shard)?.take(inputs);
-    }
-    // OUT is a folder for several pictures, or when it is one (or is named as one, `out/`).
+    let inputs = expand_inputs(&args.inputs)?;
+    // OUT is a folder for several pictures (the whole list's, before it is sharded: every shard
+    // writes where the others do), or when it is one (or is named as one, `out/`).
     let several = inputs.len() > 1
         || args.output.as_ref().is_some_and(|o| {
             o.is_dir()
@@ -161,11 +150,22 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
                     .to_string_lossy()
                     .ends_with(std::path::MAIN_SEPARATOR)
         });
-    if several {
-        args.output
-            .as_ref()
-            .context("several pictures: give -o a folder for their corner files")?;
+    let outputs: Vec<Result<Option<PathBuf>, String>> = match (&args.output, several) {
+        (Some(dir), true) => outputs_in(dir, &inputs, |_| ".corners.json".into())
+            .into_iter()
+            .map(|output| output.map(Some))
+            .collect(),
+        (None, true) => {
+            anyhow::bail!("several pictures: give -o a folder for their corner files")
+        }
+        (output, false) => vec![Ok(output.clone()); inputs.len()],
+    };
+    let mut planned: Vec<(PathBuf, Result<Option<PathBuf>, String>)> =
+        inputs.into_iter().zip(outputs).collect();
+    if let Some(shard) = &args.shard {
+        planned = Shard::parse(shard)?.take(planned);
     }
+    let inputs: Vec<&PathBuf> = planned.iter().map(|(input, _)| input).collect();
     let lens = load_lens(&args.lens)?;
     let started = Instant::now();
     let passes = args
@@ -201,10 +201,19 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
         )
     );
     let mut failed = Vec::new();
-    for (index, input) in inputs.iter().enumerate() {
-        let output = match (&args.output, several) {
-            (Some(dir), true) => Some(output_in(dir, input, ".corners.json")),
-            (output, _) => output.clone(),
+    for (index, (input, output)) in planned.iter().enumerate() {
+        let output = match output {
+            Ok(output) => output.clone(),
+            Err(reason) => {
+                eprintln!(
+                    "visphere: [{}/{}] {}: {reason}",
+                    index + 1,
+                    inputs.len(),
+                    input.display()
+                );
+                failed.push(input.clone());
+                continue;
+            }
         };
         if args.skip_existing
             && let Some(existing) = output.as_ref().filter(|o| o.exists())

@@ -33,7 +33,7 @@ pub(crate) struct PoseArgs {
     corners: Option<PathBuf>,
     /// Pictures (files, folders, globs) to detect the markers in, instead of a corner file.
     #[arg(long, num_args = 1.., requires = "markers")]
-    image: Vec<String>,
+    image: Vec<PathBuf>,
     /// With --image: the marker families to detect (as `visphere detect --markers`).
     #[arg(long)]
     markers: Option<String>,
@@ -146,10 +146,15 @@ fn run_images(
             args.draw_output.is_none(),
             "--draw-output takes one --image picture"
         );
-        args.output
-            .as_ref()
-            .context("several pictures: give -o a folder for their pose files")?;
     }
+    let outputs: Vec<Result<Option<PathBuf>, String>> = match (&args.output, several) {
+        (Some(dir), true) => super::batch::outputs_in(dir, &pictures, |_| ".poses.json".into())
+            .into_iter()
+            .map(|output| output.map(Some))
+            .collect(),
+        (None, true) => anyhow::bail!("several pictures: give -o a folder for their pose files"),
+        (output, false) => vec![Ok(output.clone()); pictures.len()],
+    };
     let lens = load_lens(&args.lens)?;
     let options = DetectOptions {
         search: args.search.search(),
@@ -162,12 +167,10 @@ fn run_images(
     }
     let mut failed_pictures = 0;
     let mut exit = Exit::Success;
-    for (index, picture) in pictures.iter().enumerate() {
-        let output = match (&args.output, several) {
-            (Some(dir), true) => Some(super::detect::output_in(dir, picture, ".poses.json")),
-            (output, _) => output.clone(),
-        };
+    for (index, (picture, output)) in pictures.iter().zip(outputs).enumerate() {
         let result = (|| -> anyhow::Result<Solved> {
+            let output =
+                output.map_err(|reason| anyhow::anyhow!("{}: {reason}", picture.display()))?;
             let inputs = [picture.as_path(), args.lens.as_path()];
             for out in [&output, &args.draw_output].into_iter().flatten() {
                 check_output(out, &inputs, overwrite)?;

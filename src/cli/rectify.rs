@@ -23,7 +23,7 @@ use visphere::picture::Picture;
 use visphere::sampling::{Background, Filter};
 
 use super::Exit;
-use super::batch::{Shard, expand_inputs};
+use super::batch::{Shard, expand_inputs, outputs_in};
 
 /// Threads that encode and write the outputs.
 const ENCODERS: usize = 2;
@@ -38,7 +38,7 @@ pub(crate) struct RectifyArgs {
     view: PathBuf,
     /// Pictures, folders of pictures, or glob patterns.
     #[arg(required = true)]
-    inputs: Vec<String>,
+    inputs: Vec<PathBuf>,
     /// Where the outputs go (created if missing); each keeps its input's stem.
     #[arg(long)]
     output_dir: PathBuf,
@@ -82,10 +82,21 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
     };
     let lens = load_lens(&args.lens)?;
     let view = load_view(&args.view)?;
-    let mut inputs = expand_inputs(&args.inputs)?;
+    let inputs = expand_inputs(&args.inputs)?;
+    // Each output's name from the whole list, before it is sharded (`outputs_in`).
+    let outputs = outputs_in(&args.output_dir, &inputs, |input| {
+        let exr = input
+            .extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
+        format!(".{}", format.unwrap_or(if exr { "exr" } else { "png" }))
+    });
+    let mut planned: Vec<(PathBuf, Result<PathBuf, String>)> =
+        inputs.into_iter().zip(outputs).collect();
     if let Some(shard) = &args.shard {
-        inputs = Shard::parse(shard)?.take(inputs);
+        planned = Shard::parse(shard)?.take(planned);
     }
+    let (inputs, outputs): (Vec<PathBuf>, Vec<_>) = planned.into_iter().unzip();
     let started = Instant::now();
     let options = RemapOptions {
         filter: args.interpolation,
@@ -95,15 +106,14 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
     // Plan: outputs that exist are skipped or refused before any work.
     let mut outcomes: Vec<Option<Outcome>> = Vec::with_capacity(inputs.len());
     let mut jobs = Vec::new();
-    for (index, input) in inputs.iter().enumerate() {
-        let extension = format.unwrap_or_else(|| {
-            let exr = input
-                .extension()
-                .and_then(|e| e.to_str())
-                .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
-            if exr { "exr" } else { "png" }
-        });
-        let output = output_path(&args.output_dir, input, extension);
+    for (index, (input, output)) in inputs.iter().zip(outputs).enumerate() {
+        let output = match output {
+            Ok(output) => output,
+            Err(reason) => {
+                outcomes.push(Some(Outcome::Failed(reason)));
+                continue;
+            }
+        };
         let outcome = if same_file(input, &output) {
             Some(Outcome::Failed(
                 "the output would overwrite the input".into(),
@@ -269,14 +279,6 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
         eprintln!("  failed: {line}");
     }
     Ok(Exit::SomeFailed)
-}
-
-fn output_path(dir: &Path, input: &Path, extension: &str) -> PathBuf {
-    let stem = input
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "picture".into());
-    dir.join(format!("{stem}.{extension}"))
 }
 
 fn same_file(a: &Path, b: &Path) -> bool {
