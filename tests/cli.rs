@@ -378,3 +378,24 @@ fn a_closed_stdout_ends_nothing_and_keeps_the_exit_code() {
         );
     }
 }
+
+/// Without `XDG_RUNTIME_DIR` (a headless server, a container), Mesa's libwayland-client printed
+/// "error: XDG_RUNTIME_DIR is invalid or not set in the environment." twice on every command
+/// that opened Vulkan; now nothing but visphere's own lines.
+#[test]
+fn no_xdg_runtime_dir_prints_no_error_from_libwayland() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write(d, "fisheye.toml", FISHEYE);
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_visphere"))
+        .current_dir(d)
+        .args(["bake", "--lens", "fisheye.toml", "-o", "map.png"])
+        .env_remove("XDG_RUNTIME_DIR")
+        .env_remove("WAYLAND_DISPLAY")
+        .env_remove("WAYLAND_SOCKET")
+        .output()
+        .expect("run visphere");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{stderr}");
+    assert!(!stderr.contains("XDG_RUNTIME_DIR"), "{stderr}");
+}
