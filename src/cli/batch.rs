@@ -19,7 +19,8 @@ fn is_picture(path: &Path) -> bool {
 }
 
 /// Files, folders (their pictures, not recursive) and glob patterns, expanded, sorted and
-/// without repeats. A named file is kept whatever its extension (it is reported if unreadable);
+/// without repeats; a folder with no picture, or a pattern that matches no file, is an error
+/// (a mistyped name, not an empty batch). A named file is kept whatever its extension (it is reported if unreadable);
 /// a name that exists is taken as it is, glob characters and all (`shot [1].png`); names need
 /// not be UTF-8 (a glob pattern must be).
 pub(crate) fn expand_inputs(inputs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
@@ -27,12 +28,18 @@ pub(crate) fn expand_inputs(inputs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> 
     for path in inputs {
         let shown = path.display();
         if path.is_dir() {
+            let before = out.len();
             for entry in std::fs::read_dir(path).with_context(|| format!("reading {shown}"))? {
                 let file = entry.with_context(|| format!("reading {shown}"))?.path();
                 if file.is_file() && is_picture(&file) {
                     out.push(file);
                 }
             }
+            anyhow::ensure!(
+                out.len() > before,
+                "folder {shown} holds no pictures (.{})",
+                PICTURE_EXTENSIONS.join(", .")
+            );
         } else if let Some(pattern) = path
             .to_str()
             .filter(|p| p.contains(['*', '?', '[']) && !path.exists())
