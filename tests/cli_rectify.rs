@@ -435,6 +435,15 @@ fn rectify_keeps_16_bit_and_float_depth() {
         visphere::io::atomic::Overwrite::Allow,
     )
     .unwrap();
+    // A depth map: grey float32 TIFF in metres (the `image` crate does not read grey float;
+    // `io::tiff` does), kept a float TIFF by `--format auto`.
+    let metres: Vec<f32> = (0..160 * 120)
+        .map(|i| 0.5 + (i % 160) as f32 / 10.0)
+        .collect();
+    tiff::encoder::TiffEncoder::new(std::fs::File::create(d.join("depth.tif")).unwrap())
+        .unwrap()
+        .write_image::<tiff::encoder::colortype::Gray32Float>(160, 120, &metres)
+        .unwrap();
     for device in ["cpu", "auto"] {
         let out = format!("out-{device}");
         visphere(
@@ -449,11 +458,21 @@ fn rectify_keeps_16_bit_and_float_depth() {
                 "view.toml",
                 "deep.png",
                 "hdr.exr",
+                "depth.tif",
                 "--output-dir",
                 &out,
             ],
         )
         .success();
+        match visphere::io::picture::read_picture(&d.join(format!("{out}/depth.tif"))).unwrap() {
+            visphere::picture::Picture::Float(f) => assert!(
+                f.pixels
+                    .iter()
+                    .any(|p| p[0] > 8.0 && p[0] == p[1] && p[1] == p[2]),
+                "{device}: depth.tif lost its metres"
+            ),
+            other => panic!("{device}: depth.tif came back {}", other.depth_name()),
+        }
         match visphere::io::picture::read_picture(&d.join(format!("{out}/deep.png"))).unwrap() {
             visphere::picture::Picture::Rgba16(f) => {
                 let levels: std::collections::BTreeSet<u32> =

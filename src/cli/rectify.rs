@@ -42,8 +42,8 @@ pub(crate) struct RectifyArgs {
     /// Where the outputs go (created if missing); each keeps its input's stem.
     #[arg(long)]
     output_dir: PathBuf,
-    /// Output format: auto (EXR for EXR inputs, else PNG, 16-bit for 16-bit inputs), png, jpg,
-    /// tif or exr. Depth is kept where the format can: 16-bit PNG/TIFF, float EXR/TIFF.
+    /// Output format: auto (EXR for EXR inputs, TIFF for TIFF inputs, else PNG; 16-bit for
+    /// 16-bit inputs), png, jpg, tif or exr. Depth is kept where the format can: 16-bit PNG/TIFF, float EXR/TIFF.
     #[arg(long, default_value = "auto")]
     format: String,
     /// Interpolation: nearest, bilinear, bicubic, lanczos3.
@@ -84,12 +84,19 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
     let view = load_view(&args.view)?;
     let inputs = expand_inputs(&args.inputs)?;
     // Each output's name from the whole list, before it is sharded (`outputs_in`).
+    // `auto` keeps EXR and TIFF, the formats that hold float samples (a float TIFF written as
+    // PNG lost every value outside [0, 1]: a depth map in metres), and writes PNG for the rest.
     let outputs = outputs_in(&args.output_dir, &inputs, |input| {
-        let exr = input
+        let extension = input
             .extension()
             .and_then(|e| e.to_str())
-            .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
-        format!(".{}", format.unwrap_or(if exr { "exr" } else { "png" }))
+            .map(str::to_ascii_lowercase);
+        let kept = match extension.as_deref() {
+            Some("exr") => "exr",
+            Some("tif" | "tiff") => "tif",
+            _ => "png",
+        };
+        format!(".{}", format.unwrap_or(kept))
     });
     let mut planned: Vec<(PathBuf, Result<PathBuf, String>)> =
         inputs.into_iter().zip(outputs).collect();

@@ -12,7 +12,7 @@
 //! | [`vector_map`] | perspective vector maps (EXR, 16-bit PNG) |
 //! | [`remap_maps`] | lens-to-view maps for other tools (ST map EXR, OpenCV .npy, ffmpeg PGM) |
 //! | [`lut`] | LUT textures for engines (forward and inverse, EXR f32/f16, 16-bit PNG) |
-//! | [`picture`], [`jpeg`] | pictures at their own depth |
+//! | [`picture`], [`jpeg`], `tiff` | pictures at their own depth (`tiff`: TIFFs the `image` crate refuses) |
 //! | [`exr`] | what every EXR file shares: encodings, the RGBA reader, exr's threads |
 //! | [`atomic`] | the one way every output is written |
 //! | [`bounded`] | whole files read with a bound on their size, pipes and devices too |
@@ -30,5 +30,6 @@ pub mod picture;
 pub mod poses;
 pub mod remap_maps;
 pub mod scene_truth;
+pub(crate) mod tiff;
 pub mod vector_map;
 pub mod view_file;

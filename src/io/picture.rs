@@ -84,8 +84,18 @@ pub fn read_picture_reusing(path: &Path, buffer: Vec<u32>) -> Result<Picture> {
             return Ok(Picture::Rgba8(packed));
         }
     }
-    let image =
-        image::open(path).map_err(|e| Error::format(path, format!("reading the picture: {e}")))?;
+    let is_tiff = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("tif") || e.eq_ignore_ascii_case("tiff"));
+    let image = match image::open(path) {
+        Ok(image) => image,
+        // Float samples of 16 or 64 bits, grey float, two-band grey and alpha: `io::tiff`.
+        Err(image::ImageError::Unsupported(_)) if is_tiff => {
+            return crate::io::tiff::read_other_tiff(path);
+        }
+        Err(e) => return Err(Error::format(path, format!("reading the picture: {e}"))),
+    };
     use image::DynamicImage as D;
     Ok(match image {
         D::ImageLuma16(_) | D::ImageLumaA16(_) | D::ImageRgb16(_) | D::ImageRgba16(_) => {
