@@ -20,9 +20,9 @@ fn is_picture(path: &Path) -> bool {
 
 /// Files, folders (their pictures, not recursive) and glob patterns, expanded, sorted and
 /// without repeats; a folder with no picture, or a pattern that matches no file, is an error
-/// (a mistyped name, not an empty batch). A named file is kept whatever its extension (it is reported if unreadable);
-/// a name that exists is taken as it is, glob characters and all (`shot [1].png`); names need
-/// not be UTF-8 (a glob pattern must be).
+/// (a mistyped name, not an empty batch). A named file is kept whatever its extension (it is
+/// reported if unreadable); a name that exists is taken as it is, glob characters and all
+/// (`shot [1].png`); names need not be UTF-8 (a glob pattern must be).
 pub(crate) fn expand_inputs(inputs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     for path in inputs {
@@ -58,11 +58,11 @@ pub(crate) fn expand_inputs(inputs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> 
 }
 
 /// The output in `dir` of each of `inputs`: its file stem (its bytes as they are, UTF-8 or not)
-/// followed by `suffix_of(input)` (as ".png" or ".corners.json"). Two inputs of one stem (`a/x.png`
-/// and `b/x.png`, or `x.png` and `x.jpg`) would write one file, the second replacing the first
-/// under `--overwrite`: every input after the first of an output gets the reason instead, so
-/// the batch reports it and goes on. Made from the whole list, before it is sharded, so every
-/// shard gives the same answer.
+/// followed by `suffix_of(input)` (as ".png" or ".corners.json"). Two inputs of one stem
+/// (`a/x.png` and `b/x.png`, or `x.png` and `x.jpg`) would write one file, the second replacing
+/// the first under `--overwrite`: every input after the first of an output gets the reason
+/// instead, so the batch reports it and goes on. Made from the whole list, before it is
+/// sharded, so every shard gives the same answer.
 pub(crate) fn outputs_in(
     dir: &Path,
     inputs: &[PathBuf],
