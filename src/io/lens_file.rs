@@ -160,11 +160,25 @@ pub(crate) fn read_text(path: &Path) -> Result<String> {
     crate::io::bounded::read_bounded_text(path, MAX_TEXT_FILE_BYTES, "a text file")
 }
 
-/// `text` (of the file at `path`) parsed as `T`, a syntax error in one line naming the file.
+/// `text` (of the file at `path`) parsed as `T`, a syntax error in one short line naming the file,
+/// the line and the column ("line 3, column 4: expected `.`, `=`"): the parser's own rendering
+/// quotes the source line, which may be any length (a 100,000-character line came back whole).
 pub(crate) fn parse_toml<T: serde::de::DeserializeOwned>(path: &Path, text: &str) -> Result<T> {
-    toml::from_str(text).map_err(|e| Error::LensFileSyntax {
-        path: path.to_path_buf(),
-        reason: e.to_string().trim_end().replace('\n', " | "),
+    toml::from_str(text).map_err(|e| {
+        let message = e.message().trim_end().replace('\n', " ");
+        let reason = match e.span() {
+            Some(span) => {
+                let before = text.get(..span.start).unwrap_or(text);
+                let line = before.matches('\n').count() + 1;
+                let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+                format!("line {line}, column {column}: {message}")
+            }
+            None => message,
+        };
+        Error::LensFileSyntax {
+            path: path.to_path_buf(),
+            reason,
+        }
     })
 }
 
@@ -530,6 +544,27 @@ impl LensFile {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A syntax error is one short line, "line L, column C: message", however long the line at
+    /// fault (the parser's own rendering quoted it whole: 100,000 brackets came back in the
+    /// message), columns counted in characters.
+    #[test]
+    fn syntax_errors_name_line_and_column_in_one_short_line() {
+        let path = Path::new("in.toml");
+        let cases = [
+            (
+                "k = 0.0\nwidth = 64\nhei".to_string(),
+                "line 3, column 4: expected `.`, `=`",
+            ),
+            (format!("a = {}", "[".repeat(100_000)), "line 1, column "),
+            ("k = \"zéro\"\nü = é".to_string(), "line 2, column 1: "),
+        ];
+        for (text, says) in cases {
+            let error = parse_toml::<LensFile>(path, &text).unwrap_err().to_string();
+            assert!(error.contains(says), "{error}");
+            assert!(error.len() < 300 && !error.contains('\n'), "{error}");
+        }
+    }
 
     #[test]
     fn a_written_lens_file_reads_back_as_the_lens() {
