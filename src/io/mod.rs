@@ -15,7 +15,7 @@
 //! | [`picture`], [`jpeg`], `tiff` | pictures at their own depth (`tiff`: TIFFs the `image` crate refuses) |
 //! | [`exr`] | what every EXR file shares: encodings, the RGBA reader, exr's threads |
 //! | [`atomic`] | the one way every output is written |
-//! | [`bounded`] | whole files read with a bound on their size, pipes and devices too |
+//! | `bounded` | whole files read with a bound on their size, pipes and devices too |
 
 pub mod atomic;
 pub(crate) mod bounded;
