@@ -82,6 +82,8 @@ if [[ -z $(ls -A "$corpus") ]]; then
         picture)
             seed 1 tests/fixtures/compare/*.png examples/python/aruco_fisheye.png
             seed 3 luts/equidistant-200-256x256-half.exr
+            # TIFF layouts the `image` crate refuses and src/io/tiff.rs reads (fuzz/seeds/README.md).
+            seed 2 fuzz/seeds/picture/*.tif
             # Small JPEG, TIFF and PNG seeds, rendered by visphere itself through a 31 x 23 view
             # (an odd pixel count: libFuzzer's 8-bit edge counters wrap at 256, so code run once a
             # pixel of a 32 x 24 picture, 768 times, counts as never run).
