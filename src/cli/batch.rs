@@ -93,6 +93,26 @@ pub(crate) fn outputs_in(
         .collect()
 }
 
+/// Where each of `inputs` writes: into the folder `output` when there are `several` pictures
+/// ([`outputs_in`], each stem followed by `suffix`), else to `output` itself (a file, or stdout
+/// where there is none). `what` names the files for the error where several have no folder.
+pub(crate) fn outputs_of(
+    output: Option<&Path>,
+    several: bool,
+    inputs: &[PathBuf],
+    suffix: &str,
+    what: &str,
+) -> anyhow::Result<Vec<Result<Option<PathBuf>, String>>> {
+    match (output, several) {
+        (Some(dir), true) => Ok(outputs_in(dir, inputs, |_| suffix.to_string())
+            .into_iter()
+            .map(|output| output.map(Some))
+            .collect()),
+        (None, true) => anyhow::bail!("several pictures: give -o a folder for their {what}"),
+        (output, false) => Ok(vec![Ok(output.map(Path::to_path_buf)); inputs.len()]),
+    }
+}
+
 /// Which slice of the input list this process takes: item i goes to shard i mod N.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) struct Shard {

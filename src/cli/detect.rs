@@ -20,7 +20,7 @@ use visphere::io::picture::read_picture;
 use visphere::markers::{DetectOptions, Dictionary, MarkerDetection, MarkerDetector, Search};
 
 use super::Exit;
-use super::batch::{Shard, expand_inputs, outputs_in};
+use super::batch::{Shard, expand_inputs, outputs_of};
 
 #[derive(Debug, clap::Args)]
 pub(crate) struct DetectArgs {
@@ -150,22 +150,19 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
                     .to_string_lossy()
                     .ends_with(std::path::MAIN_SEPARATOR)
         });
-    let outputs: Vec<Result<Option<PathBuf>, String>> = match (&args.output, several) {
-        (Some(dir), true) => outputs_in(dir, &inputs, |_| ".corners.json".into())
-            .into_iter()
-            .map(|output| output.map(Some))
-            .collect(),
-        (None, true) => {
-            anyhow::bail!("several pictures: give -o a folder for their corner files")
-        }
-        (output, false) => vec![Ok(output.clone()); inputs.len()],
-    };
+    let outputs = outputs_of(
+        args.output.as_deref(),
+        several,
+        &inputs,
+        ".corners.json",
+        "corner files",
+    )?;
     let mut planned: Vec<(PathBuf, Result<Option<PathBuf>, String>)> =
         inputs.into_iter().zip(outputs).collect();
     if let Some(shard) = &args.shard {
         planned = Shard::parse(shard)?.take(planned);
     }
-    let inputs: Vec<&PathBuf> = planned.iter().map(|(input, _)| input).collect();
+    let total = planned.len();
     let lens = load_lens(&args.lens)?;
     let started = Instant::now();
     let passes = args
@@ -194,11 +191,7 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
     }
     eprintln!(
         "{}",
-        setup_line(
-            &detector,
-            inputs.len(),
-            started.elapsed().as_secs_f64() * 1e3
-        )
+        setup_line(&detector, total, started.elapsed().as_secs_f64() * 1e3)
     );
     let mut failed = Vec::new();
     for (index, (input, output)) in planned.iter().enumerate() {
@@ -208,7 +201,7 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
                 eprintln!(
                     "visphere: [{}/{}] {}: {reason}",
                     index + 1,
-                    inputs.len(),
+                    total,
                     input.display()
                 );
                 failed.push(input.clone());
@@ -221,7 +214,7 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
             eprintln!(
                 "visphere: [{}/{}] {}: {} exists, skipped",
                 index + 1,
-                inputs.len(),
+                total,
                 input.display(),
                 existing.display()
             );
@@ -245,12 +238,12 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
             Ok(count) => eprintln!(
                 "visphere: [{}/{}] {}: {count} markers in {:.0} ms",
                 index + 1,
-                inputs.len(),
+                total,
                 input.display(),
                 started.elapsed().as_secs_f64() * 1e3
             ),
             Err(error) => {
-                eprintln!("visphere: [{}/{}] {error:#}", index + 1, inputs.len(),);
+                eprintln!("visphere: [{}/{}] {error:#}", index + 1, total,);
                 failed.push(input.clone());
             }
         }
@@ -258,11 +251,7 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
     if failed.is_empty() {
         Ok(Exit::Success)
     } else {
-        eprintln!(
-            "visphere: {} of {} pictures failed",
-            failed.len(),
-            inputs.len()
-        );
+        eprintln!("visphere: {} of {} pictures failed", failed.len(), total);
         Ok(Exit::SomeFailed)
     }
 }

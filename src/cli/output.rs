@@ -43,9 +43,6 @@ macro_rules! out {
 
 /// `println!` through [`write_stdout`]: an `std::io::Result<()>`.
 macro_rules! outln {
-    () => {
-        $crate::cli::output::write_stdout(b"\n")
-    };
     ($($arg:tt)*) => {
         $crate::cli::output::write_stdout((format!($($arg)*) + "\n").as_bytes())
     };

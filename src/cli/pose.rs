@@ -147,14 +147,13 @@ fn run_images(
             "--draw-output takes one --image picture"
         );
     }
-    let outputs: Vec<Result<Option<PathBuf>, String>> = match (&args.output, several) {
-        (Some(dir), true) => super::batch::outputs_in(dir, &pictures, |_| ".poses.json".into())
-            .into_iter()
-            .map(|output| output.map(Some))
-            .collect(),
-        (None, true) => anyhow::bail!("several pictures: give -o a folder for their pose files"),
-        (output, false) => vec![Ok(output.clone()); pictures.len()],
-    };
+    let outputs = super::batch::outputs_of(
+        args.output.as_deref(),
+        several,
+        &pictures,
+        ".poses.json",
+        "pose files",
+    )?;
     let lens = load_lens(&args.lens)?;
     let options = DetectOptions {
         search: args.search.search(),

@@ -43,7 +43,8 @@ pub(crate) struct RectifyArgs {
     #[arg(long)]
     output_dir: PathBuf,
     /// Output format: auto (EXR for EXR inputs, TIFF for TIFF inputs, else PNG; 16-bit for
-    /// 16-bit inputs), png, jpg, tif or exr. Depth is kept where the format can: 16-bit PNG/TIFF, float EXR/TIFF.
+    /// 16-bit inputs), png, jpg, tif or exr. Depth is kept where the format can: 16-bit
+    /// PNG/TIFF, float EXR/TIFF.
     #[arg(long, default_value = "auto")]
     format: String,
     /// Interpolation: nearest, bilinear, bicubic, lanczos3.

@@ -29,10 +29,10 @@ pub const PARALLEL_MIN_PIXELS: u64 = 1 << 16;
 /// that is neither a rayon worker nor marked by [`keep_exr_on_this_thread`], for a layer of at
 /// least [`PARALLEL_MIN_PIXELS`]. Each parallel read or write builds a rayon pool of its
 /// own, one thread a core, and drops it at the end (300 EXR pictures of 96 x 64 through
-/// `rectify` spawned 1,205 threads: `benches/exr_batch.sh`). On a rayon worker that pool oversubscribes the cores the
-/// worker's own pool already fills, and below [`PARALLEL_MIN_PIXELS`] it costs more than
-/// its blocks save. The bytes are the same either way: the blocks are written in increasing
-/// order (`FAST_LOSSLESS`).
+/// `rectify` spawned 1,205 threads: `benches/exr_batch.py`). On a rayon worker that pool
+/// oversubscribes the cores the worker's own pool already fills, and below
+/// [`PARALLEL_MIN_PIXELS`] it costs more than its blocks save. The bytes are the same either
+/// way: the blocks are written in increasing order (`FAST_LOSSLESS`).
 pub fn in_parallel(pixels: u64) -> bool {
     rayon::current_thread_index().is_none()
         && !ON_THIS_THREAD_ONLY.get()
@@ -47,7 +47,7 @@ thread_local! {
 /// From now on, this thread reads and writes EXR files on itself alone ([`in_parallel`]
 /// says no). For the stages of a pipeline that fill the cores between them, such as a batch's
 /// decoder and encoders, which are threads of their own rather than rayon workers. One picture
-/// alone is faster with exr's pool, a batch without it (`benches/exr_batch.sh`; the figures
+/// alone is faster with exr's pool, a batch without it (`benches/exr_batch.py`; the figures
 /// are in the README, "EXR on the calling thread").
 pub fn keep_exr_on_this_thread() {
     ON_THIS_THREAD_ONLY.set(true);

@@ -30,8 +30,8 @@ pub fn read_picture(path: &Path) -> Result<Picture> {
 /// batch hands back the texels of a picture it is done with; other formats drop it).
 pub fn read_picture_reusing(path: &Path, buffer: Vec<u32>) -> Result<Picture> {
     // A picture is read from a file: its header, then its pixels (a pipe would be used up by
-    // the first read), and a JPEG's size is checked before any read (the `image` crate reads a
-    // whole JPEG to find its header: `/dev/zero` named .jpg grew it to 14 GB).
+    // the first read; a device named .jpg, `/dev/zero`, grew the `image` crate's header read to
+    // 14 GB).
     let metadata = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
     if !metadata.is_file() {
         return Err(Error::format(
@@ -39,38 +39,49 @@ pub fn read_picture_reusing(path: &Path, buffer: Vec<u32>) -> Result<Picture> {
             "not a file (a folder, a pipe or a device): a picture is read from a file",
         ));
     }
-    let is_exr = path
+    let extension = path
         .extension()
         .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
-    if is_exr {
-        let (width, height, texels) = crate::io::exr::read_rgba_exr(path)?;
-        let pixels = texels.iter().map(|t| t.to_array()).collect();
-        return Ok(Picture::Float(FloatImage {
-            width,
-            height,
-            pixels,
-            unit_range: false,
-        }));
-    }
-    let is_jpeg = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("jpg") || e.eq_ignore_ascii_case("jpeg"));
-    if is_jpeg && metadata.len() > MAX_JPEG_FILE_BYTES {
-        return Err(Error::format(
+        .map(str::to_ascii_lowercase);
+    let (is_jpeg, is_tiff) = match extension.as_deref() {
+        Some("exr") => {
+            let (width, height, texels) = crate::io::exr::read_rgba_exr(path)?;
+            let pixels = texels.iter().map(|t| t.to_array()).collect();
+            return Ok(Picture::Float(FloatImage {
+                width,
+                height,
+                pixels,
+                unit_range: false,
+            }));
+        }
+        Some("jpg" | "jpeg") => (true, false),
+        Some("tif" | "tiff") => (false, true),
+        _ => (false, false),
+    };
+    // A JPEG is read into memory once, within its bound, and its header, libjpeg-turbo and the
+    // `image` crate all take it from there.
+    let jpeg = if is_jpeg {
+        Some(crate::io::bounded::read_bounded(
             path,
-            format!(
-                "{} bytes, above visphere's limit of {MAX_JPEG_FILE_BYTES} for a JPEG file",
-                metadata.len()
-            ),
-        ));
-    }
+            MAX_JPEG_FILE_BYTES,
+            "a JPEG file",
+        )?)
+    } else {
+        None
+    };
     // The header first: the decoded pixels, and the picture made from them, must fit in memory
     // (the `image` crate's own limits refuse single allocations above 512 MiB, but not a sum).
     // A header the `image` crate cannot read is left to the decoders below, which may still read
     // the picture (libjpeg-turbo) or say why not.
-    if let Ok((width, height)) = image::image_dimensions(path) {
+    let dimensions = match &jpeg {
+        Some(bytes) => image::ImageReader::with_format(
+            std::io::Cursor::new(bytes.as_slice()),
+            image::ImageFormat::Jpeg,
+        )
+        .into_dimensions(),
+        None => image::image_dimensions(path),
+    };
+    if let Ok((width, height)) = dimensions {
         let pixels = u64::from(width) * u64::from(height);
         if pixels <= MAX_PICTURE_PIXELS {
             crate::memory::ensure_available(crate::memory::bytes_of(pixels, 24), || {
@@ -78,17 +89,16 @@ pub fn read_picture_reusing(path: &Path, buffer: Vec<u32>) -> Result<Picture> {
             })?;
         }
     }
-    if is_jpeg {
-        let bytes = crate::io::bounded::read_bounded(path, MAX_JPEG_FILE_BYTES, "a JPEG file")?;
-        if let Some(packed) = crate::io::jpeg::decode_rgba8_reusing(&bytes, buffer) {
-            return Ok(Picture::Rgba8(packed));
-        }
+    if let Some(bytes) = &jpeg
+        && let Some(packed) = crate::io::jpeg::decode_rgba8_reusing(bytes, buffer)
+    {
+        return Ok(Picture::Rgba8(packed));
     }
-    let is_tiff = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("tif") || e.eq_ignore_ascii_case("tiff"));
-    let image = match image::open(path) {
+    let decoded = match &jpeg {
+        Some(bytes) => image::load_from_memory_with_format(bytes, image::ImageFormat::Jpeg),
+        None => image::open(path),
+    };
+    let image = match decoded {
         Ok(image) => image,
         // Float samples of 16 or 64 bits, grey float, two-band grey and alpha: `io::tiff`.
         Err(image::ImageError::Unsupported(_)) if is_tiff => {

@@ -52,69 +52,69 @@ pub(crate) fn read_other_tiff(path: &Path) -> Result<Picture> {
         .with_limits(limits)
         .read_image()
         .map_err(|e| bad(e.to_string()))?;
-    let length = match &decoded {
-        DecodingResult::U8(v) => v.len(),
-        DecodingResult::U16(v) => v.len(),
-        DecodingResult::U32(v) => v.len(),
-        DecodingResult::F16(v) => v.len(),
-        DecodingResult::F32(v) => v.len(),
-        DecodingResult::F64(v) => v.len(),
-        _ => return Err(bad("signed or 64-bit integer samples are not read".into())),
-    };
-    if length as u64 != samples {
-        return Err(bad(format!(
-            "{length} samples for {width}x{height} pixels of {channels} channels"
-        )));
+    // The samples as f32, and the depth they keep: 8-bit, integers to [0, 1], or float.
+    enum Depth {
+        Bytes,
+        Unit,
+        Float,
     }
-    let rgba = |values: &[f32], opaque: f32| -> Vec<[f32; 4]> {
-        values
-            .chunks_exact(channels)
-            .map(|p| match *p {
-                [g] => [g, g, g, opaque],
-                [g, a] => [g, g, g, a],
-                [r, g, b] => [r, g, b, opaque],
-                [r, g, b, a] => [r, g, b, a],
-                _ => unreachable!("1 to 4 channels"),
-            })
-            .collect()
-    };
-    let float = |values: Vec<f32>, unit_range: bool| {
-        let image = FloatImage {
-            width,
-            height,
-            pixels: rgba(&values, 1.0),
-            unit_range,
-        };
-        if unit_range {
-            Picture::Rgba16(image)
-        } else {
-            Picture::Float(image)
-        }
-    };
-    Ok(match decoded {
-        DecodingResult::U8(v) => {
-            let values: Vec<f32> = v.iter().map(|&s| f32::from(s)).collect();
-            let pixels = rgba(&values, 255.0)
-                .into_iter()
-                .map(|p| u32::from_le_bytes(p.map(|c| c as u8)))
-                .collect();
-            Picture::Rgba8(PackedImage {
-                width,
-                height,
-                pixels,
-            })
-        }
-        DecodingResult::U16(v) => float(v.iter().map(|&s| f32::from(s) / 65535.0).collect(), true),
-        DecodingResult::U32(v) => float(
+    let (values, depth): (Vec<f32>, Depth) = match decoded {
+        DecodingResult::U8(v) => (v.iter().map(|&s| f32::from(s)).collect(), Depth::Bytes),
+        DecodingResult::U16(v) => (
+            v.iter().map(|&s| f32::from(s) / 65535.0).collect(),
+            Depth::Unit,
+        ),
+        DecodingResult::U32(v) => (
             v.iter()
                 .map(|&s| (f64::from(s) / f64::from(u32::MAX)) as f32)
                 .collect(),
-            true,
+            Depth::Unit,
         ),
-        DecodingResult::F16(v) => float(v.iter().map(|s| s.to_f32()).collect(), false),
-        DecodingResult::F32(v) => float(v, false),
-        DecodingResult::F64(v) => float(v.iter().map(|&s| s as f32).collect(), false),
-        _ => unreachable!("refused above"),
+        DecodingResult::F16(v) => (v.iter().map(|s| s.to_f32()).collect(), Depth::Float),
+        DecodingResult::F32(v) => (v, Depth::Float),
+        DecodingResult::F64(v) => (v.iter().map(|&s| s as f32).collect(), Depth::Float),
+        _ => return Err(bad("signed or 64-bit integer samples are not read".into())),
+    };
+    if values.len() as u64 != samples {
+        return Err(bad(format!(
+            "{} samples for {width}x{height} pixels of {channels} channels",
+            values.len()
+        )));
+    }
+    let opaque = if matches!(depth, Depth::Bytes) {
+        255.0
+    } else {
+        1.0
+    };
+    let pixels = values.chunks_exact(channels).map(|p| match *p {
+        [g] => [g, g, g, opaque],
+        [g, a] => [g, g, g, a],
+        [r, g, b] => [r, g, b, opaque],
+        [r, g, b, a] => [r, g, b, a],
+        _ => unreachable!("1 to 4 channels"),
+    });
+    Ok(match depth {
+        Depth::Bytes => Picture::Rgba8(PackedImage {
+            width,
+            height,
+            pixels: pixels
+                .map(|p| u32::from_le_bytes(p.map(|c| c as u8)))
+                .collect(),
+        }),
+        Depth::Unit | Depth::Float => {
+            let unit_range = matches!(depth, Depth::Unit);
+            let image = FloatImage {
+                width,
+                height,
+                pixels: pixels.collect(),
+                unit_range,
+            };
+            if unit_range {
+                Picture::Rgba16(image)
+            } else {
+                Picture::Float(image)
+            }
+        }
     })
 }
 

@@ -36,8 +36,8 @@ pub(super) fn bicubic<const AVX2: bool>(source: Source<'_>, x: f32, y: f32) -> u
 
 /// The 4 x 4 taps from texel `start` (rows `source.width` apart), weighted by `wx` across and
 /// `wy` down, packed RGBA8: per row (t0 w0 + t2 w2) + (t1 w1 + t3 w3) per channel, then
-/// Σ_j row_j · `wy[j]` from zero, clamped to \[0, 255\] and stored as floor(v + 0.5), the same IEEE
-/// operations in the same order as `separable::<4, true>`.
+/// Σ_j row_j · `wy[j]` from zero, clamped to \[0, 255\] and stored as floor(v + 0.5), the same
+/// IEEE operations in the same order as `separable::<4, true>`.
 ///
 /// # Safety
 /// The CPU must have AVX2; texels `start + j·width + i` for i, j in 0..4 must be in the picture.
