@@ -168,6 +168,15 @@ fn outputs_are_not_overwritten_without_permission_and_inputs_never() {
     )
     .success();
     assert!(read_vector_map(&d.join("taken.png")).is_ok());
+    // The output's mode is any new file's (0666 less the umask, as `write` made the lens file):
+    // temporary files are made 0600, which outputs once kept.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = |name: &str| d.join(name).metadata().unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode("taken.png"), mode("fisheye.toml"));
+        assert_ne!(mode("taken.png"), 0o600);
+    }
     // A map converted onto itself is refused even with --overwrite.
     let run = visphere(
         d,

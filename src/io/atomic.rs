@@ -6,6 +6,7 @@
 //! process, a re-queued shard), this writer reports it and the other's output stands. So a reader
 //! never sees half a file, a run killed at any moment (SIGKILL included) leaves no partial file
 //! under a final name (at most a hidden temporary one), and a failed write leaves nothing.
+//! An output's mode is an ordinary new file's (0666 less the umask), not a temporary file's 0600.
 //!
 //! The temporary files being written are listed ([`remove_temporary_files`]): the command line
 //! removes them when it is interrupted (Ctrl-C, SIGTERM, SIGHUP) before it exits, so an
@@ -130,11 +131,15 @@ where
     // Made and listed under the list's lock (module docs).
     let (temp, _listed) = {
         let mut list = in_flight();
-        let temp = tempfile::Builder::new()
-            .prefix(&format!(".{}.", name.to_string_lossy()))
-            .suffix(".visphere-tmp")
-            .tempfile_in(dir)
-            .map_err(|e| Error::io(dir, e))?;
+        let prefix = format!(".{}.", name.to_string_lossy());
+        let mut builder = tempfile::Builder::new();
+        builder.prefix(&prefix).suffix(".visphere-tmp");
+        // An output is an ordinary file, made as `File::create` makes one: mode 0666 less the
+        // umask (tempfile's default, 0600, is for files private to their process; outputs
+        // in a shared folder were unreadable to the group).
+        #[cfg(unix)]
+        builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
+        let temp = builder.tempfile_in(dir).map_err(|e| Error::io(dir, e))?;
         list.push(temp.path().to_path_buf());
         let listed = Listed(temp.path().to_path_buf());
         (temp, listed)
@@ -235,6 +240,29 @@ mod tests {
         });
         assert!(result.is_err());
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
+
+    /// An output gets the mode any program's new file gets (0666 less the umask), as
+    /// `File::create` makes one beside it: not tempfile's private 0600, which left outputs in a
+    /// shared folder unreadable to the group.
+    #[cfg(unix)]
+    #[test]
+    fn an_output_gets_an_ordinary_files_mode() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = tempfile::tempdir().unwrap();
+        let ordinary = dir.path().join("ordinary");
+        File::create(&ordinary).unwrap();
+        let expected = ordinary.metadata().unwrap().permissions().mode() & 0o777;
+        assert_ne!(
+            expected, 0o600,
+            "this test needs a umask that leaves more than 0600"
+        );
+        for overwrite in [Overwrite::Refuse, Overwrite::Allow] {
+            let target = dir.path().join("out.txt");
+            write_text(&target, "text", overwrite).unwrap();
+            let mode = target.metadata().unwrap().permissions().mode() & 0o777;
+            assert_eq!(mode, expected, "{mode:o} against {expected:o}");
+        }
     }
 
     #[test]
