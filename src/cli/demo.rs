@@ -6,10 +6,9 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::Context;
 use glam::DVec2;
 use visphere::engine::{Engine, RemapOptions};
-use visphere::io::atomic::{Overwrite, write_picture, write_text};
+use visphere::io::atomic::{Overwrite, create_output_dir, write_picture, write_text};
 use visphere::io::corners::{CornerFile, CornerQuad, write_corner_file};
 use visphere::io::lens_file::LensFile;
 use visphere::io::vector_map::{MapPrecision, write_vector_map};
@@ -28,7 +27,7 @@ pub(crate) struct DemoArgs {
 
 pub(crate) fn run(args: &DemoArgs, engine: &Engine) -> anyhow::Result<Exit> {
     let dir = &args.output_dir;
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    create_output_dir(dir)?;
     let lens = Lens::Universal(UniversalLens::from_fov(
         0.0,
         200.0,

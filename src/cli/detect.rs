@@ -13,7 +13,7 @@ use std::time::Instant;
 
 use anyhow::Context;
 use visphere::engine::Engine;
-use visphere::io::atomic::{Overwrite, check_output, write_text};
+use visphere::io::atomic::{Overwrite, check_output, create_output_dir, write_text};
 use visphere::io::corners::{CornerFile, CornerQuad};
 use visphere::io::lens_file::load_lens;
 use visphere::io::picture::read_picture;
@@ -187,7 +187,7 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
     let detector = MarkerDetector::new(engine, &lens, options)?;
     // The output folder once the detector is made: a batch that cannot start leaves none behind.
     if let (true, Some(dir)) = (several, &args.output) {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        create_output_dir(dir)?;
     }
     eprintln!(
         "{}",

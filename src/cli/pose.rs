@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use glam::DVec2;
 use visphere::engine::Engine;
-use visphere::io::atomic::{Overwrite, check_output, write_picture, write_text};
+use visphere::io::atomic::{Overwrite, check_output, create_output_dir, write_picture, write_text};
 use visphere::io::corners::{ReadQuad, read_corner_file};
 use visphere::io::lens_file::load_lens;
 use visphere::io::poses::{PoseFile, PoseRecord};
@@ -162,7 +162,7 @@ fn run_images(
     let detector = MarkerDetector::new(engine, &lens, options)?;
     // The output folder once the detector is made: a batch that cannot start leaves none behind.
     if let (true, Some(dir)) = (several, &args.output) {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        create_output_dir(dir)?;
     }
     let mut failed_pictures = 0;
     let mut exit = Exit::Success;

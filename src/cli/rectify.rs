@@ -14,8 +14,8 @@ use std::path::{Path, PathBuf};
 use std::sync::mpsc::{channel, sync_channel};
 use std::time::Instant;
 
-use anyhow::Context;
 use visphere::engine::{Engine, RemapOptions};
+use visphere::io::atomic::create_output_dir;
 use visphere::io::lens_file::load_lens;
 use visphere::io::picture::{read_picture_reusing, write_picture_at_depth};
 use visphere::io::view_file::load_view;
@@ -178,8 +178,7 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
         // decoder.
         let remapper = engine.remapper(&lens, &view, options)?;
         // The output folder once the map is made: a batch that cannot start leaves none behind.
-        std::fs::create_dir_all(&args.output_dir)
-            .with_context(|| format!("creating {}", args.output_dir.display()))?;
+        create_output_dir(&args.output_dir)?;
         let map = remapper.map();
         eprintln!(
             "visphere: {} pictures, {}x{} -> {}x{} map in {:.0} ms on the {}",

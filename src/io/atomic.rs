@@ -90,6 +90,12 @@ pub fn check_output(output: &Path, inputs: &[&Path], overwrite: Overwrite) -> Re
             });
         }
     }
+    if output.is_dir() {
+        return Err(Error::RefusedOverwrite {
+            path: output.to_path_buf(),
+            reason: "is a folder; an output is a file (name one inside it)".into(),
+        });
+    }
     if overwrite == Overwrite::Refuse && output.exists() {
         return Err(Error::RefusedOverwrite {
             path: output.to_path_buf(),
@@ -128,6 +134,7 @@ where
     let name = path
         .file_name()
         .ok_or_else(|| Error::format(path, "an output path needs a file name"))?;
+    check_folder(path, dir)?;
     // Made and listed under the list's lock (module docs).
     let (temp, _listed) = {
         let mut list = in_flight();
@@ -178,6 +185,56 @@ where
         let _ = handle.sync_all();
     }
     Ok(())
+}
+
+/// The folder `dir` that `output` is to be written in exists and is a folder: said in those
+/// words, not as the temporary file's "No such file or directory".
+fn check_folder(output: &Path, dir: &Path) -> Result<()> {
+    match std::fs::metadata(dir) {
+        Ok(metadata) if metadata.is_dir() => Ok(()),
+        Ok(_) => Err(Error::format(
+            output,
+            format!("cannot be written: {} is not a folder", dir.display()),
+        )),
+        Err(error) if error.kind() == std::io::ErrorKind::NotFound => Err(Error::format(
+            output,
+            format!(
+                "cannot be written: its folder {} does not exist",
+                dir.display()
+            ),
+        )),
+        Err(error) => Err(Error::io(dir, error)),
+    }
+}
+
+/// Creates the folder `dir` for outputs, and its parents, as `mkdir -p` does; a file in the
+/// way is named as such ("not a folder"), not as `mkdir`'s "File exists".
+pub fn create_output_dir(dir: &Path) -> Result<()> {
+    if let Ok(metadata) = std::fs::metadata(dir)
+        && !metadata.is_dir()
+    {
+        return Err(Error::format(
+            dir,
+            "cannot hold the outputs: it is a file, not a folder",
+        ));
+    }
+    std::fs::create_dir_all(dir).map_err(|error| {
+        // A file in the way higher up: name the part of the path that is one.
+        let blocking = dir
+            .ancestors()
+            .skip(1)
+            .find(|a| !a.as_os_str().is_empty() && a.is_file());
+        match blocking {
+            Some(file) => Error::format(
+                dir,
+                format!(
+                    "cannot hold the outputs: {} is a file, not a folder",
+                    file.display()
+                ),
+            ),
+            None => Error::io(dir, error),
+        }
+    })
 }
 
 /// Writes `text` to `path` atomically.
