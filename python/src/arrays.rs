@@ -57,10 +57,12 @@ pub(crate) fn items(
 /// visphere's limits are refused by the lens or view, naming the field).
 pub(crate) fn pixels(value: i64, name: &str) -> PyResult<u32> {
     u32::try_from(value).map_err(|_| {
-        invalid(
-            name,
-            format!("{value}, expected a whole number of pixels, at least 1"),
-        )
+        let reason = if value < 1 {
+            format!("{value}, expected a whole number of pixels, at least 1")
+        } else {
+            format!("{value} pixels, above visphere's limit of {} for a side", u32::MAX)
+        };
+        invalid(name, reason)
     })
 }
 

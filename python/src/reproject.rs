@@ -75,15 +75,18 @@ impl Reprojector {
         view: &View,
         interpolation: &str,
         background: Option<&Bound<'_, PyAny>>,
-        supersample: u32,
+        supersample: i64,
         device: &str,
     ) -> PyResult<Reprojector> {
-        if !(1..=8).contains(&supersample) {
-            return Err(invalid(
-                "supersample",
-                format!("{supersample}, expected 1 to 8"),
-            ));
-        }
+        let supersample = match u32::try_from(supersample) {
+            Ok(factor @ 1..=8) => factor,
+            _ => {
+                return Err(invalid(
+                    "supersample",
+                    format!("{supersample}, expected 1 to 8"),
+                ));
+            }
+        };
         let options = RemapOptions {
             filter: filter(interpolation)?,
             background: self::background(background)?,

@@ -56,13 +56,14 @@ impl View {
     #[staticmethod]
     #[pyo3(signature = (width, height, fov_deg, yaw_deg = 0.0, pitch_deg = 0.0, roll_deg = 0.0))]
     fn rectilinear(
-        width: u32,
-        height: u32,
+        width: i64,
+        height: i64,
         fov_deg: f64,
         yaw_deg: f64,
         pitch_deg: f64,
         roll_deg: f64,
     ) -> PyResult<View> {
+        let (width, height) = (pixels(width, "width")?, pixels(height, "height")?);
         let lens =
             UniversalLens::from_fov(1.0, fov_deg, FovAxis::Horizontal, width, height).or_raise()?;
         Ok(View {

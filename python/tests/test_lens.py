@@ -87,6 +87,8 @@ def test_lens_errors_name_the_field():
         visphere.Lens.universal(1.0, 640, -5, fov_deg=90.0)
     with pytest.raises(visphere.InvalidInputError, match="width: -1"):
         visphere.Lens.from_opencv_fisheye(np.eye(3), np.zeros(4), -1, 480)
+    with pytest.raises(visphere.InvalidInputError, match="width: 1099511627776 pixels, above visphere's limit"):
+        visphere.Lens.universal(1.0, 2**40, 480, fov_deg=90.0)
     with pytest.raises(visphere.InvalidInputError, match="exactly one of fov_deg and focal_px"):
         visphere.Lens.universal(1.0, 640, 480)
     with pytest.raises(visphere.InvalidInputError, match="fov_axis"):

@@ -136,8 +136,10 @@ def test_options():
         visphere.Reprojector(fisheye(), view(), interpolation="cubic-ish")
     with pytest.raises(visphere.InvalidInputError, match="background"):
         visphere.Reprojector(fisheye(), view(), background=(2.0, 0.0, 0.0))
-    with pytest.raises(visphere.InvalidInputError, match="supersample"):
-        visphere.Reprojector(fisheye(), view(), supersample=0)
+    # Out of range, a negative number included (an OverflowError naming nothing, once).
+    for factor in (0, -1, 9):
+        with pytest.raises(visphere.InvalidInputError, match=f"supersample: {factor}, expected 1 to 8"):
+            visphere.Reprojector(fisheye(), view(), supersample=factor)
 
 
 def test_views():
@@ -162,3 +164,10 @@ def test_views():
             huge()
     with pytest.raises(visphere.LensError, match="width"):
         visphere.View.equirectangular(0, 10)
+    # Negative and beyond 32 bits: the same error for every view (View.rectilinear's was an
+    # OverflowError naming nothing).
+    for make in (visphere.View.equirectangular, lambda w, h: visphere.View.rectilinear(w, h, 90.0)):
+        with pytest.raises(visphere.InvalidInputError, match="width: -1, expected a whole number of pixels"):
+            make(-1, 10)
+        with pytest.raises(visphere.InvalidInputError, match="height: 1099511627776 pixels, above visphere's limit"):
+            make(10, 2**40)
