@@ -1,10 +1,11 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! Atomic, crash-safe output: every file visphere writes is filled in a new temporary file beside
-//! its target (a unique name, `.NAME.XXXXXX.visphere-tmp`), flushed and `fsync`ed, then moved into
-//! place, and the directory `fsync`ed. Without permission to overwrite, the move is a no-clobber
-//! link (`tempfile`'s `persist_noclobber`): if the target appeared since it was checked (another
-//! process, a re-queued shard), this writer reports it and the other's output stands. So a reader
-//! never sees half a file, a run killed at any moment (SIGKILL included) leaves no partial file
+//! its target (a unique name, `.NAME.XXXXXX.visphere-tmp`, NAME cut short where the whole would
+//! pass 255 bytes), flushed and `fsync`ed, then moved into place, and the directory `fsync`ed.
+//! Without permission to overwrite, the move is a no-clobber link (`tempfile`'s
+//! `persist_noclobber`): if the target appeared since it was checked (another process, a
+//! re-queued shard), this writer reports it and the other's output stands. So a reader never
+//! sees half a file, a run killed at any moment (SIGKILL included) leaves no partial file
 //! under a final name (at most a hidden temporary one), and a failed write leaves nothing.
 //! An output's mode is an ordinary new file's (0666 less the umask), not a temporary file's 0600.
 //!
@@ -138,9 +139,9 @@ where
     // Made and listed under the list's lock (module docs).
     let (temp, _listed) = {
         let mut list = in_flight();
-        let prefix = format!(".{}.", name.to_string_lossy());
+        let prefix = format!(".{}.", temporary_stem(&name.to_string_lossy()));
         let mut builder = tempfile::Builder::new();
-        builder.prefix(&prefix).suffix(".visphere-tmp");
+        builder.prefix(&prefix).suffix(TEMPORARY_SUFFIX);
         // An output is an ordinary file, made as `File::create` makes one: mode 0666 less the
         // umask (tempfile's default, 0600, is for files private to their process; outputs
         // in a shared folder were unreadable to the group).
@@ -185,6 +186,32 @@ where
         let _ = handle.sync_all();
     }
     Ok(())
+}
+
+/// The longest file name most file systems take (ext4, XFS, btrfs, APFS, NTFS: 255 bytes).
+const NAME_MAX_BYTES: usize = 255;
+
+/// Bytes a temporary file's name adds to the output's stem: the leading and the following dot,
+/// tempfile's six random characters and [`TEMPORARY_SUFFIX`].
+const TEMPORARY_NAME_OVERHEAD: usize = 1 + 1 + 6 + TEMPORARY_SUFFIX.len();
+
+/// The end of every temporary file's name.
+const TEMPORARY_SUFFIX: &str = ".visphere-tmp";
+
+/// The output's name as its temporary file's name holds it: whole where the temporary name then
+/// fits [`NAME_MAX_BYTES`], else its first bytes (at a character's boundary), so an output whose
+/// own name is legal, up to 255 bytes, can be written ("File name too long" for the temporary
+/// file, once).
+fn temporary_stem(name: &str) -> &str {
+    let budget = NAME_MAX_BYTES - TEMPORARY_NAME_OVERHEAD;
+    if name.len() <= budget {
+        return name;
+    }
+    let end = (0..=budget)
+        .rev()
+        .find(|&i| name.is_char_boundary(i))
+        .unwrap_or(0);
+    &name[..end]
 }
 
 /// The folder `dir` that `output` is to be written in exists and is a folder: said in those
@@ -320,6 +347,28 @@ mod tests {
             let mode = target.metadata().unwrap().permissions().mode() & 0o777;
             assert_eq!(mode, expected, "{mode:o} against {expected:o}");
         }
+    }
+
+    /// An output whose name is as long as a file name may be (255 bytes, multi-byte characters
+    /// at the cut included) is written: its temporary file's name holds only the name's first
+    /// bytes, so it is not too long itself.
+    #[test]
+    fn an_output_of_the_longest_name_is_written() {
+        let dir = tempfile::tempdir().unwrap();
+        for name in [
+            format!("{}.png", "a".repeat(NAME_MAX_BYTES - 4)),
+            format!("{}.txt", "é".repeat((NAME_MAX_BYTES - 4) / 2)),
+        ] {
+            assert!(name.len() <= NAME_MAX_BYTES);
+            let target = dir.path().join(&name);
+            write_text(&target, "text", Overwrite::Refuse).unwrap();
+            assert_eq!(std::fs::read_to_string(&target).unwrap(), "text");
+        }
+        assert_eq!(temporary_stem("short.png"), "short.png");
+        let accents = "é".repeat(200);
+        let stem = temporary_stem(&accents);
+        assert!(stem.len() + TEMPORARY_NAME_OVERHEAD <= NAME_MAX_BYTES);
+        assert!(stem.len() + TEMPORARY_NAME_OVERHEAD >= NAME_MAX_BYTES - 1);
     }
 
     #[test]
