@@ -764,11 +764,10 @@ impl Remapper<'_> {
     fn check_size(&self, (width, height): (u32, u32)) -> Result<()> {
         let map = &self.map;
         if (width, height) != (map.source_width, map.source_height) {
-            return Err(Error::InvalidInput(format!(
-                "the picture is {width}x{height} but the lens is {}x{} (a calibration made at \
-                 another size of the same aspect: `visphere lens import CALIB --size {width}x{height}`)",
-                map.source_width, map.source_height
-            )));
+            return Err(Error::picture_size(
+                (width, height),
+                (map.source_width, map.source_height),
+            ));
         }
         Ok(())
     }

@@ -56,6 +56,24 @@ pub enum Error {
         reason: String,
     },
 
+    /// A picture is not of its lens's size.
+    #[error(
+        "the picture is {}x{} but the lens is {}x{} ({advice})",
+        picture.0,
+        picture.1,
+        lens.0,
+        lens.1
+    )]
+    PictureSize {
+        /// The picture's width and height, pixels.
+        picture: (u32, u32),
+        /// The lens's.
+        lens: (u32, u32),
+        /// What may be wrong, and what to do
+        /// ([`crate::io::picture::explain_picture_size`] adds what the file itself says).
+        advice: String,
+    },
+
     /// Geometry given by the caller is degenerate for the requested computation.
     #[error("{0}")]
     Degenerate(String),
@@ -111,8 +129,7 @@ pub enum Error {
         bytes: u64,
     },
 
-    /// The caller's input does not fit the job (a picture of another size than the lens, a
-    /// map with no pixels).
+    /// The caller's input does not fit the job (a map with no pixels, a value out of range).
     #[error("{0}")]
     InvalidInput(String),
 
@@ -135,6 +152,32 @@ impl Error {
         Error::Io {
             path: path.into(),
             error,
+        }
+    }
+
+    /// [`Error::PictureSize`] for a picture of `picture` pixels and a lens of `lens`, with the
+    /// advice for the likely cause: a calibration made at another size of the same aspect
+    /// (within 1 %), one made on pictures turned by 90°, or pictures of another camera or cropped.
+    pub(crate) fn picture_size(picture: (u32, u32), lens: (u32, u32)) -> Self {
+        let (w, h) = (f64::from(picture.0), f64::from(picture.1));
+        let (lens_w, lens_h) = (f64::from(lens.0), f64::from(lens.1));
+        let advice = if ((w * lens_h) / (h * lens_w) - 1.0).abs() <= 0.01 {
+            format!(
+                "a calibration made at another size of the same aspect: \
+                 `visphere lens import CALIB --size {}x{}`",
+                picture.0, picture.1
+            )
+        } else if (picture.1, picture.0) == lens {
+            "turned by 90° against the calibration: turn the pictures, or calibrate on them as \
+             they are stored"
+                .to_string()
+        } else {
+            "another aspect than the lens's: a picture of another camera, or cropped".to_string()
+        };
+        Error::PictureSize {
+            picture,
+            lens,
+            advice,
         }
     }
 

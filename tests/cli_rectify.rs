@@ -800,3 +800,71 @@ fn batch_outputs_of_one_name_are_reported_and_names_keep_their_bytes() {
         );
     }
 }
+
+/// A phone's JPEG, stored 64 x 48 and shown turned (EXIF orientation 6), against a lens
+/// calibrated on turned pictures (48 x 64): `rectify` and `detect` say that the orientation
+/// explains the mismatch and what to do, not that the lens should be imported at 64 x 48 (which
+/// would squeeze it); the other pictures of the batch go on.
+#[test]
+fn a_picture_turned_by_its_exif_orientation_is_said_to_be_turned() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let rgba: Vec<u8> = (0..64 * 48 * 4).map(|i| (i % 253) as u8).collect();
+    let plain = d.join("plain.jpg");
+    visphere::io::atomic::write_jpeg_rgba8(&plain, 64, 48, &rgba, Default::default()).unwrap();
+    let plain = std::fs::read(&plain).unwrap();
+    // APP1: "Exif\0\0", a little-endian TIFF header, one IFD entry (0x0112, SHORT, 1, 6).
+    let app1: &[u8] = b"\xff\xe1\x00\x22Exif\x00\x00II*\x00\x08\x00\x00\x00\x01\x00\
+                        \x12\x01\x03\x00\x01\x00\x00\x00\x06\x00\x00\x00\x00\x00\x00\x00";
+    std::fs::create_dir(d.join("pics")).unwrap();
+    std::fs::write(
+        d.join("pics/turned.jpg"),
+        [&plain[..2], app1, &plain[2..]].concat(),
+    )
+    .unwrap();
+    let upright = d.join("pics/upright.jpg");
+    visphere::io::atomic::write_jpeg_rgba8(&upright, 48, 64, &rgba, Default::default()).unwrap();
+    write(
+        d,
+        "lens.toml",
+        "model = \"universal\"\nk = 0.0\nwidth = 48\nheight = 64\nfov_deg = 180.0\n",
+    );
+    let view = "model = \"universal\"\nk = 1.0\nwidth = 32\nheight = 24\nfov_deg = 90.0\n";
+    write(d, "view.toml", view);
+    let run = visphere(
+        d,
+        &[
+            "--device",
+            "cpu",
+            "rectify",
+            "--lens",
+            "lens.toml",
+            "--view",
+            "view.toml",
+            "pics",
+            "--output-dir",
+            "out",
+        ],
+    );
+    assert_eq!(run.code(), 3, "{}", run.stderr());
+    let says = "turned.jpg: the picture is 64x48 but the lens is 48x64 (its EXIF orientation 6 \
+                shows it turned by 90°, as 48x64";
+    assert!(run.stderr().contains(says), "{}", run.stderr());
+    assert!(!run.stderr().contains("--size 64x48"), "{}", run.stderr());
+    assert!(d.join("out/upright.png").is_file(), "{}", run.stderr());
+    let run = visphere(
+        d,
+        &[
+            "--device",
+            "cpu",
+            "detect",
+            "--lens",
+            "lens.toml",
+            "--markers",
+            "aruco:4x4_50",
+            "pics/turned.jpg",
+        ],
+    );
+    assert_eq!(run.code(), 3, "{}", run.stderr());
+    assert!(run.stderr().contains(says), "{}", run.stderr());
+}

@@ -60,7 +60,10 @@ pub(crate) fn pixels(value: i64, name: &str) -> PyResult<u32> {
         let reason = if value < 1 {
             format!("{value}, expected a whole number of pixels, at least 1")
         } else {
-            format!("{value} pixels, above visphere's limit of {} for a side", u32::MAX)
+            format!(
+                "{value} pixels, above visphere's limit of {} for a side",
+                u32::MAX
+            )
         };
         invalid(name, reason)
     })

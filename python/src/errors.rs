@@ -5,7 +5,7 @@
 //! | `visphere::Error` | Python |
 //! |---|---|
 //! | `InvalidLens` | `LensError` (an `InvalidInputError`, a `ValueError`) |
-//! | `InvalidInput`, `Degenerate` | `InvalidInputError` |
+//! | `InvalidInput`, `Degenerate`, `PictureSize` | `InvalidInputError` |
 //! | `LensFileSyntax`, `Format` | `FileFormatError` (a `ValueError`) |
 //! | `Io`, `RefusedOverwrite` | `FileError` (an `OSError`) |
 //! | `NoAdapter` | `NoAdapterError` (a `DeviceError`, a `RuntimeError`) |
@@ -43,7 +43,7 @@ pub(crate) fn to_py(error: visphere::Error) -> PyErr {
     use visphere::Error as E;
     let class = match &error {
         E::InvalidLens { .. } => "LensError",
-        E::InvalidInput(_) | E::Degenerate(_) => "InvalidInputError",
+        E::InvalidInput(_) | E::Degenerate(_) | E::PictureSize { .. } => "InvalidInputError",
         E::LensFileSyntax { .. } | E::Format { .. } => "FileFormatError",
         E::Io { .. } | E::RefusedOverwrite { .. } => "FileError",
         E::NoAdapter { .. } => "NoAdapterError",

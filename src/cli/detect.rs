@@ -16,7 +16,7 @@ use visphere::engine::Engine;
 use visphere::io::atomic::{Overwrite, check_output, create_output_dir, write_text};
 use visphere::io::corners::{CornerFile, CornerQuad};
 use visphere::io::lens_file::load_lens;
-use visphere::io::picture::read_picture;
+use visphere::io::picture::{explain_picture_size, read_picture};
 use visphere::markers::{DetectOptions, Dictionary, MarkerDetection, MarkerDetector, Search};
 
 use super::Exit;
@@ -134,6 +134,7 @@ pub(crate) fn detect_in(
     let picture = read_picture(path)?;
     detector
         .detect(&picture)
+        .map_err(|e| explain_picture_size(path, e))
         .with_context(|| format!("{}", path.display()))
 }
 

@@ -17,7 +17,7 @@ use std::time::Instant;
 use visphere::engine::{Engine, RemapOptions};
 use visphere::io::atomic::create_output_dir;
 use visphere::io::lens_file::load_lens;
-use visphere::io::picture::{read_picture_reusing, write_picture_at_depth};
+use visphere::io::picture::{explain_picture_size, read_picture_reusing, write_picture_at_depth};
 use visphere::io::view_file::load_view;
 use visphere::picture::Picture;
 use visphere::sampling::{Background, Filter};
@@ -148,7 +148,8 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
     // The encoders take turns at the channel.
     let warped_rx = std::sync::Mutex::new(warped_rx);
     let results = std::thread::scope(|scope| -> anyhow::Result<Vec<(usize, Outcome)>> {
-        let (decoded_tx, decoded_rx) = sync_channel::<(usize, PathBuf, anyhow::Result<Picture>)>(2);
+        let (decoded_tx, decoded_rx) =
+            sync_channel::<(usize, &Path, PathBuf, anyhow::Result<Picture>)>(2);
         // The texels of pictures a stage is done with go back to the stage that fills such
         // buffers: an input the sampler has read to the decoder, an output the encoder has
         // written to the sampler. A batch's 4K frames then take no new allocation (and none of
@@ -169,7 +170,10 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
             for (index, input, output) in decoder_jobs {
                 let buffer = read_rx.try_recv().unwrap_or_default();
                 let picture = read_picture_reusing(input, buffer).map_err(anyhow::Error::from);
-                if decoded_tx.send((*index, output.clone(), picture)).is_err() {
+                if decoded_tx
+                    .send((*index, input.as_path(), output.clone(), picture))
+                    .is_err()
+                {
                     break;
                 }
             }
@@ -229,10 +233,13 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
             })
             .collect();
         drop(written_tx);
-        for (index, output, picture) in decoded_rx {
+        for (index, input, output, picture) in decoded_rx {
             let buffer = written_rx.try_recv().unwrap_or_default();
             let warped = picture.and_then(|p| {
-                let warped = remapper.remap_reusing(&p, buffer)?.value;
+                let warped = remapper
+                    .remap_reusing(&p, buffer)
+                    .map_err(|e| explain_picture_size(input, e))?
+                    .value;
                 if let Picture::Rgba8(packed) = p {
                     // The decoder may have finished: then the buffer is dropped.
                     let _ = read_tx.send(packed.pixels);

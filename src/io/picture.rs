@@ -144,6 +144,50 @@ pub fn read_picture_reusing(path: &Path, buffer: Vec<u32>) -> Result<Picture> {
     })
 }
 
+/// The EXIF orientation of the picture at `path` (1 to 8) where it carries one other than 1
+/// (JPEG, PNG, TIFF): the turn or flip a viewer applies to show it. visphere works in the
+/// stored pixels, as calibrations from video frames are made; `cv2.imread` applies the turn
+/// unless given `IMREAD_IGNORE_ORIENTATION`. `None` where there is none or it cannot be read.
+#[must_use]
+pub fn exif_orientation(path: &Path) -> Option<u8> {
+    use image::ImageDecoder;
+    let mut decoder = image::ImageReader::open(path)
+        .ok()?
+        .with_guessed_format()
+        .ok()?
+        .into_decoder()
+        .ok()?;
+    let exif = decoder.orientation().ok()?.to_exif();
+    (exif != 1).then_some(exif)
+}
+
+/// `error` for the picture at `path`, with what the file itself says where `error` is an
+/// [`Error::PictureSize`] and the picture carries an EXIF orientation that turns it by 90°
+/// to the lens's size for display ([`exif_orientation`]): the calibration was then made on
+/// turned pictures (by `cv2.imread`, say), and the advice to import it at the picture's size,
+/// which would squeeze it, is replaced by the advice to turn the pictures first.
+#[must_use]
+pub fn explain_picture_size(path: &Path, error: Error) -> Error {
+    let Error::PictureSize { picture, lens, .. } = error else {
+        return error;
+    };
+    let turned = (picture.1, picture.0);
+    match exif_orientation(path) {
+        Some(orientation @ 5..=8) if turned == lens => Error::PictureSize {
+            picture,
+            lens,
+            advice: format!(
+                "its EXIF orientation {orientation} shows it turned by 90°, as {}x{}: the \
+                 calibration was made on turned pictures (`cv2.imread` turns them), but \
+                 visphere works in the stored pixels; turn the pictures first (`exiftran -ai`, \
+                 `magick mogrify -auto-orient`) or calibrate with `cv2.IMREAD_IGNORE_ORIENTATION`",
+                turned.0, turned.1
+            ),
+        },
+        _ => error,
+    }
+}
+
 /// Writes a picture in the format its extension names, keeping its depth where the format can:
 /// 16-bit to PNG or TIFF, float to EXR or TIFF; JPEG is always 8-bit, PNG at most 16-bit.
 pub fn write_picture_at_depth(path: &Path, picture: &Picture, overwrite: Overwrite) -> Result<()> {
@@ -238,6 +282,62 @@ fn write_exr(path: &Path, f: &FloatImage, overwrite: Overwrite) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A 64 x 48 JPEG at `path` carrying EXIF orientation `orientation` (an APP1 segment with
+    /// one IFD entry, tag 0x0112, after the start-of-image marker).
+    fn jpeg_with_orientation(path: &Path, orientation: u16) {
+        let (width, height) = (64, 48);
+        let rgba: Vec<u8> = (0..width * height * 4).map(|i| (i % 251) as u8).collect();
+        let plain = crate::io::jpeg::encode_rgba8(width, height, &rgba).unwrap();
+        let mut tiff = b"II*\0\x08\0\0\0\x01\0".to_vec();
+        tiff.extend(0x0112u16.to_le_bytes());
+        tiff.extend(3u16.to_le_bytes());
+        tiff.extend(1u32.to_le_bytes());
+        tiff.extend(u32::from(orientation).to_le_bytes());
+        tiff.extend(0u32.to_le_bytes());
+        let mut app1 = b"Exif\0\0".to_vec();
+        app1.extend(tiff);
+        let mut file = plain[..2].to_vec();
+        file.extend([0xFF, 0xE1]);
+        file.extend(u16::try_from(app1.len() + 2).unwrap().to_be_bytes());
+        file.extend(app1);
+        file.extend(&plain[2..]);
+        std::fs::write(path, file).unwrap();
+    }
+
+    /// A picture whose EXIF orientation turns it to its lens's size is said to be turned, with
+    /// what to do, not advised to be imported at its stored size (which would squeeze the
+    /// calibration); other mismatches keep their advice, chosen by the sizes' aspects.
+    #[test]
+    fn a_size_mismatch_names_the_exif_orientation_that_explains_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let turned = dir.path().join("turned.jpg");
+        jpeg_with_orientation(&turned, 6);
+        let upright = dir.path().join("upright.jpg");
+        jpeg_with_orientation(&upright, 1);
+        assert_eq!(exif_orientation(&turned), Some(6));
+        assert_eq!(exif_orientation(&upright), None);
+        assert_eq!(
+            read_picture(&turned).unwrap().size(),
+            (64, 48),
+            "the stored pixels"
+        );
+        let says = |path: &Path, lens: (u32, u32)| {
+            explain_picture_size(path, Error::picture_size((64, 48), lens)).to_string()
+        };
+        let message = says(&turned, (48, 64));
+        assert!(
+            message.contains("EXIF orientation 6 shows it turned by 90°, as 48x64"),
+            "{message}"
+        );
+        assert!(!message.contains("--size"), "{message}");
+        assert!(says(&upright, (48, 64)).contains("turned by 90° against the calibration"));
+        assert!(says(&turned, (640, 480)).contains("--size 64x48"));
+        assert!(says(&turned, (100, 100)).contains("another aspect"));
+        // Another error passes through as it is.
+        let other = explain_picture_size(&turned, Error::InvalidInput("other".into()));
+        assert_eq!(other.to_string(), "other");
+    }
 
     #[test]
     fn rgb_pictures_read_as_opaque_rgba8_in_channel_order() {

@@ -399,11 +399,7 @@ impl<'e> MarkerDetector<'e> {
     fn check_size(&self, w: u32, h: u32) -> Result<()> {
         let lens = &self.finder.lens;
         if (w, h) != (lens.width(), lens.height()) {
-            return Err(Error::InvalidInput(format!(
-                "the picture is {w}x{h}, the lens {}x{}",
-                lens.width(),
-                lens.height()
-            )));
+            return Err(Error::picture_size((w, h), (lens.width(), lens.height())));
         }
         Ok(())
     }
