@@ -152,19 +152,14 @@ where
         let listed = Listed(temp.path().to_path_buf());
         (temp, listed)
     };
-    let temp_path = temp.path().to_path_buf();
-    let handle = temp
-        .as_file()
-        .try_clone()
-        .map_err(|e| Error::io(&temp_path, e))?;
+    // Errors name the output, not its temporary file ("out/x.png: No space left on device").
+    let handle = temp.as_file().try_clone().map_err(|e| Error::io(path, e))?;
     let mut writer = BufWriter::with_capacity(1 << 20, handle);
     // On any error `temp` is dropped, which removes the temporary file.
     write(&mut writer)?;
-    writer.flush().map_err(|e| Error::io(&temp_path, e))?;
+    writer.flush().map_err(|e| Error::io(path, e))?;
     drop(writer);
-    temp.as_file()
-        .sync_all()
-        .map_err(|e| Error::io(&temp_path, e))?;
+    temp.as_file().sync_all().map_err(|e| Error::io(path, e))?;
     let moved = match overwrite {
         Overwrite::Allow => temp.persist(path),
         Overwrite::Refuse => temp.persist_noclobber(path),
