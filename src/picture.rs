@@ -147,6 +147,24 @@ impl Picture {
         }
     }
 
+    /// The picture at 8 bits a channel, to draw on or preview: 16-bit and float samples
+    /// clamped to [0, 1] and rounded to the nearest of 255 steps (an HDR frame's highlights
+    /// clip).
+    #[must_use]
+    pub fn to_rgba8(&self) -> image::RgbaImage {
+        match self {
+            Picture::Rgba8(p) => p.to_rgba(),
+            Picture::Rgba16(f) | Picture::Float(f) => {
+                let bytes = f
+                    .pixels
+                    .iter()
+                    .flat_map(|p| p.map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8))
+                    .collect();
+                image::RgbaImage::from_raw(f.width, f.height, bytes).unwrap_or_default()
+            }
+        }
+    }
+
     /// "8-bit", "16-bit" or "float".
     #[must_use]
     pub fn depth_name(&self) -> &'static str {

@@ -214,6 +214,45 @@ fn pose_reads_bare_arrays_writes_files_and_draws() {
     let drawn = image::open(d.join("drawn.png")).unwrap().into_rgba8();
     let coloured = drawn.pixels().filter(|p| p[0] != 30 || p[1] != 30).count();
     assert!(coloured > 500, "only {coloured} pixels drawn");
+    // On a float picture, read as the detector reads pictures (an EXR failed with "The image
+    // format OpenExr is not supported" once): drawn on at 8 bits, 0.5 becoming 128.
+    let grey = visphere::picture::FloatImage {
+        width: 1000,
+        height: 1000,
+        pixels: vec![[0.5, 0.5, 0.5, 1.0]; 1000 * 1000],
+        unit_range: false,
+    };
+    visphere::io::picture::write_picture_at_depth(
+        &d.join("picture.exr"),
+        &visphere::picture::Picture::Float(grey),
+        Default::default(),
+    )
+    .unwrap();
+    let args = [
+        "--device",
+        "cpu",
+        "pose",
+        "--lens",
+        "fisheye.toml",
+        "--corners",
+        "corners.json",
+        "--marker-size",
+        "0.2x0.1",
+        "-o",
+        "poses-exr.json",
+        "--draw",
+        "picture.exr",
+        "--draw-output",
+        "drawn-exr.png",
+    ];
+    visphere(d, &args).success();
+    let drawn = image::open(d.join("drawn-exr.png")).unwrap().into_rgba8();
+    assert_eq!(drawn.get_pixel(0, 0).0, [128, 128, 128, 255]);
+    let coloured = drawn
+        .pixels()
+        .filter(|p| p[0] != 128 || p[1] != 128)
+        .count();
+    assert!(coloured > 500, "only {coloured} pixels drawn on the EXR");
     // Outputs are not overwritten, and bad inputs are refused in one line.
     let run = visphere(
         d,

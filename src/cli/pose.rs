@@ -15,6 +15,7 @@ use visphere::engine::Engine;
 use visphere::io::atomic::{Overwrite, check_output, create_output_dir, write_picture, write_text};
 use visphere::io::corners::{ReadQuad, read_corner_file};
 use visphere::io::lens_file::load_lens;
+use visphere::io::picture::{explain_picture_size, read_picture};
 use visphere::io::poses::{PoseFile, PoseRecord};
 use visphere::lens::Lens;
 use visphere::markers::{DetectOptions, MarkerDetector};
@@ -293,18 +294,18 @@ fn draw(
     size: MarkerSize,
     overwrite: Overwrite,
 ) -> anyhow::Result<()> {
-    let mut image = image::open(picture)
-        .with_context(|| format!("reading {}", picture.display()))?
-        .into_rgba8();
+    // Read as the detector reads pictures (any depth, EXR and every TIFF it takes, within the
+    // same bounds), then drawn on at 8 bits.
+    let mut image = read_picture(picture)?.to_rgba8();
     if (image.width(), image.height()) != (lens.width(), lens.height()) {
-        anyhow::bail!(
-            "{}: the picture is {}x{} but the lens is {}x{}",
-            picture.display(),
-            image.width(),
-            image.height(),
-            lens.width(),
-            lens.height()
-        );
+        return Err(explain_picture_size(
+            picture,
+            visphere::Error::picture_size(
+                (image.width(), image.height()),
+                (lens.width(), lens.height()),
+            ),
+        ))
+        .with_context(|| format!("{}", picture.display()));
     }
     for (_, result) in results {
         if let Ok(solved) = result {
