@@ -83,6 +83,56 @@ fn rectify_quad_and_focal_work_on_the_demo_poster() {
     .success();
     let a3 = image::open(d.join("a3.png")).unwrap();
     assert_eq!((a3.width(), a3.height()), (420, 297));
+    // The photo as an EXR (8-bit values as floats): read as every picture is (image::open had
+    // no EXR decoder), warped at 8 bits with a notice, to the PNG's very pixels.
+    let photo_picture = visphere::io::picture::read_picture(&d.join(photo)).unwrap();
+    let float = match photo_picture {
+        visphere::picture::Picture::Rgba8(packed) => visphere::picture::FloatImage {
+            width: packed.width,
+            height: packed.height,
+            pixels: packed
+                .pixels
+                .iter()
+                .map(|p| p.to_le_bytes().map(|b| f32::from(b) / 255.0))
+                .collect(),
+            unit_range: false,
+        },
+        other => panic!("the demo's photo is {}", other.depth_name()),
+    };
+    visphere::io::picture::write_picture_at_depth(
+        &d.join("photo.exr"),
+        &visphere::picture::Picture::Float(float),
+        Default::default(),
+    )
+    .unwrap();
+    let run = visphere(
+        d,
+        &[
+            "--device",
+            "cpu",
+            "rectify-quad",
+            "photo.exr",
+            "--corners",
+            corners,
+            "-o",
+            "from-exr.png",
+            "--width",
+            "420",
+        ],
+    )
+    .success();
+    assert!(
+        run.stderr()
+            .contains("the float picture is warped at 8 bits"),
+        "{}",
+        run.stderr()
+    );
+    let from_exr = image::open(d.join("from-exr.png")).unwrap().into_rgba8();
+    let from_png = image::open(d.join("rect-cpu.png")).unwrap().into_rgba8();
+    assert!(
+        from_exr == from_png,
+        "the EXR's warp differs from the PNG's"
+    );
     // focal: JSON with the focal length near the true 1150 px, its field of view, the aspect.
     let run = visphere(
         d,

@@ -10,7 +10,8 @@ use glam::DVec2;
 use visphere::engine::Engine;
 use visphere::io::atomic::{Overwrite, check_output, write_picture};
 use visphere::io::corners::{ReadQuad, read_corner_file};
-use visphere::picture::PackedImage;
+use visphere::io::picture::read_picture;
+use visphere::picture::{PackedImage, Picture};
 use visphere::quad::{OutputSize, RectifyError, RectifyPlan, RectifyRequest, plan_rectification};
 use visphere::sampling::{Background, Filter};
 
@@ -133,10 +134,22 @@ pub(crate) fn run(args: &RectifyQuadArgs, engine: &Engine) -> anyhow::Result<Exi
         .corners
         .clone()
         .map_err(|e| anyhow::anyhow!("{}: quad {}: {e}", args.corners.display(), quad.id))?;
-    let picture = image::open(&args.image)
-        .with_context(|| format!("reading {}", args.image.display()))?
-        .into_rgba8();
-    let size = (picture.width(), picture.height());
+    // Read as every picture is (a file, within visphere's bounds, any format it reads); the
+    // warp is 8-bit, so a deeper picture is brought to 8 bits, and said so.
+    let read = read_picture(&args.image)?;
+    if !matches!(read, Picture::Rgba8(_)) {
+        eprintln!(
+            "visphere: {}: the {} picture is warped at 8 bits (rectify-quad's warp is 8-bit; \
+             values clamped to [0, 1])",
+            args.image.display(),
+            read.depth_name()
+        );
+    }
+    let source = match read {
+        Picture::Rgba8(packed) => packed,
+        deeper => PackedImage::from_rgba(&deeper.to_rgba8()),
+    };
+    let size = (source.width, source.height);
     let principal_point = args
         .principal_point
         .as_deref()
@@ -173,7 +186,6 @@ pub(crate) fn run(args: &RectifyQuadArgs, engine: &Engine) -> anyhow::Result<Exi
         focal_px: focal,
         ..
     } = plan;
-    let source = PackedImage::from_rgba(&picture);
     let warped = engine.warp(
         &source,
         &plan.output_to_source,
