@@ -126,7 +126,7 @@ impl MarkerDetector {
         if let (Depth::U8, 1) = (inspected.0, shape.channels)
             && let Ok(array) = image.cast::<PyArrayDyn<u8>>()
             && let Ok(readonly) = array.try_readonly()
-            && let Ok(levels) = readonly.as_slice()
+            && let Some(levels) = crate::picture::row_major(&readonly)
         {
             let grey = GreyPicture {
                 width: shape.width,

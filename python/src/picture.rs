@@ -106,6 +106,18 @@ pub(crate) fn inspect(value: &Bound<'_, PyAny>, name: &str) -> PyResult<(Depth, 
     ))
 }
 
+/// `array`'s buffer where it holds the elements in row-major (C) order. numpy's `as_slice`
+/// also gives a Fortran-ordered array's buffer, whose order is column-major: read as rows, an
+/// `np.asfortranarray` picture came out scrambled, silently.
+pub(crate) fn row_major<'a, T: numpy::Element>(
+    array: &'a PyReadonlyArrayDyn<'_, T>,
+) -> Option<&'a [T]> {
+    if !array.is_c_contiguous() {
+        return None;
+    }
+    array.as_slice().ok()
+}
+
 /// Every texel of `array` (row-major RGBA, alpha `opaque` where the picture has none): from
 /// its buffer where it is C-contiguous (in parallel), else element by element.
 fn texels<T: Copy + Send + Sync + numpy::Element>(
@@ -114,7 +126,7 @@ fn texels<T: Copy + Send + Sync + numpy::Element>(
     opaque: T,
 ) -> Vec<[T; 4]> {
     let channels = shape.channels;
-    if let Ok(values) = array.as_slice() {
+    if let Some(values) = row_major(array) {
         return values
             .par_chunks_exact(channels)
             .map(|c| match channels {
@@ -162,7 +174,7 @@ pub(crate) fn with_picture<R>(
                 .try_readonly()
                 .map_err(borrow)?;
             if shape.channels == 4
-                && let Ok(bytes) = array.as_slice()
+                && let Some(bytes) = row_major(&array)
                 && let Ok(words) = bytemuck::try_cast_slice::<u8, u32>(bytes)
                 && cfg!(target_endian = "little")
                 && let Some(packed) = PackedRef::new(shape.width, shape.height, words)

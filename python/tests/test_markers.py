@@ -37,6 +37,11 @@ def test_every_marker_is_found_and_solves_to_its_truth():
     assert [d["id"] for d in grey] == sorted(truth)
     for g, d in zip(grey, found):
         np.testing.assert_allclose(g["corners"], d["corners"], atol=0.05)
+    # A Fortran-ordered grey array is the same picture (its buffer is not in rows).
+    fortran = detector.detect(np.asfortranarray(cv2.cvtColor(picture, cv2.COLOR_RGB2GRAY)))
+    assert [d["id"] for d in fortran] == sorted(truth)
+    for f, g in zip(fortran, grey):
+        np.testing.assert_array_equal(f["corners"], g["corners"])
     assert all(d["dictionary"] == "aruco:4x4_50" and d["corners"].shape == (4, 2) for d in found)
     poses = visphere.solve_poses(lens, np.stack([d["corners"] for d in found]), 0.15)
     for d, rotation, tvec in zip(found, poses.rotation, poses.tvec):

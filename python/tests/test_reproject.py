@@ -96,6 +96,14 @@ def test_non_contiguous_pictures_are_read_as_they_are():
     np.testing.assert_array_equal(rp(strided), rp(image))
     bgr_view = image[..., 2::-1]  # a reversed channel view, as cv2 users make
     np.testing.assert_array_equal(rp(bgr_view), rp(np.ascontiguousarray(bgr_view)))
+    # Fortran order (np.asfortranarray, arrays from column-major code): contiguous, but not in
+    # rows, so read element by element (its buffer read as rows came out scrambled, silently).
+    for channels in (1, 3, 4):
+        for dtype in (np.uint8, np.uint16, np.float32):
+            image = picture(480, 640, channels, dtype, seed=7)
+            fortran = np.asfortranarray(image)
+            assert fortran.flags.f_contiguous and not fortran.flags.c_contiguous
+            np.testing.assert_array_equal(rp(fortran), rp(image))
 
 
 def test_the_map_is_computed_once_and_pictures_do_not_change_it():
