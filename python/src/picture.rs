@@ -75,6 +75,17 @@ pub(crate) fn inspect(value: &Bound<'_, PyAny>, name: &str) -> PyResult<(Depth, 
         Depth::U16
     } else if descr.is_equiv_to(&dtype::<f32>(py)) {
         Depth::F32
+    } else if descr.is_native_byteorder() == Some(false)
+        && matches!((descr.kind(), descr.itemsize()), (b'u', 2) | (b'f', 4))
+    {
+        // '>u2', '>f4' (FITS files, some TIFF readers): say how to get the native order.
+        return Err(invalid(
+            name,
+            format!(
+                "dtype {descr} is in the other byte order: give it in this machine's, \
+                 `image.astype(image.dtype.newbyteorder(\"=\"))`"
+            ),
+        ));
     } else {
         return Err(invalid(
             name,

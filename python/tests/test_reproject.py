@@ -120,6 +120,8 @@ def test_the_map_is_computed_once_and_pictures_do_not_change_it():
     [
         (np.zeros((240, 320, 3), np.uint8), "image: 320x240 pixels, but the lens is 640x480"),
         (np.zeros((480, 640, 3), np.int32), "image: dtype int32, expected uint8, uint16 or float32"),
+        (np.zeros((480, 640), ">u2"), "image: dtype >u2 is in the other byte order: give it in this machine's"),
+        (np.zeros((480, 640), ">f4"), 'image.astype(image.dtype.newbyteorder("="))'),
         (np.zeros((480, 640, 2), np.uint8), "image: shape [480, 640, 2], expected (H, W), (H, W, 3) or (H, W, 4)"),
         ([[1, 2], [3, 4]], "image: a numpy array, got list"),
     ],
