@@ -120,9 +120,30 @@ pub(crate) struct Shard {
     pub(crate) count: usize,
 }
 
+/// The shard of a Slurm array task: task `id` of an array of `count` tasks from `min` in steps
+/// of `step` (`sbatch --array=MIN-MAX:STEP`, whose tasks are MIN, MIN + STEP, …) is shard
+/// (id − min)/step. An id off the steps (an array given as a list, `--array=1,4,9`) has no
+/// place among them: an error, where reading it as id − min made shards past the count and
+/// left others to no task.
+fn slurm_shard(id: usize, min: usize, step: usize, count: usize) -> anyhow::Result<Shard> {
+    let offset = id
+        .checked_sub(min)
+        .context("SLURM_ARRAY_TASK_ID is below SLURM_ARRAY_TASK_MIN")?;
+    anyhow::ensure!(
+        step > 0 && offset % step == 0,
+        "--shard slurm: task {id} is not on the array's steps ({min}, {min} + {step}, ...); \
+         give the array as a range (--array=0-{}), or use --shard I/N",
+        count.saturating_sub(1)
+    );
+    Ok(Shard {
+        index: offset / step,
+        count,
+    })
+}
+
 impl Shard {
-    /// Parses "I/N" (0-based), "slurm" (SLURM_ARRAY_TASK_ID minus SLURM_ARRAY_TASK_MIN, of
-    /// SLURM_ARRAY_TASK_COUNT) or "k8s/N" (Kubernetes indexed jobs' JOB_COMPLETION_INDEX, of N).
+    /// Parses "I/N" (0-based), "slurm" (SLURM_ARRAY_TASK_ID's place among the array's tasks,
+    /// [`slurm_shard`], of SLURM_ARRAY_TASK_COUNT) or "k8s/N" (Kubernetes indexed jobs' JOB_COMPLETION_INDEX, of N).
     pub(crate) fn parse(text: &str) -> anyhow::Result<Shard> {
         let env = |name: &str| -> anyhow::Result<usize> {
             std::env::var(name)
@@ -132,16 +153,17 @@ impl Shard {
                 .with_context(|| format!("{name} is not a number"))
         };
         let shard = if text == "slurm" {
-            let min = std::env::var("SLURM_ARRAY_TASK_MIN")
-                .ok()
-                .and_then(|v| v.trim().parse().ok())
-                .unwrap_or(0);
-            Shard {
-                index: env("SLURM_ARRAY_TASK_ID")?
-                    .checked_sub(min)
-                    .context("SLURM_ARRAY_TASK_ID is below SLURM_ARRAY_TASK_MIN")?,
-                count: env("SLURM_ARRAY_TASK_COUNT")?,
-            }
+            let optional = |name: &str| {
+                std::env::var(name)
+                    .ok()
+                    .and_then(|v| v.trim().parse::<usize>().ok())
+            };
+            slurm_shard(
+                env("SLURM_ARRAY_TASK_ID")?,
+                optional("SLURM_ARRAY_TASK_MIN").unwrap_or(0),
+                optional("SLURM_ARRAY_TASK_STEP").unwrap_or(1),
+                env("SLURM_ARRAY_TASK_COUNT")?,
+            )?
         } else if let Some(count) = text.strip_prefix("k8s/") {
             Shard {
                 index: env("JOB_COMPLETION_INDEX")?,
@@ -175,5 +197,34 @@ impl Shard {
             .filter(|(i, _)| i % self.count == self.index)
             .map(|(_, t)| t)
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every task of a Slurm array, from 0 or 1, in steps of 1 or 3, gets its own shard and
+    /// together they are all the shards; a task off the steps is refused.
+    #[test]
+    fn slurm_array_tasks_cover_every_shard_once() {
+        for (min, step, count) in [(0, 1, 4), (1, 1, 10), (0, 3, 5), (2, 4, 3)] {
+            let mut indices: Vec<usize> = (0..count)
+                .map(|k| slurm_shard(min + k * step, min, step, count).unwrap())
+                .map(|shard| {
+                    assert_eq!(shard.count, count);
+                    shard.index
+                })
+                .collect();
+            indices.sort_unstable();
+            assert_eq!(
+                indices,
+                (0..count).collect::<Vec<_>>(),
+                "{min} {step} {count}"
+            );
+        }
+        let off = slurm_shard(4, 0, 3, 5).unwrap_err().to_string();
+        assert!(off.contains("task 4 is not on the array's steps"), "{off}");
+        assert!(slurm_shard(0, 1, 1, 3).is_err());
     }
 }
