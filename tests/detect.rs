@@ -405,6 +405,35 @@ fn marker_free_noisy_pictures_have_no_detection_in_any_dictionary() {
     }
 }
 
+/// Lenses a pixel or a few wide (a line scanner, a 1 x 1 "lens"): both searches find nothing and
+/// say so, where the exhaustive search's views, a pixel across, were an "internal error" of
+/// kornia's decoder, which needs 4 x 4 pixels.
+#[test]
+fn lenses_a_pixel_wide_have_no_markers_and_no_error() {
+    let engine = Engine::open(DeviceChoice::Cpu).unwrap();
+    for (width, height) in [(1, 1), (1, 2000), (2000, 1), (3, 3), (5, 400)] {
+        let lens = UniversalLens::from_fov(0.0, 200.0, FovAxis::Horizontal, width, height).unwrap();
+        let lens = Lens::Universal(lens);
+        let picture = Picture::Rgba8(PackedImage {
+            width,
+            height,
+            pixels: vec![0xff80_8080; (width * height) as usize],
+        });
+        for search in [Search::Candidates, Search::Exhaustive] {
+            let options = DetectOptions {
+                search,
+                ..DetectOptions::new(Dictionary::all())
+            };
+            let detector = MarkerDetector::new(&engine, &lens, options).unwrap();
+            let found = detector.detect(&picture);
+            assert!(
+                found.as_ref().is_ok_and(Vec::is_empty),
+                "{width}x{height}, {search:?}: {found:?}"
+            );
+        }
+    }
+}
+
 #[test]
 fn detect_and_pose_image_run_a_batch_past_a_bad_picture() {
     let dir = tempfile::tempdir().unwrap();

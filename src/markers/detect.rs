@@ -213,6 +213,10 @@ impl std::fmt::Debug for MarkerDetector<'_> {
     }
 }
 
+/// The side of kornia-apriltag's threshold tiles (0.2: `TileMinMax::new(size, 4)`), pixels: a
+/// picture smaller than one tile either way is an error to its decoder.
+const KORNIA_TILE_PX: usize = 4;
+
 /// A kornia error as the library's.
 fn kornia_error(error: impl std::fmt::Display) -> Error {
     Error::Internal(format!("marker detector: {error}"))
@@ -665,6 +669,13 @@ impl Finder {
         let mut detections = Vec::new();
         let mut stages = [0u64; 6];
         for &factor in &self.options.passes {
+            // A view that this pass shrinks below kornia's threshold tile holds no marker it
+            // could read (the smallest is 1.5 pixels a cell): skipped, not an error (a view cut
+            // to a sliver of the picture, a lens a pixel wide).
+            let shrunk = |side: usize| 1 + side.saturating_sub(1) / factor.max(1);
+            if shrunk(image.width()) < KORNIA_TILE_PX || shrunk(image.height()) < KORNIA_TILE_PX {
+                continue;
+            }
             let mut pooled = self.decoder(image.size(), factor)?;
             let found = pooled.decoder.decode_timed(image).map_err(kornia_error);
             if let Ok(mut pool) = self.decoders.lock() {
