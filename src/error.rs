@@ -56,6 +56,18 @@ pub enum Error {
         reason: String,
     },
 
+    /// An output that did not exist when this process began it appeared while it was written
+    /// (another process wrote it): theirs is kept. A worker with `--skip-existing` counts it as
+    /// skipped.
+    #[error(
+        "{path}: appeared while this output was being written (another writer?); kept it (pass \
+         --overwrite to replace it)"
+    )]
+    OutputAppeared {
+        /// The output that was not written.
+        path: PathBuf,
+    },
+
     /// A picture is not of its lens's size.
     #[error(
         "the picture is {}x{} but the lens is {}x{} ({advice})",

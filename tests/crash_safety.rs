@@ -263,6 +263,64 @@ fn two_writers(device: &str) {
     assert!(leftovers.is_empty(), "{leftovers:?}");
 }
 
+/// Two workers given one list with `--skip-existing` (no shards, as a re-queued cluster task
+/// runs beside its first try): every output is written by one of them, whole, and an output the
+/// other finds written while it worked on it is skipped, not a failure; both exit 0.
+#[test]
+fn two_skip_existing_workers_on_one_list_share_it_without_failures() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let count = 24;
+    fixtures(d, count);
+    let worker = || {
+        visphere_command(
+            d,
+            &[
+                "--device",
+                "cpu",
+                "rectify",
+                "--lens",
+                "lens.toml",
+                "--view",
+                "view.toml",
+                "in",
+                "--output-dir",
+                "out",
+                "--skip-existing",
+            ],
+        )
+        .spawn()
+        .unwrap()
+    };
+    let (first, second) = (worker(), worker());
+    let mut written = 0;
+    for run in [
+        first.wait_with_output().unwrap(),
+        second.wait_with_output().unwrap(),
+    ] {
+        let stderr = String::from_utf8_lossy(&run.stderr).into_owned();
+        assert!(run.status.success(), "{stderr}");
+        let summary = stderr
+            .lines()
+            .find(|l| l.contains(" written, "))
+            .unwrap_or_else(|| panic!("no summary: {stderr}"));
+        let numbers: Vec<usize> = summary
+            .split(|c: char| !c.is_ascii_digit())
+            .filter_map(|n| n.parse().ok())
+            .collect();
+        let (this_written, skipped, failed) = (numbers[0], numbers[1], numbers[2]);
+        assert_eq!((this_written + skipped, failed), (count, 0), "{summary}");
+        written += this_written;
+    }
+    assert_eq!(written, count, "each output written once");
+    let outputs = final_files(&d.join("out"));
+    assert_eq!(outputs.len(), count);
+    for name in outputs {
+        let picture = visphere::io::picture::read_picture(&d.join("out").join(&name)).unwrap();
+        assert_eq!(picture.size(), (480, 360), "{name}");
+    }
+}
+
 /// `args` run by the real binary with its address space limited to `limit_bytes` (`ulimit -v`,
 /// as a small container or a shared cluster node limits it); its exit code and stderr.
 fn run_with_memory_limit(dir: &Path, limit_bytes: u64, args: &[String]) -> (Option<i32>, String) {

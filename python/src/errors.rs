@@ -7,7 +7,7 @@
 //! | `InvalidLens` | `LensError` (an `InvalidInputError`, a `ValueError`) |
 //! | `InvalidInput`, `Degenerate`, `PictureSize` | `InvalidInputError` |
 //! | `LensFileSyntax`, `Format` | `FileFormatError` (a `ValueError`) |
-//! | `Io`, `RefusedOverwrite` | `FileError` (an `OSError`) |
+//! | `Io`, `RefusedOverwrite`, `OutputAppeared` | `FileError` (an `OSError`) |
 //! | `NoAdapter` | `NoAdapterError` (a `DeviceError`, a `RuntimeError`) |
 //! | `Gpu`, `DeviceLimit`, `NoGpuKernel` | `DeviceError` |
 //! | `OutOfMemory` | `OutOfMemoryError` (a `MemoryError`) |
@@ -45,7 +45,7 @@ pub(crate) fn to_py(error: visphere::Error) -> PyErr {
         E::InvalidLens { .. } => "LensError",
         E::InvalidInput(_) | E::Degenerate(_) | E::PictureSize { .. } => "InvalidInputError",
         E::LensFileSyntax { .. } | E::Format { .. } => "FileFormatError",
-        E::Io { .. } | E::RefusedOverwrite { .. } => "FileError",
+        E::Io { .. } | E::RefusedOverwrite { .. } | E::OutputAppeared { .. } => "FileError",
         E::NoAdapter { .. } => "NoAdapterError",
         E::Gpu { .. } | E::DeviceLimit { .. } | E::NoGpuKernel { .. } => "DeviceError",
         E::OutOfMemory { .. } => "OutOfMemoryError",

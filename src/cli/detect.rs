@@ -243,6 +243,22 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
                 input.display(),
                 started.elapsed().as_secs_f64() * 1e3
             ),
+            // Written by another process while this one worked (a worker beside it on the same
+            // list): with --skip-existing, skipped, as it would have been a moment later.
+            Err(error)
+                if args.skip_existing
+                    && matches!(
+                        error.downcast_ref::<visphere::Error>(),
+                        Some(visphere::Error::OutputAppeared { .. })
+                    ) =>
+            {
+                eprintln!(
+                    "visphere: [{}/{}] {}: written by another process meanwhile, skipped",
+                    index + 1,
+                    total,
+                    input.display()
+                );
+            }
             Err(error) => {
                 eprintln!("visphere: [{}/{}] {error:#}", index + 1, total,);
                 failed.push(input.clone());

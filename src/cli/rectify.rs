@@ -143,6 +143,7 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
     // An output that appears after the plan (another shard, a re-queued task) is kept unless
     // --overwrite: the writer reports it (`io::atomic`).
     let overwrite = visphere::io::atomic::Overwrite::from_flag(args.overwrite);
+    let skip_existing = args.skip_existing;
     let progress = Progress::new(jobs.len());
     let (warped_tx, warped_rx) = sync_channel::<(usize, PathBuf, anyhow::Result<Picture>)>(2);
     // The encoders take turns at the channel.
@@ -223,6 +224,18 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
                             Ok(())
                         }) {
                             Ok(()) => Outcome::Written,
+                            // Another process wrote it while this one worked (a worker beside
+                            // it on the same list): with --skip-existing, skipped, as it would
+                            // have been a moment later; theirs stands.
+                            Err(error)
+                                if skip_existing
+                                    && matches!(
+                                        error.downcast_ref::<visphere::Error>(),
+                                        Some(visphere::Error::OutputAppeared { .. })
+                                    ) =>
+                            {
+                                Outcome::Skipped
+                            }
                             Err(error) => Outcome::Failed(format!("{error:#}")),
                         };
                         progress.step(&output, &outcome);

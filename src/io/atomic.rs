@@ -167,11 +167,8 @@ where
     match moved {
         Ok(_) => {}
         Err(error) if error.error.kind() == std::io::ErrorKind::AlreadyExists => {
-            return Err(Error::RefusedOverwrite {
+            return Err(Error::OutputAppeared {
                 path: path.to_path_buf(),
-                reason: "appeared while this output was being written (another writer?); \
-                         kept it (pass --overwrite to replace it)"
-                    .into(),
             });
         }
         Err(error) => return Err(Error::io(path, error.error)),
@@ -415,7 +412,7 @@ mod tests {
             w.write_all(b"ours").map_err(|e| Error::io(&target, e))
         });
         assert!(
-            matches!(result, Err(Error::RefusedOverwrite { .. })),
+            matches!(result, Err(Error::OutputAppeared { .. })),
             "{result:?}"
         );
         assert_eq!(std::fs::read(&target).unwrap(), b"theirs");
