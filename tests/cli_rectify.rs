@@ -766,6 +766,30 @@ fn batch_outputs_of_one_name_are_reported_and_names_keep_their_bytes() {
         "replaced"
     );
     assert_eq!(std::fs::read_dir(d.join("out")).unwrap().count(), 1);
+    // One file named twice (by two spellings, and by its folder and itself) is one input.
+    let run = visphere(
+        d,
+        &[
+            "--device",
+            "cpu",
+            "rectify",
+            "--lens",
+            "fisheye.toml",
+            "--view",
+            "view.toml",
+            "b/x.png",
+            "./b/x.png",
+            "b",
+            "--output-dir",
+            "once",
+        ],
+    )
+    .success();
+    assert!(
+        run.stderr().contains("1 written, 0 skipped, 0 failed"),
+        "{}",
+        run.stderr()
+    );
     // Every shard refuses the same inputs, whichever of them it holds.
     for shard in ["0/2", "1/2"] {
         let run = rectify(&["--overwrite", "--shard", shard]);

@@ -2,8 +2,8 @@
 //! Batch inputs: expanding files, folders and globs into a deterministic list, and the shard of
 //! it this process takes (`--shard I/N`, or from Slurm array jobs and Kubernetes indexed jobs).
 
-use std::collections::HashMap;
 use std::collections::hash_map::Entry;
+use std::collections::{HashMap, HashSet};
 use std::ffi::{OsStr, OsString};
 use std::path::{Path, PathBuf};
 
@@ -53,7 +53,11 @@ pub(crate) fn expand_inputs(inputs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> 
         }
     }
     out.sort();
-    out.dedup();
+    // One file named twice (`x.png ./x.png`, a folder and a file in it, a link to it) is one
+    // input, kept under its first name in sorted order: it was two, and the second was reported
+    // as another input of the same output name.
+    let mut seen = HashSet::new();
+    out.retain(|path| seen.insert(path.canonicalize().unwrap_or_else(|_| path.clone())));
     Ok(out)
 }
 
