@@ -76,21 +76,6 @@ pub(crate) fn size_pair(value: Option<(i64, i64)>, name: &str) -> PyResult<Optio
         .transpose()
 }
 
-/// The number of rows of `array`, whose shape must be (N, `width`).
-pub(crate) fn rows(
-    array: &PyReadonlyArrayDyn<'_, f64>,
-    width: usize,
-    name: &str,
-) -> PyResult<usize> {
-    match array.shape() {
-        [n, w] if *w == width => Ok(*n),
-        shape => Err(invalid(
-            name,
-            format!("shape {shape:?}, expected (N, {width})"),
-        )),
-    }
-}
-
 /// The float64 array's numbers (C-contiguous by construction).
 pub(crate) fn numbers<'a>(
     array: &'a PyReadonlyArrayDyn<'_, f64>,

@@ -6,14 +6,14 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use glam::{DVec2, DVec3};
-use numpy::PyArrayMethods;
+use numpy::{PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 use visphere::io::calibration::{lens_file_of, read_calibration};
 use visphere::io::lens_file::{LensFile, load_lens};
 use visphere::lens::{CalibratedLens, CameraModel, FovAxis, Intrinsics, Lens as CoreLens};
 
-use crate::arrays::{bool_out, f64_out, fixed, flat, float64, numbers, pixels, rows, size_pair};
+use crate::arrays::{bool_out, f64_out, fixed, flat, float64, items, numbers, pixels, size_pair};
 use crate::devices::{detached, engine};
 use crate::errors::{OrRaise, invalid, raise};
 
@@ -57,8 +57,9 @@ impl Lens {
     }
 }
 
-/// A lens map of `values` ((N, IN) float64, the argument `name`) by `job` on the engine for
-/// `device`, without the GIL: ``(outputs (N, OUT), valid (N,))``, NaN where there is no output.
+/// A lens map of `values` (float64 of any leading shape S and IN last, the argument `name`:
+/// (N, IN), `cv2`'s (N, 1, IN), one point (IN,)) by `job` on the engine for `device`, without
+/// the GIL: ``(outputs (S, OUT), valid (S))``, NaN where there is no output.
 fn map_points<'py, In: bytemuck::Pod + Sync, const OUT: usize>(
     py: Python<'py>,
     values: &Bound<'py, PyAny>,
@@ -69,7 +70,10 @@ fn map_points<'py, In: bytemuck::Pod + Sync, const OUT: usize>(
 ) -> PyResult<Bound<'py, PyTuple>> {
     let width = std::mem::size_of::<In>() / std::mem::size_of::<f64>();
     let array = float64(values, name)?;
-    let n = rows(&array, width, name)?;
+    let expected = format!("(..., {width}): (N, {width}), (N, 1, {width}) or ({width},)");
+    items(&array, &[width], name, &expected)?;
+    let shape = array.shape();
+    let leading = shape[..shape.len() - 1].to_vec();
     let inputs: &[In] = bytemuck::cast_slice(numbers(&array, name)?);
     let engine = engine(py, device)?;
     let (flat, valid) = detached(py, || {
@@ -81,7 +85,10 @@ fn map_points<'py, In: bytemuck::Pod + Sync, const OUT: usize>(
             .collect();
         Ok((flat, valid))
     })?;
-    PyTuple::new(py, [f64_out(py, flat, &[n, OUT])?, bool_out(py, valid)])
+    let mut out_shape = leading.clone();
+    out_shape.push(OUT);
+    let valid = bool_out(py, valid).call_method1("reshape", (leading,))?;
+    PyTuple::new(py, [f64_out(py, flat, &out_shape)?, valid])
 }
 
 #[pymethods]
@@ -216,8 +223,9 @@ impl Lens {
         .map(Lens::of)
     }
 
-    /// The unit ray of every pixel: ``pixels`` (N, 2) in, ``(rays (N, 3), valid (N,))`` out,
-    /// rays NaN where ``valid`` is False (outside the lens's domain).
+    /// The unit ray of every pixel: ``pixels`` (..., 2) in (N, 2, ``cv2``'s (N, 1, 2), a grid,
+    /// one pixel), ``(rays (..., 3), valid (...))`` out, the leading shape kept, rays NaN where
+    /// ``valid`` is False (outside the lens's domain).
     #[pyo3(signature = (pixels, device = "auto"))]
     fn unproject<'py>(
         &self,
@@ -236,8 +244,9 @@ impl Lens {
         })
     }
 
-    /// The pixel of every ray: ``rays`` (N, 3) (any length, not zero) in, ``(pixels (N, 2),
-    /// valid (N,))`` out, pixels NaN where ``valid`` is False (outside the lens's domain).
+    /// The pixel of every ray: ``rays`` (..., 3) (any length, not zero) in, ``(pixels (..., 2),
+    /// valid (...))`` out, the leading shape kept, pixels NaN where ``valid`` is False (outside
+    /// the lens's domain).
     #[pyo3(signature = (rays, device = "auto"))]
     fn project<'py>(
         &self,

@@ -62,11 +62,32 @@ def test_inputs_of_other_dtypes_layouts_and_lists_are_converted():
     assert lens.unproject(np.zeros((0, 2)))[0].shape == (0, 3)
 
 
+def test_points_of_any_leading_shape_keep_it():
+    # cv2's (N, 1, 2), a grid (H, W, 2), one point (2,): the outputs keep the leading shape.
+    lens = visphere.Lens.universal(0.0, 640, 480, fov_deg=200.0)
+    pixels = np.array([[1.0, 2.0], [300.0, 200.0], [600.0, 400.0], [-50.0, 10.0]])
+    rays, valid = lens.unproject(pixels)
+    for shape in ((4, 1, 2), (2, 2, 2), (1, 4, 2)):
+        shaped_rays, shaped_valid = lens.unproject(pixels.reshape(shape))
+        assert shaped_rays.shape == shape[:-1] + (3,) and shaped_valid.shape == shape[:-1]
+        np.testing.assert_array_equal(shaped_rays.reshape(-1, 3), rays)
+        np.testing.assert_array_equal(shaped_valid.reshape(-1), valid)
+        back, back_valid = lens.project(shaped_rays)
+        assert back.shape == shape and back_valid.shape == shape[:-1]
+    one_ray, one_valid = lens.unproject(pixels[1])
+    assert one_ray.shape == (3,) and one_valid.shape == () and bool(one_valid)
+    np.testing.assert_array_equal(one_ray, rays[1])
+    pixel, pixel_valid = lens.project(one_ray)
+    assert pixel.shape == (2,) and bool(pixel_valid)
+    np.testing.assert_allclose(pixel, pixels[1], atol=1e-9)
+
+
 @pytest.mark.parametrize(
     "bad, message",
     [
-        (np.zeros((3, 3)), "pixels: shape [3, 3], expected (N, 2)"),
-        (np.zeros(2), "pixels: shape [2], expected (N, 2)"),
+        (np.zeros((3, 3)), "pixels: shape [3, 3], expected (..., 2): (N, 2), (N, 1, 2) or (2,)"),
+        (np.zeros(3), "pixels: shape [3], expected (..., 2)"),
+        (np.float64(2.0), "pixels: shape [1], expected (..., 2)"),  # numpy makes it 1-d
         (["a", "b"], "pixels: not an array of numbers"),
     ],
 )
