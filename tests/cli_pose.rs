@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::cli::{visphere, write};
+use common::cli::{visphere, visphere_with_stdin, write};
 use visphere::lens::Lens;
 
 /// Corners of a 0.2 x 0.1 marker 1 m away, 100 degrees off the axis of a 280-degree fisheye
@@ -253,6 +253,62 @@ fn pose_reads_bare_arrays_writes_files_and_draws() {
         .filter(|p| p[0] != 128 || p[1] != 128)
         .count();
     assert!(coloured > 500, "only {coloured} pixels drawn on the EXR");
+    // `--corners -` reads the standard input (`visphere detect ... | visphere pose --corners -`)
+    // and gives what the file gives.
+    let from_file = visphere(
+        d,
+        &[
+            "--device",
+            "cpu",
+            "pose",
+            "--lens",
+            "fisheye.toml",
+            "--corners",
+            "corners.json",
+            "--marker-size",
+            "0.2x0.1",
+        ],
+    )
+    .success();
+    let corners_text = std::fs::read(d.join("corners.json")).unwrap();
+    let from_stdin = visphere_with_stdin(
+        d,
+        &[
+            "--device",
+            "cpu",
+            "pose",
+            "--lens",
+            "fisheye.toml",
+            "--corners",
+            "-",
+            "--marker-size",
+            "0.2x0.1",
+        ],
+        &corners_text,
+    )
+    .success();
+    assert_eq!(from_stdin.stdout(), from_file.stdout());
+    let broken = visphere_with_stdin(
+        d,
+        &[
+            "--device",
+            "cpu",
+            "pose",
+            "--lens",
+            "fisheye.toml",
+            "--corners",
+            "-",
+            "--marker-size",
+            "0.2",
+        ],
+        b"{",
+    );
+    assert_eq!(broken.code(), 1);
+    assert!(
+        broken.stderr().contains("-: not valid JSON"),
+        "{}",
+        broken.stderr()
+    );
     // Outputs are not overwritten, and bad inputs are refused in one line.
     let run = visphere(
         d,

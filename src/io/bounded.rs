@@ -10,8 +10,9 @@ use std::path::Path;
 
 use crate::error::{Error, Result};
 
-/// The bytes of the file at `path`, or an [`Error::Format`] naming `what` (the kind of file, for
-/// the message) where it holds more than `limit` bytes.
+/// The bytes of the file at `path` (`-`: the standard input, as `detect ... | pose --corners -`
+/// reads it), or an [`Error::Format`] naming `what` (the kind of file, for the message) where it
+/// holds more than `limit` bytes.
 pub(crate) fn read_bounded(path: &Path, limit: u64, what: &str) -> Result<Vec<u8>> {
     let too_large = |size: &str| {
         Error::format(
@@ -19,6 +20,18 @@ pub(crate) fn read_bounded(path: &Path, limit: u64, what: &str) -> Result<Vec<u8
             format!("{size} bytes, above visphere's limit of {limit} for {what}"),
         )
     };
+    if path == Path::new("-") {
+        let mut bytes = Vec::new();
+        std::io::stdin()
+            .lock()
+            .take(limit.saturating_add(1))
+            .read_to_end(&mut bytes)
+            .map_err(|e| Error::io(path, e))?;
+        if bytes.len() as u64 > limit {
+            return Err(too_large(&format!("more than {limit}")));
+        }
+        return Ok(bytes);
+    }
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     let size = file.metadata().map_err(|e| Error::io(path, e))?.len();
     if size > limit {

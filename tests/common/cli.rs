@@ -50,6 +50,29 @@ pub(crate) fn visphere_with_env(dir: &Path, args: &[&str], env: &[(&str, &str)])
     }
 }
 
+/// `visphere` run with `input` on its standard input (for the inputs named `-`).
+pub(crate) fn visphere_with_stdin(dir: &Path, args: &[&str], input: &[u8]) -> Run {
+    use std::io::Write;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_visphere"))
+        .current_dir(dir)
+        .args(args)
+        .env("XDG_RUNTIME_DIR", dir)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run visphere");
+    let mut stdin = child.stdin.take().expect("its stdin");
+    // Written from a thread: a child that fills its stdout before it reads all of its input
+    // would otherwise wait on this process, and this one on it.
+    let input = input.to_vec();
+    let writer = std::thread::spawn(move || stdin.write_all(&input));
+    let output = child.wait_with_output().expect("wait for visphere");
+    // The child may end before it reads everything (an error on its first line): fine.
+    let _ = writer.join();
+    Run { output }
+}
+
 /// Environment that hides every Vulkan driver from the loader.
 pub(crate) const NO_VULKAN: &[(&str, &str)] = &[
     ("VK_ICD_FILENAMES", "/nonexistent/icd.json"),
