@@ -61,7 +61,7 @@ pub enum AprilTagFamily {
 /// A name that is not a dictionary.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error(
-    "unknown marker family `{0}` (aruco:4x4_50 ... aruco:7x7_1000, aruco:original, apriltag:36h11, apriltag:25h9, apriltag:16h5)"
+    "unknown marker family `{0}` (aruco:4x4_50 ... aruco:7x7_1000, aruco:original, apriltag:36h11, apriltag:25h9, apriltag:16h5, or OpenCV's names of them: DICT_4X4_50, DICT_ARUCO_ORIGINAL, DICT_APRILTAG_36H11, ...)"
 )]
 pub struct UnknownDictionary(pub String);
 
@@ -69,7 +69,16 @@ impl std::str::FromStr for Dictionary {
     type Err = UnknownDictionary;
     fn from_str(text: &str) -> Result<Self, Self::Err> {
         let unknown = || UnknownDictionary(text.to_string());
-        let lower = text.trim().to_ascii_lowercase();
+        let mut lower = text.trim().to_ascii_lowercase();
+        // OpenCV's names, as `cv2.aruco` spells them: DICT_4X4_50, DICT_ARUCO_ORIGINAL,
+        // DICT_APRILTAG_36H11 (its other AprilTag and ArUco-MIP families are not held here).
+        if let Some(opencv) = lower.strip_prefix("dict_") {
+            lower = match opencv.strip_prefix("apriltag_") {
+                Some(family) => format!("apriltag:{family}"),
+                None if opencv == "aruco_original" => "aruco:original".to_string(),
+                None => format!("aruco:{opencv}"),
+            };
+        }
         let (kind, name) = lower.split_once(':').ok_or_else(unknown)?;
         match kind {
             "aruco" if name == "original" => Ok(Dictionary::ArucoOriginal),
@@ -370,6 +379,29 @@ mod tests {
         }
         assert!("aruco:8x8_50".parse::<Dictionary>().is_err());
         assert!("tag36h11".parse::<Dictionary>().is_err());
+        // OpenCV's names (`cv2.aruco.DICT_4X4_50`'s), any case; its families not held here
+        // are refused.
+        for (opencv, ours) in [
+            ("DICT_4X4_50", "aruco:4x4_50"),
+            ("DICT_7X7_1000", "aruco:7x7_1000"),
+            ("DICT_ARUCO_ORIGINAL", "aruco:original"),
+            ("DICT_APRILTAG_36H11", "apriltag:36h11"),
+            ("dict_apriltag_16h5", "apriltag:16h5"),
+        ] {
+            assert_eq!(
+                opencv.parse::<Dictionary>(),
+                ours.parse::<Dictionary>(),
+                "{opencv}"
+            );
+        }
+        for refused in [
+            "DICT_APRILTAG_36H10",
+            "DICT_ARUCO_MIP_36H12",
+            "DICT_8X8_50",
+            "DICT_",
+        ] {
+            assert!(refused.parse::<Dictionary>().is_err(), "{refused}");
+        }
     }
 
     #[test]
