@@ -928,7 +928,11 @@ mod tests {
         });
         assert!(matches!(
             remapper.remap(&wrong),
-            Err(Error::InvalidInput(_))
+            Err(Error::PictureSize {
+                picture: (8, 8),
+                lens: (64, 48),
+                ..
+            })
         ));
     }
 }
