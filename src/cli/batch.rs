@@ -117,6 +117,17 @@ pub(crate) fn outputs_of(
     }
 }
 
+/// Whether `error`, writing an output under `--skip-existing` (`skip_existing`), says another
+/// process wrote that output while this one worked on it (a worker beside it on the same list):
+/// the output then counts as skipped, as it would have been a moment later, not as failed.
+pub(crate) fn written_meanwhile(error: &anyhow::Error, skip_existing: bool) -> bool {
+    skip_existing
+        && matches!(
+            error.downcast_ref::<visphere::Error>(),
+            Some(visphere::Error::OutputAppeared { .. })
+        )
+}
+
 /// Which slice of the input list this process takes: item i goes to shard i mod N.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) struct Shard {
@@ -147,7 +158,8 @@ fn slurm_shard(id: usize, min: usize, step: usize, count: usize) -> anyhow::Resu
 
 impl Shard {
     /// Parses "I/N" (0-based), "slurm" (SLURM_ARRAY_TASK_ID's place among the array's tasks,
-    /// [`slurm_shard`], of SLURM_ARRAY_TASK_COUNT) or "k8s/N" (Kubernetes indexed jobs' JOB_COMPLETION_INDEX, of N).
+    /// [`slurm_shard`], of SLURM_ARRAY_TASK_COUNT) or "k8s/N" (Kubernetes indexed jobs'
+    /// JOB_COMPLETION_INDEX, of N).
     pub(crate) fn parse(text: &str) -> anyhow::Result<Shard> {
         let env = |name: &str| -> anyhow::Result<usize> {
             std::env::var(name)

@@ -18,9 +18,10 @@ use visphere::io::corners::{CornerFile, CornerQuad};
 use visphere::io::lens_file::load_lens;
 use visphere::io::picture::{explain_picture_size, read_picture};
 use visphere::markers::{DetectOptions, Dictionary, MarkerDetection, MarkerDetector, Search};
+use visphere::picture::Picture;
 
 use super::Exit;
-use super::batch::{Shard, expand_inputs, outputs_of};
+use super::batch::{Shard, expand_inputs, outputs_of, written_meanwhile};
 
 #[derive(Debug, clap::Args)]
 pub(crate) struct DetectArgs {
@@ -131,9 +132,17 @@ pub(crate) fn detect_in(
     detector: &MarkerDetector<'_>,
     path: &Path,
 ) -> anyhow::Result<Vec<MarkerDetection>> {
-    let picture = read_picture(path)?;
+    detect_on(detector, path, &read_picture(path)?)
+}
+
+/// The markers of `picture`, read from `path` (named in errors), or why not.
+pub(crate) fn detect_on(
+    detector: &MarkerDetector<'_>,
+    path: &Path,
+    picture: &Picture,
+) -> anyhow::Result<Vec<MarkerDetection>> {
     detector
-        .detect(&picture)
+        .detect(picture)
         .map_err(|e| explain_picture_size(path, e))
         .with_context(|| format!("{}", path.display()))
 }
@@ -243,15 +252,7 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
                 input.display(),
                 started.elapsed().as_secs_f64() * 1e3
             ),
-            // Written by another process while this one worked (a worker beside it on the same
-            // list): with --skip-existing, skipped, as it would have been a moment later.
-            Err(error)
-                if args.skip_existing
-                    && matches!(
-                        error.downcast_ref::<visphere::Error>(),
-                        Some(visphere::Error::OutputAppeared { .. })
-                    ) =>
-            {
+            Err(error) if written_meanwhile(&error, args.skip_existing) => {
                 eprintln!(
                     "visphere: [{}/{}] {}: written by another process meanwhile, skipped",
                     index + 1,

@@ -19,6 +19,7 @@ use visphere::io::picture::{explain_picture_size, read_picture};
 use visphere::io::poses::{PoseFile, PoseRecord};
 use visphere::lens::Lens;
 use visphere::markers::{DetectOptions, MarkerDetector};
+use visphere::picture::Picture;
 use visphere::pose::batch::BatchPose;
 use visphere::pose::{MarkerSize, PoseMethod, order_by_fifth_point};
 
@@ -111,7 +112,15 @@ pub(crate) fn run(args: &PoseArgs, engine: &Engine) -> anyhow::Result<Exit> {
         None => out!("{text}")?,
     }
     if let (Some(picture), Some(out)) = (&args.draw, &args.draw_output) {
-        draw(&lens, picture, out, &results, size, overwrite)?;
+        draw(
+            &lens,
+            picture,
+            read_picture(picture)?,
+            out,
+            &results,
+            size,
+            overwrite,
+        )?;
     }
     Ok(report_failures(&results))
 }
@@ -175,7 +184,9 @@ fn run_images(
             for out in [&output, &args.draw_output].into_iter().flatten() {
                 check_output(out, &inputs, overwrite)?;
             }
-            let detections = super::detect::detect_in(&detector, picture)?;
+            // Read once: detected in, and drawn on unless --draw names another picture.
+            let read = read_picture(picture)?;
+            let detections = super::detect::detect_on(&detector, picture, &read)?;
             let quads: Vec<ReadQuad> = detections
                 .iter()
                 .map(|d| ReadQuad {
@@ -191,8 +202,11 @@ fn run_images(
                 None => out!("{text}")?,
             }
             if let Some(out) = &args.draw_output {
-                let source = args.draw.as_deref().unwrap_or(picture);
-                draw(&lens, source, out, &results, size, overwrite)?;
+                let (source, on) = match args.draw.as_deref() {
+                    Some(other) => (other, read_picture(other)?),
+                    None => (picture.as_path(), read),
+                };
+                draw(&lens, source, on, out, &results, size, overwrite)?;
             }
             Ok(results)
         })();
@@ -286,17 +300,19 @@ fn ordered_corners(lens: &Lens, quad: &ReadQuad) -> Result<[DVec2; 4], String> {
     }
 }
 
+/// The solved markers of `results` drawn on `on`, the picture read from `picture` (as the
+/// detector reads pictures: any depth, EXR and every TIFF it takes, within the same bounds), at
+/// 8 bits, written to `out`.
 fn draw(
     lens: &Lens,
     picture: &Path,
+    on: Picture,
     out: &Path,
     results: &Solved,
     size: MarkerSize,
     overwrite: Overwrite,
 ) -> anyhow::Result<()> {
-    // Read as the detector reads pictures (any depth, EXR and every TIFF it takes, within the
-    // same bounds), then drawn on at 8 bits.
-    let mut image = read_picture(picture)?.to_rgba8();
+    let mut image = on.to_rgba8();
     if (image.width(), image.height()) != (lens.width(), lens.height()) {
         return Err(explain_picture_size(
             picture,

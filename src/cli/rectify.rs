@@ -23,7 +23,7 @@ use visphere::picture::Picture;
 use visphere::sampling::{Background, Filter};
 
 use super::Exit;
-use super::batch::{Shard, expand_inputs, outputs_in};
+use super::batch::{Shard, expand_inputs, outputs_in, written_meanwhile};
 
 /// Threads that encode and write the outputs.
 const ENCODERS: usize = 2;
@@ -224,16 +224,7 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
                             Ok(())
                         }) {
                             Ok(()) => Outcome::Written,
-                            // Another process wrote it while this one worked (a worker beside
-                            // it on the same list): with --skip-existing, skipped, as it would
-                            // have been a moment later; theirs stands.
-                            Err(error)
-                                if skip_existing
-                                    && matches!(
-                                        error.downcast_ref::<visphere::Error>(),
-                                        Some(visphere::Error::OutputAppeared { .. })
-                                    ) =>
-                            {
+                            Err(error) if written_meanwhile(&error, skip_existing) => {
                                 Outcome::Skipped
                             }
                             Err(error) => Outcome::Failed(format!("{error:#}")),

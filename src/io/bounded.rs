@@ -20,25 +20,18 @@ pub(crate) fn read_bounded(path: &Path, limit: u64, what: &str) -> Result<Vec<u8
             format!("{size} bytes, above visphere's limit of {limit} for {what}"),
         )
     };
-    if path == Path::new("-") {
-        let mut bytes = Vec::new();
-        std::io::stdin()
-            .lock()
-            .take(limit.saturating_add(1))
-            .read_to_end(&mut bytes)
-            .map_err(|e| Error::io(path, e))?;
-        if bytes.len() as u64 > limit {
-            return Err(too_large(&format!("more than {limit}")));
+    // The standard input has no size; a file's metadata has one where it is a regular file,
+    // so that it is refused before a byte is read, or read in one allocation.
+    let (source, size): (Box<dyn Read>, u64) = if path == Path::new("-") {
+        (Box::new(std::io::stdin().lock()), 0)
+    } else {
+        let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+        let size = file.metadata().map_err(|e| Error::io(path, e))?.len();
+        if size > limit {
+            return Err(too_large(&size.to_string()));
         }
-        return Ok(bytes);
-    }
-    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-    let size = file.metadata().map_err(|e| Error::io(path, e))?.len();
-    if size > limit {
-        return Err(too_large(&size.to_string()));
-    }
-    // The metadata's size where it has one, so that a regular file is read in one allocation;
-    // at most the limit plus the byte that shows a file is over it.
+        (Box::new(file), size)
+    };
     let mut bytes = Vec::new();
     bytes
         .try_reserve_exact(usize::try_from(size).unwrap_or(0))
@@ -46,7 +39,9 @@ pub(crate) fn read_bounded(path: &Path, limit: u64, what: &str) -> Result<Vec<u8
             what: format!("reading {}", path.display()),
             bytes: size,
         })?;
-    file.take(limit.saturating_add(1))
+    // At most the limit plus the byte that shows the input is over it.
+    source
+        .take(limit.saturating_add(1))
         .read_to_end(&mut bytes)
         .map_err(|e| Error::io(path, e))?;
     if bytes.len() as u64 > limit {
