@@ -14,7 +14,7 @@ case $target in
     *) target_limits=() ;;
 esac
 case $target in
-    lens_file | view_file | detection_views) target_limits+=(-dict="$limits_dir/dicts/lens.dict") ;;
+    lens_file | view_file | detection_views | detection_lens) target_limits+=(-dict="$limits_dir/dicts/lens.dict") ;;
     calibration | marker_file) target_limits+=(-dict="$limits_dir/dicts/$target.dict") ;;
 esac
 export LSAN_OPTIONS="suppressions=$limits_dir/lsan.supp${LSAN_OPTIONS:+:$LSAN_OPTIONS}"

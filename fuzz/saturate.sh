@@ -75,6 +75,9 @@ if [[ -z $(ls -A "$corpus") ]]; then
         # marker): the repository's and the demo's own files are universal and KB4 lenses only.
         lens_file | detection_views)
             seed - luts/*.toml "$demo"/*.toml examples/python/fisheye_200.toml fuzz/seeds/lens/*.toml ;;
+        # The layout's lens files (its kept corpus) are this target's too.
+        detection_lens)
+            seed - fuzz/seeds/lens/*.toml fuzz/kept-corpus/detection_views/* ;;
         view_file) seed - "$demo"/view-*.toml luts/*.toml fuzz/seeds/view/*.toml fuzz/seeds/lens/*.toml ;;
         marker_file)
             printf '[[marker]]\nfamily = "aruco:4x4_50"\nid = 7\nside = 0.2\ncentre = [0.5, 0.2, 2.0]\nroll_deg = 15\n\n[[marker]]\nfamily = "apriltag:36h11"\nid = 3\nside = 0.3\ncentre = [-1.0, 0.0, 1.5]\nrvec = [0.1, 2.9, 0.2]\n' > "$corpus/seed-markers.toml" ;;

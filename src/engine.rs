@@ -581,6 +581,7 @@ impl Engine {
         camera: DVec3,
         supersample: u32,
     ) -> Result<Ran<PackedImage>> {
+        crate::scene::check_camera(kind, camera)?;
         ensure_memory(view.width(), view.height(), 4, "rendered picture")?;
         let cpu = || {
             Ran::on(

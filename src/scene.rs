@@ -182,6 +182,40 @@ pub enum PlaceMarkerError {
     /// A side that is not a positive finite length, or a pose that is not a rotation.
     #[error("marker {0}: its side must be positive and finite and its rotation a rotation")]
     Degenerate(String),
+    /// A card that reaches out of the room: the walls hide what lies beyond them, and the
+    /// truth would give corners the picture does not show.
+    #[error(
+        "marker {label}: its card reaches {reach:.3} m from the room's centre along an axis, out of the room (a {room} m cube about the origin, walls at ±{half} m): place it inside, or on a wall",
+        room = 2.0 * ROOM_HALF,
+        half = ROOM_HALF
+    )]
+    OutsideRoom {
+        /// The marker.
+        label: String,
+        /// The card's farthest corner's largest coordinate, metres.
+        reach: f64,
+    },
+}
+
+/// How far past a wall a card's corner may reach and still count as on the wall, metres.
+const WALL_TOLERANCE_M: f64 = 1e-6;
+
+/// Checks that a camera at `camera` (room frame, metres) is inside the room of the room scenes
+/// (each coordinate strictly between −[`ROOM_HALF`] and +[`ROOM_HALF`]): the scenes are traced
+/// from inside the walls, and from outside they show no room. `checker` does not depend on the
+/// camera's position: any finite one is taken.
+pub fn check_camera(kind: SceneKind, camera: DVec3) -> Result<(), crate::Error> {
+    let reach = camera.abs().max_element();
+    if !camera.is_finite() || (kind != SceneKind::Checker && reach >= ROOM_HALF) {
+        return Err(crate::Error::InvalidInput(format!(
+            "camera at {}, {}, {} m: not inside the room (a {} m cube about the origin: each coordinate between -{ROOM_HALF} and {ROOM_HALF} m, the walls excluded)",
+            camera.x,
+            camera.y,
+            camera.z,
+            2.0 * ROOM_HALF
+        )));
+    }
+    Ok(())
 }
 
 impl SceneMarker {
@@ -208,7 +242,7 @@ impl SceneMarker {
         if !(side.is_finite() && side > 0.0 && orthonormal && pose.translation.is_finite()) {
             return Err(PlaceMarkerError::Degenerate(label));
         }
-        Ok(SceneMarker {
+        let marker = SceneMarker {
             label,
             dictionary: Some(dictionary),
             marker_id: Some(id),
@@ -218,7 +252,35 @@ impl SceneMarker {
             side,
             margin_cells: 1,
             pose,
-        })
+        };
+        let reach = marker.card_reach();
+        if reach > ROOM_HALF + WALL_TOLERANCE_M {
+            return Err(PlaceMarkerError::OutsideRoom {
+                label: marker.label,
+                reach,
+            });
+        }
+        Ok(marker)
+    }
+
+    /// Half the card's side (its margin included), metres.
+    #[must_use]
+    pub fn half_card(&self) -> f64 {
+        let n = self.data_cells as f64;
+        let across = n + 2.0 + 2.0 * f64::from(self.margin_cells);
+        self.side / 2.0 * across / (n + 2.0)
+    }
+
+    /// The largest coordinate (in absolute value) of the card's four corners in the room,
+    /// metres: at most [`ROOM_HALF`] for a card inside the room.
+    #[must_use]
+    pub fn card_reach(&self) -> f64 {
+        let h = self.half_card();
+        let (r, c) = (self.pose.rotation, self.pose.translation);
+        [(-h, -h), (h, -h), (h, h), (-h, h)]
+            .iter()
+            .map(|&(x, y)| (c + r.x_axis * x + r.y_axis * y).abs().max_element())
+            .fold(0.0, f64::max)
     }
 
     /// A marker at `centre` (room frame) facing a camera at `camera`, its x axis as near the
@@ -265,7 +327,7 @@ impl SceneMarker {
     pub fn shade_at(&self, m: DVec2) -> Option<f64> {
         let n = self.data_cells as i64;
         let across = n + 2 + 2 * i64::from(self.margin_cells);
-        let half_card = self.side / 2.0 * across as f64 / (n + 2) as f64;
+        let half_card = self.half_card();
         if m.x.abs() >= half_card || m.y.abs() >= half_card {
             return None;
         }
@@ -417,4 +479,69 @@ pub fn marker_truth(
             }
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const FAMILY: Dictionary = Dictionary::Aruco {
+        cells: 4,
+        count: 50,
+    };
+
+    fn at(centre: DVec3, side: f64) -> Result<SceneMarker, PlaceMarkerError> {
+        SceneMarker::facing(FAMILY, 7, side, centre, DVec3::ZERO, 0.0)
+    }
+
+    /// A card is placed inside the room or flat on a wall; one that reaches through a wall (or
+    /// lies beyond it, where the walls hide it) is refused, with how far it reaches.
+    #[test]
+    fn markers_are_placed_inside_the_room_or_on_a_wall() {
+        assert!(at(DVec3::new(0.0, 0.0, 1.0), 0.5).is_ok());
+        // Flat on the front wall (x right, y up, facing −z): the card's plane is z = 2.
+        let on_wall = Pose {
+            rotation: DMat3::from_cols(DVec3::X, DVec3::NEG_Y, DVec3::NEG_Z),
+            translation: DVec3::new(0.3, -0.2, ROOM_HALF),
+        };
+        assert!(SceneMarker::from_dictionary(FAMILY, 7, 0.5, on_wall).is_ok());
+        // Facing the camera from the same centre, it is tilted through the wall.
+        assert!(at(on_wall.translation, 0.5).is_err());
+        // 0.5 m of black square (6 cells with the border) and a one-cell margin: half a card is
+        // 0.25 x 8/6 m.
+        let near_right_wall = Pose {
+            translation: DVec3::new(1.8, 0.0, 1.0),
+            ..on_wall
+        };
+        let Err(PlaceMarkerError::OutsideRoom { reach, .. }) =
+            SceneMarker::from_dictionary(FAMILY, 7, 0.5, near_right_wall)
+        else {
+            panic!("a card through the right wall was placed");
+        };
+        assert!((reach - (1.8 + 0.25 * 8.0 / 6.0)).abs() < 1e-12, "{reach}");
+        assert!(matches!(
+            at(DVec3::new(0.0, 0.0, 5.0), 0.5),
+            Err(PlaceMarkerError::OutsideRoom { .. })
+        ));
+        let message = at(DVec3::new(0.0, 0.0, 1.0), 10.0).unwrap_err().to_string();
+        assert!(message.contains("out of the room"), "{message}");
+    }
+
+    /// The room scenes are traced from inside the walls; the checker from anywhere finite.
+    #[test]
+    fn the_camera_is_inside_the_room() {
+        for kind in [SceneKind::Room, SceneKind::Markers, SceneKind::Walls] {
+            assert!(check_camera(kind, DVec3::new(1.9, -1.9, 0.0)).is_ok());
+            for outside in [
+                DVec3::new(ROOM_HALF, 0.0, 0.0),
+                DVec3::new(0.0, -5.0, 0.0),
+                DVec3::new(0.0, 0.0, 1e300),
+            ] {
+                let error = check_camera(kind, outside).unwrap_err().to_string();
+                assert!(error.contains("not inside the room"), "{error}");
+            }
+        }
+        assert!(check_camera(SceneKind::Checker, DVec3::new(0.0, 0.0, 5.0)).is_ok());
+        assert!(check_camera(SceneKind::Checker, DVec3::new(f64::NAN, 0.0, 0.0)).is_err());
+    }
 }

@@ -74,7 +74,17 @@ pub(crate) fn run(args: &CompareArgs) -> anyhow::Result<Exit> {
     }
     let overwrite = Overwrite::from_flag(args.overwrite);
     if let Some(diff) = &args.diff {
-        check_output(diff, &[&args.a, &args.b], overwrite)?;
+        let png = diff
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("png"));
+        anyhow::ensure!(
+            png,
+            "{}: a difference picture is written as .png (lossless: a JPEG would blur the differences it shows)",
+            diff.display()
+        );
+        let mut inputs = vec![args.a.as_path(), args.b.as_path()];
+        inputs.extend(args.mask.as_deref());
+        check_output(diff, &inputs, overwrite)?;
     }
     let a = read_picture(&args.a)?;
     let b = read_picture(&args.b)?;

@@ -12,7 +12,9 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use glam::DVec2;
 use visphere::engine::Engine;
-use visphere::io::atomic::{Overwrite, check_output, create_output_dir, write_picture, write_text};
+use visphere::io::atomic::{
+    Overwrite, check_distinct_outputs, check_output, create_output_dir, write_picture, write_text,
+};
 use visphere::io::corners::{ReadQuad, read_corner_file};
 use visphere::io::lens_file::load_lens;
 use visphere::io::picture::{explain_picture_size, read_picture};
@@ -98,7 +100,13 @@ pub(crate) fn run(args: &PoseArgs, engine: &Engine) -> anyhow::Result<Exit> {
     if let Some(draw) = &args.draw {
         inputs.push(draw);
     }
-    for output in [&args.output, &args.draw_output].into_iter().flatten() {
+    let outputs: Vec<&Path> = [&args.output, &args.draw_output]
+        .into_iter()
+        .flatten()
+        .map(PathBuf::as_path)
+        .collect();
+    check_distinct_outputs(&outputs)?;
+    for output in outputs {
         check_output(output, &inputs, overwrite)?;
     }
     let lens = load_lens(&args.lens)?;
@@ -181,7 +189,13 @@ fn run_images(
             let output =
                 output.map_err(|reason| anyhow::anyhow!("{}: {reason}", picture.display()))?;
             let inputs = [picture.as_path(), args.lens.as_path()];
-            for out in [&output, &args.draw_output].into_iter().flatten() {
+            let outs: Vec<&Path> = [&output, &args.draw_output]
+                .into_iter()
+                .flatten()
+                .map(PathBuf::as_path)
+                .collect();
+            check_distinct_outputs(&outs)?;
+            for out in outs {
                 check_output(out, &inputs, overwrite)?;
             }
             // Read once: detected in, and drawn on unless --draw names another picture.

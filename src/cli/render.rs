@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use glam::DVec3;
 use visphere::engine::{Engine, RemapOptions};
-use visphere::io::atomic::{Overwrite, check_output};
+use visphere::io::atomic::{Overwrite, check_distinct_outputs, check_output};
 use visphere::io::marker_file::load_markers;
 use visphere::io::picture::{read_picture, write_picture_at_depth};
 use visphere::io::scene_truth::{SceneTruth, TruthMarker};
@@ -71,6 +71,10 @@ pub(crate) fn run(args: &RenderArgs, engine: &Engine) -> anyhow::Result<Exit> {
         .unwrap_or_else(|| truth_path(&args.output));
     let camera = parse_camera(&args.camera)?;
     let kind = args.scene.parse::<SceneKind>().ok();
+    if let Some(kind) = kind {
+        visphere::scene::check_camera(kind, camera)
+            .with_context(|| format!("--camera {}", args.camera))?;
+    }
     let environment = kind.is_none().then(|| PathBuf::from(&args.scene));
     if let Some(env) = &environment
         && !env.exists()
@@ -95,6 +99,7 @@ pub(crate) fn run(args: &RenderArgs, engine: &Engine) -> anyhow::Result<Exit> {
     if let Some(env) = &environment {
         inputs.push(env);
     }
+    check_distinct_outputs(&[&args.output, &truth_path])?;
     for output in [&args.output, &truth_path] {
         check_output(output, &inputs, overwrite)?;
     }

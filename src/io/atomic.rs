@@ -106,6 +106,29 @@ pub fn check_output(output: &Path, inputs: &[&Path], overwrite: Overwrite) -> Re
     Ok(())
 }
 
+/// Checks that one run's `outputs` name different files: two on one file would leave only the
+/// one written last (a picture replaced by its own sidecar). Names are compared as
+/// [`check_output`] compares an output with the inputs (canonical where they exist).
+pub fn check_distinct_outputs(outputs: &[&Path]) -> Result<()> {
+    let canonical: Vec<PathBuf> = outputs.iter().map(|p| canonical_or_joined(p)).collect();
+    for (later, path) in canonical.iter().enumerate() {
+        if let Some(first) = canonical[..later].iter().position(|p| p == path) {
+            let also = if outputs[first] == outputs[later] {
+                String::new()
+            } else {
+                format!(" (also named {})", outputs[first].display())
+            };
+            return Err(Error::RefusedOverwrite {
+                path: outputs[later].to_path_buf(),
+                reason: format!(
+                    "named for two outputs of one run{also}; each output needs its own file"
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
 fn canonical_or_joined(path: &Path) -> PathBuf {
     if let Ok(canonical) = path.canonicalize() {
         return canonical;
@@ -305,6 +328,35 @@ pub fn write_jpeg_rgba8(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Two outputs of one run on one file, however spelled, are refused before anything is
+    /// written; different files pass.
+    #[test]
+    fn two_outputs_on_one_file_are_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let picture = dir.path().join("out.png");
+        let spelled = dir.path().join(".").join("out.png");
+        let sidecar = dir.path().join("out.truth.json");
+        assert!(check_distinct_outputs(&[&picture, &sidecar]).is_ok());
+        assert!(check_distinct_outputs(&[&picture]).is_ok());
+        for (a, b) in [(&picture, &picture), (&picture, &spelled)] {
+            let Err(Error::RefusedOverwrite { path, reason }) =
+                check_distinct_outputs(&[a, &sidecar, b])
+            else {
+                panic!(
+                    "{} and {} were taken as two files",
+                    a.display(),
+                    b.display()
+                );
+            };
+            assert_eq!(&path, b);
+            assert!(
+                reason.contains("named for two outputs of one run"),
+                "{reason}"
+            );
+        }
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
 
     #[test]
     fn failed_write_leaves_nothing() {
