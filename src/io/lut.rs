@@ -161,6 +161,7 @@ pub fn read_lut(
     (source_width, source_height): (u32, u32),
     origin: VOrigin,
 ) -> Result<ReprojectionMap> {
+    super::require_file(path, "a LUT")?;
     let texels: Vec<[f32; 4]>;
     let (width, height);
     let is_png = path

@@ -33,3 +33,57 @@ pub mod scene_truth;
 pub(crate) mod tiff;
 pub mod vector_map;
 pub mod view_file;
+
+/// Checks that `path` names a regular file (links followed): the binary readers read a header,
+/// then seek or read what it announces. A FIFO blocked them until a writer came (a vector map
+/// named `map.exr` that is a pipe hung `bake`), and a device fed them without end. `what` names
+/// the kind of file in the message ("a picture").
+pub(crate) fn require_file(path: &std::path::Path, what: &str) -> crate::error::Result<()> {
+    let metadata = std::fs::metadata(path).map_err(|e| crate::error::Error::io(path, e))?;
+    if metadata.is_file() {
+        Ok(())
+    } else {
+        Err(crate::error::Error::format(
+            path,
+            format!("not a file (a folder, a pipe or a device): {what} is read from a file"),
+        ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    /// The binary readers refuse a FIFO (which blocked them until a writer came), a folder and
+    /// a device, naming the path, and a missing file in the system's words.
+    #[cfg(unix)]
+    #[test]
+    fn binary_readers_take_regular_files_only() {
+        let dir = tempfile::tempdir().unwrap();
+        let fifo = dir.path().join("map.exr");
+        let made = std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap();
+        assert!(made.success());
+        let folder = dir.path().join("folder.png");
+        std::fs::create_dir(&folder).unwrap();
+        let device = std::path::Path::new("/dev/zero");
+        for path in [fifo.as_path(), folder.as_path(), device] {
+            for error in [
+                super::vector_map::read_vector_map(path).unwrap_err(),
+                super::remap_maps::read_st_map(path, 8, 8).unwrap_err(),
+                super::picture::read_picture(path).unwrap_err(),
+            ] {
+                let message = error.to_string();
+                assert!(
+                    message.starts_with(&path.display().to_string())
+                        && message.contains("not a file (a folder, a pipe or a device)"),
+                    "{message}"
+                );
+            }
+        }
+        let missing = super::vector_map::read_vector_map(&dir.path().join("none.exr"))
+            .unwrap_err()
+            .to_string();
+        assert!(missing.contains("No such file or directory"), "{missing}");
+    }
+}

@@ -32,13 +32,7 @@ pub fn read_picture_reusing(path: &Path, buffer: Vec<u32>) -> Result<Picture> {
     // A picture is read from a file: its header, then its pixels (a pipe would be used up by
     // the first read; a device named .jpg, `/dev/zero`, grew the `image` crate's header read to
     // 14 GB).
-    let metadata = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
-    if !metadata.is_file() {
-        return Err(Error::format(
-            path,
-            "not a file (a folder, a pipe or a device): a picture is read from a file",
-        ));
-    }
+    super::require_file(path, "a picture")?;
     let extension = path
         .extension()
         .and_then(|e| e.to_str())

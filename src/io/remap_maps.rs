@@ -119,6 +119,7 @@ pub fn write_ffmpeg_pgm(path: &Path, map: &ReprojectionMap, overwrite: Overwrite
 
 /// Reads an ST map EXR back into source positions for a `source_width` x `source_height` picture.
 pub fn read_st_map(path: &Path, source_width: u32, source_height: u32) -> Result<ReprojectionMap> {
+    super::require_file(path, "an ST map")?;
     let raw = crate::io::exr::read_rgba_exr(path)?;
     let (w, h) = (source_width as f32, source_height as f32);
     let coords = raw

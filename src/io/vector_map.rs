@@ -186,12 +186,9 @@ fn write_png(
 
 /// Reads a vector map (`.exr` or `.png`), re-normalising each direction.
 pub fn read_vector_map(path: &Path) -> Result<VectorMap> {
-    if !path.exists() {
-        return Err(Error::io(
-            path,
-            std::io::Error::from(std::io::ErrorKind::NotFound),
-        ));
-    }
+    // A missing file in the system's own words ("No such file or directory"), not std's bare
+    // "entity not found"; a pipe or a device refused.
+    super::require_file(path, "a vector map")?;
     let (width, height, texels) = match MapFormat::of_path(path)? {
         MapFormat::Exr => crate::io::exr::read_rgba_exr(path)?,
         MapFormat::Png => read_png(path)?,
