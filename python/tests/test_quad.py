@@ -72,6 +72,12 @@ def test_quad_errors():
         visphere.rectify_quad(image, QUAD[:3])
     with pytest.raises(visphere.QuadError, match="collinear"):
         visphere.focal([[0, 0], [1, 0], [2, 0], [0, 1]], 640, 480)
+    # A principal point far off the picture lost the vanishing points to rounding ("no perspective").
+    for far in [(1e200, 0.0), (-641.0, 240.0), (320.0, 960.0)]:
+        with pytest.raises(visphere.QuadError, match="more than the picture's size off the 640x480 picture"):
+            visphere.focal(QUAD, 640, 480, principal_point=far)
+        with pytest.raises(visphere.QuadError, match="more than the picture's size off"):
+            visphere.rectify_quad(image, QUAD, principal_point=far)
     square = np.array([[100.0, 100.0], [200.0, 100.0], [200.0, 200.0], [100.0, 200.0]])
     no_perspective = visphere.focal(square, 640, 480)
     assert no_perspective["focal_px"] is None and "no perspective" in no_perspective["focal_undefined"]

@@ -56,6 +56,10 @@ pub(crate) fn run(args: &FocalArgs) -> anyhow::Result<Exit> {
         .map(parse_point)
         .transpose()
         .context("--principal-point")?;
+    if let Some(p) = principal {
+        visphere::quad::check_principal_point(p, (w, h))
+            .map_err(|e| anyhow::anyhow!("--principal-point: {e}"))?;
+    }
     let mut failures = Vec::new();
     let mut entries = Vec::new();
     for quad in read_corner_file(&args.corners)? {

@@ -30,9 +30,9 @@ pub use focal::{
     FocalEstimate, FocalUndefined, affine_aspect, estimate_focal, line_intersection, true_aspect,
 };
 pub use plan::{
-    AspectUnknown, FieldOfView, FocalReport, OutputSize, RectifyError, RectifyPlan, RectifyRequest,
-    choose_aspect, focal_report, implied_aspect, output_size, picture_centre,
-    pinhole_field_of_view, plan_rectification,
+    AspectUnknown, FieldOfView, FocalReport, OutputSize, PRINCIPAL_POINT_REACH, RectifyError,
+    RectifyPlan, RectifyRequest, check_principal_point, choose_aspect, focal_report,
+    implied_aspect, output_size, picture_centre, pinhole_field_of_view, plan_rectification,
 };
 
 use glam::{DMat3, DVec2, DVec3};
@@ -76,6 +76,10 @@ pub enum QuadError {
     /// The aspect ratio is not positive and finite.
     #[error("the aspect ratio must be positive, got {0}")]
     BadAspect(f64),
+    /// The principal point given is not finite or lies far off the picture
+    /// ([`check_principal_point`]).
+    #[error("{0}")]
+    PrincipalPoint(String),
 }
 
 /// Sine of a corner's turning angle below which three corners count as collinear.

@@ -17,6 +17,34 @@ pub fn picture_centre((width, height): (u32, u32)) -> DVec2 {
     )
 }
 
+/// How far off the picture a principal point may lie, in the picture's own width and height:
+/// a crop moves it off the picture, but far beyond the vanishing points' geometry is lost to
+/// rounding (at 10²⁰⁰ px a quad in perspective "showed no perspective").
+pub const PRINCIPAL_POINT_REACH: f64 = 1.0;
+
+/// Checks a principal point given for a `width` x `height` picture: finite, and within
+/// [`PRINCIPAL_POINT_REACH`] picture sizes of the picture, x in [−W, 2W − 1], y in [−H, 2H − 1].
+pub fn check_principal_point(point: DVec2, (width, height): (u32, u32)) -> Result<(), String> {
+    let (w, h) = (f64::from(width), f64::from(height));
+    let (r, k) = (PRINCIPAL_POINT_REACH, 1.0 + PRINCIPAL_POINT_REACH);
+    let within = |v: f64, side: f64| (-r * side..=k * side - 1.0).contains(&v);
+    if !point.is_finite() {
+        return Err("the principal point must be finite".into());
+    }
+    if !(within(point.x, w) && within(point.y, h)) {
+        return Err(format!(
+            "the principal point ({:?}, {:?}) is more than the picture's size off the {width}x{height} picture (x from {} to {}, y from {} to {})",
+            point.x,
+            point.y,
+            -r * w,
+            k * w - 1.0,
+            -r * h,
+            k * h - 1.0
+        ));
+    }
+    Ok(())
+}
+
 /// The rectangle's aspect ratio (width / height) that its corners and a focal length imply:
 /// rays onto the plane with the true focal length; the affine aspect where the quad has no
 /// perspective (both vanishing points at infinity); `None` where the focal length is undefined
@@ -219,12 +247,8 @@ pub fn plan_rectification(
             "the focal length must be positive and finite, got {f} px"
         )));
     }
-    if let Some(p) = request.principal_point
-        && !p.is_finite()
-    {
-        return Err(RectifyError::Option(
-            "the principal point must be finite".into(),
-        ));
+    if let Some(p) = request.principal_point {
+        check_principal_point(p, picture).map_err(RectifyError::Option)?;
     }
     match request.output {
         OutputSize::Exact(0, _)
@@ -310,6 +334,9 @@ pub fn focal_report(
     principal_point: Option<DVec2>,
 ) -> Result<FocalReport, super::QuadError> {
     super::check_quad(corners, Some(picture))?;
+    if let Some(p) = principal_point {
+        check_principal_point(p, picture).map_err(super::QuadError::PrincipalPoint)?;
+    }
     let principal = principal_point.unwrap_or_else(|| picture_centre(picture));
     let estimate = super::estimate_focal(corners, principal);
     Ok(FocalReport {
