@@ -133,6 +133,37 @@ fn rectify_quad_and_focal_work_on_the_demo_poster() {
         from_exr == from_png,
         "the EXR's warp differs from the PNG's"
     );
+    // Written as EXR too (the `image` crate has no EXR encoder built in): the same values, as
+    // floats.
+    visphere(
+        d,
+        &[
+            "--device",
+            "cpu",
+            "rectify-quad",
+            photo,
+            "--corners",
+            corners,
+            "-o",
+            "to-exr.exr",
+            "--width",
+            "420",
+        ],
+    )
+    .success();
+    let to_exr = visphere::io::picture::read_picture(&d.join("to-exr.exr")).unwrap();
+    let visphere::picture::Picture::Float(to_exr) = to_exr else {
+        panic!("an EXR is read as floats");
+    };
+    assert_eq!((to_exr.width, to_exr.height), from_png.dimensions());
+    for (f, p) in to_exr.pixels.iter().zip(from_png.pixels()) {
+        assert!(
+            f.iter()
+                .zip(p.0)
+                .all(|(f, b)| (f * 255.0 - f32::from(b)).abs() < 1e-3),
+            "{f:?} is not {p:?}"
+        );
+    }
     // focal: JSON with the focal length near the true 1150 px, its field of view, the aspect.
     let run = visphere(
         d,

@@ -17,7 +17,7 @@ use visphere::io::atomic::{
 };
 use visphere::io::corners::{ReadQuad, read_corner_file};
 use visphere::io::lens_file::load_lens;
-use visphere::io::picture::{explain_picture_size, read_picture};
+use visphere::io::picture::{check_picture_output, explain_picture_size, read_picture};
 use visphere::io::poses::{PoseFile, PoseRecord};
 use visphere::lens::Lens;
 use visphere::markers::{DetectOptions, MarkerDetector};
@@ -86,6 +86,9 @@ pub(crate) fn run(args: &PoseArgs, engine: &Engine) -> anyhow::Result<Exit> {
         args.draw_output.is_none() || args.draw.is_some() || !args.image.is_empty(),
         "--draw-output needs --draw (the picture to draw on) or --image"
     );
+    if let Some(out) = &args.draw_output {
+        check_picture_output(out)?;
+    }
     let size = MarkerSize::parse(&args.marker_size)
         .map_err(|e| anyhow::anyhow!("--marker-size {}: {e}", args.marker_size))?;
     let method = match args.method {

@@ -10,7 +10,7 @@ use glam::DVec2;
 use visphere::engine::Engine;
 use visphere::io::atomic::{Overwrite, check_output, write_picture};
 use visphere::io::corners::{ReadQuad, read_corner_file};
-use visphere::io::picture::read_picture;
+use visphere::io::picture::{check_picture_output, read_picture};
 use visphere::picture::{PackedImage, Picture};
 use visphere::quad::{OutputSize, RectifyError, RectifyPlan, RectifyRequest, plan_rectification};
 use visphere::sampling::{Background, Filter};
@@ -117,6 +117,7 @@ pub(crate) fn pick_quad<'q>(
 
 pub(crate) fn run(args: &RectifyQuadArgs, engine: &Engine) -> anyhow::Result<Exit> {
     let overwrite = Overwrite::from_flag(args.overwrite);
+    check_picture_output(&args.output)?;
     check_output(&args.output, &[&args.image, &args.corners], overwrite)?;
     let physical = args
         .size

@@ -10,7 +10,7 @@ use glam::DVec3;
 use visphere::engine::{Engine, RemapOptions};
 use visphere::io::atomic::{Overwrite, check_distinct_outputs, check_output};
 use visphere::io::marker_file::load_markers;
-use visphere::io::picture::{read_picture, write_picture_at_depth};
+use visphere::io::picture::{check_picture_output, read_picture, write_picture_at_depth};
 use visphere::io::scene_truth::{SceneTruth, TruthMarker};
 use visphere::io::view_file::load_view;
 use visphere::picture::Picture;
@@ -99,6 +99,7 @@ pub(crate) fn run(args: &RenderArgs, engine: &Engine) -> anyhow::Result<Exit> {
     if let Some(env) = &environment {
         inputs.push(env);
     }
+    check_picture_output(&args.output)?;
     check_distinct_outputs(&[&args.output, &truth_path])?;
     for output in [&args.output, &truth_path] {
         check_output(output, &inputs, overwrite)?;

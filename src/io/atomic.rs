@@ -288,15 +288,28 @@ pub fn write_text(path: &Path, text: &str, overwrite: Overwrite) -> Result<()> {
 
 pub use crate::io::jpeg::JPEG_QUALITY;
 
-/// Writes a picture atomically in the format its extension names (PNG, JPEG, ...); JPEG drops
-/// the alpha channel and goes through [`write_jpeg_rgba8`].
+/// Writes a picture atomically in the format its extension names (PNG, JPEG, TIFF, EXR: any
+/// other is refused, [`crate::io::picture::check_picture_output`]); JPEG drops the alpha
+/// channel and goes through [`write_jpeg_rgba8`], EXR holds the channels as floats.
 pub fn write_picture(
     path: &Path,
     picture: &image::DynamicImage,
     overwrite: Overwrite,
 ) -> Result<()> {
+    crate::io::picture::check_picture_output(path)?;
     let format = image::ImageFormat::from_path(path)
         .map_err(|e| Error::format(path, format!("unknown picture format: {e}")))?;
+    if format == image::ImageFormat::OpenExr {
+        // Through visphere's own EXR writer (the `image` crate's is not built in), as floats.
+        let rgba = picture.to_rgba32f();
+        let float = crate::picture::FloatImage {
+            width: rgba.width(),
+            height: rgba.height(),
+            pixels: rgba.pixels().map(|p| p.0).collect(),
+            unit_range: true,
+        };
+        return crate::io::picture::write_exr(path, &float, overwrite);
+    }
     if format == image::ImageFormat::Jpeg {
         let rgba = picture.to_rgba8();
         return write_jpeg_rgba8(path, rgba.width(), rgba.height(), rgba.as_raw(), overwrite);

@@ -252,7 +252,28 @@ pub fn write_picture_at_depth(path: &Path, picture: &Picture, overwrite: Overwri
     }
 }
 
-fn write_exr(path: &Path, f: &FloatImage, overwrite: Overwrite) -> Result<()> {
+/// The extensions of the picture formats visphere writes (any case): PNG, JPEG, TIFF, OpenEXR.
+pub const WRITTEN_PICTURE_EXTENSIONS: [&str; 6] = ["png", "jpg", "jpeg", "tif", "tiff", "exr"];
+
+/// Checks that `path` names a picture format visphere writes ([`WRITTEN_PICTURE_EXTENSIONS`]),
+/// so that a command refuses `-o out.webp` before the work, not after it.
+pub fn check_picture_output(path: &Path) -> Result<()> {
+    let known = path.extension().and_then(|e| e.to_str()).is_some_and(|e| {
+        WRITTEN_PICTURE_EXTENSIONS
+            .iter()
+            .any(|w| e.eq_ignore_ascii_case(w))
+    });
+    if known {
+        Ok(())
+    } else {
+        Err(Error::format(
+            path,
+            "a picture is written as .png, .jpg, .tif or .exr (its extension names the format)",
+        ))
+    }
+}
+
+pub(crate) fn write_exr(path: &Path, f: &FloatImage, overwrite: Overwrite) -> Result<()> {
     use exr::prelude::*;
     let width = f.width as usize;
     write_atomically(path, overwrite, |w| {
