@@ -405,6 +405,68 @@ fn marker_free_noisy_pictures_have_no_detection_in_any_dictionary() {
     }
 }
 
+/// A marker the picture's edge cuts (two of its corners off the picture, its centre on it),
+/// through the OpenCV lens the `detection_lens` fuzzer wrote (k2 = 90: a 41° picture): both
+/// searches find it with its corners where its edges meet, on the picture or off it, within
+/// 0.5 px of the truth's (the fuzzer's first assertion, corners on the picture, was wrong: the
+/// README says a marker is kept when its centre is on the picture).
+#[test]
+fn a_marker_the_pictures_edge_cuts_has_its_corners_off_the_picture_where_its_edges_meet() {
+    let d = tempfile::tempdir().unwrap();
+    write(
+        d.path(),
+        "lens.toml",
+        "model = \"opencv\"\nwidth = 96\nheight = 48\nfx = 50.0\ncx = 31.4\ncy = 23.5\ndistortion = [0.0, 90.05, 0.001, 0.0, 0.0002]\n",
+    );
+    let lens = visphere::io::lens_file::load_lens(&d.path().join("lens.toml")).unwrap();
+    let Lens::Calibrated(calibrated) = &lens else {
+        panic!("an OpenCV lens is calibrated");
+    };
+    let view = View::from_yaw_pitch_roll(Projection::Calibrated(calibrated.clone()), 0.0, 0.0, 0.0);
+    let family = Dictionary::Aruco {
+        cells: 4,
+        count: 50,
+    };
+    let marker =
+        SceneMarker::facing(family, 7, 0.5, DVec3::new(0.0, 0.0, 1.0), DVec3::ZERO, 10.0).unwrap();
+    let engine = Engine::open(DeviceChoice::Cpu).unwrap();
+    let picture = engine
+        .render_scene_with(
+            &view,
+            SceneKind::Walls,
+            std::slice::from_ref(&marker),
+            DVec3::ZERO,
+            1,
+        )
+        .unwrap()
+        .value;
+    let truth = &marker_truth(SceneKind::Walls, &[marker], &view, DVec3::ZERO)[0];
+    let expected = truth
+        .corners_view
+        .map(|c| lens.direction_to_pixel(c.normalize()).unwrap());
+    let off = expected
+        .iter()
+        .filter(|p| !lens.contains_pixel(**p))
+        .count();
+    assert!(off >= 2, "{expected:?}: the case is a marker the edge cuts");
+    for search in [Search::Candidates, Search::Exhaustive] {
+        let options = DetectOptions {
+            search,
+            ..DetectOptions::new(vec![family])
+        };
+        let detector = MarkerDetector::new(&engine, &lens, options).unwrap();
+        let found = detector.detect(&Picture::Rgba8(picture.clone())).unwrap();
+        assert_eq!(found.len(), 1, "{search:?}: {found:?}");
+        assert_eq!(found[0].id, 7);
+        for (got, want) in found[0].corners_px.iter().zip(&expected) {
+            assert!(
+                got.distance(*want) < 0.5,
+                "{search:?}: corner {got} is not {want}"
+            );
+        }
+    }
+}
+
 /// Lenses a pixel or a few wide (a line scanner, a 1 x 1 "lens"): both searches find nothing and
 /// say so, where the exhaustive search's views, a pixel across, were an "internal error" of
 /// kornia's decoder, which needs 4 x 4 pixels.

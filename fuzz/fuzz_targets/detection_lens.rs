@@ -3,8 +3,8 @@
 //! a temporary folder), on a picture of that lens: the room's walls with an ArUco 4x4 marker
 //! facing the camera a metre ahead, rendered through the lens on the CPU (`cpu::scene`'s
 //! colours, one ray a pixel). No panic and no internal error, whatever the lens (a pixel wide,
-//! a line of the sphere, a vector map); every marker found has finite corners on the picture and
-//! unit rays. This is the gap `detection_views` (the layout alone) and `candidates` (one fixed
+//! a line of the sphere, a vector map); every marker found has finite corners, unit rays and its
+//! centre on the picture (its corners may lie off it). This is the gap `detection_views` (the layout alone) and `candidates` (one fixed
 //! lens) leave: a lens 1 x 1, 1 x 2000 or 3 x 3 pixels made the exhaustive search fail with
 //! "internal error" until 2026-12-23. Lenses are kept to 96 x 96 pixels, the detector's time
 //! grows with them.
@@ -54,17 +54,23 @@ libfuzzer_sys::fuzz_target!(|data: &[u8]| {
         };
         for marker in &found {
             for (p, ray) in marker.corners_px.iter().zip(&marker.corners_ray) {
-                assert!(
-                    p.is_finite()
-                        && (-0.5..=f64::from(width) - 0.5).contains(&p.x)
-                        && (-0.5..=f64::from(height) - 0.5).contains(&p.y),
-                    "{search:?}: corner {p} off the {width}x{height} picture"
-                );
+                assert!(p.is_finite(), "{search:?}: corner {p}");
                 assert!(
                     ray.is_finite() && (ray.length() - 1.0).abs() < 1e-6,
                     "{search:?}: corner ray {ray} is not unit"
                 );
             }
+            // A corner may lie off the picture (a marker the picture's edge cuts, its corners
+            // where its fitted edges meet: 0.1 px from the truth on 2026-12-24's first find);
+            // the marker's centre lies on it (README, detect), to the refinement's shift.
+            let centre = marker.corners_ray.iter().sum::<DVec3>().normalize();
+            let centre_px = lens.direction_to_pixel(centre);
+            assert!(
+                centre_px.is_some_and(|c| (-2.5..=f64::from(width) + 1.5).contains(&c.x)
+                    && (-2.5..=f64::from(height) + 1.5).contains(&c.y)),
+                "{search:?}: the centre of {:?} is at {centre_px:?}, off the {width}x{height} picture",
+                marker.corners_px
+            );
         }
     }
 });
