@@ -168,12 +168,11 @@ impl Error {
     }
 
     /// [`Error::PictureSize`] for a picture of `picture` pixels and a lens of `lens`, with the
-    /// advice for the likely cause: a calibration made at another size of the same aspect
-    /// (within 1 %), one made on pictures turned by 90°, or pictures of another camera or cropped.
+    /// advice for the likely cause: a calibration made at another size of the same aspect (as
+    /// `lens import --size` takes it, [`crate::lens::models::same_aspect`]), one made on
+    /// pictures turned by 90°, or pictures of another camera or cropped.
     pub fn picture_size(picture: (u32, u32), lens: (u32, u32)) -> Self {
-        let (w, h) = (f64::from(picture.0), f64::from(picture.1));
-        let (lens_w, lens_h) = (f64::from(lens.0), f64::from(lens.1));
-        let advice = if ((w * lens_h) / (h * lens_w) - 1.0).abs() <= 0.01 {
+        let advice = if crate::lens::models::same_aspect(lens, picture) {
             format!(
                 "a calibration made at another size of the same aspect: \
                  `visphere lens import CALIB --size {}x{}`",

@@ -343,15 +343,17 @@ impl Intrinsics {
         DVec2::new((pixel.x - self.cx - self.skew * my) / self.fx, my)
     }
 
-    /// The intrinsics of the same lens on pictures `width` x `height` of the same aspect: with
-    /// s = W′/W, f′ = s·f, c′ = s·(c + ½) − ½ (the pixel-centre-aware scaling), skew′ = s·skew.
+    /// The intrinsics of the same lens on pictures `width` x `height` of the same aspect
+    /// ([`same_aspect`]): with sx = W′/W and sy = H′/H, f′x = sx·fx, c′x = sx·(cx + ½) − ½ (the
+    /// pixel-centre-aware scaling), skew′ = sx·skew, and likewise in y.
     pub fn scaled(&self, width: u32, height: u32) -> Result<(Intrinsics, f64)> {
         let sx = f64::from(width) / f64::from(self.width);
         let sy = f64::from(height) / f64::from(self.height);
-        if width == 0 || height == 0 || (sx - sy).abs() > 1e-3 * sx.max(sy) {
+        if !same_aspect((self.width, self.height), (width, height)) {
             return Err(Error::InvalidInput(format!(
                 "cannot scale a {}x{} calibration to {width}x{height}: the aspect ratio differs \
-                 (x scale {sx}, y scale {sy}); crop the pictures to the calibration's aspect first",
+                 (x scale {sx}, y scale {sy}), by more than rounding each side to a pixel; crop \
+                 the pictures to the calibration's aspect first",
                 self.width, self.height
             )));
         }
@@ -368,6 +370,23 @@ impl Intrinsics {
             sx,
         ))
     }
+}
+
+/// Whether pictures of `to` pixels can be pictures of `from` pixels resized: both scales,
+/// sx = W′/W and sy = H′/H, are one scale s with each side rounded to a pixel,
+/// |sx − sy| ≤ ½/W + ½/H (640x480 to 213x160, a third, sx = 0.3328, sy = 0.3333), or within
+/// 0.1 % of each other (for large pictures, whose rounding is finer than a resizer's own
+/// choices). A side of 0 is no picture.
+#[must_use]
+pub fn same_aspect(from: (u32, u32), to: (u32, u32)) -> bool {
+    if from.0 == 0 || from.1 == 0 || to.0 == 0 || to.1 == 0 {
+        return false;
+    }
+    let (w, h) = (f64::from(from.0), f64::from(from.1));
+    let sx = f64::from(to.0) / w;
+    let sy = f64::from(to.1) / h;
+    let rounding = 0.5 / w + 0.5 / h;
+    (sx - sy).abs() <= rounding.max(1e-3 * sx.max(sy))
 }
 
 /// A lens of any calibrated model: its model and its intrinsics.
@@ -614,5 +633,37 @@ impl From<super::UniversalLens> for CalibratedLens {
 impl From<&CalibratedLens> for CalibratedLens {
     fn from(lens: &CalibratedLens) -> Self {
         *lens
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::same_aspect;
+
+    /// A resize that rounds each side to a pixel keeps the aspect (a third of VGA, 213x160, was
+    /// refused at 0.16 % by a bare 0.1 % rule); another aspect, a turned picture and no picture
+    /// do not.
+    #[test]
+    fn the_same_aspect_is_the_same_to_a_pixels_rounding() {
+        for (from, to) in [
+            ((640, 480), (213, 160)),
+            ((640, 480), (1280, 960)),
+            ((752, 480), (376, 240)),
+            ((4032, 3024), (1008, 756)),
+            ((4056, 3040), (1352, 1013)),
+            ((1920, 1080), (1919, 1080)),
+        ] {
+            assert!(same_aspect(from, to), "{from:?} -> {to:?}");
+        }
+        for (from, to) in [
+            ((640, 480), (1920, 1080)),
+            ((640, 480), (480, 640)),
+            ((640, 480), (215, 160)),
+            ((1920, 1080), (1900, 1080)),
+            ((640, 480), (0, 0)),
+            ((0, 480), (640, 480)),
+        ] {
+            assert!(!same_aspect(from, to), "{from:?} -> {to:?}");
+        }
     }
 }
