@@ -422,7 +422,7 @@ fn a_marker_the_pictures_edge_cuts_has_its_corners_off_the_picture_where_its_edg
     let Lens::Calibrated(calibrated) = &lens else {
         panic!("an OpenCV lens is calibrated");
     };
-    let view = View::from_yaw_pitch_roll(Projection::Calibrated(calibrated.clone()), 0.0, 0.0, 0.0);
+    let view = View::from_yaw_pitch_roll(Projection::Calibrated(*calibrated), 0.0, 0.0, 0.0);
     let family = Dictionary::Aruco {
         cells: 4,
         count: 50,
