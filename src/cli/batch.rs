@@ -162,11 +162,12 @@ impl Shard {
     /// JOB_COMPLETION_INDEX, of N).
     pub(crate) fn parse(text: &str) -> anyhow::Result<Shard> {
         let env = |name: &str| -> anyhow::Result<usize> {
-            std::env::var(name)
-                .with_context(|| format!("--shard {text}: {name} is not set"))?
+            let value = std::env::var(name)
+                .with_context(|| format!("--shard {text}: {name} is not set"))?;
+            value
                 .trim()
                 .parse()
-                .with_context(|| format!("{name} is not a number"))
+                .with_context(|| format!("--shard {text}: {name}={value:?} is not a number"))
         };
         let shard = if text == "slurm" {
             let optional = |name: &str| {
@@ -188,12 +189,11 @@ impl Shard {
                     .with_context(|| format!("--shard {text}: N is not a number"))?,
             }
         } else {
-            let (i, n) = text
-                .split_once('/')
-                .with_context(|| format!("--shard {text}: expected I/N, slurm or k8s/N"))?;
+            let expected = || format!("--shard {text}: expected I/N, slurm or k8s/N");
+            let (i, n) = text.split_once('/').with_context(expected)?;
             Shard {
-                index: i.parse().context("--shard: I is not a number")?,
-                count: n.parse().context("--shard: N is not a number")?,
+                index: i.parse().with_context(expected)?,
+                count: n.parse().with_context(expected)?,
             }
         };
         anyhow::ensure!(
