@@ -16,6 +16,12 @@
 //!   window centres whose whole window lies inside the picture, and over the three channels
 //!   (what `skimage.metrics.structural_similarity(..., gaussian_weights=True, sigma=1.5,
 //!   use_sample_covariance=False)` computes). With a mask, the centres inside it.
+//! * Values that are not numbers (NaN, ±∞, in float pictures): one that is the same in both
+//!   pictures (NaN and NaN, +∞ and +∞) agrees; one that is not makes its pixel a
+//!   [`Comparison::non_finite`] pixel, an outlier at any tolerance, left out of the PSNR and
+//!   the differences (which it would make NaN, and every test against them pass), and read as
+//!   0 by SSIM. A rendering test fails on such pixels whatever its tolerances (`visphere
+//!   compare`).
 
 use crate::error::{Error, Result};
 use crate::picture::{PackedImage, Picture};
@@ -35,7 +41,8 @@ pub struct Comparison {
     pub pixels: usize,
     /// The LSB figures are in steps of 1/`lsb_scale`.
     pub lsb_scale: u32,
-    /// PSNR, dB, over R, G, B (`None` for identical pictures: infinite).
+    /// PSNR, dB, over R, G, B (`None` for identical pictures: infinite; or where every value
+    /// differs by being NaN or infinite in one picture only, [`Comparison::non_finite`]).
     pub psnr_db: Option<f64>,
     /// Largest channel difference, LSB.
     pub max_abs_lsb: f64,
@@ -47,6 +54,9 @@ pub struct Comparison {
     pub outlier_share: f64,
     /// The tolerance the outliers were counted against, LSB.
     pub tolerance_lsb: f64,
+    /// Pixels with a channel (or alpha) that is NaN or infinite in one picture and not the same
+    /// in the other (module docs); each is an outlier too.
+    pub non_finite: usize,
     /// Mean SSIM over R, G, B (`None` where the picture is smaller than the 11 x 11 window).
     pub ssim: Option<f64>,
 }
@@ -100,7 +110,7 @@ pub fn compare(
         None => vec![true; pa.len()],
     };
     let (mut squared, mut absolute, mut max_abs) = (0.0f64, 0.0f64, 0.0f64);
-    let (mut pixels, mut outliers) = (0usize, 0usize);
+    let (mut pixels, mut outliers, mut non_finite) = (0usize, 0usize, 0usize);
     for ((p, q), &keep) in pa.iter().zip(&pb).zip(&inside) {
         if !keep {
             continue;
@@ -108,15 +118,20 @@ pub fn compare(
         pixels += 1;
         // Differences in LSB, rounded to 1e-9 LSB so that whole steps count as whole.
         let in_lsb = |d: f64| (d.abs() * lsb * 1e9).round() / 1e9;
-        let mut worst = in_lsb(p[3] - q[3]);
+        let mut mismatched = !agree_if_not_finite(p[3], q[3]);
+        let mut worst = difference(p[3], q[3]).map_or(0.0, in_lsb);
         for k in 0..3 {
-            let d = p[k] - q[k];
+            mismatched |= !agree_if_not_finite(p[k], q[k]);
+            let Some(d) = difference(p[k], q[k]) else {
+                continue;
+            };
             squared += d * d;
             absolute += in_lsb(d);
             max_abs = max_abs.max(in_lsb(d));
             worst = worst.max(in_lsb(d));
         }
-        outliers += usize::from(worst > tolerance_lsb);
+        non_finite += usize::from(mismatched);
+        outliers += usize::from(mismatched || worst > tolerance_lsb);
     }
     let values = (3 * pixels).max(1) as f64;
     let mse = squared / values;
@@ -130,8 +145,32 @@ pub fn compare(
         outliers,
         outlier_share: outliers as f64 / pixels.max(1) as f64,
         tolerance_lsb,
+        non_finite,
         ssim: ssim(&pa, &pb, &inside, (width as usize, height as usize)),
     })
+}
+
+/// Whether two values agree where either is not a number: both finite (their difference says
+/// how near), or the same NaN or infinity.
+fn agree_if_not_finite(p: f64, q: f64) -> bool {
+    (p.is_finite() && q.is_finite()) || p == q || (p.is_nan() && q.is_nan())
+}
+
+/// `p − q` where both are finite, 0 where both are the same non-finite value, `None` where
+/// only one is a number or they are different non-finite values.
+fn difference(p: f64, q: f64) -> Option<f64> {
+    if p.is_finite() && q.is_finite() {
+        Some(p - q)
+    } else if agree_if_not_finite(p, q) {
+        Some(0.0)
+    } else {
+        None
+    }
+}
+
+/// A value as SSIM reads it: non-finite values as 0 (module docs).
+fn finite_or_zero(v: f64) -> f64 {
+    if v.is_finite() { v } else { 0.0 }
 }
 
 /// The normalised Gaussian window's taps, `SSIM_RADIUS` each side.
@@ -183,8 +222,8 @@ fn ssim(a: &[[f64; 4]], b: &[[f64; 4]], inside: &[bool], (w, h): (usize, usize))
     let mut total = 0.0;
     let mut count = 0usize;
     for k in 0..3 {
-        let x: Vec<f64> = a.iter().map(|p| p[k]).collect();
-        let y: Vec<f64> = b.iter().map(|p| p[k]).collect();
+        let x: Vec<f64> = a.iter().map(|p| finite_or_zero(p[k])).collect();
+        let y: Vec<f64> = b.iter().map(|p| finite_or_zero(p[k])).collect();
         let product =
             |u: &[f64], v: &[f64]| -> Vec<f64> { u.iter().zip(v).map(|(p, q)| p * q).collect() };
         let mx = filtered(&x, (w, h), &taps);
@@ -220,7 +259,10 @@ pub fn difference_picture(a: &Picture, b: &Picture, gain: f64) -> PackedImage {
         .iter()
         .zip(&pb)
         .map(|(p, q)| {
-            let d = (0..4).map(|k| (p[k] - q[k]).abs()).fold(0.0, f64::max);
+            // A value that is a number in one picture only shows at full white.
+            let d = (0..4)
+                .map(|k| difference(p[k], q[k]).map_or(f64::INFINITY, f64::abs))
+                .fold(0.0, f64::max);
             let v = (d * gain * 255.0).round().clamp(0.0, 255.0) as u8;
             u32::from_le_bytes([v, v, v, 255])
         })
@@ -283,6 +325,43 @@ mod tests {
             (2, 1, 3.0)
         );
         assert!(compare(&a, &picture(2, 2, |_, _| [0; 4]), None, 1.0).is_err());
+    }
+
+    /// NaN and infinities: the same in both agree; one in one picture only is a non-finite
+    /// pixel and an outlier, out of the PSNR and the differences (an all-NaN picture against a
+    /// grey one made every figure NaN or null, and `visphere compare` passed it).
+    #[test]
+    fn values_that_are_not_numbers_are_outliers_unless_both_pictures_hold_them() {
+        use crate::picture::FloatImage;
+        let float = |pixels: Vec<[f32; 4]>| {
+            Picture::Float(FloatImage {
+                width: 16,
+                height: 16,
+                pixels,
+                unit_range: false,
+            })
+        };
+        let grey = float(vec![[0.5; 4]; 256]);
+        let all_nan = float(vec![[f32::NAN; 4]; 256]);
+        let c = compare(&grey, &all_nan, None, 1.0).unwrap();
+        assert_eq!((c.non_finite, c.outliers, c.psnr_db), (256, 256, None));
+        assert!(c.max_abs_lsb == 0.0 && c.mean_abs_lsb == 0.0);
+        assert!(c.ssim.unwrap() < 0.1, "{:?}", c.ssim);
+        let mut odd = vec![[0.5f32; 4]; 256];
+        odd[3] = [f32::NAN, 0.5, 0.5, 0.5];
+        odd[4] = [0.5, f32::INFINITY, 0.5, 0.5];
+        odd[5] = [0.5, 0.5, 0.5, f32::NEG_INFINITY];
+        odd[6] = [0.5, 0.5, 0.51, 0.5];
+        let odd = float(odd);
+        let c = compare(&grey, &odd, None, 1.0).unwrap();
+        assert_eq!((c.non_finite, c.outliers), (3, 4));
+        assert!(c.max_abs_lsb.is_finite() && c.psnr_db.is_some_and(f64::is_finite));
+        let same = compare(&odd, &odd, None, 0.0).unwrap();
+        assert_eq!((same.non_finite, same.outliers, same.psnr_db), (0, 0, None));
+        assert!((same.ssim.unwrap() - 1.0).abs() < 1e-12);
+        let shown = difference_picture(&grey, &odd, 16.0);
+        assert_eq!(shown.pixels[3] & 0xff, 255);
+        assert_eq!(shown.pixels[0] & 0xff, 0);
     }
 
     #[test]

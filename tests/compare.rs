@@ -119,4 +119,51 @@ fn exit_codes_follow_the_tolerances_and_the_difference_picture_is_written() {
             .stdout(),
     );
     assert_eq!(masked["pixels"], 48);
+    // A render gone NaN (a float EXR) against its reference fails whatever the tolerances: it
+    // passed --min-psnr 40 --max-lsb 1 --min-ssim 0.9 with every figure NaN or null.
+    let float = |value: f32| {
+        visphere::picture::Picture::Float(visphere::picture::FloatImage {
+            width: 16,
+            height: 16,
+            pixels: vec![[value; 4]; 256],
+            unit_range: false,
+        })
+    };
+    for (name, value) in [("grey.exr", 0.5), ("nan.exr", f32::NAN)] {
+        visphere::io::picture::write_picture_at_depth(
+            &d.join(name),
+            &float(value),
+            Default::default(),
+        )
+        .unwrap();
+    }
+    let run = visphere(
+        d,
+        &[
+            "compare",
+            "nan.exr",
+            "grey.exr",
+            "--min-psnr",
+            "40",
+            "--max-lsb",
+            "1",
+            "--min-ssim",
+            "0.9",
+        ],
+    );
+    assert_eq!(run.code(), 1, "{}", run.stderr());
+    let nan = report(&run.stdout());
+    assert_eq!(
+        (nan["non_finite"].as_u64(), nan["outliers"].as_u64()),
+        (Some(256), Some(256))
+    );
+    assert!(
+        run.stderr()
+            .contains("256 pixels hold NaN or infinite values"),
+        "{}",
+        run.stderr()
+    );
+    // Without any tolerance too; and NaN where the reference has NaN agrees.
+    assert_eq!(visphere(d, &["compare", "nan.exr", "grey.exr"]).code(), 1);
+    visphere(d, &["compare", "nan.exr", "nan.exr", "--max-lsb", "0"]).success();
 }

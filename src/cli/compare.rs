@@ -92,6 +92,12 @@ pub(crate) fn run(args: &CompareArgs) -> anyhow::Result<Exit> {
     let tolerance = args.max_lsb.unwrap_or(1.0);
     let figures = compare(&a, &b, mask.as_ref(), tolerance)?;
     let mut failed = Vec::new();
+    if figures.non_finite > 0 {
+        failed.push(format!(
+            "{} pixels hold NaN or infinite values where the other picture does not hold the same",
+            figures.non_finite
+        ));
+    }
     if let Some(min) = args.min_psnr
         && figures.psnr_db.is_some_and(|db| db < min)
     {
