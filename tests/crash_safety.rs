@@ -355,6 +355,13 @@ fn allocations_the_process_cannot_make_are_errors() {
     write(dir.path(), "small.toml", &lens(64));
     let view = "k = 1.0\nfov_deg = 90.0\nwidth = 16384\nheight = 16384\n";
     write(dir.path(), "view.toml", view);
+    // A million quads (26 MB of corners): their batch needs 1.7 GB.
+    let quad = "[[30,30],[34,30],[34,34],[30,34]]";
+    write(
+        dir.path(),
+        "many.json",
+        &format!("[{}]", vec![quad; 1_000_000].join(",")),
+    );
     let cpu = |args: &str| -> Vec<String> {
         ["--device", "cpu"]
             .into_iter()
@@ -388,6 +395,11 @@ fn allocations_the_process_cannot_make_are_errors() {
             cpu("render --view view.toml -o out.png"),
             "out of memory: the 16384x16384 rendered picture needs 1.0 GiB",
         ),
+        (
+            1_500_000_000,
+            cpu("pose --lens small.toml --corners many.json --marker-size 0.1 -o poses.json"),
+            "out of memory: many.json: solving its 1000000 quads needs 1.7 GiB",
+        ),
     ] {
         let (code, stderr) = run_with_memory_limit(dir.path(), limit, &args);
         assert_eq!(code, Some(1), "{args:?}: {stderr}");
@@ -399,6 +411,7 @@ fn allocations_the_process_cannot_make_are_errors() {
         final_files(dir.path()),
         [
             "big.toml",
+            "many.json",
             "small.png",
             "small.toml",
             "small.truth.json",

@@ -34,6 +34,30 @@ pub(crate) fn write_stdout(bytes: &[u8]) -> std::io::Result<()> {
     }
 }
 
+/// Streams what `write` writes to stdout (buffered, then flushed), with [`write_stdout`]'s rule
+/// for a reader that is gone, for outputs too large to hold as one string.
+pub(crate) fn write_stdout_with(
+    write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> std::io::Result<()> {
+    if CLOSED.load(Ordering::Relaxed) {
+        return Ok(());
+    }
+    let mut stdout = std::io::BufWriter::with_capacity(1 << 16, std::io::stdout().lock());
+    match write(&mut stdout).and_then(|()| stdout.flush()) {
+        Err(error) if error.kind() == ErrorKind::BrokenPipe => {
+            CLOSED.store(true, Ordering::Relaxed);
+            // What is left in the buffer has nowhere to go.
+            let _ = stdout.into_parts();
+            Ok(())
+        }
+        Err(error) => Err(std::io::Error::new(
+            error.kind(),
+            format!("writing to stdout: {error}"),
+        )),
+        Ok(()) => Ok(()),
+    }
+}
+
 /// `print!` through [`write_stdout`]: an `std::io::Result<()>`.
 macro_rules! out {
     ($($arg:tt)*) => {

@@ -99,7 +99,43 @@ pub fn write_corner_file(
 }
 
 /// The quads of a corner file's text.
+///
+/// Each quad is parsed by itself, from its own span of the text (`serde_json`'s `RawValue`):
+/// the whole file as one `serde_json::Value` took about 19 times the text's size (1.8 GB for
+/// the 2 million quads of a 95 MB file). Where that reading fails (not JSON, another shape, a
+/// key given twice) the whole-file reading gives the answer, its words and its choices.
 pub fn parse_corners(text: &str) -> std::result::Result<Vec<ReadQuad>, String> {
+    #[derive(serde::Deserialize)]
+    struct Listed<'a> {
+        #[serde(borrow)]
+        quads: Vec<&'a serde_json::value::RawValue>,
+    }
+    let spans = match text.trim_start().as_bytes().first() {
+        Some(b'[') => serde_json::from_str::<Vec<&serde_json::value::RawValue>>(text).ok(),
+        Some(b'{') => serde_json::from_str::<Listed<'_>>(text)
+            .ok()
+            .map(|l| l.quads),
+        _ => None,
+    };
+    if let Some(spans) = spans {
+        let entries: Option<Vec<ReadQuad>> = spans
+            .iter()
+            .enumerate()
+            .map(|(index, span)| {
+                serde_json::from_str::<Value>(span.get())
+                    .ok()
+                    .map(|entry| read_entry(index, entry))
+            })
+            .collect();
+        if let Some(entries) = entries {
+            return Ok(entries);
+        }
+    }
+    parse_corners_whole(text)
+}
+
+/// [`parse_corners`] through one `serde_json::Value` of the whole text.
+fn parse_corners_whole(text: &str) -> std::result::Result<Vec<ReadQuad>, String> {
     const SHAPE: &str = "expected {\"quads\": [...]} or an array of quads";
     let value: Value = serde_json::from_str(text).map_err(|e| format!("not valid JSON: {e}"))?;
     let entries = match value {
@@ -162,6 +198,28 @@ fn four_points(value: &Value) -> std::result::Result<[DVec2; 4], String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Quad by quad, the file reads as the whole-file reading reads it, whatever its shape,
+    /// and the answers of a file it cannot read are the whole-file reading's.
+    #[test]
+    fn quads_read_one_by_one_read_as_the_whole_file_does() {
+        for text in [
+            "[[[1,2],[3,4],[5,6],[7,8]]]",
+            "  [[[1,2],[3,4],[5,6],[7,8]], [[1,2]], {\"id\": 7, \"corners\": [[1,2],[3,4],[5,6],[7,8]], \"fifth\": [0.5, 1e300]}, null, \"x\"]",
+            "{\"quads\": [{\"id\": \"a\", \"corners\": [[1,2],[3,4],[5,6],[7.5,8]]}], \"lens\": \"any\"}",
+            "{\"quads\": [[[1,2],[3,4],[5,6],[7,8]]], \"quads\": [{\"id\": \"later\"}]}",
+            "{\"quads\": 3}",
+            "{\"other\": []}",
+            "[]",
+            "[[[1,2],[3,4],[5,6],[7,8]]] trailing",
+            "[[[1,2],[3,4],[5,6],[7,8]],]",
+            "[{\"id\": \"\\u00e9\", \"corners\": [[1,2],[3,4],[5,6],[7,8]], \"id\": \"twice\"}]",
+            "",
+            "7",
+        ] {
+            assert_eq!(parse_corners(text), parse_corners_whole(text), "{text}");
+        }
+    }
 
     #[test]
     fn what_is_written_reads_back_and_bad_quads_fail_alone() {

@@ -170,9 +170,25 @@ impl PoseRecord {
 impl PoseFile {
     /// The text of the file: pretty JSON and a final newline.
     pub fn to_json(&self) -> Result<String> {
-        serde_json::to_string_pretty(self)
-            .map(|text| text + "\n")
-            .map_err(|e| Error::Internal(format!("pose file to JSON: {e}")))
+        let mut bytes = Vec::new();
+        self.write_json(&mut bytes)
+            .map_err(|e| Error::Internal(format!("pose file to JSON: {e}")))?;
+        String::from_utf8(bytes).map_err(|e| Error::Internal(format!("pose file to JSON: {e}")))
+    }
+
+    /// [`PoseFile::to_json`]'s text written to `writer` as it is made: a batch's file is about
+    /// 3.4 KB a quad, 6.8 GB for the 2 million quads of a 100 MB corner file, which as one string
+    /// was more than the process could allocate.
+    pub fn write_json<W: std::io::Write + ?Sized>(&self, writer: &mut W) -> std::io::Result<()> {
+        serde_json::to_writer_pretty(&mut *writer, self)?;
+        writer.write_all(b"\n")
+    }
+
+    /// Writes the file to `path` atomically ([`crate::io::atomic::write_atomically`]), streamed.
+    pub fn write(&self, path: &Path, overwrite: crate::io::atomic::Overwrite) -> Result<()> {
+        crate::io::atomic::write_atomically(path, overwrite, |w| {
+            self.write_json(w).map_err(|e| Error::io(path, e))
+        })
     }
 }
 
