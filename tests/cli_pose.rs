@@ -172,6 +172,56 @@ fn pose_solves_markers_beyond_90_degrees_and_reports_bad_quads_per_quad() {
     }
 }
 
+/// Of many failed quads the first 20 are listed, the rest counted (each quad's status is in the
+/// pose file), for `pose` and `focal`: a corner file of a million bad quads printed a million
+/// lines.
+#[test]
+fn many_failed_quads_are_listed_twenty_and_counted() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write(
+        d,
+        "lens.toml",
+        "k = 0.0\nwidth = 64\nheight = 48\nfov_deg = 200.0\n",
+    );
+    let bad = "[[30,30],[30,30],[34,34],[30,34]]";
+    write(d, "bad.json", &format!("[{}]", vec![bad; 25].join(",")));
+    for args in [
+        &[
+            "--device",
+            "cpu",
+            "pose",
+            "--lens",
+            "lens.toml",
+            "--corners",
+            "bad.json",
+            "--marker-size",
+            "0.1",
+            "-o",
+            "p.json",
+        ][..],
+        &["focal", "--corners", "bad.json", "--image-size", "64x48"][..],
+    ] {
+        let run = visphere(d, args);
+        assert_eq!(run.code(), 3, "{}", run.stderr());
+        let listed = run
+            .stderr()
+            .lines()
+            .filter(|l| l.starts_with("  ") && l.contains(": "))
+            .count();
+        assert_eq!(listed, 20, "{}", run.stderr());
+        assert!(
+            run.stderr()
+                .contains("... and 5 more (each quad's status is in the output)"),
+            "{}",
+            run.stderr()
+        );
+    }
+    let poses: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("p.json")).unwrap()).unwrap();
+    assert_eq!(poses["quads"].as_array().unwrap().len(), 25);
+}
+
 #[test]
 fn pose_reads_bare_arrays_writes_files_and_draws() {
     let dir = tempfile::tempdir().unwrap();

@@ -23,6 +23,24 @@ fn is_picture(path: &Path) -> bool {
 /// (a mistyped name, not an empty batch). A named file is kept whatever its extension (it is
 /// reported if unreadable); a name that exists is taken as it is, glob characters and all
 /// (`shot [1].png`); names need not be UTF-8 (a glob pattern must be).
+/// The most failed quads listed on stderr, one a line; the rest are counted (each quad's status
+/// is in the output: a corner file of a million bad quads printed a million lines).
+pub(crate) const LISTED_FAILURES: usize = 20;
+
+/// Prints the first [`LISTED_FAILURES`] of `count` `failures` on stderr, one a line, and how
+/// many more there are.
+pub(crate) fn list_failures(count: usize, failures: impl Iterator<Item = String>) {
+    for line in failures.take(LISTED_FAILURES) {
+        eprintln!("  {line}");
+    }
+    if count > LISTED_FAILURES {
+        eprintln!(
+            "  ... and {} more (each quad's status is in the output)",
+            count - LISTED_FAILURES
+        );
+    }
+}
+
 pub(crate) fn expand_inputs(inputs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     for path in inputs {

@@ -98,16 +98,15 @@ pub(crate) fn run(args: &FocalArgs) -> anyhow::Result<Exit> {
             }
         }
     }
-    outln!(
-        "{}",
-        serde_json::to_string_pretty(&Output { quads: entries })?
-    )?;
+    // Streamed: a corner file of millions of quads made a string of gigabytes.
+    super::output::write_stdout_with(|w| {
+        serde_json::to_writer_pretty(&mut *w, &Output { quads: entries })?;
+        w.write_all(b"\n")
+    })?;
     if failures.is_empty() {
         return Ok(Exit::Success);
     }
     eprintln!("visphere: {} quads have no focal length:", failures.len());
-    for failure in &failures {
-        eprintln!("  {failure}");
-    }
+    super::batch::list_failures(failures.len(), failures.into_iter());
     Ok(Exit::SomeFailed)
 }

@@ -148,11 +148,12 @@ fn report_failures(results: &Solved) -> Exit {
     let failed = results.iter().filter(|(_, r)| r.is_err()).count();
     if failed > 0 {
         eprintln!("visphere: {failed} of {} quads failed:", results.len());
-        for (id, result) in results {
-            if let Err(message) = result {
-                eprintln!("  {id}: {message}");
-            }
-        }
+        super::batch::list_failures(
+            failed,
+            results
+                .iter()
+                .filter_map(|(id, result)| result.as_ref().err().map(|m| format!("{id}: {m}"))),
+        );
         return Exit::SomeFailed;
     }
     Exit::Success
