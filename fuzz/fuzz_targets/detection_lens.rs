@@ -20,11 +20,7 @@ use visphere::scene::{SceneKind, SceneMarker, scene_markers};
 const MAX_PIXELS: u64 = 96 * 96;
 
 libfuzzer_sys::fuzz_target!(|data: &[u8]| {
-    let dir = tempfile::tempdir().expect("a temporary folder");
-    let path = dir.path().join("lens.toml");
-    std::fs::write(&path, data).expect("the input file");
-    visphere_fuzz::place_small_vector_maps(dir.path());
-    let Ok(lens) = visphere::io::lens_file::load_lens(&path) else {
+    let Ok(lens) = visphere_fuzz::load_lens_bytes(data) else {
         return;
     };
     let (width, height) = (lens.width(), lens.height());
@@ -99,8 +95,9 @@ fn room_through(lens: &visphere::lens::Lens) -> Picture {
             let Some(ray) = lens.pixel_to_direction(p).map(DVec3::normalize) else {
                 return 0;
             };
-            let [r, g, b] = visphere::cpu::scene::colour_of(SceneKind::Walls, &markers, camera, ray)
-                .map(|c| (c.clamp(0.0, 1.0) * 255.0).round() as u32);
+            let [r, g, b] =
+                visphere::cpu::scene::colour_of(SceneKind::Walls, &markers, camera, ray)
+                    .map(|c| (c.clamp(0.0, 1.0) * 255.0).round() as u32);
             r | g << 8 | b << 16 | 0xFF00_0000
         })
         .collect();

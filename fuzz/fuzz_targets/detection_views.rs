@@ -13,11 +13,7 @@
 use visphere::markers::views::{MAX_VIEW_SIDE, detection_views};
 
 libfuzzer_sys::fuzz_target!(|data: &[u8]| {
-    let dir = tempfile::tempdir().expect("a temporary folder");
-    let path = dir.path().join("lens.toml");
-    std::fs::write(&path, data).expect("the input file");
-    visphere_fuzz::place_small_vector_maps(dir.path());
-    let Ok(lens) = visphere::io::lens_file::load_lens(&path) else {
+    let Ok(lens) = visphere_fuzz::load_lens_bytes(data) else {
         return;
     };
     if u64::from(lens.width()) * u64::from(lens.height()) > 512 * 512 {

@@ -5,11 +5,7 @@
 //! map readers through the lens loader.
 #![no_main]
 libfuzzer_sys::fuzz_target!(|data: &[u8]| {
-    let dir = tempfile::tempdir().expect("a temporary folder");
-    let path = dir.path().join("lens.toml");
-    std::fs::write(&path, data).expect("the input file");
-    visphere_fuzz::place_small_vector_maps(dir.path());
-    if let Ok(lens) = visphere::io::lens_file::load_lens(&path) {
+    if let Ok(lens) = visphere_fuzz::load_lens_bytes(data) {
         visphere_fuzz::map_centre_and_back(&lens);
     }
 });

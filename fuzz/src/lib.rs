@@ -42,3 +42,14 @@ pub fn place_small_vector_maps(dir: &std::path::Path) {
     std::fs::write(dir.join("map.exr"), exr).expect("map.exr");
     std::fs::write(dir.join("map.png"), png).expect("map.png");
 }
+
+/// The lens the real loader makes of lens-file bytes `data`, written as `lens.toml` into a
+/// temporary folder with [`place_small_vector_maps`] beside it (a `vector-map` lens file's
+/// `path = "map.exr"` reaches the map readers).
+pub fn load_lens_bytes(data: &[u8]) -> visphere::Result<visphere::lens::Lens> {
+    let dir = tempfile::tempdir().expect("a temporary folder");
+    let path = dir.path().join("lens.toml");
+    std::fs::write(&path, data).expect("the input file");
+    place_small_vector_maps(dir.path());
+    visphere::io::lens_file::load_lens(&path)
+}

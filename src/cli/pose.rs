@@ -108,15 +108,11 @@ pub(crate) fn run(args: &PoseArgs, engine: &Engine) -> anyhow::Result<Exit> {
     if let Some(draw) = &args.draw {
         inputs.push(draw);
     }
-    let outputs: Vec<&Path> = [&args.output, &args.draw_output]
-        .into_iter()
-        .flatten()
-        .map(PathBuf::as_path)
-        .collect();
-    check_distinct_outputs(&outputs)?;
-    for output in outputs {
-        check_output(output, &inputs, overwrite)?;
-    }
+    check_pose_outputs(
+        [args.output.as_deref(), args.draw_output.as_deref()],
+        &inputs,
+        overwrite,
+    )?;
     let lens = load_lens(&args.lens)?;
     let quads = read_corner_file(corners)?;
     // What a batch holds while it is solved and written, probed first (`visphere::memory`):
@@ -157,6 +153,21 @@ fn report_failures(results: &Solved) -> Exit {
         return Exit::SomeFailed;
     }
     Exit::Success
+}
+
+/// Checks a run's pose file and drawing, where given: two files, neither an input nor in the
+/// way ([`check_distinct_outputs`], [`check_output`]).
+fn check_pose_outputs(
+    outputs: [Option<&Path>; 2],
+    inputs: &[&Path],
+    overwrite: Overwrite,
+) -> visphere::Result<()> {
+    let outputs: Vec<&Path> = outputs.into_iter().flatten().collect();
+    check_distinct_outputs(&outputs)?;
+    for output in outputs {
+        check_output(output, inputs, overwrite)?;
+    }
+    Ok(())
 }
 
 /// Writes `file` to `output`, or to stdout, streamed ([`PoseFile::write_json`]).
@@ -213,15 +224,11 @@ fn run_images(
             let output =
                 output.map_err(|reason| anyhow::anyhow!("{}: {reason}", picture.display()))?;
             let inputs = [picture.as_path(), args.lens.as_path()];
-            let outs: Vec<&Path> = [&output, &args.draw_output]
-                .into_iter()
-                .flatten()
-                .map(PathBuf::as_path)
-                .collect();
-            check_distinct_outputs(&outs)?;
-            for out in outs {
-                check_output(out, &inputs, overwrite)?;
-            }
+            check_pose_outputs(
+                [output.as_deref(), args.draw_output.as_deref()],
+                &inputs,
+                overwrite,
+            )?;
             // Read once: detected in, and drawn on unless --draw names another picture.
             let read = read_picture(picture)?;
             let detections = super::detect::detect_on(&detector, picture, &read)?;
