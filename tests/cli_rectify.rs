@@ -973,3 +973,85 @@ fn a_picture_turned_by_its_exif_orientation_is_said_to_be_turned() {
     assert_eq!(run.code(), 3, "{}", run.stderr());
     assert!(run.stderr().contains(says), "{}", run.stderr());
 }
+
+/// A picture shown turned by 180° (EXIF orientation 3) is of the lens's size: nothing else says
+/// that its stored pixels are not what a viewer shows (a calibration made on `cv2.imread`'s
+/// turned pictures is then used mirrored). The batch says so once, from its first picture, and
+/// goes on.
+#[test]
+fn a_batch_of_pictures_shown_turned_by_180_degrees_gets_a_notice() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let rgba: Vec<u8> = (0..64 * 48 * 4).map(|i| (i % 251) as u8).collect();
+    let plain = d.join("plain.jpg");
+    visphere::io::atomic::write_jpeg_rgba8(&plain, 64, 48, &rgba, Default::default()).unwrap();
+    let plain = std::fs::read(&plain).unwrap();
+    // APP1: "Exif\0\0", a little-endian TIFF header, one IFD entry (0x0112, SHORT, 1, 3).
+    let app1: &[u8] = b"\xff\xe1\x00\x22Exif\x00\x00II*\x00\x08\x00\x00\x00\x01\x00\
+                        \x12\x01\x03\x00\x01\x00\x00\x00\x03\x00\x00\x00\x00\x00\x00\x00";
+    std::fs::create_dir(d.join("pics")).unwrap();
+    for name in ["a.jpg", "b.jpg"] {
+        std::fs::write(
+            d.join("pics").join(name),
+            [&plain[..2], app1, &plain[2..]].concat(),
+        )
+        .unwrap();
+    }
+    write(
+        d,
+        "lens.toml",
+        "model = \"universal\"\nk = 0.0\nwidth = 64\nheight = 48\nfov_deg = 180.0\n",
+    );
+    let view = "model = \"universal\"\nk = 1.0\nwidth = 32\nheight = 24\nfov_deg = 90.0\n";
+    write(d, "view.toml", view);
+    let says = "a.jpg: its EXIF orientation 3 shows it turned by 180°; visphere works in the \
+                pixels as stored";
+    for args in [
+        &[
+            "--device",
+            "cpu",
+            "rectify",
+            "--lens",
+            "lens.toml",
+            "--view",
+            "view.toml",
+            "pics",
+            "--output-dir",
+            "out",
+        ][..],
+        &[
+            "--device",
+            "cpu",
+            "detect",
+            "--lens",
+            "lens.toml",
+            "--markers",
+            "aruco:4x4_50",
+            "pics",
+            "-o",
+            "corners",
+        ][..],
+    ] {
+        let run = visphere(d, args).success();
+        assert_eq!(run.stderr().matches(says).count(), 1, "{}", run.stderr());
+    }
+    assert!(d.join("out/a.png").is_file() && d.join("out/b.png").is_file());
+    // A picture without the tag gets no notice.
+    let run = visphere(
+        d,
+        &[
+            "--device",
+            "cpu",
+            "rectify",
+            "--lens",
+            "lens.toml",
+            "--view",
+            "view.toml",
+            "plain.jpg",
+            "--output-dir",
+            "out2",
+        ],
+    )
+    .success();
+    assert!(!run.stderr().contains("EXIF"), "{}", run.stderr());
+}

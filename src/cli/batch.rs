@@ -23,6 +23,18 @@ fn is_picture(path: &Path) -> bool {
 /// (a mistyped name, not an empty batch). A named file is kept whatever its extension (it is
 /// reported if unreadable); a name that exists is taken as it is, glob characters and all
 /// (`shot [1].png`); names need not be UTF-8 (a glob pattern must be).
+/// Prints [`visphere::io::picture::orientation_notice`] for the first of a batch's `inputs`,
+/// where it has one: one header read a batch, not one a picture (a camera's pictures carry the
+/// same tag or none; a phone's differ, and the first is a sample).
+pub(crate) fn notice_orientation(inputs: &[PathBuf]) {
+    if let Some(notice) = inputs
+        .first()
+        .and_then(|first| visphere::io::picture::orientation_notice(first))
+    {
+        eprintln!("visphere: notice: {notice}");
+    }
+}
+
 /// The most failed quads listed on stderr, one a line; the rest are counted (each quad's status
 /// is in the output: a corner file of a million bad quads printed a million lines).
 pub(crate) const LISTED_FAILURES: usize = 20;

@@ -155,6 +155,36 @@ pub fn exif_orientation(path: &Path) -> Option<u8> {
     (exif != 1).then_some(exif)
 }
 
+/// What a viewer does with EXIF orientation `orientation` (2 to 8), in words.
+fn orientation_words(orientation: u8) -> &'static str {
+    match orientation {
+        2 => "mirrored left to right",
+        3 => "turned by 180°",
+        4 => "mirrored top to bottom",
+        5 | 7 => "turned by 90° and mirrored",
+        6 => "turned by 90° clockwise",
+        8 => "turned by 90° counter-clockwise",
+        _ => "as stored",
+    }
+}
+
+/// A notice for a batch whose picture at `path` (its first) carries an EXIF orientation
+/// ([`exif_orientation`]), or `None`: visphere works in the stored pixels, so a calibration
+/// made on pictures a viewer or `cv2.imread` turned does not fit them. Where the turn keeps
+/// the size (180°, a mirror, a square picture) nothing else says so: the lens is used mirrored,
+/// its principal point on the wrong side, and the outputs are as stored, not as shown.
+#[must_use]
+pub fn orientation_notice(path: &Path) -> Option<String> {
+    let orientation = exif_orientation(path)?;
+    Some(format!(
+        "{}: its EXIF orientation {orientation} shows it {}; visphere works in the pixels as \
+         stored, and the lens's calibration must be of them too (`cv2.imread` turns them unless \
+         given `cv2.IMREAD_IGNORE_ORIENTATION`; `exiftran -ai` turns the files)",
+        path.display(),
+        orientation_words(orientation)
+    ))
+}
+
 /// `error` for the picture at `path`, with what the file itself says where `error` is an
 /// [`Error::PictureSize`] and the picture carries an EXIF orientation that turns it by 90°
 /// to the lens's size for display ([`exif_orientation`]): the calibration was then made on
