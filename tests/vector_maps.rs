@@ -148,6 +148,52 @@ fn vector_map_lens_reproduces_the_parametric_lens() {
     }
 }
 
+/// In the half pixel beyond the outermost texel centres the map is extrapolated, so it covers
+/// the picture to its edge as its lens does: at the corners (−0.5, −0.5) and (W − 0.5, H − 0.5)
+/// within the interpolation bound of the model (the edge texels' own directions there, half a
+/// pixel off, made a 200° lens's map 199.8°), and those edge pixels invert to themselves.
+#[test]
+fn vector_map_lens_covers_the_picture_to_its_edge() {
+    let lens = UniversalLens::from_fov(0.0, 200.0, FovAxis::Horizontal, 400, 300).unwrap();
+    let map_lens = VectorMapLens::new(baked(&lens)).unwrap();
+    let pixel_angle = 200f64.to_radians() / 400.0;
+    // Extrapolating a half pixel errs about as interpolating does, (3/8)·h²·|curvature|.
+    let bound = 3.0 * pixel_angle * pixel_angle / 8.0 + 1e-7;
+    for (x, y) in [
+        (-0.5, -0.5),
+        (399.5, 299.5),
+        (-0.5, 150.2),
+        (200.7, -0.5),
+        (399.5, 0.0),
+    ] {
+        let p = DVec2::new(x, y);
+        let (a, b) = (
+            lens.pixel_to_direction(p).unwrap(),
+            map_lens.pixel_to_direction(p).unwrap(),
+        );
+        let angle = common::angle_between(a, b);
+        assert!(
+            angle < bound,
+            "{p}: {angle:.2e} rad from the model (bound {bound:.2e})"
+        );
+        let back = map_lens
+            .direction_to_pixel(b)
+            .unwrap_or_else(|| panic!("{p} has no way back"));
+        assert!((back - p).length() < 1e-3, "{p} came back as {back}");
+    }
+    // The picture's left and right edges, 200° apart: 160° the short way round.
+    let across = common::angle_between(
+        map_lens
+            .pixel_to_direction(DVec2::new(-0.5, 149.5))
+            .unwrap(),
+        map_lens
+            .pixel_to_direction(DVec2::new(399.5, 149.5))
+            .unwrap(),
+    )
+    .to_degrees();
+    assert!((across - 160.0).abs() < 0.01, "{across}");
+}
+
 #[test]
 fn vector_map_lens_inverts_to_the_same_pixel() {
     let lens = fisheye();

@@ -8,7 +8,11 @@
 //!
 //! Between texel centres the lens interpolates bilinearly over the *valid* neighbours only
 //! (normalised convolution) and re-normalises; a position is valid where valid neighbours carry
-//! at least half of the bilinear weight. The inverse (direction → pixel) starts from the best
+//! at least half of the bilinear weight. In the half pixel between the outermost texel centres
+//! and the picture's edge the field is extrapolated linearly from the two outermost columns (or
+//! rows) where their four texels are valid, so the map covers the picture to its edge, as its
+//! lens does (it stopped at the outer centres: a 200° lens's map showed 199.8°, and a lens
+//! fitted to the map missed by 0.47 px at the corners); elsewhere there the edge texels are used. The inverse (direction → pixel) starts from the best
 //! texel of a coarse grid and finishes with Gauss–Newton on the interpolated map.
 
 use glam::{DVec2, DVec3, Vec4};
@@ -144,6 +148,9 @@ impl VectorMapLens {
         }
         let max_x = f64::from(self.map.width - 1);
         let max_y = f64::from(self.map.height - 1);
+        if let Some(direction) = self.extrapolated_at_edge(pixel, max_x, max_y) {
+            return Some(direction);
+        }
         // Clamp to the outermost texel centres: the half pixel beyond them uses edge texels.
         let p = DVec2::new(pixel.x.clamp(0.0, max_x), pixel.y.clamp(0.0, max_y));
         let x0 = p.x.floor().min((max_x - 1.0).max(0.0));
@@ -169,6 +176,35 @@ impl VectorMapLens {
         }
         if valid_weight < 0.5 {
             return None;
+        }
+        sum.try_normalize()
+    }
+
+    /// The direction at `pixel` in the half pixel beyond the outermost texel centres (module
+    /// docs): bilinear weights with the position past the last centre (a weight above 1 and
+    /// one below 0), over the 2 x 2 texels nearest the edge, where all four are valid; `None`
+    /// inside the centres, on a map one texel wide or tall, or where a texel is invalid.
+    fn extrapolated_at_edge(&self, pixel: DVec2, max_x: f64, max_y: f64) -> Option<DVec3> {
+        let beyond = |v: f64, max: f64| v < 0.0 || v > max;
+        if !(beyond(pixel.x, max_x) || beyond(pixel.y, max_y)) || max_x < 1.0 || max_y < 1.0 {
+            return None;
+        }
+        let x0 = pixel.x.floor().clamp(0.0, max_x - 1.0);
+        let y0 = pixel.y.floor().clamp(0.0, max_y - 1.0);
+        let (fx, fy) = (pixel.x - x0, pixel.y - y0);
+        let (x0, y0) = (x0 as u32, y0 as u32);
+        let mut sum = DVec3::ZERO;
+        for (x, y, weight) in [
+            (x0, y0, (1.0 - fx) * (1.0 - fy)),
+            (x0 + 1, y0, fx * (1.0 - fy)),
+            (x0, y0 + 1, (1.0 - fx) * fy),
+            (x0 + 1, y0 + 1, fx * fy),
+        ] {
+            let t = self.map.texel(x, y);
+            if t.w <= 0.5 {
+                return None;
+            }
+            sum += t.truncate().as_dvec3() * weight;
         }
         sum.try_normalize()
     }
