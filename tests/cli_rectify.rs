@@ -906,6 +906,19 @@ fn batch_outputs_of_one_name_are_reported_and_names_keep_their_bytes() {
     }
 }
 
+/// Writes `rgba` (64 x 48) as a JPEG at `path` carrying EXIF orientation `orientation`: an
+/// APP1 segment ("Exif\0\0", a little-endian TIFF header, one IFD entry: 0x0112, SHORT, 1,
+/// `orientation`) after the start-of-image marker.
+fn write_jpeg_with_orientation(path: &std::path::Path, rgba: &[u8], orientation: u8) {
+    visphere::io::atomic::write_jpeg_rgba8(path, 64, 48, rgba, Default::default()).unwrap();
+    let plain = std::fs::read(path).unwrap();
+    let mut app1 = b"\xff\xe1\x00\x22Exif\x00\x00II*\x00\x08\x00\x00\x00\x01\x00\
+                     \x12\x01\x03\x00\x01\x00\x00\x00\x06\x00\x00\x00\x00\x00\x00\x00"
+        .to_vec();
+    app1[28] = orientation;
+    std::fs::write(path, [&plain[..2], &app1[..], &plain[2..]].concat()).unwrap();
+}
+
 /// A phone's JPEG, stored 64 x 48 and shown turned (EXIF orientation 6), against a lens
 /// calibrated on turned pictures (48 x 64): `rectify` and `detect` say that the orientation
 /// explains the mismatch and what to do, not that the lens should be imported at 64 x 48 (which
@@ -915,18 +928,8 @@ fn a_picture_turned_by_its_exif_orientation_is_said_to_be_turned() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let rgba: Vec<u8> = (0..64 * 48 * 4).map(|i| (i % 253) as u8).collect();
-    let plain = d.join("plain.jpg");
-    visphere::io::atomic::write_jpeg_rgba8(&plain, 64, 48, &rgba, Default::default()).unwrap();
-    let plain = std::fs::read(&plain).unwrap();
-    // APP1: "Exif\0\0", a little-endian TIFF header, one IFD entry (0x0112, SHORT, 1, 6).
-    let app1: &[u8] = b"\xff\xe1\x00\x22Exif\x00\x00II*\x00\x08\x00\x00\x00\x01\x00\
-                        \x12\x01\x03\x00\x01\x00\x00\x00\x06\x00\x00\x00\x00\x00\x00\x00";
     std::fs::create_dir(d.join("pics")).unwrap();
-    std::fs::write(
-        d.join("pics/turned.jpg"),
-        [&plain[..2], app1, &plain[2..]].concat(),
-    )
-    .unwrap();
+    write_jpeg_with_orientation(&d.join("pics/turned.jpg"), &rgba, 6);
     let upright = d.join("pics/upright.jpg");
     visphere::io::atomic::write_jpeg_rgba8(&upright, 48, 64, &rgba, Default::default()).unwrap();
     write(
@@ -985,17 +988,9 @@ fn a_batch_of_pictures_shown_turned_by_180_degrees_gets_a_notice() {
     let rgba: Vec<u8> = (0..64 * 48 * 4).map(|i| (i % 251) as u8).collect();
     let plain = d.join("plain.jpg");
     visphere::io::atomic::write_jpeg_rgba8(&plain, 64, 48, &rgba, Default::default()).unwrap();
-    let plain = std::fs::read(&plain).unwrap();
-    // APP1: "Exif\0\0", a little-endian TIFF header, one IFD entry (0x0112, SHORT, 1, 3).
-    let app1: &[u8] = b"\xff\xe1\x00\x22Exif\x00\x00II*\x00\x08\x00\x00\x00\x01\x00\
-                        \x12\x01\x03\x00\x01\x00\x00\x00\x03\x00\x00\x00\x00\x00\x00\x00";
     std::fs::create_dir(d.join("pics")).unwrap();
     for name in ["a.jpg", "b.jpg"] {
-        std::fs::write(
-            d.join("pics").join(name),
-            [&plain[..2], app1, &plain[2..]].concat(),
-        )
-        .unwrap();
+        write_jpeg_with_orientation(&d.join("pics").join(name), &rgba, 3);
     }
     write(
         d,

@@ -18,19 +18,11 @@ fn is_picture(path: &Path) -> bool {
         .is_some_and(|e| PICTURE_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
 }
 
-/// Files, folders (their pictures, not recursive) and glob patterns, expanded, sorted and
-/// without repeats; a folder with no picture, or a pattern that matches no file, is an error
-/// (a mistyped name, not an empty batch). A named file is kept whatever its extension (it is
-/// reported if unreadable); a name that exists is taken as it is, glob characters and all
-/// (`shot [1].png`); names need not be UTF-8 (a glob pattern must be).
-/// Prints [`visphere::io::picture::orientation_notice`] for the first of a batch's `inputs`,
-/// where it has one: one header read a batch, not one a picture (a camera's pictures carry the
-/// same tag or none; a phone's differ, and the first is a sample).
-pub(crate) fn notice_orientation(inputs: &[PathBuf]) {
-    if let Some(notice) = inputs
-        .first()
-        .and_then(|first| visphere::io::picture::orientation_notice(first))
-    {
+/// Prints [`visphere::io::picture::orientation_notice`] for a batch's `first` picture, where it
+/// has one: one header read a batch, not one a picture (a camera's pictures carry the same tag
+/// or none; a phone's differ, and the first is a sample).
+pub(crate) fn notice_orientation(first: Option<&Path>) {
+    if let Some(notice) = first.and_then(visphere::io::picture::orientation_notice) {
         eprintln!("visphere: notice: {notice}");
     }
 }
@@ -53,6 +45,11 @@ pub(crate) fn list_failures(count: usize, failures: impl Iterator<Item = String>
     }
 }
 
+/// Files, folders (their pictures, not recursive) and glob patterns, expanded, sorted and
+/// without repeats; a folder with no picture, or a pattern that matches no file, is an error
+/// (a mistyped name, not an empty batch). A named file is kept whatever its extension (it is
+/// reported if unreadable); a name that exists is taken as it is, glob characters and all
+/// (`shot [1].png`); names need not be UTF-8 (a glob pattern must be).
 pub(crate) fn expand_inputs(inputs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     for path in inputs {

@@ -173,9 +173,7 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
         planned = Shard::parse(shard)?.take(planned);
     }
     let total = planned.len();
-    if let Some((first, _)) = planned.first() {
-        super::batch::notice_orientation(std::slice::from_ref(first));
-    }
+    super::batch::notice_orientation(planned.first().map(|(first, _)| first.as_path()));
     let lens = load_lens(&args.lens)?;
     let started = Instant::now();
     let passes = args

@@ -193,7 +193,7 @@ fn run_images(
     let overwrite = Overwrite::from_flag(args.overwrite);
     let dictionaries = super::detect::parse_dictionaries(args.markers.as_deref().unwrap_or(""))?;
     let pictures = super::batch::expand_inputs(&args.image)?;
-    super::batch::notice_orientation(&pictures);
+    super::batch::notice_orientation(pictures.first().map(PathBuf::as_path));
     let several = pictures.len() > 1;
     if several {
         anyhow::ensure!(

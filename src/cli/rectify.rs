@@ -105,7 +105,7 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
         planned = Shard::parse(shard)?.take(planned);
     }
     let (inputs, outputs): (Vec<PathBuf>, Vec<_>) = planned.into_iter().unzip();
-    super::batch::notice_orientation(&inputs);
+    super::batch::notice_orientation(inputs.first().map(PathBuf::as_path));
     let started = Instant::now();
     let options = RemapOptions {
         filter: args.interpolation,

@@ -12,8 +12,9 @@
 //! and the picture's edge the field is extrapolated linearly from the two outermost columns (or
 //! rows) where their four texels are valid, so the map covers the picture to its edge, as its
 //! lens does (it stopped at the outer centres: a 200° lens's map showed 199.8°, and a lens
-//! fitted to the map missed by 0.47 px at the corners); elsewhere there the edge texels are used. The inverse (direction → pixel) starts from the best
-//! texel of a coarse grid and finishes with Gauss–Newton on the interpolated map.
+//! fitted to the map missed by 0.47 px at the corners); elsewhere there the edge texels are
+//! used. The inverse (direction → pixel) starts from the best texel of a coarse grid and
+//! finishes with Gauss–Newton on the interpolated map.
 
 use glam::{DVec2, DVec3, Vec4};
 
@@ -159,15 +160,9 @@ impl VectorMapLens {
         let (x0, y0) = (x0 as u32, y0 as u32);
         let x1 = (x0 + 1).min(self.map.width - 1);
         let y1 = (y0 + 1).min(self.map.height - 1);
-        let taps = [
-            (x0, y0, (1.0 - fx) * (1.0 - fy)),
-            (x1, y0, fx * (1.0 - fy)),
-            (x0, y1, (1.0 - fx) * fy),
-            (x1, y1, fx * fy),
-        ];
         let mut sum = DVec3::ZERO;
         let mut valid_weight = 0.0;
-        for (x, y, weight) in taps {
+        for (x, y, weight) in bilinear_taps((x0, y0), (x1, y1), fx, fy) {
             let t = self.map.texel(x, y);
             if t.w > 0.5 && weight > 0.0 {
                 sum += t.truncate().as_dvec3() * weight;
@@ -194,12 +189,7 @@ impl VectorMapLens {
         let (fx, fy) = (pixel.x - x0, pixel.y - y0);
         let (x0, y0) = (x0 as u32, y0 as u32);
         let mut sum = DVec3::ZERO;
-        for (x, y, weight) in [
-            (x0, y0, (1.0 - fx) * (1.0 - fy)),
-            (x0 + 1, y0, fx * (1.0 - fy)),
-            (x0, y0 + 1, (1.0 - fx) * fy),
-            (x0 + 1, y0 + 1, fx * fy),
-        ] {
+        for (x, y, weight) in bilinear_taps((x0, y0), (x0 + 1, y0 + 1), fx, fy) {
             let t = self.map.texel(x, y);
             if t.w <= 0.5 {
                 return None;
@@ -252,4 +242,15 @@ impl VectorMapLens {
         let miss = reached.cross(target).length().atan2(reached.dot(target));
         (miss <= INVERSE_ACCEPT_PIXEL_FRACTION * pixel_angle.max(1e-12)).then_some(pixel)
     }
+}
+
+/// The four taps of bilinear weights `fx`, `fy` (from texel `a` towards texel `b`), each texel
+/// with its weight; weights outside [0, 1] extrapolate.
+fn bilinear_taps(a: (u32, u32), b: (u32, u32), fx: f64, fy: f64) -> [(u32, u32, f64); 4] {
+    [
+        (a.0, a.1, (1.0 - fx) * (1.0 - fy)),
+        (b.0, a.1, fx * (1.0 - fy)),
+        (a.0, b.1, (1.0 - fx) * fy),
+        (b.0, b.1, fx * fy),
+    ]
 }
