@@ -23,12 +23,13 @@ from common import BINARY, QUICK  # noqa: E402
 SIZES = [100, 1000] if QUICK else [100, 10000]
 
 
-def peak_rss_mib(args, cwd):
-    """Runs visphere with `args` in a fresh process and returns (peak RSS MiB, seconds)."""
+def peak_rss_mib(args, cwd, check=True):
+    """Runs visphere with `args` in a fresh process and returns (peak RSS MiB, seconds); with
+    `check`, a non-zero exit is an error (`focal` exits 3 on quads with no focal length)."""
     script = (
         "import resource, subprocess, sys, time\n"
         "start = time.perf_counter()\n"
-        "subprocess.run(sys.argv[1:], check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)\n"
+        f"subprocess.run(sys.argv[1:], check={check}, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)\n"
         "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024, time.perf_counter() - start)\n"
     )
     out = subprocess.run(
