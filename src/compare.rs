@@ -118,11 +118,12 @@ pub fn compare(
         pixels += 1;
         // Differences in LSB, rounded to 1e-9 LSB so that whole steps count as whole.
         let in_lsb = |d: f64| (d.abs() * lsb * 1e9).round() / 1e9;
-        let mut mismatched = !agree_if_not_finite(p[3], q[3]);
-        let mut worst = difference(p[3], q[3]).map_or(0.0, in_lsb);
+        let alpha = difference(p[3], q[3]);
+        let mut mismatched = alpha.is_none();
+        let mut worst = alpha.map_or(0.0, in_lsb);
         for k in 0..3 {
-            mismatched |= !agree_if_not_finite(p[k], q[k]);
             let Some(d) = difference(p[k], q[k]) else {
+                mismatched = true;
                 continue;
             };
             squared += d * d;
@@ -150,18 +151,12 @@ pub fn compare(
     })
 }
 
-/// Whether two values agree where either is not a number: both finite (their difference says
-/// how near), or the same NaN or infinity.
-fn agree_if_not_finite(p: f64, q: f64) -> bool {
-    (p.is_finite() && q.is_finite()) || p == q || (p.is_nan() && q.is_nan())
-}
-
-/// `p − q` where both are finite, 0 where both are the same non-finite value, `None` where
-/// only one is a number or they are different non-finite values.
+/// `p − q` where both are finite, 0 where both are the same non-finite value (NaN and NaN,
+/// +∞ and +∞), `None` where only one is a number or they are different non-finite values.
 fn difference(p: f64, q: f64) -> Option<f64> {
     if p.is_finite() && q.is_finite() {
         Some(p - q)
-    } else if agree_if_not_finite(p, q) {
+    } else if p == q || (p.is_nan() && q.is_nan()) {
         Some(0.0)
     } else {
         None
