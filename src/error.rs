@@ -155,6 +155,42 @@ pub enum Error {
     Internal(String),
 }
 
+/// Why a picture is likely not of its lens's size: what [`Error::picture_size`] advises, and
+/// each front end in its own words (the command line's `lens import --size`, the Python
+/// package's `Lens.import_calibration(path, size=...)`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PictureSizeCause {
+    /// The same aspect at another size ([`crate::lens::models::same_aspect`], as `lens import
+    /// --size` takes it): a calibration made at another resolution, to be scaled.
+    OtherSize,
+    /// The lens's size with width and height swapped: pictures turned by 90° against the
+    /// calibration.
+    Turned,
+    /// Another aspect: a picture of another camera, or cropped; no scaling mends it.
+    OtherAspect,
+}
+
+impl PictureSizeCause {
+    /// Advice for [`PictureSizeCause::Turned`], the same in every front end.
+    pub const TURNED_ADVICE: &'static str = "turned by 90° against the calibration: turn the \
+        pictures, or calibrate on them as they are stored";
+    /// Advice for [`PictureSizeCause::OtherAspect`], the same in every front end.
+    pub const OTHER_ASPECT_ADVICE: &'static str =
+        "another aspect than the lens's: a picture of another camera, or cropped";
+
+    /// The likely cause for a picture of `picture` pixels taken through a lens of `lens`.
+    #[must_use]
+    pub fn of(picture: (u32, u32), lens: (u32, u32)) -> Self {
+        if crate::lens::models::same_aspect(lens, picture) {
+            PictureSizeCause::OtherSize
+        } else if (picture.1, picture.0) == lens {
+            PictureSizeCause::Turned
+        } else {
+            PictureSizeCause::OtherAspect
+        }
+    }
+}
+
 /// Shorthand for results of visphere's library functions.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
@@ -168,22 +204,16 @@ impl Error {
     }
 
     /// [`Error::PictureSize`] for a picture of `picture` pixels and a lens of `lens`, with the
-    /// advice for the likely cause: a calibration made at another size of the same aspect (as
-    /// `lens import --size` takes it, [`crate::lens::models::same_aspect`]), one made on
-    /// pictures turned by 90°, or pictures of another camera or cropped.
+    /// command line's advice for the likely cause ([`PictureSizeCause`]).
     pub fn picture_size(picture: (u32, u32), lens: (u32, u32)) -> Self {
-        let advice = if crate::lens::models::same_aspect(lens, picture) {
-            format!(
+        let advice = match PictureSizeCause::of(picture, lens) {
+            PictureSizeCause::OtherSize => format!(
                 "a calibration made at another size of the same aspect: \
                  `visphere lens import CALIB --size {}x{}`",
                 picture.0, picture.1
-            )
-        } else if (picture.1, picture.0) == lens {
-            "turned by 90° against the calibration: turn the pictures, or calibrate on them as \
-             they are stored"
-                .to_string()
-        } else {
-            "another aspect than the lens's: a picture of another camera, or cropped".to_string()
+            ),
+            PictureSizeCause::Turned => PictureSizeCause::TURNED_ADVICE.to_string(),
+            PictureSizeCause::OtherAspect => PictureSizeCause::OTHER_ASPECT_ADVICE.to_string(),
         };
         Error::PictureSize {
             picture,

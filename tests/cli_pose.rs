@@ -338,6 +338,53 @@ fn pose_reads_bare_arrays_writes_files_and_draws() {
     )
     .success();
     assert_eq!(from_stdin.stdout(), from_file.stdout());
+    // `-o -` is the standard output too (it wrote a file `-`).
+    let dash = visphere(
+        d,
+        &[
+            "--device",
+            "cpu",
+            "pose",
+            "--lens",
+            "fisheye.toml",
+            "--corners",
+            "corners.json",
+            "--marker-size",
+            "0.2x0.1",
+            "-o",
+            "-",
+        ],
+    )
+    .success();
+    assert_eq!(dash.stdout(), from_file.stdout());
+    assert!(!d.join("-").exists(), "`-o -` wrote a file `-`");
+    // One standard input for one input: the second `-` is refused by name (it read the first's
+    // end and said "-: not valid JSON: EOF while parsing").
+    let lens_text = std::fs::read(d.join("fisheye.toml")).unwrap();
+    let twice = visphere_with_stdin(
+        d,
+        &[
+            "--device",
+            "cpu",
+            "pose",
+            "--lens",
+            "-",
+            "--corners",
+            "-",
+            "--marker-size",
+            "0.2",
+        ],
+        &lens_text,
+    );
+    assert_eq!(twice.code(), 1, "{}", twice.stderr());
+    assert!(
+        twice.stderr().contains(
+            "-: the standard input was already read for another input of this run; at most one \
+             input can be `-`"
+        ),
+        "{}",
+        twice.stderr()
+    );
     let broken = visphere_with_stdin(
         d,
         &[

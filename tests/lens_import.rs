@@ -206,6 +206,23 @@ fn the_import_command_writes_a_lens_every_command_reads() {
             && text.contains("calibration_size = [2704, 2028]"),
         "{text}"
     );
+    // `-o -`: the same lens file on stdout (`lens import CALIB -o - | ...`), no file `-`.
+    let to_stdout = visphere(
+        dir.path(),
+        &[
+            "lens",
+            "import",
+            gopro.to_str().unwrap(),
+            "--size",
+            "1352x1014",
+            "-o",
+            "-",
+        ],
+    )
+    .success();
+    assert_eq!(to_stdout.stdout(), text);
+    assert!(to_stdout.stderr().contains("wrote the lens file to stdout"));
+    assert!(!dir.path().join("-").exists());
     let Lens::Calibrated(half) = load_lens(&dir.path().join("gopro.toml")).unwrap() else {
         panic!()
     };
@@ -662,6 +679,21 @@ fn an_imported_lens_works_in_every_command() {
     let wgsl = visphere(d, &["shader", "--lang", "wgsl", "--lens", "gopro.toml"])
         .success()
         .stdout();
+    let dash = visphere(
+        d,
+        &[
+            "shader",
+            "--lang",
+            "wgsl",
+            "--lens",
+            "gopro.toml",
+            "-o",
+            "-",
+        ],
+    )
+    .success();
+    assert_eq!(dash.stdout(), wgsl);
+    assert!(!d.join("-").exists());
     assert!(
         wgsl.contains("VISPHERE_LENS") && wgsl.contains("kb4"),
         "{}",

@@ -38,6 +38,29 @@ pub(crate) fn invalid(name: &str, reason: impl std::fmt::Display) -> PyErr {
     raise("InvalidInputError", format!("{name}: {reason}"))
 }
 
+/// `InvalidInputError` for the picture argument `name` of `picture` pixels given to a lens of
+/// `lens`, with the likely cause's advice in the package's words
+/// ([`visphere::error::PictureSizeCause`]; the command line says `lens import --size`).
+pub(crate) fn picture_size(name: &str, picture: (u32, u32), lens: (u32, u32)) -> PyErr {
+    use visphere::error::PictureSizeCause as Cause;
+    let advice = match Cause::of(picture, lens) {
+        Cause::OtherSize => format!(
+            "a calibration made at another size of the same aspect: \
+             Lens.import_calibration(path, size=({}, {}))",
+            picture.0, picture.1
+        ),
+        Cause::Turned => Cause::TURNED_ADVICE.to_string(),
+        Cause::OtherAspect => Cause::OTHER_ASPECT_ADVICE.to_string(),
+    };
+    invalid(
+        name,
+        format!(
+            "{}x{} pixels, but the lens is {}x{} ({advice})",
+            picture.0, picture.1, lens.0, lens.1
+        ),
+    )
+}
+
 /// A library error as its Python exception.
 pub(crate) fn to_py(error: visphere::Error) -> PyErr {
     use visphere::Error as E;

@@ -15,7 +15,7 @@ use visphere::markers::{
 use visphere::picture::Picture;
 
 use crate::devices::{detached, engine};
-use crate::errors::invalid;
+use crate::errors::{invalid, picture_size};
 use crate::lens::Lens;
 use crate::picture::{Depth, PictureIn, inspect, with_picture};
 
@@ -107,12 +107,10 @@ impl MarkerDetector {
         let inspected = inspect(image, "image")?;
         let (_, shape) = inspected;
         if (shape.width, shape.height) != self.size {
-            return Err(invalid(
+            return Err(picture_size(
                 "image",
-                format!(
-                    "{}x{} pixels, but the lens is {}x{}",
-                    shape.width, shape.height, self.size.0, self.size.1
-                ),
+                (shape.width, shape.height),
+                self.size,
             ));
         }
         let detector = &self.detector;

@@ -7,6 +7,7 @@
 use std::sync::{Arc, OnceLock};
 
 use glam::DVec2;
+use numpy::PyUntypedArrayMethods;
 use pyo3::prelude::*;
 use pyo3::types::PyList;
 use rayon::prelude::*;
@@ -418,7 +419,8 @@ fn marker_size(value: &Bound<'_, PyAny>) -> PyResult<MarkerSize> {
 /// Marker poses from their corners through ``lens``.
 ///
 /// ``corners``: (N, 4, 2) pixels (any leading shape: (4, 2) is one marker, the (N, 1, 4, 2) of
-/// ``np.array(cv2.aruco corners)`` is N); ``corner_order`` "opencv" (A top-left, B top-right,
+/// ``np.array(cv2.aruco corners)`` is N; the empty ``()`` of a picture without markers is none);
+/// ``corner_order`` "opencv" (A top-left, B top-right,
 /// C bottom-right, D bottom-left, clockwise on screen: ``cv2.aruco`` and IPPE_SQUARE) or
 /// "apriltag" (the AprilTag library's and ``pupil_apriltags``'s: bottom-left, bottom-right,
 /// top-right, top-left, counter-clockwise on screen). ``marker_size`` a float (square) or
@@ -459,8 +461,14 @@ pub(crate) fn solve_poses(
     };
     let size = self::marker_size(marker_size)?;
     let array = float64(corners, "corners")?;
-    items(&array, &[4, 2], "corners", "(N, 4, 2)")?;
-    let quads: &[[DVec2; 4]] = bytemuck::cast_slice(numbers(&array, "corners")?);
+    // `cv2.aruco`'s `detectMarkers` gives the empty tuple `()` where it finds no marker: no
+    // quads, as the (0, 4, 2) array is, not a wrong shape.
+    let quads: &[[DVec2; 4]] = if array.shape() == [0] {
+        &[]
+    } else {
+        items(&array, &[4, 2], "corners", "(N, 4, 2)")?;
+        bytemuck::cast_slice(numbers(&array, "corners")?)
+    };
     let reordered: Vec<[DVec2; 4]>;
     let quads = if apriltag {
         reordered = quads.iter().map(|[d, c, b, a]| [*a, *b, *c, *d]).collect();

@@ -13,7 +13,7 @@ use visphere::picture::Picture;
 use visphere::sampling::{Background, Filter};
 
 use crate::devices::{detached, engine};
-use crate::errors::{invalid, raise};
+use crate::errors::{invalid, picture_size, raise};
 use crate::lens::Lens;
 use crate::picture::{PictureIn, float_out, inspect, is_2d, packed_out, with_picture};
 use crate::view::View;
@@ -116,18 +116,10 @@ impl Reprojector {
         let inspected = inspect(image, "image")?;
         let (depth, shape) = inspected;
         if (shape.width, shape.height) != self.source {
-            return Err(invalid(
+            return Err(picture_size(
                 "image",
-                format!(
-                    "{}x{} pixels, but the lens is {}x{} (a calibration made at another size of \
-                     the same aspect: Lens.import_calibration(path, size=({}, {})))",
-                    shape.width,
-                    shape.height,
-                    self.source.0,
-                    self.source.1,
-                    shape.width,
-                    shape.height
-                ),
+                (shape.width, shape.height),
+                self.source,
             ));
         }
         let gray_2d = is_2d(image);

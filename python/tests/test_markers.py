@@ -72,6 +72,8 @@ def test_bad_input_is_refused_clearly():
     with pytest.raises(visphere.InvalidInputError, match="search"):
         visphere.MarkerDetector(lens, "aruco:4x4_50", search="everywhere")
     detector = visphere.MarkerDetector(lens, "apriltag:36h11")
-    with pytest.raises(visphere.InvalidInputError, match="960x960"):
+    with pytest.raises(visphere.InvalidInputError, match=r"120x100 pixels, but the lens is 960x960 \(another aspect"):
         detector.detect(np.zeros((100, 120, 3), np.uint8))
+    with pytest.raises(visphere.InvalidInputError, match=r"size=\(480, 480\)"):
+        detector.detect(np.zeros((480, 480), np.uint8))
     assert detector.detect(np.full((960, 960), 128, np.uint8)) == []

@@ -127,6 +127,10 @@ def test_corner_orders_and_shapes():
     np.testing.assert_array_equal(strided.rotation, expected.rotation)
     listed = visphere.solve_poses(lens, corners.tolist(), (SIDE, SIDE), device="cpu")
     np.testing.assert_array_equal(listed.rotation, expected.rotation)
+    # cv2.aruco's detectMarkers gives () for a picture without markers: no poses, no error.
+    for nothing in ((), [], np.zeros((0, 4, 2)), np.zeros((0, 1, 4, 2), np.float32)):
+        none = visphere.solve_poses(lens, nothing, SIDE, device="cpu")
+        assert len(none) == 0 and none.rotation.shape == (0, 3, 3) and none.tvec.shape == (0, 3)
 
 
 def test_rectangular_markers():

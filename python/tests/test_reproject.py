@@ -118,7 +118,14 @@ def test_the_map_is_computed_once_and_pictures_do_not_change_it():
 @pytest.mark.parametrize(
     "image, message",
     [
-        (np.zeros((240, 320, 3), np.uint8), "image: 320x240 pixels, but the lens is 640x480"),
+        (
+            np.zeros((240, 320, 3), np.uint8),
+            "image: 320x240 pixels, but the lens is 640x480 (a calibration made at another size of the "
+            "same aspect: Lens.import_calibration(path, size=(320, 240)))",
+        ),
+        # Turned, or of another aspect: no advice to scale the calibration.
+        (np.zeros((640, 480, 3), np.uint8), "480x640 pixels, but the lens is 640x480 (turned by 90° against the calibration"),
+        (np.zeros((481, 640, 3), np.uint8), "640x481 pixels, but the lens is 640x480 (another aspect than the lens's"),
         (np.zeros((480, 640, 3), np.int32), "image: dtype int32, expected uint8, uint16 or float32"),
         (np.zeros((480, 640), ">u2"), "image: dtype >u2 is in the other byte order: give it in this machine's"),
         (np.zeros((480, 640), ">f4"), 'image.astype(image.dtype.newbyteorder("="))'),

@@ -35,7 +35,8 @@ pub(crate) struct DetectArgs {
     /// Pictures, folders of pictures, or glob patterns.
     #[arg(required = true)]
     inputs: Vec<PathBuf>,
-    /// The corner file (one picture; stdout without it), or a folder (several pictures).
+    /// The corner file (one picture; stdout without it or with `-`), or a folder (several
+    /// pictures).
     #[arg(long, short)]
     output: Option<PathBuf>,
     /// Where to look: "candidates" (dark regions with a light hole, each through its own small
@@ -153,15 +154,16 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
     let inputs = expand_inputs(&args.inputs)?;
     // OUT is a folder for several pictures (the whole list's, before it is sharded: every shard
     // writes where the others do), or when it is one (or is named as one, `out/`).
+    let output_option = super::output::file_or_stdout(args.output.as_deref());
     let several = inputs.len() > 1
-        || args.output.as_ref().is_some_and(|o| {
+        || output_option.is_some_and(|o| {
             o.is_dir()
                 || o.as_os_str()
                     .to_string_lossy()
                     .ends_with(std::path::MAIN_SEPARATOR)
         });
     let outputs = outputs_of(
-        args.output.as_deref(),
+        output_option,
         several,
         &inputs,
         ".corners.json",
@@ -197,7 +199,7 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
     };
     let detector = MarkerDetector::new(engine, &lens, options)?;
     // The output folder once the detector is made: a batch that cannot start leaves none behind.
-    if let (true, Some(dir)) = (several, &args.output) {
+    if let (true, Some(dir)) = (several, output_option) {
         create_output_dir(dir)?;
     }
     eprintln!(

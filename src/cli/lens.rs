@@ -43,7 +43,7 @@ struct ImportArgs {
     /// The model, where the file does not say (OpenCV with 4 coefficients: opencv or kb4).
     #[arg(long)]
     model: Option<String>,
-    /// The lens file to write (TOML).
+    /// The lens file to write (TOML; `-`: stdout).
     #[arg(long, short)]
     output: PathBuf,
     /// Replace the output if it exists.
@@ -100,7 +100,10 @@ pub(crate) fn run(args: &LensArgs) -> anyhow::Result<Exit> {
 
 fn run_import(args: &ImportArgs) -> anyhow::Result<Exit> {
     let overwrite = Overwrite::from_flag(args.overwrite);
-    check_output(&args.output, &[&args.calibration], overwrite)?;
+    let output = super::output::file_or_stdout(Some(&args.output));
+    if let Some(output) = output {
+        check_output(output, &[&args.calibration], overwrite)?;
+    }
     let calibration = read_calibration(&args.calibration, args.model.as_deref(), args.size)?;
     let (file, camera) = lens_file_of(
         &args.calibration,
@@ -122,10 +125,18 @@ fn run_import(args: &ImportArgs) -> anyhow::Result<Exit> {
             s.scale
         )
     });
-    file.write(&args.output, &source, overwrite)?;
+    let written = match output {
+        Some(path) => {
+            file.write(path, &source, overwrite)?;
+            path.display().to_string()
+        }
+        None => {
+            super::output::write_stdout(file.to_toml(&source)?.as_bytes())?;
+            "the lens file to stdout".to_string()
+        }
+    };
     eprintln!(
-        "visphere: wrote {} ({} lens {}x{} from {} camera `{}`)",
-        args.output.display(),
+        "visphere: wrote {written} ({} lens {}x{} from {} camera `{}`)",
         camera.lens.model.name(),
         camera.lens.width(),
         camera.lens.height(),

@@ -9,10 +9,17 @@
 //! writing it (a full disk behind `> report.json`) is one, naming stdout.
 
 use std::io::{ErrorKind, Write};
+use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Set once stdout's reader is gone: nothing more is written to it.
 static CLOSED: AtomicBool = AtomicBool::new(false);
+
+/// The file an output option names, `None` for the standard output: the option left out, or
+/// `-` (`pose -o -`, as `--corners -` reads the standard input; it had written a file `-`).
+pub(crate) fn file_or_stdout(output: Option<&Path>) -> Option<&Path> {
+    output.filter(|path| *path != Path::new("-"))
+}
 
 /// Writes `bytes` to stdout and flushes them, unless its reader is gone (then nothing is
 /// written, now or later, and this is `Ok`).

@@ -52,8 +52,8 @@ pub(crate) struct PoseArgs {
     /// eq. 2-9 as written).
     #[arg(long, value_enum, default_value_t = MethodArg::Refined)]
     method: MethodArg,
-    /// Write the JSON here instead of stdout (with several --image pictures: a folder, each
-    /// picture's `<stem>.poses.json` in it).
+    /// Write the JSON here instead of stdout (`-`: stdout; with several --image pictures: a
+    /// folder, each picture's `<stem>.poses.json` in it).
     #[arg(long, short)]
     output: Option<PathBuf>,
     /// A picture from the lens to draw each solved marker's outline and axes on (with one
@@ -108,11 +108,8 @@ pub(crate) fn run(args: &PoseArgs, engine: &Engine) -> anyhow::Result<Exit> {
     if let Some(draw) = &args.draw {
         inputs.push(draw);
     }
-    check_pose_outputs(
-        [args.output.as_deref(), args.draw_output.as_deref()],
-        &inputs,
-        overwrite,
-    )?;
+    let output = super::output::file_or_stdout(args.output.as_deref());
+    check_pose_outputs([output, args.draw_output.as_deref()], &inputs, overwrite)?;
     let lens = load_lens(&args.lens)?;
     let quads = read_corner_file(corners)?;
     // What a batch holds while it is solved and written, probed first (`visphere::memory`):
@@ -121,10 +118,10 @@ pub(crate) fn run(args: &PoseArgs, engine: &Engine) -> anyhow::Result<Exit> {
         visphere::memory::bytes_of(quads.len() as u64, BATCH_BYTES_PER_QUAD),
         || format!("{}: solving its {} quads", corners.display(), quads.len()),
     )?;
-    let (output, results) = solve_quads(engine, &lens, &quads, size, method)?;
+    let (file, results) = solve_quads(engine, &lens, &quads, size, method)?;
     // The quads are not needed past here: a large batch's memory goes to its poses.
     drop(quads);
-    write_pose_file(&output, args.output.as_deref(), overwrite)?;
+    write_pose_file(&file, output, overwrite)?;
     if let (Some(picture), Some(out)) = (&args.draw, &args.draw_output) {
         draw(
             &lens,
@@ -201,8 +198,9 @@ fn run_images(
             "--draw-output takes one --image picture"
         );
     }
+    let output_option = super::output::file_or_stdout(args.output.as_deref());
     let outputs = super::batch::outputs_of(
-        args.output.as_deref(),
+        output_option,
         several,
         &pictures,
         ".poses.json",
@@ -215,7 +213,7 @@ fn run_images(
     };
     let detector = MarkerDetector::new(engine, &lens, options)?;
     // The output folder once the detector is made: a batch that cannot start leaves none behind.
-    if let (true, Some(dir)) = (several, &args.output) {
+    if let (true, Some(dir)) = (several, output_option) {
         create_output_dir(dir)?;
     }
     let mut failed_pictures = 0;

@@ -26,7 +26,7 @@ pub(crate) struct ShaderArgs {
     /// `visphere_unproject`).
     #[arg(long)]
     lens: Option<PathBuf>,
-    /// Write here instead of stdout.
+    /// Write here instead of stdout (`-`: stdout).
     #[arg(long, short)]
     output: Option<PathBuf>,
     /// Replace the output if it exists.
@@ -65,14 +65,14 @@ pub(crate) fn run(args: &ShaderArgs) -> anyhow::Result<Exit> {
         ExportedShader::Text(text) => text.clone().into_bytes(),
         ExportedShader::SpirV(words) => words.iter().flat_map(|w| w.to_le_bytes()).collect(),
     };
-    match &args.output {
+    match super::output::file_or_stdout(args.output.as_deref()) {
         Some(path) => {
             let overwrite = Overwrite::from_flag(args.overwrite);
             let inputs: Vec<&std::path::Path> = args.lens.iter().map(PathBuf::as_path).collect();
             check_output(path, &inputs, overwrite)?;
             write_atomically(path, overwrite, |w| {
                 w.write_all(&bytes).map_err(|e| visphere::Error::Io {
-                    path: path.clone(),
+                    path: path.to_path_buf(),
                     error: e,
                 })
             })?;

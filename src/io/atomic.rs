@@ -82,6 +82,7 @@ impl Overwrite {
 /// Checks that `output` may be written: it is none of `inputs` and, unless allowed, does not
 /// exist yet.
 pub fn check_output(output: &Path, inputs: &[&Path], overwrite: Overwrite) -> Result<()> {
+    check_not_standard_output(output)?;
     let canonical_output = canonical_or_joined(output);
     for input in inputs {
         if canonical_or_joined(input) == canonical_output {
@@ -101,6 +102,22 @@ pub fn check_output(output: &Path, inputs: &[&Path], overwrite: Overwrite) -> Re
         return Err(Error::RefusedOverwrite {
             path: output.to_path_buf(),
             reason: "already exists (pass --overwrite to replace it)".into(),
+        });
+    }
+    Ok(())
+}
+
+/// `-` names the standard output (as it names the standard input for an input), never a file
+/// of that name: a front end that writes an output to stdout takes it before the output comes
+/// here (`pose -o -`); any other output named `-` is refused, not written as a file `-` (a
+/// file of that name is still `./-`).
+fn check_not_standard_output(output: &Path) -> Result<()> {
+    if output == Path::new("-") {
+        return Err(Error::RefusedOverwrite {
+            path: output.to_path_buf(),
+            reason: "the standard output takes no file here: this output is written to a file, \
+                     name one"
+                .into(),
         });
     }
     Ok(())
@@ -151,6 +168,7 @@ pub fn write_atomically<F>(path: &Path, overwrite: Overwrite, write: F) -> Resul
 where
     F: FnOnce(&mut BufWriter<File>) -> Result<()>,
 {
+    check_not_standard_output(path)?;
     let dir = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())

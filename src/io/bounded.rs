@@ -7,6 +7,7 @@
 
 use std::io::Read;
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::error::{Error, Result};
 
@@ -23,6 +24,7 @@ pub(crate) fn read_bounded(path: &Path, limit: u64, what: &str) -> Result<Vec<u8
     // The standard input has no size; a file's metadata has one where it is a regular file,
     // so that it is refused before a byte is read, or read in one allocation.
     let (source, size): (Box<dyn Read>, u64) = if path == Path::new("-") {
+        take_standard_input()?;
         (Box::new(std::io::stdin().lock()), 0)
     } else {
         let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
@@ -48,6 +50,23 @@ pub(crate) fn read_bounded(path: &Path, limit: u64, what: &str) -> Result<Vec<u8
         return Err(too_large(&format!("more than {limit}")));
     }
     Ok(bytes)
+}
+
+/// Whether this process has read its standard input as an input file.
+static STANDARD_INPUT_TAKEN: AtomicBool = AtomicBool::new(false);
+
+/// Takes the standard input for one input file: the first time, or an error naming `-` (a
+/// second input of one run named `-`, `pose --lens - --corners -`, found the first one's read
+/// to its end and failed as an empty or truncated file of the wrong kind).
+fn take_standard_input() -> Result<()> {
+    if STANDARD_INPUT_TAKEN.swap(true, Ordering::SeqCst) {
+        return Err(Error::InvalidInput(
+            "-: the standard input was already read for another input of this run; \
+             at most one input can be `-`"
+                .into(),
+        ));
+    }
+    Ok(())
 }
 
 /// [`read_bounded`] of a text file, which must be UTF-8.
