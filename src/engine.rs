@@ -431,7 +431,8 @@ impl Engine {
             });
         if moved {
             self.notice(&format!(
-                "the adapter is a software one; {what} on the CPU path, which is faster there (--device gpu to use the adapter)"
+                "the adapter is a software one; {what} on the CPU path, which is faster there \
+                 (`--device gpu` to use the adapter; `device=\"gpu\"` in Python)"
             ));
         }
         moved

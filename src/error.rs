@@ -93,7 +93,8 @@ pub enum Error {
     /// No GPU adapter could be opened.
     #[error(
         "no GPU adapter found ({reason}); install a Vulkan driver (for a software one: \
-         `apt-get install mesa-vulkan-drivers libvulkan1`) or run with `--device cpu`"
+         `apt-get install mesa-vulkan-drivers libvulkan1`) or run on the CPU (`--device cpu`; \
+         `device=\"cpu\"` in Python)"
     )]
     NoAdapter {
         /// What wgpu said.
@@ -122,7 +123,10 @@ pub enum Error {
 
     /// `--device gpu` was asked for a job that has no GPU kernel for this input (a vector-map
     /// lens, for kernels that evaluate the parametric model).
-    #[error("{job} has no GPU kernel for {reason}; use --device auto or --device cpu")]
+    #[error(
+        "{job} has no GPU kernel for {reason}; use the device auto or cpu (`--device auto`; \
+         `device=\"auto\"` in Python)"
+    )]
     NoGpuKernel {
         /// The job (`bake`, `pose`, ...).
         job: &'static str,

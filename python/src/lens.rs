@@ -8,10 +8,12 @@ use std::sync::Arc;
 use glam::{DVec2, DVec3};
 use numpy::{PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::PyTuple;
+use pyo3::types::{PyBytes, PyTuple};
 use visphere::io::calibration::{lens_file_of, read_calibration};
-use visphere::io::lens_file::{LensFile, load_lens};
-use visphere::lens::{CalibratedLens, CameraModel, FovAxis, Intrinsics, Lens as CoreLens};
+use visphere::io::lens_file::{LensFile, load_lens, parse_lens};
+use visphere::lens::{
+    CalibratedLens, CameraModel, FovAxis, Intrinsics, Lens as CoreLens, VectorMap, VectorMapLens,
+};
 
 use crate::arrays::{bool_out, f64_out, fixed, flat, float64, items, numbers, pixels, size_pair};
 use crate::devices::{detached, engine};
@@ -293,9 +295,7 @@ impl Lens {
     /// The lens file (TOML) of a parametric lens, every parameter explicit: ``Lens.from_file``
     /// and the command line read it back exactly.
     fn to_toml(&self) -> PyResult<String> {
-        let file = LensFile::of_lens(&self.lens)
-            .ok_or_else(|| invalid("lens", "a vector-map lens has no lens file; it is its map"))?;
-        file.to_toml("").or_raise()
+        lens_file_text(&self.lens)
     }
 
     /// The model's name ("universal", "opencv", "kb4", "mei", "ucm", "eucm", "double-sphere",
@@ -324,4 +324,70 @@ impl Lens {
     fn __repr__(&self) -> String {
         format!("visphere.Lens({})", self.lens.describe())
     }
+
+    /// Pickling (``multiprocessing``, ``concurrent.futures``, ``joblib``, ``copy.deepcopy``):
+    /// a parametric lens travels as its lens file, which reads back exactly; a vector-map lens
+    /// as its texels (16 bytes each).
+    fn __reduce__<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+        let restore = py.get_type::<Lens>().getattr("_from_state")?;
+        let state = match &*self.lens {
+            CoreLens::VectorMap(lens) => {
+                let map = lens.map();
+                let texels: &[u8] = bytemuck::cast_slice(&map.texels);
+                (
+                    VECTOR_MAP_STATE,
+                    map.width,
+                    map.height,
+                    PyBytes::new(py, texels),
+                )
+                    .into_pyobject(py)?
+                    .into_any()
+            }
+            parametric => (LENS_FILE_STATE, lens_file_text(parametric)?)
+                .into_pyobject(py)?
+                .into_any(),
+        };
+        Ok((restore, PyTuple::new(py, [state])?))
+    }
+
+    /// The lens a pickle holds ([`Lens::__reduce__`]'s state).
+    #[staticmethod]
+    fn _from_state(py: Python<'_>, state: &Bound<'_, PyAny>) -> PyResult<Lens> {
+        if let Ok((kind, text)) = state.extract::<(String, String)>()
+            && kind == LENS_FILE_STATE
+        {
+            return detached(py, || parse_lens(&text, Path::new("pickled lens"))).map(Lens::of);
+        }
+        if let Ok((kind, width, height, texels)) =
+            state.extract::<(String, u32, u32, Bound<'_, PyBytes>)>()
+            && kind == VECTOR_MAP_STATE
+        {
+            let bytes = texels.as_bytes();
+            if bytes.len() % std::mem::size_of::<glam::Vec4>() != 0 {
+                return Err(invalid("state", "a vector map's texels are 16 bytes each"));
+            }
+            let texels: Vec<glam::Vec4> = bytemuck::pod_collect_to_vec(bytes);
+            return detached(py, || {
+                VectorMap::new(width, height, texels)
+                    .and_then(VectorMapLens::new)
+                    .map(|lens| Lens::of(CoreLens::VectorMap(lens)))
+            });
+        }
+        Err(invalid("state", "not a pickled visphere.Lens"))
+    }
+}
+
+/// The kinds of [`Lens::__reduce__`]'s state: a lens file's text, or a vector map's texels.
+const LENS_FILE_STATE: &str = "lens-file";
+const VECTOR_MAP_STATE: &str = "vector-map";
+
+/// The lens file (TOML) of a parametric lens, every parameter explicit.
+pub(crate) fn lens_file_text(lens: &CoreLens) -> PyResult<String> {
+    LensFile::of_lens(lens)
+        .ok_or_else(|| invalid("lens", "a vector-map lens has no lens file; it is its map"))?
+        .to_toml("")
+        .or_raise()
 }

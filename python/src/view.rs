@@ -2,10 +2,12 @@
 //! `visphere.View`: an output view for reprojection (a rectilinear or any parametric lens, or
 //! equirectangular) and its orientation.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use glam::DMat3;
 use pyo3::prelude::*;
+use pyo3::types::PyTuple;
+use visphere::io::lens_file::parse_lens;
 use visphere::io::view_file::load_view;
 use visphere::lens::{FovAxis, Lens as CoreLens, UniversalLens};
 use visphere::view::{Projection, View as CoreView};
@@ -13,7 +15,11 @@ use visphere::view::{Projection, View as CoreView};
 use crate::arrays::{f64_out, fixed, pixels};
 use crate::devices::detached;
 use crate::errors::{OrRaise, invalid};
-use crate::lens::Lens;
+use crate::lens::{Lens, lens_file_text};
+
+/// The kinds of [`View::__reduce__`]'s state: a lens's projection, or the whole sphere's.
+const LENS_STATE: &str = "lens-file";
+const EQUIRECTANGULAR_STATE: &str = "equirectangular";
 
 /// An output view: how its pixels map to rays, and its rotation ``R``, which takes a ray of the
 /// view's own frame to the input camera's (``d_input = R @ d_view``). From yaw, pitch and roll
@@ -22,6 +28,22 @@ use crate::lens::Lens;
 #[pyclass(frozen, module = "visphere._visphere")]
 pub(crate) struct View {
     pub(crate) view: CoreView,
+}
+
+/// A view of `projection` turned by yaw, pitch and roll in degrees, each finite (an infinite
+/// angle made a rotation of NaN, and every ray of the view NaN), as a view file's are.
+fn turned(projection: Projection, [yaw, pitch, roll]: [f64; 3]) -> PyResult<View> {
+    for (name, angle) in [("yaw_deg", yaw), ("pitch_deg", pitch), ("roll_deg", roll)] {
+        if !angle.is_finite() {
+            return Err(invalid(
+                name,
+                format!("{angle}: angles must be finite numbers"),
+            ));
+        }
+    }
+    Ok(View {
+        view: CoreView::from_yaw_pitch_roll(projection, yaw, pitch, roll),
+    })
 }
 
 fn rotation_of(value: Option<&Bound<'_, PyAny>>) -> PyResult<DMat3> {
@@ -66,14 +88,7 @@ impl View {
         let (width, height) = (pixels(width, "width")?, pixels(height, "height")?);
         let lens =
             UniversalLens::from_fov(1.0, fov_deg, FovAxis::Horizontal, width, height).or_raise()?;
-        Ok(View {
-            view: CoreView::from_yaw_pitch_roll(
-                Projection::Universal(lens),
-                yaw_deg,
-                pitch_deg,
-                roll_deg,
-            ),
-        })
+        turned(Projection::Universal(lens), [yaw_deg, pitch_deg, roll_deg])
     }
 
     /// A view through a parametric ``lens`` (its pictures' look: re-distortion, or a fisheye
@@ -112,14 +127,10 @@ impl View {
         roll_deg: f64,
     ) -> PyResult<View> {
         let (width, height) = (pixels(width, "width")?, pixels(height, "height")?);
-        Ok(View {
-            view: CoreView::from_yaw_pitch_roll(
-                Projection::equirectangular(width, height).or_raise()?,
-                yaw_deg,
-                pitch_deg,
-                roll_deg,
-            ),
-        })
+        turned(
+            Projection::equirectangular(width, height).or_raise()?,
+            [yaw_deg, pitch_deg, roll_deg],
+        )
     }
 
     /// Output width, pixels.
@@ -139,6 +150,70 @@ impl View {
     fn rotation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let rows = self.view.rotation.transpose().to_cols_array().to_vec();
         f64_out(py, rows, &[3, 3])
+    }
+
+    /// Pickling, as ``Lens``'s: the projection as its lens file (or the equirectangular size)
+    /// and the rotation's nine numbers, exactly.
+    fn __reduce__<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+        let restore = py.get_type::<View>().getattr("_from_state")?;
+        let rotation = self.view.rotation.to_cols_array().to_vec();
+        let state = match self.view.projection {
+            Projection::Equirectangular { width, height } => {
+                (EQUIRECTANGULAR_STATE, (width, height), rotation)
+                    .into_pyobject(py)?
+                    .into_any()
+            }
+            Projection::Universal(lens) => (
+                LENS_STATE,
+                lens_file_text(&CoreLens::Universal(lens))?,
+                rotation,
+            )
+                .into_pyobject(py)?
+                .into_any(),
+            Projection::Calibrated(lens) => (
+                LENS_STATE,
+                lens_file_text(&CoreLens::Calibrated(lens))?,
+                rotation,
+            )
+                .into_pyobject(py)?
+                .into_any(),
+        };
+        Ok((restore, PyTuple::new(py, [state])?))
+    }
+
+    /// The view a pickle holds ([`View::__reduce__`]'s state).
+    #[staticmethod]
+    fn _from_state(state: &Bound<'_, PyAny>) -> PyResult<View> {
+        let not_a_view = || invalid("state", "not a pickled visphere.View");
+        let (kind, projection, rotation) = state
+            .extract::<(String, Bound<'_, PyAny>, [f64; 9])>()
+            .map_err(|_| not_a_view())?;
+        let projection = match kind.as_str() {
+            EQUIRECTANGULAR_STATE => {
+                let (width, height) = projection
+                    .extract::<(u32, u32)>()
+                    .map_err(|_| not_a_view())?;
+                Projection::equirectangular(width, height).or_raise()?
+            }
+            LENS_STATE => {
+                let text = projection.extract::<String>().map_err(|_| not_a_view())?;
+                match parse_lens(&text, Path::new("pickled view")).or_raise()? {
+                    CoreLens::Universal(lens) => Projection::Universal(lens),
+                    CoreLens::Calibrated(lens) => Projection::Calibrated(lens),
+                    CoreLens::VectorMap(_) => return Err(not_a_view()),
+                }
+            }
+            _ => return Err(not_a_view()),
+        };
+        Ok(View {
+            view: CoreView {
+                projection,
+                rotation: DMat3::from_cols_array(&rotation),
+            },
+        })
     }
 
     fn __repr__(&self) -> String {

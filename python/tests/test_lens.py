@@ -231,7 +231,7 @@ def test_import_calibration_is_the_command_lines(cli, relative, camera):
 
 
 def test_a_rig_without_a_camera_lists_its_cameras():
-    with pytest.raises(visphere.FileFormatError, match="cameras in this file"):
+    with pytest.raises(visphere.FileFormatError, match="cameras in this file .*`camera=` in Python"):
         visphere.Lens.import_calibration(FIXTURES / "calibrations" / "kalibr" / "camchain-wiki.yaml")
     with pytest.raises(visphere.InvalidInputError, match="camera: a name"):
         visphere.Lens.import_calibration(FIXTURES / "calibrations" / "kalibr" / "camchain-wiki.yaml", camera=1.5)
@@ -245,3 +245,59 @@ def test_to_toml_round_trips(tmp_path):
     rays = random_rays(50, 95.0)
     np.testing.assert_array_equal(lens.project(rays)[0], again.project(rays)[0])
     assert json.dumps(lens.info()) == json.dumps(again.info())
+
+
+def _unproject_in_a_worker(lens, pixels):
+    """Runs in another process: the lens came there by pickle."""
+    return lens.unproject(pixels, device="cpu")[0]
+
+
+def test_lenses_and_views_pickle_exactly(cli, fisheye_path):
+    """multiprocessing, concurrent.futures and joblib hand lenses to workers by pickle, and
+    copy.deepcopy uses it: every kind of lens and view comes back the same, to the bit."""
+    import concurrent.futures
+    import copy
+    import multiprocessing
+    import pickle
+
+    K = camera_matrix(280, 279, 322, 241)
+    cli.run("bake", "--lens", fisheye_path, "--output", "pickled-map.exr")
+    lenses = [
+        visphere.Lens.from_file(fisheye_path),
+        visphere.Lens.universal(0.3, 640, 480, focal_px=180.5, cx=300.25),
+        visphere.Lens.from_opencv(K, [0.1, -0.05, 0.001, 0.002, 0.01], 640, 480),
+        visphere.Lens.from_opencv_fisheye(K, [0.05, -0.02, 0.004, -0.0005], 640, 480),
+        visphere.Lens.import_calibration(FIXTURES / "calibrations" / "basalt" / "euroc_ds_calib.json", camera="cam0"),
+        visphere.Lens.from_file(cli.workdir / "pickled-map.exr"),
+    ]
+    for lens in lenses:
+        pixels = np.array([[0.0, 0.0], [lens.width / 3.0, lens.height / 2.0 + 0.25], [lens.width - 1.0, lens.height - 1.0]])
+        for again in (pickle.loads(pickle.dumps(lens)), copy.deepcopy(lens)):
+            assert type(again) is visphere.Lens and again.model == lens.model
+            assert (again.width, again.height) == (lens.width, lens.height)
+            np.testing.assert_array_equal(again.unproject(pixels, device="cpu")[0], lens.unproject(pixels, device="cpu")[0])
+    assert lenses[-1].model == "vector-map"
+    # Into a worker process started afresh (spawn: nothing inherited).
+    pixels = np.array([[10.0, 20.0], [320.0, 240.0]])
+    with concurrent.futures.ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+        for lens in (lenses[3], lenses[-1]):
+            np.testing.assert_array_equal(pool.submit(_unproject_in_a_worker, lens, pixels).result(),
+                                          lens.unproject(pixels, device="cpu")[0])
+    views = [
+        visphere.View.rectilinear(320, 240, 90.0, yaw_deg=20.0, pitch_deg=-5.0, roll_deg=1.5),
+        visphere.View.equirectangular(400, 200, yaw_deg=33.0),
+        visphere.View.of_lens(lenses[3], rotation=cv2.Rodrigues(np.array([0.1, 0.3, -0.2]))[0]),
+    ]
+    image = np.random.default_rng(3).integers(0, 256, (480, 640, 3), np.uint8)
+    for view in views:
+        again = pickle.loads(pickle.dumps(view))
+        np.testing.assert_array_equal(again.rotation, view.rotation)
+        assert repr(again) == repr(view)
+        np.testing.assert_array_equal(visphere.Reprojector(lenses[3], again, device="cpu")(image),
+                                      visphere.Reprojector(lenses[3], view, device="cpu")(image))
+    with pytest.raises(visphere.InvalidInputError, match="not a pickled visphere.Lens"):
+        visphere.Lens._from_state(("lens-file", 3))
+    with pytest.raises(visphere.InvalidInputError, match="16 bytes each"):
+        visphere.Lens._from_state(("vector-map", 2, 1, b"\0" * 17))
+    with pytest.raises(visphere.InvalidInputError, match="texels"):
+        visphere.Lens._from_state(("vector-map", 2, 2, b"\0" * 16))

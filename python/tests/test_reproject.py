@@ -175,6 +175,12 @@ def test_views():
         visphere.View.of_lens(pinhole, rotation=np.ones((3, 3)))
     with pytest.raises(visphere.LensError):
         visphere.View.rectilinear(320, 240, 190.0)
+    # An infinite angle made a rotation of NaN (every ray of the view NaN), as a view file's
+    # angle is refused.
+    with pytest.raises(visphere.InvalidInputError, match="yaw_deg: inf: angles must be finite"):
+        visphere.View.rectilinear(320, 240, 90.0, yaw_deg=float("inf"))
+    with pytest.raises(visphere.InvalidInputError, match="roll_deg: NaN"):
+        visphere.View.equirectangular(400, 200, roll_deg=float("nan"))
     # Sizes beyond visphere's pixel limit are refused before anything is allocated.
     for huge in (lambda: visphere.View.equirectangular(400_000, 200_000), lambda: visphere.View.rectilinear(200_000, 200_000, 90.0)):
         with pytest.raises(visphere.LensError, match="above visphere's limit"):

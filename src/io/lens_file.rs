@@ -145,8 +145,15 @@ pub fn load_lens(path: &Path) -> Result<Lens> {
     if is_vector_map_path(path) {
         return Ok(Lens::VectorMap(VectorMapLens::new(read_vector_map(path)?)?));
     }
-    let file: LensFile = parse_toml(path, &read_text(path)?)?;
-    file.resolve(path)
+    parse_lens(&read_text(path)?, path)
+}
+
+/// The lens of a lens file's `text` (what [`LensFile::to_toml`] writes), `origin` naming it in
+/// errors and anchoring a relative vector-map path: the Python package's pickles carry a
+/// parametric lens so, exactly.
+pub fn parse_lens(text: &str, origin: &Path) -> Result<Lens> {
+    let file: LensFile = parse_toml(origin, text)?;
+    file.resolve(origin)
 }
 
 /// The largest text file (lens, view, corner, pose, truth) visphere reads, bytes: 256 MiB, about

@@ -10,8 +10,12 @@
 //! y down, z forward). Both formats carry the generator and the lens in their header (EXR
 //! attributes `software`, `visphereLens`; PNG `tEXt` chunks `Software`, `visphere.lens`).
 //! Reading re-normalises every direction (decode v = normalize(2c − 1) for PNG) and treats a
-//! texel as valid when its alpha is at least 0.5 and its direction is finite and non-zero; a
-//! file without alpha counts every non-zero direction as valid.
+//! texel as valid when its alpha is at least 0.5 and its direction is not zero (shorter than
+//! [`UNIT_LENGTH_TOLERANCE`]); a file without alpha counts every non-zero direction as valid.
+//! A valid texel must hold a unit direction within [`UNIT_LENGTH_TOLERANCE`] (16-bit PNG
+//! rounding is 3e-5, f16 EXR 1e-3), and a PNG must be 16-bit RGB or RGBA: anything else is
+//! refused, naming the texel (a picture given as `--lens` had been read as a lens of
+//! directions of every length, its 8-bit RGB pixels taken for a map's).
 
 use std::io::{BufWriter, Write};
 use std::path::Path;
@@ -193,17 +197,49 @@ pub fn read_vector_map(path: &Path) -> Result<VectorMap> {
         MapFormat::Exr => crate::io::exr::read_rgba_exr(path)?,
         MapFormat::Png => read_png(path)?,
     };
-    let texels = texels.into_iter().map(clean_texel).collect();
+    let texels = clean_texels(width, texels).map_err(|reason| Error::format(path, reason))?;
     VectorMap::new(width, height, texels).map_err(|e| Error::format(path, e.to_string()))
 }
 
-/// A texel as the lens uses it: unit direction and w = 1, or all zero.
-fn clean_texel(raw: Vec4) -> Vec4 {
+/// How far from 1 a valid texel's direction may be in length, and the length below which a
+/// direction is zero (outside the domain).
+pub const UNIT_LENGTH_TOLERANCE: f32 = 0.01;
+
+/// A texel as the lens uses it: unit direction and w = 1, or all zero; an error for a texel
+/// marked valid whose direction is neither zero nor of unit length (NaN included).
+fn clean_texel(raw: Vec4) -> std::result::Result<Vec4, f32> {
     let direction = raw.truncate();
-    match direction.try_normalize() {
-        Some(unit) if raw.w >= 0.5 => unit.extend(1.0),
-        _ => Vec4::ZERO,
+    let length = direction.length();
+    if raw.w < 0.5 || length < UNIT_LENGTH_TOLERANCE {
+        return Ok(Vec4::ZERO);
     }
+    if (length - 1.0).abs() <= UNIT_LENGTH_TOLERANCE {
+        Ok((direction / length).extend(1.0))
+    } else {
+        Err(length)
+    }
+}
+
+/// The texels as the lens uses them ([`clean_texel`]), or the reason naming the first texel
+/// that holds no direction.
+fn clean_texels(width: u32, raw: Vec<Vec4>) -> std::result::Result<Vec<Vec4>, String> {
+    let width = width.max(1) as usize;
+    raw.into_iter()
+        .enumerate()
+        .map(|(index, texel)| {
+            clean_texel(texel).map_err(|length| {
+                format!(
+                    "texel ({}, {}) is marked valid but holds ({}, {}, {}), of length {length}: \
+                     a vector map holds unit directions (is it a picture, not a map?)",
+                    index % width,
+                    index / width,
+                    texel.x,
+                    texel.y,
+                    texel.z
+                )
+            })
+        })
+        .collect()
 }
 
 fn read_png(path: &Path) -> Result<(u32, u32, Vec<Vec4>)> {
@@ -213,7 +249,18 @@ fn read_png(path: &Path) -> Result<(u32, u32, Vec<Vec4>)> {
         .map_err(|e| Error::io(path, e))?
         .decode()
         .map_err(|e| Error::format(path, format!("reading PNG: {e}")))?;
-    let has_alpha = image.color().has_alpha();
+    let color = image.color();
+    if !matches!(color, image::ColorType::Rgb16 | image::ColorType::Rgba16) {
+        return Err(Error::format(
+            path,
+            format!(
+                "{} PNG: a vector map PNG is 16-bit RGBA (or RGB), c = (v + 1)/2 (is it a \
+                 picture, not a map?)",
+                describe_color(color)
+            ),
+        ));
+    }
+    let has_alpha = color.has_alpha();
     let rgba = image.into_rgba16();
     let (width, height) = rgba.dimensions();
     let texels = rgba
@@ -229,4 +276,83 @@ fn read_png(path: &Path) -> Result<(u32, u32, Vec<Vec4>)> {
         })
         .collect();
     Ok((width, height, texels))
+}
+
+/// A PNG's colour type in words, with its article ("an 8-bit RGB").
+fn describe_color(color: image::ColorType) -> String {
+    let channels = match color.channel_count() {
+        1 => "gray",
+        2 => "gray and alpha",
+        3 => "RGB",
+        _ => "RGBA",
+    };
+    let bits = u16::from(color.bytes_per_pixel()) * 8 / u16::from(color.channel_count().max(1));
+    let article = if bits == 8 { "an" } else { "a" };
+    format!("{article} {bits}-bit {channels}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A valid texel holds a unit direction (within the formats' rounding) or is outside the
+    /// domain (alpha 0, or no direction); any other length, NaN included, is no map's.
+    #[test]
+    fn a_valid_texel_holds_a_unit_direction() {
+        assert_eq!(
+            clean_texel(Vec4::new(0.0, 0.0, 1.004, 1.0)),
+            Ok(Vec4::new(0.0, 0.0, 1.0, 1.0))
+        );
+        assert_eq!(clean_texel(Vec4::new(0.3, 0.5, 0.1, 0.0)), Ok(Vec4::ZERO));
+        assert_eq!(clean_texel(Vec4::new(1e-5, 0.0, 0.0, 1.0)), Ok(Vec4::ZERO));
+        assert!(clean_texel(Vec4::new(0.3, 0.5, 0.1, 1.0)).is_err());
+        assert!(clean_texel(Vec4::new(f32::NAN, 0.0, 1.0, 1.0)).is_err());
+        let reason = clean_texels(
+            2,
+            vec![Vec4::new(0.0, 0.0, 1.0, 1.0), Vec4::ZERO, Vec4::ONE],
+        )
+        .unwrap_err();
+        assert!(
+            reason.starts_with("texel (0, 1) is marked valid but holds (1, 1, 1), of length 1.7"),
+            "{reason}"
+        );
+    }
+
+    /// A picture (8-bit RGB) named as a vector map is refused, saying what it is; a 16-bit
+    /// RGB map without alpha is read, each non-zero texel valid.
+    #[test]
+    fn a_picture_is_not_a_vector_map() {
+        let dir = tempfile::tempdir().unwrap();
+        let picture = dir.path().join("photo.png");
+        image::RgbImage::from_pixel(4, 3, image::Rgb([200, 40, 90]))
+            .save(&picture)
+            .unwrap();
+        let refused = read_vector_map(&picture).unwrap_err().to_string();
+        assert!(
+            refused.contains("an 8-bit RGB PNG: a vector map PNG is 16-bit RGBA"),
+            "{refused}"
+        );
+        let map = dir.path().join("rgb16.png");
+        let forward = [32768, 32768, 65535];
+        image::ImageBuffer::<image::Rgb<u16>, Vec<u16>>::from_pixel(4, 3, image::Rgb(forward))
+            .save(&map)
+            .unwrap();
+        let read = read_vector_map(&map).unwrap();
+        assert_eq!(read.valid_count(), 12);
+        assert!((read.texel(1, 1) - Vec4::new(0.0, 0.0, 1.0, 1.0)).length() < 1e-4);
+        // A 16-bit RGBA picture of colours, not directions, names its first texel.
+        let colours = dir.path().join("colours.png");
+        image::ImageBuffer::<image::Rgba<u16>, Vec<u16>>::from_pixel(
+            4,
+            3,
+            image::Rgba([60000, 60000, 60000, 65535]),
+        )
+        .save(&colours)
+        .unwrap();
+        let refused = read_vector_map(&colours).unwrap_err().to_string();
+        assert!(
+            refused.contains("texel (0, 0) is marked valid"),
+            "{refused}"
+        );
+    }
 }

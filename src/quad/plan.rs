@@ -66,7 +66,10 @@ pub fn implied_aspect(
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum AspectUnknown {
     /// The focal length is undefined, so the aspect cannot be recovered.
-    #[error("--aspect auto needs the focal length, but {0}; give --aspect or --focal-px")]
+    #[error(
+        "the aspect ratio (`--aspect auto`) needs the focal length, but {0}; give the aspect \
+         or the focal length (`--aspect`, `--focal-px`; `aspect=`, `focal_px=` in Python)"
+    )]
     NoFocal(FocalUndefined),
     /// The rays do not reach the rectangle's plane with this focal length.
     #[error("the aspect ratio cannot be recovered with this focal length")]

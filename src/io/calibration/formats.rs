@@ -167,7 +167,7 @@ pub(crate) fn opencv_storage(
                 }
             }
             None => size.ok_or_else(|| {
-                root.error("no picture size (image_width and image_height, or image_size); give --size WxH, the size the calibration was made at")
+                root.error("no picture size (image_width and image_height, or image_size); give the size the calibration was made at (`--size WxH`; `size=(W, H)` in Python)")
             })?,
         },
     };
@@ -186,7 +186,7 @@ pub(crate) fn opencv_storage(
         (None, _, None) if [5, 8, 12, 14].contains(&d.len()) => "opencv".into(),
         (None, _, None) if d.len() == 4 => {
             return Err(d_node.error(
-                "4 coefficients: a pinhole (k1 k2 p1 p2) or a fisheye (k1 k2 k3 k4) calibration? give --model opencv or --model kb4",
+                "4 coefficients: a pinhole (k1 k2 p1 p2) or a fisheye (k1 k2 k3 k4) calibration? give the model (`--model opencv` or `kb4`; `model=` in Python)",
             ));
         }
         (None, _, None) => {

@@ -192,7 +192,8 @@ pub fn lens_file_of(
             return Err(Error::format(
                 path,
                 format!(
-                    "{} cameras in this file ({}); choose one with --camera NAME|INDEX",
+                    "{} cameras in this file ({}); choose one by name or index (`--camera NAME`; \
+                     `camera=` in Python)",
                     calibration.cameras.len(),
                     names()
                 ),
