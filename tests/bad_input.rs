@@ -137,6 +137,9 @@ const CASES: &[Case] = &[
     Case { input: "command line", fault: "output's folder missing", files: &[LENS], args: &["--device", "cpu", "bake", "--lens", "lens.toml", "-o", "maps/out.exr"], code: 1, says: "maps/out.exr: cannot be written: its folder maps does not exist" },
     Case { input: "command line", fault: "output folder is a file", files: &[LENS, VIEW], args: &["--device", "cpu", "rectify", "--lens", "lens.toml", "--view", "view.toml", "lens.toml", "--output-dir", "view.toml/out"], code: 1, says: "view.toml/out: cannot hold the outputs: view.toml is a file, not a folder" },
     Case { input: "command line", fault: "`-` for a file output", files: &[VIEW], args: &["--device", "cpu", "render", "--view", "view.toml", "-o", "out.png", "--truth", "-"], code: 1, says: "-: the standard output takes no file here: this output is written to a file, name one" },
+    Case { input: "command line", fault: "--size for a forward LUT", files: &[LENS, VIEW], args: &["--device", "cpu", "lut", "--lens", "lens.toml", "--view", "view.toml", "--size", "4x4", "-o", "out.exr"], code: 2, says: "the argument '--view <VIEW>' cannot be used with '--size <SIZE>'" },
+    Case { input: "command line", fault: "--markers with a corner file", files: &[LENS, CORNERS], args: &["--device", "cpu", "pose", "--lens", "lens.toml", "--corners", "c.json", "--marker-size", "0.1", "--markers", "aruco:4x4_50"], code: 2, says: "cannot be used with '--markers <MARKERS>'" },
+    Case { input: "command line", fault: "--half for a PNG map", files: &[LENS], args: &["--device", "cpu", "bake", "--lens", "lens.toml", "--half", "-o", "out.png"], code: 1, says: "--half applies to EXR output; PNG is 16-bit" },
     Case { input: "command line", fault: "output is the input", files: &[LENS, CORNERS], args: &["--device", "cpu", "pose", "--lens", "lens.toml", "--corners", "c.json", "--marker-size", "0.1", "-o", "c.json", "--overwrite"], code: 1, says: "inputs are never overwritten" },
 ];
 

@@ -36,9 +36,18 @@ pub(crate) struct BakeArgs {
 pub(crate) fn run(args: &BakeArgs, engine: &Engine) -> anyhow::Result<Exit> {
     let overwrite = Overwrite::from_flag(args.overwrite);
     if let Some(view) = &args.view {
+        // It was ignored: remap maps are written at their formats' own precision.
+        anyhow::ensure!(
+            !args.half,
+            "--half applies to a vector map's EXR; a remap map (--view) is written at its \
+             format's own precision"
+        );
         return bake_remap(args, view, engine, overwrite);
     }
-    MapFormat::of_path(&args.output)?;
+    // It was ignored for a PNG map, which is 16-bit (`lut` refused it already).
+    if MapFormat::of_path(&args.output)? == MapFormat::Png && args.half {
+        anyhow::bail!("--half applies to EXR output; PNG is 16-bit");
+    }
     check_output(&args.output, &[&args.lens], overwrite)?;
     let lens = load_lens(&args.lens)?;
     let baked = engine.bake(&lens)?;

@@ -87,10 +87,12 @@ impl SearchArg {
 pub(crate) fn setup_line(detector: &MarkerDetector<'_>, pictures: usize, ms: f64) -> String {
     match detector.search() {
         Search::Candidates => format!(
-            "visphere: {pictures} pictures, searched at their candidates (views made per picture)"
+            "visphere: {}, searched at their candidates (views made per picture)",
+            super::counted(pictures, "picture")
         ),
         Search::Exhaustive => format!(
-            "visphere: {pictures} pictures, {} detection views, made in {ms:.0} ms",
+            "visphere: {}, {} detection views, made in {ms:.0} ms",
+            super::counted(pictures, "picture"),
             detector.views().len()
         ),
     }
@@ -249,10 +251,11 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
         })();
         match result {
             Ok(count) => eprintln!(
-                "visphere: [{}/{}] {}: {count} markers in {:.0} ms",
+                "visphere: [{}/{}] {}: {} in {:.0} ms",
                 index + 1,
                 total,
                 input.display(),
+                super::counted(count, "marker"),
                 started.elapsed().as_secs_f64() * 1e3
             ),
             Err(error) if written_meanwhile(&error, args.skip_existing) => {

@@ -31,7 +31,7 @@ pub(crate) struct LutArgs {
     inverse: Option<String>,
     /// Size of the inverse LUT: WxH for equirectangular (default 2048x1024), the face side for
     /// a cube map (default 512).
-    #[arg(long, requires = "inverse")]
+    #[arg(long, requires = "inverse", conflicts_with = "view")]
     size: Option<String>,
     /// v = 0 at the top of the source (Vulkan, Direct3D, Metal) instead of its bottom (OpenGL,
     /// Nuke).

@@ -168,6 +168,15 @@ fn init_logging(verbose: u8) {
         .init();
 }
 
+/// `count` and `noun`, the noun in the plural unless the count is one ("1 picture", "3 markers").
+pub(crate) fn counted(count: usize, noun: &str) -> String {
+    if count == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{count} {noun}s")
+    }
+}
+
 /// Opens the engine for `device`; its notices (a fallback, work moved to the CPU) go to stderr,
 /// one line each.
 pub(crate) fn open_engine(device: DeviceChoice) -> anyhow::Result<Engine> {

@@ -39,10 +39,16 @@ pub(crate) struct PoseArgs {
     #[arg(long, num_args = 1.., requires = "markers")]
     image: Vec<PathBuf>,
     /// With --image: the marker families to detect (as `visphere detect --markers`).
-    #[arg(long)]
+    #[arg(long, requires = "image", conflicts_with = "corners")]
     markers: Option<String>,
     /// With --image: where to look for the markers, as `visphere detect --search`.
-    #[arg(long, value_enum, default_value_t = super::detect::SearchArg::Candidates)]
+    #[arg(
+        long,
+        value_enum,
+        default_value_t = super::detect::SearchArg::Candidates,
+        requires = "image",
+        conflicts_with = "corners"
+    )]
     search: super::detect::SearchArg,
     /// Marker size: side of a square ("0.1") or width x height ("0.2x0.1"), in the unit wanted
     /// for translations.

@@ -187,8 +187,8 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
         create_output_dir(&args.output_dir)?;
         let map = remapper.map();
         eprintln!(
-            "visphere: {} pictures, {}x{} -> {}x{} map in {:.0} ms on the {}",
-            inputs.len(),
+            "visphere: {}, {}x{} -> {}x{} map in {:.0} ms on the {}",
+            super::counted(inputs.len(), "picture"),
             map.source_width,
             map.source_height,
             map.width,

@@ -138,14 +138,14 @@ pub(crate) fn run(args: &RenderArgs, engine: &Engine) -> anyhow::Result<Exit> {
     };
     truth.write(&truth_path, overwrite)?;
     outln!(
-        "wrote {} ({}x{}, {} on the {}) and {} ({} markers)",
+        "wrote {} ({}x{}, {} on the {}) and {} ({})",
         args.output.display(),
         view.width(),
         view.height(),
         args.scene,
         on.device_name(),
         truth_path.display(),
-        truth.markers.len()
+        super::counted(truth.markers.len(), "marker")
     )?;
     Ok(Exit::Success)
 }
