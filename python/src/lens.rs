@@ -13,6 +13,7 @@ use visphere::io::calibration::{lens_file_of, read_calibration};
 use visphere::io::lens_file::{LensFile, load_lens, parse_lens};
 use visphere::lens::{
     CalibratedLens, CameraModel, FovAxis, Intrinsics, Lens as CoreLens, VectorMap, VectorMapLens,
+    check_principal_point,
 };
 
 use crate::arrays::{bool_out, f64_out, fixed, flat, float64, items, numbers, pixels, size_pair};
@@ -53,9 +54,9 @@ impl Lens {
         let k = fixed::<9>(k, "K")?;
         let intrinsics =
             Intrinsics::from_camera_matrix(&k, width, height).map_err(|e| invalid("K", e))?;
-        CalibratedLens::new(model, intrinsics)
-            .map(|lens| Lens::of(CoreLens::Calibrated(lens)))
-            .or_raise()
+        let lens = CalibratedLens::new(model, intrinsics).or_raise()?;
+        check_principal_point(intrinsics.cx, intrinsics.cy, width, height).or_raise()?;
+        Ok(Lens::of(CoreLens::Calibrated(lens)))
     }
 }
 

@@ -120,6 +120,13 @@ def test_lens_errors_name_the_field():
         visphere.Lens.from_opencv(np.ones((3, 3)), np.zeros(5), 640, 480)
     with pytest.raises(visphere.InvalidInputError, match="K: 4 numbers, expected 9"):
         visphere.Lens.from_opencv(np.eye(2), np.zeros(5), 640, 480)
+    # A principal point a picture size off the picture is a crop's; 1e308 px off is nobody's.
+    far = np.array([[300.0, 0, 1e308], [0, 300, 240], [0, 0, 1]])
+    with pytest.raises(visphere.LensError, match="field `cx`: 1e308: the principal point is more than 64 picture sizes"):
+        visphere.Lens.from_opencv_fisheye(far, np.zeros(4), 640, 480)
+    with pytest.raises(visphere.LensError, match="field `cy`"):
+        visphere.Lens.universal(0.0, 640, 480, focal_px=300.0, cy=-1e9)
+    assert visphere.Lens.from_opencv(np.array([[300.0, 0, 1400], [0, 300, 240], [0, 0, 1]]), np.zeros(5), 640, 480).width == 640
 
 
 def test_files_that_are_missing_or_malformed(tmp_path):

@@ -291,6 +291,29 @@ impl LensFile {
     /// Checks the fields and builds the lens; `origin` names the file in errors and anchors a
     /// relative vector-map path.
     pub fn resolve(&self, origin: &Path) -> Result<Lens> {
+        let lens = self.resolve_fields(origin)?;
+        let principal_point = match &lens {
+            Lens::Universal(l) => Some((l.cx, l.cy)),
+            Lens::Calibrated(l) => Some((l.intrinsics.cx, l.intrinsics.cy)),
+            Lens::VectorMap(_) => None,
+        };
+        if let Some((cx, cy)) = principal_point {
+            crate::lens::check_principal_point(cx, cy, lens.width(), lens.height()).map_err(
+                |error| match error {
+                    Error::InvalidLens { field, reason, .. } => Error::InvalidLens {
+                        source_name: origin.display().to_string(),
+                        field,
+                        reason,
+                    },
+                    other => other,
+                },
+            )?;
+        }
+        Ok(lens)
+    }
+
+    /// [`LensFile::resolve`] but the principal point's distance from the picture.
+    fn resolve_fields(&self, origin: &Path) -> Result<Lens> {
         let name = origin.display().to_string();
         let invalid = |field: &'static str, reason: String| Error::InvalidLens {
             source_name: name.clone(),

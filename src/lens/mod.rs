@@ -17,8 +17,9 @@ pub use models::{CalibratedLens, CameraModel, Intrinsics};
 pub use paper::paper_rectilinear_incidence;
 pub(crate) use universal::check_size;
 pub use universal::{
-    FovAxis, MAX_LENS_PIXELS, Rectilinear, ThetaMax, UniversalLens, focal_from_half_fov,
-    radius_over_focal, theta_of_radius_over_focal,
+    Compact, FovAxis, MAX_LENS_PIXELS, MAX_PRINCIPAL_POINT_OFFSET, Rectilinear, ThetaMax,
+    UniversalLens, check_principal_point, focal_from_half_fov, radius_over_focal,
+    theta_of_radius_over_focal,
 };
 pub use vector_map::{VectorMap, VectorMapLens};
 
@@ -179,7 +180,12 @@ impl Lens {
         match self {
             Lens::Universal(l) => format!(
                 "universal k={} focal_px={} cx={} cy={} width={} height={}",
-                l.k, l.focal_px, l.cx, l.cy, l.width, l.height
+                Compact(l.k),
+                Compact(l.focal_px),
+                Compact(l.cx),
+                Compact(l.cy),
+                l.width,
+                l.height
             ),
             Lens::Calibrated(l) => l.describe(),
             Lens::VectorMap(l) => format!("vector-map {}x{}", l.width(), l.height()),

@@ -212,9 +212,60 @@ pub(crate) fn check_size(width: u32, height: u32) -> Result<()> {
     Ok(())
 }
 
+/// How far the principal point may lie off a lens's picture, in picture sizes: 64 (a picture
+/// cropped from a sensor 64 times its size, at the sensor's edge). Beyond it no lens is a
+/// camera's: `cx = 1e308` had been taken, a lens without one pixel that has a ray, baked to a
+/// map of no valid texel, and printed in its description with 309 digits.
+pub const MAX_PRINCIPAL_POINT_OFFSET: f64 = 64.0;
+
+/// Checks a lens's principal point: finite, and at most [`MAX_PRINCIPAL_POINT_OFFSET`]
+/// picture sizes off the picture along each axis. Lens files and the Python package's
+/// constructors check the lenses they are given so; visphere's own views (a cut of a wide
+/// lens's face) may lie anywhere.
+pub fn check_principal_point(cx: f64, cy: f64, width: u32, height: u32) -> Result<()> {
+    for (field, value, side) in [("cx", cx, width), ("cy", cy, height)] {
+        if !value.is_finite() {
+            return Err(invalid(field, format!("{value} is not finite")));
+        }
+        let side = f64::from(side);
+        let reach = MAX_PRINCIPAL_POINT_OFFSET * side;
+        if value < -0.5 - reach || value > side - 0.5 + reach {
+            return Err(invalid(
+                field,
+                format!(
+                    "{}: the principal point is more than {MAX_PRINCIPAL_POINT_OFFSET} picture \
+                     sizes ({side} px) off the picture",
+                    Compact(value)
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// A number as a message or a description shows it: as `{}` shows it, but in exponent form
+/// beyond 1e16 and under 1e-5 in magnitude (`{}` writes 1e308 with 309 digits, 5e-324 with 324
+/// decimals).
+#[derive(Clone, Copy, Debug)]
+pub struct Compact(pub f64);
+
+impl std::fmt::Display for Compact {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let magnitude = self.0.abs();
+        if magnitude != 0.0 && magnitude.is_finite() && !(1e-5..1e16).contains(&magnitude) {
+            write!(f, "{:e}", self.0)
+        } else {
+            write!(f, "{}", self.0)
+        }
+    }
+}
+
 impl UniversalLens {
     /// A lens from its parameters, checked: |k| ≤ 1, focal length and size positive, principal
-    /// point finite.
+    /// point finite (a lens given by a user's file or call must also have it near its picture,
+    /// [`check_principal_point`]; the detection's cut views have theirs far off), and a ray for
+    /// each pixel beside the principal point (an orthographic lens of focal length under a pixel, an
+    /// equidistant one of 1e-300 px, sees nothing).
     pub fn new(k: f64, focal_px: f64, cx: f64, cy: f64, width: u32, height: u32) -> Result<Self> {
         check_k(k)?;
         if !(focal_px.is_finite() && focal_px > 0.0) {
@@ -230,14 +281,30 @@ impl UniversalLens {
         if !cy.is_finite() {
             return Err(invalid("cy", format!("{cy} is not finite")));
         }
-        Ok(UniversalLens {
+        let lens = UniversalLens {
             k,
             focal_px,
             cx,
             cy,
             width,
             height,
-        })
+        };
+        for step in [DVec2::X, DVec2::NEG_X, DVec2::Y, DVec2::NEG_Y] {
+            let pixel = DVec2::new(cx, cy) + step;
+            if lens.pixel_to_direction(pixel).is_none() {
+                return Err(invalid(
+                    "focal_px",
+                    format!(
+                        "{} px: the pixel ({}, {}) beside the principal point has no ray: this \
+                         lens (k = {k}) maps all it sees within a pixel of its centre",
+                        Compact(focal_px),
+                        Compact(pixel.x),
+                        Compact(pixel.y)
+                    ),
+                ));
+            }
+        }
+        Ok(lens)
     }
 
     /// A centred lens whose field of view along `axis` is `fov_deg` degrees (up to 360 where the
@@ -520,6 +587,58 @@ impl Rectilinear<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Numbers in messages: as `{}` writes them in the usual range, in exponent form beyond.
+    #[test]
+    fn compact_numbers_stay_short() {
+        let shown = [
+            1e308,
+            5e-324,
+            300.0,
+            -0.25,
+            1e15,
+            1e16,
+            0.0,
+            f64::NAN,
+            f64::INFINITY,
+        ];
+        let expected = [
+            "1e308",
+            "5e-324",
+            "300",
+            "-0.25",
+            "1000000000000000",
+            "1e16",
+            "0",
+            "NaN",
+            "inf",
+        ];
+        for (value, text) in shown.iter().zip(expected) {
+            assert_eq!(Compact(*value).to_string(), text);
+        }
+    }
+
+    /// The principal point may lie up to 64 picture sizes off the picture, not beyond; the
+    /// lens's own constructor takes any finite one (the detection's cut views need it).
+    #[test]
+    fn the_principal_point_lies_near_its_picture() {
+        assert!(check_principal_point(-0.5 - 64.0 * 640.0, 240.0, 640, 480).is_ok());
+        assert!(
+            check_principal_point(639.5 + 64.0 * 640.0, 479.5 + 64.0 * 480.0, 640, 480).is_ok()
+        );
+        let far = check_principal_point(639.5 + 64.0 * 640.0 + 1.0, 240.0, 640, 480).unwrap_err();
+        assert!(
+            far.to_string()
+                .contains("field `cx`: 41600.5: the principal point"),
+            "{far}"
+        );
+        let far = check_principal_point(320.0, -1e308, 640, 480).unwrap_err();
+        assert!(far.to_string().contains("field `cy`: -1e308"), "{far}");
+        assert!(UniversalLens::new(1.0, 300.0, 1e9, 240.0, 640, 480).is_ok());
+        // A focal length that leaves the pixels beside the centre without a ray is refused.
+        assert!(UniversalLens::new(-1.0, 0.9, 320.0, 240.0, 640, 480).is_err());
+        assert!(UniversalLens::new(-1.0, 1.1, 320.0, 240.0, 640, 480).is_ok());
+    }
 
     #[test]
     fn theta_max_matches_the_domain_table() {

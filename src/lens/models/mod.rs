@@ -122,7 +122,7 @@ pub(crate) fn radial_point(
     radius(rho, d.z).map(|r_d| lateral * (r_d / rho))
 }
 
-use super::universal::{ThetaMax, radius_over_focal, theta_of_radius_over_focal};
+use super::universal::{Compact, ThetaMax, radius_over_focal, theta_of_radius_over_focal};
 use crate::error::{Error, Result};
 
 /// Relative step of the numeric projection Jacobian (central differences in f64: about 1e-10
@@ -433,8 +433,10 @@ impl CalibratedLens {
             return Err(invalid(
                 "fy",
                 format!(
-                    "{fy} is {aspect:.3e} times fx ({fx}): fx and fy may differ at most \
-                     {MAX_PIXEL_ASPECT} times (a pixel's aspect ratio)"
+                    "{} is {aspect:.3e} times fx ({}): fx and fy may differ at most \
+                     {MAX_PIXEL_ASPECT} times (a pixel's aspect ratio)",
+                    Compact(fy),
+                    Compact(fx)
                 ),
             ));
         }
@@ -579,27 +581,31 @@ impl CalibratedLens {
     pub fn describe(&self) -> String {
         let i = &self.intrinsics;
         let parameters = match &self.model {
-            CameraModel::Universal { k } => format!("k={k}"),
+            CameraModel::Universal { k } => format!("k={}", Compact(*k)),
             CameraModel::OpenCv(d) => format!("distortion={:?}", d.coefficients),
             CameraModel::Kb4(m) => format!("k={:?}", m.k),
             CameraModel::Mei(m) => format!(
                 "xi={} distortion={:?}",
-                m.xi,
+                Compact(m.xi),
                 &m.distortion.coefficients[..4]
             ),
-            CameraModel::Ucm(m) => format!("alpha={}", m.alpha),
-            CameraModel::Eucm(m) => format!("alpha={} beta={}", m.alpha, m.beta),
-            CameraModel::DoubleSphere(m) => format!("xi={} alpha={}", m.xi, m.alpha),
-            CameraModel::Fov(m) => format!("w={}", m.w),
+            CameraModel::Ucm(m) => format!("alpha={}", Compact(m.alpha)),
+            CameraModel::Eucm(m) => {
+                format!("alpha={} beta={}", Compact(m.alpha), Compact(m.beta))
+            }
+            CameraModel::DoubleSphere(m) => {
+                format!("xi={} alpha={}", Compact(m.xi), Compact(m.alpha))
+            }
+            CameraModel::Fov(m) => format!("w={}", Compact(m.w)),
         };
         format!(
             "{} {parameters} fx={} fy={} cx={} cy={} skew={} width={} height={}",
             self.model.name(),
-            i.fx,
-            i.fy,
-            i.cx,
-            i.cy,
-            i.skew,
+            Compact(i.fx),
+            Compact(i.fy),
+            Compact(i.cx),
+            Compact(i.cy),
+            Compact(i.skew),
             i.width,
             i.height
         )
