@@ -73,6 +73,7 @@ const CASES: &[Case] = &[
     Case { input: "lens", fault: "wrong type", files: &[("in.toml", "k = \"zero\"\nwidth = 64\nheight = 64\nfov_deg = 200.0\n")], args: BAKE, code: 1, says: "expected f64" },
     Case { input: "lens", fault: "misspelt key", files: &[("in.toml", "k = 0.0\nwidht = 64\nheight = 64\nfov_deg = 200.0\n")], args: BAKE, code: 1, says: "widht" },
     Case { input: "lens", fault: "out of range", files: &[("in.toml", "k = 1.5\nwidth = 64\nheight = 64\nfov_deg = 90.0\n")], args: BAKE, code: 1, says: "field `k`: 1.5 is outside [-1, 1]" },
+    Case { input: "lens", fault: "out of range, huge", files: &[("in.toml", "model = \"mei\"\nwidth = 64\nheight = 48\nfx = 30.0\nxi = -1e300\ndistortion = [0.0, 0.0, 0.0, 0.0]\n")], args: BAKE, code: 1, says: "field `xi`: -1e300 is not a mirror parameter ≥ 0" },
     Case { input: "lens", fault: "NaN", files: &[("in.toml", "k = nan\nwidth = 64\nheight = 64\nfov_deg = 200.0\n")], args: BAKE, code: 1, says: "field `k`: NaN" },
     Case { input: "lens", fault: "infinite", files: &[("in.toml", "k = 0.0\nwidth = 64\nheight = 64\nfov_deg = inf\n")], args: BAKE, code: 1, says: "field `fov_deg`: inf" },
     Case { input: "lens", fault: "zero size", files: &[("in.toml", "k = 0.0\nwidth = 0\nheight = 64\nfov_deg = 200.0\n")], args: BAKE, code: 1, says: "field `width`: must be at least 1 pixel" },

@@ -364,7 +364,7 @@ fn a_closed_stdout_ends_nothing_and_keeps_the_exit_code() {
                 "99999999x99999999",
             ],
             3,
-            "1 quads have no focal length",
+            "1 quad has no focal length",
         ),
     ];
     for (args, code, says) in cases {

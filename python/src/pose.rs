@@ -409,7 +409,8 @@ fn marker_size(value: &Bound<'_, PyAny>) -> PyResult<MarkerSize> {
             "marker_size",
             format!(
                 "must be positive and finite, got {} x {}",
-                size.width, size.height
+                visphere::lens::Compact(size.width),
+                visphere::lens::Compact(size.height)
             ),
         ));
     }

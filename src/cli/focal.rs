@@ -106,7 +106,13 @@ pub(crate) fn run(args: &FocalArgs) -> anyhow::Result<Exit> {
     if failures.is_empty() {
         return Ok(Exit::Success);
     }
-    eprintln!("visphere: {} quads have no focal length:", failures.len());
+    eprintln!(
+        "visphere: {} no focal length:",
+        match failures.len() {
+            1 => "1 quad has".to_string(),
+            n => format!("{n} quads have"),
+        }
+    );
     super::batch::list_failures(failures.len(), failures.into_iter());
     Ok(Exit::SomeFailed)
 }

@@ -163,7 +163,10 @@ pub(crate) fn run(args: &RectifyQuadArgs, engine: &Engine) -> anyhow::Result<Exi
             height,
             pixels_per_unit: n,
         },
-        (Some(n), _, _, _) => anyhow::bail!("--pixels-per-unit {n}: must be positive"),
+        (Some(n), _, _, _) => anyhow::bail!(
+            "--pixels-per-unit {}: must be positive",
+            visphere::lens::Compact(n)
+        ),
         (None, _, Some(w), Some(h)) => OutputSize::Exact(w, h),
         (None, _, Some(w), None) => OutputSize::Width(w),
         (None, _, None, Some(h)) => OutputSize::Height(h),

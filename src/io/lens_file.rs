@@ -512,7 +512,8 @@ impl LensFile {
                         "distortion",
                         format!(
                             "the tilted-sensor terms tx = {}, ty = {} are not supported (only zero)",
-                            given[12], given[13]
+                            crate::lens::Compact(given[12]),
+                            crate::lens::Compact(given[13])
                         ),
                     ));
                 }

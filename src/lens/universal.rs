@@ -183,7 +183,7 @@ fn check_k(k: f64) -> Result<()> {
     if (-1.0..=1.0).contains(&k) {
         Ok(())
     } else {
-        Err(invalid("k", format!("{k} is outside [-1, 1]")))
+        Err(invalid("k", format!("{} is outside [-1, 1]", Compact(k))))
     }
 }
 
@@ -225,7 +225,7 @@ pub const MAX_PRINCIPAL_POINT_OFFSET: f64 = 64.0;
 pub fn check_principal_point(cx: f64, cy: f64, width: u32, height: u32) -> Result<()> {
     for (field, value, side) in [("cx", cx, width), ("cy", cy, height)] {
         if !value.is_finite() {
-            return Err(invalid(field, format!("{value} is not finite")));
+            return Err(invalid(field, format!("{} is not finite", Compact(value))));
         }
         let side = f64::from(side);
         let reach = MAX_PRINCIPAL_POINT_OFFSET * side;
@@ -271,15 +271,15 @@ impl UniversalLens {
         if !(focal_px.is_finite() && focal_px > 0.0) {
             return Err(invalid(
                 "focal_px",
-                format!("{focal_px} is not a positive focal length"),
+                format!("{} is not a positive focal length", Compact(focal_px)),
             ));
         }
         check_size(width, height)?;
         if !cx.is_finite() {
-            return Err(invalid("cx", format!("{cx} is not finite")));
+            return Err(invalid("cx", format!("{} is not finite", Compact(cx))));
         }
         if !cy.is_finite() {
-            return Err(invalid("cy", format!("{cy} is not finite")));
+            return Err(invalid("cy", format!("{} is not finite", Compact(cy))));
         }
         let lens = UniversalLens {
             k,
@@ -313,7 +313,10 @@ impl UniversalLens {
         check_size(width, height)?;
         check_k(k)?;
         if !(fov_deg.is_finite() && fov_deg > 0.0 && fov_deg <= 360.0) {
-            return Err(invalid("fov_deg", format!("{fov_deg} is not in (0, 360]")));
+            return Err(invalid(
+                "fov_deg",
+                format!("{} is not in (0, 360]", Compact(fov_deg)),
+            ));
         }
         let limit = ThetaMax::of(k);
         let half = fov_deg.to_radians() / 2.0;

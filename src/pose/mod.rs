@@ -104,7 +104,11 @@ pub enum PoseError {
     #[error("the marker is seen edge-on (its plane passes through the camera)")]
     EdgeOn,
     /// The marker size is not positive and finite.
-    #[error("the marker size must be positive, got {width} x {height}")]
+    #[error(
+        "the marker size must be positive, got {} x {}",
+        crate::lens::Compact(*width),
+        crate::lens::Compact(*height)
+    )]
     BadMarkerSize {
         /// Width.
         width: f64,

@@ -240,14 +240,16 @@ pub fn plan_rectification(
         && !positive(aspect)
     {
         return Err(RectifyError::Option(format!(
-            "the aspect ratio must be positive and finite, got {aspect}"
+            "the aspect ratio must be positive and finite, got {}",
+            crate::lens::Compact(aspect)
         )));
     }
     if let Some(f) = request.focal_px
         && !positive(f)
     {
         return Err(RectifyError::Option(format!(
-            "the focal length must be positive and finite, got {f} px"
+            "the focal length must be positive and finite, got {} px",
+            crate::lens::Compact(f)
         )));
     }
     if let Some(p) = request.principal_point {
@@ -268,7 +270,10 @@ pub fn plan_rectification(
             pixels_per_unit,
         } if !(positive(width) && positive(height) && positive(pixels_per_unit)) => {
             return Err(RectifyError::Option(format!(
-                "the physical size {width}x{height} and pixels per unit {pixels_per_unit} must be positive"
+                "the physical size {}x{} and pixels per unit {} must be positive",
+                crate::lens::Compact(width),
+                crate::lens::Compact(height),
+                crate::lens::Compact(pixels_per_unit)
             )));
         }
         _ => {}

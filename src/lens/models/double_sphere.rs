@@ -11,6 +11,7 @@
 //! Mirrored in WGSL by `shaders/shared/double_sphere_lens.wgsl`; if changing one, also change
 //! the other.
 
+use crate::lens::Compact;
 use glam::{DVec2, DVec3};
 
 use super::ucm::fold_parameter;
@@ -28,10 +29,10 @@ impl DoubleSphere {
     /// The model, or the field and reason it is not one.
     pub fn new(xi: f64, alpha: f64) -> Result<Self, (&'static str, String)> {
         if !(xi.is_finite() && xi > -1.0 && xi < 1.0) {
-            return Err(("xi", format!("{xi} is outside (-1, 1)")));
+            return Err(("xi", format!("{} is outside (-1, 1)", Compact(xi))));
         }
         if !(alpha.is_finite() && (0.0..=1.0).contains(&alpha)) {
-            return Err(("alpha", format!("{alpha} is outside [0, 1]")));
+            return Err(("alpha", format!("{} is outside [0, 1]", Compact(alpha))));
         }
         Ok(DoubleSphere { xi, alpha })
     }

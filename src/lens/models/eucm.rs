@@ -8,6 +8,7 @@
 //!
 //! Mirrored in WGSL by `shaders/shared/eucm_lens.wgsl`; if changing one, also change the other.
 
+use crate::lens::Compact;
 use glam::{DVec2, DVec3};
 
 use super::ucm::fold_parameter;
@@ -25,10 +26,10 @@ impl Eucm {
     /// The model, or the field and reason it is not one.
     pub fn new(alpha: f64, beta: f64) -> Result<Self, (&'static str, String)> {
         if !(alpha.is_finite() && (0.0..=1.0).contains(&alpha)) {
-            return Err(("alpha", format!("{alpha} is outside [0, 1]")));
+            return Err(("alpha", format!("{} is outside [0, 1]", Compact(alpha))));
         }
         if !(beta.is_finite() && beta > 0.0) {
-            return Err(("beta", format!("{beta} is not positive")));
+            return Err(("beta", format!("{} is not positive", Compact(beta))));
         }
         Ok(Eucm { alpha, beta })
     }

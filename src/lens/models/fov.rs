@@ -8,6 +8,7 @@
 //!
 //! Mirrored in WGSL by `shaders/shared/fov_lens.wgsl`; if changing one, also change the other.
 
+use crate::lens::Compact;
 use std::f64::consts::PI;
 
 use glam::{DVec2, DVec3};
@@ -23,7 +24,7 @@ impl Fov {
     /// The model, or the reason it is not one.
     pub fn new(w: f64) -> Result<Self, String> {
         if !(w.is_finite() && w > 0.0 && w < PI) {
-            return Err(format!("{w} is outside (0, pi) radians"));
+            return Err(format!("{} is outside (0, pi) radians", Compact(w)));
         }
         Ok(Fov { w })
     }

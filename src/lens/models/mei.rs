@@ -9,6 +9,7 @@
 //!
 //! Mirrored in WGSL by `shaders/shared/mei_lens.wgsl`; if changing one, also change the other.
 
+use crate::lens::Compact;
 use glam::{DVec2, DVec3};
 
 use super::brown_conrady::BrownConrady;
@@ -26,7 +27,10 @@ impl Mei {
     /// The model, or the field and reason it is not one.
     pub fn new(xi: f64, k1_k2_p1_p2: [f64; 4]) -> Result<Self, (&'static str, String)> {
         if !(xi.is_finite() && xi >= 0.0) {
-            return Err(("xi", format!("{xi} is not a mirror parameter ≥ 0")));
+            return Err((
+                "xi",
+                format!("{} is not a mirror parameter ≥ 0", Compact(xi)),
+            ));
         }
         let distortion = BrownConrady::new(&k1_k2_p1_p2).map_err(|e| ("distortion", e))?;
         Ok(Mei { xi, distortion })

@@ -424,7 +424,7 @@ impl CalibratedLens {
             if !(value.is_finite() && value > 0.0) {
                 return Err(invalid(
                     field,
-                    format!("{value} is not a positive focal length"),
+                    format!("{} is not a positive focal length", Compact(value)),
                 ));
             }
         }
@@ -442,14 +442,14 @@ impl CalibratedLens {
         }
         for (field, value) in [("cx", cx), ("cy", cy), ("skew", skew)] {
             if !value.is_finite() {
-                return Err(invalid(field, format!("{value} is not finite")));
+                return Err(invalid(field, format!("{} is not finite", Compact(value))));
             }
         }
         super::universal::check_size(width, height)?;
         if let CameraModel::Universal { k } = model
             && !(-1.0..=1.0).contains(&k)
         {
-            return Err(invalid("k", format!("{k} is outside [-1, 1]")));
+            return Err(invalid("k", format!("{} is outside [-1, 1]", Compact(k))));
         }
         let lens = CalibratedLens { model, intrinsics };
         lens.check_sees_beside_its_centre()?;

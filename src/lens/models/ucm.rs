@@ -8,6 +8,7 @@
 //!
 //! Mirrored in WGSL by `shaders/shared/ucm_lens.wgsl`; if changing one, also change the other.
 
+use crate::lens::Compact;
 use glam::{DVec2, DVec3};
 
 /// The unified camera model.
@@ -30,7 +31,7 @@ impl Ucm {
     /// The model, or the reason it is not one.
     pub fn new(alpha: f64) -> Result<Self, String> {
         if !(alpha.is_finite() && (0.0..1.0).contains(&alpha)) {
-            return Err(format!("{alpha} is outside [0, 1)"));
+            return Err(format!("{} is outside [0, 1)", Compact(alpha)));
         }
         Ok(Ucm { alpha })
     }
