@@ -46,6 +46,9 @@ pub struct Comparison {
     pub psnr_db: Option<f64>,
     /// Largest channel difference, LSB.
     pub max_abs_lsb: f64,
+    /// Largest alpha difference, LSB (alpha counts toward the outliers, not the colour figures:
+    /// a picture drawn opaque against one left transparent differs here only).
+    pub max_alpha_lsb: f64,
     /// Mean channel difference, LSB.
     pub mean_abs_lsb: f64,
     /// Pixels whose largest difference (colour or alpha) is beyond `tolerance_lsb`.
@@ -109,7 +112,7 @@ pub fn compare(
         Some(m) => unit_rgba(m).0.iter().map(|p| p[0] >= 0.5).collect(),
         None => vec![true; pa.len()],
     };
-    let (mut squared, mut absolute, mut max_abs) = (0.0f64, 0.0f64, 0.0f64);
+    let (mut squared, mut absolute, mut max_abs, mut max_alpha) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
     let (mut pixels, mut outliers, mut non_finite) = (0usize, 0usize, 0usize);
     for ((p, q), &keep) in pa.iter().zip(&pb).zip(&inside) {
         if !keep {
@@ -121,6 +124,7 @@ pub fn compare(
         let alpha = difference(p[3], q[3]);
         let mut mismatched = alpha.is_none();
         let mut worst = alpha.map_or(0.0, in_lsb);
+        max_alpha = max_alpha.max(worst);
         for k in 0..3 {
             let Some(d) = difference(p[k], q[k]) else {
                 mismatched = true;
@@ -142,6 +146,7 @@ pub fn compare(
         lsb_scale,
         psnr_db: (mse > 0.0).then(|| 10.0 * (1.0 / mse).log10()),
         max_abs_lsb: max_abs,
+        max_alpha_lsb: max_alpha,
         mean_abs_lsb: absolute / values,
         outliers,
         outlier_share: outliers as f64 / pixels.max(1) as f64,
@@ -311,7 +316,13 @@ mod tests {
                 [100, 50, 0, 255]
             }
         });
-        assert_eq!(compare(&a, &d, None, 1.0).unwrap().outliers, 1);
+        let missing = compare(&a, &d, None, 1.0).unwrap();
+        // The colour figures do not see it; the alpha figure does.
+        assert_eq!(
+            (missing.outliers, missing.max_abs_lsb, missing.max_alpha_lsb),
+            (1, 0.0, 255.0)
+        );
+        assert_eq!(c.max_alpha_lsb, 0.0);
         // A mask keeps only its white pixels.
         let mask = picture(4, 2, |x, _| if x == 0 { [255; 4] } else { [0, 0, 0, 255] });
         let masked = compare(&a, &b, Some(&mask), 1.0).unwrap();

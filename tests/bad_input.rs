@@ -143,6 +143,7 @@ const CASES: &[Case] = &[
     Case { input: "command line", fault: "--size for a forward LUT", files: &[LENS, VIEW], args: &["--device", "cpu", "lut", "--lens", "lens.toml", "--view", "view.toml", "--size", "4x4", "-o", "out.exr"], code: 2, says: "the argument '--view <VIEW>' cannot be used with '--size <SIZE>'" },
     Case { input: "command line", fault: "--markers with a corner file", files: &[LENS, CORNERS], args: &["--device", "cpu", "pose", "--lens", "lens.toml", "--corners", "c.json", "--marker-size", "0.1", "--markers", "aruco:4x4_50"], code: 2, says: "cannot be used with '--markers <MARKERS>'" },
     Case { input: "command line", fault: "--half for a PNG map", files: &[LENS], args: &["--device", "cpu", "bake", "--lens", "lens.toml", "--half", "-o", "out.png"], code: 1, says: "--half applies to EXR output; PNG is 16-bit" },
+    Case { input: "command line", fault: "negative tolerance", files: &[], args: &["compare", "a.png", "b.png", "--max-lsb=-1"], code: 1, says: "--max-lsb -1: a tolerance of 0 LSB or more" },
     Case { input: "command line", fault: "output is the input", files: &[LENS, CORNERS], args: &["--device", "cpu", "pose", "--lens", "lens.toml", "--corners", "c.json", "--marker-size", "0.1", "-o", "c.json", "--overwrite"], code: 1, says: "inputs are never overwritten" },
 ];
 

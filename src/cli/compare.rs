@@ -66,6 +66,17 @@ pub(crate) fn run(args: &CompareArgs) -> anyhow::Result<Exit> {
             anyhow::ensure!(v.is_finite(), "{name} {v}: must be a finite number");
         }
     }
+    // A negative tolerance made every pixel an outlier, an SSIM bound beyond [-1, 1] a test that
+    // cannot pass (or fail).
+    if let Some(lsb) = args.max_lsb {
+        anyhow::ensure!(lsb >= 0.0, "--max-lsb {lsb}: a tolerance of 0 LSB or more");
+    }
+    if let Some(ssim) = args.min_ssim {
+        anyhow::ensure!(
+            (-1.0..=1.0).contains(&ssim),
+            "--min-ssim {ssim}: SSIM lies from -1 to 1"
+        );
+    }
     if let Some(share) = args.max_outliers {
         anyhow::ensure!(
             (0.0..=1.0).contains(&share),
