@@ -197,7 +197,7 @@ fn render_command_writes_the_picture_and_its_truth_and_refuses_bad_input() {
     }
     // An environment: the room as a panorama, then seen through the fisheye.
     visphere(d, &["render", "--view", "pano.toml", "-o", "pano.png"]).success();
-    visphere(
+    let env = visphere(
         d,
         &[
             "render",
@@ -213,6 +213,34 @@ fn render_command_writes_the_picture_and_its_truth_and_refuses_bad_input() {
     )
     .success();
     assert!(d.join("env.exr").exists() && d.join("env.truth.json").exists());
+    assert!(!env.stderr().contains("not 2:1"), "{}", env.stderr());
+    // A panorama that is not 2:1 is sampled stretched, and said to be.
+    write(
+        d,
+        "square.toml",
+        "projection = \"equirectangular\"\nwidth = 128\nheight = 128\n",
+    );
+    visphere(d, &["render", "--view", "square.toml", "-o", "square.png"]).success();
+    let stretched = visphere(
+        d,
+        &[
+            "render",
+            "--view",
+            "fisheye.toml",
+            "--scene",
+            "square.png",
+            "-o",
+            "s.png",
+        ],
+    )
+    .success();
+    assert!(
+        stretched
+            .stderr()
+            .contains("square.png is 128x128, not 2:1: an equirectangular picture"),
+        "{}",
+        stretched.stderr()
+    );
     // Existing outputs are kept; a bad scene or camera is one line naming it.
     let again = visphere(d, &["render", "--view", "pano.toml", "-o", "pano.png"]);
     assert_eq!(again.code(), 1);

@@ -80,7 +80,7 @@ pub(crate) fn run(args: &RenderArgs, engine: &Engine) -> anyhow::Result<Exit> {
         && !env.exists()
     {
         anyhow::bail!(
-            "--scene {}: not a scene (room, markers, checker) nor an existing picture",
+            "--scene {}: not a scene (room, markers, walls, checker) nor an existing picture",
             args.scene
         );
     }
@@ -113,6 +113,17 @@ pub(crate) fn run(args: &RenderArgs, engine: &Engine) -> anyhow::Result<Exit> {
         }
         (None, Some(env)) => {
             let environment = read_picture(env)?;
+            let (width, height) = environment.size();
+            // Longitude spans the width and latitude the height: a picture of the whole sphere
+            // with square pixels is 2:1; another is sampled as it is, stretched.
+            if u64::from(width) != 2 * u64::from(height) {
+                eprintln!(
+                    "visphere: notice: {} is {width}x{height}, not 2:1: an equirectangular \
+                     picture of the whole sphere is twice as wide as tall; it is sampled \
+                     stretched",
+                    env.display()
+                );
+            }
             let options = RemapOptions {
                 filter: args.interpolation,
                 supersample: args.supersample,
