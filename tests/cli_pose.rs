@@ -338,6 +338,54 @@ fn pose_reads_bare_arrays_writes_files_and_draws() {
     )
     .success();
     assert_eq!(from_stdin.stdout(), from_file.stdout());
+    // The AprilTag library's order (bottom-left, bottom-right, top-right, top-left), read with
+    // --corner-order apriltag, solves as the file in OpenCV's order; without it, each quad is
+    // mirrored, and the message says which option reads it.
+    // (This file is a bare array of quads.)
+    let mut reversed: serde_json::Value = serde_json::from_slice(&corners_text).unwrap();
+    for quad in reversed.as_array_mut().unwrap() {
+        quad.as_array_mut().unwrap().reverse();
+    }
+    write(d, "apriltag.json", &reversed.to_string());
+    let by_apriltag = visphere(
+        d,
+        &[
+            "--device",
+            "cpu",
+            "pose",
+            "--lens",
+            "fisheye.toml",
+            "--corners",
+            "apriltag.json",
+            "--corner-order",
+            "apriltag",
+            "--marker-size",
+            "0.2x0.1",
+        ],
+    )
+    .success();
+    assert_eq!(by_apriltag.stdout(), from_file.stdout());
+    let unordered = visphere(
+        d,
+        &[
+            "--device",
+            "cpu",
+            "pose",
+            "--lens",
+            "fisheye.toml",
+            "--corners",
+            "apriltag.json",
+            "--marker-size",
+            "0.2x0.1",
+        ],
+    );
+    assert_eq!(unordered.code(), 3, "{}", unordered.stderr());
+    assert!(
+        unordered.stdout().contains("the quad is mirrored")
+            && unordered.stdout().contains("--corner-order apriltag"),
+        "{}",
+        unordered.stdout()
+    );
     // `-o -` is the standard output too (it wrote a file `-`).
     let dash = visphere(
         d,

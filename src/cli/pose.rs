@@ -54,6 +54,11 @@ pub(crate) struct PoseArgs {
     /// for translations.
     #[arg(long)]
     marker_size: String,
+    /// The corner file's order: opencv (A top-left, B top-right, C bottom-right, D bottom-left,
+    /// clockwise on screen) or apriltag (bottom-left, bottom-right, top-right, top-left, as the
+    /// AprilTag library writes them), as the Python package's `corner_order`.
+    #[arg(long, value_enum, default_value_t = CornerOrder::Opencv, conflicts_with = "image")]
+    corner_order: CornerOrder,
     /// Solver: refined (default; LM on pixel error, both flips) or closed-form (the paper's
     /// eq. 2-9 as written).
     #[arg(long, value_enum, default_value_t = MethodArg::Refined)]
@@ -78,6 +83,17 @@ pub(crate) struct PoseArgs {
 enum MethodArg {
     Refined,
     ClosedForm,
+}
+
+/// The order of a corner file's four corners.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum CornerOrder {
+    /// A top-left, B top-right, C bottom-right, D bottom-left: clockwise on screen (`cv2.aruco`,
+    /// IPPE_SQUARE, `visphere detect`).
+    Opencv,
+    /// The AprilTag library's and `pupil_apriltags`'s: bottom-left, bottom-right, top-right,
+    /// top-left, counter-clockwise on screen.
+    Apriltag,
 }
 
 /// One solved corner set: each quad's id and its pose or why not.
@@ -117,7 +133,15 @@ pub(crate) fn run(args: &PoseArgs, engine: &Engine) -> anyhow::Result<Exit> {
     let output = super::output::file_or_stdout(args.output.as_deref());
     check_pose_outputs([output, args.draw_output.as_deref()], &inputs, overwrite)?;
     let lens = load_lens(&args.lens)?;
-    let quads = read_corner_file(corners)?;
+    let mut quads = read_corner_file(corners)?;
+    if args.corner_order == CornerOrder::Apriltag {
+        // Bottom-left, bottom-right, top-right, top-left is D, C, B, A.
+        for quad in &mut quads {
+            if let Ok(corners) = &mut quad.corners {
+                corners.reverse();
+            }
+        }
+    }
     // What a batch holds while it is solved and written, probed first (`visphere::memory`):
     // a corner file of millions of quads ended in the allocator's abort.
     visphere::memory::ensure_available(

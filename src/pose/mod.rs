@@ -97,7 +97,7 @@ pub enum PoseError {
     SelfIntersecting,
     /// The corners run counter-clockwise: the marker's back faces the camera.
     #[error(
-        "the quad is mirrored: its corners run counter-clockwise, so the marker's back faces the camera"
+        "the quad is mirrored: its corners run counter-clockwise, so the marker's back faces the camera (corners in the AprilTag library's order? `--corner-order apriltag`; `corner_order=\"apriltag\"` in Python)"
     )]
     BackFacing,
     /// The marker is seen edge-on: its plane passes through the camera.
