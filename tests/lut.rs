@@ -58,6 +58,18 @@ fn forward_luts_read_back_within_their_precision() {
             assert!(worst < tolerance_px, "{name} {origin:?}: {worst} px");
         }
     }
+    // An 8-bit PNG is no LUT visphere writes (a position to 1/255 of the picture).
+    let eight = dir.path().join("eight.png");
+    image::RgbaImage::from_pixel(4, 4, image::Rgba([10, 20, 30, 255]))
+        .save(&eight)
+        .unwrap();
+    let refused = read_lut(&eight, (1024, 768), VOrigin::Top)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        refused.contains("an 8-bit PNG: a LUT PNG is 16-bit RGBA"),
+        "{refused}"
+    );
     // The extension must name the format.
     assert!(
         write_lut(

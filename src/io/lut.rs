@@ -168,14 +168,26 @@ pub fn read_lut(
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("png"));
     if is_png {
-        let picture = image::open(path)
-            .map_err(|e| Error::format(path, format!("reading the LUT: {e}")))?
-            .into_rgba16();
-        (width, height) = picture.dimensions();
-        texels = picture
-            .pixels()
-            .map(|p| p.0.map(|v| f32::from(v) / 65535.0))
-            .collect();
+        // Through visphere's picture reader: its size bound and fallible reservations (the
+        // `image` crate's own reader had only its 512 MiB limit a buffer).
+        match crate::io::picture::read_picture(path)? {
+            crate::picture::Picture::Rgba16(picture) => {
+                (width, height) = (picture.width, picture.height);
+                texels = picture.pixels;
+            }
+            other => {
+                return Err(Error::format(
+                    path,
+                    format!(
+                        "{} PNG: a LUT PNG is 16-bit RGBA (as `visphere lut` writes it)",
+                        match other.depth_name() {
+                            "8-bit" => "an 8-bit",
+                            _ => "a float",
+                        }
+                    ),
+                ));
+            }
+        }
     } else {
         let (w, h, raw) = crate::io::exr::read_rgba_exr(path)?;
         (width, height) = (w, h);
