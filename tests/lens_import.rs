@@ -476,6 +476,51 @@ fn fits_answer_which_k_is_my_gopro_and_convert_between_models() {
     let back = visphere::lens::fit::fit_lens(&ds_lens, "double-sphere").unwrap();
     assert!(back.report.max_px < 1e-6, "{:?}", back.report);
     assert!(visphere::lens::fit::fit_lens(&ds_lens, "scaramuzza").is_err());
+    // A model that cannot hold the lens's field of view (a pinhole for a 200° fisheye) is
+    // written, as asked, and the command says it fell short (exit 3).
+    let dir = tempfile::tempdir().unwrap();
+    write(
+        dir.path(),
+        "fisheye.toml",
+        "k = 0.0\nwidth = 256\nheight = 256\nfov_deg = 200.0\n",
+    );
+    let short = visphere(
+        dir.path(),
+        &[
+            "lens",
+            "fit",
+            "fisheye.toml",
+            "--model",
+            "opencv",
+            "-o",
+            "pinhole.toml",
+        ],
+    );
+    assert_eq!(short.code(), 3, "{}", short.stderr());
+    assert!(
+        short
+            .stderr()
+            .contains("the fitted opencv lens has no ray for")
+            && short
+                .stderr()
+                .contains("cannot hold the lens's field of view"),
+        "{}",
+        short.stderr()
+    );
+    assert!(dir.path().join("pinhole.toml").exists());
+    visphere(
+        dir.path(),
+        &[
+            "lens",
+            "fit",
+            "fisheye.toml",
+            "--model",
+            "kb4",
+            "-o",
+            "kb4.toml",
+        ],
+    )
+    .success();
 }
 
 #[test]

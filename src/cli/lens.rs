@@ -169,5 +169,16 @@ fn run_fit(args: &FitArgs) -> anyhow::Result<Exit> {
     file.write(&args.output, &comment, overwrite)?;
     outln!("{}", serde_json::to_string_pretty(r)?)?;
     eprintln!("visphere: wrote {}", args.output.display());
+    // A fitted model that has no ray for some of the lens's pixels cannot see what the lens
+    // sees (an opencv pinhole for a 200° fisheye had been written at 281 px RMS, exit 0): the
+    // file is written, as asked, and the run says it fell short.
+    if r.unmapped > 0 {
+        eprintln!(
+            "visphere: the fitted {} lens has no ray for {} of the {} sample pixels (RMS {:.2} px \
+             over the rest): this model cannot hold the lens's field of view; fit another",
+            r.model, r.unmapped, r.samples, r.rms_px
+        );
+        return Ok(Exit::SomeFailed);
+    }
     Ok(Exit::Success)
 }

@@ -39,7 +39,9 @@ pub(crate) enum Exit {
         reason = "clap exits with 2 on its own; listed so the table is complete"
     )]
     Usage = 2,
-    /// A batch ran to the end but some items failed (listed on stderr and in the output).
+    /// A batch ran to the end but some items failed (listed on stderr and in the output); or a
+    /// job was done but fell short of what was asked (`lens fit` with a model that cannot map
+    /// some of the lens's pixels).
     SomeFailed = 3,
     /// Interrupted (Ctrl-C, SIGTERM, SIGHUP): the outputs being written were removed, those
     /// written before are whole ([`on_interrupt`]).
