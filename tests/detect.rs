@@ -473,8 +473,16 @@ fn a_marker_the_pictures_edge_cuts_has_its_corners_off_the_picture_where_its_edg
 #[test]
 fn lenses_a_pixel_wide_have_no_markers_and_no_error() {
     let engine = Engine::open(DeviceChoice::Cpu).unwrap();
+    // 200° along the long side: across one pixel, a 1 x 2000 lens's focal length is 0.29 px
+    // and it sees nothing beyond 0.9 px of its centre, a lens refused where it is made.
+    assert!(UniversalLens::from_fov(0.0, 200.0, FovAxis::Horizontal, 1, 2000).is_err());
     for (width, height) in [(1, 1), (1, 2000), (2000, 1), (3, 3), (5, 400)] {
-        let lens = UniversalLens::from_fov(0.0, 200.0, FovAxis::Horizontal, width, height).unwrap();
+        let axis = if width >= height {
+            FovAxis::Horizontal
+        } else {
+            FovAxis::Vertical
+        };
+        let lens = UniversalLens::from_fov(0.0, 200.0, axis, width, height).unwrap();
         let lens = Lens::Universal(lens);
         let picture = Picture::Rgba8(PackedImage {
             width,

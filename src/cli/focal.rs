@@ -39,17 +39,9 @@ struct Output {
     quads: Vec<FocalJson>,
 }
 
-fn parse_size(text: &str) -> anyhow::Result<(u32, u32)> {
-    let (w, h) = text
-        .split_once(['x', 'X'])
-        .with_context(|| format!("--image-size {text}: not WxH"))?;
-    let (w, h): (u32, u32) = (w.trim().parse()?, h.trim().parse()?);
-    anyhow::ensure!(w > 0 && h > 0, "--image-size {text}: must be positive");
-    Ok((w, h))
-}
-
 pub(crate) fn run(args: &FocalArgs) -> anyhow::Result<Exit> {
-    let (w, h) = parse_size(&args.image_size)?;
+    let (w, h) = super::parse_pixel_size(&args.image_size)
+        .map_err(|reason| anyhow::anyhow!("--image-size {reason}"))?;
     let principal = args
         .principal_point
         .as_deref()

@@ -38,7 +38,7 @@ struct ImportArgs {
     camera: Option<String>,
     /// Scale the calibration to pictures of this size (same aspect), WxH; for a file that
     /// records no size (some OpenCV files), the size it was made at.
-    #[arg(long, value_parser = parse_size)]
+    #[arg(long, value_parser = super::parse_pixel_size)]
     size: Option<(u32, u32)>,
     /// The model, where the file does not say (OpenCV with 4 coefficients: opencv or kb4).
     #[arg(long)]
@@ -70,20 +70,6 @@ struct FitArgs {
     /// Replace the output if it exists.
     #[arg(long)]
     overwrite: bool,
-}
-
-fn parse_size(text: &str) -> Result<(u32, u32), String> {
-    let (w, h) = text
-        .split_once(['x', 'X'])
-        .ok_or_else(|| format!("`{text}` is not WxH"))?;
-    let side = |s: &str| {
-        s.trim()
-            .parse::<u32>()
-            .ok()
-            .filter(|v| *v > 0)
-            .ok_or_else(|| format!("`{s}` in `{text}` is not a size in pixels"))
-    };
-    Ok((side(w)?, side(h)?))
 }
 
 pub(crate) fn run(args: &LensArgs) -> anyhow::Result<Exit> {

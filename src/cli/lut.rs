@@ -62,25 +62,15 @@ fn layout(kind: &str, size: Option<&str>) -> anyhow::Result<InverseLayout> {
         }
         _ => {
             let text = size.unwrap_or("2048x1024");
-            let (w, h) = text
-                .split_once(['x', 'X'])
-                .with_context(|| format!("--size {text}: not WxH"))?;
-            let parse = |v: &str| {
-                v.trim()
-                    .parse::<u32>()
-                    .ok()
-                    .filter(|v| (1..=32768).contains(v))
-            };
-            match (parse(w), parse(h)) {
-                (Some(width), Some(height))
-                    if u64::from(width) * u64::from(height) <= visphere::lens::MAX_LENS_PIXELS =>
-                {
-                    InverseLayout::Equirectangular { width, height }
-                }
-                _ => anyhow::bail!(
-                    "--size {text}: sides from 1 to 32768, at most 2^28 pixels in all"
-                ),
-            }
+            let (width, height) = super::parse_pixel_size(text)
+                .map_err(|reason| anyhow::anyhow!("--size {reason}"))?;
+            anyhow::ensure!(
+                width <= 32768
+                    && height <= 32768
+                    && u64::from(width) * u64::from(height) <= visphere::lens::MAX_LENS_PIXELS,
+                "--size {text}: sides from 1 to 32768, at most 2^28 pixels in all"
+            );
+            InverseLayout::Equirectangular { width, height }
         }
     })
 }

@@ -170,6 +170,22 @@ fn init_logging(verbose: u8) {
         .init();
 }
 
+/// "WxH" in whole pixels, each side at least 1 (`lens import --size`, `focal --image-size`, `lut
+/// --size`): one parser, whose errors name the side that is not a size ("`64.5` in `64.5x48`").
+pub(crate) fn parse_pixel_size(text: &str) -> Result<(u32, u32), String> {
+    let (w, h) = text
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("`{text}` is not WxH"))?;
+    let side = |s: &str| {
+        s.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|v| *v > 0)
+            .ok_or_else(|| format!("`{s}` in `{text}` is not a size in pixels"))
+    };
+    Ok((side(w)?, side(h)?))
+}
+
 /// `count` and `noun`, the noun in the plural unless the count is one ("1 picture", "3 markers").
 pub(crate) fn counted(count: usize, noun: &str) -> String {
     if count == 1 {

@@ -289,9 +289,15 @@ impl UniversalLens {
             width,
             height,
         };
+        // Only pixels of the picture: a lens a pixel wide (1 x 1 at 200°, its focal length
+        // 0.29 px) sees its one pixel, and none beside it.
+        let on_picture = |p: DVec2| {
+            (-0.5..=f64::from(width) - 0.5).contains(&p.x)
+                && (-0.5..=f64::from(height) - 0.5).contains(&p.y)
+        };
         for step in [DVec2::X, DVec2::NEG_X, DVec2::Y, DVec2::NEG_Y] {
             let pixel = DVec2::new(cx, cy) + step;
-            if lens.pixel_to_direction(pixel).is_none() {
+            if on_picture(pixel) && lens.pixel_to_direction(pixel).is_none() {
                 return Err(invalid(
                     "focal_px",
                     format!(

@@ -314,11 +314,16 @@ impl<'e> MarkerDetector<'e> {
         if !(options.view_scale.is_finite()
             && options.view_scale > 0.0
             && options.view_scale <= 4.0)
-            || options.passes.is_empty()
         {
             return Err(Error::InvalidInput(format!(
-                "view scale {} is not in (0, 4], or no quad-finder pass",
-                options.view_scale
+                "the view scale (`--view-scale`) {} is not in (0, 4]",
+                crate::lens::Compact(options.view_scale)
+            )));
+        }
+        if options.passes.is_empty() || options.passes.iter().any(|p| !(1..=4).contains(p)) {
+            return Err(Error::InvalidInput(format!(
+                "the quad finder's passes (`--passes`) {:?}: give factors 1 to 4",
+                options.passes
             )));
         }
         let cells = options
