@@ -189,7 +189,8 @@ pub(crate) fn parse_toml<T: serde::de::DeserializeOwned>(path: &Path, text: &str
     })
 }
 
-fn is_vector_map_path(path: &Path) -> bool {
+/// Whether `path` names a vector map (`.exr`, `.png`), which [`load_lens`] reads as one.
+pub(crate) fn is_vector_map_path(path: &Path) -> bool {
     matches!(
         path.extension()
             .and_then(|e| e.to_str())

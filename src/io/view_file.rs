@@ -126,6 +126,16 @@ impl ViewFile {
 
 /// Reads a view file (see the module docs).
 pub fn load_view(path: &Path) -> Result<View> {
+    // A vector map was read as TOML ("not UTF-8 text (at byte 210)").
+    if crate::io::lens_file::is_vector_map_path(path) {
+        return Err(Error::InvalidLens {
+            source_name: path.display().to_string(),
+            field: "model",
+            reason: "a vector map cannot be a view yet (a view is a TOML view or lens file of a \
+                     parametric lens)"
+                .into(),
+        });
+    }
     let text = read_text(path)?;
     let mut table: toml::Table = parse_toml(path, &text)?;
     let mut keys = toml::Table::new();
