@@ -146,6 +146,7 @@ const CASES: &[Case] = &[
     Case { input: "command line", fault: "--markers with a corner file", files: &[LENS, CORNERS], args: &["--device", "cpu", "pose", "--lens", "lens.toml", "--corners", "c.json", "--marker-size", "0.1", "--markers", "aruco:4x4_50"], code: 2, says: "cannot be used with '--markers <MARKERS>'" },
     Case { input: "command line", fault: "--half for a PNG map", files: &[LENS], args: &["--device", "cpu", "bake", "--lens", "lens.toml", "--half", "-o", "out.png"], code: 1, says: "--half applies to EXR output; PNG is 16-bit" },
     Case { input: "command line", fault: "negative tolerance", files: &[], args: &["compare", "a.png", "b.png", "--max-lsb=-1"], code: 1, says: "--max-lsb -1: a tolerance of 0 LSB or more" },
+    Case { input: "command line", fault: "a .json file for a batch", files: &[LENS, ("a.png", ""), ("b.png", "")], args: &["--device", "cpu", "detect", "--lens", "lens.toml", "--markers", "aruco:4x4_50", "a.png", "b.png", "-o", "out.json"], code: 1, says: "out.json: several pictures write one file each into a folder; name a folder for their corner files, not a .json file" },
     Case { input: "command line", fault: "output is the input", files: &[LENS, CORNERS], args: &["--device", "cpu", "pose", "--lens", "lens.toml", "--corners", "c.json", "--marker-size", "0.1", "-o", "c.json", "--overwrite"], code: 1, says: "inputs are never overwritten" },
 ];
 

@@ -135,6 +135,19 @@ pub(crate) fn outputs_of(
     what: &str,
 ) -> anyhow::Result<Vec<Result<Option<PathBuf>, String>>> {
     match (output, several) {
+        // `-o poses.json` for several pictures made a folder named `poses.json`.
+        (Some(dir), true)
+            if !dir.is_dir()
+                && dir
+                    .extension()
+                    .is_some_and(|e| e.eq_ignore_ascii_case("json")) =>
+        {
+            anyhow::bail!(
+                "{}: several pictures write one file each into a folder; name a folder for their \
+                 {what}, not a .json file",
+                dir.display()
+            )
+        }
         (Some(dir), true) => Ok(outputs_in(dir, inputs, |_| suffix.to_string())
             .into_iter()
             .map(|output| output.map(Some))
