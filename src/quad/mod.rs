@@ -266,9 +266,67 @@ pub fn keep_frame_canvas(
     let reach = DVec2::new(width, height) * KEEP_FRAME_REACH;
     lo = lo.max(DVec2::new(-0.5, -0.5) - reach).floor();
     hi = hi.min(DVec2::new(width - 0.5, height - 0.5) + reach).ceil();
-    let size = (hi - lo)
-        .min(DVec2::splat(KEEP_FRAME_MAX_PX))
-        .max(DVec2::ONE);
+    // Beyond KEEP_FRAME_MAX_PX a side, the frame about the rectangle is cut, each side in
+    // proportion to what it holds; the rectangle stays whole (the canvas had been cut at the
+    // limit from its far edge: a rectangle 20000 px wide came back 16384 wide, part of it
+    // gone; one 6000 px wide could fall off the canvas). A rectangle larger than the limit is
+    // then the canvas, which the plan's pixel limit refuses.
+    let (rect_lo, rect_hi) = (
+        DVec2::new(-0.5, -0.5).floor(),
+        DVec2::new(width - 0.5, height - 0.5).ceil(),
+    );
+    for axis in 0..2 {
+        let span = hi[axis] - lo[axis];
+        if span > KEEP_FRAME_MAX_PX {
+            let rectangle = rect_hi[axis] - rect_lo[axis];
+            let room = (KEEP_FRAME_MAX_PX - rectangle).max(0.0);
+            let (before, after) = (rect_lo[axis] - lo[axis], hi[axis] - rect_hi[axis]);
+            let taken_before = (room * before / (before + after).max(1.0)).floor();
+            lo[axis] = rect_lo[axis] - taken_before;
+            hi[axis] = rect_hi[axis] + (room - taken_before);
+        }
+    }
+    let size = (hi - lo).max(DVec2::ONE);
     let shift = DMat3::from_cols(DVec3::X, DVec3::Y, (-lo - DVec2::splat(0.5)).extend(1.0));
     (shift * *quad_to_output, size.x as u32, size.y as u32)
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::{DMat3, DVec2, DVec3};
+
+    use super::{KEEP_FRAME_MAX_PX, apply_homography, keep_frame_canvas};
+
+    /// A kept frame larger than the canvas limit is cut about the rectangle, which stays whole
+    /// on the canvas (it had been cut from the canvas's far edge, the rectangle with it).
+    #[test]
+    fn a_kept_frame_beyond_the_limit_keeps_its_rectangle_whole() {
+        for side in [100.0, 6000.0, 15000.0] {
+            // The picture's pixel (20, 20) to (21, 21) becomes the side x side rectangle.
+            let scale = side;
+            let to_output = DMat3::from_cols(
+                DVec3::new(scale, 0.0, 0.0),
+                DVec3::new(0.0, scale, 0.0),
+                DVec3::new(-19.5 * scale - 0.5, -19.5 * scale - 0.5, 1.0),
+            );
+            let (shifted, w, h) = keep_frame_canvas(&to_output, (1024, 1024), side, side);
+            assert!(
+                f64::from(w) <= KEEP_FRAME_MAX_PX.max(side + 2.0),
+                "{side}: {w}"
+            );
+            assert!(
+                f64::from(h) <= KEEP_FRAME_MAX_PX.max(side + 2.0),
+                "{side}: {h}"
+            );
+            for corner in [DVec2::new(19.5, 19.5), DVec2::new(20.5, 20.5)] {
+                let on_canvas = apply_homography(&shifted, corner).unwrap();
+                let inside =
+                    |v: f64, n: u32| (-0.5 - 1e-6..=f64::from(n) - 0.5 + 1e-6).contains(&v);
+                assert!(
+                    inside(on_canvas.x, w) && inside(on_canvas.y, h),
+                    "{side}: the rectangle's corner {corner} lands at {on_canvas} on a {w}x{h} canvas"
+                );
+            }
+        }
+    }
 }
