@@ -349,36 +349,11 @@ fn pose_reads_bare_arrays_writes_files_and_draws() {
     write(d, "apriltag.json", &reversed.to_string());
     let by_apriltag = visphere(
         d,
-        &[
-            "--device",
-            "cpu",
-            "pose",
-            "--lens",
-            "fisheye.toml",
-            "--corners",
-            "apriltag.json",
-            "--corner-order",
-            "apriltag",
-            "--marker-size",
-            "0.2x0.1",
-        ],
+        &pose_args("apriltag.json", "0.2x0.1", &["--corner-order", "apriltag"]),
     )
     .success();
     assert_eq!(by_apriltag.stdout(), from_file.stdout());
-    let unordered = visphere(
-        d,
-        &[
-            "--device",
-            "cpu",
-            "pose",
-            "--lens",
-            "fisheye.toml",
-            "--corners",
-            "apriltag.json",
-            "--marker-size",
-            "0.2x0.1",
-        ],
-    );
+    let unordered = visphere(d, &pose_args("apriltag.json", "0.2x0.1", &[]));
     assert_eq!(unordered.code(), 3, "{}", unordered.stderr());
     assert!(
         unordered.stdout().contains("the quad is mirrored")
@@ -387,23 +362,7 @@ fn pose_reads_bare_arrays_writes_files_and_draws() {
         unordered.stdout()
     );
     // `-o -` is the standard output too (it wrote a file `-`).
-    let dash = visphere(
-        d,
-        &[
-            "--device",
-            "cpu",
-            "pose",
-            "--lens",
-            "fisheye.toml",
-            "--corners",
-            "corners.json",
-            "--marker-size",
-            "0.2x0.1",
-            "-o",
-            "-",
-        ],
-    )
-    .success();
+    let dash = visphere(d, &pose_args("corners.json", "0.2x0.1", &["-o", "-"])).success();
     assert_eq!(dash.stdout(), from_file.stdout());
     assert!(!d.join("-").exists(), "`-o -` wrote a file `-`");
     // One standard input for one input: the second `-` is refused by name (it read the first's
@@ -505,4 +464,21 @@ fn pose_reads_bare_arrays_writes_files_and_draws() {
     );
     assert_eq!(run.code(), 1);
     assert!(run.stderr().contains("--marker-size"), "{}", run.stderr());
+}
+
+/// `--device cpu pose --lens fisheye.toml --corners CORNERS --marker-size SIZE`, then `extra`.
+fn pose_args<'a>(corners: &'a str, size: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut args = vec![
+        "--device",
+        "cpu",
+        "pose",
+        "--lens",
+        "fisheye.toml",
+        "--corners",
+        corners,
+        "--marker-size",
+        size,
+    ];
+    args.extend_from_slice(extra);
+    args
 }
