@@ -18,6 +18,7 @@
 
 pub mod compare;
 pub mod cpu;
+pub mod display;
 pub mod draw;
 pub mod engine;
 pub mod error;
@@ -36,4 +37,5 @@ pub mod scene;
 pub mod shader_export;
 pub mod view;
 
+pub use display::Compact;
 pub use error::{Error, Result};

@@ -209,9 +209,9 @@ pub fn check_camera(kind: SceneKind, camera: DVec3) -> Result<(), crate::Error> 
     if !camera.is_finite() || (kind != SceneKind::Checker && reach >= ROOM_HALF) {
         return Err(crate::Error::InvalidInput(format!(
             "camera at {}, {}, {} m: not inside the room (a {} m cube about the origin: each coordinate between -{ROOM_HALF} and {ROOM_HALF} m, the walls excluded)",
-            crate::lens::Compact(camera.x),
-            crate::lens::Compact(camera.y),
-            crate::lens::Compact(camera.z),
+            crate::Compact(camera.x),
+            crate::Compact(camera.y),
+            crate::Compact(camera.z),
             2.0 * ROOM_HALF
         )));
     }

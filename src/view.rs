@@ -41,6 +41,16 @@ impl Projection {
         crate::lens::check_size(width, height)?;
         Ok(Projection::Equirectangular { width, height })
     }
+
+    /// The lens this projection is, `None` for the whole sphere (equirectangular).
+    #[must_use]
+    pub fn lens(&self) -> Option<crate::lens::Lens> {
+        match *self {
+            Projection::Universal(lens) => Some(crate::lens::Lens::Universal(lens)),
+            Projection::Calibrated(lens) => Some(crate::lens::Lens::Calibrated(lens)),
+            Projection::Equirectangular { .. } => None,
+        }
+    }
 }
 
 /// An output view: a projection and its orientation.

@@ -409,8 +409,8 @@ fn marker_size(value: &Bound<'_, PyAny>) -> PyResult<MarkerSize> {
             "marker_size",
             format!(
                 "must be positive and finite, got {} x {}",
-                visphere::lens::Compact(size.width),
-                visphere::lens::Compact(size.height)
+                visphere::Compact(size.width),
+                visphere::Compact(size.height)
             ),
         ));
     }

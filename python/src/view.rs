@@ -160,22 +160,14 @@ impl View {
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
         let restore = py.get_type::<View>().getattr("_from_state")?;
         let rotation = self.view.rotation.to_cols_array().to_vec();
-        let state = match self.view.projection {
-            Projection::Equirectangular { width, height } => {
-                (EQUIRECTANGULAR_STATE, (width, height), rotation)
-                    .into_pyobject(py)?
-                    .into_any()
-            }
-            Projection::Universal(lens) => (
-                LENS_STATE,
-                lens_file_text(&CoreLens::Universal(lens))?,
-                rotation,
-            )
+        // A lens's projection as its lens file; the whole sphere (equirectangular) as its size.
+        let state = match self.view.projection.lens() {
+            Some(lens) => (LENS_STATE, lens_file_text(&lens)?, rotation)
                 .into_pyobject(py)?
                 .into_any(),
-            Projection::Calibrated(lens) => (
-                LENS_STATE,
-                lens_file_text(&CoreLens::Calibrated(lens))?,
+            None => (
+                EQUIRECTANGULAR_STATE,
+                (self.view.width(), self.view.height()),
                 rotation,
             )
                 .into_pyobject(py)?

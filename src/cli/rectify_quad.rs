@@ -165,7 +165,7 @@ pub(crate) fn run(args: &RectifyQuadArgs, engine: &Engine) -> anyhow::Result<Exi
         },
         (Some(n), _, _, _) => anyhow::bail!(
             "--pixels-per-unit {}: must be positive",
-            visphere::lens::Compact(n)
+            visphere::Compact(n)
         ),
         (None, _, Some(w), Some(h)) => OutputSize::Exact(w, h),
         (None, _, Some(w), None) => OutputSize::Width(w),

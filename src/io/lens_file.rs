@@ -293,22 +293,16 @@ impl LensFile {
     /// relative vector-map path.
     pub fn resolve(&self, origin: &Path) -> Result<Lens> {
         let lens = self.resolve_fields(origin)?;
-        let principal_point = match &lens {
-            Lens::Universal(l) => Some((l.cx, l.cy)),
-            Lens::Calibrated(l) => Some((l.intrinsics.cx, l.intrinsics.cy)),
-            Lens::VectorMap(_) => None,
-        };
-        if let Some((cx, cy)) = principal_point {
-            crate::lens::check_principal_point(cx, cy, lens.width(), lens.height()).map_err(
-                |error| match error {
+        if let Some(centre) = lens.principal_point() {
+            crate::lens::check_principal_point(centre.x, centre.y, lens.width(), lens.height())
+                .map_err(|error| match error {
                     Error::InvalidLens { field, reason, .. } => Error::InvalidLens {
                         source_name: origin.display().to_string(),
                         field,
                         reason,
                     },
                     other => other,
-                },
-            )?;
+                })?;
         }
         Ok(lens)
     }
@@ -513,8 +507,8 @@ impl LensFile {
                         "distortion",
                         format!(
                             "the tilted-sensor terms tx = {}, ty = {} are not supported (only zero)",
-                            crate::lens::Compact(given[12]),
-                            crate::lens::Compact(given[13])
+                            crate::Compact(given[12]),
+                            crate::Compact(given[13])
                         ),
                     ));
                 }

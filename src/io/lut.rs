@@ -180,8 +180,8 @@ pub fn read_lut(
                     path,
                     format!(
                         "{} PNG: a LUT PNG is 16-bit RGBA (as `visphere lut` writes it)",
-                        match other.depth_name() {
-                            "8-bit" => "an 8-bit",
+                        match other {
+                            crate::picture::Picture::Rgba8(_) => "an 8-bit",
                             _ => "a float",
                         }
                     ),

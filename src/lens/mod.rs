@@ -17,13 +17,14 @@ pub use models::{CalibratedLens, CameraModel, Intrinsics};
 pub use paper::paper_rectilinear_incidence;
 pub(crate) use universal::check_size;
 pub use universal::{
-    Compact, FovAxis, MAX_LENS_PIXELS, MAX_PRINCIPAL_POINT_OFFSET, Rectilinear, ThetaMax,
-    UniversalLens, check_principal_point, focal_from_half_fov, radius_over_focal,
-    theta_of_radius_over_focal,
+    FovAxis, MAX_LENS_PIXELS, MAX_PRINCIPAL_POINT_OFFSET, Rectilinear, ThetaMax, UniversalLens,
+    check_principal_point, focal_from_half_fov, radius_over_focal, theta_of_radius_over_focal,
 };
 pub use vector_map::{VectorMap, VectorMapLens};
 
 use glam::{DVec2, DVec3};
+
+use crate::Compact;
 
 /// Relative step of the vector-map lens's numeric projection Jacobian.
 const VECTOR_MAP_JACOBIAN_STEP: f64 = 1e-5;
@@ -171,6 +172,16 @@ impl Lens {
                 direction,
                 VECTOR_MAP_JACOBIAN_STEP,
             ),
+        }
+    }
+
+    /// The principal point, pixels (`None` for a vector map, which has none).
+    #[must_use]
+    pub fn principal_point(&self) -> Option<DVec2> {
+        match self {
+            Lens::Universal(l) => Some(DVec2::new(l.cx, l.cy)),
+            Lens::Calibrated(l) => Some(DVec2::new(l.intrinsics.cx, l.intrinsics.cy)),
+            Lens::VectorMap(_) => None,
         }
     }
 

@@ -29,6 +29,7 @@ use std::f64::consts::{FRAC_PI_2, PI};
 use glam::{DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 
+use crate::Compact;
 use crate::error::{Error, Result};
 use crate::fast::finite::is_finite3;
 
@@ -243,21 +244,25 @@ pub fn check_principal_point(cx: f64, cy: f64, width: u32, height: u32) -> Resul
     Ok(())
 }
 
-/// A number as a message or a description shows it: as `{}` shows it, but in exponent form
-/// beyond 1e16 and under 1e-5 in magnitude (`{}` writes 1e308 with 309 digits, 5e-324 with 324
-/// decimals).
-#[derive(Clone, Copy, Debug)]
-pub struct Compact(pub f64);
-
-impl std::fmt::Display for Compact {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let magnitude = self.0.abs();
-        if magnitude != 0.0 && magnitude.is_finite() && !(1e-5..1e16).contains(&magnitude) {
-            write!(f, "{:e}", self.0)
-        } else {
-            write!(f, "{}", self.0)
-        }
-    }
+/// The first of the four pixels one step from the principal point `centre`, (cx ± 1, cy) and
+/// (cx, cy ± 1), that lies on the `width` x `height` picture and has no ray (`has_ray` false):
+/// parameters can be finite and in range and still map the whole sphere inside a pixel of the
+/// centre, a lens that sees nothing. Only pixels of the picture count: a lens a pixel wide (1 x 1
+/// at 200°, its focal length 0.29 px) sees its one pixel, and none beside it. The universal and
+/// the calibrated lenses' constructors both refuse a lens that has one.
+pub(crate) fn blind_pixel_beside_centre(
+    centre: DVec2,
+    (width, height): (u32, u32),
+    has_ray: impl Fn(DVec2) -> bool,
+) -> Option<DVec2> {
+    let on_picture = |p: DVec2| {
+        (-0.5..=f64::from(width) - 0.5).contains(&p.x)
+            && (-0.5..=f64::from(height) - 0.5).contains(&p.y)
+    };
+    [DVec2::X, DVec2::NEG_X, DVec2::Y, DVec2::NEG_Y]
+        .into_iter()
+        .map(|step| centre + step)
+        .find(|&pixel| on_picture(pixel) && !has_ray(pixel))
 }
 
 impl UniversalLens {
@@ -289,26 +294,19 @@ impl UniversalLens {
             width,
             height,
         };
-        // Only pixels of the picture: a lens a pixel wide (1 x 1 at 200°, its focal length
-        // 0.29 px) sees its one pixel, and none beside it.
-        let on_picture = |p: DVec2| {
-            (-0.5..=f64::from(width) - 0.5).contains(&p.x)
-                && (-0.5..=f64::from(height) - 0.5).contains(&p.y)
-        };
-        for step in [DVec2::X, DVec2::NEG_X, DVec2::Y, DVec2::NEG_Y] {
-            let pixel = DVec2::new(cx, cy) + step;
-            if on_picture(pixel) && lens.pixel_to_direction(pixel).is_none() {
-                return Err(invalid(
-                    "focal_px",
-                    format!(
-                        "{} px: the pixel ({}, {}) beside the principal point has no ray: this \
-                         lens (k = {k}) maps all it sees within a pixel of its centre",
-                        Compact(focal_px),
-                        Compact(pixel.x),
-                        Compact(pixel.y)
-                    ),
-                ));
-            }
+        if let Some(pixel) = blind_pixel_beside_centre(DVec2::new(cx, cy), (width, height), |p| {
+            lens.pixel_to_direction(p).is_some()
+        }) {
+            return Err(invalid(
+                "focal_px",
+                format!(
+                    "{} px: the pixel ({}, {}) beside the principal point has no ray: this lens \
+                     (k = {k}) maps all it sees within a pixel of its centre",
+                    Compact(focal_px),
+                    Compact(pixel.x),
+                    Compact(pixel.y)
+                ),
+            ));
         }
         Ok(lens)
     }
@@ -596,36 +594,6 @@ impl Rectilinear<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// Numbers in messages: as `{}` writes them in the usual range, in exponent form beyond.
-    #[test]
-    fn compact_numbers_stay_short() {
-        let shown = [
-            1e308,
-            5e-324,
-            300.0,
-            -0.25,
-            1e15,
-            1e16,
-            0.0,
-            f64::NAN,
-            f64::INFINITY,
-        ];
-        let expected = [
-            "1e308",
-            "5e-324",
-            "300",
-            "-0.25",
-            "1000000000000000",
-            "1e16",
-            "0",
-            "NaN",
-            "inf",
-        ];
-        for (value, text) in shown.iter().zip(expected) {
-            assert_eq!(Compact(*value).to_string(), text);
-        }
-    }
 
     /// The principal point may lie up to 64 picture sizes off the picture, not beyond; the
     /// lens's own constructor takes any finite one (the detection's cut views need it).

@@ -317,7 +317,7 @@ impl<'e> MarkerDetector<'e> {
         {
             return Err(Error::InvalidInput(format!(
                 "the view scale (`--view-scale`) {} is not in (0, 4]",
-                crate::lens::Compact(options.view_scale)
+                crate::Compact(options.view_scale)
             )));
         }
         if options.passes.is_empty() || options.passes.iter().any(|p| !(1..=4).contains(p)) {

@@ -106,8 +106,8 @@ pub enum PoseError {
     /// The marker size is not positive and finite.
     #[error(
         "the marker size must be positive, got {} x {}",
-        crate::lens::Compact(*width),
-        crate::lens::Compact(*height)
+        crate::Compact(*width),
+        crate::Compact(*height)
     )]
     BadMarkerSize {
         /// Width.

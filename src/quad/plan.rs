@@ -241,7 +241,7 @@ pub fn plan_rectification(
     {
         return Err(RectifyError::Option(format!(
             "the aspect ratio must be positive and finite, got {}",
-            crate::lens::Compact(aspect)
+            crate::Compact(aspect)
         )));
     }
     if let Some(f) = request.focal_px
@@ -249,7 +249,7 @@ pub fn plan_rectification(
     {
         return Err(RectifyError::Option(format!(
             "the focal length must be positive and finite, got {} px",
-            crate::lens::Compact(f)
+            crate::Compact(f)
         )));
     }
     if let Some(p) = request.principal_point {
@@ -271,9 +271,9 @@ pub fn plan_rectification(
         } if !(positive(width) && positive(height) && positive(pixels_per_unit)) => {
             return Err(RectifyError::Option(format!(
                 "the physical size {}x{} and pixels per unit {} must be positive",
-                crate::lens::Compact(width),
-                crate::lens::Compact(height),
-                crate::lens::Compact(pixels_per_unit)
+                crate::Compact(width),
+                crate::Compact(height),
+                crate::Compact(pixels_per_unit)
             )));
         }
         _ => {}

@@ -11,7 +11,7 @@
 //! Mirrored in WGSL by `shaders/shared/double_sphere_lens.wgsl`; if changing one, also change
 //! the other.
 
-use crate::lens::Compact;
+use crate::Compact;
 use glam::{DVec2, DVec3};
 
 use super::ucm::fold_parameter;

@@ -8,7 +8,7 @@
 //!
 //! Mirrored in WGSL by `shaders/shared/eucm_lens.wgsl`; if changing one, also change the other.
 
-use crate::lens::Compact;
+use crate::Compact;
 use glam::{DVec2, DVec3};
 
 use super::ucm::fold_parameter;

@@ -8,7 +8,7 @@
 //!
 //! Mirrored in WGSL by `shaders/shared/fov_lens.wgsl`; if changing one, also change the other.
 
-use crate::lens::Compact;
+use crate::Compact;
 use std::f64::consts::PI;
 
 use glam::{DVec2, DVec3};

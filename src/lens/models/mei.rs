@@ -9,7 +9,7 @@
 //!
 //! Mirrored in WGSL by `shaders/shared/mei_lens.wgsl`; if changing one, also change the other.
 
-use crate::lens::Compact;
+use crate::Compact;
 use glam::{DVec2, DVec3};
 
 use super::brown_conrady::BrownConrady;

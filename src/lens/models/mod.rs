@@ -122,7 +122,10 @@ pub(crate) fn radial_point(
     radius(rho, d.z).map(|r_d| lateral * (r_d / rho))
 }
 
-use super::universal::{Compact, ThetaMax, radius_over_focal, theta_of_radius_over_focal};
+use super::universal::{
+    ThetaMax, blind_pixel_beside_centre, radius_over_focal, theta_of_radius_over_focal,
+};
+use crate::Compact;
 use crate::error::{Error, Result};
 
 /// Relative step of the numeric projection Jacobian (central differences in f64: about 1e-10
@@ -456,44 +459,43 @@ impl CalibratedLens {
         Ok(lens)
     }
 
-    /// An error unless the four pixels one step from the principal point, (cx ± 1, cy) and
-    /// (cx, cy ± 1), have rays. Parameters can be finite and in range and still map the whole
-    /// sphere inside a pixel of the centre: an EUCM lens with β = 10¹² has an image of radius
-    /// f/√(β(2α − 1)), a millionth of f. Such a lens sees nothing (no view of it can hold a
-    /// marker, no picture through it shows more than its centre), so it is refused here.
+    /// An error where a pixel beside the principal point has no ray
+    /// ([`super::universal::blind_pixel_beside_centre`]): an EUCM lens with β = 10¹² has an
+    /// image of radius f/√(β(2α − 1)), a millionth of f. Such a lens sees nothing (no view of it
+    /// can hold a marker, no picture through it shows more than its centre), so it is refused
+    /// here.
     fn check_sees_beside_its_centre(&self) -> Result<()> {
-        let (cx, cy) = (self.intrinsics.cx, self.intrinsics.cy);
-        for step in [DVec2::X, DVec2::NEG_X, DVec2::Y, DVec2::NEG_Y] {
-            let pixel = DVec2::new(cx, cy) + step;
-            if self.pixel_to_direction(pixel).is_none() {
-                // A focal length under a pixel shrinks any bounded image; otherwise the model's
-                // own parameter does (β, the distortion's coefficients, α, w).
-                let field = if self.intrinsics.fx.min(self.intrinsics.fy) < 1.0 {
-                    "fx"
-                } else {
-                    match self.model {
-                        CameraModel::Universal { .. } => "k",
-                        CameraModel::OpenCv(_) | CameraModel::Kb4(_) | CameraModel::Mei(_) => {
-                            "distortion"
-                        }
-                        CameraModel::Ucm(_) | CameraModel::DoubleSphere(_) => "alpha",
-                        CameraModel::Eucm(_) => "beta",
-                        CameraModel::Fov(_) => "w",
-                    }
-                };
-                return Err(invalid(
-                    field,
-                    format!(
-                        "the pixel ({}, {}) beside the principal point has no ray: this lens \
-                         ({}) maps all it sees within a pixel of its centre",
-                        pixel.x,
-                        pixel.y,
-                        self.describe()
-                    ),
-                ));
+        let i = &self.intrinsics;
+        let Some(pixel) =
+            blind_pixel_beside_centre(DVec2::new(i.cx, i.cy), (i.width, i.height), |p| {
+                self.pixel_to_direction(p).is_some()
+            })
+        else {
+            return Ok(());
+        };
+        // A focal length under a pixel shrinks any bounded image; otherwise the model's own
+        // parameter does (β, the distortion's coefficients, α, w).
+        let field = if i.fx.min(i.fy) < 1.0 {
+            "fx"
+        } else {
+            match self.model {
+                CameraModel::Universal { .. } => "k",
+                CameraModel::OpenCv(_) | CameraModel::Kb4(_) | CameraModel::Mei(_) => "distortion",
+                CameraModel::Ucm(_) | CameraModel::DoubleSphere(_) => "alpha",
+                CameraModel::Eucm(_) => "beta",
+                CameraModel::Fov(_) => "w",
             }
-        }
-        Ok(())
+        };
+        Err(invalid(
+            field,
+            format!(
+                "the pixel ({}, {}) beside the principal point has no ray: this lens ({}) maps \
+                 all it sees within a pixel of its centre",
+                Compact(pixel.x),
+                Compact(pixel.y),
+                self.describe()
+            ),
+        ))
     }
 
     /// Picture width in pixels.

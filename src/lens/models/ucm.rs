@@ -8,7 +8,7 @@
 //!
 //! Mirrored in WGSL by `shaders/shared/ucm_lens.wgsl`; if changing one, also change the other.
 
-use crate::lens::Compact;
+use crate::Compact;
 use glam::{DVec2, DVec3};
 
 /// The unified camera model.
