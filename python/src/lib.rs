@@ -34,6 +34,7 @@ fn _visphere(module: &Bound<'_, PyModule>) -> PyResult<()> {
     module.add_class::<view::View>()?;
     module.add_class::<pose::Poses>()?;
     module.add_class::<pose::Solutions>()?;
+    module.add_class::<pose::MarkerPose>()?;
     module.add_class::<reproject::Reprojector>()?;
     module.add_class::<markers::MarkerDetector>()?;
     module.add_function(wrap_pyfunction!(pose::solve_poses, module)?)?;

@@ -373,6 +373,46 @@ impl Poses {
         self.results.len()
     }
 
+    /// Marker ``index``'s pose (a ``Pose``; negative indices count from the end). The arrays
+    /// above hold every marker's at once; this is the per-marker view of them, for loops.
+    fn __getitem__(&self, index: &Bound<'_, PyAny>) -> PyResult<MarkerPose> {
+        if index.is_instance_of::<pyo3::types::PySlice>() {
+            return Err(pyo3::exceptions::PyTypeError::new_err(
+                "Poses takes one marker's index, not a slice: the arrays (poses.rvec[a:b], \
+                 poses.rvec[poses.ok]) select several",
+            ));
+        }
+        let index: isize = index.extract().map_err(|_| {
+            pyo3::exceptions::PyTypeError::new_err(format!(
+                "Poses indices are integers, not {}",
+                index
+                    .get_type()
+                    .name()
+                    .map_or_else(|_| "this type".to_string(), |n| n.to_string())
+            ))
+        })?;
+        let count = self.results.len();
+        let position = if index < 0 {
+            count.checked_sub(index.unsigned_abs())
+        } else {
+            Some(index.unsigned_abs()).filter(|i| *i < count)
+        };
+        let Some(position) = position else {
+            return Err(pyo3::exceptions::PyIndexError::new_err(format!(
+                "marker {index} of {count}"
+            )));
+        };
+        Ok(self.pose(position, Which::Best))
+    }
+
+    /// The markers' poses in order, one ``Pose`` each.
+    fn __iter__(slf: PyRef<'_, Self>) -> PoseIterator {
+        PoseIterator {
+            poses: slf.into(),
+            next: 0,
+        }
+    }
+
     fn __repr__(&self) -> String {
         let solved = self.results.iter().filter(|r| r.is_ok()).count();
         format!(
@@ -381,6 +421,212 @@ impl Poses {
             method_name(self.method),
             self.device
         )
+    }
+}
+
+impl Poses {
+    /// Marker `index`'s solution `which`.
+    fn pose(&self, index: usize, which: Which) -> MarkerPose {
+        MarkerPose {
+            results: Arc::clone(&self.results),
+            index,
+            which,
+            size: self.size,
+        }
+    }
+}
+
+/// Iterates over a [`Poses`]'s markers.
+#[pyclass(module = "visphere._visphere")]
+pub(crate) struct PoseIterator {
+    poses: Py<Poses>,
+    next: usize,
+}
+
+#[pymethods]
+impl PoseIterator {
+    fn __iter__(slf: PyRef<'_, Self>) -> PyRef<'_, Self> {
+        slf
+    }
+
+    fn __next__(&mut self) -> Option<MarkerPose> {
+        let poses = self.poses.get();
+        (self.next < poses.results.len()).then(|| {
+            self.next += 1;
+            poses.pose(self.next - 1, Which::Best)
+        })
+    }
+
+    fn __len__(&self) -> usize {
+        self.poses.get().results.len().saturating_sub(self.next)
+    }
+}
+
+/// One marker's pose: ``poses[i]``, or each of ``for pose in poses``. The fields of the
+/// ``Poses`` arrays for this marker, as numbers and small float64 arrays, ``None`` where the
+/// marker has no such solution (``ok`` False; ``second`` where the flips agree, and always on a
+/// ``second`` itself).
+#[pyclass(frozen, module = "visphere._visphere", name = "Pose")]
+pub(crate) struct MarkerPose {
+    results: Arc<Vec<BatchResult>>,
+    index: usize,
+    which: Which,
+    size: MarkerSize,
+}
+
+impl MarkerPose {
+    fn result(&self) -> &BatchResult {
+        &self.results[self.index]
+    }
+
+    /// This solution and its RMS error, where the marker has it.
+    fn solution(&self) -> Option<(visphere::pose::Pose, f64)> {
+        let solved = self.result().as_ref().ok()?;
+        match self.which {
+            Which::Best => Some((solved.best, solved.best_rms_px)),
+            Which::Second => solved.second,
+        }
+    }
+
+    /// `values` of this solution as a float64 array of `shape`, `None` without one.
+    fn array<'py, const W: usize>(
+        &self,
+        py: Python<'py>,
+        shape: &[usize],
+        values: impl Fn(&visphere::pose::Pose) -> [f64; W],
+    ) -> PyResult<Option<Bound<'py, PyAny>>> {
+        self.solution()
+            .map(|(pose, _)| f64_out(py, values(&pose).to_vec(), shape))
+            .transpose()
+    }
+}
+
+#[pymethods]
+impl MarkerPose {
+    /// The marker's index in its batch.
+    #[getter]
+    fn index(&self) -> usize {
+        self.index
+    }
+
+    /// Whether the marker has this solution.
+    #[getter]
+    fn ok(&self) -> bool {
+        self.solution().is_some()
+    }
+
+    /// "ok", or why the marker has no pose.
+    #[getter]
+    fn status(&self) -> String {
+        match self.result() {
+            Ok(_) => "ok".into(),
+            Err(reason) => reason.to_string(),
+        }
+    }
+
+    /// (3, 3): R (camera point = R @ marker point + t).
+    #[getter]
+    fn rotation<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        self.array(py, &[3, 3], |pose| {
+            pose.rotation.transpose().to_cols_array()
+        })
+    }
+
+    /// (3,): t, the marker's centre in the camera frame.
+    #[getter]
+    fn translation<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        self.array(py, &[3], |pose| pose.translation.to_array())
+    }
+
+    /// (3,): OpenCV's rvec, for ``cv2.drawFrameAxes`` and ``cv2.projectPoints``.
+    #[getter]
+    fn rvec<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        self.array(py, &[3], |pose| pose.rvec().to_array())
+    }
+
+    /// (3,): OpenCV's tvec, the same as ``translation``.
+    #[getter]
+    fn tvec<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        self.translation(py)
+    }
+
+    /// RMS reprojection error of the four corners through the lens, pixels.
+    #[getter]
+    fn reprojection_rms_px(&self) -> Option<f64> {
+        self.solution().map(|(_, rms)| rms)
+    }
+
+    /// (4, 3): the corners A, B, C, D in the camera frame.
+    #[getter]
+    fn corners_camera<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        let points = self.size.object_points();
+        self.array(py, &[4, 3], |pose| {
+            let c = points.map(|p| pose.rotation * p + pose.translation);
+            [
+                c[0].x, c[0].y, c[0].z, c[1].x, c[1].y, c[1].z, c[2].x, c[2].y, c[2].z, c[3].x,
+                c[3].y, c[3].z,
+            ]
+        })
+    }
+
+    /// (3,): the camera's position in the marker frame, -R.T @ t.
+    #[getter]
+    fn camera_position<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        self.array(py, &[3], |pose| pose.camera_position().to_array())
+    }
+
+    /// The marker's other planar solution (the refined flip), where it differs from the best;
+    /// ``None`` on a second solution itself.
+    #[getter]
+    fn second(&self) -> Option<MarkerPose> {
+        let has_second = matches!(self.which, Which::Best)
+            && self.result().as_ref().is_ok_and(|p| p.second.is_some());
+        has_second.then(|| MarkerPose {
+            results: Arc::clone(&self.results),
+            index: self.index,
+            which: Which::Second,
+            size: self.size,
+        })
+    }
+
+    /// Whether the marker's two flips fit too alike to tell apart (False where unsolved).
+    #[getter]
+    fn ambiguous(&self) -> bool {
+        self.result().as_ref().is_ok_and(|p| p.ambiguous)
+    }
+
+    /// Levenberg-Marquardt iterations of the marker's best solution (0 for the closed form),
+    /// ``None`` where unsolved.
+    #[getter]
+    fn iterations(&self) -> Option<usize> {
+        self.result().as_ref().ok().map(|p| p.iterations)
+    }
+
+    /// The angle between the two vanishing directions, degrees; ``None`` where unsolved.
+    #[getter]
+    fn vanishing_angle_deg(&self) -> Option<f64> {
+        self.result().as_ref().ok().map(|p| p.vanishing_angle_deg)
+    }
+
+    fn __repr__(&self) -> String {
+        let which = match self.which {
+            Which::Best => "",
+            Which::Second => ", second",
+        };
+        match self.solution() {
+            Some((pose, rms)) => {
+                let t = pose.translation;
+                format!(
+                    "visphere.Pose(marker {}{which}, t = [{:.4}, {:.4}, {:.4}], {:.3} px rms)",
+                    self.index, t.x, t.y, t.z, rms
+                )
+            }
+            None => format!(
+                "visphere.Pose(marker {}{which}, none: {})",
+                self.index,
+                self.status()
+            ),
+        }
     }
 }
 

@@ -108,6 +108,51 @@ def test_rvec_and_tvec_drop_into_opencv():
     assert canvas.any()
 
 
+def test_each_marker_as_a_pose_object_matches_the_arrays():
+    _, _, corners = random_markers(4, seed=9)
+    corners[1] = corners[1, [0, 0, 2, 3]]  # A and B the same point: no pose
+    poses = visphere.solve_poses(pinhole(), corners, SIDE, device="cpu")
+    looped = list(poses)
+    assert [pose.index for pose in looped] == [0, 1, 2, 3] and len(iter(poses)) == 4
+    assert [pose.ok for pose in looped] == poses.ok.tolist()
+    assert [pose.status for pose in looped] == poses.status
+    for i, pose in enumerate(looped):
+        if not pose.ok:
+            assert pose.rvec is None and pose.rotation is None and pose.reprojection_rms_px is None
+            assert pose.second is None and pose.iterations is None and not pose.ambiguous
+            assert "same point" in repr(pose)
+            continue
+        np.testing.assert_array_equal(pose.rotation, poses.rotation[i])
+        np.testing.assert_array_equal(pose.rvec, poses.rvec[i])
+        np.testing.assert_array_equal(pose.tvec, poses.tvec[i])
+        np.testing.assert_array_equal(pose.corners_camera, poses.corners_camera[i])
+        np.testing.assert_array_equal(pose.camera_position, poses.camera_position[i])
+        assert pose.reprojection_rms_px == poses.reprojection_rms_px[i]
+        assert pose.iterations == poses.iterations[i] and pose.ambiguous == poses.ambiguous[i]
+        assert pose.vanishing_angle_deg == poses.vanishing_angle_deg[i]
+        # The per-marker arrays are the caller's own: OpenCV takes them as they are.
+        canvas = np.zeros((960, 1280, 3), np.uint8)
+        cv2.drawFrameAxes(canvas, K, np.zeros(5), pose.rvec, pose.tvec, SIDE)
+        reprojected, _ = cv2.projectPoints(OBJECT, pose.rvec, pose.tvec, K, np.zeros(5))
+        np.testing.assert_allclose(reprojected.reshape(4, 2), corners[i], atol=1e-6)
+        second = pose.second
+        assert (second is not None) == bool(poses.second.ok[i])
+        if second is not None:
+            np.testing.assert_array_equal(second.rvec, poses.second.rvec[i])
+            assert second.reprojection_rms_px == poses.second.reprojection_rms_px[i]
+            assert second.second is None and "second" in repr(second)
+    assert poses[-1].index == 3 and poses[np.int64(2)].index == 2
+    with pytest.raises(IndexError, match="marker 4 of 4"):
+        poses[4]
+    with pytest.raises(IndexError, match="marker -5 of 4"):
+        poses[-5]
+    with pytest.raises(TypeError, match="not a slice"):
+        poses[1:3]
+    with pytest.raises(TypeError, match="integers, not str"):
+        poses["0"]
+    assert list(visphere.solve_poses(pinhole(), (), SIDE)) == []
+
+
 def test_corner_orders_and_shapes():
     _, _, corners = random_markers(6, seed=5)
     lens = pinhole()

@@ -27,6 +27,7 @@ from ._errors import (
 from ._visphere import (
     Lens,
     MarkerDetector,
+    Pose,
     Poses,
     Reprojector,
     Solutions,
@@ -51,6 +52,7 @@ __all__ = [
     "MarkerDetector",
     "NoAdapterError",
     "Notice",
+    "Pose",
     "Poses",
     "QuadError",
     "Reprojector",
