@@ -979,8 +979,9 @@ fn a_picture_turned_by_its_exif_orientation_is_said_to_be_turned() {
 
 /// A picture shown turned by 180° (EXIF orientation 3) is of the lens's size: nothing else says
 /// that its stored pixels are not what a viewer shows (a calibration made on `cv2.imread`'s
-/// turned pictures is then used mirrored). The batch says so once, from its first picture, and
-/// goes on.
+/// turned pictures is then used mirrored). The batch says so for the first picture of each
+/// orientation, wherever it comes in the batch (a phone's pictures differ: the first of this
+/// batch is upright), counts them at the end, and goes on.
 #[test]
 fn a_batch_of_pictures_shown_turned_by_180_degrees_gets_a_notice() {
     let dir = tempfile::tempdir().unwrap();
@@ -989,9 +990,11 @@ fn a_batch_of_pictures_shown_turned_by_180_degrees_gets_a_notice() {
     let plain = d.join("plain.jpg");
     visphere::io::atomic::write_jpeg_rgba8(&plain, 64, 48, &rgba, Default::default()).unwrap();
     std::fs::create_dir(d.join("pics")).unwrap();
+    std::fs::copy(&plain, d.join("pics/0-upright.jpg")).unwrap();
     for name in ["a.jpg", "b.jpg"] {
         write_jpeg_with_orientation(&d.join("pics").join(name), &rgba, 3);
     }
+    write_jpeg_with_orientation(&d.join("pics/c.jpg"), &rgba, 2);
     write(
         d,
         "lens.toml",
@@ -1026,9 +1029,31 @@ fn a_batch_of_pictures_shown_turned_by_180_degrees_gets_a_notice() {
             "-o",
             "corners",
         ][..],
+        &[
+            "--device",
+            "cpu",
+            "pose",
+            "--lens",
+            "lens.toml",
+            "--image",
+            "pics",
+            "--markers",
+            "aruco:4x4_50",
+            "--marker-size",
+            "0.1",
+            "-o",
+            "poses",
+        ][..],
     ] {
         let run = visphere(d, args).success();
-        assert_eq!(run.stderr().matches(says).count(), 1, "{}", run.stderr());
+        let stderr = run.stderr();
+        assert_eq!(stderr.matches(says).count(), 1, "{stderr}");
+        assert_eq!(stderr.matches("EXIF orientation 3").count(), 1, "{stderr}");
+        assert!(!stderr.contains("b.jpg: its EXIF"), "{stderr}");
+        let mirrored = "c.jpg: its EXIF orientation 2 shows it mirrored left to right";
+        assert_eq!(stderr.matches(mirrored).count(), 1, "{stderr}");
+        let counted = "3 of 4 pictures carry an EXIF orientation other than 1";
+        assert_eq!(stderr.matches(counted).count(), 1, "{stderr}");
     }
     assert!(d.join("out/a.png").is_file() && d.join("out/b.png").is_file());
     // A picture without the tag gets no notice.

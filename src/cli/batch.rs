@@ -18,12 +18,51 @@ fn is_picture(path: &Path) -> bool {
         .is_some_and(|e| PICTURE_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
 }
 
-/// Prints [`visphere::io::picture::orientation_notice`] for a batch's `first` picture, where it
-/// has one: one header read a batch, not one a picture (a camera's pictures carry the same tag
-/// or none; a phone's differ, and the first is a sample).
-pub(crate) fn notice_orientation(first: Option<&Path>) {
-    if let Some(notice) = first.and_then(visphere::io::picture::orientation_notice) {
-        eprintln!("visphere: notice: {notice}");
+/// The notices of a batch's pictures that carry an EXIF orientation
+/// ([`visphere::io::picture::orientation_notice`]): each picture's header is read as the batch
+/// reaches it (a phone's pictures differ, so the first is no sample of the rest; a header read
+/// is a fraction of a decode); the notice is printed for the first picture of each
+/// orientation, and [`OrientationNotices::finish`] counts them all.
+#[derive(Default)]
+pub(crate) struct OrientationNotices {
+    /// The orientations noticed, and how many pictures carried one.
+    seen: std::sync::Mutex<(HashSet<u8>, usize)>,
+}
+
+impl OrientationNotices {
+    /// Reads the EXIF orientation of the picture at `path`; prints its notice where it is the
+    /// batch's first picture of that orientation.
+    pub(crate) fn check(&self, path: &Path) {
+        let Some(orientation) = visphere::io::picture::exif_orientation(path) else {
+            return;
+        };
+        let mut seen = self
+            .seen
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        seen.1 += 1;
+        if seen.0.insert(orientation) {
+            eprintln!(
+                "visphere: notice: {}",
+                visphere::io::picture::orientation_notice_for(path, orientation)
+            );
+        }
+    }
+
+    /// Where more than one of the batch's `total` pictures carried an orientation, how many.
+    pub(crate) fn finish(&self, total: usize) {
+        let seen = self
+            .seen
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        if seen.1 > 1 {
+            eprintln!(
+                "visphere: notice: {} of {} carry an EXIF orientation other than 1 (the first of \
+                 each orientation is named above)",
+                seen.1,
+                super::counted(total, "picture")
+            );
+        }
     }
 }
 

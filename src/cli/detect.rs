@@ -177,7 +177,7 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
         planned = Shard::parse(shard)?.take(planned);
     }
     let total = planned.len();
-    super::batch::notice_orientation(planned.first().map(|(first, _)| first.as_path()));
+    let orientations = super::batch::OrientationNotices::default();
     let lens = load_lens(&args.lens)?;
     let started = Instant::now();
     let passes = args
@@ -240,6 +240,7 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
             if let Some(output) = &output {
                 check_output(output, &[input.as_path(), args.lens.as_path()], overwrite)?;
             }
+            orientations.check(input);
             let detections = detect_in(&detector, input)?;
             let file = corner_file(&detections);
             let text = serde_json::to_string_pretty(&file)? + "\n";
@@ -272,6 +273,7 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
             }
         }
     }
+    orientations.finish(total);
     if failed.is_empty() {
         Ok(Exit::Success)
     } else {

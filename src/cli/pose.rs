@@ -220,7 +220,7 @@ fn run_images(
     let overwrite = Overwrite::from_flag(args.overwrite);
     let dictionaries = super::detect::parse_dictionaries(args.markers.as_deref().unwrap_or(""))?;
     let pictures = super::batch::expand_inputs(&args.image)?;
-    super::batch::notice_orientation(pictures.first().map(PathBuf::as_path));
+    let orientations = super::batch::OrientationNotices::default();
     let several = pictures.len() > 1;
     if several {
         anyhow::ensure!(
@@ -259,6 +259,7 @@ fn run_images(
                 overwrite,
             )?;
             // Read once: detected in, and drawn on unless --draw names another picture.
+            orientations.check(picture);
             let read = read_picture(picture)?;
             let detections = super::detect::detect_on(&detector, picture, &read)?;
             let quads: Vec<ReadQuad> = detections
@@ -300,6 +301,7 @@ fn run_images(
             }
         }
     }
+    orientations.finish(pictures.len());
     if failed_pictures > 0 {
         eprintln!(
             "visphere: {failed_pictures} of {} pictures failed",

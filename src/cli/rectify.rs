@@ -105,7 +105,7 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
         planned = Shard::parse(shard)?.take(planned);
     }
     let (inputs, outputs): (Vec<PathBuf>, Vec<_>) = planned.into_iter().unzip();
-    super::batch::notice_orientation(inputs.first().map(PathBuf::as_path));
+    let orientations = super::batch::OrientationNotices::default();
     let started = Instant::now();
     let options = RemapOptions {
         filter: args.interpolation,
@@ -161,6 +161,7 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
         let (written_tx, written_rx) = channel::<Vec<u32>>();
         let decoder_jobs = &jobs;
         let progress = &progress;
+        let orientations = &orientations;
         // The decoder starts while the map is made, so the first pictures are ready when it is.
         // With more than one picture the stages overlap and fill the cores between them: each
         // reads or writes an EXR on its own thread, without a pool of exr's beside it.
@@ -171,6 +172,7 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
             }
             for (index, input, output) in decoder_jobs {
                 let buffer = read_rx.try_recv().unwrap_or_default();
+                orientations.check(input);
                 let picture = read_picture_reusing(input, buffer).map_err(anyhow::Error::from);
                 if decoded_tx
                     .send((*index, input.as_path(), output.clone(), picture))
@@ -270,6 +272,7 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
         outcomes[index] = Some(outcome);
     }
     progress.finish();
+    orientations.finish(jobs.len());
 
     let (mut written, mut skipped, mut failed) = (0, 0, Vec::new());
     for (input, outcome) in inputs.iter().zip(outcomes) {

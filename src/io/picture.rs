@@ -168,21 +168,26 @@ fn orientation_words(orientation: u8) -> &'static str {
     }
 }
 
-/// A notice for a batch whose picture at `path` (its first) carries an EXIF orientation
+/// A notice for a picture at `path` that carries an EXIF orientation
 /// ([`exif_orientation`]), or `None`: visphere works in the stored pixels, so a calibration
 /// made on pictures a viewer or `cv2.imread` turned does not fit them. Where the turn keeps
 /// the size (180°, a mirror, a square picture) nothing else says so: the lens is used mirrored,
 /// its principal point on the wrong side, and the outputs are as stored, not as shown.
 #[must_use]
 pub fn orientation_notice(path: &Path) -> Option<String> {
-    let orientation = exif_orientation(path)?;
-    Some(format!(
+    exif_orientation(path).map(|orientation| orientation_notice_for(path, orientation))
+}
+
+/// [`orientation_notice`] of the picture at `path`, whose EXIF orientation (2 to 8) was read.
+#[must_use]
+pub fn orientation_notice_for(path: &Path, orientation: u8) -> String {
+    format!(
         "{}: its EXIF orientation {orientation} shows it {}; visphere works in the pixels as \
          stored, and the lens's calibration must be of them too (`cv2.imread` turns them unless \
          given `cv2.IMREAD_IGNORE_ORIENTATION`; `exiftran -ai` turns the files)",
         path.display(),
         orientation_words(orientation)
-    ))
+    )
 }
 
 /// `error` for the picture at `path`, with what the file itself says where `error` is an
