@@ -2,7 +2,8 @@
 //! The reprojection map of a real 4K fisheye, a KB4 lens (RunCam 2 4K Wide, its Gyroflow
 //! profile), into a 3840x2160 rectilinear view 100 degrees across, on the CPU path (once per
 //! batch): the f64 spec and the engine's `--device cpu` map; then the `--device cpu` map of a
-//! lens of every other model at the same size into the same view. Prints one JSON object per line;
+//! lens of every other model at the same size into the same view, and of the KB4 lens's own
+//! vector map (a measured lens). Prints one JSON object per line;
 //! `benches/kb4_vs_opencv.py` runs it beside `cv2.fisheye.initUndistortRectifyMap`. With
 //! `--write-map PATH` it also writes the engine's map as .npy.
 
@@ -68,6 +69,14 @@ fn main() {
         });
         println!("{{\"bench\": \"map_{name}\", \"ms\": {ms:.3}}}");
     }
+    // The KB4 lens as a measured lens would come: its vector map (the CPU's bake, f32 texels),
+    // inverted by the map's own search (`lens::vector_map`), into the same view.
+    let baked = visphere::cpu::bake::bake(&lens).expect("bake");
+    let map_lens = Lens::VectorMap(visphere::lens::VectorMapLens::new(baked).expect("map lens"));
+    let ms = median_ms(runs.min(3), || {
+        std::hint::black_box(engine.reprojection_map(&map_lens, &view).expect("map"));
+    });
+    println!("{{\"bench\": \"map_vector-map\", \"ms\": {ms:.3}}}");
     if let Some(i) = args.iter().position(|a| a == "--write-map") {
         visphere::io::remap_maps::write_opencv_npy(
             Path::new(&args[i + 1]),

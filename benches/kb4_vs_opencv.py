@@ -72,6 +72,9 @@ def the_map(tmp):
     for model in ["universal", "opencv", "mei", "ucm", "eucm", "double-sphere", "fov"]:
         ms = ours[f"map_{model}"]
         print(f"| {model} | {ms:.1f} ms | {theirs / ms:.2f}x |")
+    if "map_vector-map" in ours:
+        ms = ours["map_vector-map"]
+        print(f"| vector-map (the KB4 lens's own map, 3840x2160 texels) | {ms:.1f} ms | {theirs / ms:.2f}x |")
     return mx, my
 
 

@@ -412,8 +412,9 @@ fn tiled_sources_join_without_seams() {
 }
 
 /// The CPU path's map (`fast::reproject`, cells interpolated where exact enough) against the f64
-/// spec, for every lens model and view kind: entries within 1/512 px (plus f32 rounding), and
-/// validity alike except for positions that close to the source picture's edge.
+/// spec, for every lens model and view kind, and each model's vector map: entries within 1/512
+/// px (plus f32 rounding), and validity alike except for positions that close to the source
+/// picture's edge.
 #[test]
 fn the_fast_cpu_map_is_within_its_tolerance_of_the_spec_for_every_model() {
     use visphere::fast::reproject::INTERPOLATION_TOLERANCE_PX;
@@ -451,8 +452,26 @@ fn the_fast_cpu_map_is_within_its_tolerance_of_the_spec_for_every_model() {
                 wide_pinhole.clone(),
                 View::from_yaw_pitch_roll(Projection::Calibrated(small), 0.0, 0.0, 0.0),
             ),
+            // The lens as a measured lens comes: its vector map, inverted by the map's search.
+            (
+                Lens::VectorMap(
+                    visphere::lens::VectorMapLens::new(
+                        visphere::cpu::bake::bake(&Lens::Calibrated(small)).unwrap(),
+                    )
+                    .unwrap(),
+                ),
+                View::from_yaw_pitch_roll(Projection::Universal(pinhole), 25.0, -10.0, 3.0),
+            ),
         ];
         for (lens, view) in cases {
+            let name = format!(
+                "{name}{}",
+                if let Lens::VectorMap(_) = lens {
+                    " (its vector map)"
+                } else {
+                    ""
+                }
+            );
             let spec = visphere::cpu::reproject::reproject_map(&lens, &view);
             let fast = visphere::fast::reproject::reproject_map(&lens, &view);
             let (mut worst, mut mismatched, mut valid) = (0.0f64, 0usize, 0usize);

@@ -13,8 +13,15 @@
 //! rows) where their four texels are valid, so the map covers the picture to its edge, as its
 //! lens does (it stopped at the outer centres: a 200° lens's map showed 199.8°, and a lens
 //! fitted to the map missed by 0.47 px at the corners); elsewhere there the edge texels are
-//! used. The inverse (direction → pixel) starts from the best texel of a coarse grid and
-//! finishes with Gauss–Newton on the interpolated map.
+//! used. The inverse (direction → pixel) starts from a texel whose direction lies near the one
+//! asked for: the texel nearest the centre of the direction's cell in a cube map over the
+//! sphere ([`DirectionIndex`], made at the lens's first inverse), else, where that cell holds no texel or
+//! its start does not converge, the best texel of a coarse grid (a search of every grid texel,
+//! about 10⁴ a direction: it was the only start, and 84 % of a 1080p reprojection map's time);
+//! it finishes with Gauss–Newton on the interpolated map. Where a direction has one pixel, both
+//! starts end there (to within about 1e-12 px: Gauss–Newton stops after a step under 1e-6 px,
+//! converging quadratically); where it has several (a lens of
+//! over 360°), which one is found depends on the start.
 
 use glam::{DVec2, DVec3, Vec4};
 
@@ -65,17 +72,129 @@ impl VectorMap {
 const INVERSE_GRID_SAMPLES: u32 = 128;
 /// Gauss–Newton iterations of the inverse lookup.
 const INVERSE_MAX_ITERATIONS: usize = 30;
+/// The inverse stops after a Gauss–Newton step shorter than this, pixels.
+const INVERSE_STOP_STEP_PX: f64 = 1e-6;
 /// Finite-difference step of the inverse lookup's Jacobian, in pixels (the map is bilinear).
 const INVERSE_JACOBIAN_STEP_PX: f64 = 0.25;
 /// The inverse accepts a pixel whose direction misses by at most this share of a pixel's angle.
 const INVERSE_ACCEPT_PIXEL_FRACTION: f64 = 0.05;
 
+/// Cells along a cube face's side of the inverse's [`DirectionIndex`], for a map of `texels`
+/// texels: about one cell for every 16 texels where the map would cover the whole sphere (a
+/// cell some four texels wide), at least 8 and at most 256 (6 · 256² cells of 4 bytes, 1.5 MiB).
+fn index_face_cells(texels: usize) -> u32 {
+    let cells = ((texels as f64 / 16.0 / 6.0).sqrt()).round();
+    cells.clamp(8.0, 256.0) as u32
+}
+
+/// A cube map over the sphere of directions: for each cell, the valid texel whose direction lies
+/// in it nearest its centre (the inverse's start, module docs).
+///
+/// A direction d belongs to the face of its largest component: ±x, ±y, ±z, faces 0-5; on it,
+/// (u, v) = the other two components (in the order y z, x z, x y) over the largest's magnitude,
+/// in [−1, 1]; its cell is (⌊(u + 1)/2 · N⌋, ⌊(v + 1)/2 · N⌋), clamped to N − 1.
+#[derive(Clone, Debug)]
+struct DirectionIndex {
+    /// N, cells along a face's side.
+    face_cells: u32,
+    /// Per cell (face-major, then v, then u): the texel's index in the map plus 1, or 0 where
+    /// no texel's direction lies in the cell.
+    texel_plus_one: Vec<u32>,
+}
+
+impl DirectionIndex {
+    /// The index of `map`'s valid texels.
+    fn new(map: &VectorMap) -> Self {
+        let face_cells = index_face_cells(map.texels.len());
+        let cell_count = 6 * face_cells as usize * face_cells as usize;
+        let mut texel_plus_one = vec![0u32; cell_count];
+        // The squared distance, in cells, of the texel kept from its cell's centre.
+        let mut kept_distance = vec![f32::INFINITY; cell_count];
+        for (i, t) in map.texels.iter().enumerate() {
+            if t.w <= 0.5 {
+                continue;
+            }
+            let Some((cell, distance)) = Self::cell(t.truncate().as_dvec3(), face_cells) else {
+                continue;
+            };
+            if distance < kept_distance[cell] {
+                kept_distance[cell] = distance;
+                texel_plus_one[cell] = i as u32 + 1;
+            }
+        }
+        DirectionIndex {
+            face_cells,
+            texel_plus_one,
+        }
+    }
+
+    /// The cell of `direction` and the squared distance, in cells, from its centre; `None` for
+    /// a zero or non-finite direction.
+    fn cell(direction: DVec3, face_cells: u32) -> Option<(usize, f32)> {
+        let a = direction.abs();
+        let (face, u, v, largest) = if a.x >= a.y && a.x >= a.z {
+            (
+                usize::from(direction.x < 0.0),
+                direction.y,
+                direction.z,
+                a.x,
+            )
+        } else if a.y >= a.z {
+            (
+                2 + usize::from(direction.y < 0.0),
+                direction.x,
+                direction.z,
+                a.y,
+            )
+        } else {
+            (
+                4 + usize::from(direction.z < 0.0),
+                direction.x,
+                direction.y,
+                a.z,
+            )
+        };
+        if !(largest > 0.0 && direction.is_finite()) {
+            return None;
+        }
+        // (w/largest + 1)·N/2, with one division; its cell by truncation (it is at least 0).
+        let n = f64::from(face_cells);
+        let scale = 0.5 * n / largest;
+        let at = |w: f64| (w * scale + 0.5 * n).clamp(0.0, n);
+        let (cu, cv) = (at(u), at(v));
+        let (iu, iv) = (
+            (cu as u32).min(face_cells - 1),
+            (cv as u32).min(face_cells - 1),
+        );
+        let off_centre = |c: f64, i: u32| c - f64::from(i) - 0.5;
+        let distance = off_centre(cu, iu).powi(2) + off_centre(cv, iv).powi(2);
+        let cells = face_cells as usize;
+        Some((
+            (face * cells + iv as usize) * cells + iu as usize,
+            distance as f32,
+        ))
+    }
+
+    /// The texel (x, y) kept in `direction`'s cell, if any.
+    fn start(&self, direction: DVec3, width: u32) -> Option<DVec2> {
+        let (cell, _) = Self::cell(direction, self.face_cells)?;
+        let index = self.texel_plus_one[cell].checked_sub(1)?;
+        Some(DVec2::new(
+            f64::from(index % width),
+            f64::from(index / width),
+        ))
+    }
+}
+
 /// A lens defined by a perspective vector map.
 #[derive(Clone, Debug)]
 pub struct VectorMapLens {
     map: VectorMap,
-    /// Valid texels of a coarse grid, for the inverse's starting point.
+    /// Valid texels of a coarse grid, for the inverse's starting point where the index has none.
     coarse: Vec<(DVec2, DVec3)>,
+    /// The inverse's first start ([`DirectionIndex`]), made at the first inverse (about 13 ns
+    /// a texel: 0.1 s for a 4K map, which a lens used only forward, as a view, never pays).
+    index: std::sync::OnceLock<DirectionIndex>,
 }
 
 impl VectorMapLens {
@@ -110,7 +229,11 @@ impl VectorMapLens {
                 }
             }
         }
-        Ok(VectorMapLens { map, coarse })
+        Ok(VectorMapLens {
+            map,
+            coarse,
+            index: std::sync::OnceLock::new(),
+        })
     }
 
     /// The map this lens reads.
@@ -204,11 +327,77 @@ impl VectorMapLens {
     #[must_use]
     pub fn direction_to_pixel(&self, direction: DVec3) -> Option<DVec2> {
         let target = direction.try_normalize()?;
-        let mut pixel = self
+        if let Some(pixel) = self
+            .index()
+            .start(target, self.map.width)
+            .and_then(|start| self.refine_to(target, start))
+        {
+            return Some(pixel);
+        }
+        self.direction_to_pixel_by_search(target)
+    }
+
+    /// The direction index, made at the first call.
+    fn index(&self) -> &DirectionIndex {
+        self.index.get_or_init(|| DirectionIndex::new(&self.map))
+    }
+
+    /// [`Self::direction_to_pixel`] of the unit `target` from the best texel of the coarse grid
+    /// (the start where the direction index has none).
+    fn direction_to_pixel_by_search(&self, target: DVec3) -> Option<DVec2> {
+        let start = self
             .coarse
             .iter()
             .max_by(|a, b| a.1.dot(target).total_cmp(&b.1.dot(target)))?
             .0;
+        self.refine_to(target, start)
+    }
+
+    /// The direction at `pixel` and its derivatives along x and y, where `pixel` lies between
+    /// texel centres (not on the last column or row) and its four texels are valid: there the
+    /// direction is n = s/|s| with s = Σ wᵢ·tᵢ, the bilinear sum (the valid weight is 1), so
+    /// ∂n = (∂s − n·(n·∂s))/|s| with ∂s/∂x = (1 − fy)(t₁₀ − t₀₀) + fy(t₁₁ − t₀₁) and ∂s/∂y =
+    /// (1 − fx)(t₀₁ − t₀₀) + fx(t₁₁ − t₁₀). `None` elsewhere (the edges' extrapolation and
+    /// clamping, invalid neighbours), where the inverse takes central differences.
+    fn direction_with_jacobian(&self, pixel: DVec2) -> Option<(DVec3, DVec3, DVec3)> {
+        let (max_x, max_y) = (
+            f64::from(self.map.width - 1),
+            f64::from(self.map.height - 1),
+        );
+        if !(pixel.x >= 0.0 && pixel.y >= 0.0 && pixel.x < max_x && pixel.y < max_y) {
+            return None;
+        }
+        let (x0, y0) = (pixel.x.floor(), pixel.y.floor());
+        let (fx, fy) = (pixel.x - x0, pixel.y - y0);
+        let (x0, y0) = (x0 as u32, y0 as u32);
+        let tap = |x: u32, y: u32| {
+            let t = self.map.texel(x, y);
+            (t.w > 0.5).then(|| t.truncate().as_dvec3())
+        };
+        let (t00, t10) = (tap(x0, y0)?, tap(x0 + 1, y0)?);
+        let (t01, t11) = (tap(x0, y0 + 1)?, tap(x0 + 1, y0 + 1)?);
+        // The sum as `pixel_to_direction` forms it, tap by tap, so that the two agree.
+        let mut sum = DVec3::ZERO;
+        for ((_, _, weight), t) in bilinear_taps((x0, y0), (x0 + 1, y0 + 1), fx, fy)
+            .into_iter()
+            .zip([t00, t10, t01, t11])
+        {
+            if weight > 0.0 {
+                sum += t * weight;
+            }
+        }
+        let n = sum.try_normalize()?;
+        let length = sum.length();
+        let ds_dx = (t10 - t00) * (1.0 - fy) + (t11 - t01) * fy;
+        let ds_dy = (t01 - t00) * (1.0 - fx) + (t11 - t10) * fx;
+        let tangent = |ds: DVec3| (ds - n * n.dot(ds)) / length;
+        Some((n, tangent(ds_dx), tangent(ds_dy)))
+    }
+
+    /// Gauss–Newton on the interpolated map from `start` to the pixel whose direction is the
+    /// unit `target`, `None` where it does not get within the accepted miss.
+    fn refine_to(&self, target: DVec3, start: DVec2) -> Option<DVec2> {
+        let mut pixel = start;
         let lo = DVec2::splat(-0.5);
         let hi = DVec2::new(
             f64::from(self.map.width) - 0.5,
@@ -217,10 +406,18 @@ impl VectorMapLens {
         let h = INVERSE_JACOBIAN_STEP_PX;
         let mut pixel_angle = 0.0;
         for _ in 0..INVERSE_MAX_ITERATIONS {
-            let here = self.pixel_to_direction(pixel)?;
-            let sample = |q: DVec2| self.pixel_to_direction(q.clamp(lo, hi));
-            let jx = (sample(pixel + DVec2::X * h)? - sample(pixel - DVec2::X * h)?) / (2.0 * h);
-            let jy = (sample(pixel + DVec2::Y * h)? - sample(pixel - DVec2::Y * h)?) / (2.0 * h);
+            let (here, jx, jy) = match self.direction_with_jacobian(pixel) {
+                Some(linearised) => linearised,
+                None => {
+                    let here = self.pixel_to_direction(pixel)?;
+                    let sample = |q: DVec2| self.pixel_to_direction(q.clamp(lo, hi));
+                    let jx =
+                        (sample(pixel + DVec2::X * h)? - sample(pixel - DVec2::X * h)?) / (2.0 * h);
+                    let jy =
+                        (sample(pixel + DVec2::Y * h)? - sample(pixel - DVec2::Y * h)?) / (2.0 * h);
+                    (here, jx, jy)
+                }
+            };
             pixel_angle = jx.length().min(jy.length());
             let residual = target - here;
             // Normal equations of min |J·δ − residual|².
@@ -234,7 +431,10 @@ impl VectorMapLens {
             let next = (pixel + step).clamp(lo, hi);
             let moved = (next - pixel).length();
             pixel = next;
-            if moved < 1e-10 {
+            // Gauss–Newton converges quadratically here (the map is smooth within a texel and
+            // the residual at the root is zero): after a step of 1e-6 px the pixel is within
+            // about 1e-12 px of the root, as the next step would show.
+            if moved < INVERSE_STOP_STEP_PX {
                 break;
             }
         }
@@ -253,4 +453,164 @@ fn bilinear_taps(a: (u32, u32), b: (u32, u32), fx: f64, fy: f64) -> [(u32, u32, 
         (a.0, b.1, (1.0 - fx) * fy),
         (b.0, b.1, fx * fy),
     ]
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::{DVec2, DVec3};
+
+    use super::{DirectionIndex, VectorMapLens, index_face_cells};
+    use crate::lens::{FovAxis, Lens, UniversalLens};
+
+    fn baked(k: f64, fov_deg: f64, width: u32, height: u32) -> VectorMapLens {
+        let lens = UniversalLens::from_fov(k, fov_deg, FovAxis::Horizontal, width, height).unwrap();
+        VectorMapLens::new(crate::cpu::bake::bake(&Lens::Universal(lens)).unwrap()).unwrap()
+    }
+
+    /// The direction index's start and the coarse grid's search end at the same pixel wherever a
+    /// direction has one pixel (a 200° fisheye, a pinhole, a map of 5 x 4 texels whose index
+    /// has mostly empty cells), to Gauss–Newton's stopping step; the index's start is found for
+    /// nearly every direction.
+    #[test]
+    fn the_index_start_and_the_coarse_search_find_the_same_pixel() {
+        for (lens, step) in [
+            (baked(0.0, 200.0, 400, 300), 3.7),
+            (baked(1.0, 90.0, 320, 240), 2.9),
+            (baked(0.5, 120.0, 5, 4), 0.23),
+        ] {
+            let (width, height) = (f64::from(lens.width()), f64::from(lens.height()));
+            let (mut checked, mut from_index) = (0, 0);
+            let mut y = -0.5;
+            while y <= height - 0.5 {
+                let mut x = -0.5;
+                while x <= width - 0.5 {
+                    let pixel = DVec2::new(x, y);
+                    let direction = lens.pixel_to_direction(pixel).unwrap();
+                    let found = lens.direction_to_pixel(direction).unwrap();
+                    let searched = lens.direction_to_pixel_by_search(direction).unwrap();
+                    assert!(
+                        (found - searched).length() < 1e-8 && (found - pixel).length() < 1e-3,
+                        "{pixel}: {found} from the index, {searched} by the search"
+                    );
+                    let indexed = lens
+                        .index()
+                        .start(direction, lens.width())
+                        .and_then(|start| lens.refine_to(direction, start));
+                    from_index += usize::from(indexed.is_some());
+                    checked += 1;
+                    x += step;
+                }
+                y += step;
+            }
+            eprintln!(
+                "{}x{}: {from_index} of {checked} directions from the index's start",
+                lens.width(),
+                lens.height()
+            );
+            if lens.width() > 100 {
+                assert!(
+                    from_index * 100 >= checked * 99,
+                    "{from_index} of {checked}"
+                );
+            }
+        }
+    }
+
+    /// The analytic derivatives of the interpolated direction are its central differences
+    /// within a texel cell (a step of 1e-6 px, to 1e-7 of the pixel's angle), and the direction
+    /// is `pixel_to_direction`'s, bit for bit; none at the edges or beside invalid texels.
+    #[test]
+    fn the_interpolated_directions_derivatives_are_its_differences() {
+        let lens = baked(0.0, 200.0, 400, 300);
+        let h = 1e-6;
+        for (x, y) in [
+            (0.3, 0.4),
+            (17.25, 203.5),
+            (199.9, 149.1),
+            (398.7, 298.2),
+            (250.4, 31.6),
+        ] {
+            let pixel = DVec2::new(x, y);
+            let (n, jx, jy) = lens.direction_with_jacobian(pixel).unwrap();
+            assert_eq!(n, lens.pixel_to_direction(pixel).unwrap(), "{pixel}");
+            let at = |p: DVec2| lens.pixel_to_direction(p).unwrap();
+            let dx = (at(pixel + DVec2::X * h) - at(pixel - DVec2::X * h)) / (2.0 * h);
+            let dy = (at(pixel + DVec2::Y * h) - at(pixel - DVec2::Y * h)) / (2.0 * h);
+            let scale = jx.length().min(jy.length());
+            assert!(
+                (jx - dx).length() < 1e-7 * scale,
+                "{pixel}: {jx} against {dx}"
+            );
+            assert!(
+                (jy - dy).length() < 1e-7 * scale,
+                "{pixel}: {jy} against {dy}"
+            );
+        }
+        for (x, y) in [(-0.2, 10.0), (399.2, 10.0), (10.0, 299.0), (5.0, -0.5)] {
+            assert_eq!(
+                lens.direction_with_jacobian(DVec2::new(x, y)),
+                None,
+                "{x}, {y}"
+            );
+        }
+        // Beside the ring of invalid texels around a 150° orthographic lens's disc.
+        let ortho = baked(-1.0, 150.0, 64, 64);
+        let invalid = (0..64 * 64).find(|i| ortho.map.texels[*i].w < 0.5).unwrap() as u32;
+        let beside = DVec2::new(f64::from(invalid % 64) - 0.5, f64::from(invalid / 64) + 0.5);
+        assert_eq!(ortho.direction_with_jacobian(beside.max(DVec2::ZERO)), None);
+    }
+
+    /// Every direction falls in one cell of the face of its largest component, within half a
+    /// cell of its centre in each axis; the axes, the cube's edges and corners included; a zero
+    /// or non-finite direction in none.
+    #[test]
+    fn every_direction_falls_in_one_cell() {
+        let n = index_face_cells(640 * 480);
+        assert_eq!((index_face_cells(1), index_face_cells(1 << 30)), (8, 256));
+        let cells = 6 * n as usize * n as usize;
+        let mut seen = vec![false; cells];
+        let mut directions = vec![
+            DVec3::X,
+            DVec3::NEG_X,
+            DVec3::Y,
+            DVec3::NEG_Y,
+            DVec3::Z,
+            DVec3::NEG_Z,
+            DVec3::ONE,
+            -DVec3::ONE,
+            DVec3::new(1.0, -1.0, 0.0),
+        ];
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut uniform = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for _ in 0..200_000 {
+            directions.push(DVec3::new(uniform(), uniform(), uniform()));
+        }
+        for d in directions {
+            let (cell, distance) = DirectionIndex::cell(d, n).unwrap();
+            assert!(
+                cell < cells && distance <= 0.5 + 1e-6,
+                "{d}: {cell}, {distance}"
+            );
+            let face = cell / (n as usize * n as usize);
+            let largest = d.abs().max_element();
+            let axis = [d.x, d.x, d.y, d.y, d.z, d.z][face];
+            assert!(
+                axis.abs() == largest && (axis < 0.0) == (face % 2 == 1),
+                "{d}: face {face}"
+            );
+            seen[cell] = true;
+        }
+        assert!(
+            seen.iter().all(|s| *s),
+            "200,000 directions left a cell empty"
+        );
+        for d in [DVec3::ZERO, DVec3::new(f64::NAN, 0.0, 1.0), DVec3::INFINITY] {
+            assert_eq!(DirectionIndex::cell(d, n), None);
+        }
+    }
 }
