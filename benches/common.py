@@ -14,6 +14,33 @@ BINARY = os.path.join(ROOT, "target", "release", "visphere")
 QUICK = "--quick" in sys.argv
 
 
+def jpeg_built_without_simd():
+    """Whether target/release's libjpeg-turbo (mozjpeg-sys) was built without its SIMD code:
+    its build script says so when nasm was missing, and cargo does not rebuild it when nasm is
+    installed later. Its JPEG decode and encode then run about three times slower (a local
+    batch of 4K JPEGs: 6.8 against 16.3 pictures/s on 2026-12-24), which no table should show
+    as visphere's speed."""
+    import glob
+    for output in glob.glob(os.path.join(ROOT, "target", "release", "build", "mozjpeg-sys-*", "output")):
+        with open(output, errors="replace") as f:
+            if "NASM not installed" in f.read():
+                return True
+    return False
+
+
+def require_simd_jpeg():
+    """Stops a benchmark whose visphere build has no SIMD JPEG codec (`jpeg_built_without_simd`),
+    saying how to rebuild it; VISPHERE_BENCH_ALLOW_SCALAR_JPEG=1 goes on with a warning."""
+    if not jpeg_built_without_simd():
+        return
+    advice = ("visphere's libjpeg-turbo was built without SIMD (nasm was missing at build time): "
+              "install nasm, then `cargo clean --release -p mozjpeg-sys && cargo build --release`")
+    if os.environ.get("VISPHERE_BENCH_ALLOW_SCALAR_JPEG") == "1":
+        sys.stderr.write(f"warning: {advice}\n")
+        return
+    sys.exit(f"error: {advice} (or VISPHERE_BENCH_ALLOW_SCALAR_JPEG=1 to measure it as it is)")
+
+
 def median_ms(fn, runs):
     """Median wall time of `runs` calls of `fn` in milliseconds, after one warm-up call."""
     fn()

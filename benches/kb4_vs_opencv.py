@@ -23,7 +23,7 @@ import time
 import cv2
 import numpy as np
 
-from common import BINARY, QUICK, ROOT, cargo_bench, median_ms
+from common import BINARY, QUICK, ROOT, cargo_bench, median_ms, require_simd_jpeg
 
 W, H = 3840, 2160
 FRAMES = 10 if QUICK else 50
@@ -139,6 +139,7 @@ def batch(tmp, mx, my):
 
 def main():
     subprocess.run(["cargo", "build", "--release", "--quiet"], cwd=ROOT, check=True)
+    require_simd_jpeg()
     with tempfile.TemporaryDirectory() as tmp:
         mx, my = the_map(tmp)
         batch(tmp, mx, my)

@@ -25,7 +25,7 @@ import time
 import cv2
 import numpy as np
 
-from common import BINARY, QUICK, ROOT, cargo_bench as run_cargo_bench, median_ms
+from common import BINARY, QUICK, ROOT, cargo_bench as run_cargo_bench, median_ms, require_simd_jpeg
 W, H = 3840, 2160
 FRAMES = 10 if QUICK else 50
 
@@ -180,6 +180,7 @@ def ceiling(remap_ms, decode_ms, encode_ms, rates):
 
 def main():
     subprocess.run(["cargo", "build", "--release", "--quiet"], cwd=ROOT, check=True)
+    require_simd_jpeg()
     with tempfile.TemporaryDirectory() as tmp:
         mx, my, remap_ms = in_memory(tmp)
         rates = batch(tmp, mx, my)

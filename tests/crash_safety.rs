@@ -396,9 +396,9 @@ fn allocations_the_process_cannot_make_are_errors() {
             "out of memory: the 16384x16384 rendered picture needs 1.0 GiB",
         ),
         (
-            1_500_000_000,
+            1_000_000_000,
             cpu("pose --lens small.toml --corners many.json --marker-size 0.1 -o poses.json"),
-            "out of memory: many.json: solving its 1000000 quads needs 1.7 GiB",
+            "out of memory: many.json: solving its 1000000 quads needs 1.0 GiB",
         ),
     ] {
         let (code, stderr) = run_with_memory_limit(dir.path(), limit, &args);

@@ -11,7 +11,7 @@ use numpy::PyUntypedArrayMethods;
 use pyo3::prelude::*;
 use pyo3::types::PyList;
 use rayon::prelude::*;
-use visphere::io::poses::{PoseFile, PoseRecord};
+use visphere::io::poses::{PoseRecord, StreamedPoseFile};
 use visphere::pose::batch::BatchResult;
 use visphere::pose::{MarkerSize, Pose, PoseMethod};
 
@@ -352,21 +352,20 @@ impl Poses {
     /// The pose file ``visphere pose`` writes for these markers (JSON text; ids are the
     /// markers' indices).
     fn to_json(&self) -> PyResult<String> {
-        let file = PoseFile {
+        let file = StreamedPoseFile {
             lens: Some(self.lens.describe()),
             method: Some(method_name(self.method).into()),
             marker_size: Some([self.size.width, self.size.height]),
-            quads: self
-                .results
-                .iter()
-                .enumerate()
-                .map(|(i, r)| match r {
-                    Ok(solved) => PoseRecord::solved(i.to_string(), solved, self.size),
-                    Err(reason) => PoseRecord::failed(i.to_string(), reason.to_string()),
-                })
-                .collect(),
+            count: self.results.len(),
+            record: |i: usize| match &self.results[i] {
+                Ok(solved) => PoseRecord::solved(i.to_string(), solved, self.size),
+                Err(reason) => PoseRecord::failed(i.to_string(), reason.to_string()),
+            },
         };
-        file.to_json().or_raise()
+        let mut bytes = Vec::new();
+        file.write_json(&mut bytes)
+            .map_err(|e| raise("InternalError", format!("the pose file: {e}")))?;
+        String::from_utf8(bytes).map_err(|e| raise("InternalError", format!("the pose file: {e}")))
     }
 
     fn __len__(&self) -> usize {

@@ -18,7 +18,7 @@ use visphere::io::atomic::{
 use visphere::io::corners::{ReadQuad, read_corner_file};
 use visphere::io::lens_file::load_lens;
 use visphere::io::picture::{check_picture_output, explain_picture_size, read_picture};
-use visphere::io::poses::{PoseFile, PoseRecord};
+use visphere::io::poses::{PoseRecord, StreamedPoseFile};
 use visphere::lens::Lens;
 use visphere::markers::{DetectOptions, MarkerDetector};
 use visphere::picture::Picture;
@@ -100,9 +100,11 @@ enum CornerOrder {
 type Solved = Vec<(String, Result<BatchPose, String>)>;
 
 /// The memory a quad of a corner file takes while its batch is solved and its pose file
-/// written, bytes: its corners and their plan, the engine's result, the outcome and the pose
-/// file's record (1.73 KB a quad measured at 2 million quads: 3.46 GB resident, 2026-12-24).
-const BATCH_BYTES_PER_QUAD: u64 = 1_800;
+/// written, bytes: its corners and their plan, the engine's result and the outcome (its pose
+/// file record is made as it is written: 988 bytes a quad measured at 2 million quads, 1.98 GB
+/// resident, and 1,074 at 100,000, `benches/pose_batch_memory.py`, 2026-12-24; the records
+/// held whole took 1.77 KB a quad).
+const BATCH_BYTES_PER_QUAD: u64 = 1_100;
 
 pub(crate) fn run(args: &PoseArgs, engine: &Engine) -> anyhow::Result<Exit> {
     anyhow::ensure!(
@@ -148,10 +150,10 @@ pub(crate) fn run(args: &PoseArgs, engine: &Engine) -> anyhow::Result<Exit> {
         visphere::memory::bytes_of(quads.len() as u64, BATCH_BYTES_PER_QUAD),
         || format!("{}: solving its {} quads", corners.display(), quads.len()),
     )?;
-    let (file, results) = solve_quads(engine, &lens, &quads, size, method)?;
+    let (header, results) = solve_quads(engine, &lens, &quads, size, method)?;
     // The quads are not needed past here: a large batch's memory goes to its poses.
     drop(quads);
-    write_pose_file(&file, output, overwrite)?;
+    write_pose_file(&header, &results, output, overwrite)?;
     if let (Some(picture), Some(out)) = (&args.draw, &args.draw_output) {
         draw(
             &lens,
@@ -197,12 +199,25 @@ fn check_pose_outputs(
     Ok(())
 }
 
-/// Writes `file` to `output`, or to stdout, streamed ([`PoseFile::write_json`]).
+/// Writes the pose file of `results` to `output`, or to stdout, each record made as it is
+/// written ([`StreamedPoseFile`]).
 fn write_pose_file(
-    file: &PoseFile,
+    header: &PoseFileHeader,
+    results: &Solved,
     output: Option<&Path>,
     overwrite: Overwrite,
 ) -> anyhow::Result<()> {
+    let size = header.size;
+    let file = StreamedPoseFile {
+        lens: Some(header.lens.clone()),
+        method: Some(header.method.to_string()),
+        marker_size: Some([size.width, size.height]),
+        count: results.len(),
+        record: |i: usize| match &results[i] {
+            (id, Ok(solved)) => PoseRecord::solved(id.as_str(), solved, size),
+            (id, Err(reason)) => PoseRecord::failed(id.as_str(), reason.as_str()),
+        },
+    };
     match output {
         Some(path) => file.write(path, overwrite)?,
         None => super::output::write_stdout_with(|w| file.write_json(w))?,
@@ -270,8 +285,8 @@ fn run_images(
                     fifth: None,
                 })
                 .collect();
-            let (file, results) = solve_quads(engine, &lens, &quads, size, method)?;
-            write_pose_file(&file, output.as_deref(), overwrite)?;
+            let (header, results) = solve_quads(engine, &lens, &quads, size, method)?;
+            write_pose_file(&header, &results, output.as_deref(), overwrite)?;
             if let Some(out) = &args.draw_output {
                 let (source, on) = match args.draw.as_deref() {
                     Some(other) => (other, read_picture(other)?),
@@ -319,7 +334,7 @@ fn solve_quads(
     quads: &[ReadQuad],
     size: MarkerSize,
     method: PoseMethod,
-) -> anyhow::Result<(PoseFile, Solved)> {
+) -> anyhow::Result<(PoseFileHeader, Solved)> {
     // Plan: the readable quads, in order, go to the engine as one batch; the others keep
     // their error.
     let ordered: Vec<Result<[DVec2; 4], String>> =
@@ -342,25 +357,22 @@ fn solve_quads(
             (quad.id.clone(), result)
         })
         .collect();
-    let output = PoseFile {
-        lens: Some(lens.describe()),
-        method: Some(
-            match method {
-                PoseMethod::Refined => "refined",
-                PoseMethod::ClosedForm => "closed-form",
-            }
-            .to_string(),
-        ),
-        marker_size: Some([size.width, size.height]),
-        quads: results
-            .iter()
-            .map(|(id, result)| match result {
-                Ok(solved) => PoseRecord::solved(id.as_str(), solved, size),
-                Err(reason) => PoseRecord::failed(id.as_str(), reason.as_str()),
-            })
-            .collect(),
+    let output = PoseFileHeader {
+        lens: lens.describe(),
+        method: match method {
+            PoseMethod::Refined => "refined",
+            PoseMethod::ClosedForm => "closed-form",
+        },
+        size,
     };
     Ok((output, results))
+}
+
+/// What a pose file says besides its records.
+struct PoseFileHeader {
+    lens: String,
+    method: &'static str,
+    size: MarkerSize,
 }
 
 /// The quad's corners as A, B, C, D: read, and reordered by the fifth point if it has one.

@@ -192,6 +192,73 @@ impl PoseFile {
     }
 }
 
+/// A pose file written as it is made, [`PoseFile::write_json`]'s bytes without the records
+/// held: `record(i)` makes quad i's record as the writer reaches it. A batch's records are
+/// about 0.8 KB a quad in memory (their fields and two strings), which the results they are
+/// made from do not need (`visphere pose` of 2 million quads held them all: 1.77 KB a quad).
+pub struct StreamedPoseFile<F> {
+    /// [`PoseFile::lens`].
+    pub lens: Option<String>,
+    /// [`PoseFile::method`].
+    pub method: Option<String>,
+    /// [`PoseFile::marker_size`].
+    pub marker_size: Option<[f64; 2]>,
+    /// How many records.
+    pub count: usize,
+    /// Quad i's record, i < `count`.
+    pub record: F,
+}
+
+impl<F: Fn(usize) -> PoseRecord> StreamedPoseFile<F> {
+    /// The file's text written to `writer` as [`PoseFile::write_json`] writes it.
+    pub fn write_json<W: std::io::Write + ?Sized>(&self, writer: &mut W) -> std::io::Result<()> {
+        serde_json::to_writer_pretty(&mut *writer, self)?;
+        writer.write_all(b"\n")
+    }
+
+    /// Writes the file to `path` atomically ([`crate::io::atomic::write_atomically`]).
+    pub fn write(&self, path: &Path, overwrite: crate::io::atomic::Overwrite) -> Result<()> {
+        crate::io::atomic::write_atomically(path, overwrite, |w| {
+            self.write_json(w).map_err(|e| Error::io(path, e))
+        })
+    }
+}
+
+/// [`PoseFile`]'s fields in its order, its `quads` made one at a time.
+impl<F: Fn(usize) -> PoseRecord> Serialize for StreamedPoseFile<F> {
+    fn serialize<S: serde::Serializer>(
+        &self,
+        serializer: S,
+    ) -> std::result::Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        /// The records as a sequence made as it is written.
+        struct Records<'a, F>(&'a StreamedPoseFile<F>);
+        impl<F: Fn(usize) -> PoseRecord> Serialize for Records<'_, F> {
+            fn serialize<S: serde::Serializer>(
+                &self,
+                serializer: S,
+            ) -> std::result::Result<S::Ok, S::Error> {
+                serializer.collect_seq((0..self.0.count).map(|i| (self.0.record)(i)))
+            }
+        }
+        let mut file = serializer.serialize_struct("PoseFile", 4)?;
+        match &self.lens {
+            Some(lens) => file.serialize_field("lens", lens)?,
+            None => file.skip_field("lens")?,
+        }
+        match &self.method {
+            Some(method) => file.serialize_field("method", method)?,
+            None => file.skip_field("method")?,
+        }
+        match &self.marker_size {
+            Some(size) => file.serialize_field("marker_size", size)?,
+            None => file.skip_field("marker_size")?,
+        }
+        file.serialize_field("quads", &Records(self))?;
+        file.end()
+    }
+}
+
 /// Reads a pose file.
 pub fn read_pose_file(path: &Path) -> Result<PoseFile> {
     let text = crate::io::lens_file::read_text(path)?;
@@ -228,6 +295,28 @@ mod tests {
         };
         let back: PoseFile = serde_json::from_str(&file.to_json().unwrap()).unwrap();
         assert_eq!(back, file);
+        // Streamed, record by record: the same bytes, with and without the header's fields
+        // and records.
+        for (header, count) in [
+            (file.clone(), 2),
+            (PoseFile::default(), 2),
+            (file.clone(), 0),
+        ] {
+            let streamed = StreamedPoseFile {
+                lens: header.lens.clone(),
+                method: header.method.clone(),
+                marker_size: header.marker_size,
+                count,
+                record: |i: usize| file.quads[i].clone(),
+            };
+            let whole = PoseFile {
+                quads: file.quads[..count].to_vec(),
+                ..header
+            };
+            let mut bytes = Vec::new();
+            streamed.write_json(&mut bytes).unwrap();
+            assert_eq!(String::from_utf8(bytes).unwrap(), whole.to_json().unwrap());
+        }
         let read = back.quads[0].pose().unwrap();
         assert!(read.rotation_angle_to(&pose) < 1e-9);
         assert!(back.quads[1].pose().is_none());
