@@ -28,9 +28,9 @@ pub(crate) struct RenderArgs {
     /// .jpg, .tif) to sample with the shared filters.
     #[arg(long, default_value = "room")]
     scene: String,
-    /// Camera position in the room "X,Y,Z", metres (room scenes).
-    #[arg(long, default_value = "0,0,0")]
-    camera: String,
+    /// Camera position in the room "X,Y,Z", metres (room scenes; default 0,0,0).
+    #[arg(long)]
+    camera: Option<String>,
     /// Markers of any dictionary to place in the room (TOML, `[[marker]]` tables: `family`, `id`,
     /// `side` in metres, `centre` [x, y, z] in the room; facing the camera, turned by `roll_deg`,
     /// or `rvec` [x, y, z], the marker-to-room rotation as OpenCV's Rodrigues vector).
@@ -39,9 +39,10 @@ pub(crate) struct RenderArgs {
     /// Rays (samples) a pixel, N x N.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=8))]
     supersample: u32,
-    /// Interpolation of an environment picture: nearest, bilinear, bicubic, lanczos3.
-    #[arg(long, default_value = "bilinear")]
-    interpolation: Filter,
+    /// Interpolation of an environment picture: nearest, bilinear, bicubic, lanczos3 (default
+    /// bilinear).
+    #[arg(long)]
+    interpolation: Option<Filter>,
     /// Output picture (.png, .exr, .jpg, .tif).
     #[arg(long, short)]
     output: PathBuf,
@@ -69,11 +70,30 @@ pub(crate) fn run(args: &RenderArgs, engine: &Engine) -> anyhow::Result<Exit> {
         .truth
         .clone()
         .unwrap_or_else(|| truth_path(&args.output));
-    let camera = parse_camera(&args.camera)?;
     let kind = args.scene.parse::<SceneKind>().ok();
+    // Options a scene would silently ignore are refused: the checker and an environment
+    // picture lie at infinity (no camera position changes them), and the room scenes are
+    // rendered, not sampled from a picture.
+    let in_room = matches!(kind, Some(k) if k != SceneKind::Checker);
+    anyhow::ensure!(
+        args.camera.is_none() || in_room,
+        "--camera places the camera in a room scene (room, markers, walls); `--scene {}` lies \
+         at infinity, where no camera position changes it",
+        args.scene
+    );
+    anyhow::ensure!(
+        args.interpolation.is_none() || kind.is_none(),
+        "--interpolation samples an environment picture (--scene PICTURE); `--scene {}` is \
+         rendered, not sampled",
+        args.scene
+    );
+    let camera = match &args.camera {
+        Some(text) => parse_camera(text)?,
+        None => DVec3::ZERO,
+    };
     if let Some(kind) = kind {
         visphere::scene::check_camera(kind, camera)
-            .with_context(|| format!("--camera {}", args.camera))?;
+            .with_context(|| format!("--camera {}", args.camera.as_deref().unwrap_or("0,0,0")))?;
     }
     let environment = kind.is_none().then(|| PathBuf::from(&args.scene));
     if let Some(env) = &environment
@@ -125,7 +145,7 @@ pub(crate) fn run(args: &RenderArgs, engine: &Engine) -> anyhow::Result<Exit> {
                 );
             }
             let options = RemapOptions {
-                filter: args.interpolation,
+                filter: args.interpolation.unwrap_or(Filter::Bilinear),
                 supersample: args.supersample,
                 ..RemapOptions::default()
             };
