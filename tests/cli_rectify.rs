@@ -41,7 +41,8 @@ fn rectify_quad_and_focal_work_on_the_demo_poster() {
         );
     }
     // A given aspect, JPEG output, the whole frame kept.
-    visphere(
+    let run_said = |run: &common::cli::Run, words: &str| run.stderr().contains(words);
+    let kept_frame = visphere(
         d,
         &[
             "rectify-quad",
@@ -62,8 +63,33 @@ fn rectify_quad_and_focal_work_on_the_demo_poster() {
         ],
     )
     .success();
+    assert!(
+        !run_said(&kept_frame, "keeps no alpha"),
+        "{}",
+        kept_frame.stderr()
+    );
     let kept = image::open(d.join("a.jpg")).unwrap();
     assert!(kept.width() > 400 && kept.height() > 300);
+    // A half-transparent background in a JPEG: written opaque, with a notice saying so.
+    let half = visphere(
+        d,
+        &[
+            "rectify-quad",
+            photo,
+            "--corners",
+            corners,
+            "-o",
+            "half.jpg",
+            "--aspect",
+            "4:3",
+            "--keep-frame",
+            "--background",
+            "#33669980",
+        ],
+    )
+    .success();
+    let says = "JPEG keeps no alpha: the background's colour is written opaque, its alpha 0.502";
+    assert!(run_said(&half, says), "{}", half.stderr());
     // A physical size and a resolution set the output size.
     visphere(
         d,

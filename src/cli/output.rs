@@ -78,3 +78,16 @@ macro_rules! outln {
         $crate::cli::output::write_stdout((format!($($arg)*) + "\n").as_bytes())
     };
 }
+
+/// A notice where a JPEG output (`is_jpeg`) is to carry a `background` that is not opaque: JPEG
+/// keeps no alpha, so its colour is written as it is, opaque (the default, transparent black,
+/// comes out black, as expected, and gets none).
+pub(crate) fn notice_background_alpha(is_jpeg: bool, background: visphere::sampling::Background) {
+    let [.., alpha] = background.0;
+    if is_jpeg && alpha < 1.0 && background.0 != [0.0; 4] {
+        eprintln!(
+            "visphere: notice: JPEG keeps no alpha: the background's colour is written opaque, \
+             its alpha {alpha:.3} dropped (PNG, TIFF and EXR keep it)"
+        );
+    }
+}

@@ -81,6 +81,7 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
         "png" | "jpg" | "jpeg" | "tif" | "tiff" | "exr" => Some(args.format.as_str()),
         other => anyhow::bail!("--format {other}: use auto, png, jpg, tif or exr"),
     };
+    super::output::notice_background_alpha(matches!(format, Some("jpg" | "jpeg")), args.background);
     let lens = load_lens(&args.lens)?;
     let view = load_view(&args.view)?;
     let inputs = expand_inputs(&args.inputs)?;

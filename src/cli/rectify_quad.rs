@@ -119,6 +119,13 @@ pub(crate) fn run(args: &RectifyQuadArgs, engine: &Engine) -> anyhow::Result<Exi
     let overwrite = Overwrite::from_flag(args.overwrite);
     check_picture_output(&args.output)?;
     check_output(&args.output, &[&args.image, &args.corners], overwrite)?;
+    super::output::notice_background_alpha(
+        args.output
+            .extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| e.eq_ignore_ascii_case("jpg") || e.eq_ignore_ascii_case("jpeg")),
+        args.background,
+    );
     let physical = args
         .size
         .as_deref()
