@@ -396,9 +396,9 @@ fn allocations_the_process_cannot_make_are_errors() {
             "out of memory: the 16384x16384 rendered picture needs 1.0 GiB",
         ),
         (
-            1_000_000_000,
+            600_000_000,
             cpu("pose --lens small.toml --corners many.json --marker-size 0.1 -o poses.json"),
-            "out of memory: many.json: solving its 1000000 quads needs 1.0 GiB",
+            "out of memory: many.json: solving its 1000000 quads needs 572.2 MiB",
         ),
     ] {
         let (code, stderr) = run_with_memory_limit(dir.path(), limit, &args);

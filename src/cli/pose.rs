@@ -22,7 +22,7 @@ use visphere::io::poses::{PoseRecord, StreamedPoseFile};
 use visphere::lens::Lens;
 use visphere::markers::{DetectOptions, MarkerDetector};
 use visphere::picture::Picture;
-use visphere::pose::batch::BatchPose;
+use visphere::pose::batch::{BatchPose, BatchResult};
 use visphere::pose::{MarkerSize, PoseMethod, order_by_fifth_point};
 
 use super::Exit;
@@ -96,15 +96,67 @@ enum CornerOrder {
     Apriltag,
 }
 
-/// One solved corner set: each quad's id and its pose or why not.
-type Solved = Vec<(String, Result<BatchPose, String>)>;
+/// One solved corner set: each quad's id and its pose or why not, in the corner file's order,
+/// held as the engine returned it (the ids moved from the corner file's quads, not copied; a
+/// quad's outcome made when it is asked for).
+struct Solved {
+    /// Each quad's id.
+    ids: Vec<String>,
+    /// Each quad's outcome: its result in `batch`, or its message in `unread`.
+    slots: Vec<Slot>,
+    /// The engine's results for the quads whose corners were read, in order.
+    batch: Vec<BatchResult>,
+    /// Why the other quads' corners could not be used.
+    unread: Vec<String>,
+}
+
+/// Where a quad's outcome is in a [`Solved`].
+#[derive(Clone, Copy)]
+enum Slot {
+    /// Index in `batch`.
+    Solved(usize),
+    /// Index in `unread`.
+    Unread(usize),
+}
+
+impl Solved {
+    fn len(&self) -> usize {
+        self.ids.len()
+    }
+
+    /// Quad `i`'s id and its pose or why not.
+    fn get(&self, i: usize) -> (&str, Result<&BatchPose, String>) {
+        let outcome = match self.slots[i] {
+            Slot::Solved(k) => match self.batch.get(k) {
+                Some(Ok(solved)) => Ok(solved),
+                Some(Err(error)) => Err(error.to_string()),
+                None => Err("missing from the batch".to_string()),
+            },
+            Slot::Unread(k) => Err(self.unread[k].clone()),
+        };
+        (self.ids[i].as_str(), outcome)
+    }
+
+    /// Every quad's id and outcome, in order.
+    fn iter(&self) -> impl Iterator<Item = (&str, Result<&BatchPose, String>)> {
+        (0..self.len()).map(|i| self.get(i))
+    }
+
+    /// The solved quads' poses.
+    fn poses(&self) -> impl Iterator<Item = &BatchPose> {
+        self.slots.iter().filter_map(|slot| match slot {
+            Slot::Solved(k) => self.batch.get(*k).and_then(|r| r.as_ref().ok()),
+            Slot::Unread(_) => None,
+        })
+    }
+}
 
 /// The memory a quad of a corner file takes while its batch is solved and its pose file
-/// written, bytes: its corners and their plan, the engine's result and the outcome (its pose
-/// file record is made as it is written: 988 bytes a quad measured at 2 million quads, 1.98 GB
-/// resident, and 1,074 at 100,000, `benches/pose_batch_memory.py`, 2026-12-24; the records
-/// held whole took 1.77 KB a quad).
-const BATCH_BYTES_PER_QUAD: u64 = 1_100;
+/// written, bytes: its id, its corners in the batch, the engine's result and where it is
+/// (`Solved`; its pose file record is made as it is written): 460 bytes a quad measured at 2
+/// million quads, 877 MiB resident, and 536 at 100,000 (`benches/pose_batch_memory.py`,
+/// 2026-12-24; with each outcome copied and the records held whole, 1.77 KB a quad).
+const BATCH_BYTES_PER_QUAD: u64 = 600;
 
 pub(crate) fn run(args: &PoseArgs, engine: &Engine) -> anyhow::Result<Exit> {
     anyhow::ensure!(
@@ -150,9 +202,8 @@ pub(crate) fn run(args: &PoseArgs, engine: &Engine) -> anyhow::Result<Exit> {
         visphere::memory::bytes_of(quads.len() as u64, BATCH_BYTES_PER_QUAD),
         || format!("{}: solving its {} quads", corners.display(), quads.len()),
     )?;
-    let (header, results) = solve_quads(engine, &lens, &quads, size, method)?;
-    // The quads are not needed past here: a large batch's memory goes to its poses.
-    drop(quads);
+    // The quads are taken by the solve: their ids move into the results, their corners go.
+    let (header, results) = solve_quads(engine, &lens, quads, size, method)?;
     write_pose_file(&header, &results, output, overwrite)?;
     if let (Some(picture), Some(out)) = (&args.draw, &args.draw_output) {
         draw(
@@ -170,14 +221,14 @@ pub(crate) fn run(args: &PoseArgs, engine: &Engine) -> anyhow::Result<Exit> {
 
 /// Reports the quads that failed; the exit code.
 fn report_failures(results: &Solved) -> Exit {
-    let failed = results.iter().filter(|(_, r)| r.is_err()).count();
+    let failed = results.len() - results.poses().count();
     if failed > 0 {
         eprintln!("visphere: {failed} of {} quads failed:", results.len());
         super::batch::list_failures(
             failed,
             results
                 .iter()
-                .filter_map(|(id, result)| result.as_ref().err().map(|m| format!("{id}: {m}"))),
+                .filter_map(|(id, result)| result.err().map(|m| format!("{id}: {m}"))),
         );
         return Exit::SomeFailed;
     }
@@ -213,9 +264,9 @@ fn write_pose_file(
         method: Some(header.method.to_string()),
         marker_size: Some([size.width, size.height]),
         count: results.len(),
-        record: |i: usize| match &results[i] {
-            (id, Ok(solved)) => PoseRecord::solved(id.as_str(), solved, size),
-            (id, Err(reason)) => PoseRecord::failed(id.as_str(), reason.as_str()),
+        record: |i: usize| match results.get(i) {
+            (id, Ok(solved)) => PoseRecord::solved(id, solved, size),
+            (id, Err(reason)) => PoseRecord::failed(id, reason),
         },
     };
     match output {
@@ -285,7 +336,7 @@ fn run_images(
                     fifth: None,
                 })
                 .collect();
-            let (header, results) = solve_quads(engine, &lens, &quads, size, method)?;
+            let (header, results) = solve_quads(engine, &lens, quads, size, method)?;
             write_pose_file(&header, &results, output.as_deref(), overwrite)?;
             if let Some(out) = &args.draw_output {
                 let (source, on) = match args.draw.as_deref() {
@@ -326,37 +377,36 @@ fn run_images(
     Ok(exit)
 }
 
-/// The poses of `quads` through `lens`, solved as one batch on the engine, as a pose file and
-/// each quad's outcome.
+/// The poses of `quads` through `lens`, solved as one batch on the engine, as a pose file's
+/// header and each quad's outcome.
 fn solve_quads(
     engine: &Engine,
     lens: &Lens,
-    quads: &[ReadQuad],
+    quads: Vec<ReadQuad>,
     size: MarkerSize,
     method: PoseMethod,
 ) -> anyhow::Result<(PoseFileHeader, Solved)> {
     // Plan: the readable quads, in order, go to the engine as one batch; the others keep
     // their error.
-    let ordered: Vec<Result<[DVec2; 4], String>> =
-        quads.iter().map(|q| ordered_corners(lens, q)).collect();
-    let batch: Vec<[DVec2; 4]> = ordered.iter().filter_map(|c| c.clone().ok()).collect();
-    let solved = engine.solve_poses(lens, &batch, size, method)?;
-    log::info!("{} quads solved on the {}", batch.len(), solved.on);
-    let mut solved = solved.value.into_iter();
-    let results: Vec<(String, Result<BatchPose, String>)> = quads
-        .iter()
-        .zip(ordered)
-        .map(|(quad, corners)| {
-            let result = match corners {
-                Ok(_) => match solved.next() {
-                    Some(result) => result.map_err(|e| e.to_string()),
-                    None => Err("missing from the batch".to_string()),
-                },
-                Err(message) => Err(message),
-            };
-            (quad.id.clone(), result)
-        })
-        .collect();
+    let mut ids = Vec::with_capacity(quads.len());
+    let mut slots = Vec::with_capacity(quads.len());
+    let mut corners = Vec::with_capacity(quads.len());
+    let mut unread = Vec::new();
+    for quad in quads {
+        match ordered_corners(lens, &quad) {
+            Ok(ordered) => {
+                slots.push(Slot::Solved(corners.len()));
+                corners.push(ordered);
+            }
+            Err(message) => {
+                slots.push(Slot::Unread(unread.len()));
+                unread.push(message);
+            }
+        }
+        ids.push(quad.id);
+    }
+    let solved = engine.solve_poses(lens, &corners, size, method)?;
+    log::info!("{} quads solved on the {}", corners.len(), solved.on);
     let output = PoseFileHeader {
         lens: lens.describe(),
         method: match method {
@@ -364,6 +414,12 @@ fn solve_quads(
             PoseMethod::ClosedForm => "closed-form",
         },
         size,
+    };
+    let results = Solved {
+        ids,
+        slots,
+        batch: solved.value,
+        unread,
     };
     Ok((output, results))
 }
@@ -407,15 +463,13 @@ fn draw(
         ))
         .with_context(|| format!("{}", picture.display()));
     }
-    for (_, result) in results {
-        if let Ok(solved) = result {
-            visphere::draw::draw_marker(&mut image, lens, &solved.best, size);
-        }
+    for solved in results.poses() {
+        visphere::draw::draw_marker(&mut image, lens, &solved.best, size);
     }
     write_picture(out, &image::DynamicImage::from(image), overwrite)?;
     eprintln!(
         "visphere: drew {} markers on {}",
-        results.iter().filter(|(_, r)| r.is_ok()).count(),
+        results.poses().count(),
         out.display()
     );
     Ok(())
