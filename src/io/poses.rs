@@ -168,31 +168,16 @@ impl PoseRecord {
 }
 
 impl PoseFile {
-    /// The text of the file: pretty JSON and a final newline.
+    /// The text of the file: pretty JSON and a final newline. A batch's file is written as it
+    /// is made, record by record ([`StreamedPoseFile`], the same bytes).
     pub fn to_json(&self) -> Result<String> {
-        let mut bytes = Vec::new();
-        self.write_json(&mut bytes)
-            .map_err(|e| Error::Internal(format!("pose file to JSON: {e}")))?;
-        String::from_utf8(bytes).map_err(|e| Error::Internal(format!("pose file to JSON: {e}")))
-    }
-
-    /// [`PoseFile::to_json`]'s text written to `writer` as it is made: a batch's file is about
-    /// 3.4 KB a quad, 6.8 GB for the 2 million quads of a 100 MB corner file, which as one string
-    /// was more than the process could allocate.
-    pub fn write_json<W: std::io::Write + ?Sized>(&self, writer: &mut W) -> std::io::Result<()> {
-        serde_json::to_writer_pretty(&mut *writer, self)?;
-        writer.write_all(b"\n")
-    }
-
-    /// Writes the file to `path` atomically ([`crate::io::atomic::write_atomically`]), streamed.
-    pub fn write(&self, path: &Path, overwrite: crate::io::atomic::Overwrite) -> Result<()> {
-        crate::io::atomic::write_atomically(path, overwrite, |w| {
-            self.write_json(w).map_err(|e| Error::io(path, e))
-        })
+        serde_json::to_string_pretty(self)
+            .map(|text| text + "\n")
+            .map_err(|e| Error::Internal(format!("pose file to JSON: {e}")))
     }
 }
 
-/// A pose file written as it is made, [`PoseFile::write_json`]'s bytes without the records
+/// A pose file written as it is made, [`PoseFile::to_json`]'s bytes without the records
 /// held: `record(i)` makes quad i's record as the writer reaches it. A batch's records are
 /// about 0.8 KB a quad in memory (their fields and two strings), which the results they are
 /// made from do not need (`visphere pose` of 2 million quads held them all: 1.77 KB a quad).
@@ -210,7 +195,9 @@ pub struct StreamedPoseFile<F> {
 }
 
 impl<F: Fn(usize) -> PoseRecord> StreamedPoseFile<F> {
-    /// The file's text written to `writer` as [`PoseFile::write_json`] writes it.
+    /// The file's text written to `writer`, as [`PoseFile::to_json`] makes it: a batch's file
+    /// is about 3.4 KB a quad, 6.8 GB for the 2 million quads of a 100 MB corner file, which as
+    /// one string was more than the process could allocate.
     pub fn write_json<W: std::io::Write + ?Sized>(&self, writer: &mut W) -> std::io::Result<()> {
         serde_json::to_writer_pretty(&mut *writer, self)?;
         writer.write_all(b"\n")
