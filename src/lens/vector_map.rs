@@ -187,7 +187,7 @@ impl DirectionIndex {
 }
 
 /// A lens defined by a perspective vector map.
-#[derive(Clone, Debug)]
+#[derive(Clone)]
 pub struct VectorMapLens {
     map: VectorMap,
     /// Valid texels of a coarse grid, for the inverse's starting point where the index has none.
@@ -195,6 +195,18 @@ pub struct VectorMapLens {
     /// The inverse's first start ([`DirectionIndex`]), made at the first inverse (about 13 ns
     /// a texel: 0.1 s for a 4K map, which a lens used only forward, as a view, never pays).
     index: std::sync::OnceLock<DirectionIndex>,
+}
+
+/// Its size and valid texels, not its millions of texels nor its index (a `{:?}` of a 4K map's
+/// lens in a log line or a failed assertion printed 8 million of them).
+impl std::fmt::Debug for VectorMapLens {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("VectorMapLens")
+            .field("width", &self.map.width)
+            .field("height", &self.map.height)
+            .field("valid_texels", &self.map.valid_count())
+            .finish_non_exhaustive()
+    }
 }
 
 impl VectorMapLens {
@@ -558,6 +570,16 @@ mod tests {
         let invalid = (0..64 * 64).find(|i| ortho.map.texels[*i].w < 0.5).unwrap() as u32;
         let beside = DVec2::new(f64::from(invalid % 64) - 0.5, f64::from(invalid / 64) + 0.5);
         assert_eq!(ortho.direction_with_jacobian(beside.max(DVec2::ZERO)), None);
+    }
+
+    /// A lens's `{:?}` names its size and valid texels, not its texels.
+    #[test]
+    fn a_lens_debug_text_is_short() {
+        let text = format!("{:?}", baked(0.0, 200.0, 400, 300));
+        assert_eq!(
+            text,
+            "VectorMapLens { width: 400, height: 300, valid_texels: 120000, .. }"
+        );
     }
 
     /// Every direction falls in one cell of the face of its largest component, within half a
