@@ -234,25 +234,20 @@ fn pose_reads_bare_arrays_writes_files_and_draws() {
         .unwrap();
     let run = visphere(
         d,
-        &[
-            "--device",
-            "cpu",
-            "pose",
-            "--lens",
-            "fisheye.toml",
-            "--corners",
+        &pose_args(
             "corners.json",
-            "--marker-size",
             "0.2x0.1",
-            "--method",
-            "closed-form",
-            "-o",
-            "poses.json",
-            "--draw",
-            "picture.png",
-            "--draw-output",
-            "drawn.png",
-        ],
+            &[
+                "--method",
+                "closed-form",
+                "-o",
+                "poses.json",
+                "--draw",
+                "picture.png",
+                "--draw-output",
+                "drawn.png",
+            ],
+        ),
     )
     .success();
     assert!(run.stdout().is_empty());
@@ -278,23 +273,18 @@ fn pose_reads_bare_arrays_writes_files_and_draws() {
         Default::default(),
     )
     .unwrap();
-    let args = [
-        "--device",
-        "cpu",
-        "pose",
-        "--lens",
-        "fisheye.toml",
-        "--corners",
+    let args = pose_args(
         "corners.json",
-        "--marker-size",
         "0.2x0.1",
-        "-o",
-        "poses-exr.json",
-        "--draw",
-        "picture.exr",
-        "--draw-output",
-        "drawn-exr.png",
-    ];
+        &[
+            "-o",
+            "poses-exr.json",
+            "--draw",
+            "picture.exr",
+            "--draw-output",
+            "drawn-exr.png",
+        ],
+    );
     visphere(d, &args).success();
     let drawn = image::open(d.join("drawn-exr.png")).unwrap().into_rgba8();
     assert_eq!(drawn.get_pixel(0, 0).0, [128, 128, 128, 255]);
@@ -305,38 +295,10 @@ fn pose_reads_bare_arrays_writes_files_and_draws() {
     assert!(coloured > 500, "only {coloured} pixels drawn on the EXR");
     // `--corners -` reads the standard input (`visphere detect ... | visphere pose --corners -`)
     // and gives what the file gives.
-    let from_file = visphere(
-        d,
-        &[
-            "--device",
-            "cpu",
-            "pose",
-            "--lens",
-            "fisheye.toml",
-            "--corners",
-            "corners.json",
-            "--marker-size",
-            "0.2x0.1",
-        ],
-    )
-    .success();
+    let from_file = visphere(d, &pose_args("corners.json", "0.2x0.1", &[])).success();
     let corners_text = std::fs::read(d.join("corners.json")).unwrap();
-    let from_stdin = visphere_with_stdin(
-        d,
-        &[
-            "--device",
-            "cpu",
-            "pose",
-            "--lens",
-            "fisheye.toml",
-            "--corners",
-            "-",
-            "--marker-size",
-            "0.2x0.1",
-        ],
-        &corners_text,
-    )
-    .success();
+    let from_stdin =
+        visphere_with_stdin(d, &pose_args("-", "0.2x0.1", &[]), &corners_text).success();
     assert_eq!(from_stdin.stdout(), from_file.stdout());
     // The AprilTag library's order (bottom-left, bottom-right, top-right, top-left), read with
     // --corner-order apriltag, solves as the file in OpenCV's order; without it, each quad is
@@ -392,21 +354,7 @@ fn pose_reads_bare_arrays_writes_files_and_draws() {
         "{}",
         twice.stderr()
     );
-    let broken = visphere_with_stdin(
-        d,
-        &[
-            "--device",
-            "cpu",
-            "pose",
-            "--lens",
-            "fisheye.toml",
-            "--corners",
-            "-",
-            "--marker-size",
-            "0.2",
-        ],
-        b"{",
-    );
+    let broken = visphere_with_stdin(d, &pose_args("-", "0.2", &[]), b"{");
     assert_eq!(broken.code(), 1);
     assert!(
         broken.stderr().contains("-: not valid JSON"),
@@ -414,54 +362,13 @@ fn pose_reads_bare_arrays_writes_files_and_draws() {
         broken.stderr()
     );
     // Outputs are not overwritten, and bad inputs are refused in one line.
-    let run = visphere(
-        d,
-        &[
-            "--device",
-            "cpu",
-            "pose",
-            "--lens",
-            "fisheye.toml",
-            "--corners",
-            "corners.json",
-            "--marker-size",
-            "0.2",
-            "-o",
-            "poses.json",
-        ],
-    );
+    let run = visphere(d, &pose_args("corners.json", "0.2", &["-o", "poses.json"]));
     assert_eq!(run.code(), 1);
     write(d, "broken.json", "{\"quads\": [");
-    let run = visphere(
-        d,
-        &[
-            "--device",
-            "cpu",
-            "pose",
-            "--lens",
-            "fisheye.toml",
-            "--corners",
-            "broken.json",
-            "--marker-size",
-            "0.2",
-        ],
-    );
+    let run = visphere(d, &pose_args("broken.json", "0.2", &[]));
     assert_eq!(run.code(), 1);
     assert!(run.stderr().contains("broken.json"), "{}", run.stderr());
-    let run = visphere(
-        d,
-        &[
-            "--device",
-            "cpu",
-            "pose",
-            "--lens",
-            "fisheye.toml",
-            "--corners",
-            "corners.json",
-            "--marker-size",
-            "0x1",
-        ],
-    );
+    let run = visphere(d, &pose_args("corners.json", "0x1", &[]));
     assert_eq!(run.code(), 1);
     assert!(run.stderr().contains("--marker-size"), "{}", run.stderr());
 }
