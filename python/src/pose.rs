@@ -144,9 +144,7 @@ impl Solutions {
     #[getter]
     fn rotation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         self.rotation.get(py, || {
-            self.per_pose(py, &[3, 3], |pose, _| {
-                pose.rotation.transpose().to_cols_array()
-            })
+            self.per_pose(py, &[3, 3], |pose, _| rotation_rows(pose))
         })
     }
 
@@ -182,15 +180,8 @@ impl Solutions {
     /// (N, 4, 3): the corners A, B, C, D in the camera frame.
     #[getter]
     fn corners_camera<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let points = self.size.object_points();
         self.corners_camera.get(py, || {
-            self.per_pose(py, &[4, 3], |pose, _| {
-                let c = points.map(|p| pose.rotation * p + pose.translation);
-                [
-                    c[0].x, c[0].y, c[0].z, c[1].x, c[1].y, c[1].z, c[2].x, c[2].y, c[2].z, c[3].x,
-                    c[3].y, c[3].z,
-                ]
-            })
+            self.per_pose(py, &[4, 3], |pose, _| corners_in_camera(pose, self.size))
         })
     }
 
@@ -526,9 +517,7 @@ impl MarkerPose {
     /// (3, 3): R (camera point = R @ marker point + t).
     #[getter]
     fn rotation<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
-        self.array(py, &[3, 3], |pose| {
-            pose.rotation.transpose().to_cols_array()
-        })
+        self.array(py, &[3, 3], rotation_rows)
     }
 
     /// (3,): t, the marker's centre in the camera frame.
@@ -558,14 +547,7 @@ impl MarkerPose {
     /// (4, 3): the corners A, B, C, D in the camera frame.
     #[getter]
     fn corners_camera<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
-        let points = self.size.object_points();
-        self.array(py, &[4, 3], |pose| {
-            let c = points.map(|p| pose.rotation * p + pose.translation);
-            [
-                c[0].x, c[0].y, c[0].z, c[1].x, c[1].y, c[1].z, c[2].x, c[2].y, c[2].z, c[3].x,
-                c[3].y, c[3].z,
-            ]
-        })
+        self.array(py, &[4, 3], |pose| corners_in_camera(pose, self.size))
     }
 
     /// (3,): the camera's position in the marker frame, -R.T @ t.
@@ -627,6 +609,20 @@ impl MarkerPose {
             ),
         }
     }
+}
+
+/// R's rows, row-major: numpy's (3, 3) of the rotation (glam's columns are R's columns).
+fn rotation_rows(pose: &Pose) -> [f64; 9] {
+    pose.rotation.transpose().to_cols_array()
+}
+
+/// The marker's corners A, B, C, D in the camera frame, row-major (4, 3).
+fn corners_in_camera(pose: &Pose, size: MarkerSize) -> [f64; 12] {
+    let mut flat = [0.0; 12];
+    for (out, p) in flat.chunks_exact_mut(3).zip(size.object_points()) {
+        out.copy_from_slice(&(pose.rotation * p + pose.translation).to_array());
+    }
+    flat
 }
 
 fn method_name(method: PoseMethod) -> &'static str {
