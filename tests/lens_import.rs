@@ -333,6 +333,7 @@ fn broken_calibrations_name_the_file_and_the_key_and_write_nothing() {
     let basalt = std::fs::read_to_string(fixture("basalt/euroc_ds_calib.json")).unwrap();
     let ros = std::fs::read_to_string(fixture("ros/narrow_stereo.yaml")).unwrap();
     let camodocal = std::fs::read_to_string(fixture("camodocal/mei.yaml")).unwrap();
+    let camodocal_kb = std::fs::read_to_string(fixture("camodocal/kannala_brandt.yaml")).unwrap();
     let cases: Vec<(&str, String, &[&str], &[&str])> = vec![
         (
             "no_dimension.json",
@@ -406,6 +407,14 @@ fn broken_calibrations_name_the_file_and_the_key_and_write_nothing() {
             camodocal.replace("   xi:", "   chi:"),
             &[],
             &["mirror_parameters.xi", "missing"],
+        ),
+        (
+            // The calibration fuzz target's finding: imported, then refused when its lens file
+            // was read back (every importer now checks the principal point as lens files do).
+            "camodocal_far_centre.yaml",
+            camodocal_kb.replace("v0: 403.90139770507812", "v0: 403773990.1050781"),
+            &[],
+            &["projection_parameters", "cy", "more than 64 picture sizes"],
         ),
         (
             "not_yaml.yaml",

@@ -220,9 +220,9 @@ pub(crate) fn check_size(width: u32, height: u32) -> Result<()> {
 pub const MAX_PRINCIPAL_POINT_OFFSET: f64 = 64.0;
 
 /// Checks a lens's principal point: finite, and at most [`MAX_PRINCIPAL_POINT_OFFSET`]
-/// picture sizes off the picture along each axis. Lens files and the Python package's
-/// constructors check the lenses they are given so; visphere's own views (a cut of a wide
-/// lens's face) may lie anywhere.
+/// picture sizes off the picture along each axis. Lens files, the calibration importers and the
+/// Python package's constructors check the lenses they are given so; visphere's own views (a cut
+/// of a wide lens's face) may lie anywhere.
 pub fn check_principal_point(cx: f64, cy: f64, width: u32, height: u32) -> Result<()> {
     for (field, value, side) in [("cx", cx, width), ("cy", cy, height)] {
         if !value.is_finite() {

@@ -7,6 +7,7 @@ use super::tree::Node;
 use crate::error::Result;
 use crate::lens::CalibratedLens;
 use crate::lens::Intrinsics;
+use crate::lens::check_principal_point;
 use crate::lens::models::{CameraModel, DoubleSphere, Eucm, Fov, Kb4, Mei, Ucm};
 
 /// The lens of `model` and `intrinsics`, its errors naming `at`.
@@ -16,7 +17,15 @@ fn lens(
     intrinsics: Intrinsics,
 ) -> Result<CalibratedLens> {
     let model = model.map_err(|reason| at.error(reason))?;
-    CalibratedLens::new(model, intrinsics).map_err(|e| at.error(e))
+    let lens = CalibratedLens::new(model, intrinsics).map_err(|e| at.error(e))?;
+    check_principal_point(
+        intrinsics.cx,
+        intrinsics.cy,
+        intrinsics.width,
+        intrinsics.height,
+    )
+    .map_err(|e| at.error(e))?;
+    Ok(lens)
 }
 
 fn opencv(coefficients: &[f64]) -> std::result::Result<CameraModel, String> {

@@ -208,6 +208,10 @@ pub fn lens_file_of(
             .map_err(|e| Error::format(path, e.to_string()))?,
         _ => (chosen.lens, 1.0),
     };
+    // Scaling keeps the principal point's offset in picture sizes, up to rounding at the limit.
+    let i = &lens.intrinsics;
+    crate::lens::check_principal_point(i.cx, i.cy, i.width, i.height)
+        .map_err(|e| Error::format(path, e.to_string()))?;
     let mut file = LensFile::of_calibrated(&lens);
     file.source = Some(LensSource {
         format: calibration.format.name().into(),
