@@ -58,9 +58,13 @@ pub fn reproject_map(lens: &Lens, view: &View) -> ReprojectionMap {
 #[must_use]
 pub fn reproject_map_within(lens: &Lens, view: &View, tolerance_px: f64) -> ReprojectionMap {
     let (width, height) = (view.width(), view.height());
-    let source = |x: f64, y: f64| -> Option<DVec2> {
+    // The spec at output pixel (x, y); `near`, an estimate of it, starts an iterative inverse.
+    let source = |x: f64, y: f64, near: Option<DVec2>| -> Option<DVec2> {
         view.input_ray(DVec2::new(x, y))
-            .and_then(|ray: DVec3| lens.direction_to_pixel(ray))
+            .and_then(|ray: DVec3| match near {
+                Some(near) => lens.direction_to_pixel_near(ray, near),
+                None => lens.direction_to_pixel(ray),
+            })
             .filter(|p| p.is_finite())
     };
     // Grid nodes at multiples of CELL, one beyond each side for the cubic's support.
@@ -70,7 +74,7 @@ pub fn reproject_map_within(lens: &Lens, view: &View, tolerance_px: f64) -> Repr
         .into_par_iter()
         .flat_map_iter(|j| {
             let y = (j as f64 - 1.0) * f64::from(CELL);
-            (0..nodes_x).map(move |i| source((i as f64 - 1.0) * f64::from(CELL), y))
+            (0..nodes_x).map(move |i| source((i as f64 - 1.0) * f64::from(CELL), y, None))
         })
         .collect();
     // Node (i, j) for i, j ≥ −1.
@@ -141,7 +145,7 @@ const fn catmull_rom(t: f64) -> [f64; 4] {
 fn cubic_fill(
     cell: &Cell,
     grid: &[[DVec2; 4]; 4],
-    source: &(impl Fn(f64, f64) -> Option<DVec2> + Sync),
+    source: &(impl Fn(f64, f64, Option<DVec2>) -> Option<DVec2> + Sync),
     lens: &Lens,
     width: u32,
     band_y0: u32,
@@ -160,8 +164,9 @@ fn cubic_fill(
     };
     let (x0, y0) = (f64::from(cell.x0), f64::from(cell.y0));
     for (u, v) in TEST_POINTS {
-        match source(x0 + u * s, y0 + v * s) {
-            Some(exact) if (exact - estimate(u, v)).length() <= tolerance => {}
+        let guess = estimate(u, v);
+        match source(x0 + u * s, y0 + v * s, Some(guess)) {
+            Some(exact) if (exact - guess).length() <= tolerance => {}
             _ => return false,
         }
     }
@@ -206,7 +211,7 @@ struct Cell {
 /// Writes `cell`'s entries into `rows` (the band starting at output row `band_y0`).
 fn fill(
     cell: &Cell,
-    source: &(impl Fn(f64, f64) -> Option<DVec2> + Sync),
+    source: &(impl Fn(f64, f64, Option<DVec2>) -> Option<DVec2> + Sync),
     lens: &Lens,
     width: u32,
     band_y0: u32,
@@ -222,10 +227,10 @@ fn fill(
     };
     let (x0, y0, s) = (f64::from(cell.x0), f64::from(cell.y0), f64::from(cell.size));
     let corners = [
-        source(x0, y0),
-        source(x0 + s, y0),
-        source(x0, y0 + s),
-        source(x0 + s, y0 + s),
+        source(x0, y0, None),
+        source(x0 + s, y0, None),
+        source(x0, y0 + s, None),
+        source(x0 + s, y0 + s, None),
     ];
     let interpolable = match corners {
         [Some(a), Some(b), Some(c), Some(d)] => {
@@ -236,8 +241,9 @@ fn fill(
                     + d * (u * v)
             };
             let close = |u: f64, v: f64| {
-                source(x0 + u * s, y0 + v * s)
-                    .is_some_and(|exact| (exact - estimate(u, v)).length() <= tolerance)
+                let guess = estimate(u, v);
+                source(x0 + u * s, y0 + v * s, Some(guess))
+                    .is_some_and(|exact| (exact - guess).length() <= tolerance)
             };
             TEST_POINTS
                 .iter()
@@ -272,7 +278,7 @@ fn fill(
         for j in 0..cell.height {
             for i in 0..cell.width {
                 let (x, y) = (cell.x0 + i, cell.y0 + j);
-                put(rows, x, y, source(f64::from(x), f64::from(y)));
+                put(rows, x, y, source(f64::from(x), f64::from(y), None));
             }
         }
     }

@@ -136,6 +136,20 @@ impl Lens {
         }
     }
 
+    /// [`Lens::direction_to_pixel`] where a pixel `near` the answer is known (a neighbour's, an
+    /// interpolated estimate): a vector map's inverse, which is iterative, starts there (and
+    /// falls back to its own start if that fails); the closed-form models ignore it. Where a
+    /// direction has one pixel the answer is the same; where it has several (a vector map of
+    /// over 360°) it is the one the iteration reaches from `near`.
+    #[inline]
+    #[must_use]
+    pub fn direction_to_pixel_near(&self, direction: DVec3, near: DVec2) -> Option<DVec2> {
+        match self {
+            Lens::VectorMap(lens) => lens.direction_to_pixel_near(direction, near),
+            _ => self.direction_to_pixel(direction),
+        }
+    }
+
     /// Pixel of a direction with the 2×3 Jacobian ∂pixel/∂direction (rows x, y), or `None`
     /// outside the domain. Analytic for the universal model; central differences of
     /// [`Lens::direction_to_pixel`] for calibrated models and vector maps.

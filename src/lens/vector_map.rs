@@ -74,6 +74,11 @@ const INVERSE_GRID_SAMPLES: u32 = 128;
 const INVERSE_MAX_ITERATIONS: usize = 30;
 /// The inverse stops after a Gauss–Newton step shorter than this, pixels.
 const INVERSE_STOP_STEP_PX: f64 = 1e-6;
+/// The inverse from a pixel near the answer ([`VectorMapLens::direction_to_pixel_near`]) ends
+/// at a pixel within this distance of the root, pixels, to first order: one Gauss–Newton step
+/// and one more look at the map from an estimate within a few thousandths of a pixel (the
+/// map's f32 coordinates keep 2.4e-4 px at 4K).
+const NEAR_WITHIN_PX: f64 = 1e-6;
 /// Finite-difference step of the inverse lookup's Jacobian, in pixels (the map is bilinear).
 const INVERSE_JACOBIAN_STEP_PX: f64 = 0.25;
 /// The inverse accepts a pixel whose direction misses by at most this share of a pixel's angle.
@@ -184,6 +189,23 @@ impl DirectionIndex {
             f64::from(index / width),
         ))
     }
+}
+
+/// The interpolated direction at a pixel inside a texel cell, linearised
+/// ([`VectorMapLens::direction_with_jacobian`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Linearised {
+    /// The unit direction n.
+    direction: DVec3,
+    /// ∂n/∂x, per pixel.
+    dx: DVec3,
+    /// ∂n/∂y.
+    dy: DVec3,
+    /// K with |n(p + δ) − n(p) − J·δ| ≤ K·|δ|² for p + δ in the same cell (a bound, twice the
+    /// leading-order one).
+    second_order: f64,
+    /// The cell: its top-left texel.
+    cell: (u32, u32),
 }
 
 /// A lens defined by a perspective vector map.
@@ -342,11 +364,26 @@ impl VectorMapLens {
         if let Some(pixel) = self
             .index()
             .start(target, self.map.width)
-            .and_then(|start| self.refine_to(target, start))
+            .and_then(|start| self.refine_to(target, start, 0.0))
         {
             return Some(pixel);
         }
         self.direction_to_pixel_by_search(target)
+    }
+
+    /// [`Self::direction_to_pixel`] from `near`, a pixel close to the answer (an interpolated
+    /// estimate within a few thousandths of a pixel needs one or two Gauss–Newton steps where
+    /// the index's texel needs three or four); the usual start where `near` is off the picture
+    /// or the iteration from it fails.
+    #[must_use]
+    pub fn direction_to_pixel_near(&self, direction: DVec3, near: DVec2) -> Option<DVec2> {
+        let target = direction.try_normalize()?;
+        if self.contains_pixel(near)
+            && let Some(pixel) = self.refine_to(target, near, NEAR_WITHIN_PX)
+        {
+            return Some(pixel);
+        }
+        self.direction_to_pixel(target)
     }
 
     /// The direction index, made at the first call.
@@ -362,16 +399,22 @@ impl VectorMapLens {
             .iter()
             .max_by(|a, b| a.1.dot(target).total_cmp(&b.1.dot(target)))?
             .0;
-        self.refine_to(target, start)
+        self.refine_to(target, start, 0.0)
     }
 
-    /// The direction at `pixel` and its derivatives along x and y, where `pixel` lies between
-    /// texel centres (not on the last column or row) and its four texels are valid: there the
-    /// direction is n = s/|s| with s = Σ wᵢ·tᵢ, the bilinear sum (the valid weight is 1), so
-    /// ∂n = (∂s − n·(n·∂s))/|s| with ∂s/∂x = (1 − fy)(t₁₀ − t₀₀) + fy(t₁₁ − t₀₁) and ∂s/∂y =
-    /// (1 − fx)(t₀₁ − t₀₀) + fx(t₁₁ − t₁₀). `None` elsewhere (the edges' extrapolation and
-    /// clamping, invalid neighbours), where the inverse takes central differences.
-    fn direction_with_jacobian(&self, pixel: DVec2) -> Option<(DVec3, DVec3, DVec3)> {
+    /// The direction at `pixel`, its derivatives along x and y and a bound on the rest of its
+    /// Taylor expansion, where `pixel` lies between texel centres (not on the last column or
+    /// row) and its four texels are valid: there the direction is n = s/|s| with s = Σ wᵢ·tᵢ,
+    /// the bilinear sum (the valid weight is 1), so ∂n = (∂s − n·(n·∂s))/|s| with ∂s/∂x =
+    /// (1 − fy)(t₁₀ − t₀₀) + fy(t₁₁ − t₀₁) and ∂s/∂y = (1 − fx)(t₀₁ − t₀₀) + fx(t₁₁ − t₁₀).
+    /// `None` elsewhere (the edges' extrapolation and clamping, invalid neighbours), where the
+    /// inverse takes central differences.
+    ///
+    /// The bound: for p + δ in the same cell, s(p + δ) = s + ∂s·δ + D·δx·δy exactly, with D =
+    /// t₁₁ − t₁₀ − t₀₁ + t₀₀, and s ↦ s/|s| has first derivatives at most 1/|s| and second at
+    /// most 3/|s|², so |n(p + δ) − n − J·δ| ≤ |δ|²·(|D|/(2|s|) + 1.5·((|∂s/∂x| + |∂s/∂y|)/|s|)²)
+    /// to leading order; [`Linearised::second_order`] is twice that factor.
+    fn direction_with_jacobian(&self, pixel: DVec2) -> Option<Linearised> {
         let (max_x, max_y) = (
             f64::from(self.map.width - 1),
             f64::from(self.map.height - 1),
@@ -403,12 +446,25 @@ impl VectorMapLens {
         let ds_dx = (t10 - t00) * (1.0 - fy) + (t11 - t01) * fy;
         let ds_dy = (t01 - t00) * (1.0 - fx) + (t11 - t10) * fx;
         let tangent = |ds: DVec3| (ds - n * n.dot(ds)) / length;
-        Some((n, tangent(ds_dx), tangent(ds_dy)))
+        let spread = (ds_dx.length() + ds_dy.length()) / length;
+        let twist = (t11 - t10 - t01 + t00).length() / length;
+        Some(Linearised {
+            direction: n,
+            dx: tangent(ds_dx),
+            dy: tangent(ds_dy),
+            second_order: 2.0 * (0.5 * twist + 1.5 * spread * spread),
+            cell: (x0, y0),
+        })
     }
 
     /// Gauss–Newton on the interpolated map from `start` to the pixel whose direction is the
-    /// unit `target`, `None` where it does not get within the accepted miss.
-    fn refine_to(&self, target: DVec3, start: DVec2) -> Option<DVec2> {
+    /// unit `target`; `None` where it does not get within the accepted miss.
+    ///
+    /// It stops after a step shorter than [`INVERSE_STOP_STEP_PX`], or, where `within_px` is
+    /// positive, at a pixel provably that close to the root to first order: the residual r
+    /// (target − direction) and the Jacobian J give the remaining step |J⁺·r| ≤ |r|/√λ, λ the
+    /// smaller eigenvalue of JᵀJ, so |r|² ≤ within_px²·λ ends it before the step is made.
+    fn refine_to(&self, target: DVec3, start: DVec2, within_px: f64) -> Option<DVec2> {
         let mut pixel = start;
         let lo = DVec2::splat(-0.5);
         let hi = DVec2::new(
@@ -418,8 +474,8 @@ impl VectorMapLens {
         let h = INVERSE_JACOBIAN_STEP_PX;
         let mut pixel_angle = 0.0;
         for _ in 0..INVERSE_MAX_ITERATIONS {
-            let (here, jx, jy) = match self.direction_with_jacobian(pixel) {
-                Some(linearised) => linearised,
+            let (here, jx, jy, linearised) = match self.direction_with_jacobian(pixel) {
+                Some(l) => (l.direction, l.dx, l.dy, Some(l)),
                 None => {
                     let here = self.pixel_to_direction(pixel)?;
                     let sample = |q: DVec2| self.pixel_to_direction(q.clamp(lo, hi));
@@ -427,21 +483,48 @@ impl VectorMapLens {
                         (sample(pixel + DVec2::X * h)? - sample(pixel - DVec2::X * h)?) / (2.0 * h);
                     let jy =
                         (sample(pixel + DVec2::Y * h)? - sample(pixel - DVec2::Y * h)?) / (2.0 * h);
-                    (here, jx, jy)
+                    (here, jx, jy, None)
                 }
             };
             pixel_angle = jx.length().min(jy.length());
             let residual = target - here;
             // Normal equations of min |J·δ − residual|².
             let (a, b, c) = (jx.dot(jx), jx.dot(jy), jy.dot(jy));
+            // |J⁺·r|² ≤ |r|²/λ: within `within_px` when |r|² ≤ within_px²·λ (0 when not asked).
+            let within_squared = if within_px > 0.0 {
+                let smaller_eigenvalue = 0.5 * (a + c) - (0.25 * (a - c).powi(2) + b * b).sqrt();
+                within_px * within_px * smaller_eigenvalue
+            } else {
+                0.0
+            };
+            if within_squared > 0.0 && residual.length_squared() <= within_squared {
+                return Some(pixel);
+            }
             let (rx, ry) = (jx.dot(residual), jy.dot(residual));
             let det = a * c - b * b;
             if det == 0.0 || !det.is_finite() {
                 return None;
             }
             let step = DVec2::new(c * rx - b * ry, a * ry - b * rx) / det;
-            let next = (pixel + step).clamp(lo, hi);
+            let unclamped = pixel + step;
+            let next = unclamped.clamp(lo, hi);
             let moved = (next - pixel).length();
+            // Where the step stays in the cell, the pixel it reaches misses the root by at most
+            // the Taylor rest over √λ (`Linearised`): within `within_px`, the step is the last,
+            // its miss r − J·δ plus that rest.
+            if within_squared > 0.0
+                && next == unclamped
+                && let Some(l) = linearised
+                && (next.x.floor(), next.y.floor()) == (f64::from(l.cell.0), f64::from(l.cell.1))
+            {
+                let rest = l.second_order * step.length_squared();
+                if rest * rest <= within_squared {
+                    let miss = (residual - jx * step.x - jy * step.y).length() + rest;
+                    if miss <= INVERSE_ACCEPT_PIXEL_FRACTION * pixel_angle.max(1e-12) {
+                        return Some(next);
+                    }
+                }
+            }
             pixel = next;
             // Gauss–Newton converges quadratically here (the map is smooth within a texel and
             // the residual at the root is zero): after a step of 1e-6 px the pixel is within
@@ -471,7 +554,7 @@ fn bilinear_taps(a: (u32, u32), b: (u32, u32), fx: f64, fy: f64) -> [(u32, u32, 
 mod tests {
     use glam::{DVec2, DVec3};
 
-    use super::{DirectionIndex, VectorMapLens, index_face_cells};
+    use super::{DirectionIndex, NEAR_WITHIN_PX, VectorMapLens, index_face_cells};
     use crate::lens::{FovAxis, Lens, UniversalLens};
 
     fn baked(k: f64, fov_deg: f64, width: u32, height: u32) -> VectorMapLens {
@@ -507,7 +590,7 @@ mod tests {
                     let indexed = lens
                         .index()
                         .start(direction, lens.width())
-                        .and_then(|start| lens.refine_to(direction, start));
+                        .and_then(|start| lens.refine_to(direction, start, 0.0));
                     from_index += usize::from(indexed.is_some());
                     checked += 1;
                     x += step;
@@ -528,6 +611,91 @@ mod tests {
         }
     }
 
+    /// From an estimate a few thousandths of a pixel off (an interpolated map's) or further,
+    /// the inverse lands within [`NEAR_WITHIN_PX`] (and a little: the bound is first-order) of
+    /// the precise inverse's pixel on a 200° fisheye, a pinhole and an orthographic disc, edges
+    /// and texel corners included; so does it from a start off the picture; a direction the map
+    /// does not cover has none, from any start.
+    #[test]
+    fn the_inverse_from_a_near_estimate_is_the_precise_inverse() {
+        let (mut worst, mut checked): (f64, usize) = (0.0, 0);
+        for (lens, step) in [
+            (baked(0.0, 200.0, 400, 300), 3.7),
+            (baked(1.0, 90.0, 320, 240), 2.9),
+            (baked(-1.0, 150.0, 64, 64), 0.61),
+        ] {
+            let (width, height) = (f64::from(lens.width()), f64::from(lens.height()));
+            let mut y = -0.5;
+            while y <= height - 0.5 {
+                let mut x = -0.5;
+                while x <= width - 0.5 {
+                    let pixel = DVec2::new(x, y);
+                    x += step;
+                    let Some(direction) = lens.pixel_to_direction(pixel) else {
+                        continue;
+                    };
+                    // Beside the disc's invalid ring some directions have no inverse, others
+                    // several pixels within the accepted miss (the renormalised partial sums
+                    // are flat there): only directions with one are compared.
+                    let Some(precise) = lens.direction_to_pixel(direction) else {
+                        continue;
+                    };
+                    if beside_an_invalid_texel(&lens, precise) {
+                        continue;
+                    }
+                    checked += 1;
+                    for offset in [
+                        DVec2::ZERO,
+                        DVec2::new(4e-3, 0.0),
+                        DVec2::new(-2.8e-3, 2.8e-3),
+                        DVec2::new(0.3, -0.2),
+                        DVec2::new(5.0, 3.0),
+                        DVec2::splat(1e9),
+                    ] {
+                        let near = lens
+                            .direction_to_pixel_near(direction, precise + offset)
+                            .unwrap_or_else(|| panic!("{pixel} from {offset}"));
+                        worst = worst.max((near - precise).length());
+                    }
+                }
+                y += step;
+            }
+        }
+        eprintln!("{checked} directions, the worst {worst:.2e} px from the precise inverse");
+        assert!(
+            checked > 25_000 && worst < 2.0 * NEAR_WITHIN_PX,
+            "{checked}: {worst}"
+        );
+        // The 150° disc sees nothing behind it nor 80° off its axis.
+        let disc = baked(-1.0, 150.0, 64, 64);
+        let off = DVec3::new(80f64.to_radians().sin(), 0.0, 80f64.to_radians().cos());
+        for direction in [DVec3::new(0.0, 0.0, -1.0), off] {
+            for near in [DVec2::new(31.5, 31.5), DVec2::new(63.0, 31.5), DVec2::ZERO] {
+                assert_eq!(
+                    lens_near(&disc, direction, near),
+                    None,
+                    "{direction} {near}"
+                );
+            }
+        }
+    }
+
+    fn lens_near(lens: &VectorMapLens, direction: DVec3, near: DVec2) -> Option<DVec2> {
+        lens.direction_to_pixel_near(direction, near)
+    }
+
+    /// Whether a texel of the 4 x 4 around `pixel` is invalid.
+    fn beside_an_invalid_texel(lens: &VectorMapLens, pixel: DVec2) -> bool {
+        let (x, y) = (pixel.x.floor() as i64, pixel.y.floor() as i64);
+        (y - 1..=y + 2).any(|ty| {
+            (x - 1..=x + 2).any(|tx| {
+                let tx = tx.clamp(0, i64::from(lens.width()) - 1) as u32;
+                let ty = ty.clamp(0, i64::from(lens.height()) - 1) as u32;
+                lens.map.texel(tx, ty).w < 0.5
+            })
+        })
+    }
+
     /// The analytic derivatives of the interpolated direction are its central differences
     /// within a texel cell (a step of 1e-6 px, to 1e-7 of the pixel's angle), and the direction
     /// is `pixel_to_direction`'s, bit for bit; none at the edges or beside invalid texels.
@@ -543,7 +711,8 @@ mod tests {
             (250.4, 31.6),
         ] {
             let pixel = DVec2::new(x, y);
-            let (n, jx, jy) = lens.direction_with_jacobian(pixel).unwrap();
+            let l = lens.direction_with_jacobian(pixel).unwrap();
+            let (n, jx, jy) = (l.direction, l.dx, l.dy);
             assert_eq!(n, lens.pixel_to_direction(pixel).unwrap(), "{pixel}");
             let at = |p: DVec2| lens.pixel_to_direction(p).unwrap();
             let dx = (at(pixel + DVec2::X * h) - at(pixel - DVec2::X * h)) / (2.0 * h);
