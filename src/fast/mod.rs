@@ -13,10 +13,12 @@
 //!
 //! All of visphere's `unsafe` code is here, in `remap_rgba8/` (uninitialised output written once,
 //! SIMD intrinsics behind run-time feature detection), `gram.rs` and `vex.rs` (the same
-//! detection), each block with its `SAFETY` argument.
+//! detection) and `huge_pages.rs` (Linux's `madvise` for the large buffers written once), each
+//! block with its `SAFETY` argument.
 
 pub mod finite;
 pub mod gram;
+mod huge_pages;
 pub mod remap;
 mod remap_rgba8;
 pub mod reproject;

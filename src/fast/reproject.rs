@@ -79,9 +79,10 @@ pub fn reproject_map_within(lens: &Lens, view: &View, tolerance_px: f64) -> Repr
         .collect();
     // Node (i, j) for i, j ≥ −1.
     let node = |i: i64, j: i64| nodes[(j + 1) as usize * nodes_x + (i + 1) as usize];
-    // Every entry is written below, once: zeroed memory (calloc'd, faulted in on first write)
-    // saves a pass over the map.
+    // Every entry is written below, once: zeroed memory (calloc'd, faulted in on first write,
+    // in 2 MiB pages where the kernel gives them: `huge_pages`) saves a pass over the map.
     let mut coords = vec![[0.0f32; 2]; width as usize * height as usize];
+    super::huge_pages::advise(&mut coords);
     let band_len = width as usize * CELL as usize;
     coords
         .par_chunks_mut(band_len.max(1))

@@ -156,6 +156,7 @@ unsafe fn in_row_blocks(
     let mut pixels = buffer;
     pixels.clear();
     pixels.reserve_exact(count);
+    crate::fast::huge_pages::advise(&mut pixels.spare_capacity_mut()[..count]);
     pixels.spare_capacity_mut()[..count]
         .par_chunks_mut(task)
         .enumerate()
