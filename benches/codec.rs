@@ -23,6 +23,13 @@ const H: u32 = 2160;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
+    if !visphere::fast::jpeg_codec_has_simd() {
+        eprintln!(
+            "warning: this build's libjpeg-turbo has no SIMD code (nasm was missing when it was \
+             built): its times are not visphere's; install nasm, then `cargo clean --release -p \
+             mozjpeg-sys`"
+        );
+    }
     let runs = support::runs();
     let dir = tempfile::tempdir().expect("a temporary directory");
     let input = match args.iter().position(|a| a == "--input") {

@@ -16,16 +16,12 @@ QUICK = "--quick" in sys.argv
 
 def jpeg_built_without_simd():
     """Whether target/release's libjpeg-turbo (mozjpeg-sys) was built without its SIMD code:
-    its build script says so when nasm was missing, and cargo does not rebuild it when nasm is
-    installed later. Its JPEG decode and encode then run about three times slower (a local
-    batch of 4K JPEGs: 6.8 against 16.3 pictures/s on 2026-12-24), which no table should show
-    as visphere's speed."""
-    import glob
-    for output in glob.glob(os.path.join(ROOT, "target", "release", "build", "mozjpeg-sys-*", "output")):
-        with open(output, errors="replace") as f:
-            if "NASM not installed" in f.read():
-                return True
-    return False
+    `visphere info` asks libjpeg-turbo itself (its build script skips the SIMD code when nasm
+    is missing, and cargo does not rebuild it when nasm is installed later). Its JPEG decode and
+    encode then run about three times slower (a local batch of 4K JPEGs: 6.8 against 16.3
+    pictures/s on 2026-12-24), which no table should show as visphere's speed."""
+    info = subprocess.run([BINARY, "--device", "cpu", "info"], capture_output=True, text=True, check=True)
+    return "jpeg codec: libjpeg-turbo with SIMD" not in info.stdout
 
 
 def require_simd_jpeg():

@@ -307,7 +307,25 @@ fn info_names_the_adapter_or_says_there_is_none() {
         assert!(run.stdout().contains("Vulkan"), "{}", run.stdout());
     }
     let run = visphere(dir.path(), &["--device", "cpu", "info"]).success();
-    assert!(run.stdout().contains("cpu"));
+    let stdout = run.stdout();
+    assert!(stdout.contains("device: cpu"), "{stdout}");
+    // The CPU path's sampling code and the JPEG codec's SIMD, asked of libjpeg-turbo itself;
+    // where the build had nasm (.ci/run installs it) it must have SIMD.
+    let sampling = stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("cpu sampling: "));
+    assert!(
+        matches!(sampling, Some("AVX-512F" | "AVX2 and FMA" | "scalar")),
+        "{stdout}"
+    );
+    let jpeg = stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("jpeg codec: "))
+        .unwrap_or_else(|| panic!("no jpeg codec line in\n{stdout}"));
+    assert!(jpeg.starts_with("libjpeg-turbo with"), "{stdout}");
+    if std::env::var_os("VISPHERE_REQUIRE_JPEG_SIMD").is_some_and(|v| v == "1") {
+        assert_eq!(jpeg, "libjpeg-turbo with SIMD", "{stdout}");
+    }
 }
 
 /// `visphere ... | head -1`: a stdout whose reader is gone. Each command runs with a pipe whose

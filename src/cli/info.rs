@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! `visphere info`: the adapter visphere would use.
+//! `visphere info`: the adapter visphere would use, and the CPU path's sampling code and JPEG
+//! codec.
 
 use visphere::engine::DeviceChoice;
 
@@ -7,6 +8,17 @@ use super::Exit;
 
 pub(crate) fn run(device: DeviceChoice) -> anyhow::Result<Exit> {
     outln!("visphere {}", env!("CARGO_PKG_VERSION"))?;
+    // The CPU path's own speed, whatever the device: its sampling code and the JPEG codec's
+    // (a build whose libjpeg-turbo lacks SIMD runs JPEG three times slower).
+    outln!("cpu sampling: {}", visphere::fast::remap::sampling_code())?;
+    if visphere::fast::jpeg_codec_has_simd() {
+        outln!("jpeg codec: libjpeg-turbo with SIMD")?;
+    } else {
+        outln!(
+            "jpeg codec: libjpeg-turbo without SIMD (nasm was missing when it was built; \
+             install nasm, then `cargo clean --release -p mozjpeg-sys` and rebuild)"
+        )?;
+    }
     if device == DeviceChoice::Cpu {
         outln!("device: cpu (requested; wgpu not opened)")?;
         return Ok(Exit::Success);

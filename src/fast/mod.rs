@@ -13,17 +13,21 @@
 //!
 //! All of visphere's `unsafe` code is here, in `remap_rgba8/` (uninitialised output written once,
 //! SIMD intrinsics behind run-time feature detection), `gram.rs` and `vex.rs` (the same
-//! detection) and `huge_pages.rs` (Linux's `madvise` for the large buffers written once), each
-//! block with its `SAFETY` argument.
+//! detection), `huge_pages.rs` (Linux's `madvise` for the large buffers written once) and
+//! `jpeg_simd.rs` (libjpeg-turbo asked whether it has its SIMD code), each block with its
+//! `SAFETY` argument.
 
 pub mod finite;
 pub mod gram;
 mod huge_pages;
+mod jpeg_simd;
 pub mod remap;
 mod remap_rgba8;
 pub mod reproject;
 pub mod vex;
 pub mod warp;
+
+pub use jpeg_simd::jpeg_codec_has_simd;
 
 /// Whether this CPU has AVX2 and FMA, the pair the SIMD paths here are built for (std detects
 /// them once and caches the answer).

@@ -9,6 +9,13 @@ use crate::picture::{PackedImage, PackedRef};
 use crate::sampling::{Background, Filter};
 use crate::view::ReprojectionMap;
 
+/// The vector code the 8-bit nearest and bilinear remap runs on this CPU (detected at run time),
+/// for a person: "AVX-512F", "AVX2 and FMA" or "scalar".
+#[must_use]
+pub fn sampling_code() -> &'static str {
+    super::remap_rgba8::widest_path_name()
+}
+
 /// An 8-bit `source` sampled through `map`, one sample per pixel.
 #[must_use]
 pub fn remap<'s>(

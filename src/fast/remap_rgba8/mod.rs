@@ -82,6 +82,24 @@ pub(crate) fn remap_rgba8(
     ))
 }
 
+/// The code nearest and bilinear sampling run on this CPU, for a person: "AVX-512F", "AVX2 and
+/// FMA" or "scalar".
+pub(crate) fn widest_path_name() -> &'static str {
+    let one = [0u32];
+    let source = Source {
+        texels: &one,
+        width: 1,
+        height: 1,
+    };
+    match Path::available(source)[0] {
+        #[cfg(target_arch = "x86_64")]
+        Path::Avx512 => "AVX-512F",
+        #[cfg(target_arch = "x86_64")]
+        Path::Avx2 => "AVX2 and FMA",
+        Path::Scalar => "scalar",
+    }
+}
+
 /// `source` sampled into a `width` x `height` picture at source positions made on the fly:
 /// `positions(y0, out)` fills `out` with the positions of output rows y0, y0 + 1, ... (row-major,
 /// as many rows as `out` holds; a negative or NaN entry takes the background). The warp's fast
