@@ -207,6 +207,8 @@ pub(crate) struct Poses {
     best: Py<Solutions>,
     second: OnceLock<Py<Solutions>>,
     results: Arc<Vec<BatchResult>>,
+    /// Each entry's marker index in the batch solved, where these are a selection of it.
+    markers: Option<Arc<Vec<usize>>>,
     size: MarkerSize,
     method: PoseMethod,
     lens: Arc<visphere::lens::Lens>,
@@ -341,7 +343,7 @@ impl Poses {
     }
 
     /// The pose file ``visphere pose`` writes for these markers (JSON text; ids are the
-    /// markers' indices).
+    /// markers' indices in the batch solved).
     fn to_json(&self) -> PyResult<String> {
         let file = StreamedPoseFile {
             lens: Some(self.lens.describe()),
@@ -349,8 +351,8 @@ impl Poses {
             marker_size: Some([self.size.width, self.size.height]),
             count: self.results.len(),
             record: |i: usize| match &self.results[i] {
-                Ok(solved) => PoseRecord::solved(i.to_string(), solved, self.size),
-                Err(reason) => PoseRecord::failed(i.to_string(), reason.to_string()),
+                Ok(solved) => PoseRecord::solved(self.marker(i).to_string(), solved, self.size),
+                Err(reason) => PoseRecord::failed(self.marker(i).to_string(), reason.to_string()),
             },
         };
         let mut bytes = Vec::new();
@@ -363,36 +365,56 @@ impl Poses {
         self.results.len()
     }
 
-    /// Marker ``index``'s pose (a ``Pose``; negative indices count from the end). The arrays
-    /// above hold every marker's at once; this is the per-marker view of them, for loops.
-    fn __getitem__(&self, index: &Bound<'_, PyAny>) -> PyResult<MarkerPose> {
-        if index.is_instance_of::<pyo3::types::PySlice>() {
-            return Err(pyo3::exceptions::PyTypeError::new_err(
-                "Poses takes one marker's index, not a slice: the arrays (poses.rvec[a:b], \
-                 poses.rvec[poses.ok]) select several",
-            ));
-        }
-        let index: isize = index.extract().map_err(|_| {
-            pyo3::exceptions::PyTypeError::new_err(format!(
-                "Poses indices are integers, not {}",
-                index
-                    .get_type()
-                    .name()
-                    .map_or_else(|_| "this type".to_string(), |n| n.to_string())
-            ))
-        })?;
+    /// (N,) int64: each marker's index in the batch solved (0, 1, ... but in a selection).
+    #[getter]
+    fn indices<'py>(&self, py: Python<'py>) -> Bound<'py, PyAny> {
+        let values: Vec<i64> = (0..self.results.len())
+            .map(|i| self.marker(i) as i64)
+            .collect();
+        numpy::IntoPyArray::into_pyarray(values, py).into_any()
+    }
+
+    /// An integer: that marker's ``Pose`` (negative indices count from the end; the arrays
+    /// above hold every marker's at once, this is the per-marker view of them, for loops). A
+    /// slice, a boolean mask of N or a sequence of integers: a ``Poses`` of those markers, in
+    /// that order (their ``indices`` and ``to_json`` ids the batch's).
+    fn __getitem__(&self, py: Python<'_>, index: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
         let count = self.results.len();
-        let position = if index < 0 {
-            count.checked_sub(index.unsigned_abs())
-        } else {
-            Some(index.unsigned_abs()).filter(|i| *i < count)
-        };
-        let Some(position) = position else {
-            return Err(pyo3::exceptions::PyIndexError::new_err(format!(
-                "marker {index} of {count}"
-            )));
-        };
-        Ok(self.pose(position, Which::Best))
+        if let Ok(slice) = index.cast::<pyo3::types::PySlice>() {
+            let range = slice.indices(count as isize)?;
+            let positions = (0..range.slicelength)
+                .map(|k| (range.start + k as isize * range.step) as usize)
+                .collect();
+            return Ok(self.selection(py, positions)?.into_any());
+        }
+        if let Ok(one) = index.extract::<isize>() {
+            let position = self.position(one)?;
+            return Ok(Py::new(py, self.pose(position, Which::Best))?.into_any());
+        }
+        if let Ok(mask) = index.extract::<Vec<bool>>() {
+            if mask.len() != count {
+                return Err(pyo3::exceptions::PyIndexError::new_err(format!(
+                    "a boolean mask of {} for {count} markers",
+                    mask.len()
+                )));
+            }
+            let positions = (0..count).filter(|&i| mask[i]).collect();
+            return Ok(self.selection(py, positions)?.into_any());
+        }
+        if let Ok(many) = index.extract::<Vec<isize>>() {
+            let positions = many
+                .into_iter()
+                .map(|i| self.position(i))
+                .collect::<PyResult<Vec<_>>>()?;
+            return Ok(self.selection(py, positions)?.into_any());
+        }
+        Err(pyo3::exceptions::PyTypeError::new_err(format!(
+            "Poses indices are integers, slices, boolean masks or sequences of integers, not {}",
+            index
+                .get_type()
+                .name()
+                .map_or_else(|_| "this type".to_string(), |n| n.to_string())
+        )))
     }
 
     /// The markers' poses in order, one ``Pose`` each.
@@ -415,11 +437,71 @@ impl Poses {
 }
 
 impl Poses {
-    /// Marker `index`'s solution `which`.
-    fn pose(&self, index: usize, which: Which) -> MarkerPose {
+    /// The poses of `results`, markers `markers` of the batch solved (`None`: all of it).
+    fn new(
+        py: Python<'_>,
+        results: Arc<Vec<BatchResult>>,
+        markers: Option<Arc<Vec<usize>>>,
+        (size, method): (MarkerSize, PoseMethod),
+        lens: Arc<visphere::lens::Lens>,
+        device: &'static str,
+    ) -> PyResult<Poses> {
+        Ok(Poses {
+            best: Py::new(py, Solutions::new(Arc::clone(&results), Which::Best, size))?,
+            second: OnceLock::new(),
+            results,
+            markers,
+            size,
+            method,
+            lens,
+            device,
+            ambiguous: Field::default(),
+            iterations: Field::default(),
+            vanishing_angle_deg: Field::default(),
+        })
+    }
+
+    /// Entry `index`'s marker index in the batch solved.
+    fn marker(&self, index: usize) -> usize {
+        self.markers
+            .as_ref()
+            .map_or(index, |markers| markers[index])
+    }
+
+    /// The entry of Python index `index` (negative from the end), or an IndexError.
+    fn position(&self, index: isize) -> PyResult<usize> {
+        let count = self.results.len();
+        let position = if index < 0 {
+            count.checked_sub(index.unsigned_abs())
+        } else {
+            Some(index.unsigned_abs()).filter(|i| *i < count)
+        };
+        position.ok_or_else(|| {
+            pyo3::exceptions::PyIndexError::new_err(format!("marker {index} of {count}"))
+        })
+    }
+
+    /// A new `Poses` of the entries at `positions`, in that order.
+    fn selection(&self, py: Python<'_>, positions: Vec<usize>) -> PyResult<Py<Poses>> {
+        let results = positions.iter().map(|&i| self.results[i].clone()).collect();
+        let markers = positions.iter().map(|&i| self.marker(i)).collect();
+        let poses = Poses::new(
+            py,
+            Arc::new(results),
+            Some(Arc::new(markers)),
+            (self.size, self.method),
+            Arc::clone(&self.lens),
+            self.device,
+        )?;
+        Py::new(py, poses)
+    }
+
+    /// Entry `entry`'s solution `which`.
+    fn pose(&self, entry: usize, which: Which) -> MarkerPose {
         MarkerPose {
             results: Arc::clone(&self.results),
-            index,
+            entry,
+            index: self.marker(entry),
             which,
             size: self.size,
         }
@@ -459,6 +541,9 @@ impl PoseIterator {
 #[pyclass(frozen, module = "visphere._visphere", name = "Pose")]
 pub(crate) struct MarkerPose {
     results: Arc<Vec<BatchResult>>,
+    /// Its entry in `results`.
+    entry: usize,
+    /// Its marker index in the batch solved.
     index: usize,
     which: Which,
     size: MarkerSize,
@@ -466,7 +551,7 @@ pub(crate) struct MarkerPose {
 
 impl MarkerPose {
     fn result(&self) -> &BatchResult {
-        &self.results[self.index]
+        &self.results[self.entry]
     }
 
     /// This solution and its RMS error, where the marker has it.
@@ -493,7 +578,7 @@ impl MarkerPose {
 
 #[pymethods]
 impl MarkerPose {
-    /// The marker's index in its batch.
+    /// The marker's index in the batch solved.
     #[getter]
     fn index(&self) -> usize {
         self.index
@@ -564,6 +649,7 @@ impl MarkerPose {
             && self.result().as_ref().is_ok_and(|p| p.second.is_some());
         has_second.then(|| MarkerPose {
             results: Arc::clone(&self.results),
+            entry: self.entry,
             index: self.index,
             which: Which::Second,
             size: self.size,
@@ -736,16 +822,12 @@ pub(crate) fn solve_poses(
             format!("{} poses for {} markers", results.len(), quads.len()),
         ));
     }
-    Ok(Poses {
-        best: Py::new(py, Solutions::new(Arc::clone(&results), Which::Best, size))?,
-        second: OnceLock::new(),
+    Poses::new(
+        py,
         results,
-        size,
-        method,
-        lens: Arc::clone(&lens.lens),
-        device: device_name,
-        ambiguous: Field::default(),
-        iterations: Field::default(),
-        vanishing_angle_deg: Field::default(),
-    })
+        None,
+        (size, method),
+        Arc::clone(&lens.lens),
+        device_name,
+    )
 }

@@ -146,11 +146,41 @@ def test_each_marker_as_a_pose_object_matches_the_arrays():
         poses[4]
     with pytest.raises(IndexError, match="marker -5 of 4"):
         poses[-5]
-    with pytest.raises(TypeError, match="not a slice"):
-        poses[1:3]
-    with pytest.raises(TypeError, match="integers, not str"):
+    with pytest.raises(TypeError, match="integers, slices, boolean masks or sequences of integers, not str"):
         poses["0"]
     assert list(visphere.solve_poses(pinhole(), (), SIDE)) == []
+
+
+def test_a_selection_of_poses_is_poses_of_those_markers():
+    _, _, corners = random_markers(6, seed=10)
+    corners[2] = corners[2, [0, 0, 2, 3]]  # no pose
+    poses = visphere.solve_poses(pinhole(), corners, SIDE, device="cpu")
+    np.testing.assert_array_equal(poses.indices, np.arange(6))
+    for selection, markers in [
+        (poses[1:5:2], [1, 3]),
+        (poses[::-1], [5, 4, 3, 2, 1, 0]),
+        (poses[poses.ok], [0, 1, 3, 4, 5]),
+        (poses[[5, -6, 3]], [5, 0, 3]),
+        (poses[np.array([4, 4])], [4, 4]),
+        (poses[10:], []),
+    ]:
+        assert isinstance(selection, visphere.Poses) and len(selection) == len(markers)
+        np.testing.assert_array_equal(selection.indices, np.array(markers, dtype=np.int64))
+        assert [pose.index for pose in selection] == markers
+        assert selection.status == [poses.status[m] for m in markers]
+        for name in ["ok", "rotation", "rvec", "tvec", "reprojection_rms_px", "iterations", "ambiguous"]:
+            np.testing.assert_array_equal(getattr(selection, name), getattr(poses, name)[markers])
+        np.testing.assert_array_equal(selection.second.rvec, poses.second.rvec[markers])
+        # The pose file names each marker by its index in the batch solved.
+        ids = [record["id"] for record in json.loads(selection.to_json())["quads"]]
+        assert ids == [str(m) for m in markers]
+    # A selection of a selection keeps the batch's indices.
+    assert poses[3:][1:].indices.tolist() == [4, 5] and poses[3:][-1].index == 5
+    assert "marker 4" in repr(poses[3:][1])
+    with pytest.raises(IndexError, match="a boolean mask of 2 for 6 markers"):
+        poses[np.array([True, False])]
+    with pytest.raises(IndexError, match="marker 6 of 6"):
+        poses[[0, 6]]
 
 
 def test_corner_orders_and_shapes():
