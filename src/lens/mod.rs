@@ -151,8 +151,9 @@ impl Lens {
     }
 
     /// Pixel of a direction with the 2×3 Jacobian ∂pixel/∂direction (rows x, y), or `None`
-    /// outside the domain. Analytic for the universal model; central differences of
-    /// [`Lens::direction_to_pixel`] for calibrated models and vector maps.
+    /// outside the domain. Analytic for the universal model, OpenCV's model and, inside its
+    /// texel cells, a vector map; central differences of [`Lens::direction_to_pixel`] for the
+    /// other calibrated models and the rest of a vector map.
     #[inline]
     #[must_use]
     pub fn direction_to_pixel_with_jacobian(
@@ -181,11 +182,16 @@ impl Lens {
         match self {
             Lens::Universal(lens) => lens.direction_to_pixel_with_jacobian(direction),
             Lens::Calibrated(lens) => lens.direction_to_pixel_with_jacobian(direction),
-            Lens::VectorMap(lens) => numeric_projection_jacobian(
-                |d| lens.direction_to_pixel(d),
-                direction,
-                VECTOR_MAP_JACOBIAN_STEP,
-            ),
+            Lens::VectorMap(lens) => {
+                lens.direction_to_pixel_with_jacobian(direction)
+                    .or_else(|| {
+                        numeric_projection_jacobian(
+                            |d| lens.direction_to_pixel(d),
+                            direction,
+                            VECTOR_MAP_JACOBIAN_STEP,
+                        )
+                    })
+            }
         }
     }
 

@@ -371,6 +371,29 @@ impl VectorMapLens {
         self.direction_to_pixel_by_search(target)
     }
 
+    /// [`Self::direction_to_pixel`] and the 2×3 Jacobian ∂pixel/∂direction (rows x, y), where
+    /// the pixel lies inside a texel cell whose four texels are valid: there the interpolated
+    /// direction n(p) has the tangent Jacobian J = [∂n/∂x ∂n/∂y], and the inverse p(d), defined
+    /// by n(p(d)) = d/|d|, has ∂p/∂d = (JᵀJ)⁻¹·Jᵀ·(I − n·nᵀ)/|d| = (JᵀJ)⁻¹·Jᵀ/|d| (J's columns
+    /// are orthogonal to n). `None` elsewhere (the caller takes differences of the inverse).
+    #[must_use]
+    pub fn direction_to_pixel_with_jacobian(
+        &self,
+        direction: DVec3,
+    ) -> Option<(DVec2, [DVec3; 2])> {
+        let length = direction.length();
+        let pixel = self.direction_to_pixel(direction)?;
+        let l = self.direction_with_jacobian(pixel)?;
+        let (a, b, c) = (l.dx.dot(l.dx), l.dx.dot(l.dy), l.dy.dot(l.dy));
+        let scale = (a * c - b * b) * length;
+        if !(scale.is_finite() && scale > 0.0) {
+            return None;
+        }
+        let row_x = (l.dx * c - l.dy * b) / scale;
+        let row_y = (l.dy * a - l.dx * b) / scale;
+        Some((pixel, [row_x, row_y]))
+    }
+
     /// [`Self::direction_to_pixel`] from `near`, a pixel close to the answer (an interpolated
     /// estimate within a few thousandths of a pixel needs one or two Gauss–Newton steps where
     /// the index's texel needs three or four); the usual start where `near` is off the picture
@@ -678,6 +701,49 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// The inverse's analytic Jacobian, (JᵀJ)⁻¹·Jᵀ/|d|, is its central differences (a step of
+    /// 1e-7 of the direction, to 1e-5 of its size) inside texel cells, for directions of any
+    /// length, on a 200° fisheye and a pinhole; none where the pixel is not inside a cell.
+    #[test]
+    fn the_inverses_jacobian_is_its_differences() {
+        for lens in [baked(0.0, 200.0, 400, 300), baked(1.0, 90.0, 320, 240)] {
+            let mut checked = 0;
+            for (x, y) in [(17.3, 20.6), (150.25, 99.5), (250.7, 201.1), (301.4, 37.8)] {
+                let pixel = DVec2::new(x, y);
+                if !lens.contains_pixel(pixel) {
+                    continue;
+                }
+                let unit = lens.pixel_to_direction(pixel).unwrap();
+                for length in [1.0, 3.5] {
+                    let direction = unit * length;
+                    let (at, [row_x, row_y]) =
+                        lens.direction_to_pixel_with_jacobian(direction).unwrap();
+                    assert!((at - pixel).length() < 1e-6, "{pixel}: {at}");
+                    let h = 1e-7 * length;
+                    for axis in 0..3 {
+                        let mut offset = DVec3::ZERO;
+                        offset[axis] = h;
+                        let plus = lens.direction_to_pixel(direction + offset).unwrap();
+                        let minus = lens.direction_to_pixel(direction - offset).unwrap();
+                        let column = (plus - minus) / (2.0 * h);
+                        let analytic = DVec2::new(row_x[axis], row_y[axis]);
+                        let size = row_x.length().max(row_y.length());
+                        assert!(
+                            (column - analytic).length() < 1e-5 * size,
+                            "{pixel} axis {axis}: {analytic} against {column}"
+                        );
+                    }
+                    checked += 1;
+                }
+            }
+            assert!(checked >= 6, "{checked}");
+        }
+        // On the last texel row (the edge's extrapolation) there is none.
+        let lens = baked(0.0, 200.0, 400, 300);
+        let edge = lens.pixel_to_direction(DVec2::new(100.0, 299.3)).unwrap();
+        assert_eq!(lens.direction_to_pixel_with_jacobian(edge), None);
     }
 
     fn lens_near(lens: &VectorMapLens, direction: DVec3, near: DVec2) -> Option<DVec2> {
