@@ -69,6 +69,36 @@ where
     }
 }
 
+/// How many times a file's own size its layers may decode to before [`require_chunks_present`]
+/// reads its chunks first: float directions and pictures compress a few times at most, a
+/// hostile header claims anything.
+const DECODED_PER_FILE_BYTE_UNCHECKED: u64 = 16;
+
+/// An error unless every chunk the file's offset tables promise is in the file, read (not
+/// decompressed) before the texels are allocated, where the largest layer's `largest_pixels`
+/// would decode to over [`DECODED_PER_FILE_BYTE_UNCHECKED`] times the file's size: a 1.4 KB
+/// file (the `vector_map` fuzz target's) whose header claims 2^28 pixels had the reader fill 4
+/// GB of texels (4-5 s, 4.2 GB resident) before it found the chunks missing.
+fn require_chunks_present(path: &Path, largest_pixels: u64) -> Result<()> {
+    let file_bytes = std::fs::metadata(path)
+        .map_err(|e| crate::error::Error::io(path, e))?
+        .len();
+    let decoded = crate::memory::bytes_of(largest_pixels, 16);
+    if decoded <= file_bytes.saturating_mul(DECODED_PER_FILE_BYTE_UNCHECKED) {
+        return Ok(());
+    }
+    let file = std::fs::File::open(path).map_err(|e| crate::error::Error::io(path, e))?;
+    let missing =
+        |e: exr::error::Error| crate::error::Error::format(path, format!("reading EXR: {e}"));
+    let chunks = exr::block::read(std::io::BufReader::new(file), false)
+        .and_then(|reader| reader.all_chunks(false))
+        .map_err(missing)?;
+    for chunk in chunks {
+        chunk.map_err(missing)?;
+    }
+    Ok(())
+}
+
 /// The raw RGBA texels of an EXR file (first valid layer, largest level), as written.
 pub(crate) fn read_rgba_exr(path: &Path) -> Result<(u32, u32, Vec<Vec4>)> {
     use exr::prelude::*;
@@ -102,6 +132,7 @@ pub(crate) fn read_rgba_exr(path: &Path) -> Result<(u32, u32, Vec<Vec4>)> {
             )
         })?;
     }
+    require_chunks_present(path, largest)?;
     let reader = read()
         .no_deep_data()
         .largest_resolution_level()
@@ -129,4 +160,58 @@ pub(crate) fn read_rgba_exr(path: &Path) -> Result<(u32, u32, Vec<Vec4>)> {
             .map_err(|_| crate::error::Error::format(path, format!("dimension {n} is too large")))
     };
     Ok((dimension(size.width())?, dimension(size.height())?, texels))
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::{read_rgba_exr, require_chunks_present};
+
+    /// The `vector_map` fuzz target's slow input (966 bytes, its selector byte dropped): a header
+    /// claiming hundreds of millions of pixels whose chunks are not in the file. Refused by the
+    /// chunk check, before any texel is allocated (it had taken 2-5 s and 4.2 GB resident); a
+    /// real map, written here, passes the check and reads.
+    #[test]
+    fn a_header_claiming_more_than_its_chunks_hold_is_refused_before_allocating() {
+        let hostile = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/fixtures/fuzz/exr-claims-many-pixels.exr");
+        let meta = exr::meta::MetaData::read_from_file(&hostile, false).unwrap();
+        let claimed: u64 = meta
+            .headers
+            .iter()
+            .map(|h| h.layer_size.width() as u64 * h.layer_size.height() as u64)
+            .max()
+            .unwrap();
+        assert!(claimed > 100_000_000, "{claimed}");
+        let refused = require_chunks_present(&hostile, claimed)
+            .unwrap_err()
+            .to_string();
+        assert!(refused.contains("reading EXR"), "{refused}");
+        assert_eq!(read_rgba_exr(&hostile).unwrap_err().to_string(), refused);
+
+        let dir = tempfile::tempdir().unwrap();
+        let map = dir.path().join("map.exr");
+        let lens = crate::lens::UniversalLens::from_fov(
+            0.0,
+            180.0,
+            crate::lens::FovAxis::Horizontal,
+            64,
+            48,
+        )
+        .unwrap();
+        let baked = crate::cpu::bake::bake(&crate::lens::Lens::Universal(lens)).unwrap();
+        crate::io::vector_map::write_vector_map(
+            &map,
+            &baked,
+            crate::io::vector_map::MapPrecision::F32,
+            "test",
+            crate::io::atomic::Overwrite::Allow,
+        )
+        .unwrap();
+        // Checked whatever its size: a claim of more than 16 times the file's bytes.
+        require_chunks_present(&map, u64::MAX / 32).unwrap();
+        let (width, height, texels) = read_rgba_exr(&map).unwrap();
+        assert_eq!((width, height, texels.len()), (64, 48, 64 * 48));
+    }
 }
