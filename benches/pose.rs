@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! Marker pose speed: the paper's closed form and the refined solver on one core, per pose, and
+//! Marker pose speed: the paper's closed form and the refined solver on one core, per pose (and
+//! the refined solver through the camera's vector map, as a measured lens comes), and
 //! batches of 1,000,000 quads on the GPU kernel (end to end: pack, upload, dispatch, read back,
 //! decode) against the closed form on one core. Synthetic 10-cm markers at 0.3-2 m seen by a
 //! 90-degree 1280x720 pinhole camera, 0.5 px of corner noise. Prints one JSON object per line;
@@ -115,6 +116,24 @@ fn main() {
         iterations as f64 / sample.len() as f64,
         "iterations",
         sample.len(),
+    );
+    // The same camera as a measured lens comes, its vector map (1280x720 texels, the CPU's
+    // bake): the inverse a Gauss–Newton search of the map, its Jacobian from the map's own.
+    let map_lens = Lens::VectorMap(
+        visphere::lens::VectorMapLens::new(visphere::cpu::bake::bake(&lens).expect("bake"))
+            .expect("map lens"),
+    );
+    let through_map = &sample[..2_000];
+    let seconds = best_of_3(|| {
+        for quad in through_map {
+            std::hint::black_box(&solve(&map_lens, quad, size, PoseMethod::Refined));
+        }
+    });
+    report(
+        "refined_per_pose_vector_map",
+        seconds / through_map.len() as f64 * 1e6,
+        "us",
+        through_map.len(),
     );
     let batch = random_quads(&lens, size, if quick { 100_000 } else { 1_000_000 }, 2);
     // The batch results are collected, as the GPU path returns them.
