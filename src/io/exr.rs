@@ -79,10 +79,7 @@ const DECODED_PER_FILE_BYTE_UNCHECKED: u64 = 16;
 /// would decode to over [`DECODED_PER_FILE_BYTE_UNCHECKED`] times the file's size: a 1.4 KB
 /// file (the `vector_map` fuzz target's) whose header claims 2^28 pixels had the reader fill 4
 /// GB of texels (4-5 s, 4.2 GB resident) before it found the chunks missing.
-fn require_chunks_present(path: &Path, largest_pixels: u64) -> Result<()> {
-    let file_bytes = std::fs::metadata(path)
-        .map_err(|e| crate::error::Error::io(path, e))?
-        .len();
+fn require_chunks_present(path: &Path, file_bytes: u64, largest_pixels: u64) -> Result<()> {
     let decoded = crate::memory::bytes_of(largest_pixels, 16);
     if decoded <= file_bytes.saturating_mul(DECODED_PER_FILE_BYTE_UNCHECKED) {
         return Ok(());
@@ -105,6 +102,9 @@ pub(crate) fn read_rgba_exr(path: &Path) -> Result<(u32, u32, Vec<Vec4>)> {
     // The header first: a file may claim any size, and the pixels are allocated from it.
     let meta = exr::meta::MetaData::read_from_file(path, false)
         .map_err(|e| crate::error::Error::format(path, format!("reading EXR: {e}")))?;
+    let file_bytes = std::fs::metadata(path)
+        .map_err(|e| crate::error::Error::io(path, e))?
+        .len();
     // The largest layer's texels decide whether exr reads it on threads of its own.
     let mut largest = 0;
     for header in &meta.headers {
@@ -122,6 +122,24 @@ pub(crate) fn read_rgba_exr(path: &Path) -> Result<(u32, u32, Vec<Vec4>)> {
                 ),
             ));
         }
+        // Uncompressed pixels are in the file as they are: a file shorter than them is cut off
+        // (the reader would fill a chunk's buffer of the claimed size before finding it out:
+        // 2.1 GB and 2.5 s for a 400-byte file claiming 134,174,209 x 1 pixels, the
+        // `vector_map` fuzz target's).
+        if header.compression == exr::compression::Compression::Uncompressed && !header.deep {
+            let needed = header.total_pixel_bytes() as u64;
+            if needed > file_bytes {
+                return Err(crate::error::Error::format(
+                    path,
+                    format!(
+                        "reading EXR: its uncompressed {}x{} layer needs {needed} bytes, the file \
+                         has {file_bytes} (is it cut off?)",
+                        size.width(),
+                        size.height()
+                    ),
+                ));
+            }
+        }
         // The texels, and the reader's own decoded lines besides (about as much again).
         crate::memory::ensure_available(crate::memory::bytes_of(pixels, 32), || {
             format!(
@@ -132,7 +150,7 @@ pub(crate) fn read_rgba_exr(path: &Path) -> Result<(u32, u32, Vec<Vec4>)> {
             )
         })?;
     }
-    require_chunks_present(path, largest)?;
+    require_chunks_present(path, file_bytes, largest)?;
     let reader = read()
         .no_deep_data()
         .largest_resolution_level()
@@ -184,11 +202,24 @@ mod tests {
             .max()
             .unwrap();
         assert!(claimed > 100_000_000, "{claimed}");
-        let refused = require_chunks_present(&hostile, claimed)
+        let file_bytes = std::fs::metadata(&hostile).unwrap().len();
+        let refused = require_chunks_present(&hostile, file_bytes, claimed)
             .unwrap_err()
             .to_string();
         assert!(refused.contains("reading EXR"), "{refused}");
-        assert_eq!(read_rgba_exr(&hostile).unwrap_err().to_string(), refused);
+        // (Its layer is uncompressed: the reader now refuses it for its size first.)
+        let read = read_rgba_exr(&hostile).unwrap_err().to_string();
+        assert!(read.contains("uncompressed 32x4161537 layer needs"), "{read}");
+
+        // Its three slow inputs after the chunk check: uncompressed layers of 134,174,209 x 1
+        // pixels in 400-byte files, whose one chunk's buffer the reader filled first.
+        let cut = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/fixtures/fuzz/exr-uncompressed-cut-off.exr");
+        let refused = read_rgba_exr(&cut).unwrap_err().to_string();
+        assert!(
+            refused.contains("uncompressed 134174209x1 layer needs 2146787344 bytes, the file has"),
+            "{refused}"
+        );
 
         let dir = tempfile::tempdir().unwrap();
         let map = dir.path().join("map.exr");
@@ -210,7 +241,8 @@ mod tests {
         )
         .unwrap();
         // Checked whatever its size: a claim of more than 16 times the file's bytes.
-        require_chunks_present(&map, u64::MAX / 32).unwrap();
+        let file_bytes = std::fs::metadata(&map).unwrap().len();
+        require_chunks_present(&map, file_bytes, u64::MAX / 32).unwrap();
         let (width, height, texels) = read_rgba_exr(&map).unwrap();
         assert_eq!((width, height, texels.len()), (64, 48, 64 * 48));
     }
