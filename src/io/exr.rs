@@ -209,7 +209,10 @@ mod tests {
         assert!(refused.contains("reading EXR"), "{refused}");
         // (Its layer is uncompressed: the reader now refuses it for its size first.)
         let read = read_rgba_exr(&hostile).unwrap_err().to_string();
-        assert!(read.contains("uncompressed 32x4161537 layer needs"), "{read}");
+        assert!(
+            read.contains("uncompressed 32x4161537 layer needs"),
+            "{read}"
+        );
 
         // Its three slow inputs after the chunk check: uncompressed layers of 134,174,209 x 1
         // pixels in 400-byte files, whose one chunk's buffer the reader filled first.
