@@ -1,9 +1,10 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! Transparent huge pages for the large buffers the CPU path writes once (a 4K reprojection map,
 //! 66 MB; a remap's first output): fresh memory from the allocator comes as 4 KiB pages, each
-//! faulted in, zeroed by the kernel, on its first write (16,200 faults for the map, 20-45 ms of
-//! the 30-55 ms that allocating and writing it took on this machine); backed by 2 MiB pages it
-//! takes 33 faults (8-15 ms). Linux gives such pages to a range the process asks for with
+//! faulted in, zeroed by the kernel, on its first write (16,200 faults for the map); backed by 2
+//! MiB pages it takes 33 (allocating and writing the map took 31-55 ms with small pages and 8-15
+//! ms with huge ones on this machine, a one-off measurement; `benches/kb4_vs_opencv.py` times
+//! the maps). Linux gives such pages to a range the process asks for with
 //! `madvise(MADV_HUGEPAGE)` where `/sys/kernel/mm/transparent_hugepage/enabled` is `madvise`
 //! (its default on many distributions, this machine's included) or `always`; it is advice: the
 //! contents, the allocation and its release are unchanged, and elsewhere (another system, THP

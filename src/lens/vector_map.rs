@@ -204,8 +204,6 @@ struct Linearised {
     /// K with |n(p + δ) − n(p) − J·δ| ≤ K·|δ|² for p + δ in the same cell (a bound, twice the
     /// leading-order one).
     second_order: f64,
-    /// The cell: its top-left texel.
-    cell: (u32, u32),
 }
 
 /// A lens defined by a perspective vector map.
@@ -476,7 +474,6 @@ impl VectorMapLens {
             dx: tangent(ds_dx),
             dy: tangent(ds_dy),
             second_order: 2.0 * (0.5 * twist + 1.5 * spread * spread),
-            cell: (x0, y0),
         })
     }
 
@@ -538,7 +535,7 @@ impl VectorMapLens {
             if within_squared > 0.0
                 && next == unclamped
                 && let Some(l) = linearised
-                && (next.x.floor(), next.y.floor()) == (f64::from(l.cell.0), f64::from(l.cell.1))
+                && next.floor() == pixel.floor()
             {
                 let rest = l.second_order * step.length_squared();
                 if rest * rest <= within_squared {
@@ -695,7 +692,7 @@ mod tests {
         for direction in [DVec3::new(0.0, 0.0, -1.0), off] {
             for near in [DVec2::new(31.5, 31.5), DVec2::new(63.0, 31.5), DVec2::ZERO] {
                 assert_eq!(
-                    lens_near(&disc, direction, near),
+                    disc.direction_to_pixel_near(direction, near),
                     None,
                     "{direction} {near}"
                 );
@@ -744,10 +741,6 @@ mod tests {
         let lens = baked(0.0, 200.0, 400, 300);
         let edge = lens.pixel_to_direction(DVec2::new(100.0, 299.3)).unwrap();
         assert_eq!(lens.direction_to_pixel_with_jacobian(edge), None);
-    }
-
-    fn lens_near(lens: &VectorMapLens, direction: DVec3, near: DVec2) -> Option<DVec2> {
-        lens.direction_to_pixel_near(direction, near)
     }
 
     /// Whether a texel of the 4 x 4 around `pixel` is invalid.

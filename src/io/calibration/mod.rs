@@ -202,16 +202,20 @@ pub fn lens_file_of(
     };
     let calibration_size = [chosen.lens.width(), chosen.lens.height()];
     let (lens, scale) = match size {
-        Some((w, h)) if (w, h) != (chosen.lens.width(), chosen.lens.height()) => chosen
-            .lens
-            .scaled(w, h)
-            .map_err(|e| Error::format(path, e.to_string()))?,
+        Some((w, h)) if (w, h) != (chosen.lens.width(), chosen.lens.height()) => {
+            let (scaled, scale) = chosen
+                .lens
+                .scaled(w, h)
+                .map_err(|e| Error::format(path, e.to_string()))?;
+            // The importers checked the camera's principal point; scaling keeps its offset in
+            // picture sizes, up to rounding at the limit.
+            let i = &scaled.intrinsics;
+            crate::lens::check_principal_point(i.cx, i.cy, i.width, i.height)
+                .map_err(|e| Error::format(path, e.to_string()))?;
+            (scaled, scale)
+        }
         _ => (chosen.lens, 1.0),
     };
-    // Scaling keeps the principal point's offset in picture sizes, up to rounding at the limit.
-    let i = &lens.intrinsics;
-    crate::lens::check_principal_point(i.cx, i.cy, i.width, i.height)
-        .map_err(|e| Error::format(path, e.to_string()))?;
     let mut file = LensFile::of_calibrated(&lens);
     file.source = Some(LensSource {
         format: calibration.format.name().into(),
