@@ -1,9 +1,11 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! JPEG codecs on one 3840x2160 frame, the batch's per-picture cost outside the GPU: visphere's
-//! reader (the `image` crate's decoder), its writer (libjpeg-turbo's code through `mozjpeg`,
-//! quality 90, 4:2:0) and the `image` crate's own encoder at the same quality for comparison.
-//! Prints one JSON object per line; `benches/reproject_vs_opencv.py` runs it beside cv2.imread
-//! and cv2.imwrite on the same file.
+//! JPEG codecs on one 3840x2160 frame, the batch's per-picture cost outside the sampling:
+//! visphere's reader (libjpeg-turbo's decoder through `mozjpeg`, straight into packed RGBA8),
+//! its encoder (libjpeg-turbo's code through `mozjpeg`, quality 90, 4:2:0) in memory and as the
+//! batch writes a file (a temporary file, `fsync`ed, moved into place, its folder `fsync`ed), and
+//! the `image` crate's own encoder at the same quality for comparison. Prints one JSON object per
+//! line; `benches/reproject_vs_opencv.py` runs it beside cv2.imread, cv2.imencode and
+//! cv2.imwrite on the same file.
 //!
 //! `cargo bench --bench codec [-- --quick] [-- --input FRAME.jpg]` (a built-in frame otherwise).
 
@@ -61,6 +63,12 @@ fn main() {
         }),
     );
     let output = dir.path().join("out.jpg");
+    report(
+        "encode_jpeg_in_memory",
+        median_ms(runs, || {
+            std::hint::black_box(visphere::io::jpeg::encode_packed(frame).expect("encode"));
+        }),
+    );
     report(
         "encode_jpeg_visphere",
         median_ms(runs, || {

@@ -9,8 +9,8 @@
 2. A batch of 50 4K JPEGs end to end (decode, reproject, encode JPEG): `visphere rectify` against
    an OpenCV loop (imread, remap, imwrite) and ffmpeg's v360 filter, in pictures per second.
 3. The JPEG codecs alone on one frame: `cargo bench --bench codec` beside cv2.imread/imwrite.
-4. The batch against its ceiling: the CPU time a picture needs, decode + remap + encode as
-   measured alone above, divided by the cores.
+4. The batch against its ceiling: the CPU time a picture needs, decode + remap + encode (in
+   memory) as measured alone above, divided by the cores.
 
 Usage: benches/reproject_vs_opencv.py [--quick]   (needs opencv-python-headless, numpy; ffmpeg
 for its row)
@@ -148,20 +148,23 @@ def codecs(tmp):
     img = cv2.imread(path)
     out_path = os.path.join(tmp, "codec-out.jpg")
     decode = median_ms(lambda: cv2.imread(path), runs)
-    encode = median_ms(lambda: cv2.imwrite(out_path, img, [cv2.IMWRITE_JPEG_QUALITY, 90]), runs)
+    encode = median_ms(lambda: cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, 90]), runs)
+    write = median_ms(lambda: cv2.imwrite(out_path, img, [cv2.IMWRITE_JPEG_QUALITY, 90]), runs)
     print(f"\n### JPEG codecs, one 3840x2160 frame, quality 90 (median of {runs})\n")
     print("| step | visphere | OpenCV (libjpeg-turbo) | OpenCV / visphere |")
     print("|---|---|---|---|")
-    print(f"| decode | {bench['decode_jpeg']:.1f} ms | {decode:.1f} ms | {decode / bench['decode_jpeg']:.2f}x |")
-    print(f"| encode (libjpeg-turbo's code through `mozjpeg`, 4:2:0) | {bench['encode_jpeg_visphere']:.1f} ms | {encode:.1f} ms | {encode / bench['encode_jpeg_visphere']:.2f}x |")
+    print(f"| decode (file to pixels) | {bench['decode_jpeg']:.1f} ms | {decode:.1f} ms | {decode / bench['decode_jpeg']:.2f}x |")
+    print(f"| encode in memory (libjpeg-turbo's code through `mozjpeg`, 4:2:0; cv2.imencode) | {bench['encode_jpeg_in_memory']:.1f} ms | {encode:.1f} ms | {encode / bench['encode_jpeg_in_memory']:.2f}x |")
+    print(f"| encode and write the file (visphere: temporary file, fsync, rename, folder fsync; cv2.imwrite: write) | {bench['encode_jpeg_visphere']:.1f} ms | {write:.1f} ms | {write / bench['encode_jpeg_visphere']:.2f}x |")
     print(f"| encode (`image` crate, not used) | {bench['encode_jpeg_image_crate']:.1f} ms | | |")
-    return bench["decode_jpeg"], bench["encode_jpeg_visphere"]
+    return bench["decode_jpeg"], bench["encode_jpeg_in_memory"]
 
 
 def ceiling(remap_ms, decode_ms, encode_ms, rates):
     """The batch's ceiling on this machine: the CPU time a picture needs, summed over the stages
-    measured alone in this run (decode and encode on one thread each, the remap on both cores,
-    so twice its wall time), divided by the cores."""
+    measured alone in this run (decode and encode on one thread each, the encoding in memory, as
+    the time a durable write waits on the disk is not CPU time; the remap on both cores, so twice
+    its wall time), divided by the cores."""
     cores = 2
     per_picture = decode_ms + cores * remap_ms + encode_ms
     limit = cores * 1000.0 / per_picture
@@ -169,7 +172,7 @@ def ceiling(remap_ms, decode_ms, encode_ms, rates):
     opencv = next(r for n, r in rates.items() if n.startswith("OpenCV loop"))
     print("\n### The batch against its ceiling\n")
     print(f"CPU time a picture needs, stage by stage (this run): decode {decode_ms:.1f} ms + remap "
-          f"{remap_ms:.1f} ms x {cores} cores + encode {encode_ms:.1f} ms = {per_picture:.1f} ms; on {cores} "
+          f"{remap_ms:.1f} ms x {cores} cores + encode (in memory) {encode_ms:.1f} ms = {per_picture:.1f} ms; on {cores} "
           f"cores the ceiling is {limit:.2f} pictures/s.\n")
     print("| | pictures per second | share of the ceiling | against the OpenCV loop |")
     print("|---|---|---|---|")

@@ -48,6 +48,16 @@ pub(crate) fn encode_rgba8(width: u32, height: u32, rgba: &[u8]) -> Result<Vec<u
     }
 }
 
+/// An 8-bit picture as the JPEG visphere writes for it ([`JPEG_QUALITY`], 4:2:0, alpha
+/// dropped), in memory: the encoding alone, without the file, its `fsync` and the move into
+/// place that [`crate::io::picture::write_picture_at_depth`] adds (`benches/codec.rs` times both
+/// beside OpenCV's `imencode` and `imwrite`). An empty or over-large picture is an
+/// [`Error::InvalidInput`](crate::error::Error::InvalidInput).
+pub fn encode_packed(picture: &PackedImage) -> crate::error::Result<Vec<u8>> {
+    let rgba: &[u8] = bytemuck::cast_slice(&picture.pixels);
+    encode_rgba8(picture.width, picture.height, rgba).map_err(crate::error::Error::InvalidInput)
+}
+
 /// [`decode_rgba8_reusing`] into a new buffer.
 #[cfg(test)]
 pub(crate) fn decode_rgba8(bytes: &[u8]) -> Option<PackedImage> {
@@ -134,6 +144,31 @@ mod tests {
                 [(x * 2) as u8, (y * 3) as u8, 128, (i % 7) as u8]
             })
             .collect()
+    }
+
+    #[test]
+    fn a_picture_encodes_in_memory_as_its_bytes_do_and_an_empty_one_is_refused() {
+        let (width, height) = (45, 29);
+        let bytes = ramp(width, height);
+        let picture = PackedImage {
+            width,
+            height,
+            pixels: bytes
+                .chunks_exact(4)
+                .map(|p| u32::from_le_bytes([p[0], p[1], p[2], p[3]]))
+                .collect(),
+        };
+        assert_eq!(
+            encode_packed(&picture).unwrap(),
+            encode_rgba8(width, height, &bytes).unwrap()
+        );
+        let empty = PackedImage {
+            width: 0,
+            height: 0,
+            pixels: Vec::new(),
+        };
+        let error = encode_packed(&empty).unwrap_err().to_string();
+        assert!(error.contains("0x0 RGBA needs 0 bytes"), "{error}");
     }
 
     #[test]

@@ -1,17 +1,20 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! The fast path with AVX2 and FMA, eight pixels at a time: map entries (prefetched ahead)
-//! de-interleaved into x and y lanes, texel indices clamped (so every gather reads inside the
-//! picture, also for pixels that then take the background), four gathers, channels blended in
-//! f32, packed, blended with the background.
+//! The fast path with AVX2 and FMA, eight pixels at a time: map entries (prefetched ahead, and
+//! the source texels they will read) de-interleaved into x and y lanes, texel indices clamped
+//! (so every gather reads inside the picture, also for pixels that then take the background),
+//! the four taps gathered (as two texel pairs a pixel where no tap is clamped in x, else one by
+//! one), channels blended in f32, packed, blended with the background.
 
 use std::arch::x86_64::{
     __m256, __m256i, _CMP_GE_OQ, _CMP_LE_OQ, _mm256_add_epi32, _mm256_add_ps, _mm256_and_ps,
     _mm256_and_si256, _mm256_blendv_epi8, _mm256_castpd_ps, _mm256_castps_pd, _mm256_castps_si256,
-    _mm256_cmp_ps, _mm256_cvtepi32_ps, _mm256_cvttps_epi32, _mm256_floor_ps, _mm256_fmadd_ps,
-    _mm256_i32gather_epi32, _mm256_loadu_ps, _mm256_max_epi32, _mm256_min_epi32,
-    _mm256_movemask_ps, _mm256_mul_ps, _mm256_mullo_epi32, _mm256_or_si256, _mm256_permute4x64_pd,
-    _mm256_set1_epi32, _mm256_set1_ps, _mm256_setzero_si256, _mm256_shuffle_ps, _mm256_slli_epi32,
-    _mm256_srli_epi32, _mm256_storeu_si256, _mm256_sub_ps,
+    _mm256_castsi256_ps, _mm256_castsi256_si128, _mm256_cmp_ps, _mm256_cmpgt_epi32,
+    _mm256_cvtepi32_ps, _mm256_cvttps_epi32, _mm256_extracti128_si256, _mm256_floor_ps,
+    _mm256_fmadd_ps, _mm256_i32gather_epi32, _mm256_i32gather_epi64, _mm256_loadu_ps,
+    _mm256_max_epi32, _mm256_min_epi32, _mm256_movemask_epi8, _mm256_movemask_ps, _mm256_mul_ps,
+    _mm256_mullo_epi32, _mm256_or_si256, _mm256_permute4x64_pd, _mm256_set1_epi32, _mm256_set1_ps,
+    _mm256_setzero_si256, _mm256_shuffle_ps, _mm256_slli_epi32, _mm256_srli_epi32,
+    _mm256_storeu_si256, _mm256_sub_ps,
 };
 use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
 
@@ -57,7 +60,10 @@ pub(super) unsafe fn remap_span(
     let clamp = |v: __m256i, last: __m256i| {
         _mm256_min_epi32(_mm256_max_epi32(v, _mm256_setzero_si256()), last)
     };
+    // The highest first column of a pair of texels side by side.
+    let last_pair_x = _mm256_set1_epi32(source.width as i32 - 2);
     for i in (0..n).step_by(8) {
+        super::prefetch_source_ahead(source, coords, i);
         // SAFETY: i + 8 <= n <= coords.len(), and [f32; 2] is two packed f32.
         let (m0, m1) = unsafe {
             let p = coords.as_ptr().add(i).cast::<f32>();
@@ -99,12 +105,29 @@ pub(super) unsafe fn remap_span(
                 let one = _mm256_set1_epi32(1);
                 let (x0, x1) = (clamp(ix, last_x), clamp(_mm256_add_epi32(ix, one), last_x));
                 let (y0, y1) = (clamp(iy, last_y), clamp(_mm256_add_epi32(iy, one), last_y));
-                let taps = [
-                    gather(x0, y0),
-                    gather(x1, y0),
-                    gather(x0, y1),
-                    gather(x1, y1),
-                ];
+                // Where no lane's x is clamped (0 <= ix <= width - 2), a row's two taps are
+                // side by side in memory: one 64-bit gather a pixel takes both (half the
+                // gathered elements; 38.6 -> 29.3 ms with the source prefetch, single thread, in
+                // the profile `SOURCE_AHEAD` cites). The same texels, so the same bytes.
+                let clamped_x = _mm256_or_si256(
+                    _mm256_cmpgt_epi32(_mm256_setzero_si256(), ix),
+                    _mm256_cmpgt_epi32(ix, last_pair_x),
+                );
+                let taps = if _mm256_movemask_epi8(clamped_x) == 0 {
+                    let row = |iy: __m256i| _mm256_add_epi32(_mm256_mullo_epi32(iy, stride), ix);
+                    // SAFETY: 0 <= ix <= width - 2 in every lane and the rows are clamped, so
+                    // both texels of each pair are in the picture.
+                    let ((t00, t10), (t01, t11)) =
+                        unsafe { (gather_pairs(texels, row(y0)), gather_pairs(texels, row(y1))) };
+                    [t00, t10, t01, t11]
+                } else {
+                    [
+                        gather(x0, y0),
+                        gather(x1, y0),
+                        gather(x0, y1),
+                        gather(x1, y1),
+                    ]
+                };
                 blend(taps, fx, fy)
             };
             _mm256_blendv_epi8(bg, packed, _mm256_castps_si256(inside))
@@ -113,6 +136,35 @@ pub(super) unsafe fn remap_span(
         unsafe { _mm256_storeu_si256(out.as_mut_ptr().add(i).cast::<__m256i>(), colour) };
     }
     n
+}
+
+/// The texels at `index` and `index + 1` of eight pixels, as two vectors of eight, by two
+/// 64-bit gathers of four pairs each.
+///
+/// # Safety
+/// Every lane's `index + 1` must be a texel of the picture at `texels`.
+#[target_feature(enable = "avx2,fma")]
+unsafe fn gather_pairs(texels: *const i32, index: __m256i) -> (__m256i, __m256i) {
+    let pairs = texels.cast::<i64>();
+    // SAFETY: the caller's word: both texels of every pair are in the picture.
+    let (low, high) = unsafe {
+        (
+            _mm256_i32gather_epi64::<4>(pairs, _mm256_castsi256_si128(index)),
+            _mm256_i32gather_epi64::<4>(pairs, _mm256_extracti128_si256::<1>(index)),
+        )
+    };
+    let (low, high) = (_mm256_castsi256_ps(low), _mm256_castsi256_ps(high));
+    // Even 32-bit lanes are the first texels, odd the second; the shuffles give pixels
+    // 0 1 4 5 | 2 3 6 7 and the permute restores 0..7, as for the map entries.
+    let order = |v: __m256| {
+        _mm256_castps_si256(_mm256_castpd_ps(_mm256_permute4x64_pd::<0xD8>(
+            _mm256_castps_pd(v),
+        )))
+    };
+    (
+        order(_mm256_shuffle_ps::<0x88>(low, high)),
+        order(_mm256_shuffle_ps::<0xDD>(low, high)),
+    )
 }
 
 /// The bilinear blend of four gathered texels (t00, t10, t01, t11), channel by channel in

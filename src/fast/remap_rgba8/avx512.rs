@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! The fast path with AVX-512F, sixteen pixels at a time, as `avx2.rs` does eight: map entries
-//! (prefetched ahead) de-interleaved by one two-source permute each, masks for the domain test,
+//! (prefetched ahead, and the source texels they will read) de-interleaved by one two-source permute each, masks for the domain test,
 //! gathers of sixteen texels, channels blended in f32, packed, merged with the background by
 //! mask.
 
@@ -58,6 +58,9 @@ pub(super) unsafe fn remap_span(
         _mm512_min_epi32(_mm512_max_epi32(v, _mm512_setzero_si512()), last)
     };
     for i in (0..n).step_by(16) {
+        // One source prefetch every eight pixels, as `avx2.rs` does.
+        super::prefetch_source_ahead(source, coords, i);
+        super::prefetch_source_ahead(source, coords, i + 8);
         // SAFETY: i + 16 <= n <= coords.len(), and [f32; 2] is two packed f32.
         let (m0, m1) = unsafe {
             let p = coords.as_ptr().add(i).cast::<f32>();

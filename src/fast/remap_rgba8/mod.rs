@@ -184,6 +184,41 @@ unsafe fn in_row_blocks(
     pixels
 }
 
+/// How many pixels ahead the vector paths ask the cache for the source texels a pixel will
+/// blend. The map is read in order and the hardware prefetcher follows it, but the source is
+/// read along the curve the map traces through it, row after row, which no prefetcher guesses:
+/// the gathers then wait on memory. One prefetch a row a vector, for the pixel this far ahead,
+/// brings in the lines its neighbours share (in a one-off single-thread profile of the 4K
+/// fisheye frame of `cargo bench --bench reproject` on the 2-core development machine: 38.6 ms
+/// without, 32.6-33.0 with 32-128 pixels ahead, as fast as an identity map whose reads the
+/// hardware prefetcher does follow).
+#[cfg(target_arch = "x86_64")]
+const SOURCE_AHEAD: usize = 64;
+
+/// Asks the cache for the two source rows' texels pixel `i` + [`SOURCE_AHEAD`] of `coords`
+/// blends (nothing where that pixel is past the span or outside the source). A prefetch is a
+/// hint: it never faults and changes no result.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn prefetch_source_ahead(source: Source<'_>, coords: &[[f32; 2]], i: usize) {
+    use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+    let Some(&[x, y]) = coords.get(i + SOURCE_AHEAD) else {
+        return;
+    };
+    // NaN fails both comparisons.
+    if x >= 0.0 && y >= 0.0 && x < source.width as f32 && y < (source.height - 1) as f32 {
+        let at = y as usize * source.width + x as usize;
+        let texels = source.texels.as_ptr();
+        // SAFETY: prefetching reads nothing the program sees and cannot fault; `wrapping_add`
+        // makes the addresses without claiming they are in bounds (they are: `at` and the texel
+        // below it lie in the picture).
+        unsafe {
+            _mm_prefetch::<_MM_HINT_T0>(texels.wrapping_add(at).cast::<i8>());
+            _mm_prefetch::<_MM_HINT_T0>(texels.wrapping_add(at + source.width).cast::<i8>());
+        }
+    }
+}
+
 /// The code that runs the spans: the widest vector extension the CPU has, else scalar code.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Path {
@@ -420,6 +455,56 @@ mod tests {
                 let fast = remap_through(path, src, &map, filter, 0x1234_5678, used);
                 assert_eq!(scalar, fast, "{filter:?} through {path:?}");
             }
+        }
+    }
+
+    /// Every vector path against the scalar code on maps whose groups of pixels all take the
+    /// paired gathers (x in [0, width - 1), the last pair's column width - 2 included), all
+    /// take the single gathers (an x clamped in one lane), or change from one to the other
+    /// within a row.
+    #[test]
+    fn paired_and_single_gathers_give_the_scalar_paths_pixels() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+        let (w, h) = (37u32, 23u32);
+        let source = PackedImage {
+            width: w,
+            height: h,
+            pixels: (0..w * h).map(|_| rng.random()).collect(),
+        };
+        let src = Source {
+            texels: &source.pixels,
+            width: w as usize,
+            height: h as usize,
+        };
+        let (mw, mh) = (64u32, 12u32);
+        let coords = (0..mw * mh)
+            .map(|i| {
+                let y = rng.random_range(-0.5..h as f32 - 0.5);
+                let x = match (i / mw) % 4 {
+                    // Interior: every group pairs.
+                    0 => rng.random_range(0.0..w as f32 - 1.0),
+                    // The last pair's column.
+                    1 => w as f32 - 2.0 + rng.random_range(0.0..0.999),
+                    // One lane of every group clamped at the right edge.
+                    2 if i % 8 == 3 => w as f32 - 0.75,
+                    // Groups alternating between the left edge and the interior.
+                    _ if (i / 8) % 2 == 0 => rng.random_range(-0.5..0.0),
+                    _ => rng.random_range(0.0..w as f32 - 1.0),
+                };
+                [x, y]
+            })
+            .collect();
+        let map = ReprojectionMap {
+            width: mw,
+            height: mh,
+            source_width: w,
+            source_height: h,
+            coords,
+        };
+        let scalar = remap_through(Path::Scalar, src, &map, Filter::Bilinear, 7, Vec::new());
+        for path in Path::available(src) {
+            let fast = remap_through(path, src, &map, Filter::Bilinear, 7, Vec::new());
+            assert_eq!(scalar, fast, "through {path:?}");
         }
     }
 
