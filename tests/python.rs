@@ -6,6 +6,9 @@
 //!   `python/` (`pip install --no-build-isolation ./python`: maturin builds the native module in
 //!   this workspace's `target/`), then `pytest python/tests` runs with `VISPHERE_BIN` pointing at
 //!   the binary these tests built, so every function is compared with the command line.
+//! * [`stubs_match_the_native_module`]: in the same environment, mypy's `stubtest` compares
+//!   `python/visphere/_visphere.pyi` with the built module (every class, function, parameter and
+//!   default; a stub that lags behind the module, as the detector's `search` once did, fails).
 //! * [`readme_example_runs_in_a_fresh_environment`]: a new virtual environment in a temporary
 //!   folder, `pip install ./python opencv-python-headless` exactly as the README says, then every
 //!   README block marked `<!-- python-example -->` runs as written, from the repository root.
@@ -144,9 +147,17 @@ fn text(out: &Output) -> String {
     )
 }
 
+/// The development environment under `target/`, made and the package installed into it once
+/// for this test binary ([`make_dev_environment`]): the tests that use it run in parallel, and
+/// none may reinstall the package while another imports it.
+fn dev_environment(python: &Path) -> Option<&'static Venv> {
+    static DEV: std::sync::OnceLock<Option<Venv>> = std::sync::OnceLock::new();
+    DEV.get_or_init(|| make_dev_environment(python)).as_ref()
+}
+
 /// The development environment under `target/`, its requirements installed (again only when
 /// they change), and the package built from `python/` into it.
-fn dev_environment(python: &Path) -> Option<Venv> {
+fn make_dev_environment(python: &Path) -> Option<Venv> {
     let dir = Path::new(ROOT).join("target/python-test/dev");
     let requirements = Path::new(ROOT).join("python/requirements-test.txt");
     let wanted = std::fs::read_to_string(&requirements).expect("python/requirements-test.txt");
@@ -209,6 +220,24 @@ fn pytest_suite_passes() {
         !(required() && summary.contains("skipped")),
         "VISPHERE_REQUIRE_PYTHON=1 but pytest skipped cases: {summary}"
     );
+}
+
+#[test]
+fn stubs_match_the_native_module() {
+    let Some(python) = interpreter() else { return };
+    let Some(venv) = dev_environment(&python) else {
+        return;
+    };
+    // From a folder without `python/visphere/` in it, so that the installed package (the built
+    // module beside its stubs) is what is compared, not the source folder.
+    let scratch = tempfile::tempdir().expect("temp dir");
+    let out = run(venv
+        .command("python")
+        .args(["-m", "mypy.stubtest", "visphere"])
+        .current_dir(scratch.path())
+        .env("MYPY_CACHE_DIR", scratch.path().join("mypy-cache")));
+    let report = text(&out);
+    assert!(out.status.success(), "stubtest:\n{report}");
 }
 
 /// A README example: its code, and the output the README shows for it (the ```text block right
