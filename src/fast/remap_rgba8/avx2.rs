@@ -107,8 +107,8 @@ pub(super) unsafe fn remap_span(
                 let (y0, y1) = (clamp(iy, last_y), clamp(_mm256_add_epi32(iy, one), last_y));
                 // Where no lane's x is clamped (0 <= ix <= width - 2), a row's two taps are
                 // side by side in memory: one 64-bit gather a pixel takes both (half the
-                // gathered elements; 38.6 -> 29.3 ms with the source prefetch, single thread, in
-                // the profile `SOURCE_AHEAD` cites). The same texels, so the same bytes.
+                // gathered elements; 38.6 -> 29.3-31.7 ms with the source prefetch, single
+                // thread, in the profile `SOURCE_AHEAD` cites). The same texels, the same bytes.
                 let clamped_x = _mm256_or_si256(
                     _mm256_cmpgt_epi32(_mm256_setzero_si256(), ix),
                     _mm256_cmpgt_epi32(ix, last_pair_x),
