@@ -1,8 +1,9 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! The fast path with AVX-512F, sixteen pixels at a time, as `avx2.rs` does eight: map entries
-//! (prefetched ahead, and the source texels they will read) de-interleaved by one two-source permute each, masks for the domain test,
-//! gathers of sixteen texels, channels blended in f32, packed, merged with the background by
-//! mask.
+//! (prefetched ahead, and the source texels they will read) de-interleaved by one two-source
+//! permute each, masks for the domain test, gathers of sixteen texels, channels blended in f32,
+//! packed, merged with the background by mask. (Its taps are gathered one by one: the paired
+//! gathers of `avx2.rs` are not here, as no machine with AVX-512 was at hand to test them.)
 
 use std::arch::x86_64::{
     __m512, __m512i, _CMP_GE_OQ, _CMP_LE_OQ, _MM_HINT_T0, _mm_prefetch, _mm512_add_epi32,
