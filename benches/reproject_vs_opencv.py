@@ -8,7 +8,8 @@
    (exported by visphere as .npy), cv2.setNumThreads(2), bilinear and Lanczos.
 2. A batch of 50 4K JPEGs end to end (decode, reproject, encode JPEG): `visphere rectify` against
    an OpenCV loop (imread, remap, imwrite) and ffmpeg's v360 filter, in pictures per second.
-3. The JPEG codecs alone on one frame: `cargo bench --bench codec` beside cv2.imread/imwrite.
+3. The JPEG codecs alone on one frame: `cargo bench --bench codec` beside cv2.imread, cv2.imencode
+   and cv2.imwrite.
 4. The batch against its ceiling: the CPU time a picture needs, decode + remap + encode (in
    memory) as measured alone above, divided by the cores.
 
