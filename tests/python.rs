@@ -186,8 +186,7 @@ fn make_dev_environment(python: &Path) -> Option<Venv> {
 
 #[test]
 fn pytest_suite_passes() {
-    let Some(python) = interpreter() else { return };
-    let Some(venv) = dev_environment(&python) else {
+    let Some(venv) = interpreter().and_then(|python| dev_environment(&python)) else {
         return;
     };
     let scratch = tempfile::tempdir().expect("temp dir");
@@ -224,8 +223,7 @@ fn pytest_suite_passes() {
 
 #[test]
 fn stubs_match_the_native_module() {
-    let Some(python) = interpreter() else { return };
-    let Some(venv) = dev_environment(&python) else {
+    let Some(venv) = interpreter().and_then(|python| dev_environment(&python)) else {
         return;
     };
     // From a folder without `python/visphere/` in it, so that the installed package (the built
