@@ -122,6 +122,25 @@ pub(crate) fn read_rgba_exr(path: &Path) -> Result<(u32, u32, Vec<Vec4>)> {
                 ),
             ));
         }
+        // A channel sampled every 0 pixels has no size: the exr crate divides by it (a panic;
+        // the `vector_map` fuzz target's input, kept as a test). Refused before any size is
+        // computed from it.
+        if let Some(channel) = header
+            .channels
+            .list
+            .iter()
+            .find(|c| c.sampling.x() == 0 || c.sampling.y() == 0)
+        {
+            return Err(crate::error::Error::format(
+                path,
+                format!(
+                    "reading EXR: channel {} is sampled every {}x{} pixels; each must be at least 1",
+                    channel.name,
+                    channel.sampling.x(),
+                    channel.sampling.y()
+                ),
+            ));
+        }
         // Uncompressed pixels are in the file as they are: a file shorter than them is cut off
         // (the reader would fill a chunk's buffer of the claimed size before finding it out:
         // 2.1 GB and 2.5 s for a 400-byte file claiming 134,174,209 x 1 pixels, the
@@ -221,6 +240,15 @@ mod tests {
         let refused = read_rgba_exr(&cut).unwrap_err().to_string();
         assert!(
             refused.contains("uncompressed 134174209x1 layer needs 2146787344 bytes, the file has"),
+            "{refused}"
+        );
+
+        // A channel sampled every 0 pixels (the exr crate divided by it: a panic).
+        let zero = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/fixtures/fuzz/exr-channel-sampled-zero.exr");
+        let refused = read_rgba_exr(&zero).unwrap_err().to_string();
+        assert!(
+            refused.contains("is sampled every") && refused.contains("at least 1"),
             "{refused}"
         );
 
