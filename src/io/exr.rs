@@ -235,18 +235,20 @@ mod tests {
 
         // Its three slow inputs after the chunk check: uncompressed layers of 134,174,209 x 1
         // pixels in 400-byte files, whose one chunk's buffer the reader filled first.
-        let cut = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("tests/fixtures/fuzz/exr-uncompressed-cut-off.exr");
-        let refused = read_rgba_exr(&cut).unwrap_err().to_string();
+        let refusal = |fixture: &str| {
+            let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("tests/fixtures/fuzz")
+                .join(fixture);
+            read_rgba_exr(&path).unwrap_err().to_string()
+        };
+        let refused = refusal("exr-uncompressed-cut-off.exr");
         assert!(
             refused.contains("uncompressed 134174209x1 layer needs 2146787344 bytes, the file has"),
             "{refused}"
         );
 
         // A channel sampled every 0 pixels (the exr crate divided by it: a panic).
-        let zero = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("tests/fixtures/fuzz/exr-channel-sampled-zero.exr");
-        let refused = read_rgba_exr(&zero).unwrap_err().to_string();
+        let refused = refusal("exr-channel-sampled-zero.exr");
         assert!(
             refused.contains("is sampled every") && refused.contains("at least 1"),
             "{refused}"
