@@ -377,6 +377,20 @@ fn rectify_batches_skip_bad_inputs_resume_and_shard() {
             "{}",
             run.stderr()
         );
+        // Each picture's own line (stderr is not a terminal here) names the input that failed,
+        // not the output it would have had.
+        let stderr = run.stderr();
+        let failed: Vec<&str> = stderr
+            .lines()
+            .filter(|l| l.starts_with('[') && l.contains("] failed "))
+            .collect();
+        assert_eq!(failed.len(), 2, "{stderr}");
+        for line in failed {
+            assert!(
+                line.contains(&format!("in{}", std::path::MAIN_SEPARATOR)) && !line.contains(&out),
+                "{line}"
+            );
+        }
         for i in 0..5 {
             let picture = image::open(d.join(format!("{out}/f{i}.png"))).unwrap();
             assert_eq!((picture.width(), picture.height()), (160, 120));

@@ -6,8 +6,9 @@
 //! sphere inside a millionth of a pixel of its centre, whose ray is the axis; no marker is seen
 //! there, and no view is owed. The lens loader refuses such a lens now, and one whose fy is
 //! 4.8·10⁹ times its fx, a picture that is a line of the sphere: `MAX_PIXEL_ASPECT`.) Lenses are
-//! kept to 512 x 512 pixels (the layout's cost does not grow with the picture, but its views'
-//! do). A small vector map lies beside each input (`map.exr`, `map.png`), for vector-map lens
+//! kept to 512 pixels a side (the layout's cost does not grow with the picture, but its views'
+//! do: a 6 x 8000 lens, within 512² pixels, took 0.11 s in the release build and 7.5 s under
+//! AddressSanitizer, a slow unit that said nothing new). A small vector map lies beside each input (`map.exr`, `map.png`), for vector-map lens
 //! files.
 #![no_main]
 use visphere::markers::views::{MAX_VIEW_SIDE, detection_views};
@@ -16,7 +17,7 @@ libfuzzer_sys::fuzz_target!(|data: &[u8]| {
     let Ok(lens) = visphere_fuzz::load_lens_bytes(data) else {
         return;
     };
-    if u64::from(lens.width()) * u64::from(lens.height()) > 512 * 512 {
+    if lens.width() > 512 || lens.height() > 512 {
         return;
     }
     let Ok(views) = detection_views(&lens, 1.0, 6) else {

@@ -161,6 +161,7 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
         let (read_tx, read_rx) = channel::<Vec<u32>>();
         let (written_tx, written_rx) = channel::<Vec<u32>>();
         let decoder_jobs = &jobs;
+        let inputs = &inputs;
         let progress = &progress;
         let orientations = &orientations;
         // The decoder starts while the map is made, so the first pictures are ready when it is.
@@ -233,7 +234,7 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
                             }
                             Err(error) => Outcome::Failed(format!("{error:#}")),
                         };
-                        progress.step(&output, &outcome);
+                        progress.step(&inputs[index], &output, &outcome);
                         done.push((index, outcome));
                     }
                     done
@@ -280,12 +281,7 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
         match outcome {
             Some(Outcome::Written) => written += 1,
             Some(Outcome::Skipped) => skipped += 1,
-            Some(Outcome::Failed(reason)) => {
-                // A reading error names the file already.
-                let prefix = format!("{}: ", input.display());
-                let reason = reason.strip_prefix(&prefix).unwrap_or(&reason);
-                failed.push(format!("{}: {reason}", input.display()));
-            }
+            Some(Outcome::Failed(reason)) => failed.push(failure_line(input, &reason)),
             None => failed.push(format!("{}: not processed", input.display())),
         }
     }
@@ -302,6 +298,13 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
         eprintln!("  failed: {line}");
     }
     Ok(Exit::SomeFailed)
+}
+
+/// `input: reason`, once: a reading error names the file already.
+fn failure_line(input: &Path, reason: &str) -> String {
+    let prefix = format!("{}: ", input.display());
+    let reason = reason.strip_prefix(&prefix).unwrap_or(reason);
+    format!("{}: {reason}", input.display())
 }
 
 fn same_file(a: &Path, b: &Path) -> bool {
@@ -329,7 +332,9 @@ impl Progress {
         }
     }
 
-    fn step(&self, output: &Path, outcome: &Outcome) {
+    /// One picture done: a line naming the output it wrote or skipped, or the input that
+    /// failed and why (a reading error names its file already; a writing error, the output).
+    fn step(&self, input: &Path, output: &Path, outcome: &Outcome) {
         let done = self.done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
         let elapsed = self.started.elapsed().as_secs_f64();
         let rate = done as f64 / elapsed.max(1e-9);
@@ -341,11 +346,11 @@ impl Progress {
             );
         } else {
             let what = match outcome {
-                Outcome::Written => "wrote".to_string(),
-                Outcome::Skipped => "skipped".to_string(),
-                Outcome::Failed(reason) => format!("failed ({reason})"),
+                Outcome::Written => format!("wrote {}", output.display()),
+                Outcome::Skipped => format!("skipped {}", output.display()),
+                Outcome::Failed(reason) => format!("failed {}", failure_line(input, reason)),
             };
-            eprintln!("[{done}/{}] {what} {}", self.total, output.display());
+            eprintln!("[{done}/{}] {what}", self.total);
         }
     }
 
