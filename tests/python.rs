@@ -9,6 +9,8 @@
 //! * [`stubs_match_the_native_module`]: in the same environment, mypy's `stubtest` compares
 //!   `python/visphere/_visphere.pyi` with the built module (every class, function, parameter and
 //!   default; a stub that lags behind the module, as the detector's `search` once did, fails).
+//! * [`readme_examples_type_check`]: `mypy` on the README's Python examples in that
+//!   environment, against the package's stubs and OpenCV's.
 //! * [`readme_example_runs_in_a_fresh_environment`]: a new virtual environment in a temporary
 //!   folder, `pip install ./python opencv-python-headless` exactly as the README says, then every
 //!   README block marked `<!-- python-example -->` runs as written, from the repository root.
@@ -236,6 +238,39 @@ fn stubs_match_the_native_module() {
         .env("MYPY_CACHE_DIR", scratch.path().join("mypy-cache")));
     let report = text(&out);
     assert!(out.status.success(), "stubtest:\n{report}");
+}
+
+/// The README's Python examples type-check: `mypy` on each, in the same environment, against
+/// the installed package's stubs and OpenCV's own (a stub that types a documented call wrongly,
+/// or an example that passes `cv2.imread`'s possible `None` on, fails).
+#[test]
+fn readme_examples_type_check() {
+    let examples = readme_examples();
+    assert!(examples.len() >= 2, "the README has its Python examples");
+    let Some(venv) = interpreter().and_then(|python| dev_environment(&python)) else {
+        return;
+    };
+    let scratch = tempfile::tempdir().expect("temp dir");
+    let files: Vec<String> = examples
+        .iter()
+        .enumerate()
+        .map(|(i, example)| {
+            let name = format!("readme_example_{i}.py");
+            std::fs::write(scratch.path().join(&name), &example.code).expect("example file");
+            name
+        })
+        .collect();
+    let out = run(venv
+        .command("python")
+        .args(["-m", "mypy", "--no-error-summary"])
+        .args(&files)
+        .current_dir(scratch.path())
+        .env("MYPY_CACHE_DIR", scratch.path().join("mypy-cache")));
+    let report = text(&out);
+    assert!(
+        out.status.success(),
+        "mypy on the README's examples:\n{report}"
+    );
 }
 
 /// A README example: its code, and the output the README shows for it (the ```text block right

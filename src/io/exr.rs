@@ -96,6 +96,29 @@ fn require_chunks_present(path: &Path, file_bytes: u64, largest_pixels: u64) -> 
     Ok(())
 }
 
+/// The most bytes one byte of a chunk decompresses to, for the compressions whose formats bound
+/// it; `None` for those that do not simply (PIZ's wavelet and run-length Huffman, DWAA, DWAB,
+/// HTJ2K), whose claims [`require_chunks_present`] and the picture limit bound instead.
+///
+/// * uncompressed: 1;
+/// * RLE: 64 (a run of at most 128 equal bytes is written in 2);
+/// * ZIP (one line or sixteen a block): 1032, deflate's largest ratio (a 258-byte match in
+///   about 2 bits);
+/// * PXR24: 1376 (deflate, then 32-bit floats widened from the 24 bits stored);
+/// * B44, B44A: 11 (a flat 4 x 4 block of half floats, 32 bytes, in 3; other channels as they
+///   are).
+fn max_expansion(compression: exr::compression::Compression) -> Option<u64> {
+    use exr::compression::Compression;
+    match compression {
+        Compression::Uncompressed => Some(1),
+        Compression::RLE => Some(64),
+        Compression::ZIP1 | Compression::ZIP16 => Some(1032),
+        Compression::PXR24 => Some(1376),
+        Compression::B44 | Compression::B44A => Some(11),
+        _ => None,
+    }
+}
+
 /// The raw RGBA texels of an EXR file (first valid layer, largest level), as written.
 pub(crate) fn read_rgba_exr(path: &Path) -> Result<(u32, u32, Vec<Vec4>)> {
     use exr::prelude::*;
@@ -144,19 +167,30 @@ pub(crate) fn read_rgba_exr(path: &Path) -> Result<(u32, u32, Vec<Vec4>)> {
         // Uncompressed pixels are in the file as they are: a file shorter than them is cut off
         // (the reader would fill a chunk's buffer of the claimed size before finding it out:
         // 2.1 GB and 2.5 s for a 400-byte file claiming 134,174,209 x 1 pixels, the
-        // `vector_map` fuzz target's).
-        if header.compression == exr::compression::Compression::Uncompressed && !header.deep {
+        // `vector_map` fuzz target's). A compression that expands a byte to at most so many
+        // bounds the layer the file can hold the same way (a 931-byte RLE file claiming
+        // 67,108,865 x 1 pixels had the reader fill 1 GB of texels, 0.56 s, before its chunk
+        // turned out to be garbage).
+        if !header.deep
+            && let Some(expansion) = max_expansion(header.compression)
+        {
             let needed = header.total_pixel_bytes() as u64;
-            if needed > file_bytes {
-                return Err(crate::error::Error::format(
-                    path,
+            if needed > file_bytes.saturating_mul(expansion) {
+                let (width, height) = (size.width(), size.height());
+                let message = if expansion == 1 {
                     format!(
-                        "reading EXR: its uncompressed {}x{} layer needs {needed} bytes, the file \
-                         has {file_bytes} (is it cut off?)",
-                        size.width(),
-                        size.height()
-                    ),
-                ));
+                        "reading EXR: its uncompressed {width}x{height} layer needs {needed} \
+                         bytes, the file has {file_bytes} (is it cut off?)"
+                    )
+                } else {
+                    format!(
+                        "reading EXR: its {width}x{height} layer is {needed} bytes, more than \
+                         {} can make of the file's {file_bytes} (at most \
+                         {expansion} bytes a byte; is it cut off?)",
+                        header.compression
+                    )
+                };
+                return Err(crate::error::Error::format(path, message));
             }
         }
         // The texels, and the reader's own decoded lines besides (about as much again).
@@ -247,6 +281,16 @@ mod tests {
             "{refused}"
         );
 
+        // A compressed layer larger than its compression can make of the file: a 931-byte RLE
+        // file claiming 67,108,865 x 1 pixels (RLE makes at most 64 bytes of one).
+        let refused = refusal("exr-rle-claims-many-pixels.exr");
+        assert!(
+            refused.contains("67108865x1 layer is")
+                && refused.contains("rle compression can make of the file's 931")
+                && refused.contains("at most 64 bytes a byte"),
+            "{refused}"
+        );
+
         // A channel sampled every 0 pixels (the exr crate divided by it: a panic).
         let refused = refusal("exr-channel-sampled-zero.exr");
         assert!(
@@ -278,5 +322,63 @@ mod tests {
         require_chunks_present(&map, file_bytes, u64::MAX / 32).unwrap();
         let (width, height, texels) = read_rgba_exr(&map).unwrap();
         assert_eq!((width, height, texels.len()), (64, 48, 64 * 48));
+    }
+
+    /// The expansion bounds refuse no real file: a constant layer (the most any compression
+    /// shrinks) written with each bounded compression, f32 and f16, reads back.
+    #[test]
+    fn constant_layers_compressed_as_far_as_they_go_still_read() {
+        use exr::prelude::*;
+        let dir = tempfile::tempdir().unwrap();
+        let (width, height) = (1024, 512);
+        for compression in [
+            Compression::Uncompressed,
+            Compression::RLE,
+            Compression::ZIP1,
+            Compression::ZIP16,
+            Compression::PXR24,
+            Compression::B44,
+            Compression::B44A,
+        ] {
+            for half in [false, true] {
+                let path = dir.path().join(format!("{compression}-{half}.exr"));
+                let encoding = Encoding {
+                    compression,
+                    blocks: Blocks::ScanLines,
+                    line_order: LineOrder::Increasing,
+                };
+                let size = (width, height);
+                let attributes = LayerAttributes::default();
+                if half {
+                    let texel = |_: Vec2<usize>| (f16::ZERO, f16::ZERO, f16::ZERO, f16::ONE);
+                    let channels = SpecificChannels::rgba(texel);
+                    let layer = Layer::new(size, attributes, encoding, channels);
+                    Image::from_layer(layer).write().to_file(&path).unwrap();
+                } else {
+                    let texel = |_: Vec2<usize>| (0.0f32, 0.0f32, 0.0f32, 1.0f32);
+                    let channels = SpecificChannels::rgba(texel);
+                    let layer = Layer::new(size, attributes, encoding, channels);
+                    Image::from_layer(layer).write().to_file(&path).unwrap();
+                }
+                let file_bytes = std::fs::metadata(&path).unwrap().len();
+                let decoded = (width * height * if half { 8 } else { 16 }) as u64;
+                let (w, h, texels) = read_rgba_exr(&path)
+                    .unwrap_or_else(|e| panic!("{compression}, half {half}, {file_bytes} B: {e}"));
+                assert_eq!((w as usize, h as usize), (width, height));
+                // (B44 is lossy: its values are not compared.)
+                let lossy = matches!(compression, Compression::B44 | Compression::B44A);
+                assert!(
+                    lossy
+                        || texels
+                            .iter()
+                            .all(|t| *t == glam::Vec4::new(0.0, 0.0, 0.0, 1.0)),
+                    "{compression}, half {half}"
+                );
+                eprintln!(
+                    "{compression}, half {half}: {file_bytes} bytes, {:.0} bytes a byte",
+                    decoded as f64 / file_bytes as f64
+                );
+            }
+        }
     }
 }
