@@ -208,7 +208,11 @@ pub(crate) fn read_rgba_exr(path: &Path) -> Result<(u32, u32, Vec<Vec4>)> {
         .no_deep_data()
         .largest_resolution_level()
         .rgba_channels(
-            |resolution, _| (resolution.width(), vec![Vec4::ZERO; resolution.area()]),
+            // Zeroed pages from the allocator, not written here: a header whose chunks turn out
+            // to be garbage is refused before its texels are touched (a 931-byte PIZ file
+            // claiming 67,108,865 x 1 pixels took 0.95 s and 1.06 GB resident with
+            // `vec![Vec4::ZERO; n]`, which writes every texel).
+            |resolution, _| (resolution.width(), bytemuck::zeroed_vec(resolution.area())),
             |(width, texels): &mut (usize, Vec<Vec4>), p, (r, g, b, a): (f32, f32, f32, f32)| {
                 // A missing alpha channel reads as 1: every non-zero direction is valid.
                 texels[p.y() * *width + p.x()] = Vec4::new(r, g, b, a);
@@ -322,6 +326,44 @@ mod tests {
         require_chunks_present(&map, file_bytes, u64::MAX / 32).unwrap();
         let (width, height, texels) = read_rgba_exr(&map).unwrap();
         assert_eq!((width, height, texels.len()), (64, 48, 64 * 48));
+    }
+
+    /// This process's peak resident memory since the last reset, in bytes (`VmHWM`), after
+    /// resetting it (`/proc/self/clear_refs`); `None` where Linux does not let it.
+    fn peak_resident_during(work: impl FnOnce()) -> Option<u64> {
+        std::fs::write("/proc/self/clear_refs", "5").ok()?;
+        work();
+        let status = std::fs::read_to_string("/proc/self/status").ok()?;
+        let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+        let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+        Some(kb * 1024)
+    }
+
+    /// A header whose compression has no simple bound (PIZ here) and whose chunks are garbage:
+    /// the 931-byte RLE file above with PIZ compression, claiming 67,108,865 x 1 pixels (1 GB of
+    /// texels). The texels come as zeroed pages from the allocator, untouched until a chunk
+    /// decodes, so the refusal costs no resident memory: it took 0.95 s and 1.06 GB resident
+    /// while they were written zero by zero. (Peak resident memory is the whole process's: three
+    /// tries, so that another test's allocation at that moment cannot fail this one.)
+    #[test]
+    fn a_refused_header_leaves_its_claimed_texels_untouched() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/fixtures/fuzz/exr-piz-claims-many-pixels.exr");
+        let mut peaks = Vec::new();
+        for _ in 0..3 {
+            let Some(peak) = peak_resident_during(|| {
+                let refused = read_rgba_exr(&path).unwrap_err().to_string();
+                assert!(refused.contains("reading EXR"), "{refused}");
+            }) else {
+                eprintln!("no /proc/self/clear_refs here: the peak is not measured");
+                return;
+            };
+            if peak < 512 << 20 {
+                return;
+            }
+            peaks.push(peak);
+        }
+        panic!("peak resident memory {peaks:?} bytes: the claimed texels were written");
     }
 
     /// The expansion bounds refuse no real file: a constant layer (the most any compression
