@@ -328,42 +328,46 @@ mod tests {
         assert_eq!((width, height, texels.len()), (64, 48, 64 * 48));
     }
 
-    /// This process's peak resident memory since the last reset, in bytes (`VmHWM`), after
-    /// resetting it (`/proc/self/clear_refs`); `None` where Linux does not let it.
-    fn peak_resident_during(work: impl FnOnce()) -> Option<u64> {
+    /// How far this process's resident memory rose above its level at the start while `work`
+    /// ran, in bytes: the peak (`VmHWM`, reset through `/proc/self/clear_refs`) less the
+    /// resident memory at the reset (`VmRSS`); `None` where Linux does not let it be reset.
+    fn resident_rise_during(work: impl FnOnce()) -> Option<u64> {
+        let status_kb = |field: &str| -> Option<u64> {
+            let status = std::fs::read_to_string("/proc/self/status").ok()?;
+            let line = status.lines().find(|l| l.starts_with(field))?;
+            line.split_whitespace().nth(1)?.parse().ok()
+        };
         std::fs::write("/proc/self/clear_refs", "5").ok()?;
+        let start = status_kb("VmRSS:")?;
         work();
-        let status = std::fs::read_to_string("/proc/self/status").ok()?;
-        let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
-        let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-        Some(kb * 1024)
+        Some(status_kb("VmHWM:")?.saturating_sub(start) * 1024)
     }
 
     /// A header whose compression has no simple bound (PIZ here) and whose chunks are garbage:
     /// the 931-byte RLE file above with PIZ compression, claiming 67,108,865 x 1 pixels (1 GB of
     /// texels). The texels come as zeroed pages from the allocator, untouched until a chunk
     /// decodes, so the refusal costs no resident memory: it took 0.95 s and 1.06 GB resident
-    /// while they were written zero by zero. (Peak resident memory is the whole process's: three
+    /// while they were written zero by zero. (Resident memory is the whole process's: three
     /// tries, so that another test's allocation at that moment cannot fail this one.)
     #[test]
     fn a_refused_header_leaves_its_claimed_texels_untouched() {
         let path = Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("tests/fixtures/fuzz/exr-piz-claims-many-pixels.exr");
-        let mut peaks = Vec::new();
+        let mut rises = Vec::new();
         for _ in 0..3 {
-            let Some(peak) = peak_resident_during(|| {
+            let Some(rise) = resident_rise_during(|| {
                 let refused = read_rgba_exr(&path).unwrap_err().to_string();
                 assert!(refused.contains("reading EXR"), "{refused}");
             }) else {
                 eprintln!("no /proc/self/clear_refs here: the peak is not measured");
                 return;
             };
-            if peak < 512 << 20 {
+            if rise < 512 << 20 {
                 return;
             }
-            peaks.push(peak);
+            rises.push(rise);
         }
-        panic!("peak resident memory {peaks:?} bytes: the claimed texels were written");
+        panic!("resident memory rose {rises:?} bytes: the claimed texels were written");
     }
 
     /// The expansion bounds refuse no real file: a constant layer (the most any compression
