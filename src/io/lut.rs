@@ -169,7 +169,7 @@ pub fn read_lut(
         .is_some_and(|e| e.eq_ignore_ascii_case("png"));
     if is_png {
         // Through visphere's picture reader: its size bound and fallible reservations (the
-        // `image` crate's own reader had only its 512 MiB limit a buffer).
+        // `image` crate's own reader had only its limit a buffer).
         match crate::io::picture::read_picture(path)? {
             crate::picture::Picture::Rgba16(picture) => {
                 (width, height) = (picture.width, picture.height);

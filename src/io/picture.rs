@@ -11,9 +11,20 @@ use crate::picture::{FloatImage, PackedImage, Picture};
 
 /// The most pixels of a picture visphere decodes: 2^28 (the lens limit,
 /// [`crate::lens::MAX_LENS_PIXELS`]); JPEG headers beyond it are not decoded by libjpeg-turbo,
-/// and the `image` crate, which reads the rest, refuses any single allocation above 512 MiB (its
-/// default limit) with an error naming the file.
+/// and the `image` crate, which reads the rest, is held to [`decoding_limits`].
 pub const MAX_PICTURE_PIXELS: u64 = crate::lens::MAX_LENS_PIXELS;
+
+/// The `image` crate's limits for decoding a picture (or a vector map's PNG): any single
+/// allocation up to 16 bytes a pixel of the largest picture, 4 GiB (RGBA f32, the widest buffer
+/// a picture decodes to). The crate's default, 512 MiB, refused pictures well within
+/// [`MAX_PICTURE_PIXELS`] ("Memory limit exceeded" for a 12000 x 6000 16-bit RGBA panorama, 576
+/// MB); the memory a picture needs is checked before decoding (`crate::memory`).
+#[must_use]
+pub fn decoding_limits() -> image::Limits {
+    let mut limits = image::Limits::default();
+    limits.max_alloc = Some(MAX_PICTURE_PIXELS * 16);
+    limits
+}
 
 /// The largest JPEG file visphere reads into memory to decode, bytes: four a pixel of the
 /// largest picture (1 GiB), past any JPEG's compressed size (a baseline JPEG at quality 100 is
@@ -89,8 +100,20 @@ pub fn read_picture_reusing(path: &Path, buffer: Vec<u32>) -> Result<Picture> {
         return Ok(Picture::Rgba8(packed));
     }
     let decoded = match &jpeg {
-        Some(bytes) => image::load_from_memory_with_format(bytes, image::ImageFormat::Jpeg),
-        None => image::open(path),
+        Some(bytes) => {
+            let mut reader = image::ImageReader::with_format(
+                std::io::Cursor::new(bytes.as_slice()),
+                image::ImageFormat::Jpeg,
+            );
+            reader.limits(decoding_limits());
+            reader.decode()
+        }
+        None => image::ImageReader::open(path)
+            .map_err(image::ImageError::IoError)
+            .and_then(|mut reader| {
+                reader.limits(decoding_limits());
+                reader.decode()
+            }),
     };
     let image = match decoded {
         Ok(image) => image,
@@ -332,6 +355,39 @@ pub(crate) fn write_exr(path: &Path, f: &FloatImage, overwrite: Overwrite) -> Re
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A picture whose decoded pixels pass the `image` crate's default single allocation of
+    /// 512 MiB, well within visphere's limit, reads: a 16384 x 8200 RGBA PNG, 537 MB of pixels
+    /// (it was refused, "Memory limit exceeded", as a 12000 x 6000 16-bit RGBA panorama was).
+    #[test]
+    fn pictures_over_512_mib_within_the_limit_read() {
+        use image::ImageEncoder;
+        let (width, height) = (16384u32, 8200u32);
+        let mut rgba = vec![0u8; width as usize * height as usize * 4];
+        // A few marked pixels, the last one among them.
+        for (i, chunk) in rgba.chunks_exact_mut(4).enumerate().step_by(1_000_003) {
+            chunk.copy_from_slice(&[(i % 251) as u8, 7, 9, 255]);
+        }
+        let last = rgba.len() - 4;
+        rgba[last..].copy_from_slice(&[1, 2, 3, 4]);
+        assert!(rgba.len() > 512 << 20);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("large.png");
+        let file = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
+        image::codecs::png::PngEncoder::new_with_quality(
+            file,
+            image::codecs::png::CompressionType::Fast,
+            image::codecs::png::FilterType::NoFilter,
+        )
+        .write_image(&rgba, width, height, image::ExtendedColorType::Rgba8)
+        .unwrap();
+        let Picture::Rgba8(read) = read_picture(&path).unwrap() else {
+            panic!("an 8-bit picture");
+        };
+        assert_eq!((read.width, read.height), (width, height));
+        let bytes: &[u8] = bytemuck::cast_slice(&read.pixels);
+        assert!(bytes == rgba.as_slice(), "the pixels as written");
+    }
 
     /// A 64 x 48 JPEG at `path` carrying EXIF orientation `orientation` (an APP1 segment with
     /// one IFD entry, tag 0x0112, after the start-of-image marker).
