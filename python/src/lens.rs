@@ -56,6 +56,8 @@ impl Lens {
             Intrinsics::from_camera_matrix(&k, width, height).map_err(|e| invalid("K", e))?;
         let lens = CalibratedLens::new(model, intrinsics).or_raise()?;
         check_principal_point(intrinsics.cx, intrinsics.cy, width, height).or_raise()?;
+        visphere::lens::check_focal_lengths(&[("fx", intrinsics.fx), ("fy", intrinsics.fy)])
+            .or_raise()?;
         Ok(Lens::of(CoreLens::Calibrated(lens)))
     }
 }

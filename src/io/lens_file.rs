@@ -295,6 +295,7 @@ impl LensFile {
         let lens = self.resolve_fields(origin)?;
         if let Some(centre) = lens.principal_point() {
             crate::lens::check_principal_point(centre.x, centre.y, lens.width(), lens.height())
+                .and_then(|()| crate::lens::check_focal_lengths(&lens.focal_lengths()))
                 .map_err(|error| match error {
                     Error::InvalidLens { field, reason, .. } => Error::InvalidLens {
                         source_name: origin.display().to_string(),

@@ -17,8 +17,9 @@ pub use models::{CalibratedLens, CameraModel, Intrinsics};
 pub use paper::paper_rectilinear_incidence;
 pub(crate) use universal::check_size;
 pub use universal::{
-    FovAxis, MAX_LENS_PIXELS, MAX_PRINCIPAL_POINT_OFFSET, Rectilinear, ThetaMax, UniversalLens,
-    check_principal_point, focal_from_half_fov, radius_over_focal, theta_of_radius_over_focal,
+    FovAxis, MAX_FOCAL_PX, MAX_LENS_PIXELS, MAX_PRINCIPAL_POINT_OFFSET, Rectilinear, ThetaMax,
+    UniversalLens, check_focal_lengths, check_principal_point, focal_from_half_fov,
+    radius_over_focal, theta_of_radius_over_focal,
 };
 pub use vector_map::{VectorMap, VectorMapLens};
 
@@ -195,7 +196,17 @@ impl Lens {
         }
     }
 
-    /// The principal point, pixels (`None` for a vector map, which has none).
+    /// The focal lengths, pixels, each with its field's name (none for a vector map).
+    #[must_use]
+    pub fn focal_lengths(&self) -> Vec<(&'static str, f64)> {
+        match self {
+            Lens::Universal(l) => vec![("focal_px", l.focal_px)],
+            Lens::Calibrated(l) => vec![("fx", l.intrinsics.fx), ("fy", l.intrinsics.fy)],
+            Lens::VectorMap(_) => Vec::new(),
+        }
+    }
+
+    /// The principal point, pixels (`None` for a vector map).
     #[must_use]
     pub fn principal_point(&self) -> Option<DVec2> {
         match self {

@@ -219,6 +219,31 @@ pub(crate) fn check_size(width: u32, height: u32) -> Result<()> {
 /// map of no valid texel, and printed in its description with 309 digits.
 pub const MAX_PRINCIPAL_POINT_OFFSET: f64 = 64.0;
 
+/// The longest focal length a given lens may have, pixels: 10¹², a pixel of 10⁻¹² rad (2·10⁻⁷
+/// arcseconds; a telescope's camera has pixels of 10⁻⁶ to 10⁻⁷ rad). f64 directions resolve
+/// about 10⁻¹⁶ rad, and narrower lenses came apart: a 28 x 13 universal lens of fx = 10²⁰ had a
+/// marker-detection layout of 44 Mpx of views (of 10³⁰, 520 Mpx; of 10³⁰⁸, none), where one of
+/// 10¹² has one view of 28 x 13 pixels (the `detection_views` fuzz target's find).
+pub const MAX_FOCAL_PX: f64 = 1e12;
+
+/// Checks a given lens's focal lengths (`(field, value)` pairs): at most [`MAX_FOCAL_PX`].
+/// Lens files, the calibration importers and the Python package's constructors check the
+/// lenses they are given so, beside [`check_principal_point`].
+pub fn check_focal_lengths(focal_lengths: &[(&'static str, f64)]) -> Result<()> {
+    for &(field, value) in focal_lengths {
+        if value > MAX_FOCAL_PX {
+            return Err(invalid(
+                field,
+                format!(
+                    "{} px is above visphere's limit of 1e12 px (a pixel of 1e-12 rad)",
+                    Compact(value)
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Checks a lens's principal point: finite, and at most [`MAX_PRINCIPAL_POINT_OFFSET`]
 /// picture sizes off the picture along each axis. Lens files, the calibration importers and the
 /// Python package's constructors check the lenses they are given so; visphere's own views (a cut

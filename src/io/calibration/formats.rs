@@ -25,6 +25,8 @@ fn lens(
         intrinsics.height,
     )
     .map_err(|e| at.error(e))?;
+    crate::lens::check_focal_lengths(&[("fx", intrinsics.fx), ("fy", intrinsics.fy)])
+        .map_err(|e| at.error(e))?;
     Ok(lens)
 }
 
