@@ -13,7 +13,6 @@ use visphere::io::calibration::{lens_file_of, read_calibration};
 use visphere::io::lens_file::{LensFile, load_lens, parse_lens};
 use visphere::lens::{
     CalibratedLens, CameraModel, FovAxis, Intrinsics, Lens as CoreLens, VectorMap, VectorMapLens,
-    check_principal_point,
 };
 
 use crate::arrays::{bool_out, f64_out, fixed, flat, float64, items, numbers, pixels, size_pair};
@@ -55,9 +54,7 @@ impl Lens {
         let intrinsics =
             Intrinsics::from_camera_matrix(&k, width, height).map_err(|e| invalid("K", e))?;
         let lens = CalibratedLens::new(model, intrinsics).or_raise()?;
-        check_principal_point(intrinsics.cx, intrinsics.cy, width, height).or_raise()?;
-        visphere::lens::check_focal_lengths(&[("fx", intrinsics.fx), ("fy", intrinsics.fy)])
-            .or_raise()?;
+        intrinsics.check_given().or_raise()?;
         Ok(Lens::of(CoreLens::Calibrated(lens)))
     }
 }

@@ -132,19 +132,14 @@ pub(crate) fn read_rgba_exr(path: &Path) -> Result<(u32, u32, Vec<Vec4>)> {
     let mut largest = 0;
     for header in &meta.headers {
         let size = header.layer_size;
-        let pixels = size.width() as u64 * size.height() as u64;
+        let side = |n: usize| u32::try_from(n).unwrap_or(u32::MAX);
+        let pixels = crate::io::picture::check_pixel_limit(
+            path,
+            side(size.width()),
+            side(size.height()),
+            "layer",
+        )?;
         largest = largest.max(pixels);
-        if pixels > crate::io::picture::MAX_PICTURE_PIXELS {
-            return Err(crate::error::Error::format(
-                path,
-                format!(
-                    "a {}x{} layer is {pixels} pixels, above visphere's limit of {}",
-                    size.width(),
-                    size.height(),
-                    crate::io::picture::MAX_PICTURE_PIXELS
-                ),
-            ));
-        }
         // A channel sampled every 0 pixels has no size: the exr crate divides by it (a panic;
         // the `vector_map` fuzz target's input, kept as a test). Refused before any size is
         // computed from it.

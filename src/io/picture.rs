@@ -26,6 +26,23 @@ pub fn decoding_limits() -> image::Limits {
     limits
 }
 
+/// The pixels of a `width` x `height` `what` (a picture, an EXR layer, a vector map) an input
+/// claims, or an error naming `path` where they are above [`MAX_PICTURE_PIXELS`]: checked
+/// before anything is allocated from them.
+pub(crate) fn check_pixel_limit(path: &Path, width: u32, height: u32, what: &str) -> Result<u64> {
+    let pixels = u64::from(width) * u64::from(height);
+    if pixels > MAX_PICTURE_PIXELS {
+        return Err(Error::format(
+            path,
+            format!(
+                "a {width}x{height} {what} is {pixels} pixels, above visphere's limit of \
+                 {MAX_PICTURE_PIXELS} (2^28)"
+            ),
+        ));
+    }
+    Ok(pixels)
+}
+
 /// The largest JPEG file visphere reads into memory to decode, bytes: four a pixel of the
 /// largest picture (1 GiB), past any JPEG's compressed size (a baseline JPEG at quality 100 is
 /// about 1 byte a pixel).
@@ -74,10 +91,10 @@ pub fn read_picture_reusing(path: &Path, buffer: Vec<u32>) -> Result<Picture> {
     } else {
         None
     };
-    // The header first: the decoded pixels, and the picture made from them, must fit in memory
-    // (the `image` crate's own limits refuse single allocations above 512 MiB, but not a sum).
-    // A header the `image` crate cannot read is left to the decoders below, which may still read
-    // the picture (libjpeg-turbo) or say why not.
+    // The header first: the picture within visphere's limit (the `image` crate's own limit,
+    // [`decoding_limits`], is a single allocation's), and the decoded pixels and the picture
+    // made from them in memory. A header the `image` crate cannot read is left to the decoders
+    // below, which may still read the picture (libjpeg-turbo) or say why not.
     let dimensions = match &jpeg {
         Some(bytes) => image::ImageReader::with_format(
             std::io::Cursor::new(bytes.as_slice()),
@@ -87,12 +104,10 @@ pub fn read_picture_reusing(path: &Path, buffer: Vec<u32>) -> Result<Picture> {
         None => image::image_dimensions(path),
     };
     if let Ok((width, height)) = dimensions {
-        let pixels = u64::from(width) * u64::from(height);
-        if pixels <= MAX_PICTURE_PIXELS {
-            crate::memory::ensure_available(crate::memory::bytes_of(pixels, 24), || {
-                format!("{}: the {width}x{height} picture", path.display())
-            })?;
-        }
+        let pixels = check_pixel_limit(path, width, height, "picture")?;
+        crate::memory::ensure_available(crate::memory::bytes_of(pixels, 24), || {
+            format!("{}: the {width}x{height} picture", path.display())
+        })?;
     }
     if let Some(bytes) = &jpeg
         && let Some(packed) = crate::io::jpeg::decode_rgba8_reusing(bytes, buffer)
@@ -355,6 +370,43 @@ pub(crate) fn write_exr(path: &Path, f: &FloatImage, overwrite: Overwrite) -> Re
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A picture claiming more than [`MAX_PICTURE_PIXELS`] is refused for its size before any
+    /// decoding, in one line: a 40-byte TIFF header claiming 20000 x 20000 grey pixels (400
+    /// Mpx, one 400 MB buffer, within the `image` crate's own limit).
+    #[test]
+    fn a_picture_above_the_pixel_limit_is_refused_before_decoding() {
+        // Little-endian TIFF, one IFD of 8 entries (tag, type, count, value): width, height
+        // (LONG), 8 bits a sample, no compression, black is zero, the strip at 8 (SHORT/LONG),
+        // one sample a pixel, 16 bytes in the strip.
+        let mut tiff = b"II*\0\x08\0\0\0".to_vec();
+        let entries: [(u16, u16, u32); 8] = [
+            (256, 4, 20_000),
+            (257, 4, 20_000),
+            (258, 3, 8),
+            (259, 3, 1),
+            (262, 3, 1),
+            (273, 4, 8),
+            (277, 3, 1),
+            (279, 4, 16),
+        ];
+        tiff.extend((entries.len() as u16).to_le_bytes());
+        for (tag, kind, value) in entries {
+            tiff.extend(tag.to_le_bytes());
+            tiff.extend(kind.to_le_bytes());
+            tiff.extend(1u32.to_le_bytes());
+            tiff.extend(value.to_le_bytes());
+        }
+        tiff.extend(0u32.to_le_bytes());
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("claims.tif");
+        std::fs::write(&path, &tiff).unwrap();
+        let refused = read_picture(&path).unwrap_err().to_string();
+        assert!(
+            refused.contains("a 20000x20000 picture is 400000000 pixels, above visphere's limit"),
+            "{refused}"
+        );
+    }
 
     /// A picture whose decoded pixels pass the `image` crate's default single allocation of
     /// 512 MiB, well within visphere's limit, reads: a 16384 x 8200 RGBA PNG, 537 MB of pixels

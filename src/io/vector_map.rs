@@ -243,35 +243,21 @@ fn clean_texels(width: u32, raw: Vec<Vec4>) -> std::result::Result<Vec<Vec4>, St
 }
 
 fn read_png(path: &Path) -> Result<(u32, u32, Vec<Vec4>)> {
-    let reader = image::ImageReader::open(path)
-        .map_err(|e| Error::io(path, e))?
-        .with_guessed_format()
-        .map_err(|e| Error::io(path, e))?;
-    // The header first: the texels are allocated from it (16-bit RGBA, then RGBA f32 twice).
-    let (width, height) = reader
-        .into_dimensions()
-        .map_err(|e| Error::format(path, format!("reading PNG: {e}")))?;
-    let pixels = u64::from(width) * u64::from(height);
-    if pixels > crate::io::picture::MAX_PICTURE_PIXELS {
-        return Err(Error::format(
-            path,
-            format!(
-                "a {width}x{height} map is {pixels} texels, above visphere's limit of {}",
-                crate::io::picture::MAX_PICTURE_PIXELS
-            ),
-        ));
-    }
-    crate::memory::ensure_available(crate::memory::bytes_of(pixels, 48), || {
-        format!("{}: the {width}x{height} vector map", path.display())
-    })?;
+    use image::ImageDecoder;
     let mut reader = image::ImageReader::open(path)
         .map_err(|e| Error::io(path, e))?
         .with_guessed_format()
         .map_err(|e| Error::io(path, e))?;
     reader.limits(crate::io::picture::decoding_limits());
-    let image = reader
-        .decode()
-        .map_err(|e| Error::format(path, format!("reading PNG: {e}")))?;
+    let png = |e: image::ImageError| Error::format(path, format!("reading PNG: {e}"));
+    let decoder = reader.into_decoder().map_err(png)?;
+    // The header first: the texels are allocated from it (16-bit RGBA, then RGBA f32 twice).
+    let (width, height) = decoder.dimensions();
+    let pixels = crate::io::picture::check_pixel_limit(path, width, height, "map")?;
+    crate::memory::ensure_available(crate::memory::bytes_of(pixels, 48), || {
+        format!("{}: the {width}x{height} vector map", path.display())
+    })?;
+    let image = image::DynamicImage::from_decoder(decoder).map_err(png)?;
     let color = image.color();
     if !matches!(color, image::ColorType::Rgb16 | image::ColorType::Rgba16) {
         return Err(Error::format(

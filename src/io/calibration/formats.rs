@@ -7,7 +7,6 @@ use super::tree::Node;
 use crate::error::Result;
 use crate::lens::CalibratedLens;
 use crate::lens::Intrinsics;
-use crate::lens::check_principal_point;
 use crate::lens::models::{CameraModel, DoubleSphere, Eucm, Fov, Kb4, Mei, Ucm};
 
 /// The lens of `model` and `intrinsics`, its errors naming `at`.
@@ -18,15 +17,7 @@ fn lens(
 ) -> Result<CalibratedLens> {
     let model = model.map_err(|reason| at.error(reason))?;
     let lens = CalibratedLens::new(model, intrinsics).map_err(|e| at.error(e))?;
-    check_principal_point(
-        intrinsics.cx,
-        intrinsics.cy,
-        intrinsics.width,
-        intrinsics.height,
-    )
-    .map_err(|e| at.error(e))?;
-    crate::lens::check_focal_lengths(&[("fx", intrinsics.fx), ("fy", intrinsics.fy)])
-        .map_err(|e| at.error(e))?;
+    intrinsics.check_given().map_err(|e| at.error(e))?;
     Ok(lens)
 }
 

@@ -207,10 +207,12 @@ pub fn lens_file_of(
                 .lens
                 .scaled(w, h)
                 .map_err(|e| Error::format(path, e.to_string()))?;
-            // The importers checked the camera's principal point; scaling keeps its offset in
-            // picture sizes, up to rounding at the limit.
-            let i = &scaled.intrinsics;
-            crate::lens::check_principal_point(i.cx, i.cy, i.width, i.height)
+            // The importers checked the camera's intrinsics; scaling keeps the principal
+            // point's offset in picture sizes, up to rounding at the limit, and scales the
+            // focal lengths.
+            scaled
+                .intrinsics
+                .check_given()
                 .map_err(|e| Error::format(path, e.to_string()))?;
             (scaled, scale)
         }

@@ -306,6 +306,15 @@ pub struct Intrinsics {
 }
 
 impl Intrinsics {
+    /// Checks intrinsics a user gave (a calibration file, the Python package's K): the
+    /// principal point near the picture ([`crate::lens::check_principal_point`]) and the focal
+    /// lengths at most [`crate::lens::MAX_FOCAL_PX`] ([`crate::lens::check_focal_lengths`]).
+    /// visphere's own cut views are not checked so.
+    pub fn check_given(&self) -> Result<()> {
+        crate::lens::check_principal_point(self.cx, self.cy, self.width, self.height)?;
+        crate::lens::check_focal_lengths(&[("fx", self.fx), ("fy", self.fy)])
+    }
+
     /// The intrinsics of OpenCV's camera matrix K = [fx s cx; 0 fy cy; 0 0 1] (row-major) for
     /// `width` x `height` pictures, or why `k` is not one.
     pub fn from_camera_matrix(
