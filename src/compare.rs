@@ -3,7 +3,8 @@
 //! computed over the colour channels (R, G, B) of two pictures of one size, optionally inside a
 //! mask.
 //!
-//! * Values are read in [0, 1] (8-bit v/255, 16-bit v/65535, float as it is). One LSB is a step
+//! * Values are read in [0, 1] (8-bit v/255, 16-bit v/65535 from the 16-bit value itself,
+//!   float as it is). One LSB is a step
 //!   of the finer integer depth of the two (1/65535 if both are 16-bit, else 1/255; 1/255 for
 //!   float pictures).
 //! * PSNR = 10·log10(1 / MSE), the MSE over every compared channel value (as `cv2.PSNR` computes
@@ -22,6 +23,8 @@
 //!   the differences (which it would make NaN, and every test against them pass), and read as
 //!   0 by SSIM. A rendering test fails on such pixels whatever its tolerances (`visphere
 //!   compare`).
+
+use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::picture::{PackedImage, Picture};
@@ -64,23 +67,68 @@ pub struct Comparison {
     pub ssim: Option<f64>,
 }
 
-/// A picture's pixels as RGBA in [0, 1], with the LSB scale of its depth.
-fn unit_rgba(picture: &Picture) -> (Vec<[f64; 4]>, u32) {
+/// Pixels a task of the per-pixel figures covers; the tasks' sums are added in their order,
+/// so the figures are the same bytes whatever the number of threads.
+const PIXELS_PER_TASK: usize = 1 << 16;
+/// Pixels converted at a time (a few KiB a picture, whatever the picture's width).
+const SPAN: usize = 1024;
+/// Window centres a task of SSIM covers: rows, and columns (its buffers, about 0.7 MiB, hold
+/// 11 rows of 15 filtered values per column: 3 channels × x, y, x², y², xy).
+const TILE_ROWS: usize = 128;
+const TILE_COLUMNS: usize = 512;
+
+/// The LSB scale of a picture's depth (module docs).
+fn lsb_scale_of(picture: &Picture) -> u32 {
     match picture {
-        Picture::Rgba8(p) => (
-            p.pixels
-                .iter()
-                .map(|v| v.to_le_bytes().map(|b| f64::from(b) / 255.0))
-                .collect(),
-            255,
-        ),
-        Picture::Rgba16(f) => (f.pixels.iter().map(|p| p.map(f64::from)).collect(), 65535),
-        Picture::Float(f) => (f.pixels.iter().map(|p| p.map(f64::from)).collect(), 255),
+        Picture::Rgba16(_) => 65535,
+        Picture::Rgba8(_) | Picture::Float(_) => 255,
+    }
+}
+
+/// Pixels `first ..` (row-major) of `picture` as RGBA in [0, 1], as many as `out` holds.
+fn unit_pixels(picture: &Picture, first: usize, out: &mut [[f64; 4]]) {
+    let end = first + out.len();
+    match picture {
+        Picture::Rgba8(p) => {
+            for (o, v) in out.iter_mut().zip(&p.pixels[first..end]) {
+                *o = v.to_le_bytes().map(|b| f64::from(b) / 255.0);
+            }
+        }
+        // The 16-bit value itself, from the f32 that holds v/65535 (a step of 1 LSB read
+        // 0.99998 or 1.004 LSB from the f32s, an outlier at `--max-lsb 1`).
+        Picture::Rgba16(f) => {
+            for (o, v) in out.iter_mut().zip(&f.pixels[first..end]) {
+                *o = v.map(|c| (f64::from(c) * 65535.0).round() / 65535.0);
+            }
+        }
+        Picture::Float(f) => {
+            for (o, v) in out.iter_mut().zip(&f.pixels[first..end]) {
+                *o = v.map(f64::from);
+            }
+        }
+    }
+}
+
+/// Whether each of pixels `first ..` lies inside `mask` (red at least one half), or `true`
+/// for each without a mask.
+fn inside_mask(mask: Option<&Picture>, first: usize, scratch: &mut [[f64; 4]], out: &mut [bool]) {
+    match mask {
+        Some(m) => {
+            let scratch = &mut scratch[..out.len()];
+            unit_pixels(m, first, scratch);
+            for (o, p) in out.iter_mut().zip(scratch.iter()) {
+                *o = p[0] >= 0.5;
+            }
+        }
+        None => out.fill(true),
     }
 }
 
 /// Compares `a` with `b` (same size); `mask`, of the same size, selects the pixels where its red
 /// channel is at least one half; `tolerance_lsb` is the outlier threshold.
+///
+/// Streams both pictures (their own pixels aside, a few MiB however large they are) on every
+/// core; the figures do not depend on the number of threads.
 pub fn compare(
     a: &Picture,
     b: &Picture,
@@ -104,56 +152,238 @@ pub fn compare(
             m.size().1
         )));
     }
-    let (pa, scale_a) = unit_rgba(a);
-    let (pb, scale_b) = unit_rgba(b);
-    let lsb_scale = scale_a.min(scale_b);
-    let lsb = f64::from(lsb_scale);
-    let inside: Vec<bool> = match mask {
-        Some(m) => unit_rgba(m).0.iter().map(|p| p[0] >= 0.5).collect(),
-        None => vec![true; pa.len()],
-    };
-    let (mut squared, mut absolute, mut max_abs, mut max_alpha) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
-    let (mut pixels, mut outliers, mut non_finite) = (0usize, 0usize, 0usize);
-    for ((p, q), &keep) in pa.iter().zip(&pb).zip(&inside) {
-        if !keep {
-            continue;
-        }
-        pixels += 1;
+    let lsb_scale = lsb_scale_of(a).min(lsb_scale_of(b));
+    let pictures = Pair { a, b, mask };
+    let sums = pictures.pixel_sums(f64::from(lsb_scale), tolerance_lsb);
+    let values = (3 * sums.pixels).max(1) as f64;
+    let mse = sums.squared / values;
+    Ok(Comparison {
+        size: [width, height],
+        pixels: sums.pixels,
+        lsb_scale,
+        psnr_db: (mse > 0.0).then(|| 10.0 * (1.0 / mse).log10()),
+        max_abs_lsb: sums.max_abs,
+        max_alpha_lsb: sums.max_alpha,
+        mean_abs_lsb: sums.absolute / values,
+        outliers: sums.outliers,
+        outlier_share: sums.outliers as f64 / sums.pixels.max(1) as f64,
+        tolerance_lsb,
+        non_finite: sums.non_finite,
+        ssim: pictures.ssim(),
+    })
+}
+
+/// The two pictures under comparison and the mask, of one size.
+#[derive(Clone, Copy)]
+struct Pair<'a> {
+    a: &'a Picture,
+    b: &'a Picture,
+    mask: Option<&'a Picture>,
+}
+
+/// The per-pixel figures' sums over some pixels.
+#[derive(Clone, Copy, Default)]
+struct PixelSums {
+    squared: f64,
+    absolute: f64,
+    max_abs: f64,
+    max_alpha: f64,
+    pixels: usize,
+    outliers: usize,
+    non_finite: usize,
+}
+
+impl PixelSums {
+    /// Adds pixel `p` of one picture against `q` of the other.
+    fn add(&mut self, p: &[f64; 4], q: &[f64; 4], lsb: f64, tolerance_lsb: f64) {
+        self.pixels += 1;
         // Differences in LSB, rounded to 1e-9 LSB so that whole steps count as whole.
         let in_lsb = |d: f64| (d.abs() * lsb * 1e9).round() / 1e9;
         let alpha = difference(p[3], q[3]);
         let mut mismatched = alpha.is_none();
         let mut worst = alpha.map_or(0.0, in_lsb);
-        max_alpha = max_alpha.max(worst);
+        self.max_alpha = self.max_alpha.max(worst);
         for k in 0..3 {
             let Some(d) = difference(p[k], q[k]) else {
                 mismatched = true;
                 continue;
             };
-            squared += d * d;
-            absolute += in_lsb(d);
-            max_abs = max_abs.max(in_lsb(d));
+            self.squared += d * d;
+            self.absolute += in_lsb(d);
+            self.max_abs = self.max_abs.max(in_lsb(d));
             worst = worst.max(in_lsb(d));
         }
-        non_finite += usize::from(mismatched);
-        outliers += usize::from(mismatched || worst > tolerance_lsb);
+        self.non_finite += usize::from(mismatched);
+        self.outliers += usize::from(mismatched || worst > tolerance_lsb);
     }
-    let values = (3 * pixels).max(1) as f64;
-    let mse = squared / values;
-    Ok(Comparison {
-        size: [width, height],
-        pixels,
-        lsb_scale,
-        psnr_db: (mse > 0.0).then(|| 10.0 * (1.0 / mse).log10()),
-        max_abs_lsb: max_abs,
-        max_alpha_lsb: max_alpha,
-        mean_abs_lsb: absolute / values,
-        outliers,
-        outlier_share: outliers as f64 / pixels.max(1) as f64,
-        tolerance_lsb,
-        non_finite,
-        ssim: ssim(&pa, &pb, &inside, (width as usize, height as usize)),
-    })
+
+    fn merged(self, o: PixelSums) -> PixelSums {
+        PixelSums {
+            squared: self.squared + o.squared,
+            absolute: self.absolute + o.absolute,
+            max_abs: self.max_abs.max(o.max_abs),
+            max_alpha: self.max_alpha.max(o.max_alpha),
+            pixels: self.pixels + o.pixels,
+            outliers: self.outliers + o.outliers,
+            non_finite: self.non_finite + o.non_finite,
+        }
+    }
+}
+
+impl Pair<'_> {
+    fn pixel_count(&self) -> usize {
+        let (w, h) = self.a.size();
+        w as usize * h as usize
+    }
+
+    /// The per-pixel figures' sums, task by task in parallel, added in the tasks' order.
+    fn pixel_sums(&self, lsb: f64, tolerance_lsb: f64) -> PixelSums {
+        let count = self.pixel_count();
+        let tasks: Vec<PixelSums> = (0..count.div_ceil(PIXELS_PER_TASK))
+            .into_par_iter()
+            .map(|task| {
+                let end = ((task + 1) * PIXELS_PER_TASK).min(count);
+                let (mut pa, mut pb, mut pm) =
+                    ([[0.0; 4]; SPAN], [[0.0; 4]; SPAN], [[0.0; 4]; SPAN]);
+                let mut inside = [false; SPAN];
+                let mut sums = PixelSums::default();
+                for first in (task * PIXELS_PER_TASK..end).step_by(SPAN) {
+                    let n = SPAN.min(end - first);
+                    unit_pixels(self.a, first, &mut pa[..n]);
+                    unit_pixels(self.b, first, &mut pb[..n]);
+                    inside_mask(self.mask, first, &mut pm, &mut inside[..n]);
+                    for i in (0..n).filter(|&i| inside[i]) {
+                        sums.add(&pa[i], &pb[i], lsb, tolerance_lsb);
+                    }
+                }
+                sums
+            })
+            .collect();
+        tasks
+            .into_iter()
+            .fold(PixelSums::default(), PixelSums::merged)
+    }
+
+    /// Mean SSIM over R, G, B and the window centres (inside the mask) whose window fits, or
+    /// `None` where there is none. Tile by tile in parallel (`TILE_ROWS` x `TILE_COLUMNS`
+    /// centres), each tile's sum added in the tiles' order.
+    fn ssim(&self) -> Option<f64> {
+        let (w, h) = self.a.size();
+        let (w, h) = (w as usize, h as usize);
+        let r = SSIM_RADIUS;
+        if w <= 2 * r || h <= 2 * r {
+            return None;
+        }
+        let (ow, oh) = (w - 2 * r, h - 2 * r);
+        let (across, down) = (ow.div_ceil(TILE_COLUMNS), oh.div_ceil(TILE_ROWS));
+        let taps = gaussian_taps();
+        let tiles: Vec<(f64, usize)> = (0..across * down)
+            .into_par_iter()
+            .map(|tile| {
+                let (j0, i0) = ((tile / across) * TILE_ROWS, (tile % across) * TILE_COLUMNS);
+                let rows = j0..(j0 + TILE_ROWS).min(oh);
+                let columns = i0..(i0 + TILE_COLUMNS).min(ow);
+                self.ssim_tile(w, rows, columns, &taps)
+            })
+            .collect();
+        let (total, count) = tiles
+            .into_iter()
+            .fold((0.0, 0), |(t, c), (tt, tc)| (t + tt, c + tc));
+        (count > 0).then(|| total / count as f64)
+    }
+
+    /// SSIM's sum and count (centres × 3 channels) over the window centres `rows` x `columns`
+    /// (counted from the first centre, (5, 5)) of pictures `w` wide.
+    ///
+    /// Each input row the tile's windows reach is filtered across into a ring of the last 11
+    /// rows, 15 lines of the tile's width (channel k's x, y, x², y², xy); each centre row is
+    /// then those 11 rows filtered down. Each filtered value is the same sum, in the same order,
+    /// as the two whole-picture passes of the separable window.
+    fn ssim_tile(
+        &self,
+        w: usize,
+        rows: std::ops::Range<usize>,
+        columns: std::ops::Range<usize>,
+        taps: &[f64; WINDOW],
+    ) -> (f64, usize) {
+        const LINES: usize = 15;
+        let r = SSIM_RADIUS;
+        let tw = columns.len();
+        let iw = tw + 2 * r;
+        let mut ring = vec![0.0f64; WINDOW * LINES * tw];
+        let (mut pa, mut pb) = (vec![[0.0; 4]; iw], vec![[0.0; 4]; iw]);
+        let (mut xa, mut xb, mut line) = (vec![0.0f64; iw], vec![0.0f64; iw], vec![0.0f64; iw]);
+        let mut filtered_down = vec![0.0f64; LINES * tw];
+        let mut mask_scratch = vec![[0.0; 4]; tw];
+        let mut inside = vec![false; tw];
+        let (mut total, mut count) = (0.0, 0usize);
+        for input_row in rows.start..rows.end + 2 * r {
+            unit_pixels(self.a, input_row * w + columns.start, &mut pa);
+            unit_pixels(self.b, input_row * w + columns.start, &mut pb);
+            let slot = (input_row - rows.start) % WINDOW;
+            let slot_lines = &mut ring[slot * LINES * tw..(slot + 1) * LINES * tw];
+            for k in 0..3 {
+                for ((x, y), (p, q)) in xa.iter_mut().zip(&mut xb).zip(pa.iter().zip(&pb)) {
+                    (*x, *y) = (finite_or_zero(p[k]), finite_or_zero(q[k]));
+                }
+                for m in 0..5 {
+                    for ((l, x), y) in line.iter_mut().zip(&xa).zip(&xb) {
+                        *l = match m {
+                            0 => *x,
+                            1 => *y,
+                            2 => x * x,
+                            3 => y * y,
+                            _ => x * y,
+                        };
+                    }
+                    filter_across(&line, taps, &mut slot_lines[(k * 5 + m) * tw..][..tw]);
+                }
+            }
+            let Some(centre_row) = (input_row - rows.start)
+                .checked_sub(2 * r)
+                .map(|j| rows.start + j)
+            else {
+                continue;
+            };
+            // The 11 rows about the centre row, oldest first, in their ring slots.
+            filtered_down.fill(0.0);
+            for (t, tap) in taps.iter().enumerate() {
+                let slot = (centre_row - rows.start + t) % WINDOW;
+                let slot_lines = &ring[slot * LINES * tw..(slot + 1) * LINES * tw];
+                for (d, v) in filtered_down.iter_mut().zip(slot_lines) {
+                    *d += tap * v;
+                }
+            }
+            inside_mask(
+                self.mask,
+                (centre_row + r) * w + columns.start + r,
+                &mut mask_scratch,
+                &mut inside,
+            );
+            for i in (0..tw).filter(|&i| inside[i]) {
+                for k in 0..3 {
+                    let at = |m: usize| filtered_down[(k * 5 + m) * tw + i];
+                    let (ux, uy) = (at(0), at(1));
+                    let (vx, vy, cxy) = (at(2) - ux * ux, at(3) - uy * uy, at(4) - ux * uy);
+                    total += ((2.0 * ux * uy + SSIM_C1) * (2.0 * cxy + SSIM_C2))
+                        / ((ux * ux + uy * uy + SSIM_C1) * (vx + vy + SSIM_C2));
+                    count += 1;
+                }
+            }
+        }
+        (total, count)
+    }
+}
+
+/// `out[o] = Σ_t taps[t] · values[o + t]`, summed from t = 0 (the order of the separable
+/// window's pass across).
+fn filter_across(values: &[f64], taps: &[f64; WINDOW], out: &mut [f64]) {
+    out.fill(0.0);
+    for (t, tap) in taps.iter().enumerate() {
+        for (o, v) in out.iter_mut().zip(&values[t..]) {
+            *o += tap * v;
+        }
+    }
 }
 
 /// `p − q` where both are finite, 0 where both are the same non-finite value (NaN and NaN,
@@ -173,9 +403,12 @@ fn finite_or_zero(v: f64) -> f64 {
     if v.is_finite() { v } else { 0.0 }
 }
 
+/// Taps of the window: 11.
+const WINDOW: usize = 2 * SSIM_RADIUS + 1;
+
 /// The normalised Gaussian window's taps, `SSIM_RADIUS` each side.
-fn gaussian_taps() -> [f64; 2 * SSIM_RADIUS + 1] {
-    let mut taps = [0.0; 2 * SSIM_RADIUS + 1];
+fn gaussian_taps() -> [f64; WINDOW] {
+    let mut taps = [0.0; WINDOW];
     for (i, t) in taps.iter_mut().enumerate() {
         let x = i as f64 - SSIM_RADIUS as f64;
         *t = (-x * x / (2.0 * SSIM_SIGMA * SSIM_SIGMA)).exp();
@@ -184,94 +417,40 @@ fn gaussian_taps() -> [f64; 2 * SSIM_RADIUS + 1] {
     taps.map(|t| t / sum)
 }
 
-/// One pass of the separable window: `out[o] = Σ_i taps[i] · values[start(o) + i·stride]` for
-/// the `count` outputs, `start` giving each output's first tap.
-fn convolve(
-    values: &[f64],
-    taps: &[f64],
-    count: usize,
-    stride: usize,
-    start: impl Fn(usize) -> usize,
-) -> Vec<f64> {
-    (0..count)
-        .map(|o| {
-            let s = start(o);
-            taps.iter()
-                .enumerate()
-                .map(|(i, t)| t * values[s + i * stride])
-                .sum()
-        })
-        .collect()
-}
-
-/// Gaussian-weighted means of `values` (w x h) at every centre whose window fits: the output is
-/// (w − 10) x (h − 10), across then down.
-fn filtered(values: &[f64], (w, h): (usize, usize), taps: &[f64]) -> Vec<f64> {
-    let (ow, oh) = (w - 2 * SSIM_RADIUS, h - 2 * SSIM_RADIUS);
-    let across = convolve(values, taps, ow * h, 1, |o| (o / ow) * w + o % ow);
-    convolve(&across, taps, ow * oh, ow, |o| o)
-}
-
-fn ssim(a: &[[f64; 4]], b: &[[f64; 4]], inside: &[bool], (w, h): (usize, usize)) -> Option<f64> {
-    let r = SSIM_RADIUS;
-    if w <= 2 * r || h <= 2 * r {
-        return None;
-    }
-    let taps = gaussian_taps();
-    let (ow, oh) = (w - 2 * r, h - 2 * r);
-    let mut total = 0.0;
-    let mut count = 0usize;
-    for k in 0..3 {
-        let x: Vec<f64> = a.iter().map(|p| finite_or_zero(p[k])).collect();
-        let y: Vec<f64> = b.iter().map(|p| finite_or_zero(p[k])).collect();
-        let product =
-            |u: &[f64], v: &[f64]| -> Vec<f64> { u.iter().zip(v).map(|(p, q)| p * q).collect() };
-        let mx = filtered(&x, (w, h), &taps);
-        let my = filtered(&y, (w, h), &taps);
-        let mxx = filtered(&product(&x, &x), (w, h), &taps);
-        let myy = filtered(&product(&y, &y), (w, h), &taps);
-        let mxy = filtered(&product(&x, &y), (w, h), &taps);
-        for j in 0..oh {
-            for i in 0..ow {
-                if !inside[(j + r) * w + i + r] {
-                    continue;
-                }
-                let o = j * ow + i;
-                let (ux, uy) = (mx[o], my[o]);
-                let (vx, vy, cxy) = (mxx[o] - ux * ux, myy[o] - uy * uy, mxy[o] - ux * uy);
-                total += ((2.0 * ux * uy + SSIM_C1) * (2.0 * cxy + SSIM_C2))
-                    / ((ux * ux + uy * uy + SSIM_C1) * (vx + vy + SSIM_C2));
-                count += 1;
-            }
-        }
-    }
-    (count > 0).then(|| total / count as f64)
-}
-
-/// A picture of where `a` and `b` differ: each pixel's largest colour difference, amplified
-/// by `gain` and shown in grey; opaque.
-#[must_use]
-pub fn difference_picture(a: &Picture, b: &Picture, gain: f64) -> PackedImage {
+/// A picture of where `a` and `b` (same size) differ: each pixel's largest difference (colour
+/// or alpha), amplified by `gain` and shown in grey; opaque. [`Error::OutOfMemory`] where its
+/// pixels cannot be had.
+pub fn difference_picture(a: &Picture, b: &Picture, gain: f64) -> Result<PackedImage> {
     let (width, height) = a.size();
-    let (pa, _) = unit_rgba(a);
-    let (pb, _) = unit_rgba(b);
-    let pixels = pa
-        .iter()
-        .zip(&pb)
-        .map(|(p, q)| {
-            // A value that is a number in one picture only shows at full white.
-            let d = (0..4)
-                .map(|k| difference(p[k], q[k]).map_or(f64::INFINITY, f64::abs))
-                .fold(0.0, f64::max);
-            let v = (d * gain * 255.0).round().clamp(0.0, 255.0) as u8;
-            u32::from_le_bytes([v, v, v, 255])
-        })
-        .collect();
-    PackedImage {
+    let count = width as usize * height as usize;
+    let mut pixels = crate::memory::filled(0u32, count, || {
+        format!("the {width}x{height} difference picture")
+    })?;
+    pixels
+        .par_chunks_mut(PIXELS_PER_TASK)
+        .enumerate()
+        .for_each(|(task, chunk)| {
+            let (mut pa, mut pb) = ([[0.0; 4]; SPAN], [[0.0; 4]; SPAN]);
+            for (s, shown) in chunk.chunks_mut(SPAN).enumerate() {
+                let first = task * PIXELS_PER_TASK + s * SPAN;
+                let n = shown.len();
+                unit_pixels(a, first, &mut pa[..n]);
+                unit_pixels(b, first, &mut pb[..n]);
+                for ((o, p), q) in shown.iter_mut().zip(&pa).zip(&pb) {
+                    // A value that is a number in one picture only shows at full white.
+                    let d = (0..4)
+                        .map(|k| difference(p[k], q[k]).map_or(f64::INFINITY, f64::abs))
+                        .fold(0.0, f64::max);
+                    let v = (d * gain * 255.0).round().clamp(0.0, 255.0) as u8;
+                    *o = u32::from_le_bytes([v, v, v, 255]);
+                }
+            }
+        });
+    Ok(PackedImage {
         width,
         height,
         pixels,
-    }
+    })
 }
 
 #[cfg(test)]
@@ -365,7 +544,7 @@ mod tests {
         let same = compare(&odd, &odd, None, 0.0).unwrap();
         assert_eq!((same.non_finite, same.outliers, same.psnr_db), (0, 0, None));
         assert!((same.ssim.unwrap() - 1.0).abs() < 1e-12);
-        let shown = difference_picture(&grey, &odd, 16.0);
+        let shown = difference_picture(&grey, &odd, 16.0).unwrap();
         assert_eq!(shown.pixels[3] & 0xff, 255);
         assert_eq!(shown.pixels[0] & 0xff, 0);
     }
@@ -399,5 +578,203 @@ mod tests {
             .ssim
             .is_none()
         );
+    }
+
+    /// A 16-bit pair one LSB apart at every level reads exactly 1 LSB apart: the values come
+    /// from the 16-bit levels, not from the f32s that hold them (0.99998 LSB here before).
+    #[test]
+    fn sixteen_bit_steps_are_whole_lsb() {
+        use crate::picture::FloatImage;
+        let levels = |offset: u32| {
+            Picture::Rgba16(FloatImage {
+                width: 256,
+                height: 256,
+                pixels: (0..65535u32)
+                    .chain([65534])
+                    .map(|v| [v + offset, v, 65535 - v - offset, 65535].map(|c| c as f32 / 65535.0))
+                    .collect(),
+                unit_range: true,
+            })
+        };
+        let c = compare(&levels(0), &levels(1), None, 1.0).unwrap();
+        assert_eq!((c.lsb_scale, c.max_abs_lsb, c.outliers), (65535, 1.0, 0));
+        assert_eq!(c.mean_abs_lsb, 2.0 / 3.0);
+    }
+
+    /// A picture of `width` x `height` values from a small generator (xorshift), float (with a
+    /// NaN and an infinity in a few pixels where `odd_values`) or 8-bit.
+    fn random_picture(width: u32, height: u32, seed: u64, float: bool) -> Picture {
+        use crate::picture::FloatImage;
+        let mut state = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let n = (width * height) as usize;
+        if float {
+            let mut pixels: Vec<[f32; 4]> = (0..n)
+                .map(|i| {
+                    let smooth = ((i % width as usize) as f32 * 0.01).sin() * 0.4 + 0.5;
+                    [0, 1, 2, 3].map(|_| smooth + (next() % 1000) as f32 * 1e-4)
+                })
+                .collect();
+            pixels[17][0] = f32::NAN;
+            pixels[n / 2][1] = f32::INFINITY;
+            Picture::Float(FloatImage {
+                width,
+                height,
+                pixels,
+                unit_range: false,
+            })
+        } else {
+            Picture::Rgba8(PackedImage {
+                width,
+                height,
+                pixels: (0..n).map(|_| next() as u32).collect(),
+            })
+        }
+    }
+
+    /// SSIM by its definition, window by window: the weights `taps[u]·taps[v]` of the 11 x 11
+    /// window summed directly at each centre (not as two passes), for small pictures.
+    fn ssim_by_definition(a: &Picture, b: &Picture, mask: Option<&Picture>) -> Option<f64> {
+        let (w, h) = a.size();
+        let (w, h) = (w as usize, h as usize);
+        let all = |p: &Picture| {
+            let mut out = vec![[0.0; 4]; w * h];
+            unit_pixels(p, 0, &mut out);
+            out
+        };
+        let (pa, pb) = (all(a), all(b));
+        let pm = mask.map(all);
+        let taps = gaussian_taps();
+        let r = SSIM_RADIUS;
+        let (mut total, mut count) = (0.0, 0);
+        for cy in r..h - r {
+            for cx in r..w - r {
+                if pm.as_ref().is_some_and(|m| m[cy * w + cx][0] < 0.5) {
+                    continue;
+                }
+                for k in 0..3 {
+                    let mut s = [0.0f64; 5];
+                    for v in 0..WINDOW {
+                        for u in 0..WINDOW {
+                            let i = (cy + v - r) * w + cx + u - r;
+                            let (x, y) = (finite_or_zero(pa[i][k]), finite_or_zero(pb[i][k]));
+                            let weight = taps[u] * taps[v];
+                            for (s, q) in s.iter_mut().zip([x, y, x * x, y * y, x * y]) {
+                                *s += weight * q;
+                            }
+                        }
+                    }
+                    let [ux, uy, xx, yy, xy] = s;
+                    let (vx, vy, cxy) = (xx - ux * ux, yy - uy * uy, xy - ux * uy);
+                    total += ((2.0 * ux * uy + SSIM_C1) * (2.0 * cxy + SSIM_C2))
+                        / ((ux * ux + uy * uy + SSIM_C1) * (vx + vy + SSIM_C2));
+                    count += 1;
+                }
+            }
+        }
+        (count > 0).then(|| total / count as f64)
+    }
+
+    /// The tiled, streamed figures against the definitions, on pictures that cross the tiles'
+    /// edges both ways (700 x 300: 690 x 290 centres in 2 x 3 tiles), 8-bit and float, with and
+    /// without a mask; and the same bytes on one thread as on three.
+    #[test]
+    fn streamed_figures_match_their_definitions_on_any_number_of_threads() {
+        let (w, h) = (700, 300);
+        let mask = random_picture(w, h, 7, false);
+        for float in [false, true] {
+            let (a, b) = (
+                random_picture(w, h, 1, float),
+                random_picture(w, h, 2, float),
+            );
+            for m in [None, Some(&mask)] {
+                let got = compare(&a, &b, m, 40.0).unwrap();
+                // The per-pixel figures, pixel by pixel in one pass.
+                let mut serial = PixelSums::default();
+                let (mut pa, mut pb) = (
+                    vec![[0.0; 4]; (w * h) as usize],
+                    vec![[0.0; 4]; (w * h) as usize],
+                );
+                unit_pixels(&a, 0, &mut pa);
+                unit_pixels(&b, 0, &mut pb);
+                let mut pm = vec![[1.0; 4]; (w * h) as usize];
+                if let Some(m) = m {
+                    unit_pixels(m, 0, &mut pm);
+                }
+                for i in (0..pa.len()).filter(|&i| pm[i][0] >= 0.5) {
+                    serial.add(&pa[i], &pb[i], f64::from(got.lsb_scale), 40.0);
+                }
+                assert_eq!(
+                    (
+                        got.pixels,
+                        got.outliers,
+                        got.non_finite,
+                        got.max_abs_lsb,
+                        got.max_alpha_lsb
+                    ),
+                    (
+                        serial.pixels,
+                        serial.outliers,
+                        serial.non_finite,
+                        serial.max_abs,
+                        serial.max_alpha
+                    )
+                );
+                let values = 3.0 * serial.pixels as f64;
+                let close = |x: f64, y: f64| (x - y).abs() <= 1e-12 * y.abs();
+                assert!(close(got.mean_abs_lsb, serial.absolute / values), "{got:?}");
+                let psnr = 10.0 * (values / serial.squared).log10();
+                assert!(close(got.psnr_db.unwrap(), psnr), "{got:?} against {psnr}");
+                let defined = ssim_by_definition(&a, &b, m).unwrap();
+                assert!(
+                    close(got.ssim.unwrap(), defined),
+                    "{got:?} against {defined}"
+                );
+                for threads in [1, 3] {
+                    let pool = rayon::ThreadPoolBuilder::new()
+                        .num_threads(threads)
+                        .build()
+                        .unwrap();
+                    assert_eq!(pool.install(|| compare(&a, &b, m, 40.0).unwrap()), got);
+                }
+            }
+            // Identical pictures: every window's SSIM is exactly 1, and so is the mean.
+            let same = compare(&a, &a, None, 0.0).unwrap();
+            assert_eq!(
+                (same.ssim, same.psnr_db, same.outliers),
+                (Some(1.0), None, 0)
+            );
+        }
+    }
+
+    /// The figures of two 3000 x 2000 pictures need a few MiB beside the pictures: the whole
+    /// pictures as f64 RGBA and SSIM's filtered planes took about 140 bytes a pixel (840 MB
+    /// here, 11.9 GB for a 72 Mpx pair). Resident memory is the whole process's: three tries.
+    #[test]
+    fn comparing_large_pictures_needs_little_memory_beside_them() {
+        let (a, b) = (
+            random_picture(3000, 2000, 3, false),
+            random_picture(3000, 2000, 4, false),
+        );
+        let mut rises = Vec::new();
+        for _ in 0..3 {
+            let Some(rise) = crate::memory::resident_rise_during(|| {
+                let c = compare(&a, &b, Some(&a), 1.0).unwrap();
+                assert!(c.ssim.is_some());
+            }) else {
+                eprintln!("no /proc/self/clear_refs here: the peak is not measured");
+                return;
+            };
+            if rise < 64 << 20 {
+                return;
+            }
+            rises.push(rise);
+        }
+        panic!("resident memory rose {rises:?} bytes comparing 6 Mpx pictures");
     }
 }

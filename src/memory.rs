@@ -63,6 +63,22 @@ pub fn human_bytes(bytes: u64) -> String {
     format!("{bytes} bytes")
 }
 
+/// How far this process's resident memory rose above its level at the start while `work`
+/// ran, in bytes: the peak (`VmHWM`, reset through `/proc/self/clear_refs`) less the
+/// resident memory at the reset (`VmRSS`); `None` where Linux does not let it be reset.
+#[cfg(test)]
+pub(crate) fn resident_rise_during(work: impl FnOnce()) -> Option<u64> {
+    let status_kb = |field: &str| -> Option<u64> {
+        let status = std::fs::read_to_string("/proc/self/status").ok()?;
+        let line = status.lines().find(|l| l.starts_with(field))?;
+        line.split_whitespace().nth(1)?.parse().ok()
+    };
+    std::fs::write("/proc/self/clear_refs", "5").ok()?;
+    let start = status_kb("VmRSS:")?;
+    work();
+    Some(status_kb("VmHWM:")?.saturating_sub(start) * 1024)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

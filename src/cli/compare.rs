@@ -136,7 +136,7 @@ pub(crate) fn run(args: &CompareArgs) -> anyhow::Result<Exit> {
         }
     }
     if let Some(diff) = &args.diff {
-        let picture = difference_picture(&a, &b, DIFF_GAIN);
+        let picture = difference_picture(&a, &b, DIFF_GAIN)?;
         write_picture(
             diff,
             &image::DynamicImage::from(picture.to_rgba()),

@@ -323,21 +323,6 @@ mod tests {
         assert_eq!((width, height, texels.len()), (64, 48, 64 * 48));
     }
 
-    /// How far this process's resident memory rose above its level at the start while `work`
-    /// ran, in bytes: the peak (`VmHWM`, reset through `/proc/self/clear_refs`) less the
-    /// resident memory at the reset (`VmRSS`); `None` where Linux does not let it be reset.
-    fn resident_rise_during(work: impl FnOnce()) -> Option<u64> {
-        let status_kb = |field: &str| -> Option<u64> {
-            let status = std::fs::read_to_string("/proc/self/status").ok()?;
-            let line = status.lines().find(|l| l.starts_with(field))?;
-            line.split_whitespace().nth(1)?.parse().ok()
-        };
-        std::fs::write("/proc/self/clear_refs", "5").ok()?;
-        let start = status_kb("VmRSS:")?;
-        work();
-        Some(status_kb("VmHWM:")?.saturating_sub(start) * 1024)
-    }
-
     /// A header whose compression has no simple bound (PIZ here) and whose chunks are garbage:
     /// the 931-byte RLE file above with PIZ compression, claiming 67,108,865 x 1 pixels (1 GB of
     /// texels). The texels come as zeroed pages from the allocator, untouched until a chunk
@@ -350,7 +335,7 @@ mod tests {
             .join("tests/fixtures/fuzz/exr-piz-claims-many-pixels.exr");
         let mut rises = Vec::new();
         for _ in 0..3 {
-            let Some(rise) = resident_rise_during(|| {
+            let Some(rise) = crate::memory::resident_rise_during(|| {
                 let refused = read_rgba_exr(&path).unwrap_err().to_string();
                 assert!(refused.contains("reading EXR"), "{refused}");
             }) else {
