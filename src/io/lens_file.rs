@@ -297,15 +297,31 @@ impl LensFile {
             crate::lens::check_principal_point(centre.x, centre.y, lens.width(), lens.height())
                 .and_then(|()| crate::lens::check_focal_lengths(&lens.focal_lengths()))
                 .map_err(|error| match error {
-                    Error::InvalidLens { field, reason, .. } => Error::InvalidLens {
-                        source_name: origin.display().to_string(),
-                        field,
-                        reason,
-                    },
+                    Error::InvalidLens { field, reason, .. } => {
+                        let (field, reason) = self.as_written(field, reason);
+                        Error::InvalidLens {
+                            source_name: origin.display().to_string(),
+                            field,
+                            reason,
+                        }
+                    }
                     other => other,
                 })?;
         }
         Ok(lens)
+    }
+
+    /// A lens's check of its focal length, about the field this file gave it by: a universal
+    /// lens's `focal_px` may come from `fov_deg` or from `fx` (and `fy`).
+    fn as_written(&self, field: &'static str, reason: String) -> (&'static str, String) {
+        if field != "focal_px" || self.focal_px.is_some() {
+            (field, reason)
+        } else if self.fov_deg.is_some() {
+            let reason = reason.replacen(" px is above", " px, above", 1);
+            ("fov_deg", format!("gives a focal length of {reason}: widen it"))
+        } else {
+            ("fx", reason)
+        }
     }
 
     /// [`LensFile::resolve`] but the principal point's distance from the picture.
