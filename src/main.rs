@@ -16,21 +16,13 @@ fn main() -> ExitCode {
     }
 }
 
-/// Mesa's Vulkan drivers (lavapipe among them) load libwayland-client, which prints
-/// "error: XDG_RUNTIME_DIR is invalid or not set in the environment." twice each time a Vulkan
-/// instance is made without that variable: on every run on a headless server or in a container.
-/// Without it, and without `WAYLAND_DISPLAY` or `WAYLAND_SOCKET`, no Wayland session can be
-/// reached, so the display libwayland would look for is named as an absolute path that cannot
-/// exist (nothing can be made under `/proc`): it tries that, fails, and says nothing.
+/// Names a Wayland display that cannot exist where none is set
+/// ([`visphere::gpu::quiet_wayland_display`]), so that opening Vulkan on a headless machine
+/// prints nothing.
 fn quiet_wayland_probe() {
-    let unset = |name: &str| std::env::var_os(name).is_none_or(|value| value.is_empty());
-    if cfg!(target_os = "linux")
-        && unset("XDG_RUNTIME_DIR")
-        && unset("WAYLAND_DISPLAY")
-        && unset("WAYLAND_SOCKET")
-    {
+    if let Some(display) = visphere::gpu::quiet_wayland_display() {
         // SAFETY: the first thing `main` does, before any thread is started: nothing else
         // reads or writes the environment while it changes.
-        unsafe { std::env::set_var("WAYLAND_DISPLAY", "/proc/visphere-headless/no-wayland") };
+        unsafe { std::env::set_var("WAYLAND_DISPLAY", display) };
     }
 }

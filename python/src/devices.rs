@@ -40,6 +40,25 @@ fn warn(text: &str) {
     });
 }
 
+/// Runs `open` with `WAYLAND_DISPLAY` naming a display that cannot exist where no Wayland
+/// session can be reached ([`visphere::gpu::quiet_wayland_display`]): lavapipe's
+/// "error: XDG_RUNTIME_DIR is invalid or not set in the environment.", twice, is not printed.
+/// The variable is set and removed through `os.environ`, with the GIL held, as Python code
+/// changes the environment; it is set only while the device opens.
+fn quietly_on_headless_machines<T>(py: Python<'_>, open: impl FnOnce() -> T) -> T {
+    let environ = visphere::gpu::quiet_wayland_display().and_then(|display| {
+        let environ = py.import("os").and_then(|os| os.getattr("environ")).ok()?;
+        environ.set_item("WAYLAND_DISPLAY", display).ok()?;
+        Some(environ)
+    });
+    let opened = open();
+    if let Some(environ) = environ {
+        // Failing to remove it leaves a display name that cannot exist: nothing to report.
+        drop(environ.del_item("WAYLAND_DISPLAY"));
+    }
+    opened
+}
+
 static AUTO: OnceLock<Result<Engine, String>> = OnceLock::new();
 static GPU: OnceLock<Result<Engine, String>> = OnceLock::new();
 static CPU: OnceLock<Result<Engine, String>> = OnceLock::new();
@@ -55,8 +74,10 @@ pub(crate) fn engine(py: Python<'_>, device: &str) -> PyResult<&'static Engine> 
     let opened = match cell.get() {
         Some(opened) => opened,
         None => {
-            let made = py.detach(|| {
-                Engine::open_with_notices(choice, Arc::new(warn)).map_err(|e| e.to_string())
+            let made = quietly_on_headless_machines(py, || {
+                py.detach(|| {
+                    Engine::open_with_notices(choice, Arc::new(warn)).map_err(|e| e.to_string())
+                })
             });
             cell.get_or_init(|| made)
         }

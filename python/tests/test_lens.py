@@ -3,12 +3,15 @@
 and OpenCV as references."""
 
 import json
+import os
+import subprocess
+import sys
 
 import cv2
 import numpy as np
 import pytest
 import visphere
-from conftest import FIXTURES, write_lens
+from conftest import FIXTURES, GPU, REQUIRE_GPU, write_lens
 
 
 def random_rays(n, max_deg, seed=1):
@@ -308,3 +311,26 @@ def test_lenses_and_views_pickle_exactly(cli, fisheye_path):
         visphere.Lens._from_state(("vector-map", 2, 1, b"\0" * 17))
     with pytest.raises(visphere.InvalidInputError, match="texels"):
         visphere.Lens._from_state(("vector-map", 2, 2, b"\0" * 16))
+
+
+def test_opening_the_gpu_on_a_headless_machine_prints_nothing(tmp_path):
+    """Without ``XDG_RUNTIME_DIR`` (a container, a CI runner), Mesa's Vulkan drivers printed
+    "error: XDG_RUNTIME_DIR is invalid or not set in the environment." twice when the device
+    opened; the package names a Wayland display that cannot exist while it opens the device,
+    and leaves the environment as it found it."""
+    if not GPU:
+        if REQUIRE_GPU:
+            pytest.fail("VISPHERE_REQUIRE_GPU=1 but no GPU adapter opens")
+        pytest.skip("no GPU adapter")
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("XDG_", "WAYLAND_"))}
+    script = (
+        "import os, visphere\n"
+        "info = visphere.device_info('gpu')\n"
+        "print(info['device'], 'WAYLAND_DISPLAY' in os.environ)\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, env=env, cwd=tmp_path
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["gpu", "False"], done.stdout
+    assert "XDG_RUNTIME_DIR" not in done.stderr, done.stderr

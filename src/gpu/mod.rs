@@ -9,6 +9,27 @@
 //! of start-up. Kernel functions take `&GpuContext` and never open a
 //! device of their own.
 
+/// The Wayland display to name so that opening Vulkan stays quiet on a headless machine, or
+/// `None` where nothing needs naming.
+///
+/// Mesa's Vulkan drivers (lavapipe among them) load libwayland-client, which prints "error:
+/// XDG_RUNTIME_DIR is invalid or not set in the environment." twice each time a Vulkan
+/// instance is made without that variable: on every run on a headless server or in a container.
+/// Without it, and without `WAYLAND_DISPLAY` or `WAYLAND_SOCKET`, no Wayland session can be
+/// reached, so the display libwayland would look for may be named (as `WAYLAND_DISPLAY`) as an
+/// absolute path that cannot exist (nothing can be made under `/proc`): it tries that, fails,
+/// and says nothing. The front ends set it, each the way its process allows (the command line
+/// before any thread starts; the Python package through `os.environ` while it opens the device).
+#[must_use]
+pub fn quiet_wayland_display() -> Option<&'static str> {
+    let unset = |name: &str| std::env::var_os(name).is_none_or(|value| value.is_empty());
+    (cfg!(target_os = "linux")
+        && unset("XDG_RUNTIME_DIR")
+        && unset("WAYLAND_DISPLAY")
+        && unset("WAYLAND_SOCKET"))
+    .then_some("/proc/visphere-headless/no-wayland")
+}
+
 pub mod bake;
 mod grid;
 pub mod lens_map;
