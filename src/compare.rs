@@ -761,20 +761,9 @@ mod tests {
             random_picture(3000, 2000, 3, false),
             random_picture(3000, 2000, 4, false),
         );
-        let mut rises = Vec::new();
-        for _ in 0..3 {
-            let Some(rise) = crate::memory::resident_rise_during(|| {
-                let c = compare(&a, &b, Some(&a), 1.0).unwrap();
-                assert!(c.ssim.is_some());
-            }) else {
-                eprintln!("no /proc/self/clear_refs here: the peak is not measured");
-                return;
-            };
-            if rise < 64 << 20 {
-                return;
-            }
-            rises.push(rise);
-        }
-        panic!("resident memory rose {rises:?} bytes comparing 6 Mpx pictures");
+        crate::memory::assert_resident_rise_below(64 << 20, "comparing 6 Mpx pictures", || {
+            let c = compare(&a, &b, Some(&a), 1.0).unwrap();
+            assert!(c.ssim.is_some());
+        });
     }
 }

@@ -67,7 +67,7 @@ pub fn human_bytes(bytes: u64) -> String {
 /// ran, in bytes: the peak (`VmHWM`, reset through `/proc/self/clear_refs`) less the
 /// resident memory at the reset (`VmRSS`); `None` where Linux does not let it be reset.
 #[cfg(test)]
-pub(crate) fn resident_rise_during(work: impl FnOnce()) -> Option<u64> {
+fn resident_rise_during(work: impl FnOnce()) -> Option<u64> {
     let status_kb = |field: &str| -> Option<u64> {
         let status = std::fs::read_to_string("/proc/self/status").ok()?;
         let line = status.lines().find(|l| l.starts_with(field))?;
@@ -77,6 +77,26 @@ pub(crate) fn resident_rise_during(work: impl FnOnce()) -> Option<u64> {
     let start = status_kb("VmRSS:")?;
     work();
     Some(status_kb("VmHWM:")?.saturating_sub(start) * 1024)
+}
+
+/// Asserts that resident memory rises less than `limit` bytes while `work` runs, trying three
+/// times (resident memory is the whole process's: another test's allocation at that moment
+/// cannot fail this one); `what` names the work in the failure. Says so on stderr, and checks
+/// nothing, where Linux does not let the peak be reset.
+#[cfg(test)]
+pub(crate) fn assert_resident_rise_below(limit: u64, what: &str, work: impl Fn()) {
+    let mut rises = Vec::new();
+    for _ in 0..3 {
+        let Some(rise) = resident_rise_during(&work) else {
+            eprintln!("no /proc/self/clear_refs here: the peak is not measured");
+            return;
+        };
+        if rise < limit {
+            return;
+        }
+        rises.push(rise);
+    }
+    panic!("resident memory rose {rises:?} bytes {what} (limit {limit})");
 }
 
 #[cfg(test)]

@@ -333,21 +333,14 @@ mod tests {
     fn a_refused_header_leaves_its_claimed_texels_untouched() {
         let path = Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("tests/fixtures/fuzz/exr-piz-claims-many-pixels.exr");
-        let mut rises = Vec::new();
-        for _ in 0..3 {
-            let Some(rise) = crate::memory::resident_rise_during(|| {
+        crate::memory::assert_resident_rise_below(
+            512 << 20,
+            "refusing the header: the claimed texels were written",
+            || {
                 let refused = read_rgba_exr(&path).unwrap_err().to_string();
                 assert!(refused.contains("reading EXR"), "{refused}");
-            }) else {
-                eprintln!("no /proc/self/clear_refs here: the peak is not measured");
-                return;
-            };
-            if rise < 512 << 20 {
-                return;
-            }
-            rises.push(rise);
-        }
-        panic!("resident memory rose {rises:?} bytes: the claimed texels were written");
+            },
+        );
     }
 
     /// The expansion bounds refuse no real file: a constant layer (the most any compression

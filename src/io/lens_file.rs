@@ -318,7 +318,10 @@ impl LensFile {
             (field, reason)
         } else if self.fov_deg.is_some() {
             let reason = reason.replacen(" px is above", " px, above", 1);
-            ("fov_deg", format!("gives a focal length of {reason}: widen it"))
+            (
+                "fov_deg",
+                format!("gives a focal length of {reason}: widen it"),
+            )
         } else {
             ("fx", reason)
         }
