@@ -96,9 +96,9 @@ fn require_chunks_present(path: &Path, file_bytes: u64, largest_pixels: u64) -> 
     Ok(())
 }
 
-/// The most bytes one byte of a chunk decompresses to, for the compressions whose formats bound
-/// it; `None` for those that do not simply (PIZ's wavelet and run-length Huffman, DWAA, DWAB,
-/// HTJ2K), whose claims [`require_chunks_present`] and the picture limit bound instead.
+/// The most bytes one byte of a chunk decompresses to, for each compression (the format bounds
+/// it); `None` for HTJ2K and compressions the exr crate adds later, whose claims
+/// [`require_chunks_present`] and the picture limit bound instead.
 ///
 /// * uncompressed: 1;
 /// * RLE: 64 (a run of at most 128 equal bytes is written in 2);
@@ -106,7 +106,16 @@ fn require_chunks_present(path: &Path, file_bytes: u64, largest_pixels: u64) -> 
 ///   about 2 bits);
 /// * PXR24: 1376 (deflate, then 32-bit floats widened from the 24 bits stored);
 /// * B44, B44A: 11 (a flat 4 x 4 block of half floats, 32 bytes, in 3; other channels as they
-///   are).
+///   are);
+/// * PIZ: 454. The wavelet keeps the count of 16-bit values (a 32-bit channel is two), and
+///   the Huffman code gives at most 255 repeats of the last value for a run code (at least
+///   one bit) and its 8-bit count: 510 bytes from 9 bits, 453.3 bytes a byte;
+/// * DWAA, DWAB: 132,096. Each channel is lossy DCT, RLE or kept as it is: a lossy channel's
+///   8 x 8 block (at most 64 32-bit floats, 256 bytes) has its DC value, 2 bytes, deflated
+///   (at most 1032 bytes a byte: 256 bytes from 2/1032 of a byte); an RLE channel is RLE, then
+///   deflate (64 · 1032 = 66,048); the rest deflate (1032). (The exr crate reads an empty DWA
+///   chunk as zeros: a 2-KB file claiming 86 Mpx decoded to them in 1.2 s and 1.39 GB, the
+///   `vector_map` fuzz target's slow input, now refused for its size.)
 fn max_expansion(compression: exr::compression::Compression) -> Option<u64> {
     use exr::compression::Compression;
     match compression {
@@ -115,6 +124,8 @@ fn max_expansion(compression: exr::compression::Compression) -> Option<u64> {
         Compression::ZIP1 | Compression::ZIP16 => Some(1032),
         Compression::PXR24 => Some(1376),
         Compression::B44 | Compression::B44A => Some(11),
+        Compression::PIZ => Some(454),
+        Compression::DWAA(_) | Compression::DWAB(_) => Some(132_096),
         _ => None,
     }
 }
@@ -290,6 +301,18 @@ mod tests {
             "{refused}"
         );
 
+        // The same file with its compression byte set to PIZ (454 bytes a byte at most), DWAA
+        // or DWAB (132,096): the exr crate read an empty DWA chunk as zeros, so a 2-KB file
+        // claiming 86 Mpx decoded to them (the `vector_map` fuzz target's slow input).
+        for (byte, name, most) in [(4, "piz", 454), (8, "dwaa", 132_096), (9, "dwab", 132_096)] {
+            let refused = refusal_with_compression("exr-piz-claims-many-pixels.exr", byte);
+            assert!(
+                refused.contains(&format!("{name} compression can make of the file's 931"))
+                    && refused.contains(&format!("at most {most} bytes a byte")),
+                "{refused}"
+            );
+        }
+
         // A channel sampled every 0 pixels (the exr crate divided by it: a panic).
         let refused = refusal("exr-channel-sampled-zero.exr");
         assert!(
@@ -323,28 +346,49 @@ mod tests {
         assert_eq!((width, height, texels.len()), (64, 48, 64 * 48));
     }
 
-    /// A header whose compression has no simple bound (PIZ here) and whose chunks are garbage:
-    /// the 931-byte RLE file above with PIZ compression, claiming 67,108,865 x 1 pixels (1 GB of
+    /// The refusal of `fixture` (in `tests/fixtures/fuzz`) with its compression byte (the
+    /// `compression` attribute's value) set to `compression`, from a copy in a temporary folder.
+    fn refusal_with_compression(fixture: &str, compression: u8) -> String {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/fixtures/fuzz")
+            .join(fixture);
+        let mut bytes = std::fs::read(path).unwrap();
+        let attribute = b"compression\0compression\0";
+        let at = bytes
+            .windows(attribute.len())
+            .position(|w| w == attribute)
+            .expect("a compression attribute")
+            + attribute.len()
+            + 4;
+        bytes[at] = compression;
+        let dir = tempfile::tempdir().unwrap();
+        let copy = dir.path().join(fixture);
+        std::fs::write(&copy, bytes).unwrap();
+        read_rgba_exr(&copy).unwrap_err().to_string()
+    }
+
+    /// A header whose compression has no bound (HTJ2K) and whose chunks are garbage: the
+    /// 931-byte file above with HTJ2K compression, claiming 67,108,865 x 1 pixels (1 GB of
     /// texels). The texels come as zeroed pages from the allocator, untouched until a chunk
-    /// decodes, so the refusal costs no resident memory: it took 0.95 s and 1.06 GB resident
-    /// while they were written zero by zero. (Resident memory is the whole process's: three
-    /// tries, so that another test's allocation at that moment cannot fail this one.)
+    /// decodes, so the refusal costs no resident memory: with PIZ compression, before PIZ had a
+    /// bound, it took 0.95 s and 1.06 GB resident while they were written zero by zero.
     #[test]
     fn a_refused_header_leaves_its_claimed_texels_untouched() {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("tests/fixtures/fuzz/exr-piz-claims-many-pixels.exr");
         crate::memory::assert_resident_rise_below(
             512 << 20,
             "refusing the header: the claimed texels were written",
             || {
-                let refused = read_rgba_exr(&path).unwrap_err().to_string();
-                assert!(refused.contains("reading EXR"), "{refused}");
+                let refused = refusal_with_compression("exr-piz-claims-many-pixels.exr", 11);
+                assert!(refused.contains("block position"), "{refused}");
             },
         );
     }
 
     /// The expansion bounds refuse no real file: a constant layer (the most any compression
-    /// shrinks) written with each bounded compression, f32 and f16, reads back.
+    /// shrinks) written with each bounded compression, f32 and f16, reads back. (Written by
+    /// OpenEXR 3.5.5 itself, 16384 x 512 constant layers reached RLE 63, ZIP 955, PXR24 1247,
+    /// B44A 11, PIZ 361, DWAA 20,044 and DWAB 33,825 bytes a byte of the file, each under its
+    /// bound, and all read.)
     #[test]
     fn constant_layers_compressed_as_far_as_they_go_still_read() {
         use exr::prelude::*;
@@ -358,6 +402,9 @@ mod tests {
             Compression::PXR24,
             Compression::B44,
             Compression::B44A,
+            Compression::PIZ,
+            Compression::DWAA(None),
+            Compression::DWAB(None),
         ] {
             for half in [false, true] {
                 let path = dir.path().join(format!("{compression}-{half}.exr"));
@@ -384,8 +431,14 @@ mod tests {
                 let (w, h, texels) = read_rgba_exr(&path)
                     .unwrap_or_else(|e| panic!("{compression}, half {half}, {file_bytes} B: {e}"));
                 assert_eq!((w as usize, h as usize), (width, height));
-                // (B44 is lossy: its values are not compared.)
-                let lossy = matches!(compression, Compression::B44 | Compression::B44A);
+                // (B44 and DWA are lossy: their values are not compared.)
+                let lossy = matches!(
+                    compression,
+                    Compression::B44
+                        | Compression::B44A
+                        | Compression::DWAA(_)
+                        | Compression::DWAB(_)
+                );
                 assert!(
                     lossy
                         || texels
