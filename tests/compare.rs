@@ -119,6 +119,53 @@ fn exit_codes_follow_the_tolerances_and_the_difference_picture_is_written() {
             .stdout(),
     );
     assert_eq!(masked["pixels"], 48);
+    // That column holds no SSIM window's centre: the reason says so, not the picture's size.
+    let run = visphere(
+        d,
+        &[
+            "compare",
+            "noisy.png",
+            "a.png",
+            "--mask",
+            "mask.png",
+            "--min-ssim",
+            "0.5",
+        ],
+    );
+    assert_eq!(run.code(), 1, "{}", run.stderr());
+    assert!(
+        run.stderr()
+            .contains("SSIM needs a window centre inside the mask"),
+        "{}",
+        run.stderr()
+    );
+    // A mask that keeps nothing fails whatever the tolerances: nothing was compared (it passed
+    // --min-psnr 40 --max-lsb 0, every figure vacuous).
+    image::RgbaImage::from_pixel(64, 48, image::Rgba([0, 0, 0, 255]))
+        .save(d.join("black.png"))
+        .unwrap();
+    let run = visphere(
+        d,
+        &[
+            "compare",
+            "noisy.png",
+            "a.png",
+            "--mask",
+            "black.png",
+            "--min-psnr",
+            "40",
+            "--max-lsb",
+            "0",
+        ],
+    );
+    assert_eq!(run.code(), 1, "{}", run.stderr());
+    let nothing = report(&run.stdout());
+    assert_eq!(nothing["pixels"], 0);
+    assert!(
+        run.stderr().contains("the mask selects no pixel"),
+        "{}",
+        run.stderr()
+    );
     // A render gone NaN (a float EXR) against its reference fails whatever the tolerances: it
     // passed --min-psnr 40 --max-lsb 1 --min-ssim 0.9 with every figure NaN or null.
     let float = |value: f32| {

@@ -103,6 +103,13 @@ pub(crate) fn run(args: &CompareArgs) -> anyhow::Result<Exit> {
     let tolerance = args.max_lsb.unwrap_or(1.0);
     let figures = compare(&a, &b, mask.as_ref(), tolerance)?;
     let mut failed = Vec::new();
+    // A mask with no white pixel compares nothing, and every tolerance would pass.
+    if figures.pixels == 0 {
+        failed.push(
+            "the mask selects no pixel (none has red at least one half): nothing was compared"
+                .into(),
+        );
+    }
     if figures.non_finite > 0 {
         failed.push(format!(
             "{} pixels hold NaN or infinite values where the other picture does not hold the same",
@@ -131,6 +138,9 @@ pub(crate) fn run(args: &CompareArgs) -> anyhow::Result<Exit> {
     if let Some(min) = args.min_ssim {
         match figures.ssim {
             Some(s) if s < min => failed.push(format!("SSIM {s:.6} is below {min}")),
+            None if a.size().0 >= 11 && a.size().1 >= 11 => failed.push(
+                "SSIM needs a window centre inside the mask (the mask keeps no pixel 5 or more from the edges)".into(),
+            ),
             None => failed.push("SSIM needs pictures of at least 11 x 11 pixels".into()),
             _ => {}
         }
