@@ -530,6 +530,27 @@ fn fits_answer_which_k_is_my_gopro_and_convert_between_models() {
         ],
     )
     .success();
+    // `-o -`: the lens file on stdout (as `lens import` writes it), the report on stderr.
+    let piped = visphere(
+        dir.path(),
+        &["lens", "fit", "fisheye.toml", "--model", "kb4", "-o", "-"],
+    )
+    .success();
+    assert_eq!(
+        piped.stdout(),
+        std::fs::read_to_string(dir.path().join("kb4.toml")).unwrap(),
+        "{}",
+        piped.stderr()
+    );
+    assert!(
+        piped
+            .stderr()
+            .contains("wrote the fitted kb4 lens to stdout: RMS"),
+        "{}",
+        piped.stderr()
+    );
+    let lens = visphere::io::lens_file::parse_lens(&piped.stdout(), Path::new("-"));
+    assert!(lens.is_ok(), "{}", piped.stdout());
 }
 
 #[test]

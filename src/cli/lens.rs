@@ -64,7 +64,7 @@ struct FitArgs {
     /// The model to fit: universal, kb4, opencv, mei, ucm, eucm, double-sphere, fov.
     #[arg(long, default_value = "universal")]
     model: String,
-    /// The fitted lens file to write (TOML).
+    /// The fitted lens file to write (TOML; `-`: stdout, the report then on stderr).
     #[arg(long, short)]
     output: PathBuf,
     /// Replace the output if it exists.
@@ -134,7 +134,10 @@ fn run_import(args: &ImportArgs) -> anyhow::Result<Exit> {
 
 fn run_fit(args: &FitArgs) -> anyhow::Result<Exit> {
     let overwrite = Overwrite::from_flag(args.overwrite);
-    check_output(&args.output, &[&args.lens], overwrite)?;
+    let output = super::output::file_or_stdout(Some(&args.output));
+    if let Some(output) = output {
+        check_output(output, &[&args.lens], overwrite)?;
+    }
     let source = load_lens(&args.lens)?;
     let fit = fit_lens(&source, &args.model)?;
     let file = LensFile::of_lens(&fit.lens)
@@ -152,9 +155,21 @@ fn run_fit(args: &FitArgs) -> anyhow::Result<Exit> {
         r.samples,
         r.unmapped
     );
-    file.write(&args.output, &comment, overwrite)?;
-    outln!("{}", serde_json::to_string_pretty(r)?)?;
-    eprintln!("visphere: wrote {}", args.output.display());
+    match output {
+        // The lens file on stdout, the report on stderr as one line.
+        None => {
+            super::output::write_stdout(file.to_toml(&comment)?.as_bytes())?;
+            eprintln!(
+                "visphere: wrote the fitted {} lens to stdout: RMS {:.4} px, max {:.4} px at ({:.1}, {:.1})",
+                r.model, r.rms_px, r.max_px, r.worst_pixel[0], r.worst_pixel[1]
+            );
+        }
+        Some(path) => {
+            file.write(path, &comment, overwrite)?;
+            outln!("{}", serde_json::to_string_pretty(r)?)?;
+            eprintln!("visphere: wrote {}", path.display());
+        }
+    }
     // A fitted model that has no ray for some of the lens's pixels cannot see what the lens
     // sees (an opencv pinhole for a 200° fisheye had been written at 281 px RMS, exit 0): the
     // file is written, as asked, and the run says it fell short.
