@@ -14,6 +14,7 @@
 //! and `visphere/__init__.py`'s `__all__`, and tests in `python/tests/`.
 
 mod arrays;
+mod compare;
 mod devices;
 mod errors;
 mod lens;
@@ -40,6 +41,7 @@ fn _visphere(module: &Bound<'_, PyModule>) -> PyResult<()> {
     module.add_function(wrap_pyfunction!(pose::solve_poses, module)?)?;
     module.add_function(wrap_pyfunction!(quad::rectify_quad, module)?)?;
     module.add_function(wrap_pyfunction!(quad::focal, module)?)?;
+    module.add_function(wrap_pyfunction!(compare::compare, module)?)?;
     module.add_function(wrap_pyfunction!(devices::device_info, module)?)?;
     Ok(())
 }

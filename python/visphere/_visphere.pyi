@@ -20,6 +20,7 @@ __all__ = [
     "solve_poses",
     "rectify_quad",
     "focal",
+    "compare",
     "device_info",
 ]
 
@@ -268,5 +269,11 @@ def focal(
     width: int,
     height: int,
     principal_point: Optional[npt.ArrayLike] = None,
+) -> dict[str, Any]: ...
+def compare(
+    a: _PictureIn,
+    b: _PictureIn,
+    mask: Optional[npt.ArrayLike] = None,
+    max_lsb: float = 1.0,
 ) -> dict[str, Any]: ...
 def device_info(device: _Device = "auto") -> dict[str, Any]: ...

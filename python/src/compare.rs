@@ -1,0 +1,98 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! `visphere.compare`: the figures of a rendering test (`visphere compare`) of two numpy
+//! pictures, for a test suite in Python.
+
+use numpy::PyReadonlyArray2;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use visphere::picture::{PackedImage, Picture};
+
+use crate::devices::detached;
+use crate::errors::invalid;
+use crate::picture::{PictureIn, inspect, with_picture};
+
+/// A picture as the comparison takes it (owned: an RGBA8 array read in place is copied once).
+fn owned(picture: PictureIn<'_>) -> Picture {
+    match picture {
+        PictureIn::Borrowed(packed) => Picture::Rgba8(packed.to_owned_image()),
+        PictureIn::Packed(packed) => Picture::Rgba8(packed),
+        PictureIn::Float(picture) => picture,
+    }
+}
+
+/// `mask` ((H, W), true where compared; any dtype, read as numpy's ``astype(bool)``) as a
+/// picture whose red channel is white there, the form [`visphere::compare::compare`] takes.
+fn mask_picture(mask: &Bound<'_, PyAny>) -> PyResult<Picture> {
+    let py = mask.py();
+    let kwargs = PyDict::new(py);
+    kwargs.set_item("dtype", "bool")?;
+    let as_bool = py
+        .import("numpy")?
+        .getattr("asarray")?
+        .call((mask,), Some(&kwargs))
+        .map_err(|e| invalid("mask", format!("not an array of truth values ({e})")))?;
+    let array: PyReadonlyArray2<'_, bool> = as_bool.extract().map_err(|_| {
+        let shape = as_bool
+            .getattr("shape")
+            .map_or_else(|_| "?".into(), |s| s.to_string());
+        invalid("mask", format!("shape {shape}, expected (H, W)"))
+    })?;
+    let view = array.as_array();
+    let (height, width) = view.dim();
+    let side = |n: usize| u32::try_from(n).ok().filter(|n| *n > 0);
+    let (Some(width), Some(height)) = (side(width), side(height)) else {
+        return Err(invalid(
+            "mask",
+            format!("shape ({height}, {width}): an empty mask"),
+        ));
+    };
+    Ok(Picture::Rgba8(PackedImage {
+        width,
+        height,
+        pixels: view
+            .iter()
+            .map(|&keep| if keep { u32::MAX } else { 0 })
+            .collect(),
+    }))
+}
+
+/// The figures of a rendering test of picture ``a`` against ``b`` (same size; (H, W), (H, W, 3)
+/// or (H, W, 4), uint8, uint16 or float32, as ``visphere compare`` reads files): PSNR, the
+/// largest and mean channel differences and alpha's largest, in LSB of the finer integer depth
+/// (1/255 for float), the pixels beyond ``max_lsb`` (``outliers``, ``outlier_share``), the
+/// pixels with NaN or infinite values where the other picture holds another (``non_finite``),
+/// and SSIM (11 x 11 Gaussian window, σ = 1.5), over the colour channels, as a dict with the
+/// command line's keys (``psnr_db`` None for identical pictures, ``ssim`` None below 11 x 11).
+/// ``mask`` ((H, W), true where compared) keeps some pixels. The figures do not depend on the
+/// channels' order (BGR from OpenCV compares as RGB).
+#[pyfunction]
+#[pyo3(signature = (a, b, mask = None, max_lsb = 1.0))]
+pub(crate) fn compare<'py>(
+    py: Python<'py>,
+    a: &Bound<'py, PyAny>,
+    b: &Bound<'py, PyAny>,
+    mask: Option<&Bound<'py, PyAny>>,
+    max_lsb: f64,
+) -> PyResult<Bound<'py, PyAny>> {
+    if !(max_lsb.is_finite() && max_lsb >= 0.0) {
+        return Err(invalid(
+            "max_lsb",
+            format!("{max_lsb}: a tolerance of 0 LSB or more"),
+        ));
+    }
+    let inspected_a = inspect(a, "a")?;
+    let inspected_b = inspect(b, "b")?;
+    let mask = mask.map(mask_picture).transpose()?;
+    let text = with_picture(a, "a", inspected_a, |a| {
+        let a = owned(a);
+        with_picture(b, "b", inspected_b, |b| {
+            let b = owned(b);
+            detached(py, || {
+                let figures = visphere::compare::compare(&a, &b, mask.as_ref(), max_lsb)?;
+                serde_json::to_string(&figures)
+                    .map_err(|e| visphere::Error::Internal(e.to_string()))
+            })
+        })
+    })?;
+    py.import("json")?.getattr("loads")?.call1((text,))
+}
