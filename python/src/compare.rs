@@ -11,13 +11,26 @@ use crate::devices::detached;
 use crate::errors::invalid;
 use crate::picture::{PictureIn, inspect, with_picture};
 
-/// A picture as the comparison takes it (owned: an RGBA8 array read in place is copied once).
-fn owned(picture: PictureIn<'_>) -> Picture {
-    match picture {
-        PictureIn::Borrowed(packed) => Picture::Rgba8(packed.to_owned_image()),
+/// A picture as the comparison takes it (owned: an RGBA8 array read in place is copied once,
+/// its memory probed first).
+fn owned(picture: PictureIn<'_>, name: &str) -> PyResult<Picture> {
+    Ok(match picture {
+        PictureIn::Borrowed(packed) => {
+            probe(packed.width, packed.height, 4, name)?;
+            Picture::Rgba8(packed.to_owned_image())
+        }
         PictureIn::Packed(packed) => Picture::Rgba8(packed),
         PictureIn::Float(picture) => picture,
-    }
+    })
+}
+
+/// `OutOfMemoryError` unless `bytes_a_pixel` for each of `width` x `height` pixels can be had.
+fn probe(width: u32, height: u32, bytes_a_pixel: u64, name: &str) -> PyResult<()> {
+    let pixels = u64::from(width) * u64::from(height);
+    visphere::memory::ensure_available(visphere::memory::bytes_of(pixels, bytes_a_pixel), || {
+        format!("{name}: a copy of its {width}x{height} pixels")
+    })
+    .map_err(crate::errors::to_py)
 }
 
 /// `mask` ((H, W), true where compared; any dtype, read as numpy's ``astype(bool)``) as a
@@ -84,9 +97,9 @@ pub(crate) fn compare<'py>(
     let inspected_b = inspect(b, "b")?;
     let mask = mask.map(mask_picture).transpose()?;
     let text = with_picture(a, "a", inspected_a, |a| {
-        let a = owned(a);
+        let a = owned(a, "a")?;
         with_picture(b, "b", inspected_b, |b| {
-            let b = owned(b);
+            let b = owned(b, "b")?;
             detached(py, || {
                 let figures = visphere::compare::compare(&a, &b, mask.as_ref(), max_lsb)?;
                 serde_json::to_string(&figures)

@@ -178,6 +178,22 @@ pub(crate) fn with_picture<R>(
     use_it: impl FnOnce(PictureIn<'_>) -> PyResult<R>,
 ) -> PyResult<R> {
     let borrow = |e: numpy::BorrowError| invalid(name, format!("cannot be read: {e}"));
+    // The copies a conversion makes, `bytes_a_pixel` in all: probed before them, so that a
+    // picture this process cannot hold again is an `OutOfMemoryError`, not the allocator's
+    // abort.
+    let probe = |bytes_a_pixel: u64| -> PyResult<()> {
+        let pixels = u64::from(shape.width) * u64::from(shape.height);
+        visphere::memory::ensure_available(
+            visphere::memory::bytes_of(pixels, bytes_a_pixel),
+            || {
+                format!(
+                    "{name}: converting its {}x{} pixels",
+                    shape.width, shape.height
+                )
+            },
+        )
+        .map_err(crate::errors::to_py)
+    };
     match depth {
         Depth::U8 => {
             let array = value
@@ -192,6 +208,8 @@ pub(crate) fn with_picture<R>(
             {
                 return use_it(PictureIn::Borrowed(packed));
             }
+            // RGBA texels, then packed.
+            probe(8)?;
             let pixels = texels(&array, shape, u8::MAX)
                 .into_par_iter()
                 .map(u32::from_le_bytes)
@@ -207,6 +225,8 @@ pub(crate) fn with_picture<R>(
                 .cast::<PyArrayDyn<u16>>()?
                 .try_readonly()
                 .map_err(borrow)?;
+            // RGBA u16 texels, then RGBA f32.
+            probe(24)?;
             let pixels = texels(&array, shape, u16::MAX)
                 .into_par_iter()
                 .map(|t| t.map(|v| f32::from(v) / 65535.0))
@@ -223,6 +243,7 @@ pub(crate) fn with_picture<R>(
                 .cast::<PyArrayDyn<f32>>()?
                 .try_readonly()
                 .map_err(borrow)?;
+            probe(16)?;
             use_it(PictureIn::Float(Picture::Float(FloatImage {
                 width: shape.width,
                 height: shape.height,
