@@ -506,6 +506,7 @@ impl Engine {
                 crate::cpu::pose::pose(lens, quads, size, method),
             )
         };
+        ensure_items_memory::<BatchResult>(quads.len(), "poses")?;
         let job = Job::Poses { quads: quads.len() };
         let gpu = self
             .gpu_for("pose", is_parametric(lens), "a vector-map lens")
@@ -522,6 +523,7 @@ impl Engine {
 
     /// The unit direction of every pixel through `lens`, `None` outside its domain.
     pub fn unproject(&self, lens: &Lens, pixels: &[DVec2]) -> Result<Ran<Vec<Option<DVec3>>>> {
+        ensure_items_memory::<Option<DVec3>>(pixels.len(), "rays")?;
         self.lens_map_job(
             lens,
             "pixels are unprojected",
@@ -532,6 +534,7 @@ impl Engine {
 
     /// The pixel of every direction through `lens`, `None` outside its domain.
     pub fn project(&self, lens: &Lens, directions: &[DVec3]) -> Result<Ran<Vec<Option<DVec2>>>> {
+        ensure_items_memory::<Option<DVec2>>(directions.len(), "pixels")?;
         self.lens_map_job(
             lens,
             "directions are projected",
@@ -623,6 +626,14 @@ fn ensure_memory(width: u32, height: u32, bytes_per_pixel: u64, what: &str) -> R
     crate::memory::ensure_available(crate::memory::bytes_of(pixels, bytes_per_pixel), || {
         format!("the {width}x{height} {what}")
     })
+}
+
+/// [`Error::OutOfMemory`] unless a job's `count` results of type `T` (`what`, in the message)
+/// can be allocated: a batch of points or quads is sized by its caller (the Python package
+/// takes arrays of any length), so neither path aborts on it.
+fn ensure_items_memory<T>(count: usize, what: &str) -> Result<()> {
+    let bytes = crate::memory::bytes_of(count as u64, size_of::<T>() as u64);
+    crate::memory::ensure_available(bytes, || format!("a result buffer of {count} {what}"))
 }
 
 /// Whether `lens` is a parametric model the kernels evaluate (every model but a vector map).

@@ -77,6 +77,14 @@ fn map_points<'py, In: bytemuck::Pod + Sync, const OUT: usize>(
     let shape = array.shape();
     let leading = shape[..shape.len() - 1].to_vec();
     let inputs: &[In] = bytemuck::cast_slice(numbers(&array, name)?);
+    // The arrays handed back beside the engine's results (which it probes itself): OUT values
+    // and a flag a point.
+    let handed_back = std::mem::size_of::<[f64; OUT]>() as u64 + 1;
+    visphere::memory::ensure_available(
+        visphere::memory::bytes_of(inputs.len() as u64, handed_back),
+        || format!("{name}: an output buffer of {} points", inputs.len()),
+    )
+    .map_err(crate::errors::to_py)?;
     let engine = engine(py, device)?;
     let (flat, valid) = detached(py, || {
         let outputs = job(engine, inputs)?;
