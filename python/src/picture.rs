@@ -254,13 +254,25 @@ pub(crate) fn with_picture<R>(
     }
 }
 
-/// `channels` of every texel, flattened.
-fn keep<T: Copy>(texels: impl Iterator<Item = [T; 4]>, channels: usize, capacity: usize) -> Vec<T> {
-    let mut out = Vec::with_capacity(capacity * channels);
+/// `channels` of every texel, flattened: the array handed back, reserved fallibly
+/// (`OutOfMemoryError` where the process cannot have it).
+fn keep<T: Copy>(
+    texels: impl Iterator<Item = [T; 4]>,
+    channels: usize,
+    capacity: usize,
+) -> PyResult<Vec<T>> {
+    let mut out = Vec::new();
+    let len = capacity * channels;
+    out.try_reserve_exact(len).map_err(|_| {
+        crate::errors::to_py(visphere::Error::OutOfMemory {
+            what: format!("the result array of {capacity} pixels"),
+            bytes: (len * size_of::<T>()) as u64,
+        })
+    })?;
     for t in texels {
         out.extend_from_slice(&t[..channels]);
     }
-    out
+    Ok(out)
 }
 
 /// The numpy array of an 8-bit result with `channels` (1, 3 or 4): the packed buffer itself,
@@ -282,7 +294,7 @@ pub(crate) fn packed_out<'py>(
         image.pixels.iter().map(|p| p.to_le_bytes()),
         channels,
         w * h,
-    );
+    )?;
     shaped(values.into_pyarray(py).into_any(), h, w, channels, gray_2d)
 }
 
@@ -303,10 +315,10 @@ pub(crate) fn float_out<'py>(
                 .map(|t| t.map(|v| (v * 65535.0).round().clamp(0.0, 65535.0) as u16)),
             channels,
             w * h,
-        );
+        )?;
         values.into_pyarray(py).into_any()
     } else {
-        keep(image.pixels.into_iter(), channels, w * h)
+        keep(image.pixels.into_iter(), channels, w * h)?
             .into_pyarray(py)
             .into_any()
     };
