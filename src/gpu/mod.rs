@@ -9,6 +9,23 @@
 //! of start-up. Kernel functions take `&GpuContext` and never open a
 //! device of their own.
 
+pub mod bake;
+mod grid;
+pub mod lens_map;
+pub mod pose;
+mod readback;
+pub mod remap;
+pub mod reproject;
+mod sampling;
+pub mod scene;
+pub mod shader;
+pub mod uniforms;
+pub mod warp;
+
+use std::sync::OnceLock;
+
+use crate::error::{Error, Result};
+
 /// The Wayland display to name so that opening Vulkan stays quiet on a headless machine, or
 /// `None` where nothing needs naming.
 ///
@@ -29,23 +46,6 @@ pub fn quiet_wayland_display() -> Option<&'static str> {
         && unset("WAYLAND_SOCKET"))
     .then_some("/proc/visphere-headless/no-wayland")
 }
-
-pub mod bake;
-mod grid;
-pub mod lens_map;
-pub mod pose;
-mod readback;
-pub mod remap;
-pub mod reproject;
-mod sampling;
-pub mod scene;
-pub mod shader;
-pub mod uniforms;
-pub mod warp;
-
-use std::sync::OnceLock;
-
-use crate::error::{Error, Result};
 
 /// Features the kernels need; none beyond WebGPU's core so far.
 const REQUIRED_FEATURES: wgpu::Features = wgpu::Features::empty();
