@@ -75,9 +75,11 @@ fn mask_picture(mask: &Bound<'_, PyAny>) -> PyResult<Picture> {
 /// (1/255 for float), the pixels beyond ``max_lsb`` (``outliers``, ``outlier_share``), the
 /// pixels with NaN or infinite values where the other picture holds another (``non_finite``),
 /// and SSIM (11 x 11 Gaussian window, σ = 1.5), over the colour channels, as a dict with the
-/// command line's keys (``psnr_db`` None for identical pictures, ``ssim`` None below 11 x 11).
-/// ``mask`` ((H, W), true where compared) keeps some pixels. The figures do not depend on the
-/// channels' order (BGR from OpenCV compares as RGB).
+/// command line's keys (``psnr_db`` None for identical pictures, ``ssim`` None below 11 x 11
+/// or where no window centre lies inside the mask). ``mask`` ((H, W), true where compared)
+/// keeps some pixels; ``pixels`` says how many (0 where it keeps none: the command line fails
+/// such a test, whatever its tolerances). The figures do not depend on the channels' order
+/// (BGR from OpenCV compares as RGB).
 #[pyfunction]
 #[pyo3(signature = (a, b, mask = None, max_lsb = 1.0))]
 pub(crate) fn compare<'py>(
