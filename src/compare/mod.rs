@@ -4,9 +4,8 @@
 //! mask.
 //!
 //! * Values are read in [0, 1] (8-bit v/255, 16-bit v/65535 from the 16-bit value itself,
-//!   float as it is). One LSB is a step
-//!   of the finer integer depth of the two (1/65535 if both are 16-bit, else 1/255; 1/255 for
-//!   float pictures).
+//!   float as it is). One LSB is a step of the finer integer depth of the two (1/65535 if both
+//!   are 16-bit, else 1/255; 1/255 for float pictures).
 //! * PSNR = 10·log10(1 / MSE), the MSE over every compared channel value (as `cv2.PSNR` computes
 //!   it for R = the peak), +∞ for identical pictures.
 //! * Max and mean absolute difference, in LSB; the share of pixels whose largest channel
@@ -23,6 +22,11 @@
 //!   the differences (which it would make NaN, and every test against them pass), and read as
 //!   0 by SSIM. A rendering test fails on such pixels whatever its tolerances (`visphere
 //!   compare`).
+//!
+//! Both pictures are streamed, a span of pixels at a time, on every core: beside the pictures
+//! the figures need a few MiB whatever their size (`ssim` for the window's filtering). Each
+//! task's sums are added in the tasks' order, so the figures are the same bytes on any number of
+//! threads. The Python package's `visphere.compare` is this function on numpy arrays.
 
 use rayon::prelude::*;
 
