@@ -9,7 +9,12 @@
 # MAX_KB (default 4096) of files, or any input over 256 KB, rather than bloat the repository
 # (text inputs, the most, compress several times over in git's packs).
 #
-#   fuzz/keep-corpus.sh TARGET [MAX_KB]
+#   fuzz/keep-corpus.sh TARGET [MAX_KB] [MAX_LEN]
+#
+# MAX_LEN, where given, is libFuzzer's -max_len for the merge: only each input's first MAX_LEN
+# bytes are kept. For the picture decoders, whose working corpus holds whole pictures (the
+# `picture` target's minimised corpus was 44.6 MB; at MAX_LEN 8192, 3.1 MB reaching 9,298 of
+# its 9,340 edges).
 #
 # Runs the default (sanitized) build; SATURATE_BIN overrides the binary's folder, as for
 # saturate.sh. The kept inputs are mutations of the repository's own files and of the
@@ -19,6 +24,7 @@ set -euo pipefail
 
 target=${1:?usage: fuzz/keep-corpus.sh TARGET [MAX_KB]}
 max_kb=${2:-4096}
+max_len=${3:-}
 fuzz_dir=$(cd "$(dirname "$0")" && pwd)
 bin_dir=${SATURATE_BIN:-$fuzz_dir/target/x86_64-unknown-linux-gnu/release}
 binary=$bin_dir/$target
@@ -36,7 +42,9 @@ trap 'rm -rf "$merged" "$snapshot"' EXIT
 cp -r "$corpus"/. "$snapshot"/ 2> /dev/null || true
 log=$(mktemp "${TMPDIR:-/tmp}/keep-corpus-$target.XXXXXX.log")
 # A slow or crashing input is written beside the log, not into the current folder.
-if ! "$binary" "${target_limits[@]}" -artifact_prefix="${log%.log}-" -merge=1 "$merged" "$kept" "$snapshot" > "$log" 2>&1; then
+length=()
+[[ -n $max_len ]] && length=(-max_len="$max_len")
+if ! "$binary" "${target_limits[@]}" "${length[@]}" -artifact_prefix="${log%.log}-" -merge=1 "$merged" "$kept" "$snapshot" > "$log" 2>&1; then
     echo "keep-corpus: $target: the merge failed (a crash in the corpus?): see $log" >&2
     exit 1
 fi
