@@ -91,7 +91,27 @@ fn require_chunks_present(path: &Path, file_bytes: u64, largest_pixels: u64) -> 
         .and_then(|reader| reader.all_chunks(false))
         .map_err(missing)?;
     for chunk in chunks {
-        chunk.map_err(missing)?;
+        // A flat block holds at least one pixel, which no compression writes in 0 bytes; the
+        // exr crate decodes an empty DWA chunk as zeros of the block's claimed size (an 11.5-KB
+        // file claiming 2,687,008 x 32 texels decoded to 86 Mpx of them in 2.2 s and 1.4 GB,
+        // the `vector_map` fuzz target's slow input).
+        let empty = match &chunk.map_err(missing)?.compressed_block {
+            exr::block::chunk::CompressedBlock::ScanLine(block) => block
+                .compressed_pixels_le
+                .is_empty()
+                .then(|| format!("the chunk of line {}", block.y_coordinate)),
+            exr::block::chunk::CompressedBlock::Tile(block) => block
+                .compressed_pixels_le
+                .is_empty()
+                .then(|| format!("the chunk of tile {:?}", block.coordinates.tile_index)),
+            _ => None,
+        };
+        if let Some(which) = empty {
+            return Err(crate::error::Error::format(
+                path,
+                format!("reading EXR: {which} holds no bytes (is the file cut off?)"),
+            ));
+        }
     }
     Ok(())
 }
@@ -367,19 +387,61 @@ mod tests {
         read_rgba_exr(&copy).unwrap_err().to_string()
     }
 
-    /// A header whose compression has no bound (HTJ2K) and whose chunks are garbage: the
-    /// 931-byte file above with HTJ2K compression, claiming 67,108,865 x 1 pixels (1 GB of
-    /// texels). The texels come as zeroed pages from the allocator, untouched until a chunk
-    /// decodes, so the refusal costs no resident memory: with PIZ compression, before PIZ had a
-    /// bound, it took 0.95 s and 1.06 GB resident while they were written zero by zero.
+    /// The fixture above with HTJ2K compression (no bound), claiming 67,108,865 x 1 pixels:
+    /// its one chunk holds no bytes, which no compression writes for a pixel (the exr crate
+    /// decodes an empty DWA chunk as zeros: the `vector_map` target's slow inputs), refused
+    /// when the chunks are read, before the texels are allocated.
     #[test]
-    fn a_refused_header_leaves_its_claimed_texels_untouched() {
+    fn an_empty_chunk_is_refused() {
+        let refused = refusal_with_compression("exr-piz-claims-many-pixels.exr", 11);
+        assert!(refused.contains("the chunk of line 0 holds no bytes"), "{refused}");
+    }
+
+    /// A file whose chunks are all there but none decodes, claiming 512 MB of texels: a
+    /// constant 16384 x 2048 RGBA f32 layer written with ZIP (16 lines a chunk, 0.8 MB), each
+    /// chunk's deflated bytes then overwritten (its line and size kept), so that the chunks are
+    /// read whole and the first to decode fails. The texels come as zeroed pages from the
+    /// allocator, untouched until a chunk decodes, so the refusal costs no resident memory: a
+    /// 931-byte file whose garbage chunk claimed 1 GB took 0.95 s and 1.06 GB resident while
+    /// they were written zero by zero.
+    #[test]
+    fn a_refused_file_leaves_its_claimed_texels_untouched() {
+        use exr::prelude::*;
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("zip.exr");
+        let (width, height, lines_a_chunk) = (16384, 2048, 16);
+        let encoding = Encoding {
+            compression: Compression::ZIP16,
+            blocks: Blocks::ScanLines,
+            line_order: LineOrder::Increasing,
+        };
+        let texel = |_: Vec2<usize>| (0.0f32, 0.0f32, 0.0f32, 1.0f32);
+        let layer = Layer::new(
+            (width, height),
+            LayerAttributes::default(),
+            encoding,
+            SpecificChannels::rgba(texel),
+        );
+        Image::from_layer(layer).write().to_file(&path).unwrap();
+        let mut bytes = std::fs::read(&path).unwrap();
+        // The offset table follows the header; its first entry is where it ends.
+        let chunks = height / lines_a_chunk;
+        let word = |b: &[u8], at: usize| u64::from_le_bytes(b[at..at + 8].try_into().unwrap());
+        let table = (0..bytes.len() - 8)
+            .find(|&at| word(&bytes, at) == (at + 8 * chunks) as u64)
+            .expect("the offset table");
+        for k in 0..chunks {
+            let at = word(&bytes, table + 8 * k) as usize;
+            let size = u32::from_le_bytes(bytes[at + 4..at + 8].try_into().unwrap()) as usize;
+            bytes[at + 8..at + 8 + size].fill(0xAA);
+        }
+        std::fs::write(&path, bytes).unwrap();
         crate::memory::assert_resident_rise_below(
-            512 << 20,
-            "refusing the header: the claimed texels were written",
+            128 << 20,
+            "refusing the file: the claimed texels were written",
             || {
-                let refused = refusal_with_compression("exr-piz-claims-many-pixels.exr", 11);
-                assert!(refused.contains("block position"), "{refused}");
+                let refused = read_rgba_exr(&path).unwrap_err().to_string();
+                assert!(refused.contains("reading EXR"), "{refused}");
             },
         );
     }
