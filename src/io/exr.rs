@@ -394,13 +394,19 @@ mod tests {
     #[test]
     fn an_empty_chunk_is_refused() {
         let refused = refusal_with_compression("exr-piz-claims-many-pixels.exr", 11);
-        assert!(refused.contains("the chunk of line 0 holds no bytes"), "{refused}");
+        assert!(
+            refused.contains("the chunk of line 0 holds no bytes"),
+            "{refused}"
+        );
         // The `vector_map` target's slow input itself: 11.5 KB, a DWAA layer of 2,687,008 x 32
         // RGBA f32 (within DWA's bound), its one chunk empty.
         let path = Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("tests/fixtures/fuzz/exr-dwaa-empty-chunk.exr");
         let refused = read_rgba_exr(&path).unwrap_err().to_string();
-        assert!(refused.contains("the chunk of line 0 holds no bytes"), "{refused}");
+        assert!(
+            refused.contains("the chunk of line 0 holds no bytes"),
+            "{refused}"
+        );
     }
 
     /// A file whose chunks are all there but none decodes, claiming 512 MB of texels: a
