@@ -12,6 +12,7 @@ import json
 import os
 import pathlib
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -113,6 +114,29 @@ def device(request):
             pytest.fail("VISPHERE_REQUIRE_GPU=1 but no GPU adapter opens")
         pytest.skip("no GPU adapter")
     return request.param
+
+
+def under_memory_limit(setup, calls, headroom_mb, cwd):
+    """Runs ``setup`` (Python source) in a fresh interpreter, then limits its address space to
+    what it holds plus ``headroom_mb`` MiB (``RLIMIT_AS``: a small container, ``ulimit -v``) and
+    runs each expression of ``calls``; returns one line a call, ``"OutOfMemoryError <message>"``
+    or ``"no error"``. A call that aborts the interpreter fails the test."""
+    script = "\n".join([
+        "import resource, sys",
+        setup,
+        "size = [int(l.split()[1]) * 1024 for l in open('/proc/self/status') if l.startswith('VmSize:')][0]",
+        f"limit = size + ({headroom_mb} << 20)",
+        "resource.setrlimit(resource.RLIMIT_AS, (limit, limit))",
+        "for call in [" + ", ".join(f"lambda: {c}" for c in calls) + "]:",
+        "    try:",
+        "        call()",
+        "        print('no error')",
+        "    except visphere.OutOfMemoryError as e:",
+        "        print('OutOfMemoryError', e)",
+    ])
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=cwd)
+    assert done.returncode == 0, (done.returncode, done.stderr)
+    return done.stdout.splitlines()
 
 
 def picture(height, width, channels, dtype, seed=0):

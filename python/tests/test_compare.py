@@ -5,14 +5,12 @@ errors."""
 
 import json
 import shutil
-import subprocess
-import sys
 
 import cv2
 import numpy as np
 import pytest
 import visphere
-from conftest import FIXTURES, picture
+from conftest import FIXTURES, picture, under_memory_limit
 
 COMPARE = FIXTURES / "compare"
 # The keys of `visphere compare`'s JSON that are figures (the rest name the files and the verdict).
@@ -120,28 +118,13 @@ def test_a_picture_this_process_cannot_copy_is_a_memory_error(tmp_path):
     """Under an address-space limit (a small container, ``ulimit -v``) that holds the pictures
     but not their conversion, ``compare`` and a ``Reprojector`` raise ``OutOfMemoryError``:
     the conversions are probed first (they aborted the interpreter, SIGABRT)."""
-    script = (
-        "import resource, numpy as np, visphere\n"
-        "a = np.zeros((6000, 8000, 4), np.uint16)\n"
-        "a[0, 0, 0] = 1\n"
-        "def vm_bytes():\n"
-        "    for line in open('/proc/self/status'):\n"
-        "        if line.startswith('VmSize:'):\n"
-        "            return int(line.split()[1]) * 1024\n"
-        "visphere.compare(a[:16, :16], a[:16, :16])\n"
-        "rp = visphere.Reprojector(visphere.Lens.universal(1.0, 8000, 6000, fov_deg=90),\n"
-        "                          visphere.View.rectilinear(64, 48, 60), device='cpu')\n"
-        "limit = vm_bytes() + (512 << 20)\n"
-        "resource.setrlimit(resource.RLIMIT_AS, (limit, limit))\n"
-        "for call in (lambda: visphere.compare(a, a), lambda: rp(a)):\n"
-        "    try:\n"
-        "        call()\n"
-        "        print('no error')\n"
-        "    except visphere.OutOfMemoryError as e:\n"
-        "        print('OutOfMemoryError', e)\n"
-    )
-    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=tmp_path)
-    assert done.returncode == 0, (done.returncode, done.stderr)
-    lines = done.stdout.splitlines()
-    assert len(lines) == 2 and all(line.startswith("OutOfMemoryError") for line in lines), done.stdout
+    setup = """
+import numpy as np, visphere
+a = np.zeros((6000, 8000, 4), np.uint16)
+visphere.compare(a[:16, :16], a[:16, :16])
+rp = visphere.Reprojector(visphere.Lens.universal(1.0, 8000, 6000, fov_deg=90),
+                          visphere.View.rectilinear(64, 48, 60), device="cpu")
+"""
+    lines = under_memory_limit(setup, ["visphere.compare(a, a)", "rp(a)"], 512, tmp_path)
+    assert len(lines) == 2 and all(line.startswith("OutOfMemoryError") for line in lines), lines
     assert "a: converting its 8000x6000 pixels" in lines[0], lines[0]

@@ -11,7 +11,7 @@ import cv2
 import numpy as np
 import pytest
 import visphere
-from conftest import FIXTURES, GPU, REQUIRE_GPU, write_lens
+from conftest import FIXTURES, GPU, REQUIRE_GPU, under_memory_limit, write_lens
 
 
 def random_rays(n, max_deg, seed=1):
@@ -340,26 +340,19 @@ def test_outputs_this_process_cannot_hold_are_a_memory_error(tmp_path):
     """Under an address-space limit that holds the inputs but not the outputs, unproject,
     project and solve_poses raise ``OutOfMemoryError`` (the outputs, sized by the input's
     length, were allocated unchecked: the interpreter aborted)."""
-    script = (
-        "import resource, numpy as np, visphere\n"
-        "lens = visphere.Lens.universal(0.5, 640, 480, fov_deg=180)\n"
-        "pixels = np.full((20_000_000, 2), 100.0)\n"
-        "rays = np.tile([0.0, 0.0, 1.0], (20_000_000, 1))\n"
-        "quads = np.tile(np.array([[300, 200], [340, 200], [340, 240], [300, 240]], float), (4_000_000, 1, 1))\n"
-        "lens.unproject(pixels[:8], device='cpu'); lens.project(rays[:8], device='cpu')\n"
-        "visphere.solve_poses(lens, quads[:8], 0.1, device='cpu')\n"
-        "size = [int(l.split()[1]) * 1024 for l in open('/proc/self/status') if l.startswith('VmSize:')][0]\n"
-        "limit = size + (384 << 20)\n"
-        "resource.setrlimit(resource.RLIMIT_AS, (limit, limit))\n"
-        "for call in (lambda: lens.unproject(pixels, device='cpu'), lambda: lens.project(rays, device='cpu'),\n"
-        "             lambda: visphere.solve_poses(lens, quads, 0.1, device='cpu')):\n"
-        "    try:\n"
-        "        call()\n"
-        "        print('no error')\n"
-        "    except visphere.OutOfMemoryError as e:\n"
-        "        print('OutOfMemoryError', e)\n"
-    )
-    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=tmp_path)
-    assert done.returncode == 0, (done.returncode, done.stderr)
-    lines = done.stdout.splitlines()
-    assert len(lines) == 3 and all(line.startswith("OutOfMemoryError") for line in lines), done.stdout
+    setup = """
+import numpy as np, visphere
+lens = visphere.Lens.universal(0.5, 640, 480, fov_deg=180)
+pixels = np.full((20_000_000, 2), 100.0)
+rays = np.tile([0.0, 0.0, 1.0], (20_000_000, 1))
+quads = np.tile(np.array([[300, 200], [340, 200], [340, 240], [300, 240]], float), (4_000_000, 1, 1))
+lens.unproject(pixels[:8], device="cpu"); lens.project(rays[:8], device="cpu")
+visphere.solve_poses(lens, quads[:8], 0.1, device="cpu")
+"""
+    calls = [
+        "lens.unproject(pixels, device='cpu')",
+        "lens.project(rays, device='cpu')",
+        "visphere.solve_poses(lens, quads, 0.1, device='cpu')",
+    ]
+    lines = under_memory_limit(setup, calls, 384, tmp_path)
+    assert len(lines) == 3 and all(line.startswith("OutOfMemoryError") for line in lines), lines
