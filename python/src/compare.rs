@@ -9,7 +9,7 @@ use visphere::picture::{PackedImage, Picture};
 
 use crate::devices::detached;
 use crate::errors::invalid;
-use crate::picture::{PictureIn, inspect, with_picture};
+use crate::picture::{PictureIn, inspect, probe_pixels, with_picture};
 
 /// A picture as the comparison takes it (owned: an RGBA8 array read in place is copied once,
 /// its memory probed first).
@@ -24,13 +24,11 @@ fn owned(picture: PictureIn<'_>, name: &str) -> PyResult<Picture> {
     })
 }
 
-/// `OutOfMemoryError` unless `bytes_a_pixel` for each of `width` x `height` pixels can be had.
+/// [`probe_pixels`] for a copy of picture `name`.
 fn probe(width: u32, height: u32, bytes_a_pixel: u64, name: &str) -> PyResult<()> {
-    let pixels = u64::from(width) * u64::from(height);
-    visphere::memory::ensure_available(visphere::memory::bytes_of(pixels, bytes_a_pixel), || {
+    probe_pixels(width, height, bytes_a_pixel, || {
         format!("{name}: a copy of its {width}x{height} pixels")
     })
-    .map_err(crate::errors::to_py)
 }
 
 /// `mask` ((H, W), true where compared; any dtype, read as numpy's ``astype(bool)``) as a

@@ -169,6 +169,20 @@ fn texels<T: Copy + Send + Sync + numpy::Element>(
     out
 }
 
+/// `OutOfMemoryError` for `what` unless `bytes_a_pixel` for each of `width` x `height` pixels
+/// can be had now: a copy of a picture passed in, probed before it is made, so that a picture
+/// this process cannot hold again is an error, not the allocator's abort.
+pub(crate) fn probe_pixels(
+    width: u32,
+    height: u32,
+    bytes_a_pixel: u64,
+    what: impl FnOnce() -> String,
+) -> PyResult<()> {
+    let pixels = u64::from(width) * u64::from(height);
+    visphere::memory::ensure_available(visphere::memory::bytes_of(pixels, bytes_a_pixel), what)
+        .map_err(crate::errors::to_py)
+}
+
 /// The numpy array `value` (already inspected) as the engine takes it. Holds a read borrow of
 /// the array for as long as the result lives.
 pub(crate) fn with_picture<R>(
@@ -178,21 +192,14 @@ pub(crate) fn with_picture<R>(
     use_it: impl FnOnce(PictureIn<'_>) -> PyResult<R>,
 ) -> PyResult<R> {
     let borrow = |e: numpy::BorrowError| invalid(name, format!("cannot be read: {e}"));
-    // The copies a conversion makes, `bytes_a_pixel` in all: probed before them, so that a
-    // picture this process cannot hold again is an `OutOfMemoryError`, not the allocator's
-    // abort.
-    let probe = |bytes_a_pixel: u64| -> PyResult<()> {
-        let pixels = u64::from(shape.width) * u64::from(shape.height);
-        visphere::memory::ensure_available(
-            visphere::memory::bytes_of(pixels, bytes_a_pixel),
-            || {
-                format!(
-                    "{name}: converting its {}x{} pixels",
-                    shape.width, shape.height
-                )
-            },
-        )
-        .map_err(crate::errors::to_py)
+    // The copies a conversion makes, `bytes_a_pixel` in all: probed before them.
+    let probe = |bytes_a_pixel: u64| {
+        probe_pixels(shape.width, shape.height, bytes_a_pixel, || {
+            format!(
+                "{name}: converting its {}x{} pixels",
+                shape.width, shape.height
+            )
+        })
     };
     match depth {
         Depth::U8 => {
