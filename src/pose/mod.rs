@@ -393,15 +393,16 @@ fn solve_in_order(
                 projection.unit(rays[3]),
             ];
             let object = size.object_points();
+            let rectangle = refine::Rectangle::of(size);
             // Both flips from the tangent plane, each near its own optimum; or the closed form,
             // refined, then its flip. (One call site for each refinement: each is inlined.)
             let (start, other_start) = match tangent_plane::planar_poses(&rays, size) {
                 Some([one, other]) => (one, Some(other)),
                 None => (principled_closed_form(&rays, &axes, size)?, None),
             };
-            let better = refine::refine_through(projection, &object, corners, start);
+            let better = refine::refine_through(projection, &rectangle, corners, start);
             let other = match other_start.or_else(|| better.and_then(|f| flip(&f.pose))) {
-                Some(start) => refine::refine_through(projection, &object, corners, start),
+                Some(start) => refine::refine_through(projection, &rectangle, corners, start),
                 None => None,
             };
             let (better, other) = match (better, other) {

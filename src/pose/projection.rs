@@ -36,6 +36,22 @@ pub(crate) trait Projection {
     fn pixel(&self, direction: DVec3) -> Option<DVec2>;
     /// [`Lens::direction_to_pixel_with_jacobian`].
     fn pixel_with_jacobian(&self, direction: DVec3) -> Option<(DVec2, [DVec3; 2])>;
+    /// The pixel of the camera-frame point `turned + translation` (`turned` = R·P, a marker
+    /// corner P turned by the pose's rotation) and the Jacobian of its x and y in the pose's
+    /// parameters (ω, t) ([`crate::pose::refine`]): row a is ((R·P) × j_a, j_a) for the
+    /// projection's Jacobian row j_a, since ∂π/∂ω = J_π·(−[R·P]×). A projection whose Jacobian
+    /// has entries known to be zero skips their products; the rows are the same.
+    #[inline(always)]
+    fn pixel_with_pose_jacobian(
+        &self,
+        turned: DVec3,
+        translation: DVec3,
+    ) -> Option<(DVec2, [[f64; 6]; 2])> {
+        Some(pose_rows(
+            turned,
+            self.pixel_with_jacobian(turned + translation)?,
+        ))
+    }
     /// [`Projection::pixel`] of four directions, `None` where any has none. A projection whose
     /// domain test is cheaper for four at once tests them together; the pixels are the same.
     #[inline(always)]
@@ -76,6 +92,35 @@ pub(crate) fn with_projection<W: ThroughProjection>(lens: &Lens, work: W) -> W::
         },
         Lens::VectorMap(_) => work.run(lens),
     }
+}
+
+/// A corner's pixel and its Jacobian rows in the pose's parameters, ((R·P) × j_a, j_a), from
+/// `p` = R·P and the projection's pixel and Jacobian rows j_x, j_y at R·P + t.
+#[inline(always)]
+fn pose_rows(p: DVec3, (pixel, [jx, jy]): (DVec2, [DVec3; 2])) -> (DVec2, [[f64; 6]; 2]) {
+    let (wx, wy) = (p.cross(jx), p.cross(jy));
+    (
+        pixel,
+        [
+            [wx.x, wx.y, wx.z, jx.x, jx.y, jx.z],
+            [wy.x, wy.y, wy.z, jy.x, jy.y, jy.z],
+        ],
+    )
+}
+
+/// [`pose_rows`] for the pinhole's Jacobian rows j_x = (s, 0, z_x) and j_y = (0, s, z_y): the
+/// same values without the products of the zeros (each of which only adds or subtracts a
+/// zero: `glam`'s cross product is (a_y·b_z − b_y·a_z, a_z·b_x − b_z·a_x, a_x·b_y − b_x·a_y)).
+#[inline(always)]
+fn pinhole_pose_rows(p: DVec3, (pixel, [jx, jy]): (DVec2, [DVec3; 2])) -> (DVec2, [[f64; 6]; 2]) {
+    let (s, zx, zy) = (jx.x, jx.z, jy.z);
+    (
+        pixel,
+        [
+            [p.y * zx, p.z * s - zx * p.x, -(s * p.y), s, 0.0, zx],
+            [p.y * zy - s * p.z, -(zy * p.x), p.x * s, 0.0, s, zy],
+        ],
+    )
 }
 
 /// `Projection` for a type with the lens's three methods of the same names, each delegated to,
@@ -120,6 +165,19 @@ projection_by_methods!(
     #[inline(always)]
     fn unit(&self, raw: DVec3) -> DVec3 {
         raw.normalize()
+    }
+
+    /// The pinhole's Jacobian rows (s, 0, −s·x/z) and (0, s, −s·y/z)
+    /// ([`Rectilinear::direction_to_pixel_with_jacobian`]) crossed with R·P without the
+    /// products of their zeros ([`pinhole_pose_rows`]): a zero's sign aside, the same bits.
+    #[inline(always)]
+    fn pixel_with_pose_jacobian(
+        &self,
+        turned: DVec3,
+        translation: DVec3,
+    ) -> Option<(DVec2, [[f64; 6]; 2])> {
+        let projected = self.direction_to_pixel_with_jacobian(turned + translation)?;
+        Some(pinhole_pose_rows(turned, projected))
     }
 );
 
@@ -217,6 +275,20 @@ mod tests {
                                     .to_vec()
                             }),
                     );
+                    // A corner turned by the pose, 0.3 of the direction, and the translation
+                    // the rest: its rows in (ω, t), a zero's sign aside (`+ 0.0` makes −0 +0).
+                    let corner = DVec3::new(0.3 * direction.x, -0.2 * direction.z, 0.1);
+                    out.push(
+                        projection
+                            .pixel_with_pose_jacobian(corner, direction - corner)
+                            .map(|(p, [x, y])| {
+                                [[p.x, p.y].as_slice(), &x, &y]
+                                    .concat()
+                                    .iter()
+                                    .map(|v| (v + 0.0).to_bits())
+                                    .collect()
+                            }),
+                    );
                 }
             }
             out
@@ -225,7 +297,8 @@ mod tests {
 
     /// The projection [`with_projection`] picks gives the bits of the lens's own methods, for
     /// the pinhole, a fisheye and an OpenCV calibration (the cases it inlines), inside and
-    /// outside each domain.
+    /// outside each domain; the pinhole's rows in the pose's parameters, without the products
+    /// of its Jacobian's zeros, are the general form's.
     #[test]
     fn the_picked_projection_gives_the_lens_methods_bits() {
         let pinhole = UniversalLens::from_fov(1.0, 90.0, FovAxis::Horizontal, 1280, 720).unwrap();

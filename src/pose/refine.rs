@@ -20,9 +20,9 @@
 
 use glam::{DMat3, DQuat, DVec2, DVec3};
 
-use super::Pose;
 use super::projection::{Projection, ThroughProjection, with_projection};
 use super::symmetric::Symmetric3;
+use super::{MarkerSize, Pose};
 #[cfg(test)]
 use crate::fast::gram::gram_scalar_into;
 use crate::fast::gram::{Gram, Rows, gram_into};
@@ -99,6 +99,55 @@ impl Normal {
     }
 }
 
+/// A marker's four corners as the refinement places them: R·Pᵢ for corners A to D.
+pub(crate) trait Corners {
+    /// The corners turned by `rotation`.
+    fn turned(&self, rotation: &DMat3) -> [DVec3; 4];
+}
+
+/// Any four corners, each turned by the whole product.
+impl Corners for [DVec3; 4] {
+    #[inline(always)]
+    fn turned(&self, rotation: &DMat3) -> [DVec3; 4] {
+        [
+            *rotation * self[0],
+            *rotation * self[1],
+            *rotation * self[2],
+            *rotation * self[3],
+        ]
+    }
+}
+
+/// The corners of a `width` × `height` marker in its plane ([`MarkerSize::object_points`]:
+/// A (−w, h, 0), B (w, h, 0), C (w, −h, 0), D (−w, −h, 0) for the half sides w and h), turned
+/// as ±a ± b with a = w·r₁ and b = h·r₂ (R's first two columns): six products for the four,
+/// not 36. The bits of the whole product R·P = r₁·x + r₂·y + r₃·0, whose last term adds a
+/// zero, and whose negated terms are the same products negated (a zero's sign aside).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Rectangle {
+    half_width: f64,
+    half_height: f64,
+}
+
+impl Rectangle {
+    /// The corners of a marker of `size`.
+    pub(crate) fn of(size: MarkerSize) -> Self {
+        Rectangle {
+            half_width: size.width / 2.0,
+            half_height: size.height / 2.0,
+        }
+    }
+}
+
+impl Corners for Rectangle {
+    #[inline(always)]
+    fn turned(&self, rotation: &DMat3) -> [DVec3; 4] {
+        let a = rotation.x_axis * self.half_width;
+        let b = rotation.y_axis * self.half_height;
+        [b - a, a + b, a - b, -a - b]
+    }
+}
+
 /// The system at `pose` written into `normal`, or `None` where a corner leaves the lens's
 /// domain; `project` is the lens's [`Projection`], `gram` the Gram
 /// product ([`gram_into`]; its scalar twin in the tests).
@@ -107,26 +156,39 @@ fn linearise(
     project: &impl Projection,
     gram: &impl Fn(&Rows, &mut Gram),
     pose: &Pose,
-    object: &[DVec3; 4],
+    object: &impl Corners,
     pixels: &[DVec2; 4],
     rows: &mut Rows,
     normal: &mut Normal,
 ) -> Option<()> {
-    // One row [J | r | ·] a residual (`rows` is the caller's scratch, zeroed once a refinement;
-    // its padding column is never read); JᵀJ, Jᵀr and |r|² are then one Gram product.
+    // One row [J | r | 0] a residual, x and y of each corner; JᵀJ, Jᵀr and |r|² are then one
+    // Gram product. (The block is built whole, not written into a scratch: no zeroing.)
+    let turned = object.turned(&pose.rotation);
     for i in 0..4 {
-        let rotated = pose.rotation * object[i];
-        let (pixel, jp) = project.pixel_with_jacobian(rotated + pose.translation)?;
-        let r = pixel - pixels[i];
-        for (axis, residual) in [r.x, r.y].into_iter().enumerate() {
-            // ∂π/∂ω = J_π · (−[R·P]×), i.e. row · (−[R·P]×) = (R·P) × row.
-            let dw = rotated.cross(jp[axis]);
-            let j = jp[axis];
-            rows[2 * i + axis][..7].copy_from_slice(&[dw.x, dw.y, dw.z, j.x, j.y, j.z, residual]);
-        }
+        let [x, y] = corner_rows(project, turned[i], pose.translation, pixels[i])?;
+        rows[2 * i] = x;
+        rows[2 * i + 1] = y;
     }
     gram(rows, &mut normal.gram);
     Some(())
+}
+
+/// The rows [J | r | 0] of a corner's x and y residuals: its camera-frame point is
+/// `turned + translation`, its observed pixel `pixel`. (A function, not a closure: a closure
+/// stays out of the AVX build, [`with_avx`].)
+#[inline(always)]
+fn corner_rows(
+    project: &impl Projection,
+    turned: DVec3,
+    translation: DVec3,
+    pixel: DVec2,
+) -> Option<[[f64; 8]; 2]> {
+    let (projected, [jx, jy]) = project.pixel_with_pose_jacobian(turned, translation)?;
+    let r = projected - pixel;
+    Some([
+        [jx[0], jx[1], jx[2], jx[3], jx[4], jx[5], r.x, 0.0],
+        [jy[0], jy[1], jy[2], jy[3], jy[4], jy[5], r.y, 0.0],
+    ])
 }
 
 /// Refines `start` by LM; `None` if the start itself cannot be projected.
@@ -179,7 +241,7 @@ impl ThroughProjection for Refinement<'_> {
 #[inline(always)]
 pub(crate) fn refine_through(
     projection: &impl Projection,
-    object: &[DVec3; 4],
+    object: &impl Corners,
     pixels: &[DVec2; 4],
     start: Pose,
 ) -> Option<Refined> {
@@ -234,13 +296,14 @@ where
 fn refine_with(
     project: &impl Projection,
     gram: &impl Fn(&Rows, &mut Gram),
-    object: &[DVec3; 4],
+    object: &impl Corners,
     pixels: &[DVec2; 4],
     start: Pose,
 ) -> Option<Refined> {
     let mut pose = start;
     // Two systems, the current one and the candidate's, written in place (no copies).
     let mut systems = [Normal::EMPTY, Normal::EMPTY];
+    // The rows of each linearisation, written whole each time (zeroed once, for Rust).
     let mut rows = [[0.0; 8]; 8];
     let mut current = 0;
     linearise(
@@ -479,6 +542,39 @@ mod tests {
             worst.0 < 1e-9 && worst.1 < 1e-9 && worst.2 < 1e-9,
             "{worst:?}"
         );
+    }
+
+    /// A rectangle's corners turned as ±a ± b are the whole products R·P of its corners
+    /// (compared with `==`, which takes −0 for +0), for rotations of every kind.
+    #[test]
+    fn a_rectangles_turned_corners_are_the_whole_products() {
+        for (n, size) in [
+            MarkerSize::square(0.1),
+            MarkerSize {
+                width: 0.3,
+                height: 0.07,
+            },
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let object = size.object_points();
+            for m in 0..500u32 {
+                let t = f64::from(m) + 1000.0 * n as f64;
+                let axis = DVec3::new((t * 0.7).sin(), (t * 1.3).cos(), (t * 0.3).sin() + 0.1);
+                let rotation = DMat3::from_axis_angle(axis.normalize(), t * 0.37);
+                let rotation = if m % 50 == 0 {
+                    DMat3::IDENTITY
+                } else {
+                    rotation
+                };
+                assert_eq!(
+                    Rectangle::of(size).turned(&rotation),
+                    object.turned(&rotation),
+                    "{rotation:?}"
+                );
+            }
+        }
     }
 
     /// R is carried as a matrix, turned by Q(ω) each kept step: from starts far from the
