@@ -9,7 +9,7 @@ use visphere::picture::{PackedImage, Picture};
 
 use crate::devices::detached;
 use crate::errors::invalid;
-use crate::picture::{PictureIn, inspect, probe_pixels, with_picture};
+use crate::picture::{PictureIn, inspect, packed_out, probe_pixels, with_picture};
 
 /// A picture as the comparison takes it (owned: an RGBA8 array read in place is copied once,
 /// its memory probed first).
@@ -108,4 +108,39 @@ pub(crate) fn compare<'py>(
         })
     })?;
     py.import("json")?.getattr("loads")?.call1((text,))
+}
+
+/// The difference picture of ``a`` against ``b`` (same size; any depth and layout
+/// [`compare`] takes), as ``visphere compare --diff`` writes it: each pixel's largest channel
+/// difference (colour or alpha) times ``gain``, in units of the full scale (a difference of
+/// 1/255 shows as ``gain``), as an (H, W) uint8 array; a value that is a number in one picture
+/// only shows at 255.
+#[pyfunction]
+#[pyo3(signature = (a, b, gain = 16.0))]
+pub(crate) fn difference<'py>(
+    py: Python<'py>,
+    a: &Bound<'py, PyAny>,
+    b: &Bound<'py, PyAny>,
+    gain: f64,
+) -> PyResult<Bound<'py, PyAny>> {
+    if !(gain.is_finite() && gain > 0.0) {
+        return Err(invalid("gain", format!("{gain}: a gain above 0")));
+    }
+    let inspected_a = inspect(a, "a")?;
+    let inspected_b = inspect(b, "b")?;
+    let image = with_picture(a, "a", inspected_a, |a| {
+        let a = owned(a, "a")?;
+        with_picture(b, "b", inspected_b, |b| {
+            let b = owned(b, "b")?;
+            if a.size() != b.size() {
+                let ((wa, ha), (wb, hb)) = (a.size(), b.size());
+                return Err(invalid(
+                    "b",
+                    format!("the pictures differ in size: {wa}x{ha} and {wb}x{hb}"),
+                ));
+            }
+            detached(py, || visphere::compare::difference_picture(&a, &b, gain))
+        })
+    })?;
+    packed_out(py, image, 1, true)
 }

@@ -42,6 +42,7 @@ fn _visphere(module: &Bound<'_, PyModule>) -> PyResult<()> {
     module.add_function(wrap_pyfunction!(quad::rectify_quad, module)?)?;
     module.add_function(wrap_pyfunction!(quad::focal, module)?)?;
     module.add_function(wrap_pyfunction!(compare::compare, module)?)?;
+    module.add_function(wrap_pyfunction!(compare::difference, module)?)?;
     module.add_function(wrap_pyfunction!(devices::device_info, module)?)?;
     Ok(())
 }

@@ -114,6 +114,43 @@ def test_bad_arguments_name_themselves():
         visphere.compare([[1, 2]], a)
 
 
+def test_the_difference_picture_is_the_command_lines(cli, tmp_path):
+    """``visphere.difference`` gives the pixels ``visphere compare --diff`` writes, for the
+    fixture's pairs read by OpenCV (BGR), and at another gain the same differences scaled."""
+    for name in ("noisy.png", "shifted.png"):
+        for file in ("a.png", name):
+            shutil.copy(COMPARE / file, tmp_path / file)
+        cli_figures(cli, "a.png", name, "--diff", f"diff-{name}")
+        written = cv2.imread(str(tmp_path / f"diff-{name}"), cv2.IMREAD_UNCHANGED)
+        written = written if written.ndim == 2 else written[..., 0]
+        got = visphere.difference(read(COMPARE / "a.png"), read(COMPARE / name))
+        assert got.dtype == np.uint8 and got.shape == written.shape
+        assert np.array_equal(got, written), name
+        assert got.max() > 0
+        # Gain 1: each pixel's largest difference in LSB itself (8-bit pictures).
+        a, b = read(COMPARE / "a.png").astype(int), read(COMPARE / name).astype(int)
+        unit = visphere.difference(read(COMPARE / "a.png"), read(COMPARE / name), gain=1.0)
+        assert np.array_equal(unit, np.abs(a - b).max(axis=2))
+
+
+def test_the_difference_picture_of_every_depth_and_its_errors():
+    a = picture(12, 16, 3, np.float32)
+    b = a.copy()
+    b[3, 4, 1] += 2.0 / 255.0
+    b[5, 6, 0] = np.nan
+    got = visphere.difference(a, b)
+    assert got.shape == (12, 16) and got[3, 4] == 32 and got[5, 6] == 255
+    assert np.count_nonzero(got) == 2
+    sixteen = (a * 65535).round().astype(np.uint16)
+    assert np.count_nonzero(visphere.difference(sixteen, sixteen)) == 0
+    with pytest.raises(visphere.InvalidInputError, match="differ in size"):
+        visphere.difference(a, picture(13, 16, 3, np.float32))
+    with pytest.raises(visphere.InvalidInputError, match="gain"):
+        visphere.difference(a, a, gain=0)
+    with pytest.raises(visphere.InvalidInputError, match="gain"):
+        visphere.difference(a, a, gain=float("inf"))
+
+
 def test_a_picture_this_process_cannot_copy_is_a_memory_error(tmp_path):
     """Under an address-space limit (a small container, ``ulimit -v``) that holds the pictures
     but not their conversion, ``compare`` and a ``Reprojector`` raise ``OutOfMemoryError``:

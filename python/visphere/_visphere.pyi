@@ -21,6 +21,7 @@ __all__ = [
     "rectify_quad",
     "focal",
     "compare",
+    "difference",
     "device_info",
 ]
 
@@ -276,4 +277,5 @@ def compare(
     mask: Optional[npt.ArrayLike] = None,
     max_lsb: float = 1.0,
 ) -> dict[str, Any]: ...
+def difference(a: _PictureIn, b: _PictureIn, gain: float = 16.0) -> npt.NDArray[np.uint8]: ...
 def device_info(device: _Device = "auto") -> dict[str, Any]: ...
