@@ -68,7 +68,8 @@ fn mask_picture(mask: &Bound<'_, PyAny>) -> PyResult<Picture> {
 }
 
 /// The figures of a rendering test of picture ``a`` against ``b`` (same size; (H, W), (H, W, 3)
-/// or (H, W, 4), uint8, uint16 or float32, as ``visphere compare`` reads files): PSNR, the
+/// or (H, W, 4), uint8, uint16, float32 or float64 (rounded to float32 first), as
+/// ``visphere compare`` reads files): PSNR, the
 /// largest and mean channel differences and alpha's largest, in LSB of the finer integer depth
 /// (1/255 for float), the pixels beyond ``max_lsb`` (``outliers``, ``outlier_share``), the
 /// pixels with NaN or infinite values where the other picture holds another (``non_finite``),

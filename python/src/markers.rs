@@ -95,7 +95,7 @@ impl MarkerDetector {
     }
 
     /// The markers in ``image`` (the lens's size: (H, W), (H, W, 3) or (H, W, 4) of uint8,
-    /// uint16 or float32): a list of dicts, one a marker, in order of family and id, each with
+    /// uint16, float32 or float64): a list of dicts, one a marker, in order of family and id, each with
     /// ``dictionary``, ``id``, ``corners`` ((4, 2) float64: A top-left, B, C, D of the marker as
     /// printed, the order ``solve_poses`` takes), ``corrected_bits``, ``decision_margin`` and
     /// ``view`` (the detection view it was found in).

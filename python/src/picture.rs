@@ -1,10 +1,11 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! Pictures between numpy and the engine. A picture is (H, W) gray, (H, W, 3) or (H, W, 4) of
-//! uint8, uint16 or float32, and comes back with the same shape and dtype. A C-contiguous RGBA8
-//! array is sampled in place (its bytes are the packed layout, [`visphere::picture::PackedRef`]);
-//! gray and RGB are expanded to RGBA once on the way in (alpha opaque) and the channels dropped
-//! on the way out, and 16-bit and float pictures are converted to the engine's RGBA f32
-//! (16-bit scaled to [0, 1]) and back (16-bit rounded).
+//! uint8, uint16, float32 or float64, and comes back with the same shape and dtype. A
+//! C-contiguous RGBA8 array is sampled in place (its bytes are the packed layout,
+//! [`visphere::picture::PackedRef`]); gray and RGB are expanded to RGBA once on the way in
+//! (alpha opaque) and the channels dropped on the way out, and 16-bit and float pictures are
+//! converted to the engine's RGBA f32 (16-bit scaled to [0, 1]; float64 rounded to the nearest
+//! float32, beyond its range ±inf) and back (16-bit rounded, float64 widened exactly).
 
 use numpy::{
     IntoPyArray, PyArrayDescrMethods, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn,
@@ -22,6 +23,8 @@ pub(crate) enum Depth {
     U8,
     U16,
     F32,
+    /// numpy's default float: rounded to f32 on the way in, widened on the way out.
+    F64,
 }
 
 /// A picture's shape: size and channels (1, 3 or 4).
@@ -75,8 +78,10 @@ pub(crate) fn inspect(value: &Bound<'_, PyAny>, name: &str) -> PyResult<(Depth, 
         Depth::U16
     } else if descr.is_equiv_to(&dtype::<f32>(py)) {
         Depth::F32
+    } else if descr.is_equiv_to(&dtype::<f64>(py)) {
+        Depth::F64
     } else if descr.is_native_byteorder() == Some(false)
-        && matches!((descr.kind(), descr.itemsize()), (b'u', 2) | (b'f', 4))
+        && matches!((descr.kind(), descr.itemsize()), (b'u', 2) | (b'f', 4 | 8))
     {
         // '>u2', '>f4' (FITS files, some TIFF readers): say how to get the native order.
         return Err(invalid(
@@ -89,7 +94,7 @@ pub(crate) fn inspect(value: &Bound<'_, PyAny>, name: &str) -> PyResult<(Depth, 
     } else {
         return Err(invalid(
             name,
-            format!("dtype {descr}, expected uint8, uint16 or float32"),
+            format!("dtype {descr}, expected uint8, uint16, float32 or float64"),
         ));
     };
     let shape = array.shape();
@@ -258,6 +263,24 @@ pub(crate) fn with_picture<R>(
                 unit_range: false,
             })))
         }
+        Depth::F64 => {
+            let array = value
+                .cast::<PyArrayDyn<f64>>()?
+                .try_readonly()
+                .map_err(borrow)?;
+            // RGBA f64 texels, then RGBA f32.
+            probe(48)?;
+            let pixels = texels(&array, shape, 1.0)
+                .into_par_iter()
+                .map(|t| t.map(|v| v as f32))
+                .collect();
+            use_it(PictureIn::Float(Picture::Float(FloatImage {
+                width: shape.width,
+                height: shape.height,
+                pixels,
+                unit_range: false,
+            })))
+        }
     }
 }
 
@@ -305,7 +328,8 @@ pub(crate) fn packed_out<'py>(
     shaped(values.into_pyarray(py).into_any(), h, w, channels, gray_2d)
 }
 
-/// The numpy array of a 16-bit or float result at `depth` with `channels`.
+/// The numpy array of a 16-bit or float result at `depth` with `channels` (float64 widened
+/// from the engine's f32).
 pub(crate) fn float_out<'py>(
     py: Python<'py>,
     image: FloatImage,
@@ -324,6 +348,14 @@ pub(crate) fn float_out<'py>(
             w * h,
         )?;
         values.into_pyarray(py).into_any()
+    } else if depth == Depth::F64 {
+        keep(
+            image.pixels.iter().map(|t| t.map(f64::from)),
+            channels,
+            w * h,
+        )?
+        .into_pyarray(py)
+        .into_any()
     } else {
         keep(image.pixels.into_iter(), channels, w * h)?
             .into_pyarray(py)

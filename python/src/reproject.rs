@@ -105,8 +105,8 @@ impl Reprojector {
         })
     }
 
-    /// ``image`` (the lens's size: (H, W), (H, W, 3) or (H, W, 4) of uint8, uint16 or float32;
-    /// channels are sampled alike, so BGR stays BGR) reprojected into the view: the same dtype
+    /// ``image`` (the lens's size: (H, W), (H, W, 3) or (H, W, 4) of uint8, uint16, float32 or
+    /// float64, which is sampled as float32; channels are sampled alike, so BGR stays BGR) reprojected into the view: the same dtype
     /// and channels back, the view's size.
     fn __call__<'py>(
         &self,

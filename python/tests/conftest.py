@@ -156,4 +156,4 @@ def picture(height, width, channels, dtype, seed=0):
         return np.round(unit * 255).astype(np.uint8)
     if dtype == np.uint16:
         return np.round(unit * 65535).astype(np.uint16)
-    return unit.astype(np.float32)
+    return unit.astype(dtype)

@@ -133,6 +133,15 @@ def test_the_difference_picture_is_the_command_lines(cli, tmp_path):
         assert np.array_equal(unit, np.abs(a - b).max(axis=2))
 
 
+def test_float64_pictures_compare_as_their_float32_roundings():
+    a = picture(40, 50, 3, np.float64, seed=5)
+    b = np.clip(a + np.random.default_rng(6).normal(0, 0.01, a.shape), 0, 1)
+    assert visphere.compare(a, b) == visphere.compare(a.astype(np.float32), b.astype(np.float32))
+    assert np.array_equal(
+        visphere.difference(a, b), visphere.difference(a.astype(np.float32), b.astype(np.float32))
+    )
+
+
 def test_the_difference_picture_of_every_depth_and_its_errors():
     a = picture(12, 16, 3, np.float32)
     b = a.copy()

@@ -25,7 +25,7 @@ def view():
     return visphere.View.rectilinear(320, 240, 100.0, yaw_deg=20.0)
 
 
-@pytest.mark.parametrize("dtype", [np.uint8, np.uint16, np.float32])
+@pytest.mark.parametrize("dtype", [np.uint8, np.uint16, np.float32, np.float64])
 @pytest.mark.parametrize("channels", [1, 3, 4])
 def test_every_dtype_and_channel_count_comes_back_as_it_went_in(dtype, channels):
     rp = visphere.Reprojector(fisheye(), view(), background="black")
@@ -35,7 +35,7 @@ def test_every_dtype_and_channel_count_comes_back_as_it_went_in(dtype, channels)
     assert out.shape == ((240, 320) if channels == 1 else (240, 320, channels))
     # The channels are sampled alike: RGB is RGBA without alpha, gray is R of gray-as-RGB.
     if channels == 3:
-        rgba = np.concatenate([image, np.full(image.shape[:2] + (1,), np.iinfo(dtype).max if dtype != np.float32 else 1, dtype)], axis=2)
+        rgba = np.concatenate([image, np.full(image.shape[:2] + (1,), 1 if np.issubdtype(dtype, np.floating) else np.iinfo(dtype).max, dtype)], axis=2)
         np.testing.assert_array_equal(rp(rgba)[..., :3], out)
     if channels == 1:
         np.testing.assert_array_equal(rp(np.repeat(image[..., None], 3, axis=2))[..., 0], out)
@@ -47,6 +47,19 @@ def test_sixteen_bit_and_float_agree():
     as_float = picture(480, 640, 3, np.float32, seed=2)
     as_u16 = np.round(as_float * 65535).astype(np.uint16)
     np.testing.assert_allclose(rp(as_u16) / 65535.0, rp(as_float), atol=2e-5)
+
+
+def test_float64_is_sampled_as_float32_and_comes_back_widened():
+    """numpy's default float: rounded to float32 on the way in (the engine's precision), the
+    float32 result widened exactly on the way out; values beyond float32's range are infinite."""
+    rp = visphere.Reprojector(fisheye(), view(), background="black")
+    as_f64 = picture(480, 640, 3, np.float64, seed=4) * 1.7 - 0.3
+    out = rp(as_f64)
+    assert out.dtype == np.float64
+    np.testing.assert_array_equal(out, rp(as_f64.astype(np.float32)).astype(np.float64))
+    huge = as_f64.copy()
+    huge[240, 320, 0] = 1e300
+    assert np.isinf(rp(huge)).any() and not np.isinf(out).any()
 
 
 def test_maps_through_cv2_remap_match_the_reprojector():
@@ -126,7 +139,7 @@ def test_the_map_is_computed_once_and_pictures_do_not_change_it():
         # Turned, or of another aspect: no advice to scale the calibration.
         (np.zeros((640, 480, 3), np.uint8), "480x640 pixels, but the lens is 640x480 (turned by 90° against the calibration"),
         (np.zeros((481, 640, 3), np.uint8), "640x481 pixels, but the lens is 640x480 (another aspect than the lens's"),
-        (np.zeros((480, 640, 3), np.int32), "image: dtype int32, expected uint8, uint16 or float32"),
+        (np.zeros((480, 640, 3), np.int32), "image: dtype int32, expected uint8, uint16, float32 or float64"),
         (np.zeros((480, 640), ">u2"), "image: dtype >u2 is in the other byte order: give it in this machine's"),
         (np.zeros((480, 640), ">f4"), 'image.astype(image.dtype.newbyteorder("="))'),
         (np.zeros((480, 640, 2), np.uint8), "image: shape [480, 640, 2], expected (H, W), (H, W, 3) or (H, W, 4)"),

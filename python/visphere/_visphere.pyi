@@ -29,8 +29,8 @@ _Device = Literal["auto", "gpu", "cpu"]
 _Interpolation = Literal["nearest", "bilinear", "bicubic", "lanczos3"]
 _Background = Union[None, str, Sequence[float]]
 _Path = Union[str, PathLike]
-_Picture = npt.NDArray[Union[np.uint8, np.uint16, np.float32]]
-# A picture passed in: any array, its dtype (uint8, uint16 or float32) and shape checked at run
+_Picture = npt.NDArray[Union[np.uint8, np.uint16, np.float32, np.float64]]
+# A picture passed in: any array, its dtype (uint8, uint16, float32 or float64) and shape checked at run
 # time, so that OpenCV's pictures (its stubs type `cv2.imread` as arrays of any integer or
 # floating dtype) type-check as they run.
 _PictureIn = npt.NDArray[Any]
