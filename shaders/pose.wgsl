@@ -111,7 +111,7 @@ fn rotation_from_vector(w: vec3<f32>) -> mat3x3<f32> {
 }
 
 // The rotation of the unit quaternion normalize(w / 2, 1): the LM rotation increment
-// (src/pose/refine.rs `cayley`).
+// (src/pose/refine.rs `cayley` forms the same rotation from (w / 2, 1) without normalising).
 fn rotation_from_cayley(w: vec3<f32>) -> mat3x3<f32> {
     let q = normalize(vec4<f32>(w * 0.5, 1.0));
     let x = q.x;

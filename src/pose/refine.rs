@@ -18,7 +18,7 @@
 //! if changing them, also change it there. Its stopping rule is its own (f32: it evaluates every
 //! step and stops when none lowers the error or a step is below 1e-6).
 
-use glam::{DMat3, DQuat, DVec2, DVec3};
+use glam::{DMat3, DVec2, DVec3};
 
 use super::projection::{Projection, ThroughProjection, with_projection};
 use super::symmetric::Symmetric3;
@@ -253,7 +253,7 @@ pub(crate) fn refine_through(
 fn advance(pose: &Pose, step: &[f64; 6]) -> Pose {
     let omega = DVec3::new(step[0], step[1], step[2]);
     Pose {
-        rotation: DMat3::from_quat(cayley(omega)) * pose.rotation,
+        rotation: cayley(omega) * pose.rotation,
         translation: pose.translation + DVec3::new(step[3], step[4], step[5]),
     }
 }
@@ -372,11 +372,23 @@ fn refine_with(
     })
 }
 
-/// The rotation increment of step ω: the unit quaternion ‖(ω/2, 1)‖.
+/// The rotation increment of step ω: the rotation of the quaternion q = (h, 1), h = ω/2, the
+/// Cayley transform Q = I + (2/(1 + |h|²))·([h]× + [h]×²). Written as the unit quaternion's
+/// matrix with its doubled entries 2·qᵢ taken as s·qᵢ, s = 2/|q|²: the rotation of ‖q‖ without
+/// the root and the division that normalise it.
 #[inline(always)]
-fn cayley(omega: DVec3) -> DQuat {
-    let half = omega * 0.5;
-    DQuat::from_xyzw(half.x, half.y, half.z, 1.0).normalize()
+fn cayley(omega: DVec3) -> DMat3 {
+    let h = omega * 0.5;
+    let s = 2.0 / (1.0 + h.length_squared());
+    let (x2, y2, z2) = (h.x * s, h.y * s, h.z * s);
+    let (xx, xy, xz) = (h.x * x2, h.x * y2, h.x * z2);
+    let (yy, yz, zz) = (h.y * y2, h.y * z2, h.z * z2);
+    // w = 1: w·2qᵢ is s·qᵢ itself.
+    DMat3::from_cols(
+        DVec3::new(1.0 - (yy + zz), xy + z2, xz - y2),
+        DVec3::new(xy - z2, 1.0 - (xx + zz), yz + x2),
+        DVec3::new(xz + y2, yz - x2, 1.0 - (xx + yy)),
+    )
 }
 
 /// The step δ = −(A + λ·diag(A))⁻¹·g for A = JᵀJ (`a`: the Gram matrix, read at i ≤ j; the damped
