@@ -396,7 +396,7 @@ fn solve_in_order(
             let rectangle = refine::Rectangle::of(size);
             // Both flips from the tangent plane, each near its own optimum; or the closed form,
             // refined, then its flip. (One call site for each refinement: each is inlined.)
-            let (start, other_start) = match tangent_plane::planar_poses(&rays, size) {
+            let (start, other_start) = match tangent_plane::planar_poses_inlined(&rays, size) {
                 Some([one, other]) => (one, Some(other)),
                 None => (principled_closed_form(&rays, &axes, size)?, None),
             };

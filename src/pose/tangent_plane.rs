@@ -58,6 +58,13 @@ pub fn planar_poses(rays: &[DVec3; 4], size: MarkerSize) -> Option<[Pose; 2]> {
     with_avx(planar_poses_of, (rays, size))
 }
 
+/// [`planar_poses`] as built where it is inlined: into the pose solver's own AVX build
+/// ([`super::solve`]), which needs no second dispatch.
+#[inline(always)]
+pub(crate) fn planar_poses_inlined(rays: &[DVec3; 4], size: MarkerSize) -> Option<[Pose; 2]> {
+    planar_poses_of((rays, size))
+}
+
 /// [`planar_poses`] with its arguments in one tuple, for [`with_avx`].
 #[inline(always)]
 fn planar_poses_of((rays, size): (&[DVec3; 4], MarkerSize)) -> Option<[Pose; 2]> {
