@@ -392,7 +392,6 @@ fn solve_in_order(
                 projection.unit(rays[2]),
                 projection.unit(rays[3]),
             ];
-            let object = size.object_points();
             let rectangle = refine::Rectangle::of(size);
             // Both flips from the tangent plane, each near its own optimum; or the closed form,
             // refined, then its flip. (One call site for each refinement: each is inlined.)
@@ -411,11 +410,11 @@ fn solve_in_order(
                 (None, Some(b)) => (b, None),
                 (None, None) => return Err(PoseError::RefinementFailed),
             };
-            let best = solution_of(&better, &object);
+            let best = solution_of(&better, &rectangle);
             // Two starts that converged to one pose are one solution.
             let second = match other {
                 Some(o) if !same_rotation(&o.pose.rotation, &better.pose.rotation) => {
-                    Some(solution_of(&o, &object))
+                    Some(solution_of(&o, &rectangle))
                 }
                 _ => None,
             };
@@ -432,20 +431,17 @@ fn solve_in_order(
     }
 }
 
-/// A refined pose as a solution: its RMS error and the marker's corners `object` placed by it.
+/// A refined pose as a solution: its RMS error and the corners of the marker `rectangle` placed by it.
 #[inline(always)]
-fn solution_of(refined: &refine::Refined, object: &[DVec3; 4]) -> PoseSolution {
+fn solution_of(refined: &refine::Refined, rectangle: &refine::Rectangle) -> PoseSolution {
+    use refine::Corners;
     let pose = &refined.pose;
+    let [a, b, c, d] = rectangle.turned(&pose.rotation);
+    let t = pose.translation;
     PoseSolution {
         pose: *pose,
         rms_px: (refined.squared_error / 4.0).sqrt(),
-        // Written out: an array's `map` runs its closure out of line, in the baseline build.
-        corners_camera: [
-            pose.rotation * object[0] + pose.translation,
-            pose.rotation * object[1] + pose.translation,
-            pose.rotation * object[2] + pose.translation,
-            pose.rotation * object[3] + pose.translation,
-        ],
+        corners_camera: [a + t, b + t, c + t, d + t],
     }
 }
 
