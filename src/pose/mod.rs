@@ -399,9 +399,12 @@ fn solve_in_order(
                 Some([one, other]) => (one, Some(other)),
                 None => (principled_closed_form(&rays, &axes, size)?, None),
             };
-            let better = refine::refine_through(projection, &rectangle, corners, start);
+            let scratch = &mut refine::Scratch::new();
+            let better = refine::refine_through(projection, &rectangle, corners, start, scratch);
             let other = match other_start.or_else(|| better.and_then(|f| flip(&f.pose))) {
-                Some(start) => refine::refine_through(projection, &rectangle, corners, start),
+                Some(start) => {
+                    refine::refine_through(projection, &rectangle, corners, start, scratch)
+                }
                 None => None,
             };
             let (better, other) = match (better, other) {

@@ -99,6 +99,24 @@ impl Normal {
     }
 }
 
+/// The memory a refinement works in: its two systems and its rows, written whole before each
+/// read. One for both refinements of a marker, so that Rust's zeroing of it happens once.
+pub(crate) struct Scratch {
+    systems: [Normal; 2],
+    rows: Rows,
+}
+
+impl Scratch {
+    /// Zeroed scratch.
+    #[inline(always)]
+    pub(crate) fn new() -> Self {
+        Scratch {
+            systems: [Normal::EMPTY, Normal::EMPTY],
+            rows: [[0.0; 8]; 8],
+        }
+    }
+}
+
 /// A marker's four corners as the refinement places them: R·Pᵢ for corners A to D.
 pub(crate) trait Corners {
     /// The corners turned by `rotation`.
@@ -232,7 +250,13 @@ impl ThroughProjection for Refinement<'_> {
 
     #[inline(always)]
     fn run(self, projection: &impl Projection) -> Option<Refined> {
-        refine_through(projection, self.object, self.pixels, self.start)
+        refine_through(
+            projection,
+            self.object,
+            self.pixels,
+            self.start,
+            &mut Scratch::new(),
+        )
     }
 }
 
@@ -244,8 +268,9 @@ pub(crate) fn refine_through(
     object: &impl Corners,
     pixels: &[DVec2; 4],
     start: Pose,
+    scratch: &mut Scratch,
 ) -> Option<Refined> {
-    refine_with(projection, &gram_into, object, pixels, start)
+    refine_with(projection, &gram_into, object, pixels, start, scratch)
 }
 
 /// The pose `step` (ω, δt) moves to from `pose`: R ← Q(ω)·R, t ← t + δt.
@@ -287,7 +312,7 @@ where
     P: Projection,
     G: Fn(&Rows, &mut Gram),
 {
-    refine_with(project, gram, object, pixels, start)
+    refine_with(project, gram, object, pixels, start, &mut Scratch::new())
 }
 
 /// [`refine`] through `project`, the lens's [`Projection`], with
@@ -299,22 +324,14 @@ fn refine_with(
     object: &impl Corners,
     pixels: &[DVec2; 4],
     start: Pose,
+    scratch: &mut Scratch,
 ) -> Option<Refined> {
     let mut pose = start;
-    // Two systems, the current one and the candidate's, written in place (no copies).
-    let mut systems = [Normal::EMPTY, Normal::EMPTY];
-    // The rows of each linearisation, written whole each time (zeroed once, for Rust).
-    let mut rows = [[0.0; 8]; 8];
+    // Two systems, the current one and the candidate's, written in place (no copies), and the
+    // rows of each linearisation.
+    let Scratch { systems, rows } = scratch;
     let mut current = 0;
-    linearise(
-        project,
-        gram,
-        &pose,
-        object,
-        pixels,
-        &mut rows,
-        &mut systems[0],
-    )?;
+    linearise(project, gram, &pose, object, pixels, rows, &mut systems[0])?;
     let mut lambda = INITIAL_LAMBDA;
     let mut iterations = 0;
     let mut final_error = f64::NAN;
@@ -342,7 +359,7 @@ fn refine_with(
             }
             let next = 1 - current;
             let trial = &mut systems[next];
-            if linearise(project, gram, &candidate, object, pixels, &mut rows, trial).is_none()
+            if linearise(project, gram, &candidate, object, pixels, rows, trial).is_none()
                 || trial.error().is_nan()
                 || trial.error() >= error
             {
@@ -520,8 +537,22 @@ mod tests {
                     continue;
                 };
                 for start in starts {
-                    let fused = refine_with(project, &gram_into, &object, &pixels, start);
-                    let scalar = refine_with(project, &gram_scalar_into, &object, &pixels, start);
+                    let fused = refine_with(
+                        project,
+                        &gram_into,
+                        &object,
+                        &pixels,
+                        start,
+                        &mut Scratch::new(),
+                    );
+                    let scalar = refine_with(
+                        project,
+                        &gram_scalar_into,
+                        &object,
+                        &pixels,
+                        start,
+                        &mut Scratch::new(),
+                    );
                     // The AVX build of the iteration runs the same operations: the same bits.
                     let vex = with_avx(
                         refine_with_of,
