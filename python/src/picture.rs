@@ -233,16 +233,10 @@ pub(crate) fn with_picture<R>(
             }))
         }
         Depth::U16 => {
-            let array = value
-                .cast::<PyArrayDyn<u16>>()?
-                .try_readonly()
-                .map_err(borrow)?;
             // RGBA u16 texels, then RGBA f32.
             probe(24)?;
-            let pixels = texels(&array, shape, u16::MAX)
-                .into_par_iter()
-                .map(|t| t.map(|v| f32::from(v) / 65535.0))
-                .collect();
+            let pixels =
+                converted_texels(value, name, shape, u16::MAX, |v| f32::from(v) / 65535.0)?;
             use_it(PictureIn::Float(Picture::Rgba16(FloatImage {
                 width: shape.width,
                 height: shape.height,
@@ -264,16 +258,9 @@ pub(crate) fn with_picture<R>(
             })))
         }
         Depth::F64 => {
-            let array = value
-                .cast::<PyArrayDyn<f64>>()?
-                .try_readonly()
-                .map_err(borrow)?;
             // RGBA f64 texels, then RGBA f32.
             probe(48)?;
-            let pixels = texels(&array, shape, 1.0)
-                .into_par_iter()
-                .map(|t| t.map(|v| v as f32))
-                .collect();
+            let pixels = converted_texels(value, name, shape, 1.0, |v: f64| v as f32)?;
             use_it(PictureIn::Float(Picture::Float(FloatImage {
                 width: shape.width,
                 height: shape.height,
@@ -282,6 +269,25 @@ pub(crate) fn with_picture<R>(
             })))
         }
     }
+}
+
+/// The RGBA f32 texels of `value`, a numpy array of `T` named `name` (inspected as `shape`): its
+/// texels ([`texels`], alpha `opaque` where it has none), each value then converted by `to_f32`.
+fn converted_texels<T: Copy + Send + Sync + numpy::Element>(
+    value: &Bound<'_, PyAny>,
+    name: &str,
+    shape: Shape,
+    opaque: T,
+    to_f32: fn(T) -> f32,
+) -> PyResult<Vec<[f32; 4]>> {
+    let array = value
+        .cast::<PyArrayDyn<T>>()?
+        .try_readonly()
+        .map_err(|e| invalid(name, format!("cannot be read: {e}")))?;
+    Ok(texels(&array, shape, opaque)
+        .into_par_iter()
+        .map(|t| t.map(to_f32))
+        .collect())
 }
 
 /// `channels` of every texel, flattened: the array handed back, reserved fallibly
