@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: MIT OR Apache-2.0
 """What the benchmark drivers under benches/ share: the repository root, the built binary,
-`--quick`, median timing, and running a `cargo bench` binary for its JSON lines."""
+`--quick`, median timing, a command's time and peak memory in a fresh process, and running a
+`cargo bench` binary for its JSON lines."""
 import json
 import os
 import statistics
@@ -57,3 +58,26 @@ def cargo_bench(name, *args, runtime_dir=None):
                          capture_output=True, text=True)
     sys.stderr.write(out.stderr)
     return {r["bench"]: r["ms"] for r in (json.loads(l) for l in out.stdout.splitlines() if l.startswith("{"))}
+
+
+def measured(command, cwd=None, env=None, check=True):
+    """Runs `command` in a fresh process under a small Python wrapper whose one child it is (so
+    that RUSAGE_CHILDREN's maximum is that command's alone); returns (seconds, peak RSS MiB,
+    stdout). With `check`, a non-zero exit stops the benchmark with its stderr."""
+    wrapper = (
+        "import resource, subprocess, sys, time\n"
+        "start = time.perf_counter()\n"
+        "out = subprocess.run(sys.argv[2:], capture_output=True, text=True)\n"
+        "seconds = time.perf_counter() - start\n"
+        "if out.returncode != 0 and sys.argv[1] == '1': sys.exit(out.stderr)\n"
+        "peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024\n"
+        "print(seconds, peak)\n"
+        "print(out.stdout, end='')\n"
+    )
+    out = subprocess.run([sys.executable, "-c", wrapper, "1" if check else "0", *map(str, command)],
+                         cwd=cwd, env=env, capture_output=True, text=True)
+    if out.returncode != 0:
+        sys.exit(f"error: {command[0]} failed: {out.stderr.strip()}")
+    first, rest = out.stdout.split("\n", 1)
+    seconds, peak = map(float, first.split())
+    return seconds, peak, rest

@@ -23,14 +23,13 @@ import os
 import subprocess
 import sys
 import tempfile
-import time
 
 import cv2
 import numpy as np
 import skimage
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from common import BINARY, QUICK  # noqa: E402
+from common import BINARY, QUICK, measured  # noqa: E402
 
 SIZE = (1500, 2000) if QUICK else (3000, 4000)
 ROUNDS = int(sys.argv[sys.argv.index("--rounds") + 1]) if "--rounds" in sys.argv else 3
@@ -54,27 +53,6 @@ print(json.dumps({"psnr_db": psnr, "max_abs_lsb": float(lsb.max()), "mean_abs_ls
                   "outlier_share": float((lsb > 1.0).any(axis=2).mean()), "ssim": float(ssim),
                   "seconds_after_imports": time.perf_counter() - start}))
 """
-
-
-def measured(command):
-    """(seconds, peak RSS MiB, stdout) of `command`, run under a small Python wrapper whose one
-    child it is, so that RUSAGE_CHILDREN's maximum is that command's alone."""
-    wrapper = (
-        "import resource, subprocess, sys, time\n"
-        "start = time.perf_counter()\n"
-        "out = subprocess.run(sys.argv[1:], capture_output=True, text=True)\n"
-        "seconds = time.perf_counter() - start\n"
-        "if out.returncode != 0: sys.exit(out.stderr)\n"
-        "peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024\n"
-        "print(seconds, peak)\n"
-        "print(out.stdout, end='')\n"
-    )
-    out = subprocess.run([sys.executable, "-c", wrapper, *command], capture_output=True, text=True)
-    if out.returncode != 0:
-        sys.exit(f"error: {command[0]} failed: {out.stderr.strip()}")
-    first, rest = out.stdout.split("\n", 1)
-    seconds, peak = map(float, first.split())
-    return seconds, peak, rest
 
 
 def pictures(folder):

@@ -10,15 +10,13 @@ path and on the default device, and prints the peak RSS of each run (the child's
 Standard library only.
 """
 import os
-import resource
 import shutil
 import subprocess
 import sys
 import tempfile
-import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from common import BINARY, QUICK  # noqa: E402
+from common import BINARY, QUICK, measured  # noqa: E402
 
 SIZES = [100, 1000] if QUICK else [100, 10000]
 
@@ -26,18 +24,9 @@ SIZES = [100, 1000] if QUICK else [100, 10000]
 def peak_rss_mib(args, cwd, check=True):
     """Runs visphere with `args` in a fresh process and returns (peak RSS MiB, seconds); with
     `check`, a non-zero exit is an error (`focal` exits 3 on quads with no focal length)."""
-    script = (
-        "import resource, subprocess, sys, time\n"
-        "start = time.perf_counter()\n"
-        f"subprocess.run(sys.argv[1:], check={check}, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)\n"
-        "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024, time.perf_counter() - start)\n"
-    )
-    out = subprocess.run(
-        [sys.executable, "-c", script, BINARY, *args],
-        cwd=cwd, check=True, capture_output=True, text=True,
-        env={**os.environ, "XDG_RUNTIME_DIR": cwd},
-    ).stdout.split()
-    return float(out[0]), float(out[1])
+    seconds, peak, _ = measured([BINARY, *args], cwd=cwd, env={**os.environ, "XDG_RUNTIME_DIR": cwd},
+                                check=check)
+    return peak, seconds
 
 
 def main():
