@@ -81,13 +81,20 @@ fn resident_rise_during(work: impl FnOnce()) -> Option<u64> {
 
 /// Asserts that resident memory rises less than `limit` bytes while `work` runs, trying three
 /// times (resident memory is the whole process's: another test's allocation at that moment
-/// cannot fail this one); `what` names the work in the failure. Says so on stderr, and checks
-/// nothing, where Linux does not let the peak be reset.
+/// cannot fail this one); `what` names the work in the failure. On Linux a peak that cannot be
+/// reset (no writable `/proc/self/clear_refs`, which every kernel since 4.0 has) fails the test,
+/// so that the check is never silently skipped; elsewhere the test says so on stderr and checks
+/// nothing.
 #[cfg(test)]
 pub(crate) fn assert_resident_rise_below(limit: u64, what: &str, work: impl Fn()) {
     let mut rises = Vec::new();
     for _ in 0..3 {
         let Some(rise) = resident_rise_during(&work) else {
+            assert!(
+                !cfg!(target_os = "linux"),
+                "the peak resident memory {what} cannot be measured: /proc/self/clear_refs \
+                 is not writable or /proc/self/status lacks VmRSS/VmHWM"
+            );
             eprintln!("no /proc/self/clear_refs here: the peak is not measured");
             return;
         };
