@@ -249,6 +249,26 @@ fn read_png(path: &Path) -> Result<(u32, u32, Vec<Vec4>)> {
         .with_guessed_format()
         .map_err(|e| Error::io(path, e))?;
     reader.limits(crate::io::picture::decoding_limits());
+    // By its bytes, not its name: a JPEG or a TIFF named `.png` is refused before it is decoded
+    // (it had been decoded as what it is, and its decoder's errors said "reading PNG").
+    match reader.format() {
+        Some(image::ImageFormat::Png) => {}
+        Some(other) => {
+            return Err(Error::format(
+                path,
+                format!(
+                    "not a PNG: its bytes are {} file (a vector map is EXR or 16-bit PNG)",
+                    format_with_article(other)
+                ),
+            ));
+        }
+        None => {
+            return Err(Error::format(
+                path,
+                "not a PNG: its first bytes are not a PNG signature",
+            ));
+        }
+    }
     let png = |e: image::ImageError| Error::format(path, format!("reading PNG: {e}"));
     let decoder = reader.into_decoder().map_err(png)?;
     // The header first: the texels are allocated from it (16-bit RGBA, then RGBA f32 twice).
@@ -285,6 +305,20 @@ fn read_png(path: &Path) -> Result<(u32, u32, Vec<Vec4>)> {
         })
         .collect();
     Ok((width, height, texels))
+}
+
+/// A picture format's name with its article ("a JPEG", "an EXR").
+fn format_with_article(format: image::ImageFormat) -> String {
+    let name = match format {
+        image::ImageFormat::OpenExr => "EXR".to_string(),
+        other => format!("{other:?}").to_uppercase(),
+    };
+    let article = if name.starts_with(['A', 'E', 'I', 'O', 'U', 'H']) {
+        "an"
+    } else {
+        "a"
+    };
+    format!("{article} {name}")
 }
 
 /// A PNG's colour type in words, with its article ("an 8-bit RGB").
@@ -361,6 +395,48 @@ mod tests {
         let refused = read_vector_map(&colours).unwrap_err().to_string();
         assert!(
             refused.contains("texel (0, 0) is marked valid"),
+            "{refused}"
+        );
+    }
+
+    /// A `.png` map is read as a PNG by its bytes: a JPEG, or a 16-bit TIFF that would decode to
+    /// texels, named `.png` is refused for what it is, before any decoder runs; bytes of no
+    /// picture format are refused by the PNG decoder.
+    #[test]
+    fn a_png_map_is_a_png_by_its_bytes() {
+        let dir = tempfile::tempdir().unwrap();
+        let jpeg = dir.path().join("jpeg.png");
+        image::RgbImage::from_pixel(4, 3, image::Rgb([200, 40, 90]))
+            .save_with_format(&jpeg, image::ImageFormat::Jpeg)
+            .unwrap();
+        let refused = read_vector_map(&jpeg).unwrap_err().to_string();
+        assert!(
+            refused.ends_with(
+                "jpeg.png: not a PNG: its bytes are a JPEG file (a vector map is EXR or 16-bit PNG)"
+            ),
+            "{refused}"
+        );
+        let tiff = dir.path().join("tiff.png");
+        image::ImageBuffer::<image::Rgb<u16>, Vec<u16>>::from_pixel(
+            4,
+            3,
+            image::Rgb([32768, 32768, 65535]),
+        )
+        .save_with_format(&tiff, image::ImageFormat::Tiff)
+        .unwrap();
+        let refused = read_vector_map(&tiff).unwrap_err().to_string();
+        assert!(
+            refused.contains("not a PNG: its bytes are a TIFF file"),
+            "{refused}"
+        );
+        let text = dir.path().join("text.png");
+        std::fs::write(&text, "not a picture at all").unwrap();
+        // (Bytes of no known format keep the name's: the PNG decoder says what it found.)
+        let refused = read_vector_map(&text).unwrap_err().to_string();
+        assert!(
+            refused.ends_with(
+                "text.png: reading PNG: Format error decoding Png: Invalid PNG signature."
+            ),
             "{refused}"
         );
     }
