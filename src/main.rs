@@ -10,7 +10,9 @@ fn main() -> ExitCode {
     match cli::run() {
         Ok(code) => code.into(),
         Err(error) => {
-            eprintln!("visphere: error: {error:#}");
+            // Through the command line's stderr writer: one line, control characters escaped,
+            // nothing (not a panic) where stderr is gone.
+            cli::output::write_stderr("visphere: error: ", &format!("{error:#}"), "\n");
             cli::Exit::Failure.into()
         }
     }

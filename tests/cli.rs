@@ -406,6 +406,157 @@ fn a_closed_stdout_ends_nothing_and_keeps_the_exit_code() {
     }
 }
 
+/// `visphere ... 2>&1 | head -1`: a stderr whose reader is gone. An error is still exit 1 (the
+/// message could not be printed: it had been a panic, exit 101), a batch with a failing quad
+/// still exit 3, and a batch of pictures still writes every output and ends: its encoder
+/// threads had panicked on their progress line and left the batch waiting for them forever.
+#[test]
+fn a_closed_stderr_ends_nothing_and_keeps_the_exit_code() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write(d, "fisheye.toml", FISHEYE);
+    write(
+        d,
+        "quads.json",
+        r#"{"quads": [{"id": "ok", "corners": [[140, 100], [180, 100], [180, 140], [140, 140]]},
+                      {"id": "short", "corners": [[1, 2], [3, 4]]}]}"#,
+    );
+    visphere(
+        d,
+        &[
+            "--device",
+            "cpu",
+            "render",
+            "--view",
+            "fisheye.toml",
+            "-o",
+            "room.png",
+        ],
+    )
+    .success();
+    std::fs::create_dir(d.join("pictures")).unwrap();
+    for i in 0..6 {
+        std::fs::copy(d.join("room.png"), d.join(format!("pictures/p{i}.png"))).unwrap();
+    }
+    let closed_pipe = || {
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        std::process::Stdio::from(writer)
+    };
+    let cases: [(&[&str], i32); 3] = [
+        (&["lens", "info", "no-such-lens.toml"], 1),
+        (
+            &[
+                "--device",
+                "cpu",
+                "pose",
+                "--lens",
+                "fisheye.toml",
+                "--corners",
+                "quads.json",
+                "--marker-size",
+                "0.1",
+                "-o",
+                "poses.json",
+            ],
+            3,
+        ),
+        (
+            &[
+                "--device",
+                "cpu",
+                "rectify",
+                "--lens",
+                "fisheye.toml",
+                "--view",
+                "fisheye.toml",
+                "pictures",
+                "--output-dir",
+                "out",
+            ],
+            0,
+        ),
+    ];
+    for (args, code) in cases {
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_visphere"))
+            .current_dir(d)
+            .args(args)
+            .env("XDG_RUNTIME_DIR", d)
+            .stdout(std::process::Stdio::null())
+            .stderr(closed_pipe())
+            .spawn()
+            .expect("run visphere");
+        let started = std::time::Instant::now();
+        let status = loop {
+            if let Some(status) = child.try_wait().unwrap() {
+                break status;
+            }
+            if started.elapsed() > std::time::Duration::from_secs(120) {
+                let _ = child.kill();
+                panic!("{args:?} still running after 120 s with its stderr closed");
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        };
+        assert_eq!(status.code(), Some(code), "{args:?}");
+    }
+    for i in 0..6 {
+        assert!(d.join(format!("out/p{i}.png")).is_file(), "out/p{i}.png");
+    }
+    assert!(d.join("poses.json").is_file());
+}
+
+/// Messages echo what inputs hold: a TOML key, a quad's id. A control character there (an
+/// escape sequence that retitles or clears the terminal, a newline) is printed as its escape:
+/// an error stays one line and the terminal is left alone.
+#[test]
+fn control_characters_from_inputs_are_escaped_in_messages() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write(d, "fisheye.toml", FISHEYE);
+    write(d, "hostile.toml", "\"a\\nb\\u001b]0;TITLE\\u0007\" = 1\n");
+    let run = visphere(d, &["lens", "info", "hostile.toml"]);
+    assert_eq!(run.code(), 1, "{}", run.stderr());
+    let stderr = run.stderr();
+    assert_eq!(stderr.lines().count(), 1, "{stderr:?}");
+    assert!(
+        !stderr.contains('\u{1b}') && !stderr.contains('\u{7}'),
+        "{stderr:?}"
+    );
+    assert!(
+        // (The TOML reader's own message has the newline as a space already.)
+        stderr.contains("unknown field `a b\\u{1b}]0;TITLE\\u{7}`"),
+        "{stderr:?}"
+    );
+    write(
+        d,
+        "quads.json",
+        r#"{"quads": [{"id": "x\ny\u001b[2J", "corners": [[1, 2], [3, 4]]}]}"#,
+    );
+    let run = visphere(
+        d,
+        &[
+            "--device",
+            "cpu",
+            "pose",
+            "--lens",
+            "fisheye.toml",
+            "--corners",
+            "quads.json",
+            "--marker-size",
+            "0.1",
+            "-o",
+            "poses.json",
+        ],
+    );
+    assert_eq!(run.code(), 3, "{}", run.stderr());
+    let stderr = run.stderr();
+    assert!(!stderr.contains('\u{1b}'), "{stderr:?}");
+    assert!(
+        stderr.contains("  x\\ny\\u{1b}[2J: expected 4 corners, got 2"),
+        "{stderr:?}"
+    );
+}
+
 /// Without `XDG_RUNTIME_DIR` (a headless server, a container), Mesa's libwayland-client printed
 /// "error: XDG_RUNTIME_DIR is invalid or not set in the environment." twice on every command
 /// that opened Vulkan; now nothing but visphere's own lines.

@@ -42,7 +42,7 @@ impl OrientationNotices {
             .unwrap_or_else(std::sync::PoisonError::into_inner);
         seen.1 += 1;
         if seen.0.insert(orientation) {
-            eprintln!(
+            errln!(
                 "visphere: notice: {}",
                 visphere::io::picture::orientation_notice_for(path, orientation)
             );
@@ -56,7 +56,7 @@ impl OrientationNotices {
             .lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner);
         if seen.1 > 1 {
-            eprintln!(
+            errln!(
                 "visphere: notice: {} of {} carry an EXIF orientation other than 1 (the first of \
                  each orientation is named above)",
                 seen.1,
@@ -74,10 +74,10 @@ pub(crate) const LISTED_FAILURES: usize = 20;
 /// many more there are.
 pub(crate) fn list_failures(count: usize, failures: impl Iterator<Item = String>) {
     for line in failures.take(LISTED_FAILURES) {
-        eprintln!("  {line}");
+        errln!("  {line}");
     }
     if count > LISTED_FAILURES {
-        eprintln!(
+        errln!(
             "  ... and {} more (each quad's status is in the output)",
             count - LISTED_FAILURES
         );

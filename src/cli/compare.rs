@@ -165,7 +165,7 @@ pub(crate) fn run(args: &CompareArgs) -> anyhow::Result<Exit> {
         return Ok(Exit::Success);
     }
     for reason in &failed {
-        eprintln!("visphere: compare: {reason}");
+        errln!("visphere: compare: {reason}");
     }
     Ok(Exit::Failure)
 }

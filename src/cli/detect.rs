@@ -204,7 +204,7 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
     if let (true, Some(dir)) = (several, output_option) {
         create_output_dir(dir)?;
     }
-    eprintln!(
+    errln!(
         "{}",
         setup_line(&detector, total, started.elapsed().as_secs_f64() * 1e3)
     );
@@ -213,7 +213,7 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
         let output = match output {
             Ok(output) => output.clone(),
             Err(reason) => {
-                eprintln!(
+                errln!(
                     "visphere: [{}/{}] {}: {reason}",
                     index + 1,
                     total,
@@ -226,7 +226,7 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
         if args.skip_existing
             && let Some(existing) = output.as_ref().filter(|o| o.exists())
         {
-            eprintln!(
+            errln!(
                 "visphere: [{}/{}] {}: {} exists, skipped",
                 index + 1,
                 total,
@@ -251,7 +251,7 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
             Ok(detections.len())
         })();
         match result {
-            Ok(count) => eprintln!(
+            Ok(count) => errln!(
                 "visphere: [{}/{}] {}: {} in {:.0} ms",
                 index + 1,
                 total,
@@ -260,7 +260,7 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
                 started.elapsed().as_secs_f64() * 1e3
             ),
             Err(error) if written_meanwhile(&error, args.skip_existing) => {
-                eprintln!(
+                errln!(
                     "visphere: [{}/{}] {}: written by another process meanwhile, skipped",
                     index + 1,
                     total,
@@ -268,7 +268,7 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
                 );
             }
             Err(error) => {
-                eprintln!("visphere: [{}/{}] {error:#}", index + 1, total,);
+                errln!("visphere: [{}/{}] {error:#}", index + 1, total,);
                 failed.push(input.clone());
             }
         }
@@ -277,7 +277,7 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
     if failed.is_empty() {
         Ok(Exit::Success)
     } else {
-        eprintln!("visphere: {} of {} pictures failed", failed.len(), total);
+        errln!("visphere: {} of {} pictures failed", failed.len(), total);
         Ok(Exit::SomeFailed)
     }
 }

@@ -120,7 +120,7 @@ pub(crate) fn run(args: &FocalArgs) -> anyhow::Result<Exit> {
     if failed == 0 {
         return Ok(Exit::Success);
     }
-    eprintln!(
+    errln!(
         "visphere: {} no focal length:",
         match failed {
             1 => "1 quad has".to_string(),

@@ -121,7 +121,7 @@ fn run_import(args: &ImportArgs) -> anyhow::Result<Exit> {
             "the lens file to stdout".to_string()
         }
     };
-    eprintln!(
+    errln!(
         "visphere: wrote {written} ({} lens {}x{} from {} camera `{}`)",
         camera.lens.model.name(),
         camera.lens.width(),
@@ -159,25 +159,32 @@ fn run_fit(args: &FitArgs) -> anyhow::Result<Exit> {
         // The lens file on stdout, the report on stderr as one line.
         None => {
             super::output::write_stdout(file.to_toml(&comment)?.as_bytes())?;
-            eprintln!(
+            errln!(
                 "visphere: wrote the fitted {} lens to stdout: RMS {:.4} px, max {:.4} px at ({:.1}, {:.1})",
-                r.model, r.rms_px, r.max_px, r.worst_pixel[0], r.worst_pixel[1]
+                r.model,
+                r.rms_px,
+                r.max_px,
+                r.worst_pixel[0],
+                r.worst_pixel[1]
             );
         }
         Some(path) => {
             file.write(path, &comment, overwrite)?;
             outln!("{}", serde_json::to_string_pretty(r)?)?;
-            eprintln!("visphere: wrote {}", path.display());
+            errln!("visphere: wrote {}", path.display());
         }
     }
     // A fitted model that has no ray for some of the lens's pixels cannot see what the lens
     // sees (an opencv pinhole for a 200° fisheye had been written at 281 px RMS, exit 0): the
     // file is written, as asked, and the run says it fell short.
     if r.unmapped > 0 {
-        eprintln!(
+        errln!(
             "visphere: the fitted {} lens has no ray for {} of the {} sample pixels (RMS {:.2} px \
              over the rest): this model cannot hold the lens's field of view; fit another",
-            r.model, r.unmapped, r.samples, r.rms_px
+            r.model,
+            r.unmapped,
+            r.samples,
+            r.rms_px
         );
         return Ok(Exit::SomeFailed);
     }

@@ -4,7 +4,7 @@
 //! [`visphere::engine::Engine`], which decides where.
 
 #[macro_use]
-mod output;
+pub(crate) mod output;
 
 mod bake;
 mod batch;
@@ -151,7 +151,7 @@ pub(crate) fn run() -> anyhow::Result<Exit> {
 /// `--skip-existing` finishes the job.
 fn on_interrupt() {
     let removed = visphere::io::atomic::remove_temporary_files();
-    eprintln!("visphere: interrupted; {removed} outputs being written were removed");
+    errln!("visphere: interrupted; {removed} outputs being written were removed");
     std::process::exit(Exit::Interrupted as i32);
 }
 
@@ -200,7 +200,7 @@ pub(crate) fn counted(count: usize, noun: &str) -> String {
 pub(crate) fn open_engine(device: DeviceChoice) -> anyhow::Result<Engine> {
     Ok(Engine::open_with_notices(
         device,
-        std::sync::Arc::new(|notice: &str| eprintln!("visphere: notice: {notice}")),
+        std::sync::Arc::new(|notice: &str| errln!("visphere: notice: {notice}")),
     )?)
 }
 

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! Printing to stdout, whose reader may be gone.
+//! Printing to stdout and stderr, whose readers may be gone, and text from inputs made safe
+//! for a terminal.
 //!
 //! `visphere ... | head -1` closes the pipe after a line; Rust's `println!` then panics
 //! ("failed printing to stdout: Broken pipe", exit 101, a backtrace). Everything the command
@@ -7,7 +8,16 @@
 //! (what was to be printed is dropped, the job goes on to its end, and its exit code is its
 //! own: a batch's outputs are still written, its failures still counted), while any other error
 //! writing it (a full disk behind `> report.json`) is one, naming stdout.
+//!
+//! Messages go to stderr through [`errln!`] (never `eprintln!`, which panics the same way:
+//! `visphere rectify ... 2>&1 | head -1` had killed the encoder threads on their progress line
+//! and left the batch waiting for them forever). A write to stderr that fails is dropped: there
+//! is nowhere left to report it. And every message passes through [`printable`]: messages
+//! echo what inputs hold (a TOML key, a quad's id, a file name), and a control character in one
+//! (an escape sequence that retitles the terminal or clears it, a newline that makes one error
+//! two lines) is written as its escape, `\u{1b}`.
 
+use std::borrow::Cow;
 use std::io::{ErrorKind, Write};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -65,6 +75,56 @@ pub(crate) fn write_stdout_with(
     }
 }
 
+/// `text` with each character that a terminal would act on written as its Rust escape
+/// (`char::escape_debug`: `\n`, `\t`, `\u{1b}`): the control characters (C0, DEL, C1) and
+/// Unicode's line and paragraph separators and bidirectional controls (which reorder the text
+/// around them). Borrowed where there is none, as in every message of visphere's own.
+pub(crate) fn printable(text: &str) -> Cow<'_, str> {
+    fn acts(c: char) -> bool {
+        c.is_control()
+            || matches!(
+                c,
+                '\u{2028}' | '\u{2029}' | '\u{200e}' | '\u{200f}' | '\u{61c}'
+            )
+            || ('\u{202a}'..='\u{202e}').contains(&c)
+            || ('\u{2066}'..='\u{2069}').contains(&c)
+    }
+    if !text.chars().any(acts) {
+        return Cow::Borrowed(text);
+    }
+    let mut safe = String::with_capacity(text.len() + 8);
+    for c in text.chars() {
+        if acts(c) {
+            safe.extend(c.escape_debug());
+        } else {
+            safe.push(c);
+        }
+    }
+    Cow::Owned(safe)
+}
+
+/// Writes `before`, then `text` made [`printable`], then `after` to stderr at once; an error
+/// (its reader gone, `2>&-`) drops them. Line breaks ending `text` are left out: some decoders end
+/// their messages with a newline (zune-jpeg's "Not enough bytes ...\n" had put a blank line
+/// after the error), which would otherwise be written as `\n`.
+pub(crate) fn write_stderr(before: &str, text: &str, after: &str) {
+    let line = format!(
+        "{before}{}{after}",
+        printable(text.trim_end_matches(['\n', '\r']))
+    );
+    let _ = std::io::stderr().lock().write_all(line.as_bytes());
+}
+
+/// `eprintln!` through [`write_stderr`]: one line of stderr, made [`printable`], never a panic.
+macro_rules! errln {
+    () => {
+        $crate::cli::output::write_stderr("", "", "\n")
+    };
+    ($($arg:tt)*) => {
+        $crate::cli::output::write_stderr("", &format!($($arg)*), "\n")
+    };
+}
+
 /// `print!` through [`write_stdout`]: an `std::io::Result<()>`.
 macro_rules! out {
     ($($arg:tt)*) => {
@@ -85,9 +145,28 @@ macro_rules! outln {
 pub(crate) fn notice_background_alpha(is_jpeg: bool, background: visphere::sampling::Background) {
     let [.., alpha] = background.0;
     if is_jpeg && alpha < 1.0 && background.0 != [0.0; 4] {
-        eprintln!(
+        errln!(
             "visphere: notice: JPEG keeps no alpha: the background's colour is written opaque, \
              its alpha {alpha:.3} dropped (PNG, TIFF and EXR keep it)"
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::printable;
+
+    #[test]
+    fn control_characters_are_written_as_their_escapes() {
+        // visphere's own messages pass unchanged, borrowed.
+        let plain = "lens.toml: field `k`: 2 is not in [-1, 1] (α, ≤ 1°)";
+        assert!(matches!(printable(plain), std::borrow::Cow::Borrowed(_)));
+        assert_eq!(printable(plain), plain);
+        // A title-setting OSC, a screen clear, a newline, a tab, DEL, a C1 control, a line
+        // separator and a right-to-left override, each as its escape.
+        assert_eq!(
+            printable("a\u{1b}]0;T\u{7}b\u{1b}[2Jc\nd\te\u{7f}f\u{9b}g\u{2028}h\u{202e}i"),
+            "a\\u{1b}]0;T\\u{7}b\\u{1b}[2Jc\\nd\\te\\u{7f}f\\u{9b}g\\u{2028}h\\u{202e}i"
         );
     }
 }

@@ -223,7 +223,7 @@ pub(crate) fn run(args: &PoseArgs, engine: &Engine) -> anyhow::Result<Exit> {
 fn report_failures(results: &Solved) -> Exit {
     let failed = results.len() - results.poses().count();
     if failed > 0 {
-        eprintln!("visphere: {failed} of {} quads failed:", results.len());
+        errln!("visphere: {failed} of {} quads failed:", results.len());
         super::batch::list_failures(
             failed,
             results
@@ -349,7 +349,7 @@ fn run_images(
         })();
         match result {
             Ok(results) => {
-                eprintln!(
+                errln!(
                     "visphere: [{}/{}] {}: {} markers",
                     index + 1,
                     pictures.len(),
@@ -361,7 +361,7 @@ fn run_images(
                 }
             }
             Err(error) => {
-                eprintln!("visphere: [{}/{}] {error:#}", index + 1, pictures.len(),);
+                errln!("visphere: [{}/{}] {error:#}", index + 1, pictures.len(),);
                 failed_pictures += 1;
                 exit = Exit::SomeFailed;
             }
@@ -369,7 +369,7 @@ fn run_images(
     }
     orientations.finish(pictures.len());
     if failed_pictures > 0 {
-        eprintln!(
+        errln!(
             "visphere: {failed_pictures} of {} pictures failed",
             pictures.len()
         );
@@ -467,7 +467,7 @@ fn draw(
         visphere::draw::draw_marker(&mut image, lens, &solved.best, size);
     }
     write_picture(out, &image::DynamicImage::from(image), overwrite)?;
-    eprintln!(
+    errln!(
         "visphere: drew {} markers on {}",
         results.poses().count(),
         out.display()

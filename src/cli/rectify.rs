@@ -148,8 +148,10 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
     let skip_existing = args.skip_existing;
     let progress = Progress::new(jobs.len());
     let (warped_tx, warped_rx) = sync_channel::<(usize, PathBuf, anyhow::Result<Picture>)>(2);
-    // The encoders take turns at the channel.
-    let warped_rx = std::sync::Mutex::new(warped_rx);
+    // The encoders take turns at the channel, and own it between them: were they all to end
+    // early (a panic), it would be dropped with the last, and the sampler's next send would fail
+    // instead of waiting for them forever.
+    let warped_rx = std::sync::Arc::new(std::sync::Mutex::new(warped_rx));
     let results = std::thread::scope(|scope| -> anyhow::Result<Vec<(usize, Outcome)>> {
         let (decoded_tx, decoded_rx) =
             sync_channel::<(usize, &Path, PathBuf, anyhow::Result<Picture>)>(2);
@@ -190,7 +192,7 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
         // The output folder once the map is made: a batch that cannot start leaves none behind.
         create_output_dir(&args.output_dir)?;
         let map = remapper.map();
-        eprintln!(
+        errln!(
             "visphere: {}, {}x{} -> {}x{} map in {:.0} ms on the {}",
             super::counted(inputs.len(), "picture"),
             map.source_width,
@@ -205,7 +207,8 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
         // two, the last pictures of a batch encode side by side and neither core waits on one.
         let encoders: Vec<_> = (0..ENCODERS)
             .map(|_| {
-                let (warped_rx, written_tx) = (&warped_rx, written_tx.clone());
+                let (warped_rx, written_tx) =
+                    (std::sync::Arc::clone(&warped_rx), written_tx.clone());
                 scope.spawn(move || {
                     if stages_overlap {
                         visphere::io::exr::keep_exr_on_this_thread();
@@ -241,6 +244,7 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
                 })
             })
             .collect();
+        drop(warped_rx);
         drop(written_tx);
         for (index, input, output, picture) in decoded_rx {
             let buffer = written_rx.try_recv().unwrap_or_default();
@@ -286,7 +290,7 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
         }
     }
     let seconds = started.elapsed().as_secs_f64();
-    eprintln!(
+    errln!(
         "visphere: {written} written, {skipped} skipped, {} failed in {seconds:.1} s ({:.2} pictures/s)",
         failed.len(),
         written as f64 / seconds.max(1e-9)
@@ -295,7 +299,7 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
         return Ok(Exit::Success);
     }
     for line in &failed {
-        eprintln!("  failed: {line}");
+        errln!("  failed: {line}");
     }
     Ok(Exit::SomeFailed)
 }
@@ -340,9 +344,13 @@ impl Progress {
         let rate = done as f64 / elapsed.max(1e-9);
         let eta = (self.total - done) as f64 / rate.max(1e-9);
         if self.terminal {
-            eprint!(
-                "\r[{done}/{}] {rate:.2} pictures/s, ETA {eta:.0} s   ",
-                self.total
+            super::output::write_stderr(
+                "\r",
+                &format!(
+                    "[{done}/{}] {rate:.2} pictures/s, ETA {eta:.0} s   ",
+                    self.total
+                ),
+                "",
             );
         } else {
             let what = match outcome {
@@ -350,13 +358,13 @@ impl Progress {
                 Outcome::Skipped => format!("skipped {}", output.display()),
                 Outcome::Failed(reason) => format!("failed {}", failure_line(input, reason)),
             };
-            eprintln!("[{done}/{}] {what}", self.total);
+            errln!("[{done}/{}] {what}", self.total);
         }
     }
 
     fn finish(&self) {
         if self.terminal && self.total > 0 {
-            eprintln!();
+            errln!();
         }
     }
 }

@@ -146,7 +146,7 @@ pub(crate) fn run(args: &RectifyQuadArgs, engine: &Engine) -> anyhow::Result<Exi
     // warp is 8-bit, so a deeper picture is brought to 8 bits, and said so.
     let read = read_picture(&args.image)?;
     if !matches!(read, Picture::Rgba8(_)) {
-        eprintln!(
+        errln!(
             "visphere: {}: the {} picture is warped at 8 bits (rectify-quad's warp is 8-bit; \
              values clamped to [0, 1])",
             args.image.display(),

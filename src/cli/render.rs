@@ -137,7 +137,7 @@ pub(crate) fn run(args: &RenderArgs, engine: &Engine) -> anyhow::Result<Exit> {
             // Longitude spans the width and latitude the height: a picture of the whole sphere
             // with square pixels is 2:1; another is sampled as it is, stretched.
             if u64::from(width) != 2 * u64::from(height) {
-                eprintln!(
+                errln!(
                     "visphere: notice: {} is {width}x{height}, not 2:1: an equirectangular \
                      picture of the whole sphere is twice as wide as tall; it is sampled \
                      stretched",

@@ -76,7 +76,7 @@ pub(crate) fn run(args: &ShaderArgs) -> anyhow::Result<Exit> {
                     error: e,
                 })
             })?;
-            eprintln!("visphere: wrote {} ({} bytes)", path.display(), bytes.len());
+            errln!("visphere: wrote {} ({} bytes)", path.display(), bytes.len());
         }
         None => {
             if matches!(shader, ExportedShader::SpirV(_)) && std::io::stdout().is_terminal() {
