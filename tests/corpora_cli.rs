@@ -1,0 +1,295 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! The kept fuzz corpora (`fuzz/kept-corpus/`) through the real command line. The fuzz targets
+//! call the library's readers; this runs the built binary on the same inputs, each as the file a
+//! user would pass, through the command that reads it, and checks what a user sees: an exit
+//! code of the command's own (0, 1, or 3 for a batch with a failed item), never a panic or an
+//! abort; an error of exit 1 on one line; no control character of the input echoed raw onto the
+//! terminal (a TOML key holding ESC or a form feed had been; `cli::output::printable`); every run
+//! over in 30 s.
+//!
+//! A sample is taken: every 16th input of each corpus, by name (about 1,800 runs, 11 s on this
+//! project's 2-core machine). `VISPHERE_CORPORA_EVERY=1` runs them all (about 28,000, 3 minutes).
+//!
+//! Keep in sync: a fuzz target whose inputs a command reads gets a row in [`CASES`].
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// The lens and view the commands are given beside each input: a 7 x 5 fisheye (the fuzz targets'
+/// small vector maps are its map) and a 16 x 12 rectilinear view.
+const LENS: &str = "model = \"universal\"\nk = 0.0\nfov_deg = 200.0\nwidth = 7\nheight = 5\n";
+const VIEW: &str = "k = 1.0\nwidth = 16\nheight = 12\nfov_deg = 90.0\n";
+/// A view facing marker `m` of `poses.json` (the `poses` corpus's files are put there).
+const FACING_VIEW: &str = "k = 1.0\nwidth = 16\nheight = 12\nfov_deg = 90.0\n\
+                           face_marker = { poses = \"poses.json\", id = \"m\" }\n";
+/// The pose file beside a view file input (what the `view_file` target puts beside its inputs).
+const POSES: &str = r#"{"quads": [{"id": "m", "status": "ok", "rotation": [[1,0,0],[0,1,0],[0,0,1]], "translation": [0,0,1]}]}"#;
+
+/// One corpus through one command.
+struct Case {
+    /// The corpus: `fuzz/kept-corpus/<corpus>`.
+    corpus: &'static str,
+    /// The name the input is written as; with several, the input's first byte picks one (index
+    /// modulo their count) and the rest is the file, as the target reads it.
+    names: &'static [&'static str],
+    /// The command, `INPUT` for the input's name.
+    args: &'static [&'static str],
+    /// Whether exit code 3 (a batch with a failed item) is the command's own.
+    batch: bool,
+}
+
+const CASES: &[Case] = &[
+    Case {
+        corpus: "lens_file",
+        names: &["input.toml"],
+        args: &["lens", "info", "INPUT"],
+        batch: false,
+    },
+    Case {
+        corpus: "detection_views",
+        names: &["input.toml"],
+        args: &["lens", "info", "INPUT"],
+        batch: false,
+    },
+    Case {
+        corpus: "detection_lens",
+        names: &["input.toml"],
+        args: &["lens", "info", "INPUT"],
+        batch: false,
+    },
+    Case {
+        corpus: "view_file",
+        names: &["input.toml"],
+        args: &[
+            "bake",
+            "--lens",
+            "lens.toml",
+            "--view",
+            "INPUT",
+            "-o",
+            "out.npy",
+        ],
+        batch: false,
+    },
+    Case {
+        corpus: "poses",
+        names: &["poses.json"],
+        args: &[
+            "bake",
+            "--lens",
+            "lens.toml",
+            "--view",
+            "facing.toml",
+            "-o",
+            "out.npy",
+        ],
+        batch: false,
+    },
+    Case {
+        corpus: "corners",
+        names: &["input.json"],
+        args: &[
+            "pose",
+            "--lens",
+            "lens.toml",
+            "--corners",
+            "INPUT",
+            "--marker-size",
+            "0.1",
+            "-o",
+            "out.json",
+        ],
+        batch: true,
+    },
+    Case {
+        corpus: "calibration",
+        names: &["input.yaml"],
+        args: &["lens", "import", "INPUT", "-o", "out.toml"],
+        batch: false,
+    },
+    Case {
+        corpus: "marker_file",
+        names: &["input.toml"],
+        args: &[
+            "render",
+            "--view",
+            "view.toml",
+            "--markers",
+            "INPUT",
+            "-o",
+            "out.png",
+        ],
+        batch: false,
+    },
+    Case {
+        corpus: "picture",
+        names: &["input.jpg", "input.png", "input.tif", "input.exr"],
+        args: &["compare", "INPUT", "INPUT"],
+        batch: false,
+    },
+    Case {
+        corpus: "vector_map",
+        names: &["input.exr", "input.png"],
+        args: &["lens", "info", "INPUT"],
+        batch: false,
+    },
+];
+
+/// Whether a terminal would act on `c` (what `printable` escapes).
+fn acts_on_a_terminal(c: char) -> bool {
+    (c.is_control() && c != '\n')
+        || matches!(
+            c,
+            '\u{2028}' | '\u{2029}' | '\u{200e}' | '\u{200f}' | '\u{61c}'
+        )
+        || ('\u{202a}'..='\u{202e}').contains(&c)
+        || ('\u{2066}'..='\u{2069}').contains(&c)
+}
+
+/// Runs `args` in `dir` with its stderr captured; `None` if it ran past `limit` (then killed).
+fn run_within(dir: &Path, args: &[String], limit: Duration) -> Option<(Option<i32>, String)> {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_visphere"))
+        .current_dir(dir)
+        .arg("--device")
+        .arg("cpu")
+        .args(args)
+        .env("XDG_RUNTIME_DIR", dir)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run visphere");
+    // Read on a thread: a child that fills the pipe would otherwise never end.
+    let mut stderr = child.stderr.take().expect("its stderr");
+    let reader = std::thread::spawn(move || {
+        let mut bytes = Vec::new();
+        let _ = std::io::Read::read_to_end(&mut stderr, &mut bytes);
+        bytes
+    });
+    let started = Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait().expect("wait for visphere") {
+            break status;
+        }
+        if started.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            return None;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    };
+    let bytes = reader.join().expect("the stderr reader");
+    Some((status.code(), String::from_utf8_lossy(&bytes).into_owned()))
+}
+
+/// What is wrong with a run's `code` and `stderr`, if anything.
+fn fault(case: &Case, code: Option<i32>, stderr: &str) -> Option<String> {
+    let own = matches!(code, Some(0 | 1)) || (case.batch && code == Some(3));
+    if !own {
+        return Some(format!("exit {code:?}"));
+    }
+    if stderr.contains("panicked") {
+        return Some("a panic".into());
+    }
+    if code == Some(1) && stderr.lines().count() != 1 {
+        return Some(format!("{} lines for one error", stderr.lines().count()));
+    }
+    if let Some(c) = stderr.chars().find(|&c| acts_on_a_terminal(c)) {
+        return Some(format!("{c:?} printed raw"));
+    }
+    None
+}
+
+#[test]
+fn the_kept_fuzz_corpora_through_the_command_line() {
+    let every: usize = std::env::var("VISPHERE_CORPORA_EVERY")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .filter(|&n| n > 0)
+        .unwrap_or(16);
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/kept-corpus");
+    // The fuzz targets' small vector maps, beside every input (a lens file's `path = "map.exr"`).
+    let maps = tempfile::tempdir().unwrap();
+    common::cli::write(maps.path(), "lens.toml", LENS);
+    for map in ["map.exr", "map.png"] {
+        common::cli::visphere(
+            maps.path(),
+            &["--device", "cpu", "bake", "--lens", "lens.toml", "-o", map],
+        )
+        .success();
+    }
+    let mut faults = Vec::new();
+    let mut runs = 0;
+    for case in CASES {
+        let mut inputs: Vec<PathBuf> = std::fs::read_dir(root.join(case.corpus))
+            .unwrap_or_else(|e| panic!("fuzz/kept-corpus/{}: {e}", case.corpus))
+            .map(|entry| entry.unwrap().path())
+            .collect();
+        inputs.sort();
+        assert!(
+            inputs.len() > 100,
+            "fuzz/kept-corpus/{}: {} inputs",
+            case.corpus,
+            inputs.len()
+        );
+        for input in inputs.iter().step_by(every) {
+            let bytes = std::fs::read(input).unwrap();
+            let (name, bytes) = match case.names {
+                [only] => (*only, &bytes[..]),
+                names => match bytes.split_first() {
+                    Some((kind, rest)) => (names[usize::from(*kind) % names.len()], rest),
+                    None => continue,
+                },
+            };
+            let dir = tempfile::tempdir().unwrap();
+            let d = dir.path();
+            for (file, text) in [
+                ("lens.toml", LENS),
+                ("view.toml", VIEW),
+                ("facing.toml", FACING_VIEW),
+                ("poses.json", POSES),
+            ] {
+                common::cli::write(d, file, text);
+            }
+            for map in ["map.exr", "map.png"] {
+                std::fs::copy(maps.path().join(map), d.join(map)).unwrap();
+            }
+            std::fs::write(d.join(name), bytes).unwrap();
+            let args: Vec<String> = case
+                .args
+                .iter()
+                .map(|a| {
+                    if *a == "INPUT" {
+                        name.to_string()
+                    } else {
+                        a.to_string()
+                    }
+                })
+                .collect();
+            runs += 1;
+            let what = format!(
+                "{} {}: visphere {}",
+                case.corpus,
+                input.display(),
+                args.join(" ")
+            );
+            match run_within(d, &args, Duration::from_secs(30)) {
+                None => faults.push(format!("{what}: still running after 30 s")),
+                Some((code, stderr)) => {
+                    if let Some(fault) = fault(case, code, &stderr) {
+                        faults.push(format!("{what}: {fault}: {stderr:?}"));
+                    }
+                }
+            }
+        }
+    }
+    assert!(
+        faults.is_empty(),
+        "{} of {runs} runs:\n{}",
+        faults.len(),
+        faults.join("\n")
+    );
+}
