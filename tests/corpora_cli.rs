@@ -203,6 +203,91 @@ fn fault(case: &Case, code: Option<i32>, stderr: &str) -> Option<String> {
     None
 }
 
+/// The `picture` corpus as one folder of pictures (each input named by its first byte, as the
+/// target reads it), in `dir/pictures`; their names.
+fn picture_folder(dir: &Path) -> Vec<String> {
+    let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/kept-corpus/picture");
+    let folder = dir.join("pictures");
+    std::fs::create_dir(&folder).unwrap();
+    let mut names = Vec::new();
+    let mut inputs: Vec<PathBuf> = std::fs::read_dir(corpus)
+        .unwrap()
+        .map(|entry| entry.unwrap().path())
+        .collect();
+    inputs.sort();
+    for (index, input) in inputs.iter().enumerate() {
+        let bytes = std::fs::read(input).unwrap();
+        let Some((kind, rest)) = bytes.split_first() else {
+            continue;
+        };
+        let extension = ["jpg", "png", "tif", "exr"][usize::from(*kind) % 4];
+        let name = format!("p{index:04}.{extension}");
+        std::fs::write(folder.join(&name), rest).unwrap();
+        names.push(name);
+    }
+    names
+}
+
+/// The whole `picture` corpus as one batch, through `rectify` and `detect`: the batch goes on
+/// past every bad picture to the end, names each picture in its report (written or failed, and
+/// why), exits 3 where any failed, and ends within two minutes (both took under a second here).
+#[test]
+fn a_batch_of_the_picture_corpus_reports_every_picture() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    common::cli::write(d, "lens.toml", LENS);
+    common::cli::write(d, "view.toml", VIEW);
+    let names = picture_folder(d);
+    assert!(names.len() > 1000, "{} pictures", names.len());
+    let commands: [&[&str]; 2] = [
+        &[
+            "rectify",
+            "--lens",
+            "lens.toml",
+            "--view",
+            "view.toml",
+            "pictures",
+            "--output-dir",
+            "out",
+        ],
+        &[
+            "detect",
+            "--lens",
+            "lens.toml",
+            "--markers",
+            "aruco:4x4_50",
+            "pictures",
+            "-o",
+            "corners",
+        ],
+    ];
+    for command in commands {
+        let args: Vec<String> = command.iter().map(|a| a.to_string()).collect();
+        let (code, stderr) = run_within(d, &args, Duration::from_secs(120))
+            .unwrap_or_else(|| panic!("visphere {command:?} still running after 120 s"));
+        assert_eq!(code, Some(3), "visphere {command:?}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{stderr}");
+        if let Some(c) = stderr.chars().find(|&c| acts_on_a_terminal(c)) {
+            panic!("visphere {command:?} printed {c:?} raw");
+        }
+        let unreported: Vec<_> = names
+            .iter()
+            .filter(|name| {
+                // A failure names the input; a picture rectify wrote, its output.
+                let stem = name.split('.').next().unwrap();
+                !stderr.contains(&format!("pictures/{name}"))
+                    && !stderr.contains(&format!("wrote out/{stem}."))
+            })
+            .collect();
+        assert!(
+            unreported.is_empty(),
+            "visphere {command:?} did not report {} pictures, {:?} among them",
+            unreported.len(),
+            unreported.first()
+        );
+    }
+}
+
 #[test]
 fn the_kept_fuzz_corpora_through_the_command_line() {
     let every: usize = std::env::var("VISPHERE_CORPORA_EVERY")
