@@ -17,8 +17,11 @@ use super::models::{BrownConrady, CameraModel, DoubleSphere, Eucm, Fov, Kb4, Mei
 use super::{CalibratedLens, Intrinsics, Lens, UniversalLens};
 use crate::error::{Error, Result};
 
-/// Samples across the frame (and proportionally down it).
-const SAMPLES_ACROSS: u32 = 64;
+/// Samples along the frame's longer side (and proportionally along the other, at least 2): at
+/// most 65 x 65 points, whatever the lens's shape. (Taken across only, a lens 4 pixels wide and
+/// 16,000 tall had 16.6 million samples, and its fit took 24 s where a 4000 x 3000 lens's takes
+/// 0.04 s; one that did not converge, hours.)
+const SAMPLES_ALONG: u32 = 64;
 /// Residual of a ray the fitted model cannot map, pixels.
 const UNMAPPED_PENALTY_PX: f64 = 1000.0;
 /// Levenberg–Marquardt iterations per start, at most.
@@ -67,8 +70,12 @@ pub struct FitReport {
 /// The grid of source pixels with their rays.
 fn samples(source: &Lens) -> Vec<(DVec2, DVec3)> {
     let (w, h) = (f64::from(source.width()), f64::from(source.height()));
-    let across = SAMPLES_ACROSS;
-    let down = ((f64::from(across) * h / w).round() as u32).max(2);
+    let shorter = |ratio: f64| ((f64::from(SAMPLES_ALONG) * ratio).round() as u32).max(2);
+    let (across, down) = if w >= h {
+        (SAMPLES_ALONG, shorter(h / w))
+    } else {
+        (shorter(w / h), SAMPLES_ALONG)
+    };
     let mut out = Vec::new();
     for j in 0..=down {
         for i in 0..=across {
@@ -356,4 +363,32 @@ pub fn fit_lens(source: &Lens, model: &str) -> Result<LensFit> {
         description: lens.describe(),
     };
     Ok(LensFit { lens, report })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The sample grid has 65 points along the longer side, whatever the lens's shape: a 4:3
+    /// lens 65 x 49, as before; its portrait twin 49 x 65; a lens 4 pixels wide and 16,000 tall
+    /// 3 x 65 (it had 65 x 256,001). (A focal length of 10,000 px: every sample has a ray.)
+    #[test]
+    fn the_sample_grid_is_bounded_by_the_longer_side() {
+        let count = |width, height| {
+            let lens = UniversalLens::new(
+                0.0,
+                10_000.0,
+                f64::from(width) / 2.0,
+                f64::from(height) / 2.0,
+                width,
+                height,
+            )
+            .unwrap();
+            samples(&Lens::Universal(lens)).len()
+        };
+        assert_eq!(count(4000, 3000), 65 * 49);
+        assert_eq!(count(3000, 4000), 49 * 65);
+        assert_eq!(count(4, 16_000), 3 * 65);
+        assert_eq!(count(16_000, 1), 65 * 3);
+    }
 }
