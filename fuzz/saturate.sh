@@ -63,6 +63,21 @@ if [[ -z $(ls -A "$corpus") ]]; then
     demo=demo-out
     case $target in
         corners) seed - "$demo"/*corners.json examples/python/aruco_fisheye_truth.json ;;
+        # Truth sidecars: the example's, and those `visphere render` writes of the room with
+        # dictionary markers in it (wall markers alone carry codes; dictionary ones, ids).
+        scene_truth)
+            seed - examples/python/aruco_fisheye_truth.json
+            if [[ -x target/release/visphere ]]; then
+                tmp=$(mktemp -d)
+                printf 'model = "universal"\nk = 0.0\nfov_deg = 200\nwidth = 31\nheight = 23\n' > "$tmp/lens.toml"
+                printf '[[marker]]\nfamily = "aruco:4x4_50"\nid = 7\nside = 0.2\ncentre = [0.5, 0.2, 2.0]\n' > "$tmp/markers.toml"
+                target/release/visphere --device cpu render --view "$tmp/lens.toml" \
+                    -o "$tmp/room.png" > /dev/null 2>&1 || true
+                target/release/visphere --device cpu render --view "$tmp/lens.toml" \
+                    --markers "$tmp/markers.toml" -o "$tmp/markers.png" > /dev/null 2>&1 || true
+                seed - "$tmp"/*.truth.json
+                rm -rf "$tmp"
+            fi ;;
         poses)
             # A pose file is what `visphere pose` writes: solve the demo's corners for one.
             if [[ -x target/release/visphere && -f $demo/fisheye-200-corners.json ]]; then

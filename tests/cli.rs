@@ -406,6 +406,21 @@ fn a_closed_stdout_ends_nothing_and_keeps_the_exit_code() {
     }
 }
 
+/// The pose of `quads.json`'s markers through `fisheye.toml`, into `poses.json`.
+const POSE_QUADS: &[&str] = &[
+    "--device",
+    "cpu",
+    "pose",
+    "--lens",
+    "fisheye.toml",
+    "--corners",
+    "quads.json",
+    "--marker-size",
+    "0.1",
+    "-o",
+    "poses.json",
+];
+
 /// `visphere ... 2>&1 | head -1`: a stderr whose reader is gone. An error is still exit 1 (the
 /// message could not be printed: it had been a panic, exit 101), a batch with a failing quad
 /// still exit 3, and a batch of pictures still writes every output and ends: its encoder
@@ -445,22 +460,7 @@ fn a_closed_stderr_ends_nothing_and_keeps_the_exit_code() {
     };
     let cases: [(&[&str], i32); 3] = [
         (&["lens", "info", "no-such-lens.toml"], 1),
-        (
-            &[
-                "--device",
-                "cpu",
-                "pose",
-                "--lens",
-                "fisheye.toml",
-                "--corners",
-                "quads.json",
-                "--marker-size",
-                "0.1",
-                "-o",
-                "poses.json",
-            ],
-            3,
-        ),
+        (POSE_QUADS, 3),
         (
             &[
                 "--device",
@@ -532,22 +532,7 @@ fn control_characters_from_inputs_are_escaped_in_messages() {
         "quads.json",
         r#"{"quads": [{"id": "x\ny\u001b[2J", "corners": [[1, 2], [3, 4]]}]}"#,
     );
-    let run = visphere(
-        d,
-        &[
-            "--device",
-            "cpu",
-            "pose",
-            "--lens",
-            "fisheye.toml",
-            "--corners",
-            "quads.json",
-            "--marker-size",
-            "0.1",
-            "-o",
-            "poses.json",
-        ],
-    );
+    let run = visphere(d, POSE_QUADS);
     assert_eq!(run.code(), 3, "{}", run.stderr());
     let stderr = run.stderr();
     assert!(!stderr.contains('\u{1b}'), "{stderr:?}");
