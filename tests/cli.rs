@@ -505,6 +505,47 @@ fn a_closed_stderr_ends_nothing_and_keeps_the_exit_code() {
     assert!(d.join("poses.json").is_file());
 }
 
+/// The command line prints only through `src/cli/output.rs`'s writers (`outln!`, `out!`,
+/// `errln!`): Rust's `print!` family panics where the reader is gone, and does not escape the
+/// control characters an input's text may hold. Outside comments, no file of the command line
+/// names one.
+#[test]
+fn the_command_line_prints_only_through_its_writers() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut files = vec![root.join("src/main.rs")];
+    for entry in std::fs::read_dir(root.join("src/cli")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "rs") {
+            files.push(path);
+        }
+    }
+    assert!(files.len() > 10, "{files:?}");
+    let mut found = Vec::new();
+    for file in &files {
+        let text = std::fs::read_to_string(file).unwrap();
+        for (number, line) in text.lines().enumerate() {
+            let code = line.split("//").next().unwrap_or("");
+            let words = code.split(|c: char| !(c.is_alphanumeric() || c == '_' || c == '!'));
+            if words
+                .into_iter()
+                .any(|w| matches!(w, "print!" | "println!" | "eprint!" | "eprintln!"))
+            {
+                found.push(format!(
+                    "{}:{}: {}",
+                    file.display(),
+                    number + 1,
+                    line.trim()
+                ));
+            }
+        }
+    }
+    assert!(
+        found.is_empty(),
+        "printing around the writers:\n{}",
+        found.join("\n")
+    );
+}
+
 /// Messages echo what inputs hold: a TOML key, a quad's id. A control character there (an
 /// escape sequence that retitles or clears the terminal, a newline) is printed as its escape:
 /// an error stays one line and the terminal is left alone.
