@@ -20,7 +20,7 @@ use crate::error::{Error, Result};
 /// Samples along the frame's longer side (and proportionally along the other, at least 2): at
 /// most 65 x 65 points, whatever the lens's shape. (Taken across only, a lens 4 pixels wide and
 /// 16,000 tall had 16.6 million samples, and its fit took 24 s where a 4000 x 3000 lens's takes
-/// 0.04 s; one that did not converge, hours.)
+/// 0.04 s; a fit that runs its 200 iterations a start takes far longer.)
 const SAMPLES_ALONG: u32 = 64;
 /// Residual of a ray the fitted model cannot map, pixels.
 const UNMAPPED_PENALTY_PX: f64 = 1000.0;
