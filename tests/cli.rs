@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::cli::{NO_VULKAN, visphere, visphere_with_env, write};
+use common::cli::{NO_VULKAN, pose_args, visphere, visphere_with_env, write};
 use visphere::io::lens_file::load_lens;
 use visphere::io::vector_map::read_vector_map;
 use visphere::lens::Lens;
@@ -406,21 +406,6 @@ fn a_closed_stdout_ends_nothing_and_keeps_the_exit_code() {
     }
 }
 
-/// The pose of `quads.json`'s markers through `fisheye.toml`, into `poses.json`.
-const POSE_QUADS: &[&str] = &[
-    "--device",
-    "cpu",
-    "pose",
-    "--lens",
-    "fisheye.toml",
-    "--corners",
-    "quads.json",
-    "--marker-size",
-    "0.1",
-    "-o",
-    "poses.json",
-];
-
 /// `visphere ... 2>&1 | head -1`: a stderr whose reader is gone. An error is still exit 1 (the
 /// message could not be printed: it had been a panic, exit 101), a batch with a failing quad
 /// still exit 3, and a batch of pictures still writes every output and ends: its encoder
@@ -458,9 +443,10 @@ fn a_closed_stderr_ends_nothing_and_keeps_the_exit_code() {
         drop(reader);
         std::process::Stdio::from(writer)
     };
+    let pose_quads = pose_args("quads.json", "0.1", &["-o", "poses.json"]);
     let cases: [(&[&str], i32); 3] = [
         (&["lens", "info", "no-such-lens.toml"], 1),
-        (POSE_QUADS, 3),
+        (&pose_quads, 3),
         (
             &[
                 "--device",
@@ -573,7 +559,7 @@ fn control_characters_from_inputs_are_escaped_in_messages() {
         "quads.json",
         r#"{"quads": [{"id": "x\ny\u001b[2J", "corners": [[1, 2], [3, 4]]}]}"#,
     );
-    let run = visphere(d, POSE_QUADS);
+    let run = visphere(d, &pose_args("quads.json", "0.1", &["-o", "poses.json"]));
     assert_eq!(run.code(), 3, "{}", run.stderr());
     let stderr = run.stderr();
     assert!(!stderr.contains('\u{1b}'), "{stderr:?}");

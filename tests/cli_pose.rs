@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::cli::{visphere, visphere_with_stdin, write};
+use common::cli::{pose_args, visphere, visphere_with_stdin, write};
 use visphere::lens::Lens;
 
 /// Corners of a 0.2 x 0.1 marker 1 m away, 100 degrees off the axis of a 280-degree fisheye
@@ -371,21 +371,4 @@ fn pose_reads_bare_arrays_writes_files_and_draws() {
     let run = visphere(d, &pose_args("corners.json", "0x1", &[]));
     assert_eq!(run.code(), 1);
     assert!(run.stderr().contains("--marker-size"), "{}", run.stderr());
-}
-
-/// `--device cpu pose --lens fisheye.toml --corners CORNERS --marker-size SIZE`, then `extra`.
-fn pose_args<'a>(corners: &'a str, size: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
-    let mut args = vec![
-        "--device",
-        "cpu",
-        "pose",
-        "--lens",
-        "fisheye.toml",
-        "--corners",
-        corners,
-        "--marker-size",
-        size,
-    ];
-    args.extend_from_slice(extra);
-    args
 }

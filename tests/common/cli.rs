@@ -84,3 +84,20 @@ pub(crate) fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     std::fs::write(&path, text).unwrap();
     path
 }
+
+/// `--device cpu pose --lens fisheye.toml --corners CORNERS --marker-size SIZE`, then `extra`.
+pub(crate) fn pose_args<'a>(corners: &'a str, size: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut args = vec![
+        "--device",
+        "cpu",
+        "pose",
+        "--lens",
+        "fisheye.toml",
+        "--corners",
+        corners,
+        "--marker-size",
+        size,
+    ];
+    args.extend_from_slice(extra);
+    args
+}
