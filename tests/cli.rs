@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::cli::{NO_VULKAN, pose_args, visphere, visphere_with_env, write};
+use common::cli::{NO_VULKAN, pose_args, visphere, visphere_with_env, wait_with_deadline, write};
 use visphere::io::lens_file::load_lens;
 use visphere::io::vector_map::read_vector_map;
 use visphere::lens::Lens;
@@ -464,7 +464,7 @@ fn a_closed_stderr_ends_nothing_and_keeps_the_exit_code() {
         ),
     ];
     for (args, code) in cases {
-        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_visphere"))
+        let child = std::process::Command::new(env!("CARGO_BIN_EXE_visphere"))
             .current_dir(d)
             .args(args)
             .env("XDG_RUNTIME_DIR", d)
@@ -472,18 +472,9 @@ fn a_closed_stderr_ends_nothing_and_keeps_the_exit_code() {
             .stderr(closed_pipe())
             .spawn()
             .expect("run visphere");
-        let started = std::time::Instant::now();
-        let status = loop {
-            if let Some(status) = child.try_wait().unwrap() {
-                break status;
-            }
-            if started.elapsed() > std::time::Duration::from_secs(120) {
-                let _ = child.kill();
-                panic!("{args:?} still running after 120 s with its stderr closed");
-            }
-            std::thread::sleep(std::time::Duration::from_millis(20));
-        };
-        assert_eq!(status.code(), Some(code), "{args:?}");
+        let output = wait_with_deadline(child, std::time::Duration::from_secs(120))
+            .unwrap_or_else(|| panic!("{args:?} still running after 120 s with its stderr closed"));
+        assert_eq!(output.status.code(), Some(code), "{args:?}");
     }
     for i in 0..6 {
         assert!(d.join(format!("out/p{i}.png")).is_file(), "out/p{i}.png");

@@ -4,8 +4,8 @@
 //! user would pass, through the command that reads it, and checks what a user sees: an exit
 //! code of the command's own (0, 1, or 3 for a batch with a failed item), never a panic or an
 //! abort; an error of exit 1 on one line; no control character of the input echoed raw onto the
-//! terminal (a TOML key holding ESC or a form feed had been; `cli::output::printable`); every run
-//! over in 30 s.
+//! terminal (a TOML key holding ESC or a form feed had been; `visphere::display::printable`);
+//! every run over in 30 s.
 //!
 //! A sample is taken: every 16th input of each corpus, by name (about 1,800 runs, 11 s on this
 //! project's 2-core machine). `VISPHERE_CORPORA_EVERY=1` runs them all (about 28,000, 3 minutes).
@@ -16,7 +16,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// The lens and view the commands are given beside each input: a 7 x 5 fisheye (the fuzz targets'
 /// small vector maps are its map) and a 16 x 12 rectilinear view.
@@ -151,7 +151,7 @@ fn acts_on_a_terminal(c: char) -> bool {
 
 /// Runs `args` in `dir` with its stderr captured; `None` if it ran past `limit` (then killed).
 fn run_within(dir: &Path, args: &[String], limit: Duration) -> Option<(Option<i32>, String)> {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_visphere"))
+    let child = Command::new(env!("CARGO_BIN_EXE_visphere"))
         .current_dir(dir)
         .arg("--device")
         .arg("cpu")
@@ -162,27 +162,11 @@ fn run_within(dir: &Path, args: &[String], limit: Duration) -> Option<(Option<i3
         .stderr(Stdio::piped())
         .spawn()
         .expect("run visphere");
-    // Read on a thread: a child that fills the pipe would otherwise never end.
-    let mut stderr = child.stderr.take().expect("its stderr");
-    let reader = std::thread::spawn(move || {
-        let mut bytes = Vec::new();
-        let _ = std::io::Read::read_to_end(&mut stderr, &mut bytes);
-        bytes
-    });
-    let started = Instant::now();
-    let status = loop {
-        if let Some(status) = child.try_wait().expect("wait for visphere") {
-            break status;
-        }
-        if started.elapsed() > limit {
-            let _ = child.kill();
-            let _ = child.wait();
-            return None;
-        }
-        std::thread::sleep(Duration::from_millis(2));
-    };
-    let bytes = reader.join().expect("the stderr reader");
-    Some((status.code(), String::from_utf8_lossy(&bytes).into_owned()))
+    let output = common::cli::wait_with_deadline(child, limit)?;
+    Some((
+        output.status.code(),
+        String::from_utf8_lossy(&output.stderr).into_owned(),
+    ))
 }
 
 /// What is wrong with a run's `code` and `stderr`, if anything.

@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! Outputs under faults, the real binary: a batch killed with SIGKILL leaves no partial file under
 //! a final name and `--skip-existing` then completes it with the bytes of an uninterrupted run,
-//! on the CPU path and on the adapter, and one interrupted (SIGINT) removes the outputs it was
-//! writing and exits 130; two processes writing one output: one wins, the other reports it, and
+//! on the CPU path and on the adapter, and one interrupted (SIGINT, or SIGTERM with its stderr
+//! closed) removes the outputs it was writing and exits 130; two processes writing one output: one wins, the other reports it, and
 //! the file is whole.
 
 mod common;
@@ -149,44 +149,62 @@ fn a_killed_batch_leaves_no_partial_output_and_resumes_to_the_same_bytes() {
 
         // Interrupted (SIGINT, as Ctrl-C sends it) once its first outputs are in place: exit
         // 130, no temporary file left (the outputs being written are removed), the rest whole.
-        let stopped = format!("int-{device}");
-        let child = batch(&stopped, &[]).spawn().unwrap();
-        let started = Instant::now();
-        while final_files(&d.join(&stopped)).len() < 3
-            && started.elapsed() < Duration::from_secs(60)
-        {
-            std::thread::sleep(Duration::from_millis(5));
-        }
-        let sent = Command::new("kill")
-            .args(["-INT", &child.id().to_string()])
-            .status()
-            .unwrap();
-        assert!(sent.success(), "kill -INT");
-        let output = child.wait_with_output().unwrap();
-        let stderr = String::from_utf8_lossy(&output.stderr);
-        assert_eq!(output.status.code(), Some(130), "{device}: {stderr}");
-        assert!(stderr.contains("interrupted;"), "{device}: {stderr}");
-        let left: Vec<String> = std::fs::read_dir(d.join(&stopped))
-            .unwrap()
-            .filter_map(|e| e.ok())
-            .map(|e| e.file_name().to_string_lossy().into_owned())
-            .collect();
-        assert!(
-            left.iter().all(|n| !n.starts_with('.')) && left.len() < count,
-            "{device}: {left:?}"
-        );
-        for name in &left {
+        // Then SIGTERM (a job scheduler's stop) with stderr a closed pipe (its reader gone): the
+        // handler's one line has nowhere to go, and it still removes them and exits 130 (it had
+        // panicked on that line and left the batch running until SIGKILL).
+        for (signal, stderr_closed) in [("INT", false), ("TERM", true)] {
+            let stopped = format!("{signal}-{device}");
+            let mut command = batch(&stopped, &[]);
+            if stderr_closed {
+                let (reader, writer) = std::io::pipe().unwrap();
+                drop(reader);
+                command.stderr(Stdio::from(writer));
+            }
+            let child = command.spawn().unwrap();
+            let started = Instant::now();
+            while final_files(&d.join(&stopped)).len() < 3
+                && started.elapsed() < Duration::from_secs(60)
+            {
+                std::thread::sleep(Duration::from_millis(5));
+            }
+            let sent = Command::new("kill")
+                .args([&format!("-{signal}"), &child.id().to_string()])
+                .status()
+                .unwrap();
+            assert!(sent.success(), "kill -{signal}");
+            let output = common::cli::wait_with_deadline(child, Duration::from_secs(60))
+                .unwrap_or_else(|| panic!("{device}: still running 60 s after SIG{signal}"));
+            let stderr = String::from_utf8_lossy(&output.stderr);
+            assert_eq!(
+                output.status.code(),
+                Some(130),
+                "{device} SIG{signal}: {stderr}"
+            );
+            if !stderr_closed {
+                assert!(stderr.contains("interrupted;"), "{device}: {stderr}");
+            }
+            let left: Vec<String> = std::fs::read_dir(d.join(&stopped))
+                .unwrap()
+                .filter_map(|e| e.ok())
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .collect();
             assert!(
-                std::fs::read(d.join(&stopped).join(name)).unwrap()
-                    == std::fs::read(d.join(&reference).join(name)).unwrap(),
-                "{device}: {name} under its final name is not whole"
+                left.iter().all(|n| !n.starts_with('.')) && left.len() < count,
+                "{device} SIG{signal}: {left:?}"
+            );
+            for name in &left {
+                assert!(
+                    std::fs::read(d.join(&stopped).join(name)).unwrap()
+                        == std::fs::read(d.join(&reference).join(name)).unwrap(),
+                    "{device} SIG{signal}: {name} under its final name is not whole"
+                );
+            }
+            eprintln!(
+                "{device}: {} of {count} outputs written before SIG{signal}; {}",
+                left.len(),
+                stderr.trim_end().lines().last().unwrap_or_default()
             );
         }
-        eprintln!(
-            "{device}: {} of {count} outputs written before the interrupt; {}",
-            left.len(),
-            stderr.trim_end().lines().last().unwrap_or_default()
-        );
     }
 }
 

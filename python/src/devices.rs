@@ -24,13 +24,14 @@ pub(crate) fn parse_device(device: &str) -> PyResult<DeviceChoice> {
     }
 }
 
-/// Forwards an engine notice to Python's `warnings.warn(text, visphere.Notice)`.
+/// Forwards an engine notice to Python's `warnings.warn(text, visphere.Notice)`, made printable
+/// as exceptions are (`errors.rs`).
 fn warn(text: &str) {
     Python::attach(|py| {
         let warned = py.import("visphere._errors").and_then(|errors| {
             let category = errors.getattr("Notice")?;
             py.import("warnings")?.getattr("warn")?.call1((
-                format!("visphere: {text}"),
+                format!("visphere: {}", visphere::display::printable_message(text)),
                 category,
                 2,
             ))

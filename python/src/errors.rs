@@ -12,12 +12,17 @@
 //! | `Gpu`, `DeviceLimit`, `NoGpuKernel` | `DeviceError` |
 //! | `OutOfMemory` | `OutOfMemoryError` (a `MemoryError`) |
 //! | `Shader`, `Internal` | `InternalError` (a `RuntimeError`) |
+//!
+//! Every message is made printable first ([`visphere::display::printable_message`], as the
+//! command line's): a message echoes what an input holds (a TOML key, a quad's id), and Python
+//! prints a traceback's message as it is, so an escape sequence in a hostile lens file would
+//! reach the terminal (retitle it, clear it); it is written as its escape, `\u{1b}`.
 
 use pyo3::prelude::*;
 
-/// A `visphere.<class_name>` exception with `message`.
+/// A `visphere.<class_name>` exception with `message`, made printable.
 pub(crate) fn raise(class_name: &str, message: impl Into<String>) -> PyErr {
-    let message = message.into();
+    let message = visphere::display::printable_message(&message.into()).into_owned();
     Python::attach(|py| {
         let class = py
             .import("visphere._errors")

@@ -143,6 +143,17 @@ def test_files_that_are_missing_or_malformed(tmp_path):
         visphere.Lens.import_calibration(write_lens(tmp_path / "garbage.yaml", "[1, 2"))
 
 
+def test_control_characters_from_a_file_are_escaped_in_messages(tmp_path):
+    # A key that sets the terminal's title: Python prints an exception's message as it is, so
+    # the message carries the escapes, not the characters (as the command line's do).
+    hostile = write_lens(tmp_path / "evil.toml", '"\\u001b]0;TITLE\\u0007" = 1\n')
+    with pytest.raises(visphere.Error) as raised:
+        visphere.Lens.from_file(hostile)
+    message = str(raised.value)
+    assert "\\u{1b}]0;TITLE\\u{7}" in message, message
+    assert not any(ord(c) < 0x20 or 0x7F <= ord(c) < 0xA0 for c in message), message
+
+
 def camera_matrix(fx, fy, cx, cy, skew=0.0):
     return np.array([[fx, skew, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
 

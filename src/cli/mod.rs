@@ -157,8 +157,11 @@ fn on_interrupt() {
 
 /// Installs the logger: warnings and errors by default (wgpu's validation messages among them),
 /// `-v` info from visphere, `-vv` info from everything and debug from visphere, `-vvv` trace;
-/// `RUST_LOG` overrides all of it.
+/// `RUST_LOG` overrides all of it. A line is env_logger's own, `[LEVEL target] message`, its
+/// message made printable as every other message is ([`output`]'s rule: a log line may quote
+/// what an input holds).
 fn init_logging(verbose: u8) {
+    use std::io::Write as _;
     let default = match verbose {
         0 => "warn",
         1 => "warn,visphere=info",
@@ -166,7 +169,15 @@ fn init_logging(verbose: u8) {
         _ => "trace",
     };
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(default))
-        .format_timestamp(None)
+        .format(|buf, record| {
+            writeln!(
+                buf,
+                "[{:<5} {}] {}",
+                record.level(),
+                visphere::display::printable(record.target()),
+                visphere::display::printable_message(&record.args().to_string())
+            )
+        })
         .init();
 }
 

@@ -12,15 +12,16 @@
 //! Messages go to stderr through [`errln!`] (never `eprintln!`, which panics the same way:
 //! `visphere rectify ... 2>&1 | head -1` had killed the encoder threads on their progress line
 //! and left the batch waiting for them forever). A write to stderr that fails is dropped: there
-//! is nowhere left to report it. And every message passes through [`printable`]: messages
-//! echo what inputs hold (a TOML key, a quad's id, a file name), and a control character in one
-//! (an escape sequence that retitles the terminal or clears it, a newline that makes one error
-//! two lines) is written as its escape, `\u{1b}`.
+//! is nowhere left to report it. And every message passes through [`printable_message`]
+//! (`visphere::display`): messages echo what inputs hold (a TOML key, a quad's id, a file
+//! name), and a control character in one (an escape sequence that retitles the terminal or
+//! clears it, a newline that makes one error two lines) is written as its escape, `\u{1b}`.
 
-use std::borrow::Cow;
 use std::io::{ErrorKind, Write};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
+
+use visphere::display::printable_message;
 
 /// Set once stdout's reader is gone: nothing more is written to it.
 static CLOSED: AtomicBool = AtomicBool::new(false);
@@ -75,47 +76,14 @@ pub(crate) fn write_stdout_with(
     }
 }
 
-/// `text` with each character that a terminal would act on written as its Rust escape
-/// (`char::escape_debug`: `\n`, `\t`, `\u{1b}`): the control characters (C0, DEL, C1) and
-/// Unicode's line and paragraph separators and bidirectional controls (which reorder the text
-/// around them). Borrowed where there is none, as in every message of visphere's own.
-pub(crate) fn printable(text: &str) -> Cow<'_, str> {
-    fn acts(c: char) -> bool {
-        c.is_control()
-            || matches!(
-                c,
-                '\u{2028}' | '\u{2029}' | '\u{200e}' | '\u{200f}' | '\u{61c}'
-            )
-            || ('\u{202a}'..='\u{202e}').contains(&c)
-            || ('\u{2066}'..='\u{2069}').contains(&c)
-    }
-    if !text.chars().any(acts) {
-        return Cow::Borrowed(text);
-    }
-    let mut safe = String::with_capacity(text.len() + 8);
-    for c in text.chars() {
-        if acts(c) {
-            safe.extend(c.escape_debug());
-        } else {
-            safe.push(c);
-        }
-    }
-    Cow::Owned(safe)
-}
-
-/// Writes `before`, then `text` made [`printable`], then `after` to stderr at once; an error
-/// (its reader gone, `2>&-`) drops them. Line breaks ending `text` are left out: some decoders end
-/// their messages with a newline (zune-jpeg's "Not enough bytes ...\n" had put a blank line
-/// after the error), which would otherwise be written as `\n`.
+/// Writes `before`, then `text` made [`printable_message`], then `after` to stderr at once; an
+/// error (its reader gone, `2>&-`) drops them.
 pub(crate) fn write_stderr(before: &str, text: &str, after: &str) {
-    let line = format!(
-        "{before}{}{after}",
-        printable(text.trim_end_matches(['\n', '\r']))
-    );
+    let line = format!("{before}{}{after}", printable_message(text));
     let _ = std::io::stderr().lock().write_all(line.as_bytes());
 }
 
-/// `eprintln!` through [`write_stderr`]: one line of stderr, made [`printable`], never a panic.
+/// `eprintln!` through [`write_stderr`]: one line of stderr, made [`printable_message`], never a panic.
 macro_rules! errln {
     () => {
         $crate::cli::output::write_stderr("", "", "\n")
@@ -148,25 +116,6 @@ pub(crate) fn notice_background_alpha(is_jpeg: bool, background: visphere::sampl
         errln!(
             "visphere: notice: JPEG keeps no alpha: the background's colour is written opaque, \
              its alpha {alpha:.3} dropped (PNG, TIFF and EXR keep it)"
-        );
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::printable;
-
-    #[test]
-    fn control_characters_are_written_as_their_escapes() {
-        // visphere's own messages pass unchanged, borrowed.
-        let plain = "lens.toml: field `k`: 2 is not in [-1, 1] (α, ≤ 1°)";
-        assert!(matches!(printable(plain), std::borrow::Cow::Borrowed(_)));
-        assert_eq!(printable(plain), plain);
-        // A title-setting OSC, a screen clear, a newline, a tab, DEL, a C1 control, a line
-        // separator and a right-to-left override, each as its escape.
-        assert_eq!(
-            printable("a\u{1b}]0;T\u{7}b\u{1b}[2Jc\nd\te\u{7f}f\u{9b}g\u{2028}h\u{202e}i"),
-            "a\\u{1b}]0;T\\u{7}b\\u{1b}[2Jc\\nd\\te\\u{7f}f\\u{9b}g\\u{2028}h\\u{202e}i"
         );
     }
 }

@@ -73,6 +73,46 @@ pub(crate) fn visphere_with_stdin(dir: &Path, args: &[&str], input: &[u8]) -> Ru
     Run { output }
 }
 
+/// Waits for `child` to end, at most `limit`: its output (stdout and stderr where they are
+/// pipes, read on threads, so that a child that fills one never blocks), or `None` if it ran
+/// past `limit`, then killed. For the runs a fault could leave running for good (a closed
+/// stderr, a hostile input, a signal).
+pub(crate) fn wait_with_deadline(
+    mut child: std::process::Child,
+    limit: std::time::Duration,
+) -> Option<Output> {
+    fn drain(
+        pipe: Option<impl std::io::Read + Send + 'static>,
+    ) -> std::thread::JoinHandle<Vec<u8>> {
+        std::thread::spawn(move || {
+            let mut bytes = Vec::new();
+            if let Some(mut pipe) = pipe {
+                let _ = pipe.read_to_end(&mut bytes);
+            }
+            bytes
+        })
+    }
+    let stdout = drain(child.stdout.take());
+    let stderr = drain(child.stderr.take());
+    let started = std::time::Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait().expect("wait for visphere") {
+            break status;
+        }
+        if started.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            return None;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    };
+    Some(Output {
+        status,
+        stdout: stdout.join().expect("the stdout reader"),
+        stderr: stderr.join().expect("the stderr reader"),
+    })
+}
+
 /// Environment that hides every Vulkan driver from the loader.
 pub(crate) const NO_VULKAN: &[(&str, &str)] = &[
     ("VK_ICD_FILENAMES", "/nonexistent/icd.json"),
