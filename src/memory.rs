@@ -90,11 +90,12 @@ pub(crate) fn assert_resident_rise_below(limit: u64, what: &str, work: impl Fn()
     let mut rises = Vec::new();
     for _ in 0..3 {
         let Some(rise) = resident_rise_during(&work) else {
-            assert!(
-                !cfg!(target_os = "linux"),
-                "the peak resident memory {what} cannot be measured: /proc/self/clear_refs \
-                 is not writable or /proc/self/status lacks VmRSS/VmHWM"
-            );
+            if cfg!(target_os = "linux") {
+                panic!(
+                    "the peak resident memory {what} cannot be measured: /proc/self/clear_refs \
+                     is not writable or /proc/self/status lacks VmRSS/VmHWM"
+                );
+            }
             eprintln!("no /proc/self/clear_refs here: the peak is not measured");
             return;
         };
