@@ -117,11 +117,12 @@ if [[ -z $(ls -A "$corpus") ]]; then
                 seed 1 "$tmp"/room.png
                 rm -rf "$tmp"
             fi ;;
-        vector_map | remap_maps)
+        vector_map | remap_maps | st_map)
             # Small maps written by visphere itself (the 256 x 256 files in luts/ are 180-330 KB,
             # which slows every mutation): a 31 x 31 200-degree fisheye's vector map, and its remap
-            # into a 63 x 47 pinhole view (the size the target reads) as .npy, PGM pair and LUT
-            # PNG; odd texel counts, as for the pictures above.
+            # into a 63 x 47 pinhole view (the size the target reads) as .npy, PGM pair, LUT
+            # PNG and ST map EXR; odd texel counts, as for the pictures above. st_map also gets
+            # the .npy's body as raw f32 positions, one seed a filter.
             if [[ -x target/release/visphere ]]; then
                 tmp=$(mktemp -d)
                 printf 'model = "universal"\nk = 0.0\nfov_deg = 200\nwidth = 31\nheight = 31\n' > "$tmp/lens.toml"
@@ -133,10 +134,18 @@ if [[ -z $(ls -A "$corpus") ]]; then
                     "${v[@]}" bake --lens "$tmp/lens.toml" --view "$tmp/view.toml" -o "$tmp/remap.npy"
                     "${v[@]}" bake --lens "$tmp/lens.toml" --view "$tmp/view.toml" -o "$tmp/remap.pgm"
                     "${v[@]}" lut --lens "$tmp/lens.toml" --view "$tmp/view.toml" -o "$tmp/lut.png"
+                    "${v[@]}" bake --lens "$tmp/lens.toml" --view "$tmp/view.toml" -o "$tmp/st.exr"
                 } > /dev/null 2>&1 || true
                 if [[ $target == vector_map ]]; then
                     seed 0 "$tmp"/map.exr
                     seed 1 "$tmp"/map.png
+                elif [[ $target == st_map ]]; then
+                    # Low bit: 0 an ST map, 1 raw positions; the next two: the filter.
+                    for filter in 0 1 2 3; do
+                        seed $((filter * 2)) "$tmp"/st.exr
+                        [[ -f $tmp/remap.npy ]] && tail -c +129 "$tmp"/remap.npy > "$tmp/raw-$filter"
+                        seed $((filter * 2 + 1)) "$tmp/raw-$filter"
+                    done
                 else
                     seed 0 "$tmp"/remap.npy
                     [[ -f $tmp/remap_x.pgm ]] && cat "$tmp"/remap_x.pgm "$tmp"/remap_y.pgm > "$tmp/remap-xy.pgm"

@@ -51,13 +51,19 @@ fn cos_quadrant(t: f32) -> f32 {
                 * (1.0 - t2 / 30.0 * (1.0 - t2 / 56.0 * (1.0 - t2 / 90.0 * (1.0 - t2 / 132.0)))))
 }
 
-/// The six Lanczos-3 weights of fraction `f` in [0, 1), for the taps at offsets -2..=3. Below
+/// The six Lanczos-3 weights of fraction `f` in [0, 1], for the taps at offsets -2..=3. Below
 /// f = 1e-6 the twin's weights are 1 at offset 0 and within 1e-6 of 0 elsewhere: exactly that
-/// here. Above it no tap sits at x = 0 or |x| >= 3, so the six need no branch.
+/// here; above 1 - 1e-6 likewise at offset 1. Between, no tap sits at x = 0 or |x| >= 3, so the
+/// six need no branch. f = p - floor(p) is 1 itself in f32 where p is negative and within
+/// 3e-8 of 0 (floor(p) = -1, and 1 - |p| rounds to 1): there sin(πf) is 0, and every weight
+/// had been 0, the pixel 0/0, transparent black (a fuzzed map entry at y = -1.3e-27).
 #[inline(always)]
 fn weights(f: f32) -> [f32; 6] {
     if f < 1e-6 {
         return [0.0, 0.0, 1.0, 0.0, 0.0, 0.0];
+    }
+    if f > 1.0 - 1e-6 {
+        return [0.0, 0.0, 0.0, 1.0, 0.0, 0.0];
     }
     // sin(πf) = sin(π(1 - f)): the argument stays within [0, π/2].
     let s1 = sin_quadrant(PI * f.min(1.0 - f));
@@ -97,8 +103,9 @@ mod tests {
 
     #[test]
     fn weights_from_the_identities_match_the_direct_formula() {
-        for step in 0..1000 {
-            let f = step as f32 / 1000.0;
+        // Every thousandth, then the fractions within 1e-6 of 1, 1 itself among them.
+        let near_one = (0..12).map(|i| 1.0 - i as f32 * f32::EPSILON / 2.0);
+        for f in (0..1000).map(|step| step as f32 / 1000.0).chain(near_one) {
             for (i, w) in weights(f).into_iter().enumerate() {
                 let expected = direct(i as f32 - 2.0 - f);
                 // 2e-6 of a weight is 0.0005 of an 8-bit step.

@@ -418,6 +418,9 @@ mod tests {
             REPROJECT_INVALID,
             f32::NAN,
             1.0e9,
+            // p - floor(p) is 1 in f32 (Lanczos-3's weights had all been 0 there).
+            -1.3e-27,
+            -2.9e-8,
         ];
         let coords = (0..61 * 29)
             .map(|i| {
