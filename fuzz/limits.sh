@@ -12,7 +12,7 @@
 # lens targets never reached six of the eight lens models).
 limits_dir=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 case $target in
-    picture | vector_map | remap_maps | st_map) target_limits=(-malloc_limit_mb=16384 -rss_limit_mb=8192) ;;
+    picture | vector_map | remap_maps | sampling) target_limits=(-malloc_limit_mb=16384 -rss_limit_mb=8192) ;;
     *) target_limits=() ;;
 esac
 case $target in

@@ -117,12 +117,13 @@ if [[ -z $(ls -A "$corpus") ]]; then
                 seed 1 "$tmp"/room.png
                 rm -rf "$tmp"
             fi ;;
-        vector_map | remap_maps | st_map)
+        vector_map | remap_maps | sampling)
             # Small maps written by visphere itself (the 256 x 256 files in luts/ are 180-330 KB,
             # which slows every mutation): a 31 x 31 200-degree fisheye's vector map, and its remap
             # into a 63 x 47 pinhole view (the size the target reads) as .npy, PGM pair, LUT
-            # PNG and ST map EXR; odd texel counts, as for the pictures above. st_map also gets
-            # the .npy's body as raw f32 positions, one seed a filter.
+            # PNG and ST map EXR; odd texel counts, as for the pictures above. sampling gets the
+            # ST map and the .npy's body as raw f32 positions, one seed a filter, beside the
+            # homographies of fuzz/seeds/sampling/.
             if [[ -x target/release/visphere ]]; then
                 tmp=$(mktemp -d)
                 printf 'model = "universal"\nk = 0.0\nfov_deg = 200\nwidth = 31\nheight = 31\n' > "$tmp/lens.toml"
@@ -139,13 +140,15 @@ if [[ -z $(ls -A "$corpus") ]]; then
                 if [[ $target == vector_map ]]; then
                     seed 0 "$tmp"/map.exr
                     seed 1 "$tmp"/map.png
-                elif [[ $target == st_map ]]; then
-                    # Low bit: 0 an ST map, 1 raw positions; the next two: the filter.
+                elif [[ $target == sampling ]]; then
+                    # The selector modulo 3: 0 an ST map, 1 raw positions, 2 a homography; over
+                    # 3, modulo 4: the filter.
                     for filter in 0 1 2 3; do
-                        seed $((filter * 2)) "$tmp"/st.exr
+                        seed $((filter * 3)) "$tmp"/st.exr
                         [[ -f $tmp/remap.npy ]] && tail -c +129 "$tmp"/remap.npy > "$tmp/raw-$filter"
-                        seed $((filter * 2 + 1)) "$tmp/raw-$filter"
+                        seed $((filter * 3 + 1)) "$tmp/raw-$filter"
                     done
+                    seed - fuzz/seeds/sampling/*.bin
                 else
                     seed 0 "$tmp"/remap.npy
                     [[ -f $tmp/remap_x.pgm ]] && cat "$tmp"/remap_x.pgm "$tmp"/remap_y.pgm > "$tmp/remap-xy.pgm"
