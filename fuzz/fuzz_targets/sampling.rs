@@ -51,7 +51,10 @@ libfuzzer_sys::fuzz_target!(|data: &[u8]| {
         height: SOURCE.1,
         pixels: (0..SOURCE.0 * SOURCE.1)
             .map(|i| {
-                (i * 37 + 11) % 256 | ((i * 91 + 5) % 256) << 8 | ((i * 53) % 256) << 16 | 0xff00_0000
+                (i * 37 + 11) % 256
+                    | ((i * 91 + 5) % 256) << 8
+                    | ((i * 53) % 256) << 16
+                    | 0xff00_0000
             })
             .collect(),
     };
@@ -96,10 +99,16 @@ libfuzzer_sys::fuzz_target!(|data: &[u8]| {
                 .collect();
             let homography = DMat3::from_cols_slice(&entries);
             let (width, height) = (u32::from(size[0] % 33) + 1, u32::from(size[1] % 33) + 1);
-            let fast = visphere::fast::warp::warp(&source, &homography, width, height, filter, background);
-            let spec = visphere::cpu::warp::warp(&source, &homography, width, height, filter, background);
+            let fast =
+                visphere::fast::warp::warp(&source, &homography, width, height, filter, background);
+            let spec =
+                visphere::cpu::warp::warp(&source, &homography, width, height, filter, background);
             agree(&fast, &spec, filter, |i| {
-                format!("pixel ({}, {}) of {homography:?}", i as u32 % width, i as u32 / width)
+                format!(
+                    "pixel ({}, {}) of {homography:?}",
+                    i as u32 % width,
+                    i as u32 / width
+                )
             });
             return;
         }
@@ -115,5 +124,7 @@ libfuzzer_sys::fuzz_target!(|data: &[u8]| {
     let fast = visphere::fast::remap::remap(&source, &map, filter, background);
     let spec = visphere::cpu::remap::remap(&source, &map, filter, background);
     assert_eq!((fast.width, fast.height), (map.width, map.height));
-    agree(&fast, &spec, filter, |i| format!("entry {i} at {:?}", map.coords[i]));
+    agree(&fast, &spec, filter, |i| {
+        format!("entry {i} at {:?}", map.coords[i])
+    });
 });
