@@ -496,6 +496,75 @@ fn remap_matches_cpu() {
     }
 }
 
+/// The remap kernel at the positions where a sampler's arithmetic has its edge cases, against
+/// the spec, every filter: the picture's edges (-0.5 and w - 0.5, and a float step either side),
+/// texel centres, positions whose fraction p - floor(p) rounds to 1 in f32 (within 3e-8 below
+/// 0: the CPU fast path's Lanczos-3 had made those pixels transparent black), NaN, the
+/// infinities, 1e30 and the map's invalid marker. Each pixel within 1 LSB, none beyond.
+#[test]
+fn remap_matches_cpu_at_the_edge_cases_of_sampling() {
+    use visphere::picture::PackedImage;
+    use visphere::sampling::{Background, Filter};
+    use visphere::view::{REPROJECT_INVALID, ReprojectionMap};
+    let Some(gpu) = common::gpu() else { return };
+    let (w, h) = (11u32, 7u32);
+    let source = PackedImage {
+        width: w,
+        height: h,
+        pixels: (0..w * h)
+            .map(|i| {
+                (i * 37 + 11) % 256
+                    | ((i * 91 + 5) % 256) << 8
+                    | ((i * 53) % 256) << 16
+                    | 0xff00_0000
+            })
+            .collect(),
+    };
+    let specials = |extent: u32| {
+        let last = extent as f32 - 0.5;
+        [
+            -0.5,
+            f32::from_bits((-0.5f32).to_bits() + 1),
+            f32::from_bits((-0.5f32).to_bits() - 1),
+            last,
+            f32::from_bits(last.to_bits() + 1),
+            f32::from_bits(last.to_bits() - 1),
+            0.0,
+            -1.3e-27,
+            -2.9e-8,
+            2.0,
+            2.5,
+            3.999_999_8,
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            1e30,
+            REPROJECT_INVALID,
+        ]
+    };
+    let (xs, ys) = (specials(w), specials(h));
+    let coords: Vec<[f32; 2]> = ys
+        .iter()
+        .flat_map(|&y| xs.iter().map(move |&x| [x, y]))
+        .collect();
+    let map = ReprojectionMap::new((xs.len() as u32, ys.len() as u32), (w, h), coords);
+    let background = Background([0.25, 0.5, 0.75, 1.0]);
+    let remapper = visphere::gpu::remap::GpuRemapper::new(gpu, &map, background).unwrap();
+    for filter in Filter::ALL {
+        let spec = visphere::cpu::remap::remap(&source, &map, filter, background);
+        let on_gpu = remapper.remap(&source, filter).unwrap();
+        common::compare::assert_pictures_close(
+            &format!("remap-edge-cases-{filter:?}"),
+            &on_gpu,
+            &spec,
+            common::compare::Tolerance {
+                max_lsb: 1,
+                max_share_beyond: 0.0,
+            },
+        );
+    }
+}
+
 #[test]
 fn warp_matches_cpu() {
     use glam::DMat3;
