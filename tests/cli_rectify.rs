@@ -775,6 +775,62 @@ fn a_lens_file_works_unchanged_as_a_view() {
     }
 }
 
+/// A lens rectified into itself (the view its own lens file): every pixel has a source, so
+/// every output pixel of an opaque picture is opaque, whatever the filter. The map of such a
+/// view holds positions a hair below 0 along the top row and the left column (-1e-14 and so
+/// on: the ray of pixel 0 projected back), whose fraction p - floor(p) is 1 in f32; the CPU
+/// path's Lanczos-3 had made those pixels transparent black (about half of the first row and
+/// column: 70 of a 64 x 48 picture's pixels).
+#[test]
+fn a_lens_rectified_into_itself_keeps_every_pixel_for_every_filter() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write(
+        d,
+        "lens.toml",
+        "model = \"universal\"\nk = 0.0\nfov_deg = 180\nwidth = 64\nheight = 48\n",
+    );
+    visphere(
+        d,
+        &[
+            "--device",
+            "cpu",
+            "render",
+            "--view",
+            "lens.toml",
+            "-o",
+            "room.png",
+        ],
+    )
+    .success();
+    for filter in ["nearest", "bilinear", "bicubic", "lanczos3"] {
+        let out = format!("out-{filter}");
+        visphere(
+            d,
+            &[
+                "--device",
+                "cpu",
+                "rectify",
+                "--lens",
+                "lens.toml",
+                "--view",
+                "lens.toml",
+                "room.png",
+                "--output-dir",
+                &out,
+                "--interpolation",
+                filter,
+            ],
+        )
+        .success();
+        let picture = image::open(d.join(&out).join("room.png"))
+            .unwrap()
+            .to_rgba8();
+        let transparent = picture.pixels().filter(|p| p.0[3] != 255).count();
+        assert_eq!(transparent, 0, "{filter}: {transparent} pixels not opaque");
+    }
+}
+
 /// Output names in a batch: two inputs of one stem (`a/x.png` and `b/x.png`, `x.png` and
 /// `x.jpg`) would write one file, the later replacing the earlier under `--overwrite`: the
 /// second is reported and nothing is replaced, in `rectify` (every shard agreeing) and
