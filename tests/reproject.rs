@@ -411,6 +411,32 @@ fn tiled_sources_join_without_seams() {
     }
 }
 
+/// A map filled by hand whose supersamples could reach anywhere (an infinite position beside
+/// one on the picture) cannot be tiled: the tiled remap answers `DeviceLimit` (the engine then
+/// runs the CPU path), not a wrapped margin or, in a debug build, an overflow panic.
+#[test]
+fn a_map_with_an_unbounded_spread_is_beyond_the_tiles() {
+    let Some(gpu) = common::gpu() else { return };
+    let (w, h) = (100u32, 80u32);
+    let mut coords: Vec<[f32; 2]> = (0..w * h)
+        .map(|i| [(i % w) as f32, (i / w) as f32])
+        .collect();
+    coords[5] = [f32::INFINITY, 3.0];
+    let map = visphere::view::ReprojectionMap::new((w, h), (w, h), coords);
+    let picture = PackedImage::from_rgba(&RgbaImage::from_pixel(w, h, Rgba([9, 99, 199, 255])));
+    let tiled = visphere::gpu::remap::GpuRemapper::new(gpu, &map, Background::default())
+        .unwrap()
+        .with_supersample(2)
+        .with_max_tile(64, &map)
+        .remap(&picture, Filter::Bilinear);
+    match tiled {
+        Err(visphere::Error::DeviceLimit { reason, .. }) => {
+            assert!(reason.contains("cannot hold"), "{reason}");
+        }
+        other => panic!("expected DeviceLimit, got {other:?}"),
+    }
+}
+
 /// The CPU path's map (`fast::reproject`, cells interpolated where exact enough) against the f64
 /// spec, for every lens model and view kind, and each model's vector map: entries within 1/512
 /// px (plus f32 rounding), and validity alike except for positions that close to the source

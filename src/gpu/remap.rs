@@ -148,15 +148,18 @@ impl<'a> GpuRemapper<'a> {
                 size: (sw, sh),
             }]);
         }
+        // A spread beyond u32 (an entry at 1e30 or an infinity beside one on the picture: only
+        // a map filled by hand) saturates, and such a margin fits no tile: `DeviceLimit`, and
+        // the engine's CPU path (its u32 sums had wrapped, or panicked in a debug build).
         let reach = if self.params.supersample > 1 {
             self.spread.ceil() as u32
         } else {
             0
         };
-        let margin = FILTER_REACH_PX + reach;
+        let margin = FILTER_REACH_PX.saturating_add(reach);
         let core = self
             .max_tile
-            .checked_sub(2 * margin)
+            .checked_sub(margin.saturating_mul(2))
             .filter(|c| *c > 0)
             .ok_or_else(|| Error::DeviceLimit {
                 kernel: LABEL,
