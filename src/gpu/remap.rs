@@ -15,7 +15,7 @@ use super::uniforms::RemapParamsGpu;
 use crate::error::{Error, Result};
 use crate::picture::{FloatImage, PackedImage, PackedRef};
 use crate::sampling::{Background, Filter};
-use crate::view::ReprojectionMap;
+use crate::view::{REPROJECT_INVALID, ReprojectionMap};
 
 /// Pixels a filter reaches beyond its sample position: Lanczos-3 reads floor(p) - 2 ..
 /// floor(p) + 3, and position rounding adds one.
@@ -86,9 +86,28 @@ impl<'a> GpuRemapper<'a> {
                 ),
             });
         }
+        // WGSL lets a driver assume no NaN or infinity reaches a shader: an entry holding one
+        // (only a map filled by hand: visphere's own mark a pixel without a source with
+        // `REPROJECT_INVALID`) is uploaded as that marker, which samples the background, as
+        // the spec does for such a position. A copy only where there is one.
+        let coords: std::borrow::Cow<'_, [[f32; 2]]> =
+            if map.coords.iter().flatten().all(|v| v.is_finite()) {
+                std::borrow::Cow::Borrowed(&map.coords)
+            } else {
+                map.coords
+                    .iter()
+                    .map(|c| {
+                        if c.iter().all(|v| v.is_finite()) {
+                            *c
+                        } else {
+                            [REPROJECT_INVALID; 2]
+                        }
+                    })
+                    .collect()
+            };
         let map_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("visphere.remap.map"),
-            contents: bytemuck::cast_slice(&map.coords),
+            contents: bytemuck::cast_slice(&coords),
             usage: wgpu::BufferUsages::STORAGE,
         });
         let params = RemapParamsGpu {
