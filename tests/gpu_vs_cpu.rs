@@ -513,9 +513,9 @@ fn remap_matches_cpu_at_the_edge_cases_of_sampling() {
         height: h,
         pixels: (0..w * h)
             .map(|i| {
-                (i * 37 + 11) % 256
-                    | ((i * 91 + 5) % 256) << 8
-                    | ((i * 53) % 256) << 16
+                ((i * 37 + 11) % 256)
+                    | (((i * 91 + 5) % 256) << 8)
+                    | (((i * 53) % 256) << 16)
                     | 0xff00_0000
             })
             .collect(),

@@ -51,9 +51,9 @@ libfuzzer_sys::fuzz_target!(|data: &[u8]| {
         height: SOURCE.1,
         pixels: (0..SOURCE.0 * SOURCE.1)
             .map(|i| {
-                (i * 37 + 11) % 256
-                    | ((i * 91 + 5) % 256) << 8
-                    | ((i * 53) % 256) << 16
+                ((i * 37 + 11) % 256)
+                    | (((i * 91 + 5) % 256) << 8)
+                    | (((i * 53) % 256) << 16)
                     | 0xff00_0000
             })
             .collect(),
