@@ -29,6 +29,17 @@ pub struct PackedRef<'a> {
     pub pixels: &'a [u32],
 }
 
+/// The largest difference of one channel between two packed RGBA8 pixels, in 8-bit steps.
+#[must_use]
+pub fn lsb_difference(a: u32, b: u32) -> u8 {
+    a.to_le_bytes()
+        .into_iter()
+        .zip(b.to_le_bytes())
+        .map(|(x, y)| x.abs_diff(y))
+        .max()
+        .unwrap_or(0)
+}
+
 impl<'a> From<&'a PackedImage> for PackedRef<'a> {
     fn from(image: &'a PackedImage) -> PackedRef<'a> {
         PackedRef {
@@ -90,12 +101,7 @@ impl PackedImage {
         self.pixels
             .iter()
             .zip(&other.pixels)
-            .flat_map(|(a, b)| {
-                a.to_le_bytes()
-                    .into_iter()
-                    .zip(b.to_le_bytes())
-                    .map(|(x, y)| x.abs_diff(y))
-            })
+            .map(|(&a, &b)| lsb_difference(a, b))
             .max()
             .unwrap_or(0)
     }

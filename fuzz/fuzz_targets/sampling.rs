@@ -25,14 +25,8 @@ fn agree(fast: &PackedImage, spec: &PackedImage, filter: Filter, at: impl Fn(usi
     assert_eq!((fast.width, fast.height), (spec.width, spec.height));
     assert_eq!(fast.pixels.len(), spec.pixels.len());
     let allowed = if filter == Filter::Nearest { 0 } else { 1 };
-    for (i, (a, b)) in fast.pixels.iter().zip(&spec.pixels).enumerate() {
-        let worst = a
-            .to_le_bytes()
-            .iter()
-            .zip(b.to_le_bytes())
-            .map(|(&x, y)| x.abs_diff(y))
-            .max()
-            .unwrap_or(0);
+    for (i, (&a, &b)) in fast.pixels.iter().zip(&spec.pixels).enumerate() {
+        let worst = visphere::picture::lsb_difference(a, b);
         assert!(
             worst <= allowed,
             "{filter:?} {}: fast {a:08x}, spec {b:08x}",

@@ -103,12 +103,7 @@ pub(crate) fn random_marker(
 pub(crate) fn pixels_beyond_1lsb(a: &[u32], b: &[u32]) -> usize {
     a.iter()
         .zip(b)
-        .filter(|(x, y)| {
-            x.to_le_bytes()
-                .iter()
-                .zip(y.to_le_bytes())
-                .any(|(p, q)| p.abs_diff(q) > 1)
-        })
+        .filter(|&(&x, &y)| visphere::picture::lsb_difference(x, y) > 1)
         .count()
 }
 

@@ -559,14 +559,8 @@ mod tests {
                     .expect("fast path");
                 let twin = remap_with(&source, &map, filter, 1, background, pack);
                 let mut differing = 0;
-                for (i, (a, b)) in fast.iter().zip(&twin).enumerate() {
-                    let worst = a
-                        .to_le_bytes()
-                        .iter()
-                        .zip(b.to_le_bytes())
-                        .map(|(&x, y)| x.abs_diff(y))
-                        .max()
-                        .unwrap_or(0);
+                for (i, (&a, &b)) in fast.iter().zip(&twin).enumerate() {
+                    let worst = crate::picture::lsb_difference(a, b);
                     assert!(worst <= 1, "{filter:?} pixel {i}: {a:08x} vs {b:08x}");
                     differing += usize::from(worst > 0);
                 }
