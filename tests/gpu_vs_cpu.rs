@@ -549,19 +549,37 @@ fn remap_matches_cpu_at_the_edge_cases_of_sampling() {
         .collect();
     let map = ReprojectionMap::new((xs.len() as u32, ys.len() as u32), (w, h), coords);
     let background = Background([0.25, 0.5, 0.75, 1.0]);
-    let remapper = visphere::gpu::remap::GpuRemapper::new(gpu, &map, background).unwrap();
-    for filter in Filter::ALL {
-        let spec = visphere::cpu::remap::remap(&source, &map, filter, background);
-        let on_gpu = remapper.remap(&source, filter).unwrap();
-        common::compare::assert_pictures_close(
-            &format!("remap-edge-cases-{filter:?}"),
-            &on_gpu,
-            &spec,
-            common::compare::Tolerance {
-                max_lsb: 1,
-                max_share_beyond: 0.0,
-            },
-        );
+    // Supersampled, each pixel's samples spread through its neighbours' entries: beside a NaN
+    // or an infinity the spec's spread is not finite and the GPU's neighbour is the invalid
+    // marker, and both take the one sample at the pixel's own entry.
+    for supersample in [1, 2, 3] {
+        let remapper = visphere::gpu::remap::GpuRemapper::new(gpu, &map, background)
+            .unwrap()
+            .with_supersample(supersample);
+        for filter in Filter::ALL {
+            let spec = visphere::cpu::remap::remap_supersampled(
+                &source,
+                &map,
+                filter,
+                background,
+                supersample,
+            );
+            if supersample > 1 && filter != Filter::Nearest {
+                // Some pixels (2 and 2.5 beside each other) spread their samples.
+                let single = visphere::cpu::remap::remap(&source, &map, filter, background);
+                assert_ne!(spec.pixels, single.pixels, "{filter:?} x{supersample}");
+            }
+            let on_gpu = remapper.remap(&source, filter).unwrap();
+            common::compare::assert_pictures_close(
+                &format!("remap-edge-cases-{filter:?}-x{supersample}"),
+                &on_gpu,
+                &spec,
+                common::compare::Tolerance {
+                    max_lsb: 1,
+                    max_share_beyond: 0.0,
+                },
+            );
+        }
     }
 }
 
