@@ -175,12 +175,20 @@ trap 'kill "$fuzzer" 2> /dev/null || true' EXIT
 # (No status line yet, while a large corpus loads, is 0, not grep's failure under pipefail.)
 edges() { { grep -o 'cov: [0-9]*' "$log" || true; } | awk '{ if ($2 > m) m = $2 } END { print m + 0 }'; }
 
+# SIGTERM to this script (`kill`), or SIGINT (Ctrl-C; a script started in the background by
+# another script ignores it, as bash starts such jobs), ends the run as MAX_S would, reported as
+# stopped by hand; the sleep runs in the background so that the signal is seen at once.
+stop_requested=0
+trap 'stop_requested=1' INT TERM
+
 start=$SECONDS
 first=
 best=0
 last_new=$start
 while kill -0 "$fuzzer" 2> /dev/null; do
-    sleep 5
+    sleep 5 &
+    wait $! || true
+    ((stop_requested)) && break
     now=$(edges)
     if [[ -z $first ]] && grep -q INITED "$log"; then
         first=$now
@@ -209,7 +217,10 @@ runs=$({ grep -o '^#[0-9]*' "$log" || true; } | tail -1 | tr -d '#')
 elapsed=$((SECONDS - start))
 quiet_for=$((SECONDS - last_new))
 verdict=saturated
-if ((stopped_by_us == 0)); then
+# A signal to the fuzzer itself (libFuzzer then writes "run interrupted") or to this script.
+if ((stop_requested)) || { ((stopped_by_us == 0)) && grep -q 'run interrupted' "$log"; }; then
+    verdict="stopped by hand (a signal)"
+elif ((stopped_by_us == 0)); then
     verdict="the fuzzer stopped on its own"
 elif ((quiet_for < quiet)); then
     verdict="not saturated (stopped at MAX_S)"
