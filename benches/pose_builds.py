@@ -2,7 +2,7 @@
 """The refined pose solver's time a pose for two or more builds side by side: alternating
 rounds, each a few fresh runs of each build's `benches/pose.rs` in its per-pose mode (one core,
 the benchmark's 20,000 pinhole markers at 0.5 px), the best of them its figure for the round.
-For changes too small to show in one noisy run: the README's "twenty-eighth session" cuts.
+For changes too small to show in one noisy run: the "twenty-eighth session" cuts of benches/results/pose-speed-log.md.
 
     cargo bench --bench pose --no-run            # prints the binary, target/release/deps/pose-*
     git worktree add /tmp/old REV && (cd /tmp/old && CARGO_TARGET_DIR=/tmp/old-target cargo bench --bench pose --no-run)
