@@ -80,6 +80,8 @@ const STEP_STOP: f32 = 1e-6;
 const AMBIGUITY_RATIO: f32 = 1.5;
 const AMBIGUITY_FLOOR_PX: f32 = 0.05;
 const SAME_SOLUTION_DEG: f32 = 0.01;
+// src/pose/refine.rs
+const ONE_MINIMUM_MAX_DEG: f32 = 10.0;
 
 struct Pose {
     r: mat3x3<f32>,
@@ -329,6 +331,26 @@ fn flip(pose: Pose) -> Flip {
     return Flip(Pose(turn * pose.r, pose.t), true);
 }
 
+// Whether two refinements of one marker ended in one minimum, reached twice (src/pose/refine.rs
+// `one_minimum`): `first` lies within `last`'s noise ellipsoid, d^2 = D^T JtJ D at most the
+// smaller of their squared errors, JtJ at `last`'s pose (evaluated again here; the CPU keeps its
+// last linearisation), D = (w, dt) the increment from `last` to `first` (w from the skew part of
+// R_f R_l^T), for rotations at most ONE_MINIMUM_MAX_DEG apart.
+fn one_minimum(first: Refined, last: Refined, corners: Corners) -> bool {
+    if rotation_angle_deg(first.pose.r, last.pose.r) > ONE_MINIMUM_MAX_DEG {
+        return false;
+    }
+    let n = evaluate(last.pose, corners);
+    if !n.valid {
+        return false;
+    }
+    let q = first.pose.r * transpose(last.pose.r);
+    let w = vec3<f32>(q[1].z - q[2].y, q[2].x - q[0].z, q[0].y - q[1].x) * 0.5;
+    let dt = first.pose.t - last.pose.t;
+    let d2 = dot(w, n.ww * w) + 2.0 * dot(w, n.wt * dt) + dot(dt, n.tt * dt);
+    return d2 <= min(first.error, last.error);
+}
+
 // (sine of the spherical angle at q between arcs q-p and q-r, det(p, q, r)).
 fn corner_turn(p: vec3<f32>, q: vec3<f32>, r: vec3<f32>) -> vec2<f32> {
     let det = dot(p, cross(q, r));
@@ -480,14 +502,16 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let flipped = flip(first.pose);
     if flipped.valid {
         let other = refine(flipped.pose, corners);
-        if other.valid && rotation_angle_deg(other.pose.r, first.pose.r) > SAME_SOLUTION_DEG {
-            has_second = true;
+        if other.valid {
+            // The better of the two is the best, one solution or two (as the CPU's).
             if other.error < first.error {
                 best = other;
                 second = first;
             } else {
                 second = other;
             }
+            has_second = rotation_angle_deg(other.pose.r, first.pose.r) > SAME_SOLUTION_DEG
+                && !one_minimum(first, other, corners);
         }
     }
     let best_rms = sqrt(best.error * 0.25);

@@ -181,6 +181,15 @@ fn bake_into_a_reused_map_equals_a_fresh_one() {
 const POSE_RMS_TOLERANCE_PX: f64 = 2e-3;
 const POSE_ROTATION_TOLERANCE_DEG: f64 = 0.05;
 const POSE_TRANSLATION_TOLERANCE: f64 = 1e-3;
+/// The rotation bound between the two under noise. Where a noisy marker's two flips end in one
+/// minimum (`refine::one_minimum`, about one marker in twenty at 0.5 px), that minimum is flat
+/// along a rotation: the CPU's stop leaves its pose where a further step would change the fit by
+/// a negligible share of the noise, which along such a direction is up to half a degree from
+/// the f32 kernel's, fitting as well (within 1e-4 px RMS; 0.54° the largest here,
+/// `cargo bench --bench pose_optimum` has the CPU's stop within 0.7° of an independent optimum
+/// at worst on a pinhole). Such markers were skipped here as ambiguous until the CPU reported
+/// their two flips as one solution; the others agree within the noise-free bound.
+const POSE_ROTATION_TOLERANCE_NOISY_DEG: f64 = 1.0;
 
 #[test]
 fn pose_matches_cpu() {
@@ -224,6 +233,7 @@ fn pose_matches_cpu() {
         assert_eq!(cpu.len(), gpu_results.len());
         let (mut worst_rotation, mut worst_translation, mut worst_rms, mut compared, mut flipped) =
             (0.0f64, 0.0f64, 0.0f64, 0, 0);
+        let (mut worst_noisy_rotation, mut beyond_noise_free_bound) = (0.0f64, 0);
         for (i, (c, g)) in cpu.iter().zip(&gpu_results).enumerate() {
             match (c, g) {
                 (Ok(c), Ok(g)) => {
@@ -241,7 +251,14 @@ fn pose_matches_cpu() {
                         flipped += 1;
                         continue;
                     }
-                    worst_rotation = worst_rotation.max(c.best.rotation_angle_to(&g.best));
+                    let rotation = c.best.rotation_angle_to(&g.best);
+                    if i < 150 {
+                        worst_rotation = worst_rotation.max(rotation);
+                    } else {
+                        worst_noisy_rotation = worst_noisy_rotation.max(rotation);
+                        beyond_noise_free_bound +=
+                            usize::from(rotation >= POSE_ROTATION_TOLERANCE_DEG);
+                    }
                     worst_rms = worst_rms.max(g.best_rms_px - c.best_rms_px);
                     let distance = c.best.translation.length();
                     worst_translation = worst_translation
@@ -253,7 +270,7 @@ fn pose_matches_cpu() {
             }
         }
         eprintln!(
-            "pose k={k} fov={fov}: {compared} compared, {flipped} near-tied flips skipped, worst rotation {worst_rotation:.2e} deg, translation {worst_translation:.2e}, RMS excess {worst_rms:.2e} px"
+            "pose k={k} fov={fov}: {compared} compared, {flipped} near-tied flips skipped, worst rotation {worst_rotation:.2e} deg noise-free, {worst_noisy_rotation:.2e} deg noisy ({beyond_noise_free_bound} beyond {POSE_ROTATION_TOLERANCE_DEG}), translation {worst_translation:.2e}, RMS excess {worst_rms:.2e} px"
         );
         assert!(compared > 220, "k={k}: only {compared} compared");
         assert!(
@@ -262,8 +279,14 @@ fn pose_matches_cpu() {
         );
         assert!(
             worst_rotation < POSE_ROTATION_TOLERANCE_DEG
+                && worst_noisy_rotation < POSE_ROTATION_TOLERANCE_NOISY_DEG
                 && worst_translation < POSE_TRANSLATION_TOLERANCE,
             "k={k}"
+        );
+        // The flat minima are the few: the others agree within the noise-free bound.
+        assert!(
+            beyond_noise_free_bound * 20 < compared,
+            "k={k}: {beyond_noise_free_bound} of {compared} beyond {POSE_ROTATION_TOLERANCE_DEG} deg"
         );
     }
 }

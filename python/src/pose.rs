@@ -641,8 +641,8 @@ impl MarkerPose {
         self.array(py, &[3], |pose| pose.camera_position().to_array())
     }
 
-    /// The marker's other planar solution (the refined flip), where it differs from the best;
-    /// ``None`` on a second solution itself.
+    /// The marker's other planar solution (the refined flip), where it ends in a minimum other
+    /// than the best's; ``None`` on a second solution itself.
     #[getter]
     fn second(&self) -> Option<MarkerPose> {
         let has_second = matches!(self.which, Which::Best)

@@ -60,7 +60,7 @@ pub struct PoseRecord {
     /// Whether the pose and its flip fit the corners too alike to tell apart.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ambiguous: Option<bool>,
-    /// The refined planar flip, where it differs from the best.
+    /// The refined planar flip, where it ends in a minimum other than the best's.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub second: Option<SolutionRecord>,
 }

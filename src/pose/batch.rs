@@ -13,7 +13,7 @@ pub struct BatchPose {
     pub best: Pose,
     /// Its RMS reprojection error, pixels.
     pub best_rms_px: f64,
-    /// The refined flip and its RMS error, where it differs from the best.
+    /// The refined flip and its RMS error, where it ends in a minimum other than the best's.
     pub second: Option<(Pose, f64)>,
     /// Whether the two fit too alike to tell apart (see [`PoseEstimate::ambiguous`]).
     pub ambiguous: bool,

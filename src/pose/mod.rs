@@ -259,7 +259,8 @@ pub struct PoseSolution {
 pub struct PoseEstimate {
     /// The better solution.
     pub best: PoseSolution,
-    /// The planar flip, refined (refined method only; `None` where it coincides with the best).
+    /// The planar flip, refined (refined method only; `None` where its refinement ends in the
+    /// best's minimum: [`refine::one_minimum`]).
     pub second: Option<PoseSolution>,
     /// Whether the two fit too alike to tell apart: the second's RMS error is within
     /// [`AMBIGUITY_RATIO`] × the best's + [`AMBIGUITY_FLOOR_PX`].
@@ -400,25 +401,31 @@ fn solve_in_order(
                 None => (principled_closed_form(&rays, &axes, size)?, None),
             };
             let scratch = &mut refine::Scratch::new();
-            let better = refine::refine_through(projection, &rectangle, corners, start, scratch);
-            let other = match other_start.or_else(|| better.and_then(|f| flip(&f.pose))) {
+            let first = refine::refine_through(projection, &rectangle, corners, start, scratch);
+            let last = match other_start.or_else(|| first.and_then(|f| flip(&f.pose))) {
                 Some(start) => {
                     refine::refine_through(projection, &rectangle, corners, start, scratch)
                 }
                 None => None,
             };
-            let (better, other) = match (better, other) {
+            // Two starts that converged to one pose, or to one minimum along its flat
+            // directions ([`refine::one_minimum`]), are one solution.
+            let one = match (&first, &last) {
+                (Some(f), Some(l)) => {
+                    same_rotation(&f.pose.rotation, &l.pose.rotation)
+                        || refine::one_minimum(f, l, scratch)
+                }
+                _ => false,
+            };
+            let (better, other) = match (first, last) {
                 (Some(a), Some(b)) if b.squared_error < a.squared_error => (b, Some(a)),
                 (Some(a), b) => (a, b),
                 (None, Some(b)) => (b, None),
                 (None, None) => return Err(PoseError::RefinementFailed),
             };
             let best = solution_of(&better, &rectangle);
-            // Two starts that converged to one pose are one solution.
             let second = match other {
-                Some(o) if !same_rotation(&o.pose.rotation, &better.pose.rotation) => {
-                    Some(solution_of(&o, &rectangle))
-                }
+                Some(o) if !one => Some(solution_of(&o, &rectangle)),
                 _ => None,
             };
             let ambiguous = second
@@ -575,5 +582,118 @@ mod tests {
             }
         }
         assert!(solved > 1000, "{solved} solved");
+    }
+
+    /// Noisy markers: 10-cm markers 0.3-2 m along the rays of pixels spread over `lens`'s
+    /// picture, tilted up to 1 rad, any roll, 0.5 px of noise on each corner coordinate; the
+    /// corners of those the lens sees whole.
+    fn noisy_markers(lens: &Lens, count: usize, seed: u64) -> Vec<[DVec2; 4]> {
+        use rand::{Rng, SeedableRng};
+        use rand_distr::{Distribution, Normal};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+        let noise = Normal::new(0.0, 0.5).unwrap();
+        let (w, h) = (f64::from(lens.width()), f64::from(lens.height()));
+        let mut quads = Vec::new();
+        while quads.len() < count {
+            let pixel = DVec2::new(
+                rng.random_range(0.1..0.9) * w,
+                rng.random_range(0.1..0.9) * h,
+            );
+            let Some(sight) = lens.pixel_to_direction(pixel) else {
+                continue;
+            };
+            let tilt = rng.random_range(0.0..1.0);
+            let z = DMat3::from_axis_angle(sight.any_orthonormal_vector(), tilt) * -sight;
+            let x = z
+                .cross(DVec3::new(
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                    0.3,
+                ))
+                .normalize();
+            let pose = Pose {
+                rotation: DMat3::from_cols(x, z.cross(x), z),
+                translation: sight * rng.random_range(0.3..2.0),
+            };
+            let corners: Option<Vec<DVec2>> = MarkerSize::square(0.1)
+                .object_points()
+                .iter()
+                .map(|p| lens.direction_to_pixel(pose.rotation * *p + pose.translation))
+                .collect();
+            if let Some(c) = corners {
+                let mut jitter = || DVec2::new(noise.sample(&mut rng), noise.sample(&mut rng));
+                quads.push([
+                    c[0] + jitter(),
+                    c[1] + jitter(),
+                    c[2] + jitter(),
+                    c[3] + jitter(),
+                ]);
+            }
+        }
+        quads
+    }
+
+    /// Where the two flips' refinements end in one minimum, stopped apart along its flat
+    /// directions (0.01-3.4 degrees for the pose benchmark's markers at 0.5 px), the estimate has
+    /// one solution, not a second one a hair from the best, flagged ambiguous. Before
+    /// `refine::one_minimum`, 4.8 % of such markers through a pinhole had a second within
+    /// 0.5 degrees of the best. Seconds of other minima stay: most noisy markers have one.
+    #[test]
+    fn flips_that_end_in_one_minimum_are_one_solution() {
+        let size = MarkerSize::square(0.1);
+        for (k, fov, w, h) in [(1.0, 90.0, 1280, 720), (0.0, 280.0, 1024, 1024)] {
+            let lens = Lens::Universal(
+                UniversalLens::from_fov(k, fov, FovAxis::Horizontal, w, h).unwrap(),
+            );
+            let quads = noisy_markers(&lens, 2000, 5);
+            let (mut seconds, mut near) = (0, Vec::new());
+            for quad in &quads {
+                let estimate = solve(&lens, quad, size, PoseMethod::Refined).unwrap();
+                if let Some(second) = estimate.second {
+                    seconds += 1;
+                    let angle = estimate.best.pose.rotation_angle_to(&second.pose);
+                    if angle < 1.0 {
+                        near.push(angle);
+                    }
+                }
+            }
+            assert!(
+                near.is_empty(),
+                "k={k}: seconds within 1 degree of the best: {near:?}"
+            );
+            assert!(
+                seconds > quads.len() * 7 / 10,
+                "k={k}: {seconds} seconds of {}",
+                quads.len()
+            );
+        }
+    }
+
+    /// The constants `shaders/pose.wgsl` shares with the solver are the solver's.
+    #[test]
+    fn the_kernel_shares_the_solvers_constants() {
+        let kernel = include_str!("../../shaders/pose.wgsl");
+        let value = |name: &str| -> f64 {
+            let line = kernel
+                .lines()
+                .find(|l| l.starts_with(&format!("const {name}:")))
+                .unwrap_or_else(|| panic!("{name} is not in pose.wgsl"));
+            let text = line.split('=').nth(1).unwrap().trim().trim_end_matches(';');
+            text.trim_end_matches('u').parse().unwrap()
+        };
+        for (name, solver) in [
+            ("MAX_ITERATIONS", refine::MAX_ITERATIONS as f64),
+            ("INITIAL_LAMBDA", refine::INITIAL_LAMBDA),
+            ("MAX_DAMPING_TRIES", refine::MAX_DAMPING_TRIES as f64),
+            ("AMBIGUITY_RATIO", AMBIGUITY_RATIO),
+            ("AMBIGUITY_FLOOR_PX", AMBIGUITY_FLOOR_PX),
+            ("SAME_SOLUTION_DEG", SAME_SOLUTION_DEG),
+            ("ONE_MINIMUM_MAX_DEG", refine::ONE_MINIMUM_MAX_DEG),
+            ("REPEATED_CORNER_PX", checks::REPEATED_CORNER_PX),
+            ("MIN_SIDE_PX", checks::MIN_SIDE_PX),
+            ("COLLINEAR_SINE", checks::COLLINEAR_SINE),
+        ] {
+            assert_eq!(value(name), solver, "{name}");
+        }
     }
 }

@@ -59,6 +59,9 @@ pub const STEP_STOP: f64 = 1e-5;
 pub const PREDICTED_DECREASE_STOP: f64 = 1e-3;
 /// Damping increases (×10 each) tried per iteration before giving up.
 pub const MAX_DAMPING_TRIES: usize = 10;
+/// Two refined solutions at most this far apart (degrees) may be one minimum ([`one_minimum`]);
+/// further apart, the linear model of [`one_minimum`] is not trusted and they are two.
+pub const ONE_MINIMUM_MAX_DEG: f64 = 10.0;
 
 /// A refined pose and its squared reprojection error (px²) summed over the corners.
 #[derive(Clone, Copy, Debug)]
@@ -70,6 +73,9 @@ pub struct Refined {
     pub squared_error: f64,
     /// Iterations run.
     pub iterations: usize,
+    /// Which of the scratch's two systems holds the refinement's last linearisation (JᵀJ at the
+    /// pose, or one step before it), until the scratch is used again ([`one_minimum`]).
+    last_system: usize,
 }
 
 /// The Gauss–Newton system at a pose, as the Gram matrix of [J | r] ([`crate::fast::gram`]),
@@ -386,7 +392,52 @@ fn refine_with(
         pose,
         squared_error: final_error,
         iterations,
+        last_system: current,
     })
+}
+
+/// Whether two refinements of one marker ended in one minimum, reached twice: `first`, refined
+/// before `last`, lies within `last`'s noise ellipsoid, d² = Δᵀ·JᵀJ·Δ at most the smaller of
+/// their squared errors, with JᵀJ the Gauss–Newton matrix of `last`'s last linearisation (still
+/// in `scratch`: no evaluation) and Δ = (ω, δt) the increment that takes `last` to `first`
+/// (Q(ω)·R_l = R_f, t_l + δt = t_f; ω from the skew part of R_f·R_lᵀ, sin φ times the axis, φ
+/// at most [`ONE_MINIMUM_MAX_DEG`]).
+///
+/// d² is, to first order, the squared pixel distance between the two poses' corners. The two
+/// flips' refinements end in one minimum for about a twentieth of noisy markers, each stopped
+/// where its remaining step is negligible against the noise ([`PREDICTED_DECREASE_STOP`]), so
+/// they end apart along the minimum's flat directions: 0.01-3.4° of rotation for the pose
+/// benchmark's markers at 0.5 px, d² at most a fifth of the error. A second minimum inside the
+/// ellipsoid (the error at the optimum is about 2σ² for pixel noise σ, so d ≤ √2·σ) is one the
+/// data cannot tell from the first either.
+#[inline(always)]
+pub(crate) fn one_minimum(first: &Refined, last: &Refined, scratch: &Scratch) -> bool {
+    let (f, l) = (&first.pose, &last.pose);
+    // trace(R_f·R_lᵀ) = 1 + 2 cos φ.
+    let trace = f.rotation.x_axis.dot(l.rotation.x_axis)
+        + f.rotation.y_axis.dot(l.rotation.y_axis)
+        + f.rotation.z_axis.dot(l.rotation.z_axis);
+    if !(trace > 1.0 + 2.0 * ONE_MINIMUM_MAX_DEG.to_radians().cos()) {
+        return false;
+    }
+    // Q = R_f·R_lᵀ; its skew part (Q − Qᵀ)/2 is [sin φ · axis]×.
+    let q = f.rotation * l.rotation.transpose();
+    let omega = DVec3::new(
+        q.y_axis.z - q.z_axis.y,
+        q.z_axis.x - q.x_axis.z,
+        q.x_axis.y - q.y_axis.x,
+    ) * 0.5;
+    let shift = f.translation - l.translation;
+    let delta = [omega.x, omega.y, omega.z, shift.x, shift.y, shift.z];
+    let a = &scratch.systems[last.last_system].gram;
+    let mut d2 = 0.0;
+    for i in 0..6 {
+        d2 += a[i][i] * delta[i] * delta[i];
+        for j in i + 1..6 {
+            d2 += 2.0 * a[i][j] * delta[i] * delta[j];
+        }
+    }
+    d2 <= first.squared_error.min(last.squared_error)
 }
 
 /// The rotation increment of step ω: the rotation of the quaternion q = (h, 1), h = ω/2, the
