@@ -3,6 +3,9 @@
 //! lens models and fields of view up to 280 degrees, corners beyond 90 degrees off-axis included.
 
 mod common;
+// The pose benchmarks' markers (the same draws in the same order as `benches/pose.rs`).
+#[path = "../benches/support/markers.rs"]
+mod bench_markers;
 
 use common::random_marker;
 use glam::{DMat3, DVec2, DVec3};
@@ -272,4 +275,49 @@ fn a_fifth_point_on_the_top_side_orders_the_corners() {
         order_by_fifth_point(&lens, &marker.corners, off),
         Err(PoseError::FifthPointOffSides { .. })
     ));
+}
+
+/// Where the two flips' refinements end in one minimum, stopped apart along its flat
+/// directions (0.01-3.4 degrees for the pose benchmark's markers at 0.5 px), the estimate has
+/// one solution, not a second one a hair from the best, flagged ambiguous. Before the solver's
+/// one-minimum test (`refine::one_minimum`), 4.8 % of these markers through a pinhole had a
+/// second within 0.5 degrees of the best. Seconds of other minima stay: most noisy markers have
+/// one.
+#[test]
+fn flips_that_end_in_one_minimum_are_one_solution() {
+    let size = MarkerSize::square(0.1);
+    let noise = Normal::new(0.0, 0.5).unwrap();
+    for (k, fov, w, h) in [(1.0, 90.0, 1280, 720), (0.0, 280.0, 1024, 1024)] {
+        let lens =
+            Lens::Universal(UniversalLens::from_fov(k, fov, FovAxis::Horizontal, w, h).unwrap());
+        let (w, h) = (f64::from(w), f64::from(h));
+        let mut rng = StdRng::seed_from_u64(5);
+        let mut quads = Vec::new();
+        while quads.len() < 2000 {
+            let area = (0.1 * w..0.9 * w, 0.1 * h..0.9 * h);
+            quads.extend(bench_markers::random_marker(
+                &mut rng, &lens, size, area, &noise,
+            ));
+        }
+        let (mut seconds, mut near) = (0, Vec::new());
+        for quad in &quads {
+            let estimate = solve(&lens, quad, size, PoseMethod::Refined).unwrap();
+            if let Some(second) = estimate.second {
+                seconds += 1;
+                let angle = estimate.best.pose.rotation_angle_to(&second.pose);
+                if angle < 1.0 {
+                    near.push(angle);
+                }
+            }
+        }
+        assert!(
+            near.is_empty(),
+            "k={k}: seconds within 1 degree of the best: {near:?}"
+        );
+        assert!(
+            seconds > quads.len() * 7 / 10,
+            "k={k}: {seconds} seconds of {}",
+            quads.len()
+        );
+    }
 }
