@@ -234,6 +234,8 @@ fn pose_matches_cpu() {
         let (mut worst_rotation, mut worst_translation, mut worst_rms, mut compared, mut flipped) =
             (0.0f64, 0.0f64, 0.0f64, 0, 0);
         let (mut worst_noisy_rotation, mut beyond_noise_free_bound) = (0.0f64, 0);
+        let (mut second_mismatches, mut seconds, mut worst_second) = (0, 0, 0.0f64);
+        let (mut ambiguity_mismatches, mut near_seconds, mut solved) = (0, Vec::new(), 0);
         for (i, (c, g)) in cpu.iter().zip(&gpu_results).enumerate() {
             match (c, g) {
                 (Ok(c), Ok(g)) => {
@@ -246,6 +248,15 @@ fn pose_matches_cpu() {
                             g.best.rotation_angle_to(truth)
                         );
                     }
+                    solved += 1;
+                    second_mismatches += usize::from(c.second.is_some() != g.second.is_some());
+                    if let Some((second, _)) = &g.second {
+                        let angle = g.best.rotation_angle_to(second);
+                        if angle < 1.0 {
+                            near_seconds.push(angle);
+                        }
+                    }
+                    ambiguity_mismatches += usize::from(c.ambiguous != g.ambiguous);
                     if c.ambiguous || g.ambiguous || c.best.rotation_angle_to(&g.best) > 1.0 {
                         // Near-tied flips may swap order between f32 and f64.
                         flipped += 1;
@@ -260,6 +271,10 @@ fn pose_matches_cpu() {
                             usize::from(rotation >= POSE_ROTATION_TOLERANCE_DEG);
                     }
                     worst_rms = worst_rms.max(g.best_rms_px - c.best_rms_px);
+                    if let (Some(cs), Some(gs)) = (&c.second, &g.second) {
+                        seconds += 1;
+                        worst_second = worst_second.max(cs.0.rotation_angle_to(&gs.0));
+                    }
                     let distance = c.best.translation.length();
                     worst_translation = worst_translation
                         .max((c.best.translation - g.best.translation).length() / distance);
@@ -270,7 +285,7 @@ fn pose_matches_cpu() {
             }
         }
         eprintln!(
-            "pose k={k} fov={fov}: {compared} compared, {flipped} near-tied flips skipped, worst rotation {worst_rotation:.2e} deg noise-free, {worst_noisy_rotation:.2e} deg noisy ({beyond_noise_free_bound} beyond {POSE_ROTATION_TOLERANCE_DEG}), translation {worst_translation:.2e}, RMS excess {worst_rms:.2e} px"
+            "pose k={k} fov={fov}: {compared} compared, {flipped} near-tied flips skipped, worst rotation {worst_rotation:.2e} deg noise-free, {worst_noisy_rotation:.2e} deg noisy ({beyond_noise_free_bound} beyond {POSE_ROTATION_TOLERANCE_DEG}), translation {worst_translation:.2e}, RMS excess {worst_rms:.2e} px; {seconds} seconds on both, worst {worst_second:.2e} deg apart, {second_mismatches} solved markers with a second on one side only, {ambiguity_mismatches} ambiguous on one side only, GPU seconds within 1 deg of the best {near_seconds:?}"
         );
         assert!(compared > 220, "k={k}: only {compared} compared");
         assert!(
@@ -282,6 +297,20 @@ fn pose_matches_cpu() {
                 && worst_noisy_rotation < POSE_ROTATION_TOLERANCE_NOISY_DEG
                 && worst_translation < POSE_TRANSLATION_TOLERANCE,
             "k={k}"
+        );
+        // The kernel's one-minimum test, as the CPU's, leaves no second that is its best's
+        // minimum reached twice (with it off, 3-5 a lens here, 0.01-0.09 degrees from the best).
+        assert!(
+            near_seconds.is_empty(),
+            "k={k}: GPU seconds within 1 degree of the best: {near_seconds:?}"
+        );
+        // Whether a marker has a second solution, and is ambiguous, is decided alike but for a
+        // few decisions at the edge of a test in f32 (measured on lavapipe: 0-2 of about 300
+        // solved markers a lens); the seconds themselves, in weak minima, lie up to 15 degrees
+        // apart (k = -0.5) and are not compared.
+        assert!(
+            second_mismatches.max(ambiguity_mismatches) * 50 < solved,
+            "k={k}: of {solved} solved, {second_mismatches} with a second on one side only, {ambiguity_mismatches} ambiguous on one side only"
         );
         // The flat minima are the few: the others agree within the noise-free bound.
         assert!(
