@@ -3,7 +3,9 @@
 
 mod common;
 
-use common::cli::{NO_VULKAN, pose_args, visphere, visphere_with_env, wait_with_deadline, write};
+use common::cli::{
+    NO_VULKAN, pose_args, rectify_args, visphere, visphere_with_env, wait_with_deadline, write,
+};
 use visphere::io::lens_file::load_lens;
 use visphere::io::vector_map::read_vector_map;
 use visphere::lens::Lens;
@@ -448,18 +450,11 @@ fn a_closed_stderr_ends_nothing_and_keeps_the_exit_code() {
         (&["lens", "info", "no-such-lens.toml"], 1),
         (&pose_quads, 3),
         (
-            &[
-                "--device",
-                "cpu",
-                "rectify",
-                "--lens",
+            &rectify_args(
                 "fisheye.toml",
-                "--view",
                 "fisheye.toml",
-                "pictures",
-                "--output-dir",
-                "out",
-            ],
+                &["pictures", "--output-dir", "out"],
+            ),
             0,
         ),
     ];

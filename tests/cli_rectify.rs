@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::cli::{visphere, visphere_with_env, write};
+use common::cli::{rectify_args, visphere, visphere_with_env, write};
 
 #[test]
 fn rectify_quad_and_focal_work_on_the_demo_poster() {
@@ -409,36 +409,21 @@ fn rectify_batches_skip_bad_inputs_resume_and_shard() {
     // Existing outputs: refused without --overwrite, kept with --skip-existing.
     let run = visphere(
         d,
-        &[
-            "--device",
-            "cpu",
-            "rectify",
-            "--lens",
+        &rectify_args(
             "fisheye.toml",
-            "--view",
             "view.toml",
-            "in/f*.png",
-            "--output-dir",
-            "out-cpu",
-        ],
+            &["in/f*.png", "--output-dir", "out-cpu"],
+        ),
     );
     assert_eq!(run.code(), 3);
     assert!(run.stderr().contains("--overwrite"), "{}", run.stderr());
     let run = visphere(
         d,
-        &[
-            "--device",
-            "cpu",
-            "rectify",
-            "--lens",
+        &rectify_args(
             "fisheye.toml",
-            "--view",
             "view.toml",
-            "in/f*.png",
-            "--output-dir",
-            "out-cpu",
-            "--skip-existing",
-        ],
+            &["in/f*.png", "--output-dir", "out-cpu", "--skip-existing"],
+        ),
     )
     .success();
     assert!(
@@ -450,22 +435,19 @@ fn rectify_batches_skip_bad_inputs_resume_and_shard() {
     for shard in 0..2 {
         let run = visphere(
             d,
-            &[
-                "--device",
-                "cpu",
-                "rectify",
-                "--lens",
+            &rectify_args(
                 "fisheye.toml",
-                "--view",
                 "equirect.toml",
-                "in/f*.png",
-                "--output-dir",
-                "sharded",
-                "--shard",
-                &format!("{shard}/2"),
-                "--format",
-                "jpg",
-            ],
+                &[
+                    "in/f*.png",
+                    "--output-dir",
+                    "sharded",
+                    "--shard",
+                    &format!("{shard}/2"),
+                    "--format",
+                    "jpg",
+                ],
+            ),
         )
         .success();
         let expected = if shard == 0 { 3 } else { 2 };
@@ -477,20 +459,11 @@ fn rectify_batches_skip_bad_inputs_resume_and_shard() {
     }
     let slurm = visphere_with_env(
         d,
-        &[
-            "--device",
-            "cpu",
-            "rectify",
-            "--lens",
+        &rectify_args(
             "fisheye.toml",
-            "--view",
             "equirect.toml",
-            "in/f*.png",
-            "--output-dir",
-            "slurm",
-            "--shard",
-            "slurm",
-        ],
+            &["in/f*.png", "--output-dir", "slurm", "--shard", "slurm"],
+        ),
         &[
             ("SLURM_ARRAY_TASK_ID", "1"),
             ("SLURM_ARRAY_TASK_COUNT", "5"),
@@ -657,18 +630,11 @@ fn rectify_handles_pictures_beyond_the_gpu_texture_limit() {
     let gpu_out = image::open(d.join("out/wide.png")).unwrap().into_rgba8();
     visphere(
         d,
-        &[
-            "--device",
-            "cpu",
-            "rectify",
-            "--lens",
+        &rectify_args(
             "wide.toml",
-            "--view",
             "view.toml",
-            "wide.png",
-            "--output-dir",
-            "cpu",
-        ],
+            &["wide.png", "--output-dir", "cpu"],
+        ),
     )
     .success();
     let cpu_out = image::open(d.join("cpu/wide.png")).unwrap().into_rgba8();
@@ -807,20 +773,11 @@ fn a_lens_rectified_into_itself_keeps_every_pixel_for_every_filter() {
         let out = format!("out-{filter}");
         visphere(
             d,
-            &[
-                "--device",
-                "cpu",
-                "rectify",
-                "--lens",
+            &rectify_args(
                 "lens.toml",
-                "--view",
                 "lens.toml",
-                "room.png",
-                "--output-dir",
-                &out,
-                "--interpolation",
-                filter,
-            ],
+                &["room.png", "--output-dir", &out, "--interpolation", filter],
+            ),
         )
         .success();
         let picture = image::open(d.join(&out).join("room.png"))
@@ -896,20 +853,11 @@ fn batch_outputs_of_one_name_are_reported_and_names_keep_their_bytes() {
     // One file named twice (by two spellings, and by its folder and itself) is one input.
     let run = visphere(
         d,
-        &[
-            "--device",
-            "cpu",
-            "rectify",
-            "--lens",
+        &rectify_args(
             "fisheye.toml",
-            "--view",
             "view.toml",
-            "b/x.png",
-            "./b/x.png",
-            "b",
-            "--output-dir",
-            "once",
-        ],
+            &["b/x.png", "./b/x.png", "b", "--output-dir", "once"],
+        ),
     )
     .success();
     assert!(
@@ -971,19 +919,11 @@ fn batch_outputs_of_one_name_are_reported_and_names_keep_their_bytes() {
         picture(60).save(d.join("shot [1].png")).unwrap();
         let run = visphere(
             d,
-            &[
-                "--device",
-                "cpu",
-                "rectify",
-                "--lens",
+            &rectify_args(
                 "fisheye.toml",
-                "--view",
                 "view.toml",
-                "odd",
-                "shot [1].png",
-                "--output-dir",
-                "named",
-            ],
+                &["odd", "shot [1].png", "--output-dir", "named"],
+            ),
         );
         assert_eq!(run.code(), 0, "{}", run.stderr());
         let mut written: Vec<Vec<u8>> = std::fs::read_dir(d.join("named"))
@@ -1037,18 +977,7 @@ fn a_picture_turned_by_its_exif_orientation_is_said_to_be_turned() {
     write(d, "view.toml", view);
     let run = visphere(
         d,
-        &[
-            "--device",
-            "cpu",
-            "rectify",
-            "--lens",
-            "lens.toml",
-            "--view",
-            "view.toml",
-            "pics",
-            "--output-dir",
-            "out",
-        ],
+        &rectify_args("lens.toml", "view.toml", &["pics", "--output-dir", "out"]),
     );
     assert_eq!(run.code(), 3, "{}", run.stderr());
     let says = "turned.jpg: the picture is 64x48 but the lens is 48x64 (its EXIF orientation 6 \
@@ -1101,18 +1030,7 @@ fn a_batch_of_pictures_shown_turned_by_180_degrees_gets_a_notice() {
     let says = "a.jpg: its EXIF orientation 3 shows it turned by 180°; visphere works in the \
                 pixels as stored";
     for args in [
-        &[
-            "--device",
-            "cpu",
-            "rectify",
-            "--lens",
-            "lens.toml",
-            "--view",
-            "view.toml",
-            "pics",
-            "--output-dir",
-            "out",
-        ][..],
+        &rectify_args("lens.toml", "view.toml", &["pics", "--output-dir", "out"])[..],
         &[
             "--device",
             "cpu",
@@ -1155,18 +1073,11 @@ fn a_batch_of_pictures_shown_turned_by_180_degrees_gets_a_notice() {
     // A picture without the tag gets no notice.
     let run = visphere(
         d,
-        &[
-            "--device",
-            "cpu",
-            "rectify",
-            "--lens",
+        &rectify_args(
             "lens.toml",
-            "--view",
             "view.toml",
-            "plain.jpg",
-            "--output-dir",
-            "out2",
-        ],
+            &["plain.jpg", "--output-dir", "out2"],
+        ),
     )
     .success();
     assert!(!run.stderr().contains("EXIF"), "{}", run.stderr());

@@ -11,7 +11,7 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use common::cli::write;
+use common::cli::{rectify_args, write};
 use glam::DVec3;
 use visphere::io::atomic::Overwrite;
 use visphere::io::picture::write_picture_at_depth;
@@ -293,19 +293,11 @@ fn two_skip_existing_workers_on_one_list_share_it_without_failures() {
     let worker = || {
         visphere_command(
             d,
-            &[
-                "--device",
-                "cpu",
-                "rectify",
-                "--lens",
+            &rectify_args(
                 "lens.toml",
-                "--view",
                 "view.toml",
-                "in",
-                "--output-dir",
-                "out",
-                "--skip-existing",
-            ],
+                &["in", "--output-dir", "out", "--skip-existing"],
+            ),
         )
         .spawn()
         .unwrap()

@@ -12,7 +12,7 @@ use visphere::io::lens_file::load_lens;
 use visphere::lens::models::CameraModel;
 use visphere::lens::{CalibratedLens, Lens};
 
-use common::cli::{visphere, write};
+use common::cli::{rectify_args, visphere, write};
 
 fn fixture(relative: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -671,18 +671,11 @@ fn an_imported_lens_works_in_every_command() {
     std::fs::create_dir(d.join("look")).unwrap();
     visphere(
         d,
-        &[
-            "--device",
-            "cpu",
-            "rectify",
-            "--lens",
+        &rectify_args(
             "pinhole.toml",
-            "--view",
             "gopro.toml",
-            "cg.png",
-            "--output-dir",
-            "look",
-        ],
+            &["cg.png", "--output-dir", "look"],
+        ),
     )
     .success();
     let look = image::open(d.join("look/cg.png")).unwrap();
@@ -695,18 +688,11 @@ fn an_imported_lens_works_in_every_command() {
     );
     visphere(
         d,
-        &[
-            "--device",
-            "cpu",
-            "rectify",
-            "--lens",
+        &rectify_args(
             "gopro.toml",
-            "--view",
             "flat.toml",
-            "look/cg.png",
-            "--output-dir",
-            "flat",
-        ],
+            &["look/cg.png", "--output-dir", "flat"],
+        ),
     )
     .success();
     let flat = image::open(d.join("flat/cg.png")).unwrap().to_rgba8();
@@ -714,18 +700,11 @@ fn an_imported_lens_works_in_every_command() {
     // A picture of another size is refused, naming the fix.
     let run = visphere(
         d,
-        &[
-            "--device",
-            "cpu",
-            "rectify",
-            "--lens",
+        &rectify_args(
             "gopro.toml",
-            "--view",
             "flat.toml",
-            "cg.png",
-            "--output-dir",
-            "flat2",
-        ],
+            &["cg.png", "--output-dir", "flat2"],
+        ),
     );
     assert_eq!(run.code(), 3, "{}", run.stderr());
     assert!(

@@ -141,3 +141,10 @@ pub(crate) fn pose_args<'a>(corners: &'a str, size: &'a str, extra: &[&'a str]) 
     args.extend_from_slice(extra);
     args
 }
+
+/// `--device cpu rectify --lens LENS --view VIEW`, then `extra`.
+pub(crate) fn rectify_args<'a>(lens: &'a str, view: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut args = vec!["--device", "cpu", "rectify", "--lens", lens, "--view", view];
+    args.extend_from_slice(extra);
+    args
+}
