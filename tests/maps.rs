@@ -26,22 +26,6 @@ fn setup() -> (ReprojectionMap, PackedImage) {
     (map, PackedImage::from_rgba(&picture))
 }
 
-fn max_difference(a: &PackedImage, b: &PackedImage) -> u8 {
-    a.pixels
-        .iter()
-        .zip(&b.pixels)
-        .map(|(x, y)| {
-            x.to_le_bytes()
-                .iter()
-                .zip(y.to_le_bytes())
-                .map(|(p, q)| p.abs_diff(q))
-                .max()
-                .unwrap_or(0)
-        })
-        .max()
-        .unwrap_or(0)
-}
-
 #[test]
 fn st_map_applied_back_matches() {
     let dir = tempfile::tempdir().unwrap();
@@ -52,7 +36,7 @@ fn st_map_applied_back_matches() {
     let ours = visphere::cpu::remap::remap(&picture, &map, Filter::Bilinear, Background::default());
     let theirs =
         visphere::cpu::remap::remap(&picture, &back, Filter::Bilinear, Background::default());
-    assert!(max_difference(&ours, &theirs) <= 1);
+    assert!(ours.max_lsb_difference(&theirs) <= 1);
 }
 
 #[test]
@@ -67,7 +51,7 @@ fn opencv_map_applied_back_matches() {
     let ours = visphere::cpu::remap::remap(&picture, &map, Filter::Bilinear, Background::default());
     let theirs =
         visphere::cpu::remap::remap(&picture, &back, Filter::Bilinear, Background::default());
-    assert_eq!(max_difference(&ours, &theirs), 0);
+    assert_eq!(ours.max_lsb_difference(&theirs), 0);
 }
 
 #[test]

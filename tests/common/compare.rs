@@ -6,7 +6,7 @@
 
 use std::path::PathBuf;
 
-use visphere::picture::PackedImage;
+use visphere::picture::{PackedImage, lsb_difference};
 
 /// How close two 8-bit pictures must be.
 #[derive(Clone, Copy, Debug)]
@@ -26,15 +26,6 @@ pub(crate) struct Difference {
     pub(crate) beyond: usize,
     /// Pixels compared.
     pub(crate) pixels: usize,
-}
-
-fn worst_channel(a: u32, b: u32) -> u8 {
-    a.to_le_bytes()
-        .into_iter()
-        .zip(b.to_le_bytes())
-        .map(|(x, y)| x.abs_diff(y))
-        .max()
-        .unwrap_or(0)
 }
 
 /// Compares `actual` with `expected` (same size) under `tolerance`; on failure writes both and
@@ -57,7 +48,7 @@ pub(crate) fn assert_pictures_close(
         pixels: actual.pixels.len(),
     };
     for (&a, &e) in actual.pixels.iter().zip(&expected.pixels) {
-        let d = worst_channel(a, e);
+        let d = lsb_difference(a, e);
         difference.worst_lsb = difference.worst_lsb.max(d);
         difference.beyond += usize::from(d > tolerance.max_lsb);
     }
@@ -94,7 +85,7 @@ fn write_failure(name: &str, actual: &PackedImage, expected: &PackedImage) -> Pa
             .iter()
             .zip(&expected.pixels)
             .map(|(&a, &e)| {
-                let v = worst_channel(a, e).saturating_mul(16);
+                let v = lsb_difference(a, e).saturating_mul(16);
                 u32::from_le_bytes([v, v, v, 255])
             })
             .collect(),
