@@ -290,14 +290,8 @@ fn rectified_pictures_match_the_ground_truth_texture() {
             )
             .unwrap();
             let (mut worst, mut off) = (0u8, 0usize);
-            for (a, b) in gpu_picture.pixels.iter().zip(&cpu.pixels) {
-                let d = a
-                    .to_le_bytes()
-                    .iter()
-                    .zip(b.to_le_bytes())
-                    .map(|(x, y)| x.abs_diff(y))
-                    .max()
-                    .unwrap_or(0);
+            for (&a, &b) in gpu_picture.pixels.iter().zip(&cpu.pixels) {
+                let d = visphere::picture::lsb_difference(a, b);
                 worst = worst.max(d);
                 off += usize::from(d > 1);
             }
