@@ -106,6 +106,31 @@ impl PackedImage {
             .unwrap_or(0)
     }
 
+    /// PSNR in dB over R, G and B of the pixels both pictures draw (alpha not 0), peak 255:
+    /// 10·log10(255² / MSE), +∞ where they agree there or share no such pixel; 0 where the
+    /// sizes differ. (`crate::compare` computes the rendering tests' figures on any picture,
+    /// with a mask; this is the quick check of two renders of one view, whose undrawn pixels
+    /// are transparent.)
+    #[must_use]
+    pub fn psnr_where_both_drawn(&self, other: &PackedImage) -> f64 {
+        if (self.width, self.height) != (other.width, other.height) {
+            return 0.0;
+        }
+        let (mut sum, mut n) = (0.0, 0usize);
+        for (p, q) in self.pixels.iter().zip(&other.pixels) {
+            let (p, q) = (p.to_le_bytes(), q.to_le_bytes());
+            if p[3] == 0 || q[3] == 0 {
+                continue;
+            }
+            for k in 0..3 {
+                let d = f64::from(p[k]) - f64::from(q[k]);
+                sum += d * d;
+                n += 1;
+            }
+        }
+        10.0 * (255.0f64 * 255.0 / (sum / n.max(1) as f64)).log10()
+    }
+
     /// The pixels as interleaved R, G, B, A bytes: borrowed on little-endian machines, where
     /// the packing is already that byte order, copied elsewhere.
     #[must_use]
@@ -179,5 +204,33 @@ impl Picture {
             Picture::Rgba16(_) => "16-bit",
             Picture::Float(_) => "float",
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::PackedImage;
+
+    fn picture(pixels: Vec<u32>) -> PackedImage {
+        PackedImage {
+            width: pixels.len() as u32,
+            height: 1,
+            pixels,
+        }
+    }
+
+    #[test]
+    fn psnr_counts_only_the_pixels_both_pictures_draw() {
+        // Pixel 0: R differs by 3 and B by 4 (MSE over its 3 values: 25/3); pixel 1 is
+        // transparent in one picture and differs wildly; pixel 2 is the same.
+        let a = picture(vec![0xff00_0000 | 10, 0xffff_ffff, 0xff12_3456]);
+        let b = picture(vec![0xff04_0000 | 13, 0x0000_0000, 0xff12_3456]);
+        let mse = 25.0 / 6.0;
+        let expected = 10.0 * (255.0f64 * 255.0 / mse).log10();
+        assert!((a.psnr_where_both_drawn(&b) - expected).abs() < 1e-12);
+        assert_eq!(a.psnr_where_both_drawn(&b), b.psnr_where_both_drawn(&a));
+        assert_eq!(a.psnr_where_both_drawn(&a), f64::INFINITY);
+        let shorter = picture(vec![0xff00_0000; 2]);
+        assert_eq!(a.psnr_where_both_drawn(&shorter), 0.0);
     }
 }

@@ -16,23 +16,6 @@ use visphere::pose::{MarkerSize, PoseMethod, solve};
 use visphere::scene::{SceneKind, marker_truth};
 use visphere::view::{Projection, View};
 
-/// PSNR (dB) over RGB between two pictures, where both have a pixel.
-fn psnr(a: &PackedImage, b: &PackedImage) -> f64 {
-    let (mut sum, mut n) = (0.0, 0usize);
-    for (p, q) in a.pixels.iter().zip(&b.pixels) {
-        let (p, q) = (p.to_le_bytes(), q.to_le_bytes());
-        if p[3] == 0 || q[3] == 0 {
-            continue;
-        }
-        for k in 0..3 {
-            let d = f64::from(p[k]) - f64::from(q[k]);
-            sum += d * d;
-            n += 1;
-        }
-    }
-    10.0 * (255.0f64 * 255.0 / (sum / n.max(1) as f64)).log10()
-}
-
 fn luma(picture: &PackedImage, p: DVec2) -> f64 {
     let (x, y) = (p.x.round() as u32, p.y.round() as u32);
     let c = picture.pixels[(y * picture.width + x) as usize].to_le_bytes();
@@ -132,7 +115,7 @@ fn an_environment_picture_seen_through_a_view_matches_the_direct_render() {
         else {
             panic!("an 8-bit environment renders 8-bit");
         };
-        let db = psnr(&direct, &through);
+        let db = direct.psnr_where_both_drawn(&through);
         eprintln!("environment vs direct render, yaw {yaw}: {db:.1} dB");
         assert!(db > 30.0, "yaw {yaw}: {db} dB");
     }
@@ -153,7 +136,10 @@ fn supersampling_converges_on_the_checker_scene() {
             .value
     };
     let reference = render(8);
-    let (one, four) = (psnr(&render(1), &reference), psnr(&render(4), &reference));
+    let (one, four) = (
+        render(1).psnr_where_both_drawn(&reference),
+        render(4).psnr_where_both_drawn(&reference),
+    );
     eprintln!("checker against 8x8 rays: 1 ray {one:.1} dB, 4x4 rays {four:.1} dB");
     assert!(four > one + 6.0 && four > 30.0, "{one} {four}");
 }

@@ -223,7 +223,7 @@ fov_deg = 100.0
         .value;
     outln!(
         "  check: rectified against the rectilinear view rendered directly: {:.1} dB PSNR",
-        psnr(&direct, &rectified)
+        direct.psnr_where_both_drawn(&rectified)
     )?;
     let fit = fit_lens(&lens, "universal")?;
     if let Lens::Universal(nearest) = &fit.lens {
@@ -322,7 +322,7 @@ fn demo_reproject(dir: &Path, lens: &Lens, engine: &Engine) -> anyhow::Result<()
             let direct = render(&view)?;
             outln!(
                 "  check: reprojected against rendered directly: {:.1} dB PSNR",
-                psnr(&direct, &out)
+                direct.psnr_where_both_drawn(&out)
             )?;
         }
     }
@@ -333,23 +333,6 @@ fn demo_reproject(dir: &Path, lens: &Lens, engine: &Engine) -> anyhow::Result<()
         fisheye_path.display()
     )?;
     Ok(())
-}
-
-/// PSNR in dB over RGB between two pictures of one size, where both have a pixel.
-fn psnr(a: &visphere::picture::PackedImage, b: &visphere::picture::PackedImage) -> f64 {
-    let (mut sum, mut n) = (0.0, 0usize);
-    for (p, q) in a.pixels.iter().zip(&b.pixels) {
-        let (p, q) = (p.to_le_bytes(), q.to_le_bytes());
-        if p[3] == 0 || q[3] == 0 {
-            continue;
-        }
-        for k in 0..3 {
-            let d = f64::from(p[k]) - f64::from(q[k]);
-            sum += d * d;
-            n += 1;
-        }
-    }
-    10.0 * (255.0f64 * 255.0 / (sum / n.max(1) as f64)).log10()
 }
 
 /// 5x7 glyphs of the demo poster's lettering: 7 rows of 5 cells each, rows split by `/`.
