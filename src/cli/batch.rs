@@ -196,10 +196,40 @@ pub(crate) fn outputs_of(
     }
 }
 
+/// The flags of a batch command's outputs: `--overwrite`, `--skip-existing` and `--shard`.
+#[derive(clap::Args, Debug)]
+pub(crate) struct BatchOutputs {
+    /// Replace existing outputs.
+    #[arg(long)]
+    pub(crate) overwrite: bool,
+    /// Leave existing outputs alone and count them as done (to resume an interrupted run).
+    #[arg(long, conflicts_with = "overwrite")]
+    pub(crate) skip_existing: bool,
+    /// Process only a slice of the inputs: I/N (0-based), "slurm", or "k8s/N".
+    #[arg(long)]
+    pub(crate) shard: Option<String>,
+}
+
+impl BatchOutputs {
+    /// This process's slice of `planned` (all of it without `--shard`).
+    pub(crate) fn take_shard<T>(&self, planned: Vec<T>) -> anyhow::Result<Vec<T>> {
+        match &self.shard {
+            Some(shard) => Ok(Shard::parse(shard)?.take(planned)),
+            None => Ok(planned),
+        }
+    }
+
+    /// Whether `error`, writing an output, says another process wrote it meanwhile
+    /// ([`written_meanwhile`]).
+    pub(crate) fn written_meanwhile(&self, error: &anyhow::Error) -> bool {
+        written_meanwhile(error, self.skip_existing)
+    }
+}
+
 /// Whether `error`, writing an output under `--skip-existing` (`skip_existing`), says another
 /// process wrote that output while this one worked on it (a worker beside it on the same list):
 /// the output then counts as skipped, as it would have been a moment later, not as failed.
-pub(crate) fn written_meanwhile(error: &anyhow::Error, skip_existing: bool) -> bool {
+fn written_meanwhile(error: &anyhow::Error, skip_existing: bool) -> bool {
     skip_existing
         && matches!(
             error.downcast_ref::<visphere::Error>(),

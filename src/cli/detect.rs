@@ -21,7 +21,7 @@ use visphere::markers::{DetectOptions, Dictionary, MarkerDetection, MarkerDetect
 use visphere::picture::Picture;
 
 use super::Exit;
-use super::batch::{Shard, expand_inputs, outputs_of, written_meanwhile};
+use super::batch::{BatchOutputs, expand_inputs, outputs_of};
 
 #[derive(Debug, clap::Args)]
 pub(crate) struct DetectArgs {
@@ -56,15 +56,8 @@ pub(crate) struct DetectArgs {
     /// a detection has four straight edges).
     #[arg(long)]
     no_refine: bool,
-    /// Replace existing outputs.
-    #[arg(long)]
-    overwrite: bool,
-    /// Leave existing corner files alone and count them as done (to resume an interrupted run).
-    #[arg(long, conflicts_with = "overwrite")]
-    skip_existing: bool,
-    /// Process only a slice of the inputs: I/N (0-based), "slurm", or "k8s/N".
-    #[arg(long)]
-    shard: Option<String>,
+    #[command(flatten)]
+    batch: BatchOutputs,
 }
 
 /// `--search`.
@@ -151,7 +144,7 @@ pub(crate) fn detect_on(
 }
 
 pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
-    let overwrite = Overwrite::from_flag(args.overwrite);
+    let overwrite = Overwrite::from_flag(args.batch.overwrite);
     let dictionaries = parse_dictionaries(&args.markers)?;
     let inputs = expand_inputs(&args.inputs)?;
     // OUT is a folder for several pictures (the whole list's, before it is sharded: every shard
@@ -171,11 +164,9 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
         ".corners.json",
         "corner files",
     )?;
-    let mut planned: Vec<(PathBuf, Result<Option<PathBuf>, String>)> =
+    let planned: Vec<(PathBuf, Result<Option<PathBuf>, String>)> =
         inputs.into_iter().zip(outputs).collect();
-    if let Some(shard) = &args.shard {
-        planned = Shard::parse(shard)?.take(planned);
-    }
+    let planned = args.batch.take_shard(planned)?;
     let total = planned.len();
     let orientations = super::batch::OrientationNotices::default();
     let lens = load_lens(&args.lens)?;
@@ -223,7 +214,7 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
                 continue;
             }
         };
-        if args.skip_existing
+        if args.batch.skip_existing
             && let Some(existing) = output.as_ref().filter(|o| o.exists())
         {
             errln!(
@@ -259,7 +250,7 @@ pub(crate) fn run(args: &DetectArgs, engine: &Engine) -> anyhow::Result<Exit> {
                 super::counted(count, "marker"),
                 started.elapsed().as_secs_f64() * 1e3
             ),
-            Err(error) if written_meanwhile(&error, args.skip_existing) => {
+            Err(error) if args.batch.written_meanwhile(&error) => {
                 errln!(
                     "visphere: [{}/{}] {}: written by another process meanwhile, skipped",
                     index + 1,

@@ -23,7 +23,7 @@ use visphere::picture::Picture;
 use visphere::sampling::{Background, Filter};
 
 use super::Exit;
-use super::batch::{Shard, expand_inputs, outputs_in, written_meanwhile};
+use super::batch::{BatchOutputs, expand_inputs, outputs_in};
 
 /// Threads that encode and write the outputs.
 const ENCODERS: usize = 2;
@@ -57,15 +57,8 @@ pub(crate) struct RectifyArgs {
     /// Colour where a ray has no source: transparent, black, white, #rrggbb[aa].
     #[arg(long, default_value = "transparent")]
     background: Background,
-    /// Replace existing outputs.
-    #[arg(long)]
-    overwrite: bool,
-    /// Leave existing outputs alone and count them as done (to resume an interrupted run).
-    #[arg(long, conflicts_with = "overwrite")]
-    skip_existing: bool,
-    /// Process only a slice of the inputs: I/N (0-based), "slurm", or "k8s/N".
-    #[arg(long)]
-    shard: Option<String>,
+    #[command(flatten)]
+    batch: BatchOutputs,
 }
 
 /// One input's outcome.
@@ -100,11 +93,9 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
         };
         format!(".{}", format.unwrap_or(kept))
     });
-    let mut planned: Vec<(PathBuf, Result<PathBuf, String>)> =
+    let planned: Vec<(PathBuf, Result<PathBuf, String>)> =
         inputs.into_iter().zip(outputs).collect();
-    if let Some(shard) = &args.shard {
-        planned = Shard::parse(shard)?.take(planned);
-    }
+    let planned = args.batch.take_shard(planned)?;
     let (inputs, outputs): (Vec<PathBuf>, Vec<_>) = planned.into_iter().unzip();
     let orientations = super::batch::OrientationNotices::default();
     let started = Instant::now();
@@ -128,9 +119,9 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
             Some(Outcome::Failed(
                 "the output would overwrite the input".into(),
             ))
-        } else if output.exists() && args.skip_existing {
+        } else if output.exists() && args.batch.skip_existing {
             Some(Outcome::Skipped)
-        } else if output.exists() && !args.overwrite {
+        } else if output.exists() && !args.batch.overwrite {
             Some(Outcome::Failed(format!(
                 "{} exists (pass --overwrite, or --skip-existing to resume)",
                 output.display()
@@ -144,8 +135,8 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
 
     // An output that appears after the plan (another shard, a re-queued task) is kept unless
     // --overwrite: the writer reports it (`io::atomic`).
-    let overwrite = visphere::io::atomic::Overwrite::from_flag(args.overwrite);
-    let skip_existing = args.skip_existing;
+    let overwrite = visphere::io::atomic::Overwrite::from_flag(args.batch.overwrite);
+    let batch = &args.batch;
     let progress = Progress::new(jobs.len());
     let (warped_tx, warped_rx) = sync_channel::<(usize, PathBuf, anyhow::Result<Picture>)>(2);
     // The encoders take turns at the channel, and own it between them: were they all to end
@@ -232,9 +223,7 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
                             Ok(())
                         }) {
                             Ok(()) => Outcome::Written,
-                            Err(error) if written_meanwhile(&error, skip_existing) => {
-                                Outcome::Skipped
-                            }
+                            Err(error) if batch.written_meanwhile(&error) => Outcome::Skipped,
                             Err(error) => Outcome::Failed(format!("{error:#}")),
                         };
                         progress.step(&inputs[index], &output, &outcome);
