@@ -955,6 +955,62 @@ fn write_jpeg_with_orientation(path: &std::path::Path, rgba: &[u8], orientation:
     std::fs::write(path, [&plain[..2], &app1[..], &plain[2..]].concat()).unwrap();
 }
 
+/// A JPEG cut short (a download stopped halfway) decodes without an error in libjpeg and in
+/// the `image` crate alike, its missing rows grey or smeared: the batch reports it as truncated
+/// and writes nothing for it; the same file lacking only its end marker, and one with bytes
+/// after that marker, are whole pictures and rectify to the bytes of the complete file's output.
+#[test]
+fn a_truncated_jpeg_is_reported_not_rectified() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let rgba: Vec<u8> = (0..64 * 48 * 4).map(|i| (i * 7 % 251) as u8).collect();
+    std::fs::create_dir(d.join("pics")).unwrap();
+    let whole = d.join("pics/whole.jpg");
+    visphere::io::atomic::write_jpeg_rgba8(&whole, 64, 48, &rgba, Default::default()).unwrap();
+    let bytes = std::fs::read(&whole).unwrap();
+    std::fs::write(d.join("pics/cut.jpg"), &bytes[..bytes.len() * 6 / 10]).unwrap();
+    std::fs::write(d.join("pics/no-end.jpg"), &bytes[..bytes.len() - 2]).unwrap();
+    std::fs::write(
+        d.join("pics/tail.jpg"),
+        [&bytes[..], b"more bytes"].concat(),
+    )
+    .unwrap();
+    write(
+        d,
+        "lens.toml",
+        "model = \"universal\"\nk = 0.0\nwidth = 64\nheight = 48\nfov_deg = 180.0\n",
+    );
+    write(
+        d,
+        "view.toml",
+        "model = \"universal\"\nk = 1.0\nwidth = 32\nheight = 24\nfov_deg = 90.0\n",
+    );
+    let run = visphere(
+        d,
+        &rectify_args("lens.toml", "view.toml", &["pics", "--output-dir", "out"]),
+    );
+    assert_eq!(run.code(), 3, "{}", run.stderr());
+    assert!(
+        run.stderr().contains(
+            "cut.jpg: reading the picture: its image data ends before its last pixel: a \
+             truncated or corrupt JPEG"
+        ),
+        "{}",
+        run.stderr()
+    );
+    assert!(
+        run.stderr().contains("3 written, 0 skipped, 1 failed"),
+        "{}",
+        run.stderr()
+    );
+    assert!(!d.join("out/cut.png").exists());
+    let expected = std::fs::read(d.join("out/whole.png")).unwrap();
+    for name in ["no-end", "tail"] {
+        let got = std::fs::read(d.join(format!("out/{name}.png"))).unwrap();
+        assert!(got == expected, "{name}.jpg rectified to other bytes");
+    }
+}
+
 /// A phone's JPEG, stored 64 x 48 and shown turned (EXIF orientation 6), against a lens
 /// calibrated on turned pictures (48 x 64): `rectify` and `detect` say that the orientation
 /// explains the mismatch and what to do, not that the lens should be imported at 64 x 48 (which

@@ -13,13 +13,15 @@
 //!
 //! All of visphere's `unsafe` code is here, in `remap_rgba8/` (uninitialised output written once,
 //! SIMD intrinsics behind run-time feature detection), `gram.rs` and `vex.rs` (the same
-//! detection), `huge_pages.rs` (Linux's `madvise` for the large buffers written once) and
-//! `jpeg_simd.rs` (libjpeg-turbo asked whether it has its SIMD code), each block with its
+//! detection), `huge_pages.rs` (Linux's `madvise` for the large buffers written once),
+//! `jpeg_simd.rs` (libjpeg-turbo asked whether it has its SIMD code) and `jpeg_errors.rs` (the
+//! JPEG decoder's libjpeg error manager, which notes a truncated picture), each block with its
 //! `SAFETY` argument.
 
 pub mod finite;
 pub mod gram;
 mod huge_pages;
+pub(crate) mod jpeg_errors;
 mod jpeg_simd;
 pub mod remap;
 mod remap_rgba8;

@@ -4,12 +4,15 @@
 //! RGBA8, the batch's per-picture cost outside the sampling. About 17 ms each way for a 4K
 //! frame here, as fast as OpenCV's libjpeg-turbo (`benches/codec.rs`).
 //!
-//! libjpeg reports errors by unwinding (the crate's error manager resumes an unwind without the
-//! panic hook, and keeps libjpeg's warnings silent); both functions catch it and return `None`
-//! or an error, so a bad file never takes the process down.
+//! libjpeg reports errors by unwinding (the error managers, the crate's for the encoder and
+//! `crate::fast::jpeg_errors`'s for the decoder, resume an unwind without the panic hook); both
+//! functions catch it and return `None` or an error, so a bad file never takes the process
+//! down. Warnings are silent but for the decoder's one that says image data is missing: such a
+//! file is an error ([`IncompleteJpeg`]), not a picture with a grey band.
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
+use crate::fast::jpeg_errors;
 use crate::picture::PackedImage;
 
 /// Quality of every JPEG visphere writes, on libjpeg's 1-100 scale (chroma subsampled 4:2:0).
@@ -61,65 +64,90 @@ pub fn encode_packed(picture: &PackedImage) -> crate::error::Result<Vec<u8>> {
 /// [`decode_rgba8_reusing`] into a new buffer.
 #[cfg(test)]
 pub(crate) fn decode_rgba8(bytes: &[u8]) -> Option<PackedImage> {
-    decode_rgba8_reusing(bytes, Vec::new())
+    decode_rgba8_reusing(bytes, Vec::new()).ok().flatten()
 }
 
-/// A complete JPEG file's bytes decoded to packed RGBA8 (alpha 255), or `None` where this path
-/// does not apply or fails: not starting with SOI and ending with EOI (a truncated file, which
-/// libjpeg would pad with grey and only warn about, or one with data after its image), a colour
-/// space other than YCbCr or greyscale (CMYK), or any libjpeg error. The caller then reads the
-/// file through the `image` crate, which reports what is wrong with it. The texels go into
-/// `buffer`'s memory where it holds enough (a batch's pictures of one size then decode with no
-/// allocation and no page faults), else into a new buffer.
-pub(crate) fn decode_rgba8_reusing(bytes: &[u8], buffer: Vec<u32>) -> Option<PackedImage> {
-    let complete = bytes.starts_with(&[0xFF, 0xD8]) && bytes.ends_with(&[0xFF, 0xD9]);
-    if !complete {
-        return None;
+/// The JPEG file whose image data ends before its last block (truncated, or cut by a marker
+/// inside its data): libjpeg would fill the rest with grey and only warn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct IncompleteJpeg;
+
+impl std::fmt::Display for IncompleteJpeg {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(
+            "its image data ends before its last pixel: a truncated or corrupt JPEG \
+             (libjpeg-turbo: premature end of data segment)",
+        )
+    }
+}
+
+/// A JPEG file's bytes decoded to packed RGBA8 (alpha 255); `Ok(None)` where this path does not
+/// apply or fails: not starting with SOI, a colour space other than YCbCr or greyscale (CMYK),
+/// or any libjpeg error (the caller then reads the file through the `image` crate, which
+/// reports what is wrong with it); [`IncompleteJpeg`] where the image data ends early, which
+/// libjpeg decodes with grey for the missing blocks and the `image` crate with its own filling,
+/// neither with an error (`crate::fast::jpeg_errors`). A file that lacks only its end marker,
+/// or has data after it, decodes whole. The texels go into `buffer`'s memory where it holds
+/// enough (a batch's pictures of one size then decode with no allocation and no page faults),
+/// else into a new buffer.
+pub(crate) fn decode_rgba8_reusing(
+    bytes: &[u8],
+    buffer: Vec<u32>,
+) -> Result<Option<PackedImage>, IncompleteJpeg> {
+    if !bytes.starts_with(&[0xFF, 0xD8]) {
+        return Ok(None);
     }
     // The closure owns nothing that an unwind could leave half-changed: `pixels` is dropped
     // with it.
-    let decoded = catch_unwind(AssertUnwindSafe(|| -> Option<PackedImage> {
-        let decoder = mozjpeg::Decompress::new_mem(bytes).ok()?;
-        use mozjpeg::ColorSpace as C;
-        if !matches!(decoder.color_space(), C::JCS_YCbCr | C::JCS_GRAYSCALE) {
-            return None;
-        }
-        let mut started = decoder.rgba().ok()?;
-        let (width, height) = (started.width(), started.height());
-        // A header may claim up to 65535 x 65535 pixels (17 GB as RGBA): beyond the picture
-        // limit nothing is allocated, and the `image` crate's limits answer instead.
-        if (width as u64) * (height as u64) > crate::io::picture::MAX_PICTURE_PIXELS {
-            return None;
-        }
-        // RGBA bytes in memory order are the packed u32s on a little-endian machine; read
-        // straight into them (no zeroed buffer first).
-        if !cfg!(target_endian = "little") {
-            return None;
-        }
-        let count = width.checked_mul(height)?;
-        let pixels = if buffer.capacity() >= count {
-            // A buffer of this size already holds a picture's texels: resizing it writes
-            // nothing, and the decoder overwrites them all.
-            let mut pixels = buffer;
-            pixels.resize(count, 0);
-            if started.read_scanlines_into(&mut pixels).ok()?.len() != count {
+    let (decoded, missing_data) = jpeg_errors::with_missing_data_recorded(|| {
+        catch_unwind(AssertUnwindSafe(|| -> Option<PackedImage> {
+            let decoder = mozjpeg::Decompress::with_err(jpeg_errors::error_manager())
+                .from_mem(bytes)
+                .ok()?;
+            use mozjpeg::ColorSpace as C;
+            if !matches!(decoder.color_space(), C::JCS_YCbCr | C::JCS_GRAYSCALE) {
                 return None;
             }
-            pixels
-        } else {
-            started.read_scanlines::<u32>().ok()?
-        };
-        if pixels.len() != count {
-            return None;
-        }
-        started.finish().ok()?;
-        Some(PackedImage {
-            width: u32::try_from(width).ok()?,
-            height: u32::try_from(height).ok()?,
-            pixels,
-        })
-    }));
-    decoded.ok().flatten()
+            let mut started = decoder.rgba().ok()?;
+            let (width, height) = (started.width(), started.height());
+            // A header may claim up to 65535 x 65535 pixels (17 GB as RGBA): beyond the picture
+            // limit nothing is allocated, and the `image` crate's limits answer instead.
+            if (width as u64) * (height as u64) > crate::io::picture::MAX_PICTURE_PIXELS {
+                return None;
+            }
+            // RGBA bytes in memory order are the packed u32s on a little-endian machine; read
+            // straight into them (no zeroed buffer first).
+            if !cfg!(target_endian = "little") {
+                return None;
+            }
+            let count = width.checked_mul(height)?;
+            let pixels = if buffer.capacity() >= count {
+                // A buffer of this size already holds a picture's texels: resizing it writes
+                // nothing, and the decoder overwrites them all.
+                let mut pixels = buffer;
+                pixels.resize(count, 0);
+                if started.read_scanlines_into(&mut pixels).ok()?.len() != count {
+                    return None;
+                }
+                pixels
+            } else {
+                started.read_scanlines::<u32>().ok()?
+            };
+            if pixels.len() != count {
+                return None;
+            }
+            started.finish().ok()?;
+            Some(PackedImage {
+                width: u32::try_from(width).ok()?,
+                height: u32::try_from(height).ok()?,
+                pixels,
+            })
+        }))
+    });
+    if missing_data {
+        return Err(IncompleteJpeg);
+    }
+    Ok(decoded.ok().flatten())
 }
 
 #[cfg(test)]
@@ -200,8 +228,8 @@ mod tests {
         // Larger, of the same size and smaller than the picture, full of other texels.
         for len in [96 * 64 + 100, 96 * 64, 10] {
             let used = vec![0xdead_beef_u32; len];
-            let reused = decode_rgba8_reusing(&bytes, used).expect("a complete YCbCr JPEG");
-            assert_eq!(reused, fresh, "a used buffer of {len}");
+            let reused = decode_rgba8_reusing(&bytes, used).ok().flatten();
+            assert_eq!(reused, Some(fresh.clone()), "a used buffer of {len}");
         }
     }
 
@@ -223,18 +251,67 @@ mod tests {
     }
 
     #[test]
-    fn truncated_or_foreign_bytes_take_the_fallback() {
-        let bytes = encode_rgba8(32, 32, &ramp(32, 32)).unwrap();
-        assert!(
-            decode_rgba8(&bytes[..bytes.len() / 2]).is_none(),
-            "truncated"
-        );
-        assert!(decode_rgba8(b"not a jpeg").is_none());
+    fn foreign_bytes_take_the_fallback() {
+        assert_eq!(decode_rgba8_reusing(b"not a jpeg", Vec::new()), Ok(None));
         // Valid framing around garbage: libjpeg's error is caught.
         let mut garbage = vec![0xFF, 0xD8];
         garbage.extend(std::iter::repeat_n(0x55, 100));
         garbage.extend([0xFF, 0xD9]);
-        assert!(decode_rgba8(&garbage).is_none());
+        assert_eq!(decode_rgba8_reusing(&garbage, Vec::new()), Ok(None));
+    }
+
+    /// The file cut after each of its bytes: never a picture other than the whole file's. Cut
+    /// inside its image data (or its scan's header), it is [`IncompleteJpeg`] (libjpeg and the
+    /// `image` crate alike would have filled the missing blocks, grey or otherwise, without an
+    /// error); cut in its headers, the fallback, whose decoder refuses it too; cut just before its end marker,
+    /// or with data after that marker, the whole picture.
+    #[test]
+    fn a_file_cut_anywhere_is_refused_or_whole() {
+        let (width, height) = (48u32, 40u32);
+        let bytes = encode_rgba8(width, height, &ramp(width, height)).unwrap();
+        let whole = decode_rgba8(&bytes).expect("the whole file decodes");
+        // The first scan's data starts after the SOS segment's header (FF DA, its length).
+        let sos = bytes
+            .windows(2)
+            .position(|w| w == [0xFF, 0xDA])
+            .expect("a scan");
+        let data_start =
+            sos + 2 + usize::from(u16::from_be_bytes([bytes[sos + 2], bytes[sos + 3]]));
+        let mut incomplete = 0;
+        for cut in 0..bytes.len() - 2 {
+            let part = &bytes[..cut];
+            match decode_rgba8_reusing(part, Vec::new()) {
+                Ok(Some(picture)) => assert_eq!(picture, whole, "cut at {cut} of {}", bytes.len()),
+                Ok(None) => {
+                    assert!(
+                        cut <= data_start,
+                        "cut at {cut}, in the data from {data_start}"
+                    );
+                    assert!(
+                        image::load_from_memory(part).is_err(),
+                        "cut at {cut}: the fallback decodes it"
+                    );
+                }
+                Err(IncompleteJpeg) => {
+                    assert!(cut > sos, "cut at {cut}, before the scan at {sos}");
+                    incomplete += 1;
+                }
+            }
+        }
+        // Every cut inside the data but the last few bytes, whose bits may be padding.
+        assert!(
+            incomplete + 8 >= bytes.len() - 2 - data_start,
+            "{incomplete}"
+        );
+        let without_end = &bytes[..bytes.len() - 2];
+        assert_eq!(
+            decode_rgba8(without_end),
+            Some(whole.clone()),
+            "no end marker"
+        );
+        let mut with_tail = bytes.clone();
+        with_tail.extend_from_slice(b"trailing bytes after the end marker");
+        assert_eq!(decode_rgba8(&with_tail), Some(whole));
     }
 
     #[test]

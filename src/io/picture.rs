@@ -109,10 +109,17 @@ pub fn read_picture_reusing(path: &Path, buffer: Vec<u32>) -> Result<Picture> {
             format!("{}: the {width}x{height} picture", path.display())
         })?;
     }
-    if let Some(bytes) = &jpeg
-        && let Some(packed) = crate::io::jpeg::decode_rgba8_reusing(bytes, buffer)
-    {
-        return Ok(Picture::Rgba8(packed));
+    if let Some(bytes) = &jpeg {
+        match crate::io::jpeg::decode_rgba8_reusing(bytes, buffer) {
+            Ok(Some(packed)) => return Ok(Picture::Rgba8(packed)),
+            Ok(None) => {}
+            Err(incomplete) => {
+                return Err(Error::format(
+                    path,
+                    format!("reading the picture: {incomplete}"),
+                ));
+            }
+        }
     }
     let decoded = match &jpeg {
         Some(bytes) => {
