@@ -118,7 +118,9 @@ const CASES: &[Case] = &[
     Case { input: "corners", fault: "out of range", files: &[LENS, ("in.json", "[[[1,2],[3,4],[5,6],[7,1e999]]]")], args: POSE, code: 1, says: "number out of range" },
     Case { input: "corners", fault: "three corners (one quad)", files: &[LENS, ("in.json", "[[[1,2],[3,4],[5,6]]]")], args: POSE, code: 3, says: "expected 4 corners, got 3" },
     Case { input: "corners", fault: "degenerate quad", files: &[LENS, ("in.json", "[[[30,30],[30,30],[34,34],[30,34]]]")], args: POSE, code: 3, says: "0:" },
-    Case { input: "pictures (batch)", fault: "empty, truncated, wrong size", files: &[LENS, VIEW, ("pics/empty.png", ""), ("pics/garbage.jpg", "garbage")], args: &["--device", "cpu", "rectify", "--lens", "lens.toml", "--view", "view.toml", "pics", "--output-dir", "out"], code: 3, says: "pics/garbage.jpg: reading the picture" },
+    Case { input: "pictures (batch)", fault: "empty, garbage", files: &[LENS, VIEW, ("pics/empty.png", ""), ("pics/garbage.jpg", "garbage")], args: &["--device", "cpu", "rectify", "--lens", "lens.toml", "--view", "view.toml", "pics", "--output-dir", "out"], code: 3, says: "pics/garbage.jpg: reading the picture" },
+    Case { input: "pictures (batch)", fault: "truncated (a JPEG cut short)", files: &[LENS, VIEW, ("pics/cut.jpg", "@fixture pictures/room-64x64-cut-short.jpg")], args: &["--device", "cpu", "rectify", "--lens", "lens.toml", "--view", "view.toml", "pics", "--output-dir", "out"], code: 3, says: "pics/cut.jpg: reading the picture: its image data ends before its last pixel: a truncated or corrupt JPEG" },
+    Case { input: "pictures (batch)", fault: "wrong size", files: &[LENS, VIEW, ("pics/small.png", "@fixture pictures/room-32x24.png")], args: &["--device", "cpu", "rectify", "--lens", "lens.toml", "--view", "view.toml", "pics", "--output-dir", "out"], code: 3, says: "pics/small.png: the picture is 32x24 but the lens is 64x64" },
     Case { input: "pictures (batch)", fault: "a folder with none", files: &[LENS, VIEW, ("pics/notes.txt", "no pictures here")], args: &["--device", "cpu", "rectify", "--lens", "lens.toml", "--view", "view.toml", "pics", "--output-dir", "out"], code: 1, says: "folder pics holds no pictures (.jpg, .jpeg, .png, .tif, .tiff, .exr)" },
     Case { input: "pictures (detect batch)", fault: "empty, garbage", files: &[LENS, ("pics/empty.png", ""), ("pics/garbage.jpg", "garbage")], args: &["--device", "cpu", "detect", "--lens", "lens.toml", "--markers", "aruco:4x4_50", "pics", "-o", "out"], code: 3, says: "2 of 2 pictures failed" },
     Case { input: "markers (render)", fault: "no such id", files: &[VIEW, ("m.toml", "[[marker]]\nfamily = \"aruco:4x4_50\"\nid = 50\nside = 0.2\ncentre = [0, 0, 1]\n")], args: &["--device", "cpu", "render", "--view", "view.toml", "--scene", "walls", "--markers", "m.toml", "-o", "out.png"], code: 1, says: "aruco:4x4_50 has no marker 50 (ids 0 to 49)" },
@@ -158,6 +160,21 @@ const CASES: &[Case] = &[
     Case { input: "command line", fault: "output is the input", files: &[LENS, CORNERS], args: &["--device", "cpu", "pose", "--lens", "lens.toml", "--corners", "c.json", "--marker-size", "0.1", "-o", "c.json", "--overwrite"], code: 1, says: "inputs are never overwritten" },
 ];
 
+/// A case file's bytes: its text, or where the text is `@fixture PATH`, the bytes of
+/// `tests/fixtures/PATH` (pictures, which are not text; `tests/fixtures/pictures/README.md`
+/// says how each was made).
+fn contents(text: &str) -> Vec<u8> {
+    match text.strip_prefix("@fixture ") {
+        Some(fixture) => {
+            let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("tests/fixtures")
+                .join(fixture);
+            std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        }
+        None => text.as_bytes().to_vec(),
+    }
+}
+
 /// The table as the README shows it.
 fn table() -> String {
     let mut text = String::from("| input | fault | command | answer |\n|---|---|---|---|\n");
@@ -182,7 +199,7 @@ fn every_bad_input_of_the_readme_table_gets_its_answer() {
         for (name, text) in case.files {
             let path = d.join(name);
             std::fs::create_dir_all(path.parent().unwrap()).unwrap();
-            std::fs::write(path, text).unwrap();
+            std::fs::write(path, contents(text)).unwrap();
         }
         let before: Vec<_> = walk(d);
         let run = visphere(d, case.args);
@@ -199,9 +216,8 @@ fn every_bad_input_of_the_readme_table_gets_its_answer() {
         }
         // Nothing written but what a batch or a solver reports; every input file unchanged.
         for (name, text) in case.files {
-            assert_eq!(
-                std::fs::read_to_string(d.join(name)).unwrap(),
-                *text,
+            assert!(
+                std::fs::read(d.join(name)).unwrap() == contents(text),
                 "{what}: {name} changed"
             );
         }
