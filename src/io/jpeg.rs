@@ -7,12 +7,12 @@
 //! libjpeg reports errors by unwinding (the error managers, the crate's for the encoder and
 //! `crate::fast::jpeg_errors`'s for the decoder, resume an unwind without the panic hook); both
 //! functions catch it and return `None` or an error, so a bad file never takes the process
-//! down. Warnings are silent but for the decoder's one that says image data is missing: such a
-//! file is an error ([`IncompleteJpeg`]), not a picture with a grey band.
+//! down. Warnings are silent but for the decoder's that say image data is missing or wrong: such
+//! a file is an error ([`DamagedJpeg`]), not a picture with a grey band.
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
-use crate::fast::jpeg_errors;
+use crate::fast::jpeg_errors::{self, Damage};
 use crate::picture::PackedImage;
 
 /// Quality of every JPEG visphere writes, on libjpeg's 1-100 scale (chroma subsampled 4:2:0).
@@ -67,39 +67,48 @@ pub(crate) fn decode_rgba8(bytes: &[u8]) -> Option<PackedImage> {
     decode_rgba8_reusing(bytes, Vec::new()).ok().flatten()
 }
 
-/// The JPEG file whose image data ends before its last block (truncated, or cut by a marker
-/// inside its data): libjpeg would fill the rest with grey and only warn.
+/// A JPEG file whose image data libjpeg found missing or wrong ([`Damage`]): it would have
+/// decoded it with grey or garbage blocks and only a warning.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) struct IncompleteJpeg;
+pub(crate) struct DamagedJpeg(pub(crate) Damage);
 
-impl std::fmt::Display for IncompleteJpeg {
+impl std::fmt::Display for DamagedJpeg {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(
-            "its image data ends before its last pixel: a truncated or corrupt JPEG \
-             (libjpeg-turbo: premature end of data segment)",
-        )
+        f.write_str(match self.0 {
+            Damage::EndedEarly => {
+                "its image data ends before its last pixel: a truncated or corrupt JPEG \
+                 (libjpeg-turbo: premature end of data segment)"
+            }
+            Damage::BadCode => {
+                "its image data is corrupt: a damaged JPEG (libjpeg-turbo: bad Huffman code)"
+            }
+            Damage::LostRestart => {
+                "its image data is corrupt: a damaged JPEG (libjpeg-turbo: a restart marker \
+                 out of sequence)"
+            }
+        })
     }
 }
 
 /// A JPEG file's bytes decoded to packed RGBA8 (alpha 255); `Ok(None)` where this path does not
 /// apply or fails: not starting with SOI, a colour space other than YCbCr or greyscale (CMYK),
 /// or any libjpeg error (the caller then reads the file through the `image` crate, which
-/// reports what is wrong with it); [`IncompleteJpeg`] where the image data ends early, which
-/// libjpeg decodes with grey for the missing blocks and the `image` crate with its own filling,
-/// neither with an error (`crate::fast::jpeg_errors`). A file that lacks only its end marker,
+/// reports what is wrong with it); [`DamagedJpeg`] where libjpeg warns that image data is
+/// missing or wrong (cut short: libjpeg decodes it with grey for the missing blocks, the
+/// `image` crate with its own filling, neither with an error; `crate::fast::jpeg_errors`). A file that lacks only its end marker,
 /// or has data after it, decodes whole. The texels go into `buffer`'s memory where it holds
 /// enough (a batch's pictures of one size then decode with no allocation and no page faults),
 /// else into a new buffer.
 pub(crate) fn decode_rgba8_reusing(
     bytes: &[u8],
     buffer: Vec<u32>,
-) -> Result<Option<PackedImage>, IncompleteJpeg> {
+) -> Result<Option<PackedImage>, DamagedJpeg> {
     if !bytes.starts_with(&[0xFF, 0xD8]) {
         return Ok(None);
     }
     // The closure owns nothing that an unwind could leave half-changed: `pixels` is dropped
     // with it.
-    let (decoded, missing_data) = jpeg_errors::with_missing_data_recorded(|| {
+    let (decoded, damage) = jpeg_errors::with_damage_recorded(|| {
         catch_unwind(AssertUnwindSafe(|| -> Option<PackedImage> {
             let decoder = mozjpeg::Decompress::with_err(jpeg_errors::error_manager())
                 .from_mem(bytes)
@@ -144,8 +153,8 @@ pub(crate) fn decode_rgba8_reusing(
             })
         }))
     });
-    if missing_data {
-        return Err(IncompleteJpeg);
+    if let Some(damage) = damage {
+        return Err(DamagedJpeg(damage));
     }
     Ok(decoded.ok().flatten())
 }
@@ -261,7 +270,7 @@ mod tests {
     }
 
     /// The file cut after each of its bytes: never a picture other than the whole file's. Cut
-    /// inside its image data (or its scan's header), it is [`IncompleteJpeg`] (libjpeg and the
+    /// inside its image data (or its scan's header), it is [`DamagedJpeg`] (ended early) (libjpeg and the
     /// `image` crate alike would have filled the missing blocks, grey or otherwise, without an
     /// error); cut in its headers, the fallback, whose decoder refuses it too; cut just before its end marker,
     /// or with data after that marker, the whole picture.
@@ -292,10 +301,11 @@ mod tests {
                         "cut at {cut}: the fallback decodes it"
                     );
                 }
-                Err(IncompleteJpeg) => {
+                Err(DamagedJpeg(Damage::EndedEarly)) => {
                     assert!(cut > sos, "cut at {cut}, before the scan at {sos}");
                     incomplete += 1;
                 }
+                Err(other) => panic!("cut at {cut}: {other}"),
             }
         }
         // Every cut inside the data but the last few bytes, whose bits may be padding.
@@ -312,6 +322,51 @@ mod tests {
         let mut with_tail = bytes.clone();
         with_tail.extend_from_slice(b"trailing bytes after the end marker");
         assert_eq!(decode_rgba8(&with_tail), Some(whole));
+    }
+
+    /// Bytes of the image data overwritten (three at a time, 300 files): libjpeg's warnings of
+    /// damage are errors (in so small a file almost all are the decoder running out of data,
+    /// desynchronised); the other files decode (their corruption reads as valid codes, which
+    /// nothing can tell from a picture) or take the fallback. And 16 one-bits where the first
+    /// block's code begins (a stuffed 0xFF 0x00 twice), a code no Huffman table may hold: a bad
+    /// code.
+    #[test]
+    fn damaged_image_data_is_refused_where_libjpeg_sees_it() {
+        let (width, height) = (48u32, 40u32);
+        let bytes = encode_rgba8(width, height, &ramp(width, height)).unwrap();
+        let sos = bytes.windows(2).position(|w| w == [0xFF, 0xDA]).unwrap();
+        let data_start =
+            sos + 2 + usize::from(u16::from_be_bytes([bytes[sos + 2], bytes[sos + 3]]));
+        let data = bytes.len() - 2 - data_start;
+        let mut state = 0x2545_f491_u64;
+        let mut next = move || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1);
+            (state >> 33) as usize
+        };
+        let (mut ended, mut bad_code, mut decoded) = (0, 0, 0);
+        for _ in 0..300 {
+            let mut damaged = bytes.clone();
+            for _ in 0..3 {
+                damaged[data_start + next() % data] = next() as u8;
+            }
+            match decode_rgba8_reusing(&damaged, Vec::new()) {
+                Err(DamagedJpeg(Damage::EndedEarly)) => ended += 1,
+                Err(DamagedJpeg(Damage::BadCode)) => bad_code += 1,
+                Err(DamagedJpeg(Damage::LostRestart)) => panic!("no restart markers here"),
+                Ok(Some(_)) => decoded += 1,
+                Ok(None) => {}
+            }
+        }
+        eprintln!("ended early {ended}, bad code {bad_code}, decoded {decoded} of 300");
+        assert!(ended > 200 && decoded > 0, "{ended} {bad_code} {decoded}");
+        let mut ones = bytes.clone();
+        ones.splice(data_start..data_start, [0xFF, 0x00, 0xFF, 0x00]);
+        assert_eq!(
+            decode_rgba8_reusing(&ones, Vec::new()),
+            Err(DamagedJpeg(Damage::BadCode))
+        );
     }
 
     #[test]
