@@ -43,6 +43,26 @@ pub(crate) fn check_pixel_limit(path: &Path, width: u32, height: u32, what: &str
     Ok(pixels)
 }
 
+/// A decoder's message with the PNG decoder's debug print of a chunk type (`ChunkType { type:
+/// IDAT, critical: true, private: false, reserved: false, safecopy: false } chunk`) written as
+/// its name (`IDAT chunk`).
+fn plain_chunk_names(message: &str) -> String {
+    let mut out = String::with_capacity(message.len());
+    let mut rest = message;
+    while let Some(start) = rest.find("ChunkType { type: ") {
+        let after = &rest[start + "ChunkType { type: ".len()..];
+        let Some(end) = after.find(" }") else {
+            break;
+        };
+        let name = after[..end].split(',').next().unwrap_or_default();
+        out.push_str(&rest[..start]);
+        out.push_str(name);
+        rest = &after[end + 2..];
+    }
+    out.push_str(rest);
+    out
+}
+
 /// The largest JPEG file visphere reads into memory to decode, bytes: four a pixel of the
 /// largest picture (1 GiB), past any JPEG's compressed size (a baseline JPEG at quality 100 is
 /// about 1 byte a pixel).
@@ -143,7 +163,13 @@ pub fn read_picture_reusing(path: &Path, buffer: Vec<u32>) -> Result<Picture> {
         Err(image::ImageError::Unsupported(_)) if is_tiff => {
             return crate::io::tiff::read_other_tiff(path);
         }
-        Err(e) => return Err(Error::format(path, format!("reading the picture: {e}"))),
+        Err(e) => {
+            let message = plain_chunk_names(&e.to_string());
+            return Err(Error::format(
+                path,
+                format!("reading the picture: {message}"),
+            ));
+        }
     };
     use image::DynamicImage as D;
     Ok(match image {
@@ -377,6 +403,27 @@ pub(crate) fn write_exr(path: &Path, f: &FloatImage, overwrite: Overwrite) -> Re
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A PNG whose IDAT chunk fails its CRC: the error names the chunk, not the decoder's
+    /// debug print of its type's five fields.
+    #[test]
+    fn a_damaged_png_chunk_is_named_plainly() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("damaged.png");
+        let image =
+            image::RgbaImage::from_fn(16, 8, |x, y| image::Rgba([x as u8, y as u8, 7, 255]));
+        image.save(&path).unwrap();
+        let mut bytes = std::fs::read(&path).unwrap();
+        let idat = bytes.windows(4).position(|w| w == b"IDAT").unwrap();
+        let length = u32::from_be_bytes(bytes[idat - 4..idat].try_into().unwrap()) as usize;
+        // The chunk's CRC, after its type and data.
+        bytes[idat + 4 + length] ^= 0x5a;
+        std::fs::write(&path, &bytes).unwrap();
+        let error = read_picture(&path).unwrap_err().to_string();
+        assert!(error.contains("CRC error"), "{error}");
+        assert!(error.ends_with("while decoding IDAT chunk."), "{error}");
+        assert!(!error.contains("ChunkType"), "{error}");
+    }
 
     /// A picture claiming more than [`MAX_PICTURE_PIXELS`] is refused for its size before any
     /// decoding, in one line: a 40-byte TIFF header claiming 20000 x 20000 grey pixels (400
