@@ -8,7 +8,7 @@
 //! `crate::fast::jpeg_errors`'s for the decoder, resume an unwind without the panic hook); both
 //! functions catch it and return `None` or an error, so a bad file never takes the process
 //! down. Warnings are silent but for the decoder's that say image data is missing or wrong: such
-//! a file is an error ([`DamagedJpeg`]), not a picture with a grey band.
+//! a file is an error (`DamagedJpeg`), not a picture with a grey band.
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
@@ -91,9 +91,10 @@ impl std::fmt::Display for DamagedJpeg {
 }
 
 /// A JPEG file's bytes decoded to packed RGBA8 (alpha 255); `Ok(None)` where this path does not
-/// apply or fails: not starting with SOI, a colour space other than YCbCr or greyscale (CMYK),
-/// or any libjpeg error (the caller then reads the file through the `image` crate, which
-/// reports what is wrong with it); [`DamagedJpeg`] where libjpeg warns that image data is
+/// apply or fails: not starting with SOI, a colour space other than YCbCr or greyscale (CMYK,
+/// whose data libjpeg reads through first for damage, [`check_cmyk_data`]), or any libjpeg
+/// error (the caller then reads the file through the `image` crate, which reports what is wrong
+/// with it); [`DamagedJpeg`] where libjpeg warns that image data is
 /// missing or wrong (cut short: libjpeg decodes it with grey for the missing blocks, the
 /// `image` crate with its own filling, neither with an error; `crate::fast::jpeg_errors`). A file that lacks only its end marker,
 /// or has data after it, decodes whole. The texels go into `buffer`'s memory where it holds
@@ -114,16 +115,22 @@ pub(crate) fn decode_rgba8_reusing(
                 .from_mem(bytes)
                 .ok()?;
             use mozjpeg::ColorSpace as C;
+            // A header may claim up to 65535 x 65535 pixels (17 GB as RGBA): beyond the picture
+            // limit nothing is allocated, and the `image` crate's limits answer instead.
+            let (width, height) = decoder.size();
+            if (width as u64) * (height as u64) > crate::io::picture::MAX_PICTURE_PIXELS {
+                return None;
+            }
+            if matches!(decoder.color_space(), C::JCS_CMYK | C::JCS_YCCK) {
+                // The `image` crate decodes these to RGB; libjpeg reads them through once, a
+                // row at a time, only to see whether their data is whole.
+                check_cmyk_data(decoder);
+                return None;
+            }
             if !matches!(decoder.color_space(), C::JCS_YCbCr | C::JCS_GRAYSCALE) {
                 return None;
             }
             let mut started = decoder.rgba().ok()?;
-            let (width, height) = (started.width(), started.height());
-            // A header may claim up to 65535 x 65535 pixels (17 GB as RGBA): beyond the picture
-            // limit nothing is allocated, and the `image` crate's limits answer instead.
-            if (width as u64) * (height as u64) > crate::io::picture::MAX_PICTURE_PIXELS {
-                return None;
-            }
             // RGBA bytes in memory order are the packed u32s on a little-endian machine; read
             // straight into them (no zeroed buffer first).
             if !cfg!(target_endian = "little") {
@@ -157,6 +164,21 @@ pub(crate) fn decode_rgba8_reusing(
         return Err(DamagedJpeg(damage));
     }
     Ok(decoded.ok().flatten())
+}
+
+/// Decodes a CMYK or YCCK file's data as CMYK, a row at a time, and drops it: libjpeg's
+/// warnings of damage are recorded on the way ([`jpeg_errors::with_damage_recorded`]).
+fn check_cmyk_data(decoder: mozjpeg::Decompress<&[u8]>) {
+    let Ok(mut started) = decoder.to_colorspace(mozjpeg::ColorSpace::JCS_CMYK) else {
+        return;
+    };
+    let mut row = vec![[0u8; 4]; started.width()];
+    for _ in 0..started.height() {
+        if started.read_scanlines_into(&mut row).is_err() {
+            return;
+        }
+    }
+    let _ = started.finish();
 }
 
 #[cfg(test)]
@@ -366,6 +388,38 @@ mod tests {
         assert_eq!(
             decode_rgba8_reusing(&ones, Vec::new()),
             Err(DamagedJpeg(Damage::BadCode))
+        );
+    }
+
+    /// A CMYK JPEG takes the fallback (the `image` crate converts it to RGB) when whole, and is
+    /// refused when cut short, which the fallback would have filled in without an error.
+    #[test]
+    fn a_cmyk_file_is_checked_before_the_fallback() {
+        let (width, height) = (40usize, 32usize);
+        let cmyk: Vec<u8> = (0..width * height * 4)
+            .map(|i| (i * 13 % 251) as u8)
+            .collect();
+        let bytes = catch_unwind(|| {
+            let mut encoder = mozjpeg::Compress::new(mozjpeg::ColorSpace::JCS_CMYK);
+            encoder.set_size(width, height);
+            encoder.set_quality(90.0);
+            let mut started = encoder.start_compress(Vec::new())?;
+            started.write_scanlines(&cmyk)?;
+            started.finish()
+        })
+        .unwrap()
+        .unwrap();
+        assert_eq!(decode_rgba8_reusing(&bytes, Vec::new()), Ok(None));
+        let fallback = image::load_from_memory(&bytes).expect("the image crate reads CMYK");
+        assert_eq!((fallback.width(), fallback.height()), (40, 32));
+        let cut = &bytes[..bytes.len() * 7 / 10];
+        assert!(
+            image::load_from_memory(cut).is_ok(),
+            "the fallback fills it in"
+        );
+        assert_eq!(
+            decode_rgba8_reusing(cut, Vec::new()),
+            Err(DamagedJpeg(Damage::EndedEarly))
         );
     }
 

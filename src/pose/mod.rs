@@ -260,7 +260,7 @@ pub struct PoseEstimate {
     /// The better solution.
     pub best: PoseSolution,
     /// The planar flip, refined (refined method only; `None` where its refinement ends in the
-    /// best's minimum: [`refine::one_minimum`]).
+    /// best's minimum: `refine::one_minimum`).
     pub second: Option<PoseSolution>,
     /// Whether the two fit too alike to tell apart: the second's RMS error is within
     /// [`AMBIGUITY_RATIO`] × the best's + [`AMBIGUITY_FLOOR_PX`].

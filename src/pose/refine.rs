@@ -59,8 +59,8 @@ pub const STEP_STOP: f64 = 1e-5;
 pub const PREDICTED_DECREASE_STOP: f64 = 1e-3;
 /// Damping increases (×10 each) tried per iteration before giving up.
 pub const MAX_DAMPING_TRIES: usize = 10;
-/// Two refined solutions at most this far apart (degrees) may be one minimum ([`one_minimum`]);
-/// further apart, the linear model of [`one_minimum`] is not trusted and they are two.
+/// Two refined solutions at most this far apart (degrees) may be one minimum (`one_minimum`);
+/// further apart, the linear model of `one_minimum` is not trusted and they are two.
 pub const ONE_MINIMUM_MAX_DEG: f64 = 10.0;
 
 /// A refined pose and its squared reprojection error (px²) summed over the corners.
@@ -441,7 +441,7 @@ pub(crate) fn one_minimum(first: &Refined, last: &Refined, scratch: &Scratch) ->
 }
 
 /// The rotation increment of step ω: the rotation of the quaternion q = (h, 1), h = ω/2, the
-/// Cayley transform Q = I + (2/(1 + |h|²))·([h]× + [h]×²). Written as the unit quaternion's
+/// Cayley transform Q = I + (2/(1 + |h|²))·(\[h\]× + \[h\]×²). Written as the unit quaternion's
 /// matrix with its doubled entries 2·qᵢ taken as s·qᵢ, s = 2/|q|²: the rotation of ‖q‖ without
 /// the root and the division that normalise it.
 #[inline(always)]
