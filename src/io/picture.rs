@@ -97,7 +97,10 @@ pub fn read_picture_reusing(path: &Path, buffer: Vec<u32>) -> Result<Picture> {
             }));
         }
         Some("jpg" | "jpeg") => (true, false),
-        Some("tif" | "tiff") => (false, true),
+        Some("tif" | "tiff") => {
+            crate::io::tiff::check_entry_sizes(path)?;
+            (false, true)
+        }
         _ => (false, false),
     };
     // A JPEG is read into memory once, within its bound, and its header, libjpeg-turbo and the

@@ -16,6 +16,128 @@ use crate::error::{Error, Result};
 use crate::io::picture::MAX_PICTURE_PIXELS;
 use crate::picture::{FloatImage, PackedImage, Picture};
 
+/// IFDs of a file [`check_entry_sizes`] reads at most (a picture's, and the pages after it).
+const MAX_CHECKED_IFDS: usize = 64;
+
+/// The bytes a value of TIFF field type `field_type` takes (`None` for a type TIFF 6 and BigTIFF
+/// do not define, which decoders skip).
+fn field_type_size(field_type: u16) -> Option<u64> {
+    match field_type {
+        1 | 2 | 6 | 7 => Some(1),
+        3 | 8 => Some(2),
+        4 | 9 | 11 | 13 => Some(4),
+        5 | 10 | 12 | 16..=18 => Some(8),
+        _ => None,
+    }
+}
+
+/// Refuses a TIFF (classic or BigTIFF) one of whose IFD entries claims more bytes of values than
+/// the whole file holds, which no written file can: the `tiff` crate (0.11.3) answers a text
+/// entry beyond its buffer limit with a `dbg!` print on stderr before its error, so such a file
+/// is refused here, in one line, before it reaches that crate (a fuzzed file's SamplesPerPixel
+/// claimed 3,452,108,288 characters of 498 bytes). Walks the chain of IFDs, at most
+/// [`MAX_CHECKED_IFDS`]; a file too short for its header or an IFD is left to the decoder, which
+/// says so.
+pub(crate) fn check_entry_sizes(path: &Path) -> Result<()> {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let length = file.metadata().map_err(|e| Error::io(path, e))?.len();
+    let mut header = [0u8; 16];
+    if file.read_exact(&mut header).is_err() {
+        return Ok(());
+    }
+    let little = match &header[..2] {
+        b"II" => true,
+        b"MM" => false,
+        _ => return Ok(()),
+    };
+    let u16_at = |b: &[u8]| {
+        let b = [b[0], b[1]];
+        if little {
+            u16::from_le_bytes(b)
+        } else {
+            u16::from_be_bytes(b)
+        }
+    };
+    let u32_at = |b: &[u8]| {
+        let b = [b[0], b[1], b[2], b[3]];
+        if little {
+            u32::from_le_bytes(b)
+        } else {
+            u32::from_be_bytes(b)
+        }
+    };
+    let u64_at = |b: &[u8]| {
+        let b: [u8; 8] = b[..8].try_into().unwrap_or_default();
+        if little {
+            u64::from_le_bytes(b)
+        } else {
+            u64::from_be_bytes(b)
+        }
+    };
+    // Classic TIFF: 2-byte entry counts, 12-byte entries, 4-byte counts and offsets; BigTIFF:
+    // 8-byte entry counts, 20-byte entries, 8-byte counts and offsets.
+    let (big, mut ifd) = match u16_at(&header[2..]) {
+        42 => (false, u64::from(u32_at(&header[4..]))),
+        43 => (true, u64_at(&header[8..])),
+        _ => return Ok(()),
+    };
+    let (count_bytes, entry_bytes) = if big { (8, 20) } else { (2, 12) };
+    let mut seen = Vec::new();
+    while ifd != 0 && seen.len() < MAX_CHECKED_IFDS && !seen.contains(&ifd) {
+        seen.push(ifd);
+        let mut count = [0u8; 8];
+        if file.seek(SeekFrom::Start(ifd)).is_err()
+            || file.read_exact(&mut count[..count_bytes]).is_err()
+        {
+            return Ok(());
+        }
+        let entries = if big {
+            u64_at(&count)
+        } else {
+            u64::from(u16_at(&count))
+        };
+        // No written IFD has more entries than classic TIFF's count can say.
+        if entries > u64::from(u16::MAX) || entries * entry_bytes > length {
+            return Ok(());
+        }
+        let mut table = vec![0u8; (entries * entry_bytes) as usize + 8];
+        let table_length = table.len() - if big { 0 } else { 4 };
+        if file.read_exact(&mut table[..table_length]).is_err() {
+            return Ok(());
+        }
+        for entry in table
+            .chunks_exact(entry_bytes as usize)
+            .take(entries as usize)
+        {
+            let (tag, field_type) = (u16_at(entry), u16_at(&entry[2..]));
+            let values = if big {
+                u64_at(&entry[4..])
+            } else {
+                u64::from(u32_at(&entry[4..]))
+            };
+            if let Some(size) = field_type_size(field_type)
+                && values.saturating_mul(size) > length
+            {
+                return Err(Error::format(
+                    path,
+                    format!(
+                        "reading the picture: its TIFF tag {tag} claims {values} values of \
+                         {size} bytes, more than the file's {length} bytes: a damaged TIFF"
+                    ),
+                ));
+            }
+        }
+        let next = &table[(entries * entry_bytes) as usize..];
+        ifd = if big {
+            u64_at(next)
+        } else {
+            u64::from(u32_at(next))
+        };
+    }
+    Ok(())
+}
+
 /// The picture in the TIFF file at `path`, for a layout [`crate::io::picture`]'s reader refused.
 pub(crate) fn read_other_tiff(path: &Path) -> Result<Picture> {
     let bad = |reason: String| Error::format(path, format!("reading the TIFF: {reason}"));
@@ -126,6 +248,82 @@ mod tests {
 
     use crate::io::picture::read_picture;
     use crate::picture::Picture;
+
+    /// A TIFF whose IFD entry claims more bytes than the file (SamplesPerPixel as text of
+    /// 3,452,108,288 characters, as a fuzzed file had it; classic and BigTIFF, both byte
+    /// orders) is refused in one line naming the tag, before the `tiff` crate prints its
+    /// `dbg!`; a whole TIFF of the encoder's, with its pages after the first, still reads.
+    #[test]
+    fn an_entry_claiming_more_than_the_file_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let classic = |little: bool| {
+            let w16 = |v: u16| {
+                if little {
+                    v.to_le_bytes()
+                } else {
+                    v.to_be_bytes()
+                }
+            };
+            let w32 = |v: u32| {
+                if little {
+                    v.to_le_bytes()
+                } else {
+                    v.to_be_bytes()
+                }
+            };
+            let mut b = if little {
+                b"II".to_vec()
+            } else {
+                b"MM".to_vec()
+            };
+            b.extend(w16(42));
+            b.extend(w32(8));
+            b.extend(w16(2));
+            for (tag, field_type, count, value) in [(256, 3, 1, 4), (277, 2, 3_452_108_288, 0)] {
+                b.extend(w16(tag));
+                b.extend(w16(field_type));
+                b.extend(w32(count));
+                b.extend(w32(value));
+            }
+            b.extend(w32(0));
+            b
+        };
+        let mut big = b"II".to_vec();
+        big.extend(43u16.to_le_bytes());
+        big.extend(8u16.to_le_bytes());
+        big.extend(0u16.to_le_bytes());
+        big.extend(16u64.to_le_bytes());
+        big.extend(1u64.to_le_bytes());
+        big.extend(277u16.to_le_bytes());
+        big.extend(2u16.to_le_bytes());
+        big.extend(3_452_108_288u64.to_le_bytes());
+        big.extend(0u64.to_le_bytes());
+        big.extend(0u64.to_le_bytes());
+        for (name, bytes) in [
+            ("le.tif", classic(true)),
+            ("be.tif", classic(false)),
+            ("big.tif", big),
+        ] {
+            let path = dir.path().join(name);
+            std::fs::write(&path, &bytes).unwrap();
+            let error = read_picture(&path).unwrap_err().to_string();
+            let says = format!(
+                "reading the picture: its TIFF tag 277 claims 3452108288 values of 1 bytes, more \
+                 than the file's {} bytes: a damaged TIFF",
+                bytes.len()
+            );
+            assert!(error.ends_with(&says), "{name}: {error}");
+        }
+        let path = dir.path().join("pages.tif");
+        let mut encoder = TiffEncoder::new(std::fs::File::create(&path).unwrap()).unwrap();
+        for _ in 0..3 {
+            encoder
+                .write_image::<colortype::RGB8>(3, 2, &[7u8; 18])
+                .unwrap();
+        }
+        drop(encoder);
+        assert!(matches!(read_picture(&path), Ok(Picture::Rgba8(_))));
+    }
 
     /// Grey and alpha, 8 bits each, with no ExtraSamples tag: the `tiff` crate reports two bands
     /// (ImageMagick's grey-and-alpha TIFFs read so).
