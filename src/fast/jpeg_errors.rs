@@ -23,8 +23,8 @@ use mozjpeg_sys::{
 };
 
 thread_local! {
-    /// The first warning of damage libjpeg gave on this thread since it was cleared (0: none).
-    static DAMAGE: Cell<c_int> = const { Cell::new(0) };
+    /// The first damage libjpeg warned of on this thread since it was cleared.
+    static DAMAGE: Cell<Option<Damage>> = const { Cell::new(None) };
 }
 
 /// What libjpeg warned of, where image data was missing or wrong.
@@ -71,9 +71,9 @@ pub(crate) fn error_manager() -> jpeg_error_mgr {
 /// Runs `decode` (a libjpeg decode on this thread, through [`error_manager`]) and gives the
 /// first damage libjpeg warned of during it.
 pub(crate) fn with_damage_recorded<T>(decode: impl FnOnce() -> T) -> (T, Option<Damage>) {
-    DAMAGE.with(|first| first.set(0));
+    DAMAGE.with(|first| first.set(None));
     let result = decode();
-    (result, Damage::of_warning(DAMAGE.with(Cell::get)))
+    (result, DAMAGE.with(Cell::get))
 }
 
 /// The message code of the error or warning libjpeg is reporting on `cinfo`.
@@ -92,11 +92,12 @@ unsafe extern "C-unwind" fn unwind_on_error(cinfo: &mut jpeg_common_struct) {
 /// libjpeg's `emit_message`: level −1 is a warning (the rest are traces); the first of damage
 /// is kept for [`with_damage_recorded`].
 unsafe extern "C-unwind" fn record_damage(cinfo: &mut jpeg_common_struct, level: c_int) {
-    let code = message_code(cinfo);
-    if level < 0 && Damage::of_warning(code).is_some() {
+    if level < 0
+        && let Some(damage) = Damage::of_warning(message_code(cinfo))
+    {
         DAMAGE.with(|first| {
-            if first.get() == 0 {
-                first.set(code);
+            if first.get().is_none() {
+                first.set(Some(damage));
             }
         });
     }

@@ -94,12 +94,12 @@ impl std::fmt::Display for DamagedJpeg {
 /// apply or fails: not starting with SOI, a colour space other than YCbCr or greyscale (CMYK,
 /// whose data libjpeg reads through first for damage, [`check_cmyk_data`]), or any libjpeg
 /// error (the caller then reads the file through the `image` crate, which reports what is wrong
-/// with it); [`DamagedJpeg`] where libjpeg warns that image data is
-/// missing or wrong (cut short: libjpeg decodes it with grey for the missing blocks, the
-/// `image` crate with its own filling, neither with an error; `crate::fast::jpeg_errors`). A file that lacks only its end marker,
-/// or has data after it, decodes whole. The texels go into `buffer`'s memory where it holds
-/// enough (a batch's pictures of one size then decode with no allocation and no page faults),
-/// else into a new buffer.
+/// with it); [`DamagedJpeg`] where libjpeg warns that image data is missing or wrong (cut
+/// short, libjpeg decodes it with grey for the missing blocks and the `image` crate with its own
+/// filling, neither with an error; `crate::fast::jpeg_errors`). A file that lacks only its end
+/// marker, or has data after it, decodes whole. The texels go into `buffer`'s memory where it
+/// holds enough (a batch's pictures of one size then decode with no allocation and no page
+/// faults), else into a new buffer.
 pub(crate) fn decode_rgba8_reusing(
     bytes: &[u8],
     buffer: Vec<u32>,
@@ -122,8 +122,9 @@ pub(crate) fn decode_rgba8_reusing(
                 return None;
             }
             if matches!(decoder.color_space(), C::JCS_CMYK | C::JCS_YCCK) {
-                // The `image` crate decodes these to RGB; libjpeg reads them through once, a
-                // row at a time, only to see whether their data is whole.
+                // The `image` crate decodes these to RGB; libjpeg reads them through once
+                // before it, a row at a time, only to see whether their data is whole (a
+                // second decode, for a colour space cameras do not write).
                 check_cmyk_data(decoder);
                 return None;
             }
@@ -292,10 +293,10 @@ mod tests {
     }
 
     /// The file cut after each of its bytes: never a picture other than the whole file's. Cut
-    /// inside its image data (or its scan's header), it is [`DamagedJpeg`] (ended early) (libjpeg and the
-    /// `image` crate alike would have filled the missing blocks, grey or otherwise, without an
-    /// error); cut in its headers, the fallback, whose decoder refuses it too; cut just before its end marker,
-    /// or with data after that marker, the whole picture.
+    /// inside its image data (or its scan's header), it is [`DamagedJpeg`], ended early (libjpeg
+    /// and the `image` crate alike would have filled the missing blocks, grey or otherwise,
+    /// without an error); cut in its headers, the fallback, whose decoder refuses it too; cut
+    /// just before its end marker, or with data after that marker, the whole picture.
     #[test]
     fn a_file_cut_anywhere_is_refused_or_whole() {
         let (width, height) = (48u32, 40u32);

@@ -136,10 +136,10 @@ pub fn read_picture_reusing(path: &Path, buffer: Vec<u32>) -> Result<Picture> {
         match crate::io::jpeg::decode_rgba8_reusing(bytes, buffer) {
             Ok(Some(packed)) => return Ok(Picture::Rgba8(packed)),
             Ok(None) => {}
-            Err(incomplete) => {
+            Err(damaged) => {
                 return Err(Error::format(
                     path,
-                    format!("reading the picture: {incomplete}"),
+                    format!("reading the picture: {damaged}"),
                 ));
             }
         }

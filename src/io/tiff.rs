@@ -21,7 +21,7 @@ const MAX_CHECKED_IFDS: usize = 64;
 
 /// The bytes a value of TIFF field type `field_type` takes (`None` for a type TIFF 6 and BigTIFF
 /// do not define, which decoders skip).
-fn field_type_size(field_type: u16) -> Option<u64> {
+fn field_type_size(field_type: u64) -> Option<u64> {
     match field_type {
         1 | 2 | 6 | 7 => Some(1),
         3 | 8 => Some(2),
@@ -51,38 +51,24 @@ pub(crate) fn check_entry_sizes(path: &Path) -> Result<()> {
         b"MM" => false,
         _ => return Ok(()),
     };
-    let u16_at = |b: &[u8]| {
-        let b = [b[0], b[1]];
+    // An unsigned integer of the file's byte order, of `b`'s length (2, 4 or 8 bytes).
+    let uint = |b: &[u8]| -> u64 {
+        let digit = |value: u64, &byte: &u8| (value << 8) | u64::from(byte);
         if little {
-            u16::from_le_bytes(b)
+            b.iter().rev().fold(0, digit)
         } else {
-            u16::from_be_bytes(b)
-        }
-    };
-    let u32_at = |b: &[u8]| {
-        let b = [b[0], b[1], b[2], b[3]];
-        if little {
-            u32::from_le_bytes(b)
-        } else {
-            u32::from_be_bytes(b)
-        }
-    };
-    let u64_at = |b: &[u8]| {
-        let b: [u8; 8] = b[..8].try_into().unwrap_or_default();
-        if little {
-            u64::from_le_bytes(b)
-        } else {
-            u64::from_be_bytes(b)
+            b.iter().fold(0, digit)
         }
     };
     // Classic TIFF: 2-byte entry counts, 12-byte entries, 4-byte counts and offsets; BigTIFF:
     // 8-byte entry counts, 20-byte entries, 8-byte counts and offsets.
-    let (big, mut ifd) = match u16_at(&header[2..]) {
-        42 => (false, u64::from(u32_at(&header[4..]))),
-        43 => (true, u64_at(&header[8..])),
+    let (big, mut ifd) = match uint(&header[2..4]) {
+        42 => (false, uint(&header[4..8])),
+        43 => (true, uint(&header[8..16])),
         _ => return Ok(()),
     };
-    let (count_bytes, entry_bytes) = if big { (8, 20) } else { (2, 12) };
+    // The widths of an IFD's entry count, an entry, a value count and an offset.
+    let (count_bytes, entry_bytes, field_bytes) = if big { (8, 20, 8) } else { (2, 12, 4) };
     let mut seen = Vec::new();
     while ifd != 0 && seen.len() < MAX_CHECKED_IFDS && !seen.contains(&ifd) {
         seen.push(ifd);
@@ -92,30 +78,20 @@ pub(crate) fn check_entry_sizes(path: &Path) -> Result<()> {
         {
             return Ok(());
         }
-        let entries = if big {
-            u64_at(&count)
-        } else {
-            u64::from(u16_at(&count))
-        };
+        let entries = uint(&count[..count_bytes]);
         // No written IFD has more entries than classic TIFF's count can say.
         if entries > u64::from(u16::MAX) || entries * entry_bytes > length {
             return Ok(());
         }
-        let mut table = vec![0u8; (entries * entry_bytes) as usize + 8];
-        let table_length = table.len() - if big { 0 } else { 4 };
-        if file.read_exact(&mut table[..table_length]).is_err() {
+        // The entries, then the next IFD's offset.
+        let mut table = vec![0u8; (entries * entry_bytes) as usize + field_bytes];
+        if file.read_exact(&mut table).is_err() {
             return Ok(());
         }
-        for entry in table
-            .chunks_exact(entry_bytes as usize)
-            .take(entries as usize)
-        {
-            let (tag, field_type) = (u16_at(entry), u16_at(&entry[2..]));
-            let values = if big {
-                u64_at(&entry[4..])
-            } else {
-                u64::from(u32_at(&entry[4..]))
-            };
+        let (entry_table, next) = table.split_at(table.len() - field_bytes);
+        for entry in entry_table.chunks_exact(entry_bytes as usize) {
+            let (tag, field_type) = (uint(&entry[..2]), uint(&entry[2..4]));
+            let values = uint(&entry[4..4 + field_bytes]);
             if let Some(size) = field_type_size(field_type)
                 && values.saturating_mul(size) > length
             {
@@ -128,12 +104,7 @@ pub(crate) fn check_entry_sizes(path: &Path) -> Result<()> {
                 ));
             }
         }
-        let next = &table[(entries * entry_bytes) as usize..];
-        ifd = if big {
-            u64_at(next)
-        } else {
-            u64::from(u32_at(next))
-        };
+        ifd = uint(next);
     }
     Ok(())
 }
