@@ -72,11 +72,40 @@ fn main() {
     // The KB4 lens as a measured lens would come: its vector map (the CPU's bake, f32 texels),
     // inverted by the map's own search (`lens::vector_map`), into the same view.
     let baked = visphere::cpu::bake::bake(&lens).expect("bake");
+    // The lens and its direction index, made at its first inverse (once per lens).
+    let mut index_ms: Vec<f64> = (0..runs.min(3))
+        .map(|_| {
+            let fresh = visphere::lens::VectorMapLens::new(baked.clone()).expect("map lens");
+            let start = std::time::Instant::now();
+            std::hint::black_box(fresh.direction_to_pixel(glam::DVec3::Z));
+            start.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    index_ms.sort_by(f64::total_cmp);
+    let index_ms = index_ms[index_ms.len() / 2];
+    println!("{{\"bench\": \"vector-map_index\", \"ms\": {index_ms:.3}}}");
     let map_lens = Lens::VectorMap(visphere::lens::VectorMapLens::new(baked).expect("map lens"));
     let ms = median_ms(runs.min(3), || {
         std::hint::black_box(engine.reprojection_map(&map_lens, &view).expect("map"));
     });
     println!("{{\"bench\": \"map_vector-map\", \"ms\": {ms:.3}}}");
+    // A view of the whole sphere, 3840x1920 equirectangular, through the lens and through its
+    // map: most of its rays miss the lens (the vector map's inverse refuses those at its index).
+    let panorama = View::from_yaw_pitch_roll(
+        Projection::Equirectangular {
+            width: 3840,
+            height: 1920,
+        },
+        0.0,
+        0.0,
+        0.0,
+    );
+    for (name, through) in [("kb4", &lens), ("vector-map", &map_lens)] {
+        let ms = median_ms(runs.min(3), || {
+            std::hint::black_box(engine.reprojection_map(through, &panorama).expect("map"));
+        });
+        println!("{{\"bench\": \"panorama_{name}\", \"ms\": {ms:.3}}}");
+    }
     if let Some(i) = args.iter().position(|a| a == "--write-map") {
         visphere::io::remap_maps::write_opencv_npy(
             Path::new(&args[i + 1]),

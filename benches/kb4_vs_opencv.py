@@ -54,7 +54,9 @@ def the_map(tmp):
     ours = cargo_bench("kb4", "--write-map", map_path, runtime_dir=tmp)
     theirs = median_ms(opencv, runs)
     # The machine is shared: both sides again, the better median of two sittings each.
-    ours = {key: min(v, cargo_bench("kb4", runtime_dir=tmp).get(key, v)) for key, v in ours.items()} if not QUICK else ours
+    if not QUICK:
+        again = cargo_bench("kb4", runtime_dir=tmp)
+        ours = {key: min(v, again.get(key, v)) for key, v in ours.items()}
     theirs = min(theirs, median_ms(opencv, runs))
     mx, my = opencv()
     m = np.load(map_path)
@@ -75,6 +77,15 @@ def the_map(tmp):
     if "map_vector-map" in ours:
         ms = ours["map_vector-map"]
         print(f"| vector-map (the KB4 lens's own map, 3840x2160 texels) | {ms:.1f} ms | {theirs / ms:.2f}x |")
+    if "vector-map_index" in ours:
+        print(f"\nThe vector map's direction index, made at its first inverse (once per lens): {ours['vector-map_index']:.1f} ms.")
+    if "panorama_vector-map" in ours:
+        lens_ms, map_ms = ours["panorama_kb4"], ours["panorama_vector-map"]
+        print("\nA view of the whole sphere (3840x1920 equirectangular) through the same lens, most of whose rays miss it (no OpenCV function makes this map):\n")
+        print("| lens | visphere `--device cpu` map | vector map / lens |")
+        print("|---|---|---|")
+        print(f"| KB4 (the model) | {lens_ms:.1f} ms | - |")
+        print(f"| its vector map | {map_ms:.1f} ms | {map_ms / lens_ms:.2f}x |")
     return mx, my
 
 

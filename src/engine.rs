@@ -350,21 +350,24 @@ impl Engine {
                 crate::fast::reproject::reproject_map_within(lens, view, tolerance_px),
             )
         };
-        let gpu = self
-            .gpu_for(
-                "the reprojection map",
-                is_parametric(lens),
-                "a vector-map lens",
-            )
-            .filter(|_| !prefer_cpu);
-        match (parametric_form(lens), gpu) {
-            (Some(parametric), Some(gpu)) => self.on_gpu_or_cpu(
-                crate::gpu::reproject::reproject_map(gpu, parametric, view),
-                cpu,
-                "the map is computed",
-            ),
-            _ => Ok(cpu()),
-        }
+        let Some(gpu) = self
+            .gpu_for("the reprojection map", true, "")
+            .filter(|_| !prefer_cpu)
+        else {
+            return Ok(cpu());
+        };
+        let on_gpu = match lens {
+            Lens::VectorMap(map_lens) => {
+                crate::gpu::reproject::reproject_map_of_vector_map(gpu, map_lens, view)
+            }
+            Lens::Universal(universal) => {
+                crate::gpu::reproject::reproject_map(gpu, CalibratedLens::from(universal), view)
+            }
+            Lens::Calibrated(calibrated) => {
+                crate::gpu::reproject::reproject_map(gpu, *calibrated, view)
+            }
+        };
+        self.on_gpu_or_cpu(on_gpu, cpu, "the map is computed")
     }
 
     /// A remapper for pictures taken through `lens`, into `view`: the map computed once, where

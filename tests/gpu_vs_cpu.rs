@@ -489,6 +489,112 @@ fn reproject_matches_cpu() {
     }
 }
 
+/// The reprojection kernel through a vector-map lens (`vector_map_lens.wgsl`, f32 Gauss–Newton)
+/// against the CPU twin (`lens::vector_map`, f64): a 250° fisheye's map, whole and with holes
+/// (a block of invalid texels and every seventh one), into a turned pinhole, a 180° view and
+/// the whole sphere (where most rays miss the lens, and those beside its rim reach the coarse
+/// search). Positions within [`VECTOR_MAP_REPROJECT_TOLERANCE_PX`]; validity may differ only for
+/// rays whose CPU or GPU position is within a pixel of the picture's edge or of an invalid texel.
+const VECTOR_MAP_REPROJECT_TOLERANCE_PX: f32 = 2e-3;
+
+#[test]
+fn reproject_through_a_vector_map_matches_cpu() {
+    use visphere::lens::VectorMapLens;
+    use visphere::view::{Projection, View};
+    let Some(gpu) = common::gpu() else { return };
+    let fisheye = UniversalLens::from_fov(-0.25, 250.0, FovAxis::Diagonal, 320, 240).unwrap();
+    let whole = visphere::cpu::bake::bake(&Lens::Universal(fisheye)).unwrap();
+    let mut holed = whole.clone();
+    for (i, t) in holed.texels.iter_mut().enumerate() {
+        let (x, y) = (i % 320, i / 320);
+        if ((100..140).contains(&x) && (80..120).contains(&y)) || i % 7 == 3 {
+            *t = glam::Vec4::ZERO;
+        }
+    }
+    let views = [
+        View::from_yaw_pitch_roll(
+            Projection::Universal(
+                UniversalLens::from_fov(1.0, 100.0, FovAxis::Horizontal, 160, 120).unwrap(),
+            ),
+            35.0,
+            -10.0,
+            5.0,
+        ),
+        View::from_yaw_pitch_roll(
+            Projection::Universal(
+                UniversalLens::from_fov(0.5, 180.0, FovAxis::Diagonal, 150, 150).unwrap(),
+            ),
+            -120.0,
+            20.0,
+            0.0,
+        ),
+        View::from_yaw_pitch_roll(
+            Projection::Equirectangular {
+                width: 240,
+                height: 120,
+            },
+            0.0,
+            0.0,
+            0.0,
+        ),
+    ];
+    for (name, map) in [("whole", whole), ("with holes", holed)] {
+        let lens = VectorMapLens::new(map.clone()).unwrap();
+        let beside_the_edge_or_a_hole = |p: [f32; 2]| {
+            let (x, y) = (p[0].round() as i64, p[1].round() as i64);
+            (-1..=1).any(|dy| {
+                (-1..=1).any(|dx| {
+                    let (tx, ty) = (x + dx, y + dy);
+                    !(0..320).contains(&tx)
+                        || !(0..240).contains(&ty)
+                        || map.texel(tx as u32, ty as u32).w < 0.5
+                })
+            })
+        };
+        for view in &views {
+            let cpu = visphere::cpu::reproject::reproject_map(&Lens::VectorMap(lens.clone()), view);
+            let gpu_map =
+                visphere::gpu::reproject::reproject_map_of_vector_map(gpu, &lens, view).unwrap();
+            let (mut worst, mut mismatched, mut valid) = (0.0f32, 0usize, 0usize);
+            for i in 0..cpu.coords.len() {
+                match (cpu.is_valid(i), gpu_map.is_valid(i)) {
+                    (true, true) => {
+                        let (a, b) = (cpu.coords[i], gpu_map.coords[i]);
+                        worst = worst.max((a[0] - b[0]).abs().max((a[1] - b[1]).abs()));
+                        valid += 1;
+                    }
+                    (false, false) => {}
+                    (true, false) => {
+                        assert!(
+                            beside_the_edge_or_a_hole(cpu.coords[i]),
+                            "{name} {:?}: entry {i} at {:?} only on the CPU",
+                            view.projection,
+                            cpu.coords[i]
+                        );
+                        mismatched += 1;
+                    }
+                    (false, true) => {
+                        assert!(
+                            beside_the_edge_or_a_hole(gpu_map.coords[i]),
+                            "{name} {:?}: entry {i} at {:?} only on the GPU",
+                            view.projection,
+                            gpu_map.coords[i]
+                        );
+                        mismatched += 1;
+                    }
+                }
+            }
+            eprintln!(
+                "vector map {name}, {:?}: worst {worst:.2e} px over {valid} entries, {mismatched} validity mismatches",
+                view.projection
+            );
+            assert!(valid > 1000);
+            assert!(worst < VECTOR_MAP_REPROJECT_TOLERANCE_PX, "{worst}");
+            assert!(mismatched * 200 < cpu.coords.len(), "{mismatched}");
+        }
+    }
+}
+
 /// A detailed 8-bit source (the test room through a fisheye) and a map into a turned pinhole.
 fn room_and_map() -> (
     visphere::picture::PackedImage,

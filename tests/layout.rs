@@ -282,7 +282,13 @@ fn probe() {
         ],
         output_size: [800, 600],
         view_kind: 1,
-        pad0: 5,
+        input_kind: 5,
+        input_map: visphere::gpu::uniforms::VectorMapShapeGpu {
+            width: 6,
+            height: 7,
+            face_cells: 8,
+            coarse_stride: 9,
+        },
     };
     // The reprojection kernel's output is array<vec2<f32>>: two words per entry.
     let reproject_probe = LENS_WORDS.to_string()
@@ -317,7 +323,11 @@ fn probe() {
     put(60u, p.output_size.x);
     put(61u, p.output_size.y);
     put(62u, p.view_kind);
-    put(63u, p.pad0);
+    put(63u, p.input_kind);
+    put(64u, p.input_map.width);
+    put(65u, p.input_map.height);
+    put(66u, p.input_map.face_cells);
+    put(67u, p.input_map.coarse_stride);
 }
 "#;
     let Some(words) = probe(
@@ -325,11 +335,11 @@ fn probe() {
         &reproject_probe,
         bytemuck::bytes_of(&reproject),
         1,
-        64,
+        68,
     ) else {
         return;
     };
-    assert_eq!(std::mem::size_of::<ReprojectParamsGpu>(), 256);
+    assert_eq!(std::mem::size_of::<ReprojectParamsGpu>(), 272);
     assert_eq!(
         words,
         bytemuck::cast_slice::<_, u32>(bytemuck::bytes_of(&reproject))

@@ -261,3 +261,61 @@ fn malformed_map_files_are_refused_with_their_path() {
     assert!(VectorMap::new(2, 2, vec![Vec4::ZERO; 3]).is_err());
     assert!(VectorMapLens::new(VectorMap::new(2, 2, vec![Vec4::ZERO; 4]).unwrap()).is_err());
 }
+
+/// A view of the whole sphere through a 200° fisheye's map (most of its rays miss the lens,
+/// and the map's inverse refuses them at its direction index, where it searched a coarse grid
+/// of texels for each) agrees with the view through the lens itself: the same source positions
+/// within the map's interpolation error wherever both have one, and a source for the same rays
+/// but for those within a pixel of the picture's edge, where the two lenses end a hair apart.
+#[test]
+fn a_whole_sphere_view_through_a_map_agrees_with_its_lens() {
+    let lens = UniversalLens::from_fov(0.0, 200.0, FovAxis::Horizontal, 400, 300).unwrap();
+    let map_lens = Lens::VectorMap(VectorMapLens::new(baked(&lens)).unwrap());
+    let view = visphere::view::View::from_yaw_pitch_roll(
+        visphere::view::Projection::Equirectangular {
+            width: 720,
+            height: 360,
+        },
+        0.0,
+        0.0,
+        0.0,
+    );
+    let engine = visphere::engine::Engine::open(visphere::engine::DeviceChoice::Cpu).unwrap();
+    let through_lens = engine
+        .reprojection_map(&Lens::Universal(lens), &view)
+        .unwrap()
+        .value;
+    let through_map = engine.reprojection_map(&map_lens, &view).unwrap().value;
+    let near_the_edge =
+        |p: [f32; 2]| p[0] < 0.5 || p[1] < 0.5 || p[0] > 400.0 - 1.5 || p[1] > 300.0 - 1.5;
+    let (mut both, mut worst, mut one_only): (usize, f64, usize) = (0, 0.0, 0);
+    for i in 0..through_lens.coords.len() {
+        match (through_lens.is_valid(i), through_map.is_valid(i)) {
+            (true, true) => {
+                let (a, b) = (through_lens.coords[i], through_map.coords[i]);
+                worst = worst.max(f64::from((a[0] - b[0]).hypot(a[1] - b[1])));
+                both += 1;
+            }
+            (true, false) => {
+                assert!(
+                    near_the_edge(through_lens.coords[i]),
+                    "{i}: only the lens's"
+                );
+                one_only += 1;
+            }
+            (false, true) => {
+                assert!(near_the_edge(through_map.coords[i]), "{i}: only the map's");
+                one_only += 1;
+            }
+            (false, false) => {}
+        }
+    }
+    eprintln!("{both} rays through both, {one_only} through one, worst {worst:.2e} px");
+    let pixels = through_lens.coords.len();
+    assert!(
+        both > pixels / 3 && both < pixels * 2 / 3,
+        "{both} of {pixels}"
+    );
+    assert!(one_only * 200 < both, "{one_only}");
+    assert!(worst < 0.02, "{worst} px");
+}

@@ -31,18 +31,9 @@ impl GridKernel {
         })
     }
 
-    /// Runs the kernel over `size` pixels with `params`, returning one `T` a pixel, row-major.
-    pub(crate) fn run<T: bytemuck::Pod>(
-        &self,
-        context: &GpuContext,
-        params: &[u8],
-        size: (u32, u32),
-    ) -> Result<Vec<T>> {
-        self.run_with_inputs(context, params, &[], size)
-    }
-
-    /// As [`GridKernel::run`], with read-only storage buffers `inputs` at bindings 2, 3, ...
-    /// (each non-empty and within one binding).
+    /// Runs the kernel over `size` pixels with `params` and the read-only storage buffers
+    /// `inputs` at bindings 2, 3, ... (each non-empty and within one binding), returning one `T`
+    /// a pixel, row-major.
     pub(crate) fn run_with_inputs<T: bytemuck::Pod>(
         &self,
         context: &GpuContext,

@@ -1,12 +1,16 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! Host side of `shaders/reproject.wgsl`: the reprojection map of a parametric input lens (any model)
-//! and a view, on the GPU. CPU twin: [`crate::cpu::reproject`] (which also takes vector-map lenses).
+//! Host side of `shaders/reproject.wgsl`: the reprojection map of an input lens (any parametric
+//! model, or a vector map) and a view, on the GPU. CPU twin: [`crate::cpu::reproject`].
 
 use super::GpuContext;
-use super::uniforms::{LensGpu, ReprojectParamsGpu};
+use super::uniforms::{LensGpu, ReprojectParamsGpu, VectorMapShapeGpu};
 use crate::error::Result;
-use crate::lens::CalibratedLens;
+use crate::lens::{CalibratedLens, VectorMapLens};
 use crate::view::{Projection, ReprojectionMap, View};
+
+/// `input_kind` of a parametric input lens and of a vector map (`INPUT_*` in the kernel).
+const INPUT_PARAMETRIC: u32 = 0;
+const INPUT_VECTOR_MAP: u32 = 1;
 
 /// The view's lens for the kernels and its `view_kind` (0 lens, 1 equirectangular).
 pub(crate) fn view_lens(view: &View) -> (LensGpu, u32) {
@@ -32,23 +36,84 @@ pub fn reproject_map(
     view: &View,
 ) -> Result<ReprojectionMap> {
     let lens: CalibratedLens = lens.into();
-    let (width, height) = (view.width(), view.height());
+    let params = params(
+        view,
+        LensGpu::from(&lens),
+        INPUT_PARAMETRIC,
+        VectorMapShapeGpu::default(),
+    );
+    // The vector map's bindings hold a placeholder (the kernel reads them for vector maps only).
+    run(
+        context,
+        &params,
+        view,
+        (lens.width(), lens.height()),
+        &[&[0; 16], &[0; 4]],
+    )
+}
+
+/// [`reproject_map`] of pictures taken through a vector-map lens: its texels and its direction
+/// index (made here if not yet) uploaded beside the view.
+pub fn reproject_map_of_vector_map(
+    context: &GpuContext,
+    lens: &VectorMapLens,
+    view: &View,
+) -> Result<ReprojectionMap> {
+    let (face_cells, index, coarse_stride) = lens.index_for_kernels();
+    let shape = VectorMapShapeGpu {
+        width: lens.width(),
+        height: lens.height(),
+        face_cells,
+        coarse_stride,
+    };
+    let size_only = LensGpu {
+        width: lens.width(),
+        height: lens.height(),
+        ..LensGpu::default()
+    };
+    let params = params(view, size_only, INPUT_VECTOR_MAP, shape);
+    let texels: &[u8] = bytemuck::cast_slice(&lens.map().texels);
+    let index: &[u8] = bytemuck::cast_slice(index);
+    run(
+        context,
+        &params,
+        view,
+        (lens.width(), lens.height()),
+        &[texels, index],
+    )
+}
+
+fn params(
+    view: &View,
+    input_lens: LensGpu,
+    input_kind: u32,
+    input_map: VectorMapShapeGpu,
+) -> ReprojectParamsGpu {
     let (view_lens, view_kind) = view_lens(view);
-    let params = ReprojectParamsGpu {
-        input_lens: LensGpu::from(&lens),
+    ReprojectParamsGpu {
+        input_lens,
         view_lens,
         rows: rotation_rows(view),
-        output_size: [width, height],
+        output_size: [view.width(), view.height()],
         view_kind,
-        pad0: 0,
-    };
-    let coords: Vec<[f32; 2]> =
-        context
-            .reproject_kernel()?
-            .run(context, bytemuck::bytes_of(&params), (width, height))?;
-    Ok(ReprojectionMap::new(
+        input_kind,
+        input_map,
+    }
+}
+
+fn run(
+    context: &GpuContext,
+    params: &ReprojectParamsGpu,
+    view: &View,
+    source: (u32, u32),
+    inputs: &[&[u8]],
+) -> Result<ReprojectionMap> {
+    let (width, height) = (view.width(), view.height());
+    let coords: Vec<[f32; 2]> = context.reproject_kernel()?.run_with_inputs(
+        context,
+        bytemuck::bytes_of(params),
+        inputs,
         (width, height),
-        (lens.width(), lens.height()),
-        coords,
-    ))
+    )?;
+    Ok(ReprojectionMap::new((width, height), source, coords))
 }

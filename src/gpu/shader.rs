@@ -44,7 +44,7 @@ macro_rules! shader_files {
 pub const SHARED_MODULES: &[ShaderFile] = shader_files!("shared/":
     "brown_conrady", "double_sphere_lens", "eucm_lens", "fov_lens", "kb4_lens", "lens",
     "lens_types", "mei_lens", "opencv_lens", "precise_math", "sampling", "ucm_lens",
-    "universal_lens",
+    "universal_lens", "vector_map_lens",
 );
 
 /// Compute kernels, `shaders/*.wgsl`; each has a CPU twin of the same name in `src/cpu/`.

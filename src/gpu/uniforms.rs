@@ -239,8 +239,29 @@ pub struct ReprojectParamsGpu {
     pub output_size: [u32; 2],
     /// 0 universal-model view, 1 equirectangular.
     pub view_kind: u32,
-    /// Padding.
-    pub pad0: u32,
+    /// 0 a parametric input lens (`input_lens`), 1 a vector map (`input_map`, with
+    /// `input_lens`'s width and height).
+    pub input_kind: u32,
+    /// The input vector map's shape, where `input_kind` is 1.
+    pub input_map: VectorMapShapeGpu,
+}
+
+/// A vector-map lens's shape for the kernels (its texels and direction index are storage
+/// buffers beside it).
+///
+/// This struct must be kept in sync with `VectorMapShape` in
+/// `shaders/shared/vector_map_lens.wgsl`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
+#[repr(C)]
+pub struct VectorMapShapeGpu {
+    /// Width in texels.
+    pub width: u32,
+    /// Height in texels.
+    pub height: u32,
+    /// Cells along a cube face's side of the direction index.
+    pub face_cells: u32,
+    /// Texel spacing of the coarse grid the inverse searches where the index's start fails.
+    pub coarse_stride: u32,
 }
 
 /// Parameters of the remap kernel.

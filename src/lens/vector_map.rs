@@ -98,6 +98,17 @@ fn index_face_cells(texels: usize) -> u32 {
 /// A direction d belongs to the face of its largest component: ±x, ±y, ±z, faces 0-5; on it,
 /// (u, v) = the other two components (in the order y z, x z, x y) over the largest's magnitude,
 /// in [−1, 1]; its cell is (⌊(u + 1)/2 · N⌋, ⌊(v + 1)/2 · N⌋), clamped to N − 1.
+/// Per cube face (0-5: +x, −x, +y, −y, +z, −z, as [`DirectionIndex::cell`] numbers them): its
+/// axis, the axis's sign, and the two components that are its (u, v) coordinates.
+const FACE_AXES: [(usize, f64, (usize, usize)); 6] = [
+    (0, 1.0, (1, 2)),
+    (0, -1.0, (1, 2)),
+    (1, 1.0, (0, 2)),
+    (1, -1.0, (0, 2)),
+    (2, 1.0, (0, 1)),
+    (2, -1.0, (0, 1)),
+];
+
 #[derive(Clone, Debug)]
 struct DirectionIndex {
     /// N, cells along a face's side.
@@ -127,9 +138,196 @@ impl DirectionIndex {
                 texel_plus_one[cell] = i as u32 + 1;
             }
         }
-        DirectionIndex {
+        let mut index = DirectionIndex {
             face_cells,
             texel_plus_one,
+        };
+        index.mark_covered_cells(map);
+        index
+    }
+
+    /// Gives every cell that any interpolated direction of the map can fall in a start (one of
+    /// the texels it is interpolated from), where the first pass left it empty: afterwards a
+    /// cell without a start holds no direction the map covers, and the inverse refuses its
+    /// directions at once (a whole-sphere view through a 200° lens's map searched the coarse
+    /// grid for each of its millions of uncovered directions: 124 s for a 3840x1920 map).
+    ///
+    /// Why it covers them all: each direction the lens gives is n = s/|s| with s a positive
+    /// combination of at most four vectors of one texel cell (`pixel_to_direction`: the valid
+    /// texels among the four; in the half pixel beyond the outermost centres, where all four are
+    /// valid, the bilinear sum over the extended cell, itself a convex combination of its values
+    /// at the extended cell's corners). On a face whose axis component a is positive for every
+    /// one of those vectors, the face coordinates of s, (s_b/s_a, s_c/s_a), are a convex
+    /// combination of theirs, so lie in their bounding box. Where a vector is not on that face
+    /// side, s still lands on the face only if its component there reaches 1/√3 of |s|; with
+    /// unit vectors t̂ᵢ and m = minᵢ t̂ᵢ·t̂₁ (so |s| ≥ m·Σ weights), that needs maxᵢ t̂ᵢ·a ≥ m/√3,
+    /// and where it holds (a texel cell some 55° wide or more: tiny maps) the whole face is marked.
+    fn mark_covered_cells(&mut self, map: &VectorMap) {
+        let (width, height) = (map.width, map.height);
+        let texel = |x: u32, y: u32| {
+            let t = map.texel(x, y);
+            (t.w > 0.5).then(|| t.truncate().as_dvec3())
+        };
+        let cells_x = (width - 1).max(1);
+        let cells_y = (height - 1).max(1);
+        let extrapolates = width >= 2 && height >= 2;
+        // Each valid texel's face, its face coordinates, and the cell that holds it with a margin
+        // where one does, a row at a time (each texel is a corner of up to four texel cells):
+        // four texels held by one cell that has its start need nothing more.
+        let n = self.face_cells;
+        let cells = n as usize;
+        let on_cube_row = |y: u32| -> Vec<Option<(usize, DVec2, Option<usize>)>> {
+            (0..width)
+                .map(|x| {
+                    let t = texel(x, y)?;
+                    let face = one_face(&[t])?;
+                    let (at, _) = face_box(&[t], face);
+                    if !at.is_finite() {
+                        return None;
+                    }
+                    let (lo, hi) = (cell_of(at - COVER_MARGIN, n), cell_of(at + COVER_MARGIN, n));
+                    let held = (lo == hi && at.abs().max_element() < 1.0 - COVER_MARGIN)
+                        .then(|| (face * cells + lo.1 as usize) * cells + lo.0 as usize);
+                    Some((face, at, held))
+                })
+                .collect()
+        };
+        let mut row0 = on_cube_row(0);
+        let mut row1 = on_cube_row(1.min(height - 1));
+        for y0 in 0..cells_y {
+            let y1 = (y0 + 1).min(height - 1);
+            if y0 > 0 {
+                row0 = std::mem::replace(&mut row1, on_cube_row(y1));
+            }
+            for x0 in 0..cells_x {
+                let x1 = (x0 + 1).min(width - 1);
+                let on_border = x0 == 0 || y0 == 0 || x1 == width - 1 || y1 == height - 1;
+                // Inside the border, four valid texels on one face, well inside it: their box.
+                if !on_border
+                    && let (Some(a), Some(b), Some(c), Some(d)) = (
+                        row0[x0 as usize],
+                        row0[x1 as usize],
+                        row1[x0 as usize],
+                        row1[x1 as usize],
+                    )
+                    && a.0 == b.0
+                    && a.0 == c.0
+                    && a.0 == d.0
+                {
+                    if let Some(cell) = a.2
+                        && a.2 == b.2
+                        && a.2 == c.2
+                        && a.2 == d.2
+                        && self.texel_plus_one[cell] != 0
+                    {
+                        continue;
+                    }
+                    let lo = a.1.min(b.1).min(c.1.min(d.1));
+                    let hi = a.1.max(b.1).max(c.1.max(d.1));
+                    if lo.min_element() > -1.0 + COVER_MARGIN
+                        && hi.max_element() < 1.0 - COVER_MARGIN
+                    {
+                        self.mark_rectangle(a.0, lo, hi, y0 * width + x0 + 1);
+                        continue;
+                    }
+                }
+                let corners = [(x0, y0), (x1, y0), (x0, y1), (x1, y1)];
+                let taps = corners.map(|(x, y)| texel(x, y));
+                let Some(start) = corners
+                    .iter()
+                    .zip(&taps)
+                    .find_map(|(&(x, y), t)| t.map(|_| y * width + x + 1))
+                else {
+                    continue;
+                };
+                let mut members = [DVec3::ZERO; 8];
+                let mut count = 0;
+                for t in taps.iter().flatten() {
+                    members[count] = *t;
+                    count += 1;
+                }
+                if extrapolates && on_border && count == 4 {
+                    // The extended cell's corners (bilinear weights past 0 or 1).
+                    let fx = [
+                        if x0 == 0 { -0.5 } else { 0.0 },
+                        if x1 == width - 1 { 1.5 } else { 1.0 },
+                    ];
+                    let fy = [
+                        if y0 == 0 { -0.5 } else { 0.0 },
+                        if y1 == height - 1 { 1.5 } else { 1.0 },
+                    ];
+                    let [t00, t10, t01, t11] = [members[0], members[1], members[2], members[3]];
+                    for &u in &fx {
+                        for &v in &fy {
+                            members[count] = t00 * ((1.0 - u) * (1.0 - v))
+                                + t10 * (u * (1.0 - v))
+                                + t01 * ((1.0 - u) * v)
+                                + t11 * (u * v);
+                            count += 1;
+                        }
+                    }
+                }
+                self.mark_hull(&members[..count], start);
+            }
+        }
+    }
+
+    /// Marks with `start` (a texel index plus 1) every empty cell that a positive combination
+    /// of `vectors` (at most eight) can fall in ([`Self::mark_covered_cells`]).
+    fn mark_hull(&mut self, vectors: &[DVec3], start: u32) {
+        // Where all lie on one face, well inside it, so do their combinations (each of them
+        // wins or loses the ties of `cell` as that face does): its box alone.
+        if let Some(face) = one_face(vectors) {
+            let (lo, hi) = face_box(vectors, face);
+            if lo.min_element() > -1.0 + COVER_MARGIN && hi.max_element() < 1.0 - COVER_MARGIN {
+                self.mark_rectangle(face, lo, hi, start);
+                return;
+            }
+        }
+        let mut units = [DVec3::ZERO; 8];
+        let mut count = 0;
+        for v in vectors.iter().take(8) {
+            if let Some(unit) = v.try_normalize() {
+                units[count] = unit;
+                count += 1;
+            }
+        }
+        let units = &units[..count];
+        let Some(&first) = units.first() else {
+            return;
+        };
+        let least_cosine = units.iter().map(|u| u.dot(first)).fold(1.0, f64::min);
+        for (face, &(axis, sign, _)) in FACE_AXES.iter().enumerate() {
+            let components = units.iter().map(|u| sign * u[axis]);
+            if components.clone().all(|a| a > 0.0) {
+                let (lo, hi) = face_box(units, face);
+                self.mark_rectangle(face, lo, hi, start);
+            } else if components.fold(f64::NEG_INFINITY, f64::max)
+                >= least_cosine / 3f64.sqrt() - 1e-9
+            {
+                self.mark_rectangle(face, DVec2::NEG_ONE, DVec2::ONE, start);
+            }
+        }
+    }
+
+    /// Marks with `start` the empty cells of `face` that meet the rectangle [lo, hi] of face
+    /// coordinates (widened by [`COVER_MARGIN`] for rounding), where it meets the face.
+    fn mark_rectangle(&mut self, face: usize, lo: DVec2, hi: DVec2, start: u32) {
+        let (lo, hi) = (lo - COVER_MARGIN, hi + COVER_MARGIN);
+        if !(lo.x <= 1.0 && lo.y <= 1.0 && hi.x >= -1.0 && hi.y >= -1.0) {
+            return;
+        }
+        let n = self.face_cells;
+        let ((u0, v0), (u1, v1)) = (cell_of(lo, n), cell_of(hi, n));
+        let cells = n as usize;
+        for v in v0..=v1 {
+            let row = (face * cells + v as usize) * cells;
+            for u in u0..=u1 {
+                let slot = &mut self.texel_plus_one[row + u as usize];
+                if *slot == 0 {
+                    *slot = start;
+                }
+            }
         }
     }
 
@@ -191,6 +389,48 @@ impl DirectionIndex {
     }
 }
 
+/// How far, in face coordinates, the covering's boxes are widened for rounding: a direction on a
+/// cell's edge may be put in the cell on either side by `DirectionIndex::cell`'s f64 steps, and
+/// by the f32 steps of its GPU twin (`vector_map_cell`, some 1e-7 off); a cell is at least
+/// 2/256 wide, so this widens a box by at most 0.13 % of one.
+const COVER_MARGIN: f64 = 1e-5;
+
+/// The cell (u, v) of face coordinates `at` on a face of `n` × `n` cells, clamped to the face.
+fn cell_of(at: DVec2, n: u32) -> (u32, u32) {
+    let index = |w: f64| (((w.clamp(-1.0, 1.0) + 1.0) * 0.5 * f64::from(n)) as u32).min(n - 1);
+    (index(at.x), index(at.y))
+}
+
+/// The face all of `vectors` lie on (as [`DirectionIndex::cell`] assigns them), if one.
+fn one_face(vectors: &[DVec3]) -> Option<usize> {
+    let face_of = |d: DVec3| {
+        let a = d.abs();
+        if a.x >= a.y && a.x >= a.z {
+            usize::from(d.x < 0.0)
+        } else if a.y >= a.z {
+            2 + usize::from(d.y < 0.0)
+        } else {
+            4 + usize::from(d.z < 0.0)
+        }
+    };
+    let face = face_of(*vectors.first()?);
+    vectors.iter().all(|&v| face_of(v) == face).then_some(face)
+}
+
+/// The bounding box of `vectors`' coordinates on `face`, each (u, v) = its two other components
+/// over its component along the face's axis (which the caller has found positive).
+fn face_box(vectors: &[DVec3], face: usize) -> (DVec2, DVec2) {
+    let (axis, sign, (b, c)) = FACE_AXES[face];
+    let mut lo = DVec2::splat(f64::INFINITY);
+    let mut hi = DVec2::splat(f64::NEG_INFINITY);
+    for v in vectors {
+        let at = DVec2::new(v[b], v[c]) / (sign * v[axis]);
+        lo = lo.min(at);
+        hi = hi.max(at);
+    }
+    (lo, hi)
+}
+
 /// The interpolated direction at a pixel inside a texel cell, linearised
 /// ([`VectorMapLens::direction_with_jacobian`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -212,6 +452,9 @@ pub struct VectorMapLens {
     map: VectorMap,
     /// Valid texels of a coarse grid, for the inverse's starting point where the index has none.
     coarse: Vec<(DVec2, DVec3)>,
+    /// The coarse grid's spacing in texels (1 where it held no valid texel and `coarse` holds
+    /// them all).
+    coarse_stride: u32,
     /// The inverse's first start ([`DirectionIndex`]), made at the first inverse (about 13 ns
     /// a texel: 0.1 s for a 4K map, which a lens used only forward, as a view, never pays).
     index: std::sync::OnceLock<DirectionIndex>,
@@ -250,7 +493,9 @@ impl VectorMapLens {
                 "the vector map has no valid texel".into(),
             ));
         }
+        let mut coarse_stride = stride;
         if coarse.is_empty() {
+            coarse_stride = 1;
             for (i, t) in map.texels.iter().enumerate() {
                 if t.w > 0.5 {
                     let (x, y) = (i as u32 % map.width, i as u32 / map.width);
@@ -264,6 +509,7 @@ impl VectorMapLens {
         Ok(VectorMapLens {
             map,
             coarse,
+            coarse_stride,
             index: std::sync::OnceLock::new(),
         })
     }
@@ -359,11 +605,9 @@ impl VectorMapLens {
     #[must_use]
     pub fn direction_to_pixel(&self, direction: DVec3) -> Option<DVec2> {
         let target = direction.try_normalize()?;
-        if let Some(pixel) = self
-            .index()
-            .start(target, self.map.width)
-            .and_then(|start| self.refine_to(target, start, 0.0))
-        {
+        // No start: no direction of the cell is covered ([`DirectionIndex::mark_covered_cells`]).
+        let start = self.index().start(target, self.map.width)?;
+        if let Some(pixel) = self.refine_to(target, start, 0.0) {
             return Some(pixel);
         }
         self.direction_to_pixel_by_search(target)
@@ -405,6 +649,14 @@ impl VectorMapLens {
             return Some(pixel);
         }
         self.direction_to_pixel(target)
+    }
+
+    /// What the GPU's twin (`shaders/shared/vector_map_lens.wgsl`) reads besides the texels:
+    /// the direction index's cells along a face's side, its cells (the start texel's index plus
+    /// 1, 0 for none; made here if not yet), and the coarse grid's spacing.
+    pub(crate) fn index_for_kernels(&self) -> (u32, &[u32], u32) {
+        let index = self.index();
+        (index.face_cells, &index.texel_plus_one, self.coarse_stride)
     }
 
     /// The direction index, made at the first call.
@@ -583,9 +835,11 @@ mod tests {
     }
 
     /// The direction index's start and the coarse grid's search end at the same pixel wherever a
-    /// direction has one pixel (a 200° fisheye, a pinhole, a map of 5 x 4 texels whose index
-    /// has mostly empty cells), to Gauss–Newton's stopping step; the index's start is found for
-    /// nearly every direction.
+    /// direction has one pixel (a 200° fisheye, a pinhole, a map of 5 x 4 texels, most of whose
+    /// cells hold no texel and have their start from the cells' covering), within Gauss–Newton's
+    /// stopping step (1e-6 px: in the half pixel beyond the outermost centres its Jacobian is
+    /// by differences and it converges linearly, two starts ending 1.6e-8 px apart); the index's
+    /// start is found for nearly every direction.
     #[test]
     fn the_index_start_and_the_coarse_search_find_the_same_pixel() {
         for (lens, step) in [
@@ -604,7 +858,8 @@ mod tests {
                     let found = lens.direction_to_pixel(direction).unwrap();
                     let searched = lens.direction_to_pixel_by_search(direction).unwrap();
                     assert!(
-                        (found - searched).length() < 1e-8 && (found - pixel).length() < 1e-3,
+                        (found - searched).length() < super::INVERSE_STOP_STEP_PX
+                            && (found - pixel).length() < 1e-3,
                         "{pixel}: {found} from the index, {searched} by the search"
                     );
                     let indexed = lens
@@ -628,6 +883,85 @@ mod tests {
                     "{from_index} of {checked}"
                 );
             }
+        }
+    }
+
+    /// A map with invalid texels: a block of them in the middle and every seventh one scattered,
+    /// so that cells interpolate from two or three valid texels.
+    fn holed(lens: &VectorMapLens) -> VectorMapLens {
+        let mut map = lens.map().clone();
+        let width = map.width as usize;
+        for (i, t) in map.texels.iter_mut().enumerate() {
+            let (x, y) = (i % width, i / width);
+            if (x * 3 / width == 1 && y * 3 / (map.height as usize) == 1) || i % 7 == 3 {
+                *t = glam::Vec4::ZERO;
+            }
+        }
+        VectorMapLens::new(map).unwrap()
+    }
+
+    /// Every direction the map gives has a start in the index (pixels across the picture,
+    /// its edges' half pixel and the cells beside invalid texels included), and a direction
+    /// with none is one that the coarse search finds no pixel for either: the inverse refuses
+    /// those at once, as it does now, and the rest as it did.
+    #[test]
+    fn a_direction_without_a_start_is_one_the_map_does_not_cover() {
+        let fisheye = baked(0.0, 200.0, 400, 300);
+        let pinhole = baked(1.0, 90.0, 320, 240);
+        for (name, lens, step) in [
+            ("200° fisheye", fisheye.clone(), 0.37),
+            ("pinhole", pinhole.clone(), 0.29),
+            ("150° disc", baked(-1.0, 150.0, 64, 64), 0.061),
+            ("5 x 4 map", baked(0.5, 120.0, 5, 4), 0.023),
+            ("3 x 1 map", baked(0.5, 120.0, 3, 1), 0.011),
+            ("fisheye with holes", holed(&fisheye), 0.37),
+            ("pinhole with holes", holed(&pinhole), 0.29),
+        ] {
+            let (width, height) = (f64::from(lens.width()), f64::from(lens.height()));
+            let (mut given, mut uncovered, mut searched) = (0, 0, 0);
+            let mut y = -0.5;
+            while y <= height - 0.5 {
+                let mut x = -0.5;
+                while x <= width - 0.5 {
+                    let pixel = DVec2::new(x, y);
+                    x += step;
+                    let Some(direction) = lens.pixel_to_direction(pixel) else {
+                        continue;
+                    };
+                    given += 1;
+                    assert!(
+                        lens.index().start(direction, lens.width()).is_some(),
+                        "{name}: {pixel}'s direction {direction} has no start"
+                    );
+                }
+                y += step;
+            }
+            // Directions over the whole sphere (a Fibonacci spiral).
+            let count = 40_000;
+            for i in 0..count {
+                let z = 1.0 - (2.0 * f64::from(i) + 1.0) / f64::from(count);
+                let azimuth = f64::from(i) * std::f64::consts::PI * (3.0 - 5f64.sqrt());
+                let r = (1.0 - z * z).sqrt();
+                let direction = DVec3::new(r * azimuth.cos(), r * azimuth.sin(), z);
+                let start = lens.index().start(direction, lens.width());
+                if start.is_some() && lens.direction_to_pixel(direction).is_none() {
+                    searched += 1;
+                }
+                if start.is_none() {
+                    uncovered += 1;
+                    assert_eq!(
+                        lens.direction_to_pixel_by_search(direction),
+                        None,
+                        "{name}: {direction} has no start but a pixel"
+                    );
+                    assert_eq!(lens.direction_to_pixel(direction), None);
+                }
+            }
+            eprintln!(
+                "{name}: {given} pixels' directions; of {count} over the sphere, {uncovered} \
+                 without a start, {searched} with one but no pixel"
+            );
+            assert!(given > 1000, "{name}: {given}");
         }
     }
 
