@@ -1138,3 +1138,77 @@ fn a_batch_of_pictures_shown_turned_by_180_degrees_gets_a_notice() {
     .success();
     assert!(!run.stderr().contains("EXIF"), "{}", run.stderr());
 }
+
+/// A measured lens, given as its vector map, rectifies on the GPU (`--device gpu`: the
+/// reprojection kernel through `vector_map_lens.wgsl`) as on the CPU path, within 1 LSB, into
+/// a pinhole and into the whole sphere, most of whose rays miss the lens.
+#[test]
+fn a_vector_map_lens_rectifies_on_the_gpu_as_on_the_cpu() {
+    if common::gpu().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write(
+        d,
+        "fisheye.toml",
+        "k = 0.0\nwidth = 320\nheight = 240\nfov_deg = 200.0\n",
+    );
+    write(
+        d,
+        "pinhole.toml",
+        "k = 1.0\nwidth = 200\nheight = 150\nfov_deg = 90.0\nyaw_deg = 30.0\n",
+    );
+    write(
+        d,
+        "sphere.toml",
+        "projection = \"equirectangular\"\nwidth = 256\nheight = 128\n",
+    );
+    let cpu = |args: &[&str]| {
+        let mut all = vec!["--device", "cpu"];
+        all.extend_from_slice(args);
+        visphere(d, &all).success();
+    };
+    cpu(&["bake", "--lens", "fisheye.toml", "--output", "map.exr"]);
+    cpu(&["render", "--view", "fisheye.toml", "--output", "room.png"]);
+    for view in ["pinhole.toml", "sphere.toml"] {
+        let args = |device: &'static str, out: &'static str| {
+            vec![
+                "-v",
+                "--device",
+                device,
+                "rectify",
+                "--lens",
+                "map.exr",
+                "--view",
+                view,
+                "room.png",
+                "--output-dir",
+                out,
+            ]
+        };
+        let on_gpu = visphere(d, &args("gpu", "gpu")).success();
+        assert!(
+            on_gpu.stderr().contains("map in") && on_gpu.stderr().contains("on the gpu"),
+            "{view}: {}",
+            on_gpu.stderr()
+        );
+        visphere(d, &args("cpu", "cpu")).success();
+        let gpu_out = image::open(d.join("gpu/room.png")).unwrap().into_rgba8();
+        let cpu_out = image::open(d.join("cpu/room.png")).unwrap().into_rgba8();
+        let worst = gpu_out
+            .as_raw()
+            .iter()
+            .zip(cpu_out.as_raw())
+            .map(|(a, b)| a.abs_diff(*b))
+            .max()
+            .unwrap();
+        assert!(worst <= 1, "{view}: {worst} LSB");
+        assert!(
+            gpu_out.pixels().filter(|p| p[3] == 255).count() > 1000,
+            "{view}: little was sampled"
+        );
+        std::fs::remove_dir_all(d.join("gpu")).unwrap();
+        std::fs::remove_dir_all(d.join("cpu")).unwrap();
+    }
+}
