@@ -157,6 +157,51 @@ pub struct FloatImage {
     pub unit_range: bool,
 }
 
+/// The channels a picture file holds: grey (one channel, two with alpha) or colour, with or
+/// without alpha. Pictures are sampled as RGBA whatever they hold; a batch writes each output
+/// with the channels its input had ([`Channels::of_output`]), so that a grey camera's frames stay
+/// grey (a quarter of the bytes as RGBA) and a picture without alpha gets none it does not need.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Channels {
+    /// One colour channel (R = G = B in the RGBA the picture is sampled as).
+    pub grey: bool,
+    /// An alpha channel.
+    pub alpha: bool,
+}
+
+impl Channels {
+    /// Colour and alpha: what every picture is sampled as, and written as where nothing else is
+    /// asked.
+    pub const RGBA: Channels = Channels {
+        grey: false,
+        alpha: true,
+    };
+
+    /// The channels of a picture sampled from one with `self`'s channels over `background` (the
+    /// colour where a ray has no source): grey where the input is grey and the background too
+    /// (a grey input's samples keep R = G = B: every filter treats the channels alike), alpha
+    /// where the input has it or the background is not opaque.
+    #[must_use]
+    pub fn of_output(self, background: [f32; 4]) -> Channels {
+        let [r, g, b, a] = background;
+        Channels {
+            grey: self.grey && r == g && g == b,
+            alpha: self.alpha || a < 1.0,
+        }
+    }
+
+    /// "grey", "grey and alpha", "RGB" or "RGBA".
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match (self.grey, self.alpha) {
+            (true, false) => "grey",
+            (true, true) => "grey and alpha",
+            (false, false) => "RGB",
+            (false, true) => "RGBA",
+        }
+    }
+}
+
 /// A picture at its depth.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Picture {

@@ -1212,3 +1212,142 @@ fn a_vector_map_lens_rectifies_on_the_gpu_as_on_the_cpu() {
         std::fs::remove_dir_all(d.join("cpu")).unwrap();
     }
 }
+
+/// Each output keeps its input's channels: grey stays grey (8-bit, 16-bit, a grey JPEG, a float
+/// depth TIFF), to PNG, TIFF and JPEG; alpha is written where the input has it or the
+/// background is not opaque; a colour background makes a grey input's output colour. The grey
+/// values are the red channel of the same picture's output in RGB, to the bit.
+#[test]
+fn rectify_keeps_the_inputs_channels() {
+    use image::ColorType as C;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write(
+        d,
+        "fisheye.toml",
+        "k = 0.0\nwidth = 160\nheight = 120\nfov_deg = 200.0\n",
+    );
+    write(
+        d,
+        "view.toml",
+        "k = 1.0\nwidth = 80\nheight = 60\nfov_deg = 120.0\n",
+    );
+    let level = |x: u32, y: u32| ((x * 7 + y * 3) % 256) as u8;
+    image::GrayImage::from_fn(160, 120, |x, y| image::Luma([level(x, y)]))
+        .save(d.join("grey8.png"))
+        .unwrap();
+    image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_fn(160, 120, |x, y| {
+        image::Luma([(x * 400 + y) as u16])
+    })
+    .save(d.join("grey16.png"))
+    .unwrap();
+    image::GrayAlphaImage::from_fn(160, 120, |x, y| image::LumaA([level(x, y), 200]))
+        .save(d.join("greya.png"))
+        .unwrap();
+    image::RgbImage::from_fn(160, 120, |x, y| image::Rgb([level(x, y); 3]))
+        .save(d.join("rgb.png"))
+        .unwrap();
+    image::RgbaImage::from_fn(160, 120, |x, y| image::Rgba([level(x, y), 9, 9, 255]))
+        .save(d.join("rgba.png"))
+        .unwrap();
+    image::DynamicImage::ImageLuma8(image::GrayImage::from_fn(160, 120, |x, y| {
+        image::Luma([level(x, y)])
+    }))
+    .save(d.join("greyj.jpg"))
+    .unwrap();
+    let metres: Vec<f32> = (0..160 * 120)
+        .map(|i| 0.5 + (i % 160) as f32 / 10.0)
+        .collect();
+    tiff::encoder::TiffEncoder::new(std::fs::File::create(d.join("depth.tif")).unwrap())
+        .unwrap()
+        .write_image::<tiff::encoder::colortype::Gray32Float>(160, 120, &metres)
+        .unwrap();
+    let inputs = [
+        "grey8.png",
+        "grey16.png",
+        "greya.png",
+        "rgb.png",
+        "rgba.png",
+        "greyj.jpg",
+        "depth.tif",
+    ];
+    let colour = |path: &std::path::Path| -> String {
+        if path.extension().is_some_and(|e| e == "tif") {
+            let file = std::fs::File::open(path).unwrap();
+            let mut decoder = tiff::decoder::Decoder::new(std::io::BufReader::new(file)).unwrap();
+            return format!("{:?}", decoder.colortype().unwrap());
+        }
+        format!("{:?}", image::open(path).unwrap().color())
+    };
+    for (background, expected) in [
+        (
+            "transparent",
+            [C::La8, C::La16, C::La8, C::Rgba8, C::Rgba8, C::La8],
+        ),
+        ("black", [C::L8, C::L16, C::La8, C::Rgb8, C::Rgba8, C::L8]),
+        (
+            "#ff0000",
+            [C::Rgb8, C::Rgb16, C::Rgba8, C::Rgb8, C::Rgba8, C::Rgb8],
+        ),
+    ] {
+        let out = format!("out-{}", background.trim_start_matches('#'));
+        let mut args = rectify_args(
+            "fisheye.toml",
+            "view.toml",
+            &["--background", background, "--output-dir", &out],
+        );
+        args.extend(inputs);
+        visphere(d, &args).success();
+        for (input, expected) in inputs.iter().zip(expected) {
+            let output = d.join(&out).join(input.replace(".jpg", ".png"));
+            assert_eq!(
+                colour(&output),
+                format!("{expected:?}"),
+                "{input} over {background}"
+            );
+        }
+        let depth = colour(&d.join(&out).join("depth.tif"));
+        let expected_depth = match background {
+            "black" => "Gray(32)",
+            "transparent" => "RGBA(32)",
+            _ => "RGB(32)",
+        };
+        assert_eq!(depth, expected_depth, "depth.tif over {background}");
+        if background == "black" {
+            let grey = image::open(d.join(&out).join("grey8.png"))
+                .unwrap()
+                .into_luma8();
+            let rgb = image::open(d.join(&out).join("rgb.png"))
+                .unwrap()
+                .into_rgb8();
+            assert!(grey.pixels().zip(rgb.pixels()).all(|(g, c)| g[0] == c[0]));
+            assert!(grey.pixels().any(|g| g[0] > 100), "nothing was sampled");
+        }
+    }
+    // To JPEG: a grey input gives a one-channel JPEG, a colour one an RGB JPEG.
+    let mut args = rectify_args(
+        "fisheye.toml",
+        "view.toml",
+        &[
+            "--format",
+            "jpg",
+            "--output-dir",
+            "jpeg",
+            "grey8.png",
+            "rgba.png",
+        ],
+    );
+    args.extend(["greyj.jpg"]);
+    visphere(d, &args).success();
+    for (output, expected) in [
+        ("grey8.jpg", C::L8),
+        ("rgba.jpg", C::Rgb8),
+        ("greyj.jpg", C::L8),
+    ] {
+        assert_eq!(
+            image::open(d.join("jpeg").join(output)).unwrap().color(),
+            expected,
+            "{output}"
+        );
+    }
+}

@@ -17,9 +17,11 @@ use std::time::Instant;
 use visphere::engine::{Engine, RemapOptions};
 use visphere::io::atomic::create_output_dir;
 use visphere::io::lens_file::load_lens;
-use visphere::io::picture::{explain_picture_size, read_picture_reusing, write_picture_at_depth};
+use visphere::io::picture::{
+    explain_picture_size, read_picture_and_channels_reusing, write_picture_with_channels,
+};
 use visphere::io::view_file::load_view;
-use visphere::picture::Picture;
+use visphere::picture::{Channels, Picture};
 use visphere::sampling::{Background, Filter};
 
 use super::Exit;
@@ -44,7 +46,8 @@ pub(crate) struct RectifyArgs {
     output_dir: PathBuf,
     /// Output format: auto (EXR for EXR inputs, TIFF for TIFF inputs, else PNG; 16-bit for
     /// 16-bit inputs), png, jpg, tif or exr. Depth is kept where the format can: 16-bit
-    /// PNG/TIFF, float EXR/TIFF.
+    /// PNG/TIFF, float EXR/TIFF; so are the channels: grey stays grey, alpha where the input
+    /// has it or the background is not opaque.
     #[arg(long, default_value = "auto")]
     format: String,
     /// Interpolation: nearest, bilinear, bicubic, lanczos3.
@@ -138,14 +141,16 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
     let overwrite = visphere::io::atomic::Overwrite::from_flag(args.batch.overwrite);
     let batch = &args.batch;
     let progress = Progress::new(jobs.len());
-    let (warped_tx, warped_rx) = sync_channel::<(usize, PathBuf, anyhow::Result<Picture>)>(2);
+    // Each output is written with its input's channels (grey stays grey), over the background.
+    let (warped_tx, warped_rx) =
+        sync_channel::<(usize, PathBuf, anyhow::Result<(Picture, Channels)>)>(2);
     // The encoders take turns at the channel, and own it between them: were they all to end
     // early (a panic), it would be dropped with the last, and the sampler's next send would fail
     // instead of waiting for them forever.
     let warped_rx = std::sync::Arc::new(std::sync::Mutex::new(warped_rx));
     let results = std::thread::scope(|scope| -> anyhow::Result<Vec<(usize, Outcome)>> {
         let (decoded_tx, decoded_rx) =
-            sync_channel::<(usize, &Path, PathBuf, anyhow::Result<Picture>)>(2);
+            sync_channel::<(usize, &Path, PathBuf, anyhow::Result<(Picture, Channels)>)>(2);
         // The texels of pictures a stage is done with go back to the stage that fills such
         // buffers: an input the sampler has read to the decoder, an output the encoder has
         // written to the sampler. A batch's 4K frames then take no new allocation (and none of
@@ -168,7 +173,8 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
             for (index, input, output) in decoder_jobs {
                 let buffer = read_rx.try_recv().unwrap_or_default();
                 orientations.check(input);
-                let picture = read_picture_reusing(input, buffer).map_err(anyhow::Error::from);
+                let picture =
+                    read_picture_and_channels_reusing(input, buffer).map_err(anyhow::Error::from);
                 if decoded_tx
                     .send((*index, input.as_path(), output.clone(), picture))
                     .is_err()
@@ -214,8 +220,8 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
                         let Ok((index, output, warped)) = next else {
                             break;
                         };
-                        let outcome = match warped.and_then(|picture| {
-                            write_picture_at_depth(&output, &picture, overwrite)?;
+                        let outcome = match warped.and_then(|(picture, channels)| {
+                            write_picture_with_channels(&output, &picture, channels, overwrite)?;
                             if let Picture::Rgba8(packed) = picture {
                                 // The sampler may have finished: then the buffer is dropped.
                                 let _ = written_tx.send(packed.pixels);
@@ -237,7 +243,7 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
         drop(written_tx);
         for (index, input, output, picture) in decoded_rx {
             let buffer = written_rx.try_recv().unwrap_or_default();
-            let warped = picture.and_then(|p| {
+            let warped = picture.and_then(|(p, channels)| {
                 let warped = remapper
                     .remap_reusing(&p, buffer)
                     .map_err(|e| explain_picture_size(input, e))?
@@ -246,7 +252,7 @@ pub(crate) fn run(args: &RectifyArgs, engine: &Engine) -> anyhow::Result<Exit> {
                     // The decoder may have finished: then the buffer is dropped.
                     let _ = read_tx.send(packed.pixels);
                 }
-                Ok(warped)
+                Ok((warped, channels.of_output(options.background.0)))
             });
             if warped_tx.send((index, output, warped)).is_err() {
                 break;

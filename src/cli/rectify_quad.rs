@@ -8,9 +8,11 @@ use std::path::PathBuf;
 use anyhow::Context;
 use glam::DVec2;
 use visphere::engine::Engine;
-use visphere::io::atomic::{Overwrite, check_output, write_picture};
+use visphere::io::atomic::{Overwrite, check_output};
 use visphere::io::corners::{ReadQuad, read_corner_file};
-use visphere::io::picture::{check_picture_output, read_picture};
+use visphere::io::picture::{
+    check_picture_output, read_picture_and_channels_reusing, write_picture_with_channels,
+};
 use visphere::picture::{PackedImage, Picture};
 use visphere::quad::{OutputSize, RectifyError, RectifyPlan, RectifyRequest, plan_rectification};
 use visphere::sampling::{Background, Filter};
@@ -144,7 +146,7 @@ pub(crate) fn run(args: &RectifyQuadArgs, engine: &Engine) -> anyhow::Result<Exi
         .map_err(|e| anyhow::anyhow!("{}: quad {}: {e}", args.corners.display(), quad.id))?;
     // Read as every picture is (a file, within visphere's bounds, any format it reads); the
     // warp is 8-bit, so a deeper picture is brought to 8 bits, and said so.
-    let read = read_picture(&args.image)?;
+    let (read, channels) = read_picture_and_channels_reusing(&args.image, Vec::new())?;
     if !matches!(read, Picture::Rgba8(_)) {
         errln!(
             "visphere: {}: the {} picture is warped at 8 bits (rectify-quad's warp is 8-bit; \
@@ -205,9 +207,11 @@ pub(crate) fn run(args: &RectifyQuadArgs, engine: &Engine) -> anyhow::Result<Exi
         args.background,
     )?;
     log::info!("warped on the {}", warped.on);
-    write_picture(
+    // With the input's channels (grey stays grey), over the background.
+    write_picture_with_channels(
         &args.output,
-        &image::DynamicImage::from(warped.value.to_rgba()),
+        &Picture::Rgba8(warped.value),
+        channels.of_output(args.background.0),
         overwrite,
     )?;
     let focal_text = match focal {

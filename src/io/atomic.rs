@@ -356,6 +356,21 @@ pub fn write_jpeg_rgba8(
     })
 }
 
+/// [`write_jpeg_rgba8`] of grey rows (`width * height` bytes): a one-channel JPEG.
+pub fn write_jpeg_grey8(
+    path: &Path,
+    width: u32,
+    height: u32,
+    grey: &[u8],
+    overwrite: Overwrite,
+) -> Result<()> {
+    let bytes =
+        crate::io::jpeg::encode_grey8(width, height, grey).map_err(|e| Error::format(path, e))?;
+    write_atomically(path, overwrite, |w| {
+        w.write_all(&bytes).map_err(|e| Error::io(path, e))
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

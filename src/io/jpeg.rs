@@ -23,25 +23,58 @@ pub const JPEG_QUALITY: u8 = 90;
 /// settings (no trellis quantisation, no progressive scans). Errors name what is wrong with the
 /// input; the caller adds the path.
 pub(crate) fn encode_rgba8(width: u32, height: u32, rgba: &[u8]) -> Result<Vec<u8>, String> {
+    encode(
+        width,
+        height,
+        rgba,
+        mozjpeg::ColorSpace::JCS_EXT_RGBA,
+        "RGBA",
+        4,
+    )
+}
+
+/// Grey rows (`width * height` bytes) as a one-channel baseline JPEG, as [`encode_rgba8`]
+/// otherwise.
+pub(crate) fn encode_grey8(width: u32, height: u32, grey: &[u8]) -> Result<Vec<u8>, String> {
+    encode(
+        width,
+        height,
+        grey,
+        mozjpeg::ColorSpace::JCS_GRAYSCALE,
+        "grey",
+        1,
+    )
+}
+
+fn encode(
+    width: u32,
+    height: u32,
+    rows: &[u8],
+    colour_space: mozjpeg::ColorSpace,
+    what: &str,
+    bytes_per_pixel: usize,
+) -> Result<Vec<u8>, String> {
     if width > 65_535 || height > 65_535 {
         return Err(format!("{width}x{height} is beyond JPEG's 65535 px"));
     }
-    let expected = width as usize * height as usize * 4;
-    if rgba.len() != expected || expected == 0 {
+    let expected = width as usize * height as usize * bytes_per_pixel;
+    if rows.len() != expected || expected == 0 {
         return Err(format!(
-            "{width}x{height} RGBA needs {expected} bytes, got {}",
-            rgba.len()
+            "{width}x{height} {what} needs {expected} bytes, got {}",
+            rows.len()
         ));
     }
     // With the size and length checked, no libjpeg error is expected; any is caught.
     let encoded = catch_unwind(|| {
-        let mut encoder = mozjpeg::Compress::new(mozjpeg::ColorSpace::JCS_EXT_RGBA);
+        let mut encoder = mozjpeg::Compress::new(colour_space);
         encoder.set_size(width as usize, height as usize);
         encoder.set_fastest_defaults();
         encoder.set_quality(f32::from(JPEG_QUALITY));
-        encoder.set_chroma_sampling_pixel_sizes((2, 2), (2, 2));
+        if bytes_per_pixel > 1 {
+            encoder.set_chroma_sampling_pixel_sizes((2, 2), (2, 2));
+        }
         let mut started = encoder.start_compress(Vec::with_capacity(expected / 16))?;
-        started.write_scanlines(rgba)?;
+        started.write_scanlines(rows)?;
         started.finish()
     });
     match encoded {
@@ -280,6 +313,27 @@ mod tests {
             let [r, g, b, a] = p.to_le_bytes();
             r == g && g == b && a == 255
         }));
+    }
+
+    /// Grey rows encode as a one-channel JPEG (libjpeg's header says grey) that decodes to
+    /// them within JPEG's loss; a wrong length is refused.
+    #[test]
+    fn grey_rows_encode_as_one_channel() {
+        let (width, height) = (48u32, 32u32);
+        let grey: Vec<u8> = (0..width * height).map(|i| (i % 200) as u8 / 2 + 40).collect();
+        let bytes = encode_grey8(width, height, &grey).unwrap();
+        let decoder = mozjpeg::Decompress::new_mem(&bytes).unwrap();
+        assert_eq!(decoder.color_space(), mozjpeg::ColorSpace::JCS_GRAYSCALE);
+        let decoded = decode_rgba8(&bytes).expect("a grey JPEG");
+        let worst = decoded
+            .pixels
+            .iter()
+            .zip(&grey)
+            .map(|(p, g)| p.to_le_bytes()[0].abs_diff(*g))
+            .max()
+            .unwrap();
+        assert!(worst <= 12, "{worst}");
+        assert!(encode_grey8(width, height, &grey[1..]).is_err());
     }
 
     #[test]

@@ -6,8 +6,10 @@
 use std::path::Path;
 
 use crate::error::{Error, Result};
-use crate::io::atomic::{Overwrite, write_atomically, write_jpeg_rgba8, write_picture};
-use crate::picture::{FloatImage, PackedImage, Picture};
+use crate::io::atomic::{
+    Overwrite, write_atomically, write_jpeg_grey8, write_jpeg_rgba8, write_picture,
+};
+use crate::picture::{Channels, FloatImage, PackedImage, Picture};
 
 /// The most pixels of a picture visphere decodes: 2^28 (the lens limit,
 /// [`crate::lens::MAX_LENS_PIXELS`]); JPEG headers beyond it are not decoded by libjpeg-turbo,
@@ -77,6 +79,14 @@ pub fn read_picture(path: &Path) -> Result<Picture> {
 /// [`read_picture`], an 8-bit JPEG decoded into `buffer`'s memory where it holds enough (a
 /// batch hands back the texels of a picture it is done with; other formats drop it).
 pub fn read_picture_reusing(path: &Path, buffer: Vec<u32>) -> Result<Picture> {
+    read_picture_and_channels_reusing(path, buffer).map(|(picture, _)| picture)
+}
+
+/// [`read_picture_reusing`], with the channels the file holds (an EXR's as RGBA).
+pub fn read_picture_and_channels_reusing(
+    path: &Path,
+    buffer: Vec<u32>,
+) -> Result<(Picture, Channels)> {
     // A picture is read from a file: its header, then its pixels (a pipe would be used up by
     // the first read; a device named .jpg, `/dev/zero`, grew the `image` crate's header read to
     // 14 GB).
@@ -89,12 +99,13 @@ pub fn read_picture_reusing(path: &Path, buffer: Vec<u32>) -> Result<Picture> {
         Some("exr") => {
             let (width, height, texels) = crate::io::exr::read_rgba_exr(path)?;
             let pixels = texels.iter().map(|t| t.to_array()).collect();
-            return Ok(Picture::Float(FloatImage {
+            let picture = Picture::Float(FloatImage {
                 width,
                 height,
                 pixels,
                 unit_range: false,
-            }));
+            });
+            return Ok((picture, Channels::RGBA));
         }
         Some("jpg" | "jpeg") => (true, false),
         Some("tif" | "tiff") => {
@@ -118,12 +129,21 @@ pub fn read_picture_reusing(path: &Path, buffer: Vec<u32>) -> Result<Picture> {
     // [`decoding_limits`], is a single allocation's), and the decoded pixels and the picture
     // made from them in memory. A header the `image` crate cannot read is left to the decoders
     // below, which may still read the picture (libjpeg-turbo) or say why not.
+    // A JPEG's header also says whether it is grey (libjpeg-turbo decodes it as RGBA).
+    let mut jpeg_grey = false;
     let dimensions = match &jpeg {
-        Some(bytes) => image::ImageReader::with_format(
-            std::io::Cursor::new(bytes.as_slice()),
-            image::ImageFormat::Jpeg,
-        )
-        .into_dimensions(),
+        Some(bytes) => {
+            use image::ImageDecoder;
+            image::ImageReader::with_format(
+                std::io::Cursor::new(bytes.as_slice()),
+                image::ImageFormat::Jpeg,
+            )
+            .into_decoder()
+            .map(|decoder| {
+                jpeg_grey = !decoder.color_type().has_color();
+                decoder.dimensions()
+            })
+        }
         None => image::image_dimensions(path),
     };
     if let Ok((width, height)) = dimensions {
@@ -134,7 +154,13 @@ pub fn read_picture_reusing(path: &Path, buffer: Vec<u32>) -> Result<Picture> {
     }
     if let Some(bytes) = &jpeg {
         match crate::io::jpeg::decode_rgba8_reusing(bytes, buffer) {
-            Ok(Some(packed)) => return Ok(Picture::Rgba8(packed)),
+            Ok(Some(packed)) => {
+                let channels = Channels {
+                    grey: jpeg_grey,
+                    alpha: false,
+                };
+                return Ok((Picture::Rgba8(packed), channels));
+            }
             Ok(None) => {}
             Err(damaged) => {
                 return Err(Error::format(
@@ -174,8 +200,12 @@ pub fn read_picture_reusing(path: &Path, buffer: Vec<u32>) -> Result<Picture> {
             ));
         }
     };
+    let channels = Channels {
+        grey: !image.color().has_color(),
+        alpha: image.color().has_alpha(),
+    };
     use image::DynamicImage as D;
-    Ok(match image {
+    let picture = match image {
         D::ImageLuma16(_) | D::ImageLumaA16(_) | D::ImageRgb16(_) | D::ImageRgba16(_) => {
             let rgba = image.to_rgba16();
             let (width, height) = rgba.dimensions();
@@ -209,7 +239,8 @@ pub fn read_picture_reusing(path: &Path, buffer: Vec<u32>) -> Result<Picture> {
                 .collect(),
         }),
         other => Picture::Rgba8(PackedImage::from_rgba(&other.into_rgba8())),
-    })
+    };
+    Ok((picture, channels))
 }
 
 /// The EXIF orientation of the picture at `path` (1 to 8) where it carries one other than 1
@@ -292,8 +323,21 @@ pub fn explain_picture_size(path: &Path, error: Error) -> Error {
 }
 
 /// Writes a picture in the format its extension names, keeping its depth where the format can:
-/// 16-bit to PNG or TIFF, float to EXR or TIFF; JPEG is always 8-bit, PNG at most 16-bit.
+/// 16-bit to PNG or TIFF, float to EXR or TIFF; JPEG is always 8-bit, PNG at most 16-bit. As
+/// RGBA (JPEG: RGB); [`write_picture_with_channels`] writes other channels.
 pub fn write_picture_at_depth(path: &Path, picture: &Picture, overwrite: Overwrite) -> Result<()> {
+    write_picture_with_channels(path, picture, Channels::RGBA, overwrite)
+}
+
+/// [`write_picture_at_depth`] with `channels`, where the format holds them: PNG and TIFF as
+/// grey, grey and alpha, RGB or RGBA (a float TIFF as grey, RGB or RGBA), JPEG as grey or RGB,
+/// EXR always RGBA. Grey is the picture's red channel (a grey picture's samples have R = G = B).
+pub fn write_picture_with_channels(
+    path: &Path,
+    picture: &Picture,
+    channels: Channels,
+    overwrite: Overwrite,
+) -> Result<()> {
     let extension = path
         .extension()
         .and_then(|e| e.to_str())
@@ -318,9 +362,7 @@ pub fn write_picture_at_depth(path: &Path, picture: &Picture, overwrite: Overwri
             .iter()
             .flat_map(|p| p.map(|v| (v.clamp(0.0, 1.0) * 65535.0).round() as u16))
             .collect();
-        image::DynamicImage::ImageRgba16(
-            image::ImageBuffer::from_raw(f.width, f.height, data).unwrap_or_default(),
-        )
+        with_channels(f.width, f.height, data, channels)
     };
     match (picture, extension.as_str()) {
         (Picture::Rgba8(p), "exr") => {
@@ -337,28 +379,109 @@ pub fn write_picture_at_depth(path: &Path, picture: &Picture, overwrite: Overwri
             write_exr(path, &f, overwrite)
         }
         (Picture::Rgba16(f) | Picture::Float(f), "exr") => write_exr(path, f, overwrite),
+        (Picture::Rgba8(p), "jpg" | "jpeg") if channels.grey => {
+            let grey: Vec<u8> = p.pixels.iter().map(|v| v.to_le_bytes()[0]).collect();
+            write_jpeg_grey8(path, p.width, p.height, &grey, overwrite)
+        }
         (Picture::Rgba8(p), "jpg" | "jpeg") => {
             write_jpeg_rgba8(path, p.width, p.height, &p.rgba_bytes(), overwrite)
         }
         (Picture::Rgba8(p), _) => {
-            write_picture(path, &image::DynamicImage::from(p.to_rgba()), overwrite)
+            let image = with_channels(p.width, p.height, p.rgba_bytes().into_owned(), channels);
+            write_picture(path, &image, overwrite)
         }
         (Picture::Rgba16(f), "jpg" | "jpeg") | (Picture::Float(f), "jpg" | "jpeg") => {
-            write_picture(
-                path,
-                &image::DynamicImage::ImageRgba8(to16(f).to_rgba8()),
-                overwrite,
-            )
+            let eight = to16(f);
+            let eight = if channels.grey {
+                image::DynamicImage::ImageLuma8(eight.to_luma8())
+            } else {
+                image::DynamicImage::ImageRgba8(eight.to_rgba8())
+            };
+            write_picture(path, &eight, overwrite)
+        }
+        (Picture::Float(f), "tif" | "tiff") if channels.grey && !channels.alpha => {
+            let grey: Vec<f32> = f.pixels.iter().map(|p| p[0]).collect();
+            crate::io::tiff::write_grey_float_tiff(path, f.width, f.height, &grey, overwrite)
         }
         (Picture::Float(f), "tif" | "tiff") => {
-            let data: Vec<f32> = f.pixels.iter().flatten().copied().collect();
-            let image = image::DynamicImage::ImageRgba32F(
-                image::ImageBuffer::from_raw(f.width, f.height, data).unwrap_or_default(),
-            );
+            let image = if channels.alpha {
+                let data: Vec<f32> = f.pixels.iter().flatten().copied().collect();
+                image::DynamicImage::ImageRgba32F(
+                    image::ImageBuffer::from_raw(f.width, f.height, data).unwrap_or_default(),
+                )
+            } else {
+                let data: Vec<f32> = f.pixels.iter().flat_map(|p| [p[0], p[1], p[2]]).collect();
+                image::DynamicImage::ImageRgb32F(
+                    image::ImageBuffer::from_raw(f.width, f.height, data).unwrap_or_default(),
+                )
+            };
             write_picture(path, &image, overwrite)
         }
         (Picture::Rgba16(f) | Picture::Float(f), _) => write_picture(path, &to16(f), overwrite),
     }
+}
+
+/// Interleaved RGBA samples (`width * height * 4`, 8 or 16 bits) as an image of `channels`:
+/// grey from the red channel, alpha dropped where not asked for.
+trait WithChannels: Sized {
+    fn with_channels(
+        width: u32,
+        height: u32,
+        rgba: Vec<Self>,
+        channels: Channels,
+    ) -> image::DynamicImage;
+}
+
+macro_rules! with_channels_for {
+    ($sample:ty) => {
+        impl WithChannels for $sample {
+            fn with_channels(
+                width: u32,
+                height: u32,
+                rgba: Vec<$sample>,
+                channels: Channels,
+            ) -> image::DynamicImage {
+                use image::{ImageBuffer, Luma, LumaA, Rgb, Rgba};
+                let pick = |take: &[usize]| -> Vec<$sample> {
+                    rgba.chunks_exact(4)
+                        .flat_map(|p| take.iter().map(move |&i| p[i]))
+                        .collect()
+                };
+                match (channels.grey, channels.alpha) {
+                    (false, false) => {
+                        ImageBuffer::<Rgb<$sample>, _>::from_raw(width, height, pick(&[0, 1, 2]))
+                            .unwrap_or_default()
+                            .into()
+                    }
+                    (true, false) => {
+                        ImageBuffer::<Luma<$sample>, _>::from_raw(width, height, pick(&[0]))
+                            .unwrap_or_default()
+                            .into()
+                    }
+                    (true, true) => {
+                        ImageBuffer::<LumaA<$sample>, _>::from_raw(width, height, pick(&[0, 3]))
+                            .unwrap_or_default()
+                            .into()
+                    }
+                    (false, true) => ImageBuffer::<Rgba<$sample>, _>::from_raw(width, height, rgba)
+                        .unwrap_or_default()
+                        .into(),
+                }
+            }
+        }
+    };
+}
+
+with_channels_for!(u8);
+with_channels_for!(u16);
+
+fn with_channels<T: WithChannels>(
+    width: u32,
+    height: u32,
+    rgba: Vec<T>,
+    channels: Channels,
+) -> image::DynamicImage {
+    T::with_channels(width, height, rgba, channels)
 }
 
 /// The extensions of the picture formats visphere writes (any case): PNG, JPEG, TIFF, OpenEXR.

@@ -14,7 +14,7 @@ use tiff::decoder::{Decoder, DecodingResult, Limits};
 
 use crate::error::{Error, Result};
 use crate::io::picture::MAX_PICTURE_PIXELS;
-use crate::picture::{FloatImage, PackedImage, Picture};
+use crate::picture::{Channels, FloatImage, PackedImage, Picture};
 
 /// IFDs of a file [`check_entry_sizes`] reads at most (a picture's, and the pages after it).
 const MAX_CHECKED_IFDS: usize = 64;
@@ -109,8 +109,9 @@ pub(crate) fn check_entry_sizes(path: &Path) -> Result<()> {
     Ok(())
 }
 
-/// The picture in the TIFF file at `path`, for a layout [`crate::io::picture`]'s reader refused.
-pub(crate) fn read_other_tiff(path: &Path) -> Result<Picture> {
+/// The picture in the TIFF file at `path`, for a layout [`crate::io::picture`]'s reader
+/// refused, and the channels the file holds.
+pub(crate) fn read_other_tiff(path: &Path) -> Result<(Picture, Channels)> {
     let bad = |reason: String| Error::format(path, format!("reading the TIFF: {reason}"));
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     let mut decoder = Decoder::new(BufReader::new(file)).map_err(|e| bad(e.to_string()))?;
@@ -186,7 +187,11 @@ pub(crate) fn read_other_tiff(path: &Path) -> Result<Picture> {
         [r, g, b, a] => [r, g, b, a],
         _ => unreachable!("1 to 4 channels"),
     });
-    Ok(match depth {
+    let held = Channels {
+        grey: channels <= 2,
+        alpha: channels % 2 == 0,
+    };
+    let picture = match depth {
         Depth::Bytes => Picture::Rgba8(PackedImage {
             width,
             height,
@@ -208,6 +213,25 @@ pub(crate) fn read_other_tiff(path: &Path) -> Result<Picture> {
                 Picture::Float(image)
             }
         }
+    };
+    Ok((picture, held))
+}
+
+/// Writes `grey` (`width * height` float samples) atomically as a one-channel float32 TIFF:
+/// a depth map stays a depth map (the `image` crate writes float TIFF as RGB or RGBA only).
+pub(crate) fn write_grey_float_tiff(
+    path: &Path,
+    width: u32,
+    height: u32,
+    grey: &[f32],
+    overwrite: crate::io::atomic::Overwrite,
+) -> Result<()> {
+    crate::io::atomic::write_atomically(path, overwrite, |w| {
+        let bad = |e: tiff::TiffError| Error::format(path, format!("writing the TIFF: {e}"));
+        let mut encoder = tiff::encoder::TiffEncoder::new(w).map_err(bad)?;
+        encoder
+            .write_image::<tiff::encoder::colortype::Gray32Float>(width, height, grey)
+            .map_err(bad)
     })
 }
 
