@@ -288,6 +288,8 @@ fn probe() {
             height: 7,
             face_cells: 8,
             coarse_stride: 9,
+            covers_all: 10,
+            pad: [11, 12, 13],
         },
     };
     // The reprojection kernel's output is array<vec2<f32>>: two words per entry.
@@ -328,6 +330,10 @@ fn probe() {
     put(65u, p.input_map.height);
     put(66u, p.input_map.face_cells);
     put(67u, p.input_map.coarse_stride);
+    put(68u, p.input_map.covers_all);
+    put(69u, p.input_map.pad0);
+    put(70u, p.input_map.pad1);
+    put(71u, p.input_map.pad2);
 }
 "#;
     let Some(words) = probe(
@@ -335,11 +341,11 @@ fn probe() {
         &reproject_probe,
         bytemuck::bytes_of(&reproject),
         1,
-        68,
+        72,
     ) else {
         return;
     };
-    assert_eq!(std::mem::size_of::<ReprojectParamsGpu>(), 272);
+    assert_eq!(std::mem::size_of::<ReprojectParamsGpu>(), 288);
     assert_eq!(
         words,
         bytemuck::cast_slice::<_, u32>(bytemuck::bytes_of(&reproject))

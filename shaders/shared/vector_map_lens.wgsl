@@ -8,8 +8,8 @@
 // at least half the weight), re-normalised; in the half pixel beyond the outermost texel centres,
 // extrapolated from the 2 x 2 texels nearest the edge where all four are valid.
 // Direction -> pixel: Gauss-Newton on the interpolated map from the start that the direction's
-// cell of the cube-map index holds (none: the map does not cover the direction), else from the
-// best texel of a coarse grid.
+// cell of the cube-map index holds (none: the map does not cover the direction, where the index
+// covers the map), else from the best texel of a coarse grid.
 //
 // A kernel that imports this module binds the map's texels (vec4 per texel, row-major, top row
 // first) at group 0, binding 2, and the direction index (per cube cell, face-major, then v, then
@@ -24,6 +24,13 @@ struct VectorMapShape {
     face_cells: u32,
     // Texel spacing of the coarse grid searched where the index's start does not converge.
     coarse_stride: u32,
+    // 1 where a cell without a start holds no covered direction; 0 where the index could not
+    // be made to cover the map (`DirectionIndex::covers_all`), and such a cell's directions are
+    // searched.
+    covers_all: u32,
+    pad0: u32,
+    pad1: u32,
+    pad2: u32,
 }
 
 @group(0) @binding(2) var<storage, read> vector_map_texels: array<vec4<f32>>;
@@ -274,13 +281,15 @@ fn vector_map_direction_to_pixel(shape: VectorMapShape, d: vec3<f32>) -> LensPix
         return no_pixel();
     }
     let start_plus_one = vector_map_index[vector_map_cell(shape, wanted.direction)];
-    if start_plus_one == 0u {
+    if start_plus_one == 0u && shape.covers_all != 0u {
         return no_pixel();
     }
-    let start = start_plus_one - 1u;
-    let from_index = vector_map_refine_to(shape, wanted.direction, vec2<f32>(f32(start % shape.width), f32(start / shape.width)));
-    if from_index.valid {
-        return from_index;
+    if start_plus_one != 0u {
+        let start = start_plus_one - 1u;
+        let from_index = vector_map_refine_to(shape, wanted.direction, vec2<f32>(f32(start % shape.width), f32(start / shape.width)));
+        if from_index.valid {
+            return from_index;
+        }
     }
     // The coarse grid's best texel (the last of the best, as the CPU's search keeps).
     var best = -2.0;

@@ -59,12 +59,14 @@ pub fn reproject_map_of_vector_map(
     lens: &VectorMapLens,
     view: &View,
 ) -> Result<ReprojectionMap> {
-    let (face_cells, index, coarse_stride) = lens.index_for_kernels();
+    let index = lens.index_for_kernels();
     let shape = VectorMapShapeGpu {
         width: lens.width(),
         height: lens.height(),
-        face_cells,
-        coarse_stride,
+        face_cells: index.face_cells,
+        coarse_stride: index.coarse_stride,
+        covers_all: u32::from(index.covers_all),
+        pad: [0; 3],
     };
     let size_only = LensGpu {
         width: lens.width(),
@@ -73,7 +75,7 @@ pub fn reproject_map_of_vector_map(
     };
     let params = params(view, size_only, INPUT_VECTOR_MAP, shape);
     let texels: &[u8] = bytemuck::cast_slice(&lens.map().texels);
-    let index: &[u8] = bytemuck::cast_slice(index);
+    let index: &[u8] = bytemuck::cast_slice(index.cells);
     run(
         context,
         &params,

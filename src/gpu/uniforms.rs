@@ -262,6 +262,11 @@ pub struct VectorMapShapeGpu {
     pub face_cells: u32,
     /// Texel spacing of the coarse grid the inverse searches where the index's start fails.
     pub coarse_stride: u32,
+    /// 1 where a cell without a start holds no covered direction (the index covers the map),
+    /// 0 where such a cell's directions are searched.
+    pub covers_all: u32,
+    /// Padding.
+    pub pad: [u32; 3],
 }
 
 /// Parameters of the remap kernel.

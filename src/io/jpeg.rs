@@ -320,7 +320,9 @@ mod tests {
     #[test]
     fn grey_rows_encode_as_one_channel() {
         let (width, height) = (48u32, 32u32);
-        let grey: Vec<u8> = (0..width * height).map(|i| (i % 200) as u8 / 2 + 40).collect();
+        let grey: Vec<u8> = (0..width * height)
+            .map(|i| (i % 200) as u8 / 2 + 40)
+            .collect();
         let bytes = encode_grey8(width, height, &grey).unwrap();
         let decoder = mozjpeg::Decompress::new_mem(&bytes).unwrap();
         assert_eq!(decoder.color_space(), mozjpeg::ColorSpace::JCS_GRAYSCALE);

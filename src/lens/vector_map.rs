@@ -116,6 +116,14 @@ struct DirectionIndex {
     /// Per cell (face-major, then v, then u): the texel's index in the map plus 1, or 0 where
     /// no texel's direction lies in the cell.
     texel_plus_one: Vec<u32>,
+    /// Whether every cell a direction of the map can fall in has its start
+    /// ([`Self::mark_covered_cells`]), so that a cell without one holds no covered direction;
+    /// false where marking them would have taken more than its bound (a map whose texel cells
+    /// span whole faces: hostile or noise), and then an empty cell's directions are searched.
+    covers_all: bool,
+    /// Cells the marking may still visit (8 a texel and 4 an index cell: a well-sampled map
+    /// visits about one a texel): its time stays linear in the map's size, whatever the map.
+    visits_left: u64,
 }
 
 impl DirectionIndex {
@@ -138,9 +146,12 @@ impl DirectionIndex {
                 texel_plus_one[cell] = i as u32 + 1;
             }
         }
+        let visits_left = 8 * map.texels.len() as u64 + 4 * cell_count as u64;
         let mut index = DirectionIndex {
             face_cells,
             texel_plus_one,
+            covers_all: true,
+            visits_left,
         };
         index.mark_covered_cells(map);
         index
@@ -198,6 +209,9 @@ impl DirectionIndex {
             let y1 = (y0 + 1).min(height - 1);
             if y0 > 0 {
                 row0 = std::mem::replace(&mut row1, on_cube_row(y1));
+            }
+            if !self.covers_all {
+                return;
             }
             for x0 in 0..cells_x {
                 let x1 = (x0 + 1).min(width - 1);
@@ -319,6 +333,12 @@ impl DirectionIndex {
         }
         let n = self.face_cells;
         let ((u0, v0), (u1, v1)) = (cell_of(lo, n), cell_of(hi, n));
+        let visits = u64::from(u1 - u0 + 1) * u64::from(v1 - v0 + 1);
+        if visits > self.visits_left {
+            self.covers_all = false;
+            return;
+        }
+        self.visits_left -= visits;
         let cells = n as usize;
         for v in v0..=v1 {
             let row = (face * cells + v as usize) * cells;
@@ -429,6 +449,19 @@ fn face_box(vectors: &[DVec3], face: usize) -> (DVec2, DVec2) {
         hi = hi.max(at);
     }
     (lo, hi)
+}
+
+/// A vector-map lens's direction index and coarse grid as the kernels read them
+/// ([`VectorMapLens::index_for_kernels`]).
+pub(crate) struct IndexForKernels<'a> {
+    /// Cells along a cube face's side.
+    pub(crate) face_cells: u32,
+    /// Per cell (face-major, then v, then u): the start texel's index plus 1, 0 for none.
+    pub(crate) cells: &'a [u32],
+    /// Whether a cell without a start holds no covered direction (else it is searched).
+    pub(crate) covers_all: bool,
+    /// The coarse grid's spacing in texels.
+    pub(crate) coarse_stride: u32,
 }
 
 /// The interpolated direction at a pixel inside a texel cell, linearised
@@ -605,10 +638,17 @@ impl VectorMapLens {
     #[must_use]
     pub fn direction_to_pixel(&self, direction: DVec3) -> Option<DVec2> {
         let target = direction.try_normalize()?;
-        // No start: no direction of the cell is covered ([`DirectionIndex::mark_covered_cells`]).
-        let start = self.index().start(target, self.map.width)?;
-        if let Some(pixel) = self.refine_to(target, start, 0.0) {
-            return Some(pixel);
+        let index = self.index();
+        match index.start(target, self.map.width) {
+            Some(start) => {
+                if let Some(pixel) = self.refine_to(target, start, 0.0) {
+                    return Some(pixel);
+                }
+            }
+            // No start: no direction of the cell is covered
+            // ([`DirectionIndex::mark_covered_cells`]).
+            None if index.covers_all => return None,
+            None => {}
         }
         self.direction_to_pixel_by_search(target)
     }
@@ -652,11 +692,15 @@ impl VectorMapLens {
     }
 
     /// What the GPU's twin (`shaders/shared/vector_map_lens.wgsl`) reads besides the texels:
-    /// the direction index's cells along a face's side, its cells (the start texel's index plus
-    /// 1, 0 for none; made here if not yet), and the coarse grid's spacing.
-    pub(crate) fn index_for_kernels(&self) -> (u32, &[u32], u32) {
+    /// the direction index (made here if not yet) and the coarse grid's spacing.
+    pub(crate) fn index_for_kernels(&self) -> IndexForKernels<'_> {
         let index = self.index();
-        (index.face_cells, &index.texel_plus_one, self.coarse_stride)
+        IndexForKernels {
+            face_cells: index.face_cells,
+            cells: &index.texel_plus_one,
+            covers_all: index.covers_all,
+            coarse_stride: self.coarse_stride,
+        }
     }
 
     /// The direction index, made at the first call.
@@ -957,12 +1001,60 @@ mod tests {
                     assert_eq!(lens.direction_to_pixel(direction), None);
                 }
             }
+            assert!(
+                lens.index().covers_all,
+                "{name}: its index does not cover it"
+            );
             eprintln!(
                 "{name}: {given} pixels' directions; of {count} over the sphere, {uncovered} \
                  without a start, {searched} with one but no pixel"
             );
             assert!(given > 1000, "{name}: {given}");
         }
+    }
+
+    /// A map of noise (each texel a random direction within 70° of the axis, so that each texel
+    /// cell spans much of that) would have its index mark most of a face for each of its cells:
+    /// the marking
+    /// stops at its bound, the index says it does not cover the map, and a direction whose cell
+    /// has no start is searched as before the covering.
+    #[test]
+    fn a_map_of_noise_stops_the_covering_at_its_bound() {
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut uniform = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let (width, height) = (300u32, 200u32);
+        let texels = (0..width * height)
+            .map(|_| {
+                // Within 70° of the axis: the cells of the rest of the sphere stay empty.
+                let d = DVec3::new(uniform(), uniform(), 1.1 + uniform().abs()).normalize();
+                glam::Vec4::new(d.x as f32, d.y as f32, d.z as f32, 1.0)
+            })
+            .collect();
+        let lens =
+            VectorMapLens::new(super::VectorMap::new(width, height, texels).unwrap()).unwrap();
+        let index = lens.index();
+        assert!(!index.covers_all);
+        let cells = index.texel_plus_one.len();
+        let mut searched = 0;
+        for i in 0..2000 {
+            let z = 1.0 - (2.0 * f64::from(i) + 1.0) / 2000.0;
+            let azimuth = f64::from(i) * 2.399_963;
+            let r = (1.0 - z * z).sqrt();
+            let direction = DVec3::new(r * azimuth.cos(), r * azimuth.sin(), z);
+            if index.start(direction, width).is_none() {
+                searched += 1;
+                assert_eq!(
+                    lens.direction_to_pixel(direction),
+                    lens.direction_to_pixel_by_search(direction)
+                );
+            }
+        }
+        eprintln!("{cells} cells; {searched} of 2000 directions without a start, searched");
     }
 
     /// From an estimate a few thousandths of a pixel off (an interpolated map's) or further,
