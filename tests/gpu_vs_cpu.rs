@@ -467,18 +467,12 @@ fn reproject_matches_cpu() {
     for view in views {
         let cpu = visphere::cpu::reproject::reproject_map(&Lens::Universal(fisheye), &view);
         let gpu_map = visphere::gpu::reproject::reproject_map(gpu, fisheye, &view).unwrap();
-        let (mut worst, mut mismatched, mut valid) = (0.0f32, 0usize, 0usize);
-        for i in 0..cpu.coords.len() {
-            match (cpu.is_valid(i), gpu_map.is_valid(i)) {
-                (true, true) => {
-                    let (a, b) = (cpu.coords[i], gpu_map.coords[i]);
-                    worst = worst.max((a[0] - b[0]).abs().max((a[1] - b[1]).abs()));
-                    valid += 1;
-                }
-                (false, false) => {}
-                _ => mismatched += 1,
-            }
-        }
+        let MapDifference {
+            worst,
+            valid,
+            one_sided,
+        } = map_difference(&cpu, &gpu_map);
+        let mismatched = one_sided.len();
         eprintln!(
             "reproject {:?}: worst {worst:.2e} px over {valid} entries, {mismatched} validity mismatches",
             view.projection
@@ -555,35 +549,19 @@ fn reproject_through_a_vector_map_matches_cpu() {
             let cpu = visphere::cpu::reproject::reproject_map(&Lens::VectorMap(lens.clone()), view);
             let gpu_map =
                 visphere::gpu::reproject::reproject_map_of_vector_map(gpu, &lens, view).unwrap();
-            let (mut worst, mut mismatched, mut valid) = (0.0f32, 0usize, 0usize);
-            for i in 0..cpu.coords.len() {
-                match (cpu.is_valid(i), gpu_map.is_valid(i)) {
-                    (true, true) => {
-                        let (a, b) = (cpu.coords[i], gpu_map.coords[i]);
-                        worst = worst.max((a[0] - b[0]).abs().max((a[1] - b[1]).abs()));
-                        valid += 1;
-                    }
-                    (false, false) => {}
-                    (true, false) => {
-                        assert!(
-                            beside_the_edge_or_a_hole(cpu.coords[i]),
-                            "{name} {:?}: entry {i} at {:?} only on the CPU",
-                            view.projection,
-                            cpu.coords[i]
-                        );
-                        mismatched += 1;
-                    }
-                    (false, true) => {
-                        assert!(
-                            beside_the_edge_or_a_hole(gpu_map.coords[i]),
-                            "{name} {:?}: entry {i} at {:?} only on the GPU",
-                            view.projection,
-                            gpu_map.coords[i]
-                        );
-                        mismatched += 1;
-                    }
-                }
+            let MapDifference {
+                worst,
+                valid,
+                one_sided,
+            } = map_difference(&cpu, &gpu_map);
+            for source in &one_sided {
+                assert!(
+                    beside_the_edge_or_a_hole(*source),
+                    "{name} {:?}: a source at {source:?} on one path only",
+                    view.projection
+                );
             }
+            let mismatched = one_sided.len();
             eprintln!(
                 "vector map {name}, {:?}: worst {worst:.2e} px over {valid} entries, {mismatched} validity mismatches",
                 view.projection
@@ -593,6 +571,42 @@ fn reproject_through_a_vector_map_matches_cpu() {
             assert!(mismatched * 200 < cpu.coords.len(), "{mismatched}");
         }
     }
+}
+
+/// Two reprojection maps entry by entry ([`map_difference`]).
+struct MapDifference {
+    /// The largest coordinate difference where both have a source, pixels.
+    worst: f32,
+    /// Entries where both have one.
+    valid: usize,
+    /// The source of each entry only one of them has.
+    one_sided: Vec<[f32; 2]>,
+}
+
+fn map_difference(
+    a: &visphere::view::ReprojectionMap,
+    b: &visphere::view::ReprojectionMap,
+) -> MapDifference {
+    let mut difference = MapDifference {
+        worst: 0.0,
+        valid: 0,
+        one_sided: Vec::new(),
+    };
+    for i in 0..a.coords.len() {
+        match (a.is_valid(i), b.is_valid(i)) {
+            (true, true) => {
+                let (p, q) = (a.coords[i], b.coords[i]);
+                difference.worst = difference
+                    .worst
+                    .max((p[0] - q[0]).abs().max((p[1] - q[1]).abs()));
+                difference.valid += 1;
+            }
+            (false, false) => {}
+            (true, false) => difference.one_sided.push(a.coords[i]),
+            (false, true) => difference.one_sided.push(b.coords[i]),
+        }
+    }
+    difference
 }
 
 /// A detailed 8-bit source (the test room through a fisheye) and a map into a turned pinhole.

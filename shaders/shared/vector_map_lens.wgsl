@@ -82,6 +82,21 @@ fn vector_map_weights(f: vec2<f32>) -> vec4<f32> {
     return vec4<f32>((1.0 - f.x) * (1.0 - f.y), f.x * (1.0 - f.y), (1.0 - f.x) * f.y, f.x * f.y);
 }
 
+// The four texels of the texel cell from texel a: (a.x, a.y), (a.x + 1, a.y), (a.x, a.y + 1),
+// (a.x + 1, a.y + 1), the order of vector_map_weights.
+fn vector_map_cell_texels(shape: VectorMapShape, a: vec2<u32>) -> array<vec4<f32>, 4> {
+    return array<vec4<f32>, 4>(
+        vector_map_texel(shape, a.x, a.y),
+        vector_map_texel(shape, a.x + 1u, a.y),
+        vector_map_texel(shape, a.x, a.y + 1u),
+        vector_map_texel(shape, a.x + 1u, a.y + 1u),
+    );
+}
+
+fn vector_map_all_valid(t: array<vec4<f32>, 4>) -> bool {
+    return t[0].w > 0.5 && t[1].w > 0.5 && t[2].w > 0.5 && t[3].w > 0.5;
+}
+
 // The direction beyond the outermost texel centres, where all four texels nearest the edge are
 // valid (`extrapolated_at_edge`); no ray inside the centres or on a map one texel wide or tall.
 fn vector_map_extrapolated_at_edge(shape: VectorMapShape, pixel: vec2<f32>) -> LensRay {
@@ -92,15 +107,11 @@ fn vector_map_extrapolated_at_edge(shape: VectorMapShape, pixel: vec2<f32>) -> L
     }
     let origin = clamp(floor(pixel), vec2<f32>(0.0), last - vec2<f32>(1.0));
     let w = vector_map_weights(pixel - origin);
-    let a = vec2<u32>(origin);
-    let t00 = vector_map_texel(shape, a.x, a.y);
-    let t10 = vector_map_texel(shape, a.x + 1u, a.y);
-    let t01 = vector_map_texel(shape, a.x, a.y + 1u);
-    let t11 = vector_map_texel(shape, a.x + 1u, a.y + 1u);
-    if t00.w <= 0.5 || t10.w <= 0.5 || t01.w <= 0.5 || t11.w <= 0.5 {
+    let t = vector_map_cell_texels(shape, vec2<u32>(origin));
+    if !vector_map_all_valid(t) {
         return no_ray();
     }
-    return vector_map_normalised(t00.xyz * w.x + t10.xyz * w.y + t01.xyz * w.z + t11.xyz * w.w);
+    return vector_map_normalised(t[0].xyz * w.x + t[1].xyz * w.y + t[2].xyz * w.z + t[3].xyz * w.w);
 }
 
 // The unit direction at a pixel position (`pixel_to_direction`); no ray off the picture or where
@@ -150,14 +161,14 @@ fn vector_map_linearised(shape: VectorMapShape, pixel: vec2<f32>) -> VectorMapLi
     }
     let origin = floor(pixel);
     let f = pixel - origin;
-    let a = vec2<u32>(origin);
-    let t00 = vector_map_texel(shape, a.x, a.y);
-    let t10 = vector_map_texel(shape, a.x + 1u, a.y);
-    let t01 = vector_map_texel(shape, a.x, a.y + 1u);
-    let t11 = vector_map_texel(shape, a.x + 1u, a.y + 1u);
-    if t00.w <= 0.5 || t10.w <= 0.5 || t01.w <= 0.5 || t11.w <= 0.5 {
+    let t = vector_map_cell_texels(shape, vec2<u32>(origin));
+    if !vector_map_all_valid(t) {
         return none;
     }
+    let t00 = t[0];
+    let t10 = t[1];
+    let t01 = t[2];
+    let t11 = t[3];
     let w = vector_map_weights(f);
     // The sum as vector_map_pixel_to_direction forms it, so that the two agree.
     var sum = vec3<f32>(0.0);

@@ -351,9 +351,7 @@ pub fn write_jpeg_rgba8(
 ) -> Result<()> {
     let bytes =
         crate::io::jpeg::encode_rgba8(width, height, rgba).map_err(|e| Error::format(path, e))?;
-    write_atomically(path, overwrite, |w| {
-        w.write_all(&bytes).map_err(|e| Error::io(path, e))
-    })
+    write_bytes_atomically(path, &bytes, overwrite)
 }
 
 /// [`write_jpeg_rgba8`] of grey rows (`width * height` bytes): a one-channel JPEG.
@@ -366,8 +364,13 @@ pub fn write_jpeg_grey8(
 ) -> Result<()> {
     let bytes =
         crate::io::jpeg::encode_grey8(width, height, grey).map_err(|e| Error::format(path, e))?;
+    write_bytes_atomically(path, &bytes, overwrite)
+}
+
+/// `bytes` written atomically to `path` ([`write_atomically`]).
+fn write_bytes_atomically(path: &Path, bytes: &[u8], overwrite: Overwrite) -> Result<()> {
     write_atomically(path, overwrite, |w| {
-        w.write_all(&bytes).map_err(|e| Error::io(path, e))
+        w.write_all(bytes).map_err(|e| Error::io(path, e))
     })
 }
 

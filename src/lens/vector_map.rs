@@ -930,6 +930,32 @@ mod tests {
         }
     }
 
+    /// Numbers uniform in [−1, 1) from a xorshift generator seeded with `state`.
+    fn uniform_from(mut state: u64) -> impl FnMut() -> f64 {
+        move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        }
+    }
+
+    /// The pixel positions `step` apart over `lens`'s picture, from (−0.5, −0.5), row by row.
+    fn pixels_every(lens: &VectorMapLens, step: f64) -> Vec<DVec2> {
+        let (width, height) = (f64::from(lens.width()), f64::from(lens.height()));
+        let mut pixels = Vec::new();
+        let mut y = -0.5;
+        while y <= height - 0.5 {
+            let mut x = -0.5;
+            while x <= width - 0.5 {
+                pixels.push(DVec2::new(x, y));
+                x += step;
+            }
+            y += step;
+        }
+        pixels
+    }
+
     /// A map with invalid texels: a block of them in the middle and every seventh one scattered,
     /// so that cells interpolate from two or three valid texels.
     fn holed(lens: &VectorMapLens) -> VectorMapLens {
@@ -961,24 +987,16 @@ mod tests {
             ("fisheye with holes", holed(&fisheye), 0.37),
             ("pinhole with holes", holed(&pinhole), 0.29),
         ] {
-            let (width, height) = (f64::from(lens.width()), f64::from(lens.height()));
             let (mut given, mut uncovered, mut searched) = (0, 0, 0);
-            let mut y = -0.5;
-            while y <= height - 0.5 {
-                let mut x = -0.5;
-                while x <= width - 0.5 {
-                    let pixel = DVec2::new(x, y);
-                    x += step;
-                    let Some(direction) = lens.pixel_to_direction(pixel) else {
-                        continue;
-                    };
-                    given += 1;
-                    assert!(
-                        lens.index().start(direction, lens.width()).is_some(),
-                        "{name}: {pixel}'s direction {direction} has no start"
-                    );
-                }
-                y += step;
+            for pixel in pixels_every(&lens, step) {
+                let Some(direction) = lens.pixel_to_direction(pixel) else {
+                    continue;
+                };
+                given += 1;
+                assert!(
+                    lens.index().start(direction, lens.width()).is_some(),
+                    "{name}: {pixel}'s direction {direction} has no start"
+                );
             }
             // Directions over the whole sphere (a Fibonacci spiral).
             let count = 40_000;
@@ -1015,18 +1033,11 @@ mod tests {
 
     /// A map of noise (each texel a random direction within 70° of the axis, so that each texel
     /// cell spans much of that) would have its index mark most of a face for each of its cells:
-    /// the marking
-    /// stops at its bound, the index says it does not cover the map, and a direction whose cell
-    /// has no start is searched as before the covering.
+    /// the marking stops at its bound, the index says it does not cover the map, and a
+    /// direction whose cell has no start is searched as before the covering.
     #[test]
     fn a_map_of_noise_stops_the_covering_at_its_bound() {
-        let mut state = 0x2545_f491_4f6c_dd1d_u64;
-        let mut uniform = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut uniform = uniform_from(0x2545_f491_4f6c_dd1d);
         let (width, height) = (300u32, 200u32);
         let texels = (0..width * height)
             .map(|_| {
@@ -1256,13 +1267,7 @@ mod tests {
             -DVec3::ONE,
             DVec3::new(1.0, -1.0, 0.0),
         ];
-        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
-        let mut uniform = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut uniform = uniform_from(0x9e37_79b9_7f4a_7c15);
         for _ in 0..200_000 {
             directions.push(DVec3::new(uniform(), uniform(), uniform()));
         }
