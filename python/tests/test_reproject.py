@@ -99,6 +99,24 @@ def test_gpu_and_cpu_agree_within_one_lsb(device):
     assert np.abs(here.astype(int) - on_cpu.astype(int)).max() <= 1
 
 
+def test_a_vector_map_lens_reprojects_on_each_device_as_its_lens_does(cli, fisheye_path, device):
+    """A lens given as its baked map (a measured lens) reprojects on the GPU (the kernel reads the
+    map) and on the CPU, within 1 LSB of the parametric lens's picture where both sample, into a
+    turned pinhole and into the whole sphere (most of whose rays miss the lens)."""
+    cli.run("bake", "--lens", fisheye_path, "--output", "map.exr")
+    measured = visphere.Lens.from_file(cli.workdir / "map.exr")
+    assert measured.model == "vector-map"
+    parametric = visphere.Lens.from_file(fisheye_path)
+    image = picture(480, 640, 4, np.uint8, seed=9)
+    for target in [view(), visphere.View.equirectangular(256, 128)]:
+        through_map = visphere.Reprojector(measured, target, background="black", device=device)(image)
+        through_lens = visphere.Reprojector(parametric, target, background="black", device="cpu")(image)
+        drawn = (through_map[..., 3] == 255) & (through_lens[..., 3] == 255)
+        assert drawn.mean() > 0.2
+        difference = np.abs(through_map.astype(int) - through_lens.astype(int))[drawn]
+        assert np.percentile(difference, 99.9) <= 1, difference.max()
+
+
 def test_non_contiguous_pictures_are_read_as_they_are():
     rp = visphere.Reprojector(fisheye(), view())
     image = picture(480, 640, 4, np.uint8, seed=6)
