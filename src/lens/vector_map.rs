@@ -21,7 +21,13 @@
 //! it finishes with Gauss–Newton on the interpolated map. Where a direction has one pixel, both
 //! starts end there (to within about 1e-12 px: Gauss–Newton stops after a step under 1e-6 px,
 //! converging quadratically); where it has several (a lens of
-//! over 360°), which one is found depends on the start.
+//! over 360°), which one is found depends on the start. A cell that holds no texel gets a start
+//! too where some texel cell's directions reach it ([`DirectionIndex::mark_covered_cells`]), so
+//! that a direction whose cell has none is one the map does not cover, refused at once.
+//!
+//! GPU twin: `shaders/shared/vector_map_lens.wgsl` (f32; the reprojection kernel reads the map
+//! and this index through it). Keep the two in sync: the interpolation, the edge's
+//! extrapolation, the index's cells and the inverse's steps and limits.
 
 use glam::{DVec2, DVec3, Vec4};
 
