@@ -350,6 +350,7 @@ impl Engine {
                 crate::fast::reproject::reproject_map_within(lens, view, tolerance_px),
             )
         };
+        // Every lens has the kernel here: parametric models and vector maps alike.
         let Some(gpu) = self
             .gpu_for("the reprojection map", true, "")
             .filter(|_| !prefer_cpu)

@@ -362,7 +362,7 @@ pub fn write_picture_with_channels(
             .iter()
             .flat_map(|p| p.map(|v| (v.clamp(0.0, 1.0) * 65535.0).round() as u16))
             .collect();
-        with_channels(f.width, f.height, data, channels)
+        WithChannels::with_channels(f.width, f.height, data, channels)
     };
     match (picture, extension.as_str()) {
         (Picture::Rgba8(p), "exr") => {
@@ -387,7 +387,8 @@ pub fn write_picture_with_channels(
             write_jpeg_rgba8(path, p.width, p.height, &p.rgba_bytes(), overwrite)
         }
         (Picture::Rgba8(p), _) => {
-            let image = with_channels(p.width, p.height, p.rgba_bytes().into_owned(), channels);
+            let rgba = p.rgba_bytes().into_owned();
+            let image = WithChannels::with_channels(p.width, p.height, rgba, channels);
             write_picture(path, &image, overwrite)
         }
         (Picture::Rgba16(f), "jpg" | "jpeg") | (Picture::Float(f), "jpg" | "jpeg") => {
@@ -474,15 +475,6 @@ macro_rules! with_channels_for {
 
 with_channels_for!(u8);
 with_channels_for!(u16);
-
-fn with_channels<T: WithChannels>(
-    width: u32,
-    height: u32,
-    rgba: Vec<T>,
-    channels: Channels,
-) -> image::DynamicImage {
-    T::with_channels(width, height, rgba, channels)
-}
 
 /// The extensions of the picture formats visphere writes (any case): PNG, JPEG, TIFF, OpenEXR.
 pub const WRITTEN_PICTURE_EXTENSIONS: [&str; 6] = ["png", "jpg", "jpeg", "tif", "tiff", "exr"];

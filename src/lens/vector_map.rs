@@ -127,9 +127,6 @@ struct DirectionIndex {
     /// false where marking them would have taken more than its bound (a map whose texel cells
     /// span whole faces: hostile or noise), and then an empty cell's directions are searched.
     covers_all: bool,
-    /// Cells the marking may still visit (8 a texel and 4 an index cell: a well-sampled map
-    /// visits about one a texel): its time stays linear in the map's size, whatever the map.
-    visits_left: u64,
 }
 
 impl DirectionIndex {
@@ -152,12 +149,10 @@ impl DirectionIndex {
                 texel_plus_one[cell] = i as u32 + 1;
             }
         }
-        let visits_left = 8 * map.texels.len() as u64 + 4 * cell_count as u64;
         let mut index = DirectionIndex {
             face_cells,
             texel_plus_one,
             covers_all: true,
-            visits_left,
         };
         index.mark_covered_cells(map);
         index
@@ -188,6 +183,9 @@ impl DirectionIndex {
         let cells_x = (width - 1).max(1);
         let cells_y = (height - 1).max(1);
         let extrapolates = width >= 2 && height >= 2;
+        // Cells the marking may still visit (8 a texel and 4 an index cell: a well-sampled map
+        // visits about one a texel): its time stays linear in the map's size, whatever the map.
+        let mut visits_left = 8 * map.texels.len() as u64 + 4 * self.texel_plus_one.len() as u64;
         // Each valid texel's face, its face coordinates, and the cell that holds it with a margin
         // where one does, a row at a time (each texel is a corner of up to four texel cells):
         // four texels held by one cell that has its start need nothing more.
@@ -244,10 +242,8 @@ impl DirectionIndex {
                     }
                     let lo = a.1.min(b.1).min(c.1.min(d.1));
                     let hi = a.1.max(b.1).max(c.1.max(d.1));
-                    if lo.min_element() > -1.0 + COVER_MARGIN
-                        && hi.max_element() < 1.0 - COVER_MARGIN
-                    {
-                        self.mark_rectangle(a.0, lo, hi, y0 * width + x0 + 1);
+                    if well_inside_the_face(lo, hi) {
+                        self.mark_rectangle(a.0, lo, hi, y0 * width + x0 + 1, &mut visits_left);
                         continue;
                     }
                 }
@@ -287,20 +283,20 @@ impl DirectionIndex {
                         }
                     }
                 }
-                self.mark_hull(&members[..count], start);
+                self.mark_hull(&members[..count], start, &mut visits_left);
             }
         }
     }
 
     /// Marks with `start` (a texel index plus 1) every empty cell that a positive combination
     /// of `vectors` (at most eight) can fall in ([`Self::mark_covered_cells`]).
-    fn mark_hull(&mut self, vectors: &[DVec3], start: u32) {
+    fn mark_hull(&mut self, vectors: &[DVec3], start: u32, visits_left: &mut u64) {
         // Where all lie on one face, well inside it, so do their combinations (each of them
         // wins or loses the ties of `cell` as that face does): its box alone.
         if let Some(face) = one_face(vectors) {
             let (lo, hi) = face_box(vectors, face);
-            if lo.min_element() > -1.0 + COVER_MARGIN && hi.max_element() < 1.0 - COVER_MARGIN {
-                self.mark_rectangle(face, lo, hi, start);
+            if well_inside_the_face(lo, hi) {
+                self.mark_rectangle(face, lo, hi, start, visits_left);
                 return;
             }
         }
@@ -321,18 +317,25 @@ impl DirectionIndex {
             let components = units.iter().map(|u| sign * u[axis]);
             if components.clone().all(|a| a > 0.0) {
                 let (lo, hi) = face_box(units, face);
-                self.mark_rectangle(face, lo, hi, start);
+                self.mark_rectangle(face, lo, hi, start, visits_left);
             } else if components.fold(f64::NEG_INFINITY, f64::max)
                 >= least_cosine / 3f64.sqrt() - 1e-9
             {
-                self.mark_rectangle(face, DVec2::NEG_ONE, DVec2::ONE, start);
+                self.mark_rectangle(face, DVec2::NEG_ONE, DVec2::ONE, start, visits_left);
             }
         }
     }
 
     /// Marks with `start` the empty cells of `face` that meet the rectangle [lo, hi] of face
     /// coordinates (widened by [`COVER_MARGIN`] for rounding), where it meets the face.
-    fn mark_rectangle(&mut self, face: usize, lo: DVec2, hi: DVec2, start: u32) {
+    fn mark_rectangle(
+        &mut self,
+        face: usize,
+        lo: DVec2,
+        hi: DVec2,
+        start: u32,
+        visits_left: &mut u64,
+    ) {
         let (lo, hi) = (lo - COVER_MARGIN, hi + COVER_MARGIN);
         if !(lo.x <= 1.0 && lo.y <= 1.0 && hi.x >= -1.0 && hi.y >= -1.0) {
             return;
@@ -340,11 +343,11 @@ impl DirectionIndex {
         let n = self.face_cells;
         let ((u0, v0), (u1, v1)) = (cell_of(lo, n), cell_of(hi, n));
         let visits = u64::from(u1 - u0 + 1) * u64::from(v1 - v0 + 1);
-        if visits > self.visits_left {
+        if visits > *visits_left {
             self.covers_all = false;
             return;
         }
-        self.visits_left -= visits;
+        *visits_left -= visits;
         let cells = n as usize;
         for v in v0..=v1 {
             let row = (face * cells + v as usize) * cells;
@@ -420,6 +423,12 @@ impl DirectionIndex {
 /// by the f32 steps of its GPU twin (`vector_map_cell`, some 1e-7 off); a cell is at least
 /// 2/256 wide, so this widens a box by at most 0.13 % of one.
 const COVER_MARGIN: f64 = 1e-5;
+
+/// Whether the box [lo, hi] of face coordinates lies inside the face by more than
+/// [`COVER_MARGIN`], so that its directions belong to that face alone.
+fn well_inside_the_face(lo: DVec2, hi: DVec2) -> bool {
+    lo.min_element() > -1.0 + COVER_MARGIN && hi.max_element() < 1.0 - COVER_MARGIN
+}
 
 /// The cell (u, v) of face coordinates `at` on a face of `n` × `n` cells, clamped to the face.
 fn cell_of(at: DVec2, n: u32) -> (u32, u32) {
